@@ -1,0 +1,52 @@
+"""The ``pregme`` command: thin subcommands over library functions.
+
+Each area registers its own subcommands (``register(subparsers)`` in its ``cli`` module), so
+this file only assembles them. A subcommand's handler returns the exit code. Bad input exits
+with code 2 and one line naming the parameter, its value and what is valid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from pregme.errors import ConfigError
+
+# Modules that contribute subcommands, each with ``register(subparsers)``.
+_COMMAND_MODULES = (
+    "pregme.control.cli",      # check-params
+    "pregme.sim.cli",          # run
+    "pregme.experiments.cli",  # list, table, reproduce, tune
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pregme", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in _COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as err:
+            if err.name == name:  # that area is not built yet
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except ConfigError as err:
+        print(f"pregme {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"pregme {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

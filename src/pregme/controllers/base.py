@@ -1,0 +1,165 @@
+"""The contract between the simulator (or a real vehicle) and every controller.
+
+Frames: world NED (``_W``), body FRD (``_B``). Quaternions scalar-first ``(w, x, y, z)``,
+``q_WB`` maps body vectors to world. SI units. Rotor order and spin directions are PX4's
+quad-X: 1 front-right (CCW), 2 rear-left (CCW), 3 front-left (CW), 4 rear-right (CW),
+"CCW" as seen from above. The yaw torque (about +z_B, i.e. down) of rotor i is
+``spin_i * yaw_moment_coeff_m * f_i`` with ``spin = +1`` for CCW rotors: a CCW rotor's drag
+turns the frame clockwise seen from above, which is positive about the down axis.
+
+The simulator calls :meth:`Controller.update` at ``controller.rate_hz`` with the newest
+sensor data; the controller runs its slower loops (e.g. position at 100 Hz on each new
+motion-capture sample, ``SensorData.mocap_new``) inside. It returns per-rotor thrust
+commands; the simulator's motors then lag behind them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class VehicleInfo:
+    """What a controller is allowed to know about the vehicle (nominal values).
+
+    Attributes
+    ----------
+    mass_total_kg : float
+        ``m_B + m_R``: base, arm and gripper (no payload), kg.
+    mass_base_kg : float
+        Base (quadcopter) alone, kg.
+    inertia_base_B : ndarray, shape (3, 3)
+        Inertia of the base about its centre of mass, FRD, kg·m². The paper's ``I``.
+    rotor_pos_B : ndarray, shape (4, 3)
+        Rotor positions relative to the base's centre of mass, FRD, m, PX4 order.
+    rotor_spin : ndarray, shape (4,)
+        +1 for CCW (seen from above), -1 for CW.
+    yaw_moment_coeff_m : float
+        Rotor drag torque per unit thrust, m.
+    thrust_min_N, thrust_max_N : float
+        Per-rotor thrust limits, N.
+    motor_time_constant_s : float
+        First-order motor lag, s.
+    gravity_mps2 : float
+        Gravitational acceleration, m/s².
+    arm_joint_names : tuple of str
+        Arm joints in the order of ``SensorData.joint_pos``.
+    """
+
+    mass_total_kg: float
+    mass_base_kg: float
+    inertia_base_B: np.ndarray
+    rotor_pos_B: np.ndarray
+    rotor_spin: np.ndarray
+    yaw_moment_coeff_m: float
+    thrust_min_N: float
+    thrust_max_N: float
+    motor_time_constant_s: float
+    gravity_mps2: float = 9.81
+    arm_joint_names: tuple[str, ...] = ()
+
+
+@dataclass
+class SensorData:
+    """What the controller sees at one tick: sensor data and the onboard estimate, never the truth.
+
+    Attributes
+    ----------
+    t : float
+        Time of this tick, s.
+    p_W : ndarray (3,)
+        Position of the base, NED, m (newest motion-capture sample).
+    v_W : ndarray (3,)
+        Velocity estimate, NED, m/s (onboard estimator from motion capture and IMU).
+    q_WB : ndarray (4,)
+        Attitude estimate, scalar-first.
+    omega_B : ndarray (3,)
+        Gyro angular rate, FRD, rad/s.
+    accel_B : ndarray (3,)
+        Accelerometer specific force (acceleration minus gravity), FRD, m/s²: ``[0, 0, -9.81]`` in level hover.
+    joint_pos, joint_vel : ndarray (6,)
+        Measured arm joint angles (rad) and rates (rad/s).
+    mocap_stamp : float
+        Time at which the newest motion-capture sample was taken, s (latency: ``t - mocap_stamp``).
+    mocap_new : bool
+        A motion-capture sample arrived since the previous tick.
+    mocap_valid, imu_valid : bool
+        False while the sensor is out (dropout) or its data failed a sanity check.
+    """
+
+    t: float
+    p_W: np.ndarray
+    v_W: np.ndarray
+    q_WB: np.ndarray
+    omega_B: np.ndarray
+    accel_B: np.ndarray
+    joint_pos: np.ndarray
+    joint_vel: np.ndarray
+    mocap_stamp: float
+    mocap_new: bool = True
+    mocap_valid: bool = True
+    imu_valid: bool = True
+
+
+@dataclass
+class Reference:
+    """The setpoint of the base at one tick (NED).
+
+    Attributes
+    ----------
+    p_W, v_W, a_W : ndarray (3,)
+        Desired position (m), velocity (m/s), acceleration (m/s²).
+    yaw : float
+        Desired heading ψ_d, rad.
+    new_manoeuvre : bool
+        True on the tick where a new manoeuvre starts (a setpoint step): controllers with a
+        performance envelope / preset trajectory restart them here.
+    """
+
+    p_W: np.ndarray
+    v_W: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    a_W: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    yaw: float = 0.0
+    new_manoeuvre: bool = False
+
+
+@dataclass
+class Command:
+    """A controller's output at one tick.
+
+    Attributes
+    ----------
+    rotor_thrust_N : ndarray (4,)
+        Commanded thrust per rotor, N, PX4 order, inside [thrust_min_N, thrust_max_N].
+    thrust_N : float
+        Collective thrust actually allocated, N.
+    torque_B : ndarray (3,)
+        Body torque actually allocated, FRD, N·m.
+    log : dict
+        Optional internals for the result time series, by name: e.g. ``rho_p`` (3,),
+        ``beta_p`` (3,), ``delta_hat_v`` (3,), ``delta_hat_w`` (3,), ``status`` (int flags).
+    """
+
+    rotor_thrust_N: np.ndarray
+    thrust_N: float
+    torque_B: np.ndarray
+    log: dict = field(default_factory=dict)
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Every controller (PreGME, its ablations, PX4, the peers) implements this."""
+
+    name: str
+    rate_hz: float
+
+    def reset(self, sensors: SensorData, ref: Reference) -> None:
+        """Start from the first measurement: observers initialised, integrators cleared."""
+        ...
+
+    def update(self, sensors: SensorData, ref: Reference, dt: float) -> Command:
+        """One tick, ``dt`` seconds after the previous one. Never returns NaN."""
+        ...

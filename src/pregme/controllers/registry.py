@@ -1,0 +1,63 @@
+"""One place that names every controller.
+
+Each entry points at a factory ``factory(vehicle: VehicleInfo, **options) -> Controller``,
+imported only when the controller is made, so listing controllers needs no MuJoCo or build.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+from pregme.controllers.base import Controller, VehicleInfo
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    factory: str  # "module:function"
+    description: str
+    reference: str
+
+
+CONTROLLERS: dict[str, ControllerSpec] = {
+    spec.name: spec
+    for spec in [
+        ControllerSpec("pregme", "pregme.controllers.pregme:make_pregme",
+                       "PreGME with the paper's parameters (variable-gain ESOs, envelope, preset trajectory)",
+                       "PreGME paper, Sections II-III"),
+        ControllerSpec("baseline-2", "pregme.controllers.pregme:make_baseline_2",
+                       "PreGME without ESO compensation (paper's Baseline II)",
+                       "PreGME paper, Section IV"),
+        ControllerSpec("baseline-3", "pregme.controllers.pregme:make_baseline_3",
+                       "PreGME without the preset error trajectory, beta = 0 (paper's Baseline III)",
+                       "PreGME paper, Section IV"),
+        ControllerSpec("gme-linear", "pregme.controllers.pregme:make_gme_linear",
+                       "PreGME architecture with fixed-gain linear ESOs",
+                       "Han, 'From PID to ADRC', IEEE TIE 2009; Gao, ACC 2003"),
+        ControllerSpec("px4", "pregme.controllers.px4:make_px4",
+                       "PX4 v1.13 multicopter cascade (paper's Baseline I)",
+                       "PX4-Autopilot v1.13 mc_pos_control / mc_att_control / mc_rate_control"),
+        ControllerSpec("indi", "pregme.controllers.indi:make_indi",
+                       "Incremental nonlinear dynamic inversion (attitude and position)",
+                       "Smeur, Chu, de Croon, JGCD 2016; Tal, Karaman, IEEE TCST 2021"),
+    ]
+}
+
+
+def make_controller(name: str, vehicle: VehicleInfo, **options) -> Controller:
+    """Build the controller registered as ``name`` for ``vehicle``.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not registered (the message lists the valid names).
+    """
+    try:
+        spec = CONTROLLERS[name]
+    except KeyError:
+        raise ValueError(
+            f"controller={name!r} is not known; valid: {', '.join(sorted(CONTROLLERS))}") from None
+    module_name, func_name = spec.factory.split(":")
+    factory = getattr(importlib.import_module(module_name), func_name)
+    return factory(vehicle, **options)

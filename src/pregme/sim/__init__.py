@@ -1,0 +1,1 @@
+"""The MuJoCo aerial-manipulator simulator: model, rotors, arm, sensors, run loop."""
