@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 venv=${PREGME_VENV:-.venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-py="$venv/bin/python"
+py="$(cd "$venv" && pwd)/bin/python"
 "$py" -m pip install -q --upgrade pip
 "$py" -m pip install -q ".[test,ray,tune,video]"
 
@@ -15,7 +15,7 @@ echo "== C++ tests (ctest)"
 cmake -S . -B build/cpp-tests -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DPREGME_BUILD_TESTS=ON -DPREGME_BUILD_PYTHON=OFF -DPython_EXECUTABLE="$py" >/dev/null
 cmake --build build/cpp-tests -j "$(nproc)"
-ctest --test-dir build/cpp-tests --output-on-failure -j "$(nproc)"
+ctest --test-dir build/cpp-tests --output-on-failure --no-tests=error -j "$(nproc)"
 
 echo "== Python tests (pytest)"
 MPLBACKEND=Agg "$py" -m pytest -n "$(nproc)" -p no:cacheprovider "$@"
