@@ -1,0 +1,370 @@
+"""Monte Carlo sweeps: many closed-loop trials, in parallel, stored one by one, resumable.
+
+Seed scheme (stated once, used everywhere)
+------------------------------------------
+* Evaluation trials use seeds ``0 .. N-1`` (:func:`evaluation_seeds`): trial ``k`` of every
+  (scenario, controller) pair gets seed ``k``, so all controllers meet the same noise and
+  perturbations.
+* Training (parameter search, :mod:`pregme.experiments.tune`) uses seeds from
+  ``TRAINING_SEED_BASE = 1_000_000`` upward (:func:`training_seeds`), a range evaluation never
+  reaches, so a tuned preset is never scored on the seeds it was tuned on.
+* The seed is handed to :func:`pregme.sim.runner.run_trial`, which builds its own
+  ``numpy.random.Generator`` from it: no global random state anywhere.
+
+Storage (one directory per trial, written the moment the trial finishes)
+-------------------------------------------------------------------------
+``<out>/trials/<scenario>/<label>/seed-<seed:06d>/`` holds ``record.json`` (what this module
+needs: spec, status, message, wall time, metrics) and whatever the result's own ``save(dir)``
+writes (``series.npz`` and ``summary.json`` for a :class:`~pregme.sim.runner.TrialResult`).
+The directory is first written under a temporary name and then renamed in one step, so a sweep
+killed at any moment leaves only complete trials behind; the next run of the same sweep skips
+them and runs only the missing ones. A trial that diverges, crashes or raises is stored with
+its status and never stops the sweep.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import math
+import multiprocessing
+import os
+import shutil
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+EVALUATION_SEED_BASE = 0
+TRAINING_SEED_BASE = 1_000_000
+
+#: Status recorded when the trial function itself raised (not a simulator exit status).
+STATUS_ERROR = "ERROR"
+#: The status of a trial that flew to the end.
+STATUS_OK = "OK"
+
+BACKENDS = ("process", "ray", "serial")
+
+
+def evaluation_seeds(n: int) -> list[int]:
+    """Seeds of ``n`` evaluation trials: ``0 .. n-1``."""
+    _check_count("trials", n)
+    return list(range(EVALUATION_SEED_BASE, EVALUATION_SEED_BASE + n))
+
+
+def training_seeds(n: int) -> list[int]:
+    """Seeds of ``n`` training trials: ``1_000_000 .. 1_000_000 + n - 1`` (disjoint from evaluation)."""
+    _check_count("training trials", n)
+    return list(range(TRAINING_SEED_BASE, TRAINING_SEED_BASE + n))
+
+
+def _check_count(name: str, n: int) -> None:
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1 or n >= TRAINING_SEED_BASE:
+        raise ConfigError(f"{name}={n!r} is not valid; expected an integer in [1, {TRAINING_SEED_BASE - 1}]")
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial of a sweep.
+
+    Attributes
+    ----------
+    scenario : str
+        Scenario name or TOML path (``pregme.scenarios.load_scenario``).
+    controller : str
+        Registered controller name (``pregme.controllers.CONTROLLERS``).
+    seed : int
+        Trial seed (see the module docstring for the scheme).
+    label : str
+        Name under which the trial is stored and reported; defaults to ``controller``. Two specs
+        with the same controller but different ``controller_options`` need different labels
+        (e.g. ``"pregme-tuned"`` = ``"pregme"`` with the tuned preset's options).
+    duration_s : float or None
+        Flight length in s; None = the scenario's own.
+    controller_options : dict
+        Keyword options passed to the controller factory.
+    """
+
+    scenario: str
+    controller: str
+    seed: int
+    label: str = ""
+    duration_s: float | None = None
+    controller_options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.label:
+            object.__setattr__(self, "label", self.controller)
+        if not self.scenario:
+            raise ConfigError("scenario='' is not valid; expected a scenario name or a TOML path")
+        if "/" in self.label or self.label.startswith("."):
+            raise ConfigError(f"label={self.label!r} is not valid; expected a name without '/' "
+                              "that does not start with '.'")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ConfigError(f"seed={self.seed!r} is not valid; expected an integer >= 0")
+        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise ConfigError(f"duration_s={self.duration_s!r} is not valid; expected a finite value > 0 s")
+
+    @property
+    def scenario_name(self) -> str:
+        """The scenario's name for storage: a TOML path's stem, otherwise the name itself."""
+        return Path(self.scenario).stem if self.scenario.endswith(".toml") else self.scenario
+
+    @property
+    def key(self) -> str:
+        """``scenario/label/seed-NNNNNN``: the trial's identity and its directory below ``trials/``."""
+        return f"{self.scenario_name}/{self.label}/seed-{self.seed:06d}"
+
+
+def trial_dir(out_dir: str | os.PathLike, spec: TrialSpec) -> Path:
+    """Directory where ``spec``'s trial is (or will be) stored."""
+    return Path(out_dir) / "trials" / spec.key
+
+
+def make_specs(scenarios: Iterable[str], controllers: Iterable[str | tuple[str, str, dict]],
+               n_trials: int, *, duration_s: float | None = None) -> list[TrialSpec]:
+    """Every (scenario, controller, evaluation seed) combination.
+
+    Parameters
+    ----------
+    scenarios : iterable of str
+    controllers : iterable of str or (label, controller, options)
+        A plain name, or a labelled controller with factory options.
+    n_trials : int
+        Trials per pair; seeds ``0 .. n_trials-1``.
+    duration_s : float, optional
+        Override of every scenario's flight length, s.
+    """
+    seeds = evaluation_seeds(n_trials)
+    entries = [(c, c, {}) if isinstance(c, str) else c for c in controllers]
+    return [TrialSpec(scenario=s, controller=ctrl, seed=seed, label=label, duration_s=duration_s,
+                      controller_options=dict(opts))
+            for s in scenarios for (label, ctrl, opts) in entries for seed in seeds]
+
+
+def run_real_trial(spec: TrialSpec):
+    """The default trial function: one closed-loop flight in the MuJoCo simulator."""
+    from pregme.sim.runner import run_trial
+
+    return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
+                     controller_options=dict(spec.controller_options) or None)
+
+
+@dataclass
+class _Outcome:
+    """What a worker sends back: the result object, or the error that replaced it."""
+
+    spec: TrialSpec
+    result: Any
+    error: str
+    wall_time_s: float
+
+
+def _execute(trial_fn: Callable[[TrialSpec], Any], spec: TrialSpec) -> _Outcome:
+    """Run one trial; never raises (an exception becomes an ERROR outcome)."""
+    start = time.perf_counter()
+    try:
+        result = trial_fn(spec)
+        return _Outcome(spec, result, "", time.perf_counter() - start)
+    except Exception:  # a broken trial is recorded, the sweep goes on
+        return _Outcome(spec, None, traceback.format_exc(limit=8), time.perf_counter() - start)
+
+
+def _status_name(status: Any) -> str:
+    return getattr(status, "name", None) or str(status)
+
+
+def _jsonable(obj: Any) -> Any:
+    """Numbers, arrays and enums as plain JSON; non-finite floats as None."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if hasattr(obj, "name") and hasattr(obj, "value"):  # enum
+        return obj.name
+    if obj is None or isinstance(obj, str):
+        return obj
+    return str(obj)
+
+
+def _store(out_dir: Path, outcome: _Outcome) -> dict:
+    """Write one finished trial atomically; returns its record."""
+    spec, result = outcome.spec, outcome.result
+    final = trial_dir(out_dir, spec)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.parent / f".{final.name}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    if result is None:
+        status, message, metrics, summary, has_series = STATUS_ERROR, outcome.error, {}, {}, False
+    else:
+        status = _status_name(result.status)
+        message = str(getattr(result, "message", ""))
+        metrics = dict(getattr(result, "metrics", {}) or {})
+        summary = result.summary() if hasattr(result, "summary") else {}
+        result.save(tmp)
+        has_series = (tmp / "series.npz").exists()
+    record = _jsonable({
+        "key": spec.key,
+        "spec": asdict(spec),
+        "status": status,
+        "message": message,
+        "wall_time_s": outcome.wall_time_s,
+        "sim_time_s": getattr(result, "sim_time_s", None),
+        "metrics": metrics,
+        "summary": summary,
+        "has_series": has_series,
+    })
+    (tmp / "record.json").write_text(json.dumps(record, indent=1, sort_keys=True))
+    try:
+        os.rename(tmp, final)  # one step: the trial is either complete or absent
+    except OSError:  # stored meanwhile by another run of the same sweep: keep the first
+        shutil.rmtree(tmp, ignore_errors=True)
+        return load_record(final)
+    return record
+
+
+def load_record(path: str | os.PathLike) -> dict:
+    """A stored trial's ``record.json`` with its directory under ``"dir"``."""
+    path = Path(path)
+    record = json.loads((path / "record.json").read_text())
+    record["dir"] = str(path)
+    return record
+
+
+def is_stored(out_dir: str | os.PathLike, spec: TrialSpec) -> bool:
+    """Whether ``spec``'s trial is already complete in ``out_dir``."""
+    return (trial_dir(out_dir, spec) / "record.json").is_file()
+
+
+def _remove_partial(out_dir: Path, specs: Sequence[TrialSpec]) -> None:
+    """Delete temporary directories left by a sweep that was killed mid-write."""
+    for parent in {trial_dir(out_dir, s).parent for s in specs}:
+        if parent.is_dir():
+            for entry in parent.glob(".seed-*.tmp-*"):
+                shutil.rmtree(entry, ignore_errors=True)
+
+
+def _progress(total: int, initial: int, enabled: bool, desc: str):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, disable=not enabled, desc=desc, unit="trial",
+                dynamic_ncols=True)
+
+
+def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
+              trial_fn: Callable[[TrialSpec], Any] | None = None, backend: str = "process",
+              workers: int | None = None, address: str | None = None, progress: bool = True,
+              desc: str = "trials") -> list[dict]:
+    """Run every trial of ``specs`` not yet stored in ``out_dir``; return all their records.
+
+    Parameters
+    ----------
+    specs : sequence of TrialSpec
+        The trials; keys must be unique.
+    out_dir : path
+        Sweep directory (trials go under ``out_dir/trials``). Rerunning with the same specs resumes.
+    trial_fn : callable, optional
+        ``trial_fn(spec) -> result`` with ``.status``, ``.message``, ``.metrics``, ``.summary()``,
+        ``.save(dir)``; default :func:`run_real_trial` (the MuJoCo simulator). Must be picklable
+        (a module-level function) for the ``process`` and ``ray`` backends.
+    backend : {"process", "ray", "serial"}
+        Local worker processes (default), a Ray cluster, or this process (debugging).
+    workers : int, optional
+        Worker processes for ``process`` (default: the CPU count, at most the number of trials).
+    address : str, optional
+        Ray cluster address (``ray.init(address=...)``); default: a running local Ray, else a new one.
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    list of dict
+        One record per spec, in the order of ``specs`` (see :func:`load_record`).
+    """
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend={backend!r} is not valid; expected one of {', '.join(BACKENDS)}")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"workers={workers!r} is not valid; expected an integer >= 1")
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        raise ConfigError(f"specs contain duplicate trials: {', '.join(dup[:3])}")
+    out_dir = Path(out_dir)
+    (out_dir / "trials").mkdir(parents=True, exist_ok=True)
+    _remove_partial(out_dir, specs)
+    trial_fn = trial_fn or run_real_trial
+    todo = [s for s in specs if not is_stored(out_dir, s)]
+    bar = _progress(len(specs), len(specs) - len(todo), progress, desc)
+    try:
+        if todo:
+            if backend == "serial":
+                for spec in todo:
+                    _store(out_dir, _execute(trial_fn, spec))
+                    bar.update(1)
+            elif backend == "process":
+                _run_processes(todo, out_dir, trial_fn, workers, bar)
+            else:
+                _run_ray(todo, out_dir, trial_fn, address, bar)
+    finally:
+        bar.close()
+    return [load_record(trial_dir(out_dir, s)) for s in specs]
+
+
+def _run_processes(todo, out_dir, trial_fn, workers, bar) -> None:
+    n = min(workers or os.cpu_count() or 1, len(todo))
+    # "spawn": a fresh interpreter per worker, so no MuJoCo/OpenGL/thread state is inherited.
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        futures = [pool.submit(_execute, trial_fn, spec) for spec in todo]
+        for fut in cf.as_completed(futures):
+            _store(out_dir, fut.result())
+            bar.update(1)
+
+
+def _run_ray(todo, out_dir, trial_fn, address, bar) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("backend='ray' needs Ray: install the optional extra, pip install 'pregme[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(_execute)
+    pending = [remote.remote(trial_fn, spec) for spec in todo]
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        for ref in done:
+            _store(out_dir, ray.get(ref))
+            bar.update(1)
+
+
+def load_sweep(out_dir: str | os.PathLike) -> list[dict]:
+    """Every trial record stored under ``out_dir/trials``, sorted by key."""
+    root = Path(out_dir) / "trials"
+    return sorted((load_record(p.parent) for p in root.glob("*/*/seed-*/record.json")),
+                  key=lambda r: r["key"])
+
+
+def load_series(record: dict) -> dict[str, np.ndarray]:
+    """The stored time series of a trial (``series.npz``); empty when it has none."""
+    path = Path(record["dir"]) / "series.npz"
+    if not record.get("has_series") or not path.is_file():
+        return {}
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
