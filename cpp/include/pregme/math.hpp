@@ -80,10 +80,21 @@ template <typename S>
 Mat3<S> rotationFromRotvec(const Vec3<S>& theta) {
   const S a = theta.norm();
   const Mat3<S> k = skew(theta);
-  if (a < S(1e-4)) {  // series: exact to O(a^4)
+  if (a < S(1e-4)) {  // series: the error of I + K + K²/2 is below a³/6
     return Mat3<S>::Identity() + k + S(0.5) * k * k;
   }
   return Mat3<S>::Identity() + (std::sin(a) / a) * k + ((S(1) - std::cos(a)) / (a * a)) * k * k;
+}
+
+/// Rotation vector (axis × angle, |angle| <= π) of a rotation matrix: the inverse of
+/// rotationFromRotvec(), through the robust quaternion conversion.
+template <typename S>
+Vec3<S> rotvecFromRotation(const Mat3<S>& r) {
+  const Vec4<S> q = quatFromRotation(r);  // q(0) >= 0
+  const Vec3<S> qv = q.template tail<3>();
+  const S sn = qv.norm();
+  if (sn < S(1e-6)) return S(2) * qv;  // angle ≈ 2·sn, exact to O(sn³)
+  return (S(2) * std::atan2(sn, q(0)) / sn) * qv;
 }
 
 /// True if every entry is finite (no NaN, no inf).

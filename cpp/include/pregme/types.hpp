@@ -12,6 +12,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross()
+#include <Eigen/LU>        // inverse(), determinant() of fixed-size matrices
 
 namespace pregme {
 

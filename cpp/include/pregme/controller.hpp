@@ -1,0 +1,424 @@
+// pregme/controller.hpp — the PreGME controller: two variable-gain ESOs, envelopes and preset
+// error trajectories, the sliding-mode position law, desired attitude, the quaternion attitude
+// law and the quad-X allocation, in one allocation-free object.
+//
+// Conventions: types.hpp (NED/FRD, n = e3, Hamilton scalar-first q_WB). SI units.
+//
+// One call per attitude tick:  update(state, setpoint, dt, position_tick).
+//  1. The input applied since the previous tick (achieved thrust and torque, measured R and ω of
+//     that tick) is integrated; the position ESO uses its mean over the position interval.
+//  2. If position_tick (a new motion-capture sample, 100 Hz): position ESO (x = v), β_p, the law
+//       T_vec = m(g n + Δ̂_v − p_d'' − β_p'' + Λ_p z_p' + K_p s_p),  z_p = p̃ − β_p,  s_p = z_p' + Λ_p z_p,
+//     R_d from T_vec and ψ_d; ω_d, ω_d' by filtered numerical differentiation of the R_d history:
+//       ω_raw = log(R_d,prevᵀ R_d)/Δt, first-order low-pass (time constant omega_d_filter_s),
+//       ω_d' = low-passed difference of the filtered ω_d; both clamped to omega_d_max / omega_d_dot_max.
+//     Between position ticks R_d, T, ω_d and ω_d' are held.
+//  3. Attitude ESO (x = ω), β_q, attitude error, f, and the law
+//       τ = 2 I Q_g⁻¹(−f − ½QΔ̂_ω + β_q'' − Λ_q z_q' − K_q s_q),  z_q = q̃_v − β_q,  s_q = z_q' + Λ_q z_q,
+//     with Q_g = Q evaluated at max(q̃0, q0_min) (flag kQ0Guard when it bites).
+//  4. Allocation of (T, τ); the achieved pair is the ESOs' next input.
+// Ablations: eso_compensation = false uses Δ̂ ≡ 0 in both laws (the ESOs still run, for logging;
+// the paper's Baseline II); preset_trajectory = false uses β ≡ 0 (Baseline III).
+// Manoeuvre time starts at reset() and restarts at restartManoeuvre(). The attitude envelope and
+// preset trajectory restart there only if restart_attitude_on_manoeuvre (default false: β_q then
+// starts once, at reset, and a position step does not deliberately slow the attitude loop to 1/l_q).
+//
+// Invalid input (NaN/inf in the state or setpoint, dt <= 0, update before reset, invalid
+// parameters): nothing is updated, the previous command is returned (hover thrust before the
+// first valid update), and kInvalidInput / kInvalidParams / kNotReset is set. The command is never NaN.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "pregme/allocation.hpp"
+#include "pregme/attitude.hpp"
+#include "pregme/envelope.hpp"
+#include "pregme/eso.hpp"
+#include "pregme/math.hpp"
+#include "pregme/types.hpp"
+
+namespace pregme {
+
+/// Bits of Status::flags. They describe the last update() (position bits: the last position tick).
+enum StatusFlag : std::uint32_t {
+  kStatusOk = 0,
+  kInvalidInput = 1u << 0,       ///< NaN/inf in state or setpoint, or dt <= 0: update skipped
+  kInvalidParams = 1u << 1,      ///< configure() rejected the parameters
+  kNotReset = 1u << 2,           ///< update() before reset()
+  kThrustSaturated = 1u << 3,    ///< allocation changed T
+  kTorqueSaturated = 1u << 4,    ///< allocation changed τ (yaw first)
+  kQ0Guard = 1u << 5,            ///< q̃0 < q0_min: Q evaluated at q0_min
+  kZeroThrustVector = 1u << 6,   ///< ‖T_vec‖ below min_thrust: previous thrust axis kept
+  kHeadingSingular = 1u << 7,    ///< thrust axis along the heading vector: fallback heading
+  kEnvelopeTooSmall = 1u << 8,   ///< at (re)start some |ξ̃_i(0)| >= ρ0_i: the envelope cannot hold
+  kOmegaDClamped = 1u << 9,      ///< ω_d or ω_d' hit its clamp
+};
+
+/// Gains and shapes of one loop (position or attitude).
+template <typename S>
+struct LoopParams {
+  EnvelopeParams<S> envelope{};              ///< ρ0, ρ∞, l, c (units of the error: m or 1)
+  Vec3<S> alpha = Vec3<S>::Constant(S(1));   ///< ESO α > 0, 1/s
+  Vec3<S> eps = Vec3<S>::Constant(S(0.5));   ///< ESO ε ∈ (0, 1)
+  Vec3<S> K = Vec3<S>::Constant(S(3));       ///< diag(K) > 0, 1/s
+  Vec3<S> Lambda = Vec3<S>::Constant(S(3));  ///< diag(Λ) > 0, 1/s
+};
+
+/// Everything the controller needs. valid() checks every range stated here.
+template <typename S>
+struct ControllerParams {
+  S mass = S(7.926);                          ///< m_B + m_R > 0, kg
+  Mat3<S> inertia = Mat3<S>::Identity();      ///< I, base inertia, FRD, kg·m², symmetric positive definite
+  S gravity = S(9.81);                        ///< g > 0, m/s²
+  RotorGeometry<S> rotors{};
+  LoopParams<S> position{};
+  LoopParams<S> attitude{};
+  S w = S(0.5);                               ///< gain-function shape w > 0
+  S d = S(5);                                 ///< gain-function shape d >= 0
+  ObserverGain gain = ObserverGain::kVariable;
+  bool eso_compensation = true;               ///< false: Baseline II (Δ̂ ≡ 0 in the laws)
+  bool preset_trajectory = true;              ///< false: Baseline III (β ≡ 0)
+  bool restart_attitude_on_manoeuvre = false;
+  S q0_min = S(0.1);                          ///< q̃0 guard, (0, 1)
+  S min_thrust = S(1e-3);                     ///< ‖T_vec‖ below this is "zero", N, > 0
+  S omega_d_filter_s = S(0.02);               ///< ω_d low-pass time constant, s, >= 0 (0: raw)
+  S omega_d_max = S(10);                      ///< |ω_d| clamp per axis, rad/s, > 0
+  S omega_d_dot_max = S(100);                 ///< |ω_d'| clamp per axis, rad/s², > 0
+  bool omega_d_feedforward = true;            ///< false: ω_d = ω_d' = 0
+
+  bool valid() const {
+    auto pos3 = [](const Vec3<S>& v) { return v.allFinite() && (v.array() > S(0)).all(); };
+    auto loop_ok = [&](const LoopParams<S>& l) {
+      return l.envelope.valid() && pos3(l.alpha) && l.eps.allFinite() &&
+             (l.eps.array() > S(0)).all() && (l.eps.array() < S(1)).all() && pos3(l.K) &&
+             pos3(l.Lambda);
+    };
+    const bool inertia_ok = inertia.allFinite() &&
+                            (inertia - inertia.transpose()).cwiseAbs().maxCoeff() <=
+                                S(1e-6) * inertia.cwiseAbs().maxCoeff() &&
+                            inertia(0, 0) > S(0) && inertia.determinant() > S(0) &&
+                            inertia.template topLeftCorner<2, 2>().determinant() > S(0);
+    return std::isfinite(mass) && mass > S(0) && inertia_ok && std::isfinite(gravity) &&
+           gravity > S(0) && loop_ok(position) && loop_ok(attitude) && std::isfinite(w) &&
+           w > S(0) && std::isfinite(d) && d >= S(0) && q0_min > S(0) && q0_min < S(1) &&
+           min_thrust > S(0) && omega_d_filter_s >= S(0) && omega_d_max > S(0) &&
+           omega_d_dot_max > S(0) && std::isfinite(min_thrust) && std::isfinite(omega_d_filter_s);
+  }
+};
+
+/// Measured (estimated) vehicle state.
+template <typename S>
+struct VehicleState {
+  Vec3<S> p_W = Vec3<S>::Zero();                     ///< position, NED, m
+  Vec3<S> v_W = Vec3<S>::Zero();                     ///< velocity, NED, m/s
+  Vec4<S> q_WB = Vec4<S>(S(1), S(0), S(0), S(0));    ///< attitude, scalar-first (normalised here)
+  Vec3<S> omega_B = Vec3<S>::Zero();                 ///< body rate, FRD, rad/s
+};
+
+/// Position setpoint.
+template <typename S>
+struct Setpoint {
+  Vec3<S> p_W = Vec3<S>::Zero();  ///< p_d, m
+  Vec3<S> v_W = Vec3<S>::Zero();  ///< p_d', m/s
+  Vec3<S> a_W = Vec3<S>::Zero();  ///< p_d'', m/s²
+  S yaw = S(0);                   ///< ψ_d, rad
+};
+
+/// Status of the last update.
+struct Status {
+  std::uint32_t flags = kNotReset;
+  std::uint32_t q0_guard_count = 0;   ///< attitude ticks with the q̃0 guard active since reset
+  std::uint32_t invalid_count = 0;    ///< skipped updates since reset
+};
+
+/// Internals for logging and tests (all from the last update).
+template <typename S>
+struct Diagnostics {
+  S t_manoeuvre_p = S(0), t_manoeuvre_q = S(0);  ///< s since the (re)start of each envelope
+  Vec3<S> rho_p = Vec3<S>::Zero(), beta_p = Vec3<S>::Zero();
+  Vec3<S> z_p = Vec3<S>::Zero(), s_p = Vec3<S>::Zero();
+  Vec3<S> rho_q = Vec3<S>::Zero(), beta_q = Vec3<S>::Zero();
+  Vec3<S> z_q = Vec3<S>::Zero(), s_q = Vec3<S>::Zero();
+  Vec3<S> delta_hat_v = Vec3<S>::Zero(), delta_hat_w = Vec3<S>::Zero();
+  Vec3<S> T_vec = Vec3<S>::Zero();
+  Mat3<S> R_d = Mat3<S>::Identity();
+  Vec4<S> q_err = Vec4<S>(S(1), S(0), S(0), S(0));
+  Vec3<S> omega_d = Vec3<S>::Zero(), omega_d_dot = Vec3<S>::Zero();
+  S thrust_cmd = S(0);            ///< T = ‖T_vec‖ requested, N
+  Vec3<S> torque_cmd = Vec3<S>::Zero();  ///< τ requested, N·m
+};
+
+template <typename S>
+class PreGMEController {
+ public:
+  PreGMEController() = default;
+  explicit PreGMEController(const ControllerParams<S>& p) { configure(p); }
+
+  /// Set the parameters. Returns false (and flags kInvalidParams) if they are invalid; the
+  /// controller then only ever returns the hover command.
+  bool configure(const ControllerParams<S>& p) {
+    p_ = p;
+    params_ok_ = p.valid() && alloc_.configure(p.rotors);
+    if (params_ok_) {
+      inertia_inv_ = p.inertia.inverse();
+      EsoParams<S> ev{p.position.alpha, p.position.eps, p.w, p.d, p.gain};
+      EsoParams<S> ew{p.attitude.alpha, p.attitude.eps, p.w, p.d, p.gain};
+      eso_v_.setParams(ev);
+      eso_w_.setParams(ew);
+      env_p_.setParams(p.position.envelope);
+      env_q_.setParams(p.attitude.envelope);
+      pre_p_.setParams(p.position.envelope);
+      pre_q_.setParams(p.attitude.envelope);
+    }
+    is_reset_ = false;
+    status_ = Status{};
+    status_.flags = params_ok_ ? kNotReset : (kNotReset | kInvalidParams);
+    last_ = hoverCommand();
+    return params_ok_;
+  }
+
+  const ControllerParams<S>& params() const { return p_; }
+  bool paramsOk() const { return params_ok_; }
+
+  /// Start from the first measurement: ESOs at h = x, envelopes and preset trajectories
+  /// restarted, R_d and the command computed at zero manoeuvre time. Returns false on invalid input.
+  bool reset(const VehicleState<S>& x, const Setpoint<S>& sp) {
+    status_ = Status{};
+    if (!params_ok_) {
+      status_.flags = kInvalidParams | kNotReset;
+      return false;
+    }
+    if (!inputFinite(x, sp)) {
+      status_.flags = kInvalidInput | kNotReset;
+      return false;
+    }
+    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    eso_v_.reset(x.v_W);
+    eso_w_.reset(x.omega_B);
+    u_v_int_.setZero();
+    t_int_ = S(0);
+    diag_ = Diagnostics<S>{};
+    R_d_prev_ = R;  // the first R_d differentiates against the current attitude ... see below
+    have_R_d_prev_ = false;
+    omega_d_f_.setZero();
+    omega_d_dot_f_.setZero();
+    last_ = hoverCommand();
+    // u for the first interval: hover with the current attitude.
+    last_u_v_ = p_.gravity * e3() - (last_.thrust / p_.mass) * Vec3<S>(R.col(2));
+    last_u_w_ = inertia_inv_ * (-x.omega_B.cross(p_.inertia * x.omega_B));
+    is_reset_ = true;
+    std::uint32_t flags = 0;
+    restartPosition(x, sp, flags);
+    positionLaw(x, sp, R, flags);
+    restartAttitude(x, R, flags);
+    attitudeLawAndAllocate(x, R, flags);
+    status_.flags = flags;
+    return true;
+  }
+
+  /// A new manoeuvre starts now (e.g. a setpoint step): restart the position envelope and
+  /// preset trajectory from the current error (and the attitude ones if configured so).
+  void restartManoeuvre(const VehicleState<S>& x, const Setpoint<S>& sp) {
+    if (!is_reset_ || !params_ok_ || !inputFinite(x, sp)) return;
+    std::uint32_t flags = 0;
+    restartPosition(x, sp, flags);
+    if (p_.restart_attitude_on_manoeuvre) {
+      const Mat3<S> R = rotationFromQuat(x.q_WB);
+      positionLaw(x, sp, R, flags);
+      restartAttitude(x, R, flags);
+    }
+    status_.flags |= flags;
+  }
+
+  /// One attitude tick, dt seconds after the previous one. position_tick: run the position
+  /// loop too (a new motion-capture sample). Returns the allocated command.
+  const AllocationResult<S>& update(const VehicleState<S>& x, const Setpoint<S>& sp, S dt,
+                                    bool position_tick) {
+    std::uint32_t flags = 0;
+    if (!params_ok_) flags |= kInvalidParams;
+    if (!is_reset_) flags |= kNotReset;
+    if (!inputFinite(x, sp) || !(dt > S(0)) || !std::isfinite(dt)) flags |= kInvalidInput;
+    if (flags != 0) {
+      status_.flags = flags;
+      ++status_.invalid_count;
+      return last_;
+    }
+    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    // 1. Integrate the input applied over the last interval.
+    u_v_int_ += last_u_v_ * dt;
+    t_int_ += dt;
+    diag_.t_manoeuvre_q += dt;
+    eso_w_.update(x.omega_B, last_u_w_, dt);
+    // 2. Position loop.
+    if (position_tick) {
+      diag_.t_manoeuvre_p += t_int_;
+      eso_v_.update(x.v_W, u_v_int_ / t_int_, t_int_);
+      const S dt_p = t_int_;
+      u_v_int_.setZero();
+      t_int_ = S(0);
+      positionLaw(x, sp, R, flags);
+      differentiateRd(dt_p, flags);
+    }
+    // 3-4. Attitude loop and allocation.
+    attitudeLawAndAllocate(x, R, flags);
+    status_.flags = flags;
+    return last_;
+  }
+
+  const Status& status() const { return status_; }
+  const Diagnostics<S>& diagnostics() const { return diag_; }
+  const AllocationResult<S>& lastCommand() const { return last_; }
+  const VariableGainEso<S>& positionEso() const { return eso_v_; }
+  const VariableGainEso<S>& attitudeEso() const { return eso_w_; }
+  const Allocator<S>& allocator() const { return alloc_; }
+
+ private:
+  static Vec3<S> e3() { return Vec3<S>(S(0), S(0), S(1)); }
+
+  static bool inputFinite(const VehicleState<S>& x, const Setpoint<S>& sp) {
+    return x.p_W.allFinite() && x.v_W.allFinite() && x.q_WB.allFinite() &&
+           x.omega_B.allFinite() && x.q_WB.norm() > S(1e-6) && sp.p_W.allFinite() &&
+           sp.v_W.allFinite() && sp.a_W.allFinite() && std::isfinite(sp.yaw);
+  }
+
+  AllocationResult<S> hoverCommand() const {
+    if (!params_ok_) {
+      AllocationResult<S> h;
+      h.rotor_thrust.setConstant(p_.mass * p_.gravity / S(kNumRotors));
+      h.thrust = p_.mass * p_.gravity;
+      if (!std::isfinite(h.thrust)) { h.rotor_thrust.setZero(); h.thrust = S(0); }
+      return h;
+    }
+    return alloc_.allocate(p_.mass * p_.gravity, Vec3<S>::Zero());
+  }
+
+  void restartPosition(const VehicleState<S>& x, const Setpoint<S>& sp, std::uint32_t& flags) {
+    const Vec3<S> xi = x.p_W - sp.p_W, xi_dot = x.v_W - sp.v_W;
+    pre_p_.restart(xi, xi_dot);
+    diag_.t_manoeuvre_p = S(0);
+    if ((xi.cwiseAbs().array() >= p_.position.envelope.rho0.array()).any()) flags |= kEnvelopeTooSmall;
+  }
+
+  void restartAttitude(const VehicleState<S>& x, const Mat3<S>& R, std::uint32_t& flags) {
+    const AttitudeError<S> a = attitudeError(R, diag_.R_d, x.omega_B, Vec3<S>(Vec3<S>::Zero()));
+    const Vec3<S> qv = a.q_err.template tail<3>();
+    pre_q_.restart(qv, a.qv_dot);
+    diag_.t_manoeuvre_q = S(0);
+    if ((qv.cwiseAbs().array() >= p_.attitude.envelope.rho0.array()).any()) flags |= kEnvelopeTooSmall;
+  }
+
+  void positionLaw(const VehicleState<S>& x, const Setpoint<S>& sp, const Mat3<S>& R,
+                   std::uint32_t& flags) {
+    const LoopParams<S>& lp = p_.position;
+    PresetSample<S> b;
+    if (p_.preset_trajectory) b = pre_p_.sample(diag_.t_manoeuvre_p);
+    const Vec3<S> xi = x.p_W - sp.p_W, xi_dot = x.v_W - sp.v_W;
+    const Vec3<S> z = xi - b.beta, z_dot = xi_dot - b.beta_dot;
+    const Vec3<S> s = z_dot + lp.Lambda.cwiseProduct(z);
+    const Vec3<S> dh = p_.eso_compensation ? eso_v_.estimate() : Vec3<S>(Vec3<S>::Zero());
+    const Vec3<S> T_vec = p_.mass * (p_.gravity * e3() + dh - sp.a_W - b.beta_ddot +
+                                     lp.Lambda.cwiseProduct(z_dot) + lp.K.cwiseProduct(s));
+    const Mat3<S> fallback = have_R_d_prev_ ? diag_.R_d : R;
+    const DesiredAttitude<S> da = desiredAttitude(T_vec, sp.yaw, fallback, p_.min_thrust);
+    if (da.zero_thrust) flags |= kZeroThrustVector;
+    if (da.heading_singular) flags |= kHeadingSingular;
+    diag_.rho_p = env_p_.rho(diag_.t_manoeuvre_p);
+    diag_.beta_p = b.beta;
+    diag_.z_p = z;
+    diag_.s_p = s;
+    diag_.T_vec = T_vec;
+    diag_.R_d = da.R_d;
+    diag_.thrust_cmd = da.zero_thrust ? S(0) : da.thrust;
+    diag_.delta_hat_v = eso_v_.estimate();
+  }
+
+  void differentiateRd(S dt_p, std::uint32_t& flags) {
+    if (!p_.omega_d_feedforward) {
+      omega_d_f_.setZero();
+      omega_d_dot_f_.setZero();
+    } else if (have_R_d_prev_) {
+      const Vec3<S> raw = rotvecFromRotation(Mat3<S>(R_d_prev_.transpose() * diag_.R_d)) / dt_p;
+      const S k = dt_p / (p_.omega_d_filter_s + dt_p);
+      const Vec3<S> prev = omega_d_f_;
+      omega_d_f_ += k * (raw - omega_d_f_);
+      if (clamp(omega_d_f_, p_.omega_d_max)) flags |= kOmegaDClamped;
+      const Vec3<S> raw_dot = (omega_d_f_ - prev) / dt_p;
+      omega_d_dot_f_ += k * (raw_dot - omega_d_dot_f_);
+      if (clamp(omega_d_dot_f_, p_.omega_d_dot_max)) flags |= kOmegaDClamped;
+    }
+    R_d_prev_ = diag_.R_d;
+    have_R_d_prev_ = true;
+    diag_.omega_d = omega_d_f_;
+    diag_.omega_d_dot = omega_d_dot_f_;
+  }
+
+  static bool clamp(Vec3<S>& v, S limit) {
+    bool hit = false;
+    for (int i = 0; i < 3; ++i) {
+      if (v(i) > limit) { v(i) = limit; hit = true; }
+      if (v(i) < -limit) { v(i) = -limit; hit = true; }
+    }
+    return hit;
+  }
+
+  void attitudeLawAndAllocate(const VehicleState<S>& x, const Mat3<S>& R, std::uint32_t& flags) {
+    const LoopParams<S>& lq = p_.attitude;
+    PresetSample<S> b;
+    if (p_.preset_trajectory) b = pre_q_.sample(diag_.t_manoeuvre_q);
+    const AttitudeError<S> a = attitudeError(R, diag_.R_d, x.omega_B, omega_d_f_);
+    const Vec3<S> qv = a.q_err.template tail<3>();
+    const Vec3<S> z = qv - b.beta, z_dot = a.qv_dot - b.beta_dot;
+    const Vec3<S> s = z_dot + lq.Lambda.cwiseProduct(z);
+    const Vec3<S> f = attitudeDrift(a, x.omega_B, omega_d_f_, omega_d_dot_f_, p_.inertia, inertia_inv_);
+    const Vec3<S> dh = p_.eso_compensation ? eso_w_.estimate() : Vec3<S>(Vec3<S>::Zero());
+    // Q_g⁻¹ in closed form: (q0 I + [v]x)⁻¹ = (q0² I + v vᵀ − q0 [v]x) / (q0 (q0² + |v|²)).
+    S q0 = a.q_err(0);
+    if (q0 < p_.q0_min) {
+      q0 = p_.q0_min;
+      flags |= kQ0Guard;
+      ++status_.q0_guard_count;
+    }
+    const Mat3<S> Q_inv = (q0 * q0 * Mat3<S>::Identity() + qv * qv.transpose() - q0 * skew(qv)) /
+                          (q0 * (q0 * q0 + qv.squaredNorm()));
+    const Vec3<S> rhs = -f - S(0.5) * a.Q * dh + b.beta_ddot - lq.Lambda.cwiseProduct(z_dot) -
+                        lq.K.cwiseProduct(s);
+    const Vec3<S> tau = S(2) * p_.inertia * (Q_inv * rhs);
+    diag_.rho_q = env_q_.rho(diag_.t_manoeuvre_q);
+    diag_.beta_q = b.beta;
+    diag_.z_q = z;
+    diag_.s_q = s;
+    diag_.q_err = a.q_err;
+    diag_.delta_hat_w = eso_w_.estimate();
+    diag_.torque_cmd = tau;
+    if (!tau.allFinite() || !std::isfinite(diag_.thrust_cmd)) {  // cannot happen with finite input
+      flags |= kInvalidInput;
+      return;  // keep the previous command
+    }
+    last_ = alloc_.allocate(diag_.thrust_cmd, tau);
+    if (last_.thrust_saturated) flags |= kThrustSaturated;
+    if (last_.torque_saturated) flags |= kTorqueSaturated;
+    last_u_v_ = p_.gravity * e3() - (last_.thrust / p_.mass) * Vec3<S>(R.col(2));
+    last_u_w_ = inertia_inv_ * (last_.torque - x.omega_B.cross(p_.inertia * x.omega_B));
+  }
+
+  ControllerParams<S> p_{};
+  bool params_ok_ = false;
+  bool is_reset_ = false;
+  Mat3<S> inertia_inv_ = Mat3<S>::Identity();
+  VariableGainEso<S> eso_v_{}, eso_w_{};
+  PerformanceEnvelope<S> env_p_{}, env_q_{};
+  PresetTrajectory<S> pre_p_{}, pre_q_{};
+  Allocator<S> alloc_{};
+  Vec3<S> u_v_int_ = Vec3<S>::Zero();
+  S t_int_ = S(0);
+  Vec3<S> last_u_v_ = Vec3<S>::Zero(), last_u_w_ = Vec3<S>::Zero();
+  Mat3<S> R_d_prev_ = Mat3<S>::Identity();
+  bool have_R_d_prev_ = false;
+  Vec3<S> omega_d_f_ = Vec3<S>::Zero(), omega_d_dot_f_ = Vec3<S>::Zero();
+  Diagnostics<S> diag_{};
+  AllocationResult<S> last_{};
+  Status status_{};
+};
+
+}  // namespace pregme

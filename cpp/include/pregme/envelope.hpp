@@ -1,0 +1,104 @@
+// pregme/envelope.hpp — performance envelope ρ(t) and preset error trajectory β(t), per axis.
+//
+//   ρ(t) = (ρ0 − ρ∞) e^{−lt} + ρ∞
+//   β(t) = β(0) e^{−lt} + (b/c)(1 − e^{−ct}) e^{−lt},  β(0) = ξ̃(0),  b = l ξ̃(0) + ξ̃'(0)
+// so that β'(0) = ξ̃'(0): the tracking error starts ON its preset trajectory (z(0) = z'(0) = 0).
+// Writing E = e^{−lt}, F = e^{−ct}, A = β(0) + (b/c)(1 − F):
+//   β = E·A,   β' = E·(bF − lA),   β'' = E·(l²A − (c + 2l)·bF).
+// Lemma: c > |b| / (ρ0 − |ξ̃(0)| − ε)  ⇒  |β(t)| < ρ(t) − ε for all t >= 0.
+// t is the time since the start of the manoeuvre; restart() begins a new one (a setpoint step).
+// "Disabled" (Baseline III) means β ≡ 0, β' ≡ β'' ≡ 0.
+#pragma once
+
+#include <cmath>
+
+#include "pregme/types.hpp"
+
+namespace pregme {
+
+/// Parameters of one three-axis envelope + preset trajectory. Valid: rho_inf > 0,
+/// rho0 > rho_inf, l > 0, c > 0 (per axis).
+template <typename S>
+struct EnvelopeParams {
+  Vec3<S> rho0 = Vec3<S>::Constant(S(1));      ///< ρ0, initial envelope half-width, units of ξ̃
+  Vec3<S> rho_inf = Vec3<S>::Constant(S(0.1)); ///< ρ∞, final half-width, units of ξ̃
+  Vec3<S> l = Vec3<S>::Constant(S(1));         ///< l, envelope decay rate, 1/s
+  Vec3<S> c = Vec3<S>::Constant(S(5));         ///< c, preset trajectory rate, 1/s
+
+  bool valid() const {
+    return rho0.allFinite() && rho_inf.allFinite() && l.allFinite() && c.allFinite() &&
+           (rho_inf.array() > S(0)).all() && (rho0.array() > rho_inf.array()).all() &&
+           (l.array() > S(0)).all() && (c.array() > S(0)).all();
+  }
+};
+
+/// ρ(t) per axis. Stateless apart from the parameters.
+template <typename S>
+class PerformanceEnvelope {
+ public:
+  PerformanceEnvelope() = default;
+  explicit PerformanceEnvelope(const EnvelopeParams<S>& p) : p_(p) {}
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; }
+  const EnvelopeParams<S>& params() const { return p_; }
+
+  /// ρ(t), t >= 0 seconds since the start of the manoeuvre (negative t is clamped to 0).
+  Vec3<S> rho(S t) const {
+    const S tt = t > S(0) ? t : S(0);
+    Vec3<S> r;
+    for (int i = 0; i < 3; ++i)
+      r(i) = (p_.rho0(i) - p_.rho_inf(i)) * std::exp(-p_.l(i) * tt) + p_.rho_inf(i);
+    return r;
+  }
+
+ private:
+  EnvelopeParams<S> p_{};
+};
+
+/// β(t), β'(t), β''(t) of one manoeuvre.
+template <typename S>
+struct PresetSample {
+  Vec3<S> beta = Vec3<S>::Zero();
+  Vec3<S> beta_dot = Vec3<S>::Zero();
+  Vec3<S> beta_ddot = Vec3<S>::Zero();
+};
+
+/// Preset error trajectory, restartable at a new manoeuvre.
+template <typename S>
+class PresetTrajectory {
+ public:
+  PresetTrajectory() = default;
+  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p) {}
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; }
+  const EnvelopeParams<S>& params() const { return p_; }
+
+  /// Start a manoeuvre from the error ξ̃(0) and its rate ξ̃'(0).
+  void restart(const Vec3<S>& xi0, const Vec3<S>& xi0_dot) {
+    beta0_ = xi0;
+    b_ = p_.l.cwiseProduct(xi0) + xi0_dot;
+  }
+
+  const Vec3<S>& beta0() const { return beta0_; }
+  const Vec3<S>& b() const { return b_; }
+
+  /// β, β', β'' at t seconds since restart() (negative t is clamped to 0).
+  PresetSample<S> sample(S t) const {
+    const S tt = t > S(0) ? t : S(0);
+    PresetSample<S> s;
+    for (int i = 0; i < 3; ++i) {
+      const S l = p_.l(i), c = p_.c(i), b = b_(i);
+      const S E = std::exp(-l * tt), F = std::exp(-c * tt);
+      const S A = beta0_(i) + (b / c) * (S(1) - F);
+      s.beta(i) = E * A;
+      s.beta_dot(i) = E * (b * F - l * A);
+      s.beta_ddot(i) = E * (l * l * A - (c + S(2) * l) * b * F);
+    }
+    return s;
+  }
+
+ private:
+  EnvelopeParams<S> p_{};
+  Vec3<S> beta0_ = Vec3<S>::Zero();
+  Vec3<S> b_ = Vec3<S>::Zero();
+};
+
+}  // namespace pregme

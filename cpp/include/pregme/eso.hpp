@@ -1,0 +1,149 @@
+// pregme/eso.hpp — the variable-gain extended state observer (ESO), three axes at once.
+//
+// Model per axis i:  x_i' = Δ_i + u_i,  x measured, u known, Δ unknown (the coupling).
+// Observer (paper Sec. II-B):  h' = α g(e)/ε + u,  e = x − h,  Δ̂ = α g(e)/ε,  h(0) = x(0),
+//   variable gain   g(e) = (eᵉ + e⁻ᵉ) / (w(eᵉ + e⁻ᵉ) + d) · e = e / (w + (d/2)·sech(e)),
+//   linear gain     g(e) = e / w   (ObserverGain::kLinear, the "gme-linear" peer).
+// The linear gain is the slope the variable gain reaches for LARGE |e| (sech e → 0), so the
+// linear observer has the variable one's large-error bandwidth α/(εw) everywhere; the
+// variable gain's small-error bandwidth is α g'(0)/ε = α/(ε(w + d/2)), (1 + d/(2w)) times slower.
+//
+// Overflow: g is evaluated through sech(e) = 2e^{−|e|}/(1 + e^{−2|e|}), which only ever
+// exponentiates a non-positive number, so any finite |e| is safe (g(1e3) = 1e3/w exactly).
+//
+// Discretisation (explicit dt, varying dt allowed): backward (implicit) Euler on the observer
+// error. With the previous state h and the input u applied over the last interval,
+//   h⁻ = h + dt·u,  e⁻ = x_k − h⁻,   solve  e + κ g(e) = e⁻  for e,  κ = dt·α/ε,
+//   Δ̂ = α g(e)/ε = (e⁻ − e)/dt,  h = x_k − e.
+// g is odd and strictly increasing, so the scalar equation has exactly one root, between 0 and
+// e⁻; it is found by a bracketed Newton iteration (fixed maximum count, no allocation). The
+// scheme is unconditionally stable — unlike forward Euler, which needs κ·g'(e) < 2 (and g' peaks
+// near 1.37/w at |e| ≈ 3.7 for w = 0.5, d = 5) — and it keeps Δ̂ bounded by |e⁻|/dt.
+#pragma once
+
+#include <cmath>
+#include <limits>
+
+#include "pregme/types.hpp"
+
+namespace pregme {
+
+/// Which observer gain function g(e) to use.
+enum class ObserverGain : int {
+  kVariable = 0,  ///< the paper's g(e) = e / (w + (d/2) sech e)
+  kLinear = 1,    ///< g(e) = e / w: fixed gain equal to the variable gain's large-error slope
+};
+
+/// Parameters of one three-axis ESO. Valid ranges: alpha > 0, 0 < eps < 1, w > 0, d >= 0.
+template <typename S>
+struct EsoParams {
+  Vec3<S> alpha = Vec3<S>::Constant(S(1));   ///< α, per axis, 1/s (Δ̂ has units of x/s)
+  Vec3<S> eps = Vec3<S>::Constant(S(0.5));   ///< ε ∈ (0, 1), per axis, dimensionless
+  S w = S(0.5);                              ///< w > 0, gain-function shape, dimensionless
+  S d = S(5);                                ///< d >= 0, gain-function shape, dimensionless
+  ObserverGain gain = ObserverGain::kVariable;
+
+  bool valid() const {
+    return alpha.allFinite() && eps.allFinite() && (alpha.array() > S(0)).all() &&
+           (eps.array() > S(0)).all() && (eps.array() < S(1)).all() && std::isfinite(w) &&
+           w > S(0) && std::isfinite(d) && d >= S(0);
+  }
+};
+
+/// sech(e) = 1/cosh(e) without overflow for any finite e.
+template <typename S>
+S sech(S e) {
+  const S a = std::exp(-std::fabs(e));
+  return S(2) * a / (S(1) + a * a);
+}
+
+/// The gain function g(e) (see the header comment), overflow-free.
+template <typename S>
+S gainFunction(S e, S w, S d, ObserverGain gain) {
+  if (gain == ObserverGain::kLinear) return e / w;
+  return e / (w + S(0.5) * d * sech(e));
+}
+
+/// dg/de, analytic, overflow-free.
+template <typename S>
+S gainFunctionSlope(S e, S w, S d, ObserverGain gain) {
+  if (gain == ObserverGain::kLinear) return S(1) / w;
+  const S se = sech(e);
+  const S den = w + S(0.5) * d * se;
+  // d/de [e/den] = (den − e·den')/den², den' = −(d/2) sech e tanh e
+  return (den + S(0.5) * d * se * std::tanh(e) * e) / (den * den);
+}
+
+/// Three independent scalar ESOs (one per axis) sharing w, d and the gain mode.
+template <typename S>
+class VariableGainEso {
+ public:
+  VariableGainEso() = default;
+  explicit VariableGainEso(const EsoParams<S>& p) : p_(p) {}
+
+  void setParams(const EsoParams<S>& p) { p_ = p; }
+  const EsoParams<S>& params() const { return p_; }
+
+  /// Start from the first measurement: h = x, Δ̂ = 0.
+  void reset(const Vec3<S>& x) {
+    h_ = x;
+    e_.setZero();
+    delta_hat_.setZero();
+  }
+
+  /// One step: x_k is the new measurement, u the input applied over the last dt seconds.
+  /// Returns false (and changes nothing) on non-finite input or dt <= 0.
+  bool update(const Vec3<S>& x, const Vec3<S>& u, S dt) {
+    if (!(dt > S(0)) || !std::isfinite(dt) || !x.allFinite() || !u.allFinite()) return false;
+    for (int i = 0; i < 3; ++i) {
+      const S kappa = dt * p_.alpha(i) / p_.eps(i);
+      const S e_minus = x(i) - (h_(i) + dt * u(i));
+      const S e = solveImplicit(e_minus, kappa);
+      e_(i) = e;
+      delta_hat_(i) = (e_minus - e) / dt;
+      h_(i) = x(i) - e;
+    }
+    return true;
+  }
+
+  const Vec3<S>& estimate() const { return delta_hat_; }  ///< Δ̂, units of x per second
+  const Vec3<S>& auxState() const { return h_; }          ///< h
+  const Vec3<S>& error() const { return e_; }             ///< e = x − h
+
+  /// Small-error bandwidth α g'(0)/ε per axis, rad/s.
+  Vec3<S> smallErrorBandwidth() const {
+    Vec3<S> b;
+    for (int i = 0; i < 3; ++i)
+      b(i) = p_.alpha(i) / p_.eps(i) * gainFunctionSlope(S(0), p_.w, p_.d, p_.gain);
+    return b;
+  }
+
+ private:
+  // Root of F(e) = e + κ g(e) − r (unique, between 0 and r), bracketed Newton.
+  S solveImplicit(S r, S kappa) const {
+    if (p_.gain == ObserverGain::kLinear) return r / (S(1) + kappa / p_.w);
+    S lo = r < S(0) ? r : S(0);
+    S hi = r < S(0) ? S(0) : r;
+    // Start from the linearisation about 0 (exact for small r).
+    S e = r / (S(1) + kappa * gainFunctionSlope(S(0), p_.w, p_.d, p_.gain));
+    for (int it = 0; it < 60; ++it) {
+      const S f = e + kappa * gainFunction(e, p_.w, p_.d, p_.gain) - r;
+      if (f > S(0)) hi = e; else lo = e;
+      const S fp = S(1) + kappa * gainFunctionSlope(e, p_.w, p_.d, p_.gain);
+      S next = e - f / fp;
+      if (!(next > lo && next < hi)) next = S(0.5) * (lo + hi);  // Newton left the bracket
+      if (std::fabs(next - e) <= std::numeric_limits<S>::epsilon() * (S(1) + std::fabs(e))) {
+        return next;
+      }
+      e = next;
+    }
+    return e;
+  }
+
+  EsoParams<S> p_{};
+  Vec3<S> h_ = Vec3<S>::Zero();
+  Vec3<S> e_ = Vec3<S>::Zero();
+  Vec3<S> delta_hat_ = Vec3<S>::Zero();
+};
+
+}  // namespace pregme
