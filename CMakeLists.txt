@@ -48,6 +48,10 @@ if(PREGME_BUILD_PYTHON)
   target_link_libraries(_core PRIVATE pregme_core)
   target_compile_options(_core PRIVATE ${PREGME_WARNINGS})
   install(TARGETS _core LIBRARY DESTINATION pregme)
+  # Type stubs (pregme/_core.pyi), generated from the built module by nanobind's stubgen.
+  nanobind_add_stub(_core_stub MODULE _core OUTPUT _core.pyi
+    PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi DESTINATION pregme)
 endif()
 
 if(PREGME_BUILD_TESTS)

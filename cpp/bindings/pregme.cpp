@@ -1,5 +1,219 @@
+// nanobind glue for the PreGME core (double precision). No logic here: see cpp/include/pregme/.
+#include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/tuple.h>
+
+#include "pregme/allocation.hpp"
+#include "pregme/attitude.hpp"
+#include "pregme/controller.hpp"
+#include "pregme/envelope.hpp"
+#include "pregme/eso.hpp"
+#include "pregme/math.hpp"
 
 namespace nb = nanobind;
+using namespace nb::literals;
 
-void bind_pregme(nb::module_& m) { (void)m; }
+namespace {
+using S = double;
+using V3 = pregme::Vec3<S>;
+using V4 = pregme::Vec4<S>;
+using M3 = pregme::Mat3<S>;
+
+pregme::VehicleState<S> makeState(const V3& p, const V3& v, const V4& q, const V3& w) {
+  pregme::VehicleState<S> x;
+  x.p_W = p;
+  x.v_W = v;
+  x.q_WB = q;
+  x.omega_B = w;
+  return x;
+}
+
+pregme::Setpoint<S> makeSetpoint(const V3& p, const V3& v, const V3& a, S yaw) {
+  pregme::Setpoint<S> sp;
+  sp.p_W = p;
+  sp.v_W = v;
+  sp.a_W = a;
+  sp.yaw = yaw;
+  return sp;
+}
+
+nb::dict diagnosticsDict(const pregme::PreGMEController<S>& c) {
+  const auto& d = c.diagnostics();
+  nb::dict out;
+  out["t_manoeuvre_p"] = d.t_manoeuvre_p;
+  out["t_manoeuvre_q"] = d.t_manoeuvre_q;
+  out["rho_p"] = d.rho_p;
+  out["beta_p"] = d.beta_p;
+  out["z_p"] = d.z_p;
+  out["s_p"] = d.s_p;
+  out["rho_q"] = d.rho_q;
+  out["beta_q"] = d.beta_q;
+  out["z_q"] = d.z_q;
+  out["s_q"] = d.s_q;
+  out["delta_hat_v"] = d.delta_hat_v;
+  out["delta_hat_w"] = d.delta_hat_w;
+  out["T_vec"] = d.T_vec;
+  out["R_d"] = d.R_d;
+  out["q_err"] = d.q_err;
+  out["omega_d"] = d.omega_d;
+  out["omega_d_dot"] = d.omega_d_dot;
+  out["thrust_cmd"] = d.thrust_cmd;
+  out["torque_cmd"] = d.torque_cmd;
+  return out;
+}
+}  // namespace
+
+void bind_pregme(nb::module_& m) {
+  nb::enum_<pregme::ObserverGain>(m, "ObserverGain", "Observer gain function g(e).")
+      .value("VARIABLE", pregme::ObserverGain::kVariable, "g(e) = e / (w + (d/2) sech e)")
+      .value("LINEAR", pregme::ObserverGain::kLinear, "g(e) = e / w");
+
+  m.def("gain_function", &pregme::gainFunction<S>, "e"_a, "w"_a, "d"_a,
+        "gain"_a = pregme::ObserverGain::kVariable, "The ESO gain function g(e), overflow-free.");
+  m.def("gain_function_slope", &pregme::gainFunctionSlope<S>, "e"_a, "w"_a, "d"_a,
+        "gain"_a = pregme::ObserverGain::kVariable, "dg/de, analytic.");
+
+  nb::class_<pregme::EsoParams<S>>(m, "EsoParams")
+      .def(nb::init<>())
+      .def_rw("alpha", &pregme::EsoParams<S>::alpha)
+      .def_rw("eps", &pregme::EsoParams<S>::eps)
+      .def_rw("w", &pregme::EsoParams<S>::w)
+      .def_rw("d", &pregme::EsoParams<S>::d)
+      .def_rw("gain", &pregme::EsoParams<S>::gain)
+      .def("valid", &pregme::EsoParams<S>::valid);
+
+  nb::class_<pregme::VariableGainEso<S>>(m, "VariableGainEso")
+      .def(nb::init<const pregme::EsoParams<S>&>(), "params"_a)
+      .def("reset", &pregme::VariableGainEso<S>::reset, "x"_a)
+      .def("update", &pregme::VariableGainEso<S>::update, "x"_a, "u"_a, "dt"_a)
+      .def_prop_ro("estimate", &pregme::VariableGainEso<S>::estimate)
+      .def_prop_ro("aux_state", &pregme::VariableGainEso<S>::auxState)
+      .def_prop_ro("error", &pregme::VariableGainEso<S>::error)
+      .def("small_error_bandwidth", &pregme::VariableGainEso<S>::smallErrorBandwidth);
+
+  nb::class_<pregme::EnvelopeParams<S>>(m, "EnvelopeParams")
+      .def(nb::init<>())
+      .def_rw("rho0", &pregme::EnvelopeParams<S>::rho0)
+      .def_rw("rho_inf", &pregme::EnvelopeParams<S>::rho_inf)
+      .def_rw("l", &pregme::EnvelopeParams<S>::l)
+      .def_rw("c", &pregme::EnvelopeParams<S>::c)
+      .def("valid", &pregme::EnvelopeParams<S>::valid);
+
+  nb::class_<pregme::PerformanceEnvelope<S>>(m, "PerformanceEnvelope")
+      .def(nb::init<const pregme::EnvelopeParams<S>&>(), "params"_a)
+      .def("rho", &pregme::PerformanceEnvelope<S>::rho, "t"_a);
+
+  nb::class_<pregme::PresetTrajectory<S>>(m, "PresetTrajectory")
+      .def(nb::init<const pregme::EnvelopeParams<S>&>(), "params"_a)
+      .def("restart", &pregme::PresetTrajectory<S>::restart, "xi0"_a, "xi0_dot"_a)
+      .def_prop_ro("b", &pregme::PresetTrajectory<S>::b)
+      .def("sample", [](const pregme::PresetTrajectory<S>& p, S t) {
+        const auto s = p.sample(t);
+        return nb::make_tuple(s.beta, s.beta_dot, s.beta_ddot);
+      }, "t"_a, "(beta, beta_dot, beta_ddot) at t seconds since restart.");
+
+  nb::class_<pregme::RotorGeometry<S>>(m, "RotorGeometry")
+      .def(nb::init<>())
+      .def_rw("pos_B", &pregme::RotorGeometry<S>::pos_B)
+      .def_rw("spin", &pregme::RotorGeometry<S>::spin)
+      .def_rw("yaw_moment_coeff", &pregme::RotorGeometry<S>::yaw_moment_coeff)
+      .def_rw("thrust_min", &pregme::RotorGeometry<S>::thrust_min)
+      .def_rw("thrust_max", &pregme::RotorGeometry<S>::thrust_max);
+
+  nb::class_<pregme::Allocator<S>>(m, "Allocator")
+      .def(nb::init<>())
+      .def("configure", &pregme::Allocator<S>::configure, "geometry"_a)
+      .def_prop_ro("effectiveness", &pregme::Allocator<S>::effectiveness)
+      .def("allocate", [](const pregme::Allocator<S>& a, S T, const V3& tau) {
+        const auto r = a.allocate(T, tau);
+        return nb::make_tuple(r.rotor_thrust, r.thrust, r.torque, r.thrust_saturated,
+                              r.torque_saturated);
+      }, "thrust"_a, "torque"_a,
+      "(rotor_thrust (4,), thrust, torque (3,), thrust_saturated, torque_saturated).");
+
+  nb::class_<pregme::LoopParams<S>>(m, "LoopParams")
+      .def(nb::init<>())
+      .def_rw("envelope", &pregme::LoopParams<S>::envelope)
+      .def_rw("alpha", &pregme::LoopParams<S>::alpha)
+      .def_rw("eps", &pregme::LoopParams<S>::eps)
+      .def_rw("K", &pregme::LoopParams<S>::K)
+      .def_rw("Lambda", &pregme::LoopParams<S>::Lambda);
+
+  using CP = pregme::ControllerParams<S>;
+  nb::class_<CP>(m, "ControllerParams")
+      .def(nb::init<>())
+      .def_rw("mass", &CP::mass)
+      .def_rw("inertia", &CP::inertia)
+      .def_rw("gravity", &CP::gravity)
+      .def_rw("rotors", &CP::rotors)
+      .def_rw("position", &CP::position)
+      .def_rw("attitude", &CP::attitude)
+      .def_rw("w", &CP::w)
+      .def_rw("d", &CP::d)
+      .def_rw("gain", &CP::gain)
+      .def_rw("eso_compensation", &CP::eso_compensation)
+      .def_rw("preset_trajectory", &CP::preset_trajectory)
+      .def_rw("restart_attitude_on_manoeuvre", &CP::restart_attitude_on_manoeuvre)
+      .def_rw("q0_min", &CP::q0_min)
+      .def_rw("min_thrust", &CP::min_thrust)
+      .def_rw("omega_d_filter_s", &CP::omega_d_filter_s)
+      .def_rw("omega_d_max", &CP::omega_d_max)
+      .def_rw("omega_d_dot_max", &CP::omega_d_dot_max)
+      .def_rw("omega_d_feedforward", &CP::omega_d_feedforward)
+      .def("valid", &CP::valid);
+
+  m.attr("STATUS_INVALID_INPUT") = static_cast<unsigned>(pregme::kInvalidInput);
+  m.attr("STATUS_INVALID_PARAMS") = static_cast<unsigned>(pregme::kInvalidParams);
+  m.attr("STATUS_NOT_RESET") = static_cast<unsigned>(pregme::kNotReset);
+  m.attr("STATUS_THRUST_SATURATED") = static_cast<unsigned>(pregme::kThrustSaturated);
+  m.attr("STATUS_TORQUE_SATURATED") = static_cast<unsigned>(pregme::kTorqueSaturated);
+  m.attr("STATUS_Q0_GUARD") = static_cast<unsigned>(pregme::kQ0Guard);
+  m.attr("STATUS_ZERO_THRUST_VECTOR") = static_cast<unsigned>(pregme::kZeroThrustVector);
+  m.attr("STATUS_HEADING_SINGULAR") = static_cast<unsigned>(pregme::kHeadingSingular);
+  m.attr("STATUS_ENVELOPE_TOO_SMALL") = static_cast<unsigned>(pregme::kEnvelopeTooSmall);
+  m.attr("STATUS_OMEGA_D_CLAMPED") = static_cast<unsigned>(pregme::kOmegaDClamped);
+
+  using C = pregme::PreGMEController<S>;
+  nb::class_<C>(m, "PreGMEController")
+      .def(nb::init<const CP&>(), "params"_a)
+      .def("configure", &C::configure, "params"_a)
+      .def_prop_ro("params_ok", &C::paramsOk)
+      .def("reset", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V3& pd,
+                       const V3& vd, const V3& ad, S yaw) {
+        return c.reset(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw));
+      }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a)
+      .def("restart_manoeuvre", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w,
+                                   const V3& pd, const V3& vd, const V3& ad, S yaw) {
+        c.restartManoeuvre(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw));
+      }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a)
+      .def("update", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V3& pd,
+                        const V3& vd, const V3& ad, S yaw, S dt, bool position_tick) {
+        const auto& r = c.update(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw), dt,
+                                 position_tick);
+        return nb::make_tuple(r.rotor_thrust, r.thrust, r.torque, c.status().flags);
+      }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a, "dt"_a,
+         "position_tick"_a,
+         "One attitude tick: (rotor_thrust (4,) N, thrust N, torque (3,) N·m, status flags).")
+      .def_prop_ro("status_flags", [](const C& c) { return c.status().flags; })
+      .def_prop_ro("q0_guard_count", [](const C& c) { return c.status().q0_guard_count; })
+      .def_prop_ro("invalid_count", [](const C& c) { return c.status().invalid_count; })
+      .def("diagnostics", &diagnosticsDict, "Internals of the last update, by name.");
+
+  m.def("quat_from_rotation", &pregme::quatFromRotation<S>, "R"_a);
+  m.def("rotation_from_quat", &pregme::rotationFromQuat<S>, "q"_a);
+  m.def("desired_attitude", [](const V3& T_vec, S yaw, const M3& fallback, S min_thrust) {
+    const auto d = pregme::desiredAttitude<S>(T_vec, yaw, fallback, min_thrust);
+    return nb::make_tuple(d.R_d, d.thrust, d.zero_thrust, d.heading_singular);
+  }, "T_vec"_a, "yaw"_a, "R_fallback"_a, "min_thrust"_a,
+  "(R_d (3,3), T, zero_thrust, heading_singular).");
+  m.def("attitude_error", [](const M3& R, const M3& R_d, const V3& w, const V3& w_d) {
+    const auto a = pregme::attitudeError<S>(R, R_d, w, w_d);
+    return nb::make_tuple(a.q_err, a.omega_err, a.Q, a.qv_dot, a.q0_dot);
+  }, "R"_a, "R_d"_a, "omega"_a, "omega_d"_a, "(q_err (4,), omega_err (3,), Q (3,3), qv_dot, q0_dot).");
+  m.def("attitude_drift", [](const M3& R, const M3& R_d, const V3& w, const V3& w_d,
+                             const V3& w_d_dot, const M3& I) {
+    const auto a = pregme::attitudeError<S>(R, R_d, w, w_d);
+    return pregme::attitudeDrift<S>(a, w, w_d, w_d_dot, I, M3(I.inverse()));
+  }, "R"_a, "R_d"_a, "omega"_a, "omega_d"_a, "omega_d_dot"_a, "inertia"_a, "The drift term f (3,).");
+}
