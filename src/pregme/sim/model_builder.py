@@ -1,0 +1,368 @@
+"""MJCF of the aerial manipulator, generated from one parameter table.
+
+The numbers live in ``pregme/models/vehicle_<name>.toml`` (their sources in
+``pregme/models/README.md``); this module only turns them into MJCF, in two parts:
+
+* the **vehicle** (``aerial_manipulator_<name>.xml``): the quadcopter base (free body, frame at its
+  centre of mass), four thrust sites with one ``motor`` actuator each, the 6-DOF arm hanging
+  underneath with one torque ``motor`` per joint, and the rigid gripper;
+* the **scene** (``scene_<scene>[_<payload>].xml``): includes the vehicle and adds floor, light,
+  payload objects, the cart, and the weld constraints used to grasp and release.
+
+Frames are MuJoCo's (world z up, bodies x forward / y left / z up); :mod:`pregme.sim.frames`
+converts to NED/FRD at the simulator boundary.
+
+Run ``python -m pregme.sim.model_builder`` to rewrite the MJCF files shipped in ``pregme/models/``
+(for viewing them, e.g. ``python -m mujoco.viewer --mjcf=.../scene_default.xml``); the simulator
+itself always builds from the table, and a test checks the shipped files are up to date.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+SCENES = ("default", "cart")
+PAYLOADS = (None, "shaker", "staff")
+
+# Collision filtering: the floor (contype 1) touches everything; vehicle parts (contype 2) and
+# objects (contype 4) have conaffinity 1, so they touch the floor only, never each other.
+_FLOOR_BITS = {"contype": "1", "conaffinity": "1"}
+_VEHICLE_BITS = {"contype": "2", "conaffinity": "1"}
+_OBJECT_BITS = {"contype": "4", "conaffinity": "1"}
+
+
+def available_vehicles() -> list[str]:
+    """Names of the parameter tables shipped in ``pregme/models`` (``vehicle_<name>.toml``)."""
+    root = resources.files("pregme.models")
+    return sorted(p.name[len("vehicle_"):-len(".toml")] for p in root.iterdir()
+                  if p.name.startswith("vehicle_") and p.name.endswith(".toml"))
+
+
+def load_parameters(vehicle: str = "paper") -> dict:
+    """The parameter table of a vehicle, as nested dicts (SI units, MuJoCo frames).
+
+    Raises
+    ------
+    ConfigError
+        If no table ``vehicle_<vehicle>.toml`` is shipped.
+    """
+    names = available_vehicles()
+    if vehicle not in names:
+        raise ConfigError(f"vehicle={vehicle!r} is not a known vehicle; valid: {names}")
+    text = resources.files("pregme.models").joinpath(f"vehicle_{vehicle}.toml").read_text()
+    return tomllib.loads(text)
+
+
+# ----------------------------------------------------------------------------------------------
+# Rigid-body helpers
+
+
+def rpy_to_quat(rpy) -> np.ndarray:
+    """URDF roll-pitch-yaw (fixed axes: X by roll, then Y by pitch, then Z by yaw) to a scalar-first quaternion."""
+    r, p, y = (0.5 * float(a) for a in rpy)
+    qx = np.array([math.cos(r), math.sin(r), 0.0, 0.0])
+    qy = np.array([math.cos(p), 0.0, math.sin(p), 0.0])
+    qz = np.array([math.cos(y), 0.0, 0.0, math.sin(y)])
+    return quat_mul(qz, quat_mul(qy, qx))
+
+
+def quat_mul(a, b) -> np.ndarray:
+    """Hamilton product ``a ⊗ b`` of scalar-first quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def quat_to_mat(q) -> np.ndarray:
+    """Rotation matrix of a unit scalar-first quaternion."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _yaw_mat(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class MassProperties:
+    """Mass (kg), centre of mass (m, (3,)) and inertia about the centre of mass (kg·m², (3, 3))."""
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+def box_components_mass_properties(components: list[dict]) -> MassProperties:
+    """Sum of solid boxes (``mass``, full edge lengths ``size``, centre ``pos``, ``yaw``).
+
+    Each box has inertia ``m/12 (b² + c²)`` about its own axes; it is rotated by its yaw and moved
+    to the common centre of mass with the parallel-axis theorem.
+    """
+    masses = np.array([c["mass"] for c in components], dtype=float)
+    positions = np.array([c["pos"] for c in components], dtype=float)
+    mass = float(masses.sum())
+    com = masses @ positions / mass
+    inertia = np.zeros((3, 3))
+    for c, m, p in zip(components, masses, positions):
+        a, b, h = c["size"]
+        local = m / 12.0 * np.diag([b * b + h * h, a * a + h * h, a * a + b * b])
+        R = _yaw_mat(c.get("yaw", 0.0))
+        r = p - com
+        inertia += R @ local @ R.T + m * (r @ r * np.eye(3) - np.outer(r, r))
+    return MassProperties(mass, com, inertia)
+
+
+def link_inertia(link: dict) -> np.ndarray:
+    """The link's inertia tensor ``[ixx, iyy, izz, ixy, ixz, iyz]`` (kg·m²): CAD tensor × mass/cad_mass."""
+    return np.asarray(link["cad_inertia"], dtype=float) * (link["mass"] / link["cad_mass"])
+
+
+# ----------------------------------------------------------------------------------------------
+# XML helpers
+
+
+def _f(x) -> str:
+    """Numbers as MJCF text: shortest round-trip repr, so the XML carries the table's exact values."""
+    return " ".join(repr(float(v)) for v in np.atleast_1d(np.asarray(x, dtype=float)))
+
+
+def _sub(parent, tag, **attrs):
+    return ET.SubElement(parent, tag, {k: str(v) for k, v in attrs.items()})
+
+
+def _full_inertia_attr(I: np.ndarray) -> str:
+    return _f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+
+
+def _add_boxes(body, components, offset, rgba, bits):
+    for c in components:
+        q = rpy_to_quat([0.0, 0.0, c.get("yaw", 0.0)])
+        _sub(body, "geom", name=c["name"], type="box", size=_f(np.asarray(c["size"]) / 2),
+             pos=_f(np.asarray(c["pos"]) - offset), quat=_f(q), rgba=rgba, **bits)
+
+
+# ----------------------------------------------------------------------------------------------
+# The vehicle
+
+
+def base_mass_properties(params: dict) -> MassProperties:
+    """Mass, centre of mass (relative to the hub centre) and inertia of the quadcopter base."""
+    return box_components_mass_properties(params["base"]["components"])
+
+
+def gripper_mass_properties(params: dict) -> MassProperties:
+    """Mass, centre of mass (flange frame) and inertia of the gripper."""
+    return box_components_mass_properties(params["gripper"]["components"])
+
+
+def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper") -> str:
+    """The vehicle's MJCF (base, rotors, arm, gripper, actuators) as text."""
+    base = params["base"]
+    rot = params["rotors"]
+    arm = params["arm"]
+    drive = arm["drive"]
+    grip = params["gripper"]
+    props = base_mass_properties(params)
+    com = props.com
+
+    root = ET.Element("mujoco", model=f"aerial_manipulator_{name}")
+    _sub(root, "compiler", angle="radian", autolimits="true")
+    # Semi-implicit Euler: data.qacc is exactly the acceleration that moves the state in a step,
+    # which is what the ground-truth coupling is computed from.
+    _sub(root, "option", timestep=repr(float(physics_dt)), integrator="Euler",
+         gravity=_f([0.0, 0.0, -params["scene"]["gravity_mps2"]]))
+    wb = _sub(root, "worldbody")
+    body = _sub(wb, "body", name="base", pos="0 0 1.5")
+    _sub(body, "freejoint", name="base_free")
+    _sub(body, "inertial", pos="0 0 0", mass=_f(props.mass), fullinertia=_full_inertia_attr(props.inertia))
+    _add_boxes(body, base["components"], com, "0.25 0.25 0.3 1", _VEHICLE_BITS)
+    by_name = {c["name"]: c for c in base["components"]}
+    for i, comp_name in enumerate(rot["motor_components"], start=1):
+        c = by_name[comp_name]
+        site_pos = np.asarray(c["pos"]) - com + [0.0, 0.0, rot["thrust_site_height"]]
+        _sub(body, "site", name=f"rotor{i}", pos=_f(site_pos), type="cylinder", size="0.2286 0.004",
+             rgba="0.8 0.2 0.2 0.3" if rot["spin"][i - 1] > 0 else "0.2 0.2 0.8 0.3")
+    _sub(body, "site", name="imu", pos="0 0 0", size="0.01")
+
+    # The arm, hanging underneath.
+    mount = _sub(body, "body", name="arm_base", pos=_f(np.asarray(base["arm_mount_pos"]) - com),
+                 quat=_f(rpy_to_quat(base["arm_mount_rpy"])))
+    bl = arm["base_link"]
+    _sub(mount, "inertial", pos=_f(bl["com"]), mass=_f(bl["mass"]), fullinertia=_f(link_inertia(bl)))
+    _sub(mount, "geom", type="capsule", fromto=_f([0, 0, 0, *bl["capsule_to"]]), size=_f(bl["capsule_radius"]),
+         rgba="0.85 0.85 0.9 1", **_VEHICLE_BITS)
+    parent = mount
+    for j, link in enumerate(arm["links"]):
+        b = _sub(parent, "body", name=link["name"], pos=_f(link["pos"]), quat=_f(rpy_to_quat(link["rpy"])))
+        _sub(b, "inertial", pos=_f(link["com"]), mass=_f(link["mass"]), fullinertia=_f(link_inertia(link)))
+        _sub(b, "joint", name=link["joint"], type="hinge", axis="0 0 1", range=_f(link["range"]),
+             damping=_f(drive["damping"][j]), frictionloss=_f(drive["frictionloss"][j]),
+             armature=_f(drive["armature"][j]))
+        _sub(b, "geom", type="capsule", fromto=_f([0, 0, 0, *link["capsule_to"]]), size=_f(link["capsule_radius"]),
+             rgba="0.8 0.82 0.93 1" if j % 2 == 0 else "0.9 0.92 0.93 1", **_VEHICLE_BITS)
+        parent = b
+    # Gripper on the flange of the last link; its z axis points out of the flange.
+    gp = gripper_mass_properties(params)
+    g = _sub(parent, "body", name="gripper", pos=_f(grip.get("mount_pos", [0.0, 0.0, 0.0])),
+             quat=_f(rpy_to_quat(grip.get("mount_rpy", [0.0, 0.0, 0.0]))))
+    _sub(g, "inertial", pos=_f(gp.com), mass=_f(gp.mass), fullinertia=_full_inertia_attr(gp.inertia))
+    _add_boxes(g, grip["components"], np.zeros(3), "0.15 0.15 0.15 1", _VEHICLE_BITS)
+    _sub(g, "site", name="ee", pos=_f(grip["ee_site_pos"]), size="0.01", rgba="1 0.5 0 1")
+    _sub(g, "site", name="grasp", pos=_f(grip["grasp_site_pos"]), size="0.008", rgba="0 1 0 1")
+
+    act = _sub(root, "actuator")
+    for i, spin in enumerate(rot["spin"], start=1):
+        # FLU body: thrust along +z; the drag torque about +z (up) is -spin·κ·f (CCW drag turns the frame CW).
+        _sub(act, "motor", name=f"thrust{i}", site=f"rotor{i}",
+             gear=_f([0, 0, 1, 0, 0, -spin * rot["yaw_moment_coeff_m"]]),
+             ctrlrange=_f([rot["thrust_min_N"], rot["thrust_max_N"]]))
+    for j, link in enumerate(arm["links"]):
+        lim = drive["torque_limit_Nm"][j]
+        _sub(act, "motor", name=f"tau_{link['joint']}", joint=link["joint"], gear="1", ctrlrange=_f([-lim, lim]))
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+# ----------------------------------------------------------------------------------------------
+# Scenes
+
+
+def _validate(scene: str, payload: str | None) -> None:
+    if scene not in SCENES:
+        raise ConfigError(f"scene={scene!r} is not a known scene; valid: {list(SCENES)}")
+    if payload not in PAYLOADS:
+        raise ConfigError(f"payload={payload!r} is not a known payload; valid: {list(PAYLOADS)}")
+
+
+def scene_file_name(scene: str, payload: str | None) -> str:
+    """File name of a scene's MJCF: ``scene_<scene>.xml`` or ``scene_<scene>_<payload>.xml``."""
+    _validate(scene, payload)
+    return f"scene_{scene}.xml" if payload is None else f"scene_{scene}_{payload}.xml"
+
+
+def vehicle_file_name(vehicle: str) -> str:
+    return f"aerial_manipulator_{vehicle}.xml"
+
+
+def _add_payload(wb, equality, name: str, spec: dict) -> None:
+    b = _sub(wb, "body", name=name, pos="0 0 0.5")
+    _sub(b, "freejoint", name=f"{name}_free")
+    m = spec["mass"]
+    r = spec["radius"]
+    if name == "shaker":
+        h = spec["half_height"]  # thin-walled cylinder with a base: I as for a thin shell of height 2h
+        izz = m * r * r
+        ixx = m * (r * r / 2 + (2 * h) ** 2 / 12)
+        _sub(b, "geom", type="cylinder", size=_f([r, h]), rgba="0.75 0.75 0.8 1", **_OBJECT_BITS)
+    else:
+        h = spec["half_length"]  # solid rod
+        izz = m * r * r / 2
+        ixx = m * (3 * r * r + (2 * h) ** 2) / 12
+        _sub(b, "geom", type="capsule", size=_f([r, h]), rgba="0.55 0.35 0.15 1", **_OBJECT_BITS)
+    _sub(b, "inertial", pos="0 0 0", mass=_f(m), diaginertia=_f([ixx, ixx, izz]))
+    _sub(b, "site", name=f"{name}_grasp", pos=_f(spec["grasp_offset"]),
+         quat=_f(rpy_to_quat(spec["grasp_rpy"])), size="0.006")
+    _sub(equality, "weld", name=f"grasp_{name}", body1="gripper", body2=name, active="false",
+         solref="0.004 1")
+
+
+def _add_cart(wb, equality, spec: dict) -> None:
+    x, y = spec["position"]
+    body = _sub(wb, "body", name="cart", pos=_f([x, y, spec["chassis_height"]]))
+    w = spec["mass_chassis"] + spec["mass_handle"]
+    crr_force = spec["rolling_resistance_coeff"] * w * 9.81
+    for axis, vec in (("x", "1 0 0"), ("y", "0 1 0")):
+        _sub(body, "joint", name=f"cart_{axis}", type="slide", axis=vec, frictionloss=_f(crr_force),
+             damping=_f(spec["damping_Ns_per_m"]))
+    _sub(body, "joint", name="cart_z", type="slide", axis="0 0 1")
+    _sub(body, "joint", name="cart_yaw", type="hinge", axis="0 0 1", frictionloss=_f(spec["yaw_frictionloss_Nm"]))
+    a, b_, c = spec["chassis_size"]
+    mc = spec["mass_chassis"]
+    _sub(body, "inertial", pos="0 0 0", mass=_f(mc),
+         diaginertia=_f([mc * (b_ * b_ + c * c) / 12, mc * (a * a + c * c) / 12, mc * (a * a + b_ * b_) / 12]))
+    _sub(body, "geom", type="box", size=_f([a / 2, b_ / 2, c / 2]), rgba="0.5 0.3 0.1 1", **_OBJECT_BITS)
+    rw = spec["wheel_radius"]
+    wheel_z = rw - spec["chassis_height"]
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            _sub(body, "geom", type="sphere", size=_f(rw), pos=_f([sx * (a / 2 - rw), sy * (b_ / 2 - rw), wheel_z]),
+                 condim="1", rgba="0.1 0.1 0.1 1", **_OBJECT_BITS)
+    # Handle: a post at the rear edge, with the grasp point at its top.
+    top = spec["handle_height"] - spec["chassis_height"]
+    handle = _sub(body, "body", name="cart_handle", pos=_f([-a / 2, 0.0, 0.0]))
+    mh = spec["mass_handle"]
+    _sub(handle, "inertial", pos=_f([0, 0, top / 2]), mass=_f(mh),
+         diaginertia=_f([mh * top * top / 12, mh * top * top / 12, 1e-4]))
+    _sub(handle, "geom", type="capsule", fromto=_f([0, 0, 0, 0, 0, top]), size="0.015",
+         rgba="0.3 0.3 0.3 1", **_OBJECT_BITS)
+    _sub(handle, "site", name="cart_grasp", pos=_f([0, 0, top]), size="0.01")
+    _sub(equality, "weld", name="grasp_cart", body1="gripper", body2="cart_handle", active="false",
+         solref="0.004 1")
+
+
+def scene_xml(params: dict, *, scene: str = "default", payload: str | None = None,
+              vehicle: str = "paper") -> str:
+    """A scene's MJCF (floor, light, objects, grasp constraints) that includes the vehicle's file."""
+    _validate(scene, payload)
+    root = ET.Element("mujoco", model=scene_file_name(scene, payload)[:-4] + f"_{vehicle}")
+    _sub(root, "include", file=vehicle_file_name(vehicle))
+    _sub(root, "visual").append(ET.Element("global", offwidth="1280", offheight="720"))
+    wb = _sub(root, "worldbody")
+    _sub(wb, "light", pos="0 0 6", dir="0 0 -1", directional="true")
+    fx, fy = params["scene"]["floor_size"]
+    _sub(wb, "geom", name="floor", type="plane", size=_f([fx / 2, fy / 2, 0.1]), rgba="0.6 0.65 0.6 1",
+         **_FLOOR_BITS)
+    equality = _sub(root, "equality")
+    # Holds the base fixed in the world (arm-only tests and benchmarks); off in flight.
+    _sub(equality, "weld", name="hold_base", body1="base", active="false", solref="0.004 1")
+    if payload is not None:
+        _add_payload(wb, equality, payload, params["payloads"][payload])
+    if scene == "cart":
+        _add_cart(wb, equality, params["cart"])
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def build_xml(vehicle: str = "paper", *, scene: str = "default", payload: str | None = None,
+              physics_dt: float = 0.001) -> tuple[str, dict[str, bytes]]:
+    """The scene's MJCF text and the assets it includes, ready for ``MjModel.from_xml_string``."""
+    if not (isinstance(physics_dt, (int, float)) and 1e-5 <= physics_dt <= 0.005):
+        raise ConfigError(f"physics_dt={physics_dt!r} s is out of range; valid: 1e-5 to 0.005 s")
+    params = load_parameters(vehicle)
+    xml = scene_xml(params, scene=scene, payload=payload, vehicle=vehicle)
+    assets = {vehicle_file_name(vehicle): vehicle_xml(params, physics_dt=physics_dt, name=vehicle).encode()}
+    return xml, assets
+
+
+def write_model_files(out_dir: str | Path | None = None, vehicle: str = "paper") -> list[Path]:
+    """Write the vehicle file and every scene file (default physics_dt) into ``out_dir``."""
+    out = Path(out_dir) if out_dir is not None else Path(str(resources.files("pregme.models")))
+    params = load_parameters(vehicle)
+    written = [out / vehicle_file_name(vehicle)]
+    written[0].write_text(vehicle_xml(params, name=vehicle))
+    for scene in SCENES:
+        for payload in PAYLOADS:
+            path = out / scene_file_name(scene, payload)
+            path.write_text(scene_xml(params, scene=scene, payload=payload, vehicle=vehicle))
+            written.append(path)
+    return written
+
+
+if __name__ == "__main__":
+    for p in write_model_files():
+        print(p)

@@ -1,0 +1,502 @@
+"""The physical vehicle in MuJoCo: rotors with motor lag, arm joint PID, payloads, ground truth.
+
+Everything this class exposes is in the controller's frames (world NED, body FRD, scalar-first
+quaternions, SI units, see :mod:`pregme.sim.frames`); MuJoCo's z-up frames stay inside.
+
+Timing of :class:`TruthState`: after :meth:`Plant.step`, the *state* (``t, p_W, v_W, q_WB,
+omega_B, joint_pos, joint_vel``) is the one at the end of the step; the *accelerations* and
+everything computed from them (``a_W, omega_dot_B, specific_force_B, delta_v_W, delta_w_B``) are
+those MuJoCo computed for the step just taken, i.e. at the state at its start (``t - dt``) with the
+rotor thrusts and joint torques applied during the step. With the semi-implicit Euler integrator
+these are exactly the accelerations that moved the state through the step. The end-effector
+quantities ``ee_*`` are evaluated at the step's start too.
+
+Ground-truth coupling, in the paper's definitions (DESIGN.md), with the *nominal* total mass
+``m = VehicleInfo.mass_total_kg`` (base, arm and gripper) and base inertia ``I``::
+
+    delta_v_W = a_W - (g n - T R n / m)
+    delta_w_B = omega_dot_B - I^-1 (tau_B - omega_B x I omega_B)
+
+so a carried payload, contact and cart forces all appear in ``delta`` as disturbances.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pregme.controllers.base import VehicleInfo
+from pregme.errors import ConfigError
+from pregme.sim import frames
+from pregme.sim import model_builder as mb
+
+_N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
+
+
+@dataclass(frozen=True)
+class TruthState:
+    """The simulator's true state after one physics step (NED/FRD, SI). See the module docstring for timing.
+
+    Attributes
+    ----------
+    t : float
+        Simulation time, s.
+    p_W, v_W : ndarray (3,)
+        Position (m) and velocity (m/s) of the base's centre of mass, NED.
+    a_W : ndarray (3,)
+        Acceleration of the base's centre of mass in the last step, NED, m/s².
+    q_WB : ndarray (4,)
+        Attitude of the base, scalar-first, FRD body to NED.
+    omega_B, omega_dot_B : ndarray (3,)
+        Angular rate of the base (rad/s) and its rate of change in the last step (rad/s²), FRD.
+    specific_force_B : ndarray (3,)
+        What an ideal accelerometer at the base's centre of mass reads, ``R^T (a_W - g n)``, FRD, m/s².
+    joint_pos, joint_vel, joint_ref : ndarray (6,)
+        Arm joint angles (rad), rates (rad/s) and the PID's reference angles (rad).
+    joint_torque : ndarray (6,)
+        Joint torques the PID applied in the last step (after the torque limits), N·m.
+    rotor_thrust_N : ndarray (4,)
+        Thrust each rotor applied in the last step (after lag and limits), N, PX4 order.
+    thrust_N : float
+        Collective thrust ``T`` applied, N.
+    torque_B : ndarray (3,)
+        Rotor torque applied about the base's centre of mass, FRD, N·m.
+    delta_v_W : ndarray (3,)
+        Ground-truth translational coupling, NED, m/s².
+    delta_w_B : ndarray (3,)
+        Ground-truth rotational coupling, FRD, rad/s².
+    ee_pos_rel_B, ee_vel_rel_B, ee_acc_rel_B : ndarray (3,)
+        End-effector position (m), velocity (m/s) and acceleration (m/s², backward difference of
+        the velocity over one step) relative to the base's centre of mass, FRD.
+    ee_angvel_rel_B : ndarray (3,)
+        Angular velocity of the end effector relative to the base, FRD, rad/s.
+    """
+
+    t: float
+    p_W: np.ndarray
+    v_W: np.ndarray
+    a_W: np.ndarray
+    q_WB: np.ndarray
+    omega_B: np.ndarray
+    omega_dot_B: np.ndarray
+    specific_force_B: np.ndarray
+    joint_pos: np.ndarray
+    joint_vel: np.ndarray
+    joint_ref: np.ndarray
+    joint_torque: np.ndarray
+    rotor_thrust_N: np.ndarray
+    thrust_N: float
+    torque_B: np.ndarray
+    delta_v_W: np.ndarray
+    delta_w_B: np.ndarray
+    ee_pos_rel_B: np.ndarray
+    ee_vel_rel_B: np.ndarray
+    ee_acc_rel_B: np.ndarray
+    ee_angvel_rel_B: np.ndarray
+
+
+def _yaw_quat_ned(yaw: float) -> np.ndarray:
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+
+
+class Plant:
+    """The aerial manipulator in MuJoCo.
+
+    Parameters
+    ----------
+    vehicle : str
+        Parameter table ``pregme/models/vehicle_<vehicle>.toml``.
+    payload : {None, "shaker", "staff"}
+        Object that can be carried. At :meth:`reset` it starts held in the gripper unless
+        ``payload_attached=False``.
+    scene : {"default", "cart"}
+        ``"cart"`` adds the 14.6 kg cart on the floor.
+    physics_dt : float
+        Physics step, s, in [1e-5, 0.005].
+    """
+
+    def __init__(self, *, vehicle: str = "paper", payload: str | None = None,
+                 scene: str = "default", physics_dt: float = 0.001):
+        xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt)
+        self.params = mb.load_parameters(vehicle)
+        self.vehicle = vehicle
+        self.payload = payload
+        self.scene = scene
+        self.physics_dt = float(physics_dt)
+        self.model = mujoco.MjModel.from_xml_string(xml, assets)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+
+        rot = self.params["rotors"]
+        self._spin = np.asarray(rot["spin"], dtype=float)
+        self._kappa = float(rot["yaw_moment_coeff_m"])
+        self._thrust_lo = float(rot["thrust_min_N"])
+        self._thrust_hi = float(rot["thrust_max_N"])
+        self._tau_motor = float(rot["motor_time_constant_s"])
+        self._lag_alpha = 1.0 - math.exp(-self.physics_dt / self._tau_motor)
+        self._g = float(self.params["scene"]["gravity_mps2"])
+
+        self._base = m.body("base").id
+        self._gripper = m.body("gripper").id
+        self.joint_names = tuple(link["joint"] for link in self.params["arm"]["links"])
+        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in self.joint_names])
+        self._dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self.joint_names])
+        self._jrange = np.array([m.jnt_range[m.joint(n).id] for n in self.joint_names])
+        self._rotor_act = np.array([m.actuator(f"thrust{i}").id for i in range(1, 5)])
+        self._joint_act = np.array([m.actuator(f"tau_{n}").id for n in self.joint_names])
+        self._tau_lim = np.asarray(self.params["arm"]["drive"]["torque_limit_Nm"], dtype=float)
+        pid = self.params["arm_pid"]
+        self._kp, self._ki, self._kd = (np.asarray(pid[k], dtype=float) for k in ("kp", "ki", "kd"))
+        self._int_lim = np.asarray(pid["integral_limit_Nm"], dtype=float) / np.maximum(self._ki, 1e-12)
+        self._ee_site = m.site("ee").id
+
+        # Objects that can be grasped: name -> (weld id, body id, grasp site id).
+        self._objects: dict[str, tuple[int, int, int]] = {}
+        for name, body in (("shaker", "shaker"), ("staff", "staff"), ("cart", "cart_handle")):
+            eq = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"grasp_{name}")
+            if eq >= 0:
+                self._objects[name] = (eq, m.body(body).id, m.site(f"{name}_grasp").id)
+        self._hold_eq = m.equality("hold_base").id
+
+        self.vehicle_info = self._make_vehicle_info()
+        self._I = self.vehicle_info.inertia_base_B
+        self._I_inv = np.linalg.inv(self._I)
+        self._rotor_pos_B = self.vehicle_info.rotor_pos_B
+        self.reset(p_W=np.array([0.0, 0.0, -1.5]))
+
+    # ------------------------------------------------------------------------------------------
+    # Nominal numbers
+
+    def _make_vehicle_info(self) -> VehicleInfo:
+        m = self.model
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        # Base inertia in the base frame (MuJoCo stores principal values and axes).
+        Rp = np.zeros(9)
+        mujoco.mju_quat2Mat(Rp, m.body_iquat[self._base])
+        Rp = Rp.reshape(3, 3)
+        I_flu = Rp @ np.diag(m.body_inertia[self._base]) @ Rp.T
+        I_frd = frames.rot_mj_to_ned(I_flu)  # C I C: same transformation as a rotation matrix
+        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)])
+        # Base, arm and gripper: everything under the base body (payloads and cart are separate bodies).
+        mass_total = float(m.body_subtreemass[self._base])
+        return VehicleInfo(
+            mass_total_kg=mass_total,
+            mass_base_kg=float(m.body_mass[self._base]),
+            inertia_base_B=I_frd,
+            rotor_pos_B=rotor_pos,
+            rotor_spin=self._spin.copy(),
+            yaw_moment_coeff_m=self._kappa,
+            thrust_min_N=self._thrust_lo,
+            thrust_max_N=self._thrust_hi,
+            motor_time_constant_s=self._tau_motor,
+            gravity_mps2=self._g,
+            arm_joint_names=self.joint_names,
+        )
+
+    # ------------------------------------------------------------------------------------------
+    # Commands
+
+    def reset(self, *, p_W, yaw: float = 0.0, joint_pos=None, payload_attached: bool = True) -> None:
+        """Put the vehicle at rest at ``p_W`` (NED, m) with heading ``yaw`` (rad), rotors at hover thrust.
+
+        Parameters
+        ----------
+        p_W : array_like (3,)
+            Position of the base's centre of mass, NED, m.
+        yaw : float
+            Heading, rad (level attitude).
+        joint_pos : array_like (6,), optional
+            Arm joint angles, rad (default: all zero, the arm hanging straight down).
+            The PID reference is set to them.
+        payload_attached : bool
+            If the plant has a payload, start with it held in the gripper (else it is left where
+            the model puts it; use :meth:`place_object`).
+        """
+        p_W = self._vec(p_W, 3, "p_W")
+        if not math.isfinite(yaw):
+            raise ConfigError(f"yaw={yaw!r} rad must be finite")
+        q_arm = np.zeros(6) if joint_pos is None else self._joint_vec(joint_pos, "joint_pos")
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[0:3] = frames.vec_ned_to_mj(p_W)
+        d.qpos[3:7] = frames.quat_ned_to_mj(_yaw_quat_ned(yaw))
+        d.qpos[self._qadr] = q_arm
+        d.eq_active[:] = 0
+        mujoco.mj_forward(m, d)
+        carried = self.vehicle_info.mass_total_kg
+        if self.payload is not None and payload_attached:
+            self._place_in_gripper(self.payload)
+            self.attach(self.payload)
+            carried += float(m.body_subtreemass[self._objects[self.payload][1]])
+        self._attached: str | None = self._attached_name()
+        hover = carried * self._g / 4.0
+        self._thrust = np.full(4, hover)
+        self._thrust_cmd = self._thrust.copy()
+        self._q_ref = q_arm.copy()
+        self._qd_ref = np.zeros(6)
+        self._integral = np.zeros(6)
+        self._joint_torque = np.zeros(6)
+        self._acc_lin_mj = np.zeros(3)
+        self._acc_ang_mj = np.zeros(3)
+        self._R_pre = self._base_R_mj()
+        self._omega_pre_mj = np.zeros(3)
+        ee_p, ee_v, ee_w = self._ee_relative()
+        self._ee = (ee_p, ee_v, np.zeros(3), ee_w)
+        self._truth: TruthState | None = None
+
+    def set_rotor_commands(self, thrust_cmd_N) -> None:
+        """Commanded thrust per rotor, N, PX4 order; clipped to the limits; the motors lag behind in :meth:`step`."""
+        cmd = np.asarray(thrust_cmd_N, dtype=float)
+        if cmd.shape != (4,) or not np.all(np.isfinite(cmd)):
+            raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
+        self._thrust_cmd = np.clip(cmd, self._thrust_lo, self._thrust_hi)
+
+    def set_arm_reference(self, q_ref, qd_ref=None) -> None:
+        """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
+        q = self._joint_vec(q_ref, "q_ref")
+        qd = np.zeros(6) if qd_ref is None else self._vec(qd_ref, 6, "qd_ref")
+        self._q_ref = q
+        self._qd_ref = qd
+
+    def hold_base(self, hold: bool = True) -> None:
+        """Weld the base to the world where it is now (arm-only experiments), or let it go."""
+        if hold:
+            self._weld_to_current(self._hold_eq)
+        self.data.eq_active[self._hold_eq] = int(hold)
+
+    def attach(self, obj: str) -> None:
+        """Grasp ``obj`` ("shaker", "staff", "cart"): weld it to the gripper in its current relative pose.
+
+        Raises
+        ------
+        ConfigError
+            If the object is not in this scene, or its grasp point is more than 5 cm from the gripper's.
+        """
+        eq, body, site = self._object(obj)
+        mujoco.mj_kinematics(self.model, self.data)
+        gap = float(np.linalg.norm(self.data.site_xpos[site] - self.data.site_xpos[self.model.site("grasp").id]))
+        if gap > 0.05:
+            raise ConfigError(f"attach({obj!r}): its grasp point is {gap:.3f} m from the gripper; valid: <= 0.05 m")
+        self._weld_to_current(eq)
+        self.data.eq_active[eq] = 1
+        self._attached = obj
+
+    def release(self) -> None:
+        """Let go of whatever the gripper holds."""
+        for eq, _, _ in self._objects.values():
+            self.data.eq_active[eq] = 0
+        self._attached = None
+
+    @property
+    def attached(self) -> str | None:
+        """The object held in the gripper, or None."""
+        return self._attached
+
+    def place_object(self, obj: str, p_W, q_WB=(1.0, 0.0, 0.0, 0.0)) -> None:
+        """Put a free payload ("shaker", "staff") at rest at ``p_W`` (NED, m) with attitude ``q_WB``."""
+        if obj == "cart" or obj not in self._objects:
+            raise ConfigError(f"place_object: obj={obj!r} is not a free payload of this plant; "
+                              f"valid: {[o for o in self._objects if o != 'cart']}")
+        jnt = self.model.joint(f"{obj}_free")
+        a, v = self.model.jnt_qposadr[jnt.id], self.model.jnt_dofadr[jnt.id]
+        q = self._vec(q_WB, 4, "q_WB")
+        self.data.qpos[a:a + 3] = frames.vec_ned_to_mj(self._vec(p_W, 3, "p_W"))
+        self.data.qpos[a + 3:a + 7] = frames.quat_ned_to_mj(q / np.linalg.norm(q))
+        self.data.qvel[v:v + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def object_grasp_point_W(self, obj: str) -> np.ndarray:
+        """Where ``obj``'s grasp point is now, NED, m (e.g. the cart's handle)."""
+        _, _, site = self._object(obj)
+        mujoco.mj_kinematics(self.model, self.data)
+        return frames.vec_mj_to_ned(self.data.site_xpos[site].copy())
+
+    def gripper_grasp_point_W(self) -> np.ndarray:
+        """Where the gripper holds objects, NED, m."""
+        mujoco.mj_kinematics(self.model, self.data)
+        return frames.vec_mj_to_ned(self.data.site_xpos[self.model.site("grasp").id].copy())
+
+    # ------------------------------------------------------------------------------------------
+    # Stepping
+
+    def step(self) -> None:
+        """One physics step: motor lag, joint PID, MuJoCo step, ground truth."""
+        m, d = self.model, self.data
+        # First-order motor lag, exact for a command held over the step.
+        self._thrust = self._thrust + self._lag_alpha * (self._thrust_cmd - self._thrust)
+        d.ctrl[self._rotor_act] = self._thrust
+        # Joint PID (integral clamped: anti-windup), then the torque limits.
+        q = d.qpos[self._qadr]
+        qd = d.qvel[self._dadr]
+        e = self._q_ref - q
+        self._integral = np.clip(self._integral + e * self.physics_dt, -self._int_lim, self._int_lim)
+        tau = self._kp * e + self._ki * self._integral + self._kd * (self._qd_ref - qd)
+        self._joint_torque = np.clip(tau, -self._tau_lim, self._tau_lim)
+        d.ctrl[self._joint_act] = self._joint_torque
+        # The state the accelerations of this step belong to.
+        self._R_pre = self._base_R_mj()
+        self._omega_pre_mj = d.qvel[3:6].copy()
+        qvel_pre = d.qvel.copy()
+        mujoco.mj_step(m, d)
+        # After mj_step, qacc and the kinematics (xpos, site_xpos, ...) are those of the step's start.
+        self._acc_lin_mj = d.qacc[0:3].copy()
+        self._acc_ang_mj = d.qacc[3:6].copy()
+        ee_p, ee_v, ee_w = self._ee_relative(qvel_pre)
+        ee_a = (ee_v - self._ee[1]) / self.physics_dt
+        self._ee = (ee_p, ee_v, ee_a, ee_w)
+        self._truth = None
+
+    def truth(self) -> TruthState:
+        """The true state after the last step (NED/FRD); see the module docstring for timing."""
+        if self._truth is None:
+            self._truth = self._make_truth()
+        return self._truth
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo's warning counters that are non-zero, by name (empty when all is well)."""
+        out = {}
+        for i, w in enumerate(self.data.warning):
+            if w.number:
+                out[mujoco.mjtWarning(i).name] = int(w.number)
+        return out
+
+    # ------------------------------------------------------------------------------------------
+    # Internals
+
+    def _make_truth(self) -> TruthState:
+        d = self.data
+        R_pre = frames.rot_mj_to_ned(self._R_pre)
+        omega_pre = frames.vec_mj_to_ned(self._omega_pre_mj)
+        a_W = frames.vec_mj_to_ned(self._acc_lin_mj)
+        omega_dot = frames.vec_mj_to_ned(self._acc_ang_mj)
+        f = self._thrust.copy()
+        T = float(f.sum())
+        tau = self.rotor_torque_B(f)
+        mass = self.vehicle_info.mass_total_kg
+        delta_v = a_W - (self._g * _N - T * (R_pre @ _N) / mass)
+        delta_w = omega_dot - self._I_inv @ (tau - np.cross(omega_pre, self._I @ omega_pre))
+        ee_p, ee_v, ee_a, ee_w = (frames.vec_mj_to_ned(x) for x in self._ee)
+        return TruthState(
+            t=float(d.time),
+            p_W=frames.vec_mj_to_ned(d.qpos[0:3]),
+            v_W=frames.vec_mj_to_ned(d.qvel[0:3]),
+            a_W=a_W,
+            q_WB=frames.quat_mj_to_ned(d.qpos[3:7]),
+            omega_B=frames.vec_mj_to_ned(d.qvel[3:6]),
+            omega_dot_B=omega_dot,
+            specific_force_B=R_pre.T @ (a_W - self._g * _N),
+            joint_pos=d.qpos[self._qadr].copy(),
+            joint_vel=d.qvel[self._dadr].copy(),
+            joint_ref=self._q_ref.copy(),
+            joint_torque=self._joint_torque.copy(),
+            rotor_thrust_N=f,
+            thrust_N=T,
+            torque_B=tau,
+            delta_v_W=delta_v,
+            delta_w_B=delta_w,
+            ee_pos_rel_B=ee_p,
+            ee_vel_rel_B=ee_v,
+            ee_acc_rel_B=ee_a,
+            ee_angvel_rel_B=ee_w,
+        )
+
+    def rotor_torque_B(self, thrust_N) -> np.ndarray:
+        """Torque of rotor thrusts about the base's centre of mass, FRD, N·m: ``Σ r_i × (-f_i n) + spin_i κ f_i n``."""
+        f = np.asarray(thrust_N, dtype=float)
+        forces = -np.outer(f, _N)
+        return np.cross(self._rotor_pos_B, forces).sum(axis=0) + _N * float(self._spin @ f) * self._kappa
+
+    def _base_R_mj(self) -> np.ndarray:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, self.data.qpos[3:7])
+        return R.reshape(3, 3)
+
+    def _ee_relative(self, qvel=None):
+        """End-effector position, velocity, angular velocity relative to the base, base frame (MuJoCo FLU).
+
+        Uses the current kinematics (``xpos``, ``site_xpos``) and ``qvel`` (default: ``data.qvel``).
+        Only the arm joints' columns of the site Jacobian enter: the motion relative to the base.
+        """
+        m, d = self.model, self.data
+        qvel = d.qvel if qvel is None else qvel
+        jacp = np.zeros((3, m.nv))
+        jacr = np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, jacr, self._ee_site)
+        R = d.xmat[self._base].reshape(3, 3)
+        qd = qvel[self._dadr]
+        v = R.T @ (jacp[:, self._dadr] @ qd)
+        w = R.T @ (jacr[:, self._dadr] @ qd)
+        p = R.T @ (d.site_xpos[self._ee_site] - d.xpos[self._base])
+        return p, v, w
+
+    def _attached_name(self) -> str | None:
+        for name, (eq, _, _) in self._objects.items():
+            if self.data.eq_active[eq]:
+                return name
+        return None
+
+    def _object(self, obj: str):
+        if obj not in self._objects:
+            raise ConfigError(f"obj={obj!r} is not in this plant (payload={self.payload!r}, scene={self.scene!r}); "
+                              f"valid: {sorted(self._objects)}")
+        return self._objects[obj]
+
+    def _place_in_gripper(self, obj: str) -> None:
+        """Move a free payload so that its grasp frame coincides with the gripper's grasp site."""
+        m, d = self.model, self.data
+        _, body, site = self._objects[obj]
+        g = m.site("grasp").id
+        R_g = d.site_xmat[g].reshape(3, 3)
+        # Grasp site pose in the object's frame.
+        R_s = np.zeros(9)
+        mujoco.mju_quat2Mat(R_s, m.site_quat[site])
+        R_s = R_s.reshape(3, 3)
+        R_obj = R_g @ R_s.T
+        p_obj = d.site_xpos[g] - R_obj @ m.site_pos[site]
+        q_obj = np.zeros(4)
+        mujoco.mju_mat2Quat(q_obj, R_obj.ravel())
+        jnt = m.joint(f"{obj}_free")
+        a = m.jnt_qposadr[jnt.id]
+        d.qpos[a:a + 3] = p_obj
+        d.qpos[a + 3:a + 7] = q_obj
+        mujoco.mj_forward(m, d)
+
+    def _weld_to_current(self, eq: int) -> None:
+        """Set a weld's relative pose to the bodies' current one, so that switching it on moves nothing.
+
+        MuJoCo's weld data: anchor (3, in body2's frame), relpose position (3) and quaternion (4) of
+        body2 in body1's frame, torque scale. Body 0 is the world.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        b1, b2 = int(m.eq_obj1id[eq]), int(m.eq_obj2id[eq])
+        p1, R1 = d.xpos[b1], d.xmat[b1].reshape(3, 3)
+        p2, R2 = d.xpos[b2], d.xmat[b2].reshape(3, 3)
+        rel_p = R1.T @ (p2 - p1)
+        rel_q = np.zeros(4)
+        mujoco.mju_mat2Quat(rel_q, (R1.T @ R2).ravel())
+        m.eq_data[eq, 0:3] = 0.0
+        m.eq_data[eq, 3:6] = rel_p
+        m.eq_data[eq, 6:10] = rel_q
+        m.eq_data[eq, 10] = 1.0
+
+    @staticmethod
+    def _vec(x, n: int, name: str) -> np.ndarray:
+        v = np.asarray(x, dtype=float)
+        if v.shape != (n,) or not np.all(np.isfinite(v)):
+            raise ConfigError(f"{name}={x!r} must be {n} finite numbers")
+        return v.copy()
+
+    def _joint_vec(self, x, name: str) -> np.ndarray:
+        q = self._vec(x, 6, name)
+        lo, hi = self._jrange[:, 0], self._jrange[:, 1]
+        bad = np.flatnonzero((q < lo) | (q > hi))
+        if bad.size:
+            i = int(bad[0])
+            raise ConfigError(f"{name}[{i}] ({self.joint_names[i]}) = {q[i]:.4f} rad is out of range; "
+                              f"valid: [{lo[i]:.2f}, {hi[i]:.2f}] rad")
+        return q
