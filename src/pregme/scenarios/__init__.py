@@ -1,0 +1,389 @@
+"""Scenarios: the paper's experiments as TOML files shipped with the package, loaded and validated.
+
+A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; every one checked):
+
+``name``, ``description``            strings
+``duration_s``                       trial length, s, (0, 3600]
+``physics_dt_s``                     physics step, s, [1e-4, 1e-3] (default 0.001)
+``payload``                          "none" | "shaker" | "staff" (default "none")
+``scene``                            "default" | "cart" (default "default")
+``start_p_W``, ``yaw_rad``           where the vehicle starts, at rest (m; rad, default 0)
+``metrics_window_s``                 [t0, t1] of the scored phase, s (default the whole trial)
+``steady_band_m``                    per-axis band of the steady-state metric, m (default 0.05 = the
+                                     paper's ρ∞ of position)
+``[[segments]]``                     the reference of the base (see :mod:`pregme.sim.trajectories`):
+                                     ``kind`` and its fields
+``[[arm]]``                          ``t_s`` and ``profile`` (a name of :mod:`pregme.sim.arm_profiles`);
+                                     the profile's clock starts at ``t_s``
+``[[events]]``                       ``t_s``, ``action`` ("attach" | "release") and ``object``
+                                     ("shaker" | "cart", only for attach)
+``[perturbation]``                   per-trial random changes: ``p0_sd_m`` (initial position SD per
+                                     axis, m), ``yaw0_sd_rad``, ``arm_time_sd_s`` (shift of the arm
+                                     profile clock), ``mocap_phase`` (random phase of the mocap clock,
+                                     true/false)
+``[limits]``                         when a trial stops: ``crash_height_m`` (base height above the
+                                     ground), ``max_tilt_deg``, ``max_rate_rad_s``, ``flyaway_err_m``
+                                     (distance from the reference)
+``[sensors]``                        overrides of :class:`pregme.sim.sensors.SensorConfig`
+
+Every invalid key or value raises :class:`pregme.errors.ConfigError` naming the key, the value and
+what is valid.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+
+from pregme.errors import ConfigError
+from pregme.sim.sensors import SensorConfig
+from pregme.sim.trajectories import Trajectory, build_trajectory
+
+PAYLOADS = ("none", "shaker", "staff")
+SCENES = ("default", "cart")
+ACTIONS = ("attach", "release")
+OBJECTS = ("shaker", "cart")
+SEGMENT_FIELDS = {
+    "hold": {"duration_s"},
+    "step": {"duration_s", "to"},
+    "move": {"duration_s", "to"},
+    "cruise": {"to", "speed_mps", "ramp_s"},
+    "circle": {"duration_s", "radius_m", "period_s", "direction", "ramp_in_s", "ramp_out_s"},
+    "figure8": {"duration_s", "amp_x_m", "amp_y_m", "period_s", "ramp_in_s", "ramp_out_s"},
+}
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """One reference segment as written in the file (fields unused by its kind are None)."""
+
+    kind: str
+    duration_s: float | None = None
+    to: tuple[float, float, float] | None = None
+    speed_mps: float | None = None
+    ramp_s: float | None = None
+    radius_m: float | None = None
+    period_s: float | None = None
+    direction: int | None = None
+    amp_x_m: float | None = None
+    amp_y_m: float | None = None
+    ramp_in_s: float | None = None
+    ramp_out_s: float | None = None
+
+
+@dataclass(frozen=True)
+class ArmPhase:
+    """From ``t_s`` (s) on, the arm follows ``profile`` with its clock starting at ``t_s``."""
+
+    t_s: float
+    profile: str
+
+
+@dataclass(frozen=True)
+class Event:
+    """At ``t_s`` (s): ``attach`` ``object`` to the gripper, or ``release`` what it holds."""
+
+    t_s: float
+    action: str
+    object: str | None = None
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Per-trial random perturbations (each trial draws them from its own Generator)."""
+
+    p0_sd_m: float = 0.01
+    yaw0_sd_rad: float = 0.01
+    arm_time_sd_s: float = 0.02
+    mocap_phase: bool = True
+
+
+@dataclass(frozen=True)
+class Limits:
+    """A trial stops (with a non-OK ExitStatus) beyond these."""
+
+    crash_height_m: float = 0.05
+    max_tilt_deg: float = 80.0
+    max_rate_rad_s: float = 30.0
+    flyaway_err_m: float = 3.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see the module docstring for every field's meaning and range)."""
+
+    name: str
+    description: str
+    duration_s: float
+    start_p_W: tuple[float, float, float]
+    segments: tuple[SegmentSpec, ...]
+    arm: tuple[ArmPhase, ...] = (ArmPhase(0.0, "hold"),)
+    events: tuple[Event, ...] = ()
+    yaw_rad: float = 0.0
+    physics_dt_s: float = 0.001
+    payload: str = "none"
+    scene: str = "default"
+    metrics_window_s: tuple[float, float] | None = None
+    steady_band_m: float = 0.05
+    perturbation: Perturbation = field(default_factory=Perturbation)
+    limits: Limits = field(default_factory=Limits)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    source: str = ""
+
+    def trajectory(self) -> Trajectory:
+        """The reference of the base, starting at ``start_p_W``."""
+        return build_trajectory(self.start_p_W, self.segments)
+
+    @property
+    def window(self) -> tuple[float, float]:
+        """The scored phase ``[t0, t1]``, s (the whole trial when the file gives none)."""
+        return self.metrics_window_s if self.metrics_window_s is not None else (0.0, self.duration_s)
+
+    def arm_phase_at(self, t: float) -> ArmPhase:
+        """The arm phase active at time ``t`` (s)."""
+        current = self.arm[0]
+        for ph in self.arm:
+            if ph.t_s <= t:
+                current = ph
+        return current
+
+
+# ---------------------------------------------------------------- validation helpers
+
+def _number(where: str, val, lo: float, hi: float, *, lo_open: bool = False, integer: bool = False):
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise ConfigError(f"{where}={val!r} must be a finite number in {'(' if lo_open else '['}{lo}, {hi}]")
+    if integer and val != int(val):
+        raise ConfigError(f"{where}={val!r} must be an integer")
+    if (val <= lo if lo_open else val < lo) or val > hi:
+        raise ConfigError(f"{where}={val!r} is outside the valid range {'(' if lo_open else '['}{lo}, {hi}]")
+    return int(val) if integer else float(val)
+
+
+def _vec3(where: str, val, bound: float = 100.0) -> tuple[float, float, float]:
+    if not isinstance(val, list) or len(val) != 3:
+        raise ConfigError(f"{where}={val!r} must be a list of 3 numbers (m, NED)")
+    return tuple(_number(f"{where}[{i}]", x, -bound, bound) for i, x in enumerate(val))
+
+
+def _choice(where: str, val, valid: tuple[str, ...]) -> str:
+    if val not in valid:
+        raise ConfigError(f"{where}={val!r} is not valid; valid: {', '.join(valid)}")
+    return val
+
+
+def _check_keys(where: str, table: dict, allowed: set[str], required: set[str] = frozenset()):
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where} must be a table, not {table!r}")
+    for k in table:
+        if k not in allowed:
+            raise ConfigError(f"{where}.{k} is not a known key; valid: {', '.join(sorted(allowed))}")
+    for k in required:
+        if k not in table:
+            raise ConfigError(f"{where}.{k} is missing (required)")
+
+
+def _segment(where: str, tab: dict) -> SegmentSpec:
+    if not isinstance(tab, dict):
+        raise ConfigError(f"{where} must be a table, not {tab!r}")
+    kind = _choice(f"{where}.kind", tab.get("kind"), tuple(SEGMENT_FIELDS))
+    allowed = SEGMENT_FIELDS[kind] | {"kind"}
+    required = allowed - {"direction", "ramp_in_s", "ramp_out_s", "ramp_s", "kind"}
+    _check_keys(where, tab, allowed, required)
+    kw: dict = {"kind": kind}
+    for k, v in tab.items():
+        w = f"{where}.{k}"
+        if k == "kind":
+            continue
+        if k == "to":
+            kw[k] = _vec3(w, v)
+        elif k == "direction":
+            kw[k] = _number(w, v, -1, 1, integer=True)
+            if kw[k] == 0:
+                raise ConfigError(f"{w}=0 is not valid; valid: 1 (north to east) or -1")
+        elif k in ("duration_s", "period_s"):
+            kw[k] = _number(w, v, 0.0, 3600.0, lo_open=True)
+        elif k in ("ramp_s", "ramp_in_s", "ramp_out_s"):
+            kw[k] = _number(w, v, 0.0, 60.0)
+        elif k == "speed_mps":
+            kw[k] = _number(w, v, 0.0, 10.0, lo_open=True)
+        else:  # radius_m, amp_x_m, amp_y_m
+            kw[k] = _number(w, v, 0.0, 20.0, lo_open=True)
+    spec = SegmentSpec(**kw)
+    ramps = (spec.ramp_in_s or 0.0) + (spec.ramp_out_s or 0.0)
+    if spec.duration_s is not None and ramps > spec.duration_s:
+        raise ConfigError(f"{where}: ramp_in_s + ramp_out_s = {ramps!r} exceeds duration_s={spec.duration_s!r}")
+    return spec
+
+
+def _known_profiles() -> tuple[str, ...] | None:
+    """Arm profile names, when the plant's profiles module is available (else no check here)."""
+    try:
+        from pregme.sim import arm_profiles
+    except ImportError:
+        return None
+    names = getattr(arm_profiles, "PROFILES", None)
+    return tuple(names) if names is not None else None
+
+
+def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
+    """Validate a scenario given as a parsed TOML table; see the module docstring."""
+    top = {"name", "description", "duration_s", "physics_dt_s", "payload", "scene", "start_p_W",
+           "yaw_rad", "metrics_window_s", "steady_band_m", "segments", "arm", "events",
+           "perturbation", "limits", "sensors"}
+    _check_keys("scenario", data, top, {"name", "duration_s", "start_p_W", "segments"})
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"name={name!r} must be a non-empty string")
+    duration = _number("duration_s", data["duration_s"], 0.0, 3600.0, lo_open=True)
+    kw: dict = dict(name=name, description=str(data.get("description", "")), duration_s=duration,
+                    start_p_W=_vec3("start_p_W", data["start_p_W"]), source=source)
+    if "physics_dt_s" in data:
+        kw["physics_dt_s"] = _number("physics_dt_s", data["physics_dt_s"], 1e-4, 1e-3)
+    if "payload" in data:
+        kw["payload"] = _choice("payload", data["payload"], PAYLOADS)
+    if "scene" in data:
+        kw["scene"] = _choice("scene", data["scene"], SCENES)
+    if "yaw_rad" in data:
+        kw["yaw_rad"] = _number("yaw_rad", data["yaw_rad"], -math.pi, math.pi)
+    if "steady_band_m" in data:
+        kw["steady_band_m"] = _number("steady_band_m", data["steady_band_m"], 0.0, 10.0, lo_open=True)
+    if "metrics_window_s" in data:
+        w = data["metrics_window_s"]
+        if not isinstance(w, list) or len(w) != 2:
+            raise ConfigError(f"metrics_window_s={w!r} must be [t0, t1] in s")
+        t0 = _number("metrics_window_s[0]", w[0], 0.0, duration)
+        t1 = _number("metrics_window_s[1]", w[1], 0.0, duration)
+        if not t1 > t0:
+            raise ConfigError(f"metrics_window_s={w!r} must have t1 > t0, both in [0, duration_s={duration}]")
+        kw["metrics_window_s"] = (t0, t1)
+
+    segs = data["segments"]
+    if not isinstance(segs, list) or not segs:
+        raise ConfigError(f"segments={segs!r} must be a non-empty array of tables")
+    kw["segments"] = tuple(_segment(f"segments[{i}]", s) for i, s in enumerate(segs))
+
+    profiles = _known_profiles()
+    if "arm" in data:
+        arm = data["arm"]
+        if not isinstance(arm, list) or not arm:
+            raise ConfigError(f"arm={arm!r} must be a non-empty array of tables with t_s and profile")
+        phases = []
+        for i, ph in enumerate(arm):
+            w = f"arm[{i}]"
+            _check_keys(w, ph, {"t_s", "profile"}, {"t_s", "profile"})
+            t = _number(f"{w}.t_s", ph["t_s"], 0.0, duration)
+            prof = ph["profile"]
+            if not isinstance(prof, str) or (profiles is not None and prof not in profiles):
+                valid = ", ".join(profiles) if profiles is not None else "a profile name"
+                raise ConfigError(f"{w}.profile={prof!r} is not valid; valid: {valid}")
+            if phases and t <= phases[-1].t_s:
+                raise ConfigError(f"{w}.t_s={t!r} must be later than arm[{i - 1}].t_s={phases[-1].t_s!r}")
+            phases.append(ArmPhase(t, prof))
+        if phases[0].t_s != 0.0:
+            raise ConfigError(f"arm[0].t_s={phases[0].t_s!r} must be 0 (the arm needs a profile from the start)")
+        kw["arm"] = tuple(phases)
+
+    if "events" in data:
+        evs = []
+        for i, ev in enumerate(data["events"]):
+            w = f"events[{i}]"
+            _check_keys(w, ev, {"t_s", "action", "object"}, {"t_s", "action"})
+            t = _number(f"{w}.t_s", ev["t_s"], 0.0, duration)
+            action = _choice(f"{w}.action", ev["action"], ACTIONS)
+            obj = ev.get("object")
+            if action == "attach":
+                obj = _choice(f"{w}.object", obj, OBJECTS)
+            elif obj is not None:
+                raise ConfigError(f"{w}.object={obj!r}: release takes no object")
+            if evs and t < evs[-1].t_s:
+                raise ConfigError(f"{w}.t_s={t!r} must not be earlier than events[{i - 1}].t_s={evs[-1].t_s!r}")
+            evs.append(Event(t, action, obj))
+        kw["events"] = tuple(evs)
+
+    if "perturbation" in data:
+        tab = data["perturbation"]
+        _check_keys("perturbation", tab, {"p0_sd_m", "yaw0_sd_rad", "arm_time_sd_s", "mocap_phase"})
+        pk = {}
+        for k, v in tab.items():
+            w = f"perturbation.{k}"
+            if k == "mocap_phase":
+                if not isinstance(v, bool):
+                    raise ConfigError(f"{w}={v!r} must be true or false")
+                pk[k] = v
+            else:
+                pk[k] = _number(w, v, 0.0, {"p0_sd_m": 0.5, "yaw0_sd_rad": 0.5, "arm_time_sd_s": 1.0}[k])
+        kw["perturbation"] = Perturbation(**pk)
+
+    if "limits" in data:
+        tab = data["limits"]
+        ranges = {"crash_height_m": (0.0, 10.0), "max_tilt_deg": (1.0, 180.0),
+                  "max_rate_rad_s": (1.0, 1000.0), "flyaway_err_m": (0.01, 100.0)}
+        _check_keys("limits", tab, set(ranges))
+        kw["limits"] = Limits(**{k: _number(f"limits.{k}", v, *ranges[k]) for k, v in tab.items()})
+
+    if "sensors" in data:
+        tab = data["sensors"]
+        if not isinstance(tab, dict):
+            raise ConfigError(f"sensors must be a table, not {tab!r}")
+        changes = {k: (tuple(tuple(w) for w in v) if k == "mocap_outages" else v) for k, v in tab.items()}
+        kw["sensors"] = SensorConfig().replace(**changes)
+
+    sc = Scenario(**kw)
+    traj_len = sc.trajectory().duration_s
+    if traj_len > duration + 1e-9:
+        raise ConfigError(f"segments last {traj_len:.3f} s, longer than duration_s={duration!r}")
+    return sc
+
+
+def _scenario_dir():
+    return resources.files(__name__)
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package, sorted."""
+    return sorted(p.name[:-5] for p in _scenario_dir().iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a shipped scenario by name (``"setpoint"``) or any TOML file by path.
+
+    Raises
+    ------
+    ConfigError
+        Unknown name, unreadable TOML, or any invalid key or value.
+    """
+    text_path = str(name_or_path)
+    if text_path.endswith(".toml") or "/" in text_path:
+        path = Path(text_path)
+        if not path.is_file():
+            raise ConfigError(f"scenario={text_path!r}: no such file")
+        text, source = path.read_text(), str(path)
+    else:
+        res = _scenario_dir() / f"{text_path}.toml"
+        if not res.is_file():
+            raise ConfigError(f"scenario={text_path!r} is not known; valid: {', '.join(list_scenarios())}")
+        text, source = res.read_text(), f"pregme.scenarios/{text_path}.toml"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"scenario file {source}: not valid TOML ({err})") from None
+    try:
+        return parse_scenario(data, source)
+    except ConfigError as err:
+        raise ConfigError(f"{source}: {err}") from None
+    except ValueError as err:  # a geometric check inside the trajectory builder
+        raise ConfigError(f"{source}: {err}") from None
+
+
+def scenario_summary(sc: Scenario) -> str:
+    """One line describing a scenario."""
+    return f"{sc.name}: {sc.description} ({sc.duration_s:g} s)"
+
+
+__all__ = ["Scenario", "SegmentSpec", "ArmPhase", "Event", "Perturbation", "Limits",
+           "list_scenarios", "load_scenario", "parse_scenario", "scenario_summary"]

@@ -1,0 +1,256 @@
+"""Simulated sensors: motion capture (delayed, noisy, dropping frames), IMU and joint encoders.
+
+Everything here reads the plant's true state (NED/FRD, see :mod:`pregme.sim.plant`) and produces
+what a real vehicle would see; the controller gets only :class:`pregme.controllers.base.SensorData`.
+Each trial passes its own ``numpy.random.Generator``; nothing here touches a global seed.
+
+Noise models (defaults from ``/shared/reference/vehicle-parameters.md`` §3, Vicon + Pixhawk 4):
+
+* Motion capture at ``mocap_rate_hz``: position + white Gaussian noise (SD ``mocap_pos_noise_sd_m``).
+  Each frame arrives ``mocap_latency_s`` + ``N(0, mocap_jitter_sd_s²)`` after it was taken (clipped at
+  ±3 SD, never before the previous frame); a frame is lost with probability ``mocap_drop_prob`` or
+  inside a scheduled outage window. ``mocap_valid`` turns False when the newest frame is older than
+  ``mocap_max_age_s``.
+* IMU at ``imu_rate_hz``: gyro = ω + b_g + white noise, b_g a per-trial constant drawn with SD
+  ``gyro_bias_sd_rad_s``; accelerometer = specific force + white noise. The attitude estimate is the
+  true attitude times a small body-frame rotation ``exp(δθ)``, ``δθ`` per axis a first-order
+  Gauss-Markov process (stationary SD ``attitude_noise_sd_deg``, correlation time
+  ``attitude_noise_tau_s``; 0 gives white noise), standing for an EKF's attitude error.
+* Joint encoders: angle and rate + white noise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Sensor rates (Hz), noise SDs (units in the names), latency (s) and dropouts.
+
+    ``mocap_outages`` is a tuple of ``(t_start_s, t_end_s)`` windows with no frames at all.
+    ``estimator_delay_s = None`` lets the velocity estimator assume the nominal ``mocap_latency_s``.
+    """
+
+    imu_rate_hz: float = 500.0
+    gyro_noise_sd_rad_s: float = 2.0e-3
+    gyro_bias_sd_rad_s: float = 0.0
+    accel_noise_sd_mps2: float = 0.03
+    attitude_noise_sd_deg: float = 0.15
+    attitude_noise_tau_s: float = 0.1
+    mocap_rate_hz: float = 100.0
+    mocap_pos_noise_sd_m: float = 4.0e-4
+    mocap_latency_s: float = 0.020
+    mocap_jitter_sd_s: float = 0.003
+    mocap_drop_prob: float = 0.0075
+    mocap_max_age_s: float = 0.1
+    mocap_outages: tuple = ()
+    joint_pos_noise_sd_rad: float = 1.0e-4
+    joint_vel_noise_sd_rad_s: float = 1.0e-3
+    estimator_accel_noise_sd_mps2: float = 0.35
+    estimator_pos_noise_sd_m: float = 3.0e-3
+    estimator_delay_s: float | None = None
+
+    # (low, high, low inclusive) for every float field: the valid ranges, stated once.
+    _RANGES = {
+        "imu_rate_hz": (1.0, 1.0e5, True), "mocap_rate_hz": (1.0, 1.0e4, True),
+        "mocap_latency_s": (0.0, 1.0, True), "mocap_jitter_sd_s": (0.0, 0.1, True),
+        "mocap_drop_prob": (0.0, 0.99, True), "mocap_max_age_s": (0.0, 10.0, False),
+        "attitude_noise_tau_s": (0.0, 100.0, True),
+        "estimator_accel_noise_sd_mps2": (0.0, 100.0, False),
+        "estimator_pos_noise_sd_m": (0.0, 10.0, False),
+    }
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            name, val = f.name, getattr(self, f.name)
+            if name == "mocap_outages":
+                windows = []
+                for w in val:
+                    if (len(w) != 2 or not all(isinstance(x, (int, float)) for x in w)
+                            or not 0.0 <= w[0] < w[1]):
+                        raise ConfigError(f"sensors.mocap_outages: window {w!r} must be [t_start_s, t_end_s] "
+                                          "with 0 <= t_start_s < t_end_s")
+                    windows.append((float(w[0]), float(w[1])))
+                object.__setattr__(self, name, tuple(windows))
+                continue
+            if name == "estimator_delay_s" and val is None:
+                continue
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise ConfigError(f"sensors.{name}={val!r} must be a finite number")
+            lo, hi, lo_incl = self._RANGES.get(name, (0.0, 1.0e3, True))
+            ok = (val >= lo if lo_incl else val > lo) and val <= hi
+            if not ok:
+                bracket = "[" if lo_incl else "("
+                raise ConfigError(f"sensors.{name}={val!r} is outside the valid range {bracket}{lo}, {hi}]")
+            object.__setattr__(self, name, float(val))
+
+    def replace(self, **changes) -> "SensorConfig":
+        """A copy with some fields changed (validated); unknown names raise ConfigError."""
+        known = {f.name for f in dataclasses.fields(self)}
+        for k in changes:
+            if k not in known:
+                raise ConfigError(f"sensors.{k} is not a sensor setting; valid: {', '.join(sorted(known))}")
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def noiseless(cls, **changes) -> "SensorConfig":
+        """Perfect, instantaneous sensors (for tests that need the truth through the sensor path)."""
+        base = dict(gyro_noise_sd_rad_s=0.0, accel_noise_sd_mps2=0.0, attitude_noise_sd_deg=0.0,
+                    mocap_pos_noise_sd_m=0.0, mocap_latency_s=0.0, mocap_jitter_sd_s=0.0,
+                    mocap_drop_prob=0.0, joint_pos_noise_sd_rad=0.0, joint_vel_noise_sd_rad_s=0.0)
+        base.update(changes)
+        return cls(**base)
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a ⊗ b`` of scalar-first quaternions."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def quat_exp(rotvec: np.ndarray) -> np.ndarray:
+    """Unit quaternion of the rotation vector ``rotvec`` (rad)."""
+    angle = math.sqrt(float(rotvec @ rotvec))
+    if angle < 1e-12:
+        return np.array([1.0, 0.5 * rotvec[0], 0.5 * rotvec[1], 0.5 * rotvec[2]])
+    s = math.sin(0.5 * angle) / angle
+    return np.array([math.cos(0.5 * angle), s * rotvec[0], s * rotvec[1], s * rotvec[2]])
+
+
+class _Normals:
+    """Standard normal draws of a fixed shape, generated in blocks (one Generator call per block)."""
+
+    def __init__(self, rng: np.random.Generator, shape: tuple[int, ...], block: int = 512):
+        self._rng, self._shape, self._block = rng, shape, block
+        self._i = block
+        self._buf = np.empty((0, *shape))
+
+    def __call__(self) -> np.ndarray:
+        if self._i >= self._block:
+            self._buf = self._rng.standard_normal((self._block, *self._shape))
+            self._i = 0
+        row = self._buf[self._i]
+        self._i += 1
+        return row
+
+
+@dataclass
+class MocapFrame:
+    """One motion-capture frame: taken at ``stamp`` (s), available at ``arrival`` (s), position NED (m)."""
+
+    stamp: float
+    arrival: float
+    p_W: np.ndarray
+
+
+class Mocap:
+    """Motion capture: frames taken on a fixed clock, delivered late, some lost.
+
+    Parameters
+    ----------
+    config : SensorConfig
+    rng : numpy.random.Generator
+        This trial's stream for mocap noise, latency and drops.
+    phase_s : float
+        Time of the first frame, s (a per-trial timing perturbation), in [0, 1/mocap_rate_hz).
+    """
+
+    def __init__(self, config: SensorConfig, rng: np.random.Generator, phase_s: float = 0.0):
+        self.cfg = config
+        self.period_s = 1.0 / config.mocap_rate_hz
+        self.next_capture_s = float(phase_s)
+        self._rng = rng
+        self._noise = _Normals(rng, (3,))
+        self._lat = _Normals(rng, ())
+        self._pending: deque[MocapFrame] = deque()
+        self._last_arrival = -math.inf
+        self.latest: MocapFrame | None = None
+        self.frames_taken = 0
+        self.frames_dropped = 0
+
+    def in_outage(self, t: float) -> bool:
+        return any(t0 <= t < t1 for t0, t1 in self.cfg.mocap_outages)
+
+    def capture(self, t: float, p_true_W: np.ndarray) -> None:
+        """Take the frame due at ``t`` (s) from the true position (m); call when ``t >= next_capture_s``."""
+        cfg = self.cfg
+        self.next_capture_s += self.period_s
+        self.frames_taken += 1
+        dropped = self._rng.random() < cfg.mocap_drop_prob
+        if dropped or self.in_outage(t):
+            self.frames_dropped += 1
+            return
+        jitter = cfg.mocap_jitter_sd_s * max(-3.0, min(3.0, float(self._lat())))
+        arrival = max(t + max(cfg.mocap_latency_s + jitter, 0.0), self._last_arrival)
+        self._last_arrival = arrival
+        p = p_true_W + cfg.mocap_pos_noise_sd_m * self._noise()
+        self._pending.append(MocapFrame(t, arrival, p))
+
+    def poll(self, t: float) -> list[MocapFrame]:
+        """Frames that have arrived by ``t`` (s) since the last poll, oldest first."""
+        out = []
+        while self._pending and self._pending[0].arrival <= t + 1e-12:
+            out.append(self._pending.popleft())
+        if out:
+            self.latest = out[-1]
+        return out
+
+    def valid(self, t: float) -> bool:
+        return self.latest is not None and t - self.latest.stamp <= self.cfg.mocap_max_age_s
+
+
+class Imu:
+    """Gyro, accelerometer and attitude estimate at ``imu_rate_hz`` (see the module docstring)."""
+
+    def __init__(self, config: SensorConfig, rng: np.random.Generator):
+        self.cfg = config
+        self.period_s = 1.0 / config.imu_rate_hz
+        self._noise = _Normals(rng, (3, 3))  # rows: gyro, accel, attitude driving noise
+        self.gyro_bias = config.gyro_bias_sd_rad_s * rng.standard_normal(3)
+        sd = math.radians(config.attitude_noise_sd_deg)
+        tau = config.attitude_noise_tau_s
+        self._att_phi = math.exp(-self.period_s / tau) if tau > 0.0 else 0.0
+        self._att_drive = sd * math.sqrt(1.0 - self._att_phi**2)
+        self.att_err = sd * rng.standard_normal(3)  # start in the stationary distribution
+        self.gyro = np.zeros(3)
+        self.accel = np.zeros(3)
+        self.q_WB = np.array([1.0, 0.0, 0.0, 0.0])
+        self.stamp = -math.inf
+
+    def sample(self, t: float, q_true_WB: np.ndarray, omega_true_B: np.ndarray,
+               specific_force_true_B: np.ndarray) -> None:
+        """Take one IMU sample at ``t`` (s) from the true attitude, rate (rad/s) and specific force (m/s²)."""
+        cfg = self.cfg
+        n = self._noise()
+        if self.stamp > -math.inf:  # the first sample keeps the stationary draw
+            self.att_err = self._att_phi * self.att_err + self._att_drive * n[2]
+        self.gyro = omega_true_B + self.gyro_bias + cfg.gyro_noise_sd_rad_s * n[0]
+        self.accel = specific_force_true_B + cfg.accel_noise_sd_mps2 * n[1]
+        q = quat_mul(q_true_WB, quat_exp(self.att_err))
+        self.q_WB = q / math.sqrt(float(q @ q))
+        self.stamp = t
+
+
+class JointEncoders:
+    """Arm joint angles (rad) and rates (rad/s) with white noise."""
+
+    def __init__(self, config: SensorConfig, rng: np.random.Generator, n_joints: int = 6):
+        self.cfg = config
+        self._noise = _Normals(rng, (2, n_joints))
+
+    def read(self, joint_pos: np.ndarray, joint_vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self._noise()
+        return (joint_pos + self.cfg.joint_pos_noise_sd_rad * n[0],
+                joint_vel + self.cfg.joint_vel_noise_sd_rad_s * n[1])
