@@ -1,0 +1,254 @@
+"""Configuration of the PreGME controller: units, valid ranges, validation and presets.
+
+Every gain is per axis (x, y, z of the world for the position loop; x, y, z of the body for the
+attitude loop). Position errors are in m, attitude errors are the vector part of the error
+quaternion (dimensionless, ``sin(angle/2)`` times the axis).
+
+Presets
+-------
+``paper``
+    Exactly the paper's parameters (DESIGN.md, "Paper parameters"). Read in SI units, its
+    observers are slow: small-error bandwidth ``α/(ε(w + d/2))`` of 0.067 rad/s (position) and
+    1.33 rad/s (attitude).
+``tuned``
+    Not the paper's. The same gains, envelopes and gain-function shape, with faster observers:
+    ``ε_v = 0.1, α_v = 1`` (position, small-error bandwidth 3.3 rad/s, 20 rad/s for large
+    errors) and ``ε_ω = 0.02, α_ω = 1`` (attitude, 16.7 rad/s small, 100 rad/s large), chosen as
+    the slowest round values for which :func:`pregme.control.check_conditions` passes all three
+    conditions of Theorems 1 and 2 on the setpoint scenario's initial error with its default
+    bounds (δ_f, δ_b) and the convergence time estimated from the bandwidth, and whose
+    large-error bandwidth times the attitude period (250 Hz) stays below 0.5 so the observer is
+    also accurate, not only stable. See ``pregme check-params --preset tuned``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+Vec3 = tuple[float, float, float]
+
+
+def _vec3(name: str, value, *, low: float | None = None, high: float | None = None,
+          low_inclusive: bool = False, high_inclusive: bool = False) -> Vec3:
+    """A 3-vector from a scalar or three numbers, range-checked; raises ConfigError naming ``name``."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(3, float(arr))
+    if arr.shape != (3,):
+        raise ConfigError(f"{name}={value!r}: expected a number or 3 numbers")
+    for v in arr:
+        ok = math.isfinite(v)
+        if ok and low is not None:
+            ok = v >= low if low_inclusive else v > low
+        if ok and high is not None:
+            ok = v <= high if high_inclusive else v < high
+        if not ok:
+            lo = "-inf" if low is None else f"{low:g}"
+            hi = "inf" if high is None else f"{high:g}"
+            rng = ("[" if low_inclusive else "(") + f"{lo}, {hi}" + ("]" if high_inclusive else ")")
+            raise ConfigError(f"{name}={value!r}: every entry must be finite and in {rng}")
+    return tuple(float(v) for v in arr)  # type: ignore[return-value]
+
+
+def _scalar(name: str, value, *, low: float | None = None, high: float | None = None,
+            low_inclusive: bool = False, high_inclusive: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}={value!r}: expected a number") from None
+    _vec3(name, v, low=low, high=high, low_inclusive=low_inclusive, high_inclusive=high_inclusive)
+    return v
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Gains and envelope of one loop (position or attitude). All per axis.
+
+    Attributes
+    ----------
+    rho0 : (3,) float
+        Initial envelope half-width ρ0 > ρ∞ (m for position, 1 for attitude).
+    rho_inf : (3,) float
+        Final envelope half-width ρ∞ > 0.
+    l : (3,) float
+        Envelope decay rate l > 0, 1/s.
+    c : (3,) float
+        Preset-trajectory rate c > 0, 1/s.
+    alpha : (3,) float
+        ESO gain α > 0, 1/s.
+    eps : (3,) float
+        ESO tuning ε ∈ (0, 1).
+    K, Lambda : (3,) float
+        Diagonals of the sliding-mode gains K > 0 and Λ > 0, 1/s.
+    """
+
+    rho0: Vec3
+    rho_inf: Vec3
+    l: Vec3
+    c: Vec3
+    alpha: Vec3
+    eps: Vec3
+    K: Vec3
+    Lambda: Vec3
+
+    def validated(self, loop: str) -> "LoopConfig":
+        """A copy with every field as a 3-tuple; raises ConfigError naming ``loop.field``."""
+        v = {
+            "rho_inf": _vec3(f"{loop}.rho_inf", self.rho_inf, low=0.0),
+            "l": _vec3(f"{loop}.l", self.l, low=0.0),
+            "c": _vec3(f"{loop}.c", self.c, low=0.0),
+            "alpha": _vec3(f"{loop}.alpha", self.alpha, low=0.0),
+            "eps": _vec3(f"{loop}.eps", self.eps, low=0.0, high=1.0),
+            "K": _vec3(f"{loop}.K", self.K, low=0.0),
+            "Lambda": _vec3(f"{loop}.Lambda", self.Lambda, low=0.0),
+        }
+        rho0 = _vec3(f"{loop}.rho0", self.rho0, low=0.0)
+        for r0, ri in zip(rho0, v["rho_inf"]):
+            if not r0 > ri:
+                raise ConfigError(f"{loop}.rho0={self.rho0!r}: must exceed {loop}.rho_inf={v['rho_inf']!r} "
+                                  "on every axis")
+        return LoopConfig(rho0=rho0, **v)
+
+
+@dataclass(frozen=True)
+class PreGMEConfig:
+    """The full controller configuration (vehicle numbers come from ``VehicleInfo``).
+
+    Attributes
+    ----------
+    name : str
+        Preset name, for logs.
+    position, attitude : LoopConfig
+    w, d : float
+        Gain-function shape, ``w > 0``, ``d >= 0`` (dimensionless).
+    observer_gain : {"variable", "linear"}
+        ``variable``: the paper's g(e); ``linear``: ``g(e) = e/w``, the variable gain's
+        large-error slope (the ``gme-linear`` peer).
+    eso_compensation : bool
+        False: Δ̂ ≡ 0 in the laws (Baseline II).
+    preset_trajectory : bool
+        False: β ≡ 0 (Baseline III).
+    restart_attitude_on_manoeuvre : bool
+        Restart the attitude envelope and β_q at a new manoeuvre (default: only at reset).
+    q0_min : float
+        Guard on q̃0 in Q⁻¹, (0, 1).
+    omega_d_filter_s : float
+        Time constant of the low-pass on the differentiated R_d history, s, >= 0.
+    omega_d_max, omega_d_dot_max : float
+        Clamps on ω_d (rad/s) and ω_d' (rad/s²), > 0.
+    omega_d_feedforward : bool
+        False: ω_d = ω_d' = 0.
+    """
+
+    name: str
+    position: LoopConfig
+    attitude: LoopConfig
+    w: float = 0.5
+    d: float = 5.0
+    observer_gain: str = "variable"
+    eso_compensation: bool = True
+    preset_trajectory: bool = True
+    restart_attitude_on_manoeuvre: bool = False
+    q0_min: float = 0.1
+    omega_d_filter_s: float = 0.02
+    omega_d_max: float = 10.0
+    omega_d_dot_max: float = 100.0
+    omega_d_feedforward: bool = True
+    extra: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def validated(self) -> "PreGMEConfig":
+        """A copy with normalised fields; raises ConfigError on the first invalid one."""
+        if self.observer_gain not in ("variable", "linear"):
+            raise ConfigError(f"observer_gain={self.observer_gain!r}: valid: 'variable', 'linear'")
+        return dataclasses.replace(
+            self,
+            position=self.position.validated("position"),
+            attitude=self.attitude.validated("attitude"),
+            w=_scalar("w", self.w, low=0.0),
+            d=_scalar("d", self.d, low=0.0, low_inclusive=True),
+            q0_min=_scalar("q0_min", self.q0_min, low=0.0, high=1.0),
+            omega_d_filter_s=_scalar("omega_d_filter_s", self.omega_d_filter_s, low=0.0, low_inclusive=True),
+            omega_d_max=_scalar("omega_d_max", self.omega_d_max, low=0.0),
+            omega_d_dot_max=_scalar("omega_d_dot_max", self.omega_d_dot_max, low=0.0),
+        )
+
+    def replace(self, **changes) -> "PreGMEConfig":
+        """A validated copy with ``changes``; ``position``/``attitude`` may be dicts of loop fields."""
+        for loop in ("position", "attitude"):
+            if isinstance(changes.get(loop), dict):
+                changes[loop] = dataclasses.replace(getattr(self, loop), **changes[loop])
+        try:
+            return dataclasses.replace(self, **changes).validated()
+        except TypeError as err:
+            raise ConfigError(f"unknown configuration field: {err}") from None
+
+
+def _paper() -> PreGMEConfig:
+    return PreGMEConfig(
+        name="paper",
+        position=LoopConfig(rho0=(3.0,) * 3, rho_inf=(0.05,) * 3, l=(1.0,) * 3, c=(5.0,) * 3,
+                            alpha=(0.1,) * 3, eps=(0.5,) * 3, K=(3.0,) * 3, Lambda=(3.0,) * 3),
+        attitude=LoopConfig(rho0=(0.4,) * 3, rho_inf=(0.06,) * 3, l=(1.0,) * 3, c=(5.0,) * 3,
+                            alpha=(1.0,) * 3, eps=(0.25,) * 3, K=(12.0, 12.0, 10.0),
+                            Lambda=(14.0, 14.0, 10.0)),
+        w=0.5, d=5.0,
+    ).validated()
+
+
+def _tuned() -> PreGMEConfig:
+    paper = _paper()
+    return paper.replace(
+        name="tuned",
+        position={"alpha": (1.0,) * 3, "eps": (0.1,) * 3},
+        attitude={"alpha": (1.0,) * 3, "eps": (0.02,) * 3},
+    )
+
+
+PRESETS: dict[str, PreGMEConfig] = {"paper": _paper(), "tuned": _tuned()}
+
+
+def get_preset(name: str) -> PreGMEConfig:
+    """The named preset; raises ConfigError listing the valid names."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ConfigError(f"preset={name!r}: valid: {', '.join(sorted(PRESETS))}") from None
+
+
+def load_config(path: str | Path, base: str = "paper") -> PreGMEConfig:
+    """A configuration from a TOML file: top-level keys override ``base``'s scalars, tables
+    ``[position]`` and ``[attitude]`` override loop fields. ``preset = "tuned"`` picks the base.
+
+    Raises
+    ------
+    ConfigError
+        Unreadable file, unknown key, or an out-of-range value (the message names it).
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ConfigError(f"config={str(path)!r}: {err}") from None
+    cfg = get_preset(str(data.pop("preset", base)))
+    loop_fields = {f.name for f in dataclasses.fields(LoopConfig)}
+    top_fields = {f.name for f in dataclasses.fields(PreGMEConfig)} - {"extra"}
+    changes: dict = {"name": data.pop("name", f"{cfg.name}+{path.stem}")}
+    for key, value in data.items():
+        if key in ("position", "attitude"):
+            if not isinstance(value, dict) or not set(value) <= loop_fields:
+                bad = set(value) - loop_fields if isinstance(value, dict) else value
+                raise ConfigError(f"config {key}: unknown field(s) {sorted(bad)!r}; valid: {sorted(loop_fields)}")
+            changes[key] = value
+        elif key in top_fields:
+            changes[key] = value
+        else:
+            raise ConfigError(f"config key {key!r} is not known; valid: {sorted(top_fields | {'preset'})}")
+    return cfg.replace(**changes)
