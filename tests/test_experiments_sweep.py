@@ -43,7 +43,7 @@ def _check_complete(records, specs, out):
         assert Path(rec["dir"]) == trial_dir(out, spec)
         series = load_series(rec)
         assert series["err"].shape == (100, 3)
-        assert rec["metrics"]["mean_cm"] == pytest.approx(
+        assert rec["metrics"]["mean_err_cm"] == pytest.approx(
             100 * np.linalg.norm(series["err"], axis=1).mean())
 
 

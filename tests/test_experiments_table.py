@@ -22,9 +22,9 @@ from pregme.experiments.table import (
 def _record(scenario, label, seed, err_cm, status="OK", steady=None):
     """A stored-trial record whose metrics describe the error samples ``err_cm`` (cm, norms)."""
     err_cm = np.asarray(err_cm, dtype=float)
-    metrics = {"mean_cm": err_cm.mean(), "sd_cm": err_cm.std(), "max_cm": err_cm.max(),
-               "n_samples": err_cm.size, "steady_mean_cm": err_cm.mean() if steady is None else steady,
-               "envelope_violation_frac": 0.0, "mean_abs_cm": [err_cm.mean() / 2] * 3}
+    metrics = {"mean_err_cm": err_cm.mean(), "sd_err_cm": err_cm.std(), "max_err_cm": err_cm.max(),
+               "n_samples": err_cm.size, "steady_mean_err_cm": err_cm.mean() if steady is None else steady,
+               "envelope_violation_frac": 0.0, "mean_abs_err_cm": [err_cm.mean() / 2] * 3}
     return {"key": f"{scenario}/{label}/seed-{seed:06d}", "status": status, "metrics": metrics,
             "spec": {"scenario": scenario, "label": label, "controller": label, "seed": seed}}
 

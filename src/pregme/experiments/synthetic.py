@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pregme.experiments.metrics import compute_metrics
 from pregme.experiments.sweep import TrialSpec
 
 #: Error scale per label (m): made-up values that keep the controllers apart in plots.
@@ -80,20 +81,6 @@ def synthetic_series(label: str, seed: int, duration_s: float = 4.0) -> dict[str
     }
 
 
-def synthetic_metrics(series: dict[str, np.ndarray]) -> dict:
-    """The few summary numbers the experiments read, computed plainly from ``series``."""
-    e_cm = 100.0 * np.linalg.norm(series["err"], axis=1)
-    inside = np.all(np.abs(series["err"]) < 0.05, axis=1)
-    first = int(np.argmax(inside)) if inside.any() else e_cm.size
-    return {
-        "mean_cm": float(e_cm.mean()), "sd_cm": float(e_cm.std()), "max_cm": float(e_cm.max()),
-        "mean_abs_cm": (100.0 * np.abs(series["err"]).mean(axis=0)).tolist(),
-        "steady_mean_cm": float(e_cm[first:].mean()) if first < e_cm.size else float("nan"),
-        "envelope_violation_frac": float(np.mean(np.any(np.abs(series["err"]) >= series["rho_p"], axis=1))),
-        "n_samples": int(e_cm.size),
-    }
-
-
 def synthetic_trial(spec: TrialSpec) -> SyntheticResult:
     """A made-up trial for ``spec``; options in ``spec.controller_options`` steer it.
 
@@ -122,4 +109,4 @@ def synthetic_trial(spec: TrialSpec) -> SyntheticResult:
     series = synthetic_series(spec.label, spec.seed, duration)
     return SyntheticResult(spec.scenario_name, spec.label, spec.seed, status, message,
                            float(series["t"][-1]), time.perf_counter() - start, series,
-                           synthetic_metrics(series))
+                           compute_metrics(series))

@@ -59,8 +59,14 @@ def paper_experiments() -> list[dict]:
     return [dict(r, value=float(r["value"])) for r in csv.DictReader(text.splitlines())]
 
 
+#: Our names for the per-trial metrics of :func:`pregme.experiments.metrics.compute_metrics`.
+METRIC_KEYS = {"mean_cm": "mean_err_cm", "sd_cm": "sd_err_cm", "max_cm": "max_err_cm",
+               "steady_mean_cm": "steady_mean_err_cm", "mean_abs_cm": "mean_abs_err_cm",
+               "envelope_violation_frac": "envelope_violation_frac", "n_samples": "n_samples"}
+
+
 def _num(metrics: dict, key: str) -> float:
-    value = metrics.get(key)
+    value = metrics.get(METRIC_KEYS[key])
     return float(value) if value is not None else math.nan
 
 
@@ -83,14 +89,14 @@ def aggregate(records: Sequence[dict]) -> dict:
         nan = math.nan
         return out | {"mean_cm": nan, "sd_cm": nan, "max_cm": nan, "steady_mean_cm": nan,
                       "envelope_violation_frac": nan, "mean_abs_cm": [nan] * 3}
-    n = np.array([float(m.get("n_samples") or 1.0) for m in ok])
+    n = np.array([float(m.get(METRIC_KEYS["n_samples"]) or 1.0) for m in ok])
     means = np.array([_num(m, "mean_cm") for m in ok])
     sds = np.array([_num(m, "sd_cm") for m in ok])
     pooled_mean = float(np.sum(n * means) / n.sum())
     # Pooled variance: within-trial variance plus the spread of the trial means (population form).
     pooled_var = float(np.sum(n * (sds**2 + (means - pooled_mean) ** 2)) / n.sum())
     steady = np.array([_num(m, "steady_mean_cm") for m in ok])
-    axes = np.array([m.get("mean_abs_cm") or [math.nan] * 3 for m in ok], dtype=float)
+    axes = np.array([m.get(METRIC_KEYS["mean_abs_cm"]) or [math.nan] * 3 for m in ok], dtype=float)
     return out | {
         "mean_cm": pooled_mean,
         "sd_cm": math.sqrt(pooled_var),

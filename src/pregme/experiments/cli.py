@@ -1,0 +1,161 @@
+"""Subcommands ``pregme table``, ``pregme reproduce`` and ``pregme tune`` (thin over the library)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from pregme.errors import ConfigError
+
+
+def _check_positive(args, names: tuple[str, ...]) -> None:
+    """Raise ConfigError (one line, exit 2) for a count or length that is not > 0."""
+    for name in names:
+        value = getattr(args, name.lstrip("-").replace("-", "_"), None)
+        if value is not None and not (value > 0 and value != float("inf")):
+            raise ConfigError(f"{name}={value!r} is not valid; expected a finite number > 0")
+
+
+def _add_sweep_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=("process", "ray", "serial"), default="process",
+                   help="where trials run: local worker processes (default), a Ray cluster, or serially")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (with --backend ray); default: a local Ray")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes for --backend process (default: the CPU count)")
+    p.add_argument("--extra", nargs="*", default=None, metavar="CONTROLLER",
+                   help="controllers flown beside the paper's (default: pregme-tuned and every registered "
+                        "peer); '--extra' alone flies none")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--synthetic", action="store_true",
+                   help="made-up trials instead of the simulator, to check the pipeline (numbers meaningless)")
+
+
+#: Extra rows by default: the tuned preset and the peers beyond the paper, where they exist.
+DEFAULT_EXTRAS = ("pregme-tuned", "pregme-flight", "gme-linear", "indi", "geometric")
+
+
+def _extras(args) -> list:
+    from pregme.controllers.registry import CONTROLLERS
+    from pregme.experiments.reproduce import available_extras
+
+    if args.extra is None:
+        names = [n for n in DEFAULT_EXTRAS if n in CONTROLLERS or n == "pregme-tuned"]
+        return _buildable(available_extras(names))
+    return available_extras(args.extra)
+
+
+def _buildable(entries: list) -> list:
+    """Keep the registered controllers whose module exists (others are still being written)."""
+    import importlib.util
+
+    from pregme.controllers.registry import CONTROLLERS
+
+    out = []
+    for entry in entries:
+        name = entry if isinstance(entry, str) else entry[1]
+        module = CONTROLLERS[name].factory.split(":")[0]
+        if importlib.util.find_spec(module) is not None:
+            out.append(entry)
+    return out
+
+
+def _trial_fn(args):
+    if args.synthetic:
+        from pregme.experiments.synthetic import synthetic_trial
+
+        return synthetic_trial
+    return None
+
+
+def _cmd_table(args) -> int:
+    from pregme.experiments.reproduce import table
+    from pregme.experiments.table import table1_markdown
+
+    _check_positive(args, ("--trials", "--workers", "--duration"))
+    start = time.perf_counter()
+    rows = table(args.out, n_trials=args.trials, extra=_extras(args), backend=args.backend,
+                 workers=args.workers, address=args.address, trial_fn=_trial_fn(args),
+                 progress=not args.no_progress, duration_s=args.duration)
+    print(table1_markdown(rows))
+    print(f"wrote {Path(args.out) / 'table1.md'} (.csv, .json) in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from pregme.experiments.reproduce import QUICK_TRIALS, SCENARIOS, reproduce
+
+    _default_out(args)
+    _check_positive(args, ("--trials", "--workers"))
+    trials = args.trials or (QUICK_TRIALS if args.quick else 10)
+    for s in args.scenarios or ():
+        if s not in SCENARIOS:
+            raise ConfigError(f"--scenarios={s!r} is not valid; expected some of {', '.join(SCENARIOS)}")
+    start = time.perf_counter()
+    report = reproduce(args.out, n_trials=trials, quick=args.quick, scenarios=args.scenarios or SCENARIOS,
+                       extra=_extras(args), backend=args.backend, workers=args.workers,
+                       address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress)
+    print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def _cmd_tune(args) -> int:
+    from pregme.experiments.tune import run_tuning
+
+    _check_positive(args, ("--iterations", "--population", "--seeds", "--duration", "--sigma", "--workers"))
+    start = time.perf_counter()
+    preset = run_tuning(args.out, iterations=args.iterations, population=args.population,
+                        n_seeds=args.seeds, scenario=args.scenario, duration_s=args.duration,
+                        sigma0=args.sigma, workers=args.workers, progress=not args.no_progress)
+    print(f"best objective {preset['objective_cm']:.3f} cm; wrote {Path(args.out) / 'pregme-tuned.json'} "
+          f"in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``table``, ``reproduce`` and ``tune`` to the ``pregme`` command."""
+    p = subparsers.add_parser("table", help="Table I: setpoint, circle, figure8 x the paper's controllers",
+                              description="Fly Table I's trials (resuming stored ones) and write it as "
+                                          "Markdown, CSV and JSON beside the paper's numbers.")
+    p.add_argument("--trials", type=int, default=10,
+                   help="trials per scenario and controller, seeds 0..N-1 (default 10)")
+    p.add_argument("--out", type=Path, default=Path("results/table1"), help="output directory")
+    p.add_argument("--duration", type=float, default=None,
+                   help="override every flight's length, s (default: the scenario's)")
+    _add_sweep_options(p)
+    p.set_defaults(handler=_cmd_table)
+
+    p = subparsers.add_parser("reproduce", help="all six experiments, every figure, one HTML report",
+                              description="Fly the paper's six experiments (resuming stored trials), draw "
+                                          "its kinds of figures and write report.html with the tables.")
+    p.add_argument("--trials", type=int, default=None,
+                   help="trials per scenario and controller (default 10; 2 with --quick)")
+    p.add_argument("--quick", action="store_true", help="few trials, short flights: minutes on 2 cores")
+    p.add_argument("--scenarios", nargs="+", default=None, metavar="NAME", help="a subset of the six")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output directory (default results/reproduce, or results/reproduce-quick)")
+    _add_sweep_options(p)
+    p.set_defaults(handler=_cmd_reproduce)
+
+    p = subparsers.add_parser("tune", help="search the pregme-tuned preset (CMA-ES, training seeds)",
+                              description="CMA-ES over PreGME's observer and gain parameters in the "
+                                          "simulator, on training seeds disjoint from the evaluation seeds, "
+                                          "keeping only parameter sets that pass the theorem's conditions.")
+    p.add_argument("--out", type=Path, default=Path("results/tune"), help="output directory")
+    p.add_argument("--iterations", type=int, default=20, help="CMA-ES generations")
+    p.add_argument("--population", type=int, default=8, help="candidates per generation")
+    p.add_argument("--seeds", type=int, default=2, help="training trials per candidate")
+    p.add_argument("--scenario", default="figure8", help="training scenario (default figure8)")
+    p.add_argument("--duration", type=float, default=10.0,
+                   help="training flight length, s (default 10)")
+    p.add_argument("--sigma", type=float, default=0.5,
+                   help="initial CMA-ES step in log-parameter space (default 0.5)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_cmd_tune)
+
+
+def _default_out(args) -> None:
+    if getattr(args, "out", 1) is None:
+        args.out = Path("results/reproduce-quick" if args.quick else "results/reproduce")

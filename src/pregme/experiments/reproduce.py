@@ -1,0 +1,310 @@
+"""``pregme reproduce`` and ``pregme table``: the paper's experiments, figures, tables, one report.
+
+Layout of an output directory (nothing is written anywhere else)::
+
+    <out>/trials/<scenario>/<controller>/seed-NNNNNN/   one stored trial (see sweep.py)
+    <out>/figures/<scenario>-<kind>.png                 every figure
+    <out>/table1.{md,csv,json}                          Table I beside the paper's
+    <out>/experiments.{md,csv,json}                     staff, mixology, cart beside the paper's
+    <out>/report.html                                   all of the above on one page
+
+Rerunning with the same options resumes: stored trials are reused, only missing ones run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pregme.errors import ConfigError
+from pregme.experiments import table as tables
+from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep
+from pregme.plotting import figures
+from pregme.report.html import FigureRef, Section, write_report
+
+#: Controllers of each experiment, as the paper compares them (Table I: four; the flights: three).
+PAPER_CONTROLLERS = {
+    "setpoint": ("px4", "baseline-2", "baseline-3", "pregme"),
+    "circle": ("px4", "baseline-2", "baseline-3", "pregme"),
+    "figure8": ("px4", "baseline-2", "baseline-3", "pregme"),
+    "staff": ("px4", "baseline-2", "pregme"),
+    "mixology": ("px4", "baseline-2", "pregme"),
+    "cart": ("pregme",),
+}
+SCENARIOS = tuple(PAPER_CONTROLLERS)
+#: The arm joints the paper plots per experiment (0-based).
+PAPER_JOINTS = {"staff": (0, 3, 5), "mixology": (0, 1, 5)}
+#: ``--quick``: trials per pair and the flight length cap, s (long enough to see the arm's effect).
+QUICK_TRIALS = 2
+QUICK_DURATION_S = 8.0
+
+Controller = str | tuple[str, str, dict]  # a name, or (label, registered controller, options)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a reproduce run flies."""
+
+    scenarios: tuple[str, ...]
+    controllers: dict[str, tuple[Controller, ...]]
+    n_trials: int
+    duration_s: float | None
+
+    def specs(self) -> list[TrialSpec]:
+        out: list[TrialSpec] = []
+        for scenario in self.scenarios:
+            out += make_specs([scenario], self.controllers[scenario], self.n_trials,
+                              duration_s=_duration(scenario, self.duration_s))
+        return out
+
+
+def _duration(scenario: str, cap_s: float | None) -> float | None:
+    """The flight length: the scenario's own, capped at ``cap_s`` (None: no cap)."""
+    if cap_s is None:
+        return None
+    own = _scenario_attr(scenario, "duration_s")
+    return min(cap_s, own) if own else cap_s
+
+
+def _scenario_attr(scenario: str, name: str) -> Any:
+    """An attribute of the shipped scenario, or None while the scenarios are not available."""
+    try:
+        from pregme.scenarios import load_scenario
+
+        return getattr(load_scenario(scenario), name, None)
+    except (ImportError, ConfigError, FileNotFoundError):
+        return None
+
+
+def make_plan(n_trials: int, *, quick: bool = False, scenarios: Sequence[str] = SCENARIOS,
+              extra: Sequence[Controller] = ()) -> Plan:
+    """The paper's experiments with ``n_trials`` each (``quick``: shortened flights)."""
+    unknown = [s for s in scenarios if s not in PAPER_CONTROLLERS]
+    if unknown:
+        raise ConfigError(f"scenario={unknown[0]!r} is not an experiment of the paper; "
+                          f"valid: {', '.join(SCENARIOS)}")
+    controllers = {s: tuple(PAPER_CONTROLLERS[s]) + tuple(extra) for s in scenarios}
+    return Plan(tuple(scenarios), controllers, n_trials, QUICK_DURATION_S if quick else None)
+
+
+def _label(c: Controller) -> str:
+    return c if isinstance(c, str) else c[0]
+
+
+def available_extras(names: Sequence[str]) -> list[Controller]:
+    """The named extra controllers that can be built here: registered ones, and ``pregme-tuned``."""
+    from pregme.controllers.registry import CONTROLLERS
+
+    out: list[Controller] = []
+    for name in names:
+        if name in CONTROLLERS:
+            out.append(name)
+        elif name == "pregme-tuned":
+            from pregme.experiments.tune import tuned_controller
+
+            entry = tuned_controller()
+            if entry is not None:
+                out.append(entry)
+        else:
+            raise ConfigError(f"controller={name!r} is not known; valid: "
+                              f"{', '.join(sorted(set(CONTROLLERS) | {'pregme-tuned'}))}")
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Figures per scenario
+
+
+def _window(scenario: str) -> tuple[float, float] | None:
+    w = _scenario_attr(scenario, "metrics_window_s")
+    return (float(w[0]), float(w[1])) if w is not None else None
+
+
+def _error_samples_cm(series: dict, window: tuple[float, float] | None) -> np.ndarray:
+    e = 100.0 * np.linalg.norm(np.asarray(series["err"], dtype=float), axis=1)
+    if window is not None:
+        t = np.asarray(series["t"])
+        e = e[(t >= window[0]) & (t <= window[1])]
+    return e[np.isfinite(e)]
+
+
+def scenario_figures(scenario: str, runs: dict[str, list[dict]], fig_dir: Path,
+                     rng: np.random.Generator) -> list[FigureRef]:
+    """Every figure of one scenario from its trials' series (label -> OK trials, seed order)."""
+    runs = {k: v for k, v in runs.items() if v}
+    if not runs:
+        return []
+    first = {k: v[0] for k, v in runs.items()}
+    main = "pregme" if "pregme" in runs else next(iter(runs))
+    window = _window(scenario)
+    out = [
+        FigureRef(figures.trajectory_top(first, fig_dir / f"{scenario}-top.png", f"{scenario}: top view"),
+                  f"{scenario}: flown paths (first trial of each controller) and the reference, top view."),
+        FigureRef(figures.trajectory_3d(first, fig_dir / f"{scenario}-3d.png", f"{scenario}: 3-D"),
+                  f"{scenario}: flown paths in 3-D."),
+        FigureRef(figures.error_band(runs, fig_dir / f"{scenario}-error.png", f"{scenario}: position error",
+                                     envelope_from=main),
+                  f"{scenario}: position error per axis, mean ± SD over trials, and the envelope ±ρ(t) "
+                  f"of {main}."),
+        FigureRef(figures.joint_tracking(first[main], fig_dir / f"{scenario}-joints.png",
+                                         PAPER_JOINTS.get(scenario, (0, 3, 5)),
+                                         f"{scenario}: arm joints ({main}, first trial)"),
+                  f"{scenario}: desired and measured arm joint angles."),
+        FigureRef(figures.raincloud({k: np.concatenate([_error_samples_cm(s, window) for s in v])
+                                     for k, v in runs.items()},
+                                    fig_dir / f"{scenario}-raincloud.png", rng,
+                                    f"{scenario}: error distribution"),
+                  f"{scenario}: distribution of ‖e‖ over all samples of all trials"
+                  + (f" in the scored phase {window[0]:g}–{window[1]:g} s." if window else ".")),
+    ]
+    with_eso = [k for k in runs if np.isfinite(np.asarray(first[k].get("delta_hat_v", np.nan), float)).any()]
+    eso_label = main if main in with_eso else (with_eso[0] if with_eso else None)
+    if eso_label is not None:
+        out.append(FigureRef(
+            figures.eso_estimates(first[eso_label], fig_dir / f"{scenario}-eso.png",
+                                  f"{scenario}: {eso_label} observers against the simulator's truth"),
+            f"{scenario}: position and attitude ESO estimates (Δ̂_v, Δ̂_ω) against the ground-truth "
+            f"coupling from the simulator ({eso_label}, first trial)."))
+    return out
+
+
+def _runs_by_scenario(records: Sequence[dict]) -> dict[str, dict[str, list[dict]]]:
+    out: dict[str, dict[str, list[dict]]] = {}
+    for (scenario, label), recs in tables.group(records).items():
+        ok = sorted((r for r in recs if r["status"] == "OK"), key=lambda r: r["spec"]["seed"])
+        out.setdefault(scenario, {})[label] = [s for s in (load_series(r) for r in ok) if s]
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Where we differ from the paper
+
+
+def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: bool,
+                n_trials: int) -> list[str]:
+    """Bullet points (Markdown) on where and why our numbers differ from the paper's."""
+    notes = []
+    if quick:
+        notes.append(f"**Quick run**: {n_trials} trials per pair and flights cut to at most "
+                     f"{QUICK_DURATION_S:g} s; the statistics are not comparable to the paper's ten full "
+                     "trials. Run `pregme reproduce` without `--quick` for that.")
+    failed = [r for r in records if r["status"] != "OK"]
+    if failed:
+        by = {}
+        for r in failed:
+            by.setdefault((r["spec"]["scenario"], r["spec"]["label"], r["status"]), []).append(r["spec"]["seed"])
+        notes.append("**Trials that did not fly to the end** (kept out of the statistics): " + "; ".join(
+            f"{s} / {lbl}: {st} (seeds {', '.join(map(str, seeds))})" for (s, lbl, st), seeds in sorted(by.items())))
+    for scenario in tables.TABLE1_SCENARIOS:
+        rows = [r for r in table1_rows if r["scenario"] == scenario]
+        ours = {r["controller"]: r[r["compared"]] for r in rows if math.isfinite(r[r["compared"]])}
+        paper = {r["controller"]: r["paper_mean_cm"] for r in rows if math.isfinite(r["paper_mean_cm"])}
+        common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
+        if len(common) < 2:
+            continue
+        rank_ours = sorted(common, key=ours.get)
+        rank_paper = sorted(common, key=paper.get)
+        verdict = "the same order as the paper" if rank_ours == rank_paper else "a different order from the paper"
+        scale = ", ".join(f"{c} {ours[c] / paper[c]:.2f}×" for c in common)
+        notes.append(f"**{scenario}**: best to worst {' < '.join(rank_ours)} — {verdict} "
+                     f"({' < '.join(rank_paper)}). Our error relative to the paper's: {scale}.")
+    notes += [
+        "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
+        "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "
+        "Table I was itself a simulation in the paper, but of a different simulator and vehicle model.",
+        "**The paper preset's observers are slow**: read literally in SI units, its ESO parameters give a "
+        "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
+        "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
+        "(when present) is our own search, not the paper's.",
+        "**Setpoint column**: the paper's Table I prints the steady-state mean for setpoint; we compare "
+        "that with our steady-state mean (after the error first enters the ρ∞ band).",
+        "**Real-flight numbers**: the paper's per-axis errors are PreGME's only, and its Baseline I/II "
+        "overall means are read off raincloud plots (rounded to the cm).",
+    ]
+    return notes
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
+              scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
+              backend: str = "process", workers: int | None = None, address: str | None = None,
+              trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True) -> Path:
+    """Fly the paper's experiments, draw every figure, write the tables and the report.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output directory (layout in the module docstring).
+    n_trials : int
+        Trials per (scenario, controller), evaluation seeds ``0 .. n_trials-1``.
+    quick : bool
+        Cap every flight at :data:`QUICK_DURATION_S` s.
+    extra : sequence
+        Controllers flown in every scenario beyond the paper's (names or (label, name, options)).
+    backend, workers, address, trial_fn, progress
+        As :func:`pregme.experiments.sweep.run_sweep`.
+
+    Returns
+    -------
+    Path
+        The report, ``<out_dir>/report.html``.
+    """
+    out_dir = Path(out_dir)
+    plan = make_plan(n_trials, quick=quick, scenarios=scenarios, extra=extra)
+    start = time.perf_counter()
+    records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
+                        address=address, progress=progress, desc="reproduce")
+    sweep_s = time.perf_counter() - start
+    t1_rows = tables.build_table1(records, scenarios=[s for s in tables.TABLE1_SCENARIOS if s in scenarios])
+    ex_rows = tables.build_experiments_table(records)
+    t1_md, ex_md = tables.table1_markdown(t1_rows), tables.experiments_markdown(ex_rows)
+    if t1_rows:
+        tables.write_table(t1_rows, out_dir, "table1", t1_md)
+    if ex_rows:
+        tables.write_table(ex_rows, out_dir, "experiments", ex_md)
+
+    rng = np.random.default_rng(0)  # jitter of the raincloud points only
+    runs = _runs_by_scenario(records)
+    sections = []
+    if t1_rows:
+        sections.append(Section("Table I", t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
+    if ex_rows:
+        sections.append(Section("Real-flight experiments", ex_md))
+    for scenario in plan.scenarios:
+        figs = scenario_figures(scenario, runs.get(scenario, {}), out_dir / "figures", rng)
+        n_ok = sum(len(v) for v in runs.get(scenario, {}).values())
+        text = (f"Controllers: {', '.join(_label(c) for c in plan.controllers[scenario])}; "
+                f"{n_ok} trials flew to the end.")
+        sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
+                                "to the end.", figs))
+    sections.append(Section("Where our results differ from the paper, and why",
+                            "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
+                                                                     n_trials=n_trials))))
+    n_trials_run = len(records)
+    intro = (f"{n_trials_run} trials ({n_trials} per scenario and controller, evaluation seeds 0–{n_trials - 1}"
+             f"{', flights capped at %g s' % QUICK_DURATION_S if quick else ''}); sweep wall time "
+             f"{sweep_s:.0f} s (reused stored trials take none). Reproduce: `pregme reproduce --trials "
+             f"{n_trials}{' --quick' if quick else ''} --out {out_dir}`.")
+    return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro)
+
+
+def table(out_dir: str | Path, *, n_trials: int = 10, extra: Sequence[Controller] = (),
+          backend: str = "process", workers: int | None = None, address: str | None = None,
+          trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True,
+          duration_s: float | None = None) -> list[dict]:
+    """Fly Table I's scenarios and write ``table1.{md,csv,json}`` to ``out_dir``; returns the rows."""
+    plan = make_plan(n_trials, scenarios=tables.TABLE1_SCENARIOS, extra=extra)
+    plan = Plan(plan.scenarios, plan.controllers, n_trials, duration_s)
+    records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
+                        address=address, progress=progress, desc="table")
+    rows = tables.build_table1(records)
+    tables.write_table(rows, out_dir, "table1")
+    return rows

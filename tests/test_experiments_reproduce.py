@@ -1,0 +1,58 @@
+"""`pregme reproduce` / `pregme table` end to end on synthetic trials (fast, no simulator)."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from pregme.cli import main
+from pregme.experiments.reproduce import reproduce
+from pregme.experiments.synthetic import synthetic_trial
+
+
+def _links(page: Path) -> list[str]:
+    return re.findall(r"(?:src|href)='([^'#]+)'", page.read_text())
+
+
+def test_reproduce_writes_a_report_that_links_every_figure(tmp_path):
+    report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("setpoint", "staff"),
+                       trial_fn=synthetic_trial, backend="serial", progress=False)
+    links = _links(report)
+    assert links, "the report shows no figure"
+    for link in links:
+        assert (tmp_path / link).is_file(), link
+    drawn = {p.relative_to(tmp_path).as_posix() for p in (tmp_path / "figures").glob("*.png")}
+    assert drawn == set(links)  # every figure drawn is in the report, and nothing else
+    kinds = {Path(p).stem.split("-", 1)[1] for p in drawn}
+    assert kinds == {"top", "3d", "error", "joints", "raincloud", "eso"}
+    text = report.read_text()
+    assert "Where our results differ from the paper" in text and "Quick run" in text
+    rows = json.loads((tmp_path / "table1.json").read_text())
+    assert [r["controller"] for r in rows] == ["px4", "baseline-2", "baseline-3", "pregme"]
+    assert rows[3]["paper_mean_cm"] == 2.35
+    assert (tmp_path / "experiments.md").read_text().count("| staff |") == 3
+
+
+def test_cli_reproduce_and_table_on_synthetic_trials(tmp_path, capsys):
+    assert main(["reproduce", "--synthetic", "--quick", "--scenarios", "circle", "--backend", "serial",
+                 "--no-progress", "--extra", "--out", str(tmp_path / "r")]) == 0
+    assert (tmp_path / "r" / "report.html").is_file()
+    assert main(["table", "--synthetic", "--trials", "1", "--duration", "1", "--backend", "serial",
+                 "--no-progress", "--extra", "--out", str(tmp_path / "t")]) == 0
+    out = capsys.readouterr().out
+    assert "| figure8 | PreGME |" in out and (tmp_path / "t" / "table1.csv").is_file()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["table", "--trials", "0"], "--trials=0"),
+    (["table", "--duration", "nan"], "--duration=nan"),
+    (["reproduce", "--scenarios", "moon"], "'moon'"),
+    (["reproduce", "--extra", "nope"], "'nope'"),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert main(argv + ["--synthetic", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
