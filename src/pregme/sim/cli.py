@@ -1,0 +1,61 @@
+"""``pregme run`` (one closed-loop trial) and ``pregme list`` (controllers and scenarios)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pregme.errors import ConfigError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("run", help="fly one scenario with one controller in the simulator",
+                              description="Fly one closed-loop trial; write series.npz and summary.json.")
+    p.add_argument("scenario", help="scenario name (see `pregme list`) or path to a TOML file")
+    p.add_argument("--controller", required=True,
+                   help="controller name (see `pregme list`), or module:factory")
+    p.add_argument("--seed", type=int, default=0, help="trial seed, integer >= 0 (default 0)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="flight length in s (default: the scenario's)")
+    p.add_argument("--vehicle", default="paper", help="vehicle parameter table (default: paper)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output directory (default: runs/<scenario>-<controller>-seed<N>)")
+    p.set_defaults(handler=_run)
+
+    if "list" not in subparsers.choices:
+        q = subparsers.add_parser("list", help="list the controllers and the scenarios",
+                                  description="List the registered controllers and the shipped scenarios.")
+        q.set_defaults(handler=_list)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from pregme.sim.runner import run_trial
+
+    if args.seed < 0:
+        raise ConfigError(f"--seed={args.seed} must be an integer >= 0")
+    if args.duration is not None and not 0.0 < args.duration <= 3600.0:
+        raise ConfigError(f"--duration={args.duration} must be in (0, 3600] s")
+    result = run_trial(args.scenario, args.controller, seed=args.seed, duration_s=args.duration,
+                       vehicle=args.vehicle)
+    label = args.controller.replace(":", "_").replace("/", "_")
+    out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-{label}-seed{args.seed}"
+    result.save(out)
+    print(f"{result.one_line()} -> {out}")
+    return 0 if result.status.name == "OK" else 1
+
+
+def _list(args: argparse.Namespace) -> int:
+    from pregme.controllers.registry import CONTROLLERS
+    from pregme.scenarios import list_scenarios, load_scenario
+
+    print("controllers:")
+    width = max(len(n) for n in CONTROLLERS)
+    for name, spec in CONTROLLERS.items():
+        print(f"  {name:<{width}}  {spec.description}  [{spec.reference}]")
+    print("scenarios:")
+    names = list_scenarios()
+    width = max(len(n) for n in names)
+    for name in names:
+        sc = load_scenario(name)
+        print(f"  {name:<{width}}  {sc.description} ({sc.duration_s:g} s)")
+    return 0

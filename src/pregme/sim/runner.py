@@ -1,0 +1,419 @@
+"""One closed-loop trial: plant, sensors, onboard estimator, controller, reference, recording.
+
+Timing (multi-rate, all on the physics clock of ``Plant.physics_dt``):
+
+* physics every step; arm joint references every ``ARM_REF_PERIOD_S`` (the joint PID runs every step);
+* IMU samples and the velocity estimator's prediction at ``SensorConfig.imu_rate_hz``; arrived
+  motion-capture frames are fused at the same ticks;
+* motion-capture frames are *taken* on their own clock (``mocap_rate_hz``, random phase per trial);
+* ``controller.update`` at ``controller.rate_hz``; its command holds until the next update;
+* recording (and the stop checks) at ``record_hz``.
+
+Every rate must divide the physics rate (checked). The controller sees only
+:class:`~pregme.controllers.base.SensorData`. Randomness: one ``numpy.random.SeedSequence(seed)``
+spawns independent streams for the initial state, the timing, the mocap, the IMU and the encoders,
+so the same seed gives the same trial bit for bit and changing one source leaves the others alone.
+
+A trial that goes wrong stops early and returns its result with the status; it never raises for it:
+``NAN`` (a non-finite command or state, or MuJoCo's bad-acceleration warning), ``CRASHED`` (the base
+lower than ``limits.crash_height_m`` above the ground), ``DIVERGED`` (tilt beyond ``max_tilt_deg``,
+rate beyond ``max_rate_rad_s``, or a scripted grasp that found nothing to grasp), ``FLYAWAY`` (farther
+than ``flyaway_err_m`` from the reference).
+"""
+
+from __future__ import annotations
+
+import enum
+import importlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pregme.controllers.base import Controller, Reference, SensorData
+from pregme.errors import ConfigError
+from pregme.experiments.metrics import compute_metrics
+from pregme.scenarios import Scenario, load_scenario
+from pregme.sim.estimator import VelocityEstimator
+from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConfig
+
+ARM_REF_PERIOD_S = 0.002   # arm joint references at 500 Hz
+GROUND_Z_NED = 0.0         # the floor, NED z (m)
+
+# Series always present (NaN where a value is absent), with their row shapes.
+_SERIES = {
+    "t": (), "p": (3,), "v": (3,), "q": (4,), "omega": (3,), "p_d": (3,), "v_d": (3,), "a_d": (3,),
+    "err": (3,), "rho_p": (3,), "beta_p": (3,), "rho_q": (3,), "beta_q": (3,), "q_err_v": (3,),
+    "T": (), "tau": (3,), "rotor_thrust": (4,), "T_cmd": (), "tau_cmd": (3,), "rotor_cmd": (4,),
+    "joint_pos": (6,), "joint_ref": (6,), "ee_vel_rel": (3,), "ee_acc_rel": (3,),
+    "delta_v": (3,), "delta_w": (3,), "delta_hat_v": (3,), "delta_hat_w": (3,),
+    "v_est": (3,), "p_meas": (3,), "mocap_valid": (),
+}
+# Command.log keys copied into the series of the same name.
+_LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
+
+
+class ExitStatus(enum.Enum):
+    """How a trial ended (see the module docstring)."""
+
+    OK = "ok"
+    CRASHED = "crashed"
+    DIVERGED = "diverged"
+    NAN = "nan"
+    FLYAWAY = "flyaway"
+
+
+@dataclass
+class TrialResult:
+    """One trial: what happened, its time series (recorded at ``record_hz``) and its metrics.
+
+    ``series`` holds arrays with one row per recorded sample (NED/FRD, SI; ``err = p - p_d`` of the
+    true position; ``T``/``tau``/``rotor_thrust`` applied, ``*_cmd`` commanded; ``v_est`` the onboard
+    velocity estimate, ``p_meas`` the newest mocap position the controller saw). See ``_SERIES``.
+    """
+
+    scenario: str
+    controller: str
+    seed: int
+    status: ExitStatus
+    message: str
+    sim_time_s: float
+    wall_time_s: float
+    series: dict[str, np.ndarray]
+    metrics: dict
+    info: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        """The summary.json content: scenario, controller, seed, status, times, metrics, run info."""
+        return {"scenario": self.scenario, "controller": self.controller, "seed": int(self.seed),
+                "status": self.status.name, "message": self.message,
+                "sim_time_s": float(self.sim_time_s), "wall_time_s": float(self.wall_time_s),
+                "metrics": self.metrics, "info": self.info}
+
+    def one_line(self) -> str:
+        m = self.metrics
+
+        def f(key):
+            v = m.get(key)
+            return "n/a" if v is None else f"{v:.2f}"
+        return (f"{self.scenario} / {self.controller} / seed {self.seed}: {self.status.name}"
+                f"{' (' + self.message + ')' if self.message else ''}, {self.sim_time_s:.2f} s simulated in "
+                f"{self.wall_time_s:.2f} s; error mean {f('mean_err_cm')} cm, sd {f('sd_err_cm')} cm, "
+                f"max {f('max_err_cm')} cm, steady {f('steady_mean_err_cm')} cm")
+
+    def save(self, out_dir) -> None:
+        """Write ``series.npz`` and ``summary.json`` into ``out_dir`` (created if missing)."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(out / "series.npz", **self.series)
+        (out / "summary.json").write_text(json.dumps(_jsonable(self.summary()), indent=1) + "\n")
+
+    @classmethod
+    def load(cls, out_dir) -> "TrialResult":
+        out = Path(out_dir)
+        s = json.loads((out / "summary.json").read_text())
+        with np.load(out / "series.npz") as z:
+            series = {k: z[k] for k in z.files}
+        return cls(s["scenario"], s["controller"], s["seed"], ExitStatus[s["status"]], s["message"],
+                   s["sim_time_s"], s["wall_time_s"], series, s["metrics"], s.get("info", {}))
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def _divisor(rate_hz: float, dt: float, what: str) -> int:
+    """Physics steps per period of ``rate_hz``; the rate must divide the physics rate."""
+    if not (isinstance(rate_hz, (int, float)) and math.isfinite(rate_hz) and rate_hz > 0):
+        raise ConfigError(f"{what}={rate_hz!r} Hz must be a positive number")
+    n = round(1.0 / (rate_hz * dt))
+    if n < 1 or abs(n * rate_hz * dt - 1.0) > 1e-6:
+        raise ConfigError(f"{what}={rate_hz!r} Hz must divide the physics rate {1.0 / dt:g} Hz "
+                          f"(valid: {1.0 / dt:g} Hz / k for an integer k >= 1)")
+    return n
+
+
+def make_any_controller(name: str, vehicle, options: dict | None = None) -> Controller:
+    """A registered controller by name, or ``"module:factory"`` (a factory ``f(vehicle, **options)``)."""
+    from pregme.controllers.registry import make_controller
+
+    options = dict(options or {})
+    if ":" in name:
+        mod, func = name.split(":", 1)
+        try:
+            factory = getattr(importlib.import_module(mod), func)
+        except (ImportError, AttributeError) as err:
+            raise ConfigError(f"controller={name!r}: cannot import it ({err})") from None
+        return factory(vehicle, **options)
+    try:
+        return make_controller(name, vehicle, **options)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+
+
+def _tilt_cos(q: np.ndarray) -> float:
+    """cos of the angle between body down and world down: ``R[2, 2]``."""
+    return 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
+
+
+def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: int,
+              duration_s: float | None = None, vehicle: str = "paper",
+              controller_options: dict | None = None, record_hz: float = 100.0,
+              sensors: SensorConfig | None = None, perturb: bool = True) -> TrialResult:
+    """Fly one trial and return its result (never raises for a failed flight; see ExitStatus).
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A shipped scenario's name, a TOML path, or a loaded :class:`~pregme.scenarios.Scenario`.
+    controller : str or Controller
+        A registered name (or ``"module:factory"``), or a controller object already built for the
+        plant's vehicle.
+    seed : int
+        This trial's seed (>= 0): sensor noise, initial-state and timing perturbations.
+    duration_s : float, optional
+        Flight length, s (default the scenario's), in (0, 3600].
+    vehicle : str
+        Vehicle parameter table of the plant.
+    controller_options : dict, optional
+        Passed to the controller factory.
+    record_hz : float
+        Recording rate, Hz (must divide the physics rate).
+    sensors : SensorConfig, optional
+        Replaces the scenario's sensor settings (e.g. :meth:`SensorConfig.noiseless`).
+    perturb : bool
+        Apply the scenario's initial-state and timing perturbations (default True).
+    """
+    from pregme.sim.arm_profiles import get_profile
+    from pregme.sim.plant import Plant
+
+    wall0 = time.perf_counter()
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed={seed!r} must be an integer >= 0")
+    duration = sc.duration_s if duration_s is None else duration_s
+    if not (isinstance(duration, (int, float)) and 0.0 < duration <= 3600.0):
+        raise ConfigError(f"duration_s={duration_s!r} must be in (0, 3600] s")
+    cfg = sensors if sensors is not None else sc.sensors
+
+    plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
+                  scene=sc.scene, physics_dt=sc.physics_dt_s)
+    dt = plant.physics_dt
+    vinfo = plant.vehicle_info
+    ctrl = controller if not isinstance(controller, str) else make_any_controller(
+        controller, vinfo, controller_options)
+    ctrl_div = _divisor(ctrl.rate_hz, dt, "controller.rate_hz")
+    imu_div = _divisor(cfg.imu_rate_hz, dt, "sensors.imu_rate_hz")
+    rec_div = _divisor(record_hz, dt, "record_hz")
+    arm_div = max(1, round(ARM_REF_PERIOD_S / dt))
+    ctrl_dt = ctrl_div * dt
+
+    # Independent random streams (see the module docstring).
+    ss = np.random.SeedSequence(int(seed))
+    rng_init, rng_time, rng_mocap, rng_imu, rng_enc = (np.random.default_rng(s) for s in ss.spawn(5))
+    pert = sc.perturbation
+    p0 = np.array(sc.start_p_W, dtype=float)
+    yaw0 = sc.yaw_rad
+    arm_dt0 = 0.0
+    mocap_phase = 0.0
+    if perturb:
+        p0 = p0 + pert.p0_sd_m * rng_init.standard_normal(3)
+        yaw0 = yaw0 + pert.yaw0_sd_rad * rng_init.standard_normal()
+        arm_dt0 = pert.arm_time_sd_s * rng_time.standard_normal()
+        if pert.mocap_phase:
+            mocap_phase = rng_time.uniform(0.0, 1.0 / cfg.mocap_rate_hz)
+
+    traj = sc.trajectory()
+    manoeuvres = list(traj.manoeuvre_start_times())
+    try:
+        profiles = {ph.profile: get_profile(ph.profile) for ph in sc.arm}
+    except (KeyError, ValueError) as err:
+        raise ConfigError(f"{sc.source}: arm profile: {err}") from None
+
+    def arm_reference(t):
+        ph = sc.arm_phase_at(t)
+        return profiles[ph.profile].reference(max(t - ph.t_s + arm_dt0, 0.0))
+
+    q_arm0, _ = arm_reference(0.0)
+    plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
+    plant.set_arm_reference(*arm_reference(0.0))
+
+    mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase)
+    imu = Imu(cfg, rng_imu)
+    enc = JointEncoders(cfg, rng_enc, len(vinfo.arm_joint_names) or 6)
+    est = VelocityEstimator(cfg.estimator_accel_noise_sd_mps2, cfg.estimator_pos_noise_sd_m,
+                            cfg.mocap_latency_s if cfg.estimator_delay_s is None else cfg.estimator_delay_s,
+                            vinfo.gravity_mps2)
+
+    truth = plant.truth()
+    # Start-up: the vehicle has been hovering at rest; it has one mocap frame and one IMU sample.
+    p_meas0 = truth.p_W + cfg.mocap_pos_noise_sd_m * rng_mocap.standard_normal(3)
+    mocap.latest = MocapFrame(0.0, 0.0, p_meas0)
+    imu.sample(0.0, truth.q_WB, truth.omega_B, truth.specific_force_B)
+    est.reset(0.0, p_meas0)
+    jp, jv = enc.read(truth.joint_pos, truth.joint_vel)
+
+    def sensor_data(t, mocap_new, jp, jv):
+        latest = mocap.latest
+        return SensorData(t=t, p_W=latest.p_W.copy(), v_W=est.v_W.copy(), q_WB=imu.q_WB.copy(),
+                          omega_B=imu.gyro.copy(), accel_B=imu.accel.copy(), joint_pos=jp, joint_vel=jv,
+                          mocap_stamp=latest.stamp, mocap_new=mocap_new, mocap_valid=mocap.valid(t),
+                          imu_valid=True)
+
+    def reference(t, new):
+        r = traj(t)
+        return Reference(p_W=r.p_W, v_W=r.v_W, a_W=r.a_W, yaw=sc.yaw_rad, new_manoeuvre=new)
+
+    sd = sensor_data(0.0, True, jp, jv)
+    ref = reference(0.0, True)
+    while manoeuvres and manoeuvres[0] <= 0.0:
+        manoeuvres.pop(0)
+    ctrl.reset(sd, ref)
+
+    n_steps = int(round(duration / dt))
+    n_rec = n_steps // rec_div + 1
+    rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _SERIES.items()}
+    events = list(sc.events)
+    status, message = ExitStatus.OK, ""
+    lim = sc.limits
+    cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
+    cmd = None
+    mocap_new = False
+    i_rec = 0
+
+    def command(t, sd, ref):
+        c = ctrl.update(sd, ref, ctrl_dt)
+        f = np.asarray(c.rotor_thrust_N, dtype=float)
+        if f.shape != (4,) or not np.all(np.isfinite(f)):
+            return c, f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
+        plant.set_rotor_commands(f)
+        return c, ""
+
+    def record(i, t, truth, cmd):
+        r = traj(t)
+        rec["t"][i] = t
+        rec["p"][i] = truth.p_W
+        rec["v"][i] = truth.v_W
+        rec["q"][i] = truth.q_WB
+        rec["omega"][i] = truth.omega_B
+        rec["p_d"][i] = r.p_W
+        rec["v_d"][i] = r.v_W
+        rec["a_d"][i] = r.a_W
+        rec["err"][i] = truth.p_W - r.p_W
+        rec["T"][i] = truth.thrust_N
+        rec["tau"][i] = truth.torque_B
+        rec["rotor_thrust"][i] = truth.rotor_thrust_N
+        rec["joint_pos"][i] = truth.joint_pos
+        rec["joint_ref"][i] = truth.joint_ref
+        rec["ee_vel_rel"][i] = truth.ee_vel_rel_B
+        rec["ee_acc_rel"][i] = truth.ee_acc_rel_B
+        rec["delta_v"][i] = truth.delta_v_W
+        rec["delta_w"][i] = truth.delta_w_B
+        rec["v_est"][i] = est.v_W
+        rec["p_meas"][i] = mocap.latest.p_W
+        rec["mocap_valid"][i] = float(mocap.valid(t))
+        if cmd is not None:
+            rec["T_cmd"][i] = cmd.thrust_N
+            rec["tau_cmd"][i] = cmd.torque_B
+            rec["rotor_cmd"][i] = cmd.rotor_thrust_N
+            for k in _LOG_KEYS:
+                v = cmd.log.get(k)
+                if v is not None:
+                    rec[k][i] = v
+
+    def check(t, truth) -> tuple[ExitStatus, str]:
+        if plant.warnings().get("mjWARN_BADQACC"):
+            return ExitStatus.NAN, f"MuJoCo reported a bad acceleration at t={t:.3f} s"
+        state = np.concatenate([truth.p_W, truth.v_W, truth.q_WB, truth.omega_B])
+        if not np.all(np.isfinite(state)):
+            return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+        height = GROUND_Z_NED - truth.p_W[2]
+        if height < lim.crash_height_m:
+            return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
+        if _tilt_cos(truth.q_WB) < cos_tilt_min:
+            return ExitStatus.DIVERGED, f"tilt beyond {lim.max_tilt_deg:g} deg at t={t:.3f} s"
+        rate = float(np.linalg.norm(truth.omega_B))
+        if rate > lim.max_rate_rad_s:
+            return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
+        dist = float(np.linalg.norm(truth.p_W - traj(t).p_W))
+        if dist > lim.flyaway_err_m:
+            return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
+        return ExitStatus.OK, ""
+
+    cmd, bad = command(0.0, sd, ref)
+    if bad:
+        status, message = ExitStatus.NAN, bad
+    else:
+        record(0, 0.0, truth, cmd)
+        i_rec = 1
+    k_done = 0
+    new_man = False
+    for k in range(1, n_steps + 1) if not bad else ():
+        t_prev = (k - 1) * dt
+        if (k - 1) % arm_div == 0:
+            plant.set_arm_reference(*arm_reference(t_prev))
+        while events and events[0].t_s <= t_prev + 1e-9:
+            ev = events.pop(0)
+            try:
+                plant.attach(ev.object) if ev.action == "attach" else plant.release()
+            except ConfigError as err:
+                status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+                break
+        if status is not ExitStatus.OK:
+            break
+        plant.step()
+        t = k * dt
+        k_done = k
+        if mocap.next_capture_s <= t + 1e-9:
+            mocap.capture(t, plant.truth().p_W)
+        if k % imu_div == 0:
+            truth = plant.truth()
+            imu.sample(t, truth.q_WB, truth.omega_B, truth.specific_force_B)
+            est.predict(t, imu.accel, imu.q_WB)
+            for frame in mocap.poll(t):
+                est.correct(frame.arrival, frame.p_W)
+                mocap_new = True
+        if k % ctrl_div == 0:
+            truth = plant.truth()
+            while manoeuvres and manoeuvres[0] <= t + 1e-9:
+                manoeuvres.pop(0)
+                new_man = True
+            jp, jv = enc.read(truth.joint_pos, truth.joint_vel)
+            cmd, bad = command(t, sensor_data(t, mocap_new, jp, jv), reference(t, new_man))
+            mocap_new = new_man = False
+            if bad:
+                status, message = ExitStatus.NAN, bad
+                break
+        if k % rec_div == 0:
+            truth = plant.truth()
+            status, message = check(t, truth)
+            record(i_rec, t, truth, cmd)
+            i_rec += 1
+            if status is not ExitStatus.OK:
+                break
+
+    series = {k: v[:i_rec] for k, v in rec.items()}
+    t_end = k_done * dt
+    w0, w1 = sc.window
+    window = (w0, min(w1, t_end))
+    metrics = compute_metrics(series, window=window, steady_band_m=sc.steady_band_m)
+    info = {"vehicle": vehicle, "physics_dt_s": dt, "controller_rate_hz": float(ctrl.rate_hz),
+            "record_hz": float(record_hz), "duration_s": float(duration), "steps": int(k_done),
+            "mocap_frames": mocap.frames_taken, "mocap_dropped": mocap.frames_dropped,
+            "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
+            "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source}
+    return TrialResult(sc.name, getattr(ctrl, "name", type(ctrl).__name__), int(seed), status, message,
+                       t_end, time.perf_counter() - wall0, series, metrics, info)
