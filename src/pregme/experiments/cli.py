@@ -25,25 +25,31 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes for --backend process (default: the CPU count)")
     p.add_argument("--extra", nargs="*", default=None, metavar="CONTROLLER",
-                   help="controllers flown beside the paper's (default: pregme-tuned and every registered "
-                        "peer); '--extra' alone flies none")
+                   help="controllers flown beside the paper's (default: pregme-tuned, pregme-search when "
+                        "a search result is shipped or given with --tuned, and every registered peer "
+                        "whose module exists); '--extra' alone flies none")
+    p.add_argument("--tuned", type=Path, default=None, metavar="JSON",
+                   help="a 'pregme tune' result (pregme-tuned.json) flown as the extra row pregme-search")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--synthetic", action="store_true",
                    help="made-up trials instead of the simulator, to check the pipeline (numbers meaningless)")
 
 
 #: Extra rows by default: the tuned preset and the peers beyond the paper, where they exist.
-DEFAULT_EXTRAS = ("pregme-tuned", "pregme-flight", "gme-linear", "indi", "geometric")
+DEFAULT_EXTRAS = ("pregme-tuned", "pregme-search", "pregme-flight", "gme-linear", "indi", "geometric")
 
 
 def _extras(args) -> list:
     from pregme.controllers.registry import CONTROLLERS
     from pregme.experiments.reproduce import available_extras
 
+    from pregme.experiments.tune import SEARCH_LABEL
+
     if args.extra is None:
-        names = [n for n in DEFAULT_EXTRAS if n in CONTROLLERS or n == "pregme-tuned"]
-        return _buildable(available_extras(names))
-    return available_extras(args.extra)
+        names = [n for n in DEFAULT_EXTRAS if n in CONTROLLERS or n == SEARCH_LABEL]
+        return _buildable(available_extras(names, args.tuned))
+    names = list(args.extra) + ([SEARCH_LABEL] if args.tuned and SEARCH_LABEL not in args.extra else [])
+    return available_extras(names, args.tuned)
 
 
 def _buildable(entries: list) -> list:

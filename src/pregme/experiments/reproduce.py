@@ -97,23 +97,23 @@ def _label(c: Controller) -> str:
     return c if isinstance(c, str) else c[0]
 
 
-def available_extras(names: Sequence[str]) -> list[Controller]:
-    """The named extra controllers that can be built here: registered ones, and ``pregme-tuned``."""
+def available_extras(names: Sequence[str], tuned_path: str | Path | None = None) -> list[Controller]:
+    """The named extra controllers: registered names, and ``pregme-search`` (a ``pregme tune``
+    result: ``tuned_path``, else the one shipped with the package, else left out)."""
     from pregme.controllers.registry import CONTROLLERS
+    from pregme.experiments.tune import SEARCH_LABEL, tuned_controller
 
     out: list[Controller] = []
     for name in names:
         if name in CONTROLLERS:
             out.append(name)
-        elif name == "pregme-tuned":
-            from pregme.experiments.tune import tuned_controller
-
-            entry = tuned_controller()
+        elif name == SEARCH_LABEL:
+            entry = tuned_controller(tuned_path)
             if entry is not None:
                 out.append(entry)
         else:
             raise ConfigError(f"controller={name!r} is not known; valid: "
-                              f"{', '.join(sorted(set(CONTROLLERS) | {'pregme-tuned'}))}")
+                              f"{', '.join(sorted(set(CONTROLLERS) | {SEARCH_LABEL}))}")
     return out
 
 

@@ -1,0 +1,68 @@
+"""The CMA-ES search: feasibility first, training seeds only, reproducible, resumable, loadable output."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cma")
+
+from pregme.control import check_conditions, load_config  # noqa: E402
+from pregme.experiments.sweep import TRAINING_SEED_BASE, load_sweep  # noqa: E402
+from pregme.experiments.synthetic import synthetic_trial  # noqa: E402
+from pregme.experiments.tune import (  # noqa: E402
+    PARAMETERS,
+    PENALTY_CM,
+    decode,
+    feasibility,
+    infeasible_cost,
+    run_tuning,
+    start_vector,
+    tuned_controller,
+)
+
+
+def test_start_is_the_tuned_preset_and_it_passes_the_conditions():
+    options = decode(start_vector())
+    assert options["position"]["eps"] == [0.1] * 3 and options["attitude"]["eps"] == [0.02] * 3
+    ok, deficit, failures = feasibility(options)
+    assert ok and deficit == 0.0 and failures == []
+
+
+def test_the_paper_observers_fail_the_conditions_and_cost_more_than_any_flight():
+    paper_like = np.log([0.1, 0.5, 3.0, 3.0, 1.0, 0.25])
+    ok, deficit, failures = feasibility(decode(paper_like))
+    assert not ok and deficit > 0 and any("condition (c)" in f for f in failures)
+    assert infeasible_cost(deficit) > PENALTY_CM > infeasible_cost(0.0) - 1e-9
+    assert infeasible_cost(2 * deficit) > infeasible_cost(deficit)
+
+
+def test_decode_clips_to_the_bounds():
+    options = decode(np.full(len(PARAMETERS), 50.0))
+    for p in PARAMETERS:
+        assert options[p.loop][p.field] == [p.high] * 3
+
+
+def test_search_uses_training_seeds_is_reproducible_and_writes_a_loadable_preset(tmp_path):
+    kw = dict(iterations=2, population=3, n_seeds=1, duration_s=1.0, trial_fn=synthetic_trial,
+              progress=False, workers=1)
+    first = run_tuning(tmp_path / "a", **kw)
+    second = run_tuning(tmp_path / "b", **kw)
+    assert first["history"] == second["history"]  # same options, same search
+    assert first["conditions_ok"] and math.isfinite(first["objective_cm"])
+    records = load_sweep(tmp_path / "a")
+    assert records and all(r["spec"]["seed"] >= TRAINING_SEED_BASE for r in records)
+    cfg = load_config(tmp_path / "a" / "pregme-tuned.toml")
+    for p in PARAMETERS:
+        assert getattr(getattr(cfg, p.loop), p.field) == pytest.approx((first["parameters"][f"{p.loop}.{p.field}"],) * 3)
+    assert check_conditions(cfg).ok
+    label, controller, options = tuned_controller(tmp_path / "a" / "pregme-tuned.json")
+    assert (label, controller) == ("pregme-search", "pregme") and options == first["controller_options"]
+
+    n_before = len(records)
+    again = run_tuning(tmp_path / "a", **kw)  # resumes: every flight is reused
+    assert len(load_sweep(tmp_path / "a")) == n_before
+    assert json.loads((tmp_path / "a" / "pregme-tuned.json").read_text())["history"] == again["history"]
