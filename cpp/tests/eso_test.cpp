@@ -1,0 +1,193 @@
+// Tests of the variable-gain ESO (pregme/eso.hpp), for float and double.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pregme/eso.hpp"
+
+namespace {
+
+using pregme::EsoParams;
+using pregme::ObserverGain;
+using pregme::Vec3;
+using pregme::VariableGainEso;
+
+constexpr double kW = 0.5;  // the paper's gain-function shape
+constexpr double kD = 5.0;
+
+template <typename S>
+EsoParams<S> params(S alpha, S eps, ObserverGain gain = ObserverGain::kVariable) {
+  EsoParams<S> p;
+  p.alpha.setConstant(alpha);
+  p.eps.setConstant(eps);
+  p.w = S(kW);
+  p.d = S(kD);
+  p.gain = gain;
+  return p;
+}
+
+// Runs the ESO on x' = Δ(t) + u(t), u(t) = cos(t), with x integrated exactly (x = sin t + ∫Δ),
+// and the mean of u over each interval as the ESO's input. Returns Δ̂ at each step via a callback.
+template <typename S, typename DeltaIntegral, typename Visit>
+void runOnSignal(VariableGainEso<S>& eso, double dt, double t_end, DeltaIntegral int_delta, Visit visit) {
+  auto x_of = [&](double t) { return std::sin(t) + int_delta(t); };
+  eso.reset(Vec3<S>::Constant(S(x_of(0.0))));
+  for (double t = dt; t <= t_end + 1e-12; t += dt) {
+    const double u_mean = (std::sin(t) - std::sin(t - dt)) / dt;
+    eso.update(Vec3<S>::Constant(S(x_of(t))), Vec3<S>::Constant(S(u_mean)), S(dt));
+    visit(t, double(eso.estimate()(0)));
+  }
+}
+
+template <typename S>
+class EsoTest : public ::testing::Test {};
+using Scalars = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(EsoTest, Scalars);
+
+TEST(GainFunction, MatchesThePapersFormulaWhereItCanBeEvaluated) {
+  for (double e = -20.0; e <= 20.0; e += 0.37) {
+    const double ch = std::exp(e) + std::exp(-e);
+    const double paper = ch / (kW * ch + kD) * e;
+    EXPECT_NEAR(pregme::gainFunction(e, kW, kD, ObserverGain::kVariable), paper, 1e-12 * (1 + std::fabs(paper)));
+  }
+}
+
+TYPED_TEST(EsoTest, GainFunctionDoesNotOverflowAtLargeErrors) {
+  using S = TypeParam;
+  for (S e : {S(1e3), S(-1e3), S(1e6), S(-3e30)}) {
+    const S g = pregme::gainFunction(e, S(kW), S(kD), ObserverGain::kVariable);
+    ASSERT_TRUE(std::isfinite(g)) << e;
+    EXPECT_NEAR(g / e, S(1) / S(kW), S(1e-5)) << "large errors have slope 1/w";
+    EXPECT_TRUE(std::isfinite(pregme::gainFunctionSlope(e, S(kW), S(kD), ObserverGain::kVariable)));
+  }
+}
+
+TEST(GainFunction, SlopeMatchesCentralDifferences) {
+  const double h = 1e-6;
+  for (double e = -8.0; e <= 8.0; e += 0.25) {
+    const double fd = (pregme::gainFunction(e + h, kW, kD, ObserverGain::kVariable) -
+                       pregme::gainFunction(e - h, kW, kD, ObserverGain::kVariable)) / (2 * h);
+    EXPECT_NEAR(pregme::gainFunctionSlope(e, kW, kD, ObserverGain::kVariable), fd, 1e-7);
+  }
+  EXPECT_DOUBLE_EQ(pregme::gainFunctionSlope(0.0, kW, kD, ObserverGain::kVariable), 1.0 / (kW + kD / 2));
+}
+
+TYPED_TEST(EsoTest, ResetStartsFromTheMeasurementWithZeroEstimate) {
+  using S = TypeParam;
+  VariableGainEso<S> eso(params(S(1), S(0.25)));
+  const Vec3<S> x(S(1), S(-2), S(3));
+  eso.reset(x);
+  EXPECT_EQ(eso.auxState(), x);
+  EXPECT_EQ(eso.estimate(), Vec3<S>::Zero());
+}
+
+TYPED_TEST(EsoTest, ConvergesToAConstantDelta) {
+  using S = TypeParam;
+  constexpr double kDelta = 2.0;
+  VariableGainEso<S> eso(params(S(1), S(0.25)));  // small-error bandwidth 4/3 rad/s
+  double last = 0;
+  runOnSignal(eso, 0.004, 20.0, [](double t) { return kDelta * t; }, [&](double, double dh) { last = dh; });
+  EXPECT_NEAR(last, kDelta, 2e-3 * kDelta);
+}
+
+TEST(Eso, ErrorOnASinusoidalDeltaShrinksAsEpsShrinks) {
+  // Δ = sin(ωt) with amplitude small enough for the linear regime: the error is then that of a
+  // first-order low-pass with rate k = α/(ε(w + d/2)), RMS = |jω/(jω + k)|/√2.
+  constexpr double kOmega = 2 * M_PI * 1.0;  // 1 Hz, an arm's swing
+  double previous_rms = 1e9;
+  for (double eps : {0.5, 0.1, 0.02, 0.004}) {
+    VariableGainEso<double> eso(params(1.0, eps));
+    double sum = 0;
+    int n = 0;
+    runOnSignal(eso, 0.001, 12.0, [&](double t) { return (1 - std::cos(kOmega * t)) / kOmega; },
+                [&](double t, double dh) {
+                  if (t > 8.0) { sum += std::pow(dh - std::sin(kOmega * t), 2); ++n; }
+                });
+    const double rms = std::sqrt(sum / n);
+    const double k = 1.0 / (eps * (kW + kD / 2));
+    const double predicted = kOmega / std::sqrt(kOmega * kOmega + k * k) / std::sqrt(2.0);
+    EXPECT_LT(rms, previous_rms) << "eps=" << eps;
+    EXPECT_NEAR(rms, predicted, 0.06 * predicted) << "eps=" << eps;
+    previous_rms = rms;
+  }
+  EXPECT_LT(previous_rms, 0.06);
+}
+
+TEST(Eso, SmallErrorStepResponseShowsTheSmallErrorBandwidth) {
+  // A step of Δ so small that g stays linear: Δ̂ is a first-order lag with rate α/(ε(w + d/2)).
+  constexpr double kAlpha = 1.0, kEps = 0.25, kStep = 1e-4, kDt = 1e-4;
+  VariableGainEso<double> eso(params(kAlpha, kEps));
+  const double bandwidth = kAlpha / (kEps * (kW + kD / 2));
+  EXPECT_NEAR(eso.smallErrorBandwidth()(0), bandwidth, 1e-12);
+  double t63 = -1;
+  runOnSignal(eso, kDt, 3.0 / bandwidth, [](double t) { return kStep * t; }, [&](double t, double dh) {
+    if (t63 < 0 && dh >= (1 - std::exp(-1.0)) * kStep) t63 = t;
+  });
+  EXPECT_NEAR(t63, 1.0 / bandwidth, 0.01 / bandwidth);
+}
+
+TEST(Eso, LinearGainHasTheVariableGainsLargeErrorBandwidth) {
+  constexpr double kAlpha = 1.0, kEps = 0.25, kStep = 1.0, kDt = 1e-4;
+  VariableGainEso<double> eso(params(kAlpha, kEps, ObserverGain::kLinear));
+  const double bandwidth = kAlpha / (kEps * kW);
+  EXPECT_NEAR(eso.smallErrorBandwidth()(0), bandwidth, 1e-12);
+  double t63 = -1;
+  runOnSignal(eso, kDt, 3.0 / bandwidth, [](double t) { return kStep * t; }, [&](double t, double dh) {
+    if (t63 < 0 && dh >= (1 - std::exp(-1.0)) * kStep) t63 = t;
+  });
+  EXPECT_NEAR(t63, 1.0 / bandwidth, 0.01 / bandwidth);
+}
+
+TEST(Eso, LargeStepsConvergeFasterThanTheSmallErrorBandwidthPredicts) {
+  // The point of the variable gain: for large errors the gain rises towards 1/w.
+  constexpr double kAlpha = 1.0, kEps = 0.25, kStep = 20.0, kDt = 1e-4;
+  VariableGainEso<double> eso(params(kAlpha, kEps));
+  const double small_bw = kAlpha / (kEps * (kW + kD / 2));
+  double t63 = -1;
+  runOnSignal(eso, kDt, 3.0 / small_bw, [](double t) { return kStep * t; }, [&](double t, double dh) {
+    if (t63 < 0 && dh >= (1 - std::exp(-1.0)) * kStep) t63 = t;
+  });
+  EXPECT_GT(t63, 0);
+  EXPECT_LT(t63, 0.5 / small_bw);
+}
+
+TYPED_TEST(EsoTest, StaysStableWhereForwardEulerWouldDiverge) {
+  using S = TypeParam;
+  // α/ε = 2000 1/s at dt = 4 ms: κ g'(0) = 2.67 > 2, forward Euler's stability limit.
+  constexpr double kDelta = 3.0;
+  VariableGainEso<S> eso(params(S(1), S(5e-4)));
+  double worst_late = 0;
+  runOnSignal(eso, 0.004, 2.0, [](double t) { return kDelta * t; }, [&](double t, double dh) {
+    ASSERT_TRUE(std::isfinite(dh));
+    if (t > 1.0) worst_late = std::fmax(worst_late, std::fabs(dh - kDelta));
+  });
+  EXPECT_LT(worst_late, 1e-2);
+}
+
+TYPED_TEST(EsoTest, RejectsNonFiniteInputAndKeepsItsState) {
+  using S = TypeParam;
+  VariableGainEso<S> eso(params(S(1), S(0.25)));
+  eso.reset(Vec3<S>::Ones());
+  ASSERT_TRUE(eso.update(Vec3<S>::Constant(S(1.01)), Vec3<S>::Zero(), S(0.004)));
+  const Vec3<S> h = eso.auxState(), dh = eso.estimate();
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  EXPECT_FALSE(eso.update(Vec3<S>(nan, S(0), S(0)), Vec3<S>::Zero(), S(0.004)));
+  EXPECT_FALSE(eso.update(Vec3<S>::Ones(), Vec3<S>(S(0), inf, S(0)), S(0.004)));
+  EXPECT_FALSE(eso.update(Vec3<S>::Ones(), Vec3<S>::Zero(), S(0)));
+  EXPECT_FALSE(eso.update(Vec3<S>::Ones(), Vec3<S>::Zero(), nan));
+  EXPECT_EQ(eso.auxState(), h);
+  EXPECT_EQ(eso.estimate(), dh);
+}
+
+TEST(EsoParams, ValidRanges) {
+  EXPECT_TRUE(params(1.0, 0.5).valid());
+  EXPECT_FALSE(params(0.0, 0.5).valid());
+  EXPECT_FALSE(params(-1.0, 0.5).valid());
+  EXPECT_FALSE(params(1.0, 0.0).valid());
+  EXPECT_FALSE(params(1.0, 1.0).valid());
+  auto p = params(1.0, 0.5);
+  p.w = 0;
+  EXPECT_FALSE(p.valid());
+}
+
+}  // namespace
