@@ -6,6 +6,8 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
 ``duration_s``                       trial length, s, (0, 3600]
 ``physics_dt_s``                     physics step, s, [1e-4, 1e-3] (default 0.001)
 ``payload``                          "none" | "shaker" | "staff" (default "none")
+``payload_start_p_W``                where the payload's centre starts, free and at rest (m, NED);
+                                     without it the payload starts held in the gripper
 ``scene``                            "default" | "cart" (default "default")
 ``start_p_W``, ``yaw_rad``           where the vehicle starts, at rest (m; rad, default 0)
 ``metrics_window_s``                 [t0, t1] of the scored phase, s (default the whole trial)
@@ -14,7 +16,8 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
 ``[[segments]]``                     the reference of the base (see :mod:`pregme.sim.trajectories`):
                                      ``kind`` and its fields
 ``[[arm]]``                          ``t_s`` and ``profile`` (a name of :mod:`pregme.sim.arm_profiles`);
-                                     the profile's clock starts at ``t_s``
+                                     the profile's clock starts at ``t_s``; the runner cross-fades
+                                     from the previous profile over its first second
 ``[[events]]``                       ``t_s``, ``action`` ("attach" | "release") and ``object``
                                      ("shaker" | "cart", only for attach)
 ``[perturbation]``                   per-trial random changes: ``p0_sd_m`` (initial position SD per
@@ -126,6 +129,7 @@ class Scenario:
     yaw_rad: float = 0.0
     physics_dt_s: float = 0.001
     payload: str = "none"
+    payload_start_p_W: tuple[float, float, float] | None = None
     scene: str = "default"
     metrics_window_s: tuple[float, float] | None = None
     steady_band_m: float = 0.05
@@ -232,7 +236,8 @@ def _known_profiles() -> tuple[str, ...] | None:
 
 def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a parsed TOML table; see the module docstring."""
-    top = {"name", "description", "duration_s", "physics_dt_s", "payload", "scene", "start_p_W",
+    top = {"name", "description", "duration_s", "physics_dt_s", "payload", "payload_start_p_W",
+           "scene", "start_p_W",
            "yaw_rad", "metrics_window_s", "steady_band_m", "segments", "arm", "events",
            "perturbation", "limits", "sensors"}
     _check_keys("scenario", data, top, {"name", "duration_s", "start_p_W", "segments"})
@@ -246,6 +251,11 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         kw["physics_dt_s"] = _number("physics_dt_s", data["physics_dt_s"], 1e-4, 1e-3)
     if "payload" in data:
         kw["payload"] = _choice("payload", data["payload"], PAYLOADS)
+    if "payload_start_p_W" in data:
+        if kw.get("payload", "none") == "none":
+            raise ConfigError("payload_start_p_W is given but payload is 'none'; valid: a payload of "
+                              f"{', '.join(PAYLOADS[1:])}")
+        kw["payload_start_p_W"] = _vec3("payload_start_p_W", data["payload_start_p_W"])
     if "scene" in data:
         kw["scene"] = _choice("scene", data["scene"], SCENES)
     if "yaw_rad" in data:

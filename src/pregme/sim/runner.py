@@ -41,6 +41,7 @@ from pregme.sim.estimator import VelocityEstimator
 from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConfig
 
 ARM_REF_PERIOD_S = 0.002   # arm joint references at 500 Hz
+ARM_BLEND_S = 1.0          # quintic cross-fade from one arm profile to the next, s
 GROUND_Z_NED = 0.0         # the floor, NED z (m)
 
 # Series always present (NaN where a value is absent), with their row shapes.
@@ -244,11 +245,25 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         raise ConfigError(f"{sc.source}: arm profile: {err}") from None
 
     def arm_reference(t):
-        ph = sc.arm_phase_at(t)
-        return profiles[ph.profile].reference(max(t - ph.t_s + arm_dt0, 0.0))
+        """Joint references of the active profile, cross-faded from the previous one after a switch."""
+        i = max(j for j, ph in enumerate(sc.arm) if ph.t_s <= t or j == 0)
+        ph = sc.arm[i]
+        q, qd = profiles[ph.profile].reference(max(t - ph.t_s + arm_dt0, 0.0))
+        u = (t - ph.t_s) / ARM_BLEND_S
+        if i == 0 or u >= 1.0:
+            return q, qd
+        prev = sc.arm[i - 1]
+        q0, qd0 = profiles[prev.profile].reference(max(t - prev.t_s + arm_dt0, 0.0))
+        b = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        db = 30.0 * u * u * (1.0 - u) ** 2 / ARM_BLEND_S
+        return q0 + b * (q - q0), qd0 + b * (qd - qd0) + db * (q - q0)
 
     q_arm0, _ = arm_reference(0.0)
-    plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
+    if sc.payload_start_p_W is not None:
+        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
+        plant.place_object(sc.payload, sc.payload_start_p_W)
+    else:
+        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
     plant.set_arm_reference(*arm_reference(0.0))
 
     mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase)
