@@ -15,8 +15,8 @@ spawns independent streams for the initial state, the timing, the mocap, the IMU
 so the same seed gives the same trial bit for bit and changing one source leaves the others alone.
 
 A trial that goes wrong stops early and returns its result with the status; it never raises for it:
-``NAN`` (a non-finite command or state, or MuJoCo's bad-acceleration warning), ``CRASHED`` (the base
-lower than ``limits.crash_height_m`` above the ground), ``DIVERGED`` (tilt beyond ``max_tilt_deg``,
+``NAN`` (a non-finite command or state, or MuJoCo's bad-acceleration warning), ``CRASHED`` (a part
+of the vehicle touched the floor, or the base is lower than ``limits.crash_height_m``), ``DIVERGED`` (tilt beyond ``max_tilt_deg``,
 rate beyond ``max_rate_rad_s``, or a scripted grasp that found nothing to grasp), ``FLYAWAY`` (farther
 than ``flyaway_err_m`` from the reference).
 """
@@ -304,6 +304,10 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     events = list(sc.events)
     status, message = ExitStatus.OK, ""
     lim = sc.limits
+    m = plant.model
+    floor = {i for i in range(m.ngeom) if m.geom(i).name == "floor"}
+    base_root = int(m.body_rootid[m.body("base").id])
+    vehicle_geoms = np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)])
     cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
     cmd = None
     mocap_new = False
@@ -355,6 +359,10 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         state = np.concatenate([truth.p_W, truth.v_W, truth.q_WB, truth.omega_B])
         if not np.all(np.isfinite(state)):
             return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+        for g1, g2 in plant.data.contact.geom:
+            if (g1 in floor and vehicle_geoms[g2]) or (g2 in floor and vehicle_geoms[g1]):
+                other = m.geom(int(g2 if g1 in floor else g1)).name
+                return ExitStatus.CRASHED, f"vehicle part {other!r} touched the floor at t={t:.3f} s"
         height = GROUND_Z_NED - truth.p_W[2]
         if height < lim.crash_height_m:
             return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
@@ -368,7 +376,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
         return ExitStatus.OK, ""
 
-    cmd, bad = command(0.0, sd, ref)
+    cmd, bad = command(0.0, sd, reference(0.0, False))  # reset() has started the manoeuvre
     if bad:
         status, message = ExitStatus.NAN, bad
     else:
