@@ -1,5 +1,137 @@
+// nanobind glue for the C++ baselines (double precision): the PX4 v1.13 cascade and INDI.
+// No logic here: see cpp/include/pregme/px4/ and cpp/include/pregme/indi.hpp.
+#include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 
-namespace nb = nanobind;
+#include "pregme/indi.hpp"
+#include "pregme/px4/cascade.hpp"
 
-void bind_baselines(nb::module_& m) { (void)m; }
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+using S = double;
+using V3 = pregme::Vec3<S>;
+using V4 = pregme::Vec4<S>;
+namespace px4 = pregme::px4;
+
+nb::dict saturationDict(const px4::MixerSaturation& s) {
+  nb::dict d;
+  d["roll_pos"] = s.roll_pos; d["roll_neg"] = s.roll_neg;
+  d["pitch_pos"] = s.pitch_pos; d["pitch_neg"] = s.pitch_neg;
+  d["yaw_pos"] = s.yaw_pos; d["yaw_neg"] = s.yaw_neg;
+  d["thrust_pos"] = s.thrust_pos; d["thrust_neg"] = s.thrust_neg;
+  d["motor_pos"] = s.motor_pos; d["motor_neg"] = s.motor_neg;
+  return d;
+}
+
+px4::CascadeInput<S> px4Input(const V3& pos, const V3& vel, const V4& q, const V3& gyro, bool position_new,
+                              const V3& pos_sp, const V3& vel_sp, const V3& acc_sp, S yaw_sp, S yawspeed_sp) {
+  px4::CascadeInput<S> in;
+  in.pos = pos; in.vel = vel; in.q = q; in.gyro = gyro; in.position_new = position_new;
+  in.pos_sp = pos_sp; in.vel_sp = vel_sp; in.acc_sp = acc_sp; in.yaw_sp = yaw_sp; in.yawspeed_sp = yawspeed_sp;
+  return in;
+}
+
+pregme::IndiInput<S> indiInput(const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel,
+                               const V3& pos_sp, const V3& vel_sp, const V3& acc_sp, S yaw_sp) {
+  pregme::IndiInput<S> in;
+  in.pos = pos; in.vel = vel; in.q = q; in.gyro = gyro; in.accel = accel;
+  in.pos_sp = pos_sp; in.vel_sp = vel_sp; in.acc_sp = acc_sp; in.yaw_sp = yaw_sp;
+  return in;
+}
+}  // namespace
+
+void bind_baselines(nb::module_& m) {
+  using PP = px4::PositionControlParams<S>;
+  nb::class_<PP>(m, "Px4PositionParams", "PX4 v1.13 position-control parameters (see px4/position_control.hpp)")
+      .def(nb::init<>())
+      .def_rw("pos_p", &PP::pos_p).def_rw("vel_p", &PP::vel_p).def_rw("vel_i", &PP::vel_i)
+      .def_rw("vel_d", &PP::vel_d).def_rw("vel_max_xy", &PP::vel_max_xy).def_rw("vel_max_up", &PP::vel_max_up)
+      .def_rw("vel_max_down", &PP::vel_max_down).def_rw("thr_min", &PP::thr_min).def_rw("thr_max", &PP::thr_max)
+      .def_rw("thr_xy_margin", &PP::thr_xy_margin).def_rw("tilt_max", &PP::tilt_max)
+      .def_rw("hover_thrust", &PP::hover_thrust);
+  using AP = px4::AttitudeControlParams<S>;
+  nb::class_<AP>(m, "Px4AttitudeParams", "PX4 v1.13 attitude-control parameters")
+      .def(nb::init<>())
+      .def_rw("gain", &AP::gain).def_rw("yaw_weight", &AP::yaw_weight).def_rw("rate_max", &AP::rate_max);
+  using RP = px4::RateControlParams<S>;
+  nb::class_<RP>(m, "Px4RateParams", "PX4 v1.13 rate-control parameters (ideal-form gains K·P, K·I, K·D)")
+      .def(nb::init<>())
+      .def_rw("p", &RP::p).def_rw("i", &RP::i).def_rw("d", &RP::d).def_rw("ff", &RP::ff)
+      .def_rw("int_lim", &RP::int_lim);
+  using CP = px4::CascadeParams<S>;
+  nb::class_<CP>(m, "Px4CascadeParams", "All parameters of the PX4 v1.13 cascade")
+      .def(nb::init<>())
+      .def_rw("position", &CP::position).def_rw("attitude", &CP::attitude).def_rw("rate", &CP::rate)
+      .def_rw("rate_loop_hz", &CP::rate_loop_hz).def_rw("att_rate_hz", &CP::att_rate_hz)
+      .def_rw("pos_rate_hz", &CP::pos_rate_hz).def_rw("gyro_cutoff_hz", &CP::gyro_cutoff_hz)
+      .def_rw("dgyro_cutoff_hz", &CP::dgyro_cutoff_hz).def_rw("vel_deriv_cutoff_hz", &CP::vel_deriv_cutoff_hz);
+
+  using C = px4::Cascade<S>;
+  nb::class_<C>(m, "Px4Cascade", "The PX4 v1.13 multicopter cascade; update() at the rate-loop rate")
+      .def(nb::init<const CP&>(), "params"_a)
+      .def("reset",
+           [](C& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro) {
+             c.reset(px4Input(pos, vel, q, gyro, true, pos, V3::Zero(), V3::Zero(), 0.0, 0.0));
+           },
+           "pos"_a, "vel"_a, "q"_a, "gyro"_a)
+      .def("update",
+           [](C& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, bool position_new, const V3& pos_sp,
+              const V3& vel_sp, const V3& acc_sp, S yaw_sp, S yawspeed_sp, S dt) -> V4 {
+             return c.update(px4Input(pos, vel, q, gyro, position_new, pos_sp, vel_sp, acc_sp, yaw_sp, yawspeed_sp), dt)
+                 .motors;
+           },
+           "pos"_a, "vel"_a, "q"_a, "gyro"_a, "position_new"_a, "pos_sp"_a, "vel_sp"_a, "acc_sp"_a, "yaw_sp"_a,
+           "yawspeed_sp"_a, "dt"_a, "One rate-loop tick; returns the motor values o_i in [0, 1] (PX4 order)")
+      .def("status",
+           [](const C& c) {
+             const auto& s = c.status();
+             nb::dict d;
+             d["motors"] = s.motors; d["torque_sp"] = s.torque_sp; d["thrust_sp"] = s.thrust_sp;
+             d["thr_sp_W"] = s.thr_sp_W; d["q_sp"] = s.q_sp; d["rate_sp"] = s.rate_sp;
+             d["gyro_filtered"] = s.gyro_filtered; d["ang_accel"] = s.ang_accel; d["vel_int"] = s.vel_int;
+             d["rate_int"] = s.rate_int; d["saturation"] = saturationDict(s.saturation);
+             d["position_ran"] = s.position_ran; d["attitude_ran"] = s.attitude_ran;
+             d["position_invalid"] = s.position_invalid;
+             return d;
+           });
+
+  using IP = pregme::IndiParams<S>;
+  nb::class_<IP>(m, "IndiParams", "INDI parameters (see indi.hpp)")
+      .def(nb::init<>())
+      .def_rw("mass", &IP::mass).def_rw("inertia", &IP::inertia).def_rw("rotor_pos", &IP::rotor_pos)
+      .def_rw("rotor_spin", &IP::rotor_spin).def_rw("yaw_moment_coeff", &IP::yaw_moment_coeff)
+      .def_rw("thrust_min", &IP::thrust_min).def_rw("thrust_max", &IP::thrust_max)
+      .def_rw("motor_time_constant", &IP::motor_time_constant).def_rw("gravity", &IP::gravity)
+      .def_rw("filter_cutoff_hz", &IP::filter_cutoff_hz).def_rw("k_att", &IP::k_att).def_rw("k_rate", &IP::k_rate)
+      .def_rw("k_pos", &IP::k_pos).def_rw("k_vel", &IP::k_vel).def_rw("rate_max", &IP::rate_max)
+      .def_rw("vel_max_xy", &IP::vel_max_xy).def_rw("vel_max_z", &IP::vel_max_z)
+      .def_rw("acc_incr_max_xy", &IP::acc_incr_max_xy).def_rw("acc_incr_max_z", &IP::acc_incr_max_z)
+      .def_rw("tilt_max", &IP::tilt_max);
+  using I = pregme::Indi<S>;
+  nb::class_<I>(m, "Indi", "INDI attitude + position controller; update() at the controller rate")
+      .def(nb::init<const IP&>(), "params"_a)
+      .def("reset",
+           [](I& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel, const V4& thrust0) {
+             c.reset(indiInput(pos, vel, q, gyro, accel, pos, V3::Zero(), V3::Zero(), 0.0), thrust0);
+           },
+           "pos"_a, "vel"_a, "q"_a, "gyro"_a, "accel"_a, "rotor_thrust0"_a)
+      .def("update",
+           [](I& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel, const V3& pos_sp,
+              const V3& vel_sp, const V3& acc_sp, S yaw_sp, S dt) -> V4 {
+             return c.update(indiInput(pos, vel, q, gyro, accel, pos_sp, vel_sp, acc_sp, yaw_sp), dt).rotor_thrust;
+           },
+           "pos"_a, "vel"_a, "q"_a, "gyro"_a, "accel"_a, "pos_sp"_a, "vel_sp"_a, "acc_sp"_a, "yaw_sp"_a, "dt"_a,
+           "One tick; returns the rotor thrust commands in N (PX4 order)")
+      .def("effectiveness", [](const I& c) -> pregme::Mat4<S> { return c.effectiveness(); })
+      .def("status", [](const I& c) {
+        const auto& s = c.status();
+        nb::dict d;
+        d["rotor_thrust"] = s.rotor_thrust; d["u_filtered"] = s.u_filtered; d["u_actuator"] = s.u_actuator;
+        d["torque"] = s.torque; d["thrust"] = s.thrust; d["omega_dot_f"] = s.omega_dot_f;
+        d["accel_f"] = s.accel_f; d["nu"] = s.nu; d["q_sp"] = s.q_sp; d["thrust_sp"] = s.thrust_sp;
+        d["yaw_scale"] = s.yaw_scale; d["saturated"] = s.saturated; d["input_invalid"] = s.input_invalid;
+        return d;
+      });
+}

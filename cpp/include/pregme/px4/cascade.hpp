@@ -12,7 +12,7 @@
 // VehicleAngularVelocity does with no notch filters configured; the filters are designed for the
 // measured call rate and redesigned if it changes by more than 10 %. The attitude loop runs when
 // 1/att_rate_hz has elapsed; the position loop on each new position sample (or, if the caller
-// never flags one, every 1/pos_rate_hz). The rate integrators read the saturation flags of the
+// never flags one for 1.5/pos_rate_hz, on the held sample). The rate integrators read the saturation flags of the
 // previous mix, as PX4 does through control_allocator_status.
 //
 // Modelling choices (v1.13 has more; these are the parts that run in position mode in flight):
@@ -129,7 +129,7 @@ class Cascade {
     st_.position_ran = st_.attitude_ran = false;
 
     // Position loop: on each new sample (or at pos_rate_hz without flags).
-    const bool pos_due = first_ || in.position_new || since_pos_ >= S(1) / p_.pos_rate_hz;
+    const bool pos_due = first_ || in.position_new || since_pos_ >= S(1.5) / p_.pos_rate_hz;
     if (pos_due) {
       const S dt_pos = first_ ? S(1) / p_.pos_rate_hz : std::clamp(since_pos_, S(0.002), S(0.04));
       runPosition(in, dt_pos);

@@ -82,7 +82,7 @@ class QuadXMixer {
   S desaturationGain(const Vec4<S>& d, const Vec4<S>& o, S lo, S hi) {
     S k_min = S(0), k_max = S(0);
     for (int i = 0; i < kNumRotors; ++i) {
-      if (std::abs(d(i)) < std::numeric_limits<float>::epsilon()) continue;
+      if (std::abs(d(i)) < S(std::numeric_limits<float>::epsilon())) continue;  // PX4: FLT_EPSILON
       if (o(i) < lo) {
         const S k = (lo - o(i)) / d(i);
         k_min = std::min(k_min, k);

@@ -1,0 +1,146 @@
+"""INDI peer: incremental nonlinear dynamic inversion for attitude and position (C++ core
+``pregme._core.Indi``, ``cpp/include/pregme/indi.hpp``).
+
+References: E. J. J. Smeur, Q. P. Chu, G. C. H. E. de Croon, "Adaptive incremental nonlinear
+dynamic inversion for attitude control of micro air vehicles", J. Guidance, Control, and Dynamics
+39(3):450–461, 2016 (the inner loop, its filtering and actuator synchronisation; without the
+adaptive effectiveness); E. Tal, S. Karaman, "Accurate tracking of aggressive quadrotor trajectories
+using incremental nonlinear dynamic inversion and differential flatness", IEEE Trans. Control
+Systems Technology, 2021 (the torque form and the nonlinear thrust-vector increment); E. J. J.
+Smeur, G. C. H. E. de Croon, Q. P. Chu, "Cascaded incremental nonlinear dynamic inversion for MAV
+disturbance rejection", Control Engineering Practice 73:79–90, 2018 (the outer loop's increment
+bounds). Specification: ``reference/indi-and-linear-eso.md`` §A.
+
+Choices (see also the header):
+
+* Input ``u`` = rotor thrust (N), so the effectiveness is constant: rotor positions, spin
+  directions and ``yaw_moment_coeff_m`` from :class:`VehicleInfo`, inertia = the base's (the only
+  one a controller is given; the arm's reaction is what INDI measures and cancels).
+* Actuator state from a first-order model with the vehicle's nominal ``motor_time_constant_s``
+  (no rotor-speed feedback), driven by the clipped command and filtered by the same
+  2nd-order Butterworth ``H`` as the angular acceleration, the acceleration and the thrust vector.
+  No spin-up (G2) term: the rotor inertia is not in the vehicle description.
+* Gains from the actuator time constant τ_m (reference §A6): roll/pitch ``K_Ω = 0.5/τ_m``,
+  ``K_η = (K_Ω/1.6)²`` (damping 0.8 without lag); yaw half of that ``K_Ω``; position
+  ``ω = √K_η / 4``, ``K_p = ω/1.8``, ``K_v = 1.8 ω`` (damping 0.9). With τ_m = 50 ms: K_Ω = 10 s⁻¹,
+  K_η ≈ 39 s⁻², K_p ≈ 0.87 s⁻¹, K_v ≈ 2.8 s⁻¹.
+* Everything at every call, ``rate_hz`` = 500 Hz by default (the simulated IMU rate); ``H`` cutoff
+  ``filter_cutoff_hz`` = 10 Hz (delay ≈ 22 ms; the Crazyflie and PX4 ports use 8–10 Hz).
+
+Options of :func:`make_indi`: ``rate_hz``, ``filter_cutoff_hz``, ``k_att``, ``k_rate``, ``k_pos``,
+``k_vel`` (each 3 values), ``tilt_max_deg``, ``rate_max``, ``vel_max_xy``, ``vel_max_z``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.errors import ConfigError
+
+STATUS_INPUT_INVALID = 1
+STATUS_SATURATED = 2
+
+
+def _number(name: str, value, low: float, high: float) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}={value!r} must be a number in ({low:g}, {high:g}]") from None
+    if not (math.isfinite(x) and low < x <= high):
+        raise ConfigError(f"{name}={value!r} must be in ({low:g}, {high:g}]")
+    return x
+
+
+def _vec3(name: str, value, low: float, high: float) -> np.ndarray:
+    try:
+        v = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}={value!r} must be 3 numbers in ({low:g}, {high:g}]") from None
+    if not np.all(np.isfinite(v) & (v > low) & (v <= high)):
+        raise ConfigError(f"{name}={value!r} must be 3 numbers in ({low:g}, {high:g}]")
+    return v
+
+
+def default_gains(motor_time_constant_s: float) -> dict[str, np.ndarray]:
+    """The gains derived from the actuator time constant (see the module docstring)."""
+    k_rate_rp = 0.5 / motor_time_constant_s
+    k_rate_y = 0.5 * k_rate_rp
+    k_att = np.array([(k_rate_rp / 1.6) ** 2] * 2 + [(k_rate_y / 1.6) ** 2])
+    w_pos = math.sqrt(k_att[0]) / 4.0
+    return {"k_att": k_att, "k_rate": np.array([k_rate_rp, k_rate_rp, k_rate_y]),
+            "k_pos": np.full(3, w_pos / 1.8), "k_vel": np.full(3, 1.8 * w_pos)}
+
+
+def indi_params(vehicle: VehicleInfo, *, rate_hz: float = 500.0, filter_cutoff_hz: float = 10.0,
+                tilt_max_deg: float = 35.0, rate_max: float = 3.5, vel_max_xy: float = 3.0,
+                vel_max_z: float = 2.0, **gains):
+    """The core's ``IndiParams`` for ``vehicle``; returns ``(params, rate_hz)``."""
+    from pregme import _core
+
+    unknown = sorted(set(gains) - {"k_att", "k_rate", "k_pos", "k_vel"})
+    if unknown:
+        raise ConfigError(f"indi option {unknown[0]!r} is not known; valid: rate_hz, filter_cutoff_hz, "
+                          "tilt_max_deg, rate_max, vel_max_xy, vel_max_z, k_att, k_rate, k_pos, k_vel")
+    tau = _number("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, 0.0, 1.0)
+    rate_hz = _number("rate_hz", rate_hz, 20.0, 10000.0)
+    g = default_gains(tau)
+    p = _core.IndiParams()
+    p.mass = _number("vehicle.mass_total_kg", vehicle.mass_total_kg, 0.0, 1e4)
+    p.inertia = np.asarray(vehicle.inertia_base_B, dtype=float)
+    p.rotor_pos = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    p.rotor_spin = np.asarray(vehicle.rotor_spin, dtype=float)
+    p.yaw_moment_coeff = float(vehicle.yaw_moment_coeff_m)
+    p.thrust_min = float(vehicle.thrust_min_N)
+    p.thrust_max = float(vehicle.thrust_max_N)
+    p.motor_time_constant = tau
+    p.gravity = float(vehicle.gravity_mps2)
+    p.filter_cutoff_hz = _number("filter_cutoff_hz", filter_cutoff_hz, 0.0, 0.5 * rate_hz)
+    p.k_att = _vec3("k_att", gains.get("k_att", g["k_att"]), 0.0, 1e4)
+    p.k_rate = _vec3("k_rate", gains.get("k_rate", g["k_rate"]), 0.0, 1e3)
+    p.k_pos = _vec3("k_pos", gains.get("k_pos", g["k_pos"]), 0.0, 100.0)
+    p.k_vel = _vec3("k_vel", gains.get("k_vel", g["k_vel"]), 0.0, 100.0)
+    p.tilt_max = math.radians(_number("tilt_max_deg", tilt_max_deg, 0.0, 80.0))
+    p.rate_max = _number("rate_max", rate_max, 0.0, 50.0)
+    p.vel_max_xy = _number("vel_max_xy", vel_max_xy, 0.0, 50.0)
+    p.vel_max_z = _number("vel_max_z", vel_max_z, 0.0, 20.0)
+    return p, rate_hz
+
+
+class IndiController:
+    """INDI as a :class:`~pregme.controllers.base.Controller` (see the module docstring)."""
+
+    name = "indi"
+
+    def __init__(self, vehicle: VehicleInfo, params, rate_hz: float):
+        from pregme import _core
+
+        self.rate_hz = float(rate_hz)
+        self.params = params
+        self._core = _core.Indi(params)
+        self._hover = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
+        self._wrench = np.asarray(self._core.effectiveness())
+
+    def reset(self, sensors: SensorData, ref: Reference) -> None:
+        self._core.reset(np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float),
+                         np.asarray(sensors.q_WB, float), np.asarray(sensors.omega_B, float),
+                         np.asarray(sensors.accel_B, float), self._hover)
+
+    def update(self, sensors: SensorData, ref: Reference, dt: float) -> Command:
+        f = np.asarray(self._core.update(
+            np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
+            np.asarray(sensors.omega_B, float), np.asarray(sensors.accel_B, float),
+            np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
+            float(ref.yaw), float(dt)))
+        s = self._core.status()
+        flags = (STATUS_INPUT_INVALID if s["input_invalid"] else 0) | (STATUS_SATURATED if s["saturated"] else 0)
+        w = self._wrench @ f
+        return Command(rotor_thrust_N=f.copy(), thrust_N=float(w[3]), torque_B=w[:3].copy(), log={"status": flags})
+
+
+def make_indi(vehicle: VehicleInfo, **options) -> IndiController:
+    """The INDI peer for ``vehicle`` (options: see the module docstring)."""
+    params, rate_hz = indi_params(vehicle, **options)
+    return IndiController(vehicle, params, rate_hz)
