@@ -19,10 +19,10 @@
       <joint name="cart_yaw" type="hinge" axis="0 0 1" frictionloss="0.3" />
       <inertial pos="0 0 0" mass="13.4" diaginertia="0.22333333333333338 0.4466666666666667 0.5806666666666668" />
       <geom type="box" size="0.3 0.2 0.1" rgba="0.5 0.3 0.1 1" contype="4" conaffinity="1" />
-      <geom type="sphere" size="0.05" pos="-0.25 -0.15000000000000002 -0.2" condim="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
-      <geom type="sphere" size="0.05" pos="-0.25 0.15000000000000002 -0.2" condim="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
-      <geom type="sphere" size="0.05" pos="0.25 -0.15000000000000002 -0.2" condim="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
-      <geom type="sphere" size="0.05" pos="0.25 0.15000000000000002 -0.2" condim="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
+      <geom type="sphere" size="0.05" pos="-0.25 -0.15000000000000002 -0.2" condim="1" priority="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
+      <geom type="sphere" size="0.05" pos="-0.25 0.15000000000000002 -0.2" condim="1" priority="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
+      <geom type="sphere" size="0.05" pos="0.25 -0.15000000000000002 -0.2" condim="1" priority="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
+      <geom type="sphere" size="0.05" pos="0.25 0.15000000000000002 -0.2" condim="1" priority="1" rgba="0.1 0.1 0.1 1" contype="4" conaffinity="1" />
       <body name="cart_handle" pos="-0.3 0.0 0.0">
         <inertial pos="0.0 0.0 0.275" mass="1.2" diaginertia="0.030250000000000003 0.030250000000000003 0.0001" />
         <geom type="capsule" fromto="0.0 0.0 0.0 0.0 0.0 0.55" size="0.015" rgba="0.3 0.3 0.3 1" contype="4" conaffinity="1" />

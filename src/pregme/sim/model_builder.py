@@ -301,7 +301,7 @@ def _add_cart(wb, equality, spec: dict) -> None:
     for sx in (-1, 1):
         for sy in (-1, 1):
             _sub(body, "geom", type="sphere", size=_f(rw), pos=_f([sx * (a / 2 - rw), sy * (b_ / 2 - rw), wheel_z]),
-                 condim="1", rgba="0.1 0.1 0.1 1", **_OBJECT_BITS)
+                 condim="1", priority="1", rgba="0.1 0.1 0.1 1", **_OBJECT_BITS)  # priority: its condim wins
     # Handle: a post at the rear edge, with the grasp point at its top.
     top = spec["handle_height"] - spec["chassis_height"]
     handle = _sub(body, "body", name="cart_handle", pos=_f([-a / 2, 0.0, 0.0]))

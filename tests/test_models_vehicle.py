@@ -1,0 +1,61 @@
+"""The shipped model: its numbers are the paper's, the MJCF files match the parameter table."""
+
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from pregme.errors import ConfigError
+from pregme.sim import model_builder as mb
+from pregme.sim.plant import Plant
+
+
+def test_shipped_mjcf_files_are_generated_from_the_parameter_table(tmp_path):
+    written = mb.write_model_files(tmp_path)
+    shipped = resources.files("pregme.models")
+    for path in written:
+        assert shipped.joinpath(path.name).read_text() == path.read_text(), (
+            f"{path.name} is stale: run python -m pregme.sim.model_builder")
+
+
+def test_vehicle_numbers_match_the_paper_and_the_reference():
+    info = Plant().vehicle_info
+    assert info.mass_base_kg == pytest.approx(5.40, abs=1e-12)
+    arm_and_gripper = info.mass_total_kg - info.mass_base_kg
+    assert arm_and_gripper == pytest.approx(2.323 + 0.206, abs=1e-12)
+    # Wheelbase: motor-to-motor diagonal 0.90 m (rotors 1 and 2 are diagonal, as are 3 and 4).
+    r = info.rotor_pos_B
+    assert np.linalg.norm(r[0, :2] - r[1, :2]) == pytest.approx(0.90, abs=1e-4)
+    assert np.linalg.norm(r[2, :2] - r[3, :2]) == pytest.approx(0.90, abs=1e-4)
+    # PX4 quad-X: 1 front-right, 2 rear-left, 3 front-left, 4 rear-right (FRD: y right).
+    assert np.all(np.sign(r[:, :2]) == [[1, 1], [-1, -1], [1, -1], [-1, 1]])
+    np.testing.assert_array_equal(info.rotor_spin, [1, 1, -1, -1])
+    np.testing.assert_allclose(np.diag(info.inertia_base_B), [0.19, 0.18, 0.29], rtol=0.06)
+    assert info.thrust_max_N * 4 / (info.mass_total_kg * 9.81) == pytest.approx(2.1, abs=0.05)
+    assert info.motor_time_constant_s == 0.05
+    assert info.arm_joint_names == ("j1", "j2", "j3", "j4", "j5", "j6")
+
+
+def test_arm_hangs_below_the_base_and_its_workspace_radius_is_the_papers():
+    plant = Plant()
+    tr = plant.truth()
+    assert tr.ee_pos_rel_B[2] > 0.5  # FRD: the end effector is 0.5+ m below the base's CoM
+    # Reach from J2's axis to the wrist centre (J5's origin) with the arm straight: 0.38-0.40 m.
+    m, d = plant.model, plant.data
+    import mujoco
+
+    mujoco.mj_kinematics(m, d)
+    reach = np.linalg.norm(d.xpos[m.body("link_e").id] - d.xpos[m.body("link_b").id])
+    assert reach == pytest.approx(0.39, abs=0.02)
+
+
+def test_base_body_frame_is_at_its_centre_of_mass():
+    plant = Plant()
+    assert np.allclose(plant.model.body_ipos[plant.model.body("base").id], 0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("kwargs,name", [({"scene": "moon"}, "scene"), ({"payload": "cake"}, "payload"),
+                                         ({"vehicle": "x"}, "vehicle"), ({"physics_dt": 0.1}, "physics_dt")])
+def test_bad_plant_arguments_name_the_parameter(kwargs, name):
+    with pytest.raises(ConfigError, match=name):
+        Plant(**kwargs)
