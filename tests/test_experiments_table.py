@@ -101,3 +101,13 @@ def test_experiments_table_puts_the_paper_numbers_beside_ours():
     assert by[("staff", "px4")]["paper_mean_cm"] == 24
     assert by[("staff", "pregme")]["mean_abs_x_cm"] == pytest.approx(2.5)
     assert by[("cart", "pregme")]["paper_y_cm"] == 6.21
+
+
+def test_controllers_without_envelope_or_observer_give_nan_not_a_warning():
+    rec = _record("circle", "px4", 0, [1.0, 2.0])
+    rec["metrics"] |= {"envelope_violation_frac": None, "eso_rmse_v": None, "eso_rmse_w": None}
+    short = _record("circle", "px4", 1, [1.0])
+    short["metrics"] |= {"mean_err_cm": None, "n_samples": 0}  # flew, but not into its scored window
+    stats = aggregate([rec, short])
+    assert math.isnan(stats["envelope_violation_frac"]) and math.isnan(stats["eso_rmse_w"])
+    assert stats["mean_cm"] == pytest.approx(1.5) and stats["unscored"] == 1 and stats["failed"] == 0

@@ -13,6 +13,7 @@ Rerunning with the same options resumes: stored trials are reused, only missing 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -40,9 +41,9 @@ PAPER_CONTROLLERS = {
 SCENARIOS = tuple(PAPER_CONTROLLERS)
 #: The arm joints the paper plots per experiment (0-based).
 PAPER_JOINTS = {"staff": (0, 3, 5), "mixology": (0, 1, 5)}
-#: ``--quick``: trials per pair and the flight length cap, s (long enough to see the arm's effect).
+#: ``--quick``: trials per pair, and seconds of each scenario's scored window that are flown.
 QUICK_TRIALS = 2
-QUICK_DURATION_S = 8.0
+QUICK_SCORED_S = 6.0
 
 Controller = str | tuple[str, str, dict]  # a name, or (label, registered controller, options)
 
@@ -54,22 +55,25 @@ class Plan:
     scenarios: tuple[str, ...]
     controllers: dict[str, tuple[Controller, ...]]
     n_trials: int
-    duration_s: float | None
+    quick: bool
 
     def specs(self) -> list[TrialSpec]:
         out: list[TrialSpec] = []
         for scenario in self.scenarios:
             out += make_specs([scenario], self.controllers[scenario], self.n_trials,
-                              duration_s=_duration(scenario, self.duration_s))
+                              duration_s=_duration(scenario, self.quick))
         return out
 
 
-def _duration(scenario: str, cap_s: float | None) -> float | None:
-    """The flight length: the scenario's own, capped at ``cap_s`` (None: no cap)."""
-    if cap_s is None:
+def _duration(scenario: str, quick: bool) -> float | None:
+    """The flight length: the scenario's own (None); with ``quick``, cut to
+    :data:`QUICK_SCORED_S` s of its scored window (but never longer than the scenario)."""
+    if not quick:
         return None
     own = _scenario_attr(scenario, "duration_s")
-    return min(cap_s, own) if own else cap_s
+    window = _scenario_attr(scenario, "metrics_window_s")
+    cut = (float(window[0]) if window is not None else 0.0) + QUICK_SCORED_S
+    return min(cut, float(own)) if own else cut
 
 
 def _scenario_attr(scenario: str, name: str) -> Any:
@@ -90,7 +94,7 @@ def make_plan(n_trials: int, *, quick: bool = False, scenarios: Sequence[str] = 
         raise ConfigError(f"scenario={unknown[0]!r} is not an experiment of the paper; "
                           f"valid: {', '.join(SCENARIOS)}")
     controllers = {s: tuple(PAPER_CONTROLLERS[s]) + tuple(extra) for s in scenarios}
-    return Plan(tuple(scenarios), controllers, n_trials, QUICK_DURATION_S if quick else None)
+    return Plan(tuple(scenarios), controllers, n_trials, quick)
 
 
 def _label(c: Controller) -> str:
@@ -149,7 +153,7 @@ def scenario_figures(scenario: str, runs: dict[str, list[dict]], fig_dir: Path,
         FigureRef(figures.trajectory_3d(first, fig_dir / f"{scenario}-3d.png", f"{scenario}: 3-D"),
                   f"{scenario}: flown paths in 3-D."),
         FigureRef(figures.error_band(runs, fig_dir / f"{scenario}-error.png", f"{scenario}: position error",
-                                     envelope_from=main),
+                                     envelope_from=main, window=window),
                   f"{scenario}: position error per axis, mean ± SD over trials, and the envelope ±ρ(t) "
                   f"of {main}."),
         FigureRef(figures.joint_tracking(first[main], fig_dir / f"{scenario}-joints.png",
@@ -191,8 +195,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
     """Bullet points (Markdown) on where and why our numbers differ from the paper's."""
     notes = []
     if quick:
-        notes.append(f"**Quick run**: {n_trials} trials per pair and flights cut to at most "
-                     f"{QUICK_DURATION_S:g} s; the statistics are not comparable to the paper's ten full "
+        notes.append(f"**Quick run**: {n_trials} trials per pair and flights cut to the first "
+                     f"{QUICK_SCORED_S:g} s of each scored window; the statistics are not comparable to the paper's ten full "
                      "trials. Run `pregme reproduce` without `--quick` for that.")
     failed = [r for r in records if r["status"] != "OK"]
     if failed:
@@ -246,7 +250,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     n_trials : int
         Trials per (scenario, controller), evaluation seeds ``0 .. n_trials-1``.
     quick : bool
-        Cap every flight at :data:`QUICK_DURATION_S` s.
+        Fly only the first :data:`QUICK_SCORED_S` s of each scenario's scored window.
     extra : sequence
         Controllers flown in every scenario beyond the paper's (names or (label, name, options)).
     backend, workers, address, trial_fn, progress
@@ -290,7 +294,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                                                      n_trials=n_trials))))
     n_trials_run = len(records)
     intro = (f"{n_trials_run} trials ({n_trials} per scenario and controller, evaluation seeds 0–{n_trials - 1}"
-             f"{', flights capped at %g s' % QUICK_DURATION_S if quick else ''}); sweep wall time "
+             f"{', flights cut to %g s of each scored window' % QUICK_SCORED_S if quick else ''}); sweep wall time "
              f"{sweep_s:.0f} s (reused stored trials take none). Reproduce: `pregme reproduce --trials "
              f"{n_trials}{' --quick' if quick else ''} --out {out_dir}`.")
     return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro)
@@ -302,8 +306,8 @@ def table(out_dir: str | Path, *, n_trials: int = 10, extra: Sequence[Controller
           duration_s: float | None = None) -> list[dict]:
     """Fly Table I's scenarios and write ``table1.{md,csv,json}`` to ``out_dir``; returns the rows."""
     plan = make_plan(n_trials, scenarios=tables.TABLE1_SCENARIOS, extra=extra)
-    plan = Plan(plan.scenarios, plan.controllers, n_trials, duration_s)
-    records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
+    specs = [s if duration_s is None else dataclasses.replace(s, duration_s=duration_s) for s in plan.specs()]
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
                         address=address, progress=progress, desc="table")
     rows = tables.build_table1(records)
     tables.write_table(rows, out_dir, "table1")

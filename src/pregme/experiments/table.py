@@ -10,6 +10,8 @@ Statistics across trials, for one (scenario, controller label); only trials that
 * ``steady_mean_cm``: mean over trials of the per-trial steady-state mean (after the error first
   enters the ρ∞ band), cm.
 * ``envelope_violation_frac``: mean over trials of the fraction of samples outside the envelope.
+* ``eso_rmse_v`` (m/s²), ``eso_rmse_w`` (rad/s²): mean over trials of the observers' RMSE against
+  the simulator's ground-truth coupling (NaN for controllers without observers).
 
 The paper's Table I prints, for the setpoint task, the steady-state mean in its mean column (its
 text gives the same four numbers as steady-state means), so for ``setpoint`` the ratio to Baseline I
@@ -41,7 +43,7 @@ RATIO_REFERENCE = "px4"
 STEADY_STATE_SCENARIOS = frozenset({"setpoint"})
 
 COLUMNS = ("scenario", "controller", "trials", "failed", "mean_cm", "sd_cm", "max_cm",
-           "steady_mean_cm", "envelope_violation_frac", "ratio_to_px4", "paper_mean_cm",
+           "steady_mean_cm", "envelope_violation_frac", "eso_rmse_v", "eso_rmse_w", "ratio_to_px4", "paper_mean_cm",
            "paper_sd_cm", "paper_max_cm", "paper_ratio_to_px4", "compared")
 
 
@@ -62,12 +64,20 @@ def paper_experiments() -> list[dict]:
 #: Our names for the per-trial metrics of :func:`pregme.experiments.metrics.compute_metrics`.
 METRIC_KEYS = {"mean_cm": "mean_err_cm", "sd_cm": "sd_err_cm", "max_cm": "max_err_cm",
                "steady_mean_cm": "steady_mean_err_cm", "mean_abs_cm": "mean_abs_err_cm",
-               "envelope_violation_frac": "envelope_violation_frac", "n_samples": "n_samples"}
+               "envelope_violation_frac": "envelope_violation_frac", "n_samples": "n_samples",
+               "eso_rmse_v": "eso_rmse_v", "eso_rmse_w": "eso_rmse_w"}
 
 
 def _num(metrics: dict, key: str) -> float:
     value = metrics.get(METRIC_KEYS[key])
     return float(value) if value is not None else math.nan
+
+
+def _nanmean(values) -> float:
+    """Mean of the finite values; NaN (without a warning) when there are none."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else math.nan
 
 
 def aggregate(records: Sequence[dict]) -> dict:
@@ -77,18 +87,23 @@ def aggregate(records: Sequence[dict]) -> dict:
     -------
     dict
         ``trials``, ``failed``, ``statuses`` (name -> count), ``mean_cm``, ``sd_cm``, ``max_cm``,
-        ``steady_mean_cm``, ``envelope_violation_frac``, ``mean_abs_cm`` (3 per-axis values);
+        ``steady_mean_cm``, ``envelope_violation_frac``, ``mean_abs_cm`` (3 per-axis values),
+        ``eso_rmse_v``, ``eso_rmse_w``, ``unscored`` (flew, but no samples in the scored window);
         NaN where no trial flew to the end.
     """
     statuses: dict[str, int] = {}
     for r in records:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-    ok = [r["metrics"] for r in records if r["status"] == "OK"]
-    out = {"trials": len(records), "failed": len(records) - len(ok), "statuses": statuses}
+    flown = [r["metrics"] for r in records if r["status"] == "OK"]
+    # A trial that flew but has no finite error in its scored window (too short) is not scored.
+    ok = [m for m in flown if math.isfinite(_num(m, "mean_cm")) and (m.get(METRIC_KEYS["n_samples"]) or 1) > 0]
+    out = {"trials": len(records), "failed": len(records) - len(flown), "unscored": len(flown) - len(ok),
+           "statuses": statuses}
     if not ok:
         nan = math.nan
         return out | {"mean_cm": nan, "sd_cm": nan, "max_cm": nan, "steady_mean_cm": nan,
-                      "envelope_violation_frac": nan, "mean_abs_cm": [nan] * 3}
+                      "envelope_violation_frac": nan, "mean_abs_cm": [nan] * 3,
+                      "eso_rmse_v": nan, "eso_rmse_w": nan}
     n = np.array([float(m.get(METRIC_KEYS["n_samples"]) or 1.0) for m in ok])
     means = np.array([_num(m, "mean_cm") for m in ok])
     sds = np.array([_num(m, "sd_cm") for m in ok])
@@ -101,8 +116,10 @@ def aggregate(records: Sequence[dict]) -> dict:
         "mean_cm": pooled_mean,
         "sd_cm": math.sqrt(pooled_var),
         "max_cm": float(np.max([_num(m, "max_cm") for m in ok])),
-        "steady_mean_cm": float(np.nanmean(steady)) if np.isfinite(steady).any() else math.nan,
-        "envelope_violation_frac": float(np.nanmean([_num(m, "envelope_violation_frac") for m in ok])),
+        "steady_mean_cm": _nanmean(steady),
+        "envelope_violation_frac": _nanmean([_num(m, "envelope_violation_frac") for m in ok]),
+        "eso_rmse_v": _nanmean([_num(m, "eso_rmse_v") for m in ok]),
+        "eso_rmse_w": _nanmean([_num(m, "eso_rmse_w") for m in ok]),
         "mean_abs_cm": (np.sum(n[:, None] * axes, axis=0) / n.sum()).tolist(),
     }
 
@@ -145,6 +162,7 @@ def build_table1(records: Iterable[dict], *, scenarios: Sequence[str] = TABLE1_S
                 "mean_cm": s["mean_cm"], "sd_cm": s["sd_cm"], "max_cm": s["max_cm"],
                 "steady_mean_cm": s["steady_mean_cm"],
                 "envelope_violation_frac": s["envelope_violation_frac"],
+                "eso_rmse_v": s["eso_rmse_v"], "eso_rmse_w": s["eso_rmse_w"],
                 "ratio_to_px4": _compared(scenario, s) / ref if ref else math.nan,
                 "paper_mean_cm": p.get("mean_cm", math.nan), "paper_sd_cm": p.get("sd_cm", math.nan),
                 "paper_max_cm": p.get("max_cm", math.nan),
@@ -167,9 +185,9 @@ def _fmt(value, digits: int = 2) -> str:
 def table1_markdown(rows: Sequence[dict]) -> str:
     """Table I as a Markdown table with the paper's numbers beside ours."""
     head = ("| Scenario | Controller | Trials (failed) | Mean ± SD (cm) | Max (cm) | Steady mean (cm) "
-            "| Envelope violations | Ratio to PX4 | Paper mean ± SD (cm) | Paper max (cm) "
+            "| Envelope violations | ESO RMSE Δ_v (m/s²) / Δ_ω (rad/s²) | Ratio to PX4 | Paper mean ± SD (cm) | Paper max (cm) "
             "| Paper ratio to PX4 |")
-    lines = [head, "|" + "|".join(["---"] * 11) + "|"]
+    lines = [head, "|" + "|".join(["---"] * 12) + "|"]
     for r in rows:
         paper = (f"{_fmt(r['paper_mean_cm'])} ± {_fmt(r['paper_sd_cm'])}"
                  if math.isfinite(r["paper_mean_cm"]) else "—")
@@ -178,6 +196,7 @@ def table1_markdown(rows: Sequence[dict]) -> str:
             f"{r['trials']} ({r['failed']})", f"{_fmt(r['mean_cm'])} ± {_fmt(r['sd_cm'])}",
             _fmt(r["max_cm"]), _fmt(r["steady_mean_cm"]),
             _fmt(100 * r["envelope_violation_frac"], 1) + (" %" if math.isfinite(r["envelope_violation_frac"]) else ""),
+            f"{_fmt(r['eso_rmse_v'], 3)} / {_fmt(r['eso_rmse_w'], 3)}",
             _fmt(r["ratio_to_px4"]), paper, _fmt(r["paper_max_cm"]), _fmt(r["paper_ratio_to_px4"]),
         ]) + " |")
     lines.append("")

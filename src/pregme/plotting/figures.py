@@ -119,7 +119,7 @@ def _nanstats(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str = "Position error",
-               envelope_from: str | None = "pregme") -> Path:
+               envelope_from: str | None = "pregme", window: tuple[float, float] | None = None) -> Path:
     """Position error per axis against time: mean ± SD over trials per controller, and ±ρ(t).
 
     Parameters
@@ -128,6 +128,8 @@ def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str 
         Needs ``t`` and ``err`` (n, 3), m; ``rho_p`` (n, 3), m, for the envelope.
     envelope_from : str, optional
         Label whose ``rho_p`` is drawn as ±ρ (the first label with a finite ``rho_p`` if absent).
+    window : (float, float), optional
+        The scored phase, s: time outside it is shaded grey.
     """
     fig = _new((8.0, 7.0))
     axes = fig.subplots(3, 1, sharex=True)
@@ -152,6 +154,8 @@ def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str 
             ax.plot(t_rho, rho_cm[:, k], "k:", lw=1.0, label="±ρ(t)")
             ax.plot(t_rho, -rho_cm[:, k], "k:", lw=1.0)
     for k, ax in enumerate(axes):
+        if window is not None:
+            ax.axvspan(min(0.0, window[0]), window[0], color="0.85", lw=0, zorder=0)
         ax.set_ylabel(f"e_{AXES[k]} (cm)")
         ax.grid(alpha=0.3)
         # Zoom to the errors: the envelope starts at metres and would flatten them.
@@ -162,7 +166,7 @@ def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str 
             ax.set_ylim(-lim, lim)
     axes[-1].set_xlabel("time (s)")
     axes[0].legend(fontsize=7, ncol=3, loc="upper right")
-    axes[0].set_title(f"{title}: mean ± SD over trials")
+    axes[0].set_title(f"{title}: mean ± SD over trials" + (" (grey: not scored)" if window else ""))
     return _save(fig, path)
 
 
