@@ -19,7 +19,7 @@ def rotvec_of(q):
 def test_imu_noise_has_the_configured_sd_and_mean():
     cfg = SensorConfig(gyro_noise_sd_rad_s=2e-3, accel_noise_sd_mps2=0.05, attitude_noise_sd_deg=0.2,
                        attitude_noise_tau_s=0.0)
-    imu = Imu(cfg, np.random.default_rng(3))
+    imu = Imu(cfg, np.random.default_rng(3), rate_hz=500.0)
     omega, f = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.0, -9.81])
     n = 20000
     g = np.empty((n, 3))
@@ -52,7 +52,7 @@ def test_attitude_error_is_gauss_markov_with_the_configured_correlation_time():
 
 def test_attitude_error_is_applied_as_a_body_rotation():
     cfg = SensorConfig(attitude_noise_sd_deg=1.0, attitude_noise_tau_s=0.0, gyro_noise_sd_rad_s=0.0)
-    imu = Imu(cfg, np.random.default_rng(5))
+    imu = Imu(cfg, np.random.default_rng(5), rate_hz=500.0)
     q_true = np.array([math.cos(0.4), 0.0, 0.0, math.sin(0.4)])  # yawed 0.8 rad
     imu.sample(0.0, q_true, np.zeros(3), np.zeros(3))
     q_conj = q_true * np.array([1, -1, -1, -1])
@@ -130,7 +130,7 @@ def test_joint_encoder_noise_sd():
 
 def test_same_generator_seed_gives_identical_samples_and_another_differs():
     def draw(seed):
-        imu = Imu(SensorConfig(), np.random.default_rng(seed))
+        imu = Imu(SensorConfig(), np.random.default_rng(seed), rate_hz=250.0)
         imu.sample(0.0, Q_LEVEL, np.zeros(3), np.zeros(3))
         return imu.gyro.copy()
     np.testing.assert_array_equal(draw(7), draw(7))

@@ -3,8 +3,8 @@
 Timing (multi-rate, all on the physics clock of ``Plant.physics_dt``):
 
 * physics every step; arm joint references every ``ARM_REF_PERIOD_S`` (the joint PID runs every step);
-* IMU samples and the velocity estimator's prediction at ``SensorConfig.imu_rate_hz``; arrived
-  motion-capture frames are fused at the same ticks;
+* IMU samples and the velocity estimator's prediction at ``SensorConfig.imu_rate_hz`` (default:
+  at every controller tick); arrived motion-capture frames are fused at the same ticks;
 * motion-capture frames are *taken* on their own clock (``mocap_rate_hz``, random phase per trial);
 * ``controller.update`` at ``controller.rate_hz``; its command holds until the next update;
 * recording (and the stop checks) at ``record_hz``.
@@ -31,18 +31,21 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from pregme.controllers.base import Controller, Reference, SensorData
 from pregme.errors import ConfigError
 from pregme.experiments.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
+from pregme.sim import frames
 from pregme.sim.estimator import VelocityEstimator
 from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConfig
 
-ARM_REF_PERIOD_S = 0.002   # arm joint references at 500 Hz
+ARM_REF_PERIOD_S = 0.004   # arm joint references at 250 Hz (with rate feed-forward; the PID runs every step)
 ARM_BLEND_S = 1.0          # quintic cross-fade from one arm profile to the next, s
 GROUND_Z_NED = 0.0         # the floor, NED z (m)
+BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 # Series always present (NaN where a value is absent), with their row shapes.
 _SERIES = {
@@ -217,7 +220,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     ctrl = controller if not isinstance(controller, str) else make_any_controller(
         controller, vinfo, controller_options)
     ctrl_div = _divisor(ctrl.rate_hz, dt, "controller.rate_hz")
-    imu_div = _divisor(cfg.imu_rate_hz, dt, "sensors.imu_rate_hz")
+    imu_rate = ctrl.rate_hz if cfg.imu_rate_hz is None else cfg.imu_rate_hz
+    imu_div = _divisor(imu_rate, dt, "sensors.imu_rate_hz")
     rec_div = _divisor(record_hz, dt, "record_hz")
     arm_div = max(1, round(ARM_REF_PERIOD_S / dt))
     ctrl_dt = ctrl_div * dt
@@ -267,7 +271,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     plant.set_arm_reference(*arm_reference(0.0))
 
     mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase)
-    imu = Imu(cfg, rng_imu)
+    imu = Imu(cfg, rng_imu, imu_rate)
     enc = JointEncoders(cfg, rng_enc, len(vinfo.arm_joint_names) or 6)
     est = VelocityEstimator(cfg.estimator_accel_noise_sd_mps2, cfg.estimator_pos_noise_sd_m,
                             cfg.mocap_latency_s if cfg.estimator_delay_s is None else cfg.estimator_delay_s,
@@ -321,8 +325,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         plant.set_rotor_commands(f)
         return c, ""
 
-    def record(i, t, truth, cmd):
-        r = traj(t)
+    def record(i, t, truth, cmd, r):
         rec["t"][i] = t
         rec["p"][i] = truth.p_W
         rec["v"][i] = truth.v_W
@@ -353,8 +356,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 if v is not None:
                     rec[k][i] = v
 
-    def check(t, truth) -> tuple[ExitStatus, str]:
-        if plant.warnings().get("mjWARN_BADQACC"):
+    def check(t, truth, r) -> tuple[ExitStatus, str]:
+        if plant.data.warning[BADQACC].number:
             return ExitStatus.NAN, f"MuJoCo reported a bad acceleration at t={t:.3f} s"
         state = np.concatenate([truth.p_W, truth.v_W, truth.q_WB, truth.omega_B])
         if not np.all(np.isfinite(state)):
@@ -371,7 +374,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         rate = float(np.linalg.norm(truth.omega_B))
         if rate > lim.max_rate_rad_s:
             return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
-        dist = float(np.linalg.norm(truth.p_W - traj(t).p_W))
+        dist = float(np.linalg.norm(truth.p_W - r.p_W))
         if dist > lim.flyaway_err_m:
             return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
         return ExitStatus.OK, ""
@@ -380,7 +383,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     if bad:
         status, message = ExitStatus.NAN, bad
     else:
-        record(0, 0.0, truth, cmd)
+        record(0, 0.0, truth, cmd, traj(0.0))
         i_rec = 1
     k_done = 0
     new_man = False
@@ -401,7 +404,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         t = k * dt
         k_done = k
         if mocap.next_capture_s <= t + 1e-9:
-            mocap.capture(t, plant.truth().p_W)
+            # Only the position is needed: read it without building the whole TruthState (the
+            # same conversion as TruthState.p_W, the base body's origin at its centre of mass).
+            mocap.capture(t, frames.vec_mj_to_ned(plant.data.qpos[0:3]))
         if k % imu_div == 0:
             truth = plant.truth()
             imu.sample(t, truth.q_WB, truth.omega_B, truth.specific_force_B)
@@ -422,8 +427,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 break
         if k % rec_div == 0:
             truth = plant.truth()
-            status, message = check(t, truth)
-            record(i_rec, t, truth, cmd)
+            r = traj(t)
+            status, message = check(t, truth, r)
+            record(i_rec, t, truth, cmd, r)
             i_rec += 1
             if status is not ExitStatus.OK:
                 break

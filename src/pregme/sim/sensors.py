@@ -11,7 +11,7 @@ Noise models (defaults from ``/shared/reference/vehicle-parameters.md`` §3, Vic
   ±3 SD, never before the previous frame); a frame is lost with probability ``mocap_drop_prob`` or
   inside a scheduled outage window. ``mocap_valid`` turns False when the newest frame is older than
   ``mocap_max_age_s``.
-* IMU at ``imu_rate_hz``: gyro = ω + b_g + white noise, b_g a per-trial constant drawn with SD
+* IMU at ``imu_rate_hz`` (default: the controller's rate): gyro = ω + b_g + white noise, b_g a per-trial constant drawn with SD
   ``gyro_bias_sd_rad_s``; accelerometer = specific force + white noise. The attitude estimate is the
   true attitude times a small body-frame rotation ``exp(δθ)``, ``δθ`` per axis a first-order
   Gauss-Markov process (stationary SD ``attitude_noise_sd_deg``, correlation time
@@ -37,9 +37,11 @@ class SensorConfig:
 
     ``mocap_outages`` is a tuple of ``(t_start_s, t_end_s)`` windows with no frames at all.
     ``estimator_delay_s = None`` lets the velocity estimator assume the nominal ``mocap_latency_s``.
+    ``imu_rate_hz = None`` samples the IMU at every controller tick (the controller's rate), as an
+    autopilot whose rate loop runs on each new gyro sample.
     """
 
-    imu_rate_hz: float = 500.0
+    imu_rate_hz: float | None = None
     gyro_noise_sd_rad_s: float = 2.0e-3
     gyro_bias_sd_rad_s: float = 0.0
     accel_noise_sd_mps2: float = 0.03
@@ -81,7 +83,7 @@ class SensorConfig:
                     windows.append((float(w[0]), float(w[1])))
                 object.__setattr__(self, name, tuple(windows))
                 continue
-            if name == "estimator_delay_s" and val is None:
+            if name in ("estimator_delay_s", "imu_rate_hz") and val is None:
                 continue
             if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
                 raise ConfigError(f"sensors.{name}={val!r} must be a finite number")
@@ -214,9 +216,12 @@ class Mocap:
 class Imu:
     """Gyro, accelerometer and attitude estimate at ``imu_rate_hz`` (see the module docstring)."""
 
-    def __init__(self, config: SensorConfig, rng: np.random.Generator):
+    def __init__(self, config: SensorConfig, rng: np.random.Generator, rate_hz: float | None = None):
         self.cfg = config
-        self.period_s = 1.0 / config.imu_rate_hz
+        rate_hz = config.imu_rate_hz if rate_hz is None else rate_hz
+        if rate_hz is None:
+            raise ValueError("Imu needs a rate: SensorConfig.imu_rate_hz or rate_hz")
+        self.period_s = 1.0 / rate_hz
         self._noise = _Normals(rng, (3, 3))  # rows: gyro, accel, attitude driving noise
         self.gyro_bias = config.gyro_bias_sd_rad_s * rng.standard_normal(3)
         sd = math.radians(config.attitude_noise_sd_deg)

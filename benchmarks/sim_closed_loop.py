@@ -1,0 +1,153 @@
+"""Closed-loop simulation speed against the bare physics of the same model, in the same run.
+
+Prints steps per second (1 step = 1 physics step of ``Plant.physics_dt``) for:
+
+1. ``bare mj_step``:   ``mujoco.mj_step`` on the plant's model, nothing else;
+2. ``plant.step``:     the plant's step (motor lag, joint PID, ground-truth bookkeeping), and the
+   same with ``Plant.truth()`` read at the ticks where the runner needs it (controller at 250 Hz,
+   recording at 100 Hz);
+3. ``closed loop, <name>``: a whole trial of the scenario with a controller (the test PD controller
+   from ``tests/`` and every registered controller that builds here), its set-up taken out;
+4. ``runner without <name>'s updates``: the same with the controller's own ``update`` time taken
+   out (measured around each call): the cost of the runner itself (sensors, estimator, reference,
+   recording, stop checks, arm references) on top of ``plant.step``.
+
+and each one's cost relative to the bare physics (``ratio = bare steps/s ÷ steps/s``). Absolute
+numbers on a shared machine are noisy; the ratios are what to compare. Each figure is the best of
+``--repeat`` runs.
+
+Usage::
+
+    python benchmarks/sim_closed_loop.py [--seconds 4] [--repeat 3] [--controllers pregme px4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from pregme.scenarios import load_scenario
+from pregme.sim.plant import Plant
+from pregme.sim.runner import run_trial
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+
+class Timed:
+    """Wraps a controller and adds up the wall time spent in its ``update``."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.name = inner.name
+        self.rate_hz = inner.rate_hz
+        self.update_s = 0.0
+
+    def reset(self, sensors, ref):
+        self.inner.reset(sensors, ref)
+
+    def update(self, sensors, ref, dt):
+        t0 = time.perf_counter()
+        cmd = self.inner.update(sensors, ref, dt)
+        self.update_s += time.perf_counter() - t0
+        return cmd
+
+
+def best_rate(fn, steps: int, repeat: int) -> float:
+    best = 0.0
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = max(best, steps / (time.perf_counter() - t0))
+    return best
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per measurement")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--scenario", default="circle")
+    ap.add_argument("--controllers", nargs="*", default=["pregme", "px4"],
+                    help="registered controllers to time as well (skipped if they do not build)")
+    args = ap.parse_args(argv)
+
+    plant = Plant()
+    steps = int(round(args.seconds / plant.physics_dt))
+    vinfo = plant.vehicle_info
+    hover = np.full(4, vinfo.mass_total_kg * vinfo.gravity_mps2 / 4)
+
+    def bare():
+        plant.reset(p_W=[0.0, 0.0, -1.5])
+        m, d = plant.model, plant.data
+        d.ctrl[:] = 0.0
+        d.ctrl[plant._rotor_act] = hover  # rotors at hover, joints unactuated
+        for _ in range(steps):
+            mujoco.mj_step(m, d)
+
+    def plant_only():
+        plant.reset(p_W=[0.0, 0.0, -1.5])
+        plant.set_rotor_commands(hover)
+        for _ in range(steps):
+            plant.step()
+
+    def plant_truth():  # what the runner must read from the plant: truth at 250 Hz and 100 Hz ticks
+        plant.reset(p_W=[0.0, 0.0, -1.5])
+        plant.set_rotor_commands(hover)
+        for k in range(1, steps + 1):
+            plant.step()
+            if k % 4 == 0 or k % 10 == 0:
+                plant.truth()
+
+    rows = [("bare mj_step", best_rate(bare, steps, args.repeat), ""),
+            ("plant.step", best_rate(plant_only, steps, args.repeat), ""),
+            ("plant.step + truth() at 250/100 Hz", best_rate(plant_truth, steps, args.repeat), "")]
+
+    sc = load_scenario(args.scenario)
+    from hover_controller import HoverController
+    from pregme.controllers.registry import make_controller
+
+    factories = {"test-pd": lambda: HoverController(vinfo)}
+    for name in args.controllers:
+        try:
+            make_controller(name, vinfo)
+        except Exception as err:  # not built here: say so, time the others
+            print(f"# {name}: skipped ({type(err).__name__}: {err})")
+            continue
+        factories[name] = lambda n=name: make_controller(n, vinfo)
+
+    def trial_time(factory, seconds):
+        ctrl = Timed(factory())
+        t0 = time.perf_counter()
+        r = run_trial(sc, ctrl, seed=0, duration_s=seconds)
+        return time.perf_counter() - t0, ctrl.update_s, r
+
+    # Set-up (model compile, sensors, first update) measured on a 10 ms trial and taken out.
+    setup_s = min(trial_time(factories["test-pd"], 0.01)[0] for _ in range(args.repeat))
+    for name, factory in factories.items():
+        best = None
+        for _ in range(args.repeat):
+            total, ctrl_s, r = trial_time(factory, args.seconds)
+            if best is None or total < best[0]:
+                best = (total, ctrl_s, r)
+        total, ctrl_s, r = best
+        n = r.info["steps"]
+        loop_s = max(total - setup_s, 1e-9)
+        note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
+        rows.append((f"closed loop, {name}", n / loop_s, note))
+        rows.append((f"  runner without {name}'s updates", n / max(loop_s - ctrl_s, 1e-9), ""))
+
+    bare_rate = rows[0][1]
+    print(f"# {args.scenario}, {args.seconds:g} s simulated per run, physics dt {plant.physics_dt:g} s, "
+          f"best of {args.repeat}; set-up {1e3 * setup_s:.0f} ms per trial (not in the rates)")
+    print(f"{'loop':<40} {'steps/s':>10} {'ratio to bare':>14}")
+    for name, rate, note in rows:
+        print(f"{name:<40} {rate:>10.0f} {bare_rate / rate:>14.2f}{note}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
