@@ -120,7 +120,8 @@ def test_hover_thrust_equals_total_weight():
     f_zero, _ = _settle_held(plant, 0.0)
     np.testing.assert_allclose(f_zero, [0.0, 0.0, weight], rtol=1e-6, atol=1e-6)  # the weld carries all
     f_hover, _ = _settle_held(plant, weight / 4)
-    # Measured residual: 0.016 N sideways (0.02 % of the weight), cause not analysed.
+    # Measured residual: 0.016 N sideways (0.02 % of the weight), the soft weld still settling after
+    # the thrust step (1.2 mN after 6 s).
     np.testing.assert_allclose(f_hover, 0.0, atol=5e-4 * weight)  # the rotors carry all
 
 

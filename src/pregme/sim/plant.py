@@ -98,6 +98,18 @@ class TruthState:
     ee_angvel_rel_B: np.ndarray
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (numpy.cross is slow for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _as_slice(idx: np.ndarray):
+    """A slice equal to a run of consecutive indices, else the index array unchanged."""
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
 def _yaw_quat_ned(yaw: float) -> np.ndarray:
     return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
@@ -145,13 +157,19 @@ class Plant:
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in self.joint_names])
         self._dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self.joint_names])
         self._jrange = np.array([m.jnt_range[m.joint(n).id] for n in self.joint_names])
+        self._jrange_lo, self._jrange_hi = self._jrange[:, 0].copy(), self._jrange[:, 1].copy()
         self._rotor_act = np.array([m.actuator(f"thrust{i}").id for i in range(1, 5)])
         self._joint_act = np.array([m.actuator(f"tau_{n}").id for n in self.joint_names])
+        # The builder lays these out contiguously: index with slices (much cheaper every step).
+        self._qadr, self._dadr, self._rotor_act, self._joint_act = (
+            _as_slice(a) for a in (self._qadr, self._dadr, self._rotor_act, self._joint_act))
         self._tau_lim = np.asarray(self.params["arm"]["drive"]["torque_limit_Nm"], dtype=float)
         pid = self.params["arm_pid"]
         self._kp, self._ki, self._kd = (np.asarray(pid[k], dtype=float) for k in ("kp", "ki", "kd"))
         self._int_lim = np.asarray(pid["integral_limit_Nm"], dtype=float) / np.maximum(self._ki, 1e-12)
         self._ee_site = m.site("ee").id
+        self._jacp = np.zeros((3, m.nv))
+        self._jacr = np.zeros((3, m.nv))
 
         # Objects that can be grasped: name -> (weld id, body id, grasp site id).
         self._objects: dict[str, tuple[int, int, int]] = {}
@@ -165,6 +183,9 @@ class Plant:
         self._I = self.vehicle_info.inertia_base_B
         self._I_inv = np.linalg.inv(self._I)
         self._rotor_pos_B = self.vehicle_info.rotor_pos_B
+        # Rotor torque is linear in the thrusts: tau_B = A f, column i = r_i × (-n) + spin_i κ n.
+        self._torque_map = np.stack([np.cross(r, -_N) + s * self._kappa * _N
+                                     for r, s in zip(self._rotor_pos_B, self._spin)], axis=1)
         self.reset(p_W=np.array([0.0, 0.0, -1.5]))
 
     # ------------------------------------------------------------------------------------------
@@ -337,12 +358,12 @@ class Plant:
         tau = self._kp * e + self._ki * self._integral + self._kd * (self._qd_ref - qd)
         self._joint_torque = np.clip(tau, -self._tau_lim, self._tau_lim)
         d.ctrl[self._joint_act] = self._joint_torque
-        # The state the accelerations of this step belong to.
-        self._R_pre = self._base_R_mj()
-        self._omega_pre_mj = d.qvel[3:6].copy()
-        qvel_pre = d.qvel.copy()
+        qvel_pre = d.qvel.copy()  # the velocities the accelerations of this step belong to
         mujoco.mj_step(m, d)
-        # After mj_step, qacc and the kinematics (xpos, site_xpos, ...) are those of the step's start.
+        # After mj_step, qacc and the kinematics (xpos, xmat, site_xpos, ...) are those of the
+        # step's start: the state the accelerations belong to.
+        self._R_pre = d.xmat[self._base].reshape(3, 3).copy()
+        self._omega_pre_mj = qvel_pre[3:6]
         self._acc_lin_mj = d.qacc[0:3].copy()
         self._acc_ang_mj = d.qacc[3:6].copy()
         ee_p, ee_v, ee_w = self._ee_relative(qvel_pre)
@@ -378,7 +399,7 @@ class Plant:
         tau = self.rotor_torque_B(f)
         mass = self.vehicle_info.mass_total_kg
         delta_v = a_W - (self._g * _N - T * (R_pre @ _N) / mass)
-        delta_w = omega_dot - self._I_inv @ (tau - np.cross(omega_pre, self._I @ omega_pre))
+        delta_w = omega_dot - self._I_inv @ (tau - _cross(omega_pre, self._I @ omega_pre))
         ee_p, ee_v, ee_a, ee_w = (frames.vec_mj_to_ned(x) for x in self._ee)
         return TruthState(
             t=float(d.time),
@@ -406,9 +427,7 @@ class Plant:
 
     def rotor_torque_B(self, thrust_N) -> np.ndarray:
         """Torque of rotor thrusts about the base's centre of mass, FRD, N·m: ``Σ r_i × (-f_i n) + spin_i κ f_i n``."""
-        f = np.asarray(thrust_N, dtype=float)
-        forces = -np.outer(f, _N)
-        return np.cross(self._rotor_pos_B, forces).sum(axis=0) + _N * float(self._spin @ f) * self._kappa
+        return self._torque_map @ np.asarray(thrust_N, dtype=float)
 
     def _base_R_mj(self) -> np.ndarray:
         R = np.zeros(9)
@@ -423,13 +442,11 @@ class Plant:
         """
         m, d = self.model, self.data
         qvel = d.qvel if qvel is None else qvel
-        jacp = np.zeros((3, m.nv))
-        jacr = np.zeros((3, m.nv))
-        mujoco.mj_jacSite(m, d, jacp, jacr, self._ee_site)
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._ee_site)
         R = d.xmat[self._base].reshape(3, 3)
         qd = qvel[self._dadr]
-        v = R.T @ (jacp[:, self._dadr] @ qd)
-        w = R.T @ (jacr[:, self._dadr] @ qd)
+        v = R.T @ (self._jacp[:, self._dadr] @ qd)
+        w = R.T @ (self._jacr[:, self._dadr] @ qd)
         p = R.T @ (d.site_xpos[self._ee_site] - d.xpos[self._base])
         return p, v, w
 
@@ -487,15 +504,15 @@ class Plant:
     @staticmethod
     def _vec(x, n: int, name: str) -> np.ndarray:
         v = np.asarray(x, dtype=float)
-        if v.shape != (n,) or not np.all(np.isfinite(v)):
+        if v.shape != (n,) or not np.isfinite(v).all():
             raise ConfigError(f"{name}={x!r} must be {n} finite numbers")
         return v.copy()
 
     def _joint_vec(self, x, name: str) -> np.ndarray:
         q = self._vec(x, 6, name)
-        lo, hi = self._jrange[:, 0], self._jrange[:, 1]
-        bad = np.flatnonzero((q < lo) | (q > hi))
-        if bad.size:
+        lo, hi = self._jrange_lo, self._jrange_hi
+        if not ((q >= lo).all() and (q <= hi).all()):
+            bad = np.flatnonzero((q < lo) | (q > hi))
             i = int(bad[0])
             raise ConfigError(f"{name}[{i}] ({self.joint_names[i]}) = {q[i]:.4f} rad is out of range; "
                               f"valid: [{lo[i]:.2f}, {hi[i]:.2f}] rad")
