@@ -187,7 +187,7 @@ TEST_F(IndiClosedLoop, FilterDelayStaysOutOfTheReferenceResponse) {
   S max_diff = 0;
   for (size_t k = 0; k < slow.size(); ++k) max_diff = std::max(max_diff, std::abs(slow[k] - fast[k]));
   EXPECT_GT(fast.back(), 0.8);       // the step was taken
-X
+  EXPECT_LT(max_diff, 1e-3);         // < 0.1 % of the step (measured 2e-5 m); H's delay differs by 45 ms
 }
 
 TEST_F(IndiClosedLoop, AWrongInertiaIsToleratedOnTheSafeSide) {
