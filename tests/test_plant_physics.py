@@ -224,3 +224,48 @@ def test_arm_reference_out_of_range_names_the_joint():
     plant = Plant()
     with pytest.raises(ConfigError, match=r"q_ref\[1\] \(j2\).*valid: \[-1.90, 1.90\]"):
         plant.set_arm_reference([0.0, 2.5, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_free_flight_equilibrium_when_rotors_balance_the_arm_gravity_torque():
+    """T = total weight and rotor torque = -Σ m r × g of the arm about the base CoM: nothing moves.
+
+    Solved by hand from the rotor geometry (FRD: thrust along -z at r_i, yaw torque spin κ f), so a
+    wrong rotor position, spin sign or frame flip would make the vehicle drift or turn.
+    """
+    plant = Plant()
+    q = np.array([0.0, 0.6, -0.4, 0.0, 0.3, 0.0])
+    plant.reset(p_W=[0.0, 0.0, -1.5], joint_pos=q)
+    info = plant.vehicle_info
+    m, d = plant.model, plant.data
+    mujoco.mj_forward(m, d)
+    base = m.body("base").id
+    arm = [b for b in range(m.nbody) if b > base]
+    tau_g_mj = sum(np.cross(d.xipos[b] - d.xpos[base], m.body_mass[b] * np.array([0, 0, -G])) for b in arm)
+    tau_g_B = frames.vec_mj_to_ned(tau_g_mj)  # base is level: world and body axes coincide
+    r = info.rotor_pos_B
+    # r × (0, 0, -f) = (-r_y f, r_x f, 0); yaw: spin κ f; and the collective thrust.
+    A = np.vstack([-r[:, 1], r[:, 0], info.rotor_spin * info.yaw_moment_coeff_m, np.ones(4)])
+    f = np.linalg.solve(A, np.concatenate([-tau_g_B, [info.mass_total_kg * G]]))
+    assert np.ptp(f) > 0.1  # the thrusts really differ
+    plant._thrust[:] = f
+    plant.set_rotor_commands(f)
+    for _ in range(1000):
+        plant.step()
+    tr = plant.truth()
+    assert np.linalg.norm(tr.p_W - [0.0, 0.0, -1.5]) < 1e-4
+    assert np.linalg.norm(tr.omega_B) < 1e-4
+    assert abs(tr.q_WB[0]) > 1 - 1e-8
+
+
+@pytest.mark.parametrize("payload", [None, "shaker", "staff"])
+def test_reset_starts_the_arm_at_rest_holding_its_pose(payload):
+    """The PID integral starts at the static joint torques (arm and held payload): no sag."""
+    plant = Plant(payload=payload)
+    q = np.array([0.4, 0.8, -0.6, 0.3, 0.5, 0.2])
+    plant.reset(p_W=[0.0, 0.0, -1.5], joint_pos=q)
+    plant.hold_base(True)
+    worst = 0.0
+    for _ in range(500):
+        plant.step()
+        worst = max(worst, np.max(np.abs(plant.truth().joint_pos - q)))
+    assert worst < 2e-4, worst  # rad; measured 2e-5 (4e-5 with the shaker); without the preload 0.05 (0.12)

@@ -232,7 +232,8 @@ class Plant:
             Heading, rad (level attitude).
         joint_pos : array_like (6,), optional
             Arm joint angles, rad (default: all zero, the arm hanging straight down).
-            The PID reference is set to them.
+            The PID reference is set to them and its integral to the static joint torques, so
+            the arm starts at rest instead of sagging.
         payload_attached : bool
             If the plant has a payload, start with it held in the gripper (else it is left where
             the model puts it; use :meth:`place_object`).
@@ -259,7 +260,16 @@ class Plant:
         self._thrust_cmd = self._thrust.copy()
         self._q_ref = q_arm.copy()
         self._qd_ref = np.zeros(6)
-        self._integral = np.zeros(6)
+        # At rest means the arm already holds its pose: the PID's integral starts at the static
+        # joint torques (gravity of the outboard links, MuJoCo's bias force at zero velocity).
+        mujoco.mj_forward(m, d)
+        static = d.qfrc_bias[self._dadr].copy()
+        if self._attached in ("shaker", "staff"):  # plus the held payload's weight at its CoM
+            body = self._objects[self._attached][1]
+            jacp = np.zeros((3, m.nv))
+            mujoco.mj_jac(m, d, jacp, None, d.xipos[body], self._gripper)
+            static += jacp[:, self._dadr].T @ (-m.body_mass[body] * m.opt.gravity)
+        self._integral = np.clip(static / np.maximum(self._ki, 1e-12), -self._int_lim, self._int_lim)
         self._joint_torque = np.zeros(6)
         self._acc_lin_mj = np.zeros(3)
         self._acc_ang_mj = np.zeros(3)
