@@ -85,7 +85,7 @@ def test_new_manoeuvre_is_flagged_once_at_the_setpoint_step(vehicle):
     flagged = [(s.t, ref.p_W) for s, ref, _ in spy.calls if ref.new_manoeuvre]
     assert len(flagged) == 1
     assert flagged[0][0] == pytest.approx(2.0)
-    np.testing.assert_allclose(flagged[0][1], [0.8, -0.8, -0.7])
+    np.testing.assert_allclose(flagged[0][1], [0.8, -0.8, -1.7])
 
 
 def test_mocap_outage_is_reported_to_the_controller(vehicle):

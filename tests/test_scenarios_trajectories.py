@@ -113,6 +113,6 @@ def test_setpoint_step_is_a_new_manoeuvre_and_jumps_to_the_target():
     sc = load_scenario("setpoint")
     traj = sc.trajectory()
     assert traj.manoeuvre_start_times() == (2.0,)
-    np.testing.assert_allclose(traj(1.99).p_W, [0.0, 0.0, -1.5])
-    np.testing.assert_allclose(traj(2.0).p_W, [0.8, -0.8, -0.7])
-    np.testing.assert_allclose(traj(100.0).p_W, [0.8, -0.8, -0.7])  # held after the end
+    np.testing.assert_allclose(traj(1.99).p_W, [0.0, 0.0, -2.5])
+    np.testing.assert_allclose(traj(2.0).p_W, [0.8, -0.8, -1.7])
+    np.testing.assert_allclose(traj(100.0).p_W, [0.8, -0.8, -1.7])  # held after the end

@@ -54,7 +54,7 @@ _SERIES = {
     "T": (), "tau": (3,), "rotor_thrust": (4,), "T_cmd": (), "tau_cmd": (3,), "rotor_cmd": (4,),
     "joint_pos": (6,), "joint_ref": (6,), "ee_vel_rel": (3,), "ee_acc_rel": (3,),
     "delta_v": (3,), "delta_w": (3,), "delta_hat_v": (3,), "delta_hat_w": (3,),
-    "v_est": (3,), "p_meas": (3,), "mocap_valid": (),
+    "v_est": (3,), "p_meas": (3,), "mocap_valid": (), "ctrl_status": (),
 }
 # Command.log keys copied into the series of the same name.
 _LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
@@ -76,7 +76,8 @@ class TrialResult:
 
     ``series`` holds arrays with one row per recorded sample (NED/FRD, SI; ``err = p - p_d`` of the
     true position; ``T``/``tau``/``rotor_thrust`` applied, ``*_cmd`` commanded; ``v_est`` the onboard
-    velocity estimate, ``p_meas`` the newest mocap position the controller saw). See ``_SERIES``.
+    velocity estimate, ``p_meas`` the newest mocap position the controller saw, ``ctrl_status`` the
+    controller's ``log["status"]`` flags). See ``_SERIES``.
     """
 
     scenario: str
@@ -355,6 +356,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 v = cmd.log.get(k)
                 if v is not None:
                     rec[k][i] = v
+            status_flags = cmd.log.get("status")
+            if status_flags is not None:
+                rec["ctrl_status"][i] = float(status_flags)
 
     def check(t, truth, r) -> tuple[ExitStatus, str]:
         if plant.data.warning[BADQACC].number:
@@ -412,7 +416,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             imu.sample(t, truth.q_WB, truth.omega_B, truth.specific_force_B)
             est.predict(t, imu.accel, imu.q_WB)
             for frame in mocap.poll(t):
-                est.correct(frame.arrival, frame.p_W)
+                est.correct(t, frame.p_W)  # received now; the filter assumes the nominal delay
                 mocap_new = True
         if k % ctrl_div == 0:
             truth = plant.truth()
