@@ -218,6 +218,13 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         scale = ", ".join(f"{c} {ours[c] / paper[c]:.2f}×" for c in common)
         notes.append(f"**{scenario}**: best to worst {' < '.join(rank_ours)} — {verdict} "
                      f"({' < '.join(rank_paper)}). Our error relative to the paper's: {scale}.")
+        if "pregme" in ours and "baseline-3" in ours and \
+                abs(ours["pregme"] - ours["baseline-3"]) <= 0.01 * max(ours["pregme"], 1e-9):
+            notes.append(f"**{scenario}: PreGME and Baseline III agree within 1 %** "
+                         f"({ours['pregme']:.3g} and {ours['baseline-3']:.3g} cm). They differ only by the "
+                         "preset trajectory β, which starts at the initial error and decays with the rates "
+                         "l and c: a flight that starts on its reference has β ≈ 0, and any β has died out "
+                         "before a scored window that starts seconds later.")
     notes += [
         "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
         "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "

@@ -300,5 +300,6 @@ def experiments_markdown(rows: Sequence[dict]) -> str:
         ]) + " |")
     lines.append("")
     lines.append("The paper's numbers are from real flights (per-axis: PreGME only; overall means read off "
-                 "its raincloud plots, rounded to the cm). Ours are whole-flight values in the simulator.")
+                 "its raincloud plots, rounded to the cm). Ours are simulated, over each scenario's scored "
+                 "window (`metrics_window_s` of its TOML file).")
     return "\n".join(lines) + "\n"
