@@ -40,13 +40,13 @@ def test_arm_hangs_below_the_base_and_its_workspace_radius_is_the_papers():
     plant = Plant()
     tr = plant.truth()
     assert tr.ee_pos_rel_B[2] > 0.5  # FRD: the end effector is 0.5+ m below the base's CoM
-    # Reach from J2's axis to the wrist centre (J5's origin) with the arm straight: 0.38-0.40 m.
+    # Reach from J2's origin to the wrist centre (J5's origin) with the arm straight: 0.402 m (R: 0.40 m).
     m, d = plant.model, plant.data
     import mujoco
 
     mujoco.mj_kinematics(m, d)
     reach = np.linalg.norm(d.xpos[m.body("link_e").id] - d.xpos[m.body("link_b").id])
-    assert reach == pytest.approx(0.39, abs=0.02)
+    assert reach == pytest.approx(0.40, abs=0.005)
 
 
 def test_base_body_frame_is_at_its_centre_of_mass():
@@ -59,3 +59,22 @@ def test_base_body_frame_is_at_its_centre_of_mass():
 def test_bad_plant_arguments_name_the_parameter(kwargs, name):
     with pytest.raises(ConfigError, match=name):
         Plant(**kwargs)
+
+
+def test_reset_pose_is_reported_back_in_ned_and_yaw_turns_the_nose_east():
+    plant = Plant()
+    plant.reset(p_W=[1.0, 2.0, -3.0], yaw=0.5)
+    d = plant.data
+    np.testing.assert_allclose(d.qpos[0:3], [1.0, -2.0, 3.0])  # MuJoCo: y left, z up
+    # The base's forward axis in MuJoCo's world: north component cos, west component -sin.
+    import mujoco
+
+    mujoco.mj_kinematics(plant.model, d)
+    fwd = d.xmat[plant.model.body("base").id].reshape(3, 3)[:, 0]
+    np.testing.assert_allclose(fwd, [np.cos(0.5), -np.sin(0.5), 0.0], atol=1e-12)
+    plant.step()
+    tr = plant.truth()
+    np.testing.assert_allclose(tr.p_W, [1.0, 2.0, -3.0], atol=1e-5)
+    np.testing.assert_allclose(tr.q_WB, [np.cos(0.25), 0.0, 0.0, np.sin(0.25)], atol=1e-5)
+    # The arm hangs down: the end effector is below the base (NED z larger).
+    assert tr.ee_pos_rel_B[2] > 0.7
