@@ -12,13 +12,17 @@ Presets
     1.33 rad/s (attitude).
 ``tuned``
     Not the paper's. The same gains, envelopes and gain-function shape, with faster observers:
-    ``ε_v = 0.1, α_v = 1`` (position, small-error bandwidth 3.3 rad/s, 20 rad/s for large
-    errors) and ``ε_ω = 0.02, α_ω = 1`` (attitude, 16.7 rad/s small, 100 rad/s large), chosen as
-    the slowest round values for which :func:`pregme.control.check_conditions` passes all three
-    conditions of Theorems 1 and 2 on the setpoint scenario's initial error with its default
-    bounds (δ_f, δ_b) and the convergence time estimated from the bandwidth, and whose
-    large-error bandwidth times the attitude period (250 Hz) stays below 0.5 so the observer is
-    also accurate, not only stable. See ``pregme check-params --preset tuned``.
+    ``α_v = 1, ε_v = 0.02`` (position: small-error bandwidth 16.7 rad/s, 100 rad/s for large
+    errors) and ``α_ω = 1, ε_ω = 0.01`` (attitude: 33 rad/s small, 200 rad/s large). How chosen:
+    with the paper's w = 0.5, d = 5 the gain only rises for |e| of order 1 (m/s, rad/s), so
+    against a 0.5-2 Hz arm coupling the observers work in their small-error, linear regime,
+    where the estimation error of a sinusoid is ``ω/√(ω² + k²)`` of its amplitude. ε was lowered in
+    round steps until the closed loop on ideal rigid-body dynamics with a 0.5-1.1 Hz coupling
+    (``cpp/tests/controller_test.cpp``) kept the position within 1 cm of its preset trajectory,
+    and no further, since the estimate's noise grows with k (gyro noise 2e-3 rad/s gives about
+    0.07 rad/s² at 33 rad/s). It passes all three conditions of Theorems 1 and 2 on the setpoint
+    scenario with the checker's default bounds (``pregme check-params --preset tuned``). Implicit
+    Euler keeps both observers stable at 100 Hz / 250 Hz even where k·dt > 2.
 """
 
 from __future__ import annotations
@@ -207,8 +211,8 @@ def _tuned() -> PreGMEConfig:
     paper = _paper()
     return paper.replace(
         name="tuned",
-        position={"alpha": (1.0,) * 3, "eps": (0.1,) * 3},
-        attitude={"alpha": (1.0,) * 3, "eps": (0.02,) * 3},
+        position={"alpha": (1.0,) * 3, "eps": (0.02,) * 3},
+        attitude={"alpha": (1.0,) * 3, "eps": (0.01,) * 3},
     )
 
 
