@@ -288,6 +288,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
 
     def sensor_data(t, mocap_new, jp, jv):
         latest = mocap.latest
+        # Copies: a controller may keep or change what it is given without touching the sensors.
         return SensorData(t=t, p_W=latest.p_W.copy(), v_W=est.v_W.copy(), q_WB=imu.q_WB.copy(),
                           omega_B=imu.gyro.copy(), accel_B=imu.accel.copy(), joint_pos=jp, joint_vel=jv,
                           mocap_stamp=latest.stamp, mocap_new=mocap_new, mocap_valid=mocap.valid(t),

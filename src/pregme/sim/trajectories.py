@@ -19,6 +19,7 @@ continuous, and both are zero where a ramp starts or ends (the "smooth start").
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -231,12 +232,13 @@ class Trajectory:
             raise ValueError("a trajectory needs at least one segment")
         self.segments = tuple(segments)
         self.starts = np.concatenate([[0.0], np.cumsum([s.duration_s for s in self.segments])])
+        self._starts = [float(x) for x in self.starts]  # bisect on a list: cheaper than numpy per call
         self.duration_s = float(self.starts[-1])
         self._final = self.segments[-1].end
 
     def segment_index(self, t: float) -> int:
         """Index of the segment active at time ``t`` (the last one after the end)."""
-        i = int(np.searchsorted(self.starts, t, side="right")) - 1
+        i = bisect.bisect_right(self._starts, t) - 1
         return min(max(i, 0), len(self.segments) - 1)
 
     def manoeuvre_start_times(self) -> tuple[float, ...]:
@@ -248,7 +250,7 @@ class Trajectory:
         seg = self.segments[i]
         if t >= self.duration_s:
             return RefSample(self._final.copy(), _ZERO3.copy(), _ZERO3.copy(), i)
-        p, v, a = seg.evaluate(t - self.starts[i])
+        p, v, a = seg.evaluate(t - self._starts[i])
         return RefSample(p, v, a, i)
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
