@@ -23,6 +23,7 @@ than ``flyaway_err_m`` from the reference).
 
 from __future__ import annotations
 
+import bisect
 import enum
 import importlib
 import json
@@ -169,6 +170,43 @@ def make_any_controller(name: str, vehicle, options: dict | None = None) -> Cont
         raise ConfigError(str(err)) from None
 
 
+class ArmSchedule:
+    """The arm's joint references over a trial: the scenario's profiles one after the other.
+
+    Each profile's clock starts at its phase's ``t_s`` (plus ``time_shift_s``, a per-trial timing
+    perturbation). After a switch the references cross-fade from the previous profile to the new one
+    with a quintic ``b(u) = 10u³ - 15u⁴ + 6u⁵``, ``u = (t - t_s) / ARM_BLEND_S``, so that angle and
+    rate references stay continuous: ``q = q_prev + b (q_new - q_prev)``,
+    ``qd = qd_prev + b (qd_new - qd_prev) + b' (q_new - q_prev)``.
+    """
+
+    def __init__(self, scenario: Scenario, time_shift_s: float = 0.0):
+        from pregme.sim.arm_profiles import get_profile
+
+        self.phases = scenario.arm
+        self.starts = [ph.t_s for ph in self.phases]
+        self.shift = float(time_shift_s)
+        try:
+            self.profiles = [get_profile(ph.profile) for ph in self.phases]
+        except (KeyError, ValueError) as err:
+            raise ConfigError(f"{scenario.source}: arm profile: {err}") from None
+
+    def _profile(self, i: int, t: float):
+        return self.profiles[i].reference(max(t - self.starts[i] + self.shift, 0.0))
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angle (rad) and rate (rad/s) references at trial time ``t`` (s)."""
+        i = max(bisect.bisect_right(self.starts, t) - 1, 0)
+        q, qd = self._profile(i, t)
+        u = (t - self.starts[i]) / ARM_BLEND_S
+        if i == 0 or u >= 1.0:
+            return q, qd
+        q0, qd0 = self._profile(i - 1, t)
+        b = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
+        db = 30.0 * u * u * (1.0 - u) ** 2 / ARM_BLEND_S
+        return q0 + b * (q - q0), qd0 + b * (qd - qd0) + db * (q - q0)
+
+
 def _tilt_cos(q: np.ndarray) -> float:
     """cos of the angle between body down and world down: ``R[2, 2]``."""
     return 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
@@ -202,7 +240,6 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     perturb : bool
         Apply the scenario's initial-state and timing perturbations (default True).
     """
-    from pregme.sim.arm_profiles import get_profile
     from pregme.sim.plant import Plant
 
     wall0 = time.perf_counter()
@@ -244,24 +281,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
 
     traj = sc.trajectory()
     manoeuvres = list(traj.manoeuvre_start_times())
-    try:
-        profiles = {ph.profile: get_profile(ph.profile) for ph in sc.arm}
-    except (KeyError, ValueError) as err:
-        raise ConfigError(f"{sc.source}: arm profile: {err}") from None
 
-    def arm_reference(t):
-        """Joint references of the active profile, cross-faded from the previous one after a switch."""
-        i = max(j for j, ph in enumerate(sc.arm) if ph.t_s <= t or j == 0)
-        ph = sc.arm[i]
-        q, qd = profiles[ph.profile].reference(max(t - ph.t_s + arm_dt0, 0.0))
-        u = (t - ph.t_s) / ARM_BLEND_S
-        if i == 0 or u >= 1.0:
-            return q, qd
-        prev = sc.arm[i - 1]
-        q0, qd0 = profiles[prev.profile].reference(max(t - prev.t_s + arm_dt0, 0.0))
-        b = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
-        db = 30.0 * u * u * (1.0 - u) ** 2 / ARM_BLEND_S
-        return q0 + b * (q - q0), qd0 + b * (qd - qd0) + db * (q - q0)
+    arm_schedule = ArmSchedule(sc, arm_dt0)
+    arm_reference = arm_schedule.reference
 
     q_arm0, _ = arm_reference(0.0)
     if sc.payload_start_p_W is not None:
