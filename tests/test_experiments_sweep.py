@@ -174,3 +174,15 @@ def test_failures_are_recorded_and_do_not_stop_the_sweep(tmp_path):
     diverged = next(r for r in records if r["status"] == "DIVERGED")
     assert json.loads((Path(diverged["dir"]) / "summary.json").read_text())["status"] == "DIVERGED"
     assert load_series(diverged)["t"].size == 50
+
+
+def test_a_trial_that_kills_its_worker_is_recorded_and_the_others_finish(tmp_path):
+    specs = _specs(fail="die")  # seed 1 of each controller kills its own process
+    records = run_sweep(specs, tmp_path, trial_fn=synthetic_trial, backend="process", workers=2,
+                        progress=False)
+    by = {(r["spec"]["controller"], r["spec"]["seed"]): r for r in records}
+    for controller in ("pregme", "px4"):
+        assert by[(controller, 0)]["status"] == "OK"
+        assert by[(controller, 1)]["status"] == "ERROR"
+        assert "worker process died" in by[(controller, 1)]["message"]
+    assert len(load_sweep(tmp_path)) == 4

@@ -328,14 +328,39 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
 
 
 def _run_processes(todo, out_dir, trial_fn, workers, bar) -> None:
+    """Run ``todo`` in worker processes; survive a worker that dies (segfault, kill).
+
+    When a worker dies, the pool breaks and every unfinished trial is retried in a new pool; if
+    that breaks too, the unfinished trials run one per fresh process, so only a trial that kills
+    its own process is recorded as ``ERROR`` ("worker process died").
+    """
     n = min(workers or os.cpu_count() or 1, len(todo))
+    pending = _pool_round(todo, out_dir, trial_fn, n, bar)
+    if pending:
+        pending = _pool_round(pending, out_dir, trial_fn, n, bar)
+    for spec in pending:  # isolate: whichever dies alone is the culprit
+        if _pool_round([spec], out_dir, trial_fn, 1, bar):
+            _store(out_dir, _Outcome(spec, None, "worker process died (killed or crashed) while "
+                                     "running this trial, twice in a row", math.nan))
+            bar.update(1)
+
+
+def _pool_round(specs, out_dir, trial_fn, n, bar) -> list[TrialSpec]:
+    """One pool over ``specs``; returns the specs left unfinished because the pool broke."""
     # "spawn": a fresh interpreter per worker, so no MuJoCo/OpenGL/thread state is inherited.
     ctx = multiprocessing.get_context("spawn")
+    unfinished = []
     with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-        futures = [pool.submit(_execute, trial_fn, spec) for spec in todo]
+        futures = {pool.submit(_execute, trial_fn, spec): spec for spec in specs}
         for fut in cf.as_completed(futures):
-            _store(out_dir, fut.result())
+            try:
+                outcome = fut.result()
+            except cf.process.BrokenProcessPool:
+                unfinished.append(futures[fut])
+                continue
+            _store(out_dir, outcome)
             bar.update(1)
+    return unfinished
 
 
 def _run_ray(todo, out_dir, trial_fn, address, bar) -> None:
@@ -346,11 +371,16 @@ def _run_ray(todo, out_dir, trial_fn, address, bar) -> None:
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     remote = ray.remote(_execute)
-    pending = [remote.remote(trial_fn, spec) for spec in todo]
+    spec_of = {remote.remote(trial_fn, spec): spec for spec in todo}
+    pending = list(spec_of)
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
         for ref in done:
-            _store(out_dir, ray.get(ref))
+            try:
+                outcome = ray.get(ref)
+            except Exception as err:  # the worker died (after Ray's own retries) or the task was lost
+                outcome = _Outcome(spec_of[ref], None, f"Ray task failed: {type(err).__name__}: {err}", math.nan)
+            _store(out_dir, outcome)
             bar.update(1)
 
 

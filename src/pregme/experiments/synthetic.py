@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,8 +91,9 @@ def synthetic_trial(spec: TrialSpec) -> SyntheticResult:
         Wall time to spend, s (to test progress bars and interrupted sweeps).
     ledger_dir : str
         Directory where every execution leaves one marker file (to count executions).
-    fail : {"raise", "diverge"}
-        Raise an exception, or end with status ``DIVERGED`` (seed-dependent: odd seeds only).
+    fail : {"raise", "diverge", "die"}
+        Raise an exception, end with status ``DIVERGED``, or kill its own process (as a segfault
+        would); odd seeds only.
     """
     opts = spec.controller_options
     start = time.perf_counter()
@@ -100,6 +102,8 @@ def synthetic_trial(spec: TrialSpec) -> SyntheticResult:
         marker.write_text("ran\n")
     if opts.get("sleep_s"):
         time.sleep(float(opts["sleep_s"]))
+    if opts.get("fail") == "die" and spec.seed % 2 == 1:
+        os.kill(os.getpid(), signal.SIGKILL)
     if opts.get("fail") == "raise" and spec.seed % 2 == 1:
         raise RuntimeError(f"synthetic failure of {spec.key}")
     duration = spec.duration_s or 4.0
