@@ -443,6 +443,10 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 mocap_new = True
         if k % ctrl_div == 0:
             truth = plant.truth()
+            if not (np.isfinite(truth.p_W).all() and np.isfinite(truth.q_WB).all()
+                    and np.isfinite(truth.omega_B).all()):
+                status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+                break
             while manoeuvres and manoeuvres[0] <= t + 1e-9:
                 manoeuvres.pop(0)
                 new_man = True
