@@ -66,7 +66,8 @@ def _conservation_errors(integrator: str, seconds: float = 1.5):
                 mujoco.mj_objectVelocity(m, d2, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
                 P_a += m.body_mass[b] * vel[3:]
             P_arm = max(P_arm, np.linalg.norm(P_a))
-            F_coupling = max(F_coupling, plant.vehicle_info.mass_total_kg * np.linalg.norm(plant.truth().delta_v_W))
+            # Zero gravity and thrust: the base accelerates by the arm alone (its Δ_v, physically).
+            F_coupling = max(F_coupling, plant.vehicle_info.mass_total_kg * np.linalg.norm(plant.truth().a_W))
     assert np.allclose(P0, 0.0, atol=1e-12) and np.allclose(H0, 0.0, atol=1e-12)
     return dcom, dP, dH, F_coupling * seconds, np.linalg.norm(d.qpos[0:3] - base0)
 
@@ -83,7 +84,8 @@ def test_zero_gravity_zero_thrust_conserves_com_and_momentum_while_the_arm_swing
 
 def test_the_euler_integrator_used_for_ground_truth_conserves_momentum_to_first_order():
     """Semi-implicit Euler at 1 kHz (the plant's integrator) drifts O(dt): measured 0.65 mm of CoM and
-    0.013 kg·m/s over 1.5 s of fast swing, i.e. 0.1 % of the peak arm-base force times the duration."""
+    0.013 kg·m/s over 1.5 s of fast swing (started as a step), i.e. 0.02 % of the peak arm-base force
+    (39 N) times the duration."""
     dcom, dP, dH, impulse, base_moved = _conservation_errors("EULER")
     assert dcom < 0.5 * base_moved
     assert dP < 2e-3 * impulse

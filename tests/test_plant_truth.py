@@ -13,11 +13,13 @@ the rotors):
   ``r_k = x_k - p_B``, ``P_A = Σ_k m_k v_k``. The base feels ``-M_BA``, so
   ``Δ_ω = I⁻¹ Rᵀ (-M_BA)``.
 
-Both time derivatives are taken from the recorded states: ``x(q, v)`` is linear in the velocity,
-so ``dx/dt = [x(q_k, v_k+1) - x(q_k, v_k)] / dt + [x(q_k+1, v_k) - x(q_k-1, v_k)] / (2 dt)``
-(velocity change at fixed configuration, plus configuration change at fixed velocity: accurate
-to O(dt²) on the second part). Nothing here uses the thrust, the rotor torque, the frames of the
-controller, the nominal mass split or MuJoCo's qacc, which is what the plant's ``delta_*`` come from.
+Both time derivatives are taken along the recorded trajectory. ``x(q, v)`` is linear in the
+velocity, so ``dx/dt = ∂x/∂v · v̇ + ∂x/∂q · v``: the first part is
+``[x(q_k, v_k+1) - x(q_k, v_k)] / dt`` (the velocity change of the step at fixed configuration),
+the second a central difference along the velocity, ``[x(q_k ⊕ h v_k, v_k) - x(q_k ⊖ h v_k, v_k)] / 2h``
+(``⊕``: ``mj_integratePos``, h = 1 µs). Nothing here uses the thrust, the rotor torque, the
+controller's frames, the nominal mass split or MuJoCo's qacc, which is what the plant's
+``delta_*`` come from.
 """
 
 import mujoco
@@ -84,13 +86,17 @@ def _coupling_errors(physics_dt: float, seconds: float = 0.8):
     side = mujoco.MjData(m)
     I = info.inertia_base_B
     dv_ref, dw_ref, dv_sim, dw_sim = [], [], [], []
+    h = 1e-6
     for k in range(1, n - 1):
         rd, H, cross, R_mj = _arm_quantities(m, side, qpos[k], qvel[k], base, arm)
         rd_v, H_v, _, _ = _arm_quantities(m, side, qpos[k], qvel[k + 1], base, arm)
-        rd_p, H_p, _, _ = _arm_quantities(m, side, qpos[k + 1], qvel[k], base, arm)
-        rd_m, H_m, _, _ = _arm_quantities(m, side, qpos[k - 1], qvel[k], base, arm)
-        rdd = (rd_v - rd) / dt + (rd_p - rd_m) / (2 * dt)
-        H_dot = (H_v - H) / dt + (H_p - H_m) / (2 * dt)
+        q_plus, q_minus = qpos[k].copy(), qpos[k].copy()
+        mujoco.mj_integratePos(m, q_plus, qvel[k], h)
+        mujoco.mj_integratePos(m, q_minus, qvel[k], -h)
+        rd_p, H_p, _, _ = _arm_quantities(m, side, q_plus, qvel[k], base, arm)
+        rd_m, H_m, _, _ = _arm_quantities(m, side, q_minus, qvel[k], base, arm)
+        rdd = (rd_v - rd) / dt + (rd_p - rd_m) / (2 * h)
+        H_dot = (H_v - H) / dt + (H_p - H_m) / (2 * h)
         dv_mj = -(mR / info.mass_total_kg) * rdd
         M_BA = H_dot + cross
         tau_arm_B = frames.vec_mj_to_ned(R_mj.T @ (-M_BA))
@@ -108,18 +114,12 @@ def _coupling_errors(physics_dt: float, seconds: float = 0.8):
 
 
 def test_true_coupling_matches_newton_euler_on_the_arm():
-    # Measured at 1 kHz: 1.4 % (Δ_v) and 1.2 % (Δ_ω) relative RMS over 0.8 s of fast swing.
+    # Measured at 1 kHz over 0.8 s of fast swing with uneven thrust: 1.1e-5 (Δ_v) and 4.1e-6 (Δ_ω)
+    # relative RMS; every sample but one agrees to 1e-8, that one (k = 583) differs by 1.3e-4 m/s²
+    # in Δ_v, independently of the difference step h (not explained).
     err_v, err_w = _coupling_errors(0.001)
-    assert err_v < 0.025, err_v
-    assert err_w < 0.025, err_w
-
-
-def test_the_remaining_difference_is_discretisation_it_halves_with_the_step():
-    """A wrong sign, mass or frame would not shrink with dt; first-order discretisation error does."""
-    e1 = np.array(_coupling_errors(0.001, seconds=0.4))
-    e2 = np.array(_coupling_errors(0.0005, seconds=0.4))
-    ratio = e1 / e2
-    assert np.all((ratio > 1.6) & (ratio < 2.5)), ratio
+    assert err_v < 1e-4, err_v
+    assert err_w < 1e-4, err_w
 
 
 def test_hover_at_rest_has_the_paper_model_exact_and_no_coupling():

@@ -1,6 +1,8 @@
 <mujoco model="aerial_manipulator_paper">
   <compiler angle="radian" autolimits="true" />
-  <option timestep="0.001" integrator="Euler" gravity="0.0 0.0 -9.81" />
+  <option timestep="0.001" integrator="Euler" gravity="0.0 0.0 -9.81">
+    <flag eulerdamp="disable" />
+  </option>
   <worldbody>
     <body name="base" pos="0 0 1.5">
       <freejoint name="base_free" />

@@ -182,10 +182,14 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
 
     root = ET.Element("mujoco", model=f"aerial_manipulator_{name}")
     _sub(root, "compiler", angle="radian", autolimits="true")
-    # Semi-implicit Euler: data.qacc is exactly the acceleration that moves the state in a step,
-    # which is what the ground-truth coupling is computed from.
-    _sub(root, "option", timestep=repr(float(physics_dt)), integrator="Euler",
-         gravity=_f([0.0, 0.0, -params["scene"]["gravity_mps2"]]))
+    # Semi-implicit Euler with the joint damping explicit (eulerdamp off): then data.qacc is
+    # exactly the acceleration that moves the state in a step, which is what the ground-truth
+    # coupling is computed from. (With MuJoCo's default implicit damping the velocity change
+    # differs from qacc by up to 1 m/s² on the base here.) Explicit damping is stable by far:
+    # dt · damping / inertia <= 0.03 for every joint.
+    opt = _sub(root, "option", timestep=repr(float(physics_dt)), integrator="Euler",
+               gravity=_f([0.0, 0.0, -params["scene"]["gravity_mps2"]]))
+    _sub(opt, "flag", eulerdamp="disable")
     wb = _sub(root, "worldbody")
     body = _sub(wb, "body", name="base", pos="0 0 1.5")
     _sub(body, "freejoint", name="base_free")
