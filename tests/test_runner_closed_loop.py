@@ -128,3 +128,19 @@ def test_result_round_trips_through_save_and_load(vehicle, tmp_path):
     for k in r.series:
         np.testing.assert_array_equal(back.series[k], r.series[k])
     assert back.summary()["metrics"].keys() == r.summary()["metrics"].keys()
+
+
+def test_seeds_perturb_the_initial_state_and_timing_by_the_configured_amounts(vehicle):
+    sc_p0 = np.array([0.0, 0.0, -1.5])
+    starts, phases, shifts = [], [], []
+    for seed in range(12):
+        info = run_trial("circle", HoverController(vehicle), seed=seed, duration_s=0.02).info
+        starts.append(np.array(info["initial_p_W"]) - sc_p0)
+        phases.append(info["mocap_phase_s"])
+        shifts.append(info["arm_time_shift_s"])
+    starts = np.array(starts)
+    assert 0.003 < starts.std() < 0.03          # p0_sd_m = 0.01 per axis
+    assert all(0.0 <= ph < 0.01 for ph in phases) and len(set(phases)) == 12
+    assert 0.005 < np.std(shifts) < 0.06         # arm_time_sd_s = 0.02
+    still = run_trial("circle", HoverController(vehicle), seed=5, duration_s=0.02, perturb=False).info
+    assert still["initial_p_W"] == [0.0, 0.0, -1.5] and still["mocap_phase_s"] == 0.0
