@@ -69,7 +69,6 @@ def test_the_cart_can_be_grasped_at_its_handle():
     plant = Plant(scene="cart")
     handle = plant.object_grasp_point_W("cart")
     # Put the base so that the gripper's grasp point is at the handle, arm hanging straight down.
-    offset = plant.gripper_grasp_point_W() - plant.truth().p_W if plant._truth else None
     plant.reset(p_W=[0.0, 0.0, -1.5])
     offset = plant.gripper_grasp_point_W() - np.array([0.0, 0.0, -1.5])
     plant.reset(p_W=handle - offset)
