@@ -131,3 +131,24 @@ def test_hover_at_rest_has_the_paper_model_exact_and_no_coupling():
     np.testing.assert_allclose(tr.a_W, tr.delta_v_W, atol=1e-12)  # T = m g exactly: model term is zero
     np.testing.assert_allclose(tr.specific_force_B, [0.0, 0.0, -G] + tr.a_W, atol=1e-3)
     assert tr.thrust_N == plant.vehicle_info.mass_total_kg * G
+
+
+def test_true_accelerations_are_exactly_the_velocity_change_of_the_step():
+    """a_W and omega_dot_B are what moved v_W and omega_B through the step (semi-implicit Euler)."""
+    plant = Plant()
+    prof = get_profile("shake")
+    rng = np.random.default_rng(2)
+    hover = plant.vehicle_info.mass_total_kg * G / 4
+    v_prev = np.zeros(3)
+    w_prev = np.zeros(3)
+    worst_v = worst_w = 0.0
+    for k in range(400):
+        plant.set_arm_reference(*prof.reference(0.5 + k * plant.physics_dt))
+        plant.set_rotor_commands(hover * (1.0 + 0.1 * rng.uniform(-1, 1, size=4)))
+        plant.step()
+        tr = plant.truth()
+        worst_v = max(worst_v, np.max(np.abs((tr.v_W - v_prev) / plant.physics_dt - tr.a_W)))
+        worst_w = max(worst_w, np.max(np.abs((tr.omega_B - w_prev) / plant.physics_dt - tr.omega_dot_B)))
+        v_prev, w_prev = tr.v_W, tr.omega_B
+    assert worst_v < 1e-9
+    assert worst_w < 1e-9
