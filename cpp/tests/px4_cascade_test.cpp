@@ -1,0 +1,148 @@
+// The assembled PX4 v1.13 cascade (pregme/px4/cascade.hpp): its loop scheduling, and its
+// closed loop on an ideal rigid body with first-order motors and the linear thrust model
+// F_i = T_max·o_i (the Python adapter's): hover, a position step, and a constant disturbance
+// torque that the rate integrator must take up.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "pregme/math.hpp"
+#include "pregme/px4/cascade.hpp"
+
+namespace px4 = pregme::px4;
+using S = double;
+using V3 = pregme::Vec3<S>;
+using V4 = pregme::Vec4<S>;
+using M3 = pregme::Mat3<S>;
+
+namespace {
+constexpr S kMass = 7.929, kG = 9.81, kTmax = 41.3, kKappa = 0.025, kTau = 0.05;
+constexpr S kPhysicsDt = 0.001;
+constexpr int kRateDiv = 2;   // rate loop at 500 Hz
+constexpr int kMocapDiv = 10; // position samples at 100 Hz
+const S kArm = 0.45 / std::sqrt(2.0);
+const V3 kInertia(0.192, 0.189, 0.305);
+
+px4::CascadeParams<S> params() {
+  px4::CascadeParams<S> p;
+  p.position.hover_thrust = kMass * kG / (4 * kTmax);
+  // Rate gains rescaled to this vehicle: b_ref / b with b = 4·0.707·L_xy·T_max/I (roll, pitch).
+  const V3 b(4 * 0.707107 * kArm * kTmax / kInertia(0), 4 * 0.707107 * kArm * kTmax / kInertia(1),
+             4 * kKappa * kTmax / kInertia(2));
+  const V3 scale = V3(130, 120, 40.3).cwiseQuotient(b);
+  p.rate.p = p.rate.p.cwiseProduct(scale);
+  p.rate.i = p.rate.i.cwiseProduct(scale);
+  p.rate.d = p.rate.d.cwiseProduct(scale);
+  p.rate_loop_hz = 500;
+  return p;
+}
+
+struct Body {
+  V3 p{0, 0, -1.5}, v{V3::Zero()}, w{V3::Zero()};
+  M3 R{M3::Identity()};
+  V4 f{V4::Constant(kMass * kG / 4)};
+  V3 torque_ext{V3::Zero()};
+
+  void step(const V4& motors, S dt) {
+    f += (kTmax * motors - f) * (1.0 - std::exp(-dt / kTau));
+    // Quad X, PX4 order: 1 FR CCW, 2 RL CCW, 3 FL CW, 4 RR CW. Torque r × (0,0,−f) + spin κ f.
+    const V4 x(kArm, -kArm, kArm, -kArm), y(kArm, -kArm, -kArm, kArm), spin(1, 1, -1, -1);
+    const V3 torque(-y.dot(f), x.dot(f), kKappa * spin.dot(f));
+    const M3 J = kInertia.asDiagonal();
+    w += J.inverse() * (torque + torque_ext - w.cross(J * w)) * dt;
+    R = R * pregme::rotationFromRotvec<S>(V3(w * dt));
+    v += (R * V3(0, 0, -f.sum()) / kMass + V3(0, 0, kG)) * dt;
+    p += v * dt;
+  }
+};
+
+/// Fly; returns the largest tilt [rad] seen.
+S fly(Body& body, px4::Cascade<S>& c, const V3& sp, S seconds) {
+  V4 motors = body.f / kTmax;
+  S max_tilt = 0;
+  const int n = static_cast<int>(seconds / kPhysicsDt);
+  for (int k = 0; k < n; ++k) {
+    if (k % kRateDiv == 0) {
+      px4::CascadeInput<S> in;
+      in.pos = body.p; in.vel = body.v; in.q = pregme::quatFromRotation<S>(body.R); in.gyro = body.w;
+      in.position_new = k % kMocapDiv == 0;
+      in.pos_sp = sp;
+      motors = c.update(in, kPhysicsDt * kRateDiv).motors;
+    }
+    body.step(motors, kPhysicsDt);
+    max_tilt = std::max(max_tilt, std::acos(std::clamp(body.R(2, 2), -1.0, 1.0)));
+  }
+  return max_tilt;
+}
+}  // namespace
+
+TEST(Px4Cascade, RunsAttitudeAt250HzAndPositionOnEachNewSample) {
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = V3(0, 0, -1.5);
+  c.reset(in);
+  int att = 0, pos = 0;
+  for (int k = 0; k < 500; ++k) {  // 1 s at 500 Hz
+    in.position_new = k % 5 == 0;
+    const auto& st = c.update(in, 0.002);
+    att += st.attitude_ran;
+    pos += st.position_ran;
+  }
+  EXPECT_EQ(att, 250);
+  EXPECT_EQ(pos, 100);
+}
+
+TEST(Px4Cascade, PositionLoopRunsOnTheHeldSampleWhenSamplesStop) {
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = V3(0, 0, -1.5);
+  c.reset(in);
+  in.position_new = false;
+  int pos = 0;
+  for (int k = 0; k < 500; ++k) pos += c.update(in, 0.002).position_ran;
+  EXPECT_GE(pos, 60);   // every 1.5 periods (16 ms at 500 Hz) ≈ 62 per second
+  EXPECT_LE(pos, 70);
+}
+
+TEST(Px4Cascade, HoversAtTheHoverThrust) {
+  Body body;
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = body.p;
+  c.reset(in);
+  fly(body, c, V3(0, 0, -1.5), 3.0);
+  EXPECT_LT((body.p - V3(0, 0, -1.5)).norm(), 1e-3);
+  EXPECT_NEAR(c.status().thrust_sp, kMass * kG / (4 * kTmax), 2e-3);
+}
+
+TEST(Px4Cascade, TakesAStepWithoutOvershootingMuch) {
+  Body body;
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = body.p;
+  c.reset(in);
+  const V3 sp(0.8, -0.8, -0.7);
+  const S tilt = fly(body, c, sp, 8.0);
+  EXPECT_LT((body.p - sp).norm(), 0.05);
+  EXPECT_LT(tilt, 45.0 * M_PI / 180.0 + 0.05);  // MPC_TILTMAX_AIR (+ attitude-loop lag)
+}
+
+TEST(Px4Cascade, RateIntegratorTakesUpAConstantDisturbanceTorque) {
+  Body body;
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = body.p;
+  c.reset(in);
+  body.torque_ext = V3(2.0, -1.5, 0.2);  // N·m, like an arm held off-centre
+  fly(body, c, V3(0, 0, -1.5), 10.0);
+  // A ±0.004 rad/s, 2 Hz pitch wobble (±0.02°) remains in this noise-free model: it is excited
+  // by the disturbance and sustained by a switching element of the cascade (it is absent without
+  // disturbance); anything like an instability would be far larger.
+  EXPECT_LT(body.w.norm(), 0.01);
+  // Level again and on the spot: the integrators (not a steady error) hold the torque.
+  EXPECT_LT(std::acos(std::clamp(body.R(2, 2), -1.0, 1.0)), 0.01);
+  EXPECT_LT((body.p - V3(0, 0, -1.5)).norm(), 0.02);
+  // Normalised torque needed: τ_ext / (torque per unit command); the integrator carries it.
+  const S unit_roll = 4 * 0.707107 * kArm * kTmax;
+  EXPECT_NEAR(c.status().rate_int(0), -2.0 / unit_roll, 0.01);
+}
