@@ -56,3 +56,13 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
     assert main(argv + ["--synthetic", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
+    extra = [("pregme-search", "pregme", {"position": {"eps": [0.05] * 3}})]
+    report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("circle",), extra=extra,
+                       trial_fn=synthetic_trial, backend="serial", progress=False)
+    text = report.read_text()
+    assert "Controllers with options" in text and "pregme-search" in text and "0.05" in text
+    rows = json.loads((tmp_path / "table1.json").read_text())
+    assert rows[-1]["controller"] == "pregme-search"

@@ -14,6 +14,7 @@ Rerunning with the same options resumes: stored trials are reused, only missing 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -296,6 +297,12 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                 f"{n_ok} trials flew to the end.")
         sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
                                 "to the end.", figs))
+    configured = [c for c in extra if not isinstance(c, str)]
+    if configured:
+        sections.append(Section("Controllers with options", "\n".join(
+            f"- **{label}**: `{name}` with `{json.dumps(opts, sort_keys=True)}`" for label, name, opts in configured)
+            + "\n\n`pregme-search` is the result of `pregme tune` (CMA-ES on training seeds, see "
+              "`pregme.experiments.tune`), not a preset of the paper."))
     sections.append(Section("Where our results differ from the paper, and why",
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials))))

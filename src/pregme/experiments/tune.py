@@ -158,6 +158,10 @@ def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8
         raise ConfigError(f"sigma0={sigma0!r} is not valid; expected a finite number > 0")
     from tqdm.auto import tqdm
 
+    if trial_fn is None:
+        from pregme.scenarios import load_scenario
+
+        load_scenario(scenario)  # a bad name fails here, not in every flight
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(search_seed)
