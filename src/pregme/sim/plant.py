@@ -128,6 +128,17 @@ class Plant:
         ``"cart"`` adds the 14.6 kg cart on the floor.
     physics_dt : float
         Physics step, s, in [1e-5, 0.005].
+
+    Attributes
+    ----------
+    model, data : mujoco.MjModel, mujoco.MjData
+        The MuJoCo model and state (MuJoCo's z-up frames).
+    vehicle_info : VehicleInfo
+        Nominal numbers for controllers, read from the model (base, arm and gripper; no payload).
+    joint_names : tuple of str
+        The six arm joints, in the order of every joint array here.
+    params : dict
+        The vehicle's parameter table (``pregme/models/vehicle_<vehicle>.toml``).
     """
 
     def __init__(self, *, vehicle: str = "paper", payload: str | None = None,
@@ -382,7 +393,10 @@ class Plant:
         self._truth = None
 
     def truth(self) -> TruthState:
-        """The true state after the last step (NED/FRD); see the module docstring for timing."""
+        """The true state after the last step (NED/FRD); see the module docstring for timing.
+
+        Right after :meth:`reset` (no step yet) the accelerations are reported as zero.
+        """
         if self._truth is None:
             self._truth = self._make_truth()
         return self._truth
