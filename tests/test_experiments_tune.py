@@ -26,8 +26,12 @@ from pregme.experiments.tune import (  # noqa: E402
 
 
 def test_start_is_the_tuned_preset_and_it_passes_the_conditions():
+    from pregme.control import get_preset
+
     options = decode(start_vector())
-    assert options["position"]["eps"] == [0.1] * 3 and options["attitude"]["eps"] == [0.02] * 3
+    tuned = get_preset("tuned")
+    for p in PARAMETERS:
+        assert options[p.loop][p.field] == pytest.approx(list(getattr(getattr(tuned, p.loop), p.field)), rel=1e-3)
     ok, deficit, failures = feasibility(options)
     assert ok and deficit == 0.0 and failures == []
 
@@ -66,3 +70,16 @@ def test_search_uses_training_seeds_is_reproducible_and_writes_a_loadable_preset
     again = run_tuning(tmp_path / "a", **kw)  # resumes: every flight is reused
     assert len(load_sweep(tmp_path / "a")) == n_before
     assert json.loads((tmp_path / "a" / "pregme-tuned.json").read_text())["history"] == again["history"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["tune", "--iterations", "0"], "--iterations=0"),
+    (["tune", "--sigma", "-1"], "--sigma=-1"),
+    (["tune", "--scenario", "moon"], "scenario='moon'"),
+])
+def test_tune_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    from pregme.cli import main
+
+    assert main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
