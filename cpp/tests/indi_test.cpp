@@ -215,3 +215,16 @@ TEST_F(IndiClosedLoop, NonFiniteInputHoldsTheCommand) {
   EXPECT_TRUE(st.rotor_thrust.allFinite());
   EXPECT_EQ((st.rotor_thrust - before).norm(), 0.0);
 }
+
+TEST(Indi, BuildsAndRunsInSinglePrecision) {
+  pregme::IndiParams<float> p;
+  p.rotor_pos << 0.32f, 0.32f, 0.0f, -0.32f, -0.32f, 0.0f, 0.32f, -0.32f, 0.0f, -0.32f, 0.32f, 0.0f;
+  pregme::Indi<float> c(p);
+  pregme::IndiInput<float> in;
+  in.accel = pregme::Vec3<float>(0.0f, 0.0f, -9.81f);
+  c.reset(in, pregme::Vec4<float>::Constant(p.mass * 9.81f / 4.0f));
+  in.pos_sp(0) = 1.0f;
+  const auto& st = c.update(in, 0.002f);
+  EXPECT_TRUE(st.rotor_thrust.allFinite());
+  EXPECT_FALSE(st.input_invalid);
+}

@@ -146,3 +146,18 @@ TEST(Px4Cascade, RateIntegratorTakesUpAConstantDisturbanceTorque) {
   const S unit_roll = 4 * 0.707107 * kArm * kTmax;
   EXPECT_NEAR(c.status().rate_int(0), -2.0 / unit_roll, 0.01);
 }
+
+TEST(Px4Cascade, BuildsAndRunsInSinglePrecision) {
+  // The embedded scalar: same structure, float arithmetic (-Wdouble-promotion guards promotions).
+  px4::CascadeParams<float> p;
+  p.rate_loop_hz = 500.0f;
+  px4::Cascade<float> c(p);
+  px4::CascadeInput<float> in;
+  in.pos = in.pos_sp = pregme::Vec3<float>(0.0f, 0.0f, -1.5f);
+  c.reset(in);
+  in.pos_sp(0) = 1.0f;
+  pregme::Vec4<float> m = pregme::Vec4<float>::Zero();
+  for (int k = 0; k < 100; ++k) m = c.update(in, 0.002f).motors;
+  EXPECT_TRUE(m.allFinite());
+  EXPECT_GT(c.status().rate_sp.norm(), 0.0f);  // tilting towards the setpoint
+}
