@@ -179,11 +179,14 @@ def scenario_figures(scenario: str, runs: dict[str, list[dict]], fig_dir: Path,
     return out
 
 
-def _runs_by_scenario(records: Sequence[dict]) -> dict[str, dict[str, list[dict]]]:
-    out: dict[str, dict[str, list[dict]]] = {}
-    for (scenario, label), recs in tables.group(records).items():
-        ok = sorted((r for r in recs if r["status"] == "OK"), key=lambda r: r["spec"]["seed"])
-        out.setdefault(scenario, {})[label] = [s for s in (load_series(r) for r in ok) if s]
+def _runs_of(records: Sequence[dict], scenario: str) -> dict[str, list[dict]]:
+    """Series of the trials of ``scenario`` that flew to the end: label -> list in seed order.
+    (One scenario at a time: the series of a whole sweep need not fit in memory together.)"""
+    out: dict[str, list[dict]] = {}
+    for (name, label), recs in tables.group(records).items():
+        if name == scenario:
+            ok = sorted((r for r in recs if r["status"] == "OK"), key=lambda r: r["spec"]["seed"])
+            out[label] = [s for s in (load_series(r) for r in ok) if s]
     return out
 
 
@@ -284,15 +287,15 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         tables.write_table(ex_rows, out_dir, "experiments", ex_md)
 
     rng = np.random.default_rng(0)  # jitter of the raincloud points only
-    runs = _runs_by_scenario(records)
     sections = []
     if t1_rows:
         sections.append(Section("Table I", t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
     if ex_rows:
         sections.append(Section("Real-flight experiments", ex_md))
     for scenario in plan.scenarios:
-        figs = scenario_figures(scenario, runs.get(scenario, {}), out_dir / "figures", rng)
-        n_ok = sum(len(v) for v in runs.get(scenario, {}).values())
+        runs = _runs_of(records, scenario)
+        figs = scenario_figures(scenario, runs, out_dir / "figures", rng)
+        n_ok = sum(len(v) for v in runs.values())
         text = (f"Controllers: {', '.join(_label(c) for c in plan.controllers[scenario])}; "
                 f"{n_ok} trials flew to the end.")
         sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
