@@ -1,0 +1,19 @@
+"""The paper's experiments: Monte Carlo sweeps, Table I, figures, the report, the tuned preset.
+
+Commands (each writes only into its ``--out`` directory):
+
+* ``pregme reproduce --quick``: all six experiments, few trials, short flights (minutes on 2 cores);
+  ``pregme reproduce [--trials 10]``: the full run. Figures, tables and ``report.html``.
+* ``pregme table [--trials 10]``: Table I (setpoint, circle, figure8) as Markdown, CSV and JSON.
+* ``pregme tune``: the CMA-ES search behind the ``pregme-search`` row (optional extra ``tune``).
+* ``--backend ray [--address ADDR]`` runs the same sweep on a Ray cluster (optional extra ``ray``).
+
+Seeds: evaluation trials use ``0 .. N-1``, training (tuning) ``1_000_000 ..``
+(:mod:`pregme.experiments.sweep`). Every finished trial is stored at once; rerunning a command
+resumes it. Modules: :mod:`~pregme.experiments.sweep` (running and storing trials),
+:mod:`~pregme.experiments.table` (statistics and the paper's numbers),
+:mod:`~pregme.experiments.reproduce` (the experiments and the report),
+:mod:`~pregme.experiments.tune`, :mod:`~pregme.experiments.video` (offscreen flight video),
+:mod:`~pregme.experiments.metrics` (per-trial metrics), :mod:`~pregme.experiments.synthetic`
+(made-up trials for tests).
+"""

@@ -1,0 +1,1 @@
+"""The HTML report (no dependencies beyond the standard library): see :mod:`pregme.report.html`."""
