@@ -1,10 +1,9 @@
 """Every registered controller hovers, takes the setpoint step without arm motion, and stays
 stable with the fast-swinging arm (MuJoCo plant through ``pregme.sim.runner.run_trial``).
 
-The scenario is the shipped ``setpoint`` one (same 1.39 m step, same arm profile, same sensors),
-shortened and lifted by 1 m: at its own target altitude of 0.7 m the gripper of the hanging arm
-reaches the floor (the fingers sit about 6 cm below it in the default pose), so the step would end
-in ground contact rather than in flight for every controller.
+The scenario is the shipped ``setpoint`` one (its 1.39 m step, arm profile and sensors),
+shortened: 1 s of hover before the step, and the arm held still (``hold``) or swinging
+(``fast_swing``, the scenario's own).
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ pytest.importorskip("mujoco")
 from pregme.scenarios import load_scenario  # noqa: E402
 from pregme.sim.runner import ExitStatus, run_trial  # noqa: E402
 
-LIFT_M = -1.0           # NED: up
 HOVER_S, STEP_S = 3.0, 7.0
 SEED = 1
 
@@ -29,15 +27,13 @@ SEED = 1
 def _scenario(kind: str):
     sc = load_scenario("setpoint")
     hold, step = sc.segments
-    step = dataclasses.replace(step, to=(step.to[0], step.to[1], step.to[2] + LIFT_M))
     if kind == "hover":
         segments = (dataclasses.replace(hold, duration_s=HOVER_S + 1.0),)
     else:  # the step after 1 s of hover
         segments = (dataclasses.replace(hold, duration_s=1.0), step)
     profile = "fast_swing" if kind == "swing" else "hold"
-    return dataclasses.replace(
-        sc, start_p_W=(sc.start_p_W[0], sc.start_p_W[1], sc.start_p_W[2] + LIFT_M), segments=segments,
-        arm=tuple(dataclasses.replace(a, profile=profile) for a in sc.arm))
+    return dataclasses.replace(sc, segments=segments,
+                               arm=tuple(dataclasses.replace(a, profile=profile) for a in sc.arm))
 
 
 def _tilt_deg(q: np.ndarray) -> np.ndarray:
