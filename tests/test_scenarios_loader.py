@@ -99,3 +99,12 @@ def test_a_toml_file_by_path_loads(tmp_path):
     bad.write_text("name = [")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_scenario(str(bad))
+
+
+def test_a_trial_longer_than_a_reference_that_ends_moving_is_rejected():
+    data = raw("circle")
+    data["duration_s"] = 30.0
+    with pytest.raises(ConfigError, match="ends moving"):
+        parse_scenario(data)
+    data["segments"][-1]["ramp_out_s"] = 3.0  # now it slows to a stop: holding its end is continuous
+    assert parse_scenario(data).duration_s == 30.0

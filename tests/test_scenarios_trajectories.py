@@ -116,3 +116,12 @@ def test_setpoint_step_is_a_new_manoeuvre_and_jumps_to_the_target():
     np.testing.assert_allclose(traj(1.99).p_W, [0.0, 0.0, -2.5])
     np.testing.assert_allclose(traj(2.0).p_W, [0.8, -0.8, -1.7])
     np.testing.assert_allclose(traj(100.0).p_W, [0.8, -0.8, -1.7])  # held after the end
+
+
+@pytest.mark.parametrize("name", list_scenarios())
+def test_reference_is_continuous_at_the_end_of_the_trial(name):
+    sc = load_scenario(name)
+    traj = sc.trajectory()
+    before, at = traj(sc.duration_s - 1e-6), traj(sc.duration_s)
+    np.testing.assert_allclose(at.v_W, before.v_W, atol=1e-4)
+    np.testing.assert_allclose(at.a_W, before.a_W, atol=1e-3)

@@ -344,9 +344,13 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         kw["sensors"] = SensorConfig().replace(**changes)
 
     sc = Scenario(**kw)
-    traj_len = sc.trajectory().duration_s
-    if traj_len > duration + 1e-9:
-        raise ConfigError(f"segments last {traj_len:.3f} s, longer than duration_s={duration!r}")
+    traj = sc.trajectory()
+    if traj.duration_s > duration + 1e-9:
+        raise ConfigError(f"segments last {traj.duration_s:.3f} s, longer than duration_s={duration!r}")
+    if traj.duration_s < duration - 1e-9 and not traj.ends_at_rest():
+        raise ConfigError(f"segments last {traj.duration_s:.3f} s, less than duration_s={duration!r}, and the "
+                          "last one ends moving; valid: segments that fill the trial, or a last one that "
+                          "ends at rest (ramp_out_s, or a hold)")
     return sc
 
 

@@ -219,7 +219,9 @@ class RefSample:
 
 
 class Trajectory:
-    """Segments laid end to end from ``t = 0``; after the last one, its end point is held.
+    """Segments laid end to end from ``t = 0``; after the last one, its end point is held (with zero
+    velocity and acceleration: continuous only if the last segment ends at rest, see
+    :meth:`ends_at_rest`).
 
     Parameters
     ----------
@@ -241,6 +243,11 @@ class Trajectory:
         i = bisect.bisect_right(self._starts, t) - 1
         return min(max(i, 0), len(self.segments) - 1)
 
+    def ends_at_rest(self, tol: float = 1e-9) -> bool:
+        """True if velocity and acceleration are zero at the end of the last segment."""
+        _, v, a = self.segments[-1].evaluate(self.segments[-1].duration_s)
+        return bool(np.all(np.abs(v) <= tol) and np.all(np.abs(a) <= tol))
+
     def manoeuvre_start_times(self) -> tuple[float, ...]:
         """Start times (s) of segments that begin a new manoeuvre (setpoint steps)."""
         return tuple(float(self.starts[i]) for i, s in enumerate(self.segments) if s.new_manoeuvre)
@@ -248,7 +255,7 @@ class Trajectory:
     def __call__(self, t: float) -> RefSample:
         i = self.segment_index(t)
         seg = self.segments[i]
-        if t >= self.duration_s:
+        if t > self.duration_s:  # after the end (at it, the last segment still answers)
             return RefSample(self._final.copy(), _ZERO3.copy(), _ZERO3.copy(), i)
         p, v, a = seg.evaluate(t - self._starts[i])
         return RefSample(p, v, a, i)
