@@ -144,3 +144,8 @@ def test_seeds_perturb_the_initial_state_and_timing_by_the_configured_amounts(ve
     assert 0.005 < np.std(shifts) < 0.06         # arm_time_sd_s = 0.02
     still = run_trial("circle", HoverController(vehicle), seed=5, duration_s=0.02, perturb=False).info
     assert still["initial_p_W"] == [0.0, 0.0, -1.5] and still["mocap_phase_s"] == 0.0
+
+
+def test_flying_past_a_reference_that_ends_moving_is_a_config_error(vehicle):
+    with pytest.raises(ConfigError, match="duration_s=25.0 is longer than the reference"):
+        run_trial("circle", HoverController(vehicle), seed=0, duration_s=25.0)

@@ -280,6 +280,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             mocap_phase = rng_time.uniform(0.0, 1.0 / cfg.mocap_rate_hz)
 
     traj = sc.trajectory()
+    if duration > traj.duration_s + 1e-9 and not traj.ends_at_rest():
+        raise ConfigError(f"duration_s={duration!r} is longer than the reference of {sc.name!r} "
+                          f"({traj.duration_s:g} s), which ends moving; valid: (0, {traj.duration_s:g}] s")
     manoeuvres = list(traj.manoeuvre_start_times())
 
     arm_schedule = ArmSchedule(sc, arm_dt0)
