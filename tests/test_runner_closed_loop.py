@@ -149,3 +149,17 @@ def test_seeds_perturb_the_initial_state_and_timing_by_the_configured_amounts(ve
 def test_flying_past_a_reference_that_ends_moving_is_a_config_error(vehicle):
     with pytest.raises(ConfigError, match="duration_s=25.0 is longer than the reference"):
         run_trial("circle", HoverController(vehicle), seed=0, duration_s=25.0)
+
+
+def test_mocap_noise_reaching_the_controller_has_the_configured_sd(vehicle):
+    cfg = SensorConfig(mocap_pos_noise_sd_m=5e-4, mocap_drop_prob=0.0)
+    spy = Spy(vehicle)
+    r = run_trial("circle", spy, seed=2, duration_s=2.0, sensors=cfg, record_hz=1000.0)
+    t_rec, p_true = r.series["t"], r.series["p"]
+    seen = {}
+    for s, _, _ in spy.calls[1:]:
+        seen[s.mocap_stamp] = s.p_W - p_true[int(np.argmin(np.abs(t_rec - s.mocap_stamp)))]
+    noise = np.array(list(seen.values()))
+    assert len(noise) > 150
+    np.testing.assert_allclose(noise.std(axis=0), 5e-4, rtol=0.2)
+    np.testing.assert_allclose(noise.mean(axis=0), 0.0, atol=1.5e-4)
