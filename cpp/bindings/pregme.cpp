@@ -161,6 +161,7 @@ void bind_pregme(nb::module_& m) {
       .def_rw("omega_d_max", &CP::omega_d_max)
       .def_rw("omega_d_dot_max", &CP::omega_d_dot_max)
       .def_rw("omega_d_feedforward", &CP::omega_d_feedforward)
+      .def_rw("motor_time_constant", &CP::motor_time_constant)
       .def("valid", &CP::valid);
 
   m.attr("STATUS_INVALID_INPUT") = static_cast<unsigned>(pregme::kInvalidInput);

@@ -5,8 +5,11 @@
 // Conventions: types.hpp (NED/FRD, n = e3, Hamilton scalar-first q_WB). SI units.
 //
 // One call per attitude tick:  update(state, setpoint, dt, position_tick).
-//  1. The input applied since the previous tick (achieved thrust and torque, measured R and ω of
-//     that tick) is integrated; the position ESO uses its mean over the position interval.
+//  1. The input applied since the previous tick is reconstructed: the rotor thrusts allocated at
+//     the previous tick, passed through the first-order motor model (time constant
+//     motor_time_constant_s, 0: none; exact mean over the interval), give (T, τ); with the R and ω
+//     measured at the previous tick they give u_v = g n − T R n/m and u_ω = I⁻¹(τ − ω×Iω). The
+//     attitude ESO uses u_ω of the last interval, the position ESO the mean of u_v over its interval.
 //  2. If position_tick (a new motion-capture sample, 100 Hz): position ESO (x = v), β_p, the law
 //       T_vec = m(g n + Δ̂_v − p_d'' − β_p'' + Λ_p z_p' + K_p s_p),  z_p = p̃ − β_p,  s_p = z_p' + Λ_p z_p,
 //     R_d from T_vec and ψ_d; ω_d, ω_d' by filtered numerical differentiation of the R_d history:
@@ -86,6 +89,7 @@ struct ControllerParams {
   S omega_d_max = S(10);                      ///< |ω_d| clamp per axis, rad/s, > 0
   S omega_d_dot_max = S(100);                 ///< |ω_d'| clamp per axis, rad/s², > 0
   bool omega_d_feedforward = true;            ///< false: ω_d = ω_d' = 0
+  S motor_time_constant = S(0);               ///< rotor thrust lag behind its command, s, >= 0 (0: none)
 
   bool valid() const {
     auto pos3 = [](const Vec3<S>& v) { return v.allFinite() && (v.array() > S(0)).all(); };
@@ -103,7 +107,8 @@ struct ControllerParams {
            gravity > S(0) && loop_ok(position) && loop_ok(attitude) && std::isfinite(w) &&
            w > S(0) && std::isfinite(d) && d >= S(0) && q0_min > S(0) && q0_min < S(1) &&
            min_thrust > S(0) && omega_d_filter_s >= S(0) && omega_d_max > S(0) &&
-           omega_d_dot_max > S(0) && std::isfinite(min_thrust) && std::isfinite(omega_d_filter_s);
+           omega_d_dot_max > S(0) && std::isfinite(min_thrust) && std::isfinite(omega_d_filter_s) &&
+           std::isfinite(motor_time_constant) && motor_time_constant >= S(0);
   }
 };
 
@@ -204,9 +209,7 @@ class PreGMEController {
     omega_d_f_.setZero();
     omega_d_dot_f_.setZero();
     last_ = hoverCommand();
-    // u for the first interval: hover with the current attitude.
-    last_u_v_ = p_.gravity * e3() - (last_.thrust / p_.mass) * Vec3<S>(R.col(2));
-    last_u_w_ = inertia_inv_ * (-x.omega_B.cross(p_.inertia * x.omega_B));
+    rotor_applied_ = last_.rotor_thrust;  // "has been hovering": the motors are at hover thrust
     is_reset_ = true;
     std::uint32_t flags = 0;
     restartPosition(x, sp, flags);
@@ -245,11 +248,16 @@ class PreGMEController {
       return last_;
     }
     const Mat3<S> R = rotationFromQuat(x.q_WB);
-    // 1. Integrate the input applied over the last interval.
-    u_v_int_ += last_u_v_ * dt;
+    // 1. The input applied over the last interval, then the attitude ESO.
+    const Vec4<S> f_mean = appliedRotorThrust(dt);
+    const Vec4<S> wrench = alloc_.effectiveness() * f_mean;
+    const Vec3<S> u_v = p_.gravity * e3() - (wrench(0) / p_.mass) * b3_prev_;
+    const Vec3<S> u_w = inertia_inv_ * (Vec3<S>(wrench.template tail<3>()) -
+                                        omega_prev_.cross(p_.inertia * omega_prev_));
+    u_v_int_ += u_v * dt;
     t_int_ += dt;
     diag_.t_manoeuvre_q += dt;
-    eso_w_.update(x.omega_B, last_u_w_, dt);
+    eso_w_.update(x.omega_B, u_w, dt);
     // 2. Position loop.
     if (position_tick) {
       diag_.t_manoeuvre_p += t_int_;
@@ -398,8 +406,24 @@ class PreGMEController {
     last_ = alloc_.allocate(diag_.thrust_cmd, tau);
     if (last_.thrust_saturated) flags |= kThrustSaturated;
     if (last_.torque_saturated) flags |= kTorqueSaturated;
-    last_u_v_ = p_.gravity * e3() - (last_.thrust / p_.mass) * Vec3<S>(R.col(2));
-    last_u_w_ = inertia_inv_ * (last_.torque - x.omega_B.cross(p_.inertia * x.omega_B));
+    b3_prev_ = R.col(2);
+    omega_prev_ = x.omega_B;
+  }
+
+  // Mean rotor thrust over the last dt seconds under the first-order motor model, driven by the
+  // command allocated at the previous tick; advances the modelled rotor state to now.
+  Vec4<S> appliedRotorThrust(S dt) {
+    const Vec4<S> cmd = last_.rotor_thrust;
+    if (!(p_.motor_time_constant > S(0))) {
+      rotor_applied_ = cmd;
+      return cmd;
+    }
+    const S a = std::exp(-dt / p_.motor_time_constant);
+    const Vec4<S> gap = rotor_applied_ - cmd;
+    // ∫ over [0, dt] of cmd + gap·e^{−t/τ}, divided by dt.
+    const S mean_factor = p_.motor_time_constant / dt * (S(1) - a);
+    rotor_applied_ = cmd + a * gap;
+    return cmd + mean_factor * gap;
   }
 
   ControllerParams<S> p_{};
@@ -412,7 +436,9 @@ class PreGMEController {
   Allocator<S> alloc_{};
   Vec3<S> u_v_int_ = Vec3<S>::Zero();
   S t_int_ = S(0);
-  Vec3<S> last_u_v_ = Vec3<S>::Zero(), last_u_w_ = Vec3<S>::Zero();
+  Vec4<S> rotor_applied_ = Vec4<S>::Zero();              // modelled rotor thrusts, N
+  Vec3<S> b3_prev_ = Vec3<S>::UnitZ();                   // R n at the previous tick
+  Vec3<S> omega_prev_ = Vec3<S>::Zero();                 // ω at the previous tick, rad/s
   Mat3<S> R_d_prev_ = Mat3<S>::Identity();
   bool have_R_d_prev_ = false;
   Vec3<S> omega_d_f_ = Vec3<S>::Zero(), omega_d_dot_f_ = Vec3<S>::Zero();

@@ -150,6 +150,13 @@ class PreGMEConfig:
         Clamps on ω_d (rad/s) and ω_d' (rad/s²), > 0.
     omega_d_feedforward : bool
         False: ω_d = ω_d' = 0.
+    motor_model : bool
+        False (default, DESIGN.md: "the torque actually allocated"): the ESOs' input is the
+        allocated thrust and torque. True: the allocated rotor thrusts passed through the vehicle's
+        first-order motor lag (``VehicleInfo.motor_time_constant_s``). Measured in the MuJoCo
+        setpoint scenario (seed 1, 50 ms motor lag): True makes the tuned preset's attitude loop
+        oscillate (the ESO no longer absorbs the lag, and the paper's attitude gains leave only
+        about 27° of phase margin against a 50 ms lag), so it is off by default.
     """
 
     name: str
@@ -166,6 +173,7 @@ class PreGMEConfig:
     omega_d_max: float = 10.0
     omega_d_dot_max: float = 100.0
     omega_d_feedforward: bool = True
+    motor_model: bool = False
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def validated(self) -> "PreGMEConfig":

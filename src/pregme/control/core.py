@@ -208,6 +208,8 @@ def core_params(config: PreGMEConfig, vehicle: VehicleInfo) -> "_core.Controller
     p.omega_d_max = cfg.omega_d_max
     p.omega_d_dot_max = cfg.omega_d_dot_max
     p.omega_d_feedforward = bool(cfg.omega_d_feedforward)
+    p.motor_time_constant = (_scalar("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, low=0.0,
+                                     low_inclusive=True) if cfg.motor_model else 0.0)
     p.min_thrust = 1e-3 * p.mass * p.gravity
     if not p.valid():
         raise ConfigError("controller parameters rejected by the core (check the vehicle numbers)")
