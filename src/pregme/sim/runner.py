@@ -389,8 +389,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     def check(t, truth, r) -> tuple[ExitStatus, str]:
         if plant.data.warning[BADQACC].number:
             return ExitStatus.NAN, f"MuJoCo reported a bad acceleration at t={t:.3f} s"
-        state = np.concatenate([truth.p_W, truth.v_W, truth.q_WB, truth.omega_B])
-        if not np.all(np.isfinite(state)):
+        if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
             return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
         for g1, g2 in plant.data.contact.geom:
             if (g1 in floor and vehicle_geoms[g2]) or (g2 in floor and vehicle_geoms[g1]):
@@ -446,8 +445,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 mocap_new = True
         if k % ctrl_div == 0:
             truth = plant.truth()
-            if not (np.isfinite(truth.p_W).all() and np.isfinite(truth.q_WB).all()
-                    and np.isfinite(truth.omega_B).all()):
+            # a sum is non-finite if any term is (cheaper than three isfinite calls)
+            if not math.isfinite(truth.p_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
                 status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
                 break
             while manoeuvres and manoeuvres[0] <= t + 1e-9:

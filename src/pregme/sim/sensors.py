@@ -114,8 +114,8 @@ class SensorConfig:
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` of scalar-first quaternions."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
+    aw, ax, ay, az = a.tolist()  # Python floats: much cheaper than numpy scalars here
+    bw, bx, by, bz = b.tolist()
     return np.array([aw * bw - ax * bx - ay * by - az * bz,
                      aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
@@ -124,11 +124,12 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def quat_exp(rotvec: np.ndarray) -> np.ndarray:
     """Unit quaternion of the rotation vector ``rotvec`` (rad)."""
-    angle = math.sqrt(float(rotvec @ rotvec))
+    x, y, z = rotvec.tolist()
+    angle = math.sqrt(x * x + y * y + z * z)
     if angle < 1e-12:
-        return np.array([1.0, 0.5 * rotvec[0], 0.5 * rotvec[1], 0.5 * rotvec[2]])
+        return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z])
     s = math.sin(0.5 * angle) / angle
-    return np.array([math.cos(0.5 * angle), s * rotvec[0], s * rotvec[1], s * rotvec[2]])
+    return np.array([math.cos(0.5 * angle), s * x, s * y, s * z])
 
 
 class _Normals:
