@@ -285,7 +285,7 @@ def _add_payload(wb, equality, name: str, spec: dict) -> None:
          solref="0.004 1")
 
 
-def _add_cart(wb, equality, spec: dict) -> None:
+def _add_cart(wb, equality, spec: dict, grasp_site_pos) -> None:
     x, y = spec["position"]
     body = _sub(wb, "body", name="cart", pos=_f([x, y, spec["chassis_height"]]))
     w = spec["mass_chassis"] + spec["mass_handle"]
@@ -306,17 +306,20 @@ def _add_cart(wb, equality, spec: dict) -> None:
         for sy in (-1, 1):
             _sub(body, "geom", type="sphere", size=_f(rw), pos=_f([sx * (a / 2 - rw), sy * (b_ / 2 - rw), wheel_z]),
                  condim="1", priority="1", rgba="0.1 0.1 0.1 1", **_OBJECT_BITS)  # priority: its condim wins
-    # Handle: a post at the rear edge, with the grasp point at its top.
+    # Handle: a post on the leading edge (pulled from ahead of its centre, the cart trails
+    # stably), with the grasp point at its top.
     top = spec["handle_height"] - spec["chassis_height"]
-    handle = _sub(body, "body", name="cart_handle", pos=_f([-a / 2, 0.0, 0.0]))
+    handle = _sub(body, "body", name="cart_handle", pos=_f([*spec["handle_xy"], 0.0]))
     mh = spec["mass_handle"]
     _sub(handle, "inertial", pos=_f([0, 0, top / 2]), mass=_f(mh),
          diaginertia=_f([mh * top * top / 12, mh * top * top / 12, 1e-4]))
     _sub(handle, "geom", type="capsule", fromto=_f([0, 0, 0, 0, 0, top]), size="0.015",
          rgba="0.3 0.3 0.3 1", **_OBJECT_BITS)
     _sub(handle, "site", name="cart_grasp", pos=_f([0, 0, top]), size="0.01")
-    _sub(equality, "weld", name="grasp_cart", body1="gripper", body2="cart_handle", active="false",
-         solref="0.004 1")
+    # The fingers hold the handle's bar but let it pivot (a ball joint at the grasp point): force
+    # passes, torque does not, so the arm and base are not clamped to the cart's attitude.
+    _sub(equality, "connect", name="grasp_cart", body1="gripper", body2="cart_handle",
+         anchor=_f(grasp_site_pos), active="false", solref="0.004 1")
 
 
 def scene_xml(params: dict, *, scene: str = "default", payload: str | None = None,
@@ -337,7 +340,7 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
     if payload is not None:
         _add_payload(wb, equality, payload, params["payloads"][payload])
     if scene == "cart":
-        _add_cart(wb, equality, params["cart"])
+        _add_cart(wb, equality, params["cart"], params["gripper"]["grasp_site_pos"])
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 

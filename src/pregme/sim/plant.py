@@ -311,7 +311,8 @@ class Plant:
         self.data.eq_active[self._hold_eq] = int(hold)
 
     def attach(self, obj: str) -> None:
-        """Grasp ``obj`` ("shaker", "staff", "cart"): weld it to the gripper in its current relative pose.
+        """Grasp ``obj`` in its current relative pose: "shaker" and "staff" rigidly (weld), the cart's
+        handle as a ball joint at the grasp point (the bar pivots in the fingers).
 
         Raises
         ------
@@ -507,16 +508,22 @@ class Plant:
         mujoco.mj_forward(m, d)
 
     def _weld_to_current(self, eq: int) -> None:
-        """Set a weld's relative pose to the bodies' current one, so that switching it on moves nothing.
+        """Set a weld's (or ball joint's) relative pose to the bodies' current one, so that switching it on moves nothing.
 
         MuJoCo's weld data: anchor (3, in body2's frame), relpose position (3) and quaternion (4) of
-        body2 in body1's frame, torque scale. Body 0 is the world.
+        body2 in body1's frame, torque scale. Connect (ball joint) data: the anchor in body1's frame
+        (3) and in body2's frame (3); here body1's anchor (the gripper's grasp point, from the
+        MJCF) is kept and body2's is set to the same point now. Body 0 is the world.
         """
         m, d = self.model, self.data
         mujoco.mj_kinematics(m, d)
         b1, b2 = int(m.eq_obj1id[eq]), int(m.eq_obj2id[eq])
         p1, R1 = d.xpos[b1], d.xmat[b1].reshape(3, 3)
         p2, R2 = d.xpos[b2], d.xmat[b2].reshape(3, 3)
+        if m.eq_type[eq] == mujoco.mjtEq.mjEQ_CONNECT:
+            anchor_W = p1 + R1 @ m.eq_data[eq, 0:3]
+            m.eq_data[eq, 3:6] = R2.T @ (anchor_W - p2)
+            return
         rel_p = R1.T @ (p2 - p1)
         rel_q = np.zeros(4)
         mujoco.mju_mat2Quat(rel_q, (R1.T @ R2).ravel())
