@@ -14,6 +14,10 @@ not the true per-sample latency, which the vehicle cannot know.
 Model per axis: ``p' = v``, ``v' = a_meas - w``, ``w`` white with SD ``accel_noise_sd`` per sample
 (input noise, like EKF2_ACC_NOISE); measurement ``z = p + n``, SD ``pos_noise_sd``. All three axes
 share one 2x2 covariance (same noise, same timing), so it is kept as three floats.
+
+Accuracy in closed loop (``benchmarks/sim_estimator_accuracy.py``, pregme controller, seed 0, default
+sensors): RMS velocity error 3-7 mm/s per axis, against 8-13 mm/s for the same filter without
+the delay compensation and 56 mm/s for finite differences of the mocap frames.
 """
 
 from __future__ import annotations

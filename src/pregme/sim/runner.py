@@ -55,7 +55,7 @@ _SERIES = {
     "T": (), "tau": (3,), "rotor_thrust": (4,), "T_cmd": (), "tau_cmd": (3,), "rotor_cmd": (4,),
     "joint_pos": (6,), "joint_ref": (6,), "ee_vel_rel": (3,), "ee_acc_rel": (3,),
     "delta_v": (3,), "delta_w": (3,), "delta_hat_v": (3,), "delta_hat_w": (3,),
-    "v_est": (3,), "p_meas": (3,), "mocap_valid": (), "ctrl_status": (),
+    "v_est": (3,), "p_meas": (3,), "mocap_stamp": (), "mocap_valid": (), "ctrl_status": (),
 }
 # Command.log keys copied into the series of the same name.
 _LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
@@ -77,7 +77,8 @@ class TrialResult:
 
     ``series`` holds arrays with one row per recorded sample (NED/FRD, SI; ``err = p - p_d`` of the
     true position; ``T``/``tau``/``rotor_thrust`` applied, ``*_cmd`` commanded; ``v_est`` the onboard
-    velocity estimate, ``p_meas`` the newest mocap position the controller saw, ``ctrl_status`` the
+    velocity estimate, ``p_meas`` the newest mocap position the controller saw and ``mocap_stamp`` the
+    time it was taken, ``ctrl_status`` the
     controller's ``log["status"]`` flags). See ``_SERIES``.
     """
 
@@ -373,6 +374,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         rec["delta_w"][i] = truth.delta_w_B
         rec["v_est"][i] = est.v_W
         rec["p_meas"][i] = mocap.latest.p_W
+        rec["mocap_stamp"][i] = mocap.latest.stamp
         rec["mocap_valid"][i] = float(mocap.valid(t))
         if cmd is not None:
             rec["T_cmd"][i] = cmd.thrust_N
