@@ -228,3 +228,25 @@ TEST(Indi, BuildsAndRunsInSinglePrecision) {
   EXPECT_TRUE(st.rotor_thrust.allFinite());
   EXPECT_FALSE(st.input_invalid);
 }
+
+TEST(Indi, SacrificesYawBeforeRollPitchAndThrustAtTheLimits) {
+  auto p = params();
+  pregme::Indi<S> c(p);
+  RigidBody body;
+  c.reset(body.measure(body.p, 0.0), body.f);
+  // A large yaw error (1 rad) with the rotors near hover: the yaw increment alone would drive
+  // two rotors past their limits (the yaw effectiveness is only κ = 0.025 m per N).
+  const auto& st = c.update(body.measure(body.p, 1.0), 0.002);
+  EXPECT_LT(st.yaw_scale, 1.0);
+  EXPECT_GE(st.yaw_scale, 0.0);
+  EXPECT_TRUE(st.saturated);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GE(st.rotor_thrust(i), p.thrust_min);
+    EXPECT_LE(st.rotor_thrust(i), p.thrust_max);
+  }
+  // Roll and pitch untouched (level, no roll/pitch demand) and the collective kept.
+  EXPECT_NEAR(st.torque(0), 0.0, 1e-9);
+  EXPECT_NEAR(st.torque(1), 0.0, 1e-9);
+  EXPECT_NEAR(st.thrust, st.thrust_sp, 1e-6);
+  EXPECT_GT(st.torque(2), 0.0);  // yaw still pushed the right way, just less
+}

@@ -3,6 +3,7 @@
 // F_i = T_max·o_i (the Python adapter's): hover, a position step, and a constant disturbance
 // torque that the rate integrator must take up.
 #include <cmath>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -160,4 +161,34 @@ TEST(Px4Cascade, BuildsAndRunsInSinglePrecision) {
   for (int k = 0; k < 100; ++k) m = c.update(in, 0.002f).motors;
   EXPECT_TRUE(m.allFinite());
   EXPECT_GT(c.status().rate_sp.norm(), 0.0f);  // tilting towards the setpoint
+}
+
+TEST(Px4Cascade, RateIntegratorFreezesWhileTheMixerClipsAMotorLow) {
+  // Far above the setpoint with a downward feed-forward: collective at MPC_THR_MIN (0.12). A
+  // rolled attitude asks for a large positive roll rate; the right-hand motors clip at 0, the
+  // mixer flags roll_pos, and the roll integrator must not wind up positive through the flag.
+  auto run = [](S thrust_case_acc_z, bool expect_frozen) {
+    px4::Cascade<S> c(params());
+    px4::CascadeInput<S> in;
+    in.pos = in.pos_sp = V3(0, 0, -1.5);
+    c.reset(in);
+    in.acc_sp = V3(0, 0, thrust_case_acc_z);
+    const S roll = -0.3;  // rolled left: the controller wants positive roll rate
+    in.q = V4(std::cos(roll / 2), std::sin(roll / 2), 0, 0);
+    bool flagged = false;
+    S after_first = 0;
+    for (int k = 0; k < 200; ++k) {
+      in.position_new = k % 5 == 0;
+      const auto& st = c.update(in, 0.002);
+      flagged = flagged || st.saturation.roll_pos;
+      if (k == 0) after_first = st.rate_int(0);  // the first tick has no previous mix, no flags
+    }
+    EXPECT_EQ(flagged, expect_frozen);
+    return std::make_pair(after_first, c.status().rate_int(0));
+  };
+  const auto frozen = run(20.0, true);  // T → T_min: clipping
+  const auto free = run(0.0, false);    // hover thrust: no clipping, the error integrates
+  EXPECT_GT(frozen.first, 0.0);
+  EXPECT_NEAR(frozen.second, frozen.first, 1e-12);  // held from the second tick on
+  EXPECT_GT(free.second, 50 * free.first);
 }
