@@ -74,10 +74,23 @@ def test_the_cart_can_be_grasped_at_its_handle():
     plant.reset(p_W=handle - offset)
     plant.attach("cart")
     assert plant.attached == "cart"
-    for _ in range(200):
+    plant.hold_base(True)
+    q_ref = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # turn the wrist: the cart yaws along
+    plant.set_arm_reference(q_ref)
+    for _ in range(1000):
         plant.step()
-    assert np.linalg.norm(plant.object_grasp_point_W("cart") - plant.gripper_grasp_point_W()) < 0.01
+    assert abs(plant.truth().joint_pos[5] - 1.0) < 0.02
+    assert np.linalg.norm(plant.object_grasp_point_W("cart") - plant.gripper_grasp_point_W()) < 0.005
     assert plant.warnings() == {}
+    # The handle pivots in the fingers: a ball joint, 3 constraint rows (force only), not a 6-row weld.
+    import mujoco
+
+    m, d = plant.model, plant.data
+    eq = m.equality("grasp_cart").id
+    rows = (d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == eq)
+    assert m.eq_type[eq] == mujoco.mjtEq.mjEQ_CONNECT and rows.sum() == 3
+    plant.release()
+    assert plant.attached is None
 
 
 def test_profiles_start_at_rest_and_their_rate_is_the_derivative_of_the_angle():
