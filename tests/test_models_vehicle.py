@@ -78,3 +78,38 @@ def test_reset_pose_is_reported_back_in_ned_and_yaw_turns_the_nose_east():
     np.testing.assert_allclose(tr.q_WB, [np.cos(0.25), 0.0, 0.0, np.sin(0.25)], atol=1e-5)
     # The arm hangs down: the end effector is below the base (NED z larger).
     assert tr.ee_pos_rel_B[2] > 0.7
+
+
+def test_rpy_is_urdf_fixed_axis_roll_then_pitch_then_yaw():
+    import mujoco
+
+    rng = np.random.default_rng(4)
+    for rpy in rng.uniform(-np.pi, np.pi, size=(5, 3)):
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, mb.rpy_to_quat(rpy))
+        r, p, y = rpy
+        Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+        Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+        Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+        np.testing.assert_allclose(R.reshape(3, 3), Rz @ Ry @ Rx, atol=1e-12)
+
+
+def test_box_build_up_matches_the_analytic_inertia():
+    # One box: m/12 (b² + c²) etc. Two equal boxes 2d apart along x: + 2 m d² about y and z.
+    box = {"mass": 2.0, "size": [0.3, 0.2, 0.1], "pos": [0.0, 0.0, 0.0], "yaw": 0.0}
+    one = mb.box_components_mass_properties([box])
+    np.testing.assert_allclose(np.diag(one.inertia), 2.0 / 12 * np.array([0.05, 0.10, 0.13]), rtol=1e-12)
+    d = 0.4
+    pair = mb.box_components_mass_properties([dict(box, pos=[d, 0.0, 0.5]), dict(box, pos=[-d, 0.0, 0.5])])
+    np.testing.assert_allclose(pair.com, [0.0, 0.0, 0.5], atol=1e-15)
+    np.testing.assert_allclose(np.diag(pair.inertia), 2 * np.diag(one.inertia) + 2 * 2.0 * d * d * np.array([0, 1, 1]),
+                               rtol=1e-12)
+    # A quarter-turn yaw swaps the x and y moments.
+    turned = mb.box_components_mass_properties([dict(box, yaw=np.pi / 2)])
+    np.testing.assert_allclose(np.diag(turned.inertia), np.diag(one.inertia)[[1, 0, 2]], rtol=1e-12)
+    # And MuJoCo agrees with the base's build-up.
+    plant = Plant()
+    m = plant.model
+    props = mb.base_mass_properties(plant.params)
+    np.testing.assert_allclose(np.sort(m.body_inertia[m.body("base").id]), np.sort(np.linalg.eigvalsh(props.inertia)),
+                               rtol=1e-9)
