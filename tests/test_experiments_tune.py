@@ -83,3 +83,12 @@ def test_tune_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, messa
     assert main(argv + ["--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_the_shipped_search_result_passes_the_conditions():
+    entry = tuned_controller()
+    assert entry is not None, "the package ships presets/pregme-tuned-search.json"
+    label, controller, options = entry
+    assert (label, controller) == ("pregme-search", "pregme")
+    ok, _, failures = feasibility(options)
+    assert ok, failures

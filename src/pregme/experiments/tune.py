@@ -4,7 +4,7 @@ The search (rerunnable; a rerun with the same options resumes from the stored tr
 --------------------------------------------------------------------------------------
 * Parameters, one value per loop (the same on every axis), searched in log space:
   position ``α_v, ε_v, K_p, Λ_p`` and attitude ``α_ω, ε_ω`` (:data:`PARAMETERS`). Envelopes,
-  preset-trajectory rates, attitude gains and the gain function ``(w, d)`` stay the base preset's.
+  preset-trajectory rates, attitude gains and the gain function ``(w, d)`` stay the paper's.
 * Start: the ``tuned`` preset of :mod:`pregme.control.config` (hand-picked faster observers).
 * Feasibility first: a candidate that fails any condition of Theorems 1-2
   (:func:`pregme.control.check_conditions` with its default bounds) is not flown; its cost is
@@ -38,7 +38,10 @@ from pregme.errors import ConfigError
 from pregme.experiments.sweep import TrialSpec, run_sweep, training_seeds
 
 PENALTY_CM = 1000.0
-BASE_PRESET = "tuned"
+#: Everything not searched comes from the paper preset (never silently changed); the search starts
+#: from the ``tuned`` preset's values of the searched parameters.
+BASE_PRESET = "paper"
+START_PRESET = "tuned"
 
 
 @dataclass(frozen=True)
@@ -62,16 +65,16 @@ PARAMETERS = (
 )
 
 
-def _base():
+def _base(name: str = BASE_PRESET):
     from pregme.control.config import get_preset
 
-    return get_preset(BASE_PRESET)
+    return get_preset(name)
 
 
 def start_vector() -> np.ndarray:
-    """Log of the base preset's values (x axis) of :data:`PARAMETERS`."""
-    base = _base()
-    return np.log([getattr(getattr(base, p.loop), p.field)[0] for p in PARAMETERS])
+    """Log of the start preset's values (x axis) of :data:`PARAMETERS`."""
+    start = _base(START_PRESET)
+    return np.log([getattr(getattr(start, p.loop), p.field)[0] for p in PARAMETERS])
 
 
 def decode(x: np.ndarray) -> dict:
