@@ -3,7 +3,7 @@
 For each scenario and controller, flies ``--seeds`` trials (seeds 0, 1, ...) with
 ``pregme.sim.runner.run_trial`` and prints the mean ± SD over trials of the per-trial mean, SD and
 max of ‖p − p_d‖ (cm, the scenario's metrics window), the steady-state mean, and how many trials
-ended with status ok. The paper's numbers (``paper/table1.csv`` of the design notes) are not
+ended with status ok (the statistics are over those; the others are listed). The paper's numbers (``paper/table1.csv`` of the design notes) are not
 reproduced here: compare with them in the report, which says which numbers come from where.
 
 Usage::
@@ -35,10 +35,13 @@ def main() -> None:
             rows, ok = [], 0
             for seed in range(args.seeds):
                 r = run_trial(sc, name, seed=seed, duration_s=args.duration)
-                ok += r.status is ExitStatus.OK
+                if r.status is not ExitStatus.OK:  # its metrics cover a partial flight: left out
+                    print(f"  ({r.one_line()})")
+                    continue
+                ok += 1
                 m = r.metrics
                 rows.append([m["mean_err_cm"], m["sd_err_cm"], m["max_err_cm"], m["steady_mean_err_cm"]])
-            a = np.array(rows, dtype=float)
+            a = np.array(rows, dtype=float).reshape(-1, 4)
 
             def f(j):
                 col = a[:, j]
