@@ -20,6 +20,8 @@ def register(subparsers) -> None:
     p.add_argument("--vehicle", default="paper", help="vehicle parameter table (default: paper)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default: runs/<scenario>-<controller>-seed<N>)")
+    p.add_argument("--video", default=None, metavar="FILE.mp4",
+                   help="also render the flight offscreen to this .mp4/.gif (MUJOCO_GL=egl or osmesa)")
     p.set_defaults(handler=_run)
 
     if "list" not in subparsers.choices:
@@ -35,12 +37,18 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--seed={args.seed} must be an integer >= 0")
     if args.duration is not None and not 0.0 < args.duration <= 3600.0:
         raise ConfigError(f"--duration={args.duration} must be in (0, 3600] s")
+    if args.video and Path(args.video).suffix.lower() not in (".mp4", ".gif"):
+        raise ConfigError(f"--video={args.video!r} must name a .mp4 or .gif file")
     result = run_trial(args.scenario, args.controller, seed=args.seed, duration_s=args.duration,
                        vehicle=args.vehicle)
     label = args.controller.replace(":", "_").replace("/", "_")
     out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-{label}-seed{args.seed}"
     result.save(out)
     print(f"{result.one_line()} -> {out}")
+    if args.video:
+        from pregme.experiments.video import render_video
+
+        print(f"video -> {render_video(result, args.video)}")
     return 0 if result.status.name == "OK" else 1
 
 
