@@ -163,3 +163,21 @@ def test_mocap_noise_reaching_the_controller_has_the_configured_sd(vehicle):
     assert len(noise) > 150
     np.testing.assert_allclose(noise.std(axis=0), 5e-4, rtol=0.2)
     np.testing.assert_allclose(noise.mean(axis=0), 0.0, atol=1.5e-4)
+
+
+def test_a_non_finite_plant_state_ends_the_trial_as_nan_before_the_controller_sees_it(vehicle, monkeypatch):
+    original = Plant.step
+    calls = {"n": 0}
+
+    def poisoned(self):
+        original(self)
+        calls["n"] += 1
+        if calls["n"] == 250:
+            self.data.qvel[0] = math.nan
+
+    monkeypatch.setattr(Plant, "step", poisoned)
+    spy = Spy(vehicle)
+    r = run_trial("circle", spy, seed=0, duration_s=1.0)
+    assert r.status is ExitStatus.NAN and "non-finite" in r.message
+    assert r.sim_time_s == pytest.approx(0.252, abs=0.004)
+    assert all(np.isfinite(s.v_W).all() and np.isfinite(s.p_W).all() for s, _, _ in spy.calls)

@@ -15,7 +15,7 @@ spawns independent streams for the initial state, the timing, the mocap, the IMU
 so the same seed gives the same trial bit for bit and changing one source leaves the others alone.
 
 A trial that goes wrong stops early and returns its result with the status; it never raises for it:
-``NAN`` (a non-finite command or state, or MuJoCo's bad-acceleration warning), ``CRASHED`` (a part
+``NAN`` (a non-finite command or state, or MuJoCo's bad-state warnings), ``CRASHED`` (a part
 of the vehicle touched the floor, or the base is lower than ``limits.crash_height_m``), ``DIVERGED`` (tilt beyond ``max_tilt_deg``,
 rate beyond ``max_rate_rad_s``, or a scripted grasp that found nothing to grasp), ``FLYAWAY`` (farther
 than ``flyaway_err_m`` from the reference).
@@ -46,7 +46,9 @@ from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConf
 ARM_REF_PERIOD_S = 0.004   # arm joint references at 250 Hz (with rate feed-forward; the PID runs every step)
 ARM_BLEND_S = 1.0          # quintic cross-fade from one arm profile to the next, s
 GROUND_Z_NED = 0.0         # the floor, NED z (m)
-BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+# MuJoCo's warnings for a blown-up state; on each of them mj_step also resets the state to qpos0.
+_BAD_STATE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                             mujoco.mjtWarning.mjWARN_BADQACC))
 
 # Series always present (NaN where a value is absent), with their row shapes.
 _SERIES = {
@@ -341,6 +343,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     base_root = int(m.body_rootid[m.body("base").id])
     vehicle_geoms = np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)])
     cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
+    warn = plant.data.warning
     cmd = None
     mocap_new = False
     i_rec = 0
@@ -389,8 +392,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 rec["ctrl_status"][i] = float(status_flags)
 
     def check(t, truth, r) -> tuple[ExitStatus, str]:
-        if plant.data.warning[BADQACC].number:
-            return ExitStatus.NAN, f"MuJoCo reported a bad acceleration at t={t:.3f} s"
+        if any(warn[w].number for w in _BAD_STATE_WARNINGS):
+            return ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
         if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
             return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
         for g1, g2 in plant.data.contact.geom:
@@ -450,6 +453,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             # a sum is non-finite if any term is (cheaper than three isfinite calls)
             if not math.isfinite(truth.p_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
                 status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+                break
+            if any(warn[w].number for w in _BAD_STATE_WARNINGS):
+                status, message = ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
                 break
             while manoeuvres and manoeuvres[0] <= t + 1e-9:
                 manoeuvres.pop(0)
