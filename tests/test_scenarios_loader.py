@@ -108,3 +108,12 @@ def test_a_trial_longer_than_a_reference_that_ends_moving_is_rejected():
         parse_scenario(data)
     data["segments"][-1]["ramp_out_s"] = 3.0  # now it slows to a stop: holding its end is continuous
     assert parse_scenario(data).duration_s == 30.0
+
+
+def test_sensor_overrides_reach_the_scenario():
+    data = raw()
+    data["sensors"] = {"mocap_latency_s": 0.03, "mocap_outages": [[3.0, 3.5]], "imu_rate_hz": 500.0}
+    sc = parse_scenario(data)
+    assert sc.sensors.mocap_latency_s == 0.03 and sc.sensors.imu_rate_hz == 500.0
+    assert sc.sensors.mocap_outages == ((3.0, 3.5),)
+    assert load_scenario("setpoint").sensors.imu_rate_hz is None  # default: the controller's rate
