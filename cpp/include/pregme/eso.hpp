@@ -126,13 +126,15 @@ class VariableGainEso {
     S hi = r < S(0) ? S(0) : r;
     // Start from the linearisation about 0 (exact for small r).
     S e = r / (S(1) + kappa * gainFunctionSlope(S(0), p_.w, p_.d, p_.gain));
-    for (int it = 0; it < 60; ++it) {
+    for (int it = 0; it < 50; ++it) {
       const S f = e + kappa * gainFunction(e, p_.w, p_.d, p_.gain) - r;
+      if (f == S(0)) return e;
       if (f > S(0)) hi = e; else lo = e;
       const S fp = S(1) + kappa * gainFunctionSlope(e, p_.w, p_.d, p_.gain);
       S next = e - f / fp;
-      if (!(next > lo && next < hi)) next = S(0.5) * (lo + hi);  // Newton left the bracket
-      if (std::fabs(next - e) <= std::numeric_limits<S>::epsilon() * (S(1) + std::fabs(e))) {
+      if (!(next >= lo && next <= hi)) next = S(0.5) * (lo + hi);  // Newton left the bracket
+      if (std::fabs(next - e) <= S(4) * std::numeric_limits<S>::epsilon() * std::fabs(next) ||
+          hi - lo <= S(4) * std::numeric_limits<S>::epsilon() * std::fabs(hi)) {
         return next;
       }
       e = next;
