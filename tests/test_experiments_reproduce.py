@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -66,3 +67,18 @@ def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
     assert "Controllers with options" in text and "pregme-search" in text and "0.05" in text
     rows = json.loads((tmp_path / "table1.json").read_text())
     assert rows[-1]["controller"] == "pregme-search"
+
+
+def test_reproduce_with_videos_links_one_video_per_scenario(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    from pregme.experiments.video import gl_backend
+
+    if gl_backend() is None:
+        pytest.skip("no OpenGL backend here (EGL or OSMesa)")
+    def one_second(spec):  # serial backend: a local function is fine
+        return synthetic_trial(dataclasses.replace(spec, duration_s=1.0))
+
+    report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("circle",), trial_fn=one_second,
+                       backend="serial", progress=False, videos=True)
+    videos = re.findall(r"<video[^>]* src='([^']+)'", report.read_text())
+    assert videos == ["videos/circle.mp4"] and (tmp_path / videos[0]).stat().st_size > 1000

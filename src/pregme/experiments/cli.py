@@ -101,7 +101,8 @@ def _cmd_reproduce(args) -> int:
     start = time.perf_counter()
     report = reproduce(args.out, n_trials=trials, quick=args.quick, scenarios=args.scenarios or SCENARIOS,
                        extra=_extras(args), backend=args.backend, workers=args.workers,
-                       address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress)
+                       address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
+                       videos=args.videos)
     print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
     return 0
 
@@ -139,6 +140,8 @@ def register(subparsers) -> None:
                    help="trials per scenario and controller (default 10; 2 with --quick)")
     p.add_argument("--quick", action="store_true", help="few trials, short flights: minutes on 2 cores")
     p.add_argument("--scenarios", nargs="+", default=None, metavar="NAME", help="a subset of the six")
+    p.add_argument("--videos", action="store_true",
+                   help="also render one flight per scenario to videos/<scenario>.mp4 (MUJOCO_GL=egl or osmesa)")
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default results/reproduce, or results/reproduce-quick)")
     _add_sweep_options(p)

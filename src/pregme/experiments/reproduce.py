@@ -190,12 +190,28 @@ def _runs_of(records: Sequence[dict], scenario: str) -> dict[str, list[dict]]:
     return out
 
 
+def _scenario_video(records: Sequence[dict], scenario: str, video_dir: Path) -> list[FigureRef]:
+    """Video of the first flight of PreGME (else of the first controller) that flew to the end."""
+    from pregme.experiments.video import render_video
+
+    groups = tables.group(records)
+    labels = [lbl for (s, lbl) in groups if s == scenario]
+    for label in (["pregme"] if "pregme" in labels else []) + labels:
+        ok = sorted((r for r in groups[(scenario, label)] if r["status"] == "OK" and r["has_series"]),
+                    key=lambda r: r["spec"]["seed"])
+        if ok:
+            path = render_video(ok[0]["dir"], video_dir / f"{scenario}.mp4", fps=15, width=384, height=288)
+            return [FigureRef(path, f"{scenario}: {label}, seed {ok[0]['spec']['seed']}, replayed in MuJoCo "
+                                    "(camera following the base).")]
+    return []
+
+
 # ----------------------------------------------------------------------------------------------
 # Where we differ from the paper
 
 
 def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: bool,
-                n_trials: int) -> list[str]:
+                n_trials: int, experiment_rows: Sequence[dict] = ()) -> list[str]:
     """Bullet points (Markdown) on where and why our numbers differ from the paper's."""
     notes = []
     if quick:
@@ -229,6 +245,17 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
                          "preset trajectory β, which starts at the initial error and decays with the rates "
                          "l and c: a flight that starts on its reference has β ≈ 0, and any β has died out "
                          "before a scored window that starts seconds later.")
+    for scenario in tables.PAPER_EXPERIMENTS.values():
+        rows = [r for r in experiment_rows if r["scenario"] == scenario]
+        ours = {r["controller"]: r["mean_cm"] for r in rows if math.isfinite(r["mean_cm"])}
+        paper = {r["controller"]: r["paper_mean_cm"] for r in rows if math.isfinite(r["paper_mean_cm"])}
+        common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
+        if len(common) >= 2:
+            rank_ours, rank_paper = sorted(common, key=ours.get), sorted(common, key=paper.get)
+            verdict = "the same order as" if rank_ours == rank_paper else "a different order from"
+            notes.append(f"**{scenario}** (real flight in the paper): mean ‖e‖ best to worst "
+                         f"{' < '.join(f'{c} {ours[c]:.2f} cm' for c in rank_ours)} — {verdict} the paper's "
+                         f"({' < '.join(f'{c} {paper[c]:g} cm' for c in rank_paper)}).")
     notes += [
         "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
         "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "
@@ -251,7 +278,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
               backend: str = "process", workers: int | None = None, address: str | None = None,
-              trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True) -> Path:
+              trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True,
+              videos: bool = False) -> Path:
     """Fly the paper's experiments, draw every figure, write the tables and the report.
 
     Parameters
@@ -266,6 +294,9 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         Controllers flown in every scenario beyond the paper's (names or (label, name, options)).
     backend, workers, address, trial_fn, progress
         As :func:`pregme.experiments.sweep.run_sweep`.
+    videos : bool
+        Also render each scenario's first PreGME flight to ``videos/<scenario>.mp4``
+        (:func:`pregme.experiments.video.render_video`; needs EGL or OSMesa and the extra ``video``).
 
     Returns
     -------
@@ -298,8 +329,9 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         n_ok = sum(len(v) for v in runs.values())
         text = (f"Controllers: {', '.join(_label(c) for c in plan.controllers[scenario])}; "
                 f"{n_ok} trials flew to the end.")
+        vids = _scenario_video(records, scenario, out_dir / "videos") if videos else []
         sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
-                                "to the end.", figs))
+                                "to the end.", figs, vids))
     configured = [c for c in extra if not isinstance(c, str)]
     if configured:
         sections.append(Section("Controllers with options", "\n".join(
@@ -308,7 +340,8 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               "`pregme.experiments.tune`), not a preset of the paper."))
     sections.append(Section("Where our results differ from the paper, and why",
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
-                                                                     n_trials=n_trials))))
+                                                                     n_trials=n_trials,
+                                                                     experiment_rows=ex_rows))))
     n_trials_run = len(records)
     intro = (f"{n_trials_run} trials ({n_trials} per scenario and controller, evaluation seeds 0–{n_trials - 1}"
              f"{', flights cut to %g s of each scored window' % QUICK_SCORED_S if quick else ''}); sweep wall time "

@@ -24,11 +24,12 @@ class FigureRef:
 
 @dataclass
 class Section:
-    """A report section: a heading, Markdown-subset text and figures, in that order."""
+    """A report section: a heading, Markdown-subset text, figures and videos, in that order."""
 
     title: str
     text: str = ""
     figures: list[FigureRef] = field(default_factory=list)
+    videos: list[FigureRef] = field(default_factory=list)
 
 
 _STYLE = """
@@ -39,7 +40,7 @@ table { border-collapse: collapse; margin: 1em 0; font-size: 0.85em; }
 th, td { border: 1px solid #ccc; padding: 3px 7px; text-align: right; }
 th { background: #f0f4f8; } td:first-child, td:nth-child(2) { text-align: left; }
 figure { display: inline-block; margin: 0.8em; vertical-align: top; max-width: 540px; }
-figure img { max-width: 100%; border: 1px solid #ddd; }
+figure img, figure video { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; }
 code { background: #f4f4f4; padding: 0 3px; } nav a { margin-right: 1em; }
 """
@@ -90,6 +91,14 @@ def _anchor(title: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-")
 
 
+def _relative(path: Path, root: Path, section: str) -> str:
+    """``path`` relative to the report's directory, HTML-escaped; it must exist."""
+    target = path if path.is_absolute() else root / path
+    if not target.is_file():
+        raise FileNotFoundError(f"file {target} named in section {section!r} does not exist")
+    return html.escape(Path(os.path.relpath(target, root)).as_posix(), quote=True)
+
+
 def write_report(path: str | os.PathLike, title: str, sections: list[Section], intro: str = "") -> Path:
     """Write the HTML report to ``path``; figure links are made relative to its directory.
 
@@ -112,12 +121,13 @@ def write_report(path: str | os.PathLike, title: str, sections: list[Section], i
         if s.text:
             parts.append(markdown_to_html(s.text))
         for fig in s.figures:
-            target = fig.path if fig.path.is_absolute() else root / fig.path
-            if not target.is_file():
-                raise FileNotFoundError(f"figure {target} named in section {s.title!r} does not exist")
-            rel = html.escape(Path(os.path.relpath(target, root)).as_posix(), quote=True)
+            rel = _relative(fig.path, root, s.title)
             parts.append(f"<figure><a href='{rel}'><img src='{rel}' alt='{html.escape(fig.caption, quote=True)}'>"
                          f"</a><figcaption>{_inline(fig.caption)}</figcaption></figure>")
+        for vid in s.videos:
+            rel = _relative(vid.path, root, s.title)
+            parts.append(f"<figure><video controls preload='metadata' src='{rel}'></video>"
+                         f"<figcaption>{_inline(vid.caption)} (<a href='{rel}'>file</a>)</figcaption></figure>")
     parts.append("</body></html>")
     path.write_text("\n".join(parts), encoding="utf-8")
     return path
