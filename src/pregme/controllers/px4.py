@@ -126,8 +126,6 @@ def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
     Thrust per rotor is ``T_max · o`` (linear model); the mixer's scales map a unit command to
     motor changes; the torque of rotor i is ``r_i × (0, 0, -f_i) + spin_i κ f_i e3`` (FRD).
     """
-    from pregme import _core  # noqa: F401  (the extension must exist for this controller)
-
     scales = {"roll": np.array([-0.707107, 0.707107, 0.707107, -0.707107]),
               "pitch": np.array([0.707107, -0.707107, 0.707107, -0.707107]),
               "yaw": np.array([1.0, 1.0, -1.0, -1.0])}
