@@ -186,3 +186,12 @@ def test_a_trial_that_kills_its_worker_is_recorded_and_the_others_finish(tmp_pat
         assert by[(controller, 1)]["status"] == "ERROR"
         assert "worker process died" in by[(controller, 1)]["message"]
     assert len(load_sweep(tmp_path)) == 4
+
+
+def test_resuming_with_other_settings_is_refused_not_mixed(tmp_path):
+    run_sweep(_specs(), tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)
+    longer = [TrialSpec(s.scenario, s.controller, s.seed, duration_s=2.0) for s in _specs()]
+    with pytest.raises(ConfigError, match="other settings"):
+        run_sweep(longer, tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)
+    # the same settings resume without running anything
+    assert len(run_sweep(_specs(), tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)) == 4

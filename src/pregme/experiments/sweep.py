@@ -18,7 +18,8 @@ needs: spec, status, message, wall time, metrics) and whatever the result's own 
 writes (``series.npz`` and ``summary.json`` for a :class:`~pregme.sim.runner.TrialResult`).
 The directory is first written under a temporary name and then renamed in one step, so a sweep
 killed at any moment leaves only complete trials behind; the next run of the same sweep skips
-them and runs only the missing ones. A trial that diverges, crashes or raises is stored with
+them and runs only the missing ones. A stored trial whose settings (duration, controller
+options) differ from the requested one is never reused: the sweep stops with an error instead. A trial that diverges, crashes or raises is stored with
 its status and never stops the sweep.
 """
 
@@ -32,6 +33,7 @@ import os
 import shutil
 import time
 import traceback
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -302,15 +304,22 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
         raise ConfigError(f"backend={backend!r} is not valid; expected one of {', '.join(BACKENDS)}")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"workers={workers!r} is not valid; expected an integer >= 1")
-    keys = [s.key for s in specs]
-    if len(set(keys)) != len(keys):
-        dup = sorted({k for k in keys if keys.count(k) > 1})
+    counts = Counter(s.key for s in specs)
+    dup = sorted(k for k, n in counts.items() if n > 1)
+    if dup:
         raise ConfigError(f"specs contain duplicate trials: {', '.join(dup[:3])}")
     out_dir = Path(out_dir)
     (out_dir / "trials").mkdir(parents=True, exist_ok=True)
     _remove_partial(out_dir, specs)
     trial_fn = trial_fn or run_real_trial
-    todo = [s for s in specs if not is_stored(out_dir, s)]
+    todo = []
+    for spec in specs:
+        if not is_stored(out_dir, spec):
+            todo.append(spec)
+        elif load_record(trial_dir(out_dir, spec))["spec"] != _jsonable(asdict(spec)):
+            # Resuming must never mix trials of different settings under one name.
+            raise ConfigError(f"out={str(out_dir)!r} already holds trial {spec.key} flown with other "
+                              "settings (duration or controller options); use another output directory")
     bar = _progress(len(specs), len(specs) - len(todo), progress, desc)
     try:
         if todo:
