@@ -256,6 +256,17 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
             notes.append(f"**{scenario}** (real flight in the paper): mean ‖e‖ best to worst "
                          f"{' < '.join(f'{c} {ours[c]:.2f} cm' for c in rank_ours)} — {verdict} the paper's "
                          f"({' < '.join(f'{c} {paper[c]:g} cm' for c in rank_paper)}).")
+    observers = {}
+    for (scenario, label), recs in tables.group(records).items():
+        stats = tables.aggregate(recs)
+        if math.isfinite(stats["eso_rmse_v"]):
+            observers.setdefault(label, []).append((stats["eso_rmse_v"], stats["eso_rmse_w"]))
+    if observers:
+        parts = [f"{lbl} {np.mean([v for v, _ in vals]):.3g} m/s² / {np.mean([w for _, w in vals]):.3g} rad/s²"
+                 for lbl, vals in sorted(observers.items(), key=lambda kv: np.mean([v for v, _ in kv[1]]))]
+        notes.append("**Observer accuracy** (RMSE of Δ̂_v / Δ̂_ω against the simulator's ground truth, mean "
+                     "over scenarios): " + "; ".join(parts) + ". Baseline II runs the observers without "
+                     "feeding them back.")
     notes += [
         "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
         "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "
