@@ -4,8 +4,8 @@
 //
 // Each controller is fed the same precomputed, deterministic input sequence (a vehicle circling
 // with a swaying attitude and noisy-looking gyro), called the way the simulator calls it:
-// PreGME at 250 Hz with a position tick on each 100 Hz sample, PX4 and INDI at 500 Hz (PX4's
-// position loop on each 100 Hz sample). Prints ns per update (wall clock, best of 5 repeats) and
+// PreGME at 250 Hz with a position tick on each 100 Hz sample, PX4 at 1 kHz (its position loop on
+// each 100 Hz sample), INDI at 500 Hz: the adapters' default rates. Prints ns per update (wall clock, best of 5 repeats) and
 // ns per simulated second (ns/update × the controller's rate). For instruction counts that do not
 // depend on the machine's load, run benchmarks/baselines_callgrind.sh, which uses this binary.
 // Build: cmake -S . -B build/bench -G Ninja -DCMAKE_BUILD_TYPE=Release -DPREGME_BUILD_TESTS=ON
@@ -101,7 +101,7 @@ px4::CascadeParams<S> px4Params() {
   p.rate.p = p.rate.p.cwiseProduct(scale);
   p.rate.i = p.rate.i.cwiseProduct(scale);
   p.rate.d = p.rate.d.cwiseProduct(scale);
-  p.rate_loop_hz = 500;
+  p.rate_loop_hz = 1000;
   return p;
 }
 
@@ -136,8 +136,8 @@ double runPx4(const std::vector<Sample>& xs, int n) {
   for (int k = 0; k < n; ++k) {
     const Sample& s = xs[k % xs.size()];
     in.pos = s.p; in.vel = s.v; in.q = s.q; in.gyro = s.w; in.pos_sp = s.p_sp;
-    in.position_new = k % 5 == 0;
-    acc += c.update(in, 0.002).motors(0);
+    in.position_new = k % 10 == 0;
+    acc += c.update(in, 0.001).motors(0);
   }
   const auto t1 = std::chrono::steady_clock::now();
   g_sink = g_sink + acc;
@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
   }
   const std::vector<Sample> xs = makeInputs(5000, 0.002);
   struct Entry { const char* name; double (*run)(const std::vector<Sample>&, int); double rate_hz; };
-  const Entry entries[] = {{"pregme", runPregme, 250}, {"px4", runPx4, 500}, {"indi", runIndi, 500}};
+  const Entry entries[] = {{"pregme", runPregme, 250}, {"px4", runPx4, 1000}, {"indi", runIndi, 500}};
   bool any = false;
   std::printf("%-8s %12s %10s %18s\n", "ctrl", "updates", "ns/update", "us/simulated s");
   for (const Entry& e : entries) {

@@ -9,11 +9,12 @@ acceleration, integrator frozen on the mixer's saturation flags) -> quad-X mixer
 
 Choices, all stated here once:
 
-* **Loop rates.** Rate loop and mixer on every call, ``rate_hz`` = 500 Hz by default. PX4 runs
-  the rate loop on each new gyro sample (v1.13's multicopter cap is 800 Hz, ``IMU_GYRO_RATEMAX``
-  via rc.mc_defaults); the simulated IMU delivers 500 Hz, so running faster would only re-use
-  held samples (and 800 Hz does not divide the 1 kHz physics). Attitude loop at 250 Hz
-  (``att_rate_hz``; SITL's ``IMU_INTEG_RATE``). Position loop on
+* **Loop rates.** Rate loop and mixer on every call, ``rate_hz`` = 1000 Hz by default. PX4 runs
+  the rate loop on each new gyro sample, at most ``IMU_GYRO_RATEMAX`` = 800 Hz in v1.13's
+  multicopter defaults (rc.mc_defaults); 800 Hz does not divide the simulator's 1 kHz physics,
+  and 1 kHz is the nearest rate that does (the simulated IMU samples at the controller's rate
+  unless a scenario says otherwise; with a slower IMU, set ``rate_hz`` to its rate, as PX4 would
+  run). Attitude loop at 250 Hz (``att_rate_hz``; SITL's ``IMU_INTEG_RATE``). Position loop on
   each new motion-capture sample (``SensorData.mocap_new``, 100 Hz, the EKF2 output rate), or on
   the held sample if none came for 1.5 periods.
 * **Hover thrust estimator off** (``MPC_USE_HTE = 0``): ``MPC_THR_HOVER`` is set to the vehicle's
@@ -141,7 +142,7 @@ def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
     return b
 
 
-def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 500.0, att_rate_hz: float = 250.0,
+def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 1000.0, att_rate_hz: float = 250.0,
                        hover_thrust: float | None = None, scale_rate_gains: bool = True,
                        **px4_params) -> "object":
     """The core's ``Px4CascadeParams`` for ``vehicle`` (see the module docstring)."""
