@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "pregme/controller.hpp"
@@ -341,6 +342,62 @@ TEST(Controller, Q0GuardIsReportedNearAHalfTurn) {
   EXPECT_TRUE(ctrl.status().flags & kQ0Guard);
   EXPECT_TRUE(r.rotor_thrust.allFinite());
   EXPECT_EQ(ctrl.status().q0_guard_count, 1u);
+}
+
+}  // namespace
+
+namespace {
+
+// ω_d and ω_d' come from the R_d history (filtered numerical differentiation, controller.hpp).
+// At hover with a yaw setpoint ψ_d(t), R_d = Rz(ψ_d) exactly, so ω_d = [0, 0, ψ_d'] is known.
+struct YawDrive {
+  double rate = 0, amp = 0, omega = 0;
+  double psi(double t) const { return rate * t + amp * std::sin(omega * t); }
+  double psiDot(double t) const { return rate + amp * omega * std::cos(omega * t); }
+};
+
+std::pair<double, double> omegaDError(const ControllerParams<double>& p, const YawDrive& drive, double t_end,
+                                      double shift_s) {
+  PreGMEController<double> ctrl(p);
+  VehicleState<double> x;
+  Setpoint<double> sp;
+  ctrl.reset(x, sp);
+  double worst = 0, worst_shifted = 0, t = 0;
+  long last = 0;
+  while (t < t_end) {
+    t += kAttDt;
+    sp.yaw = drive.psi(t);
+    const long tick = std::lround(std::floor(t * 100.0 + 1e-9));
+    ctrl.update(x, sp, kAttDt, tick != last);
+    last = tick;
+    if (t > 1.0) {
+      const double est = ctrl.diagnostics().omega_d(2);
+      worst = std::fmax(worst, std::fabs(est - drive.psiDot(t)));
+      worst_shifted = std::fmax(worst_shifted, std::fabs(est - drive.psiDot(t - shift_s)));
+    }
+  }
+  return {worst, worst_shifted};
+}
+
+TEST(Controller, OmegaDFromTheRdHistoryIsExactForAConstantRate) {
+  ControllerParams<double> p = paperParams<double>(false);
+  const auto e = omegaDError(p, YawDrive{0.5, 0, 0}, 3.0, 0.0);
+  EXPECT_LT(e.first, 1e-9);
+}
+
+TEST(Controller, OmegaDFromTheRdHistoryLagsByTheFilterTimeConstantPlusHalfAPositionPeriod) {
+  // For a 1 Hz yaw oscillation the estimate lags the true ω_d by about τ_f + Δt_p/2 (25 ms):
+  // shifting the truth by that lag shrinks the error several times; this is the measured cost
+  // of differentiating R_d numerically instead of analytically.
+  ControllerParams<double> p = paperParams<double>(false);
+  const YawDrive drive{0, 0.2, 2 * M_PI};
+  const double lag = p.omega_d_filter_s + 0.005;
+  const auto e = omegaDError(p, drive, 4.0, lag);
+  const double amplitude = drive.amp * drive.omega;
+  if (kDebug) std::printf("omega_d error %.4f, lag-shifted %.4f, amplitude %.4f rad/s\n", e.first, e.second, amplitude);
+  EXPECT_GT(e.first, 0.1 * amplitude);   // unshifted: off by ~2π·1 Hz·25 ms ≈ 16 %
+  EXPECT_LT(e.first, 0.25 * amplitude);
+  EXPECT_LT(e.second, 0.05 * amplitude); // shifted by the lag: a few % (the filter's gain loss)
 }
 
 }  // namespace
