@@ -21,6 +21,7 @@ from pregme.experiments.tune import (  # noqa: E402
     infeasible_cost,
     run_tuning,
     start_vector,
+    trial_cost,
     tuned_controller,
 )
 
@@ -75,7 +76,7 @@ def test_search_uses_training_seeds_is_reproducible_and_writes_a_loadable_preset
 @pytest.mark.parametrize("argv, message", [
     (["tune", "--iterations", "0"], "--iterations=0"),
     (["tune", "--sigma", "-1"], "--sigma=-1"),
-    (["tune", "--scenario", "moon"], "scenario='moon'"),
+    (["tune", "--scenarios", "circle", "moon"], "scenario='moon'"),
 ])
 def test_tune_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
     from pregme.cli import main
@@ -92,3 +93,13 @@ def test_the_shipped_search_result_passes_the_conditions():
     assert (label, controller) == ("pregme-search", "pregme")
     ok, _, failures = feasibility(options)
     assert ok, failures
+
+
+def test_trial_cost_uses_the_steady_state_mean_for_setpoint_and_penalises_failures():
+    def rec(scenario, status="OK", **metrics):
+        return {"status": status, "spec": {"scenario": scenario}, "metrics": metrics}
+
+    assert trial_cost(rec("setpoint", mean_err_cm=30.0, steady_mean_err_cm=3.0)) == 3.0
+    assert trial_cost(rec("setpoint", mean_err_cm=30.0, steady_mean_err_cm=None)) == 30.0
+    assert trial_cost(rec("figure8", mean_err_cm=1.5, steady_mean_err_cm=1.0)) == 1.5
+    assert trial_cost(rec("figure8", "CRASHED", mean_err_cm=1.5)) == PENALTY_CM

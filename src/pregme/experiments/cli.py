@@ -113,7 +113,7 @@ def _cmd_tune(args) -> int:
     _check_positive(args, ("--iterations", "--population", "--seeds", "--duration", "--sigma", "--workers"))
     start = time.perf_counter()
     preset = run_tuning(args.out, iterations=args.iterations, population=args.population,
-                        n_seeds=args.seeds, scenario=args.scenario, duration_s=args.duration,
+                        n_seeds=args.seeds, scenarios=tuple(args.scenarios), duration_s=args.duration,
                         sigma0=args.sigma, workers=args.workers, progress=not args.no_progress)
     print(f"best objective {preset['objective_cm']:.3f} cm; wrote {Path(args.out) / 'pregme-tuned.json'} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -155,7 +155,8 @@ def register(subparsers) -> None:
     p.add_argument("--iterations", type=int, default=20, help="CMA-ES generations")
     p.add_argument("--population", type=int, default=8, help="candidates per generation")
     p.add_argument("--seeds", type=int, default=2, help="training trials per candidate")
-    p.add_argument("--scenario", default="figure8", help="training scenario (default figure8)")
+    p.add_argument("--scenarios", nargs="+", default=["figure8", "setpoint"], metavar="NAME",
+                   help="training scenarios (default: figure8 setpoint)")
     p.add_argument("--duration", type=float, default=10.0,
                    help="training flight length, s (default 10)")
     p.add_argument("--sigma", type=float, default=0.5,

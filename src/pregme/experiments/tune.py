@@ -10,10 +10,12 @@ The search (rerunnable; a rerun with the same options resumes from the stored tr
   (:func:`pregme.control.check_conditions` with its default bounds) is not flown; its cost is
   above every flown candidate's and grows with its total failing margin
   (:func:`infeasible_cost`), so CMA-ES is pushed back into the feasible set.
-* Cost of a feasible candidate: the mean over ``n_seeds`` training flights (seeds from
-  :data:`~pregme.experiments.sweep.TRAINING_SEED_BASE`, never an evaluation seed) of the mean
-  position error ``‖e‖`` (cm) in the scenario's scored window; a flight that does not end ``OK``
-  costs ``PENALTY_CM``.
+* Cost of a feasible candidate: the mean over the training scenarios (default figure8 and
+  setpoint: a trajectory and a large step, so that gains that only suit one are not chosen) and
+  ``n_seeds`` training flights each (seeds from :data:`~pregme.experiments.sweep.TRAINING_SEED_BASE`,
+  never an evaluation seed) of Table I's compared error in the scored window (cm): the
+  steady-state mean for setpoint, the mean ``‖e‖`` otherwise (:func:`trial_cost`). A flight that
+  does not end ``OK`` costs ``PENALTY_CM``.
 * CMA-ES (the optional extra ``tune``: ``pip install 'pregme[tune]'``) draws its samples from a
   ``numpy.random.Generator`` seeded by ``search_seed``: no global random state, and the same
   options give the same search.
@@ -114,16 +116,27 @@ def infeasible_cost(deficit: float) -> float:
     return PENALTY_CM * (1.0 + math.log1p(deficit))
 
 
+def trial_cost(record: dict) -> float:
+    """One training flight's cost, cm: Table I's compared error (steady-state mean for setpoint,
+    where the error enters the band; the mean ‖e‖ otherwise); ``PENALTY_CM`` if it did not end OK."""
+    from pregme.experiments.table import STEADY_STATE_SCENARIOS
+
+    if record["status"] != "OK":
+        return PENALTY_CM
+    m = record["metrics"]
+    scenario = Path(record["spec"]["scenario"]).stem
+    value = m.get("steady_mean_err_cm") if scenario in STEADY_STATE_SCENARIOS else None
+    value = m.get("mean_err_cm") if value is None else value
+    return float(value) if value is not None else PENALTY_CM
+
+
 def _cost(records: list[dict]) -> float:
-    values = []
-    for r in records:
-        m = r["metrics"].get("mean_err_cm")
-        values.append(float(m) if r["status"] == "OK" and m is not None else PENALTY_CM)
-    return float(np.mean(values))
+    return float(np.mean([trial_cost(r) for r in records]))
 
 
 def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8, n_seeds: int = 2,
-               scenario: str = "figure8", duration_s: float | None = 10.0, sigma0: float = 0.5,
+               scenarios: tuple[str, ...] = ("figure8", "setpoint"), duration_s: float | None = 10.0,
+               sigma0: float = 0.5,
                search_seed: int = 0, workers: int | None = None, progress: bool = True,
                trial_fn=None) -> dict:
     """Run the CMA-ES search described in the module docstring; returns the best preset's record.
@@ -138,8 +151,8 @@ def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8
         Candidates per generation (>= 2).
     n_seeds : int
         Training flights per candidate (seeds 1_000_000 ..).
-    scenario : str
-        Training scenario.
+    scenarios : tuple of str
+        Training scenarios.
     duration_s : float or None
         Training flight length, s (None: the scenario's).
     sigma0 : float
@@ -164,7 +177,8 @@ def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8
     if trial_fn is None:
         from pregme.scenarios import load_scenario
 
-        load_scenario(scenario)  # a bad name fails here, not in every flight
+        for scenario in scenarios:
+            load_scenario(scenario)  # a bad name fails here, not in every flight
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(search_seed)
@@ -181,7 +195,8 @@ def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8
             checks = [feasibility(o) for o in candidates]
             specs = [TrialSpec(scenario, "pregme", seed, label=f"g{gen:03d}-c{k:02d}", duration_s=duration_s,
                                controller_options=o)
-                     for k, (o, (ok, _, _)) in enumerate(zip(candidates, checks)) if ok for seed in seeds]
+                     for k, (o, (ok, _, _)) in enumerate(zip(candidates, checks)) if ok
+                     for scenario in scenarios for seed in seeds]
             records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, progress=False) if specs else []
             by_label: dict[str, list[dict]] = {}
             for r in records:
@@ -203,7 +218,8 @@ def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8
         raise ConfigError("no candidate passed the conditions of Theorems 1-2; try a smaller --sigma")
     record = {
         "name": "pregme-tuned (CMA-ES search)", "objective_cm": best["cost_cm"],
-        "objective": f"mean ‖e‖ (cm) over {n_seeds} training flights of {scenario}"
+        "objective": f"mean of Table I's compared error (cm) over {n_seeds} training flight(s) each of "
+                     f"{', '.join(scenarios)}"
                      f"{'' if duration_s is None else f' ({duration_s:g} s)'}, scored window",
         "controller": "pregme", "controller_options": best["options"],
         "parameters": {f"{p.loop}.{p.field}": best["options"][p.loop][p.field][0] for p in PARAMETERS},
