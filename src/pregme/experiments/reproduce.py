@@ -274,7 +274,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         "**The paper preset's observers are slow**: read literally in SI units, its ESO parameters give a "
         "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
         "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
-        "(when present) is our own search, not the paper's.",
+        "(faster observers chosen by hand to pass the theorem's conditions, `pregme.control.config`) and "
+        "`pregme-search` (our CMA-ES search, `pregme tune`) are ours, not the paper's.",
         "**Setpoint column**: the paper's Table I prints the steady-state mean for setpoint; we compare "
         "that with our steady-state mean (after the error first enters the ρ∞ band).",
         "**Real-flight numbers**: the paper's per-axis errors are PreGME's only, and its Baseline I/II "
