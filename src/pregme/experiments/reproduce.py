@@ -6,6 +6,7 @@ Layout of an output directory (nothing is written anywhere else)::
     <out>/figures/<scenario>-<kind>.png                 every figure
     <out>/table1.{md,csv,json}                          Table I beside the paper's
     <out>/experiments.{md,csv,json}                     staff, mixology, cart beside the paper's
+    <out>/videos/<scenario>.mp4                         with ``--videos``: one replayed flight each
     <out>/report.html                                   all of the above on one page
 
 Rerunning with the same options resumes: stored trials are reused, only missing ones run.
