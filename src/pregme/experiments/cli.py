@@ -147,7 +147,7 @@ def register(subparsers) -> None:
     _add_sweep_options(p)
     p.set_defaults(handler=_cmd_reproduce)
 
-    p = subparsers.add_parser("tune", help="search the pregme-tuned preset (CMA-ES, training seeds)",
+    p = subparsers.add_parser("tune", help="CMA-ES search of a PreGME preset on training seeds (the pregme-search row)",
                               description="CMA-ES over PreGME's observer and gain parameters in the "
                                           "simulator, on training seeds disjoint from the evaluation seeds, "
                                           "keeping only parameter sets that pass the theorem's conditions.")
