@@ -385,19 +385,20 @@ TEST(Controller, OmegaDFromTheRdHistoryIsExactForAConstantRate) {
   EXPECT_LT(e.first, 1e-9);
 }
 
-TEST(Controller, OmegaDFromTheRdHistoryLagsByTheFilterTimeConstantPlusHalfAPositionPeriod) {
-  // For a 1 Hz yaw oscillation the estimate lags the true ω_d by about τ_f + Δt_p/2 (25 ms):
-  // shifting the truth by that lag shrinks the error several times; this is the measured cost
-  // of differentiating R_d numerically instead of analytically.
+TEST(Controller, OmegaDFromTheRdHistoryLagsByItsFilterAndSampling) {
+  // For a 1 Hz yaw oscillation the estimate lags the true ω_d by about τ_f (filter) + Δt_p/2
+  // (the difference quotient is centred half a position period back) + Δt_p/2 (held on average
+  // half a period between position ticks) = 30 ms: shifting the truth by that lag shrinks the
+  // error several times. This is the measured cost of differentiating R_d numerically.
   ControllerParams<double> p = paperParams<double>(false);
   const YawDrive drive{0, 0.2, 2 * M_PI};
-  const double lag = p.omega_d_filter_s + 0.005;
+  const double lag = p.omega_d_filter_s + 0.01;
   const auto e = omegaDError(p, drive, 4.0, lag);
   const double amplitude = drive.amp * drive.omega;
   if (kDebug) std::printf("omega_d error %.4f, lag-shifted %.4f, amplitude %.4f rad/s\n", e.first, e.second, amplitude);
-  EXPECT_GT(e.first, 0.1 * amplitude);   // unshifted: off by ~2π·1 Hz·25 ms ≈ 16 %
+  EXPECT_GT(e.first, 0.1 * amplitude);   // unshifted: off by ~2π·1 Hz·30 ms ≈ 19 %
   EXPECT_LT(e.first, 0.25 * amplitude);
-  EXPECT_LT(e.second, 0.05 * amplitude); // shifted by the lag: a few % (the filter's gain loss)
+  EXPECT_LT(e.second, 0.06 * amplitude); // shifted: the hold's ±5 ms jitter remains
 }
 
 }  // namespace
