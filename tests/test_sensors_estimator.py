@@ -89,3 +89,23 @@ def test_bad_parameters_are_rejected(kw):
     args = dict(accel_noise_sd=0.35, pos_noise_sd=3e-3, delay_s=0.02) | kw
     with pytest.raises(ValueError, match=next(iter(kw))):
         VelocityEstimator(**args)
+
+
+def test_output_state_equals_the_fused_state_propagated_through_newer_samples():
+    """The carried-forward correction is the same as re-propagating (the docstring's claim)."""
+    rng = np.random.default_rng(2)
+    est = VelocityEstimator(0.35, 3e-3, 0.02)
+    est.reset(0.0, np.zeros(3))
+    q = np.array([math.cos(0.2), 0.1, 0.0, math.sin(0.2)])
+    q /= np.linalg.norm(q)
+    for k in range(1, 1001):
+        t = k * 0.004
+        est.predict(t, rng.normal(size=3) + np.array([0.0, 0.0, -G]), q)
+        if k % 3 == 0 and t > 0.03:
+            assert est.correct(t, rng.normal(scale=0.1, size=3))
+            p, v = est._p.copy(), est._v.copy()
+            for _, dt, a_W in est._buf:
+                p += v * dt + 0.5 * dt * dt * a_W
+                v += a_W * dt
+            np.testing.assert_allclose(est.p_W, p, atol=1e-9)
+            np.testing.assert_allclose(est.v_W, v, atol=1e-9)

@@ -7,7 +7,9 @@ force, ``q̂`` the attitude estimate), corrected by motion-capture positions tha
 Delay handling ("delayed horizon", as EKF2 does): the fused state lives at the time stamp of the
 last fused mocap sample. Accelerometer samples are buffered; when a mocap sample stamped ``t_s``
 arrives, the fused state is propagated through the buffered samples up to ``t_s`` (to the nearest
-IMU sample), corrected, and the output state is re-propagated from there to the newest IMU sample.
+IMU sample), corrected; the output state at the newest IMU sample receives the same correction carried forward
+by the free motion (``δp + δv τ``, ``δv``), which equals re-propagating through the newer samples
+because the model is linear and the inputs are the same.
 The stamp is the arrival time minus the *nominal* latency ``delay_s`` (an EKF2_EV_DELAY setting),
 not the true per-sample latency, which the vehicle cannot know.
 
@@ -71,7 +73,8 @@ class VelocityEstimator:
     def reset(self, t: float, p_W: np.ndarray, v_W: np.ndarray | None = None,
               vel_sd: float = 0.1) -> None:
         """Start at time ``t`` (s) from position ``p_W`` (m) and velocity ``v_W`` (m/s, default 0)."""
-        self._t_fused = float(t)          # time of the fused (delayed) state
+        self._t_fused = float(t)          # stamp of the last fused mocap sample
+        self._t_state = float(t)          # time the fused state is at (an IMU sample time)
         self._p = np.array(p_W, dtype=float)
         self._v = np.zeros(3) if v_W is None else np.array(v_W, dtype=float)
         self._P = [self.r_pos, 0.0, vel_sd * vel_sd]  # P00, P01, P11
@@ -100,7 +103,7 @@ class VelocityEstimator:
         buf = self._buf
         # Propagate the fused state through the IMU samples up to the stamp (nearest sample).
         while buf and buf[0][0] <= stamp + 0.5 * buf[0][1]:
-            _, dt, a_W = buf.popleft()
+            self._t_state, dt, a_W = buf.popleft()
             p += v * dt + (0.5 * dt * dt) * a_W
             v += a_W * dt
             p00, p01, p11 = P
@@ -113,15 +116,15 @@ class VelocityEstimator:
         s = p00 + self.r_pos
         k0, k1 = p00 / s, p01 / s
         innov = np.asarray(p_meas_W, dtype=float) - p
-        p += k0 * innov
-        v += k1 * innov
+        dp, dv = k0 * innov, k1 * innov
+        p += dp
+        v += dv
         P[0], P[1], P[2] = (1.0 - k0) * p00, (1.0 - k0) * p01, p11 - k1 * p01
-        # Re-propagate the output state from the fused state through the newer samples.
-        po, vo = p.copy(), v.copy()
-        for _, dt, a_W in buf:
-            po += vo * dt + (0.5 * dt * dt) * a_W
-            vo += a_W * dt
-        self.p_W, self.v_W = po, vo
+        # The output state is the fused state propagated through the newer samples; the model is
+        # linear with the same inputs, so the correction reaches it through the free motion alone.
+        tau = self._t_imu - self._t_state
+        self.p_W += dp + dv * tau
+        self.v_W += dv
         return True
 
     @property

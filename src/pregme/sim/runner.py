@@ -47,8 +47,9 @@ ARM_REF_PERIOD_S = 0.004   # arm joint references at 250 Hz (with rate feed-forw
 ARM_BLEND_S = 1.0          # quintic cross-fade from one arm profile to the next, s
 GROUND_Z_NED = 0.0         # the floor, NED z (m)
 # MuJoCo's warnings for a blown-up state; on each of them mj_step also resets the state to qpos0.
-_BAD_STATE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                                             mujoco.mjtWarning.mjWARN_BADQACC))
+_BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                  mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                  mujoco.mjtWarning.mjWARN_BADQACC))
 
 # Series always present (NaN where a value is absent), with their row shapes.
 _SERIES = {
@@ -351,7 +352,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     def command(t, sd, ref):
         c = ctrl.update(sd, ref, ctrl_dt)
         f = np.asarray(c.rotor_thrust_N, dtype=float)
-        if f.shape != (4,) or not np.all(np.isfinite(f)):
+        if f.shape != (4,) or not math.isfinite(f.sum()):
             return c, f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
         plant.set_rotor_commands(f)
         return c, ""
@@ -392,7 +393,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 rec["ctrl_status"][i] = float(status_flags)
 
     def check(t, truth, r) -> tuple[ExitStatus, str]:
-        if any(warn[w].number for w in _BAD_STATE_WARNINGS):
+        if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
             return ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
         if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
             return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
@@ -454,7 +455,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             if not math.isfinite(truth.p_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
                 status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
                 break
-            if any(warn[w].number for w in _BAD_STATE_WARNINGS):
+            if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
                 status, message = ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
                 break
             while manoeuvres and manoeuvres[0] <= t + 1e-9:
