@@ -284,3 +284,30 @@ def test_quaternion_oracle_matches_the_core_conversion():
         R = rot_from_quat(q)
         np.testing.assert_allclose(_core.quat_from_rotation(R), q, atol=1e-12)
         np.testing.assert_allclose(quat_from_rot(R), q, atol=1e-12)
+
+
+def test_an_initial_error_beyond_rho0_is_an_error_in_python_and_a_flag_in_flight():
+    ctrl = PreGMEController(VEHICLE, "paper")
+    z = np.zeros(3)
+    q = [1.0, 0, 0, 0]
+    with pytest.raises(ValueError, match=r"position.rho0.*3\.5"):
+        ctrl.reset(z, z, q, z, [3.5, 0, 0])  # |p̃(0)| = 3.5 m >= ρ0 = 3 m
+    flags = ctrl.reset(z, z, q, z, [3.5, 0, 0], strict=False)
+    assert "envelope_too_small" in status_names(flags)
+    ctrl.reset(z, z, q, z, z)
+    with pytest.raises(ValueError, match="position.rho0"):
+        ctrl.restart_manoeuvre(z, z, q, z, [0, -4.0, 0])
+    adapter = make_controller("pregme", VEHICLE)
+    adapter.reset(_sensors([0, 0, -1.5]), Reference(p_W=np.array([4.0, 0, -1.5])))  # no exception
+
+
+def test_desired_attitude_rejects_a_zero_thrust_vector():
+    from pregme.control import desired_attitude
+
+    np.testing.assert_allclose(desired_attitude([0, 0, 70.0], 0.0), np.eye(3), atol=1e-15)
+    with pytest.raises(ValueError, match="zero thrust vector"):
+        desired_attitude([0, 0, 0], 0.0)
+    with pytest.raises(ValueError, match="heading"):
+        desired_attitude([5.0, 0, 0], 0.0)
+    with pytest.raises(ValueError, match="T_vec"):
+        desired_attitude([np.nan, 0, 1], 0.0)

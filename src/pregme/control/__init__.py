@@ -13,6 +13,7 @@ from pregme.control.core import (
     PreGMEController,
     PresetTrajectory,
     VariableGainESO,
+    desired_attitude,
     status_names,
 )
 
@@ -29,6 +30,7 @@ __all__ = [
     "PresetTrajectory",
     "VariableGainESO",
     "check_conditions",
+    "desired_attitude",
     "get_preset",
     "load_config",
     "status_names",

@@ -269,18 +269,40 @@ class PreGMEController:
         return (_finite("p_W", p_W, (3,)), _finite("v_W", v_W, (3,)), q, _finite("omega_B", omega_B, (3,)),
                 _finite("p_d", p_d, (3,)), _finite("v_d", v_d, (3,)), _finite("a_d", a_d, (3,)), yaw)
 
-    def reset(self, p_W, v_W, q_WB, omega_B, p_d, v_d=np.zeros(3), a_d=np.zeros(3), yaw: float = 0.0) -> int:
-        """Start from the first measurement. Returns the status bits (``envelope_too_small``
-        if some initial position error reaches ρ0). Raises ValueError on non-finite input."""
+    def reset(self, p_W, v_W, q_WB, omega_B, p_d, v_d=np.zeros(3), a_d=np.zeros(3), yaw: float = 0.0, *,
+              strict: bool = True) -> int:
+        """Start from the first measurement (shapes (3,), q_WB (4,); m, m/s, rad/s, rad).
+
+        Returns the status bits. Raises ValueError on non-finite input, and, with ``strict``, when
+        some initial error reaches its envelope (``|p̃_i(0)| >= ρ0_i`` or ``|q̃_v,i(0)| >= ρ0_i``):
+        the envelope cannot hold then. ``strict=False`` only sets ``envelope_too_small``."""
         args = self._args(p_W, v_W, q_WB, omega_B, p_d, v_d, a_d, yaw, True)
         if not self._core.reset(*args):
             raise ValueError(f"reset rejected: {status_names(self._core.status_flags)}")
-        return int(self._core.status_flags)
+        flags = int(self._core.status_flags)
+        if strict and flags & STATUS_FLAGS["envelope_too_small"]:
+            self._raise_envelope(args)
+        return flags
 
     def restart_manoeuvre(self, p_W, v_W, q_WB, omega_B, p_d, v_d=np.zeros(3), a_d=np.zeros(3),
-                          yaw: float = 0.0) -> None:
-        """A new manoeuvre starts now: restart the position envelope and β_p from the current error."""
-        self._core.restart_manoeuvre(*self._args(p_W, v_W, q_WB, omega_B, p_d, v_d, a_d, yaw, True))
+                          yaw: float = 0.0, *, strict: bool = True) -> None:
+        """A new manoeuvre starts now: restart the position envelope and β_p from the current
+        error (and the attitude ones if ``restart_attitude_on_manoeuvre``). ``strict`` as in reset()."""
+        args = self._args(p_W, v_W, q_WB, omega_B, p_d, v_d, a_d, yaw, True)
+        before = int(self._core.status_flags) & STATUS_FLAGS["envelope_too_small"]
+        self._core.restart_manoeuvre(*args)
+        if strict and not before and self._core.status_flags & STATUS_FLAGS["envelope_too_small"]:
+            self._raise_envelope(args)
+
+    def _raise_envelope(self, args) -> None:
+        err = np.abs(args[0] - args[4])
+        rho0 = np.array(self.config.position.rho0)
+        if np.any(err >= rho0):
+            raise ValueError(f"position.rho0={rho0.tolist()!r} must exceed the initial error "
+                             f"|p - p_d|={err.tolist()!r} on every axis")
+        qv = np.abs(self.diagnostics()["q_err"][1:])
+        raise ValueError(f"attitude.rho0={list(self.config.attitude.rho0)!r} must exceed the initial "
+                         f"attitude error |q_err_v|={qv.tolist()!r} on every axis")
 
     def update(self, p_W, v_W, q_WB, omega_B, p_d, v_d=np.zeros(3), a_d=np.zeros(3), yaw: float = 0.0,
                *, dt: float, position_tick: bool = True, check: bool = True) -> ControlOutput:
@@ -306,3 +328,28 @@ class PreGMEController:
     @property
     def q0_guard_count(self) -> int:
         return int(self._core.q0_guard_count)
+
+
+def desired_attitude(T_vec, yaw: float, *, min_thrust: float = 1e-6) -> np.ndarray:
+    """R_d (3, 3) from the force vector ``T_vec`` (3,), N, world NED, and the yaw ψ_d (rad).
+
+    Columns ``[b1 b2 b3]``, ``b3 = T_vec/‖T_vec‖`` (hover at ψ_d = 0 gives the identity).
+
+    Raises
+    ------
+    ValueError
+        Non-finite input, ``‖T_vec‖ < min_thrust`` (a zero thrust vector has no direction), or a
+        thrust axis along the heading ``[cos ψ_d, sin ψ_d, 0]`` (no unique R_d).
+    """
+    T_vec = _finite("T_vec", T_vec, (3,))
+    yaw = float(yaw)
+    if not math.isfinite(yaw):
+        raise ValueError(f"yaw={yaw!r}: must be finite")
+    norm = float(np.linalg.norm(T_vec))
+    if norm < min_thrust:
+        raise ValueError(f"T_vec={T_vec.tolist()!r}: a zero thrust vector (norm {norm:.3g} N < {min_thrust:g} N) "
+                         "has no direction")
+    R_d, _, _, singular = _core.desired_attitude(T_vec, yaw, np.eye(3), min_thrust)
+    if singular:
+        raise ValueError(f"T_vec={T_vec.tolist()!r} is along the heading of yaw={yaw!r}: R_d is not unique")
+    return np.array(R_d)

@@ -56,13 +56,14 @@ class PreGMEAdapter:
         return (s.p_W, s.v_W, s.q_WB, s.omega_B, r.p_W, r.v_W, r.a_W, r.yaw)
 
     def reset(self, sensors: SensorData, ref: Reference) -> None:
-        self._ctrl.reset(*self._state(sensors, ref))
+        # In flight an initial error beyond ρ0 is flagged (status ``envelope_too_small``), not fatal.
+        self._ctrl.reset(*self._state(sensors, ref), strict=False)
 
     def update(self, sensors: SensorData, ref: Reference, dt: float) -> Command:
         args = self._state(sensors, ref)
         if ref.new_manoeuvre:
             try:
-                self._ctrl.restart_manoeuvre(*args)
+                self._ctrl.restart_manoeuvre(*args, strict=False)
             except ValueError:
                 pass  # non-finite input: the update below flags it and holds the command
         position_tick = bool(sensors.mocap_new and sensors.mocap_valid)
