@@ -481,7 +481,15 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     w0, w1 = sc.window
     window = (w0, min(w1, t_end))
     metrics = compute_metrics(series, window=window, steady_band_m=sc.steady_band_m)
-    info = {"vehicle": vehicle, "physics_dt_s": dt, "controller_rate_hz": float(ctrl.rate_hz),
+    # Where the manipulated objects ended up (did the task happen: shaker placed, cart pulled?).
+    objects = ([sc.payload] if sc.payload != "none" else []) + (["cart"] if sc.scene == "cart" else [])
+    final_objects = {}
+    for obj in objects:
+        try:
+            final_objects[obj] = plant.object_grasp_point_W(obj).tolist()
+        except (ConfigError, ValueError):
+            pass
+    info = {"vehicle": vehicle, "object_grasp_point_final_W": final_objects, "physics_dt_s": dt, "controller_rate_hz": float(ctrl.rate_hz),
             "record_hz": float(record_hz), "duration_s": float(duration), "steps": int(k_done),
             "mocap_frames": mocap.frames_taken, "mocap_dropped": mocap.frames_dropped,
             "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
