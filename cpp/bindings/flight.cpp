@@ -1,0 +1,170 @@
+// nanobind glue for pregme-flight (double precision). No logic here: see cpp/include/pregme/flight/.
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+
+#include "pregme/flight/controller.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+using S = double;
+using V3 = pregme::Vec3<S>;
+using V4 = pregme::Vec4<S>;
+using M3 = pregme::Mat3<S>;
+using V6 = Eigen::Matrix<S, 6, 1>;
+namespace fl = pregme::flight;
+
+fl::FlightState<S> makeState(const V3& p, const V3& v, const V4& q, const V3& w, const V6& joints) {
+  fl::FlightState<S> x;
+  x.p_W = p;
+  x.v_W = v;
+  x.q_WB = q;
+  x.omega_B = w;
+  x.joint_pos = joints;
+  return x;
+}
+
+fl::FlightSetpoint<S> makeSetpoint(const V3& p, const V3& v, S yaw, S yaw_rate) {
+  fl::FlightSetpoint<S> sp;
+  sp.p_W = p;
+  sp.v_W = v;
+  sp.yaw = yaw;
+  sp.yaw_rate = yaw_rate;
+  return sp;
+}
+
+nb::dict diagnosticsDict(const fl::FlightController<S>& c) {
+  const auto& d = c.diagnostics();
+  nb::dict o;
+  o["e_p"] = d.e_p; o["k_beta_p"] = d.k_beta_p; o["s_p"] = d.s_p; o["a_cmd"] = d.a_cmd;
+  o["thr"] = d.thr; o["delta_hat_v"] = d.delta_hat_v; o["delta_inj"] = d.delta_inj;
+  o["v_hat"] = d.v_hat; o["k_beta_q"] = d.k_beta_q; o["s_q"] = d.s_q; o["q_err"] = d.q_err;
+  o["delta_hat_w"] = d.delta_hat_w; o["tau"] = d.tau; o["p_C"] = d.p_C; o["dv_c"] = d.dv_c;
+  o["dw_c"] = d.dw_c; o["R_d"] = d.R_d;
+  return o;
+}
+}  // namespace
+
+void bind_flight(nb::module_& m) {
+  m.def("flight_clamped_gain", &fl::clampedGain<S>, "e"_a, "L"_a, "c1"_a, "c2"_a, "e_max"_a = 20.0,
+        "The flight code's gain function G(e; L) with its error clamp.");
+  m.def("flight_hover_thrust_mapping", &fl::hoverThrustMapping<S>, "a_cmd"_a, "params"_a,
+        "Normalised thrust vector (NED) of a commanded acceleration (PX4's hover-thrust mapping).");
+  m.def("flight_com_rate_feedforward", &fl::comRateFeedforward<S>, "p_C"_a, "m_tot"_a, "R"_a, "I_inv"_a);
+  m.def("flight_com_velocity_feedforward", &fl::comVelocityFeedforward<S>, "p_C"_a, "m_tot"_a,
+        "omega"_a, "R"_a);
+
+  nb::class_<fl::FlightEsoShape<S>>(m, "FlightEsoShape")
+      .def(nb::init<>())
+      .def_rw("c1", &fl::FlightEsoShape<S>::c1)
+      .def_rw("c2", &fl::FlightEsoShape<S>::c2)
+      .def_rw("eps", &fl::FlightEsoShape<S>::eps)
+      .def_rw("e_max", &fl::FlightEsoShape<S>::e_max);
+
+  nb::class_<fl::WeightedPresetParams<S>>(m, "WeightedPresetParams")
+      .def(nb::init<>())
+      .def_rw("l", &fl::WeightedPresetParams<S>::l)
+      .def_rw("w", &fl::WeightedPresetParams<S>::w)
+      .def_rw("eps", &fl::WeightedPresetParams<S>::eps)
+      .def_rw("k", &fl::WeightedPresetParams<S>::k)
+      .def_rw("c_div", &fl::WeightedPresetParams<S>::c_div)
+      .def_rw("restart_all_axes", &fl::WeightedPresetParams<S>::restart_all_axes);
+
+  nb::class_<fl::InjectionParams<S>>(m, "InjectionParams")
+      .def(nb::init<>())
+      .def_rw("limit", &fl::InjectionParams<S>::limit)
+      .def_rw("cutoff_hz", &fl::InjectionParams<S>::cutoff_hz)
+      .def_rw("dead_zone", &fl::InjectionParams<S>::dead_zone);
+
+  nb::class_<fl::ThrustParams<S>>(m, "ThrustParams")
+      .def(nb::init<>())
+      .def_rw("hover", &fl::ThrustParams<S>::hover)
+      .def_rw("thr_min", &fl::ThrustParams<S>::thr_min)
+      .def_rw("thr_max", &fl::ThrustParams<S>::thr_max)
+      .def_rw("tilt_max", &fl::ThrustParams<S>::tilt_max);
+
+  nb::class_<fl::ArmModel<S>>(m, "ArmModel")
+      .def(nb::init<>())
+      .def_rw("mount_pos_B", &fl::ArmModel<S>::mount_pos_B)
+      .def_rw("mount_R_B", &fl::ArmModel<S>::mount_R_B)
+      .def_rw("base_mass", &fl::ArmModel<S>::base_mass)
+      .def_rw("base_com", &fl::ArmModel<S>::base_com)
+      .def_rw("tool_mass", &fl::ArmModel<S>::tool_mass)
+      .def_rw("tool_com", &fl::ArmModel<S>::tool_com)
+      .def_rw("total_mass", &fl::ArmModel<S>::total_mass)
+      .def("set_link",
+           [](fl::ArmModel<S>& a, int j, const V3& origin_pos, const M3& origin_R, const V3& axis,
+              S mass, const V3& com) {
+             if (j < 0 || j >= fl::kArmJoints) throw nb::index_error("link index must be in 0..5");
+             a.origin_pos[j] = origin_pos;
+             a.origin_R[j] = origin_R;
+             a.axis[j] = axis.normalized();
+             a.mass[j] = mass;
+             a.com[j] = com;
+           },
+           "j"_a, "origin_pos"_a, "origin_R"_a, "axis"_a, "mass"_a, "com"_a)
+      .def("first_moment", &fl::ArmModel<S>::firstMoment, "q"_a, "Σ m r about the base CoM, FRD, kg·m.")
+      .def("com_offset", &fl::ArmModel<S>::comOffset, "q"_a, "p_C, FRD, m.");
+
+  using P = fl::FlightParams<S>;
+  nb::class_<P>(m, "FlightParams")
+      .def(nb::init<>())
+      .def_rw("Lambda_p", &P::Lambda_p).def_rw("K_p", &P::K_p).def_rw("L1", &P::L1).def_rw("L2", &P::L2)
+      .def_rw("eso_p", &P::eso_p).def_rw("preset_p", &P::preset_p)
+      .def_rw("injection_protection", &P::injection_protection).def_rw("injection", &P::injection)
+      .def_rw("thrust", &P::thrust).def_rw("inertia", &P::inertia).def_rw("Lambda_q", &P::Lambda_q)
+      .def_rw("K_q", &P::K_q).def_rw("L_w", &P::L_w).def_rw("eso_w", &P::eso_w)
+      .def_rw("delta_w_max", &P::delta_w_max).def_rw("preset_q", &P::preset_q)
+      .def_rw("tau_coe", &P::tau_coe).def_rw("rate_max", &P::rate_max)
+      .def_rw("flip_quaternion", &P::flip_quaternion).def_rw("com_feedforward", &P::com_feedforward)
+      .def_rw("arm", &P::arm).def_rw("eso_height_gate", &P::eso_height_gate)
+      .def_rw("eso_gate_z", &P::eso_gate_z).def_rw("eso_compensation", &P::eso_compensation)
+      .def_rw("thrust_max_N", &P::thrust_max_N)
+      .def("valid", &P::valid);
+
+  using C = fl::FlightController<S>;
+  nb::class_<C>(m, "FlightController")
+      .def(nb::init<>())
+      .def("configure", &C::configure, "params"_a)
+      .def("params_ok", &C::paramsOk)
+      .def("reset",
+           [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V6& j, const V3& pd,
+              const V3& vd, S yaw, S yaw_rate) {
+             return c.reset(makeState(p, v, q, w, j), makeSetpoint(pd, vd, yaw, yaw_rate));
+           },
+           "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "yaw"_a,
+           "yaw_rate"_a)
+      .def("update",
+           [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V6& j, const V3& pd,
+              const V3& vd, S yaw, S yaw_rate, S dt, bool position_tick) {
+             const auto& o = c.update(makeState(p, v, q, w, j), makeSetpoint(pd, vd, yaw, yaw_rate),
+                                      dt, position_tick);
+             return nb::make_tuple(V4(o.rotor_thrust), V4(o.motor), V3(o.torque_norm), o.thrust_norm,
+                                   c.flags());
+           },
+           "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "yaw"_a,
+           "yaw_rate"_a, "dt"_a, "position_tick"_a,
+           "One attitude tick: returns (rotor_thrust_N, motor, torque_norm, thrust_norm, flags).")
+      .def("flags", &C::flags)
+      .def("diagnostics", &diagnosticsDict)
+      .def("position_eso_state",
+           [](const C& c) {
+             const auto& e = c.positionEso();
+             return nb::make_tuple(V3(e.stage1State()), V3(e.stage2State()), V3(e.velocityEstimate()),
+                                   V3(e.estimate()));
+           })
+      .def("preset_position",
+           [](const C& c) {
+             const auto& p = c.positionPreset();
+             return nb::make_tuple(V3(p.time()), V3(p.c()), V3(p.b()), V3(p.beta0()));
+           });
+
+  m.attr("FLIGHT_OK") = static_cast<int>(fl::kFlightOk);
+  m.attr("FLIGHT_INVALID_INPUT") = static_cast<int>(fl::kFlightInvalidInput);
+  m.attr("FLIGHT_NOT_RESET") = static_cast<int>(fl::kFlightNotReset);
+  m.attr("FLIGHT_SMALL_Q0") = static_cast<int>(fl::kFlightSmallQ0);
+  m.attr("FLIGHT_ESO_GATED") = static_cast<int>(fl::kFlightEsoGated);
+  m.attr("FLIGHT_TORQUE_CLIPPED") = static_cast<int>(fl::kFlightTorqueClipped);
+  m.attr("FLIGHT_MIXER_SATURATED") = static_cast<int>(fl::kFlightMixerSaturated);
+}

@@ -1,0 +1,366 @@
+// pregme/flight/controller.hpp — "pregme-flight": PreGME as the public PX4 implementation flies it
+// (reference/pregme-public-flight-code.md), built from the core's pieces where the mathematics is
+// the same (gain function: eso.hpp; preset trajectory: envelope.hpp; attitude error, kinematics and
+// drift: attitude.hpp; tilt limit, body-z attitude and quad-X mixer: px4/) and flight/*.hpp for what
+// differs. Conventions: types.hpp (NED/FRD, Hamilton scalar-first q_WB), SI units unless stated.
+//
+// One call per attitude tick: update(state, setpoint, joints, dt, position_tick).
+// Position cycle (position_tick, dt_p = time since the previous one, clamped to [0.002, 0.04] s):
+//   e = p − p_d, ė = v − v_d (a_d is NOT used), weighted preset k·β (flight/preset.hpp),
+//   z = e − kβ, ż = ė − kβ', s = ż + Λ_p z,
+//   Δ_inj = Δ̂ + Δv_c of the PREVIOUS cycle's observer (one-step delay), through the protected
+//           injection if enabled (flight/injection.hpp), else raw,
+//   a_cmd = −(K_p s + Λ_p ż − kβ'' + Δ_inj)          (m/s², no mass factor, gravity excluded),
+//   cascade ESO update with p and u = a_cmd + Δv_c   (flight/observers.hpp),
+//   thr = hoverThrustMapping(a_cmd)                   (flight/thrust.hpp),
+//   R_d = bodyzToAttitude(−thr, ψ_d) (PX4's), T_n = ‖thr‖ ∈ [0, 1].
+// Attitude cycle (every call, dt clamped to [0.0002, 0.02] s):
+//   q̃ from R̃ = R_dᵀR (q̃0 >= 0 when flip_quaternion, else the sign of q_d⁻¹⊗q is kept);
+//   |q̃0| < 1e-3: zero torque, observer and preset reset (flag kSmallQ0);
+//   ω_r = clamp((Rᵀe3) ψ̇_d, ±rate_max) (yaw-rate feedforward only, ω_r' = 0), ω_e = ω − ω_r;
+//   weighted preset on (q̃_v, q̃_v'), c = |b|/0.1 + eps, restart when q_d's vector part steps;
+//   τ = 2 I Q⁻¹(−f − ½Q(δ̂ + Δω_c) + kβ'' − Λ_q ż − K_q s),  f = ½Q'ω_e − ½Q I⁻¹(ω×Iω)
+//     (= the paper's law with ω_d = 0 in f; I is the preset's static inertia);
+//   rate ESO update with u = I⁻¹(τ − ω×Iω) + Δω_c (this cycle's unsaturated τ; δ̂ used next cycle);
+//   τ_n = clamp(τ / tau_coe, ±1) → PX4 quad-X mixer with T_n → rotor thrust = thrust_max_N · o.
+// eso_height_gate (the v1.13 port): both observers run only while p_z < eso_gate_z (NED, i.e.
+// more than 1 m above the origin); below they are reset and their estimates are 0.
+// Invalid input (NaN/inf, dt <= 0, before reset): nothing changes, the previous command is returned.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "pregme/attitude.hpp"
+#include "pregme/flight/com.hpp"
+#include "pregme/flight/injection.hpp"
+#include "pregme/flight/observers.hpp"
+#include "pregme/flight/preset.hpp"
+#include "pregme/flight/thrust.hpp"
+#include "pregme/math.hpp"
+#include "pregme/px4/mixer.hpp"
+#include "pregme/px4/position_control.hpp"
+#include "pregme/types.hpp"
+
+namespace pregme::flight {
+
+enum FlightFlag : std::uint32_t {
+  kFlightOk = 0,
+  kFlightInvalidInput = 1u << 0,   ///< NaN/inf or dt <= 0: update skipped, command held
+  kFlightNotReset = 1u << 1,       ///< update() before reset()
+  kFlightSmallQ0 = 1u << 2,        ///< |q̃0| < 1e-3: zero torque, attitude observer/preset reset
+  kFlightEsoGated = 1u << 3,       ///< height gate: observers off
+  kFlightTorqueClipped = 1u << 4,  ///< some |τ/tau_coe| > 1
+  kFlightMixerSaturated = 1u << 5, ///< the mixer reduced roll, pitch, yaw or thrust
+};
+
+template <typename S>
+struct FlightParams {
+  // Position loop.
+  Vec3<S> Lambda_p = Vec3<S>(S(2), S(2), S(3));   ///< 1/s, > 0
+  Vec3<S> K_p = Vec3<S>(S(3), S(3), S(6));        ///< 1/s, > 0
+  Vec3<S> L1 = Vec3<S>::Constant(S(0.01));        ///< stage-1 gain, >= 0
+  Vec3<S> L2 = Vec3<S>(S(0.008), S(0.01), S(0.01));  ///< stage-2 gain, >= 0
+  FlightEsoShape<S> eso_p{};
+  WeightedPresetParams<S> preset_p{};              ///< c_div = 2
+  bool injection_protection = false;
+  InjectionParams<S> injection{};
+  ThrustParams<S> thrust{};
+  // Attitude loop.
+  Mat3<S> inertia = Vec3<S>(S(0.21), S(0.21), S(0.40)).asDiagonal();  ///< static I, kg·m², SPD
+  Vec3<S> Lambda_q = Vec3<S>(S(23), S(23), S(20));
+  Vec3<S> K_q = Vec3<S>(S(18), S(18), S(14));
+  Vec3<S> L_w = Vec3<S>(S(0.2), S(0.2), S(0.5));
+  FlightEsoShape<S> eso_w{};
+  S delta_w_max = S(20);                           ///< δ̂ clamp, rad/s²
+  WeightedPresetParams<S> preset_q{};              ///< c_div = 0.1, restart_all_axes
+  S tau_coe = S(38);                               ///< N·m per unit normalised torque, > 0
+  Vec3<S> rate_max = Vec3<S>(S(220), S(220), S(200)) * S(M_PI / 180.0);  ///< ω_r clamp, rad/s
+  bool flip_quaternion = false;
+  // Both loops.
+  bool com_feedforward = false;
+  ArmModel<S> arm{};
+  bool eso_height_gate = true;
+  S eso_gate_z = S(-1);                            ///< m, NED
+  bool eso_compensation = true;                    ///< false: estimates never reach the laws (ablation)
+  S thrust_max_N = S(20);                          ///< per-rotor thrust at motor value 1, N, > 0
+
+  FlightParams() {
+    preset_p.c_div = S(2);
+    preset_q.c_div = S(0.1);
+    preset_q.restart_all_axes = true;
+  }
+
+  bool valid() const {
+    auto pos3 = [](const Vec3<S>& v) { return v.allFinite() && (v.array() > S(0)).all(); };
+    auto nonneg3 = [](const Vec3<S>& v) { return v.allFinite() && (v.array() >= S(0)).all(); };
+    auto preset_ok = [&](const WeightedPresetParams<S>& p) {
+      return pos3(p.l) && std::isfinite(p.w) && std::isfinite(p.k) && p.eps > S(0) && p.c_div > S(0);
+    };
+    auto shape_ok = [](const FlightEsoShape<S>& s) {
+      return std::isfinite(s.c1) && std::isfinite(s.c2) && std::isfinite(s.eps) && s.c1 > S(0) &&
+             s.c2 >= S(0) && s.eps > S(0) && s.e_max > S(0);
+    };
+    const bool inertia_ok = inertia.allFinite() && inertia(0, 0) > S(0) && inertia(1, 1) > S(0) &&
+                            inertia(2, 2) > S(0) && inertia.determinant() > S(0);
+    return pos3(Lambda_p) && pos3(K_p) && nonneg3(L1) && nonneg3(L2) && shape_ok(eso_p) &&
+           preset_ok(preset_p) && pos3(injection.limit) && injection.cutoff_hz > S(0) &&
+           injection.dead_zone >= S(0) && thrust.hover > S(0) && thrust.hover < S(1) &&
+           thrust.thr_min >= S(0) && thrust.thr_max > thrust.thr_min && thrust.thr_max <= S(1) &&
+           thrust.tilt_max > S(0) && thrust.tilt_max < S(M_PI / 2) && inertia_ok &&
+           pos3(Lambda_q) && pos3(K_q) && nonneg3(L_w) && shape_ok(eso_w) && delta_w_max > S(0) &&
+           preset_ok(preset_q) && std::isfinite(tau_coe) && tau_coe > S(0) && pos3(rate_max) &&
+           std::isfinite(eso_gate_z) && std::isfinite(thrust_max_N) && thrust_max_N > S(0);
+  }
+};
+
+template <typename S>
+struct FlightState {
+  Vec3<S> p_W = Vec3<S>::Zero();
+  Vec3<S> v_W = Vec3<S>::Zero();
+  Vec4<S> q_WB = Vec4<S>(S(1), S(0), S(0), S(0));
+  Vec3<S> omega_B = Vec3<S>::Zero();
+  Eigen::Matrix<S, kArmJoints, 1> joint_pos = Eigen::Matrix<S, kArmJoints, 1>::Zero();  ///< rad
+};
+
+template <typename S>
+struct FlightSetpoint {
+  Vec3<S> p_W = Vec3<S>::Zero();
+  Vec3<S> v_W = Vec3<S>::Zero();
+  S yaw = S(0);       ///< ψ_d, rad
+  S yaw_rate = S(0);  ///< ψ̇_d, rad/s
+};
+
+template <typename S>
+struct FlightOutput {
+  Vec4<S> motor = Vec4<S>::Zero();          ///< mixer outputs o_i ∈ [0, 1], PX4 order
+  Vec4<S> rotor_thrust = Vec4<S>::Zero();   ///< thrust_max_N · o_i, N
+  Vec3<S> torque_norm = Vec3<S>::Zero();    ///< τ_n ∈ [−1, 1]
+  S thrust_norm = S(0);                     ///< T_n ∈ [0, 1]
+};
+
+template <typename S>
+struct FlightDiagnostics {
+  Vec3<S> e_p = Vec3<S>::Zero(), k_beta_p = Vec3<S>::Zero(), s_p = Vec3<S>::Zero();
+  Vec3<S> a_cmd = Vec3<S>::Zero(), thr = Vec3<S>::Zero();
+  Vec3<S> delta_hat_v = Vec3<S>::Zero(), delta_inj = Vec3<S>::Zero(), v_hat = Vec3<S>::Zero();
+  Vec3<S> k_beta_q = Vec3<S>::Zero(), s_q = Vec3<S>::Zero();
+  Vec4<S> q_err = Vec4<S>(S(1), S(0), S(0), S(0));
+  Vec3<S> delta_hat_w = Vec3<S>::Zero(), tau = Vec3<S>::Zero();
+  Vec3<S> p_C = Vec3<S>::Zero(), dv_c = Vec3<S>::Zero(), dw_c = Vec3<S>::Zero();
+  Mat3<S> R_d = Mat3<S>::Identity();
+};
+
+template <typename S>
+class FlightController {
+ public:
+  FlightController() = default;
+  explicit FlightController(const FlightParams<S>& p) { configure(p); }
+
+  bool configure(const FlightParams<S>& p) {
+    p_ = p;
+    ok_ = p.valid();
+    if (ok_) {
+      I_inv_ = p.inertia.inverse();
+      eso_p_.configure(p.L1, p.L2, p.eso_p);
+      eso_w_.configure(p.L_w, p.eso_w, p.delta_w_max);
+      pre_p_.configure(p.preset_p);
+      pre_q_.configure(p.preset_q);
+      inj_.configure(p.injection);
+    }
+    is_reset_ = false;
+    flags_ = kFlightNotReset;
+    out_ = FlightOutput<S>{};
+    return ok_;
+  }
+  bool paramsOk() const { return ok_; }
+  const FlightParams<S>& params() const { return p_; }
+
+  /// Start: observers and presets reset, one position and one attitude cycle at dt = 0.01 s / 0.004 s.
+  bool reset(const FlightState<S>& x, const FlightSetpoint<S>& sp) {
+    if (!ok_ || !finite(x, sp)) { flags_ = kFlightNotReset | kFlightInvalidInput; return false; }
+    eso_p_.reset();
+    eso_w_.reset();
+    pre_p_.reset();
+    pre_q_.reset();
+    inj_.reset();
+    diag_ = FlightDiagnostics<S>{};
+    t_since_pos_ = S(0);
+    is_reset_ = true;
+    std::uint32_t flags = 0;
+    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    positionCycle(x, sp, R, S(0.01), flags);
+    attitudeCycle(x, sp, R, S(0.004), flags);
+    flags_ = flags;
+    return true;
+  }
+
+  const FlightOutput<S>& update(const FlightState<S>& x, const FlightSetpoint<S>& sp, S dt,
+                                bool position_tick) {
+    std::uint32_t flags = 0;
+    if (!ok_ || !is_reset_) flags |= kFlightNotReset;
+    if (!finite(x, sp) || !(dt > S(0)) || !std::isfinite(dt)) flags |= kFlightInvalidInput;
+    if (flags) { flags_ = flags; return out_; }
+    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    t_since_pos_ += dt;
+    if (position_tick) {
+      positionCycle(x, sp, R, t_since_pos_, flags);
+      t_since_pos_ = S(0);
+    }
+    attitudeCycle(x, sp, R, dt, flags);
+    flags_ = flags;
+    return out_;
+  }
+
+  std::uint32_t flags() const { return flags_; }
+  const FlightDiagnostics<S>& diagnostics() const { return diag_; }
+  const FlightOutput<S>& lastOutput() const { return out_; }
+  const CascadeEso<S>& positionEso() const { return eso_p_; }
+  const RateEso<S>& rateEso() const { return eso_w_; }
+  const WeightedPreset<S>& positionPreset() const { return pre_p_; }
+  const WeightedPreset<S>& attitudePreset() const { return pre_q_; }
+
+ private:
+  static bool finite(const FlightState<S>& x, const FlightSetpoint<S>& sp) {
+    return x.p_W.allFinite() && x.v_W.allFinite() && x.q_WB.allFinite() && x.q_WB.norm() > S(1e-6) &&
+           x.omega_B.allFinite() && x.joint_pos.allFinite() && sp.p_W.allFinite() &&
+           sp.v_W.allFinite() && std::isfinite(sp.yaw) && std::isfinite(sp.yaw_rate);
+  }
+
+  bool gated(const FlightState<S>& x) const { return p_.eso_height_gate && !(x.p_W(2) < p_.eso_gate_z); }
+
+  void comTerms(const FlightState<S>& x, const Mat3<S>& R) {
+    if (!p_.com_feedforward) {
+      diag_.p_C.setZero(); diag_.dv_c.setZero(); diag_.dw_c.setZero();
+      return;
+    }
+    diag_.p_C = p_.arm.comOffset(x.joint_pos);
+    diag_.dv_c = comVelocityFeedforward(diag_.p_C, p_.arm.total_mass, x.omega_B, R);
+    diag_.dw_c = comRateFeedforward(diag_.p_C, p_.arm.total_mass, R, I_inv_);
+  }
+
+  void positionCycle(const FlightState<S>& x, const FlightSetpoint<S>& sp, const Mat3<S>& R, S dt,
+                     std::uint32_t& flags) {
+    dt = std::clamp(dt, S(0.002), S(0.04));
+    comTerms(x, R);
+    const Vec3<S> e = x.p_W - sp.p_W, e_dot = x.v_W - sp.v_W;
+    const WeightedPresetSample<S> b = pre_p_.step(e, e_dot, sp.p_W, dt);
+    const Vec3<S> z = e - b.k_beta, z_dot = e_dot - b.k_beta_dot;
+    const Vec3<S> s = z_dot + p_.Lambda_p.cwiseProduct(z);
+    // One-step delay: Δ̂ is the one the observer produced in the previous cycle.
+    const Vec3<S> raw = (p_.eso_compensation ? eso_p_.estimate() : Vec3<S>(Vec3<S>::Zero())) + diag_.dv_c;
+    Vec3<S> inj = raw;
+    if (p_.injection_protection) {
+      const bool controlled[3] = {true, true, true};
+      inj = inj_.step(raw, controlled, dt);
+    }
+    const Vec3<S> a_cmd = -(p_.K_p.cwiseProduct(s) + p_.Lambda_p.cwiseProduct(z_dot) - b.k_beta_ddot + inj);
+    if (gated(x)) {
+      eso_p_.reset();
+      flags |= kFlightEsoGated;
+    } else {
+      eso_p_.update(x.p_W, a_cmd + diag_.dv_c, dt);
+    }
+    const Vec3<S> thr = hoverThrustMapping(a_cmd, p_.thrust);
+    diag_.R_d = px4::bodyzToAttitude<S>(Vec3<S>(-thr), sp.yaw);
+    thrust_norm_ = std::clamp(thr.norm(), S(0), S(1));
+    diag_.e_p = e;
+    diag_.k_beta_p = b.k_beta;
+    diag_.s_p = s;
+    diag_.a_cmd = a_cmd;
+    diag_.thr = thr;
+    diag_.delta_hat_v = eso_p_.estimate();
+    diag_.delta_inj = inj;
+    diag_.v_hat = eso_p_.velocityEstimate();
+  }
+
+  void attitudeCycle(const FlightState<S>& x, const FlightSetpoint<S>& sp, const Mat3<S>& R, S dt,
+                     std::uint32_t& flags) {
+    dt = std::clamp(dt, S(0.0002), S(0.02));
+    const Vec3<S> w = x.omega_B;
+    Vec3<S> omega_r = R.transpose().col(2) * sp.yaw_rate;  // (Rᵀe3)·ψ̇_d
+    omega_r = omega_r.cwiseMax(-p_.rate_max).cwiseMin(p_.rate_max);
+    // ω_e = ω − ω_r through the core's error (ω_err = ω − R̃ᵀω_d with ω_d = R̃ ω_r).
+    const Mat3<S> R_err = diag_.R_d.transpose() * R;
+    AttitudeError<S> a = attitudeError(R, diag_.R_d, w, Vec3<S>(R_err * omega_r));
+    if (!p_.flip_quaternion) {
+      // q̃ = q_d⁻¹ ⊗ q with the signs as measured (q_d from R_d with w >= 0).
+      Vec4<S> qd = quatFromRotation(diag_.R_d);
+      Vec4<S> qd_inv(qd(0), -qd(1), -qd(2), -qd(3));
+      Vec4<S> qe = quatMultiply(qd_inv, Vec4<S>(x.q_WB / x.q_WB.norm()));
+      a.q_err = qe / qe.norm();
+      a.Q = quatKinematicsMatrix(a.q_err);
+      const Vec3<S> qv = a.q_err.template tail<3>();
+      a.qv_dot = S(0.5) * a.Q * a.omega_err;
+      a.q0_dot = S(-0.5) * qv.dot(a.omega_err);
+    }
+    const S q0 = a.q_err(0);
+    const Vec3<S> qv = a.q_err.template tail<3>();
+    const Vec4<S> qd_now = quatFromRotation(diag_.R_d);
+    if (std::fabs(q0) < S(1e-3)) {
+      eso_w_.reset();
+      pre_q_.reset();
+      flags |= kFlightSmallQ0;
+      diag_.tau.setZero();
+      output(Vec3<S>::Zero(), flags);
+      return;
+    }
+    const WeightedPresetSample<S> b = pre_q_.step(qv, a.qv_dot, Vec3<S>(qd_now.template tail<3>()), dt);
+    const Vec3<S> z = qv - b.k_beta, z_dot = a.qv_dot - b.k_beta_dot;
+    const Vec3<S> s = z_dot + p_.Lambda_q.cwiseProduct(z);
+    const Vec3<S> f = attitudeDrift(a, w, Vec3<S>(Vec3<S>::Zero()), Vec3<S>(Vec3<S>::Zero()),
+                                    p_.inertia, I_inv_);
+    const Vec3<S> dh = (p_.eso_compensation ? eso_w_.estimate() : Vec3<S>(Vec3<S>::Zero())) + diag_.dw_c;
+    // Q⁻¹ = (q0² I + v vᵀ − q0 [v]x) / (q0 (q0² + |v|²)).
+    const Mat3<S> Q_inv = (q0 * q0 * Mat3<S>::Identity() + qv * qv.transpose() - q0 * skew(qv)) /
+                          (q0 * (q0 * q0 + qv.squaredNorm()));
+    const Vec3<S> rhs = -f - S(0.5) * a.Q * dh + b.k_beta_ddot - p_.Lambda_q.cwiseProduct(z_dot) -
+                        p_.K_q.cwiseProduct(s);
+    const Vec3<S> tau = S(2) * p_.inertia * (Q_inv * rhs);
+    if (!tau.allFinite()) { flags |= kFlightInvalidInput; return; }
+    if (gated(x)) {
+      eso_w_.reset();
+      flags |= kFlightEsoGated;
+    } else {
+      const Vec3<S> u = I_inv_ * (tau - w.cross(p_.inertia * w)) + diag_.dw_c;
+      eso_w_.update(w, u, dt);
+    }
+    diag_.k_beta_q = b.k_beta;
+    diag_.s_q = s;
+    diag_.q_err = a.q_err;
+    diag_.delta_hat_w = eso_w_.estimate();
+    diag_.tau = tau;
+    output(tau, flags);
+  }
+
+  void output(const Vec3<S>& tau, std::uint32_t& flags) {
+    Vec3<S> tn = tau / p_.tau_coe;
+    if ((tn.cwiseAbs().array() > S(1)).any()) flags |= kFlightTorqueClipped;
+    tn = tn.cwiseMax(S(-1)).cwiseMin(S(1));
+    out_.torque_norm = tn;
+    out_.thrust_norm = thrust_norm_;
+    out_.motor = mixer_.mix(tn(0), tn(1), tn(2), thrust_norm_);
+    const px4::MixerSaturation& st = mixer_.saturation();
+    if (st.roll_pos || st.roll_neg || st.pitch_pos || st.pitch_neg || st.yaw_pos || st.yaw_neg ||
+        st.thrust_pos || st.thrust_neg)
+      flags |= kFlightMixerSaturated;
+    out_.rotor_thrust = p_.thrust_max_N * out_.motor;
+  }
+
+  FlightParams<S> p_{};
+  bool ok_ = false, is_reset_ = false;
+  std::uint32_t flags_ = kFlightNotReset;
+  Mat3<S> I_inv_ = Mat3<S>::Identity();
+  CascadeEso<S> eso_p_{};
+  RateEso<S> eso_w_{};
+  WeightedPreset<S> pre_p_{}, pre_q_{};
+  ProtectedInjection<S> inj_{};
+  px4::QuadXMixer<S> mixer_{};
+  S thrust_norm_ = S(0);
+  S t_since_pos_ = S(0);
+  FlightDiagnostics<S> diag_{};
+  FlightOutput<S> out_{};
+};
+
+}  // namespace pregme::flight
