@@ -38,7 +38,7 @@ ControllerParams<S> vehicleParams() {
   return p;
 }
 
-// The paper's gains; with `tuned` the observers of the `tuned` preset (eps_v 0.02, eps_w 0.01, alpha 1).
+// The paper's gains; with `tuned` the observers of the `tuned` preset (eps_v 0.05, eps_w 0.03, alpha 1).
 template <typename S>
 ControllerParams<S> paperParams(bool tuned) {
   ControllerParams<S> p = vehicleParams<S>();
@@ -47,7 +47,7 @@ ControllerParams<S> paperParams(bool tuned) {
   p.position.envelope.l.setConstant(S(1));
   p.position.envelope.c.setConstant(S(5));
   p.position.alpha.setConstant(S(tuned ? 1.0 : 0.1));
-  p.position.eps.setConstant(S(tuned ? 0.02 : 0.5));
+  p.position.eps.setConstant(S(tuned ? 0.05 : 0.5));
   p.position.K.setConstant(S(3));
   p.position.Lambda.setConstant(S(3));
   p.attitude.envelope.rho0.setConstant(S(0.4));
@@ -55,7 +55,7 @@ ControllerParams<S> paperParams(bool tuned) {
   p.attitude.envelope.l.setConstant(S(1));
   p.attitude.envelope.c.setConstant(S(5));
   p.attitude.alpha.setConstant(S(1));
-  p.attitude.eps.setConstant(S(tuned ? 0.01 : 0.25));
+  p.attitude.eps.setConstant(S(tuned ? 0.03 : 0.25));
   p.attitude.K << S(12), S(12), S(10);
   p.attitude.Lambda << S(14), S(14), S(10);
   return p;
@@ -206,7 +206,9 @@ TEST(Controller, StaysInsideBothEnvelopesUnderCouplingWhenTheConditionsHold) {
   EXPECT_LT(s.worst_envelope_ratio_p, 1.0);
   EXPECT_LT(s.worst_envelope_ratio_q, 1.0);
   EXPECT_LT(s.final_error, 0.05);
-  EXPECT_LT(s.eso_v_rms, 0.2);
+  // The coupling's own RMS is sqrt((0.8² + 0.6² + 0.5²)/6) = 0.456 m/s² (sinusoids, mean removed);
+  // a first-order observer at 6.7 rad/s leaves about 55 % of a 0.7 Hz sinusoid.
+  EXPECT_LT(s.eso_v_rms, 0.65 * 0.456);
 }
 
 TEST(Controller, WithoutEsoCompensationTheCouplingPushesTheErrorOutOfTheEnvelope) {

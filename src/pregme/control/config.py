@@ -12,17 +12,17 @@ Presets
     1.33 rad/s (attitude).
 ``tuned``
     Not the paper's. The same gains, envelopes and gain-function shape, with faster observers:
-    ``α_v = 1, ε_v = 0.02`` (position: small-error bandwidth 16.7 rad/s, 100 rad/s for large
-    errors) and ``α_ω = 1, ε_ω = 0.01`` (attitude: 33 rad/s small, 200 rad/s large). How chosen:
-    with the paper's w = 0.5, d = 5 the gain only rises for |e| of order 1 (m/s, rad/s), so
-    against a 0.5-2 Hz arm coupling the observers work in their small-error, linear regime,
-    where the estimation error of a sinusoid is ``ω/√(ω² + k²)`` of its amplitude. ε was lowered in
-    round steps until the closed loop on ideal rigid-body dynamics with a 0.5-1.1 Hz coupling
-    (``cpp/tests/controller_test.cpp``) kept the position within 1 cm of its preset trajectory,
-    and no further, since the estimate's noise grows with k (gyro noise 2e-3 rad/s gives about
-    0.07 rad/s² at 33 rad/s). It passes all three conditions of Theorems 1 and 2 on the setpoint
-    scenario with the checker's default bounds (``pregme check-params --preset tuned``). Implicit
-    Euler keeps both observers stable at 100 Hz / 250 Hz even where k·dt > 2.
+    ``α_v = 1, ε_v = 0.05`` (position: small-error bandwidth 6.7 rad/s, 40 rad/s for large
+    errors) and ``α_ω = 1, ε_ω = 0.03`` (attitude: 11.1 rad/s small, 67 rad/s large).
+    How chosen: with the paper's w = 0.5, d = 5 the gain only rises for |e| of order 1 (m/s,
+    rad/s), so against a 0.5-2 Hz arm coupling the observers work in their small-error, linear
+    regime. A small grid, ε_v ∈ {0.02, 0.05} × ε_ω ∈ {0.01, 0.03, 0.06}, was flown in the MuJoCo
+    setpoint, circle, mixology and staff scenarios (seed 0); this pair had the lowest attitude
+    observer error against the simulator's ground truth and no worse position error than its
+    neighbours (faster attitude observers start to absorb the 50 ms motor lag and noise; slower
+    ones miss the coupling). It passes all three conditions of Theorems 1 and 2 on the setpoint
+    scenario with the checker's default bounds (``pregme check-params --preset tuned``).
+    An experiments search may replace these values; they are a starting point, not an optimum.
 """
 
 from __future__ import annotations
@@ -219,8 +219,8 @@ def _tuned() -> PreGMEConfig:
     paper = _paper()
     return paper.replace(
         name="tuned",
-        position={"alpha": (1.0,) * 3, "eps": (0.02,) * 3},
-        attitude={"alpha": (1.0,) * 3, "eps": (0.01,) * 3},
+        position={"alpha": (1.0,) * 3, "eps": (0.05,) * 3},
+        attitude={"alpha": (1.0,) * 3, "eps": (0.03,) * 3},
     )
 
 
