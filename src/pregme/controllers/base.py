@@ -22,6 +22,69 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class ArmLinkInfo:
+    """One arm link and the revolute joint that moves it (controller-side kinematic model).
+
+    Attributes
+    ----------
+    joint : str
+        Joint name (as in ``VehicleInfo.arm_joint_names``).
+    origin_pos : ndarray, shape (3,)
+        Joint frame origin in the parent link's frame, m.
+    origin_R : ndarray, shape (3, 3)
+        Joint frame orientation at zero angle, parent frame (maps joint-frame vectors to the parent's).
+    axis : ndarray, shape (3,)
+        Unit rotation axis, joint (= link) frame.
+    mass_kg : float
+        Link mass, kg.
+    com : ndarray, shape (3,)
+        Link centre of mass, link frame, m.
+    """
+
+    joint: str
+    origin_pos: np.ndarray
+    origin_R: np.ndarray
+    axis: np.ndarray
+    mass_kg: float
+    com: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArmInfo:
+    """Nominal kinematics and masses of the arm, for controllers with centre-of-mass terms.
+
+    The arm's base frame ``A`` sits at ``mount_pos_B`` with orientation ``mount_R_B`` (FRD, from the
+    base's centre of mass); ``links`` follow in joint order, each relative to its parent (``A`` for
+    the first). Link frames are the model's own (not FRD); only the mount is expressed in FRD.
+
+    Attributes
+    ----------
+    mount_pos_B : ndarray, shape (3,)
+        Origin of frame ``A``, FRD, m, relative to the base's centre of mass.
+    mount_R_B : ndarray, shape (3, 3)
+        Maps frame-``A`` vectors to FRD.
+    base_mass_kg : float
+        The arm's base plate (fixed to the mount), kg.
+    base_com : ndarray, shape (3,)
+        Its centre of mass, frame ``A``, m.
+    links : tuple of ArmLinkInfo
+        The moving links, in joint order.
+    tool_mass_kg : float
+        Rigid tool on the last link (gripper; no payload), kg.
+    tool_com : ndarray, shape (3,)
+        Its centre of mass, last link's frame, m.
+    """
+
+    mount_pos_B: np.ndarray
+    mount_R_B: np.ndarray
+    base_mass_kg: float
+    base_com: np.ndarray
+    links: tuple[ArmLinkInfo, ...]
+    tool_mass_kg: float
+    tool_com: np.ndarray
+
+
+@dataclass(frozen=True)
 class VehicleInfo:
     """What a controller is allowed to know about the vehicle (nominal values).
 
@@ -47,6 +110,8 @@ class VehicleInfo:
         Gravitational acceleration, m/s².
     arm_joint_names : tuple of str
         Arm joints in the order of ``SensorData.joint_pos``.
+    arm : ArmInfo or None
+        The arm's kinematics and masses (for centre-of-mass feedforwards), if known.
     """
 
     mass_total_kg: float
@@ -60,6 +125,7 @@ class VehicleInfo:
     motor_time_constant_s: float
     gravity_mps2: float = 9.81
     arm_joint_names: tuple[str, ...] = ()
+    arm: ArmInfo | None = None
 
 
 @dataclass

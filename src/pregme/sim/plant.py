@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from pregme.controllers.base import VehicleInfo
+from pregme.controllers.base import ArmInfo, ArmLinkInfo, VehicleInfo
 from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb
@@ -227,7 +227,33 @@ class Plant:
             motor_time_constant_s=self._tau_motor,
             gravity_mps2=self._g,
             arm_joint_names=self.joint_names,
+            arm=self._make_arm_info(),
         )
+
+    def _make_arm_info(self) -> ArmInfo:
+        """The arm's kinematic chain and masses as compiled into the model (no payload)."""
+        m = self.model
+
+        def rot(quat) -> np.ndarray:
+            R = np.zeros(9)
+            mujoco.mju_quat2Mat(R, quat)
+            return R.reshape(3, 3)
+
+        mount = m.body("arm_base")
+        # The base body's frame is at its centre of mass (builder); FLU -> FRD is diag(1, -1, -1).
+        C = np.diag([1.0, -1.0, -1.0])
+        links = []
+        for name in self.joint_names:
+            j = m.joint(name)
+            b = m.jnt_bodyid[j.id]
+            links.append(ArmLinkInfo(joint=name, origin_pos=m.body_pos[b].copy(), origin_R=rot(m.body_quat[b]),
+                                     axis=m.jnt_axis[j.id].copy(), mass_kg=float(m.body_mass[b]),
+                                     com=m.body_ipos[b].copy()))
+        g = m.body("gripper")
+        tool_com = m.body_pos[g.id] + rot(m.body_quat[g.id]) @ m.body_ipos[g.id]
+        return ArmInfo(mount_pos_B=C @ m.body_pos[mount.id], mount_R_B=C @ rot(m.body_quat[mount.id]),
+                       base_mass_kg=float(m.body_mass[mount.id]), base_com=m.body_ipos[mount.id].copy(),
+                       links=tuple(links), tool_mass_kg=float(m.body_mass[g.id]), tool_com=tool_com)
 
     # ------------------------------------------------------------------------------------------
     # Commands
