@@ -4,8 +4,9 @@ The numbers live in ``pregme/models/vehicle_<name>.toml`` (their sources in
 ``pregme/models/README.md``); this module only turns them into MJCF, in two parts:
 
 * the **vehicle** (``aerial_manipulator_<name>.xml``): the quadcopter base (free body, frame at its
-  centre of mass), four thrust sites with one ``motor`` actuator each, the 6-DOF arm hanging
-  underneath with one torque ``motor`` per joint, and the rigid gripper;
+  centre of mass), four thrust sites with one lagged thrust actuator each, the 6-DOF arm hanging
+  underneath with MuJoCo's PID actuator (and a rate feed-forward torque) per joint, and the
+  rigid gripper (actuators: ``_add_actuators``);
 * the **scene** (``scene_<scene>[_<payload>].xml``): includes the vehicle and adds floor, light,
   payload objects, the cart, and the weld constraints used to grasp and release.
 
@@ -47,19 +48,47 @@ def available_vehicles() -> list[str]:
                   if p.name.startswith("vehicle_") and p.name.endswith(".toml"))
 
 
-def load_parameters(vehicle: str = "paper") -> dict:
-    """The parameter table of a vehicle, as nested dicts (SI units, MuJoCo frames).
+#: Variants a vehicle name may carry after a colon, e.g. ``"q940:no-arm-gravity"``.
+VEHICLE_VARIANTS = {"no-arm-gravity": "arm links A-F without gravity (as the q940 Gazebo model has them)"}
+
+
+def split_vehicle_name(vehicle: str) -> tuple[str, tuple[str, ...]]:
+    """``"q940:no-arm-gravity"`` -> ``("q940", ("no-arm-gravity",))``: the table and its variants.
 
     Raises
     ------
     ConfigError
-        If no table ``vehicle_<vehicle>.toml`` is shipped.
+        If a variant is not one of :data:`VEHICLE_VARIANTS`.
     """
+    if not isinstance(vehicle, str):
+        raise ConfigError(f"vehicle={vehicle!r} must be a vehicle name")
+    table, *variants = vehicle.split(":")
+    for v in variants:
+        if v not in VEHICLE_VARIANTS:
+            raise ConfigError(f"vehicle={vehicle!r}: variant {v!r} is not known; valid: {sorted(VEHICLE_VARIANTS)}")
+    return table, tuple(variants)
+
+
+def load_parameters(vehicle: str = "paper") -> dict:
+    """The parameter table of a vehicle, as nested dicts (SI units, MuJoCo frames).
+
+    ``vehicle`` is a table name, optionally with variants after colons (:data:`VEHICLE_VARIANTS`):
+    ``"no-arm-gravity"`` sets ``arm.gravity = false``.
+
+    Raises
+    ------
+    ConfigError
+        If no table ``vehicle_<vehicle>.toml`` is shipped, or a variant is unknown.
+    """
+    table, variants = split_vehicle_name(vehicle)
     names = available_vehicles()
-    if vehicle not in names:
+    if table not in names:
         raise ConfigError(f"vehicle={vehicle!r} is not a known vehicle; valid: {names}")
-    text = resources.files("pregme.models").joinpath(f"vehicle_{vehicle}.toml").read_text()
-    return tomllib.loads(text)
+    text = resources.files("pregme.models").joinpath(f"vehicle_{table}.toml").read_text()
+    params = tomllib.loads(text)
+    if "no-arm-gravity" in variants:
+        params["arm"]["gravity"] = False
+    return params
 
 
 # ----------------------------------------------------------------------------------------------
@@ -206,9 +235,14 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
     for j, link in enumerate(arm["links"]):
         b = _sub(parent, "body", name=link["name"], pos=_f(link["pos"]), quat=_f(rpy_to_quat(link["rpy"])))
         _sub(b, "inertial", pos=_f(link["com"]), mass=_f(link["mass"]), fullinertia=_f(link_inertia(link)))
-        _sub(b, "joint", name=link["joint"], type="hinge", axis="0 0 1", range=_f(link["range"]),
+        if not arm.get("gravity", True):
+            b.set("gravcomp", "1")  # MuJoCo cancels gravity on this body (Gazebo's <gravity>false</gravity>)
+        _sub(b, "joint", name=link["joint"], type="hinge", axis=_f(link.get("axis", [0.0, 0.0, 1.0])),
+             range=_f(link["range"]),
              damping=_f(drive["damping"][j]), frictionloss=_f(drive["frictionloss"][j]),
-             armature=_f(drive["armature"][j]))
+             armature=_f(drive["armature"][j]),
+             # the torque limit on the sum of the joint's actuators (PID and rate feed-forward)
+             actuatorfrcrange=_f([-drive["torque_limit_Nm"][j], drive["torque_limit_Nm"][j]]))
         _sub(b, "geom", type="capsule", fromto=_f([0, 0, 0, *link["capsule_to"]]), size=_f(link["capsule_radius"]),
              rgba="0.8 0.82 0.93 1" if j % 2 == 0 else "0.9 0.92 0.93 1", **_VEHICLE_BITS)
         parent = b
@@ -221,17 +255,53 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
     _sub(g, "site", name="ee", pos=_f(grip["ee_site_pos"]), size="0.01", rgba="1 0.5 0 1")
     _sub(g, "site", name="grasp", pos=_f(grip["grasp_site_pos"]), size="0.008", rgba="0 1 0 1")
 
+    _add_actuators(root, params)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _add_actuators(root, params: dict) -> None:
+    """Rotors with their motor lag and the arm's joint PID, all inside MuJoCo (no Python per step).
+
+    * ``thrust<i>`` (ctrl = commanded thrust, N; act = thrust, N): first-order lag with MuJoCo's
+      exact discretisation (``filterexact``, time constant ``motor_time_constant_s``):
+      ``f_k+1 = f_k + (u - f_k)(1 - exp(-dt/tau))``; ``actearly`` applies ``f_k+1`` during the step.
+    * ``tau_<joint>`` (ctrl = angle reference, rad): MuJoCo's ``mujoco.pid`` actuator plugin,
+      ``kp e + ki I + kd (-qd)`` with ``I_k+1 = clip(I_k + e dt, ±integral_limit_Nm / ki)`` (its
+      one activation, absent when ``ki = 0``) used in the same step;
+    * ``ff_<joint>`` (ctrl = ``kd qd_ref``, N·m): the PID's rate-reference term as a plain torque;
+    * the sum of the two on a joint is clipped to ``±torque_limit_Nm`` by the joint's
+      ``actuatorfrcrange``.
+    """
+    rot = params["rotors"]
+    arm = params["arm"]
+    pid = params["arm_pid"]
+    links = arm["links"]
+    for key in ("kp", "ki", "kd", "integral_limit_Nm"):
+        vals = pid[key]
+        if len(vals) != len(links) or any(not (math.isfinite(v) and v >= 0.0) for v in vals):
+            raise ConfigError(f"arm_pid.{key}={vals!r} must be {len(links)} finite numbers >= 0")
+    tau_m = rot["motor_time_constant_s"]
+    if not (math.isfinite(tau_m) and tau_m > 0.0):
+        raise ConfigError(f"rotors.motor_time_constant_s={tau_m!r} must be > 0 s")
+    ext = _sub(_sub(root, "extension"), "plugin", plugin="mujoco.pid")
+    for j, link in enumerate(links):
+        inst = _sub(ext, "instance", name=f"pid_{link['joint']}")
+        for key, val in (("kp", pid["kp"][j]), ("ki", pid["ki"][j]), ("kd", pid["kd"][j]),
+                         ("imax", pid["integral_limit_Nm"][j])):
+            _sub(inst, "config", key=key, value=repr(float(val)))
     act = _sub(root, "actuator")
     for i, spin in enumerate(rot["spin"], start=1):
         # FLU body: thrust along +z; the drag torque about +z (up) is -spin·κ·f (CCW drag turns the frame CW).
-        _sub(act, "motor", name=f"thrust{i}", site=f"rotor{i}",
+        _sub(act, "general", name=f"thrust{i}", site=f"rotor{i}",
              gear=_f([0, 0, 1, 0, 0, -spin * rot["yaw_moment_coeff_m"]]),
-             ctrlrange=_f([rot["thrust_min_N"], rot["thrust_max_N"]]))
-    for j, link in enumerate(arm["links"]):
-        lim = drive["torque_limit_Nm"][j]
-        _sub(act, "motor", name=f"tau_{link['joint']}", joint=link["joint"], gear="1", ctrlrange=_f([-lim, lim]))
-    ET.indent(root)
-    return ET.tostring(root, encoding="unicode") + "\n"
+             ctrlrange=_f([rot["thrust_min_N"], rot["thrust_max_N"]]),
+             dyntype="filterexact", dynprm=_f(tau_m), actearly="true")
+    for j, link in enumerate(links):
+        _sub(act, "plugin", name=f"tau_{link['joint']}", plugin="mujoco.pid", instance=f"pid_{link['joint']}",
+             joint=link["joint"], actdim="1" if pid["ki"][j] > 0.0 else "0")
+    for link in links:
+        _sub(act, "motor", name=f"ff_{link['joint']}", joint=link["joint"], gear="1")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -252,7 +322,7 @@ def scene_file_name(scene: str, payload: str | None) -> str:
 
 
 def vehicle_file_name(vehicle: str) -> str:
-    return f"aerial_manipulator_{vehicle}.xml"
+    return f"aerial_manipulator_{vehicle.replace(':', '_')}.xml"
 
 
 def _add_payload(wb, equality, name: str, spec: dict) -> None:

@@ -34,6 +34,14 @@ from pregme.sim import frames
 from pregme.sim import model_builder as mb
 
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
+_FLIP_MJ = np.array([1.0, -1.0, -1.0])        # frames.vec_mj_to_ned as a factor
+_QFLIP_MJ = np.array([1.0, 1.0, -1.0, -1.0])  # frames.quat_mj_to_ned as a factor
+
+
+def _rest_specific_force_per_g(q_WB: np.ndarray) -> np.ndarray:
+    """Specific force per unit g of a body at rest, FRD: ``R^T (-n)``, the third row of R, negated."""
+    w, x, y, z = q_WB.tolist()
+    return -np.array([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)])
 
 
 @dataclass(frozen=True)
@@ -159,7 +167,10 @@ class Plant:
         self._thrust_lo = float(rot["thrust_min_N"])
         self._thrust_hi = float(rot["thrust_max_N"])
         self._tau_motor = float(rot["motor_time_constant_s"])
-        self._lag_alpha = 1.0 - math.exp(-self.physics_dt / self._tau_motor)
+        # Optional slower spin-down (the q940 motors: 12.5 ms up, 25 ms down); same as up if absent.
+        tau_down = float(rot.get("motor_time_constant_down_s", self._tau_motor))
+        self._lag_alpha_down = 1.0 - math.exp(-self.physics_dt / tau_down)
+        self._lag_asymmetric = tau_down != self._tau_motor
         self._g = float(self.params["scene"]["gravity_mps2"])
 
         self._base = m.body("base").id
@@ -171,16 +182,29 @@ class Plant:
         self._jrange_lo, self._jrange_hi = self._jrange[:, 0].copy(), self._jrange[:, 1].copy()
         self._rotor_act = np.array([m.actuator(f"thrust{i}").id for i in range(1, 5)])
         self._joint_act = np.array([m.actuator(f"tau_{n}").id for n in self.joint_names])
-        # The builder lays these out contiguously: index with slices (much cheaper every step).
-        self._qadr, self._dadr, self._rotor_act, self._joint_act = (
-            _as_slice(a) for a in (self._qadr, self._dadr, self._rotor_act, self._joint_act))
+        self._ff_act = np.array([m.actuator(f"ff_{n}").id for n in self.joint_names])
+        # The builder lays these out contiguously: index with slices (much cheaper).
+        self._qadr, self._dadr, self._rotor_act, self._joint_act, self._ff_act = (
+            _as_slice(a) for a in (self._qadr, self._dadr, self._rotor_act, self._joint_act, self._ff_act))
         self._tau_lim = np.asarray(self.params["arm"]["drive"]["torque_limit_Nm"], dtype=float)
         pid = self.params["arm_pid"]
         self._kp, self._ki, self._kd = (np.asarray(pid[k], dtype=float) for k in ("kp", "ki", "kd"))
         self._int_lim = np.asarray(pid["integral_limit_Nm"], dtype=float) / np.maximum(self._ki, 1e-12)
+        # The motor lag and the joint PID run inside MuJoCo (model_builder._add_actuators). Views
+        # into MuJoCo's arrays: rotor thrust (activation, N) and command (ctrl, N), the PID's
+        # integral state (activation, rad·s; joints with ki = 0 have none).
+        d = self.data
+        act_adr = m.actuator_actadr
+        self._thrust = d.act[_as_slice(act_adr[self._rotor_act])]
+        self._thrust_cmd = d.ctrl[self._rotor_act]
+        self._int_joints = np.flatnonzero(act_adr[self._joint_act] >= 0)
+        self._int_adr = act_adr[self._joint_act][self._int_joints]
+        self._stepped = False  # a step has been taken since reset (else the accelerations are zero)
         self._ee_site = m.site("ee").id
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
+        self._side = mujoco.MjData(m)  # for the end-effector acceleration (configuration differences)
+        self._grav_mj = m.opt.gravity
 
         # Objects that can be grasped: name -> (weld id, body id, grasp site id).
         self._objects: dict[str, tuple[int, int, int]] = {}
@@ -293,10 +317,12 @@ class Plant:
             carried += float(m.body_subtreemass[self._objects[self.payload][1]])
         self._attached: str | None = self._attached_name()
         hover = carried * self._g / 4.0
-        self._thrust = np.full(4, hover)
-        self._thrust_cmd = self._thrust.copy()
+        self._thrust[:] = hover
+        self._thrust_cmd[:] = hover
         self._q_ref = q_arm.copy()
         self._qd_ref = np.zeros(6)
+        d.ctrl[self._joint_act] = q_arm
+        d.ctrl[self._ff_act] = 0.0
         # At rest means the arm already holds its pose: the PID's integral starts at the static
         # joint torques (gravity of the outboard links, MuJoCo's bias force at zero velocity).
         mujoco.mj_forward(m, d)
@@ -306,14 +332,9 @@ class Plant:
             jacp = np.zeros((3, m.nv))
             mujoco.mj_jac(m, d, jacp, None, d.xipos[body], self._gripper)
             static += jacp[:, self._dadr].T @ (-m.body_mass[body] * m.opt.gravity)
-        self._integral = np.clip(static / np.maximum(self._ki, 1e-12), -self._int_lim, self._int_lim)
-        self._joint_torque = np.zeros(6)
-        self._acc_lin_mj = np.zeros(3)
-        self._acc_ang_mj = np.zeros(3)
-        self._R_pre = self._base_R_mj()
-        self._omega_pre_mj = np.zeros(3)
-        ee_p, ee_v, ee_w = self._ee_relative()
-        self._ee = (ee_p, ee_v, np.zeros(3), ee_w)
+        integral = np.clip(static / np.maximum(self._ki, 1e-12), -self._int_lim, self._int_lim)
+        d.act[self._int_adr] = integral[self._int_joints]
+        self._stepped = False
         self._truth: TruthState | None = None
 
     def set_rotor_commands(self, thrust_cmd_N) -> None:
@@ -321,7 +342,7 @@ class Plant:
         cmd = np.asarray(thrust_cmd_N, dtype=float)
         if cmd.shape != (4,) or not np.all(np.isfinite(cmd)):
             raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
-        self._thrust_cmd = np.clip(cmd, self._thrust_lo, self._thrust_hi)
+        np.clip(cmd, self._thrust_lo, self._thrust_hi, out=self._thrust_cmd)
 
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
@@ -329,10 +350,14 @@ class Plant:
         qd = np.zeros(6) if qd_ref is None else self._vec(qd_ref, 6, "qd_ref")
         self._q_ref = q
         self._qd_ref = qd
+        d = self.data
+        d.ctrl[self._joint_act] = q
+        d.ctrl[self._ff_act] = self._kd * qd  # the PID's kd (qd_ref - qd) = kd qd_ref + MuJoCo's kd (-qd)
 
     def hold_base(self, hold: bool = True) -> None:
         """Weld the base to the world where it is now (arm-only experiments), or let it go."""
         if hold:
+            self._keep_truth()
             self._weld_to_current(self._hold_eq)
         self.data.eq_active[self._hold_eq] = int(hold)
 
@@ -346,6 +371,7 @@ class Plant:
             If the object is not in this scene, or its grasp point is more than 5 cm from the gripper's.
         """
         eq, body, site = self._object(obj)
+        self._keep_truth()
         mujoco.mj_kinematics(self.model, self.data)
         gap = float(np.linalg.norm(self.data.site_xpos[site] - self.data.site_xpos[self.model.site("grasp").id]))
         if gap > 0.05:
@@ -373,6 +399,7 @@ class Plant:
         jnt = self.model.joint(f"{obj}_free")
         a, v = self.model.jnt_qposadr[jnt.id], self.model.jnt_dofadr[jnt.id]
         q = self._vec(q_WB, 4, "q_WB")
+        self._keep_truth()
         self.data.qpos[a:a + 3] = frames.vec_ned_to_mj(self._vec(p_W, 3, "p_W"))
         self.data.qpos[a + 3:a + 7] = frames.quat_ned_to_mj(q / np.linalg.norm(q))
         self.data.qvel[v:v + 6] = 0.0
@@ -381,42 +408,27 @@ class Plant:
     def object_grasp_point_W(self, obj: str) -> np.ndarray:
         """Where ``obj``'s grasp point is now, NED, m (e.g. the cart's handle)."""
         _, _, site = self._object(obj)
+        self._keep_truth()
         mujoco.mj_kinematics(self.model, self.data)
         return frames.vec_mj_to_ned(self.data.site_xpos[site].copy())
 
     def gripper_grasp_point_W(self) -> np.ndarray:
         """Where the gripper holds objects, NED, m."""
+        self._keep_truth()
         mujoco.mj_kinematics(self.model, self.data)
         return frames.vec_mj_to_ned(self.data.site_xpos[self.model.site("grasp").id].copy())
 
     # ------------------------------------------------------------------------------------------
     # Stepping
 
-    def step(self) -> None:
-        """One physics step: motor lag, joint PID, MuJoCo step, ground truth."""
-        m, d = self.model, self.data
-        # First-order motor lag, exact for a command held over the step.
-        self._thrust = self._thrust + self._lag_alpha * (self._thrust_cmd - self._thrust)
-        d.ctrl[self._rotor_act] = self._thrust
-        # Joint PID (integral clamped: anti-windup), then the torque limits.
-        q = d.qpos[self._qadr]
-        qd = d.qvel[self._dadr]
-        e = self._q_ref - q
-        self._integral = np.clip(self._integral + e * self.physics_dt, -self._int_lim, self._int_lim)
-        tau = self._kp * e + self._ki * self._integral + self._kd * (self._qd_ref - qd)
-        self._joint_torque = np.clip(tau, -self._tau_lim, self._tau_lim)
-        d.ctrl[self._joint_act] = self._joint_torque
-        qvel_pre = d.qvel.copy()  # the velocities the accelerations of this step belong to
-        mujoco.mj_step(m, d)
-        # After mj_step, qacc and the kinematics (xpos, xmat, site_xpos, ...) are those of the
-        # step's start: the state the accelerations belong to.
-        self._R_pre = d.xmat[self._base].reshape(3, 3).copy()
-        self._omega_pre_mj = qvel_pre[3:6]
-        self._acc_lin_mj = d.qacc[0:3].copy()
-        self._acc_ang_mj = d.qacc[3:6].copy()
-        ee_p, ee_v, ee_w = self._ee_relative(qvel_pre)
-        ee_a = (ee_v - self._ee[1]) / self.physics_dt
-        self._ee = (ee_p, ee_v, ee_a, ee_w)
+    def step(self, n: int = 1) -> None:
+        """``n`` physics steps (motor lag, joint PID and MuJoCo's step, all inside MuJoCo), commands held.
+
+        The ground truth is computed only when :meth:`truth` (or :meth:`imu_truth`) asks for it,
+        from MuJoCo's quantities of the last of the ``n`` steps.
+        """
+        mujoco.mj_step(self.model, self.data, n)
+        self._stepped = True
         self._truth = None
 
     def truth(self) -> TruthState:
@@ -427,6 +439,28 @@ class Plant:
         if self._truth is None:
             self._truth = self._make_truth()
         return self._truth
+
+    def imu_truth(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What an ideal IMU reads after the last step: ``(q_WB, omega_B, specific_force_B)``.
+
+        The same numbers as :meth:`truth`'s fields of those names, without building the rest.
+        """
+        if self._truth is not None:
+            tr = self._truth
+            return tr.q_WB, tr.omega_B, tr.specific_force_B
+        d = self.data
+        q = d.qpos[3:7] * _QFLIP_MJ
+        w = d.qvel[3:6] * _FLIP_MJ
+        if not self._stepped:
+            return q, w, self._g * _rest_specific_force_per_g(q)
+        # R_mj^T (qacc - g_mj) in FLU, then to FRD (R, qacc: the step's start, see the module docstring).
+        R = d.xmat[self._base].reshape(3, 3)
+        return q, w, (R.T @ (d.qacc[0:3] - self._grav_mj)) * _FLIP_MJ
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arm joint angles (rad) and rates (rad/s) now, copies; as :meth:`truth`'s ``joint_pos, joint_vel``."""
+        d = self.data
+        return d.qpos[self._qadr].copy(), d.qvel[self._dadr].copy()
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo's warning counters that are non-zero, by name (empty when all is well)."""
@@ -439,19 +473,38 @@ class Plant:
     # ------------------------------------------------------------------------------------------
     # Internals
 
+    def _keep_truth(self) -> None:
+        """Compute the truth of the last step now, before a MuJoCo call overwrites what it is made of."""
+        if self._stepped and self._truth is None:
+            self._truth = self._make_truth()
+
     def _make_truth(self) -> TruthState:
-        d = self.data
-        R_pre = frames.rot_mj_to_ned(self._R_pre)
-        omega_pre = frames.vec_mj_to_ned(self._omega_pre_mj)
-        a_W = frames.vec_mj_to_ned(self._acc_lin_mj)
-        omega_dot = frames.vec_mj_to_ned(self._acc_ang_mj)
+        m, d = self.model, self.data
+        dt = self.physics_dt
+        # After mj_step, qacc and the kinematics (xpos, xmat, site_xpos, ...) are those of the
+        # last step's start; the velocities at that start are qvel - dt qacc (semi-implicit
+        # Euler, damping explicit). Right after reset: the current state, no acceleration.
+        if self._stepped:
+            qacc = d.qacc
+            qvel_pre = d.qvel - dt * qacc
+            joint_torque = d.qfrc_actuator[self._dadr].copy()
+        else:
+            qacc = np.zeros(m.nv)
+            qvel_pre = d.qvel.copy()
+            joint_torque = np.zeros(6)
+        R_pre = frames.rot_mj_to_ned(d.xmat[self._base].reshape(3, 3))
+        omega_pre = frames.vec_mj_to_ned(qvel_pre[3:6])
+        a_W = frames.vec_mj_to_ned(qacc[0:3])
+        omega_dot = frames.vec_mj_to_ned(qacc[3:6])
         f = self._thrust.copy()
         T = float(f.sum())
         tau = self.rotor_torque_B(f)
         mass = self.vehicle_info.mass_total_kg
         delta_v = a_W - (self._g * _N - T * (R_pre @ _N) / mass)
         delta_w = omega_dot - self._I_inv @ (tau - _cross(omega_pre, self._I @ omega_pre))
-        ee_p, ee_v, ee_a, ee_w = (frames.vec_mj_to_ned(x) for x in self._ee)
+        ee_p, ee_v, ee_w = self._ee_relative(qvel_pre)
+        ee_a = self._ee_acc_relative(qvel_pre, qacc) if self._stepped else np.zeros(3)
+        ee_p, ee_v, ee_a, ee_w = (frames.vec_mj_to_ned(x) for x in (ee_p, ee_v, ee_a, ee_w))
         return TruthState(
             t=float(d.time),
             p_W=frames.vec_mj_to_ned(d.qpos[0:3]),
@@ -464,7 +517,7 @@ class Plant:
             joint_pos=d.qpos[self._qadr].copy(),
             joint_vel=d.qvel[self._dadr].copy(),
             joint_ref=self._q_ref.copy(),
-            joint_torque=self._joint_torque.copy(),
+            joint_torque=joint_torque,
             rotor_thrust_N=f,
             thrust_N=T,
             torque_B=tau,
@@ -479,11 +532,6 @@ class Plant:
     def rotor_torque_B(self, thrust_N) -> np.ndarray:
         """Torque of rotor thrusts about the base's centre of mass, FRD, N·m: ``Σ r_i × (-f_i n) + spin_i κ f_i n``."""
         return self._torque_map @ np.asarray(thrust_N, dtype=float)
-
-    def _base_R_mj(self) -> np.ndarray:
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, self.data.qpos[3:7])
-        return R.reshape(3, 3)
 
     def _ee_relative(self, qvel=None):
         """End-effector position, velocity, angular velocity relative to the base, base frame (MuJoCo FLU).
@@ -500,6 +548,32 @@ class Plant:
         w = R.T @ (self._jacr[:, self._dadr] @ qd)
         p = R.T @ (d.site_xpos[self._ee_site] - d.xpos[self._base])
         return p, v, w
+
+    def _ee_acc_relative(self, qvel: np.ndarray, qacc: np.ndarray) -> np.ndarray:
+        """End-effector acceleration relative to the base, base frame (MuJoCo FLU), m/s².
+
+        The relative velocity is ``v(q, qd) = R^T J_arm(q) qd_arm``, linear in the arm rates and
+        independent of the base's pose, so along the motion
+        ``dv/dt = v(q, qdd) + [v(q + h qd, qd) - v(q - h qd, qd)] / 2h`` (the arm joints moved by
+        ``±h qd_arm``; central difference, h = 1e-6 s, error ~1e-10 m/s²). Evaluated in a side
+        ``MjData`` at the configuration of ``data.xpos`` (the last step's start).
+        """
+        m, d, side = self.model, self.data, self._side
+        qd = qvel[self._dadr]
+        h = 1e-6
+        # qpos is the step's end: q_end = q_pre + dt qd_end (semi-implicit Euler)
+        q_pre = d.qpos[self._qadr] - self.physics_dt * d.qvel[self._dadr]
+        _, v_acc, _ = self._ee_relative(qacc)
+        side.qpos[:] = d.qpos
+        vs = []
+        for sign in (1.0, -1.0):
+            side.qpos[self._qadr] = q_pre + sign * h * qd
+            mujoco.mj_kinematics(m, side)
+            mujoco.mj_comPos(m, side)
+            mujoco.mj_jacSite(m, side, self._jacp, None, self._ee_site)
+            R = side.xmat[self._base].reshape(3, 3)
+            vs.append(R.T @ (self._jacp[:, self._dadr] @ qd))
+        return v_acc + (vs[0] - vs[1]) / (2.0 * h)
 
     def _attached_name(self) -> str | None:
         for name, (eq, _, _) in self._objects.items():
