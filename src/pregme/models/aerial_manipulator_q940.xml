@@ -45,9 +45,9 @@
                   <inertial pos="-0.026863 5e-06 0.027126" mass="0.1028" fullinertia="6.2054e-05 9.5672e-05 8.7384e-05 0.0 2.6805e-05 0.0" />
                   <joint name="j5" type="hinge" axis="0.0 0.0 1.0" range="-2.9 2.9" damping="0.01" frictionloss="0.01" armature="0.002" actuatorfrcrange="-4.0 4.0" />
                   <geom type="capsule" fromto="0.0 0.0 0.0 -0.0659 0.0 0.035" size="0.022" rgba="0.8 0.82 0.93 1" contype="2" conaffinity="1" />
-                  <body name="link_f" pos="-0.065909 0.0 0.035" quat="0.49999999999999817 0.5 0.5000000000000018 0.5">
+                  <body name="link_f" pos="-0.065909 0.0 0.035" quat="1.1423625238904151e-15 0.7071067811865462 1.1423625238904192e-15 -0.7071067811865488">
                     <inertial pos="-7.3e-05 0.0 0.002486" mass="0.17" fullinertia="5.49e-07 5.42e-07 1.053e-06 0.0 0.0 0.0" />
-                    <joint name="j6" type="hinge" axis="0.0 0.0 -1.0" range="-3.14 3.14" damping="0.01" frictionloss="0.01" armature="0.002" actuatorfrcrange="-4.0 4.0" />
+                    <joint name="j6" type="hinge" axis="0.0 0.0 1.0" range="-3.14 3.14" damping="0.01" frictionloss="0.01" armature="0.002" actuatorfrcrange="-4.0 4.0" />
                     <geom type="capsule" fromto="0.0 0.0 0.0 0.0 0.0 0.01" size="0.025" rgba="0.9 0.92 0.93 1" contype="2" conaffinity="1" />
                     <body name="gripper" pos="-0.002 0.0 0.0" quat="1.0 0.0 0.0 0.0">
                       <inertial pos="0.009616857202057603 0.0 0.045444132140572774" mass="0.222006" fullinertia="0.00032441860892722286 0.0003132402755323799 0.000195252106268857 0.0 3.297322212012289e-05 0.0" />
@@ -55,8 +55,8 @@
                       <geom name="jaw_left" type="box" size="0.03539 0.009205 0.03891" pos="0.0 0.025 0.085" quat="1.0 0.0 0.0 0.0" rgba="0.15 0.15 0.15 1" contype="2" conaffinity="1" />
                       <geom name="jaw_right" type="box" size="0.03539 0.009205 0.03891" pos="0.0 -0.025 0.085" quat="1.0 0.0 0.0 0.0" rgba="0.15 0.15 0.15 1" contype="2" conaffinity="1" />
                       <geom name="camera_gripper" type="box" size="0.00875 0.0455 0.014" pos="0.035 0.0 0.03" quat="1.0 0.0 0.0 0.0" rgba="0.15 0.15 0.15 1" contype="2" conaffinity="1" />
-                      <site name="ee" pos="0.0 0.0 0.12" size="0.01" rgba="1 0.5 0 1" />
-                      <site name="grasp" pos="0.0 0.0 0.115" size="0.008" rgba="0 1 0 1" />
+                      <site name="ee" pos="0.0 0.0 0.095" size="0.01" rgba="1 0.5 0 1" />
+                      <site name="grasp" pos="0.0 0.0 0.09" size="0.008" rgba="0 1 0 1" />
                     </body>
                   </body>
                 </body>

@@ -1,0 +1,132 @@
+"""pregme-flight: the arm's CoM model against MuJoCo, presets, bad input, and short closed loops."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from pregme.controllers.registry import make_controller
+from pregme.errors import ConfigError
+from pregme.sim.plant import Plant
+
+
+@pytest.fixture(scope="module")
+def paper_plant():
+    return Plant()
+
+
+@pytest.fixture(scope="module")
+def q940_plant():
+    return Plant(vehicle="q940")
+
+
+@pytest.mark.parametrize("which", ["paper_plant", "q940_plant"])
+def test_com_offset_matches_mujoco_kinematics(which, request):
+    """p_C from the controller-side arm model equals MuJoCo's subtree centre of mass (FRD, base frame)."""
+    from pregme.controllers.flight import arm_model
+
+    plant = request.getfixturevalue(which)
+    arm = arm_model(plant.vehicle_info)
+    m, d = plant.model, plant.data
+    rng = np.random.default_rng(7)
+    base = m.body("base").id
+    C = np.diag([1.0, -1.0, -1.0])
+    qadr = [m.jnt_qposadr[m.joint(n).id] for n in plant.joint_names]
+    for _ in range(5):
+        q = rng.uniform(-1.2, 1.2, 6)
+        d.qpos[qadr] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        R = d.xmat[base].reshape(3, 3)
+        com_W = d.subtree_com[base]
+        expected = C @ (R.T @ (com_W - d.xipos[base]))
+        np.testing.assert_allclose(arm.com_offset(q), expected, atol=1e-12)
+    plant.reset(p_W=np.array([0.0, 0.0, -1.5]))
+
+
+def test_rate_feedforward_is_the_gravity_torque_of_the_bent_arm(q940_plant):
+    """Bent arm, level base: I Δω_c equals m_tot p_C × g (the offset CoM's gravity torque)."""
+    from pregme import _core
+    from pregme.controllers.flight import arm_model
+
+    plant = q940_plant
+    vi = plant.vehicle_info
+    arm = arm_model(vi)
+    q = np.array([0.0, 0.9, 0.0, 0.0, 0.0, 0.0])
+    p_C = arm.com_offset(q)
+    assert np.linalg.norm(p_C[:2]) > 0.01  # the bent arm moves the CoM sideways
+    dw = _core.flight_com_rate_feedforward(p_C, vi.mass_total_kg, np.eye(3), np.linalg.inv(vi.inertia_base_B))
+    # Gravity (down, +z FRD) at an offset r gives τ = m r × g: roll from y-offset, pitch from x-offset.
+    tau = vi.mass_total_kg * np.cross(p_C, [0.0, 0.0, 9.8066])
+    np.testing.assert_allclose(vi.inertia_base_B @ dw, tau, rtol=1e-12, atol=1e-12)
+
+
+def test_presets_differ_where_the_reference_says():
+    from pregme.controllers.flight import PRESETS
+
+    a, b = PRESETS["v1.13-port"], PRESETS["latest"]
+    assert a["k_p"] == 1.0 and b["k_p"] == 0.0  # preset trajectory on in the port, off in the latest
+    assert not a["injection_protection"] and b["injection_protection"]
+    assert a["eso_height_gate"] and not b["eso_height_gate"]
+    assert not a["com_feedforward"] and b["com_feedforward"]
+    assert a["tau_coe"] == 38.0 and b["tau_coe"] == 45.0
+
+
+@pytest.mark.parametrize("opts, word", [
+    ({"K_p": [1.0, -1.0, 1.0]}, "K_p"), ({"thr_max": 1.5}, "thr_max"), ({"bogus": 1}, "bogus"),
+    ({"preset": "v2"}, "preset"), ({"com_feedforward": "yes"}, "com_feedforward"),
+    ({"rate_hz": 0.0}, "rate_hz"), ({"tilt_max": 2.0}, "tilt_max"),
+])
+def test_bad_options_name_the_parameter(paper_plant, opts, word):
+    with pytest.raises(ConfigError, match=word):
+        make_controller("pregme-flight", paper_plant.vehicle_info, **opts)
+
+
+def _sensors(plant, t, p=None, q=None):
+    from pregme.controllers.base import SensorData
+
+    tr = plant.truth()
+    return SensorData(t=t, p_W=tr.p_W if p is None else p, v_W=tr.v_W, q_WB=tr.q_WB if q is None else q,
+                      omega_B=tr.omega_B, accel_B=np.zeros(3), joint_pos=tr.joint_pos, joint_vel=tr.joint_vel,
+                      mocap_stamp=t)
+
+
+@pytest.mark.parametrize("name", ["pregme-flight", "pregme-flight-latest"])
+def test_hover_at_the_setpoint_commands_hover_thrust_and_nan_never_reaches_the_rotors(paper_plant, name):
+    from pregme.controllers.base import Reference
+
+    plant = paper_plant
+    plant.reset(p_W=np.array([0.0, 0.0, -2.0]))
+    vi = plant.vehicle_info
+    ctrl = make_controller(name, vi)
+    ref = Reference(p_W=np.array([0.0, 0.0, -2.0]))
+    ctrl.reset(_sensors(plant, 0.0), ref)
+    cmd = ctrl.update(_sensors(plant, 0.004), ref, 0.004)
+    assert cmd.thrust_N == pytest.approx(vi.mass_total_kg * vi.gravity_mps2, rel=1e-3)
+    bad = ctrl.update(_sensors(plant, 0.008, p=np.array([np.nan, 0.0, -2.0])), ref, 0.004)
+    assert np.all(np.isfinite(bad.rotor_thrust_N))
+    np.testing.assert_array_equal(bad.rotor_thrust_N, cmd.rotor_thrust_N)
+    assert bad.log["status"] & 1  # STATUS_INVALID_INPUT
+
+
+@pytest.mark.parametrize("vehicle, name", [("paper", "pregme-flight"), ("q940", "pregme-flight-latest")])
+def test_short_setpoint_flight_is_ok_and_settles(vehicle, name):
+    from pregme.sim.runner import run_trial
+
+    r = run_trial("setpoint", name, seed=3, vehicle=vehicle, duration_s=8.0)
+    assert r.status.name == "OK", r.one_line()
+    err = np.linalg.norm(r.series["err"], axis=1)
+    assert err[-100:].mean() < 0.10  # within 10 cm over the last second (step of 1.39 m at t = 2 s)
+
+
+def test_arm_gravity_variant_switches_gravity_off_on_the_links_only():
+    full = Plant(vehicle="q940")
+    light = Plant(vehicle="q940:no-arm-gravity")
+    assert full.vehicle_info.mass_total_kg == pytest.approx(light.vehicle_info.mass_total_kg)
+    links = [full.model.jnt_bodyid[full.model.joint(n).id] for n in full.joint_names]
+    assert np.all(full.model.body_gravcomp[links] == 0.0)
+    assert np.all(light.model.body_gravcomp[links] == 1.0)
+    assert light.model.body_gravcomp[light.model.body("arm_base").id] == 0.0
+    with pytest.raises(ConfigError, match="variant"):
+        Plant(vehicle="q940:no-gravity")
