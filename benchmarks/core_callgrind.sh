@@ -2,8 +2,8 @@
 # Instructions per full PreGME update under callgrind (repeatable, unlike wall time).
 # Builds the C++ benchmark in build/core-bench (Release), runs it under callgrind with two update
 # counts and prints (Ir(N2) − Ir(N1)) / (N2 − N1), which cancels start-up and printing.
-# Both scalar types run in each process, so the figure is float + double together; the per-type
-# split is printed from callgrind's per-function totals of PreGMEController<S>::update.
+# The process also runs a crude plant and both scalar types, so the per-update controller cost is
+# taken from callgrind's inclusive count of controllerUpdate<S> (the controller call alone).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${PYTHON:-$PWD/.venv/bin/python}
@@ -17,12 +17,11 @@ for n in $n1 $n2; do
 done
 ir() { callgrind_annotate "$1" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",", "", $1); print $1}'; }
 i1=$(ir "$out/cg.$n1"); i2=$(ir "$out/cg.$n2")
-echo "callgrind: $(( (i2 - i1) / (n2 - n1) )) instructions per update (float + double, one of each)"
+echo "callgrind: $(( (i2 - i1) / (n2 - n1) )) instructions per loop step (whole process: float and double controllers, plant)"
+incl() { callgrind_annotate --inclusive=yes "$1" 2>/dev/null |
+  awk -v pat="controllerUpdate<$2>" 'index($0, pat) && !done {gsub(",", "", $1); print $1; done = 1}'; }
 for t in double float; do
-  fn=$(callgrind_annotate --inclusive=yes "$out/cg.$n2" 2>/dev/null | grep -m1 "PreGMEController<$t>::update" | awk '{gsub(",", "", $1); print $1}') 
-  fn1=$(callgrind_annotate --inclusive=yes "$out/cg.$n1" 2>/dev/null | grep -m1 "PreGMEController<$t>::update" | awk '{gsub(",", "", $1); print $1}') 
-  if [ -n "$fn" ] && [ -n "$fn1" ]; then
-    echo "callgrind: $(( (fn - fn1) / (n2 - n1) )) instructions per update ($t, PreGMEController<$t>::update inclusive)"
-  fi
+  fn=$(incl "$out/cg.$n2" "$t"); fn1=$(incl "$out/cg.$n1" "$t")
+  echo "callgrind: $(( (fn - fn1) / (n2 - n1) )) instructions per controller update ($t)"
 done
 rm -rf "$out"

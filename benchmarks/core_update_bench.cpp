@@ -1,13 +1,14 @@
 // ns per full PreGME update (both ESOs, both laws, allocation), float and double.
 //
 // Usage: core_update_bench [updates]      (default 200000; prints one line per scalar type)
-// Each update is one 250 Hz attitude tick on a varying state; every 5th and 2nd-of-5 tick also
-// runs the 100 Hz position loop, as in flight. Under callgrind, run it twice with different
+// Each update is one 250 Hz attitude tick; ticks 0 and 2 of every 5 also run the 100 Hz
+// position loop, as in flight. Under callgrind, run it twice with different
 // counts and divide the difference of instructions by the difference of counts
 // (benchmarks/core_callgrind.sh does this).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 
 #include "pregme/controller.hpp"
@@ -39,30 +40,54 @@ pregme::ControllerParams<S> paperParams() {
   return p;
 }
 
+// A closed loop on a crude rigid body (semi-implicit Euler at the controller rate, hover
+// start, setpoint 0.1 m away), so that the controller sees consistent, unsaturated states as in
+// flight. Only the controller calls are timed (each one, minus the timer's own cost); under
+// callgrind, controllerUpdate<S>'s inclusive count is the controller's alone.
+// Not inlined, so that callgrind reports the controller's instructions under this name.
+template <typename S>
+__attribute__((noinline)) const pregme::AllocationResult<S>& controllerUpdate(
+    pregme::PreGMEController<S>& ctrl, const pregme::VehicleState<S>& x, const pregme::Setpoint<S>& sp, S dt,
+    bool position_tick) {
+  return ctrl.update(x, sp, dt, position_tick);
+}
+
 template <typename S>
 double run(long n, const char* name) {
+  using Clock = std::chrono::steady_clock;
   pregme::PreGMEController<S> ctrl(paperParams<S>());
   pregme::VehicleState<S> x;
   pregme::Setpoint<S> sp;
   x.p_W << S(0), S(0), S(-1.5);
-  sp.p_W << S(0.8), S(-0.8), S(-0.7);
+  sp.p_W << S(0.1), S(-0.1), S(-1.4);
   ctrl.reset(x, sp);
   const S dt = S(0.004);
-  volatile S sink = S(0);
-  const auto t0 = std::chrono::steady_clock::now();
+  const pregme::Vec3<S> inertia(S(0.19), S(0.18), S(0.29));
+  double ns_total = 0, ns_timer = 0;
+  std::uint32_t flags_seen = 0;
   for (long k = 0; k < n; ++k) {
-    const S s = std::sin(S(0.01) * S(k % 1000));
-    x.p_W(0) = S(0.3) * s;
-    x.v_W(1) = S(0.2) * s;
-    x.q_WB << S(1), S(0.05) * s, S(-0.03) * s, S(0.02);
-    x.omega_B << S(0.1) * s, S(-0.2) * s, S(0.05);
-    const auto& r = ctrl.update(x, sp, dt, (k % 5 == 0) || (k % 5 == 2));
-    sink = sink + r.rotor_thrust(0);
+    if (k % 4000 == 0) {  // a new setpoint every 16 s keeps the loop manoeuvring
+      sp.p_W(0) = -sp.p_W(0);
+      ctrl.restartManoeuvre(x, sp);
+    }
+    const auto t0 = Clock::now();
+    const auto& r = controllerUpdate(ctrl, x, sp, dt, (k % 5 == 0) || (k % 5 == 2));
+    const auto t1 = Clock::now();
+    const auto t2 = Clock::now();
+    ns_total += std::chrono::duration<double, std::nano>(t1 - t0).count();
+    ns_timer += std::chrono::duration<double, std::nano>(t2 - t1).count();
+    flags_seen |= ctrl.status().flags;
+    // Plant: v' = g n − T R n/m, ω' = I⁻¹τ (no coupling, no gyroscopic term: a load generator).
+    const pregme::Mat3<S> R = pregme::rotationFromQuat(x.q_WB);
+    x.v_W += dt * (S(9.81) * pregme::Vec3<S>::UnitZ() - (r.thrust / S(7.926)) * pregme::Vec3<S>(R.col(2)));
+    x.p_W += dt * x.v_W;
+    x.omega_B += dt * r.torque.cwiseQuotient(inertia);
+    x.q_WB += dt * S(0.5) * pregme::quatMultiply(x.q_WB, pregme::Vec4<S>(S(0), x.omega_B(0), x.omega_B(1), x.omega_B(2)));
+    x.q_WB.normalize();
   }
-  const auto t1 = std::chrono::steady_clock::now();
-  const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count() / double(n);
-  std::printf("%-6s %ld updates: %.1f ns/update (status %u, checksum %.3f)\n", name, n, ns,
-              ctrl.status().flags, double(sink));
+  const double ns = (ns_total - ns_timer) / double(n);
+  std::printf("%-6s %ld updates: %.1f ns/update (timer cost %.1f ns subtracted; status bits seen 0x%x; |p - p_d| = %.3g m)\n",
+              name, n, ns, ns_timer / double(n), flags_seen, double((x.p_W - sp.p_W).norm()));
   return ns;
 }
 
