@@ -1,0 +1,92 @@
+// pregme-flight controller: cycle order (one-step-delayed estimate), hover command, held command on
+// invalid input, and the height gate.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pregme/flight/controller.hpp"
+
+namespace fl = pregme::flight;
+using V3 = pregme::Vec3<double>;
+
+namespace {
+fl::FlightParams<double> params() {
+  fl::FlightParams<double> p;
+  p.preset_p.k = 0.0;  // β off: z = e, so the law is easy to recompute
+  p.preset_q.k = 0.0;
+  p.L1 = V3::Constant(2.0);
+  p.L2 = V3::Constant(2.0);
+  p.eso_height_gate = false;
+  p.thrust.hover = 0.5;
+  return p;
+}
+}  // namespace
+
+TEST(FlightController, LawUsesThePreviousCyclesEstimateThenUpdatesTheObserver) {
+  fl::FlightController<double> c(params());
+  fl::FlightState<double> x;
+  x.p_W = V3(0.1, -0.2, -2.0);
+  fl::FlightSetpoint<double> sp;
+  sp.p_W = V3(0.0, 0.0, -2.0);
+  ASSERT_TRUE(c.reset(x, sp));
+  for (int k = 0; k < 5; ++k) {
+    x.p_W += V3(0.003, -0.001, 0.002);  // moving: the observer estimate changes every cycle
+    x.v_W = V3(0.3, -0.1, 0.2);
+    const V3 before = c.positionEso().estimate();
+    c.update(x, sp, 0.01, true);
+    const auto& d = c.diagnostics();
+    const V3 e = x.p_W - sp.p_W, ed = x.v_W;
+    const fl::FlightParams<double> p = params();
+    const V3 s = ed + p.Lambda_p.cwiseProduct(e);
+    const V3 expected = -(p.K_p.cwiseProduct(s) + p.Lambda_p.cwiseProduct(ed) + before);
+    EXPECT_TRUE(d.a_cmd.isApprox(expected, 1e-12)) << "cycle " << k;
+    EXPECT_FALSE(c.positionEso().estimate().isApprox(before));  // updated after the law
+  }
+}
+
+TEST(FlightController, HoverAtTheSetpointGivesHoverThrustAndNoTorque) {
+  fl::FlightController<double> c(params());
+  fl::FlightState<double> x;
+  x.p_W = V3(0, 0, -2);
+  fl::FlightSetpoint<double> sp;
+  sp.p_W = x.p_W;
+  ASSERT_TRUE(c.reset(x, sp));
+  const auto& o = c.update(x, sp, 0.004, true);
+  EXPECT_NEAR(o.thrust_norm, 0.5, 1e-12);
+  EXPECT_LT(o.torque_norm.cwiseAbs().maxCoeff(), 1e-12);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(o.rotor_thrust(i), 0.5 * 20.0, 1e-9);
+}
+
+TEST(FlightController, InvalidInputHoldsTheCommandAndFlagsIt) {
+  fl::FlightController<double> c(params());
+  fl::FlightState<double> x;
+  x.p_W = V3(0.2, 0, -2);
+  fl::FlightSetpoint<double> sp;
+  sp.p_W = V3(0, 0, -2);
+  ASSERT_TRUE(c.reset(x, sp));
+  const fl::FlightOutput<double> good = c.update(x, sp, 0.004, true);
+  x.omega_B(1) = std::nan("");
+  const auto& held = c.update(x, sp, 0.004, true);
+  EXPECT_TRUE(held.rotor_thrust.isApprox(good.rotor_thrust));
+  EXPECT_TRUE(c.flags() & fl::kFlightInvalidInput);
+  EXPECT_TRUE(held.rotor_thrust.allFinite());
+}
+
+TEST(FlightController, HeightGateKeepsTheObserversOffBelowOneMetre) {
+  fl::FlightParams<double> p = params();
+  p.eso_height_gate = true;
+  fl::FlightController<double> c(p);
+  fl::FlightState<double> x;
+  x.p_W = V3(0.1, 0, -0.8);  // 0.8 m up: gated
+  fl::FlightSetpoint<double> sp;
+  sp.p_W = V3(0, 0, -0.8);
+  ASSERT_TRUE(c.reset(x, sp));
+  for (int k = 0; k < 10; ++k) { x.p_W(0) += 0.01; c.update(x, sp, 0.01, true); }
+  EXPECT_TRUE(c.flags() & fl::kFlightEsoGated);
+  EXPECT_TRUE(c.positionEso().estimate().isZero());
+  x.p_W(2) = -1.5;  // above 1 m: running
+  sp.p_W(2) = -1.5;
+  for (int k = 0; k < 10; ++k) { x.p_W(0) += 0.01; c.update(x, sp, 0.01, true); }
+  EXPECT_FALSE(c.flags() & fl::kFlightEsoGated);
+  EXPECT_FALSE(c.positionEso().estimate().isZero());
+}
