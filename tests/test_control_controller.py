@@ -311,3 +311,14 @@ def test_desired_attitude_rejects_a_zero_thrust_vector():
         desired_attitude([5.0, 0, 0], 0.0)
     with pytest.raises(ValueError, match="T_vec"):
         desired_attitude([np.nan, 0, 1], 0.0)
+
+
+def test_log_values_are_the_diagnostics_subset():
+    ctrl = PreGMEController(VEHICLE, "tuned")
+    z = np.zeros(3)
+    ctrl.reset([0, 0, -1.5], z, [1, 0, 0, 0], [0.1, 0, 0], [0.3, 0, -1.5])
+    ctrl.update([0.01, 0, -1.5], [0.1, 0, 0], [0.999, 0.01, 0, 0], [0.2, 0, 0], [0.3, 0, -1.5], dt=ATT_DT)
+    d, log = ctrl.diagnostics(), ctrl.log_values()
+    for key in ("rho_p", "beta_p", "delta_hat_v", "delta_hat_w", "rho_q", "beta_q"):
+        np.testing.assert_array_equal(log[key], d[key])
+    np.testing.assert_array_equal(log["q_err_v"], d["q_err"][1:])

@@ -199,7 +199,12 @@ void bind_pregme(nb::module_& m) {
       .def_prop_ro("status_flags", [](const C& c) { return c.status().flags; })
       .def_prop_ro("q0_guard_count", [](const C& c) { return c.status().q0_guard_count; })
       .def_prop_ro("invalid_count", [](const C& c) { return c.status().invalid_count; })
-      .def("diagnostics", &diagnosticsDict, "Internals of the last update, by name.");
+      .def("diagnostics", &diagnosticsDict, "Internals of the last update, by name.")
+      .def("log_values", [](const C& c) {
+        const auto& d = c.diagnostics();
+        return nb::make_tuple(d.rho_p, d.beta_p, d.delta_hat_v, d.delta_hat_w, d.rho_q, d.beta_q,
+                              V3(d.q_err.template tail<3>()));
+      }, "(rho_p, beta_p, delta_hat_v, delta_hat_w, rho_q, beta_q, q_err_v): the flight log's subset, fast.");
 
   m.def("quat_from_rotation", &pregme::quatFromRotation<S>, "R"_a);
   m.def("rotation_from_quat", &pregme::rotationFromQuat<S>, "q"_a);

@@ -320,6 +320,13 @@ class PreGMEController:
         delta_hat_v, delta_hat_w, T_vec, R_d, q_err, omega_d, omega_d_dot, thrust_cmd, torque_cmd, ...)."""
         return {k: (np.array(v) if not isinstance(v, float) else v) for k, v in self._core.diagnostics().items()}
 
+    LOG_KEYS = ("rho_p", "beta_p", "delta_hat_v", "delta_hat_w", "rho_q", "beta_q", "q_err_v")
+
+    def log_values(self) -> dict:
+        """The flight log's internals of the last update (:attr:`LOG_KEYS`, each (3,)); cheaper
+        than :meth:`diagnostics`."""
+        return dict(zip(self.LOG_KEYS, self._core.log_values()))
+
     @property
     def status(self) -> int:
         """Status bits of the last update."""

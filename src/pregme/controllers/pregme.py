@@ -68,13 +68,8 @@ class PreGMEAdapter:
                 pass  # non-finite input: the update below flags it and holds the command
         position_tick = bool(sensors.mocap_new and sensors.mocap_valid)
         out = self._ctrl.update(*args, dt=dt, position_tick=position_tick, check=False)
-        d = self._ctrl.diagnostics()
-        log = {
-            "rho_p": d["rho_p"], "beta_p": d["beta_p"],
-            "delta_hat_v": d["delta_hat_v"], "delta_hat_w": d["delta_hat_w"],
-            "rho_q": d["rho_q"], "beta_q": d["beta_q"],
-            "q_err_v": d["q_err"][1:], "status": out.status,
-        }
+        log = self._ctrl.log_values()
+        log["status"] = out.status
         return Command(rotor_thrust_N=out.rotor_thrust, thrust_N=out.thrust, torque_B=out.torque, log=log)
 
 
