@@ -195,3 +195,11 @@ def test_resuming_with_other_settings_is_refused_not_mixed(tmp_path):
         run_sweep(longer, tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)
     # the same settings resume without running anything
     assert len(run_sweep(_specs(), tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)) == 4
+
+
+def test_every_record_names_the_code_it_ran_with(tmp_path):
+    import pregme
+
+    records = run_sweep(_specs()[:1], tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)
+    code = records[0]["code"]
+    assert code["version"] == pregme.__version__ and set(code) == {"version", "commit", "dirty"}

@@ -219,6 +219,15 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         notes.append(f"**Quick run**: {n_trials} trials per pair and flights cut to the first "
                      f"{QUICK_SCORED_S:g} s of each scored window; the statistics are not comparable to the paper's ten full "
                      "trials. Run `pregme reproduce` without `--quick` for that.")
+    versions = sorted({(c.get("commit") or c.get("version") or "?") + ("+changes" if c.get("dirty") else "")
+                       for c in (r.get("code") or {} for r in records)})
+    if len(versions) > 1:
+        notes.append(f"**Trials from {len(versions)} code versions** ({', '.join(versions[:6])}"
+                     f"{', ...' if len(versions) > 6 else ''}): stored trials were reused across code changes; "
+                     "rerun into a fresh `--out` for numbers from one version.")
+    elif versions and versions[0].endswith("+changes"):
+        notes.append(f"**Uncommitted changes**: the trials ran on {versions[0]} (a work tree with changes "
+                     "to src/ or cpp/).")
     failed = [r for r in records if r["status"] != "OK"]
     if failed:
         by = {}

@@ -26,11 +26,13 @@ its status and never stops the sweep.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import functools
 import json
 import math
 import multiprocessing
 import os
 import shutil
+import subprocess
 import time
 import traceback
 from collections import Counter
@@ -204,6 +206,27 @@ def _jsonable(obj: Any) -> Any:
     return str(obj)
 
 
+@functools.lru_cache(maxsize=1)
+def code_version() -> dict:
+    """The code a trial ran with: package version and, in a git checkout, the commit and whether
+    the work tree had changes (so results from different code are never mistaken for one run)."""
+    import pregme
+
+    out = {"version": pregme.__version__, "commit": None, "dirty": None}
+    root = Path(pregme.__file__).resolve().parents[2]
+    if (root / ".git").exists():
+        try:
+            run = functools.partial(subprocess.run, cwd=root, capture_output=True, text=True, timeout=10)
+            head = run(["git", "rev-parse", "--short=12", "HEAD"])
+            if head.returncode == 0:
+                out["commit"] = head.stdout.strip()
+                status = run(["git", "status", "--porcelain", "--untracked-files=no", "--", "src", "cpp"])
+                out["dirty"] = bool(status.stdout.strip()) if status.returncode == 0 else None
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return out
+
+
 def _store(out_dir: Path, outcome: _Outcome) -> dict:
     """Write one finished trial atomically; returns its record."""
     spec, result = outcome.spec, outcome.result
@@ -232,6 +255,7 @@ def _store(out_dir: Path, outcome: _Outcome) -> dict:
         "metrics": metrics,
         "summary": summary,
         "has_series": has_series,
+        "code": code_version(),
     })
     (tmp / "record.json").write_text(json.dumps(record, indent=1, sort_keys=True))
     try:
