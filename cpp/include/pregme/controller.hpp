@@ -22,7 +22,10 @@
 //  4. Allocation of (T, τ); the achieved pair is the ESOs' next input.
 // Ablations: eso_compensation = false uses Δ̂ ≡ 0 in both laws (the ESOs still run, for logging;
 // the paper's Baseline II); preset_trajectory = false uses β ≡ 0 (Baseline III).
-// Manoeuvre time starts at reset() and restarts at restartManoeuvre(). The attitude envelope and
+// Manoeuvre time starts at reset() and restarts at restartManoeuvre(); each update() then advances
+// it by its dt (the position clock by the position interval), so the update right after a restart
+// sees t = dt (attitude) or the time since the last position tick: β is then up to one period
+// ahead of the restart instant (for a 0.8 m step, |Δβ| ≈ ½|β''(0)| (10 ms)² = 2.4e-4 m). The attitude envelope and
 // preset trajectory restart there only if restart_attitude_on_manoeuvre (default false: β_q then
 // starts once, at reset, and a position step does not deliberately slow the attitude loop to 1/l_q).
 //
