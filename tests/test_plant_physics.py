@@ -37,9 +37,9 @@ def _system_momentum(model, data):
     return M, com, P, H
 
 
-def _conservation_errors(integrator: str, seconds: float = 1.5):
+def _conservation_errors(integrator: str, seconds: float = 1.5, physics_dt: float = 0.001):
     """Zero gravity, zero thrust, the arm doing its fast swing: largest drift of CoM, P and H."""
-    plant = Plant()
+    plant = Plant(physics_dt=physics_dt)
     m, d = plant.model, plant.data
     m.opt.gravity[:] = 0.0
     m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator}")
@@ -73,8 +73,16 @@ def _conservation_errors(integrator: str, seconds: float = 1.5):
 
 
 def test_zero_gravity_zero_thrust_conserves_com_and_momentum_while_the_arm_swings():
-    """With RK4 the model conserves them to round-off level: no spurious external force or torque."""
-    dcom, dP, dH, impulse, base_moved = _conservation_errors("RK4")
+    """With RK4 the model conserves them up to RK4's truncation error: no spurious external force or torque.
+
+    The joint PID runs inside MuJoCo, so under RK4 its torque varies within a step and the drift
+    is RK4's 4th-order truncation error: measured CoM drift 4.4e-7 m at 1 ms, 2.5e-8 m at 0.5 ms,
+    1.5e-9 m at 0.25 ms (a spurious external force would not vanish like dt^4). Hence: the bounds
+    at 0.5 ms, and the convergence order from 1 ms to 0.5 ms.
+    """
+    dcom_coarse = _conservation_errors("RK4", physics_dt=0.001)[0]
+    dcom, dP, dH, impulse, base_moved = _conservation_errors("RK4", physics_dt=0.0005)
+    assert dcom_coarse / dcom > 8.0  # at least 3rd order (measured 17)
     assert base_moved > 1e-3  # the base is pushed around by the arm (else the test is vacuous)
     assert impulse > 5.0  # N·s: peak arm-base force times duration, the scale of what moves
     assert dcom < 1e-7  # m
@@ -187,6 +195,7 @@ def test_applied_rotor_wrench_in_mujoco_matches_the_torque_formula():
     m, d = plant.model, plant.data
     for f in [np.array([10.0, 0.0, 0.0, 0.0]), rng.uniform(0.0, 40.0, size=4)]:
         d.ctrl[:4] = f
+        d.act[:4] = f  # the rotors' lag state (their thrust) already at the command
         d.ctrl[4:] = 0.0
         mujoco.mj_forward(m, d)
         force_W = frames.vec_mj_to_ned(d.qfrc_actuator[0:3])
@@ -194,6 +203,7 @@ def test_applied_rotor_wrench_in_mujoco_matches_the_torque_formula():
         np.testing.assert_allclose(force_W, [0.0, 0.0, -f.sum()], atol=1e-9)
         np.testing.assert_allclose(torque_B, plant.rotor_torque_B(f), atol=1e-9)
     d.ctrl[:4] = [10.0, 0.0, 0.0, 0.0]  # rotor 1: front-right, CCW
+    d.act[:4] = d.ctrl[:4]
     mujoco.mj_forward(m, d)
     tz = frames.vec_mj_to_ned(d.qfrc_actuator[3:6])
     assert tz[2] == pytest.approx(0.025 * 10.0)  # +κ f about down: CCW drag turns the frame CW

@@ -169,10 +169,10 @@ def test_a_non_finite_plant_state_ends_the_trial_as_nan_before_the_controller_se
     original = Plant.step
     calls = {"n": 0}
 
-    def poisoned(self):
-        original(self)
-        calls["n"] += 1
-        if calls["n"] == 250:
+    def poisoned(self, n=1):  # Plant.step(n): n physics steps in one call
+        original(self, n)
+        calls["n"] += n
+        if calls["n"] - n < 250 <= calls["n"]:
             self.data.qvel[0] = math.nan
 
     monkeypatch.setattr(Plant, "step", poisoned)

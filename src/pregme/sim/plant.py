@@ -36,6 +36,7 @@ from pregme.sim import model_builder as mb
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
 _FLIP_MJ = np.array([1.0, -1.0, -1.0])        # frames.vec_mj_to_ned as a factor
 _QFLIP_MJ = np.array([1.0, 1.0, -1.0, -1.0])  # frames.quat_mj_to_ned as a factor
+_RFLIP_MJ = np.outer(_FLIP_MJ, _FLIP_MJ)        # frames.rot_mj_to_ned as a factor
 
 
 def _rest_specific_force_per_g(q_WB: np.ndarray) -> np.ndarray:
@@ -168,9 +169,10 @@ class Plant:
         self._thrust_hi = float(rot["thrust_max_N"])
         self._tau_motor = float(rot["motor_time_constant_s"])
         # Optional slower spin-down (the q940 motors: 12.5 ms up, 25 ms down); same as up if absent.
-        tau_down = float(rot.get("motor_time_constant_down_s", self._tau_motor))
-        self._lag_alpha_down = 1.0 - math.exp(-self.physics_dt / tau_down)
-        self._lag_asymmetric = tau_down != self._tau_motor
+        self._tau_motor_down = float(rot.get("motor_time_constant_down_s", self._tau_motor))
+        if not (math.isfinite(self._tau_motor_down) and self._tau_motor_down > 0.0):
+            raise ConfigError(f"rotors.motor_time_constant_down_s={self._tau_motor_down!r} must be > 0 s")
+        self._lag_asymmetric = self._tau_motor_down != self._tau_motor
         self._g = float(self.params["scene"]["gravity_mps2"])
 
         self._base = m.body("base").id
@@ -197,13 +199,15 @@ class Plant:
         act_adr = m.actuator_actadr
         self._thrust = d.act[_as_slice(act_adr[self._rotor_act])]
         self._thrust_cmd = d.ctrl[self._rotor_act]
+        self._rotor_tau = m.actuator_dynprm[self._rotor_act, 0]  # the lag's time constants (view)
         self._int_joints = np.flatnonzero(act_adr[self._joint_act] >= 0)
         self._int_adr = act_adr[self._joint_act][self._int_joints]
         self._stepped = False  # a step has been taken since reset (else the accelerations are zero)
         self._ee_site = m.site("ee").id
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
-        self._side = mujoco.MjData(m)  # for the end-effector acceleration (configuration differences)
+        self._ee_body = int(m.site_bodyid[self._ee_site])
+        self._jacp_dot = np.zeros((3, m.nv))
         self._grav_mj = m.opt.gravity
 
         # Objects that can be grasped: name -> (weld id, body id, grasp site id).
@@ -343,6 +347,10 @@ class Plant:
         if cmd.shape != (4,) or not np.all(np.isfinite(cmd)):
             raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
         np.clip(cmd, self._thrust_lo, self._thrust_hi, out=self._thrust_cmd)
+        if self._lag_asymmetric:
+            # Spin-up and spin-down lag differ. While a command is held the thrust approaches it
+            # without crossing it, so the side it starts on picks the time constant for the whole hold.
+            self._rotor_tau[:] = np.where(self._thrust_cmd >= self._thrust, self._tau_motor, self._tau_motor_down)
 
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
@@ -473,6 +481,12 @@ class Plant:
     # ------------------------------------------------------------------------------------------
     # Internals
 
+    def _integral_state(self) -> np.ndarray:
+        """The joint PID's integral of the angle error (rad·s) per joint, from MuJoCo's activations; (6,)."""
+        out = np.zeros(6)
+        out[self._int_joints] = self.data.act[self._int_adr]
+        return out
+
     def _keep_truth(self) -> None:
         """Compute the truth of the last step now, before a MuJoCo call overwrites what it is made of."""
         if self._stepped and self._truth is None:
@@ -480,42 +494,58 @@ class Plant:
 
     def _make_truth(self) -> TruthState:
         m, d = self.model, self.data
-        dt = self.physics_dt
-        # After mj_step, qacc and the kinematics (xpos, xmat, site_xpos, ...) are those of the
-        # last step's start; the velocities at that start are qvel - dt qacc (semi-implicit
-        # Euler, damping explicit). Right after reset: the current state, no acceleration.
+        b, dadr = self._base, self._dadr
+        # After mj_step, qacc and the kinematics (xpos, xmat, site_xpos, cvel, cdof_dot, ...) are
+        # those of the last step's start; the velocities at that start are qvel - dt qacc
+        # (semi-implicit Euler, damping explicit). Right after reset: the current state, no
+        # acceleration.
         if self._stepped:
             qacc = d.qacc
-            qvel_pre = d.qvel - dt * qacc
-            joint_torque = d.qfrc_actuator[self._dadr].copy()
+            qvel_pre = d.qvel - self.physics_dt * qacc
+            joint_torque = d.qfrc_actuator[dadr].copy()
         else:
             qacc = np.zeros(m.nv)
             qvel_pre = d.qvel.copy()
             joint_torque = np.zeros(6)
-        R_pre = frames.rot_mj_to_ned(d.xmat[self._base].reshape(3, 3))
-        omega_pre = frames.vec_mj_to_ned(qvel_pre[3:6])
-        a_W = frames.vec_mj_to_ned(qacc[0:3])
-        omega_dot = frames.vec_mj_to_ned(qacc[3:6])
+        R_mj = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
+        R_pre = R_mj * _RFLIP_MJ
+        omega_pre_mj = qvel_pre[3:6]  # the free joint's angular velocity is in the body frame
+        omega_pre = omega_pre_mj * _FLIP_MJ
+        a_W = qacc[0:3] * _FLIP_MJ
+        omega_dot = qacc[3:6] * _FLIP_MJ
         f = self._thrust.copy()
         T = float(f.sum())
-        tau = self.rotor_torque_B(f)
+        tau = self._torque_map @ f
         mass = self.vehicle_info.mass_total_kg
-        delta_v = a_W - (self._g * _N - T * (R_pre @ _N) / mass)
+        delta_v = a_W - (self._g * _N - (T / mass) * R_pre[:, 2])
         delta_w = omega_dot - self._I_inv @ (tau - _cross(omega_pre, self._I @ omega_pre))
-        ee_p, ee_v, ee_w = self._ee_relative(qvel_pre)
-        ee_a = self._ee_acc_relative(qvel_pre, qacc) if self._stepped else np.zeros(3)
-        ee_p, ee_v, ee_a, ee_w = (frames.vec_mj_to_ned(x) for x in (ee_p, ee_v, ee_a, ee_w))
+        # End effector relative to the base, base frame: only the arm joints' Jacobian columns
+        # enter. v = R^T J_arm qd_arm; its rate along the motion (J_arm's total derivative from
+        # mj_jacDot, and the base's rotation of the frame it is expressed in):
+        # dv/dt = R^T (J_arm qdd_arm + dJ_arm/dt qd_arm) - omega_B x v.
+        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._ee_site)
+        qd = qvel_pre[dadr]
+        RT = R_mj.T
+        ee_p = RT @ (d.site_xpos[self._ee_site] - d.xpos[b])
+        ee_v = RT @ (self._jacp[:, dadr] @ qd)
+        ee_w = RT @ (self._jacr[:, dadr] @ qd)
+        if self._stepped:
+            mujoco.mj_jacDot(m, d, self._jacp_dot, None, d.site_xpos[self._ee_site], self._ee_body)
+            ee_a = (RT @ (self._jacp[:, dadr] @ qacc[dadr] + self._jacp_dot[:, dadr] @ qd)
+                    - _cross(omega_pre_mj, ee_v))
+        else:
+            ee_a = np.zeros(3)
         return TruthState(
             t=float(d.time),
-            p_W=frames.vec_mj_to_ned(d.qpos[0:3]),
-            v_W=frames.vec_mj_to_ned(d.qvel[0:3]),
+            p_W=d.qpos[0:3] * _FLIP_MJ,
+            v_W=d.qvel[0:3] * _FLIP_MJ,
             a_W=a_W,
-            q_WB=frames.quat_mj_to_ned(d.qpos[3:7]),
-            omega_B=frames.vec_mj_to_ned(d.qvel[3:6]),
+            q_WB=d.qpos[3:7] * _QFLIP_MJ,
+            omega_B=d.qvel[3:6] * _FLIP_MJ,
             omega_dot_B=omega_dot,
             specific_force_B=R_pre.T @ (a_W - self._g * _N),
             joint_pos=d.qpos[self._qadr].copy(),
-            joint_vel=d.qvel[self._dadr].copy(),
+            joint_vel=d.qvel[dadr].copy(),
             joint_ref=self._q_ref.copy(),
             joint_torque=joint_torque,
             rotor_thrust_N=f,
@@ -523,57 +553,15 @@ class Plant:
             torque_B=tau,
             delta_v_W=delta_v,
             delta_w_B=delta_w,
-            ee_pos_rel_B=ee_p,
-            ee_vel_rel_B=ee_v,
-            ee_acc_rel_B=ee_a,
-            ee_angvel_rel_B=ee_w,
+            ee_pos_rel_B=ee_p * _FLIP_MJ,
+            ee_vel_rel_B=ee_v * _FLIP_MJ,
+            ee_acc_rel_B=ee_a * _FLIP_MJ,
+            ee_angvel_rel_B=ee_w * _FLIP_MJ,
         )
 
     def rotor_torque_B(self, thrust_N) -> np.ndarray:
         """Torque of rotor thrusts about the base's centre of mass, FRD, N·m: ``Σ r_i × (-f_i n) + spin_i κ f_i n``."""
         return self._torque_map @ np.asarray(thrust_N, dtype=float)
-
-    def _ee_relative(self, qvel=None):
-        """End-effector position, velocity, angular velocity relative to the base, base frame (MuJoCo FLU).
-
-        Uses the current kinematics (``xpos``, ``site_xpos``) and ``qvel`` (default: ``data.qvel``).
-        Only the arm joints' columns of the site Jacobian enter: the motion relative to the base.
-        """
-        m, d = self.model, self.data
-        qvel = d.qvel if qvel is None else qvel
-        mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._ee_site)
-        R = d.xmat[self._base].reshape(3, 3)
-        qd = qvel[self._dadr]
-        v = R.T @ (self._jacp[:, self._dadr] @ qd)
-        w = R.T @ (self._jacr[:, self._dadr] @ qd)
-        p = R.T @ (d.site_xpos[self._ee_site] - d.xpos[self._base])
-        return p, v, w
-
-    def _ee_acc_relative(self, qvel: np.ndarray, qacc: np.ndarray) -> np.ndarray:
-        """End-effector acceleration relative to the base, base frame (MuJoCo FLU), m/s².
-
-        The relative velocity is ``v(q, qd) = R^T J_arm(q) qd_arm``, linear in the arm rates and
-        independent of the base's pose, so along the motion
-        ``dv/dt = v(q, qdd) + [v(q + h qd, qd) - v(q - h qd, qd)] / 2h`` (the arm joints moved by
-        ``±h qd_arm``; central difference, h = 1e-6 s, error ~1e-10 m/s²). Evaluated in a side
-        ``MjData`` at the configuration of ``data.xpos`` (the last step's start).
-        """
-        m, d, side = self.model, self.data, self._side
-        qd = qvel[self._dadr]
-        h = 1e-6
-        # qpos is the step's end: q_end = q_pre + dt qd_end (semi-implicit Euler)
-        q_pre = d.qpos[self._qadr] - self.physics_dt * d.qvel[self._dadr]
-        _, v_acc, _ = self._ee_relative(qacc)
-        side.qpos[:] = d.qpos
-        vs = []
-        for sign in (1.0, -1.0):
-            side.qpos[self._qadr] = q_pre + sign * h * qd
-            mujoco.mj_kinematics(m, side)
-            mujoco.mj_comPos(m, side)
-            mujoco.mj_jacSite(m, side, self._jacp, None, self._ee_site)
-            R = side.xmat[self._base].reshape(3, 3)
-            vs.append(R.T @ (self._jacp[:, self._dadr] @ qd))
-        return v_acc + (vs[0] - vs[1]) / (2.0 * h)
 
     def _attached_name(self) -> str | None:
         for name, (eq, _, _) in self._objects.items():

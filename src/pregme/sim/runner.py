@@ -9,6 +9,10 @@ Timing (multi-rate, all on the physics clock of ``Plant.physics_dt``):
 * ``controller.update`` at ``controller.rate_hz``; its command holds until the next update;
 * recording (and the stop checks) at ``record_hz``.
 
+Between two boundaries where something of the above is due (or a scripted event), the physics
+advances in one ``Plant.step(n)`` (one MuJoCo call; motor lag and joint PID run inside MuJoCo),
+which is the same as ``n`` single steps with the commands held.
+
 Every rate must divide the physics rate (checked). The controller sees only
 :class:`~pregme.controllers.base.SensorData`. Randomness: one ``numpy.random.SeedSequence(seed)``
 spawns independent streams for the initial state, the timing, the mocap, the IMU and the encoders,
@@ -211,6 +215,20 @@ class ArmSchedule:
         return q0 + b * (q - q0), qd0 + b * (qd - qd0) + db * (q - q0)
 
 
+def _next_multiple(k: int, n: int) -> int:
+    """The smallest multiple of ``n`` greater than ``k``."""
+    return (k // n + 1) * n
+
+
+def _first_step_at(t_s: float, k: int, dt: float) -> int:
+    """The first step boundary after ``k`` whose time ``j dt`` has reached ``t_s`` (within 1e-9 s),
+    the same test as the loop's ``t_s <= j dt + 1e-9``."""
+    j = max(k + 1, math.ceil((t_s - 1e-9) / dt) - 1)
+    while t_s > j * dt + 1e-9:
+        j += 1
+    return j
+
+
 def _tilt_cos(q: np.ndarray) -> float:
     """cos of the angle between body down and world down: ``R[2, 2]``."""
     return 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
@@ -345,6 +363,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     vehicle_geoms = np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)])
     cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
     warn = plant.data.warning
+    qpos_now, qvel_now = plant.data.qpos, plant.data.qvel
     cmd = None
     mocap_new = False
     i_rec = 0
@@ -422,9 +441,11 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         i_rec = 1
     k_done = 0
     new_man = False
-    for k in range(1, n_steps + 1) if not bad else ():
-        t_prev = (k - 1) * dt
-        if (k - 1) % arm_div == 0:
+    k = 0
+    while not bad and k < n_steps:
+        # Work at the step boundary k before the physics goes on: arm references, scripted events.
+        t_prev = k * dt
+        if k % arm_div == 0:
             plant.set_arm_reference(*arm_reference(t_prev))
         while events and events[0].t_s <= t_prev + 1e-9:
             ev = events.pop(0)
@@ -435,7 +456,15 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 break
         if status is not ExitStatus.OK:
             break
-        plant.step()
+        # Nothing happens between here and the next boundary where something is due: advance the
+        # physics there in one MuJoCo call (its commands held, as they would be step by step).
+        k_next = min(n_steps, _next_multiple(k, arm_div), _next_multiple(k, imu_div),
+                     _next_multiple(k, ctrl_div), _next_multiple(k, rec_div),
+                     _first_step_at(mocap.next_capture_s, k, dt))
+        if events:
+            k_next = min(k_next, _first_step_at(events[0].t_s, k, dt))
+        plant.step(k_next - k)
+        k = k_next
         t = k * dt
         k_done = k
         if mocap.next_capture_s <= t + 1e-9:
@@ -443,16 +472,14 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             # same conversion as TruthState.p_W, the base body's origin at its centre of mass).
             mocap.capture(t, frames.vec_mj_to_ned(plant.data.qpos[0:3]))
         if k % imu_div == 0:
-            truth = plant.truth()
-            imu.sample(t, truth.q_WB, truth.omega_B, truth.specific_force_B)
+            imu.sample(t, *plant.imu_truth())
             est.predict(t, imu.accel, imu.q_WB)
             for frame in mocap.poll(t):
                 est.correct(t, frame.p_W)  # received now; the filter assumes the nominal delay
                 mocap_new = True
         if k % ctrl_div == 0:
-            truth = plant.truth()
-            # a sum is non-finite if any term is (cheaper than three isfinite calls)
-            if not math.isfinite(truth.p_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
+            # a sum is non-finite if any term is (cheaper than isfinite calls): p, q, omega
+            if not math.isfinite(qpos_now[0:7].sum() + qvel_now[3:6].sum()):
                 status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
                 break
             if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
@@ -461,7 +488,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             while manoeuvres and manoeuvres[0] <= t + 1e-9:
                 manoeuvres.pop(0)
                 new_man = True
-            jp, jv = enc.read(truth.joint_pos, truth.joint_vel)
+            jp, jv = enc.read(*plant.joint_state())
             cmd, bad = command(t, sensor_data(t, mocap_new, jp, jv), reference(t, new_man))
             mocap_new = new_man = False
             if bad:
