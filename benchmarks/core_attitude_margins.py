@@ -9,9 +9,9 @@ k = α/(ε(w + d/2)), with u = a_c (``motor_model=False``, the default: the allo
 u = a_c/(τ_m s + 1) (``motor_model=True``). The characteristic polynomials are
   allocated:    s²(τ_m s + 1)(s + k) + C(s)(s + k) − k τ_m s³ = 0,   C(s) = (Λ+K) s + ΛK,
   motor model:  s²(τ_m s + 1) + C(s) = 0                           (the ESO drops out).
-With the allocated input the ESO also acts on the lag: its estimate of a disturbance has the
-effective rate k/(1 − k τ_m), which is why it tracks the coupling better, and which has no
-stable limit once k τ_m >= 1. Prints the slowest pole's real part and the smallest damping ratio.
+With the allocated input the ESO also acts on the lag: to first order in τ_m s, and counting
+only the compensation part of a_c (a_c ≈ −Δ̂), its estimate of a disturbance has the effective
+rate k/(1 − k τ_m), faster than k, without a stable limit once k τ_m >= 1. Prints the slowest pole's real part and the smallest damping ratio.
 """
 
 from __future__ import annotations

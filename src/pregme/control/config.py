@@ -153,10 +153,12 @@ class PreGMEConfig:
     motor_model : bool
         False (default, DESIGN.md: "the torque actually allocated"): the ESOs' input is the
         allocated thrust and torque. True: the allocated rotor thrusts passed through the vehicle's
-        first-order motor lag (``VehicleInfo.motor_time_constant_s``). Measured in the MuJoCo
-        setpoint scenario (seed 1, 50 ms motor lag): True makes the tuned preset's attitude loop
-        oscillate (the ESO no longer absorbs the lag, and the paper's attitude gains leave only
-        about 27° of phase margin against a 50 ms lag), so it is off by default.
+        first-order motor lag (``VehicleInfo.motor_time_constant_s``), the thrust the rotors are
+        expected to produce. With False the ESO also sees the lag and partly compensates it, which
+        in the MuJoCo setpoint scenario (3 seeds, 50 ms lag, ``benchmarks/core_sim_flights.py``)
+        halves the attitude observer's error against the ground-truth coupling (RMSE 2.1 vs
+        4.6 rad/s² for ``tuned``); the linearised loop (``benchmarks/core_attitude_margins.py``) is
+        better damped with True (0.29 vs 0.11 for ``tuned``). Off by default; both measured.
     """
 
     name: str
