@@ -19,9 +19,10 @@ from matplotlib.figure import Figure
 AXES = ("x", "y", "z")
 #: One colour per controller label, stable across figures.
 COLOURS = {"px4": "#d62728", "baseline-2": "#ff7f0e", "baseline-3": "#9467bd", "pregme": "#1f77b4",
-           "pregme-tuned": "#2ca02c", "pregme-flight": "#17becf", "gme-linear": "#8c564b",
+           "pregme-tuned": "#2ca02c", "pregme-search": "#bcbd22", "pregme-flight": "#17becf",
+           "pregme-flight-latest": "#9edae5", "gme-linear": "#8c564b",
            "indi": "#e377c2", "geometric": "#7f7f7f"}
-_FALLBACK = ("#bcbd22", "#393b79", "#637939", "#8c6d31")
+_FALLBACK = ("#393b79", "#637939", "#8c6d31", "#843c39")
 _DPI = 110
 
 
