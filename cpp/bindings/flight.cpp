@@ -25,10 +25,11 @@ fl::FlightState<S> makeState(const V3& p, const V3& v, const V4& q, const V3& w,
   return x;
 }
 
-fl::FlightSetpoint<S> makeSetpoint(const V3& p, const V3& v, S yaw, S yaw_rate) {
+fl::FlightSetpoint<S> makeSetpoint(const V3& p, const V3& v, const V3& a, S yaw, S yaw_rate) {
   fl::FlightSetpoint<S> sp;
   sp.p_W = p;
   sp.v_W = v;
+  sp.a_W = a;
   sp.yaw = yaw;
   sp.yaw_rate = yaw_rate;
   return sp;
@@ -120,6 +121,7 @@ void bind_flight(nb::module_& m) {
       .def_rw("flip_quaternion", &P::flip_quaternion).def_rw("com_feedforward", &P::com_feedforward)
       .def_rw("arm", &P::arm).def_rw("eso_height_gate", &P::eso_height_gate)
       .def_rw("eso_gate_z", &P::eso_gate_z).def_rw("eso_compensation", &P::eso_compensation)
+      .def_rw("accel_feedforward", &P::accel_feedforward)
       .def_rw("thrust_max_N", &P::thrust_max_N)
       .def("valid", &P::valid);
 
@@ -130,20 +132,20 @@ void bind_flight(nb::module_& m) {
       .def("params_ok", &C::paramsOk)
       .def("reset",
            [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V6& j, const V3& pd,
-              const V3& vd, S yaw, S yaw_rate) {
-             return c.reset(makeState(p, v, q, w, j), makeSetpoint(pd, vd, yaw, yaw_rate));
+              const V3& vd, const V3& ad, S yaw, S yaw_rate) {
+             return c.reset(makeState(p, v, q, w, j), makeSetpoint(pd, vd, ad, yaw, yaw_rate));
            },
-           "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "yaw"_a,
+           "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a,
            "yaw_rate"_a)
       .def("update",
            [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V6& j, const V3& pd,
-              const V3& vd, S yaw, S yaw_rate, S dt, bool position_tick) {
-             const auto& o = c.update(makeState(p, v, q, w, j), makeSetpoint(pd, vd, yaw, yaw_rate),
+              const V3& vd, const V3& ad, S yaw, S yaw_rate, S dt, bool position_tick) {
+             const auto& o = c.update(makeState(p, v, q, w, j), makeSetpoint(pd, vd, ad, yaw, yaw_rate),
                                       dt, position_tick);
              return nb::make_tuple(V4(o.rotor_thrust), V4(o.motor), V3(o.torque_norm), o.thrust_norm,
                                    c.flags());
            },
-           "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "yaw"_a,
+           "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a,
            "yaw_rate"_a, "dt"_a, "position_tick"_a,
            "One attitude tick: returns (rotor_thrust_N, motor, torque_norm, thrust_norm, flags).")
       .def("flags", &C::flags)

@@ -18,6 +18,7 @@ _COMMAND_MODULES = (
     "pregme.control.cli",      # check-params
     "pregme.sim.cli",          # run
     "pregme.experiments.cli",  # list, table, reproduce, tune
+    "pregme.experiments.flight_comparison",  # compare-flight
 )
 
 

@@ -62,7 +62,7 @@ PRESETS: dict[str, dict] = {
         "l_q": 1.0, "w_q": 0.1, "eps_preset_q": 0.05, "k_q": 1.0,
         "tau_coe": 38.0, "rate_max": [220.0 * _DEG, 220.0 * _DEG, 200.0 * _DEG],
         "flip_quaternion": False, "com_feedforward": False, "eso_height_gate": True,
-        "eso_compensation": True,
+        "eso_compensation": True, "accel_feedforward": False,
     },
     "latest": {
         "Lambda_p": [1.6, 2.2, 2.4], "K_p": [1.8, 2.4, 1.6],
@@ -75,11 +75,12 @@ PRESETS: dict[str, dict] = {
         "l_q": 1.0, "w_q": 0.1, "eps_preset_q": 0.05, "k_q": 0.0,
         "tau_coe": 45.0, "rate_max": [220.0 * _DEG, 220.0 * _DEG, 40.0 * _DEG],
         "flip_quaternion": True, "com_feedforward": True, "eso_height_gate": False,
-        "eso_compensation": True,
+        "eso_compensation": True, "accel_feedforward": False,
     },
 }
 OPTION_NAMES = tuple(PRESETS["v1.13-port"])
-_BOOLS = {"injection_protection", "flip_quaternion", "com_feedforward", "eso_height_gate", "eso_compensation"}
+_BOOLS = {"injection_protection", "flip_quaternion", "com_feedforward", "eso_height_gate", "eso_compensation",
+          "accel_feedforward"}
 _NONNEG = {"L1", "L2", "L_w", "c2", "thr_min"}
 
 # Status bits in Command.log["status"] (the core's flags).
@@ -197,6 +198,7 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
         p.arm = arm
     p.eso_height_gate = v["eso_height_gate"]
     p.eso_compensation = v["eso_compensation"]
+    p.accel_feedforward = v["accel_feedforward"]
     p.thrust_max_N = tmax
     if not p.valid():
         raise ConfigError(f"pregme-flight parameters rejected by the core: {v}")
@@ -251,7 +253,7 @@ class FlightAdapter:
         self._core.reset(np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float),
                          np.asarray(sensors.q_WB, float), np.asarray(sensors.omega_B, float),
                          self._joints(sensors), np.asarray(ref.p_W, float), np.asarray(ref.v_W, float),
-                         float(ref.yaw), 0.0)
+                         np.asarray(ref.a_W, float), float(ref.yaw), 0.0)
 
     def update(self, sensors: SensorData, ref: Reference, dt: float) -> Command:
         tick = bool(sensors.mocap_new and sensors.mocap_valid)
@@ -264,7 +266,8 @@ class FlightAdapter:
         rotor, _motor, torque_n, thrust_n, flags = self._core.update(
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
             np.asarray(sensors.omega_B, float), self._joints(sensors), np.asarray(ref.p_W, float),
-            np.asarray(ref.v_W, float), float(ref.yaw), self._yaw_rate, float(dt), tick)
+            np.asarray(ref.v_W, float), np.asarray(ref.a_W, float), float(ref.yaw), self._yaw_rate,
+            float(dt), tick)
         f = np.clip(np.asarray(rotor, dtype=float), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core holds its command); never pass a NaN on
             f = self._last

@@ -10,7 +10,8 @@
 //   z = e − kβ, ż = ė − kβ', s = ż + Λ_p z,
 //   Δ_inj = Δ̂ + Δv_c of the PREVIOUS cycle's observer (one-step delay), through the protected
 //           injection if enabled (flight/injection.hpp), else raw,
-//   a_cmd = −(K_p s + Λ_p ż − kβ'' + Δ_inj)          (m/s², no mass factor, gravity excluded),
+//   a_cmd = −(K_p s + Λ_p ż − kβ'' + Δ_inj)          (m/s², no mass factor, gravity excluded;
+//           + a_d only with accel_feedforward, an ablation towards the paper),
 //   cascade ESO update with p and u = a_cmd + Δv_c   (flight/observers.hpp),
 //   thr = hoverThrustMapping(a_cmd)                   (flight/thrust.hpp),
 //   R_d = bodyzToAttitude(−thr, ψ_d) (PX4's), T_n = ‖thr‖ ∈ [0, 1].
@@ -84,6 +85,7 @@ struct FlightParams {
   bool eso_height_gate = true;
   S eso_gate_z = S(-1);                            ///< m, NED
   bool eso_compensation = true;                    ///< false: estimates never reach the laws (ablation)
+  bool accel_feedforward = false;                  ///< true: a_cmd += a_d (the paper's p_d''; not in the code)
   S thrust_max_N = S(20);                          ///< per-rotor thrust at motor value 1, N, > 0
 
   FlightParams() {
@@ -128,6 +130,7 @@ template <typename S>
 struct FlightSetpoint {
   Vec3<S> p_W = Vec3<S>::Zero();
   Vec3<S> v_W = Vec3<S>::Zero();
+  Vec3<S> a_W = Vec3<S>::Zero();  ///< a_d, m/s² (used only with accel_feedforward)
   S yaw = S(0);       ///< ψ_d, rad
   S yaw_rate = S(0);  ///< ψ̇_d, rad/s
 };
@@ -225,7 +228,7 @@ class FlightController {
   static bool finite(const FlightState<S>& x, const FlightSetpoint<S>& sp) {
     return x.p_W.allFinite() && x.v_W.allFinite() && x.q_WB.allFinite() && x.q_WB.norm() > S(1e-6) &&
            x.omega_B.allFinite() && x.joint_pos.allFinite() && sp.p_W.allFinite() &&
-           sp.v_W.allFinite() && std::isfinite(sp.yaw) && std::isfinite(sp.yaw_rate);
+           sp.v_W.allFinite() && sp.a_W.allFinite() && std::isfinite(sp.yaw) && std::isfinite(sp.yaw_rate);
   }
 
   bool gated(const FlightState<S>& x) const { return p_.eso_height_gate && !(x.p_W(2) < p_.eso_gate_z); }
@@ -255,7 +258,8 @@ class FlightController {
       const bool controlled[3] = {true, true, true};
       inj = inj_.step(raw, controlled, dt);
     }
-    const Vec3<S> a_cmd = -(p_.K_p.cwiseProduct(s) + p_.Lambda_p.cwiseProduct(z_dot) - b.k_beta_ddot + inj);
+    Vec3<S> a_cmd = -(p_.K_p.cwiseProduct(s) + p_.Lambda_p.cwiseProduct(z_dot) - b.k_beta_ddot + inj);
+    if (p_.accel_feedforward) a_cmd += sp.a_W;
     if (gated(x)) {
       eso_p_.reset();
       flags |= kFlightEsoGated;

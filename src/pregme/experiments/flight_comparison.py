@@ -1,0 +1,303 @@
+"""The two readings of PreGME side by side: the paper's equations and the public flight code.
+
+Runs (through :func:`pregme.experiments.sweep.run_sweep`) the controllers :data:`COMPARISON_CONTROLLERS`
+on every scenario, on the paper's vehicle and on ``q940`` (the public code's Gazebo vehicle), and one
+ablation of ``pregme-flight`` (the v1.13 port's reading) per difference from the paper that can be
+switched (:data:`DIFFERENCES`). Trials are stored per vehicle under ``<out>/<vehicle>/trials/...``.
+
+* :func:`comparison_rows` — Table I-style rows (``pregme.experiments.table.build_table1``) per
+  vehicle, for all controllers and scenarios present.
+* :func:`paper_vs_code_markdown` — the report section "Paper vs public code": every difference,
+  the paper's and the code's version, its ablation row's measured effect, and which reading
+  reproduces the paper's Table I ordering (PreGME below Baseline I = PX4 on setpoint, circle and
+  figure-eight; the paper's ratios are 0.42, 0.45, 0.46).
+
+Effect of an ablation: per vehicle, the geometric mean over the scenarios where both flew of
+(ablation's compared error) / (pregme-flight's), and how many of its trials failed. The compared
+error is Table I's (steady-state mean for setpoint, mean otherwise).
+
+CLI: ``pregme compare-flight --out DIR [--trials N] [--ablation-trials N] [--workers N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+COMPARISON_CONTROLLERS = ("pregme", "pregme-flight", "pregme-flight-latest", "pregme-tuned", "px4")
+VEHICLES = ("paper", "q940")
+#: The readings whose Table I ordering against px4 is checked.
+READINGS = ("pregme", "pregme-flight", "pregme-flight-latest", "pregme-tuned")
+ABLATION_BASE = "pregme-flight"
+_PAPER_RATIO = {"setpoint": 2.35 / 5.54, "circle": 2.78 / 6.13, "figure8": 4.04 / 8.86}
+
+
+@dataclass(frozen=True)
+class Difference:
+    """One way the public flight code differs from the paper (reference §3).
+
+    ``ablation`` holds the ``pregme-flight`` options of its ablation row (None: not switchable in
+    this implementation; ``note`` says why and what is known of its effect).
+    """
+
+    key: str
+    topic: str
+    paper: str
+    code: str
+    ablation: dict | None = None
+    ablation_means: str = ""
+    note: str = ""
+    options: dict = field(default_factory=dict)
+
+
+DIFFERENCES: tuple[Difference, ...] = (
+    Difference("no-eso", "Observers' contribution",
+               "ESO estimates compensate the coupling", "same structure, gains 0.01-0.5 (bandwidth 0.015-0.9 s⁻¹)",
+               {"eso_compensation": False}, "estimates kept out of both laws"),
+    Difference("paper-bandwidth", "Observer gains",
+               "α_v/ε_v = 0.2, α_ω/ε_ω = 4 with w = 0.5, d = 5 (small-error bandwidth 0.067 / 1.33 s⁻¹)",
+               "L2 = 0.008-0.01, L_ω = 0.2-0.5, ε = 1, c1 = 0.3, c2 = 0.5 (0.015-0.018 / 0.36-0.9 s⁻¹)",
+               {"L2": [0.037, 0.037, 0.037], "L_w": [0.73, 0.73, 0.73]},
+               "stage-2 and rate-ESO gains raised to the paper's small-error bandwidth"),
+    Difference("fast-observers", "Observer bandwidth (beyond both)",
+               "(the tuned preset: faster observers)", "as above",
+               {"L1": [2.0, 2.0, 2.0], "L2": [2.0, 2.0, 2.0], "L_w": [5.0, 5.0, 5.0]},
+               "all observer gains ×200 / ×25 (stage 1 then tracks the velocity)"),
+    Difference("paper-gain-shape", "Gain function shape",
+               "w = 0.5, d = 5", "c1 = 0.3, c2 = 0.5, error clamped at ±20",
+               {"c1": 0.5, "c2": 5.0}, "c1, c2 set to the paper's w, d"),
+    Difference("no-height-gate", "Observer height gate (v1.13 port)",
+               "observers always on", "observers only above 1 m (p_z < −1 m)",
+               {"eso_height_gate": False}, "gate removed (as the latest module did)"),
+    Difference("preset-w1", "Preset start weight",
+               "β(0) = ξ̃(0)", "β(0) = 0.1·ξ̃(0)",
+               {"w_p": 1.0, "w_q": 1.0}, "w = 1 (c still |b|/2 + eps, |b|/0.1 + eps)"),
+    Difference("preset-off", "Preset trajectory weight k",
+               "k = 1 (β always used)", "k = 1 in the v1.13 port, k = 0 (off) in the latest module",
+               {"k_p": 0.0, "k_q": 0.0}, "k = 0, as the latest module"),
+    Difference("injection", "Protected injection",
+               "Δ̂ injected as is", "clamp ±1.5/2 m/s², 1.5 Hz low-pass, 0.03 m/s² dead zone (latest)",
+               {"injection_protection": True}, "the latest module's protection on"),
+    Difference("com-ff", "Centre-of-mass feedforwards",
+               "none (the coupling is left to the ESOs)", "Δv_c, Δω_c from the joint angles (latest)",
+               {"com_feedforward": True}, "the latest module's CoM terms on"),
+    Difference("accel-ff", "Trajectory acceleration feedforward",
+               "T_vec includes −p_d''", "a_d not used",
+               {"accel_feedforward": True}, "a_cmd += a_d"),
+    Difference("paper-gains", "Loop gains",
+               "K_p = Λ_p = 3; K_q = (12, 12, 10), Λ_q = (14, 14, 10)",
+               "K_p = (3, 3, 6), Λ_p = (2, 2, 3); K_q = (18, 18, 14), Λ_q = (23, 23, 20) (v1.13 port)",
+               {"K_p": [3.0, 3.0, 3.0], "Lambda_p": [3.0, 3.0, 3.0], "K_q": [12.0, 12.0, 10.0],
+                "Lambda_q": [14.0, 14.0, 10.0]}, "the paper's gains"),
+    Difference("vehicle-inertia", "Inertia in the attitude law",
+               "the base's inertia I", "a static parameter (0.21, 0.21, 0.40) kg·m²",
+               {"inertia": "vehicle"}, "the vehicle's base inertia"),
+    Difference("fixed-hover", "Thrust magnitude",
+               "T = ‖T_vec‖ with the mass m_B + m_R", "PX4 hover-thrust mapping (h from an estimator), tilt ≤ 45°",
+               {"hover_thrust": "preset"}, "h fixed at the preset's THR_HOVER 0.65 (no estimator)"),
+    Difference("one-step-delay", "Estimate timing",
+               "Δ̂ of the current instant", "Δ̂ of the previous cycle (observer updated after the law)",
+               None, note="not switchable here; at the code's observer bandwidths (< 1 s⁻¹) one 4-10 ms "
+                          "cycle of delay changes Δ̂ by < 1 %"),
+    Difference("torque-norm", "Torque output",
+               "τ allocated to the rotors", "τ / TAU_COE clipped to ±1, then PX4's mixer (airmode off)",
+               None, note="kept: with TAU_COE = 38 N·m and this repository's linear thrust model a unit "
+                          "torque is 37 N·m on the paper's vehicle but 20 N·m on q940 (a 0.53 attitude-gain "
+                          "factor there)"),
+)
+
+
+def ablation_label(d: Difference) -> str:
+    return f"{ABLATION_BASE}~{d.key}"
+
+
+def trial_on_vehicle(vehicle: str, spec):
+    """A sweep trial function flying ``spec`` on ``vehicle`` (module level: picklable for processes)."""
+    from pregme.sim.runner import run_trial
+
+    return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
+                     vehicle=vehicle, controller_options=dict(spec.controller_options) or None)
+
+
+def comparison_specs(n_trials: int, ablation_trials: int, *, scenarios: Sequence[str] | None = None,
+                     duration_s: float | None = None) -> list:
+    """Trials of the comparison (every controller) and of the ablations, for one vehicle."""
+    from pregme.experiments.sweep import make_specs
+    from pregme.scenarios import list_scenarios
+
+    scen = list(scenarios) if scenarios else list_scenarios()
+    specs = make_specs(scen, COMPARISON_CONTROLLERS, n_trials, duration_s=duration_s)
+    if ablation_trials:
+        abl = [(ablation_label(d), ABLATION_BASE, d.ablation) for d in DIFFERENCES if d.ablation is not None]
+        specs += make_specs(scen, abl, ablation_trials, duration_s=duration_s)
+    return specs
+
+
+def run_comparison(out_dir: str | Path, *, n_trials: int = 3, ablation_trials: int = 2,
+                   vehicles: Sequence[str] = VEHICLES, scenarios: Sequence[str] | None = None,
+                   duration_s: float | None = None, workers: int | None = None,
+                   progress: bool = True) -> dict[str, list[dict]]:
+    """Fly (or resume) the comparison; returns the stored records per vehicle."""
+    from pregme.experiments.sweep import run_sweep
+
+    for name, n in (("n_trials", n_trials), ("ablation_trials", ablation_trials)):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise ConfigError(f"{name}={n!r} must be an integer >= 0")
+    out = {}
+    for v in vehicles:
+        specs = comparison_specs(n_trials, ablation_trials, scenarios=scenarios, duration_s=duration_s)
+        out[v] = run_sweep(specs, Path(out_dir) / v.replace(":", "_"),
+                           trial_fn=functools.partial(trial_on_vehicle, v), workers=workers,
+                           progress=progress, desc=f"compare-flight {v}")
+    return out
+
+
+def load_comparison(out_dir: str | Path, vehicles: Sequence[str] = VEHICLES) -> dict[str, list[dict]]:
+    from pregme.experiments.sweep import load_sweep
+
+    return {v: load_sweep(Path(out_dir) / v.replace(":", "_")) for v in vehicles
+            if (Path(out_dir) / v.replace(":", "_")).is_dir()}
+
+
+def comparison_rows(records_by_vehicle: dict[str, list[dict]], *, ablations: bool = False) -> list[dict]:
+    """Table I-style rows (``build_table1``'s columns plus ``vehicle``), every scenario present."""
+    from pregme.experiments.table import build_table1, group
+
+    rows = []
+    for v, records in records_by_vehicle.items():
+        recs = [r for r in records if ablations or "~" not in r["spec"]["label"]]
+        scenarios = list(dict.fromkeys(s for (s, _) in group(recs)))
+        order = list(COMPARISON_CONTROLLERS) + [ablation_label(d) for d in DIFFERENCES]
+        rows += [{"vehicle": v, **row} for row in build_table1(recs, scenarios=scenarios, order=order)]
+    return rows
+
+
+def _fmt(x, digits=2) -> str:
+    return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
+
+
+def comparison_markdown(rows: Sequence[dict]) -> str:
+    """Rows of :func:`comparison_rows` as a Markdown table (compared error, SD, max, failures)."""
+    lines = ["| vehicle | scenario | controller | trials | failed | compared (cm) | mean ± SD (cm) | max (cm) | ratio to px4 | paper ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        comp = r["steady_mean_cm"] if r["compared"] == "steady_mean_cm" else r["mean_cm"]
+        lines.append(f"| {r['vehicle']} | {r['scenario']} | {r['controller']} | {r['trials']} | {r['failed']} | "
+                     f"{_fmt(comp)} | {_fmt(r['mean_cm'])} ± {_fmt(r['sd_cm'])} | {_fmt(r['max_cm'])} | "
+                     f"{_fmt(r['ratio_to_px4'])} | {_fmt(r['paper_ratio_to_px4'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def _compared(row: dict) -> float:
+    return row["steady_mean_cm"] if row["compared"] == "steady_mean_cm" else row["mean_cm"]
+
+
+def ablation_effects(rows: Sequence[dict]) -> dict[tuple[str, str], dict]:
+    """``{(difference key, vehicle): {"ratio", "scenarios", "failed", "trials"}}`` (see the module docstring)."""
+    by = {(r["vehicle"], r["scenario"], r["controller"]): r for r in rows}
+    vehicles = list(dict.fromkeys(r["vehicle"] for r in rows))
+    out = {}
+    for d in DIFFERENCES:
+        if d.ablation is None:
+            continue
+        for v in vehicles:
+            ratios, failed, trials = [], 0, 0
+            for (vv, s, c), r in by.items():
+                if vv != v or c != ablation_label(d):
+                    continue
+                failed += r["failed"]
+                trials += r["trials"]
+                base = by.get((v, s, ABLATION_BASE))
+                if base is not None and math.isfinite(_compared(r)) and math.isfinite(_compared(base)) \
+                        and _compared(base) > 0:
+                    ratios.append(_compared(r) / _compared(base))
+            if trials:
+                out[(d.key, v)] = {"ratio": float(np.exp(np.mean(np.log(ratios)))) if ratios else math.nan,
+                                   "scenarios": len(ratios), "failed": failed, "trials": trials}
+    return out
+
+
+def table1_ordering(rows: Sequence[dict]) -> dict[tuple[str, str], dict]:
+    """For each (vehicle, reading): its ratio to px4 on setpoint, circle, figure8 and whether it is below 1 on all."""
+    by = {(r["vehicle"], r["scenario"], r["controller"]): r for r in rows}
+    vehicles = list(dict.fromkeys(r["vehicle"] for r in rows))
+    out = {}
+    for v in vehicles:
+        for reading in READINGS:
+            ratios = {}
+            for s in _PAPER_RATIO:
+                r = by.get((v, s, reading))
+                ratios[s] = r["ratio_to_px4"] if r is not None and not r["failed"] else math.nan
+            if any(math.isfinite(x) for x in ratios.values()):
+                out[(v, reading)] = {"ratios": ratios,
+                                     "reproduces": all(math.isfinite(x) and x < 1.0 for x in ratios.values())}
+    return out
+
+
+def paper_vs_code_markdown(rows: Sequence[dict]) -> str:
+    """The report section "Paper vs public code" from :func:`comparison_rows` (with ablations)."""
+    effects = ablation_effects(rows)
+    vehicles = list(dict.fromkeys(r["vehicle"] for r in rows))
+    out = ["## Paper vs public code", "",
+           "Two readings of PreGME: `pregme` (the paper's equations and parameters) and `pregme-flight` "
+           "(the public PX4 implementation, its v1.13 port's parameter dump; `pregme-flight-latest`: the "
+           "module's newest defaults), specified in `reference/pregme-public-flight-code.md`. Each row is a "
+           "difference; the ablation flies `pregme-flight` with that one difference moved to the paper's "
+           "version (or the code's later version); the effect is the geometric mean over scenarios of its "
+           "compared error divided by `pregme-flight`'s (< 1: better), with its failed trials.", "",
+           "| difference | paper | public code | ablation | " + " | ".join(f"effect, {v}" for v in vehicles) + " |",
+           "|---|---|---|---|" + "---|" * len(vehicles)]
+    for d in DIFFERENCES:
+        cells = []
+        for v in vehicles:
+            e = effects.get((d.key, v))
+            if d.ablation is None:
+                cells.append(d.note)
+            elif e is None:
+                cells.append("not flown")
+            else:
+                cells.append(f"{_fmt(e['ratio'])}× ({e['scenarios']} scenarios; {e['failed']}/{e['trials']} failed)")
+        out.append(f"| {d.topic} | {d.paper} | {d.code} | {d.ablation_means or '–'} | " + " | ".join(cells) + " |")
+    out += ["", "Table I ordering (the paper: PreGME below Baseline I = PX4 on all three tasks, ratios "
+                "0.42, 0.45, 0.46). Ratio of each reading's compared error to px4's:", "",
+            "| vehicle | reading | setpoint | circle | figure8 | reproduces the ordering |", "|---|---|---|---|---|---|"]
+    for (v, reading), o in table1_ordering(rows).items():
+        r = o["ratios"]
+        out.append(f"| {v} | {reading} | {_fmt(r['setpoint'])} | {_fmt(r['circle'])} | {_fmt(r['figure8'])} | "
+                   f"{'yes' if o['reproduces'] else 'no'} |")
+    return "\n".join(out) + "\n"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("compare-flight", help="paper vs public flight code: comparison table and ablations",
+                              description="Fly pregme, pregme-flight (both presets), pregme-tuned and px4 on "
+                                          "the paper's vehicle and q940, plus one ablation per difference; "
+                                          "write comparison.md.")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (resumable)")
+    p.add_argument("--trials", type=int, default=3, help="trials per (scenario, controller) (default 3)")
+    p.add_argument("--ablation-trials", type=int, default=2, help="trials per ablation row (default 2; 0: none)")
+    p.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="override every flight's length, s")
+    p.add_argument("--scenario", action="append", default=None, help="only this scenario (repeatable)")
+    p.set_defaults(handler=_cli)
+
+
+def _cli(args: argparse.Namespace) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers={args.workers} must be >= 1")
+    recs = run_comparison(args.out, n_trials=args.trials, ablation_trials=args.ablation_trials,
+                          scenarios=args.scenario, duration_s=args.duration, workers=args.workers)
+    text = ("# PreGME: paper vs public flight code\n\n" + comparison_markdown(comparison_rows(recs)) + "\n"
+            + paper_vs_code_markdown(comparison_rows(recs, ablations=True)))
+    path = Path(args.out) / "comparison.md"
+    path.write_text(text)
+    print(f"comparison -> {path}")
+    return 0

@@ -1,0 +1,72 @@
+"""The paper-vs-public-code comparison: ablation options, effect and ordering arithmetic, the section."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pregme.experiments import flight_comparison as fc
+
+
+def _row(vehicle, scenario, controller, value, failed=0, ratio=math.nan):
+    compared = "steady_mean_cm" if scenario == "setpoint" else "mean_cm"
+    return {"vehicle": vehicle, "scenario": scenario, "controller": controller, "trials": 2, "failed": failed,
+            "mean_cm": value, "sd_cm": 1.0, "max_cm": 2 * value, "steady_mean_cm": value,
+            "ratio_to_px4": ratio, "paper_ratio_to_px4": math.nan, "compared": compared}
+
+
+def test_every_ablation_builds_a_controller_on_both_vehicles():
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    for vehicle in fc.VEHICLES:
+        info = Plant(vehicle=vehicle).vehicle_info
+        for d in fc.DIFFERENCES:
+            if d.ablation is not None:
+                make_controller(fc.ABLATION_BASE, info, **d.ablation)
+
+
+def test_specs_have_unique_keys_and_one_label_per_ablation():
+    specs = fc.comparison_specs(2, 1, scenarios=["setpoint", "circle"])
+    keys = [s.key for s in specs]
+    assert len(keys) == len(set(keys))
+    labels = {s.label for s in specs}
+    assert set(fc.COMPARISON_CONTROLLERS) <= labels
+    assert sum("~" in label for label in labels) == sum(d.ablation is not None for d in fc.DIFFERENCES)
+
+
+def test_ablation_effect_is_the_geometric_mean_ratio_over_scenarios_flown():
+    d = next(d for d in fc.DIFFERENCES if d.ablation is not None)
+    label = fc.ablation_label(d)
+    rows = [_row("paper", "circle", fc.ABLATION_BASE, 2.0), _row("paper", "figure8", fc.ABLATION_BASE, 4.0),
+            _row("paper", "circle", label, 1.0), _row("paper", "figure8", label, 8.0),
+            _row("paper", "setpoint", fc.ABLATION_BASE, 1.0), _row("paper", "setpoint", label, math.nan, failed=2)]
+    e = fc.ablation_effects(rows)[(d.key, "paper")]
+    assert e["ratio"] == pytest.approx(1.0)  # sqrt(0.5 · 2)
+    assert e["scenarios"] == 2 and e["failed"] == 2 and e["trials"] == 6
+
+
+def test_ordering_needs_every_table1_task_below_px4():
+    rows = [_row("q940", s, "pregme", 1.0, ratio=r) for s, r in (("setpoint", 0.4), ("circle", 0.5), ("figure8", 0.9))]
+    rows += [_row("q940", s, "pregme-flight", 1.0, ratio=r) for s, r in (("setpoint", 0.4), ("circle", 1.2), ("figure8", 0.9))]
+    o = fc.table1_ordering(rows)
+    assert o[("q940", "pregme")]["reproduces"] is True
+    assert o[("q940", "pregme-flight")]["reproduces"] is False
+    assert ("q940", "px4") not in o
+
+
+def test_section_names_every_difference_and_the_ordering():
+    rows = [_row("paper", "circle", fc.ABLATION_BASE, 2.0), _row("paper", "circle", "pregme", 1.0, ratio=0.5)]
+    text = fc.paper_vs_code_markdown(rows)
+    assert text.startswith("## Paper vs public code")
+    for d in fc.DIFFERENCES:
+        assert d.topic in text
+    assert "Table I ordering" in text
+
+
+def test_run_comparison_rejects_bad_counts(tmp_path):
+    from pregme.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="n_trials"):
+        fc.run_comparison(tmp_path, n_trials=-1)
