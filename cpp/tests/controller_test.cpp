@@ -404,3 +404,19 @@ TEST(Controller, OmegaDFromTheRdHistoryLagsByItsFilterAndSampling) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Controller, ARejectedResetLeavesTheControllerUnreset) {
+  PreGMEController<double> ctrl(paperParams<double>(false));
+  VehicleState<double> x;
+  Setpoint<double> sp;
+  ASSERT_TRUE(ctrl.reset(x, sp));
+  VehicleState<double> bad = x;
+  bad.v_W(0) = std::nan("");
+  EXPECT_FALSE(ctrl.reset(bad, sp));
+  ctrl.update(x, sp, kAttDt, true);
+  EXPECT_TRUE(ctrl.status().flags & kNotReset);
+}
+
+}  // namespace

@@ -193,6 +193,7 @@ class PreGMEController {
   /// restarted, R_d and the command computed at zero manoeuvre time. Returns false on invalid input.
   bool reset(const VehicleState<S>& x, const Setpoint<S>& sp) {
     status_ = Status{};
+    is_reset_ = false;  // a rejected reset leaves the controller un-reset, not in its old state
     if (!params_ok_) {
       status_.flags = kInvalidParams | kNotReset;
       return false;
@@ -207,8 +208,7 @@ class PreGMEController {
     u_v_int_.setZero();
     t_int_ = S(0);
     diag_ = Diagnostics<S>{};
-    R_d_prev_ = R;  // the first R_d differentiates against the current attitude ... see below
-    have_R_d_prev_ = false;
+    have_R_d_prev_ = false;  // ω_d starts at 0; the first position tick only records R_d
     omega_d_f_.setZero();
     omega_d_dot_f_.setZero();
     last_ = hoverCommand();
