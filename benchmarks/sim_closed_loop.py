@@ -3,9 +3,8 @@
 Prints steps per second (1 step = 1 physics step of ``Plant.physics_dt``) for:
 
 1. ``bare mj_step``:   ``mujoco.mj_step`` on the plant's model, nothing else;
-2. ``plant.step``:     the plant's step (motor lag, joint PID, ground-truth bookkeeping), and the
-   same with ``Plant.truth()`` read at the ticks where the runner needs it (controller at 250 Hz,
-   recording at 100 Hz);
+2. ``plant.step``:     the plant's single step (motor lag and joint PID run inside MuJoCo), and
+   the same with ``Plant.truth()`` read at the recording rate (100 Hz);
 3. ``closed loop, <name>``: a whole trial of the scenario with a controller (the test PD controller
    from ``tests/`` and every registered controller that builds here), its set-up taken out;
 4. ``runner without <name>'s updates``: the same with the controller's own ``update`` time taken
@@ -13,8 +12,9 @@ Prints steps per second (1 step = 1 physics step of ``Plant.physics_dt``) for:
    recording, stop checks, arm references) on top of ``plant.step``.
 
 and each one's cost relative to the bare physics (``ratio = bare steps/s ÷ steps/s``). Absolute
-numbers on a shared machine are noisy; the ratios are what to compare. Each figure is the best of
-``--repeat`` runs.
+numbers on a shared machine are noisy; the ratios are what to compare. Times are this process's
+CPU time (``time.process_time``: other processes on a shared machine do not count), each figure the
+best of ``--repeat`` runs.
 
 Usage::
 
@@ -51,18 +51,18 @@ class Timed:
         self.inner.reset(sensors, ref)
 
     def update(self, sensors, ref, dt):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         cmd = self.inner.update(sensors, ref, dt)
-        self.update_s += time.perf_counter() - t0
+        self.update_s += time.process_time() - t0
         return cmd
 
 
 def best_rate(fn, steps: int, repeat: int) -> float:
     best = 0.0
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = max(best, steps / (time.perf_counter() - t0))
+        best = max(best, steps / (time.process_time() - t0))
     return best
 
 
@@ -94,17 +94,17 @@ def main(argv=None) -> int:
         for _ in range(steps):
             plant.step()
 
-    def plant_truth():  # what the runner must read from the plant: truth at 250 Hz and 100 Hz ticks
+    def plant_truth():  # what the runner reads from the plant in full: the truth at 100 Hz
         plant.reset(p_W=[0.0, 0.0, -1.5])
         plant.set_rotor_commands(hover)
         for k in range(1, steps + 1):
             plant.step()
-            if k % 4 == 0 or k % 10 == 0:
+            if k % 10 == 0:
                 plant.truth()
 
     rows = [("bare mj_step", best_rate(bare, steps, args.repeat), ""),
             ("plant.step", best_rate(plant_only, steps, args.repeat), ""),
-            ("plant.step + truth() at 250/100 Hz", best_rate(plant_truth, steps, args.repeat), "")]
+            ("plant.step + truth() at 100 Hz", best_rate(plant_truth, steps, args.repeat), "")]
 
     sc = load_scenario(args.scenario)
     from hover_controller import HoverController
@@ -121,9 +121,9 @@ def main(argv=None) -> int:
 
     def trial_time(factory, seconds):
         ctrl = Timed(factory())
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         r = run_trial(sc, ctrl, seed=0, duration_s=seconds)
-        return time.perf_counter() - t0, ctrl.update_s, r
+        return time.process_time() - t0, ctrl.update_s, r
 
     # Set-up (model compile, sensors, first update) measured on a 10 ms trial and taken out.
     setup_s = min(trial_time(factories["test-pd"], 0.01)[0] for _ in range(args.repeat))

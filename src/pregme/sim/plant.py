@@ -1,5 +1,9 @@
 """The physical vehicle in MuJoCo: rotors with motor lag, arm joint PID, payloads, ground truth.
 
+The motor lag and the joint PID are MuJoCo actuators (``model_builder._add_actuators``), so a
+:meth:`Plant.step` of ``n`` physics steps is one ``mj_step`` call, and the ground truth is
+computed from MuJoCo's quantities only when it is asked for.
+
 Everything this class exposes is in the controller's frames (world NED, body FRD, scalar-first
 quaternions, SI units, see :mod:`pregme.sim.frames`); MuJoCo's z-up frames stay inside.
 
@@ -78,8 +82,9 @@ class TruthState:
     delta_w_B : ndarray (3,)
         Ground-truth rotational coupling, FRD, rad/s².
     ee_pos_rel_B, ee_vel_rel_B, ee_acc_rel_B : ndarray (3,)
-        End-effector position (m), velocity (m/s) and acceleration (m/s², backward difference of
-        the velocity over one step) relative to the base's centre of mass, FRD.
+        End-effector position (m), velocity (m/s) and acceleration (m/s², the velocity's exact
+        rate, from MuJoCo's ``qacc`` and ``mj_jacDot``) relative to the base's centre of mass, in
+        the base frame (derivatives taken in that frame), FRD.
     ee_angvel_rel_B : ndarray (3,)
         Angular velocity of the end effector relative to the base, FRD, rad/s.
     """
@@ -344,9 +349,9 @@ class Plant:
     def set_rotor_commands(self, thrust_cmd_N) -> None:
         """Commanded thrust per rotor, N, PX4 order; clipped to the limits; the motors lag behind in :meth:`step`."""
         cmd = np.asarray(thrust_cmd_N, dtype=float)
-        if cmd.shape != (4,) or not np.all(np.isfinite(cmd)):
+        if cmd.shape != (4,) or not np.isfinite(cmd).all():
             raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
-        np.clip(cmd, self._thrust_lo, self._thrust_hi, out=self._thrust_cmd)
+        np.minimum(np.maximum(cmd, self._thrust_lo), self._thrust_hi, out=self._thrust_cmd)
         if self._lag_asymmetric:
             # Spin-up and spin-down lag differ. While a command is held the thrust approaches it
             # without crossing it, so the side it starts on picks the time constant for the whole hold.
@@ -354,8 +359,16 @@ class Plant:
 
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
-        q = self._joint_vec(q_ref, "q_ref")
-        qd = np.zeros(6) if qd_ref is None else self._vec(qd_ref, 6, "qd_ref")
+        q = np.array(q_ref, dtype=float)
+        # In range (which NaN never is) and finite rates: the cheap test; else the full one raises.
+        if q.shape != (6,) or not ((q >= self._jrange_lo).all() and (q <= self._jrange_hi).all()):
+            q = self._joint_vec(q_ref, "q_ref")
+        if qd_ref is None:
+            qd = np.zeros(6)
+        else:
+            qd = np.array(qd_ref, dtype=float)
+            if qd.shape != (6,) or not np.isfinite(qd).all():
+                qd = self._vec(qd_ref, 6, "qd_ref")
         self._q_ref = q
         self._qd_ref = qd
         d = self.data

@@ -43,7 +43,6 @@ from pregme.controllers.base import Controller, Reference, SensorData
 from pregme.errors import ConfigError
 from pregme.experiments.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
-from pregme.sim import frames
 from pregme.sim.estimator import VelocityEstimator
 from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConfig
 
@@ -64,6 +63,7 @@ _SERIES = {
     "delta_v": (3,), "delta_w": (3,), "delta_hat_v": (3,), "delta_hat_w": (3,),
     "v_est": (3,), "p_meas": (3,), "mocap_stamp": (), "mocap_valid": (), "ctrl_status": (),
 }
+_FLIP = np.array([1.0, -1.0, -1.0])  # frames.vec_mj_to_ned as a factor
 # Command.log keys copied into the series of the same name.
 _LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
 
@@ -213,11 +213,6 @@ class ArmSchedule:
         b = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
         db = 30.0 * u * u * (1.0 - u) ** 2 / ARM_BLEND_S
         return q0 + b * (q - q0), qd0 + b * (qd - qd0) + db * (q - q0)
-
-
-def _next_multiple(k: int, n: int) -> int:
-    """The smallest multiple of ``n`` greater than ``k``."""
-    return (k // n + 1) * n
 
 
 def _first_step_at(t_s: float, k: int, dt: float) -> int:
@@ -442,35 +437,38 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     k_done = 0
     new_man = False
     k = 0
+    # The next boundaries where a mocap frame is taken and where a scripted event is due.
+    k_mocap = _first_step_at(mocap.next_capture_s, 0, dt)
+    k_event = _first_step_at(events[0].t_s, -1, dt) if events else n_steps + 1
     while not bad and k < n_steps:
         # Work at the step boundary k before the physics goes on: arm references, scripted events.
         t_prev = k * dt
         if k % arm_div == 0:
             plant.set_arm_reference(*arm_reference(t_prev))
-        while events and events[0].t_s <= t_prev + 1e-9:
-            ev = events.pop(0)
-            try:
-                plant.attach(ev.object) if ev.action == "attach" else plant.release()
-            except ConfigError as err:
-                status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+        if k >= k_event:
+            while events and events[0].t_s <= t_prev + 1e-9:
+                ev = events.pop(0)
+                try:
+                    plant.attach(ev.object) if ev.action == "attach" else plant.release()
+                except ConfigError as err:
+                    status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+                    break
+            if status is not ExitStatus.OK:
                 break
-        if status is not ExitStatus.OK:
-            break
+            k_event = _first_step_at(events[0].t_s, k, dt) if events else n_steps + 1
         # Nothing happens between here and the next boundary where something is due: advance the
         # physics there in one MuJoCo call (its commands held, as they would be step by step).
-        k_next = min(n_steps, _next_multiple(k, arm_div), _next_multiple(k, imu_div),
-                     _next_multiple(k, ctrl_div), _next_multiple(k, rec_div),
-                     _first_step_at(mocap.next_capture_s, k, dt))
-        if events:
-            k_next = min(k_next, _first_step_at(events[0].t_s, k, dt))
+        k_next = min(n_steps, k_mocap, k_event, (k // arm_div + 1) * arm_div, (k // imu_div + 1) * imu_div,
+                     (k // ctrl_div + 1) * ctrl_div, (k // rec_div + 1) * rec_div)
         plant.step(k_next - k)
         k = k_next
         t = k * dt
         k_done = k
-        if mocap.next_capture_s <= t + 1e-9:
+        if k >= k_mocap and mocap.next_capture_s <= t + 1e-9:
             # Only the position is needed: read it without building the whole TruthState (the
             # same conversion as TruthState.p_W, the base body's origin at its centre of mass).
-            mocap.capture(t, frames.vec_mj_to_ned(plant.data.qpos[0:3]))
+            mocap.capture(t, qpos_now[0:3] * _FLIP)
+            k_mocap = _first_step_at(mocap.next_capture_s, k, dt)
         if k % imu_div == 0:
             imu.sample(t, *plant.imu_truth())
             est.predict(t, imu.accel, imu.q_WB)
