@@ -236,6 +236,7 @@ TEST(Controller, FloatAndDoubleAgree) {
   ASSERT_EQ(d.positions.size(), f.positions.size());
   double worst = 0;
   for (size_t i = 0; i < d.positions.size(); ++i) worst = std::fmax(worst, (d.positions[i] - f.positions[i]).norm());
+  if (kDebug) std::printf("float vs double: largest position difference %.3g m\n", worst);
   EXPECT_LT(worst, 2e-3);
 }
 

@@ -14,7 +14,7 @@
 // Discretisation (explicit dt, varying dt allowed): backward (implicit) Euler on the observer
 // error. With the previous state h and the input u applied over the last interval,
 //   h⁻ = h + dt·u,  e⁻ = x_k − h⁻,   solve  e + κ g(e) = e⁻  for e,  κ = dt·α/ε,
-//   Δ̂ = α g(e)/ε = (e⁻ − e)/dt,  h = x_k − e.
+//   Δ̂ = α g(e)/ε (= (e⁻ − e)/dt),  h = x_k − e.
 // g is odd and strictly increasing, so the scalar equation has exactly one root, between 0 and
 // e⁻; it is found by a bracketed Newton iteration (fixed maximum count, no allocation). The
 // scheme is unconditionally stable — unlike forward Euler, which needs κ·g'(e) < 2 (and g' peaks
@@ -100,7 +100,8 @@ class VariableGainEso {
       const S e_minus = x(i) - (h_(i) + dt * u(i));
       const S e = solveImplicit(e_minus, kappa);
       e_(i) = e;
-      delta_hat_(i) = (e_minus - e) / dt;
+      // = (e⁻ − e)/dt at the root; evaluated directly, which avoids cancellation in float.
+      delta_hat_(i) = p_.alpha(i) / p_.eps(i) * gainFunction(e, p_.w, p_.d, p_.gain);
       h_(i) = x(i) - e;
     }
     return true;
