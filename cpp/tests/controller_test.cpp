@@ -230,14 +230,15 @@ TEST(Controller, WithoutThePresetTrajectoryTheErrorNoLongerFollowsBeta) {
 }
 
 TEST(Controller, FloatAndDoubleAgree) {
-  // Same closed loop, the controller in float vs double: positions agree within 2 mm.
+  // Same closed loop, the controller in float vs double: positions agree within 10 µm
+  // (measured: 6.5e-8 m over 6 s with the step and the coupling; PREGME_TEST_DEBUG=1 prints it).
   const LoopStats d = flyStep(paperParams<double>(true), kTarget, 5.0);
   const LoopStats f = flyStep(paperParams<float>(true), kTarget, 5.0);
   ASSERT_EQ(d.positions.size(), f.positions.size());
   double worst = 0;
   for (size_t i = 0; i < d.positions.size(); ++i) worst = std::fmax(worst, (d.positions[i] - f.positions[i]).norm());
   if (kDebug) std::printf("float vs double: largest position difference %.3g m\n", worst);
-  EXPECT_LT(worst, 2e-3);
+  EXPECT_LT(worst, 1e-5);
 }
 
 TEST(Controller, TheLinearObserverGainIsASwitchNotACopy) {
