@@ -70,3 +70,11 @@ def test_run_comparison_rejects_bad_counts(tmp_path):
 
     with pytest.raises(ConfigError, match="n_trials"):
         fc.run_comparison(tmp_path, n_trials=-1)
+
+
+def test_report_section_text_has_no_heading_but_both_tables(monkeypatch):
+    rows = [_row("paper", "circle", fc.ABLATION_BASE, 2.0), _row("paper", "circle", "pregme", 1.0, ratio=0.5)]
+    monkeypatch.setattr(fc, "comparison_rows", lambda recs, ablations=False: rows)
+    text = fc.report_section_text({"paper": []})
+    assert not text.startswith("#")
+    assert "| vehicle | scenario | controller |" in text and "| difference | paper |" in text

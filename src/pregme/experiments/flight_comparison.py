@@ -276,6 +276,16 @@ def paper_vs_code_markdown(rows: Sequence[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
+def report_section_text(records_by_vehicle: dict[str, list[dict]]) -> str:
+    """Body of the report section "Paper vs public code" (no heading): Table I with every reading on
+    both vehicles, then the differences with their measured effects and the ordering."""
+    table = comparison_markdown(comparison_rows(records_by_vehicle))
+    section = paper_vs_code_markdown(comparison_rows(records_by_vehicle, ablations=True))
+    body = section.split("\n", 2)[2]  # drop the "## Paper vs public code" heading line and the blank
+    return ("Table I layout, every scenario, on the paper's vehicle and on q940 (`compared` is Table I's "
+            "number: steady-state mean for setpoint, mean otherwise):\n\n" + table + "\n" + body)
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("compare-flight", help="paper vs public flight code: comparison table and ablations",
                               description="Fly pregme, pregme-flight (both presets), pregme-tuned and px4 on "
@@ -295,8 +305,7 @@ def _cli(args: argparse.Namespace) -> int:
         raise ConfigError(f"--workers={args.workers} must be >= 1")
     recs = run_comparison(args.out, n_trials=args.trials, ablation_trials=args.ablation_trials,
                           scenarios=args.scenario, duration_s=args.duration, workers=args.workers)
-    text = ("# PreGME: paper vs public flight code\n\n" + comparison_markdown(comparison_rows(recs)) + "\n"
-            + paper_vs_code_markdown(comparison_rows(recs, ablations=True)))
+    text = "# PreGME: paper vs public flight code\n\n## Paper vs public code\n\n" + report_section_text(recs)
     path = Path(args.out) / "comparison.md"
     path.write_text(text)
     print(f"comparison -> {path}")
