@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections import deque
 
+import mujoco
 import numpy as np
 
 _E3 = np.array([0.0, 0.0, 1.0])
@@ -84,12 +85,14 @@ class VelocityEstimator:
         self._buf.clear()
 
     def predict(self, t: float, accel_B: np.ndarray, q_WB: np.ndarray) -> None:
-        """Feed one IMU sample taken at ``t`` (s): specific force ``accel_B`` (FRD) and attitude ``q_WB``."""
+        """Feed one IMU sample taken at ``t`` (s): specific force ``accel_B`` (FRD) and unit attitude quaternion ``q_WB``."""
         dt = t - self._t_imu
         if dt <= 0.0:
             return
         self._t_imu = t
-        a_W = quat_to_rot(q_WB) @ accel_B + self.g_n
+        a_W = np.empty(3)  # a new array each sample: the buffer keeps it
+        mujoco.mju_rotVecQuat(a_W, np.asarray(accel_B, dtype=float), np.asarray(q_WB, dtype=float))
+        a_W += self.g_n
         self._buf.append((t, dt, a_W))
         self.p_W += self.v_W * dt + (0.5 * dt * dt) * a_W
         self.v_W += a_W * dt

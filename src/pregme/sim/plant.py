@@ -40,7 +40,6 @@ from pregme.sim import model_builder as mb
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
 _FLIP_MJ = np.array([1.0, -1.0, -1.0])        # frames.vec_mj_to_ned as a factor
 _QFLIP_MJ = np.array([1.0, 1.0, -1.0, -1.0])  # frames.quat_mj_to_ned as a factor
-_RFLIP_MJ = np.outer(_FLIP_MJ, _FLIP_MJ)        # frames.rot_mj_to_ned as a factor
 
 
 def _rest_specific_force_per_g(q_WB: np.ndarray) -> np.ndarray:
@@ -110,11 +109,6 @@ class TruthState:
     ee_vel_rel_B: np.ndarray
     ee_acc_rel_B: np.ndarray
     ee_angvel_rel_B: np.ndarray
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (numpy.cross is slow for single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _as_slice(idx: np.ndarray):
@@ -213,6 +207,7 @@ class Plant:
         self._jacr = np.zeros((3, m.nv))
         self._ee_body = int(m.site_bodyid[self._ee_site])
         self._jacp_dot = np.zeros((3, m.nv))
+        self._tmp3 = np.zeros(3)  # scratch for mju_cross
         self._grav_mj = m.opt.gravity
 
         # Objects that can be grasped: name -> (weld id, body id, grasp site id).
@@ -507,11 +502,14 @@ class Plant:
 
     def _make_truth(self) -> TruthState:
         m, d = self.model, self.data
-        b, dadr = self._base, self._dadr
+        b, dadr, flip = self._base, self._dadr, _FLIP_MJ
         # After mj_step, qacc and the kinematics (xpos, xmat, site_xpos, cvel, cdof_dot, ...) are
         # those of the last step's start; the velocities at that start are qvel - dt qacc
         # (semi-implicit Euler, damping explicit). Right after reset: the current state, no
-        # acceleration.
+        # acceleration. Computed in MuJoCo's frames (C = diag(1, -1, -1) to NED/FRD, see
+        # frames.py), converted at the end: with the base's R (FLU to z-up), a = qacc[0:3] and
+        # g_mj = (0, 0, -g), NED's R n = -C R e_z, so
+        #   delta_v_W = C (a - g_mj - (T / m) R e_z),   specific_force_B = C R^T (a - g_mj).
         if self._stepped:
             qacc = d.qacc
             qvel_pre = d.qvel - self.physics_dt * qacc
@@ -520,43 +518,42 @@ class Plant:
             qacc = np.zeros(m.nv)
             qvel_pre = d.qvel.copy()
             joint_torque = np.zeros(6)
-        R_mj = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
-        R_pre = R_mj * _RFLIP_MJ
-        omega_pre_mj = qvel_pre[3:6]  # the free joint's angular velocity is in the body frame
-        omega_pre = omega_pre_mj * _FLIP_MJ
-        a_W = qacc[0:3] * _FLIP_MJ
-        omega_dot = qacc[3:6] * _FLIP_MJ
+        R = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
+        RT = R.T
         f = self._thrust.copy()
         T = float(f.sum())
         tau = self._torque_map @ f
-        mass = self.vehicle_info.mass_total_kg
-        delta_v = a_W - (self._g * _N - (T / mass) * R_pre[:, 2])
-        delta_w = omega_dot - self._I_inv @ (tau - _cross(omega_pre, self._I @ omega_pre))
+        a_free = qacc[0:3] - self._grav_mj
+        delta_v = (a_free - (T / self.vehicle_info.mass_total_kg) * R[:, 2]) * flip
+        omega_pre = qvel_pre[3:6] * flip  # the free joint's angular velocity is in the body frame
+        omega_dot = qacc[3:6] * flip
+        gyro = self._tmp3
+        mujoco.mju_cross(gyro, omega_pre, self._I @ omega_pre)
+        delta_w = omega_dot - self._I_inv @ (tau - gyro)
         # End effector relative to the base, base frame: only the arm joints' Jacobian columns
         # enter. v = R^T J_arm qd_arm; its rate along the motion (J_arm's total derivative from
         # mj_jacDot, and the base's rotation of the frame it is expressed in):
         # dv/dt = R^T (J_arm qdd_arm + dJ_arm/dt qd_arm) - omega_B x v.
+        site = d.site_xpos[self._ee_site]
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._ee_site)
         qd = qvel_pre[dadr]
-        RT = R_mj.T
-        ee_p = RT @ (d.site_xpos[self._ee_site] - d.xpos[b])
-        ee_v = RT @ (self._jacp[:, dadr] @ qd)
-        ee_w = RT @ (self._jacr[:, dadr] @ qd)
+        Jp = self._jacp[:, dadr]
+        ee_v = RT @ (Jp @ qd)
         if self._stepped:
-            mujoco.mj_jacDot(m, d, self._jacp_dot, None, d.site_xpos[self._ee_site], self._ee_body)
-            ee_a = (RT @ (self._jacp[:, dadr] @ qacc[dadr] + self._jacp_dot[:, dadr] @ qd)
-                    - _cross(omega_pre_mj, ee_v))
+            mujoco.mj_jacDot(m, d, self._jacp_dot, None, site, self._ee_body)
+            mujoco.mju_cross(gyro, qvel_pre[3:6], ee_v)
+            ee_a = (RT @ (Jp @ qacc[dadr] + self._jacp_dot[:, dadr] @ qd) - gyro) * flip
         else:
             ee_a = np.zeros(3)
         return TruthState(
             t=float(d.time),
-            p_W=d.qpos[0:3] * _FLIP_MJ,
-            v_W=d.qvel[0:3] * _FLIP_MJ,
-            a_W=a_W,
+            p_W=d.qpos[0:3] * flip,
+            v_W=d.qvel[0:3] * flip,
+            a_W=qacc[0:3] * flip,
             q_WB=d.qpos[3:7] * _QFLIP_MJ,
-            omega_B=d.qvel[3:6] * _FLIP_MJ,
+            omega_B=d.qvel[3:6] * flip,
             omega_dot_B=omega_dot,
-            specific_force_B=R_pre.T @ (a_W - self._g * _N),
+            specific_force_B=(RT @ a_free) * flip,
             joint_pos=d.qpos[self._qadr].copy(),
             joint_vel=d.qvel[dadr].copy(),
             joint_ref=self._q_ref.copy(),
@@ -566,10 +563,10 @@ class Plant:
             torque_B=tau,
             delta_v_W=delta_v,
             delta_w_B=delta_w,
-            ee_pos_rel_B=ee_p * _FLIP_MJ,
-            ee_vel_rel_B=ee_v * _FLIP_MJ,
-            ee_acc_rel_B=ee_a * _FLIP_MJ,
-            ee_angvel_rel_B=ee_w * _FLIP_MJ,
+            ee_pos_rel_B=(RT @ (site - d.xpos[b])) * flip,
+            ee_vel_rel_B=ee_v * flip,
+            ee_acc_rel_B=ee_a,
+            ee_angvel_rel_B=(RT @ (self._jacr[:, dadr] @ qd)) * flip,
         )
 
     def rotor_torque_B(self, thrust_N) -> np.ndarray:

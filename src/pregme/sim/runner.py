@@ -420,10 +420,12 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
         if _tilt_cos(truth.q_WB) < cos_tilt_min:
             return ExitStatus.DIVERGED, f"tilt beyond {lim.max_tilt_deg:g} deg at t={t:.3f} s"
-        rate = float(np.linalg.norm(truth.omega_B))
+        w = truth.omega_B
+        rate = math.sqrt(float(w @ w))
         if rate > lim.max_rate_rad_s:
             return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
-        dist = float(np.linalg.norm(truth.p_W - r.p_W))
+        e = truth.p_W - r.p_W
+        dist = math.sqrt(float(e @ e))
         if dist > lim.flyaway_err_m:
             return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
         return ExitStatus.OK, ""

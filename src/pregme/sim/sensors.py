@@ -244,8 +244,22 @@ class Imu:
             self.att_err = self._att_phi * self.att_err + self._att_drive * n[2]
         self.gyro = omega_true_B + self.gyro_bias + cfg.gyro_noise_sd_rad_s * n[0]
         self.accel = specific_force_true_B + cfg.accel_noise_sd_mps2 * n[1]
-        q = quat_mul(q_true_WB, quat_exp(self.att_err))
-        self.q_WB = q / math.sqrt(float(q @ q))
+        # q_true ⊗ exp(att_err), normalised: quat_exp and quat_mul written out on Python floats
+        # (a sample happens at every controller tick; numpy's per-call cost dominates on 4-vectors).
+        x, y, z = self.att_err.tolist()
+        angle = math.sqrt(x * x + y * y + z * z)
+        if angle < 1e-12:
+            bw, sc = 1.0, 0.5
+        else:
+            bw, sc = math.cos(0.5 * angle), math.sin(0.5 * angle) / angle
+        bx, by, bz = sc * x, sc * y, sc * z
+        aw, ax, ay, az = q_true_WB.tolist()
+        w = aw * bw - ax * bx - ay * by - az * bz
+        x = aw * bx + ax * bw + ay * bz - az * by
+        y = aw * by - ax * bz + ay * bw + az * bx
+        z = aw * bz + ax * by - ay * bx + az * bw
+        r = math.sqrt(w * w + x * x + y * y + z * z)
+        self.q_WB = np.array([w / r, x / r, y / r, z / r])
         self.stamp = t
 
 
