@@ -203,3 +203,27 @@ def test_every_record_names_the_code_it_ran_with(tmp_path):
     records = run_sweep(_specs()[:1], tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)
     code = records[0]["code"]
     assert code["version"] == pregme.__version__ and set(code) == {"version", "commit", "dirty"}
+
+
+def test_ctrl_c_stops_a_sweep_at_once_and_keeps_what_finished(tmp_path):
+    out, ledger = tmp_path / "out", tmp_path / "ledger"
+    ledger.mkdir()
+    # A shell's background jobs ignore SIGINT; restore what an interactive terminal gives Python.
+    script = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+              + _KILLABLE_SWEEP.replace('"sleep_s": 0.4', '"sleep_s": 0.4 if s.seed == 0 else 30.0'))
+    proc = subprocess.Popen([sys.executable, "-c", script, str(out), str(ledger)], start_new_session=True,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while len(list(out.glob("trials/*/*/seed-*/record.json"))) < 1:
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(0.5)  # the 30-s trials are now running
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
+    start = time.monotonic()
+    try:
+        proc.wait(timeout=20)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert time.monotonic() - start < 20 and proc.returncode != 0
+    assert 1 <= len(list(out.glob("trials/*/*/seed-*/record.json"))) < 8

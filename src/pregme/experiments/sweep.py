@@ -383,7 +383,8 @@ def _pool_round(specs, out_dir, trial_fn, n, bar) -> list[TrialSpec]:
     # "spawn": a fresh interpreter per worker, so no MuJoCo/OpenGL/thread state is inherited.
     ctx = multiprocessing.get_context("spawn")
     unfinished = []
-    with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+    pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+    try:
         futures = {pool.submit(_execute, trial_fn, spec): spec for spec in specs}
         for fut in cf.as_completed(futures):
             try:
@@ -393,7 +394,24 @@ def _pool_round(specs, out_dir, trial_fn, n, bar) -> list[TrialSpec]:
                 continue
             _store(out_dir, outcome)
             bar.update(1)
+    except BaseException:  # Ctrl-C or an error here: stop the running trials, do not wait for them
+        _terminate(pool)
+        raise
+    pool.shutdown(wait=True)
     return unfinished
+
+
+def _terminate(pool: cf.ProcessPoolExecutor) -> None:
+    """Stop a pool's workers now: their current trials are lost (never stored), nothing else is."""
+    stop = getattr(pool, "terminate_workers", None)  # public from Python 3.14
+    if stop is not None:
+        stop()
+        return
+    # Before 3.14 there is no public way; take the processes before shutdown() forgets them.
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()
 
 
 def _run_ray(todo, out_dir, trial_fn, address, bar) -> None:
@@ -406,15 +424,21 @@ def _run_ray(todo, out_dir, trial_fn, address, bar) -> None:
     remote = ray.remote(_execute)
     spec_of = {remote.remote(trial_fn, spec): spec for spec in todo}
     pending = list(spec_of)
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        for ref in done:
-            try:
-                outcome = ray.get(ref)
-            except Exception as err:  # the worker died (after Ray's own retries) or the task was lost
-                outcome = _Outcome(spec_of[ref], None, f"Ray task failed: {type(err).__name__}: {err}", math.nan)
-            _store(out_dir, outcome)
-            bar.update(1)
+    try:
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    outcome = ray.get(ref)
+                except Exception as err:  # the worker died (after Ray's own retries) or the task was lost
+                    outcome = _Outcome(spec_of[ref], None, f"Ray task failed: {type(err).__name__}: {err}",
+                                       math.nan)
+                _store(out_dir, outcome)
+                bar.update(1)
+    except BaseException:  # Ctrl-C: cancel what the cluster still runs for this sweep
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
 
 
 def load_sweep(out_dir: str | os.PathLike) -> list[dict]:
