@@ -90,3 +90,30 @@ TEST(FlightController, HeightGateKeepsTheObserversOffBelowOneMetre) {
   EXPECT_FALSE(c.flags() & fl::kFlightEsoGated);
   EXPECT_FALSE(c.positionEso().estimate().isZero());
 }
+
+TEST(FlightController, SinglePrecisionGivesTheSameHoverCommand) {
+  fl::FlightParams<float> p;
+  p.thrust.hover = 0.5f;
+  p.eso_height_gate = false;
+  fl::FlightController<float> c(p);
+  fl::FlightState<float> x;
+  x.p_W = pregme::Vec3<float>(0.05f, 0.0f, -2.0f);
+  fl::FlightSetpoint<float> sp;
+  sp.p_W = pregme::Vec3<float>(0.0f, 0.0f, -2.0f);
+  ASSERT_TRUE(c.reset(x, sp));
+  fl::FlightController<double> cd(params());
+  fl::FlightParams<double> pd;
+  pd.thrust.hover = 0.5;
+  pd.eso_height_gate = false;
+  cd.configure(pd);
+  fl::FlightState<double> xd;
+  xd.p_W = V3(0.05, 0.0, -2.0);
+  fl::FlightSetpoint<double> spd;
+  spd.p_W = V3(0.0, 0.0, -2.0);
+  ASSERT_TRUE(cd.reset(xd, spd));
+  for (int k = 0; k < 50; ++k) {
+    const auto& of = c.update(x, sp, 0.004f, k % 2 == 0);
+    const auto& od = cd.update(xd, spd, 0.004, k % 2 == 0);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(static_cast<double>(of.rotor_thrust(i)), od.rotor_thrust(i), 1e-3);
+  }
+}
