@@ -95,7 +95,10 @@ def make_plan(n_trials: int, *, quick: bool = False, scenarios: Sequence[str] = 
     if unknown:
         raise ConfigError(f"scenario={unknown[0]!r} is not an experiment of the paper; "
                           f"valid: {', '.join(SCENARIOS)}")
-    controllers = {s: tuple(PAPER_CONTROLLERS[s]) + tuple(extra) for s in scenarios}
+    controllers = {}
+    for s in scenarios:
+        paper = tuple(PAPER_CONTROLLERS[s])
+        controllers[s] = paper + tuple(c for c in extra if _label(c) not in paper)  # no row twice
     return Plan(tuple(scenarios), controllers, n_trials, quick)
 
 
