@@ -358,6 +358,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     vehicle_geoms = np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)])
     cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
     warn = plant.data.warning
+    warn_n = warn.number  # a view: MuJoCo's warning counters
     qpos_now, qvel_now = plant.data.qpos, plant.data.qvel
     cmd = None
     mocap_new = False
@@ -366,7 +367,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     def command(t, sd, ref):
         c = ctrl.update(sd, ref, ctrl_dt)
         f = np.asarray(c.rotor_thrust_N, dtype=float)
-        if f.shape != (4,) or not math.isfinite(f.sum()):
+        if f.shape != (4,) or not math.isfinite(sum(f.tolist())):  # (Python's sum: cheaper on 4 numbers)
             return c, f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
         plant.set_rotor_commands(f)
         return c, ""
@@ -479,10 +480,10 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                 mocap_new = True
         if k % ctrl_div == 0:
             # a sum is non-finite if any term is (cheaper than isfinite calls): p, q, omega
-            if not math.isfinite(qpos_now[0:7].sum() + qvel_now[3:6].sum()):
+            if not math.isfinite(sum(qpos_now[0:7].tolist()) + sum(qvel_now[3:6].tolist())):
                 status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
                 break
-            if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
+            if warn_n[_BADQPOS] or warn_n[_BADQVEL] or warn_n[_BADQACC]:
                 status, message = ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
                 break
             while manoeuvres and manoeuvres[0] <= t + 1e-9:
