@@ -19,6 +19,13 @@ best of ``--repeat`` runs.
 Usage::
 
     python benchmarks/sim_closed_loop.py [--seconds 4] [--repeat 3] [--controllers pregme px4]
+
+Measured (2026-12-13, shared 2-core machine, ``--seconds 4 --repeat 5``, ratios to the same
+model's bare ``mj_step``), before and after moving the motor lag and joint PID into MuJoCo and
+batching the physics steps between the runner's events, in the same session: ``plant.step``
+3.2-3.3 -> 1.02-1.03; closed loop with pregme 7.4-7.8 -> 3.8-4.1 (runner alone 6.8-7.2 -> 3.3-3.5),
+with px4 (1 kHz) 16.1-16.5 -> 9.2-10.0, with the test PD controller 10.3-10.5 -> 6.4-6.6. The
+native PID and lag make the bare step itself about 5 % slower (108k -> 102k steps/s).
 """
 
 from __future__ import annotations
