@@ -162,6 +162,7 @@ void bind_pregme(nb::module_& m) {
       .def_rw("omega_d_dot_max", &CP::omega_d_dot_max)
       .def_rw("omega_d_feedforward", &CP::omega_d_feedforward)
       .def_rw("motor_time_constant", &CP::motor_time_constant)
+      .def_rw("max_position_age", &CP::max_position_age)
       .def("valid", &CP::valid);
 
   m.attr("STATUS_INVALID_INPUT") = static_cast<unsigned>(pregme::kInvalidInput);
@@ -174,6 +175,8 @@ void bind_pregme(nb::module_& m) {
   m.attr("STATUS_HEADING_SINGULAR") = static_cast<unsigned>(pregme::kHeadingSingular);
   m.attr("STATUS_ENVELOPE_TOO_SMALL") = static_cast<unsigned>(pregme::kEnvelopeTooSmall);
   m.attr("STATUS_OMEGA_D_CLAMPED") = static_cast<unsigned>(pregme::kOmegaDClamped);
+  m.attr("STATUS_POSITION_STALE") = static_cast<unsigned>(pregme::kPositionStale);
+  m.attr("STATUS_ATTITUDE_STALE") = static_cast<unsigned>(pregme::kAttitudeStale);
 
   using C = pregme::PreGMEController<S>;
   nb::class_<C>(m, "PreGMEController")
@@ -189,16 +192,25 @@ void bind_pregme(nb::module_& m) {
         c.restartManoeuvre(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw));
       }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a)
       .def("update", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V3& pd,
-                        const V3& vd, const V3& ad, S yaw, S dt, bool position_tick) {
+                        const V3& vd, const V3& ad, S yaw, S dt, bool position_tick,
+                        bool position_valid, S position_age, bool attitude_valid) {
+        pregme::MeasurementHealth<S> h;
+        h.position_valid = position_valid;
+        h.position_age = position_age;
+        h.attitude_valid = attitude_valid;
         const auto& r = c.update(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw), dt,
-                                 position_tick);
+                                 position_tick, h);
         return nb::make_tuple(r.rotor_thrust, r.thrust, r.torque, c.status().flags);
       }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a, "dt"_a,
-         "position_tick"_a,
-         "One attitude tick: (rotor_thrust (4,) N, thrust N, torque (3,) N·m, status flags).")
+         "position_tick"_a, "position_valid"_a = true, "position_age"_a = 0.0,
+         "attitude_valid"_a = true,
+         "One attitude tick: (rotor_thrust (4,) N, thrust N, torque (3,) N·m, status flags). "
+         "position_valid/position_age (s)/attitude_valid: the measurements' health (controller.hpp).")
       .def_prop_ro("status_flags", [](const C& c) { return c.status().flags; })
       .def_prop_ro("q0_guard_count", [](const C& c) { return c.status().q0_guard_count; })
       .def_prop_ro("invalid_count", [](const C& c) { return c.status().invalid_count; })
+      .def_prop_ro("position_stale_count", [](const C& c) { return c.status().position_stale_count; })
+      .def_prop_ro("attitude_stale_count", [](const C& c) { return c.status().attitude_stale_count; })
       .def("diagnostics", &diagnosticsDict, "Internals of the last update, by name.")
       .def("log_values", [](const C& c) {
         const auto& d = c.diagnostics();

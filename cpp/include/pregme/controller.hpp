@@ -32,6 +32,19 @@
 // Invalid input (NaN/inf in the state or setpoint, dt <= 0, update before reset, invalid
 // parameters): nothing is updated, the previous command is returned (hover thrust before the
 // first valid update), and kInvalidInput / kInvalidParams / kNotReset is set. The command is never NaN.
+//
+// Stale or invalid measurements (MeasurementHealth, the optional last argument of update()):
+//  * position stale: !position_valid, or position_age (time since the motion-capture sample was
+//    taken) above max_position_age or not finite. The position loop does not run: the position ESO
+//    is frozen (its Δ̂_v held), R_d and T from the last valid position tick are held, and
+//    kPositionStale is set on every such tick (a negative age counts as stale too). The manoeuvre clock keeps running. At the first
+//    valid position tick afterwards the ESO is re-based on the new measurement with Δ̂_v kept
+//    (h = x − e, so no estimate jump from the motion during the outage), and the input integral
+//    restarts there.
+//  * attitude invalid: !attitude_valid. The attitude ESO is frozen, the previous command is held
+//    (as for invalid input), the motor model still advances, and kAttitudeStale is set.
+// Non-finite numbers in a measurement the health says is stale are ignored (no kInvalidInput):
+// a dropped sensor may well deliver NaN.
 #pragma once
 
 #include <cmath>
@@ -59,6 +72,16 @@ enum StatusFlag : std::uint32_t {
   kHeadingSingular = 1u << 7,    ///< thrust axis along the heading vector: fallback heading
   kEnvelopeTooSmall = 1u << 8,   ///< at (re)start some |ξ̃_i(0)| >= ρ0_i: the envelope cannot hold
   kOmegaDClamped = 1u << 9,      ///< ω_d or ω_d' hit its clamp
+  kPositionStale = 1u << 10,     ///< position measurement stale/invalid: position loop frozen and held
+  kAttitudeStale = 1u << 11,     ///< attitude/rate measurement invalid: ESO frozen, command held
+};
+
+/// Health of the measurements passed to one update() (the default: everything fresh).
+template <typename S>
+struct MeasurementHealth {
+  bool position_valid = true;  ///< motion-capture position (and the velocity from it) usable
+  S position_age = S(0);       ///< s since the position sample was taken, >= 0
+  bool attitude_valid = true;  ///< attitude and gyro rate usable
 };
 
 /// Gains and shapes of one loop (position or attitude).
@@ -93,6 +116,7 @@ struct ControllerParams {
   S omega_d_dot_max = S(100);                 ///< |ω_d'| clamp per axis, rad/s², > 0
   bool omega_d_feedforward = true;            ///< false: ω_d = ω_d' = 0
   S motor_time_constant = S(0);               ///< rotor thrust lag behind its command, s, >= 0 (0: none)
+  S max_position_age = S(0.1);                ///< older position samples are stale, s, > 0
 
   bool valid() const {
     auto pos3 = [](const Vec3<S>& v) { return v.allFinite() && (v.array() > S(0)).all(); };
@@ -111,7 +135,8 @@ struct ControllerParams {
            w > S(0) && std::isfinite(d) && d >= S(0) && q0_min > S(0) && q0_min < S(1) &&
            min_thrust > S(0) && omega_d_filter_s >= S(0) && omega_d_max > S(0) &&
            omega_d_dot_max > S(0) && std::isfinite(min_thrust) && std::isfinite(omega_d_filter_s) &&
-           std::isfinite(motor_time_constant) && motor_time_constant >= S(0);
+           std::isfinite(motor_time_constant) && motor_time_constant >= S(0) &&
+           std::isfinite(max_position_age) && max_position_age > S(0);
   }
 };
 
@@ -138,6 +163,8 @@ struct Status {
   std::uint32_t flags = kNotReset;
   std::uint32_t q0_guard_count = 0;   ///< attitude ticks with the q̃0 guard active since reset
   std::uint32_t invalid_count = 0;    ///< skipped updates since reset
+  std::uint32_t position_stale_count = 0;  ///< attitude ticks with a stale position since reset
+  std::uint32_t attitude_stale_count = 0;  ///< attitude ticks with an invalid attitude since reset
 };
 
 /// Internals for logging and tests (all from the last update).
@@ -205,6 +232,8 @@ class PreGMEController {
     const Mat3<S> R = rotationFromQuat(x.q_WB);
     eso_v_.reset(x.v_W);
     eso_w_.reset(x.omega_B);
+    last_valid_ = x;
+    position_was_stale_ = false;
     u_v_int_.setZero();
     t_int_ = S(0);
     diag_ = Diagnostics<S>{};
@@ -239,9 +268,24 @@ class PreGMEController {
 
   /// One attitude tick, dt seconds after the previous one. position_tick: run the position
   /// loop too (a new motion-capture sample). Returns the allocated command.
-  const AllocationResult<S>& update(const VehicleState<S>& x, const Setpoint<S>& sp, S dt,
-                                    bool position_tick) {
+  /// health: which measurements are usable (see the header comment); default all fresh.
+  const AllocationResult<S>& update(const VehicleState<S>& x_in, const Setpoint<S>& sp, S dt,
+                                    bool position_tick,
+                                    const MeasurementHealth<S>& health = MeasurementHealth<S>{}) {
     std::uint32_t flags = 0;
+    const bool pos_stale = !health.position_valid || !(health.position_age >= S(0)) ||
+                           !(health.position_age <= p_.max_position_age);
+    const bool att_stale = !health.attitude_valid;
+    // Stale parts are replaced by the last valid ones before the finiteness check.
+    VehicleState<S> x = x_in;
+    if (pos_stale) {
+      x.p_W = last_valid_.p_W;
+      x.v_W = last_valid_.v_W;
+    }
+    if (att_stale) {
+      x.q_WB = last_valid_.q_WB;
+      x.omega_B = last_valid_.omega_B;
+    }
     if (!params_ok_) flags |= kInvalidParams;
     if (!is_reset_) flags |= kNotReset;
     if (!inputFinite(x, sp) || !(dt > S(0)) || !std::isfinite(dt)) flags |= kInvalidInput;
@@ -250,6 +294,29 @@ class PreGMEController {
       ++status_.invalid_count;
       return last_;
     }
+    if (pos_stale) {
+      flags |= kPositionStale;
+      ++status_.position_stale_count;
+      position_was_stale_ = true;
+    } else {
+      last_valid_.p_W = x.p_W;
+      last_valid_.v_W = x.v_W;
+    }
+    if (att_stale) {
+      // Attitude unusable: nothing can be computed; hold the command, keep the clocks and the
+      // motor model going, freeze both observers (the position one too: its input needs R).
+      flags |= kAttitudeStale | (pos_stale ? kPositionStale : 0u);
+      ++status_.attitude_stale_count;
+      (void)appliedRotorThrust(dt);
+      diag_.t_manoeuvre_q += dt;
+      t_int_ += dt;
+      position_was_stale_ = true;  // the position ESO's input integral is void: re-base it
+      status_.flags = flags;
+      return last_;
+    }
+    last_valid_.q_WB = x.q_WB;
+    last_valid_.omega_B = x.omega_B;
+    if (pos_stale) position_tick = false;
     const Mat3<S> R = rotationFromQuat(x.q_WB);
     // 1. The input applied over the last interval, then the attitude ESO.
     const Vec4<S> f_mean = appliedRotorThrust(dt);
@@ -262,7 +329,17 @@ class PreGMEController {
     diag_.t_manoeuvre_q += dt;
     eso_w_.update(x.omega_B, u_w, dt);
     // 2. Position loop.
-    if (position_tick) {
+    if (position_tick && position_was_stale_) {
+      // First valid sample after an outage: the ESO is re-based (Δ̂_v kept), the integral restarts.
+      diag_.t_manoeuvre_p += t_int_;
+      eso_v_.rebase(x.v_W);
+      u_v_int_.setZero();
+      t_int_ = S(0);
+      position_was_stale_ = false;
+      positionLaw(x, sp, R, flags);
+      have_R_d_prev_ = false;  // no R_d derivative across the gap: ω_d restarts from the next tick
+      differentiateRd(S(1), flags);
+    } else if (position_tick) {
       diag_.t_manoeuvre_p += t_int_;
       eso_v_.update(x.v_W, u_v_int_ / t_int_, t_int_);
       const S dt_p = t_int_;
@@ -446,6 +523,8 @@ class PreGMEController {
   bool have_R_d_prev_ = false;
   Vec3<S> omega_d_f_ = Vec3<S>::Zero(), omega_d_dot_f_ = Vec3<S>::Zero();
   Diagnostics<S> diag_{};
+  VehicleState<S> last_valid_{};                         // newest usable measurements
+  bool position_was_stale_ = false;                      // re-base the position ESO at the next tick
   AllocationResult<S> last_{};
   Status status_{};
 };

@@ -91,6 +91,14 @@ class VariableGainEso {
     delta_hat_.setZero();
   }
 
+  /// Continue from a measurement x after a gap (frozen observer): h = x − e with the error e
+  /// and the estimate Δ̂ kept. Returns false (and changes nothing) on non-finite x.
+  bool rebase(const Vec3<S>& x) {
+    if (!x.allFinite()) return false;
+    h_ = x - e_;
+    return true;
+  }
+
   /// One step: x_k is the new measurement, u the input applied over the last dt seconds.
   /// Returns false (and changes nothing) on non-finite input or dt <= 0.
   bool update(const Vec3<S>& x, const Vec3<S>& u, S dt) {

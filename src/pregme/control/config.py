@@ -159,6 +159,9 @@ class PreGMEConfig:
         halves the attitude observer's error against the ground-truth coupling (RMSE 2.1 vs
         4.6 rad/s² for ``tuned``); the linearised loop (``benchmarks/core_attitude_margins.py``) is
         better damped with True (0.29 vs 0.11 for ``tuned``). Off by default; both measured.
+    max_position_age_s : float
+        A position measurement older than this (s since it was taken, > 0) is stale: the position
+        loop freezes and holds (``controller.hpp``, status ``position_stale``).
     """
 
     name: str
@@ -176,12 +179,18 @@ class PreGMEConfig:
     omega_d_dot_max: float = 100.0
     omega_d_feedforward: bool = True
     motor_model: bool = False
+    max_position_age_s: float = 0.1
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def validated(self) -> "PreGMEConfig":
         """A copy with normalised fields; raises ConfigError on the first invalid one."""
         if self.observer_gain not in ("variable", "linear"):
             raise ConfigError(f"observer_gain={self.observer_gain!r}: valid: 'variable', 'linear'")
+        for flag in ("eso_compensation", "preset_trajectory", "restart_attitude_on_manoeuvre",
+                     "omega_d_feedforward", "motor_model"):
+            value = getattr(self, flag)
+            if not isinstance(value, (bool, np.bool_)):
+                raise ConfigError(f"{flag}={value!r}: valid: true or false")
         return dataclasses.replace(
             self,
             position=self.position.validated("position"),
@@ -192,6 +201,7 @@ class PreGMEConfig:
             omega_d_filter_s=_scalar("omega_d_filter_s", self.omega_d_filter_s, low=0.0, low_inclusive=True),
             omega_d_max=_scalar("omega_d_max", self.omega_d_max, low=0.0),
             omega_d_dot_max=_scalar("omega_d_dot_max", self.omega_d_dot_max, low=0.0),
+            max_position_age_s=_scalar("max_position_age_s", self.max_position_age_s, low=0.0, high=10.0),
         )
 
     def replace(self, **changes) -> "PreGMEConfig":

@@ -27,6 +27,8 @@ STATUS_FLAGS: dict[str, int] = {
     "heading_singular": _core.STATUS_HEADING_SINGULAR,
     "envelope_too_small": _core.STATUS_ENVELOPE_TOO_SMALL,
     "omega_d_clamped": _core.STATUS_OMEGA_D_CLAMPED,
+    "position_stale": _core.STATUS_POSITION_STALE,
+    "attitude_stale": _core.STATUS_ATTITUDE_STALE,
 }
 
 
@@ -211,6 +213,7 @@ def core_params(config: PreGMEConfig, vehicle: VehicleInfo) -> "_core.Controller
     p.motor_time_constant = (_scalar("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, low=0.0,
                                      low_inclusive=True) if cfg.motor_model else 0.0)
     p.min_thrust = 1e-3 * p.mass * p.gravity
+    p.max_position_age = cfg.max_position_age_s
     if not p.valid():
         raise ConfigError("controller parameters rejected by the core (check the vehicle numbers)")
     return p
@@ -305,14 +308,28 @@ class PreGMEController:
                          f"attitude error |q_err_v|={qv.tolist()!r} on every axis")
 
     def update(self, p_W, v_W, q_WB, omega_B, p_d, v_d=np.zeros(3), a_d=np.zeros(3), yaw: float = 0.0,
-               *, dt: float, position_tick: bool = True, check: bool = True) -> ControlOutput:
+               *, dt: float, position_tick: bool = True, check: bool = True, position_valid: bool = True,
+               position_age: float = 0.0, attitude_valid: bool = True) -> ControlOutput:
         """One attitude tick ``dt`` s after the previous one; ``position_tick`` also runs the
         position loop. With ``check`` (default) non-finite input raises ValueError; without it the
-        core skips the update, flags ``invalid_input`` and returns the previous command."""
+        core skips the update, flags ``invalid_input`` and returns the previous command.
+
+        ``position_valid``, ``position_age`` (s since the position sample was taken) and
+        ``attitude_valid`` say which measurements are usable: a stale position (invalid, or older
+        than ``config.max_position_age_s``) freezes the position loop and holds its output
+        (status ``position_stale``); an invalid attitude holds the command (``attitude_stale``).
+        Measurements marked stale are not checked (a dropped sensor may deliver NaN)."""
+        stale_p, stale_q = not position_valid, not attitude_valid
+        if check and (stale_p or stale_q):
+            zero3, unit_q = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+            # The core ignores stale parts; give the checker finite stand-ins for them.
+            p_W, v_W = (zero3, zero3) if stale_p else (p_W, v_W)
+            q_WB, omega_B = (unit_q, zero3) if stale_q else (q_WB, omega_B)
         args = self._args(p_W, v_W, q_WB, omega_B, p_d, v_d, a_d, yaw, check)
         if check:
             dt = _scalar("dt", dt, low=0.0)
-        f, T, tau, flags = self._core.update(*args, float(dt), bool(position_tick))
+        f, T, tau, flags = self._core.update(*args, float(dt), bool(position_tick), bool(position_valid),
+                                             float(position_age), bool(attitude_valid))
         return ControlOutput(np.array(f), float(T), np.array(tau), int(flags))
 
     def diagnostics(self) -> dict:

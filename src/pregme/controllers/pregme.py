@@ -67,7 +67,11 @@ class PreGMEAdapter:
             except ValueError:
                 pass  # non-finite input: the update below flags it and holds the command
         position_tick = bool(sensors.mocap_new and sensors.mocap_valid)
-        out = self._ctrl.update(*args, dt=dt, position_tick=position_tick, check=False)
+        # The core freezes the position loop on a stale/invalid sample, the attitude loop on bad IMU data.
+        out = self._ctrl.update(*args, dt=dt, position_tick=position_tick, check=False,
+                                position_valid=bool(sensors.mocap_valid),
+                                position_age=sensors.t - sensors.mocap_stamp,
+                                attitude_valid=bool(sensors.imu_valid))
         log = self._ctrl.log_values()
         log["status"] = out.status
         return Command(rotor_thrust_N=out.rotor_thrust, thrust_N=out.thrust, torque_B=out.torque, log=log)
