@@ -132,6 +132,13 @@ def test_step_n_is_n_single_steps_bit_for_bit():
         np.testing.assert_array_equal(getattr(ta, name), getattr(tb, name))
 
 
+@pytest.mark.parametrize("n", [0, -3, 2.0, True, None])
+def test_step_refuses_a_bad_step_count(n):
+    plant = Plant()
+    with pytest.raises(ValueError, match=r"n=.* physics steps must be an integer >= 1"):
+        plant.step(n)
+
+
 def test_a_trial_is_the_same_when_its_batches_are_single_steps(monkeypatch):
     vehicle = Plant().vehicle_info
     fast = run_trial("circle", HoverController(vehicle), seed=3, duration_s=0.6)

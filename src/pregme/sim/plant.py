@@ -443,6 +443,10 @@ class Plant:
         The ground truth is computed only when :meth:`truth` (or :meth:`imu_truth`) asks for it,
         from MuJoCo's quantities of the last of the ``n`` steps.
         """
+        if n.__class__ is not int or n < 1:  # (the exact-type test is the cheap one; bool is no int here)
+            if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
+                raise ValueError(f"n={n!r} physics steps must be an integer >= 1")
+            n = int(n)
         mujoco.mj_step(self.model, self.data, n)
         self._stepped = True
         self._truth = None
