@@ -19,6 +19,7 @@ _COMMAND_MODULES = (
     "pregme.sim.cli",          # run
     "pregme.experiments.cli",  # list, table, reproduce, tune
     "pregme.experiments.flight_comparison",  # compare-flight
+    "pregme.experiments.faults",  # faults
 )
 
 

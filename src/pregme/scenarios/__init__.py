@@ -28,6 +28,8 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
                                      ground), ``max_tilt_deg``, ``max_rate_rad_s``, ``flyaway_err_m``
                                      (distance from the reference)
 ``[sensors]``                        overrides of :class:`pregme.sim.sensors.SensorConfig`
+``[[faults]]``                       faults in flight: ``kind``, ``t_s``, ``duration_s``, ``magnitude``,
+                                     ``target`` (see :mod:`pregme.sim.faults`)
 
 Every invalid key or value raises :class:`pregme.errors.ConfigError` naming the key, the value and
 what is valid.
@@ -136,6 +138,7 @@ class Scenario:
     perturbation: Perturbation = field(default_factory=Perturbation)
     limits: Limits = field(default_factory=Limits)
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    faults: tuple = ()   # of pregme.sim.faults.Fault
     source: str = ""
 
     def trajectory(self) -> Trajectory:
@@ -239,7 +242,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     top = {"name", "description", "duration_s", "physics_dt_s", "payload", "payload_start_p_W",
            "scene", "start_p_W",
            "yaw_rad", "metrics_window_s", "steady_band_m", "segments", "arm", "events",
-           "perturbation", "limits", "sensors"}
+           "perturbation", "limits", "sensors", "faults"}
     _check_keys("scenario", data, top, {"name", "duration_s", "start_p_W", "segments"})
     name = data["name"]
     if not isinstance(name, str) or not name:
@@ -342,6 +345,11 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
             raise ConfigError(f"sensors must be a table, not {tab!r}")
         changes = {k: (tuple(tuple(w) for w in v) if k == "mocap_outages" else v) for k, v in tab.items()}
         kw["sensors"] = SensorConfig().replace(**changes)
+
+    if "faults" in data:
+        from pregme.sim.faults import parse_faults
+
+        kw["faults"] = parse_faults(data["faults"], duration)
 
     sc = Scenario(**kw)
     traj = sc.trajectory()

@@ -22,6 +22,9 @@ def register(subparsers) -> None:
                    help="output directory (default: runs/<scenario>-<controller>-seed<N>)")
     p.add_argument("--video", default=None, metavar="FILE.mp4",
                    help="also render the flight offscreen to this .mp4/.gif (MUJOCO_GL=egl or osmesa)")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND[:T[:DUR[:MAG[:TARGET]]]]",
+                   help="add a fault in flight (repeatable): kind, start s (default 5), duration s "
+                        "('inf': to the end), magnitude, target; see pregme.sim.faults")
     p.set_defaults(handler=_run)
 
     if "list" not in subparsers.choices:
@@ -39,7 +42,19 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--duration={args.duration} must be in (0, 3600] s")
     if args.video and Path(args.video).suffix.lower() not in (".mp4", ".gif"):
         raise ConfigError(f"--video={args.video!r} must name a .mp4 or .gif file")
-    result = run_trial(args.scenario, args.controller, seed=args.seed, duration_s=args.duration,
+    scenario = args.scenario
+    if args.fault:
+        import dataclasses
+
+        from pregme.scenarios import load_scenario
+        from pregme.sim.faults import check_combination, parse_fault_spec
+
+        sc = load_scenario(scenario)
+        trial_s = sc.duration_s if args.duration is None else args.duration
+        faults = tuple(sc.faults) + tuple(parse_fault_spec(f, trial_s) for f in args.fault)
+        check_combination(faults, "--fault")
+        scenario = dataclasses.replace(sc, faults=faults)
+    result = run_trial(scenario, args.controller, seed=args.seed, duration_s=args.duration,
                        vehicle=args.vehicle)
     label = args.controller.replace(":", "_").replace("/", "_")
     out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-{label}-seed{args.seed}"

@@ -62,6 +62,7 @@ _SERIES = {
     "joint_pos": (6,), "joint_ref": (6,), "ee_vel_rel": (3,), "ee_acc_rel": (3,),
     "delta_v": (3,), "delta_w": (3,), "delta_hat_v": (3,), "delta_hat_w": (3,),
     "v_est": (3,), "p_meas": (3,), "mocap_stamp": (), "mocap_valid": (), "ctrl_status": (),
+    "fault_active": (),
 }
 _FLIP = np.array([1.0, -1.0, -1.0])  # frames.vec_mj_to_ned as a factor
 # Command.log keys copied into the series of the same name.
@@ -86,7 +87,8 @@ class TrialResult:
     true position; ``T``/``tau``/``rotor_thrust`` applied, ``*_cmd`` commanded; ``v_est`` the onboard
     velocity estimate, ``p_meas`` the newest mocap position the controller saw and ``mocap_stamp`` the
     time it was taken, ``ctrl_status`` the
-    controller's ``log["status"]`` flags). See ``_SERIES``.
+    controller's ``log["status"]`` flags, ``fault_active`` how many scheduled faults act
+    (:mod:`pregme.sim.faults`)). See ``_SERIES``.
     """
 
     scenario: str
@@ -267,6 +269,12 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     if not (isinstance(duration, (int, float)) and 0.0 < duration <= 3600.0):
         raise ConfigError(f"duration_s={duration_s!r} must be in (0, 3600] s")
     cfg = sensors if sensors is not None else sc.sensors
+    faults = None
+    if sc.faults:  # pregme.sim.faults: its own random stream, the 6th child of this trial's seed
+        from pregme.sim.faults import FaultInjector
+
+        faults = FaultInjector(sc.faults, np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(6)[5]))
+        sc, cfg = faults.prepare(sc, cfg)
 
     plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
                   scene=sc.scene, physics_dt=sc.physics_dt_s)
@@ -319,6 +327,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     est = VelocityEstimator(cfg.estimator_accel_noise_sd_mps2, cfg.estimator_pos_noise_sd_m,
                             cfg.mocap_latency_s if cfg.estimator_delay_s is None else cfg.estimator_delay_s,
                             vinfo.gravity_mps2)
+    if faults is not None:
+        faults.install(plant, mocap, imu)
 
     truth = plant.truth()
     # Start-up: the vehicle has been hovering at rest; it has one mocap frame and one IMU sample.
@@ -395,6 +405,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         rec["p_meas"][i] = mocap.latest.p_W
         rec["mocap_stamp"][i] = mocap.latest.stamp
         rec["mocap_valid"][i] = float(mocap.valid(t))
+        rec["fault_active"][i] = 0.0 if faults is None else faults.active(t)
         if cmd is not None:
             rec["T_cmd"][i] = cmd.thrust_N
             rec["tau_cmd"][i] = cmd.torque_B
@@ -489,6 +500,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             while manoeuvres and manoeuvres[0] <= t + 1e-9:
                 manoeuvres.pop(0)
                 new_man = True
+            if faults is not None:
+                faults.tick(t)
             jp, jv = enc.read(*plant.joint_state())
             cmd, bad = command(t, sensor_data(t, mocap_new, jp, jv), reference(t, new_man))
             mocap_new = new_man = False
@@ -521,6 +534,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             "record_hz": float(record_hz), "duration_s": float(duration), "steps": int(k_done),
             "mocap_frames": mocap.frames_taken, "mocap_dropped": mocap.frames_dropped,
             "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
-            "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source}
+            "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source,
+            "faults": [] if faults is None else faults.describe()}
     return TrialResult(sc.name, getattr(ctrl, "name", type(ctrl).__name__), int(seed), status, message,
                        t_end, time.perf_counter() - wall0, series, metrics, info)
