@@ -78,3 +78,16 @@ def test_report_section_text_has_no_heading_but_both_tables(monkeypatch):
     text = fc.report_section_text({"paper": []})
     assert not text.startswith("#")
     assert "| vehicle | scenario | controller |" in text and "| difference | paper |" in text
+
+
+def test_section_tables_keep_their_column_count_in_the_report_markdown():
+    from pregme.report.html import markdown_to_html
+
+    rows = [_row("paper", "circle", fc.ABLATION_BASE, 2.0), _row("paper", "circle", "pregme", 1.0, ratio=0.5)]
+    text = fc.paper_vs_code_markdown(rows)
+    for block in text.split("\n\n"):
+        lines = [ln for ln in block.splitlines() if ln.startswith("|")]
+        if lines:
+            assert len({ln.count("|") for ln in lines}) == 1, block
+    html = markdown_to_html(text.split("\n", 1)[1])
+    assert html.count("<table>") == 2

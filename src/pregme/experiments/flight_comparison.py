@@ -79,7 +79,7 @@ DIFFERENCES: tuple[Difference, ...] = (
                {"eso_height_gate": False}, "gate removed (as the latest module did)"),
     Difference("preset-w1", "Preset start weight",
                "β(0) = ξ̃(0)", "β(0) = 0.1·ξ̃(0)",
-               {"w_p": 1.0, "w_q": 1.0}, "w = 1 (c still |b|/2 + eps, |b|/0.1 + eps)"),
+               {"w_p": 1.0, "w_q": 1.0}, "w = 1 (c still abs(b)/2 + eps, abs(b)/0.1 + eps)"),
     Difference("preset-off", "Preset trajectory weight k",
                "k = 1 (β always used)", "k = 1 in the v1.13 port, k = 0 (off) in the latest module",
                {"k_p": 0.0, "k_q": 0.0}, "k = 0, as the latest module"),
