@@ -23,8 +23,15 @@ _COMMAND_MODULES = (
 )
 
 
+class _OneLineErrors(argparse.ArgumentParser):
+    """argparse with bad-flag errors on one line (``pregme run: error: ...``), exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pregme", description=__doc__.splitlines()[0])
+    parser = _OneLineErrors(prog="pregme", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in _COMMAND_MODULES:
         try:
