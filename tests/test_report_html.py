@@ -31,3 +31,8 @@ def test_report_links_figures_relative_to_itself(tmp_path):
 def test_report_refuses_to_link_a_missing_figure(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing.png"):
         write_report(tmp_path / "r.html", "T", [Section("S", "", [FigureRef(tmp_path / "missing.png", "c")])])
+
+
+def test_an_escaped_bar_stays_inside_its_table_cell():
+    out = markdown_to_html("| a | b |\n|---|---|\n| x \\| y | 2 |\n")
+    assert "<td>x | y</td><td>2</td>" in out

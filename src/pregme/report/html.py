@@ -1,7 +1,7 @@
-"""One self-contained HTML page: sections of text, tables and figures, with relative links.
+r"""One self-contained HTML page: sections of text, tables and figures, with relative links.
 
-Text is given in a small Markdown subset (paragraphs, ``- `` lists, pipe tables, ``**bold**``,
-```code```), converted here so the report needs no extra dependency. Figures are linked by
+Text is given in a small Markdown subset (paragraphs, ``- `` lists, pipe tables with ``\|`` for
+a literal bar in a cell, ``**bold**``, ```code```), converted here so the report needs no extra dependency. Figures are linked by
 paths relative to the report's directory, so the whole output folder can be moved or served.
 """
 
@@ -65,7 +65,8 @@ def markdown_to_html(text: str) -> str:
         if line.lstrip().startswith("|"):
             rows = []
             while i < len(lines) and lines[i].lstrip().startswith("|"):
-                rows.append([c.strip() for c in lines[i].strip().strip("|").split("|")])
+                cells = re.split(r"(?<!\\)\|", lines[i].strip().removeprefix("|").removesuffix("|"))
+                rows.append([c.strip().replace("\\|", "|") for c in cells])
                 i += 1
             body = [r for r in rows if not all(re.fullmatch(r":?-+:?", c) for c in r)]
             head, rest = body[0], body[1:]
