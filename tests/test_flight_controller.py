@@ -130,3 +130,17 @@ def test_arm_gravity_variant_switches_gravity_off_on_the_links_only():
     assert light.model.body_gravcomp[light.model.body("arm_base").id] == 0.0
     with pytest.raises(ConfigError, match="variant"):
         Plant(vehicle="q940:no-gravity")
+
+
+def test_unit_torque_is_the_mixers_roll_torque(paper_plant, q940_plant):
+    from pregme.controllers.flight import flight_params, unit_torque_Nm
+
+    for plant in (paper_plant, q940_plant):
+        vi = plant.vehicle_info
+        # Unit roll: rotors 2, 3 (left, y < 0 in FRD) up by 0.707 T_max, rotors 1, 4 down.
+        f = vi.thrust_max_N * np.array([-0.707107, 0.707107, 0.707107, -0.707107])
+        tau = np.sum(np.cross(vi.rotor_pos_B, np.column_stack([np.zeros(4), np.zeros(4), -f])), axis=0)
+        assert unit_torque_Nm(vi) == pytest.approx(abs(tau[0]), rel=1e-12)
+        assert flight_params(vi, tau_coe="vehicle").tau_coe == pytest.approx(unit_torque_Nm(vi))
+    assert unit_torque_Nm(paper_plant.vehicle_info) == pytest.approx(37.1, abs=0.1)
+    assert unit_torque_Nm(q940_plant.vehicle_info) == pytest.approx(20.0, abs=0.1)

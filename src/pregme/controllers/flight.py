@@ -34,7 +34,8 @@ Choices made here (not in the flight code), stated once:
 
 Options (keyword arguments of the factories): ``preset``, ``rate_hz``, ``hover_thrust``,
 ``inertia``, and any name in :data:`OPTION_NAMES` to override one preset value (e.g.
-``com_feedforward=False``, ``k_p=0.0``, ``L2=[0.1, 0.1, 0.1]``).
+``com_feedforward=False``, ``k_p=0.0``, ``L2=[0.1, 0.1, 0.1]``); ``tau_coe="vehicle"`` takes the
+vehicle's own unit torque (:func:`unit_torque_Nm`) instead of the preset's constant.
 """
 
 from __future__ import annotations
@@ -118,6 +119,16 @@ def _checked(name: str, value) -> object:
     return arr.tolist() if vector else float(arr)
 
 
+def unit_torque_Nm(vehicle: VehicleInfo) -> float:
+    """Roll torque of a unit normalised roll command through PX4's quad-X mixer scales with the linear
+    thrust model (rotor thrust = T_max · o), N·m: what ``tau_coe`` should be for this vehicle
+    (37.1 N·m on the paper's vehicle, 20.0 N·m on q940)."""
+    roll_scale = np.array([-0.707107, 0.707107, 0.707107, -0.707107])
+    f = vehicle.thrust_max_N * roll_scale
+    r = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    return float(abs(np.sum(-r[:, 1] * f)))
+
+
 def arm_model(vehicle: VehicleInfo):
     """The core's ``ArmModel`` from ``vehicle.arm`` (``None`` if the vehicle has no arm model)."""
     from pregme import _core
@@ -153,7 +164,12 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
         raise ConfigError(f"unknown pregme-flight option(s) {unknown}; valid: rate_hz, preset, hover_thrust, "
                           f"inertia, {', '.join(OPTION_NAMES)}")
     v = deepcopy(PRESETS[preset])
+    tau_coe_vehicle = overrides.get("tau_coe") == "vehicle"
+    if tau_coe_vehicle:
+        overrides = {k: x for k, x in overrides.items() if k != "tau_coe"}
     v.update({k: _checked(k, x) for k, x in overrides.items()})
+    if tau_coe_vehicle:
+        v["tau_coe"] = unit_torque_Nm(vehicle)
     if not v["thr_max"] > v["thr_min"]:
         raise ConfigError(f"thr_max={v['thr_max']!r} must exceed thr_min={v['thr_min']!r}")
     tmax = float(vehicle.thrust_max_N)

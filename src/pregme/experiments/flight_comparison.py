@@ -107,11 +107,11 @@ DIFFERENCES: tuple[Difference, ...] = (
                "Δ̂ of the current instant", "Δ̂ of the previous cycle (observer updated after the law)",
                None, note="not switchable here; at the code's observer bandwidths (< 1 s⁻¹) one 4-10 ms "
                           "cycle of delay changes Δ̂ by < 1 %"),
-    Difference("torque-norm", "Torque output",
-               "τ allocated to the rotors", "τ / TAU_COE clipped to ±1, then PX4's mixer (airmode off)",
-               None, note="kept: with TAU_COE = 38 N·m and this repository's linear thrust model a unit "
-                          "torque is 37 N·m on the paper's vehicle but 20 N·m on q940 (a 0.53 attitude-gain "
-                          "factor there)"),
+    Difference("tau-coe-vehicle", "Torque output",
+               "τ allocated to the rotors", "τ / TAU_COE clipped to ±1, then PX4's mixer (airmode off); "
+               "TAU_COE 38 (v1.13), 45 (latest) N·m, while a unit command gives 37.1 N·m on the paper's "
+               "vehicle and 20.0 N·m on q940",
+               {"tau_coe": "vehicle"}, "TAU_COE = the vehicle's unit torque (τ reaches the rotors unscaled)"),
 )
 
 
