@@ -82,3 +82,13 @@ def test_reproduce_with_videos_links_one_video_per_scenario(tmp_path):
                        backend="serial", progress=False, videos=True)
     videos = re.findall(r"<video[^>]* src='([^']+)'", report.read_text())
     assert videos == ["videos/circle.mp4"] and (tmp_path / videos[0]).stat().st_size > 1000
+
+
+def test_ranking_against_the_paper_counts_near_ties_as_agreeing():
+    from pregme.experiments.reproduce import same_order
+
+    paper = {"pregme": 2.78, "baseline-3": 2.82, "px4": 6.13}
+    names = list(paper)
+    assert same_order({"pregme": 1.221, "baseline-3": 1.220, "px4": 3.6}, paper, names)  # a 0.1 % tie
+    assert not same_order({"pregme": 1.30, "baseline-3": 1.20, "px4": 3.6}, paper, names)
+    assert not same_order({"pregme": 1.2, "baseline-3": 1.25, "px4": 1.0}, paper, names)

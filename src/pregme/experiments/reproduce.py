@@ -214,6 +214,16 @@ def _scenario_video(records: Sequence[dict], scenario: str, video_dir: Path) -> 
 # Where we differ from the paper
 
 
+def same_order(ours: dict, paper: dict, names: Sequence[str], tie: float = 0.01) -> bool:
+    """Whether ``ours`` ranks ``names`` as ``paper`` does, counting values within ``tie`` (relative)
+    of each other as equal: no pair the paper orders is reversed by more than a tie."""
+    for a in names:
+        for b in names:
+            if paper[a] < paper[b] and ours[a] > ours[b] * (1.0 + tie):
+                return False
+    return True
+
+
 def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: bool,
                 n_trials: int, experiment_rows: Sequence[dict] = ()) -> list[str]:
     """Bullet points (Markdown) on where and why our numbers differ from the paper's."""
@@ -247,10 +257,12 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
             continue
         rank_ours = sorted(common, key=ours.get)
         rank_paper = sorted(common, key=paper.get)
-        verdict = "the same order as the paper" if rank_ours == rank_paper else "a different order from the paper"
+        verdict = ("the same order as the paper" if same_order(ours, paper, common)
+                   else "a different order from the paper")
         scale = ", ".join(f"{c} {ours[c] / paper[c]:.2f}×" for c in common)
         notes.append(f"**{scenario}**: best to worst {' < '.join(rank_ours)} — {verdict} "
-                     f"({' < '.join(rank_paper)}). Our error relative to the paper's: {scale}.")
+                     f"({' < '.join(rank_paper)}; values within 1 % count as tied). "
+                     f"Our error relative to the paper's: {scale}.")
         if "pregme" in ours and "baseline-3" in ours and \
                 abs(ours["pregme"] - ours["baseline-3"]) <= 0.01 * max(ours["pregme"], 1e-9):
             notes.append(f"**{scenario}: PreGME and Baseline III agree within 1 %** "
@@ -265,7 +277,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
         if len(common) >= 2:
             rank_ours, rank_paper = sorted(common, key=ours.get), sorted(common, key=paper.get)
-            verdict = "the same order as" if rank_ours == rank_paper else "a different order from"
+            verdict = "the same order as" if same_order(ours, paper, common) else "a different order from"
             notes.append(f"**{scenario}** (real flight in the paper): mean ‖e‖ best to worst "
                          f"{' < '.join(f'{c} {ours[c]:.2f} cm' for c in rank_ours)} — {verdict} the paper's "
                          f"({' < '.join(f'{c} {paper[c]:g} cm' for c in rank_paper)}).")
