@@ -91,3 +91,14 @@ def test_section_tables_keep_their_column_count_in_the_report_markdown():
             assert len({ln.count("|") for ln in lines}) == 1, block
     html = markdown_to_html(text.split("\n", 1)[1])
     assert html.count("<table>") == 2
+
+
+def test_cli_writes_the_comparison_for_both_vehicles(tmp_path):
+    from pregme.cli import main
+
+    rc = main(["compare-flight", "--out", str(tmp_path), "--trials", "1", "--ablation-trials", "0",
+               "--scenario", "setpoint", "--duration", "1.0", "--workers", "1"])
+    assert rc == 0
+    text = (tmp_path / "comparison.md").read_text()
+    assert "| paper | setpoint | pregme-flight |" in text and "| q940 | setpoint | pregme-flight-latest |" in text
+    assert main(["compare-flight", "--out", str(tmp_path), "--trials", "-1"]) == 2
