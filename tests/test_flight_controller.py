@@ -144,3 +144,16 @@ def test_unit_torque_is_the_mixers_roll_torque(paper_plant, q940_plant):
         assert flight_params(vi, tau_coe="vehicle").tau_coe == pytest.approx(unit_torque_Nm(vi))
     assert unit_torque_Nm(paper_plant.vehicle_info) == pytest.approx(37.1, abs=0.1)
     assert unit_torque_Nm(q940_plant.vehicle_info) == pytest.approx(20.0, abs=0.1)
+
+
+def test_weight_excludes_gravity_free_links_and_sets_the_hover_thrust():
+    from pregme.controllers.flight import flight_params
+
+    full = Plant(vehicle="q940").vehicle_info
+    light = Plant(vehicle="q940:no-arm-gravity").vehicle_info
+    assert full.weight_N is None
+    links = sum(link.mass_kg for link in light.arm.links)
+    assert light.weight_N == pytest.approx((light.mass_total_kg - links) * light.gravity_mps2, rel=1e-12)
+    assert flight_params(light).thrust.hover == pytest.approx(light.weight_N / (4 * light.thrust_max_N))
+    assert flight_params(full).thrust.hover == pytest.approx(
+        full.mass_total_kg * full.gravity_mps2 / (4 * full.thrust_max_N))

@@ -112,6 +112,10 @@ class VehicleInfo:
         Arm joints in the order of ``SensorData.joint_pos``.
     arm : ArmInfo or None
         The arm's kinematics and masses (for centre-of-mass feedforwards), if known.
+    weight_N : float or None
+        Gravitational force on base, arm and gripper, N, where it differs from
+        ``mass_total_kg * gravity_mps2`` (e.g. arm links without gravity); None: equal. What a
+        converged hover-thrust estimator finds.
     """
 
     mass_total_kg: float
@@ -126,6 +130,7 @@ class VehicleInfo:
     gravity_mps2: float = 9.81
     arm_joint_names: tuple[str, ...] = ()
     arm: ArmInfo | None = None
+    weight_N: float | None = None
 
 
 @dataclass

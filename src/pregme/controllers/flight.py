@@ -21,9 +21,9 @@ Presets (:data:`PRESETS`)
 Choices made here (not in the flight code), stated once:
 
 * **Hover thrust.** The module follows PX4's hover-thrust estimate (``UHTE = 1``); here it is the
-  vehicle's nominal hover value ``m g / (4 T_max)``, the value a converged estimator reports (as
-  the ``px4`` baseline does), unless ``hover_thrust`` is given (``"preset"`` takes the preset's
-  ``THR_HOVER``).
+  vehicle's hover value ``W / (4 T_max)`` with its weight ``W`` (``VehicleInfo.weight_N``, else
+  ``m g``), the value a converged estimator reports, unless ``hover_thrust`` is given
+  (``"preset"`` takes the preset's ``THR_HOVER``).
 * **Thrust model: linear**, rotor thrust = ``T_max · o`` (as ``px4``), so a unit normalised roll
   torque is ``4 · 0.707 · T_max · r_y`` N·m on a square X: ``tau_coe`` is meant to be that number.
 * **Inertia** is the preset's static ``I`` (``inertia="vehicle"``: the vehicle's base inertia).
@@ -174,7 +174,8 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
         raise ConfigError(f"thr_max={v['thr_max']!r} must exceed thr_min={v['thr_min']!r}")
     tmax = float(vehicle.thrust_max_N)
     if hover_thrust is None:
-        hover = vehicle.mass_total_kg * vehicle.gravity_mps2 / (4.0 * tmax)
+        weight = vehicle.weight_N if vehicle.weight_N is not None else vehicle.mass_total_kg * vehicle.gravity_mps2
+        hover = weight / (4.0 * tmax)
     elif hover_thrust == "preset":
         hover = v["thr_hover"]
     else:

@@ -256,7 +256,23 @@ class Plant:
             gravity_mps2=self._g,
             arm_joint_names=self.joint_names,
             arm=self._make_arm_info(),
+            weight_N=self._weight_N(),
         )
+
+    def _weight_N(self) -> float | None:
+        """Gravity on the base's subtree, N, if some of it is gravity-compensated (else None)."""
+        m = self.model
+        bodies = [b for b in range(m.nbody) if b == self._base or self._in_base_subtree(b)]
+        if not np.any(m.body_gravcomp[bodies] != 0.0):
+            return None
+        return float(np.sum(m.body_mass[bodies] * (1.0 - m.body_gravcomp[bodies])) * self._g)
+
+    def _in_base_subtree(self, b: int) -> bool:
+        while b > 0:
+            if b == self._base:
+                return True
+            b = int(self.model.body_parentid[b])
+        return False
 
     def _make_arm_info(self) -> ArmInfo:
         """The arm's kinematic chain and masses as compiled into the model (no payload)."""
