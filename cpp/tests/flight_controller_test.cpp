@@ -117,3 +117,45 @@ TEST(FlightController, SinglePrecisionGivesTheSameHoverCommand) {
     for (int i = 0; i < 4; ++i) EXPECT_NEAR(static_cast<double>(of.rotor_thrust(i)), od.rotor_thrust(i), 1e-3);
   }
 }
+
+TEST(FlightController, AttitudeTorqueIsThePapersLawWithTheYawRateFeedforwardOnly) {
+  // Hover at the setpoint gives R_d = I (ψ_d = 0), so q̃ is the measured attitude. With the rate
+  // observer off (L = 0), preset off (k = 0) and ψ̇_d = 0, recompute
+  //   τ = 2 I Q⁻¹(−f − Λ ż − K s),  f = ½ Q' ω − ½ Q I⁻¹(ω × I ω),  z = q̃_v, ż = ½ Q ω, s = ż + Λ z.
+  fl::FlightParams<double> p = params();
+  p.L_w.setZero();
+  p.flip_quaternion = true;
+  p.inertia = V3(0.3, 0.4, 0.5).asDiagonal();
+  fl::FlightController<double> c(p);
+  fl::FlightState<double> x;
+  x.p_W = V3(0, 0, -2);
+  fl::FlightSetpoint<double> sp;
+  sp.p_W = x.p_W;
+  ASSERT_TRUE(c.reset(x, sp));
+  const V3 axis = V3(0.3, -0.5, 0.8).normalized();
+  const double half = 0.5 * 0.2;
+  x.q_WB = pregme::Vec4<double>(std::cos(half), std::sin(half) * axis.x(), std::sin(half) * axis.y(),
+                                std::sin(half) * axis.z());
+  x.omega_B = V3(0.4, -0.3, 0.2);
+  c.update(x, sp, 0.004, false);  // attitude tick only: R_d stays I from the hover position tick
+  const auto& d = c.diagnostics();
+  ASSERT_TRUE(d.R_d.isApprox(pregme::Mat3<double>::Identity(), 1e-12));
+  const double q0 = x.q_WB(0);
+  const V3 qv = x.q_WB.tail<3>(), w = x.omega_B;
+  auto skew = [](const V3& v) {
+    pregme::Mat3<double> m;
+    m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+    return m;
+  };
+  const pregme::Mat3<double> Q = q0 * pregme::Mat3<double>::Identity() + skew(qv);
+  const V3 qv_dot = 0.5 * Q * w;
+  const double q0_dot = -0.5 * qv.dot(w);
+  const pregme::Mat3<double> Q_dot = q0_dot * pregme::Mat3<double>::Identity() + skew(qv_dot);
+  const pregme::Mat3<double> I = p.inertia;
+  const V3 f = 0.5 * Q_dot * w - 0.5 * Q * (I.inverse() * w.cross(I * w));
+  const V3 s = qv_dot + p.Lambda_q.cwiseProduct(qv);
+  const V3 tau = 2.0 * I * (Q.inverse() * (-f - p.Lambda_q.cwiseProduct(qv_dot) - p.K_q.cwiseProduct(s)));
+  EXPECT_TRUE(d.tau.isApprox(tau, 1e-10)) << d.tau.transpose() << " vs " << tau.transpose();
+  // A positive roll error gives a negative roll torque (it turns the vehicle back).
+  EXPECT_LT(d.tau.x() * qv.x(), 0.0);
+}
