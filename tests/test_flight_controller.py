@@ -157,3 +157,35 @@ def test_weight_excludes_gravity_free_links_and_sets_the_hover_thrust():
     assert flight_params(light).thrust.hover == pytest.approx(light.weight_N / (4 * light.thrust_max_N))
     assert flight_params(full).thrust.hover == pytest.approx(
         full.mass_total_kg * full.gravity_mps2 / (4 * full.thrust_max_N))
+
+
+@pytest.mark.parametrize("name", ["pregme-flight", "pregme-flight-latest"])
+def test_garbage_input_never_raises_and_never_reaches_the_rotors_as_nan(paper_plant, name):
+    from pregme.controllers.base import Reference, SensorData
+
+    vi = paper_plant.vehicle_info
+    rng = np.random.default_rng(11)
+    specials = np.array([np.nan, np.inf, -np.inf, 1e300, -1e300, 1e-300])
+
+    def val(scale):
+        return float(rng.choice(specials)) if rng.integers(0, 6) == 0 else float(rng.uniform(-scale, scale))
+
+    def vec(n, scale):
+        return np.array([val(scale) for _ in range(n)])
+
+    p0 = np.array([0.0, 0.0, -2.0])
+    for _ in range(20):
+        ctrl = make_controller(name, vi)
+        ctrl.reset(SensorData(t=0.0, p_W=p0, v_W=np.zeros(3), q_WB=np.array([1.0, 0, 0, 0]), omega_B=np.zeros(3),
+                              accel_B=np.zeros(3), joint_pos=np.zeros(6), joint_vel=np.zeros(6), mocap_stamp=0.0),
+                   Reference(p_W=p0))
+        for k in range(30):
+            s = SensorData(t=k * 0.004, p_W=p0 + vec(3, 2), v_W=vec(3, 2), q_WB=np.array([1.0, 0, 0, 0]) + vec(4, 0.3),
+                           omega_B=vec(3, 3), accel_B=vec(3, 5), joint_pos=vec(6, 1.5), joint_vel=vec(6, 5),
+                           mocap_stamp=0.0, mocap_new=bool(rng.integers(0, 2)))
+            r = Reference(p_W=p0 + vec(3, 2), v_W=vec(3, 1), a_W=vec(3, 2), yaw=val(3.2))
+            cmd = ctrl.update(s, r, 0.004 if rng.integers(0, 6) else val(0.05))
+            f = np.asarray(cmd.rotor_thrust_N)
+            assert f.shape == (4,) and np.all(np.isfinite(f))
+            assert np.all(f >= vi.thrust_min_N) and np.all(f <= vi.thrust_max_N)
+            assert np.isfinite(cmd.thrust_N) and np.all(np.isfinite(cmd.torque_B))

@@ -257,16 +257,21 @@ class FlightAdapter:
         self._yaw_prev = 0.0
         self._yaw_rate = 0.0
         self._t_pos = 0.0
+        self._joints_last = np.zeros(6)
 
-    @staticmethod
-    def _joints(s: SensorData) -> np.ndarray:
+    def _joints(self, s: SensorData) -> np.ndarray:
+        """Measured joint angles; a missing or non-finite sample keeps the last good one (p_C must
+        not invalidate the whole command)."""
         q = np.asarray(s.joint_pos, dtype=float)
-        return q if q.shape == (6,) else np.zeros(6)
+        if q.shape == (6,) and np.all(np.isfinite(q)):
+            self._joints_last = q
+        return self._joints_last
 
     def reset(self, sensors: SensorData, ref: Reference) -> None:
-        self._yaw_prev = float(ref.yaw)
+        self._yaw_prev = float(ref.yaw) if math.isfinite(float(ref.yaw)) else 0.0
         self._yaw_rate = 0.0
         self._t_pos = 0.0
+        self._joints_last = np.zeros(6)
         self._core.reset(np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float),
                          np.asarray(sensors.q_WB, float), np.asarray(sensors.omega_B, float),
                          self._joints(sensors), np.asarray(ref.p_W, float), np.asarray(ref.v_W, float),
@@ -274,11 +279,15 @@ class FlightAdapter:
 
     def update(self, sensors: SensorData, ref: Reference, dt: float) -> Command:
         tick = bool(sensors.mocap_new and sensors.mocap_valid)
-        self._t_pos += dt
+        if isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0:
+            self._t_pos += dt
         if tick:
-            dyaw = math.remainder(float(ref.yaw) - self._yaw_prev, 2.0 * math.pi)
-            self._yaw_rate = dyaw / self._t_pos if self._t_pos > 0 and math.isfinite(dyaw) else 0.0
-            self._yaw_prev = float(ref.yaw)
+            yaw = float(ref.yaw)
+            if math.isfinite(yaw) and self._t_pos > 0.0:
+                self._yaw_rate = math.remainder(yaw - self._yaw_prev, 2.0 * math.pi) / self._t_pos
+                self._yaw_prev = yaw
+            else:
+                self._yaw_rate = 0.0
             self._t_pos = 0.0
         rotor, _motor, torque_n, thrust_n, flags = self._core.update(
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
