@@ -189,3 +189,22 @@ def test_garbage_input_never_raises_and_never_reaches_the_rotors_as_nan(paper_pl
             assert f.shape == (4,) and np.all(np.isfinite(f))
             assert np.all(f >= vi.thrust_min_N) and np.all(f <= vi.thrust_max_N)
             assert np.isfinite(cmd.thrust_N) and np.all(np.isfinite(cmd.torque_B))
+
+
+def test_log_values_are_the_diagnostics(q940_plant):
+    from pregme.controllers.base import Reference
+
+    plant = q940_plant
+    plant.reset(p_W=np.array([0.1, -0.1, -2.0]))
+    ctrl = make_controller("pregme-flight-latest", plant.vehicle_info)
+    ref = Reference(p_W=np.array([0.0, 0.0, -2.0]))
+    ctrl.reset(_sensors(plant, 0.0), ref)
+    s = _sensors(plant, 0.004)
+    s.joint_pos = np.array([0.2, 0.5, -0.3, 0.1, 0.4, 0.0])
+    cmd = ctrl.update(s, ref, 0.004)
+    d = ctrl._core.diagnostics()
+    for key, dkey in (("delta_hat_v", "delta_hat_v"), ("delta_hat_w", "delta_hat_w"), ("delta_inj_v", "delta_inj"),
+                      ("beta_p", "k_beta_p"), ("beta_q", "k_beta_q"), ("com_offset_B", "p_C")):
+        np.testing.assert_array_equal(cmd.log[key], d[dkey])
+    np.testing.assert_array_equal(cmd.log["q_err_v"], d["q_err"][1:])
+    assert np.linalg.norm(cmd.log["com_offset_B"]) > 1e-3  # the bent arm moved the CoM

@@ -148,6 +148,15 @@ void bind_flight(nb::module_& m) {
            "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a,
            "yaw_rate"_a, "dt"_a, "position_tick"_a,
            "One attitude tick: returns (rotor_thrust_N, motor, torque_norm, thrust_norm, flags).")
+      .def("log_values",
+           [](const C& c) {
+             const auto& d = c.diagnostics();
+             Eigen::Matrix<S, 21, 1> v;
+             v << d.delta_hat_v, d.delta_hat_w, d.delta_inj, d.k_beta_p, d.k_beta_q,
+                 d.q_err.tail<3>(), d.p_C;
+             return v;
+           },
+           "delta_hat_v, delta_hat_w, delta_inj, k_beta_p, k_beta_q, q_err_v, p_C (3 each) in one array.")
       .def("flags", &C::flags)
       .def("diagnostics", &diagnosticsDict)
       .def("position_eso_state",

@@ -299,10 +299,9 @@ class FlightAdapter:
             f = self._last
         self._last = f
         w = self._wrench @ f
-        d = self._core.diagnostics()
-        log = {"delta_hat_v": d["delta_hat_v"], "delta_hat_w": d["delta_hat_w"],
-               "delta_inj_v": d["delta_inj"], "beta_p": d["k_beta_p"], "beta_q": d["k_beta_q"],
-               "q_err_v": d["q_err"][1:], "com_offset_B": d["p_C"], "status": int(flags)}
+        d = self._core.log_values()  # one array: cheaper than the diagnostics dict every tick
+        log = {"delta_hat_v": d[0:3], "delta_hat_w": d[3:6], "delta_inj_v": d[6:9], "beta_p": d[9:12],
+               "beta_q": d[12:15], "q_err_v": d[15:18], "com_offset_B": d[18:21], "status": int(flags)}
         return Command(rotor_thrust_N=f, thrust_N=float(w[3]), torque_B=w[:3].copy(), log=log)
 
 
