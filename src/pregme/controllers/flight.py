@@ -30,6 +30,9 @@ Choices made here (not in the flight code), stated once:
 * **CoM model**: the arm's kinematics from ``VehicleInfo.arm`` (the Ti5 chain of the simulated
   vehicle), not the flight code's gamma-arm table; ``p_C`` is 0 when the vehicle has no arm model.
 * **ψ̇_d** is the backward difference of the reference yaw over position ticks.
+* ``Reference.new_manoeuvre`` is not used: the preset trajectories restart by the flight code's own
+  rule (a setpoint step of at least ``eps`` within one cycle); ``Reference.a_W`` only with
+  ``accel_feedforward=True`` (an ablation; the code ignores it).
 * Always airborne: no take-off ramp, landing detector or spool-up.
 
 Options (keyword arguments of the factories): ``preset``, ``rate_hz``, ``hover_thrust``,
