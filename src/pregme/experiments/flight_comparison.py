@@ -225,13 +225,13 @@ def ablation_effects(rows: Sequence[dict]) -> dict[tuple[str, str], dict]:
     return out
 
 
-def table1_ordering(rows: Sequence[dict]) -> dict[tuple[str, str], dict]:
+def table1_ordering(rows: Sequence[dict], readings: Sequence[str] = READINGS) -> dict[tuple[str, str], dict]:
     """For each (vehicle, reading): its ratio to px4 on setpoint, circle, figure8 and whether it is below 1 on all."""
     by = {(r["vehicle"], r["scenario"], r["controller"]): r for r in rows}
     vehicles = list(dict.fromkeys(r["vehicle"] for r in rows))
     out = {}
     for v in vehicles:
-        for reading in READINGS:
+        for reading in readings:
             ratios = {}
             for s in _PAPER_RATIO:
                 r = by.get((v, s, reading))
@@ -267,9 +267,11 @@ def paper_vs_code_markdown(rows: Sequence[dict]) -> str:
                 cells.append(f"{_fmt(e['ratio'])}× ({e['scenarios']} scenarios; {e['failed']}/{e['trials']} failed)")
         out.append(f"| {d.topic} | {d.paper} | {d.code} | {d.ablation_means or '–'} | " + " | ".join(cells) + " |")
     out += ["", "Table I ordering (the paper: PreGME below Baseline I = PX4 on all three tasks, ratios "
-                "0.42, 0.45, 0.46). Ratio of each reading's compared error to px4's:", "",
+                "0.42, 0.45, 0.46). Ratio of each reading's compared error to px4's (then each ablation of "
+                "pregme-flight, to see which single difference restores the ordering):", "",
             "| vehicle | reading | setpoint | circle | figure8 | reproduces the ordering |", "|---|---|---|---|---|---|"]
-    for (v, reading), o in table1_ordering(rows).items():
+    readings = list(READINGS) + [ablation_label(d) for d in DIFFERENCES if d.ablation is not None]
+    for (v, reading), o in table1_ordering(rows, readings).items():
         r = o["ratios"]
         out.append(f"| {v} | {reading} | {_fmt(r['setpoint'])} | {_fmt(r['circle'])} | {_fmt(r['figure8'])} | "
                    f"{'yes' if o['reproduces'] else 'no'} |")
