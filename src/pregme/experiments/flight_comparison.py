@@ -186,14 +186,19 @@ def _fmt(x, digits=2) -> str:
 
 def comparison_markdown(rows: Sequence[dict]) -> str:
     """Rows of :func:`comparison_rows` as a Markdown table (compared error, SD, max, failures)."""
-    lines = ["| vehicle | scenario | controller | trials | failed | compared (cm) | mean ± SD (cm) | max (cm) | ratio to px4 | paper ratio |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| vehicle | scenario | controller | trials | failed | compared (cm) | mean ± SD (cm) | max (cm) | "
+             "ratio to px4 | paper ratio | ESO RMSE v (m/s²) | ESO RMSE ω (rad/s²) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         comp = r["steady_mean_cm"] if r["compared"] == "steady_mean_cm" else r["mean_cm"]
         lines.append(f"| {r['vehicle']} | {r['scenario']} | {r['controller']} | {r['trials']} | {r['failed']} | "
                      f"{_fmt(comp)} | {_fmt(r['mean_cm'])} ± {_fmt(r['sd_cm'])} | {_fmt(r['max_cm'])} | "
-                     f"{_fmt(r['ratio_to_px4'])} | {_fmt(r['paper_ratio_to_px4'])} |")
-    return "\n".join(lines) + "\n"
+                     f"{_fmt(r['ratio_to_px4'])} | {_fmt(r['paper_ratio_to_px4'])} | "
+                     f"{_fmt(r.get('eso_rmse_v', math.nan))} | {_fmt(r.get('eso_rmse_w', math.nan))} |")
+    return ("\n".join(lines) + "\n\nESO RMSE: against the simulator's coupling in the paper's definition "
+            "(Δ_v = v' − (g n − T R n/m), Δ_ω = ω' − I⁻¹(τ − ω×Iω)). pregme-flight's estimates target a "
+            "different quantity (v' − a_cmd with the commanded, unsaturated acceleration; ω' − I_p⁻¹(τ − ω×I_pω) "
+            "with the preset's static inertia I_p), so its RMSE also contains that definitional gap.\n")
 
 
 def _compared(row: dict) -> float:
