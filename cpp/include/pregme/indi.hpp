@@ -200,6 +200,11 @@ class Indi {
       u_c(i) = clipped;
     }
 
+    if (!u_c.allFinite()) {  // finite but extreme input (a setpoint of 1e308 m) overflowed to NaN
+      st_.input_invalid = true;
+      return st_;  // hold the previous command; the actuator model and filters of u keep their state
+    }
+
     // 5. Actuator model with the clipped command, then the same H.
     const S alpha = S(1) - std::exp(-dt / p_.motor_time_constant);
     u_a_ += alpha * (u_c - u_a_);
