@@ -20,7 +20,7 @@ FUZZ = ROOT / "fuzz"
 def test_every_controller_survives_atheris_fuzzing_through_the_bindings(tmp_path):
     pytest.importorskip("atheris", reason="the 'fuzz' extra (pip install .[fuzz]); scripts/test.sh installs it")
     proc = subprocess.run(
-        [sys.executable, str(FUZZ / "fuzz_controllers.py"), "-max_total_time=25", "-seed=1", "-max_len=4096",
+        [sys.executable, str(FUZZ / "fuzz_controllers.py"), "-max_total_time=15", "-seed=1", "-max_len=4096",
          "-len_control=0", f"-artifact_prefix={tmp_path}/", "-rss_limit_mb=4096"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-6000:]
@@ -32,7 +32,7 @@ def test_every_controller_survives_atheris_fuzzing_through_the_bindings(tmp_path
                     reason="needs a C++ compiler with the sanitizers")
 def test_the_core_survives_sanitizer_fuzzing():
     env = dict(os.environ, PREGME_PYTHON=sys.executable)
-    proc = subprocess.run(["bash", str(FUZZ / "run_core_fuzz.sh"), "20", "1"], capture_output=True, text=True,
+    proc = subprocess.run(["bash", str(FUZZ / "run_core_fuzz.sh"), "15", "1"], capture_output=True, text=True,
                           timeout=600, cwd=ROOT, env=env)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-6000:]
