@@ -171,3 +171,16 @@ def test_pregme_run_with_a_fault_and_pregme_faults_write_their_results(tmp_path,
     assert "| none | px4 | 1 | OK 1 |" in table
     printed = capsys.readouterr().out
     assert "mocap_dropout" in printed
+
+
+def test_an_imu_dropout_is_flagged_as_attitude_stale_and_the_vehicle_flies_on():
+    r = fly({"kind": "imu_dropout", "t_s": T_FAULT, "duration_s": 0.1})
+    assert r.status.name == "OK", r.message
+    assert np.all(np.isfinite(r.series["rotor_cmd"][1:]))
+    status = np.nan_to_num(r.series["ctrl_status"]).astype(np.int64)
+    stale = (status & (1 << 11)) != 0  # attitude_stale
+    assert stale[window(r, T_FAULT, T_FAULT + 0.1)].all()
+    assert not stale[window(r, 0.5, T_FAULT)].any() and not stale[window(r, T_FAULT + 0.2, DURATION)].any()
+    # The command is held while the IMU is out.
+    cmd = r.series["rotor_cmd"][window(r, T_FAULT + 0.01, T_FAULT + 0.1)]
+    assert np.ptp(cmd, axis=0).max() == 0.0

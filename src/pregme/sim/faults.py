@@ -22,6 +22,8 @@ kind                what happens                                       magnitude
 ``imu_noise``       extra white noise on the gyro (SD ``magnitude``)   gyro SD, rad/s,        --
                     and accelerometer (SD 10·``magnitude`` m/s²),      (0, 10] [0.3]
                     undetected (``imu_valid`` stays True); [0.5 s]
+``imu_dropout``     the IMU is reported invalid (``imu_valid`` False;   --                     --
+                    the samples themselves go on); duration [0.1 s]
 ``motor_loss``      rotor ``target`` gives (1 − ``magnitude``) of its  fraction lost, (0, 1]  rotor 1–4,
                     commanded thrust (the command is scaled before     [0.3]                  PX4 order [1]
                     MuJoCo's motor lag); duration [inf]
@@ -59,6 +61,7 @@ FAULT_KINDS: dict[str, tuple] = {
     "mocap_dropout": (0.5, None, None),
     "latency_spike": (0.5, (0.0, 0.9, 0.15), None),
     "imu_noise": (0.5, (0.0, 10.0, 0.3), None),
+    "imu_dropout": (0.1, None, None),
     "motor_loss": (INF, (0.0, 1.0, 0.3), (1, 4, 1)),
     "payload_grab": (None, (0.0, 2.0, None), None),
     "payload_release": (None, None, None),
@@ -369,6 +372,10 @@ class FaultInjector:
         offset = plant.object_grasp_point_W(obj) - park
         plant.place_object(obj, plant.gripper_grasp_point_W() - offset)
         plant.attach(obj)
+
+    def imu_valid(self, t: float) -> bool:
+        """False while an ``imu_dropout`` acts at ``t`` (s)."""
+        return not any(f.kind == "imu_dropout" and f.active(t) for f in self.faults)
 
     def active(self, t: float) -> float:
         """How many faults act at ``t`` (s), for the ``fault_active`` series."""

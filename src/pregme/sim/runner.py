@@ -344,7 +344,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         return SensorData(t=t, p_W=latest.p_W.copy(), v_W=est.v_W.copy(), q_WB=imu.q_WB.copy(),
                           omega_B=imu.gyro.copy(), accel_B=imu.accel.copy(), joint_pos=jp, joint_vel=jv,
                           mocap_stamp=latest.stamp, mocap_new=mocap_new, mocap_valid=mocap.valid(t),
-                          imu_valid=True)
+                          imu_valid=True if faults is None else faults.imu_valid(t))
 
     def reference(t, new):
         r = traj(t)
