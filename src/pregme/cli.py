@@ -16,8 +16,8 @@ from pregme.errors import ConfigError
 # Modules that contribute subcommands, each with ``register(subparsers)``.
 _COMMAND_MODULES = (
     "pregme.control.cli",      # check-params
-    "pregme.sim.cli",          # run
-    "pregme.experiments.cli",  # list, table, reproduce, tune
+    "pregme.sim.cli",          # run, list
+    "pregme.experiments.cli",  # table, reproduce, tune
     "pregme.experiments.flight_comparison",  # compare-flight
     "pregme.experiments.faults",  # faults
 )
@@ -34,13 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _OneLineErrors(prog="pregme", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in _COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as err:
-            if err.name == name:  # that area is not built yet
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(name).register(sub)
     return parser
 
 
