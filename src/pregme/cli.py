@@ -31,7 +31,9 @@ class _OneLineErrors(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _OneLineErrors(prog="pregme", description=__doc__.splitlines()[0])
+    parser = _OneLineErrors(
+        prog="pregme",
+        description="PreGME control of aerial manipulators, and its MuJoCo benchmark (see the README).")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in _COMMAND_MODULES:
         importlib.import_module(name).register(sub)
