@@ -37,6 +37,17 @@ def test_reproduce_writes_a_report_that_links_every_figure(tmp_path):
     assert (tmp_path / "experiments.md").read_text().count("| staff |") == 3
 
 
+def test_reproduce_into_a_relative_folder_links_its_figures(tmp_path, monkeypatch):
+    # The README's main command writes to the default, relative results/reproduce-quick.
+    monkeypatch.chdir(tmp_path)
+    report = reproduce("results/quick", n_trials=1, quick=True, scenarios=("circle",),
+                       trial_fn=synthetic_trial, backend="serial", progress=False)
+    links = _links(report)
+    assert links
+    for link in links:
+        assert (tmp_path / "results" / "quick" / link).is_file(), link
+
+
 def test_cli_reproduce_and_table_on_synthetic_trials(tmp_path, capsys):
     assert main(["reproduce", "--synthetic", "--quick", "--scenarios", "circle", "--backend", "serial",
                  "--no-progress", "--extra", "--out", str(tmp_path / "r")]) == 0

@@ -340,7 +340,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     Path
         The report, ``<out_dir>/report.html``.
     """
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()  # figure links are made relative to the report's folder
     plan = make_plan(n_trials, quick=quick, scenarios=scenarios, extra=extra)
     start = time.perf_counter()
     records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
