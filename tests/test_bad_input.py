@@ -62,6 +62,8 @@ CASES = [
     ("check-config-toml", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "w = = 1"}, ["config", "c.toml"]),
     ("check-config-unknown", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "wobble = 1\n"}, ["'wobble'", "valid", "q0_min"]),
     ("check-config-type", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": 'w = "wide"\n'}, ["w=", "'wide'", "number"]),
+    ("check-config-bool-number", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "w = true\n"}, ["w=", "True", "number"]),
+    ("check-config-string-number", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": '[position]\nrho0 = "3"\n'}, ["rho0", "'3'", "number"]),
     ("check-config-range", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "q0_min = 2.0\n"}, ["q0_min", "2.0"]),
     ("check-config-bool", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": 'eso_compensation = "yes"\n'}, ["eso_compensation", "'yes'", "true or false"]),
     ("check-config-loop-key", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "[position]\ngain = 3\n"}, ["position", "gain", "valid"]),

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,9 +41,16 @@ from pregme.errors import ConfigError
 Vec3 = tuple[float, float, float]
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, (numbers.Real, np.number)) and not isinstance(x, (bool, np.bool_))
+
+
 def _vec3(name: str, value, *, low: float | None = None, high: float | None = None,
           low_inclusive: bool = False, high_inclusive: bool = False) -> Vec3:
     """A 3-vector from a scalar or three numbers, range-checked; raises ConfigError naming ``name``."""
+    # TOML booleans and strings are not numbers, even where float() would accept them.
+    if not all(_is_number(v) for v in np.asarray(value, dtype=object).ravel()):
+        raise ConfigError(f"{name}={value!r}: expected a number or 3 numbers")
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(3, float(arr))
@@ -64,10 +72,9 @@ def _vec3(name: str, value, *, low: float | None = None, high: float | None = No
 
 def _scalar(name: str, value, *, low: float | None = None, high: float | None = None,
             low_inclusive: bool = False, high_inclusive: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name}={value!r}: expected a number") from None
+    if not _is_number(value):
+        raise ConfigError(f"{name}={value!r}: expected a number")
+    v = float(value)
     _vec3(name, v, low=low, high=high, low_inclusive=low_inclusive, high_inclusive=high_inclusive)
     return v
 
