@@ -17,10 +17,12 @@ Presets
     How chosen: with the paper's w = 0.5, d = 5 the gain only rises for |e| of order 1 (m/s,
     rad/s), so against a 0.5-2 Hz arm coupling the observers work in their small-error, linear
     regime. A small grid, ε_v ∈ {0.02, 0.05} × ε_ω ∈ {0.01, 0.03, 0.06}, was flown in the MuJoCo
-    setpoint, circle, mixology and staff scenarios (seed 0); this pair had the lowest attitude
-    observer error against the simulator's ground truth and no worse position error than its
-    neighbours (faster attitude observers start to absorb the 50 ms motor lag and noise; slower
-    ones miss the coupling). It passes all three conditions of Theorems 1 and 2 on the setpoint
+    setpoint, circle, mixology and staff scenarios; this pair had the lowest attitude observer
+    error against the simulator's ground truth and no worse position error than its neighbours
+    (faster attitude observers start to absorb the 50 ms motor lag and noise; slower ones miss the
+    coupling). First chosen on seed 0, then re-run on the training seeds 1000000-1000001 (disjoint
+    from the evaluation seeds of the tables), where the same pair wins: 1.13 cm, 1.42 rad/s²
+    (``python benchmarks/core_tuned_grid.py``). It passes all three conditions of Theorems 1 and 2 on the setpoint
     scenario with the checker's default bounds (``pregme check-params --preset tuned``).
     An experiments search may replace these values; they are a starting point, not an optimum.
 """
