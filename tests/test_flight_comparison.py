@@ -102,3 +102,28 @@ def test_cli_writes_the_comparison_for_both_vehicles(tmp_path):
     text = (tmp_path / "comparison.md").read_text()
     assert "| paper | setpoint | pregme-flight |" in text and "| q940 | setpoint | pregme-flight-latest |" in text
     assert main(["compare-flight", "--out", str(tmp_path), "--trials", "-1"]) == 2
+
+
+def test_an_output_directory_keeps_to_one_vehicle(tmp_path):
+    from pregme.errors import ConfigError
+
+    fc.claim_vehicle(tmp_path / "a", "q940")
+    fc.claim_vehicle(tmp_path / "a", "q940")  # same vehicle: fine
+    with pytest.raises(ConfigError, match="q940"):
+        fc.claim_vehicle(tmp_path / "a", "paper")
+    (tmp_path / "b" / "trials").mkdir(parents=True)  # unmarked trials are the paper vehicle's
+    fc.claim_vehicle(tmp_path / "b", "paper")
+    with pytest.raises(ConfigError, match="paper"):
+        fc.claim_vehicle(tmp_path / "b", "q940")
+
+
+def test_table_cli_flies_on_the_chosen_vehicle_and_guards_its_folder(tmp_path):
+    from pregme.cli import main
+
+    out = tmp_path / "t"
+    args = ["table", "--trials", "1", "--duration", "1", "--extra", "pregme-flight", "--workers", "1",
+            "--no-progress", "--out", str(out)]
+    assert main(args + ["--vehicle", "q940"]) == 0
+    assert (out / "vehicle.txt").read_text().strip() == "q940"
+    assert main(args) == 2  # the paper vehicle would reuse q940's trials
+    assert main(args + ["--vehicle", "q941"]) == 2

@@ -31,12 +31,15 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tuned", type=Path, default=None, metavar="JSON",
                    help="a 'pregme tune' result (pregme-tuned.json) flown as the extra row pregme-search")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--vehicle", default="paper",
+                   help="vehicle of every trial: paper (default), q940, q940:no-arm-gravity")
     p.add_argument("--synthetic", action="store_true",
                    help="made-up trials instead of the simulator, to check the pipeline (numbers meaningless)")
 
 
 #: Extra rows by default: the tuned preset and the peers beyond the paper, where they exist.
-DEFAULT_EXTRAS = ("pregme-tuned", "pregme-search", "pregme-flight", "gme-linear", "indi", "geometric")
+DEFAULT_EXTRAS = ("pregme-tuned", "pregme-search", "pregme-flight", "pregme-flight-latest", "gme-linear", "indi",
+                  "geometric")
 
 
 def _extras(args) -> list:
@@ -72,6 +75,18 @@ def _trial_fn(args):
         from pregme.experiments.synthetic import synthetic_trial
 
         return synthetic_trial
+    vehicle = getattr(args, "vehicle", "paper")
+    from pregme.experiments.flight_comparison import claim_vehicle, trial_on_vehicle
+
+    if vehicle != "paper":
+        from pregme.sim.model_builder import load_parameters
+
+        load_parameters(vehicle)  # a bad name fails here, before any trial
+    claim_vehicle(args.out, vehicle)  # one vehicle per output directory (trials resume by name)
+    if vehicle != "paper":
+        import functools
+
+        return functools.partial(trial_on_vehicle, vehicle)
     return None
 
 
@@ -102,7 +117,7 @@ def _cmd_reproduce(args) -> int:
     report = reproduce(args.out, n_trials=trials, quick=args.quick, scenarios=args.scenarios or SCENARIOS,
                        extra=_extras(args), backend=args.backend, workers=args.workers,
                        address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
-                       videos=args.videos)
+                       videos=args.videos, flight_comparison=args.flight_comparison)
     print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
     return 0
 
@@ -140,6 +155,9 @@ def register(subparsers) -> None:
                    help="trials per scenario and controller (default 10; 2 with --quick)")
     p.add_argument("--quick", action="store_true", help="few trials, short flights: minutes on 2 cores")
     p.add_argument("--scenarios", nargs="+", default=None, metavar="NAME", help="a subset of the six")
+    p.add_argument("--flight-comparison", action="store_true",
+                   help="also fly the paper-vs-public-code comparison on both vehicles (section 'Paper vs "
+                        "public code'; pregme.experiments.flight_comparison)")
     p.add_argument("--videos", action="store_true",
                    help="also render one flight per scenario to videos/<scenario>.mp4 (MUJOCO_GL=egl or osmesa)")
     p.add_argument("--out", type=Path, default=None,

@@ -119,6 +119,28 @@ def ablation_label(d: Difference) -> str:
     return f"{ABLATION_BASE}~{d.key}"
 
 
+def claim_vehicle(out_dir: str | Path, vehicle: str) -> None:
+    """Mark ``out_dir`` as holding trials of ``vehicle`` (file ``vehicle.txt``), or refuse.
+
+    A sweep resumes stored trials by scenario, label and seed, not by vehicle: this keeps one output
+    directory to one vehicle. A directory with trials but no mark holds the paper vehicle's.
+
+    Raises
+    ------
+    ConfigError
+        If ``out_dir`` already holds trials flown on another vehicle.
+    """
+    out = Path(out_dir)
+    marker = out / "vehicle.txt"
+    stored = marker.read_text().strip() if marker.is_file() else ("paper" if (out / "trials").is_dir() else None)
+    if stored is not None and stored != vehicle:
+        raise ConfigError(f"output directory {str(out)!r} holds trials flown on vehicle {stored!r}, not "
+                          f"{vehicle!r}; use another output directory")
+    if stored is None or not marker.is_file():
+        out.mkdir(parents=True, exist_ok=True)
+        marker.write_text(vehicle + "\n")
+
+
 def trial_on_vehicle(vehicle: str, spec):
     """A sweep trial function flying ``spec`` on ``vehicle`` (module level: picklable for processes)."""
     from pregme.sim.runner import run_trial
@@ -154,6 +176,7 @@ def run_comparison(out_dir: str | Path, *, n_trials: int = 3, ablation_trials: i
     out = {}
     for v in vehicles:
         specs = comparison_specs(n_trials, ablation_trials, scenarios=scenarios, duration_s=duration_s)
+        claim_vehicle(Path(out_dir) / v.replace(":", "_"), v)
         out[v] = run_sweep(specs, Path(out_dir) / v.replace(":", "_"),
                            trial_fn=functools.partial(trial_on_vehicle, v), workers=workers,
                            progress=progress, desc=f"compare-flight {v}")

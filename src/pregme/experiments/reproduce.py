@@ -316,7 +316,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
               backend: str = "process", workers: int | None = None, address: str | None = None,
               trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True,
-              videos: bool = False) -> Path:
+              videos: bool = False, flight_comparison: bool = False) -> Path:
     """Fly the paper's experiments, draw every figure, write the tables and the report.
 
     Parameters
@@ -331,6 +331,10 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         Controllers flown in every scenario beyond the paper's (names or (label, name, options)).
     backend, workers, address, trial_fn, progress
         As :func:`pregme.experiments.sweep.run_sweep`.
+    flight_comparison : bool
+        Also fly :mod:`pregme.experiments.flight_comparison` (every reading on the paper's vehicle and
+        on q940, one ablation per difference; stored under ``flight-comparison/``) and add the section
+        "Paper vs public code".
     videos : bool
         Also render each scenario's first PreGME flight to ``videos/<scenario>.mp4``
         (:func:`pregme.experiments.video.render_video`; needs EGL or OSMesa and the extra ``video``).
@@ -375,6 +379,13 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
             f"- **{label}**: `{name}` with `{json.dumps(opts, sort_keys=True)}`" for label, name, opts in configured)
             + "\n\n`pregme-search` is the result of `pregme tune` (CMA-ES on training seeds, see "
               "`pregme.experiments.tune`), not a preset of the paper."))
+    if flight_comparison:
+        from pregme.experiments import flight_comparison as fc
+
+        fc_records = fc.run_comparison(out_dir / "flight-comparison", n_trials=n_trials,
+                                       ablation_trials=max(1, n_trials // 2), scenarios=list(plan.scenarios),
+                                       workers=workers, progress=progress)
+        sections.append(Section("Paper vs public code", fc.report_section_text(fc_records)))
     sections.append(Section("Where our results differ from the paper, and why",
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials,
