@@ -92,11 +92,14 @@ def _sensors(plant, t, p=None, q=None):
                       mocap_stamp=t)
 
 
+@pytest.mark.parametrize("which", ["paper_plant", "q940_plant"])
 @pytest.mark.parametrize("name", ["pregme-flight", "pregme-flight-latest"])
-def test_hover_at_the_setpoint_commands_hover_thrust_and_nan_never_reaches_the_rotors(paper_plant, name):
+def test_hover_at_the_setpoint_commands_hover_thrust_and_nan_never_reaches_the_rotors(which, name, request):
+    """At rest on the setpoint the rotors carry the weight: on q940 only if the motor outputs go
+    through its ESC curve (a linear map at the curve's hover command gives 0.79 T_max = 22 N, not 19 N)."""
     from pregme.controllers.base import Reference
 
-    plant = paper_plant
+    plant = request.getfixturevalue(which)
     plant.reset(p_W=np.array([0.0, 0.0, -2.0]))
     vi = plant.vehicle_info
     ctrl = make_controller(name, vi)
@@ -132,18 +135,24 @@ def test_arm_gravity_variant_switches_gravity_off_on_the_links_only():
         Plant(vehicle="q940:no-gravity")
 
 
-def test_unit_torque_is_the_mixers_roll_torque(paper_plant, q940_plant):
+def test_unit_torque_is_the_mixers_roll_torque_about_hover(paper_plant, q940_plant):
+    """A small roll command δ about hover, through the mixer scales and the ESC curve, gives δ times
+    the unit torque (a central difference of the curve, independent of its analytic slope)."""
+    from pregme.controllers.base import hover_command, motor_thrust_N
     from pregme.controllers.flight import flight_params, unit_torque_Nm
 
     for plant in (paper_plant, q940_plant):
         vi = plant.vehicle_info
-        # Unit roll: rotors 2, 3 (left, y < 0 in FRD) up by 0.707 T_max, rotors 1, 4 down.
-        f = vi.thrust_max_N * np.array([-0.707107, 0.707107, 0.707107, -0.707107])
-        tau = np.sum(np.cross(vi.rotor_pos_B, np.column_stack([np.zeros(4), np.zeros(4), -f])), axis=0)
-        assert unit_torque_Nm(vi) == pytest.approx(abs(tau[0]), rel=1e-12)
+        h = hover_command(vi)
+        # Roll: rotors 2, 3 (left, y < 0 in FRD) up by 0.707 δ, rotors 1, 4 down.
+        scales = np.array([-0.707107, 0.707107, 0.707107, -0.707107])
+        delta = 1e-4
+        df = (motor_thrust_N(h + delta * scales, vi) - motor_thrust_N(h - delta * scales, vi)) / (2 * delta)
+        tau = np.sum(np.cross(vi.rotor_pos_B, np.column_stack([np.zeros(4), np.zeros(4), -df])), axis=0)
+        assert unit_torque_Nm(vi) == pytest.approx(abs(tau[0]), rel=1e-6)
         assert flight_params(vi, tau_coe="vehicle").tau_coe == pytest.approx(unit_torque_Nm(vi))
-    assert unit_torque_Nm(paper_plant.vehicle_info) == pytest.approx(37.1, abs=0.1)
-    assert unit_torque_Nm(q940_plant.vehicle_info) == pytest.approx(20.0, abs=0.1)
+    assert unit_torque_Nm(paper_plant.vehicle_info) == pytest.approx(37.2, abs=0.1)
+    assert unit_torque_Nm(q940_plant.vehicle_info) == pytest.approx(28.05, abs=0.05)
 
 
 def test_weight_excludes_gravity_free_links_and_sets_the_hover_thrust():
@@ -154,9 +163,11 @@ def test_weight_excludes_gravity_free_links_and_sets_the_hover_thrust():
     assert full.weight_N is None
     links = sum(link.mass_kg for link in light.arm.links)
     assert light.weight_N == pytest.approx((light.mass_total_kg - links) * light.gravity_mps2, rel=1e-12)
-    assert flight_params(light).thrust.hover == pytest.approx(light.weight_N / (4 * light.thrust_max_N))
-    assert flight_params(full).thrust.hover == pytest.approx(
-        full.mass_total_kg * full.gravity_mps2 / (4 * full.thrust_max_N))
+    # Hover command on the ESC curve 28 (0.15 + 0.85 o)² N: o = (sqrt(W / 4 / 28) − 0.15) / 0.85.
+    for vi, weight in ((light, light.weight_N), (full, full.mass_total_kg * full.gravity_mps2)):
+        expected = (np.sqrt(weight / 4 / vi.thrust_max_N) - 0.15) / 0.85
+        assert flight_params(vi).thrust.hover == pytest.approx(expected, rel=1e-12)
+    assert flight_params(full).thrust.hover == pytest.approx(0.793, abs=1e-3)
 
 
 @pytest.mark.parametrize("name", ["pregme-flight", "pregme-flight-latest"])

@@ -116,6 +116,12 @@ class VehicleInfo:
         Gravitational force on base, arm and gripper, N, where it differs from
         ``mass_total_kg * gravity_mps2`` (e.g. arm links without gravity); None: equal. What a
         converged hover-thrust estimator finds.
+    esc_omega_min_ratio : float or None
+        For controllers that output a normalised motor command ``o`` in [0, 1] (PX4's mixer
+        output): ``None``, rotor thrust is linear in it, ``thrust_max_N · o``; a number ``r`` in
+        [0, 1), the command sets the rotor speed linearly from ``r ω_max`` to ``ω_max`` (an ESC
+        range such as Gazebo's SIM_GZ_EC_MIN/MAX) and thrust goes with ω², so
+        ``thrust_max_N · (r + (1 − r) o)²``. See :func:`motor_thrust_N`.
     """
 
     mass_total_kg: float
@@ -131,6 +137,44 @@ class VehicleInfo:
     arm_joint_names: tuple[str, ...] = ()
     arm: ArmInfo | None = None
     weight_N: float | None = None
+    esc_omega_min_ratio: float | None = None
+
+
+def motor_thrust_N(command, vehicle: VehicleInfo) -> np.ndarray:
+    """Rotor thrust, N, of normalised motor commands (clipped to [0, 1]) on ``vehicle``'s ESC curve."""
+    o = np.clip(np.asarray(command, dtype=float), 0.0, 1.0)
+    r = vehicle.esc_omega_min_ratio
+    if r is None:
+        return vehicle.thrust_max_N * o
+    return vehicle.thrust_max_N * (r + (1.0 - r) * o) ** 2
+
+
+def motor_command(thrust_N, vehicle: VehicleInfo) -> np.ndarray:
+    """Normalised motor command in [0, 1] that gives ``thrust_N`` (the inverse of :func:`motor_thrust_N`,
+    clipped to the curve's range)."""
+    x = np.clip(np.asarray(thrust_N, dtype=float) / vehicle.thrust_max_N, 0.0, 1.0)
+    r = vehicle.esc_omega_min_ratio
+    if r is None:
+        return x
+    return np.clip((np.sqrt(x) - r) / (1.0 - r), 0.0, 1.0)
+
+
+def motor_thrust_slope_N(command, vehicle: VehicleInfo) -> np.ndarray:
+    """d(thrust)/d(command), N per unit command, at ``command``: ``thrust_max_N`` on a linear curve."""
+    o = np.clip(np.asarray(command, dtype=float), 0.0, 1.0)
+    r = vehicle.esc_omega_min_ratio
+    if r is None:
+        return np.full_like(o, vehicle.thrust_max_N)
+    return 2.0 * vehicle.thrust_max_N * (1.0 - r) * (r + (1.0 - r) * o)
+
+
+def hover_command(vehicle: VehicleInfo, *, use_weight: bool = True) -> float:
+    """Normalised motor command at which the four rotors carry the vehicle (``weight_N`` if set and
+    ``use_weight``, else ``mass_total_kg · gravity_mps2``): what PX4's hover-thrust estimator
+    converges to."""
+    weight = (vehicle.weight_N if use_weight and vehicle.weight_N is not None
+              else vehicle.mass_total_kg * vehicle.gravity_mps2)
+    return float(motor_command(weight / 4.0, vehicle))
 
 
 @dataclass

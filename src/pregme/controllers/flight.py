@@ -21,11 +21,14 @@ Presets (:data:`PRESETS`)
 Choices made here (not in the flight code), stated once:
 
 * **Hover thrust.** The module follows PX4's hover-thrust estimate (``UHTE = 1``); here it is the
-  vehicle's hover value ``W / (4 T_max)`` with its weight ``W`` (``VehicleInfo.weight_N``, else
-  ``m g``), the value a converged estimator reports, unless ``hover_thrust`` is given
-  (``"preset"`` takes the preset's ``THR_HOVER``).
-* **Thrust model: linear**, rotor thrust = ``T_max · o`` (as ``px4``), so a unit normalised roll
-  torque is ``4 · 0.707 · T_max · r_y`` N·m on a square X: ``tau_coe`` is meant to be that number.
+  vehicle's hover command (the motor command for ``W / 4`` per rotor, with its weight ``W``:
+  ``VehicleInfo.weight_N``, else ``m g``), the value a converged estimator reports, unless
+  ``hover_thrust`` is given (``"preset"`` takes the preset's ``THR_HOVER``).
+* **Thrust model: the vehicle's ESC curve** (as ``px4``): the mixer's motor outputs ``o`` become
+  rotor thrust by :func:`~pregme.controllers.base.motor_thrust_N` (``T_max · o`` on the paper's
+  vehicle; ``T_max (0.15 + 0.85 o)²`` on q940, Gazebo's ESC range). A unit normalised roll torque
+  is then ``4 · 0.707 · s_h · r_y`` N·m on a square X, with ``s_h`` the curve's slope at hover:
+  ``tau_coe`` is meant to be that number (:func:`unit_torque_Nm`).
 * **Inertia** is the preset's static ``I`` (``inertia="vehicle"``: the vehicle's base inertia).
 * **CoM model**: the arm's kinematics from ``VehicleInfo.arm`` (the Ti5 chain of the simulated
   vehicle), not the flight code's gamma-arm table; ``p_C`` is 0 when the vehicle has no arm model.
@@ -48,7 +51,8 @@ from copy import deepcopy
 
 import numpy as np
 
-from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
+                                     motor_thrust_slope_N)
 from pregme.errors import ConfigError
 
 _DEG = math.pi / 180.0
@@ -123,11 +127,11 @@ def _checked(name: str, value) -> object:
 
 
 def unit_torque_Nm(vehicle: VehicleInfo) -> float:
-    """Roll torque of a unit normalised roll command through PX4's quad-X mixer scales with the linear
-    thrust model (rotor thrust = T_max · o), N·m: what ``tau_coe`` should be for this vehicle
-    (37.1 N·m on the paper's vehicle, 20.0 N·m on q940)."""
+    """Roll torque of a unit normalised roll command through PX4's quad-X mixer scales about hover,
+    N·m (the ESC curve linearised at the hover command): what ``tau_coe`` should be for this vehicle
+    (37.2 N·m on the paper's vehicle, 28.1 N·m on q940)."""
     roll_scale = np.array([-0.707107, 0.707107, 0.707107, -0.707107])
-    f = vehicle.thrust_max_N * roll_scale
+    f = float(motor_thrust_slope_N(hover_command(vehicle), vehicle)) * roll_scale
     r = np.asarray(vehicle.rotor_pos_B, dtype=float)
     return float(abs(np.sum(-r[:, 1] * f)))
 
@@ -177,8 +181,7 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
         raise ConfigError(f"thr_max={v['thr_max']!r} must exceed thr_min={v['thr_min']!r}")
     tmax = float(vehicle.thrust_max_N)
     if hover_thrust is None:
-        weight = vehicle.weight_N if vehicle.weight_N is not None else vehicle.mass_total_kg * vehicle.gravity_mps2
-        hover = weight / (4.0 * tmax)
+        hover = hover_command(vehicle)
     elif hover_thrust == "preset":
         hover = v["thr_hover"]
     else:
@@ -250,6 +253,7 @@ class FlightAdapter:
         self._core = _core.FlightController()
         if not self._core.configure(params):
             raise ConfigError("pregme-flight parameters are invalid")
+        self._vehicle = vehicle
         self._tmin = float(vehicle.thrust_min_N)
         self._tmax = float(vehicle.thrust_max_N)
         r = np.asarray(vehicle.rotor_pos_B, dtype=float)
@@ -292,12 +296,12 @@ class FlightAdapter:
             else:
                 self._yaw_rate = 0.0
             self._t_pos = 0.0
-        rotor, _motor, torque_n, thrust_n, flags = self._core.update(
+        _rotor_linear, motor, torque_n, thrust_n, flags = self._core.update(
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
             np.asarray(sensors.omega_B, float), self._joints(sensors), np.asarray(ref.p_W, float),
             np.asarray(ref.v_W, float), np.asarray(ref.a_W, float), float(ref.yaw), self._yaw_rate,
             float(dt), tick)
-        f = np.clip(np.asarray(rotor, dtype=float), self._tmin, self._tmax)
+        f = np.clip(motor_thrust_N(motor, self._vehicle), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core holds its command); never pass a NaN on
             f = self._last
         self._last = f

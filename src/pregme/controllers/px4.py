@@ -18,12 +18,15 @@ Choices, all stated here once:
   each new motion-capture sample (``SensorData.mocap_new``, 100 Hz, the EKF2 output rate), or on
   the held sample if none came for 1.5 periods.
 * **Hover thrust estimator off** (``MPC_USE_HTE = 0``): ``MPC_THR_HOVER`` is set to the vehicle's
-  nominal hover value ``m g / (4 T_max)`` (about 0.47 here) unless ``hover_thrust`` is given, so
-  the baseline is deterministic; the velocity integrator takes up the rest (payload, arm offsets).
-* **Thrust model: linear.** Motor value ``o_i`` in [0, 1] -> rotor thrust ``T_max · o_i`` N, then
-  clipped to ``[thrust_min_N, thrust_max_N]``. This is PX4's ``THR_MDL_FAC = 0`` assumption made
-  exact: the simulated motors take a thrust command, so no PWM/rpm curve lies in between.
-  ``Command.thrust_N``/``torque_B`` are those of the clipped rotor thrusts.
+  nominal hover command (the motor command for ``m g / 4`` per rotor: about 0.47 on the paper's
+  vehicle) unless ``hover_thrust`` is given, so the baseline is deterministic; the velocity
+  integrator takes up the rest (payload, arm offsets).
+* **Thrust model: the vehicle's ESC curve** (:func:`~pregme.controllers.base.motor_thrust_N`).
+  Motor value ``o_i`` in [0, 1] -> rotor thrust ``T_max · o_i`` N on a vehicle without an ESC
+  curve (the paper's: PX4's ``THR_MDL_FAC = 0`` assumption made exact), ``T_max (r + (1 − r) o_i)²``
+  on one with (q940: Gazebo's 150..1000 rad/s ESC range, ``THR_MDL_FAC = 0`` as its airframe
+  leaves it), then clipped to ``[thrust_min_N, thrust_max_N]``. ``Command.thrust_N``/``torque_B``
+  are those of the clipped rotor thrusts.
 * **Rate gains rescaled for this vehicle** (reference §5): PX4's defaults are tuned on an
   iris-class vehicle with control effectiveness ``b_ref`` = (130, 120, 40) rad/s² per unit
   normalised torque (roll and pitch from the reference; yaw derived here the same way from the
@@ -49,7 +52,8 @@ import math
 
 import numpy as np
 
-from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
+                                     motor_thrust_slope_N)
 from pregme.errors import ConfigError
 
 #: Control effectiveness of the reference vehicle, rad/s² per unit normalised torque (see above).
@@ -124,8 +128,9 @@ def _number(name: str, value, low: float, high: float, *, low_open: bool = False
 def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
     """Angular acceleration per unit normalised roll, pitch, yaw command, rad/s², shape (3,).
 
-    Thrust per rotor is ``T_max · o`` (linear model); the mixer's scales map a unit command to
-    motor changes; the torque of rotor i is ``r_i × (0, 0, -f_i) + spin_i κ f_i e3`` (FRD).
+    The mixer's scales map a unit command to motor changes, which change the rotor thrust by the
+    ESC curve's slope at the hover command (``T_max`` on a linear curve); the torque of rotor i is
+    ``r_i × (0, 0, -f_i) + spin_i κ f_i e3`` (FRD).
     """
     scales = {"roll": np.array([-0.707107, 0.707107, 0.707107, -0.707107]),
               "pitch": np.array([0.707107, -0.707107, 0.707107, -0.707107]),
@@ -133,9 +138,10 @@ def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
     r = np.asarray(vehicle.rotor_pos_B, dtype=float)
     spin = np.asarray(vehicle.rotor_spin, dtype=float)
     inertia = np.asarray(vehicle.inertia_base_B, dtype=float)
+    slope = float(motor_thrust_slope_N(hover_command(vehicle, use_weight=False), vehicle))
     b = np.empty(3)
     for k, axis in enumerate(("roll", "pitch", "yaw")):
-        f = vehicle.thrust_max_N * scales[axis]
+        f = slope * scales[axis]
         torque = np.cross(r, np.column_stack([np.zeros(4), np.zeros(4), -f])).sum(axis=0)
         torque[2] += float(np.sum(spin * vehicle.yaw_moment_coeff_m * f))
         b[k] = float(np.linalg.solve(inertia, torque)[k])
@@ -158,9 +164,9 @@ def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 1000.0, att_rat
     rate_hz = _number("rate_hz", rate_hz, 50.0, 8000.0)
     att_rate_hz = _number("att_rate_hz", att_rate_hz, 10.0, rate_hz)
     if hover_thrust is None:
-        hover_thrust = vehicle.mass_total_kg * vehicle.gravity_mps2 / (4.0 * vehicle.thrust_max_N)
+        hover_thrust = hover_command(vehicle, use_weight=False)
         if not 0.1 <= hover_thrust <= 0.9:
-            raise ConfigError(f"hover thrust m g / (4 T_max) = {hover_thrust:.3f} of this vehicle is outside "
+            raise ConfigError(f"hover command {hover_thrust:.3f} (m g / 4 per rotor) of this vehicle is outside "
                               "PX4's MPC_THR_HOVER range [0.1, 0.9]")
     hover_thrust = _number("hover_thrust", hover_thrust, 0.1, 0.9)
 
@@ -227,6 +233,7 @@ class Px4Controller:
         self.rate_hz = float(params.rate_loop_hz)
         self.params = params
         self._core = _core.Px4Cascade(params)
+        self._vehicle = vehicle
         self._tmax = float(vehicle.thrust_max_N)
         self._tmin = float(vehicle.thrust_min_N)
         r = np.asarray(vehicle.rotor_pos_B, dtype=float)
@@ -246,7 +253,7 @@ class Px4Controller:
             np.asarray(sensors.omega_B, float), bool(sensors.mocap_new and sensors.mocap_valid),
             np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
             float(ref.yaw), 0.0, float(dt))
-        f = np.clip(self._tmax * np.asarray(motors), self._tmin, self._tmax)
+        f = np.clip(motor_thrust_N(motors, self._vehicle), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core sanitises); never pass a NaN on
             f = self._last
         self._last = f

@@ -109,8 +109,8 @@ DIFFERENCES: tuple[Difference, ...] = (
                           "cycle of delay changes Δ̂ by < 1 %"),
     Difference("tau-coe-vehicle", "Torque output",
                "τ allocated to the rotors", "τ / TAU_COE clipped to ±1, then PX4's mixer (airmode off); "
-               "TAU_COE 38 (v1.13), 45 (latest) N·m, while a unit command gives 37.1 N·m on the paper's "
-               "vehicle and 20.0 N·m on q940",
+               "TAU_COE 38 (v1.13), 45 (latest) N·m, while a unit command gives 37.2 N·m on the paper's "
+               "vehicle and 28.1 N·m on q940 (about hover, through its ESC curve)",
                {"tau_coe": "vehicle"}, "TAU_COE = the vehicle's unit torque (τ reaches the rotors unscaled)"),
 )
 
@@ -306,14 +306,33 @@ def paper_vs_code_markdown(rows: Sequence[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
+def failed_trials_markdown(records_by_vehicle: dict[str, list[dict]]) -> str:
+    """Every failed trial of the compared controllers (not the ablations), with the runner's reason:
+    a failure is a result of the comparison, so the section says which and why."""
+    lines = []
+    for v, records in records_by_vehicle.items():
+        for r in records:
+            label = r["spec"]["label"]
+            if "~" in label or r["status"] == "ok":
+                continue
+            lines.append(f"| {v} | {r['spec']['scenario']} | {label} | {r['spec']['seed']} | {r['status']} | "
+                         f"{r.get('message') or '–'} |")
+    if not lines:
+        return "No trial of the compared controllers failed.\n"
+    return ("Failed trials of the compared controllers (the runner's reason):\n\n"
+            "| vehicle | scenario | controller | seed | status | reason |\n|---|---|---|---|---|---|\n"
+            + "\n".join(lines) + "\n")
+
+
 def report_section_text(records_by_vehicle: dict[str, list[dict]]) -> str:
     """Body of the report section "Paper vs public code" (no heading): Table I with every reading on
     both vehicles, then the differences with their measured effects and the ordering."""
     table = comparison_markdown(comparison_rows(records_by_vehicle))
     section = paper_vs_code_markdown(comparison_rows(records_by_vehicle, ablations=True))
     body = section.split("\n", 2)[2]  # drop the "## Paper vs public code" heading line and the blank
+    failed = failed_trials_markdown(records_by_vehicle)
     return ("Table I layout, every scenario, on the paper's vehicle and on q940 (`compared` is Table I's "
-            "number: steady-state mean for setpoint, mean otherwise):\n\n" + table + "\n" + body)
+            "number: steady-state mean for setpoint, mean otherwise):\n\n" + table + "\n" + failed + "\n" + body)
 
 
 def register(subparsers) -> None:

@@ -172,6 +172,12 @@ class Plant:
         if not (math.isfinite(self._tau_motor_down) and self._tau_motor_down > 0.0):
             raise ConfigError(f"rotors.motor_time_constant_down_s={self._tau_motor_down!r} must be > 0 s")
         self._lag_asymmetric = self._tau_motor_down != self._tau_motor
+        # Optional ESC curve for normalised-command controllers (VehicleInfo.esc_omega_min_ratio).
+        esc = rot.get("esc_omega_min_ratio")
+        if esc is not None and not (isinstance(esc, (int, float)) and not isinstance(esc, bool)
+                                    and 0.0 <= float(esc) < 1.0):
+            raise ConfigError(f"rotors.esc_omega_min_ratio={esc!r} must be a number in [0, 1)")
+        self._esc_ratio = None if esc is None else float(esc)
         self._g = float(self.params["scene"]["gravity_mps2"])
 
         self._base = m.body("base").id
@@ -257,6 +263,7 @@ class Plant:
             arm_joint_names=self.joint_names,
             arm=self._make_arm_info(),
             weight_N=self._weight_N(),
+            esc_omega_min_ratio=self._esc_ratio,
         )
 
     def _weight_N(self) -> float | None:

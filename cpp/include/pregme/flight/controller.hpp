@@ -138,7 +138,7 @@ struct FlightSetpoint {
 template <typename S>
 struct FlightOutput {
   Vec4<S> motor = Vec4<S>::Zero();          ///< mixer outputs o_i ∈ [0, 1], PX4 order
-  Vec4<S> rotor_thrust = Vec4<S>::Zero();   ///< thrust_max_N · o_i, N
+  Vec4<S> rotor_thrust = Vec4<S>::Zero();   ///< thrust_max_N · o_i, N (a linear ESC; else map `motor`)
   Vec3<S> torque_norm = Vec3<S>::Zero();    ///< τ_n ∈ [−1, 1]
   S thrust_norm = S(0);                     ///< T_n ∈ [0, 1]
 };
