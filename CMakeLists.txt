@@ -81,5 +81,6 @@ if(PREGME_BUILD_TESTS)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE pregme_core)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/tests)  # paper_vehicle.hpp
   endforeach()
 endif()

@@ -11,22 +11,14 @@
 #include <cstdint>
 #include <cstdlib>
 
+#include "paper_vehicle.hpp"  // cpp/tests/: the vehicle's numbers
 #include "pregme/controller.hpp"
 
 namespace {
 
 template <typename S>
 pregme::ControllerParams<S> paperParams() {
-  pregme::ControllerParams<S> p;
-  p.mass = S(7.926);
-  p.inertia.setZero();
-  p.inertia.diagonal() << S(0.19), S(0.18), S(0.29);
-  const S a = S(0.45 / std::sqrt(2.0));
-  p.rotors.pos_B << a, a, S(0), -a, -a, S(0), a, -a, S(0), -a, a, S(0);
-  p.rotors.spin << S(1), S(1), S(-1), S(-1);
-  p.rotors.yaw_moment_coeff = S(0.016);
-  p.rotors.thrust_min = S(0);
-  p.rotors.thrust_max = S(38.9);
+  pregme::ControllerParams<S> p = pregme::paper_vehicle::params<S>();
   p.position.envelope.rho0.setConstant(S(3));
   p.position.envelope.rho_inf.setConstant(S(0.05));
   p.position.alpha.setConstant(S(0.1));
@@ -62,7 +54,7 @@ double run(long n, const char* name) {
   sp.p_W << S(0.1), S(-0.1), S(-1.4);
   ctrl.reset(x, sp);
   const S dt = S(0.004);
-  const pregme::Vec3<S> inertia(S(0.19), S(0.18), S(0.29));
+  const pregme::Vec3<S> inertia = pregme::paper_vehicle::inertiaDiagonal<S>();
   double ns_total = 0, ns_timer = 0;
   std::uint32_t flags_seen = 0;
   for (long k = 0; k < n; ++k) {
@@ -79,7 +71,7 @@ double run(long n, const char* name) {
     flags_seen |= ctrl.status().flags;
     // Plant: v' = g n − T R n/m, ω' = I⁻¹τ (no coupling, no gyroscopic term: a load generator).
     const pregme::Mat3<S> R = pregme::rotationFromQuat(x.q_WB);
-    x.v_W += dt * (S(9.81) * pregme::Vec3<S>::UnitZ() - (r.thrust / S(7.926)) * pregme::Vec3<S>(R.col(2)));
+    x.v_W += dt * (S(pregme::paper_vehicle::kGravity) * pregme::Vec3<S>::UnitZ() - (r.thrust / S(pregme::paper_vehicle::kMass)) * pregme::Vec3<S>(R.col(2)));
     x.p_W += dt * x.v_W;
     x.omega_B += dt * r.torque.cwiseQuotient(inertia);
     x.q_WB += dt * S(0.5) * pregme::quatMultiply(x.q_WB, pregme::Vec4<S>(S(0), x.omega_B(0), x.omega_B(1), x.omega_B(2)));

@@ -17,6 +17,7 @@
 #include <cstring>
 #include <limits>
 
+#include "paper_vehicle.hpp"  // cpp/tests/: the vehicle's numbers
 #include "pregme/controller.hpp"
 
 namespace {
@@ -78,25 +79,10 @@ Vec3<S> vec3(Bytes& b, double scale) {
   return Vec3<S>(num<S>(b, scale), num<S>(b, scale), num<S>(b, scale));
 }
 
-template <typename S>
-ControllerParams<S> vehicle() {
-  ControllerParams<S> p;
-  p.mass = S(7.926);
-  p.inertia.setZero();
-  p.inertia.diagonal() << S(0.19), S(0.18), S(0.29);
-  const S a = S(0.45 / std::sqrt(2.0));
-  p.rotors.pos_B << a, a, S(0), -a, -a, S(0), a, -a, S(0), -a, a, S(0);
-  p.rotors.spin << S(1), S(1), S(-1), S(-1);
-  p.rotors.yaw_moment_coeff = S(0.016);
-  p.rotors.thrust_min = S(0);
-  p.rotors.thrust_max = S(7.926 * 9.81 / 2.0);
-  return p;
-}
-
 /// Some fields of the parameters replaced by fuzzed numbers (the rest stay valid).
 template <typename S>
 ControllerParams<S> fuzzedParams(Bytes& b) {
-  ControllerParams<S> p = vehicle<S>();
+  ControllerParams<S> p = paper_vehicle::params<S>();
   // Change parameters in a quarter of the cases only (most then are invalid and the controller
   // only ever gives the hover command: the interesting paths need valid ones).
   const std::uint8_t which = (b.byte() & 3u) == 0 ? b.byte() : std::uint8_t(0);

@@ -17,20 +17,21 @@ eigen=$("$py" -c "import sys, pathlib; print(next(str(p / 'cmeel.prefix/include/
 out=build/fuzz
 mkdir -p "$out/artifacts"
 flags=(-std=c++17 -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
-       -DEIGEN_MPL2_ONLY -Icpp/include -isystem "$eigen")
+       -DEIGEN_MPL2_ONLY -Icpp/include -Icpp/tests -isystem "$eigen")
 export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 if [ "${PREGME_FUZZ_LIBFUZZER:-auto}" != "off" ] && command -v clang++ >/dev/null &&
    echo 'extern "C" int LLVMFuzzerTestOneInput(const unsigned char*, unsigned long){return 0;}' |
    clang++ -fsanitize=fuzzer -x c++ - -o "$out/probe" 2>/dev/null; then
   bin="$out/core_fuzz_libfuzzer"
-  [ "$bin" -nt fuzz/core_fuzz.cpp ] && [ "$bin" -nt cpp/include/pregme/controller.hpp ] ||
+  [ "$bin" -nt fuzz/core_fuzz.cpp ] && [ "$bin" -nt cpp/include/pregme/controller.hpp ] &&
+    [ "$bin" -nt cpp/tests/paper_vehicle.hpp ] ||
     clang++ "${flags[@]}" -fsanitize=fuzzer fuzz/core_fuzz.cpp -o "$bin"
   mkdir -p "$out/corpus"
   "$bin" -max_total_time="$seconds" -seed="$seed" -artifact_prefix="$out/artifacts/" -print_final_stats=1 "$out/corpus"
 else
   bin="$out/core_fuzz_driver"
-  newest=$(ls -t fuzz/core_fuzz.cpp fuzz/driver.cpp cpp/include/pregme/*.hpp | head -1)
+  newest=$(ls -t fuzz/core_fuzz.cpp fuzz/driver.cpp cpp/include/pregme/*.hpp cpp/tests/paper_vehicle.hpp | head -1)
   [ -x "$bin" ] && [ "$bin" -nt "$newest" ] || g++ "${flags[@]}" fuzz/core_fuzz.cpp fuzz/driver.cpp -o "$bin"
   "$bin" "$seconds" "$seed"
 fi

@@ -9,39 +9,22 @@
 #include <utility>
 #include <vector>
 
+#include "paper_vehicle.hpp"
 #include "pregme/controller.hpp"
 
 namespace {
 
 using namespace pregme;
 
-constexpr double kMass = 7.926;          // base 5.40 + arm 2.32 + gripper 0.206, kg
-constexpr double kG = 9.81;
-constexpr double kArm = 0.45;            // m
-constexpr double kFmax = 2.0 * kMass * kG / 4.0;  // thrust-to-weight 2
+constexpr double kMass = paper_vehicle::kMass;
+constexpr double kG = paper_vehicle::kGravity;
 constexpr double kAttDt = 1.0 / 250.0;   // attitude loop, s
 constexpr double kPhysDt = 1.0 / 1000.0; // plant integration, s
-
-template <typename S>
-ControllerParams<S> vehicleParams() {
-  ControllerParams<S> p;
-  p.mass = S(kMass);
-  p.gravity = S(kG);
-  p.inertia.setZero();
-  p.inertia.diagonal() << S(0.19), S(0.18), S(0.29);
-  const S a = S(kArm / std::sqrt(2.0));
-  p.rotors.pos_B << a, a, S(0), -a, -a, S(0), a, -a, S(0), -a, a, S(0);
-  p.rotors.spin << S(1), S(1), S(-1), S(-1);
-  p.rotors.yaw_moment_coeff = S(0.016);
-  p.rotors.thrust_min = S(0);
-  p.rotors.thrust_max = S(kFmax);
-  return p;
-}
 
 // The paper's gains; with `tuned` the observers of the `tuned` preset (eps_v 0.05, eps_w 0.03, alpha 1).
 template <typename S>
 ControllerParams<S> paperParams(bool tuned) {
-  ControllerParams<S> p = vehicleParams<S>();
+  ControllerParams<S> p = paper_vehicle::params<S>();
   p.position.envelope.rho0.setConstant(S(3));
   p.position.envelope.rho_inf.setConstant(S(0.05));
   p.position.envelope.l.setConstant(S(1));
@@ -66,7 +49,7 @@ ControllerParams<S> paperParams(bool tuned) {
 struct RigidBody {
   Vec3<double> p = Vec3<double>::Zero(), v = Vec3<double>::Zero(), w = Vec3<double>::Zero();
   Vec4<double> q = Vec4<double>(1, 0, 0, 0);
-  Mat3<double> I = Vec3<double>(0.19, 0.18, 0.29).asDiagonal();
+  Mat3<double> I = paper_vehicle::inertiaDiagonal<double>().asDiagonal();
   double coupling_scale = 1.0;
 
   Vec3<double> deltaV(double t) const {
