@@ -84,12 +84,12 @@ def test_failed_trials_are_listed_with_their_reason_and_ablations_left_out():
     def rec(label, status, message="", seed=0):
         return {"spec": {"label": label, "scenario": "cart", "seed": seed}, "status": status, "message": message}
 
-    recs = {"q940": [rec("pregme-flight-latest", "diverged", "tilt beyond 80 deg at t=11.620 s"),
-                     rec("pregme", "ok"), rec(fc.ablation_label(fc.DIFFERENCES[0]), "crashed", "x")]}
+    recs = {"q940": [rec("pregme-flight-latest", "DIVERGED", "tilt beyond 80 deg at t=11.620 s"),
+                     rec("pregme", "OK"), rec(fc.ablation_label(fc.DIFFERENCES[0]), "CRASHED", "x")]}
     text = fc.failed_trials_markdown(recs)
     assert "| q940 | cart | pregme-flight-latest | 0 | diverged | tilt beyond 80 deg at t=11.620 s |" in text
     assert "~" not in text and "| pregme |" not in text
-    assert fc.failed_trials_markdown({"paper": [rec("pregme", "ok")]}).startswith("No trial")
+    assert fc.failed_trials_markdown({"paper": [rec("pregme", "OK")]}).startswith("No trial")
 
 
 def test_section_tables_keep_their_column_count_in_the_report_markdown():

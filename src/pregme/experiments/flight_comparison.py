@@ -309,13 +309,15 @@ def paper_vs_code_markdown(rows: Sequence[dict]) -> str:
 def failed_trials_markdown(records_by_vehicle: dict[str, list[dict]]) -> str:
     """Every failed trial of the compared controllers (not the ablations), with the runner's reason:
     a failure is a result of the comparison, so the section says which and why."""
+    from pregme.experiments.sweep import STATUS_OK
+
     lines = []
     for v, records in records_by_vehicle.items():
         for r in records:
             label = r["spec"]["label"]
-            if "~" in label or r["status"] == "ok":
+            if "~" in label or r["status"] == STATUS_OK:
                 continue
-            lines.append(f"| {v} | {r['spec']['scenario']} | {label} | {r['spec']['seed']} | {r['status']} | "
+            lines.append(f"| {v} | {r['spec']['scenario']} | {label} | {r['spec']['seed']} | {r['status'].lower()} | "
                          f"{r.get('message') or '–'} |")
     if not lines:
         return "No trial of the compared controllers failed.\n"
