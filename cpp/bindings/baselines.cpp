@@ -3,6 +3,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 
+#include "common.hpp"
 #include "pregme/indi.hpp"
 #include "pregme/px4/cascade.hpp"
 
@@ -10,9 +11,7 @@ namespace nb = nanobind;
 using namespace nb::literals;
 
 namespace {
-using S = double;
-using V3 = pregme::Vec3<S>;
-using V4 = pregme::Vec4<S>;
+using namespace pregme::bindings;  // S, V3, V4
 namespace px4 = pregme::px4;
 
 nb::dict saturationDict(const px4::MixerSaturation& s) {

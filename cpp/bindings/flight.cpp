@@ -2,35 +2,25 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 
+#include "common.hpp"
 #include "pregme/flight/controller.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
 
 namespace {
-using S = double;
-using V3 = pregme::Vec3<S>;
-using V4 = pregme::Vec4<S>;
-using M3 = pregme::Mat3<S>;
+using namespace pregme::bindings;  // S, V3, V4, M3 and the state/setpoint builders
 using V6 = Eigen::Matrix<S, 6, 1>;
 namespace fl = pregme::flight;
 
 fl::FlightState<S> makeState(const V3& p, const V3& v, const V4& q, const V3& w, const V6& joints) {
-  fl::FlightState<S> x;
-  x.p_W = p;
-  x.v_W = v;
-  x.q_WB = q;
-  x.omega_B = w;
+  auto x = rigidBodyState<fl::FlightState<S>>(p, v, q, w);
   x.joint_pos = joints;
   return x;
 }
 
 fl::FlightSetpoint<S> makeSetpoint(const V3& p, const V3& v, const V3& a, S yaw, S yaw_rate) {
-  fl::FlightSetpoint<S> sp;
-  sp.p_W = p;
-  sp.v_W = v;
-  sp.a_W = a;
-  sp.yaw = yaw;
+  auto sp = positionSetpoint<fl::FlightSetpoint<S>>(p, v, a, yaw);
   sp.yaw_rate = yaw_rate;
   return sp;
 }

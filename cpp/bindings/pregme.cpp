@@ -4,6 +4,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
 
+#include "common.hpp"
 #include "pregme/allocation.hpp"
 #include "pregme/attitude.hpp"
 #include "pregme/controller.hpp"
@@ -15,27 +16,14 @@ namespace nb = nanobind;
 using namespace nb::literals;
 
 namespace {
-using S = double;
-using V3 = pregme::Vec3<S>;
-using V4 = pregme::Vec4<S>;
-using M3 = pregme::Mat3<S>;
+using namespace pregme::bindings;  // S, V3, V4, M3 and the state/setpoint builders
 
 pregme::VehicleState<S> makeState(const V3& p, const V3& v, const V4& q, const V3& w) {
-  pregme::VehicleState<S> x;
-  x.p_W = p;
-  x.v_W = v;
-  x.q_WB = q;
-  x.omega_B = w;
-  return x;
+  return rigidBodyState<pregme::VehicleState<S>>(p, v, q, w);
 }
 
 pregme::Setpoint<S> makeSetpoint(const V3& p, const V3& v, const V3& a, S yaw) {
-  pregme::Setpoint<S> sp;
-  sp.p_W = p;
-  sp.v_W = v;
-  sp.a_W = a;
-  sp.yaw = yaw;
-  return sp;
+  return positionSetpoint<pregme::Setpoint<S>>(p, v, a, yaw);
 }
 
 nb::dict diagnosticsDict(const pregme::PreGMEController<S>& c) {
