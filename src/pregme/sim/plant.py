@@ -451,6 +451,27 @@ class Plant:
         mujoco.mj_kinematics(self.model, self.data)
         return frames.vec_mj_to_ned(self.data.site_xpos[site].copy())
 
+    def object_poses_W(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """World pose of every object of the scene now: ``{name: (p_W, q_WO)}``, read-only.
+
+        ``name`` is the object's name ("shaker", "staff", "cart"), the pose that of its root body
+        (for the cart its chassis, the handle rides on it): ``p_W`` (3,) the body frame's origin,
+        NED, m; ``q_WO`` (4,) scalar-first, the body frame to NED with the same flip as the base
+        (``R_ned = C R_mj C``, :mod:`pregme.sim.frames`). Computed from the state after the last
+        step (``qpos``, as :meth:`truth`'s pose; MuJoCo's ``xpos`` still holds the step's start),
+        on a scratch ``MjData``, so the simulation's own data are not touched. Empty without objects.
+        """
+        if not self._objects:
+            return {}
+        m = self.model
+        kin = getattr(self, "_pose_data", None)
+        if kin is None:  # created on first use: scenes without objects never pay for it
+            kin = self._pose_data = mujoco.MjData(m)
+            self._pose_bodies = {name: int(m.body_rootid[body]) for name, (_, body, _) in self._objects.items()}
+        kin.qpos[:] = self.data.qpos
+        mujoco.mj_kinematics(m, kin)
+        return {name: (kin.xpos[b] * _FLIP_MJ, kin.xquat[b] * _QFLIP_MJ) for name, b in self._pose_bodies.items()}
+
     def gripper_grasp_point_W(self) -> np.ndarray:
         """Where the gripper holds objects, NED, m."""
         self._keep_truth()

@@ -64,6 +64,8 @@ _SERIES = {
     "v_est": (3,), "p_meas": (3,), "mocap_stamp": (), "mocap_valid": (), "ctrl_status": (),
     "fault_active": (),
 }
+# Series of each object of the scene, only in scenes that have objects (``obj_<name>_<key>``).
+_OBJECT_SERIES = {"p": (3,), "q": (4,), "held": ()}
 _FLIP = np.array([1.0, -1.0, -1.0])  # frames.vec_mj_to_ned as a factor
 # Command.log keys copied into the series of the same name.
 _LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
@@ -89,6 +91,13 @@ class TrialResult:
     time it was taken, ``ctrl_status`` the
     controller's ``log["status"]`` flags, ``fault_active`` how many scheduled faults act
     (:mod:`pregme.sim.faults`)). See ``_SERIES``.
+
+    Scenes with objects (a payload, the cart) add, per object ``<name>`` ("shaker", "staff",
+    "cart"; :meth:`Plant.object_poses_W <pregme.sim.plant.Plant.object_poses_W>`):
+    ``obj_<name>_p`` (N, 3) its body frame's origin, NED, m; ``obj_<name>_q`` (N, 4) its attitude,
+    scalar-first, body to NED (flipped as the base's, ``R_ned = C R_mj C``); ``obj_<name>_held``
+    (N,) 1.0 while the gripper holds it, else 0.0 (an attach or release due at a sample's instant
+    acts after that sample). Scenes without objects have none of these keys.
     """
 
     scenario: str
@@ -359,6 +368,10 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     n_steps = int(round(duration / dt))
     n_rec = n_steps // rec_div + 1
     rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _SERIES.items()}
+    objects_now = plant.object_poses_W  # {} without objects; else recorded with the rest
+    object_names = tuple(objects_now())
+    for name in object_names:
+        rec |= {f"obj_{name}_{k}": np.full((n_rec, *shape), np.nan) for k, shape in _OBJECT_SERIES.items()}
     events = list(sc.events)
     status, message = ExitStatus.OK, ""
     lim = sc.limits
@@ -406,6 +419,12 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         rec["mocap_stamp"][i] = mocap.latest.stamp
         rec["mocap_valid"][i] = float(mocap.valid(t))
         rec["fault_active"][i] = 0.0 if faults is None else faults.active(t)
+        if object_names:
+            held = plant.attached
+            for name, (p_obj, q_obj) in objects_now().items():
+                rec[f"obj_{name}_p"][i] = p_obj
+                rec[f"obj_{name}_q"][i] = q_obj
+                rec[f"obj_{name}_held"][i] = float(name == held)
         if cmd is not None:
             rec["T_cmd"][i] = cmd.thrust_N
             rec["tau_cmd"][i] = cmd.torque_B
