@@ -20,6 +20,7 @@ itself always builds from the table, and a test checks the shipped files are up 
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 import xml.etree.ElementTree as ET
@@ -73,7 +74,8 @@ def load_parameters(vehicle: str = "paper") -> dict:
     """The parameter table of a vehicle, as nested dicts (SI units, MuJoCo frames).
 
     ``vehicle`` is a table name, optionally with variants after colons (:data:`VEHICLE_VARIANTS`):
-    ``"no-arm-gravity"`` sets ``arm.gravity = false``.
+    ``"no-arm-gravity"`` sets ``arm.gravity = false``. Each call returns a fresh copy that the
+    caller may modify; the TOML text of each table is parsed once per process.
 
     Raises
     ------
@@ -84,11 +86,25 @@ def load_parameters(vehicle: str = "paper") -> dict:
     names = available_vehicles()
     if table not in names:
         raise ConfigError(f"vehicle={vehicle!r} is not a known vehicle; valid: {names}")
-    text = resources.files("pregme.models").joinpath(f"vehicle_{table}.toml").read_text()
-    params = tomllib.loads(text)
+    params = _copy_table(_parsed_table(table))
     if "no-arm-gravity" in variants:
         params["arm"]["gravity"] = False
     return params
+
+
+@functools.lru_cache(maxsize=None)
+def _parsed_table(table: str) -> dict:
+    """``vehicle_<table>.toml`` parsed (cached: never hand it out, only :func:`_copy_table` of it)."""
+    return tomllib.loads(resources.files("pregme.models").joinpath(f"vehicle_{table}.toml").read_text())
+
+
+def _copy_table(value):
+    """A deep copy of a parsed TOML value (dicts, lists and immutable scalars only)."""
+    if isinstance(value, dict):
+        return {k: _copy_table(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copy_table(v) for v in value]
+    return value
 
 
 # ----------------------------------------------------------------------------------------------
@@ -408,11 +424,16 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
 
 
 def build_xml(vehicle: str = "paper", *, scene: str = "default", payload: str | None = None,
-              physics_dt: float = 0.001) -> tuple[str, dict[str, bytes]]:
-    """The scene's MJCF text and the assets it includes, ready for ``MjModel.from_xml_string``."""
+              physics_dt: float = 0.001, params: dict | None = None) -> tuple[str, dict[str, bytes]]:
+    """The scene's MJCF text and the assets it includes, ready for ``MjModel.from_xml_string``.
+
+    ``params`` is ``vehicle``'s table if the caller has already loaded it (:func:`load_parameters`;
+    it is only read), else it is loaded here. ``vehicle`` names the model and its file either way.
+    """
     if not (isinstance(physics_dt, (int, float)) and 1e-5 <= physics_dt <= 0.005):
         raise ConfigError(f"physics_dt={physics_dt!r} s is out of range; valid: 1e-5 to 0.005 s")
-    params = load_parameters(vehicle)
+    if params is None:
+        params = load_parameters(vehicle)
     xml = scene_xml(params, scene=scene, payload=payload, vehicle=vehicle)
     assets = {vehicle_file_name(vehicle): vehicle_xml(params, physics_dt=physics_dt, name=vehicle).encode()}
     return xml, assets

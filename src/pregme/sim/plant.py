@@ -151,8 +151,9 @@ class Plant:
 
     def __init__(self, *, vehicle: str = "paper", payload: str | None = None,
                  scene: str = "default", physics_dt: float = 0.001):
-        xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt)
-        self.params = mb.load_parameters(vehicle)
+        self.params = mb.load_parameters(vehicle)  # this plant's own copy (build_xml only reads it)
+        xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt,
+                                   params=self.params)
         self.vehicle = vehicle
         self.payload = payload
         self.scene = scene
