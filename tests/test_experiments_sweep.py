@@ -6,7 +6,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -26,6 +25,7 @@ from pregme.experiments.sweep import (
     trial_dir,
 )
 from pregme.experiments.synthetic import synthetic_trial
+from sweep_kill import check_resumed, kill_sweep_midway, start_sweep, stored_records, wait_until_stored
 
 TWO_BY_TWO = dict(scenarios=["circle"], controllers=["pregme", "px4"], n_trials=2)
 
@@ -122,32 +122,14 @@ run_sweep(specs, out, trial_fn=synthetic_trial, backend="process", workers=2, pr
 def test_sweep_killed_midway_resumes_with_every_trial_exactly_once(tmp_path):
     out, ledger = tmp_path / "out", tmp_path / "ledger"
     ledger.mkdir()
-    proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_SWEEP, str(out), str(ledger)],
-                            start_new_session=True)
-    deadline = time.monotonic() + 60
-    try:
-        while len(list(out.glob("trials/*/*/seed-*/record.json"))) < 2:
-            assert proc.poll() is None, "the sweep ended before it could be killed"
-            assert time.monotonic() < deadline, "no trial was stored within 60 s"
-            time.sleep(0.05)
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    before = {p.parent.relative_to(out / "trials").as_posix(): p.read_text()
-              for p in out.glob("trials/*/*/seed-*/record.json")}
-    assert 2 <= len(before) < 8, "the kill must land mid-sweep"
-
     specs = [TrialSpec(s.scenario, s.controller, s.seed, duration_s=1.0,
                        controller_options={"ledger_dir": str(ledger), "sleep_s": 0.4})
              for s in make_specs(["circle", "setpoint"], ["pregme", "px4"], 2)]
+    before = kill_sweep_midway(_KILLABLE_SWEEP, out, ledger, out=out, n_trials=len(specs), timeout_s=60)
+
     records = run_sweep(specs, out, trial_fn=synthetic_trial, backend="serial", progress=False)
 
-    assert sorted(r["key"] for r in records) == sorted(s.key for s in specs)
-    stored = list(out.glob("trials/*/*/seed-*/record.json"))
-    assert len(stored) == len(specs)  # each exactly once
-    assert not list(out.glob("trials/*/*/.seed-*")), "no partial trial may remain"
-    for key, text in before.items():  # trials finished before the kill were kept as they were
-        assert (out / "trials" / key / "record.json").read_text() == text
+    check_resumed(records, specs, out, before)
     runs = [m.name.split(".")[0] for m in ledger.iterdir()]
     for spec in specs:
         n = runs.count(spec.key.replace("/", "__"))
@@ -211,12 +193,8 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_what_finished(tmp_path):
     # A shell's background jobs ignore SIGINT; restore what an interactive terminal gives Python.
     script = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
               + _KILLABLE_SWEEP.replace('"sleep_s": 0.4', '"sleep_s": 0.4 if s.seed == 0 else 30.0'))
-    proc = subprocess.Popen([sys.executable, "-c", script, str(out), str(ledger)], start_new_session=True,
-                            stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while len(list(out.glob("trials/*/*/seed-*/record.json"))) < 1:
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.05)
+    proc = start_sweep(script, out, ledger, stderr=subprocess.DEVNULL)
+    wait_until_stored(proc, out, 1, timeout_s=60)
     time.sleep(0.5)  # the 30-s trials are now running
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
     start = time.monotonic()
@@ -226,4 +204,4 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_what_finished(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert time.monotonic() - start < 20 and proc.returncode != 0
-    assert 1 <= len(list(out.glob("trials/*/*/seed-*/record.json"))) < 8
+    assert 1 <= len(stored_records(out)) < 8

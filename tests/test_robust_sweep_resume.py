@@ -4,16 +4,11 @@ uninterrupted flights (same seed, same result, faults included)."""
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import time
-
 import numpy as np
 
-from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep, trial_dir
+from pregme.experiments.sweep import load_series, make_specs, run_sweep, trial_dir
 from pregme.sim.runner import run_trial
+from sweep_kill import check_resumed, kill_sweep_midway
 
 POSITION_STALE = 1 << 10
 SCENARIO = """
@@ -55,28 +50,12 @@ def test_a_killed_sweep_with_faults_resumes_exactly_once_and_reproduces(tmp_path
     scenario = tmp_path / "faulty_hover.toml"
     scenario.write_text(SCENARIO)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-c", _SWEEP, str(scenario), str(out)], start_new_session=True)
-    deadline = time.monotonic() + 120
-    try:
-        while len(list(out.glob("trials/*/*/seed-*/record.json"))) < 2:
-            assert proc.poll() is None, "the sweep ended before it could be killed"
-            assert time.monotonic() < deadline, "no trial was stored within 120 s"
-            time.sleep(0.02)
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
     specs = make_specs([str(scenario)], CONTROLLERS, N_SEEDS)
-    before = {p.parent.relative_to(out / "trials").as_posix(): p.read_text()
-              for p in out.glob("trials/*/*/seed-*/record.json")}
-    assert 2 <= len(before) < len(specs), "the kill must land mid-sweep"
+    before = kill_sweep_midway(_SWEEP, scenario, out, out=out, n_trials=len(specs), timeout_s=120)
 
     records = run_sweep(specs, out, backend="serial", progress=False)
 
-    assert sorted(r["key"] for r in records) == sorted(s.key for s in specs)
-    assert len(list(out.glob("trials/*/*/seed-*/record.json"))) == len(specs)
-    assert not list(out.glob("trials/*/*/.seed-*")), "no partial trial may remain"
-    for key, text in before.items():
-        assert (out / "trials" / key / "record.json").read_text() == text
+    check_resumed(records, specs, out, before)
     for r in records:
         assert r["status"] == "OK", (r["key"], r["message"])
         assert r["summary"]["info"]["faults"] == ["mocap_dropout:0.5:0.4", "motor_loss:1:inf:0.3:3",
