@@ -65,7 +65,8 @@ void bind_baselines(nb::module_& m) {
       .def_rw("position", &CP::position).def_rw("attitude", &CP::attitude).def_rw("rate", &CP::rate)
       .def_rw("rate_loop_hz", &CP::rate_loop_hz).def_rw("att_rate_hz", &CP::att_rate_hz)
       .def_rw("pos_rate_hz", &CP::pos_rate_hz).def_rw("gyro_cutoff_hz", &CP::gyro_cutoff_hz)
-      .def_rw("dgyro_cutoff_hz", &CP::dgyro_cutoff_hz).def_rw("vel_deriv_cutoff_hz", &CP::vel_deriv_cutoff_hz);
+      .def_rw("dgyro_cutoff_hz", &CP::dgyro_cutoff_hz).def_rw("vel_deriv_cutoff_hz", &CP::vel_deriv_cutoff_hz)
+      .def_rw("max_position_age", &CP::max_position_age);
 
   using C = px4::Cascade<S>;
   nb::class_<C>(m, "Px4Cascade", "The PX4 v1.13 multicopter cascade; update() at the rate-loop rate")
@@ -77,12 +78,15 @@ void bind_baselines(nb::module_& m) {
            "pos"_a, "vel"_a, "q"_a, "gyro"_a)
       .def("update",
            [](C& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, bool position_new, const V3& pos_sp,
-              const V3& vel_sp, const V3& acc_sp, S yaw_sp, S yawspeed_sp, S dt) -> V4 {
-             return c.update(px4Input(pos, vel, q, gyro, position_new, pos_sp, vel_sp, acc_sp, yaw_sp, yawspeed_sp), dt)
-                 .motors;
+              const V3& vel_sp, const V3& acc_sp, S yaw_sp, S yawspeed_sp, S dt, bool position_valid, S position_age,
+              bool imu_valid) -> V4 {
+             auto in = px4Input(pos, vel, q, gyro, position_new, pos_sp, vel_sp, acc_sp, yaw_sp, yawspeed_sp);
+             in.position_valid = position_valid; in.position_age = position_age; in.imu_valid = imu_valid;
+             return c.update(in, dt).motors;
            },
            "pos"_a, "vel"_a, "q"_a, "gyro"_a, "position_new"_a, "pos_sp"_a, "vel_sp"_a, "acc_sp"_a, "yaw_sp"_a,
-           "yawspeed_sp"_a, "dt"_a, "One rate-loop tick; returns the motor values o_i in [0, 1] (PX4 order)")
+           "yawspeed_sp"_a, "dt"_a, "position_valid"_a = true, "position_age"_a = 0.0, "imu_valid"_a = true,
+           "One rate-loop tick; returns the motor values o_i in [0, 1] (PX4 order)")
       .def("status",
            [](const C& c) {
              const auto& s = c.status();
@@ -93,6 +97,8 @@ void bind_baselines(nb::module_& m) {
              d["rate_int"] = s.rate_int; d["saturation"] = saturationDict(s.saturation);
              d["position_ran"] = s.position_ran; d["attitude_ran"] = s.attitude_ran;
              d["position_invalid"] = s.position_invalid;
+             d["position_stale"] = s.position_stale; d["imu_invalid"] = s.imu_invalid;
+             d["position_stale_count"] = s.position_stale_count; d["imu_invalid_count"] = s.imu_invalid_count;
              return d;
            });
 
@@ -107,7 +113,7 @@ void bind_baselines(nb::module_& m) {
       .def_rw("k_pos", &IP::k_pos).def_rw("k_vel", &IP::k_vel).def_rw("rate_max", &IP::rate_max)
       .def_rw("vel_max_xy", &IP::vel_max_xy).def_rw("vel_max_z", &IP::vel_max_z)
       .def_rw("acc_incr_max_xy", &IP::acc_incr_max_xy).def_rw("acc_incr_max_z", &IP::acc_incr_max_z)
-      .def_rw("tilt_max", &IP::tilt_max);
+      .def_rw("tilt_max", &IP::tilt_max).def_rw("max_position_age", &IP::max_position_age);
   using I = pregme::Indi<S>;
   nb::class_<I>(m, "Indi", "INDI attitude + position controller; update() at the controller rate")
       .def(nb::init<const IP&>(), "params"_a)
@@ -118,10 +124,14 @@ void bind_baselines(nb::module_& m) {
            "pos"_a, "vel"_a, "q"_a, "gyro"_a, "accel"_a, "rotor_thrust0"_a)
       .def("update",
            [](I& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel, const V3& pos_sp,
-              const V3& vel_sp, const V3& acc_sp, S yaw_sp, S dt) -> V4 {
-             return c.update(indiInput(pos, vel, q, gyro, accel, pos_sp, vel_sp, acc_sp, yaw_sp), dt).rotor_thrust;
+              const V3& vel_sp, const V3& acc_sp, S yaw_sp, S dt, bool position_valid, S position_age,
+              bool imu_valid) -> V4 {
+             auto in = indiInput(pos, vel, q, gyro, accel, pos_sp, vel_sp, acc_sp, yaw_sp);
+             in.position_valid = position_valid; in.position_age = position_age; in.imu_valid = imu_valid;
+             return c.update(in, dt).rotor_thrust;
            },
            "pos"_a, "vel"_a, "q"_a, "gyro"_a, "accel"_a, "pos_sp"_a, "vel_sp"_a, "acc_sp"_a, "yaw_sp"_a, "dt"_a,
+           "position_valid"_a = true, "position_age"_a = 0.0, "imu_valid"_a = true,
            "One tick; returns the rotor thrust commands in N (PX4 order)")
       .def("effectiveness", [](const I& c) -> pregme::Mat4<S> { return c.effectiveness(); })
       .def("status", [](const I& c) {
@@ -131,6 +141,7 @@ void bind_baselines(nb::module_& m) {
         d["torque"] = s.torque; d["thrust"] = s.thrust; d["omega_dot_f"] = s.omega_dot_f;
         d["accel_f"] = s.accel_f; d["nu"] = s.nu; d["q_sp"] = s.q_sp; d["thrust_sp"] = s.thrust_sp;
         d["yaw_scale"] = s.yaw_scale; d["saturated"] = s.saturated; d["input_invalid"] = s.input_invalid;
+        d["position_stale"] = s.position_stale; d["imu_invalid"] = s.imu_invalid;
         return d;
       });
 }

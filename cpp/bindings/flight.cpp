@@ -112,7 +112,7 @@ void bind_flight(nb::module_& m) {
       .def_rw("arm", &P::arm).def_rw("eso_height_gate", &P::eso_height_gate)
       .def_rw("eso_gate_z", &P::eso_gate_z).def_rw("eso_compensation", &P::eso_compensation)
       .def_rw("accel_feedforward", &P::accel_feedforward)
-      .def_rw("thrust_max_N", &P::thrust_max_N)
+      .def_rw("thrust_max_N", &P::thrust_max_N).def_rw("max_position_age", &P::max_position_age)
       .def("valid", &P::valid);
 
   using C = fl::FlightController<S>;
@@ -129,14 +129,17 @@ void bind_flight(nb::module_& m) {
            "yaw_rate"_a)
       .def("update",
            [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V6& j, const V3& pd,
-              const V3& vd, const V3& ad, S yaw, S yaw_rate, S dt, bool position_tick) {
+              const V3& vd, const V3& ad, S yaw, S yaw_rate, S dt, bool position_tick, bool position_valid,
+              S position_age, bool imu_valid) {
+             const fl::FlightHealth<S> health{position_valid, position_age, imu_valid};
              const auto& o = c.update(makeState(p, v, q, w, j), makeSetpoint(pd, vd, ad, yaw, yaw_rate),
-                                      dt, position_tick);
+                                      dt, position_tick, health);
              return nb::make_tuple(V4(o.rotor_thrust), V4(o.motor), V3(o.torque_norm), o.thrust_norm,
                                    c.flags());
            },
            "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "joint_pos"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a,
-           "yaw_rate"_a, "dt"_a, "position_tick"_a,
+           "yaw_rate"_a, "dt"_a, "position_tick"_a, "position_valid"_a = true, "position_age"_a = 0.0,
+           "imu_valid"_a = true,
            "One attitude tick: returns (rotor_thrust_N, motor, torque_norm, thrust_norm, flags).")
       .def("log_values",
            [](const C& c) {
@@ -168,4 +171,6 @@ void bind_flight(nb::module_& m) {
   m.attr("FLIGHT_ESO_GATED") = static_cast<int>(fl::kFlightEsoGated);
   m.attr("FLIGHT_TORQUE_CLIPPED") = static_cast<int>(fl::kFlightTorqueClipped);
   m.attr("FLIGHT_MIXER_SATURATED") = static_cast<int>(fl::kFlightMixerSaturated);
+  m.attr("FLIGHT_POSITION_STALE") = static_cast<int>(fl::kFlightPositionStale);
+  m.attr("FLIGHT_IMU_INVALID") = static_cast<int>(fl::kFlightImuInvalid);
 }

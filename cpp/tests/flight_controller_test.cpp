@@ -159,3 +159,105 @@ TEST(FlightController, AttitudeTorqueIsThePapersLawWithTheYawRateFeedforwardOnly
   // A positive roll error gives a negative roll torque (it turns the vehicle back).
   EXPECT_LT(d.tau.x() * qv.x(), 0.0);
 }
+
+// ---- Sensor validity (controller.hpp, "Sensor validity") --------------------------------------
+
+namespace {
+/// A controller after 0.5 s creeping north at 0.3 m/s (non-zero v̂ and Δ̂); x is the last state.
+fl::FlightController<double> warmFlight(fl::FlightState<double>& x, fl::FlightSetpoint<double>& sp) {
+  fl::FlightController<double> c(params());
+  x.p_W = V3(0.0, 0.0, -2.0);
+  x.v_W = V3(0.3, 0.0, 0.0);
+  x.omega_B = V3(0.05, -0.02, 0.01);
+  sp.p_W = V3(0.0, 0.0, -2.0);
+  EXPECT_TRUE(c.reset(x, sp));
+  for (int k = 1; k <= 125; ++k) {
+    if (k % 5 == 0) x.p_W(0) += 0.006;  // a position sample every 5th tick (20 ms): 0.3 m/s
+    c.update(x, sp, 0.004, k % 5 == 0);
+  }
+  return c;
+}
+}  // namespace
+
+TEST(FlightController, StalePositionFreezesTheCesoAndHoldsTheAttitudeSetpointAndThrust) {
+  fl::FlightState<double> x;
+  fl::FlightSetpoint<double> sp;
+  fl::FlightController<double> c = warmFlight(x, sp);
+  const V3 xi1 = c.positionEso().stage1State(), xi2 = c.positionEso().stage2State();
+  const auto d0 = c.diagnostics();
+  const double thrust0 = c.lastOutput().thrust_norm;
+  ASSERT_GT(c.positionEso().velocityEstimate().norm(), 1e-3);
+  fl::FlightState<double> bad = x;
+  bad.p_W = V3(std::nan(""), 1e308, -INFINITY);
+  bad.v_W = V3(std::nan(""), 0, 0);
+  for (int k = 0; k < 75; ++k) {  // 0.3 s: flagged invalid, then valid but too old
+    fl::FlightHealth<double> h;
+    h.position_valid = k >= 25;
+    h.position_age = k >= 25 ? 0.11 : 0.0;
+    const auto& o = c.update(bad, sp, 0.004, k % 5 == 0, h);
+    ASSERT_TRUE(c.flags() & fl::kFlightPositionStale);
+    ASSERT_FALSE(c.flags() & fl::kFlightInvalidInput);
+    ASSERT_TRUE(o.rotor_thrust.allFinite());
+    ASSERT_EQ(o.thrust_norm, thrust0);
+  }
+  EXPECT_EQ(c.positionEso().stage1State(), xi1);
+  EXPECT_EQ(c.positionEso().stage2State(), xi2);
+  EXPECT_EQ(c.diagnostics().R_d, d0.R_d);
+  EXPECT_EQ(c.diagnostics().a_cmd, d0.a_cmd);
+}
+
+TEST(FlightController, AfterAStalePositionTheCesoResumesAsIfThePositionHadNotMoved) {
+  // Twin A: 0.3 s outage, the vehicle moves 9 cm meanwhile; twin B: no outage, the same held
+  // sample at the resume tick. A re-based observer gives B's v̂ and Δ̂; without the validity
+  // flag (the outage seen only as missing ticks) v̂ jumps.
+  fl::FlightState<double> xa, xb, xc;
+  fl::FlightSetpoint<double> sp;
+  fl::FlightController<double> a = warmFlight(xa, sp);
+  fl::FlightController<double> b = warmFlight(xb, sp);
+  fl::FlightController<double> c = warmFlight(xc, sp);
+  const V3 v_hat0 = a.positionEso().velocityEstimate();
+  fl::FlightHealth<double> stale;
+  stale.position_valid = false;
+  for (int k = 0; k < 75; ++k) {
+    a.update(xa, sp, 0.004, false, stale);
+    c.update(xc, sp, 0.004, false);
+  }
+  xa.p_W(0) += 0.09;
+  xc.p_W(0) += 0.09;
+  a.update(xa, sp, 0.004, true);
+  b.update(xb, sp, 0.004, true);
+  c.update(xc, sp, 0.004, true);
+  EXPECT_FALSE(a.flags() & fl::kFlightPositionStale);
+  EXPECT_TRUE(a.positionEso().velocityEstimate().isApprox(b.positionEso().velocityEstimate(), 1e-12));
+  EXPECT_TRUE(a.positionEso().estimate().isApprox(b.positionEso().estimate(), 1e-12));
+  EXPECT_LT((a.positionEso().velocityEstimate() - v_hat0).norm(), 0.05);  // B: one still sample
+  EXPECT_GT((c.positionEso().velocityEstimate() - v_hat0).norm(), 0.1);
+}
+
+TEST(FlightController, InvalidImuHoldsTheCommandFreezesBothObserversAndResumesWithoutAJump) {
+  fl::FlightState<double> x;
+  fl::FlightSetpoint<double> sp;
+  fl::FlightController<double> c = warmFlight(x, sp);
+  const fl::FlightOutput<double> held = c.lastOutput();
+  const V3 xi = c.rateEso().state(), xi1 = c.positionEso().stage1State();
+  const V3 delta_w0 = c.rateEso().estimate();
+  fl::FlightState<double> bad = x;
+  bad.q_WB = pregme::Vec4<double>(std::nan(""), 0, 0, 0);
+  bad.omega_B = V3(INFINITY, 0, 0);
+  fl::FlightHealth<double> h;
+  h.imu_valid = false;
+  for (int k = 0; k < 25; ++k) {  // 0.1 s, with position ticks
+    const auto& o = c.update(bad, sp, 0.004, k % 5 == 0, h);
+    ASSERT_TRUE(c.flags() & fl::kFlightImuInvalid);
+    ASSERT_FALSE(c.flags() & fl::kFlightInvalidInput);
+    ASSERT_EQ(o.rotor_thrust, held.rotor_thrust);
+  }
+  EXPECT_EQ(c.rateEso().state(), xi);
+  EXPECT_EQ(c.positionEso().stage1State(), xi1);
+  // Back with a rate 0.5 rad/s away: δ̂ is re-based, not kicked by the rate change.
+  x.omega_B += V3(0.5, -0.3, 0.2);
+  const auto& o = c.update(x, sp, 0.004, false);
+  EXPECT_FALSE(c.flags() & fl::kFlightImuInvalid);
+  EXPECT_TRUE(o.rotor_thrust.allFinite());
+  EXPECT_LT((c.rateEso().estimate() - delta_w0).norm(), 0.05);
+}

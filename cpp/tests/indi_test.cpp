@@ -250,3 +250,75 @@ TEST(Indi, SacrificesYawBeforeRollPitchAndThrustAtTheLimits) {
   EXPECT_NEAR(st.thrust, st.thrust_sp, 1e-6);
   EXPECT_GT(st.torque(2), 0.0);  // yaw still pushed the right way, just less
 }
+
+// --- sensor validity (indi.hpp, "Sensor validity") -------------------------------------------
+
+TEST_F(IndiClosedLoop, StalePositionHoldsTheOuterLoopOutputAndIgnoresTheGarbage) {
+  RigidBody body;
+  pregme::Indi<S> c(params());
+  start(body, c);
+  body.force_ext_W = V3(3.0, -2.0, 0.0);  // something for the outer loop to hold against
+  const V3 sp(0.2, 0.0, -1.5);
+  fly(body, c, sp, 3.0);
+  const auto before = c.status();
+  V4 cmd = body.f;
+  int changed = 0;
+  for (int k = 0; k < 300; ++k) {  // 0.3 s: invalid for 0.1 s, then valid but too old
+    if (k % kControlDiv == 0) {
+      auto in = body.measure(sp, 0.0);
+      in.pos = V3(std::nan(""), 1e308, 0);
+      in.vel = V3(-INFINITY, 0, 0);
+      in.position_valid = k >= 100;
+      in.position_age = k >= 100 ? 0.15 : 0.0;
+      const auto& st = c.update(in, kPhysicsDt * kControlDiv);
+      ASSERT_TRUE(st.position_stale);
+      ASSERT_FALSE(st.input_invalid);
+      ASSERT_TRUE(st.rotor_thrust.allFinite());
+      ASSERT_EQ(st.q_sp, before.q_sp);
+      ASSERT_EQ(st.thrust_sp, before.thrust_sp);
+      changed += (st.rotor_thrust - cmd).norm() > 0.0;  // the inner loop still acts
+      cmd = st.rotor_thrust;
+    }
+    body.step(cmd, kPhysicsDt);
+  }
+  EXPECT_GT(changed, 100);
+  // Back: the outer loop runs on the current state at once, with a continuous command.
+  const auto& st = c.update(body.measure(sp, 0.0), kPhysicsDt * kControlDiv);
+  EXPECT_FALSE(st.position_stale);
+  EXPECT_NE(st.q_sp, before.q_sp);
+  EXPECT_LT(std::abs(st.thrust_sp - before.thrust_sp), 0.05 * before.thrust_sp);
+  EXPECT_LT((st.rotor_thrust - cmd).cwiseAbs().maxCoeff(), 1.0);  // N, per rotor
+}
+
+TEST_F(IndiClosedLoop, InvalidImuHoldsTheCommandAndRestartsTheFiltersWithoutAKick) {
+  RigidBody body;
+  pregme::Indi<S> c(params());
+  start(body, c);
+  const V3 sp(0.3, -0.1, -1.5);
+  fly(body, c, sp, 0.5);  // moving: the filters hold non-zero signals
+  const auto before = c.status();
+  ASSERT_GT(before.omega_dot_f.norm(), 1e-3);
+  auto in = body.measure(sp, 0.0);
+  in.imu_valid = false;
+  in.gyro = V3(std::nan(""), 0, 0);
+  in.q = V4(INFINITY, 0, 0, 0);
+  in.accel = V3(std::nan(""), std::nan(""), 0);
+  for (int k = 0; k < 50; ++k) {  // 0.1 s at 500 Hz
+    const auto& st = c.update(in, 0.002);
+    ASSERT_TRUE(st.imu_invalid);
+    ASSERT_FALSE(st.input_invalid);
+    ASSERT_EQ(st.rotor_thrust, before.rotor_thrust);
+    ASSERT_EQ(st.omega_dot_f, before.omega_dot_f);  // nothing fed
+  }
+  // The actuator model followed the held command (first order, 0.1 s = 2 τ_m).
+  const V4 expected = before.rotor_thrust + (before.u_actuator - before.rotor_thrust) * std::exp(-0.1 / kTau);
+  EXPECT_TRUE(c.status().u_actuator.isApprox(expected, 1e-9));
+  // Back with a rate 1 rad/s away from the last one: Ω̇_f = 0, not 1/T_s-sized.
+  auto back = body.measure(sp, 0.0);
+  back.gyro = V3(1.0, -0.5, 0.2);
+  const auto& st = c.update(back, 0.002);
+  EXPECT_FALSE(st.imu_invalid);
+  EXPECT_TRUE(st.omega_dot_f.isZero());
+  EXPECT_TRUE(st.u_filtered.isApprox(expected, 1e-9));  // H[u] restarted at the actuator state
+  EXPECT_TRUE(st.rotor_thrust.allFinite());
+}

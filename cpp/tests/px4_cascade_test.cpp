@@ -192,3 +192,140 @@ TEST(Px4Cascade, RateIntegratorFreezesWhileTheMixerClipsAMotorLow) {
   EXPECT_NEAR(frozen.second, frozen.first, 1e-12);  // held from the second tick on
   EXPECT_GT(free.second, 50 * free.first);
 }
+
+// ---- Sensor validity (cascade.hpp, "Sensor validity") ----------------------------------------
+
+namespace {
+/// A cascade after 0.5 s with a position and velocity error (the velocity integrator is non-zero).
+px4::Cascade<S> warmCascade(px4::CascadeInput<S>& in) {
+  px4::Cascade<S> c(params());
+  in.pos = V3(0, 0, -1.5);
+  in.pos_sp = V3(0.3, -0.2, -1.6);
+  c.reset(in);
+  in.vel = V3(0.05, 0.02, -0.01);
+  for (int k = 0; k < 250; ++k) {
+    in.position_new = k % 5 == 0;
+    c.update(in, 0.002);
+  }
+  return c;
+}
+}  // namespace
+
+TEST(Px4Cascade, StalePositionFreezesTheIntegratorAndHoldsTheThrustAndAttitudeSetpoint) {
+  px4::CascadeInput<S> in;
+  px4::Cascade<S> c = warmCascade(in);
+  const auto before = c.status();
+  ASSERT_GT(before.vel_int.norm(), 1e-3);
+  // 0.3 s of dropout: garbage position, samples flagged invalid (first 0.1 s) or too old (rest).
+  px4::CascadeInput<S> bad = in;
+  bad.pos = V3(std::nan(""), 1e308, -INFINITY);
+  bad.vel = V3(std::nan(""), 0, 0);
+  for (int k = 0; k < 150; ++k) {
+    bad.position_new = k % 5 == 0;
+    bad.position_valid = k >= 50;
+    bad.position_age = k >= 50 ? 0.1 + 0.002 * k : 0.0;
+    const auto& st = c.update(bad, 0.002);
+    ASSERT_TRUE(st.position_stale) << k;
+    ASSERT_FALSE(st.position_ran || st.position_invalid) << k;
+    ASSERT_TRUE(st.motors.allFinite()) << k;
+    EXPECT_TRUE(st.attitude_ran || k % 2 == 1 || k == 0);  // the attitude loop goes on (250 Hz)
+  }
+  EXPECT_EQ(c.status().vel_int, before.vel_int);
+  EXPECT_EQ(c.status().thr_sp_W, before.thr_sp_W);
+  EXPECT_EQ(c.status().q_sp, before.q_sp);
+  EXPECT_EQ(c.status().position_stale_count, 150u);
+  // Valid again with a changed velocity: the loop runs at once, one nominal step, no D kick.
+  in.vel = V3(0.5, -0.3, 0.2);
+  in.position_new = false;  // even without the new-sample flag
+  in.position_age = 0.1;    // the bound itself is still valid
+  const auto& st = c.update(in, 0.002);
+  EXPECT_FALSE(st.position_stale);
+  EXPECT_TRUE(st.position_ran);
+  const auto& pc = c.position().status();
+  const px4::PositionControlParams<S>& pp = params().position;
+  // D term 0: acc_sp = vel_p (v_sp − v) + the integrator before this step.
+  const V3 acc_no_d = pp.vel_p.cwiseProduct(V3(pc.vel_sp - in.vel)) + before.vel_int;
+  EXPECT_TRUE(pc.acc_sp.isApprox(acc_no_d, 1e-12)) << pc.acc_sp.transpose() << " vs " << acc_no_d.transpose();
+  const V3 step = pp.vel_i.cwiseProduct(pc.vel_err_integrated) * 0.01;  // 1 / pos_rate_hz
+  EXPECT_TRUE(st.vel_int.isApprox(V3(before.vel_int + step), 1e-12));
+}
+
+TEST(Px4Cascade, WithoutTheValidityFlagsTheHeldSampleWindsTheIntegratorUp) {
+  // The counterfactual of the test above: the same outage reported only as "no new sample".
+  px4::CascadeInput<S> in;
+  px4::Cascade<S> c = warmCascade(in);
+  const V3 before = c.status().vel_int;
+  in.position_new = false;
+  for (int k = 0; k < 150; ++k) c.update(in, 0.002);
+  EXPECT_GT((c.status().vel_int - before).norm(), 0.02);
+}
+
+TEST(Px4Cascade, InvalidImuHoldsTheMotorsFeedsNoFilterAndRestartsThemWithoutAKick) {
+  px4::CascadeInput<S> in;
+  px4::Cascade<S> c = warmCascade(in);
+  in.gyro = V3(0.2, -0.1, 0.05);
+  for (int k = 0; k < 50; ++k) c.update(in, 0.002);
+  const auto before = c.status();
+  px4::CascadeInput<S> bad = in;
+  bad.imu_valid = false;
+  bad.q = V4(std::nan(""), 0, 0, 0);
+  bad.gyro = V3(INFINITY, std::nan(""), 0);
+  for (int k = 0; k < 50; ++k) {  // 0.1 s
+    bad.position_new = k % 5 == 0;
+    const auto& st = c.update(bad, 0.002);
+    ASSERT_TRUE(st.imu_invalid);
+    ASSERT_EQ(st.motors, before.motors) << k;
+    ASSERT_FALSE(st.position_ran || st.attitude_ran);
+  }
+  EXPECT_EQ(c.status().rate_int, before.rate_int);
+  EXPECT_EQ(c.status().vel_int, before.vel_int);
+  EXPECT_EQ(c.status().gyro_filtered, before.gyro_filtered);
+  EXPECT_EQ(c.status().imu_invalid_count, 50u);
+  // Back with a different rate: filters restart there (no derivative across the gap).
+  in.gyro = V3(-0.8, 0.6, 0.0);
+  const auto& st = c.update(in, 0.002);
+  EXPECT_FALSE(st.imu_invalid);
+  EXPECT_TRUE(st.ang_accel.isZero());
+  EXPECT_TRUE(st.gyro_filtered.isApprox(in.gyro, 1e-12));
+  EXPECT_TRUE(st.position_ran && st.attitude_ran);
+  EXPECT_TRUE(st.motors.allFinite());
+}
+
+TEST(Px4Cascade, InvalidImuOnTheFirstCallGivesLevelHoverThrust) {
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = V3(0, 0, -1.5);
+  c.reset(in);
+  in.imu_valid = false;
+  const V4 m = c.update(in, 0.002).motors;
+  const S hover = params().position.hover_thrust;
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(m(i), hover, 1e-12);
+}
+
+TEST(Px4Cascade, HoversThroughAMocapDropoutAndResumesWithoutAJump) {
+  // Closed loop: 0.3 s without position in hover, flagged; the command afterwards stays close.
+  Body body;
+  px4::Cascade<S> c(params());
+  px4::CascadeInput<S> in;
+  in.pos = in.pos_sp = body.p;
+  c.reset(in);
+  fly(body, c, V3(0, 0, -1.5), 2.0);
+  const S thrust_before = c.status().thrust_sp;
+  const V3 int_before = c.status().vel_int;
+  V4 motors = body.f / kTmax;
+  const V3 p_held = body.p;
+  for (int k = 0; k < 300; ++k) {
+    if (k % kRateDiv == 0) {
+      px4::CascadeInput<S> x;
+      x.pos = p_held; x.vel = body.v; x.q = pregme::quatFromRotation<S>(body.R); x.gyro = body.w;
+      x.position_new = false; x.position_valid = false; x.pos_sp = V3(0, 0, -1.5);
+      motors = c.update(x, kPhysicsDt * kRateDiv).motors;
+      ASSERT_TRUE(c.status().position_stale);
+    }
+    body.step(motors, kPhysicsDt);
+  }
+  EXPECT_EQ(c.status().vel_int, int_before);
+  fly(body, c, V3(0, 0, -1.5), 0.02);  // two position samples after the dropout
+  EXPECT_NEAR(c.status().thrust_sp, thrust_before, 0.01);
+  EXPECT_LT((c.status().vel_int - int_before).norm(), 1e-3);
+}

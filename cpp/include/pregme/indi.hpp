@@ -31,6 +31,20 @@
 // every fed-back signal; position and attitude loops run at every call on the newest held
 // samples. Non-finite inputs hold the previous command and set status.input_invalid.
 //
+// Sensor validity (IndiInput::position_valid, position_age, imu_valid; defaults "valid"):
+//  * position stale: !position_valid, or position_age (s since the position sample was taken) not
+//    in [0, max_position_age]. Step 2 (the outer loop) does not run: the last attitude setpoint
+//    q_sp and collective T_c are held (after reset: the reset attitude and the reset collective),
+//    status.position_stale is set. The inner loop and every filter go on (they are fed by the IMU
+//    and the actuator model, not by the position). The outer loop has no integrator, so it resumes
+//    at the next non-stale call on the current measurements.
+//  * IMU invalid: !imu_valid. The previous rotor command is held and the actuator model advances
+//    towards it (the rotors do), but no filter is fed (H[Ω], H[a], H[τ], H[u] keep their state),
+//    status.imu_invalid is set. At the first valid call afterwards the four filters restart at
+//    steady state on that sample and the actuator state (Ω̇_f = 0 on it): no increment computed
+//    from a derivative across the outage.
+//  Non-finite numbers in a part flagged stale/invalid are never read.
+//
 // Conventions: world NED, body FRD, Hamilton scalar-first q_WB (pregme/types.hpp); SI units.
 // Templated on the scalar, no heap, no exceptions.
 #pragma once
@@ -69,6 +83,7 @@ struct IndiParams {
   S vel_max_xy{S(3)}, vel_max_z{S(2)};               ///< velocity setpoint limits [m/s]
   S acc_incr_max_xy{S(6)}, acc_incr_max_z{S(9)};     ///< |a_c − a_f| bounds [m/s²]
   S tilt_max{S(35.0 * M_PI / 180.0)};                ///< [rad]
+  S max_position_age{S(0.1)};                        ///< older position samples are stale [s], > 0
 };
 
 template <typename S>
@@ -79,6 +94,9 @@ struct IndiInput {
   Vec3<S> accel{Vec3<S>::Zero()};                      ///< specific force, FRD [m/s²]
   Vec3<S> pos_sp{Vec3<S>::Zero()}, vel_sp{Vec3<S>::Zero()}, acc_sp{Vec3<S>::Zero()};
   S yaw_sp{S(0)};
+  bool position_valid{true};                           ///< pos/vel usable (false: stale, not read)
+  S position_age{S(0)};                                ///< s since the position sample was taken
+  bool imu_valid{true};                                ///< q, gyro, accel usable (false: not read)
 };
 
 template <typename S>
@@ -96,6 +114,8 @@ struct IndiStatus {
   S yaw_scale{S(1)};                      ///< fraction of the yaw increment kept (1 = all)
   bool saturated{false};
   bool input_invalid{false};
+  bool position_stale{false};             ///< this call: outer loop frozen, q_sp and T_c held
+  bool imu_invalid{false};                ///< this call: command held, filters not fed
 };
 
 template <typename S>
@@ -133,18 +153,44 @@ class Indi {
     st_ = {};
     st_.rotor_thrust = st_.u_filtered = st_.u_actuator = u_a_;
     st_.q_sp = in.q;
+    q_sp_held_ = in.q;
+    thrust_c_held_ = u_a_.sum();
+    imu_resume_ = false;
     initialised_ = true;
   }
 
   const IndiStatus<S>& update(const IndiInput<S>& in, S dt) {
     if (!(dt > S(0)) || !std::isfinite(dt)) dt = S(1) / omega_lpf_.sampleRate();
     if (std::abs(S(1) / dt - omega_lpf_.sampleRate()) > S(0.1) * omega_lpf_.sampleRate()) designFilters(S(1) / dt);
-    st_.input_invalid = !(in.pos.allFinite() && in.vel.allFinite() && in.q.allFinite() && in.q.norm() > S(0.5) &&
-                          in.gyro.allFinite() && in.accel.allFinite() && in.pos_sp.allFinite() &&
-                          in.vel_sp.allFinite() && in.acc_sp.allFinite() && std::isfinite(in.yaw_sp));
+    const bool pos_stale = !in.position_valid || !(in.position_age >= S(0)) ||
+                           !(in.position_age <= p_.max_position_age);
+    const bool imu_bad = !in.imu_valid;
+    st_.position_stale = pos_stale;
+    st_.imu_invalid = imu_bad;
+    const bool pos_ok = pos_stale || (in.pos.allFinite() && in.vel.allFinite());
+    const bool imu_ok = imu_bad || (in.q.allFinite() && in.q.norm() > S(0.5) && in.gyro.allFinite() &&
+                                    in.accel.allFinite());
+    st_.input_invalid = !(pos_ok && imu_ok && in.pos_sp.allFinite() && in.vel_sp.allFinite() &&
+                          in.acc_sp.allFinite() && std::isfinite(in.yaw_sp));
     if (st_.input_invalid) return st_;  // hold the previous command
+    if (imu_bad) {
+      // Hold u_c; the rotors (and so the actuator model) follow it; the filters wait.
+      u_a_ += (S(1) - std::exp(-dt / p_.motor_time_constant)) * (u_c_ - u_a_);
+      st_.u_actuator = u_a_;
+      imu_resume_ = true;
+      return st_;
+    }
     const Mat3<S> r = rotationFromQuat(in.q);
     const Vec4<S> q = in.q / in.q.norm();
+    if (imu_resume_) {
+      // Filters restart at steady state on this sample (Ω̇_f = 0), u_f = the actuator state.
+      omega_lpf_.reset(in.gyro);
+      omega_f_prev_ = in.gyro;
+      acc_lpf_.reset(Vec3<S>(r * in.accel + Vec3<S>(S(0), S(0), p_.gravity)));
+      tau_lpf_.reset(thrustVector(u_a_.sum(), r));
+      u_lpf_.reset(u_a_);
+      imu_resume_ = false;
+    }
 
     // 1. Filters (all the same H).
     const Vec3<S> omega_f = omega_lpf_.apply(in.gyro);
@@ -154,21 +200,25 @@ class Indi {
     const Vec3<S> tau_f = tau_lpf_.apply(thrustVector(u_a_.sum(), r));
     const Vec4<S> u_f = u_lpf_.output();
 
-    // 2. Outer loop: thrust-vector increment.
-    Vec3<S> v_sp = p_.k_pos.cwiseProduct(in.pos_sp - in.pos) + in.vel_sp;
-    const S vxy = v_sp.template head<2>().norm();
-    if (vxy > p_.vel_max_xy) v_sp.template head<2>() *= p_.vel_max_xy / vxy;
-    v_sp(2) = std::clamp(v_sp(2), -p_.vel_max_z, p_.vel_max_z);
-    const Vec3<S> a_c = p_.k_vel.cwiseProduct(v_sp - in.vel) + in.acc_sp;
-    Vec3<S> da = a_c - acc_f;
-    da(0) = std::clamp(da(0), -p_.acc_incr_max_xy, p_.acc_incr_max_xy);
-    da(1) = std::clamp(da(1), -p_.acc_incr_max_xy, p_.acc_incr_max_xy);
-    da(2) = std::clamp(da(2), -p_.acc_incr_max_z, p_.acc_incr_max_z);
-    const Vec3<S> tau_c = tau_f + da;  // desired specific thrust, NED
-    Vec3<S> body_z = tau_c.norm() > S(1e-6) ? Vec3<S>(-tau_c / tau_c.norm()) : Vec3<S>(S(0), S(0), S(1));
-    px4::limitTilt<S>(body_z, Vec3<S>(S(0), S(0), S(1)), p_.tilt_max);
-    const S thrust_c = std::clamp(p_.mass * tau_c.norm(), S(4) * p_.thrust_min, S(4) * p_.thrust_max);
-    const Vec4<S> q_sp = quatFromRotation<S>(px4::bodyzToAttitude<S>(body_z, in.yaw_sp));
+    // 2. Outer loop: thrust-vector increment (held while the position is stale).
+    Vec4<S> q_sp = q_sp_held_;
+    S thrust_c = thrust_c_held_;
+    if (!pos_stale) {
+      Vec3<S> v_sp = p_.k_pos.cwiseProduct(in.pos_sp - in.pos) + in.vel_sp;
+      const S vxy = v_sp.template head<2>().norm();
+      if (vxy > p_.vel_max_xy) v_sp.template head<2>() *= p_.vel_max_xy / vxy;
+      v_sp(2) = std::clamp(v_sp(2), -p_.vel_max_z, p_.vel_max_z);
+      const Vec3<S> a_c = p_.k_vel.cwiseProduct(v_sp - in.vel) + in.acc_sp;
+      Vec3<S> da = a_c - acc_f;
+      da(0) = std::clamp(da(0), -p_.acc_incr_max_xy, p_.acc_incr_max_xy);
+      da(1) = std::clamp(da(1), -p_.acc_incr_max_xy, p_.acc_incr_max_xy);
+      da(2) = std::clamp(da(2), -p_.acc_incr_max_z, p_.acc_incr_max_z);
+      const Vec3<S> tau_c = tau_f + da;  // desired specific thrust, NED
+      Vec3<S> body_z = tau_c.norm() > S(1e-6) ? Vec3<S>(-tau_c / tau_c.norm()) : Vec3<S>(S(0), S(0), S(1));
+      px4::limitTilt<S>(body_z, Vec3<S>(S(0), S(0), S(1)), p_.tilt_max);
+      thrust_c = std::clamp(p_.mass * tau_c.norm(), S(4) * p_.thrust_min, S(4) * p_.thrust_max);
+      q_sp = quatFromRotation<S>(px4::bodyzToAttitude<S>(body_z, in.yaw_sp));
+    }
 
     // 3. Inner loop: attitude -> rate reference -> virtual angular acceleration.
     const Vec4<S> qe = px4::quatCanonical(Vec4<S>(quatMultiply(px4::quatConjugate(q), q_sp)));
@@ -210,6 +260,8 @@ class Indi {
     u_a_ += alpha * (u_c - u_a_);
     u_lpf_.apply(u_a_);
     u_c_ = u_c;
+    q_sp_held_ = q_sp;
+    thrust_c_held_ = thrust_c;
 
     const Vec4<S> wrench = effectiveness_ * u_c;
     st_.rotor_thrust = u_c;
@@ -248,6 +300,9 @@ class Indi {
   Vec3<S> omega_f_prev_{Vec3<S>::Zero()};
   Vec4<S> u_a_{Vec4<S>::Zero()}, u_c_{Vec4<S>::Zero()};
   IndiStatus<S> st_;
+  Vec4<S> q_sp_held_{S(1), S(0), S(0), S(0)};  // last outer-loop output, held while the position is stale
+  S thrust_c_held_{S(0)};
+  bool imu_resume_{false};                      // the filters missed samples: restart them
   bool initialised_{false};
 };
 

@@ -37,9 +37,20 @@ Choices made here (not in the flight code), stated once:
   rule (a setpoint step of at least ``eps`` within one cycle); ``Reference.a_W`` only with
   ``accel_feedforward=True`` (an ablation; the code ignores it).
 * Always airborne: no take-off ramp, landing detector or spool-up.
+* **Sensor validity** (not in the flight code, which has no such input; in the core,
+  ``flight/controller.hpp``). The motion capture is *stale* when ``SensorData.mocap_valid`` is
+  False or its sample is older than ``max_position_age_s`` (default 0.1 s, the simulated sensors'
+  ``mocap_max_age_s``; age = ``t − mocap_stamp``): no position cycle runs (it runs on new samples
+  only anyway), the cascade ESO and the position preset are frozen, R_d and the thrust are held;
+  at the first valid sample the ESO is re-based (ξ1 moved by the position change over the outage,
+  so v̂ and Δ̂ do not jump) and the cycle takes the last normal step. ``SensorData.imu_valid``
+  False: the previous command is held and nothing runs (both observers and presets frozen); the
+  rate ESO is re-based at the next valid sample. Status bits: ``STATUS_POSITION_STALE`` (1 << 10),
+  ``STATUS_IMU_INVALID`` (1 << 11), the positions of the PreGME core's ``position_stale`` and
+  ``attitude_stale``.
 
 Options (keyword arguments of the factories): ``preset``, ``rate_hz``, ``hover_thrust``,
-``inertia``, and any name in :data:`OPTION_NAMES` to override one preset value (e.g.
+``inertia``, ``max_position_age_s`` (s, in (0, 10]), and any name in :data:`OPTION_NAMES` to override one preset value (e.g.
 ``com_feedforward=False``, ``k_p=0.0``, ``L2=[0.1, 0.1, 0.1]``); ``tau_coe="vehicle"`` takes the
 vehicle's own unit torque (:func:`unit_torque_Nm`) instead of the preset's constant.
 """
@@ -98,6 +109,8 @@ STATUS_SMALL_Q0 = 4
 STATUS_ESO_GATED = 8
 STATUS_TORQUE_CLIPPED = 16
 STATUS_MIXER_SATURATED = 32
+STATUS_POSITION_STALE = 1 << 10  # motion capture stale or invalid: position cycle frozen, R_d and thrust held
+STATUS_IMU_INVALID = 1 << 11     # IMU invalid: command held, nothing runs
 
 
 def _checked(name: str, value) -> object:
@@ -124,6 +137,14 @@ def _checked(name: str, value) -> object:
     if name == "tilt_max" and not float(arr) < math.pi / 2:
         raise ConfigError(f"tilt_max={value!r} rad must be in (0, pi/2)")
     return arr.tolist() if vector else float(arr)
+
+
+def _age(sensors: SensorData) -> float:
+    """Age of the motion-capture sample, s (NaN if it cannot be computed: the core counts it stale)."""
+    try:
+        return float(sensors.t) - float(sensors.mocap_stamp)
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def unit_torque_Nm(vehicle: VehicleInfo) -> float:
@@ -160,7 +181,7 @@ def arm_model(vehicle: VehicleInfo):
 
 
 def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thrust=None,
-                  inertia: str = "preset", **overrides):
+                  inertia: str = "preset", max_position_age_s: float = 0.1, **overrides):
     """The core's ``FlightParams`` for ``vehicle`` from a preset and overrides (see the module docstring)."""
     from pregme import _core
 
@@ -169,7 +190,7 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
     unknown = sorted(set(overrides) - set(OPTION_NAMES))
     if unknown:
         raise ConfigError(f"unknown pregme-flight option(s) {unknown}; valid: rate_hz, preset, hover_thrust, "
-                          f"inertia, {', '.join(OPTION_NAMES)}")
+                          f"inertia, max_position_age_s, {', '.join(OPTION_NAMES)}")
     v = deepcopy(PRESETS[preset])
     tau_coe_vehicle = overrides.get("tau_coe") == "vehicle"
     if tau_coe_vehicle:
@@ -223,6 +244,10 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
     p.eso_compensation = v["eso_compensation"]
     p.accel_feedforward = v["accel_feedforward"]
     p.thrust_max_N = tmax
+    age = max_position_age_s
+    if isinstance(age, bool) or not isinstance(age, (int, float)) or not (math.isfinite(age) and 0.0 < age <= 10.0):
+        raise ConfigError(f"max_position_age_s={age!r} must be in (0, 10] s")
+    p.max_position_age = float(age)
     if not p.valid():
         raise ConfigError(f"pregme-flight parameters rejected by the core: {v}")
     return p
@@ -300,7 +325,8 @@ class FlightAdapter:
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
             np.asarray(sensors.omega_B, float), self._joints(sensors), np.asarray(ref.p_W, float),
             np.asarray(ref.v_W, float), np.asarray(ref.a_W, float), float(ref.yaw), self._yaw_rate,
-            float(dt), tick)
+            float(dt), tick, position_valid=bool(sensors.mocap_valid), position_age=_age(sensors),
+            imu_valid=bool(sensors.imu_valid))
         f = np.clip(motor_thrust_N(motor, self._vehicle), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core holds its command); never pass a NaN on
             f = self._last

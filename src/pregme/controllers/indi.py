@@ -26,9 +26,20 @@ Choices (see also the header):
   K_η ≈ 39 s⁻², K_p ≈ 0.87 s⁻¹, K_v ≈ 2.8 s⁻¹.
 * Everything at every call, ``rate_hz`` = 500 Hz by default (the simulated IMU rate); ``H`` cutoff
   ``filter_cutoff_hz`` = 10 Hz (delay ≈ 22 ms; the Crazyflie and PX4 ports use 8–10 Hz).
+* **Sensor validity** (in the core, ``indi.hpp``). The motion capture is *stale* when
+  ``SensorData.mocap_valid`` is False or its sample is older than ``max_position_age_s`` (default
+  0.1 s, the simulated sensors' ``mocap_max_age_s``; age = ``t − mocap_stamp``): the outer loop does
+  not run and its last attitude setpoint and collective thrust are held, while the inner loop and
+  the filters (fed by the IMU and the actuator model) go on; there is no integrator to wind up, so
+  the outer loop resumes on the current measurements. ``SensorData.imu_valid`` False: the rotor
+  command is held, the actuator model follows it, no filter is fed; at the next valid sample the
+  filters restart there (Ω̇_f = 0, no increment from a derivative across the gap). Status bits
+  (``Command.log["status"]``): ``STATUS_POSITION_STALE`` (1 << 10), ``STATUS_IMU_INVALID``
+  (1 << 11), the positions of the PreGME core's ``position_stale`` and ``attitude_stale``.
 
 Options of :func:`make_indi`: ``rate_hz``, ``filter_cutoff_hz``, ``k_att``, ``k_rate``, ``k_pos``,
-``k_vel`` (each 3 values), ``tilt_max_deg``, ``rate_max``, ``vel_max_xy``, ``vel_max_z``.
+``k_vel`` (each 3 values), ``tilt_max_deg``, ``rate_max``, ``vel_max_xy``, ``vel_max_z``,
+``max_position_age_s`` (s, in (0, 10]).
 """
 
 from __future__ import annotations
@@ -42,6 +53,8 @@ from pregme.errors import ConfigError
 
 STATUS_INPUT_INVALID = 1
 STATUS_SATURATED = 2
+STATUS_POSITION_STALE = 1 << 10  # motion capture stale or invalid: outer loop frozen, q_sp and T_c held
+STATUS_IMU_INVALID = 1 << 11     # IMU invalid: rotor command held, filters not fed
 
 
 def _number(name: str, value, low: float, high: float) -> float:
@@ -64,6 +77,14 @@ def _vec3(name: str, value, low: float, high: float) -> np.ndarray:
     return v
 
 
+def _age(sensors: SensorData) -> float:
+    """Age of the motion-capture sample, s (NaN if it cannot be computed: the core counts it stale)."""
+    try:
+        return float(sensors.t) - float(sensors.mocap_stamp)
+    except (TypeError, ValueError):
+        return math.nan
+
+
 def default_gains(motor_time_constant_s: float) -> dict[str, np.ndarray]:
     """The gains derived from the actuator time constant (see the module docstring)."""
     k_rate_rp = 0.5 / motor_time_constant_s
@@ -76,14 +97,15 @@ def default_gains(motor_time_constant_s: float) -> dict[str, np.ndarray]:
 
 def indi_params(vehicle: VehicleInfo, *, rate_hz: float = 500.0, filter_cutoff_hz: float = 10.0,
                 tilt_max_deg: float = 35.0, rate_max: float = 3.5, vel_max_xy: float = 3.0,
-                vel_max_z: float = 2.0, **gains):
+                vel_max_z: float = 2.0, max_position_age_s: float = 0.1, **gains):
     """The core's ``IndiParams`` for ``vehicle``; returns ``(params, rate_hz)``."""
     from pregme import _core
 
     unknown = sorted(set(gains) - {"k_att", "k_rate", "k_pos", "k_vel"})
     if unknown:
         raise ConfigError(f"indi option {unknown[0]!r} is not known; valid: rate_hz, filter_cutoff_hz, "
-                          "tilt_max_deg, rate_max, vel_max_xy, vel_max_z, k_att, k_rate, k_pos, k_vel")
+                          "tilt_max_deg, rate_max, vel_max_xy, vel_max_z, max_position_age_s, k_att, k_rate, "
+                          "k_pos, k_vel")
     tau = _number("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, 0.0, 1.0)
     rate_hz = _number("rate_hz", rate_hz, 20.0, 10000.0)
     g = default_gains(tau)
@@ -106,6 +128,7 @@ def indi_params(vehicle: VehicleInfo, *, rate_hz: float = 500.0, filter_cutoff_h
     p.rate_max = _number("rate_max", rate_max, 0.0, 50.0)
     p.vel_max_xy = _number("vel_max_xy", vel_max_xy, 0.0, 50.0)
     p.vel_max_z = _number("vel_max_z", vel_max_z, 0.0, 20.0)
+    p.max_position_age = _number("max_position_age_s", max_position_age_s, 0.0, 10.0)
     return p, rate_hz
 
 
@@ -133,9 +156,11 @@ class IndiController:
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
             np.asarray(sensors.omega_B, float), np.asarray(sensors.accel_B, float),
             np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
-            float(ref.yaw), float(dt)))
+            float(ref.yaw), float(dt), position_valid=bool(sensors.mocap_valid),
+            position_age=_age(sensors), imu_valid=bool(sensors.imu_valid)))
         s = self._core.status()
         flags = (STATUS_INPUT_INVALID if s["input_invalid"] else 0) | (STATUS_SATURATED if s["saturated"] else 0)
+        flags |= (STATUS_POSITION_STALE if s["position_stale"] else 0) | (STATUS_IMU_INVALID if s["imu_invalid"] else 0)
         w = self._wrench @ f
         return Command(rotor_thrust_N=f.copy(), thrust_N=float(w[3]), torque_B=w[:3].copy(), log={"status": flags})
 

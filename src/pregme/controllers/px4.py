@@ -39,9 +39,23 @@ Choices, all stated here once:
 * Always in flight (no take-off ramp or landing detector), no trajectory generator (FlightTasks):
   the scenario's reference (position, velocity and acceleration feed-forward, yaw) is the PX4
   trajectory setpoint; the yaw-rate feed-forward is 0.
+* **Sensor validity** (in the core, ``cascade.hpp``). The motion capture is *stale* when
+  ``SensorData.mocap_valid`` is False or its sample is older than ``max_position_age_s``
+  (default 0.1 s, the simulated sensors' ``mocap_max_age_s``; age = ``t − mocap_stamp``). While
+  stale the position loop does not run, as if EKF2 had declared its position invalid: the velocity
+  integrator and D filter are frozen and the last thrust vector and attitude setpoint are held
+  (the vehicle keeps its last attitude and collective; no velocity-damping fallback, because the
+  velocity estimate without position aiding is dead reckoning that drifts). A dropped frame alone
+  is not stale: within the age limit PX4's behaviour is kept (the loop runs on the held sample
+  after 1.5 periods). When valid data returns the loop runs at once with the nominal step and the
+  D filter restarted (no integrator or D kick). ``SensorData.imu_valid`` False: the motor values
+  are held, no loop runs and no filter is fed; the gyro filters restart at the next valid sample.
+  Status bits (``Command.log["status"]``): ``STATUS_POSITION_STALE`` (1 << 10) and
+  ``STATUS_IMU_INVALID`` (1 << 11), the positions of the PreGME core's ``position_stale`` and
+  ``attitude_stale``.
 
 Options (keyword arguments of :func:`make_px4`): ``rate_hz``, ``att_rate_hz``, ``hover_thrust``,
-``scale_rate_gains`` (bool, default True) and any PX4 parameter below by its PX4 name (its PX4
+``scale_rate_gains`` (bool, default True), ``max_position_age_s`` (s, in (0, 10]) and any PX4 parameter below by its PX4 name (its PX4
 unit: degrees where PX4 uses degrees), e.g. ``MPC_XY_P=1.2``. Rate-loop gains given by name are
 the reference-vehicle values and are rescaled like the defaults unless ``scale_rate_gains=False``.
 """
@@ -110,6 +124,8 @@ PX4_PARAMS: dict[str, tuple[float, tuple[float, float], float]] = {
 # Status bits in Command.log["status"].
 STATUS_POSITION_INVALID = 1
 STATUS_RATE_SATURATED = 2  # the mixer flagged a roll/pitch/yaw saturation (rate integrators held)
+STATUS_POSITION_STALE = 1 << 10  # motion capture stale or invalid: position loop frozen, setpoints held
+STATUS_IMU_INVALID = 1 << 11     # IMU invalid: motor values held
 
 
 def _number(name: str, value, low: float, high: float, *, low_open: bool = False) -> float:
@@ -123,6 +139,14 @@ def _number(name: str, value, low: float, high: float, *, low_open: bool = False
         bracket = "(" if low_open else "["
         raise ConfigError(f"{name}={value!r} must be in {bracket}{low:g}, {high:g}]")
     return x
+
+
+def _age(sensors: SensorData) -> float:
+    """Age of the motion-capture sample, s (NaN if it cannot be computed: the core counts it stale)."""
+    try:
+        return float(sensors.t) - float(sensors.mocap_stamp)
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
@@ -150,14 +174,14 @@ def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
 
 def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 1000.0, att_rate_hz: float = 250.0,
                        hover_thrust: float | None = None, scale_rate_gains: bool = True,
-                       **px4_params) -> "object":
+                       max_position_age_s: float = 0.1, **px4_params) -> "object":
     """The core's ``Px4CascadeParams`` for ``vehicle`` (see the module docstring)."""
     from pregme import _core
 
     unknown = sorted(set(px4_params) - set(PX4_PARAMS))
     if unknown:
         raise ConfigError(f"px4 option {unknown[0]!r} is not known; valid: rate_hz, att_rate_hz, "
-                          f"hover_thrust, scale_rate_gains, {', '.join(sorted(PX4_PARAMS))}")
+                          f"hover_thrust, scale_rate_gains, max_position_age_s, {', '.join(sorted(PX4_PARAMS))}")
     v = {}
     for name, (default, (low, high), unit) in PX4_PARAMS.items():
         v[name] = _number(name, px4_params.get(name, default), low, high) * unit
@@ -212,6 +236,7 @@ def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 1000.0, att_rat
     p.gyro_cutoff_hz = v["IMU_GYRO_CUTOFF"]
     p.dgyro_cutoff_hz = v["IMU_DGYRO_CUTOFF"]
     p.vel_deriv_cutoff_hz = v["MPC_VELD_LP"]
+    p.max_position_age = _number("max_position_age_s", max_position_age_s, 0.0, 10.0, low_open=True)
     return p
 
 
@@ -252,7 +277,8 @@ class Px4Controller:
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
             np.asarray(sensors.omega_B, float), bool(sensors.mocap_new and sensors.mocap_valid),
             np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
-            float(ref.yaw), 0.0, float(dt))
+            float(ref.yaw), 0.0, float(dt), position_valid=bool(sensors.mocap_valid),
+            position_age=_age(sensors), imu_valid=bool(sensors.imu_valid))
         f = np.clip(motor_thrust_N(motors, self._vehicle), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core sanitises); never pass a NaN on
             f = self._last
@@ -261,6 +287,7 @@ class Px4Controller:
         s = self._core.status()
         sat = s["saturation"]
         flags = STATUS_POSITION_INVALID if s["position_invalid"] else 0
+        flags |= (STATUS_POSITION_STALE if s["position_stale"] else 0) | (STATUS_IMU_INVALID if s["imu_invalid"] else 0)
         if any(sat[k] for k in ("roll_pos", "roll_neg", "pitch_pos", "pitch_neg", "yaw_pos", "yaw_neg")):
             flags |= STATUS_RATE_SATURATED
         return Command(rotor_thrust_N=f, thrust_N=float(w[3]), torque_B=w[:3].copy(), log={"status": flags})

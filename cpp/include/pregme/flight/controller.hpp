@@ -27,6 +27,22 @@
 // eso_height_gate (the v1.13 port): both observers run only while p_z < eso_gate_z (NED, i.e.
 // more than 1 m above the origin); below they are reset and their estimates are 0.
 // Invalid input (NaN/inf, dt <= 0, before reset): nothing changes, the previous command is returned.
+//
+// Sensor validity (FlightHealth, the optional last argument of update(); default "valid"; not in
+// the flight code, which has no such input):
+//  * position stale: !position_valid, or position_age (s since the position sample was taken) not
+//    in [0, max_position_age]. No position cycle runs (position_tick is ignored): the cascade ESO
+//    and the position preset are frozen, R_d and T_n from the last cycle are held,
+//    kFlightPositionStale is set. At the first position tick with a valid sample afterwards the
+//    ESO is re-based: ξ1 is moved by the position change since its last cycle, so the cycle gives
+//    the v̂ and Δ̂ it would have given had the position not moved over the outage (no jump), and
+//    its step is the last normal cycle's (not the outage's length, clamped).
+//  * IMU invalid: !imu_valid. Nothing runs (both cycles, both observers, both presets frozen), the
+//    previous command is returned, kFlightImuInvalid is set (kFlightPositionStale too if stale). At
+//    the next call with valid IMU data the rate ESO is re-based the same way (ξ moved by the rate
+//    change since its last update), and the next position cycle as after a stale position.
+//  Stale/invalid parts are replaced by the last valid ones before the finiteness check: a NaN in
+//  a part flagged stale is not an invalid input.
 #pragma once
 
 #include <algorithm>
@@ -54,6 +70,17 @@ enum FlightFlag : std::uint32_t {
   kFlightEsoGated = 1u << 3,       ///< height gate: observers off
   kFlightTorqueClipped = 1u << 4,  ///< some |τ/tau_coe| > 1
   kFlightMixerSaturated = 1u << 5, ///< the mixer reduced roll, pitch, yaw or thrust
+  // Same bit positions as the PreGME core's kPositionStale / kAttitudeStale (controller.hpp).
+  kFlightPositionStale = 1u << 10, ///< position stale/invalid: position cycle frozen, R_d and T_n held
+  kFlightImuInvalid = 1u << 11,    ///< attitude/rate invalid: nothing runs, command held
+};
+
+/// Which measurements are usable at one update() (FlightController::update's last argument).
+template <typename S>
+struct FlightHealth {
+  bool position_valid = true;  ///< motion-capture position (and the velocity from it) usable
+  S position_age = S(0);       ///< s since the position sample was taken, >= 0
+  bool imu_valid = true;       ///< attitude and gyro rate usable
 };
 
 template <typename S>
@@ -87,6 +114,7 @@ struct FlightParams {
   bool eso_compensation = true;                    ///< false: estimates never reach the laws (ablation)
   bool accel_feedforward = false;                  ///< true: a_cmd += a_d (the paper's p_d''; not in the code)
   S thrust_max_N = S(20);                          ///< per-rotor thrust at motor value 1, N, > 0
+  S max_position_age = S(0.1);                     ///< older position samples are stale, s, > 0
 
   FlightParams() {
     preset_p.c_div = S(2);
@@ -113,7 +141,8 @@ struct FlightParams {
            thrust.tilt_max > S(0) && thrust.tilt_max < S(M_PI / 2) && inertia_ok &&
            pos3(Lambda_q) && pos3(K_q) && nonneg3(L_w) && shape_ok(eso_w) && delta_w_max > S(0) &&
            preset_ok(preset_q) && std::isfinite(tau_coe) && tau_coe > S(0) && pos3(rate_max) &&
-           std::isfinite(eso_gate_z) && std::isfinite(thrust_max_N) && thrust_max_N > S(0);
+           std::isfinite(eso_gate_z) && std::isfinite(thrust_max_N) && thrust_max_N > S(0) &&
+           std::isfinite(max_position_age) && max_position_age > S(0);
   }
 };
 
@@ -195,23 +224,63 @@ class FlightController {
     const Mat3<S> R = rotationFromQuat(x.q_WB);
     positionCycle(x, sp, R, S(0.01), flags);
     attitudeCycle(x, sp, R, S(0.004), flags);
+    last_valid_ = x;
+    p_last_cycle_ = x.p_W;
+    omega_last_update_ = x.omega_B;
+    dt_pos_last_ = S(0.01);
+    position_resume_ = rate_resume_ = false;
     flags_ = flags;
     return true;
   }
 
-  const FlightOutput<S>& update(const FlightState<S>& x, const FlightSetpoint<S>& sp, S dt,
-                                bool position_tick) {
+  const FlightOutput<S>& update(const FlightState<S>& x_in, const FlightSetpoint<S>& sp, S dt,
+                                bool position_tick, const FlightHealth<S>& health = {}) {
     std::uint32_t flags = 0;
+    const bool pos_stale = !health.position_valid || !(health.position_age >= S(0)) ||
+                           !(health.position_age <= p_.max_position_age);
+    const bool imu_bad = !health.imu_valid;
+    FlightState<S> x = x_in;
+    if (pos_stale) { x.p_W = last_valid_.p_W; x.v_W = last_valid_.v_W; }
+    if (imu_bad) { x.q_WB = last_valid_.q_WB; x.omega_B = last_valid_.omega_B; }
     if (!ok_ || !is_reset_) flags |= kFlightNotReset;
     if (!finite(x, sp) || !(dt > S(0)) || !std::isfinite(dt)) flags |= kFlightInvalidInput;
     if (flags) { flags_ = flags; return out_; }
-    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    if (pos_stale) flags |= kFlightPositionStale;
     t_since_pos_ += dt;
-    if (position_tick) {
-      positionCycle(x, sp, R, t_since_pos_, flags);
+    if (imu_bad) {
+      // Hold everything; the position ESO's input integral no longer matches what flew: re-base both.
+      flags |= kFlightImuInvalid;
+      position_resume_ = rate_resume_ = true;
+      flags_ = flags;
+      return out_;
+    }
+    if (!pos_stale) {
+      last_valid_.p_W = x.p_W;
+      last_valid_.v_W = x.v_W;
+    }
+    last_valid_.q_WB = x.q_WB;
+    last_valid_.omega_B = x.omega_B;
+    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    if (pos_stale) {
+      position_resume_ = true;
+    } else if (position_tick) {
+      S dt_pos = t_since_pos_;
+      if (position_resume_) {
+        eso_p_.shift(Vec3<S>(x.p_W - p_last_cycle_));
+        dt_pos = dt_pos_last_;
+        position_resume_ = false;
+      }
+      positionCycle(x, sp, R, dt_pos, flags);
+      dt_pos_last_ = std::clamp(dt_pos, S(0.002), S(0.04));
+      p_last_cycle_ = x.p_W;
       t_since_pos_ = S(0);
     }
+    if (rate_resume_) {
+      eso_w_.shift(Vec3<S>(x.omega_B - omega_last_update_));
+      rate_resume_ = false;
+    }
     attitudeCycle(x, sp, R, dt, flags);
+    omega_last_update_ = x.omega_B;
     flags_ = flags;
     return out_;
   }
@@ -363,6 +432,11 @@ class FlightController {
   px4::QuadXMixer<S> mixer_{};
   S thrust_norm_ = S(0);
   S t_since_pos_ = S(0);
+  FlightState<S> last_valid_{};            // newest usable measurements
+  Vec3<S> p_last_cycle_ = Vec3<S>::Zero();  // position of the last position cycle
+  Vec3<S> omega_last_update_ = Vec3<S>::Zero();  // rate of the last attitude cycle
+  S dt_pos_last_ = S(0.01);                // step of the last normal position cycle, s
+  bool position_resume_ = false, rate_resume_ = false;  // re-base the observers at the next cycle
   FlightDiagnostics<S> diag_{};
   FlightOutput<S> out_{};
 };

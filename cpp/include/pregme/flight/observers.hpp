@@ -86,6 +86,12 @@ class CascadeEso {
     return true;
   }
 
+  /// Re-base after an outage: ξ1 moves with the measured position change dp (m) over it, so the
+  /// next update gives what it would have given had the position not moved (no v̂ or Δ̂ jump).
+  void shift(const Vec3<S>& dp) {
+    if (started_ && dp.allFinite()) xi1_ += dp;
+  }
+
   const Vec3<S>& velocityEstimate() const { return v_hat_; }     ///< v̂, m/s
   const Vec3<S>& estimate() const { return delta_hat_; }         ///< Δ̂, m/s²
   const Vec3<S>& stage1State() const { return xi1_; }            ///< ξ1, m
@@ -132,6 +138,12 @@ class RateEso {
       delta_hat_(i) = std::clamp(d, -delta_max_, delta_max_);
     }
     return true;
+  }
+
+  /// Re-base after an outage: ξ moves with the measured rate change dw (rad/s) over it (as shift
+  /// of CascadeEso: no δ̂ jump).
+  void shift(const Vec3<S>& dw) {
+    if (started_ && dw.allFinite()) xi_ += dw;
   }
 
   const Vec3<S>& estimate() const { return delta_hat_; }  ///< δ̂, rad/s²

@@ -25,11 +25,27 @@
 //    status.position_invalid; a non-finite attitude keeps the previous rate setpoint; a
 //    non-finite gyro sample is replaced by the previous one.
 //
+// Sensor validity (CascadeInput::position_valid, position_age, imu_valid; defaults "valid"):
+//  * position stale: !position_valid, or position_age (s since the position sample was taken) not
+//    in [0, max_position_age]. The position loop does not run (as EKF2 reporting its position
+//    invalid): the velocity integrator and the velocity-derivative filter are frozen, the last
+//    thrust vector and attitude setpoint are held, status.position_stale is set. The attitude and
+//    rate loops go on. At the first non-stale call afterwards the position loop runs at once with
+//    the nominal step 1/pos_rate_hz and the velocity-derivative filter restarted (its first output
+//    is 0, not the velocity change over the outage): no integrator or D kick.
+//  * IMU invalid: !imu_valid. Nothing runs and no filter is fed: the previous motor values are
+//    held (level hover thrust with zero torque if none was computed yet), the integrators stay,
+//    status.imu_invalid is set (position_stale too if the position is stale). At the first valid
+//    call afterwards the gyro filters restart at that sample (zero angular acceleration) and the
+//    position loop resumes as after a stale position (it was not run either).
+//  Non-finite numbers in a part flagged stale/invalid are never read.
+//
 // Conventions: world NED, body FRD, Hamilton scalar-first quaternions (pregme/types.hpp); thrust
 // and torques normalised as in PX4. Templated on the scalar, no heap, no exceptions.
 #pragma once
 
 #include <cmath>
+#include <cstdint>
 
 #include "pregme/px4/attitude_control.hpp"
 #include "pregme/px4/filters.hpp"
@@ -50,6 +66,7 @@ struct CascadeParams {
   S gyro_cutoff_hz{S(40)};      ///< IMU_GYRO_CUTOFF [Hz]
   S dgyro_cutoff_hz{S(30)};     ///< IMU_DGYRO_CUTOFF [Hz]
   S vel_deriv_cutoff_hz{S(5)};  ///< MPC_VELD_LP [Hz]
+  S max_position_age{S(0.1)};   ///< older position samples are stale [s], > 0
 };
 
 /// Everything the cascade reads at one call. Setpoint entries may be NaN (PX4 semantics).
@@ -65,6 +82,9 @@ struct CascadeInput {
   Vec3<S> acc_sp{Vec3<S>::Zero()};   ///< feed-forward acceleration [m/s²]
   S yaw_sp{S(0)};                    ///< [rad]; NaN = hold the current yaw
   S yawspeed_sp{S(0)};               ///< feed-forward about world z [rad/s]; NaN = none
+  bool position_valid{true};         ///< position/velocity usable (false: stale, not read)
+  S position_age{S(0)};              ///< s since the position sample was taken, >= 0
+  bool imu_valid{true};              ///< attitude and gyro usable (false: not read, command held)
 };
 
 template <typename S>
@@ -82,6 +102,10 @@ struct CascadeStatus {
   MixerSaturation saturation;
   bool position_ran{false}, attitude_ran{false};
   bool position_invalid{false};
+  bool position_stale{false};              ///< this call: position stale, position loop frozen
+  bool imu_invalid{false};                 ///< this call: IMU invalid, motors held
+  std::uint32_t position_stale_count{0};   ///< calls with a stale position since reset
+  std::uint32_t imu_invalid_count{0};      ///< calls with an invalid IMU since reset
 };
 
 template <typename S>
@@ -116,6 +140,7 @@ class Cascade {
     st_.q_sp = quatFromRotation<S>(bodyzToAttitude<S>(Vec3<S>(S(0), S(0), S(1)), yaw));
     since_att_ = since_pos_ = S(0);
     first_ = true;
+    position_resume_ = imu_resume_ = false;
   }
 
   /// One rate-loop tick, dt [s] after the previous one. Returns the motor values in [0, 1].
@@ -127,13 +152,45 @@ class Cascade {
     since_att_ += dt;
     since_pos_ += dt;
     st_.position_ran = st_.attitude_ran = false;
+    st_.position_stale = !in.position_valid || !(in.position_age >= S(0)) ||
+                         !(in.position_age <= p_.max_position_age);
+    st_.imu_invalid = !in.imu_valid;
+    if (st_.position_stale) ++st_.position_stale_count;
+    if (st_.imu_invalid) {
+      // Hold: no loop runs, no filter sees the sample; both resume as after an outage.
+      ++st_.imu_invalid_count;
+      if (first_) {
+        st_.motors = mixer_.mix(S(0), S(0), S(0), st_.thrust_sp);
+        st_.saturation = mixer_.saturation();
+      }
+      position_resume_ = imu_resume_ = true;
+      first_ = false;
+      return st_;
+    }
 
-    // Position loop: on each new sample (or at pos_rate_hz without flags).
-    const bool pos_due = first_ || in.position_new || since_pos_ >= S(1.5) / p_.pos_rate_hz;
-    if (pos_due) {
-      const S dt_pos = first_ ? S(1) / p_.pos_rate_hz : std::clamp(since_pos_, S(0.002), S(0.04));
-      runPosition(in, dt_pos);
-      since_pos_ = S(0);
+    // Position loop: on each new sample (or at pos_rate_hz without flags), not on a stale one.
+    if (st_.position_stale) {
+      position_resume_ = true;
+    } else {
+      const bool pos_due = first_ || position_resume_ || in.position_new || since_pos_ >= S(1.5) / p_.pos_rate_hz;
+      if (pos_due) {
+        S dt_pos = first_ ? S(1) / p_.pos_rate_hz : std::clamp(since_pos_, S(0.002), S(0.04));
+        if (position_resume_) {
+          vel_deriv_.reset();  // its first output is 0, not the velocity change over the outage
+          dt_pos = S(1) / p_.pos_rate_hz;
+          position_resume_ = false;
+        }
+        runPosition(in, dt_pos);
+        since_pos_ = S(0);
+      }
+    }
+    if (imu_resume_) {
+      // Gyro filters restart at this sample: no derivative across the outage.
+      const Vec3<S> w = in.gyro.allFinite() ? in.gyro : gyro_prev_;
+      gyro_lpf_.reset(w);
+      dgyro_lpf_.reset(Vec3<S>::Zero());
+      gyro_prev_ = w;
+      imu_resume_ = false;
     }
     // Attitude loop.
     const bool q_ok = in.q.allFinite() && in.q.norm() > S(0.5);
@@ -199,6 +256,8 @@ class Cascade {
   CascadeStatus<S> st_;
   S since_att_{S(0)}, since_pos_{S(0)};
   bool first_{true};
+  bool position_resume_{false};  // the position loop was skipped: resume without a kick
+  bool imu_resume_{false};       // the gyro filters missed samples: restart them
 };
 
 }  // namespace pregme::px4
