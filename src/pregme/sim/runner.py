@@ -96,8 +96,9 @@ class TrialResult:
     "cart"; :meth:`Plant.object_poses_W <pregme.sim.plant.Plant.object_poses_W>`):
     ``obj_<name>_p`` (N, 3) its body frame's origin, NED, m; ``obj_<name>_q`` (N, 4) its attitude,
     scalar-first, body to NED (flipped as the base's, ``R_ned = C R_mj C``); ``obj_<name>_held``
-    (N,) 1.0 while the gripper holds it, else 0.0 (an attach or release due at a sample's instant
-    acts after that sample). Scenes without objects have none of these keys.
+    (N,) 1.0 if the gripper holds it when the sample is taken, else 0.0 (a scenario event due at
+    a sample's instant acts after that sample; a fault's grab or release at the controller tick
+    before it). Scenes without objects have none of these keys.
     """
 
     scenario: str
