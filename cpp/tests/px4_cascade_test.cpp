@@ -260,7 +260,7 @@ TEST(Px4Cascade, WithoutTheValidityFlagsTheHeldSampleWindsTheIntegratorUp) {
   EXPECT_GT((c.status().vel_int - before).norm(), 0.02);
 }
 
-TEST(Px4Cascade, InvalidImuHoldsTheMotorsFeedsNoFilterAndRestartsThemWithoutAKick) {
+TEST(Px4Cascade, InvalidImuHoldsTheMotorsFeedsNoFilterAndResumesWithoutAKick) {
   px4::CascadeInput<S> in;
   px4::Cascade<S> c = warmCascade(in);
   in.gyro = V3(0.2, -0.1, 0.05);
@@ -281,12 +281,19 @@ TEST(Px4Cascade, InvalidImuHoldsTheMotorsFeedsNoFilterAndRestartsThemWithoutAKic
   EXPECT_EQ(c.status().vel_int, before.vel_int);
   EXPECT_EQ(c.status().gyro_filtered, before.gyro_filtered);
   EXPECT_EQ(c.status().imu_invalid_count, 50u);
-  // Back with a different rate: filters restart there (no derivative across the gap).
+  // Back with a rate 1.2 rad/s away: the filtered rate moves on from where it was, and the
+  // derivative filter gets a 0 sample (a difference across the gap would be ~600 rad/s²).
   in.gyro = V3(-0.8, 0.6, 0.0);
   const auto& st = c.update(in, 0.002);
   EXPECT_FALSE(st.imu_invalid);
-  EXPECT_TRUE(st.ang_accel.isZero());
-  EXPECT_TRUE(st.gyro_filtered.isApprox(in.gyro, 1e-12));
+  px4::LowPass2p<S, 3> dgyro;
+  dgyro.design(500.0, params().dgyro_cutoff_hz);
+  dgyro.reset(before.ang_accel);  // ≈ the state before the gap (constant rate: a settled filter)
+  EXPECT_LT((st.ang_accel - dgyro.apply(V3::Zero())).norm(), 1e-3);
+  EXPECT_LT(st.ang_accel.norm(), 1.0);
+  const S step = (st.gyro_filtered - before.gyro_filtered).norm() / (in.gyro - before.gyro_filtered).norm();
+  EXPECT_GT(step, 0.0);
+  EXPECT_LT(step, 0.5);  // a filtered step, not a jump to the new sample
   EXPECT_TRUE(st.position_ran && st.attitude_ran);
   EXPECT_TRUE(st.motors.allFinite());
 }

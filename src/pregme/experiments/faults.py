@@ -12,7 +12,9 @@ base scenario without a fault, for comparison. Per trial:
   ``steady_band_m``, the paper's position ρ∞ of 0.05 m); None if that never happens (or the trial
   stopped early); 0 if the error never left the band;
 * ``flagged``: whether the controller's status word showed ``position_stale`` or
-  ``attitude_stale`` at some sample (only the PreGME family reports these bits).
+  ``attitude_stale`` at some sample (bits 1 << 10 and 1 << 11: the PreGME family, and ``px4``,
+  ``indi`` and ``pregme-flight``, which report a stale motion capture and an invalid IMU at the
+  same bit positions; a peer that reports neither is never flagged).
 
 Rows aggregate the seeds: status counts, mean and largest max error, mean recovery time over the
 trials that recovered, and how many recovered.
@@ -33,7 +35,7 @@ import numpy as np
 from pregme.errors import ConfigError
 from pregme.sim.faults import FAULT_KINDS, Fault, make_fault
 
-STALE_BITS = (1 << 10) | (1 << 11)  # kPositionStale | kAttitudeStale (controller.hpp)
+STALE_BITS = (1 << 10) | (1 << 11)  # kPositionStale | kAttitudeStale (controller.hpp); the baselines' too
 DEFAULT_CONTROLLERS = ("pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear", "pregme-flight",
                        "px4", "indi")
 

@@ -36,8 +36,9 @@
 //  * IMU invalid: !imu_valid. Nothing runs and no filter is fed: the previous motor values are
 //    held (level hover thrust with zero torque if none was computed yet), the integrators stay,
 //    status.imu_invalid is set (position_stale too if the position is stale). At the first valid
-//    call afterwards the gyro filters restart at that sample (zero angular acceleration) and the
-//    position loop resumes as after a stale position (it was not run either).
+//    call afterwards the filters continue from their state before the gap (no jump in the filtered
+//    rate), the first derivative sample is 0 (not the rate change over the gap over one step), and
+//    the position loop resumes as after a stale position (it was not run either).
 //  Non-finite numbers in a part flagged stale/invalid are never read.
 //
 // Conventions: world NED, body FRD, Hamilton scalar-first quaternions (pregme/types.hpp); thrust
@@ -185,11 +186,8 @@ class Cascade {
       }
     }
     if (imu_resume_) {
-      // Gyro filters restart at this sample: no derivative across the outage.
-      const Vec3<S> w = in.gyro.allFinite() ? in.gyro : gyro_prev_;
-      gyro_lpf_.reset(w);
-      dgyro_lpf_.reset(Vec3<S>::Zero());
-      gyro_prev_ = w;
+      // No derivative across the gap: the first difference after it is 0.
+      if (in.gyro.allFinite()) gyro_prev_ = in.gyro;
       imu_resume_ = false;
     }
     // Attitude loop.
@@ -257,7 +255,7 @@ class Cascade {
   S since_att_{S(0)}, since_pos_{S(0)};
   bool first_{true};
   bool position_resume_{false};  // the position loop was skipped: resume without a kick
-  bool imu_resume_{false};       // the gyro filters missed samples: restart them
+  bool imu_resume_{false};       // the gyro filters missed samples: no derivative across the gap
 };
 
 }  // namespace pregme::px4
