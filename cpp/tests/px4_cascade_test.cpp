@@ -311,12 +311,15 @@ TEST(Px4Cascade, InvalidImuOnTheFirstCallGivesLevelHoverThrust) {
 
 TEST(Px4Cascade, HoversThroughAMocapDropoutAndResumesWithoutAJump) {
   // Closed loop: 0.3 s without position in hover, flagged; the command afterwards stays close.
+  // A disturbance torque keeps the vehicle moving (the integrators have work to do).
   Body body;
+  body.torque_ext = V3(0.8, -0.5, 0.1);
   px4::Cascade<S> c(params());
   px4::CascadeInput<S> in;
   in.pos = in.pos_sp = body.p;
   c.reset(in);
-  fly(body, c, V3(0, 0, -1.5), 2.0);
+  fly(body, c, V3(0, 0, -1.5), 1.0);
+  ASSERT_GT(body.v.norm(), 1e-3);
   const S thrust_before = c.status().thrust_sp;
   const V3 int_before = c.status().vel_int;
   V4 motors = body.f / kTmax;
