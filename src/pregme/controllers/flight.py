@@ -50,9 +50,10 @@ Choices made here (not in the flight code), stated once:
   ``attitude_stale``.
 
 Options (keyword arguments of the factories): ``preset``, ``rate_hz``, ``hover_thrust``,
-``inertia``, ``max_position_age_s`` (s, in (0, 10]), and any name in :data:`OPTION_NAMES` to override one preset value (e.g.
-``com_feedforward=False``, ``k_p=0.0``, ``L2=[0.1, 0.1, 0.1]``); ``tau_coe="vehicle"`` takes the
-vehicle's own unit torque (:func:`unit_torque_Nm`) instead of the preset's constant.
+``inertia``, ``max_position_age_s`` (s, in (0, 10]), and any name in :data:`OPTION_NAMES` to
+override one preset value (e.g. ``com_feedforward=False``, ``k_p=0.0``, ``L2=[0.1, 0.1, 0.1]``);
+``tau_coe="vehicle"`` takes the vehicle's own unit torque (:func:`unit_torque_Nm`) instead of the
+preset's constant.
 """
 
 from __future__ import annotations

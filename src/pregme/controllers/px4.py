@@ -49,15 +49,17 @@ Choices, all stated here once:
   is not stale: within the age limit PX4's behaviour is kept (the loop runs on the held sample
   after 1.5 periods). When valid data returns the loop runs at once with the nominal step and the
   D filter restarted (no integrator or D kick). ``SensorData.imu_valid`` False: the motor values
-  are held, no loop runs and no filter is fed; the gyro filters restart at the next valid sample.
+  are held, no loop runs and no filter is fed; at the next valid sample the gyro filters go on
+  from their state and the first derivative sample is 0 (no D kick from the gap).
   Status bits (``Command.log["status"]``): ``STATUS_POSITION_STALE`` (1 << 10) and
   ``STATUS_IMU_INVALID`` (1 << 11), the positions of the PreGME core's ``position_stale`` and
   ``attitude_stale``.
 
 Options (keyword arguments of :func:`make_px4`): ``rate_hz``, ``att_rate_hz``, ``hover_thrust``,
-``scale_rate_gains`` (bool, default True), ``max_position_age_s`` (s, in (0, 10]) and any PX4 parameter below by its PX4 name (its PX4
-unit: degrees where PX4 uses degrees), e.g. ``MPC_XY_P=1.2``. Rate-loop gains given by name are
-the reference-vehicle values and are rescaled like the defaults unless ``scale_rate_gains=False``.
+``scale_rate_gains`` (bool, default True), ``max_position_age_s`` (s, in (0, 10]) and any PX4
+parameter below by its PX4 name (its PX4 unit: degrees where PX4 uses degrees), e.g.
+``MPC_XY_P=1.2``. Rate-loop gains given by name are the reference-vehicle values and are rescaled
+like the defaults unless ``scale_rate_gains=False``.
 """
 
 from __future__ import annotations
