@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
@@ -200,6 +202,26 @@ def test_garbage_input_never_raises_and_never_reaches_the_rotors_as_nan(paper_pl
             assert f.shape == (4,) and np.all(np.isfinite(f))
             assert np.all(f >= vi.thrust_min_N) and np.all(f <= vi.thrust_max_N)
             assert np.isfinite(cmd.thrust_N) and np.all(np.isfinite(cmd.torque_B))
+
+
+@pytest.mark.parametrize("yaws, dt", [((1e308, -1.7e308, 1.7e308), 0.004), ((0.0, 3.0, -3.0), 1e-320)])
+def test_reference_yaw_steps_beyond_float_range_never_raise(paper_plant, yaws, dt):
+    """Finite yaws whose difference overflows, or a finite step over a denormal time (the fuzzer's
+    find): the yaw-rate feed-forward falls back to 0 instead of raising or going non-finite."""
+    from pregme.controllers.base import Reference, SensorData
+
+    vi = paper_plant.vehicle_info
+    ctrl = make_controller("pregme-flight", vi)
+    p0 = np.array([0.0, 0.0, -2.0])
+
+    def sensors(t):
+        return SensorData(t=t, p_W=p0, v_W=np.zeros(3), q_WB=np.array([1.0, 0, 0, 0]), omega_B=np.zeros(3),
+                          accel_B=np.zeros(3), joint_pos=np.zeros(6), joint_vel=np.zeros(6), mocap_stamp=t)
+
+    ctrl.reset(sensors(0.0), Reference(p_W=p0))
+    for k, yaw in enumerate(yaws):
+        cmd = ctrl.update(sensors((k + 1) * 0.004), Reference(p_W=p0, yaw=yaw), dt)
+        assert np.all(np.isfinite(cmd.rotor_thrust_N)) and math.isfinite(ctrl._yaw_rate)
 
 
 def test_log_values_are_the_diagnostics(q940_plant):

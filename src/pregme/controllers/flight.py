@@ -316,11 +316,15 @@ class FlightAdapter:
             self._t_pos += dt
         if tick:
             yaw = float(ref.yaw)
-            if math.isfinite(yaw) and self._t_pos > 0.0:
-                self._yaw_rate = math.remainder(yaw - self._yaw_prev, 2.0 * math.pi) / self._t_pos
+            step = yaw - self._yaw_prev  # finite yaws can still differ by more than a float holds
+            if math.isfinite(step) and self._t_pos > 0.0:
+                rate = math.remainder(step, 2.0 * math.pi) / self._t_pos
+                self._yaw_rate = rate if math.isfinite(rate) else 0.0
                 self._yaw_prev = yaw
             else:
                 self._yaw_rate = 0.0
+                if math.isfinite(yaw):
+                    self._yaw_prev = yaw
             self._t_pos = 0.0
         _rotor_linear, motor, torque_n, thrust_n, flags = self._core.update(
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
