@@ -73,6 +73,7 @@ def test_presets_differ_where_the_reference_says():
     assert a["eso_height_gate"] and not b["eso_height_gate"]
     assert not a["com_feedforward"] and b["com_feedforward"]
     assert a["tau_coe"] == 38.0 and b["tau_coe"] == 45.0
+    assert a["thrust_z_slew"] == 0.0 and b["thrust_z_slew"] == 10.0  # the module's in-flight slew
 
 
 @pytest.mark.parametrize("opts, word", [

@@ -113,6 +113,7 @@ void bind_flight(nb::module_& m) {
       .def_rw("eso_gate_z", &P::eso_gate_z).def_rw("eso_compensation", &P::eso_compensation)
       .def_rw("accel_feedforward", &P::accel_feedforward)
       .def_rw("thrust_max_N", &P::thrust_max_N).def_rw("max_position_age", &P::max_position_age)
+      .def_rw("thrust_z_slew", &P::thrust_z_slew)
       .def("valid", &P::valid);
 
   using C = fl::FlightController<S>;

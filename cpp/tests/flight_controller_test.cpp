@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "pregme/flight/controller.hpp"
 
@@ -55,6 +56,39 @@ TEST(FlightController, HoverAtTheSetpointGivesHoverThrustAndNoTorque) {
   EXPECT_NEAR(o.thrust_norm, 0.5, 1e-12);
   EXPECT_LT(o.torque_norm.cwiseAbs().maxCoeff(), 1e-12);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(o.rotor_thrust(i), 0.5 * 20.0, 1e-9);
+}
+
+TEST(FlightController, VerticalThrustSlewsAtMostItsRateAndThenReachesTheUnslewedValue) {
+  // A 1 m setpoint step downwards drives thr_z from hover (−0.5) to the thrust floor (−thr_min):
+  // with thrust_z_slew = 10/s each 0.01 s position cycle moves it by at most 0.1; without a slew
+  // limit the first cycle jumps there.
+  auto run = [](double slew, std::vector<double>& thr_z) {
+    fl::FlightParams<double> p = params();
+    p.thrust_z_slew = slew;
+    fl::FlightController<double> c(p);
+    fl::FlightState<double> x;
+    x.p_W = V3(0, 0, -2);
+    fl::FlightSetpoint<double> sp;
+    sp.p_W = x.p_W;
+    ASSERT_TRUE(c.reset(x, sp));
+    thr_z.push_back(c.diagnostics().thr(2));
+    sp.p_W = V3(0, 0, -1);
+    for (int k = 0; k < 8; ++k) {
+      c.update(x, sp, 0.01, true);
+      thr_z.push_back(c.diagnostics().thr(2));
+    }
+  };
+  std::vector<double> slewed, free;
+  run(10.0, slewed);
+  run(0.0, free);
+  const double floor = -params().thrust.thr_min;
+  EXPECT_NEAR(slewed.front(), -0.5, 1e-12);
+  EXPECT_NEAR(free[1], floor, 1e-12);               // no limit: at the floor in one cycle
+  for (size_t k = 1; k < slewed.size(); ++k) {
+    EXPECT_LE(std::abs(slewed[k] - slewed[k - 1]), 0.1 + 1e-12) << "cycle " << k;
+  }
+  EXPECT_NEAR(slewed[1], -0.4, 1e-12);              // one full step of 10/s · 0.01 s
+  EXPECT_NEAR(slewed.back(), floor, 1e-12);         // 0.38 from hover: there after four cycles
 }
 
 TEST(FlightController, InvalidInputHoldsTheCommandAndFlagsIt) {

@@ -13,10 +13,11 @@ Presets (:data:`PRESETS`)
 -------------------------
 ``"v1.13-port"`` (default; registry ``pregme-flight``): the PX4 v1.13 port's parameter dump — preset
     trajectory on (k = 1), no injection protection, no quaternion sign flip, no CoM terms, observers
-    gated to heights above 1 m (p_z < -1 m).
+    gated to heights above 1 m (p_z < -1 m), no slew limit on the vertical thrust (none recorded).
 ``"latest"`` (registry ``pregme-flight-latest``): the module's newest defaults (the parameter file
     compiled in at the repository's HEAD, ``*_params_gazebo.yaml``) — preset off (k = 0), protected
-    injection, sign flip, CoM terms on, no height gate.
+    injection, sign flip, CoM terms on, no height gate, vertical thrust slewed at most 10/s in flight
+    (``thrust_z_slew``, normalised thrust per second).
 
 Choices made here (not in the flight code), stated once:
 
@@ -82,7 +83,7 @@ PRESETS: dict[str, dict] = {
         "l_q": 1.0, "w_q": 0.1, "eps_preset_q": 0.05, "k_q": 1.0,
         "tau_coe": 38.0, "rate_max": [220.0 * _DEG, 220.0 * _DEG, 200.0 * _DEG],
         "flip_quaternion": False, "com_feedforward": False, "eso_height_gate": True,
-        "eso_compensation": True, "accel_feedforward": False,
+        "eso_compensation": True, "accel_feedforward": False, "thrust_z_slew": 0.0,
     },
     "latest": {
         "Lambda_p": [1.6, 2.2, 2.4], "K_p": [1.8, 2.4, 1.6],
@@ -95,13 +96,13 @@ PRESETS: dict[str, dict] = {
         "l_q": 1.0, "w_q": 0.1, "eps_preset_q": 0.05, "k_q": 0.0,
         "tau_coe": 45.0, "rate_max": [220.0 * _DEG, 220.0 * _DEG, 40.0 * _DEG],
         "flip_quaternion": True, "com_feedforward": True, "eso_height_gate": False,
-        "eso_compensation": True, "accel_feedforward": False,
+        "eso_compensation": True, "accel_feedforward": False, "thrust_z_slew": 10.0,
     },
 }
 OPTION_NAMES = tuple(PRESETS["v1.13-port"])
 _BOOLS = {"injection_protection", "flip_quaternion", "com_feedforward", "eso_height_gate", "eso_compensation",
           "accel_feedforward"}
-_NONNEG = {"L1", "L2", "L_w", "c2", "thr_min"}
+_NONNEG = {"L1", "L2", "L_w", "c2", "thr_min", "thrust_z_slew"}
 
 # Status bits in Command.log["status"] (the core's flags).
 STATUS_INVALID_INPUT = 1
@@ -245,6 +246,7 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
     p.eso_compensation = v["eso_compensation"]
     p.accel_feedforward = v["accel_feedforward"]
     p.thrust_max_N = tmax
+    p.thrust_z_slew = v["thrust_z_slew"]
     age = max_position_age_s
     if isinstance(age, bool) or not isinstance(age, (int, float)) or not (math.isfinite(age) and 0.0 < age <= 10.0):
         raise ConfigError(f"max_position_age_s={age!r} must be in (0, 10] s")

@@ -14,6 +14,8 @@
 //           + a_d only with accel_feedforward, an ablation towards the paper),
 //   cascade ESO update with p and u = a_cmd + Δv_c   (flight/observers.hpp),
 //   thr = hoverThrustMapping(a_cmd)                   (flight/thrust.hpp),
+//   thr_z slewed by at most thrust_z_slew·dt_p from the previous cycle's (the module: 10/s in
+//   flight), then |thr_xy| limited again (thrust.hpp's vertical priority),
 //   R_d = bodyzToAttitude(−thr, ψ_d) (PX4's), T_n = ‖thr‖ ∈ [0, 1].
 // Attitude cycle (every call, dt clamped to [0.0002, 0.02] s):
 //   q̃ from R̃ = R_dᵀR (q̃0 >= 0 when flip_quaternion, else the sign of q_d⁻¹⊗q is kept);
@@ -47,6 +49,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdint>
 
 #include "pregme/attitude.hpp"
@@ -114,6 +117,7 @@ struct FlightParams {
   bool eso_compensation = true;                    ///< false: estimates never reach the laws (ablation)
   bool accel_feedforward = false;                  ///< true: a_cmd += a_d (the paper's p_d''; not in the code)
   S thrust_max_N = S(20);                          ///< per-rotor thrust at motor value 1, N, > 0
+  S thrust_z_slew = S(0);                          ///< max |Δthr_z| per s in flight, 1/s, >= 0 (0: none)
   S max_position_age = S(0.1);                     ///< older position samples are stale, s, > 0
 
   FlightParams() {
@@ -142,7 +146,8 @@ struct FlightParams {
            pos3(Lambda_q) && pos3(K_q) && nonneg3(L_w) && shape_ok(eso_w) && delta_w_max > S(0) &&
            preset_ok(preset_q) && std::isfinite(tau_coe) && tau_coe > S(0) && pos3(rate_max) &&
            std::isfinite(eso_gate_z) && std::isfinite(thrust_max_N) && thrust_max_N > S(0) &&
-           std::isfinite(max_position_age) && max_position_age > S(0);
+           std::isfinite(max_position_age) && max_position_age > S(0) && std::isfinite(thrust_z_slew) &&
+           thrust_z_slew >= S(0);
   }
 };
 
@@ -219,6 +224,7 @@ class FlightController {
     inj_.reset();
     diag_ = FlightDiagnostics<S>{};
     t_since_pos_ = S(0);
+    thr_z_last_ = std::numeric_limits<S>::quiet_NaN();  // the first cycle is not slewed
     is_reset_ = true;
     std::uint32_t flags = 0;
     const Mat3<S> R = rotationFromQuat(x.q_WB);
@@ -335,7 +341,13 @@ class FlightController {
     } else {
       eso_p_.update(x.p_W, a_cmd + diag_.dv_c, dt);
     }
-    const Vec3<S> thr = hoverThrustMapping(a_cmd, p_.thrust);
+    Vec3<S> thr = hoverThrustMapping(a_cmd, p_.thrust);
+    if (p_.thrust_z_slew > S(0) && std::isfinite(thr_z_last_)) {
+      const S step = p_.thrust_z_slew * dt;
+      thr(2) = std::clamp(thr(2), thr_z_last_ - step, thr_z_last_ + step);
+      limitHorizontalThrust(thr, p_.thrust.thr_max);
+    }
+    thr_z_last_ = thr(2);
     diag_.R_d = px4::bodyzToAttitude<S>(Vec3<S>(-thr), sp.yaw);
     thrust_norm_ = std::clamp(thr.norm(), S(0), S(1));
     diag_.e_p = e;
@@ -431,6 +443,7 @@ class FlightController {
   ProtectedInjection<S> inj_{};
   px4::QuadXMixer<S> mixer_{};
   S thrust_norm_ = S(0);
+  S thr_z_last_ = std::numeric_limits<S>::quiet_NaN();  // thr_z of the previous position cycle
   S t_since_pos_ = S(0);
   FlightState<S> last_valid_{};            // newest usable measurements
   Vec3<S> p_last_cycle_ = Vec3<S>::Zero();  // position of the last position cycle

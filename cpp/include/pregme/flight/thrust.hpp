@@ -27,6 +27,17 @@ struct ThrustParams {
   S tilt_max = S(45.0 * M_PI / 180.0);    ///< rad, (0, π/2)
 };
 
+/// Step 4's vertical priority: |thr_xy| <= sqrt(T_max² − thr_z²), xy scaled down (direction kept).
+template <typename S>
+void limitHorizontalThrust(Vec3<S>& thr, S thr_max) {
+  const S xy_max = std::sqrt(std::max(thr_max * thr_max - thr(2) * thr(2), S(0)));
+  const S xy = std::hypot(thr(0), thr(1));
+  if (xy > xy_max && xy > S(0)) {
+    thr(0) *= xy_max / xy;
+    thr(1) *= xy_max / xy;
+  }
+}
+
 /// The normalised thrust vector thr (NED) for the commanded acceleration a (NED, m/s²).
 template <typename S>
 Vec3<S> hoverThrustMapping(const Vec3<S>& a, const ThrustParams<S>& p) {
@@ -42,12 +53,7 @@ Vec3<S> hoverThrustMapping(const Vec3<S>& a, const ThrustParams<S>& p) {
   tc = std::min(tc, -t_min);
   Vec3<S> thr = bz * tc;
   thr(2) = std::max(thr(2), -p.thr_max);
-  const S xy_max = std::sqrt(std::max(p.thr_max * p.thr_max - thr(2) * thr(2), S(0)));
-  const S xy = std::hypot(thr(0), thr(1));
-  if (xy > xy_max && xy > S(0)) {
-    thr(0) *= xy_max / xy;
-    thr(1) *= xy_max / xy;
-  }
+  limitHorizontalThrust(thr, p.thr_max);
   return thr;
 }
 
