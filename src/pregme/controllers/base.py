@@ -15,6 +15,7 @@ commands; the simulator's motors then lag behind them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -217,6 +218,14 @@ class SensorData:
     mocap_new: bool = True
     mocap_valid: bool = True
     imu_valid: bool = True
+
+    def mocap_age(self) -> float:
+        """Age of the newest motion-capture sample, ``t - mocap_stamp``, s; NaN if either is not a
+        number (the controllers' cores then count the sample as stale)."""
+        try:
+            return float(self.t) - float(self.mocap_stamp)
+        except (TypeError, ValueError):
+            return math.nan
 
 
 @dataclass

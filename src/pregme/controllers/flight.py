@@ -141,14 +141,6 @@ def _checked(name: str, value) -> object:
     return arr.tolist() if vector else float(arr)
 
 
-def _age(sensors: SensorData) -> float:
-    """Age of the motion-capture sample, s (NaN if it cannot be computed: the core counts it stale)."""
-    try:
-        return float(sensors.t) - float(sensors.mocap_stamp)
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def unit_torque_Nm(vehicle: VehicleInfo) -> float:
     """Roll torque of a unit normalised roll command through PX4's quad-X mixer scales about hover,
     N·m (the ESC curve linearised at the hover command): what ``tau_coe`` should be for this vehicle
@@ -332,7 +324,7 @@ class FlightAdapter:
             np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float), np.asarray(sensors.q_WB, float),
             np.asarray(sensors.omega_B, float), self._joints(sensors), np.asarray(ref.p_W, float),
             np.asarray(ref.v_W, float), np.asarray(ref.a_W, float), float(ref.yaw), self._yaw_rate,
-            float(dt), tick, position_valid=bool(sensors.mocap_valid), position_age=_age(sensors),
+            float(dt), tick, position_valid=bool(sensors.mocap_valid), position_age=sensors.mocap_age(),
             imu_valid=bool(sensors.imu_valid))
         f = np.clip(motor_thrust_N(motor, self._vehicle), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core holds its command); never pass a NaN on

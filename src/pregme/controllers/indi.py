@@ -77,14 +77,6 @@ def _vec3(name: str, value, low: float, high: float) -> np.ndarray:
     return v
 
 
-def _age(sensors: SensorData) -> float:
-    """Age of the motion-capture sample, s (NaN if it cannot be computed: the core counts it stale)."""
-    try:
-        return float(sensors.t) - float(sensors.mocap_stamp)
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def default_gains(motor_time_constant_s: float) -> dict[str, np.ndarray]:
     """The gains derived from the actuator time constant (see the module docstring)."""
     k_rate_rp = 0.5 / motor_time_constant_s
@@ -157,7 +149,7 @@ class IndiController:
             np.asarray(sensors.omega_B, float), np.asarray(sensors.accel_B, float),
             np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
             float(ref.yaw), float(dt), position_valid=bool(sensors.mocap_valid),
-            position_age=_age(sensors), imu_valid=bool(sensors.imu_valid)))
+            position_age=sensors.mocap_age(), imu_valid=bool(sensors.imu_valid)))
         s = self._core.status()
         flags = (STATUS_INPUT_INVALID if s["input_invalid"] else 0) | (STATUS_SATURATED if s["saturated"] else 0)
         flags |= (STATUS_POSITION_STALE if s["position_stale"] else 0) | (STATUS_IMU_INVALID if s["imu_invalid"] else 0)

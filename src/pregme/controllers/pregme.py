@@ -70,7 +70,7 @@ class PreGMEAdapter:
         # The core freezes the position loop on a stale/invalid sample, the attitude loop on bad IMU data.
         out = self._ctrl.update(*args, dt=dt, position_tick=position_tick, check=False,
                                 position_valid=bool(sensors.mocap_valid),
-                                position_age=sensors.t - sensors.mocap_stamp,
+                                position_age=sensors.mocap_age(),
                                 attitude_valid=bool(sensors.imu_valid))
         log = self._ctrl.log_values()
         log["status"] = out.status

@@ -143,14 +143,6 @@ def _number(name: str, value, low: float, high: float, *, low_open: bool = False
     return x
 
 
-def _age(sensors: SensorData) -> float:
-    """Age of the motion-capture sample, s (NaN if it cannot be computed: the core counts it stale)."""
-    try:
-        return float(sensors.t) - float(sensors.mocap_stamp)
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
     """Angular acceleration per unit normalised roll, pitch, yaw command, rad/s², shape (3,).
 
@@ -280,7 +272,7 @@ class Px4Controller:
             np.asarray(sensors.omega_B, float), bool(sensors.mocap_new and sensors.mocap_valid),
             np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
             float(ref.yaw), 0.0, float(dt), position_valid=bool(sensors.mocap_valid),
-            position_age=_age(sensors), imu_valid=bool(sensors.imu_valid))
+            position_age=sensors.mocap_age(), imu_valid=bool(sensors.imu_valid))
         f = np.clip(motor_thrust_N(motors, self._vehicle), self._tmin, self._tmax)
         if not np.all(np.isfinite(f)):  # cannot happen (the core sanitises); never pass a NaN on
             f = self._last
