@@ -1,33 +1,61 @@
 cmake_minimum_required(VERSION 3.18...3.31)
-project(pregme LANGUAGES CXX)
+project(pregme VERSION 0.1.0 LANGUAGES CXX)  # the version of pyproject.toml
 
 option(PREGME_BUILD_PYTHON "Build the nanobind extension pregme._core" ON)
 option(PREGME_BUILD_TESTS "Build the GoogleTest suite (needs GoogleTest, e.g. Debian's libgtest-dev)" OFF)
 option(PREGME_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# `cmake --install` puts the headers and a CMake package (find_package(pregme) -> pregme::core)
+# under the prefix. Off inside the Python wheel build (scikit-build-core sets SKBUILD).
+option(PREGME_INSTALL_CORE "Install the header-only C++ core and its CMake package" ON)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-find_package(Python 3.11 REQUIRED COMPONENTS Interpreter)
-
 # Eigen comes from PyPI (cmeel-eigen), which installs a CMake prefix named cmeel.prefix
 # into site-packages. Look for it on the interpreter's sys.path (this also covers pip's
-# isolated build environment), then fall back to a system Eigen.
-execute_process(
-  COMMAND "${Python_EXECUTABLE}" -c
-    "import sys, pathlib; print(';'.join(str(p / 'cmeel.prefix') for p in map(pathlib.Path, sys.path) if (p / 'cmeel.prefix').is_dir()))"
-  OUTPUT_VARIABLE PREGME_CMEEL_PREFIXES
-  OUTPUT_STRIP_TRAILING_WHITESPACE)
-list(APPEND CMAKE_PREFIX_PATH ${PREGME_CMEEL_PREFIXES})
+# isolated build environment), then fall back to a system Eigen. The core alone needs no Python.
+if(PREGME_BUILD_PYTHON)
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter)
+else()
+  find_package(Python 3.11 QUIET COMPONENTS Interpreter)
+endif()
+if(Python_Interpreter_FOUND)
+  execute_process(
+    COMMAND "${Python_EXECUTABLE}" -c
+      "import sys, pathlib; print(';'.join(str(p / 'cmeel.prefix') for p in map(pathlib.Path, sys.path) if (p / 'cmeel.prefix').is_dir()))"
+    OUTPUT_VARIABLE PREGME_CMEEL_PREFIXES
+    OUTPUT_STRIP_TRAILING_WHITESPACE)
+  list(APPEND CMAKE_PREFIX_PATH ${PREGME_CMEEL_PREFIXES})
+endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# The controller core is header-only and templated on the scalar (float and double).
+# The controller core is header-only and templated on the scalar (float and double): link
+# pregme::core (here, after add_subdirectory, or after find_package(pregme) from an install).
 add_library(pregme_core INTERFACE)
-target_include_directories(pregme_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
+add_library(pregme::core ALIAS pregme_core)
+set_target_properties(pregme_core PROPERTIES EXPORT_NAME core)
+target_include_directories(pregme_core INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(pregme_core INTERFACE Eigen3::Eigen)
 target_compile_definitions(pregme_core INTERFACE EIGEN_MPL2_ONLY)
+target_compile_features(pregme_core INTERFACE cxx_std_17)
+
+if(PREGME_INSTALL_CORE AND NOT SKBUILD)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(DIRECTORY cpp/include/pregme DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS pregme_core EXPORT pregmeTargets)
+  set(PREGME_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pregme)
+  install(EXPORT pregmeTargets NAMESPACE pregme:: DESTINATION ${PREGME_CMAKE_DIR})
+  configure_package_config_file(cmake/pregmeConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/pregmeConfig.cmake
+    INSTALL_DESTINATION ${PREGME_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pregmeConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pregmeConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/pregmeConfigVersion.cmake
+    DESTINATION ${PREGME_CMAKE_DIR})
+endif()
 
 set(PREGME_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wdouble-promotion)
 
