@@ -100,7 +100,17 @@ void bind_baselines(nb::module_& m) {
              d["position_stale"] = s.position_stale; d["imu_invalid"] = s.imu_invalid;
              d["position_stale_count"] = s.position_stale_count; d["imu_invalid_count"] = s.imu_invalid_count;
              return d;
-           });
+           })
+      // What the adapter reads every tick, without building status()'s dict and arrays.
+      .def("status_flags",
+           [](const C& c) {
+             const auto& s = c.status();
+             const auto& m = s.saturation;
+             const bool rate_saturated =
+                 m.roll_pos || m.roll_neg || m.pitch_pos || m.pitch_neg || m.yaw_pos || m.yaw_neg;
+             return nb::make_tuple(s.position_invalid, rate_saturated, s.position_stale, s.imu_invalid);
+           },
+           "(position_invalid, rate_saturated, position_stale, imu_invalid) of the last update.");
 
   using IP = pregme::IndiParams<S>;
   nb::class_<IP>(m, "IndiParams", "INDI parameters (see indi.hpp)")
@@ -143,5 +153,12 @@ void bind_baselines(nb::module_& m) {
         d["yaw_scale"] = s.yaw_scale; d["saturated"] = s.saturated; d["input_invalid"] = s.input_invalid;
         d["position_stale"] = s.position_stale; d["imu_invalid"] = s.imu_invalid;
         return d;
-      });
+      })
+      // What the adapter reads every tick, without building status()'s dict and arrays.
+      .def("status_flags",
+           [](const I& c) {
+             const auto& s = c.status();
+             return nb::make_tuple(s.input_invalid, s.saturated, s.position_stale, s.imu_invalid);
+           },
+           "(input_invalid, saturated, position_stale, imu_invalid) of the last update.");
 }

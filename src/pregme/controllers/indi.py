@@ -150,9 +150,9 @@ class IndiController:
             np.asarray(ref.p_W, float), np.asarray(ref.v_W, float), np.asarray(ref.a_W, float),
             float(ref.yaw), float(dt), position_valid=bool(sensors.mocap_valid),
             position_age=sensors.mocap_age(), imu_valid=bool(sensors.imu_valid)))
-        s = self._core.status()
-        flags = (STATUS_INPUT_INVALID if s["input_invalid"] else 0) | (STATUS_SATURATED if s["saturated"] else 0)
-        flags |= (STATUS_POSITION_STALE if s["position_stale"] else 0) | (STATUS_IMU_INVALID if s["imu_invalid"] else 0)
+        input_invalid, saturated, position_stale, imu_invalid = self._core.status_flags()
+        flags = ((STATUS_INPUT_INVALID if input_invalid else 0) | (STATUS_SATURATED if saturated else 0)
+                 | (STATUS_POSITION_STALE if position_stale else 0) | (STATUS_IMU_INVALID if imu_invalid else 0))
         w = self._wrench @ f
         return Command(rotor_thrust_N=f.copy(), thrust_N=float(w[3]), torque_B=w[:3].copy(), log={"status": flags})
 

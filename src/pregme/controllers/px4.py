@@ -274,16 +274,13 @@ class Px4Controller:
             float(ref.yaw), 0.0, float(dt), position_valid=bool(sensors.mocap_valid),
             position_age=sensors.mocap_age(), imu_valid=bool(sensors.imu_valid))
         f = np.clip(motor_thrust_N(motors, self._vehicle), self._tmin, self._tmax)
-        if not np.all(np.isfinite(f)):  # cannot happen (the core sanitises); never pass a NaN on
+        if not math.isfinite(sum(f.tolist())):  # cannot happen (the core sanitises); never pass a NaN on
             f = self._last
         self._last = f
         w = self._wrench @ f
-        s = self._core.status()
-        sat = s["saturation"]
-        flags = STATUS_POSITION_INVALID if s["position_invalid"] else 0
-        flags |= (STATUS_POSITION_STALE if s["position_stale"] else 0) | (STATUS_IMU_INVALID if s["imu_invalid"] else 0)
-        if any(sat[k] for k in ("roll_pos", "roll_neg", "pitch_pos", "pitch_neg", "yaw_pos", "yaw_neg")):
-            flags |= STATUS_RATE_SATURATED
+        position_invalid, rate_saturated, position_stale, imu_invalid = self._core.status_flags()
+        flags = ((STATUS_POSITION_INVALID if position_invalid else 0) | (STATUS_RATE_SATURATED if rate_saturated else 0)
+                 | (STATUS_POSITION_STALE if position_stale else 0) | (STATUS_IMU_INVALID if imu_invalid else 0))
         return Command(rotor_thrust_N=f, thrust_N=float(w[3]), torque_B=w[:3].copy(), log={"status": flags})
 
 
