@@ -46,3 +46,7 @@ def test_list_prints_controllers_and_scenarios(capsys):
     for name in ("pregme", "px4", "baseline-2", "setpoint", "mixology", "cart"):
         assert name in out
     assert "PX4 v1.13" in out  # a description, not only names
+    # Vehicles with their numbers, and the variants a name may carry.
+    assert "paper  7.929 kg" in out and "(thrust-to-weight 2.12)" in out
+    assert "q940   7.757 kg" in out and "(thrust-to-weight 1.47), ESC curve" in out
+    assert "variant :no-arm-gravity" in out

@@ -17,7 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="trial seed, integer >= 0 (default 0)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="flight length in s (default: the scenario's)")
-    p.add_argument("--vehicle", default="paper", help="vehicle parameter table (default: paper)")
+    p.add_argument("--vehicle", default="paper", help="vehicle parameter table, with an optional :variant (see `pregme list`; default: paper)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default: runs/<scenario>-<controller>-seed<N>)")
     p.add_argument("--video", default=None, metavar="FILE.mp4",
@@ -70,6 +70,8 @@ def _run(args: argparse.Namespace) -> int:
 def _list(args: argparse.Namespace) -> int:
     from pregme.controllers.registry import CONTROLLERS
     from pregme.scenarios import list_scenarios, load_scenario
+    from pregme.sim import model_builder as mb
+    from pregme.sim.plant import Plant
 
     print("controllers:")
     width = max(len(n) for n in CONTROLLERS)
@@ -81,4 +83,15 @@ def _list(args: argparse.Namespace) -> int:
     for name in names:
         sc = load_scenario(name)
         print(f"  {name:<{width}}  {sc.description} ({sc.duration_s:g} s)")
+    print("vehicles (--vehicle NAME[:VARIANT]):")
+    names = mb.available_vehicles()
+    width = max(len(n) for n in names)
+    for name in names:
+        v = Plant(vehicle=name).vehicle_info
+        weight = v.mass_total_kg * v.gravity_mps2
+        esc = "" if v.esc_omega_min_ratio is None else ", ESC curve for normalised commands"
+        print(f"  {name:<{width}}  {v.mass_total_kg:.3f} kg with arm and gripper, rotors 4 x {v.thrust_max_N:g} N "
+              f"(thrust-to-weight {4 * v.thrust_max_N / weight:.2f}){esc}")
+    for variant, what in mb.VEHICLE_VARIANTS.items():
+        print(f"  variant :{variant}  {what}")
     return 0
