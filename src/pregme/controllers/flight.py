@@ -65,7 +65,7 @@ from copy import deepcopy
 import numpy as np
 
 from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
-                                     motor_thrust_slope_N)
+                                     motor_thrust_slope_N, rotor_wrench_matrix)
 from pregme.errors import ConfigError
 
 _DEG = math.pi / 180.0
@@ -276,10 +276,7 @@ class FlightAdapter:
         self._vehicle = vehicle
         self._tmin = float(vehicle.thrust_min_N)
         self._tmax = float(vehicle.thrust_max_N)
-        r = np.asarray(vehicle.rotor_pos_B, dtype=float)
-        self._wrench = np.vstack([-r[:, 1], r[:, 0],
-                                  np.asarray(vehicle.rotor_spin, dtype=float) * vehicle.yaw_moment_coeff_m,
-                                  np.ones(4)])
+        self._wrench = rotor_wrench_matrix(vehicle)  # rotor thrusts -> (torque FRD, collective)
         self._last = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
         self._yaw_prev = 0.0
         self._yaw_rate = 0.0

@@ -69,7 +69,7 @@ import math
 import numpy as np
 
 from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
-                                     motor_thrust_slope_N)
+                                     motor_thrust_slope_N, rotor_wrench_matrix)
 from pregme.errors import ConfigError
 
 #: Control effectiveness of the reference vehicle, rad/s² per unit normalised torque (see above).
@@ -255,11 +255,7 @@ class Px4Controller:
         self._vehicle = vehicle
         self._tmax = float(vehicle.thrust_max_N)
         self._tmin = float(vehicle.thrust_min_N)
-        r = np.asarray(vehicle.rotor_pos_B, dtype=float)
-        # Wrench of the rotor thrusts: rows torque x, y, z (FRD, N·m) and collective (N).
-        self._wrench = np.vstack([-r[:, 1], r[:, 0],
-                                  np.asarray(vehicle.rotor_spin, dtype=float) * vehicle.yaw_moment_coeff_m,
-                                  np.ones(4)])
+        self._wrench = rotor_wrench_matrix(vehicle)  # rotor thrusts -> (torque FRD, collective)
         self._last = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
 
     def reset(self, sensors: SensorData, ref: Reference) -> None:
