@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from pregme.sim.arm_profiles import get_profile, list_profiles, measure_peaks
+from pregme.scenarios.arm_profiles import get_profile, list_profiles, measure_peaks
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -14,7 +14,7 @@ import time
 import mujoco
 import numpy as np
 
-from pregme.sim.arm_profiles import get_profile
+from pregme.scenarios.arm_profiles import get_profile
 from pregme.sim.plant import Plant
 
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.base import Command, Reference, SensorData
+from pregme.vehicle import VehicleInfo
 
 N = np.array([0.0, 0.0, 1.0])
 

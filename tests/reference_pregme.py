@@ -264,7 +264,7 @@ class ReferencePreGME:
 
 def paper_like_vehicle():
     """A VehicleInfo with the paper's numbers (DESIGN.md) and round rotor numbers, for tests."""
-    from pregme.controllers.base import VehicleInfo
+    from pregme.vehicle import VehicleInfo
 
     a = 0.45 / math.sqrt(2.0)
     mass = 5.40 + 2.32 + 0.206

@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pregme.controllers.base import VehicleInfo
+from pregme.vehicle import VehicleInfo
 from pregme.controllers.registry import make_controller
 
 pytest.importorskip("pregme._core")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pregme.controllers.base import Controller, Reference, SensorData, VehicleInfo
+from pregme.controllers.base import Controller, Reference, SensorData
+from pregme.vehicle import VehicleInfo
 from pregme.errors import ConfigError
 
 pytest.importorskip("pregme._core")

@@ -1,4 +1,4 @@
-"""Faults in flight (pregme.sim.faults): each kind does what it says, the controller flags what it
+"""Faults in flight (pregme.scenarios.faults): each kind does what it says, the controller flags what it
 can detect, the command stays finite, and the trial ends with the expected status."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 from pregme.cli import main
 from pregme.experiments.faults import recovery_time
 from pregme.scenarios import load_scenario, parse_scenario
-from pregme.sim.faults import FAULT_KINDS, Fault, make_fault, parse_fault_spec
+from pregme.scenarios.faults import FAULT_KINDS, Fault, make_fault, parse_fault_spec
 from pregme.sim.runner import run_trial
 
 POSITION_STALE = 1 << 10

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pregme.experiments.metrics import compute_metrics
+from pregme.metrics import compute_metrics
 
 NAN = math.nan
 

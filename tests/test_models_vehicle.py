@@ -1,5 +1,6 @@
 """The shipped model: its numbers are the paper's, the MJCF files match the parameter table."""
 
+import xml.etree.ElementTree as ET
 from importlib import resources
 
 import numpy as np
@@ -10,12 +11,44 @@ from pregme.sim import model_builder as mb
 from pregme.sim.plant import Plant
 
 
+def _numbers_or_text(value: str):
+    try:
+        return np.array([float(x) for x in value.split()])
+    except ValueError:
+        return value
+
+
+def _assert_same_mjcf(shipped: str, generated: str, name: str) -> None:
+    """Same elements, attributes and text; numbers equal to 1e-12 relative (derived numbers such as
+    inertias are sums whose last bit depends on numpy's summation order, which changes between releases)."""
+    a, b = ET.fromstring(shipped), ET.fromstring(generated)
+    ea, eb = list(a.iter()), list(b.iter())
+    assert [e.tag for e in ea] == [e.tag for e in eb], f"{name} is stale: run python -m pregme.sim.model_builder"
+    for x, y in zip(ea, eb):
+        assert x.attrib.keys() == y.attrib.keys(), f"{name} <{x.tag}> attributes differ: stale"
+        for k, va in x.attrib.items():
+            na, nb = _numbers_or_text(va), _numbers_or_text(y.attrib[k])
+            if isinstance(na, str) or isinstance(nb, str):
+                assert na == nb, f"{name} <{x.tag} {k}>: {va!r} vs {y.attrib[k]!r}: stale"
+            else:
+                assert na.shape == nb.shape and np.allclose(na, nb, rtol=1e-12, atol=1e-15), (
+                    f"{name} <{x.tag} {k}>: {va!r} vs {y.attrib[k]!r}: stale")
+
+
 def test_shipped_mjcf_files_are_generated_from_the_parameter_table(tmp_path):
     written = mb.write_model_files(tmp_path)
     shipped = resources.files("pregme.models")
     for path in written:
-        assert shipped.joinpath(path.name).read_text() == path.read_text(), (
-            f"{path.name} is stale: run python -m pregme.sim.model_builder")
+        _assert_same_mjcf(shipped.joinpath(path.name).read_text(), path.read_text(), path.name)
+
+
+def test_the_mjcf_comparison_catches_a_changed_number(tmp_path):
+    path = mb.write_model_files(tmp_path)[0]
+    text = path.read_text()
+    changed = text.replace('mass="5.4"', 'mass="5.41"', 1)
+    assert changed != text
+    with pytest.raises(AssertionError, match="stale"):
+        _assert_same_mjcf(text, changed, path.name)
 
 
 def test_vehicle_numbers_match_the_paper_and_the_reference():

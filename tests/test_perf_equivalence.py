@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from hover_controller import HoverController
 
-from pregme.sim.arm_profiles import get_profile
+from pregme.scenarios.arm_profiles import get_profile
 from pregme.sim.plant import Plant
 from pregme.sim.runner import run_trial
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pregme.sim import frames
-from pregme.sim.arm_profiles import get_profile
+from pregme.scenarios.arm_profiles import get_profile
 from pregme.sim.plant import Plant
 
 G = 9.81

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pregme.sim.arm_profiles import get_profile, list_profiles
+from pregme.scenarios.arm_profiles import get_profile, list_profiles
 from pregme.sim.plant import Plant
 
 SCENES = [("default", None), ("default", "shaker"), ("default", "staff"), ("cart", None)]
@@ -107,7 +107,7 @@ def test_profiles_start_at_rest_and_their_rate_is_the_derivative_of_the_angle():
 
 @pytest.mark.parametrize("name,seconds", [("fast_swing", 8.0), ("staff_twirl", 8.0), ("shake", 3.0)])
 def test_profile_peaks_are_within_7_percent_of_the_paper(name, seconds):
-    from pregme.sim.arm_profiles import measure_peaks
+    from pregme.sim.arm_peaks import measure_peaks
 
     peaks = measure_peaks(name, duration_s=seconds)
     assert peaks["warnings"] == {}

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from pregme.sim import frames
-from pregme.sim.arm_profiles import get_profile
+from pregme.scenarios.arm_profiles import get_profile
 from pregme.sim.plant import Plant
 
 G = 9.81

@@ -9,7 +9,7 @@ from hover_controller import ConstantController, HoverController
 from pregme.errors import ConfigError
 from pregme.sim.plant import Plant
 from pregme.sim.runner import ExitStatus, TrialResult, run_trial
-from pregme.sim.sensors import SensorConfig
+from pregme.scenarios.sensors import SensorConfig
 
 
 @pytest.fixture(scope="module")

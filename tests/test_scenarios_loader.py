@@ -8,7 +8,7 @@ import pytest
 
 from pregme.errors import ConfigError
 from pregme.scenarios import Scenario, list_scenarios, load_scenario, parse_scenario
-from pregme.sim.arm_profiles import list_profiles
+from pregme.scenarios.arm_profiles import list_profiles
 
 PAPER_SCENARIOS = {"setpoint", "circle", "figure8", "staff", "mixology", "cart"}
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pregme.scenarios import list_scenarios, load_scenario
-from pregme.sim.trajectories import (Circle, Cruise, FigureEight, MinJerkMove, TimeWarp,
+from pregme.scenarios.trajectories import (Circle, Cruise, FigureEight, MinJerkMove, TimeWarp,
                                      build_trajectory)
 
 H = 1e-5  # s, central-difference step

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from pregme.errors import ConfigError
-from pregme.sim.sensors import Imu, JointEncoders, Mocap, SensorConfig, quat_mul
+from pregme.sim.sensors import Imu, JointEncoders, Mocap, quat_mul
+from pregme.scenarios.sensors import SensorConfig
 
 Q_LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 

@@ -153,7 +153,7 @@ def test_max_position_age_option_is_checked(name):
 
 @pytest.mark.parametrize("name", BASELINES)
 def test_a_mocap_dropout_in_closed_loop_is_flagged_and_flown_through(name):
-    from pregme.sim.faults import make_fault
+    from pregme.scenarios.faults import make_fault
     from pregme.scenarios import load_scenario
     from pregme.sim.runner import run_trial
     import dataclasses

@@ -13,7 +13,7 @@ import numpy as np
 
 from pregme import _core
 from pregme.control.config import PreGMEConfig, _scalar, _vec3, get_preset
-from pregme.controllers.base import VehicleInfo
+from pregme.vehicle import VehicleInfo
 from pregme.errors import ConfigError
 
 STATUS_FLAGS: dict[str, int] = {

@@ -64,8 +64,9 @@ from copy import deepcopy
 
 import numpy as np
 
-from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
+from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N,
                                      motor_thrust_slope_N, rotor_wrench_matrix)
+from pregme.vehicle import VehicleInfo
 from pregme.errors import ConfigError
 
 _DEG = math.pi / 180.0

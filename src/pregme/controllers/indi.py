@@ -48,7 +48,8 @@ import math
 
 import numpy as np
 
-from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.base import Command, Reference, SensorData
+from pregme.vehicle import VehicleInfo
 from pregme.errors import ConfigError
 
 STATUS_INPUT_INVALID = 1

@@ -28,7 +28,8 @@ import numpy as np
 
 from pregme.control.config import PreGMEConfig, _scalar, get_preset
 from pregme.control.core import PreGMEController
-from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.base import Command, Reference, SensorData
+from pregme.vehicle import VehicleInfo
 
 
 class PreGMEAdapter:

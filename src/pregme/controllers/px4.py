@@ -68,8 +68,9 @@ import math
 
 import numpy as np
 
-from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
+from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N,
                                      motor_thrust_slope_N, rotor_wrench_matrix)
+from pregme.vehicle import VehicleInfo
 from pregme.errors import ConfigError
 
 #: Control effectiveness of the reference vehicle, rad/s² per unit normalised torque (see above).

@@ -9,7 +9,8 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-from pregme.controllers.base import Controller, VehicleInfo
+from pregme.controllers.base import Controller
+from pregme.vehicle import VehicleInfo
 
 
 @dataclass(frozen=True)

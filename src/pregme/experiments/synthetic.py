@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pregme.experiments.metrics import compute_metrics
+from pregme.metrics import compute_metrics
 from pregme.experiments.sweep import TrialSpec
 
 #: Error scale per label (m): made-up values that keep the controllers apart in plots.
@@ -51,7 +51,7 @@ class SyntheticResult:
 
 
 def synthetic_series(label: str, seed: int, duration_s: float = 4.0) -> dict[str, np.ndarray]:
-    """Made-up series with the runner's names and shapes (see docs/sim-interfaces.md)."""
+    """Made-up series with the runner's names and shapes (see docs/architecture.md)."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration_s, 1.0 / _RATE_HZ)
     n = t.size

@@ -61,7 +61,7 @@ def paper_experiments() -> list[dict]:
     return [dict(r, value=float(r["value"])) for r in csv.DictReader(text.splitlines())]
 
 
-#: Our names for the per-trial metrics of :func:`pregme.experiments.metrics.compute_metrics`.
+#: Our names for the per-trial metrics of :func:`pregme.metrics.compute_metrics`.
 METRIC_KEYS = {"mean_cm": "mean_err_cm", "sd_cm": "sd_err_cm", "max_cm": "max_err_cm",
                "steady_mean_cm": "steady_mean_err_cm", "mean_abs_cm": "mean_abs_err_cm",
                "envelope_violation_frac": "envelope_violation_frac", "n_samples": "n_samples",

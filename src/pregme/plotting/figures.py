@@ -1,7 +1,7 @@
 """The figures of the paper's kind, from stored trial series.
 
 Every function takes trial series (the dicts of arrays a trial stores, names and shapes as in
-``docs/sim-interfaces.md``: positions NED in m, errors in m, time in s), writes one PNG to
+``docs/architecture.md``: positions NED in m, errors in m, time in s), writes one PNG to
 ``path`` and returns that path. Plots use matplotlib's object API with the Agg canvas (no
 pyplot state, no display needed). Axes are shown in cm for errors and in m for positions;
 "up" in 3-D is ``-z`` (NED).

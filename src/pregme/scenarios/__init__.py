@@ -13,9 +13,9 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
 ``metrics_window_s``                 [t0, t1] of the scored phase, s (default the whole trial)
 ``steady_band_m``                    per-axis band of the steady-state metric, m (default 0.05 = the
                                      paper's ρ∞ of position)
-``[[segments]]``                     the reference of the base (see :mod:`pregme.sim.trajectories`):
+``[[segments]]``                     the reference of the base (see :mod:`pregme.scenarios.trajectories`):
                                      ``kind`` and its fields
-``[[arm]]``                          ``t_s`` and ``profile`` (a name of :mod:`pregme.sim.arm_profiles`);
+``[[arm]]``                          ``t_s`` and ``profile`` (a name of :mod:`pregme.scenarios.arm_profiles`);
                                      the profile's clock starts at ``t_s``; the runner cross-fades
                                      from the previous profile over its first second
 ``[[events]]``                       ``t_s``, ``action`` ("attach" | "release") and ``object``
@@ -27,9 +27,9 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
 ``[limits]``                         when a trial stops: ``crash_height_m`` (base height above the
                                      ground), ``max_tilt_deg``, ``max_rate_rad_s``, ``flyaway_err_m``
                                      (distance from the reference)
-``[sensors]``                        overrides of :class:`pregme.sim.sensors.SensorConfig`
+``[sensors]``                        overrides of :class:`pregme.scenarios.sensors.SensorConfig`
 ``[[faults]]``                       faults in flight: ``kind``, ``t_s``, ``duration_s``, ``magnitude``,
-                                     ``target`` (see :mod:`pregme.sim.faults`)
+                                     ``target`` (see :mod:`pregme.scenarios.faults`)
 
 Every invalid key or value raises :class:`pregme.errors.ConfigError` naming the key, the value and
 what is valid.
@@ -45,8 +45,8 @@ from pathlib import Path
 
 
 from pregme.errors import ConfigError
-from pregme.sim.sensors import SensorConfig
-from pregme.sim.trajectories import Trajectory, build_trajectory
+from pregme.scenarios.sensors import SensorConfig
+from pregme.scenarios.trajectories import Trajectory, build_trajectory
 
 PAYLOADS = ("none", "shaker", "staff")
 SCENES = ("default", "cart")
@@ -138,7 +138,7 @@ class Scenario:
     perturbation: Perturbation = field(default_factory=Perturbation)
     limits: Limits = field(default_factory=Limits)
     sensors: SensorConfig = field(default_factory=SensorConfig)
-    faults: tuple = ()   # of pregme.sim.faults.Fault
+    faults: tuple = ()   # of pregme.scenarios.faults.Fault
     source: str = ""
 
     def trajectory(self) -> Trajectory:
@@ -230,7 +230,7 @@ def _segment(where: str, tab: dict) -> SegmentSpec:
 def _known_profiles() -> tuple[str, ...] | None:
     """Arm profile names, when the plant's profiles module is available (else no check here)."""
     try:
-        from pregme.sim import arm_profiles
+        from pregme.scenarios import arm_profiles
     except ImportError:
         return None
     names = getattr(arm_profiles, "PROFILES", None)
@@ -347,7 +347,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         kw["sensors"] = SensorConfig().replace(**changes)
 
     if "faults" in data:
-        from pregme.sim.faults import parse_faults
+        from pregme.scenarios.faults import parse_faults
 
         kw["faults"] = parse_faults(data["faults"], duration)
 

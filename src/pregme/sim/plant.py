@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from pregme.controllers.base import ArmInfo, ArmLinkInfo, VehicleInfo
+from pregme.vehicle import ArmInfo, ArmLinkInfo, VehicleInfo
 from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb

@@ -41,10 +41,11 @@ import numpy as np
 
 from pregme.controllers.base import Controller, Reference, SensorData
 from pregme.errors import ConfigError
-from pregme.experiments.metrics import compute_metrics
+from pregme.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
 from pregme.sim.estimator import VelocityEstimator
-from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConfig
+from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame
+from pregme.scenarios.sensors import SensorConfig
 
 ARM_REF_PERIOD_S = 0.004   # arm joint references at 250 Hz (with rate feed-forward; the PID runs every step)
 ARM_BLEND_S = 1.0          # quintic cross-fade from one arm profile to the next, s
@@ -201,7 +202,7 @@ class ArmSchedule:
     """
 
     def __init__(self, scenario: Scenario, time_shift_s: float = 0.0):
-        from pregme.sim.arm_profiles import get_profile
+        from pregme.scenarios.arm_profiles import get_profile
 
         self.phases = scenario.arm
         self.starts = [ph.t_s for ph in self.phases]

@@ -1,7 +1,8 @@
 """The ``pregme`` command: thin subcommands over library functions.
 
-Each area registers its own subcommands (``register(subparsers)`` in its ``cli`` module), so
-this file only assembles them. A subcommand's handler returns the exit code. Bad input exits
+The face of the package, and the only place that knows argparse: each module of this package
+registers a group of verbs (``register(subparsers)``) whose handlers check their flags and call
+library functions; this file only assembles them. A subcommand's handler returns the exit code. Bad input exits
 with code 2 and one line naming the parameter, its value and what is valid.
 """
 
@@ -15,11 +16,11 @@ from pregme.errors import ConfigError
 
 # Modules that contribute subcommands, each with ``register(subparsers)``.
 _COMMAND_MODULES = (
-    "pregme.control.cli",      # check-params
-    "pregme.sim.cli",          # run, list
-    "pregme.experiments.cli",  # table, reproduce, tune
-    "pregme.experiments.flight_comparison",  # compare-flight
-    "pregme.experiments.faults",  # faults
+    "pregme.cli.check_params",    # check-params
+    "pregme.cli.run",             # run, list
+    "pregme.cli.experiments",     # table, reproduce, tune
+    "pregme.cli.compare_flight",  # compare-flight
+    "pregme.cli.faults",          # faults
 )
 
 

@@ -24,7 +24,7 @@ def register(subparsers) -> None:
                    help="also render the flight offscreen to this .mp4/.gif (MUJOCO_GL=egl or osmesa)")
     p.add_argument("--fault", action="append", default=[], metavar="KIND[:T[:DUR[:MAG[:TARGET]]]]",
                    help="add a fault in flight (repeatable): kind, start s (default 5), duration s "
-                        "('inf': to the end), magnitude, target; see pregme.sim.faults")
+                        "('inf': to the end), magnitude, target; see pregme.scenarios.faults")
     p.set_defaults(handler=_run)
 
     if "list" not in subparsers.choices:
@@ -47,7 +47,7 @@ def _run(args: argparse.Namespace) -> int:
         import dataclasses
 
         from pregme.scenarios import load_scenario
-        from pregme.sim.faults import check_combination, parse_fault_spec
+        from pregme.scenarios.faults import check_combination, parse_fault_spec
 
         sc = load_scenario(scenario)
         trial_s = sc.duration_s if args.duration is None else args.duration
