@@ -28,6 +28,8 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
                    help="controllers flown beside the paper's (default: pregme-tuned, pregme-search when "
                         "a search result is shipped or given with --tuned, and every registered peer "
                         "whose module exists); '--extra' alone flies none")
+    p.add_argument("--ulog", action="store_true",
+                   help="also write every stored trial as a PX4 ULog (trial.ulg beside its series.npz)")
     p.add_argument("--tuned", type=Path, default=None, metavar="JSON",
                    help="a 'pregme tune' result (pregme-tuned.json) flown as the extra row pregme-search")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -101,7 +103,15 @@ def _cmd_table(args) -> int:
                  progress=not args.no_progress, duration_s=args.duration)
     print(table1_markdown(rows))
     print(f"wrote {Path(args.out) / 'table1.md'} (.csv, .json) in {time.perf_counter() - start:.0f} s")
+    _write_ulogs(args)
     return 0
+
+
+def _write_ulogs(args) -> None:
+    if getattr(args, "ulog", False):
+        from pregme.sim.ulog import write_stored_ulogs
+
+        print(f"wrote {write_stored_ulogs(args.out)} ULog files (trial.ulg) under {args.out}")
 
 
 def _cmd_reproduce(args) -> int:
@@ -119,6 +129,7 @@ def _cmd_reproduce(args) -> int:
                        address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
                        videos=args.videos, flight_comparison=args.flight_comparison)
     print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
+    _write_ulogs(args)
     return 0
 
 

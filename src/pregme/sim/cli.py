@@ -22,6 +22,8 @@ def register(subparsers) -> None:
                    help="output directory (default: runs/<scenario>-<controller>-seed<N>)")
     p.add_argument("--video", default=None, metavar="FILE.mp4",
                    help="also render the flight offscreen to this .mp4/.gif (MUJOCO_GL=egl or osmesa)")
+    p.add_argument("--ulog", default=None, metavar="FILE.ulg",
+                   help="also write the trial as a PX4 ULog (Flight Review, PlotJuggler; see pregme.sim.ulog)")
     p.add_argument("--fault", action="append", default=[], metavar="KIND[:T[:DUR[:MAG[:TARGET]]]]",
                    help="add a fault in flight (repeatable): kind, start s (default 5), duration s "
                         "('inf': to the end), magnitude, target; see pregme.sim.faults")
@@ -40,6 +42,8 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--seed={args.seed} must be an integer >= 0")
     if args.duration is not None and not 0.0 < args.duration <= 3600.0:
         raise ConfigError(f"--duration={args.duration} must be in (0, 3600] s")
+    if args.ulog and Path(args.ulog).suffix.lower() != ".ulg":
+        raise ConfigError(f"--ulog={args.ulog!r} must name a .ulg file")
     if args.video and Path(args.video).suffix.lower() not in (".mp4", ".gif"):
         raise ConfigError(f"--video={args.video!r} must name a .mp4 or .gif file")
     scenario = args.scenario
@@ -60,6 +64,10 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-{label}-seed{args.seed}"
     result.save(out)
     print(f"{result.one_line()} -> {out}")
+    if args.ulog:
+        from pregme.sim.ulog import trial_ulog
+
+        print(f"ulog -> {trial_ulog(result, args.ulog, args.controller)}")
     if args.video:
         from pregme.experiments.video import render_video
 
