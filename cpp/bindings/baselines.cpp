@@ -112,6 +112,35 @@ void bind_baselines(nb::module_& m) {
            },
            "(position_invalid, rate_saturated, position_stale, imu_invalid) of the last update.");
 
+  // The cascade's pieces alone, for replaying a flight log's loops open-loop (pregme replay).
+  using RC = px4::RateControl<S>;
+  nb::class_<RC>(m, "Px4RateControl", "PX4 v1.13 body-rate PID alone (see px4/rate_control.hpp)")
+      .def(nb::init<const RP&>(), "params"_a)
+      .def("reset", &RC::reset)
+      .def("set_saturation",
+           [](RC& c, const Eigen::Matrix<bool, 3, 1>& pos, const Eigen::Matrix<bool, 3, 1>& neg) {
+             c.setSaturation(pos, neg);
+           },
+           "positive"_a, "negative"_a, "Per axis: the previous allocation could not add / remove torque.")
+      .def("update",
+           [](RC& c, const V3& rate, const V3& rate_sp, const V3& ang_accel, S dt, bool landed) -> V3 {
+             return c.update(rate, rate_sp, ang_accel, dt, landed);
+           },
+           "rate"_a, "rate_sp"_a, "ang_accel"_a, "dt"_a, "landed"_a = false,
+           "Normalised torque; the integrator runs only when not landed.")
+      .def_prop_ro("integral", [](const RC& c) -> V3 { return c.integral(); });
+  using AC = px4::AttitudeControl<S>;
+  nb::class_<AC>(m, "Px4AttitudeControl", "PX4 v1.13 attitude P law alone (see px4/attitude_control.hpp)")
+      .def(nb::init<const AP&>(), "params"_a)
+      .def("update", [](const AC& c, const V4& q, const V4& q_sp, S yawspeed_ff) -> V3 { return c.update(q, q_sp, yawspeed_ff); },
+           "q"_a, "q_sp"_a, "yawspeed_ff"_a, "Body-rate setpoint [rad/s]; yawspeed_ff about world z (NaN: none).");
+  using LP = px4::LowPass2p<S, 3>;
+  nb::class_<LP>(m, "Px4LowPass2p", "2nd-order Butterworth low-pass on 3-vectors (see px4/filters.hpp)")
+      .def(nb::init<>())
+      .def("design", &LP::design, "fs"_a, "fc"_a)
+      .def("reset", [](LP& f, const V3& x0) { f.reset(x0); }, "x0"_a)
+      .def("apply", [](LP& f, const V3& x) -> V3 { return f.apply(x); }, "x"_a);
+
   using IP = pregme::IndiParams<S>;
   nb::class_<IP>(m, "IndiParams", "INDI parameters (see indi.hpp)")
       .def(nb::init<>())
