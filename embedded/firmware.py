@@ -349,7 +349,7 @@ def host_outputs(name: str, trial: Trial, params) -> np.ndarray:
 
 CFLAGS = ["-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard", "-O2", "-std=gnu++17",
           "-fno-exceptions", "-fno-rtti", "-fno-threadsafe-statics", "-fno-use-cxa-atexit", "-fno-math-errno",
-          "-ffunction-sections", "-fdata-sections", "-fstack-usage", "-DNDEBUG", "-Wall", "-Wno-psabi"]
+          "-ffunction-sections", "-fdata-sections", "-fstack-usage", "-fcallgraph-info=su", "-DNDEBUG", "-Wall", "-Wno-psabi"]
 
 
 def link_flags(build: Path) -> list[str]:
@@ -412,28 +412,44 @@ def sizes(elf: Path, tl: dict | None = None) -> dict[str, int]:
     text = sec.get(".isr_vector", 0) + sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".init_array", 0)
     rodata = sec.get(".rodata", 0)
     data, bss = sec.get(".data", 0), sec.get(".bss", 0)
+    # newlib's reentrancy struct (errno and stdio state), linked because libm sets errno.
+    nm = _run([tl["size"].replace("size", "nm"), "-S", str(elf)])
+    impure = sum(int(m.group(1), 16) for m in re.finditer(r"^\S+ (\S+) [dD] impure_data$", nm.stdout, re.M))
     return {"text": text, "rodata": rodata, "data": data, "bss": bss, "flash": text + rodata + data,
-            "ram": data + bss, "inputs": sec.get(".inputs", 0)}
+            "ram": data + bss, "inputs": sec.get(".inputs", 0), "newlib_impure_data": impure}
 
 
 def static_stack(out: Path) -> dict:
-    """From -fstack-usage: the largest frame and the sum of the frames of the update's call chain.
+    """Worst stack of one update from GCC's call graph (-fcallgraph-info=su, main.ci): the deepest
+    chain of static frames from step(). Functions of the prebuilt newlib (libm's sinf, atan2f, ...)
+    have no stack information; they are listed, and the painted measurement covers them."""
+    text = (out / "main.ci").read_text()
+    frames, labels, edges = {}, {}, {}
+    for m in re.finditer(r'node: \{ title: "([^"]+)" label: "([^"]*)"', text):
+        title, label = m.group(1), m.group(2)
+        labels[title] = label.split("\\n")[0]
+        b = re.search(r"(\d+) bytes \((static|dynamic[^)]*)\)", label)
+        if b:
+            frames[title] = int(b.group(1))
+    for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+        edges.setdefault(m.group(1), []).append(m.group(2))
+    external: set[str] = set()
+    memo: dict[str, int] = {}
 
-    GCC inlines the header-only cores almost entirely into step(); the bound is step()'s frame
-    plus the largest frame of any function it may still call (all .su entries of main.o that are
-    not the harness's own), a safe over-estimate of the deepest chain below step().
-    """
-    frames = {}
-    for su in out.glob("main.su"):
-        for line in su.read_text().splitlines():
-            parts = line.split("\t")
-            if len(parts) >= 2:
-                fn = parts[0].split(":")[-1]
-                frames[fn] = int(parts[1])
-    step = max((v for k, v in frames.items() if re.search(r"\bstep\b", k)), default=0)
-    others = [v for k, v in frames.items() if not re.search(r"\b(step|main|prepare|start|emit|vec)\b", k)]
-    return {"step_frame": step, "largest_callee_frame": max(others, default=0),
-            "bound": step + sum(sorted(others)[-2:]) if others else step}
+    def depth(node: str, seen: frozenset) -> int:
+        if node not in frames:
+            external.add(labels.get(node, node).split("(")[0].split()[-1] if node in labels else node)
+            return 0
+        if node in memo:
+            return memo[node]
+        deeper = [depth(t, seen | {node}) for t in edges.get(node, []) if t not in seen]
+        memo[node] = frames[node] + max(deeper, default=0)
+        return memo[node]
+
+    steps = [t for t, lab in labels.items() if re.search(r"\bstep\(", lab)]
+    worst = max((depth(t, frozenset()) for t in steps), default=0)
+    libs = {x.replace("__builtin_", "") for x in external} - {"memset", "memcpy"}
+    return {"step_chain_bytes": worst, "uncounted_library_calls": sorted(libs)}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -561,11 +577,14 @@ def format_report(rows: list[dict], baselines: dict) -> str:
     lines = ["Cortex-M7 (QEMU mps2-an500, -icount shift=0), arm-none-eabi-g++ -O2, fpv5-d16 hard float",
              "flash = text + rodata + data image, RAM = data + bss, both without the recorded trial (.inputs);",
              "'core' = the image minus the harness alone (PREGME_FW_NONE); stack: painted (measured after the run,",
-             "below main, including configure/reset) and static (-fstack-usage: step() frame + largest callees).",
+             "below main, including configure/reset) and static (-fcallgraph-info=su: the deepest chain of",
+             "frames from step(), newlib's libm calls not included: they are in the painted figure).",
              "us at 216 MHz = instructions / 216 (assumes 1 instruction per cycle: the M7 dual-issues simple",
              "integer/FP pairs but VDIV/VSQRT take 14 (f32) or 28 (f64) cycles; code and data in TCM or cache).", ""]
     for sc, b in baselines.items():
         lines.append(f"harness alone ({sc}): flash {b['flash']} B, RAM {b['ram']} B")
+    lines.append("RAM includes newlib's reentrancy struct (impure_data, linked for libm's errno): "
+                 + ", ".join(f"{r['controller']}/{r['scalar']} {r['sizes']['newlib_impure_data']} B" for r in rows))
     lines.append("")
     hdr = (f"{'controller':<8} {'scalar':<6} {'flash B':>8} {'core B':>7} {'RAM B':>6} {'core B':>7} "
            f"{'stack B':>8} {'su B':>6} {'instr/upd':>10} {'max':>8} {'us@216':>7} {'agrees':>6}")
@@ -573,8 +592,10 @@ def format_report(rows: list[dict], baselines: dict) -> str:
     for r in rows:
         lines.append(f"{r['controller']:<8} {r['scalar']:<6} {r['sizes']['flash']:>8} {r['controller_flash']:>7} "
                      f"{r['sizes']['ram']:>6} {r['controller_ram']:>7} {r['stack_painted_bytes']:>8} "
-                     f"{r['stack_static']['bound']:>6} {r['instructions_mean']:>10.0f} {r['instructions_max']:>8.0f} "
+                     f"{r['stack_static']['step_chain_bytes']:>6} {r['instructions_mean']:>10.0f} {r['instructions_max']:>8.0f} "
                      f"{r['us_at_216MHz_mean']:>7.1f} {'yes' if r['agrees'] else 'NO':>6}")
+    libs = sorted({x for r in rows for x in r["stack_static"]["uncounted_library_calls"]})
+    lines.append(f"library calls outside the static stack figure: {', '.join(libs) or 'none'}")
     lines.append("")
     for r in rows:
         worst = ", ".join(f"{k}: {v['max_abs_diff']:.2e} ({v['worst_ratio']:.2f} of bound)"
