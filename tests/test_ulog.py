@@ -81,6 +81,21 @@ def test_trial_log_has_px4_topics_and_ours(pregme_trial):
     assert u.msg_info_dict["pregme_controller"] == "pregme"
 
 
+def test_px4_helpers_of_pyulog_read_it(pregme_trial):
+    """pyulog.px4 (what Flight Review uses): vehicle type, Euler angles from our quaternions."""
+    from pyulog.px4 import PX4ULog
+
+    result, u = pregme_trial
+    px4 = PX4ULog(u)
+    assert px4.get_mav_type() == "Quadrotor"
+    px4.add_roll_pitch_yaw()
+    att = u.get_dataset("vehicle_attitude").data
+    q = result.series["q"]
+    yaw = np.arctan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2))
+    np.testing.assert_allclose(att["yaw"], yaw, atol=1e-6)
+    assert np.all(np.isfinite(u.get_dataset("vehicle_attitude_setpoint").data["roll_d"]))
+
+
 def test_trial_log_values_and_timestamps_match_the_series(pregme_trial):
     result, u = pregme_trial
     s = result.series
@@ -178,3 +193,12 @@ def test_stored_trials_get_a_ulog_each(tmp_path):
     assert U.write_stored_ulogs(tmp_path) == 2
     u = _read(tmp_path / "trials" / "seed-1" / "trial.ulg")
     assert u.msg_info_dict["pregme_seed"] == 1
+
+
+def test_table_ulog_option_writes_every_trial(tmp_path):
+    out = tmp_path / "t"
+    assert main(["table", "--trials", "1", "--duration", "0.3", "--extra", "--out", str(out), "--ulog",
+                 "--workers", "1", "--no-progress"]) == 0
+    logs = sorted(out.rglob("trial.ulg"))
+    assert len(logs) == len(sorted(out.rglob("series.npz"))) >= 12  # 3 scenarios x the paper's 4 controllers
+    assert _read(logs[0]).initial_parameters["MAV_TYPE"] == 2

@@ -38,7 +38,8 @@ active faults.
 Information: ``sys_name`` ("pregme"), ``ver_hw`` ("SITL", as PX4's simulation logs say),
 ``ver_sw`` (package version), ``ver_sw_release``, ``sys_os_name``, ``sys_toolchain``,
 ``time_ref_utc`` (0: simulated time), ``sys_uuid``, and the trial's scenario, controller, seed and
-vehicle. Parameters: the controller's, one ULog parameter per number (:func:`controller_parameters`).
+vehicle. Parameters: ``MAV_TYPE`` = 2 (quadrotor) and the controller's, one ULog parameter per number
+(:func:`controller_parameters`).
 """
 
 from __future__ import annotations
@@ -326,7 +327,8 @@ def write_trial_ulog(result, path, *, vehicle, parameters: dict | None = None) -
         w.info("ver_sw_release", _release(str(__version__)))
         w.info("time_ref_utc", 0)
         w.info("pregme_seed", int(result.seed))
-        for key, value in sorted((parameters or {}).items()):
+        # MAV_TYPE 2 (quadrotor): how PX4's tools (pyulog.px4, Flight Review) tell the vehicle type.
+        for key, value in sorted({"MAV_TYPE": 2, **(parameters or {})}.items()):
             w.parameter(key, value)
         lpos = w.add_topic("vehicle_local_position", pos_fields)
         lpos_gt = w.add_topic("vehicle_local_position_groundtruth", pos_fields)
