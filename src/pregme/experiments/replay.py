@@ -24,6 +24,10 @@ parameters, and compares its outputs with the logged ones:
   ``yaw_sp_move_rate``), gains ``MC_{ROLL,PITCH,YAW}_P``, ``MC_YAW_WEIGHT``, ``MC_*RATE_MAX``;
   only while the attitude loop was in charge (``vehicle_control_mode.flag_control_attitude_enabled``).
 
+A VTOL's log is compared over its multicopter phases only (``vehicle_status.vehicle_type``). The
+JSON lists the log's parameters that our port does not model where they are active (e.g.
+``MC_AIRMODE``, which changes the mixer's saturation and so the integrator's anti-windup).
+
 Per axis: Pearson correlation, RMS of the difference relative to the RMS of the firmware's signal,
 and the lag (ms) that maximises the cross-correlation (positive: ours is late). Unusable logs
 (unreadable or truncated files, a fixed-wing vehicle, missing topics) raise :class:`ConfigError`
@@ -176,6 +180,14 @@ def check_vehicle(ulog, path: Path) -> str:
     return "multicopter"
 
 
+def _multicopter(ulog, t: np.ndarray) -> np.ndarray:
+    """Per time: the vehicle flew as a multicopter (a VTOL's fixed-wing phases are left out)."""
+    status = _topic(ulog, "vehicle_status")
+    if status is None or "vehicle_type" not in status:
+        return np.ones(len(t), bool)
+    return _hold(np.asarray(status["timestamp"], np.int64), np.asarray(status["vehicle_type"]) == 1, t)
+
+
 def _px4_version(ulog) -> str:
     rel = ulog.msg_info_dict.get("ver_sw_release")
     if not rel:
@@ -211,6 +223,21 @@ def attitude_params(ulog):
     p.rate_max = np.radians([_param(ulog, "MC_ROLLRATE_MAX", 220.0), _param(ulog, "MC_PITCHRATE_MAX", 220.0),
                              _param(ulog, "MC_YAWRATE_MAX", 200.0)])
     return p
+
+
+# Parameters of the firmware's rate path that our port does not model, with the value at which they
+# change nothing: reported when a log sets them otherwise (they may explain a residual).
+_NOT_MODELLED = {"MC_AIRMODE": 0.0, "MC_TPA_BREAK_P": 1.0, "MC_TPA_BREAK_I": 1.0, "MC_TPA_BREAK_D": 1.0,
+                 "MC_TPA_BREAK": 1.0, "MC_BAT_SCALE_EN": 0.0, "MC_YAW_TQ_CUTOFF": 0.0}
+# Gyro filters upstream of the logged rate: they shape what the firmware logged, so the replay,
+# which reads the logged (filtered) rate, needs none of them; listed for the record.
+_UPSTREAM = ("IMU_GYRO_CUTOFF", "IMU_GYRO_NF0_FRQ", "IMU_GYRO_DNF_EN", "IMU_GYRO_FFT_EN", "IMU_GYRO_RATEMAX")
+
+
+def _parameters_of_note(ulog) -> dict:
+    p = ulog.initial_parameters
+    return {"not_modelled_and_active": {k: p[k] for k, off in _NOT_MODELLED.items() if k in p and float(p[k]) != off},
+            "upstream_of_the_logged_rate": {k: p[k] for k in _UPSTREAM if k in p}}
 
 
 def replay_rate_loop(ulog, path: Path) -> tuple[LoopComparison, LoopComparison, dict]:
@@ -309,21 +336,24 @@ def replay_rate_loop(ulog, path: Path) -> tuple[LoopComparison, LoopComparison, 
         u = np.asarray(rc.update(rate_at[k], rate_sp[k], accel[k], dt, bool(landed[k])))
         ours[k] = u
         ours_pdff[k] = u - before
+    mc = _multicopter(ulog, t_out)
     t = (t_out - t0) * 1e-6
-    open_loop = LoopComparison("rate loop, open loop (our integrator from 0)", t, fw, ours)
+    open_loop = LoopComparison("rate loop, open loop (our integrator from 0)", t[mc], fw[mc], ours[mc])
     with_int = None
     if logged_int is not None:
-        with_int = LoopComparison("rate loop with the logged integrator (rate_ctrl_status, 5 Hz, interpolated)", t, fw,
-                                  ours_pdff + logged_int)
+        with_int = LoopComparison("rate loop with the logged integrator (rate_ctrl_status, 5 Hz, interpolated)",
+                                  t[mc], fw[mc], (ours_pdff + logged_int)[mc])
     info = {"output": out_src, "rate": rate_src, "angular_acceleration": accel_src,
             "rate_setpoint": "vehicle_rates_setpoint (interpolated between logged samples)",
             "integrator_runs_when": integrate_rule,
             "integrator_reset_when": "vehicle_control_mode.flag_armed is false, vehicle_status.vehicle_type is not "
                                      "rotary wing, or vehicle_rates_setpoint.reset_integral",
-            "integrator_resets": int(reset.sum()),
+            "integrator_resets": int(reset.sum()), "samples_compared": int(mc.sum()),
+            "compared": "multicopter phases only (vehicle_status.vehicle_type)",
             "output_rate_hz": float(1.0 / dt_nominal), "rate_log_hz": float(fs_log),
             "gains": {k: np.asarray(getattr(rate_params(ulog), k)).tolist() for k in ("p", "i", "d", "ff", "int_lim")},
-            "mixer_saturation": "not replayed (no per-axis saturation flags at the rate loop's rate in the log)"}
+            "mixer_saturation": "not replayed (no per-axis saturation flags at the rate loop's rate in the log)",
+            "parameters": _parameters_of_note(ulog)}
     return open_loop, with_int, info
 
 
@@ -349,6 +379,7 @@ def replay_attitude_loop(ulog, path: Path) -> tuple[LoopComparison | None, dict]
     if mode is not None and "flag_control_attitude_enabled" in mode:
         use = _hold(np.asarray(mode["timestamp"], np.int64), np.asarray(mode["flag_control_attitude_enabled"]) != 0, t)
     use &= t >= t_sp[0]  # no attitude setpoint yet
+    use &= _multicopter(ulog, t)
     if use.sum() < 10:
         return None, {"skipped": "the attitude loop was not in charge (vehicle_control_mode) long enough"}
     ac = _core.Px4AttitudeControl(attitude_params(ulog))
