@@ -112,7 +112,7 @@ def eigen_include() -> Path:
         inc = Path(base) / "cmeel.prefix" / "include" / "eigen3"
         if (inc / "Eigen" / "Core").exists():
             return inc
-    raise ToolMissing("Eigen headers not found: install the project (pip install .), which brings cmeel-eigen")
+    raise ToolMissing("Eigen headers not found in this environment: pip install '.[test]' (cmeel-eigen)")
 
 
 # ---------------------------------------------------------------------------------------------
