@@ -92,6 +92,7 @@ def test_firmware_matches_host_double_core(generated, toolchain, name, scalar):
     # It fits a Pixhawk 4 (2 MB flash, 512 KB RAM) with a wide margin, and the counter counts.
     assert row["sizes"]["flash"] < 256 * 1024 and row["sizes"]["ram"] < 64 * 1024
     assert 0 < row["stack_painted_bytes"] < 16 * 1024
+    assert 0 < row["stack_static"]["step_chain_bytes"] < 16 * 1024
     assert row["instructions_per_counter_tick"] == pytest.approx(40.0, rel=0.01)  # 25 MHz SysTick, 1 ns/instr
     assert 300 < row["instructions_mean"] < 100000
 
@@ -105,3 +106,10 @@ def test_comparison_catches_a_swapped_axis(generated):
     res = fw.compare("pregme", "float", wrong, host)
     assert res["torque[3] N·m"]["worst_ratio"] > 1.0
     assert fw.compare("pregme", "float", host, host)["torque[3] N·m"]["worst_ratio"] == 0.0
+
+
+def test_script_rejects_bad_arguments(capsys):
+    assert fw.main(["--ticks", "1"]) == 2
+    assert fw.main(["--scalars", "half"]) == 2
+    assert fw.main(["--controllers", "lqr"]) == 2
+    assert "lqr" in capsys.readouterr().err
