@@ -7,8 +7,8 @@ Thresholds, from what the logs contain (the note in README, "Our PX4 port agains
   <= 0.3 of the signal on every axis (measured 0.974..0.998, 0.04..0.23; the worst is v1.15's yaw,
   whose torque is ~1e-3 and whose difference sits at one sample at arming).
 * Rate loop open-loop (our integrator from 0 at the log's start): the mixer's saturation flags,
-  which stop PX4's integrator, are not logged at the loop's rate, so ours winds up where the
-  firmware's did not (v1.11, pitch at MC_PITCHRATE_MAX). Correlation >= 0.85 (measured 0.88..1.00).
+  which stop PX4's integrator, are not logged, so ours integrates on where the firmware's stopped
+  (v1.11's yaw, a motor at its minimum from 2.8 s). Correlation >= 0.9 (measured 0.942..0.999).
 * Attitude loop (v1.9+ logs): roll and pitch correlation >= 0.9 (measured 0.93..1.00); the attitude
   setpoint is logged at 10-20 Hz and interpolated, which shifts steps by up to half a period.
   Yaw is not asserted on v1.15: its rate setpoint is ~0.002 rad/s, below what the logged attitude
@@ -66,7 +66,7 @@ def test_rate_loop_agrees_with_the_firmware(replays, name):
     rate = summary["rate_loop"]
     for axis in R.AXES:
         ol = rate["open_loop"][axis]
-        assert ol["correlation"] >= 0.85, (name, axis, ol)
+        assert ol["correlation"] >= 0.9, (name, axis, ol)
         assert abs(ol["lag_ms"]) <= 20.0, (name, axis, ol)
     if "logged_integral" in rate:  # logs with rate_ctrl_status
         for axis in R.AXES:
@@ -97,7 +97,10 @@ def test_gains_come_from_the_log(replays):
     gains = summary["rate_loop"]["info"]["gains"]
     assert gains["p"][0] == pytest.approx(1.05 * 0.15, rel=1e-6)  # MC_ROLLRATE_K = 1.05 in this log
     assert summary["rate_loop"]["info"]["output"].startswith("vehicle_torque_setpoint")
-    assert replays["sample_log_small.ulg"][0]["rate_loop"]["info"]["output"].startswith("actuator_controls_0")
+    small = replays["sample_log_small.ulg"][0]["rate_loop"]["info"]
+    assert small["output"].startswith("actuator_controls_0")
+    assert "maybe_landed" in small["integrator_runs_when"]  # PX4 holds its integrator on it too
+    assert small["parameters"]["not_modelled_and_active"] == {"MC_AIRMODE": 1}
 
 
 def test_cli_writes_json_and_figure(tmp_path, capsys):

@@ -13,8 +13,8 @@ parameters, and compares its outputs with the logged ones:
   difference of the logged rates through IMU_DGYRO_CUTOFF's low-pass), ``dt`` between outputs.
   Gains ``MC_*RATE_{K,P,I,D,FF}``, ``MC_*_INT_LIM`` from the log (``K`` = 1 and ``INT_LIM`` = 0.3,
   PX4's defaults, where a log predates them). The integrator runs when the firmware's did: not
-  landed (``vehicle_land_detected.landed``), or, in logs without a land detector, collective
-  thrust above 0.2 (the older firmware's rule).
+  landed (``vehicle_land_detected.landed`` and ``maybe_landed``), or, in logs without a land detector, collective
+  thrust above 0.2 (the older firmware's rule). ``maybe_landed`` counts as landed, as in PX4.
   Two comparisons: ``open_loop`` (our integrator from 0 at the log's start) and ``logged_integral``
   (our P, D and feed-forward plus the firmware's own integrator, ``rate_ctrl_status`` held between
   its 5 Hz samples): the second isolates the law from the integrator's unknown history.
@@ -296,8 +296,12 @@ def replay_rate_loop(ulog, path: Path) -> tuple[LoopComparison, LoopComparison, 
     # When the firmware integrated.
     land = _topic(ulog, "vehicle_land_detected")
     if land is not None:
-        landed = _hold(np.asarray(land["timestamp"], np.int64), np.asarray(land["landed"]) != 0, t_out)
-        integrate_rule = "vehicle_land_detected.landed is false"
+        # PX4's rate controller holds its integrator on maybe_landed as well as landed.
+        flag = np.asarray(land["landed"]) != 0
+        if "maybe_landed" in land:
+            flag |= np.asarray(land["maybe_landed"]) != 0
+        landed = _hold(np.asarray(land["timestamp"], np.int64), flag, t_out)
+        integrate_rule = "vehicle_land_detected.landed and .maybe_landed are both false"
     else:
         thrust = np.asarray(rsp["thrust_body[2]"] if "thrust_body[2]" in rsp else rsp.get("thrust", np.zeros(len(t_rsp))),
                             float)
