@@ -5,7 +5,7 @@ Thresholds, from what the logs contain (the note in README, "Our PX4 port agains
 * Rate loop with the firmware's own integrator (rate_ctrl_status, logged at 5 Hz and interpolated):
   P, D and feed-forward are then the whole difference. Correlation >= 0.97 and RMS difference
   <= 0.3 of the signal on every axis (measured 0.974..0.998, 0.04..0.23; the worst is v1.15's yaw,
-  whose torque is ~1e-3 and whose difference sits at one sample at arming).
+  whose torque is ~1e-3 and whose difference sits at one short setpoint spike at 0.88 s).
 * Rate loop open-loop (our integrator from 0 at the log's start): the mixer's saturation flags,
   which stop PX4's integrator, are not logged, so ours integrates on where the firmware's stopped
   (v1.11's yaw, a motor at its minimum from 2.8 s). Correlation >= 0.9 (measured 0.942..0.999).
