@@ -9,10 +9,10 @@ Thresholds, from what the logs contain (the note in README, "Our PX4 port agains
 * Rate loop open-loop (our integrator from 0 at the log's start): the mixer's saturation flags,
   which stop PX4's integrator, are not logged, so ours integrates on where the firmware's stopped
   (v1.11's yaw, a motor at its minimum from 2.8 s). Correlation >= 0.9 (measured 0.942..0.999).
-* Attitude loop (v1.9+ logs): roll and pitch correlation >= 0.9 (measured 0.93..1.00); the attitude
-  setpoint is logged at 10-20 Hz and interpolated, which shifts steps by up to half a period.
-  Yaw is not asserted on v1.15: its rate setpoint is ~0.002 rad/s, below what the logged attitude
-  resolves.
+* Attitude loop (v1.9+ logs): correlation >= 0.9 on every axis (measured 0.928..0.997); the
+  attitude setpoint is logged at 10-20 Hz and interpolated, which shifts steps by up to half a
+  period, and v1.15's yaw rate setpoint is ~0.002 rad/s (samples next to an estimator attitude
+  reset left out: with them, -0.33).
 * No lag beyond one logging period on the rate loop (|lag| <= 20 ms).
 """
 
@@ -81,10 +81,10 @@ def test_rate_loop_agrees_with_the_firmware(replays, name):
 def test_attitude_loop_agrees_with_the_firmware(replays, name):
     summary, loops = replays[name]
     att = summary["attitude_loop"]["agreement"]
-    for axis in ("roll", "pitch"):
+    for axis in R.AXES:
         assert att[axis]["correlation"] >= 0.9, (name, axis, att[axis])
-    if name == "sample_log_small.ulg":
-        assert att["yaw"]["correlation"] >= 0.9
+    if name == "sample_px4_events.ulg":  # the estimator's heading reset at 0.88 s is left out
+        assert summary["attitude_loop"]["info"]["samples_left_out_near_attitude_resets"] > 0
 
 
 def test_oldest_log_skips_the_attitude_loop(replays):

@@ -22,7 +22,8 @@ parameters, and compares its outputs with the logged ones:
   the log has MC_YAW_WEIGHT, i.e. the v1.9+ law our port follows): at each ``vehicle_rates_setpoint``,
   our rate setpoint from the newest attitude and attitude setpoint (yaw feed-forward
   ``yaw_sp_move_rate``), gains ``MC_{ROLL,PITCH,YAW}_P``, ``MC_YAW_WEIGHT``, ``MC_*RATE_MAX``;
-  only while the attitude loop was in charge (``vehicle_control_mode.flag_control_attitude_enabled``).
+  only while the attitude loop was in charge (``vehicle_control_mode.flag_control_attitude_enabled``),
+  and not within two logging periods of an estimator attitude reset (``quat_reset_counter``).
 
 A VTOL's log is compared over its multicopter phases only (``vehicle_status.vehicle_type``). The
 JSON lists the log's parameters that our port does not model where they are active (e.g.
@@ -384,6 +385,15 @@ def replay_attitude_loop(ulog, path: Path) -> tuple[LoopComparison | None, dict]
         use = _hold(np.asarray(mode["timestamp"], np.int64), np.asarray(mode["flag_control_attitude_enabled"]) != 0, t)
     use &= t >= t_sp[0]  # no attitude setpoint yet
     use &= _multicopter(ulog, t)
+    # Around an estimator's attitude reset (quat_reset_counter) q and q_d jump together, but at
+    # instants logged apart: there the interpolated pair shows an error the firmware never had.
+    t_att = np.asarray(att["timestamp"], np.int64)
+    near_reset = np.zeros(len(t), bool)
+    if "quat_reset_counter" in att and len(t_att) > 1:
+        period = max(float(np.median(np.diff(t_att))), float(np.median(np.diff(t_sp))) if len(t_sp) > 1 else 0.0)
+        for tr in t_att[1:][np.diff(np.asarray(att["quat_reset_counter"], np.int64)) != 0]:
+            near_reset |= np.abs(t - tr) <= 2 * period
+    use &= ~near_reset
     if use.sum() < 10:
         return None, {"skipped": "the attitude loop was not in charge (vehicle_control_mode) long enough"}
     ac = _core.Px4AttitudeControl(attitude_params(ulog))
@@ -393,6 +403,7 @@ def replay_attitude_loop(ulog, path: Path) -> tuple[LoopComparison | None, dict]
     info = {"inputs": "vehicle_attitude.q, vehicle_attitude_setpoint.q_d and yaw_sp_move_rate "
                       "(each interpolated between its logged samples)",
             "output": "vehicle_rates_setpoint (roll, pitch, yaw)", "samples_used": int(use.sum()),
+            "samples_left_out_near_attitude_resets": int(near_reset.sum()),
             "rate_setpoint_log_hz": float(fs)}
     return LoopComparison("attitude loop", t_s[use], fw[use], ours[use]), info
 
