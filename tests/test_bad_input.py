@@ -87,6 +87,11 @@ CASES = [
     ("faults-duration", ["faults", "--duration", "nan"], {}, ["--duration", "nan", "(0, 3600]"]),
     ("faults-scenario", ["faults", "--scenario", "nope", "--trials", "1"], {}, ["scenario", "'nope'"]),
     ("compare-flight-trials", ["compare-flight", "--trials", "0", "--out", "{tmp}/cf"], {}, ["trials=0", "[1, "]),
+    # ---- replay (a PX4 log in) and --ulog (a log out)
+    ("replay-missing", ["replay", "{tmp}/none.ulg"], {}, ["LOG=", "none.ulg", "no such file"]),
+    ("replay-not-ulog", ["replay", "{tmp}/x.ulg"], {"x.ulg": "not a log"}, ["x.ulg", "not a readable ULog"]),
+    ("replay-controller", ["replay", "{tmp}/x.ulg", "--controller", "indi"], {"x.ulg": "x"}, ["--controller", "'indi'", "px4"]),
+    ("run-ulog", ["run", "setpoint", "--controller", "pregme", "--ulog", "x.csv"], {}, ["--ulog", "x.csv", ".ulg"]),
     # ---- scenario TOML: unknown key, wrong type, out of range, inconsistent combination
     ("toml-invalid", ["run", "{tmp}/s.toml", "--controller", "pregme"], {"s.toml": "name = "}, ["s.toml", "not valid TOML"]),
     ("toml-unknown-key", ["run", "{tmp}/s.toml", "--controller", "pregme"], {"s.toml": scenario("colour = 1\n")},
