@@ -430,13 +430,13 @@ def replay(path, controller: str = "px4") -> tuple[dict, list[LoopComparison]]:
 
 
 def replay_figure(loops: list[LoopComparison], path, title: str) -> Path:
-    """One row per axis, one column per loop: firmware's output and ours over time."""
-    import matplotlib
+    """One row per axis, one column per loop: the firmware's output and ours over time."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, len(loops), figsize=(5.5 * len(loops), 7), sharex="col", squeeze=False)
+    fig = Figure(figsize=(5.5 * len(loops), 7), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, len(loops), sharex="col", squeeze=False)
     for j, c in enumerate(loops):
         for k, axis in enumerate(AXES):
             ax = axes[k, j]
@@ -449,11 +449,9 @@ def replay_figure(loops: list[LoopComparison], path, title: str) -> Path:
                 ax.set_xlabel("time since log start [s]")
         axes[0, j].legend(fontsize=7, loc="upper right")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
