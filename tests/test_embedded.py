@@ -38,7 +38,8 @@ def toolchain():
 
 
 @pytest.fixture(scope="module")
-def generated(toolchain, tmp_path_factory):
+def generated(tmp_path_factory):
+    """The recorded trial and the generated sources (no toolchain needed)."""
     root = tmp_path_factory.mktemp("embedded")
     trial, params = fw.generate(root / "gen", 500)
     return root, trial, params
