@@ -48,8 +48,8 @@ def test_every_module_imports_only_its_own_layer_the_leaves_and_the_layers_below
             allowed = MAY_USE[own] | {own}
         for line, module, names in _imports(path):
             targets = [_layer(module)]
-            if module == "pregme":  # from pregme import _core, frames ...
-                targets = names
+            if module == "pregme":  # from pregme import _core, __version__ ...
+                targets = [n for n in names if n != "__version__"]
             for target in targets:
                 if target is None or target in LEAVES or target in allowed:
                     continue

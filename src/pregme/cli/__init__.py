@@ -21,6 +21,7 @@ _COMMAND_MODULES = (
     "pregme.cli.experiments",     # table, reproduce, tune
     "pregme.cli.compare_flight",  # compare-flight
     "pregme.cli.faults",          # faults
+    "pregme.cli.replay",          # replay
 )
 
 
