@@ -1,22 +1,33 @@
-"""``pregme check-params``: the conditions of Theorems 1 and 2 for a preset or a TOML config."""
+"""``pregme check-params``: Theorems 1-2, discrete-time margins and actuator feasibility of a
+preset or a TOML config on a vehicle (:func:`pregme.control.certify.certify`)."""
 
 from __future__ import annotations
 
 import argparse
 
-from pregme.control.conditions import DEFAULT_DELTA_B, DEFAULT_DELTA_F, DEFAULT_INITIAL_ERROR, check_conditions
-from pregme.control.config import PRESETS, get_preset, load_config
+from pregme.control.certify import CHECKS, certify
+from pregme.control.conditions import DEFAULT_DELTA_B, DEFAULT_DELTA_F, DEFAULT_INITIAL_ERROR
+from pregme.control.config import PRESETS, _scalar, get_preset, load_config
+from pregme.control.margins import DEFAULT_THRESHOLDS, Timing
+from pregme.errors import ConfigError
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "check-params", help="check the conditions of Theorems 1-2 (exit 1 if one fails)",
-        description="Evaluate conditions (a)-(c) of Theorems 1 and 2 per loop and axis; print the "
-                    "margins, the smallest c and rho0 that pass; exit 1 when a condition fails.",
+        "check-params", help="certify a parameter set: Theorems 1-2, loop margins, feasibility (exit 1 if one fails)",
+        description="Evaluate (1) conditions (a)-(c) of Theorems 1 and 2 per loop and axis, with the smallest c "
+                    "and rho0 that pass; (2) the linearised discrete-time gain, phase and delay margins of every "
+                    "loop and axis at the given rates, motor lag and sensor delay (position and attitude ESOs, the "
+                    "omega_d path, the ESO input the config chooses); (3) the peak rotor thrust, tilt, torque and "
+                    "envelope use a manoeuvre asks for on the vehicle. Exit 1 when one fails, naming loop, axis and "
+                    "margin; exit 2 on bad input.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--preset", choices=sorted(PRESETS), default="paper")
     src.add_argument("--config", metavar="FILE.toml", help="a TOML configuration (overrides a preset)")
+    p.add_argument("--vehicle", default="paper", help="vehicle table (pregme list): its mass, inertia, rotors, "
+                   "thrust limits and motor lag")
+    p.add_argument("--checks", nargs="+", choices=CHECKS, default=list(CHECKS), help="which checks to run")
     p.add_argument("--initial-error", nargs=3, type=float, metavar=("EX", "EY", "EZ"),
                    default=list(DEFAULT_INITIAL_ERROR), help="position error p(0) - p_d(0), m")
     p.add_argument("--initial-error-rate", nargs=3, type=float, metavar=("VX", "VY", "VZ"),
@@ -29,19 +40,67 @@ def register(subparsers) -> None:
                    help="ESO error bound before convergence (m/s^2, rad/s^2)")
     p.add_argument("--t-f", nargs=2, type=float, metavar=("POS", "ATT"), default=None,
                    help="ESO convergence time, s (default: ln(delta_b/delta_f)/small-error bandwidth)")
+    t = p.add_argument_group("loop timing (margins and feasibility)")
+    t.add_argument("--attitude-hz", type=float, default=250.0, help="attitude loop rate, Hz")
+    t.add_argument("--position-hz", type=float, default=100.0,
+                   help="position loop rate, Hz (<= attitude rate; equal: position loop every tick)")
+    t.add_argument("--motor-lag-ms", type=float, default=None,
+                   help="the plant's motor time constant, ms (default: the vehicle's)")
+    t.add_argument("--delay-ms", type=float, default=0.0, help="sensor delay on every measurement, ms")
+    t.add_argument("--min-gain-margin-db", type=float, default=DEFAULT_THRESHOLDS[0])
+    t.add_argument("--min-phase-margin-deg", type=float, default=DEFAULT_THRESHOLDS[1])
+    t.add_argument("--min-delay-margin-ms", type=float, default=DEFAULT_THRESHOLDS[2] * 1e3)
+    m = p.add_argument_group("manoeuvres (feasibility)")
+    m.add_argument("--step", nargs=3, type=float, action="append", metavar=("DX", "DY", "DZ"),
+                   help="a setpoint step, m NED (repeatable; default: minus --initial-error)")
+    m.add_argument("--scenario", action="append", default=[], metavar="NAME",
+                   help="a scenario by name (pregme list), its reference and setpoint steps (repeatable)")
     p.set_defaults(handler=_run)
+
+
+def _vehicle(name: str):
+    from pregme.sim.model_builder import available_vehicles, split_vehicle_name
+    from pregme.sim.rigid_body import vehicle_info
+
+    table, _ = split_vehicle_name(name)
+    if table not in available_vehicles():
+        raise ConfigError(f"--vehicle={name!r} is not a known vehicle; valid: {available_vehicles()}")
+    return vehicle_info(name)
 
 
 def _run(args) -> int:
     cfg = load_config(args.config) if args.config else get_preset(args.preset)
-    report = check_conditions(
-        cfg, initial_error=args.initial_error, initial_error_rate=args.initial_error_rate,
-        initial_attitude_error=args.initial_attitude_error, delta_f=args.delta_f,
-        delta_b=args.delta_b, t_f=tuple(args.t_f) if args.t_f else (None, None))
-    print(report.table())
-    if report.ok:
-        print("all conditions hold")
+    vehicle = _vehicle(args.vehicle)
+    lag = None if args.motor_lag_ms is None else _scalar("--motor-lag-ms", args.motor_lag_ms, low=0.0, high=1000.0,
+                                                         low_inclusive=True) * 1e-3
+    timing = Timing(attitude_hz=_scalar("--attitude-hz", args.attitude_hz, low=0.0, high=10000.0),
+                    position_hz=_scalar("--position-hz", args.position_hz, low=0.0, high=args.attitude_hz,
+                                        high_inclusive=True),
+                    delay_s=_scalar("--delay-ms", args.delay_ms, low=0.0, high=500.0, low_inclusive=True) * 1e-3,
+                    motor_tau_s=lag)
+    thresholds = (_scalar("--min-gain-margin-db", args.min_gain_margin_db, low=0.0, high=40.0, low_inclusive=True),
+                  _scalar("--min-phase-margin-deg", args.min_phase_margin_deg, low=0.0, high=180.0,
+                          low_inclusive=True),
+                  _scalar("--min-delay-margin-ms", args.min_delay_margin_ms, low=0.0, high=100.0,
+                          low_inclusive=True) * 1e-3)
+    scenarios = []
+    if args.scenario and "feasibility" in args.checks:
+        from pregme.scenarios import list_scenarios, load_scenario
+        for name in args.scenario:
+            if name not in list_scenarios():
+                raise ConfigError(f"--scenario={name!r} is not known; valid: {list_scenarios()}")
+            scenarios.append(load_scenario(name))
+    steps = [tuple(s) for s in args.step] if args.step else None
+    cert = certify(cfg, vehicle, vehicle_name=args.vehicle, timing=timing, steps=steps, scenarios=scenarios,
+                   thresholds=thresholds, checks=tuple(args.checks), initial_error=args.initial_error,
+                   initial_error_rate=args.initial_error_rate,
+                   initial_attitude_error=args.initial_attitude_error, delta_f=args.delta_f,
+                   delta_b=args.delta_b, t_f=tuple(args.t_f) if args.t_f else (None, None))
+    print(cert.table())
+    print()
+    if cert.ok:
+        print(f"certified: every check holds ({', '.join(args.checks)})")
         return 0
-    for line in report.failures():
+    for line in cert.failures():
         print(line)
     return 1

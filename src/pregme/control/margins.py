@@ -226,6 +226,8 @@ class AxisModel:
     delay_s: float = 0.0
     gravity: float = 9.81
     substeps: int = 4
+    omega_d_max: float = 10.0       # clamps, used by track() only (nonlinear)
+    omega_d_dot_max: float = 100.0
 
     @property
     def base_step_s(self) -> float:
@@ -365,6 +367,57 @@ class AxisModel:
         """Row of a plant or controller state ("p", "v", "th", "om", "a", "cmd", "thd", ...)."""
         return self._layout({})[name]
 
+    def track(self, feedforward: np.ndarray, feedforward_mid: np.ndarray, velocity_offset: np.ndarray,
+              jumps=()) -> dict[str, np.ndarray]:
+        """Response to a manoeuvre on this axis, one attitude tick per array entry:
+        ``feedforward[k]`` is the position law's ``−p_d'' − β''`` (m/s²) at tick k,
+        ``feedforward_mid[k]`` the same in the middle of the interval after it, and
+        ``velocity_offset[k]`` is ``p_d' + β'`` (m/s) at tick k (time from the manoeuvre's start).
+
+        The states are the deviations from the preset trajectory (z = ξ̃ − β): the law adds the
+        feed-forward to w at each position tick (held in between), z feels it as an acceleration
+        (z'' = −(applied w) + feed-forward), and the position ESO sees the true velocity
+        z' + p_d' + β' (so it does not take the manoeuvre for a disturbance). ω_d and ω_d' are
+        clamped as in the core (``omega_d_max``, ``omega_d_dot_max``). One base step per attitude
+        tick here (the delay rounds to whole ticks). ``jumps``: (tick, dz, dz') added to z at that
+        tick (an error step that β does not absorb, Baseline III). Returns, per attitude tick:
+        ``z`` (m), ``att_err`` (θ − θ_d, rad; q̃_v ≈ att_err/2), ``cmd`` (angular acceleration
+        command, rad/s², or δT/m on z), ``tilt_d`` (θ_d, rad).
+        """
+        if self.kind == "yaw":
+            raise ValueError("the yaw model has no position feed-forward")
+        model = replace(self, substeps=1)
+        lay = model._layout({})
+        X = np.zeros((lay["n"], 1))
+        Phi, Gam, no_lag = model._plant_maps()
+        sched = model.schedule()
+        ticks = [j for j, t in enumerate(sched) if t]
+        dt_pos = {j: ((j - ticks[i - 1]) % len(sched) or len(sched)) / self.attitude_hz
+                  for i, j in enumerate(ticks)}
+        idx = [lay[q] for q in _PLANT[self.kind]]
+        moved = idx[:-1] if no_lag else idx
+        steps = len(feedforward)
+        out = {k: np.zeros(steps) for k in ("z", "att_err", "cmd", "tilt_d")}
+        jump_at = {int(k): (dz, dzd) for k, dz, dzd in jumps}
+        w_held = 0.0
+        for k in range(steps):
+            j = k % len(sched)
+            if k in jump_at:
+                X[lay["p"], 0] += jump_at[k][0]
+                X[lay["v"], 0] += jump_at[k][1]
+            if sched[j]:
+                w_held = float(feedforward[k])
+            model._controller_tick(X, lay, sched[j], dt_pos.get(j, 0.0), "none", 1.0, w_ff=w_held,
+                                   v_offset=float(velocity_offset[k]), clamp=True)
+            out["z"][k] = X[lay["p"], 0]
+            out["cmd"][k] = X[lay["cmd"], 0]
+            if self.kind == "horizontal":
+                out["att_err"][k] = X[lay["th"], 0] - X[lay["thd"], 0]
+                out["tilt_d"][k] = X[lay["thd"], 0]
+            model._plant_step(X, lay, Phi, Gam, no_lag, "none", 1.0, None, model.base_step_s)
+            X[moved, 0] += Gam[:, 1] * float(feedforward_mid[k])
+        return out
+
     # -- pieces -----------------------------------------------------------------------------------
     def _meas(self, X, lay, grp):
         start, length, keys = lay["buf"][grp]
@@ -395,7 +448,7 @@ class AxisModel:
         X[lay["mm"]] = cmd + a * gap
         return mean
 
-    def _controller_tick(self, X, lay, pos_tick, dt_p, break_at, gain):
+    def _controller_tick(self, X, lay, pos_tick, dt_p, break_at, gain, w_ff=0.0, v_offset=0.0, clamp=False):
         dt = 1.0 / self.attitude_hz
         g = self.gravity
         comp = 1.0 if self.eso_compensation else 0.0
@@ -409,8 +462,8 @@ class AxisModel:
             p, v = self._meas(X, lay, "position")
             X[lay["uint"]] += dt * (-u_mean)           # u_z = g − T/m: −(δT/m) applied
             if pos_tick:
-                dv = comp * self._eso(X, lay, "hv", v, X[lay["uint"]] / dt_p, dt_p, self.Lv)
-                w = dv + (self.Lp + self.Kp) * v + self.Lp * self.Kp * p
+                dv = comp * self._eso(X, lay, "hv", v + v_offset, X[lay["uint"]] / dt_p, dt_p, self.Lv)
+                w = dv + (self.Lp + self.Kp) * v + self.Lp * self.Kp * p + w_ff
                 X[lay["w"]] = gain * w if break_at == "position" else w
                 X[lay["uint"]] = 0.0
             X[lay["cmd"]] = X[lay["w"]].copy()          # δT/m, held between position ticks
@@ -420,8 +473,8 @@ class AxisModel:
         X[lay["uint"]] += dt * (-g * X[lay["thprev"]])  # u_v = −g θ measured at the previous tick
         dw = comp * self._eso(X, lay, "hw", om, u_mean, dt, self.Lw)
         if pos_tick:
-            dv = comp * self._eso(X, lay, "hv", v, X[lay["uint"]] / dt_p, dt_p, self.Lv)
-            w = dv + (self.Lp + self.Kp) * v + self.Lp * self.Kp * p
+            dv = comp * self._eso(X, lay, "hv", v + v_offset, X[lay["uint"]] / dt_p, dt_p, self.Lv)
+            w = dv + (self.Lp + self.Kp) * v + self.Lp * self.Kp * p + w_ff
             if break_at == "position":
                 w = gain * w
             thd_new = w / g
@@ -430,8 +483,12 @@ class AxisModel:
                 raw = (thd_new - X[lay["thd"]]) / dt_p
                 omf_prev = X[lay["omf"]].copy()
                 X[lay["omf"]] = omf_prev + k * (raw - omf_prev)
+                if clamp:
+                    X[lay["omf"]] = np.clip(X[lay["omf"]], -self.omega_d_max, self.omega_d_max)
                 raw_dot = (X[lay["omf"]] - omf_prev) / dt_p
                 X[lay["omdd"]] = X[lay["omdd"]] + k * (raw_dot - X[lay["omdd"]])
+                if clamp:
+                    X[lay["omdd"]] = np.clip(X[lay["omdd"]], -self.omega_d_dot_max, self.omega_d_dot_max)
             else:
                 X[lay["omf"]] = 0.0
                 X[lay["omdd"]] = 0.0
@@ -594,6 +651,7 @@ def axis_models(config, vehicle, timing: Timing = Timing()) -> dict[str, AxisMod
                                 cfg.observer_gain).small_error_bandwidth() for name in ("position", "attitude")}
     P, A = cfg.position, cfg.attitude
     common = dict(eso_compensation=cfg.eso_compensation, omega_d_feedforward=cfg.omega_d_feedforward,
+                  omega_d_max=cfg.omega_d_max, omega_d_dot_max=cfg.omega_d_dot_max,
                   omega_d_filter_s=cfg.omega_d_filter_s, motor_tau_s=tau, controller_motor_tau_s=ctau,
                   attitude_hz=t.attitude_hz, position_hz=t.position_hz, delay_s=t.delay_s, gravity=g)
     # position x goes with pitch (attitude axis 1), position y with roll (attitude axis 0)
