@@ -40,8 +40,8 @@ def test_cli_exit_codes_and_table(capsys):
     assert main(["check-params", "--preset", "paper"]) == 1
     out = capsys.readouterr().out
     assert "position[x] condition (c) fails" in out and "rho0_min" in out
-    assert main(["check-params", "--preset", "tuned"]) == 0
-    assert "all conditions hold" in capsys.readouterr().out
+    assert main(["check-params", "--preset", "tuned", "--checks", "theorems"]) == 0
+    assert "certified: every check holds (theorems)" in capsys.readouterr().out
 
 
 def test_cli_reads_a_toml_config_and_reports_bad_input_in_one_line(tmp_path, capsys):
@@ -49,7 +49,7 @@ def test_cli_reads_a_toml_config_and_reports_bad_input_in_one_line(tmp_path, cap
     f.write_text('preset = "paper"\n[position]\neps = 0.02\nalpha = 1.0\n[attitude]\neps = 0.01\n')
     cfg = load_config(f)
     assert cfg.position.eps == (0.02,) * 3 and cfg.attitude.alpha == (1.0,) * 3
-    assert main(["check-params", "--config", str(f)]) == 0
+    assert main(["check-params", "--config", str(f), "--checks", "theorems"]) == 0
     bad = tmp_path / "bad.toml"
     bad.write_text("[attitude]\neps = 1.5\n")
     assert main(["check-params", "--config", str(bad)]) == 2

@@ -64,7 +64,8 @@ class Certificate:
 
 def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Timing = Timing(),
             steps=None, scenarios=(), thresholds=DEFAULT_THRESHOLDS, checks=CHECKS,
-            initial_error=DEFAULT_INITIAL_ERROR, **condition_options) -> Certificate:
+            initial_error=DEFAULT_INITIAL_ERROR, stop_at_first_failure: bool = False,
+            **condition_options) -> Certificate:
     """Check ``config`` on ``vehicle`` (a ``VehicleInfo``).
 
     Parameters
@@ -82,6 +83,9 @@ def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Ti
         Which checks to run.
     initial_error, condition_options
         Passed to :func:`~pregme.control.conditions.check_conditions`.
+    stop_at_first_failure : bool
+        Skip the remaining checks once one fails (cheap rejection, e.g. in a tuner; the verdict is
+        the same, the report has only what was run).
 
     Raises
     ------
@@ -92,13 +96,23 @@ def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Ti
     if unknown or not checks:
         raise ConfigError(f"checks={list(checks)!r}: valid: a non-empty subset of {list(CHECKS)}")
     cfg = config.validated()
-    cond = (check_conditions(cfg, initial_error=initial_error, **condition_options)
-            if "theorems" in checks else None)
-    marg = analyse_margins(cfg, vehicle, timing, thresholds=thresholds) if "margins" in checks else None
+    cond = marg = None
     feas: list[FeasibilityReport] = []
-    if "feasibility" in checks:
+
+    def done() -> bool:
+        return stop_at_first_failure and not Certificate(cfg.name, vehicle_name, cond, marg, tuple(feas)).ok
+
+    if "theorems" in checks:
+        cond = check_conditions(cfg, initial_error=initial_error, **condition_options)
+    if "margins" in checks and not done():
+        marg = analyse_margins(cfg, vehicle, timing, thresholds=thresholds)
+    if "feasibility" in checks and not done():
         if steps is None:
             steps = [tuple(-np.asarray(initial_error, dtype=float))]
-        feas += [check_manoeuvre(cfg, vehicle, step=s, timing=timing) for s in steps]
-        feas += [check_scenario(cfg, vehicle, sc, timing=timing) for sc in scenarios]
+        for s in steps:
+            if not done():
+                feas.append(check_manoeuvre(cfg, vehicle, step=s, timing=timing))
+        for sc in scenarios:
+            if not done():
+                feas.append(check_scenario(cfg, vehicle, sc, timing=timing))
     return Certificate(cfg.name, vehicle_name, cond, marg, tuple(feas))

@@ -7,7 +7,7 @@ import argparse
 
 from pregme.control.certify import CHECKS, certify
 from pregme.control.conditions import DEFAULT_DELTA_B, DEFAULT_DELTA_F, DEFAULT_INITIAL_ERROR
-from pregme.control.config import PRESETS, _scalar, get_preset, load_config
+from pregme.control.config import PRESETS, _scalar, _vec3, get_preset, load_config
 from pregme.control.margins import DEFAULT_THRESHOLDS, Timing
 from pregme.errors import ConfigError
 
@@ -83,6 +83,7 @@ def _run(args) -> int:
                           low_inclusive=True),
                   _scalar("--min-delay-margin-ms", args.min_delay_margin_ms, low=0.0, high=100.0,
                           low_inclusive=True) * 1e-3)
+    steps = [_vec3("--step", s, low=-100.0, high=100.0) for s in args.step] if args.step else None
     scenarios = []
     if args.scenario and "feasibility" in args.checks:
         from pregme.scenarios import list_scenarios, load_scenario
@@ -90,7 +91,6 @@ def _run(args) -> int:
             if name not in list_scenarios():
                 raise ConfigError(f"--scenario={name!r} is not known; valid: {list_scenarios()}")
             scenarios.append(load_scenario(name))
-    steps = [tuple(s) for s in args.step] if args.step else None
     cert = certify(cfg, vehicle, vehicle_name=args.vehicle, timing=timing, steps=steps, scenarios=scenarios,
                    thresholds=thresholds, checks=tuple(args.checks), initial_error=args.initial_error,
                    initial_error_rate=args.initial_error_rate,

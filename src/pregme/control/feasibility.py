@@ -178,15 +178,17 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     runs = {i: models[key].track(ff[:, i], ff_mid[:, i], voff[:, i],
                                  jumps=[(k0, dz[i], dzd[i]) for k0, dz, dzd in z_jumps])
             for i, key in ((0, "horizontal_x"), (1, "horizontal_y"), (2, "vertical"))}
-    # the position law's demand with the error on its trajectory
-    T_vec = m * (g * np.array([0.0, 0.0, 1.0]) + ff)
+    # what the position law asks: the feed-forward plus the feedback the lag and the rates cause
+    # (x, y from the held desired tilt w/g; z from the thrust command δT/m)
+    w_total = np.stack([g * runs[0]["tilt_d"], g * runs[1]["tilt_d"], runs[2]["cmd"]], axis=1)
+    T_vec = m * (g * np.array([0.0, 0.0, 1.0]) + w_total)
     T = np.linalg.norm(T_vec, axis=1)
     tilt = np.degrees(np.arccos(np.clip(T_vec[:, 2] / T, -1.0, 1.0)))
     I = np.asarray(vehicle.inertia_base_B, dtype=float)
     # pitch (body y) moves x, roll (body x) moves y
     tau = np.stack([I[0, 0] * runs[1]["cmd"], I[1, 1] * runs[0]["cmd"], np.zeros_like(t)], axis=1)
     Winv = _wrench_inverse(vehicle)
-    f_mean = (T + m * runs[2]["cmd"])[:, None] * Winv[:, 3][None, :]
+    f_mean = T[:, None] * Winv[:, 3][None, :]
     spread = np.abs(tau) @ np.abs(Winv[:, :3]).T
     f_hi = np.max(f_mean + spread, axis=1)
     f_lo = np.min(f_mean - spread, axis=1)

@@ -1,0 +1,104 @@
+"""certify(), actuator feasibility and the extended ``pregme check-params``."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pregme.cli import main
+from pregme.control import Timing, certify, check_manoeuvre, get_preset
+from pregme.control.feasibility import DEFAULT_TILT_MAX_DEG, tilt_limit_deg
+from pregme.errors import ConfigError
+from pregme.sim.rigid_body import vehicle_info
+
+
+def _check(report, name):
+    return next(c for c in report.checks if c.name == name)
+
+
+def test_step_feasibility_matches_the_preset_trajectory_at_the_start():
+    """At t = 0 the law asks T_vec = m(g n − β''(0)), β''(0) = −ξ̃(0) l (c + l) with ξ̃(0) = −step."""
+    veh = vehicle_info("paper")
+    cfg = get_preset("paper")
+    step = np.array([0.8, -0.8, 0.8])
+    r = check_manoeuvre(cfg, veh, step=step, timing=Timing(motor_tau_s=0.0))
+    l, c = 1.0, 5.0
+    beta_dd = step * l * (c + l)                 # −ξ̃(0) l (c + l)
+    T_vec = veh.mass_total_kg * (np.array([0.0, 0.0, veh.gravity_mps2]) - beta_dd)
+    tilt = math.degrees(math.acos(T_vec[2] / np.linalg.norm(T_vec)))
+    assert _check(r, "tilt").demand == pytest.approx(tilt, rel=1e-9)
+    assert _check(r, "tilt").at_s == 0.0
+    assert not _check(r, "tilt").ok and _check(r, "tilt").limit == DEFAULT_TILT_MAX_DEG
+    # a small step asks little: everything feasible on the paper vehicle
+    small = check_manoeuvre(cfg, veh, step=(0.05, 0.0, 0.0), timing=Timing(motor_tau_s=0.0))
+    assert small.ok, small.table()
+
+
+def test_vehicles_are_judged_on_their_own_limits():
+    """A climb of 1.2 m with the paper's c: the collective demand m(g + 6·1.2) needs T/W 1.73, which
+    the paper vehicle has (2.1) and q940 has not (1.47)."""
+    cfg = get_preset("paper").replace(motor_model=True)
+    step = (0.0, 0.0, -1.2)
+    paper = check_manoeuvre(cfg, vehicle_info("paper"), step=step)
+    q940 = check_manoeuvre(cfg, vehicle_info("q940"), step=step)
+    assert _check(paper, "max rotor thrust").ok, paper.table()
+    assert not _check(q940, "max rotor thrust").ok, q940.table()
+    assert _check(q940, "tilt").demand == pytest.approx(0.0, abs=1e-6)
+
+
+def test_tilt_limit_read_from_the_config_when_it_has_one():
+    cfg = get_preset("paper")
+    assert tilt_limit_deg(cfg) == getattr(cfg, "tilt_max_deg", DEFAULT_TILT_MAX_DEG)
+
+
+def test_certify_today_tuned_fails_the_margins_but_keeps_theorems_1_2():
+    cert = certify(get_preset("tuned"), vehicle_info("paper"), timing=Timing(position_hz=250.0),
+                   checks=("theorems", "margins"))
+    assert cert.conditions.ok and not cert.margins.stable and not cert.ok
+    assert any(f.startswith("attitude[x]: linearised loop unstable") for f in cert.failures())
+    lazy = certify(get_preset("paper"), vehicle_info("paper"), stop_at_first_failure=True)
+    assert not lazy.ok and lazy.margins is None and lazy.feasibility == ()
+
+
+def test_cli_fails_tuned_naming_loop_axis_and_margin(capsys):
+    assert main(["check-params", "--preset", "tuned", "--position-hz", "250", "--checks", "theorems", "margins"]) == 1
+    out = capsys.readouterr().out
+    assert "attitude[x]: linearised loop unstable" in out and "GM up dB" in out
+    assert "(c)" in out  # the Theorems table is still printed
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["--delay-ms", "-1"], ["--delay-ms", "-1"]),
+    (["--delay-ms", "nan"], ["--delay-ms", "nan"]),
+    (["--position-hz", "500"], ["--position-hz", "500", "250"]),
+    (["--attitude-hz", "0"], ["--attitude-hz", "0"]),
+    (["--motor-lag-ms", "-5"], ["--motor-lag-ms", "-5"]),
+    (["--min-phase-margin-deg", "200"], ["--min-phase-margin-deg", "200"]),
+    (["--vehicle", "moon"], ["--vehicle", "'moon'", "paper", "q940"]),
+    (["--scenario", "moon"], ["--scenario", "'moon'", "setpoint"]),
+    (["--step", "1", "x", "0"], ["--step", "'x'"]),
+    (["--step", "1e9", "0", "0"], ["--step", "1000000000.0", "100"]),
+    (["--checks", "everything"], ["--checks", "'everything'"]),
+])
+def test_cli_bad_new_flags_one_line_exit_2(argv, names, capsys):
+    with pytest.raises(SystemExit) if argv[0] in ("--checks",) or argv[-2:] == ["x", "0"] else _NoRaise() as e:
+        code = main(["check-params", *argv])
+    code = e.value.code if isinstance(e, pytest.ExceptionInfo) else code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    for n in names:
+        assert n in err[0], (n, err[0])
+
+
+class _NoRaise:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def test_certify_rejects_unknown_checks():
+    with pytest.raises(ConfigError, match="checks"):
+        certify(get_preset("paper"), vehicle_info("paper"), checks=("theorems", "luck"))
