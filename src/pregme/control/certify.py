@@ -105,7 +105,8 @@ def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Ti
     if "theorems" in checks:
         cond = check_conditions(cfg, initial_error=initial_error, **condition_options)
     if "margins" in checks and not done():
-        marg = analyse_margins(cfg, vehicle, timing, thresholds=thresholds)
+        marg = analyse_margins(cfg, vehicle, timing, thresholds=thresholds,
+                               stop_at_first_failure=stop_at_first_failure)
     if "feasibility" in checks and not done():
         if steps is None:
             steps = [tuple(-np.asarray(initial_error, dtype=float))]

@@ -667,8 +667,9 @@ def axis_models(config, vehicle, timing: Timing = Timing()) -> dict[str, AxisMod
 
 def analyse_margins(config, vehicle, timing: Timing = Timing(), *,
                     thresholds: tuple[float, float, float] = DEFAULT_THRESHOLDS,
-                    max_delay_s: float = _MAX_DELAY_S) -> MarginReport:
-    """Margins of every loop and axis (:data:`LOOPS`) of ``config`` on ``vehicle`` at ``timing``.
+                    max_delay_s: float = _MAX_DELAY_S, stop_at_first_failure: bool = False) -> MarginReport:
+    """Margins of every loop and axis (:data:`LOOPS`) of ``config`` on ``vehicle`` at ``timing``
+    (with ``stop_at_first_failure``: up to the first loop that fails).
 
     Raises
     ------
@@ -679,8 +680,12 @@ def analyse_margins(config, vehicle, timing: Timing = Timing(), *,
     thr = _vec3("thresholds", thresholds, low=0.0, low_inclusive=True)
     models = axis_models(config, vehicle, timing)
     m0 = models["yaw"]
-    rows = tuple(LoopMargin(loop, axis, models[model].margins(brk, max_delay_s=max_delay_s), thr)
-                 for loop, axis, model, brk in LOOPS)
+    rows = []
+    for loop, axis, model, brk in LOOPS:
+        rows.append(LoopMargin(loop, axis, models[model].margins(brk, max_delay_s=max_delay_s), thr))
+        if stop_at_first_failure and not rows[-1].ok:
+            break
+    rows = tuple(rows)
     return MarginReport(config.name, timing.validated(), m0.motor_tau_s, m0.controller_motor_tau_s or 0.0, rows)
 
 

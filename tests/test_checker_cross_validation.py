@@ -1,0 +1,101 @@
+"""The checker against simulation on a plant that is not the MuJoCo simulator.
+
+Plant: :mod:`pregme.sim.rigid_body` (the paper vehicle's mass, base inertia and rotors, a
+first-order rotor lag, exact state), flown by the real core through the registry's adapters.
+
+1. Cross-validation grid: the ``tuned`` preset's attitude gains K_q, Λ_q scaled by {0.5, 1, 2}
+   × motor lag {0, 25, 50, 80} ms × position loop {100 Hz, every 250 Hz tick}, allocated ESO input
+   (24 cases). Verdicts: the linearised model's (spectral radius < 1) and the simulation's (a
+   1e-3 N·m roll torque step; unstable if the attitude error's peak over 2-3 s exceeds twice its
+   peak over 1-2 s, or the vehicle tips over). Measured: 0 disagreements of 24.
+2. Every shipped PreGME preset (pregme, pregme-tuned, baseline-2, baseline-3, gme-linear) at
+   motor lags 0, 25, 50, 80 ms and both loop-rate layouts (40 cases): the same torque step from
+   t = 0 (stability verdict over 0-3 s), then a 2 cm setpoint step at 3 s flown for 2 s: wherever
+   the checker certifies the preset (Theorems 1-2, margins, feasibility of that step), the flight
+   is stable and never leaves the envelopes; and the margins' stability verdict agrees with the
+   simulation everywhere.
+"""
+
+import dataclasses
+
+import pytest
+
+from pregme.control import Timing, certify, get_preset, is_stable
+from pregme.sim.rigid_body import fly, simulated_stable, vehicle_info
+
+VEH = vehicle_info("paper")
+LAGS = (0.0, 0.025, 0.05, 0.08)
+LAYOUTS = (100.0, 250.0)
+TORQUE = (1e-3, 0.0, 0.0)
+GRID_SCALES = (0.5, 1.0, 2.0)
+GRID_DISAGREEMENTS = 0          # measured on the 24-case grid (stated in the docstring)
+PRESETS = {"pregme": get_preset("paper"), "pregme-tuned": get_preset("tuned"),
+           "baseline-2": get_preset("paper").replace(eso_compensation=False),
+           "baseline-3": get_preset("paper").replace(preset_trajectory=False),
+           "gme-linear": get_preset("paper").replace(observer_gain="linear")}
+STEP = (0.02, -0.02, 0.02)   # small enough that its demand is feasible at lag 0 (the law's ω_d' spike)
+STEP_AT = 3.0                 # after the stability windows (1-2 s, 2-3 s after the torque step at 0)
+PHYSICS_DT = 0.004            # one RK4 step per attitude tick (the lag is integrated exactly anyway)
+
+
+def test_cross_validation_grid_gains_by_motor_lag():
+    base = get_preset("tuned")
+    rows = []
+    for s in GRID_SCALES:
+        cfg = base.replace(name=f"tuned-att-x{s:g}",
+                           attitude={"K": tuple(k * s for k in base.attitude.K),
+                                     "Lambda": tuple(k * s for k in base.attitude.Lambda)})
+        for lag in LAGS:
+            for pos_hz in LAYOUTS:
+                predicted = is_stable(cfg, VEH, Timing(position_hz=pos_hz, motor_tau_s=lag))
+                f = fly("pregme-tuned", VEH, config=cfg, duration_s=3.0, position_hz=pos_hz, motor_tau_s=lag,
+                        torque_step_B=TORQUE, physics_dt=PHYSICS_DT)
+                rows.append((s, lag, pos_hz, predicted, simulated_stable(f)))
+    disagree = [r for r in rows if r[3] != r[4]]
+    print(f"\ncross-validation: {len(rows)} cases, {len(disagree)} disagreements: {disagree}")
+    assert len(rows) == 24
+    assert len(disagree) <= GRID_DISAGREEMENTS, disagree
+    # the grid is not trivial: both verdicts occur
+    assert any(r[4] for r in rows) and not all(r[4] for r in rows)
+
+
+def fly_window(f, t_end):
+    """The flight up to ``t_end`` (the stability verdict looks at the response to the torque only)."""
+    m = f.t < t_end
+    return dataclasses.replace(f, **{k: getattr(f, k)[m] for k in ("t", "p_W", "p_err", "q_err_v", "rho_p", "beta_p",
+                                                                   "rho_q", "beta_q", "rotor_cmd")})
+
+
+@pytest.fixture(scope="module")
+def preset_flights():
+    out = []
+    for name, cfg in PRESETS.items():
+        for lag in LAGS:
+            for pos_hz in LAYOUTS:
+                timing = Timing(position_hz=pos_hz, motor_tau_s=lag)
+                cert = certify(cfg, VEH, timing=timing, steps=[STEP], initial_error=tuple(-x for x in STEP),
+                               stop_at_first_failure=True)
+                f = fly(name, VEH, duration_s=STEP_AT + 2.0, position_hz=pos_hz, motor_tau_s=lag, step_W=STEP,
+                        step_at_s=STEP_AT, torque_step_B=TORQUE, physics_dt=PHYSICS_DT)
+                before = fly_window(f, STEP_AT)
+                out.append(dict(name=name, lag=lag, pos_hz=pos_hz, certified=cert.ok,
+                                predicted=is_stable(cfg, VEH, timing),
+                                stable=simulated_stable(before) and not f.diverged,
+                                viol_p=f.envelope_violation(STEP_AT, "position"),
+                                viol_q=f.envelope_violation(0.0, "attitude")))
+    return out
+
+
+def test_every_preset_where_certified_is_stable_inside_the_envelope(preset_flights):
+    certified = [r for r in preset_flights if r["certified"]]
+    print(f"\ncertified: {[(r['name'], r['lag'], r['pos_hz']) for r in certified]}")
+    assert len(preset_flights) == 40
+    for r in certified:
+        assert r["stable"] and r["viol_p"] == 0.0 and r["viol_q"] == 0.0, r
+
+
+def test_margin_verdict_agrees_with_simulation_for_every_preset(preset_flights):
+    disagree = [(r["name"], r["lag"], r["pos_hz"], r["predicted"], r["stable"]) for r in preset_flights
+                if r["predicted"] != r["stable"]]
+    print(f"\npresets x lags x layouts: {len(preset_flights)} cases, {len(disagree)} disagreements: {disagree}")
+    assert not disagree
