@@ -5,11 +5,12 @@ first-order rotor lag, exact state), flown by the real core through the registry
 
 1. Cross-validation grid: the ``tuned`` preset's attitude gains K_q, Λ_q scaled by {0.5, 1, 2}
    × motor lag {0, 25, 50, 80} ms × position loop {100 Hz, every 250 Hz tick}, allocated ESO input
-   (24 cases). Verdicts: the linearised model's (spectral radius < 1) and the simulation's (a
-   1e-3 N·m roll torque step; unstable if the attitude error's peak over 2-3 s exceeds twice its
-   peak over 1-2 s, or the vehicle tips over). Measured: 0 disagreements of 24.
+   (24 cases). Verdicts: the linearised model's (spectral radius < 1) and the simulation's (an
+   initial roll rate of 0.01 rad/s; stable if the attitude error's peak over 2-3 s is at most 0.9 of
+   its peak over 1-2 s and the vehicle does not tip over: a growing or sustained oscillation, a
+   saturated limit cycle included, is unstable). Measured: 0 disagreements of 24.
 2. Every shipped PreGME preset (pregme, pregme-tuned, baseline-2, baseline-3, gme-linear) at
-   motor lags 0, 25, 50, 80 ms and both loop-rate layouts (40 cases): the same torque step from
+   motor lags 0, 25, 50, 80 ms and both loop-rate layouts (40 cases): the same roll-rate kick at
    t = 0 (stability verdict over 0-3 s), then a 2 cm setpoint step at 3 s flown for 2 s: wherever
    the checker certifies the preset (Theorems 1-2, margins, feasibility of that step), the flight
    is stable and never leaves the envelopes; and the margins' stability verdict agrees with the
@@ -26,7 +27,7 @@ from pregme.sim.rigid_body import fly, simulated_stable, vehicle_info
 VEH = vehicle_info("paper")
 LAGS = (0.0, 0.025, 0.05, 0.08)
 LAYOUTS = (100.0, 250.0)
-TORQUE = (1e-3, 0.0, 0.0)
+KICK = (0.01, 0.0, 0.0)       # initial roll rate, rad/s: the transient perturbation
 GRID_SCALES = (0.5, 1.0, 2.0)
 GRID_DISAGREEMENTS = 0          # measured on the 24-case grid (stated in the docstring)
 PRESETS = {"pregme": get_preset("paper"), "pregme-tuned": get_preset("tuned"),
@@ -34,7 +35,7 @@ PRESETS = {"pregme": get_preset("paper"), "pregme-tuned": get_preset("tuned"),
            "baseline-3": get_preset("paper").replace(preset_trajectory=False),
            "gme-linear": get_preset("paper").replace(observer_gain="linear")}
 STEP = (0.02, -0.02, 0.02)   # small enough that its demand is feasible at lag 0 (the law's ω_d' spike)
-STEP_AT = 3.0                 # after the stability windows (1-2 s, 2-3 s after the torque step at 0)
+STEP_AT = 3.0                 # after the stability windows (1-2 s, 2-3 s after the kick at 0)
 PHYSICS_DT = 0.004            # one RK4 step per attitude tick (the lag is integrated exactly anyway)
 
 
@@ -49,7 +50,7 @@ def test_cross_validation_grid_gains_by_motor_lag():
             for pos_hz in LAYOUTS:
                 predicted = is_stable(cfg, VEH, Timing(position_hz=pos_hz, motor_tau_s=lag))
                 f = fly("pregme-tuned", VEH, config=cfg, duration_s=3.0, position_hz=pos_hz, motor_tau_s=lag,
-                        torque_step_B=TORQUE, physics_dt=PHYSICS_DT)
+                        initial_omega_B=KICK, physics_dt=PHYSICS_DT)
                 rows.append((s, lag, pos_hz, predicted, simulated_stable(f)))
     disagree = [r for r in rows if r[3] != r[4]]
     print(f"\ncross-validation: {len(rows)} cases, {len(disagree)} disagreements: {disagree}")
@@ -60,7 +61,7 @@ def test_cross_validation_grid_gains_by_motor_lag():
 
 
 def fly_window(f, t_end):
-    """The flight up to ``t_end`` (the stability verdict looks at the response to the torque only)."""
+    """The flight up to ``t_end`` (the stability verdict looks at the response to the kick only)."""
     m = f.t < t_end
     return dataclasses.replace(f, **{k: getattr(f, k)[m] for k in ("t", "p_W", "p_err", "q_err_v", "rho_p", "beta_p",
                                                                    "rho_q", "beta_q", "rotor_cmd")})
@@ -76,7 +77,7 @@ def preset_flights():
                 cert = certify(cfg, VEH, timing=timing, steps=[STEP], initial_error=tuple(-x for x in STEP),
                                stop_at_first_failure=True)
                 f = fly(name, VEH, duration_s=STEP_AT + 2.0, position_hz=pos_hz, motor_tau_s=lag, step_W=STEP,
-                        step_at_s=STEP_AT, torque_step_B=TORQUE, physics_dt=PHYSICS_DT)
+                        step_at_s=STEP_AT, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
                 before = fly_window(f, STEP_AT)
                 out.append(dict(name=name, lag=lag, pos_hz=pos_hz, certified=cert.ok,
                                 predicted=is_stable(cfg, VEH, timing),

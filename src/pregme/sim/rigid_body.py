@@ -276,15 +276,16 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
                             "position_hz": pos, "delay_s": delay})
 
 
-def simulated_stable(flight: RigidBodyFlight, *, growth: float = 2.0) -> bool:
-    """The simulation's stability verdict: not diverged, and the attitude error's peak over the
-    last second at most ``growth`` times its peak over the second after the first (a growing
-    oscillation fails; a decaying or steady response passes)."""
+def simulated_stable(flight: RigidBodyFlight, *, decay: float = 0.9) -> bool:
+    """The simulation's stability verdict after a transient perturbation (e.g. ``initial_omega_B``):
+    not diverged, and the attitude error's peak over the last second at most ``decay`` times its
+    peak over the second after the first (a growing or sustained oscillation, a saturated limit
+    cycle included, fails; a decaying response passes)."""
     if flight.diverged:
         return False
     T = flight.t[-1]
     early = flight.peak(flight.q_err_v, 1.0, 2.0)
     late = flight.peak(flight.q_err_v, T - 1.0, T + 1.0)
-    if not (math.isfinite(early) and math.isfinite(late)):
+    if not (math.isfinite(early) and math.isfinite(late)) or T < 2.9:
         raise ConfigError("duration_s: a stability verdict needs at least 3 s of flight")
-    return late <= growth * max(early, 1e-9)
+    return late <= decay * early or late < 1e-12
