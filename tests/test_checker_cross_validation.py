@@ -100,3 +100,16 @@ def test_margin_verdict_agrees_with_simulation_for_every_preset(preset_flights):
                 if r["predicted"] != r["stable"]]
     print(f"\npresets x lags x layouts: {len(preset_flights)} cases, {len(disagree)} disagreements: {disagree}")
     assert not disagree
+
+
+def test_inertia_error_tolerance_predicted_by_the_attitude_gain_margins():
+    """tuned at 0 ms lag (certified above): a true inertia s·I is tolerated for s inside the range
+    the attitude gain margins give (measured: 0.072 to 3.83); the rigid body agrees on both sides of
+    both ends (s at 0.8x and 1.25x each bound)."""
+    from pregme.control import analyse_margins
+    lo, hi = analyse_margins(get_preset("tuned"), VEH, Timing(motor_tau_s=0.0)).inertia_scale_range()
+    assert 0.05 < lo < 0.1 and 3.0 < hi < 5.0
+    for s, stable in ((0.8 * lo, False), (1.25 * lo, True), (0.8 * hi, True), (1.25 * hi, False)):
+        f = fly("pregme-tuned", VEH, duration_s=3.0, motor_tau_s=0.0, inertia_scale=s, initial_omega_B=KICK,
+                physics_dt=PHYSICS_DT)
+        assert simulated_stable(f) == stable, (s, lo, hi)

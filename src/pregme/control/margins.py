@@ -77,7 +77,7 @@ LOOPS = (
 )
 
 _MAX_GAIN = 100.0          # search range of the gain margin (40 dB)
-_MAX_DELAY_S = 0.1         # search range of the delay margin (reported as inf beyond)
+_MAX_DELAY_S = 0.05        # search range of the delay margin (reported as inf, printed '>50', beyond)
 _STABLE = 1.0 - 1e-9       # spectral radius below this is stable
 
 
@@ -323,11 +323,22 @@ class AxisModel:
 
     def monodromy(self, *, break_at: str = "attitude", gain: complex = 1.0,
                   extra_delay: dict[str, int] | None = None) -> np.ndarray:
-        maps = self.period_maps(break_at=break_at, gain=gain, extra_delay=extra_delay)
-        M = np.eye(maps[0][0].shape[0], dtype=maps[0][0].dtype)
-        for Phi, _ in maps:
-            M = Phi @ M
-        return M
+        """The map of one schedule period, built by carrying the identity through the base steps
+        (row operations only: no dense products, which stay cheap with long delay lines)."""
+        lay = self._layout(extra_delay or {})
+        n = lay["n"]
+        X = np.eye(n, dtype=complex if isinstance(gain, complex) else float)
+        Phi_p, Gam_p, no_lag = self._plant_maps()
+        sched = self.schedule()
+        ticks = [j for j, t in enumerate(sched) if t]
+        dt_pos = {j: ((j - ticks[i - 1]) % len(sched) or len(sched)) / self.attitude_hz
+                  for i, j in enumerate(ticks)}
+        for j, tick in enumerate(sched):
+            for sub in range(self.substeps):
+                if sub == 0:
+                    self._controller_tick(X, lay, tick, dt_pos.get(j, 0.0), break_at, gain)
+                self._plant_step(X, lay, Phi_p, Gam_p, no_lag, break_at, gain, None, self.base_step_s)
+        return X
 
     def margins(self, break_at: str, *, max_delay_s: float = _MAX_DELAY_S) -> Margins:
         """Gain, phase and delay margins at ``break_at`` ("attitude" or "position"); the delay
@@ -607,6 +618,16 @@ class MarginReport:
     def failures(self) -> list[str]:
         return [f for r in self.rows for f in r.failures()]
 
+    def inertia_scale_range(self) -> tuple[float, float]:
+        """The factors on the true inertia (relative to what the controller is told) that the
+        linearised loop tolerates: a true inertia s·I scales the actuator's effect by 1/s at the
+        attitude loop break with the ESOs still told I, so s ranges over the inverse of the
+        attitude gain margins, ``(10^(−GM_up/20), 10^(−GM_down/20))``, over the attitude axes."""
+        att = [r.margins for r in self.rows if r.loop == "attitude"]
+        if not att or not all(m.stable for m in att):
+            return (math.nan, math.nan)
+        return (max(10 ** (-m.gain_up_db / 20) for m in att), min(10 ** (-m.gain_down_db / 20) for m in att))
+
     def table(self) -> str:
         t = self.timing
         ctl = (f"motor model {self.controller_motor_tau_s * 1e3:g} ms" if self.controller_motor_tau_s
@@ -621,7 +642,8 @@ class MarginReport:
         for r in self.rows:
             m = r.margins
             lines.append(f"{r.loop:<9}{r.axis:<5}{m.spectral_radius:>9.5f}{_f(m.gain_up_db):>10}"
-                         f"{_f(m.gain_down_db):>10}{_f(m.phase_deg, 1):>8}{_f(m.delay_s * 1e3, 0):>8}"
+                         f"{_f(m.gain_down_db):>10}{_f(m.phase_deg, 1):>8}"
+                         f"{_f(m.delay_s * 1e3, 0) if math.isfinite(m.delay_s) else f'>{_MAX_DELAY_S * 1e3:g}':>8}"
                          f"  {'yes' if r.ok else 'NO'}")
         return "\n".join(lines)
 
