@@ -102,3 +102,26 @@ class _NoRaise:
 def test_certify_rejects_unknown_checks():
     with pytest.raises(ConfigError, match="checks"):
         certify(get_preset("paper"), vehicle_info("paper"), checks=("theorems", "luck"))
+
+
+def test_scenario_feasibility_of_the_circle_is_its_centripetal_tilt():
+    """circle: radius 1.5 m, period 16 s: the reference's horizontal acceleration r(2π/T)² sets the tilt."""
+    from pregme.control import check_scenario
+    from pregme.scenarios import load_scenario
+    sc = load_scenario("circle")
+    r = check_scenario(get_preset("paper"), vehicle_info("paper"), sc)
+    traj = sc.trajectory()
+    a_max = max(np.linalg.norm(np.asarray(traj(t).a_W)[:2]) for t in np.arange(0.0, traj.duration_s, 0.01))
+    assert a_max == pytest.approx(1.5 * (2 * math.pi / 16) ** 2, rel=0.05)
+    assert _check(r, "tilt").demand == pytest.approx(math.degrees(math.atan(a_max / 9.81)), abs=0.1)
+    assert r.ok, r.table()
+
+
+def test_cli_sensor_delay_and_motor_lag_reach_the_margins(capsys):
+    assert main(["check-params", "--preset", "paper", "--checks", "margins", "--motor-lag-ms", "25"]) == 1
+    no_delay = capsys.readouterr().out
+    assert main(["check-params", "--preset", "paper", "--checks", "margins", "--motor-lag-ms", "25",
+                 "--delay-ms", "20"]) == 1
+    delayed = capsys.readouterr().out
+    assert "motor lag 25 ms, sensor delay 0 ms" in no_delay and "sensor delay 20 ms" in delayed
+    assert "attitude[x]: linearised loop unstable" in delayed and "unstable" not in no_delay

@@ -122,7 +122,7 @@ class Margins:
     stable: bool
     spectral_radius: float        # of the nominal loop's monodromy matrix (per schedule period)
     gain_up_db: float             # inf: none found up to 40 dB
-    gain_down_db: float           # -inf: stable down to k -> 0 (a positive number if k < 1 ... never)
+    gain_down_db: float           # <= 0; -inf: stable for every k down to 0.01 (-40 dB)
     phase_deg: float              # 180: no phase rotation destabilises
     delay_s: float                # inf: none found up to _MAX_DELAY_S
 
