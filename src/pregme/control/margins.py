@@ -31,7 +31,7 @@ the two horizontal axes (pitch for x, roll for y; signs are absorbed: the plant 
 v' = −g θ) and the thrust perturbation ``δT/m = w_z`` on z. Inertia cancels (the law multiplies
 by the same I the plant divides by); off-diagonal inertia, gyroscopic terms and saturation are
 second order or nonlinear and are left out (saturation is the feasibility check's job,
-:mod:`pregme.control.feasibility`). Three independent models result: horizontal x (position x +
+:mod:`pregme.control.feasibility`). Four independent models result: horizontal x (position x +
 pitch), horizontal y (position y + roll), vertical z, and yaw.
 
 Margins are taken at two loop-break points, each with the other loops closed:
@@ -45,7 +45,12 @@ of the base-step maps over one schedule period) being below 1, and
   first goes unstable, in dB;
 * phase margin: the smallest ``|φ|`` of a complex gain ``e^{jφ}`` at the break that destabilises
   (for a time-invariant loop exactly the classical phase margin);
-* delay margin: the largest extra pure delay at the break that keeps it stable, at resolution h.
+* delay margin: the largest extra delay on that loop's measurements (position: p, v; attitude:
+  θ, ω) that keeps it stable, at resolution h, searched up to 50 ms (beyond: ``inf``).
+
+The delay line and the schedule make the state large (one row per measured signal per base step
+of delay), so the period map is built by carrying the identity through the base steps with the
+same row operations that simulate the loop, never by dense products.
 
 Thresholds (:data:`DEFAULT_THRESHOLDS`): gain margin >= 6 dB both ways, phase margin >= 30°,
 delay margin >= 10 ms. They are the common minimums of flight-control practice (6 dB, 30-45°) and

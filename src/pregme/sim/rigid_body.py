@@ -287,5 +287,6 @@ def simulated_stable(flight: RigidBodyFlight, *, decay: float = 0.9) -> bool:
     early = flight.peak(flight.q_err_v, 1.0, 2.0)
     late = flight.peak(flight.q_err_v, T - 1.0, T + 1.0)
     if not (math.isfinite(early) and math.isfinite(late)) or T < 2.9:
-        raise ConfigError("duration_s: a stability verdict needs at least 3 s of flight")
+        raise ConfigError("duration_s: a stability verdict needs at least 3 s of flight by a controller that "
+                          "logs q_err_v (the PreGME family)")
     return late <= decay * early or late < 1e-12
