@@ -100,6 +100,29 @@ def test_model_follows_the_nonlinear_core_on_the_rigid_body_at_small_amplitude()
     assert np.max(np.abs(y_lin - y_sim)) < 0.01 * np.max(np.abs(y_sim))
 
 
+@pytest.mark.parametrize("model, force, torque, compare", [
+    ("horizontal_x", (0.5, 0.0, 0.0), (0.0, 0.0, 0.0), "x"),      # a forward push: position x + pitch
+    ("vertical", (0.0, 0.0, 0.5), (0.0, 0.0, 0.0), "z"),          # a downward push: thrust loop
+    ("yaw", (0.0, 0.0, 0.0), (0.0, 0.0, 1e-3), "yaw"),            # a yaw torque: q̃_v,z ≈ ψ/2
+])
+def test_model_follows_the_core_on_every_axis(model, force, torque, compare):
+    veh = vehicle_info("paper")
+    cfg = get_preset("tuned").replace(motor_model=True)
+    f = fly("pregme-tuned", veh, config=cfg, duration_s=2.0, force_step_W=force, torque_step_B=torque)
+    m = axis_models(cfg, veh, Timing())[model]
+    if compare == "yaw":
+        _, X = m.simulate(2.0, "angular", torque[2] / veh.inertia_base_B[2, 2])
+        lin = 0.5 * X[::m.substeps, m.state_index("th")][:len(f.t)]
+        sim = f.q_err_v[:, 2]
+    else:
+        i = "xyz".index(compare)
+        _, X = m.simulate(2.0, "accel", force[i] / veh.mass_total_kg)
+        lin = X[::m.substeps, m.state_index("p")][:len(f.t)]
+        sim = f.p_err[:, i]
+    assert np.max(np.abs(sim)) > 1e-6
+    assert np.max(np.abs(lin - sim)) < 0.02 * np.max(np.abs(sim)), np.max(np.abs(lin - sim)) / np.max(np.abs(sim))
+
+
 def test_growth_rate_of_an_unstable_case_matches_the_simulation():
     """tuned, allocated ESO input, 50 ms lag, position every tick: the spectral radius per tick
     predicts how fast the rigid body's oscillation grows before it saturates."""

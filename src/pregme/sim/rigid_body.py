@@ -197,13 +197,15 @@ class RigidBodyFlight:
 def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attitude_hz: float = 250.0,
         position_hz: float = 100.0, delay_s: float = 0.0, motor_tau_s: float | None = None,
         inertia_scale: float = 1.0, com_offset_B=(0.0, 0.0, 0.0), step_W=(0.0, 0.0, 0.0), step_at_s: float = 0.5,
-        torque_step_B=(0.0, 0.0, 0.0), torque_at_s: float = 0.0, initial_omega_B=(0.0, 0.0, 0.0),
+        torque_step_B=(0.0, 0.0, 0.0), torque_at_s: float = 0.0, force_step_W=(0.0, 0.0, 0.0),
+        initial_omega_B=(0.0, 0.0, 0.0),
         physics_dt: float = 0.001, controller_vehicle: VehicleInfo | None = None, **options) -> RigidBodyFlight:
     """Fly registry controller ``controller`` (e.g. ``"pregme-tuned"``; ``options`` go to its
     factory) on a :class:`RigidBodyPlant` of ``vehicle`` from hover at (0, 0, −2) m.
 
     The setpoint steps by ``step_W`` (m, NED) at ``step_at_s`` (a new manoeuvre); a constant body
-    torque ``torque_step_B`` (N·m) acts from ``torque_at_s``. The controller is told
+    torque ``torque_step_B`` (N·m) and world force ``force_step_W`` (N) act from ``torque_at_s``;
+    ``initial_omega_B`` (rad/s) kicks the start. The controller is told
     ``controller_vehicle`` (default ``vehicle``); the plant's lag, inertia and centre of mass may
     differ (``motor_tau_s``, ``inertia_scale``, ``com_offset_B``). Stops early (``diverged``) when
     the tilt passes 80°, the position error 10 m, or a state is not finite.
@@ -259,8 +261,9 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
         if "q_err_v" in log:
             rows["q_err_v"][k] = log["q_err_v"]
         rotor[k] = cmd.rotor_thrust_N
-        torque = np.asarray(torque_step_B, dtype=float) if t >= torque_at_s else np.zeros(3)
-        plant.step(cmd.rotor_thrust_N, dt, torque_B=torque)
+        on = t >= torque_at_s
+        plant.step(cmd.rotor_thrust_N, dt, torque_B=np.asarray(torque_step_B, dtype=float) * on,
+                   force_W=np.asarray(force_step_W, dtype=float) * on)
         st = plant.state
         tilt_cos = quat_to_rot(st.q_WB)[2, 2]
         if (not np.all(np.isfinite(np.concatenate([st.p_W, st.v_W, st.q_WB, st.omega_B])))
