@@ -350,13 +350,17 @@ class AxisModel:
         margin is extra delay on that loop's measurements (position: p, v; attitude: θ, ω)."""
         if break_at not in _GROUPS[self.kind]:
             raise ValueError(f"a {self.kind} model has no {break_at} loop")
-        # Every base-step map is affine in the gain at the break: Φ(k) = Φ0 + k (Φ1 − Φ0).
+        # Every base-step map is affine in the gain at the break, Φ(k) = Φ0 + k (Φ1 − Φ0): for a
+        # small state the gain and phase scans multiply those; a delay line (n > 32) is
+        # carried through the steps instead (dense products of large maps are the slow part).
         phi0 = [m[0] for m in self.period_maps(break_at=break_at, gain=0.0)]
-        dphi = [m[0] - p0 for m, p0 in zip(self.period_maps(break_at=break_at, gain=1.0), phi0)]
+        small = phi0[0].shape[0] <= 32
+        dphi = ([m[0] - p0 for m, p0 in zip(self.period_maps(break_at=break_at, gain=1.0), phi0)]
+                if small else [])
 
         def monodromy(gain, delay):
-            if delay:
-                return self.monodromy(break_at=break_at, extra_delay={break_at: delay})
+            if delay or not small:
+                return self.monodromy(break_at=break_at, gain=gain, extra_delay={break_at: delay})
             M = np.eye(phi0[0].shape[0], dtype=complex if isinstance(gain, complex) else float)
             for p0, d in zip(phi0, dphi):
                 M = (p0 + gain * d) @ M
@@ -672,8 +676,11 @@ def axis_models(config, vehicle, timing: Timing = Timing()) -> dict[str, AxisMod
                           low_inclusive=True)
     g = _scalar("vehicle.gravity_mps2", vehicle.gravity_mps2, low=0.0)
     tau = tau_vehicle if t.motor_tau_s is None else t.motor_tau_s
+    # the controller's motor model: the vehicle's lag (core_params), unless the configuration
+    # carries its own (a field ``motor_time_constant_s``, read where a version has it)
+    told = getattr(cfg, "motor_time_constant_s", None)
     ctau = (t.controller_motor_tau_s if t.controller_motor_tau_s is not None
-            else (tau_vehicle if cfg.motor_model else 0.0))
+            else ((tau_vehicle if told is None else float(told)) if cfg.motor_model else 0.0))
     bw = {name: VariableGainESO(getattr(cfg, name).alpha, getattr(cfg, name).eps, cfg.w, cfg.d,
                                 cfg.observer_gain).small_error_bandwidth() for name in ("position", "attitude")}
     P, A = cfg.position, cfg.attitude
