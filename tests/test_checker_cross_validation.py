@@ -67,9 +67,10 @@ def fly_window(f, t_end):
                                                                    "rho_q", "beta_q", "rotor_cmd")})
 
 
-@pytest.fixture(scope="module")
-def preset_flights():
-    out = []
+def test_every_preset_lag_and_layout_against_the_checker():
+    """One test (the 40 flights are the expensive part): where certified, stable and inside both
+    envelopes; everywhere, the margins' stability verdict is the simulation's."""
+    rows = []
     for name, cfg in PRESETS.items():
         for lag in LAGS:
             for pos_hz in LAYOUTS:
@@ -78,27 +79,20 @@ def preset_flights():
                                stop_at_first_failure=True)
                 f = fly(name, VEH, duration_s=STEP_AT + 2.0, position_hz=pos_hz, motor_tau_s=lag, step_W=STEP,
                         step_at_s=STEP_AT, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
-                before = fly_window(f, STEP_AT)
-                out.append(dict(name=name, lag=lag, pos_hz=pos_hz, certified=cert.ok,
-                                predicted=is_stable(cfg, VEH, timing),
-                                stable=simulated_stable(before) and not f.diverged,
-                                viol_p=f.envelope_violation(STEP_AT, "position"),
-                                viol_q=f.envelope_violation(0.0, "attitude")))
-    return out
-
-
-def test_every_preset_where_certified_is_stable_inside_the_envelope(preset_flights):
-    certified = [r for r in preset_flights if r["certified"]]
-    print(f"\ncertified: {[(r['name'], r['lag'], r['pos_hz']) for r in certified]}")
-    assert len(preset_flights) == 40
+                rows.append(dict(name=name, lag=lag, pos_hz=pos_hz, certified=cert.ok,
+                                 predicted=is_stable(cfg, VEH, timing),
+                                 stable=simulated_stable(fly_window(f, STEP_AT)) and not f.diverged,
+                                 viol_p=f.envelope_violation(STEP_AT, "position"),
+                                 viol_q=f.envelope_violation(0.0, "attitude")))
+    assert len(rows) == 40
+    certified = [r for r in rows if r["certified"]]
+    disagree = [(r["name"], r["lag"], r["pos_hz"], r["predicted"], r["stable"]) for r in rows
+                if r["predicted"] != r["stable"]]
+    print(f"\ncertified: {[(r['name'], r['lag'], r['pos_hz']) for r in certified]}; "
+          f"{len(disagree)} disagreements of {len(rows)}: {disagree}")
     for r in certified:
         assert r["stable"] and r["viol_p"] == 0.0 and r["viol_q"] == 0.0, r
-
-
-def test_margin_verdict_agrees_with_simulation_for_every_preset(preset_flights):
-    disagree = [(r["name"], r["lag"], r["pos_hz"], r["predicted"], r["stable"]) for r in preset_flights
-                if r["predicted"] != r["stable"]]
-    print(f"\npresets x lags x layouts: {len(preset_flights)} cases, {len(disagree)} disagreements: {disagree}")
+    assert certified  # measured: pregme-tuned at 0 ms lag, both layouts
     assert not disagree
 
 
