@@ -19,8 +19,6 @@ first-order rotor lag, exact state), flown by the real core through the registry
 
 import dataclasses
 
-import pytest
-
 from pregme.control import Timing, certify, get_preset, is_stable
 from pregme.sim.rigid_body import fly, simulated_stable, vehicle_info
 

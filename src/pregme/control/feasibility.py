@@ -27,7 +27,6 @@ limits the real loop saturates and the prediction stops being one: that is the p
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
