@@ -125,3 +125,16 @@ def test_cli_sensor_delay_and_motor_lag_reach_the_margins(capsys):
     delayed = capsys.readouterr().out
     assert "motor lag 25 ms, sensor delay 0 ms" in no_delay and "sensor delay 20 ms" in delayed
     assert "attitude[x]: linearised loop unstable" in delayed and "unstable" not in no_delay
+
+
+def test_setpoint_scenario_asks_what_its_step_asks():
+    """The setpoint scenario holds 2 s, then steps by (0.8, -0.8, 0.8) m: its restart at 2 s asks
+    the same peak tilt and rotor thrust as the step alone."""
+    from pregme.control import check_scenario
+    from pregme.scenarios import load_scenario
+    cfg, veh = get_preset("paper"), vehicle_info("paper")
+    sc = check_scenario(cfg, veh, load_scenario("setpoint"))
+    st = check_manoeuvre(cfg, veh, step=(0.8, -0.8, 0.8))
+    for name in ("tilt", "max rotor thrust", "min rotor thrust"):
+        assert _check(sc, name).demand == pytest.approx(_check(st, name).demand, rel=1e-6), name
+        assert _check(sc, name).at_s == pytest.approx(2.0 + _check(st, name).at_s, abs=1e-9)

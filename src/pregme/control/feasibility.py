@@ -47,7 +47,7 @@ class Demand:
     demand: float
     limit: float
     unit: str
-    at_s: float          # time since the manoeuvre's start of the peak
+    at_s: float          # time of the peak, s (from the step, or from the scenario's start)
     upper: bool = True   # the demand must stay below the limit (False: above it)
 
     @property
