@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from pregme.cli import main
-from pregme.control import Timing, certify, check_manoeuvre, get_preset
+from issue11_configs import paper_as_in_issue, tuned_as_in_issue
+
+from pregme.control import Timing, certify, check_manoeuvre
 from pregme.control.feasibility import DEFAULT_TILT_MAX_DEG, tilt_limit_deg
 from pregme.errors import ConfigError
 from pregme.sim.rigid_body import vehicle_info
@@ -19,10 +21,10 @@ def _check(report, name):
 def test_step_feasibility_matches_the_preset_trajectory_at_the_start():
     """At t = 0 the law asks T_vec = m(g n − β''(0)), β''(0) = −ξ̃(0) l (c + l) with ξ̃(0) = −step."""
     veh = vehicle_info("paper")
-    cfg = get_preset("paper")
+    cfg = paper_as_in_issue()
     step = np.array([0.8, -0.8, 0.8])
     r = check_manoeuvre(cfg, veh, step=step, timing=Timing(motor_tau_s=0.0))
-    l, c = 1.0, 5.0
+    l, c = cfg.position.l[0], cfg.position.c[0]
     beta_dd = step * l * (c + l)                 # −ξ̃(0) l (c + l)
     T_vec = veh.mass_total_kg * (np.array([0.0, 0.0, veh.gravity_mps2]) - beta_dd)
     tilt = math.degrees(math.acos(T_vec[2] / np.linalg.norm(T_vec)))
@@ -37,7 +39,7 @@ def test_step_feasibility_matches_the_preset_trajectory_at_the_start():
 def test_vehicles_are_judged_on_their_own_limits():
     """A climb of 1.2 m with the paper's c: the collective demand m(g + 6·1.2) needs T/W 1.73, which
     the paper vehicle has (2.1) and q940 has not (1.47)."""
-    cfg = get_preset("paper").replace(motor_model=True)
+    cfg = paper_as_in_issue(motor_model=True)
     step = (0.0, 0.0, -1.2)
     paper = check_manoeuvre(cfg, vehicle_info("paper"), step=step)
     q940 = check_manoeuvre(cfg, vehicle_info("q940"), step=step)
@@ -47,21 +49,33 @@ def test_vehicles_are_judged_on_their_own_limits():
 
 
 def test_tilt_limit_read_from_the_config_when_it_has_one():
-    cfg = get_preset("paper")
+    cfg = paper_as_in_issue()
     assert tilt_limit_deg(cfg) == getattr(cfg, "tilt_max_deg", DEFAULT_TILT_MAX_DEG)
 
 
 def test_certify_today_tuned_fails_the_margins_but_keeps_theorems_1_2():
-    cert = certify(get_preset("tuned"), vehicle_info("paper"), timing=Timing(position_hz=250.0),
+    cert = certify(tuned_as_in_issue(), vehicle_info("paper"), timing=Timing(position_hz=250.0),
                    checks=("theorems", "margins"))
     assert cert.conditions.ok and not cert.margins.stable and not cert.ok
     assert any(f.startswith("attitude[x]: linearised loop unstable") for f in cert.failures())
-    lazy = certify(get_preset("paper"), vehicle_info("paper"), stop_at_first_failure=True)
+    lazy = certify(paper_as_in_issue(), vehicle_info("paper"), stop_at_first_failure=True)
     assert not lazy.ok and lazy.margins is None and lazy.feasibility == ()
 
 
-def test_cli_fails_tuned_naming_loop_axis_and_margin(capsys):
-    assert main(["check-params", "--preset", "tuned", "--position-hz", "250", "--checks", "theorems", "margins"]) == 1
+def _toml(tmp_path, name, text):
+    f = tmp_path / name
+    f.write_text(text)
+    return str(f)
+
+
+TUNED_TOML = ('preset = "paper"\nmotor_model = false\n[position]\nalpha = 1.0\neps = 0.05\n'
+              '[attitude]\nalpha = 1.0\neps = 0.03\n')
+PAPER_TOML = 'preset = "paper"\nmotor_model = false\n'
+
+
+def test_cli_fails_tuned_naming_loop_axis_and_margin(tmp_path, capsys):
+    cfg = _toml(tmp_path, "tuned.toml", TUNED_TOML)
+    assert main(["check-params", "--config", cfg, "--position-hz", "250", "--checks", "theorems", "margins"]) == 1
     out = capsys.readouterr().out
     assert "attitude[x]: linearised loop unstable" in out and "GM up dB" in out
     assert "(c)" in out  # the Theorems table is still printed
@@ -101,7 +115,7 @@ class _NoRaise:
 
 def test_certify_rejects_unknown_checks():
     with pytest.raises(ConfigError, match="checks"):
-        certify(get_preset("paper"), vehicle_info("paper"), checks=("theorems", "luck"))
+        certify(paper_as_in_issue(), vehicle_info("paper"), checks=("theorems", "luck"))
 
 
 def test_scenario_feasibility_of_the_circle_is_its_centripetal_tilt():
@@ -109,7 +123,7 @@ def test_scenario_feasibility_of_the_circle_is_its_centripetal_tilt():
     from pregme.control import check_scenario
     from pregme.scenarios import load_scenario
     sc = load_scenario("circle")
-    r = check_scenario(get_preset("paper"), vehicle_info("paper"), sc)
+    r = check_scenario(paper_as_in_issue(), vehicle_info("paper"), sc)
     traj = sc.trajectory()
     a_max = max(np.linalg.norm(np.asarray(traj(t).a_W)[:2]) for t in np.arange(0.0, traj.duration_s, 0.01))
     assert a_max == pytest.approx(1.5 * (2 * math.pi / 16) ** 2, rel=0.05)
@@ -117,10 +131,11 @@ def test_scenario_feasibility_of_the_circle_is_its_centripetal_tilt():
     assert r.ok, r.table()
 
 
-def test_cli_sensor_delay_and_motor_lag_reach_the_margins(capsys):
-    assert main(["check-params", "--preset", "paper", "--checks", "margins", "--motor-lag-ms", "25"]) == 1
+def test_cli_sensor_delay_and_motor_lag_reach_the_margins(tmp_path, capsys):
+    cfg = _toml(tmp_path, "paper.toml", PAPER_TOML)
+    assert main(["check-params", "--config", cfg, "--checks", "margins", "--motor-lag-ms", "25"]) == 1
     no_delay = capsys.readouterr().out
-    assert main(["check-params", "--preset", "paper", "--checks", "margins", "--motor-lag-ms", "25",
+    assert main(["check-params", "--config", cfg, "--checks", "margins", "--motor-lag-ms", "25",
                  "--delay-ms", "20"]) == 1
     delayed = capsys.readouterr().out
     assert "motor lag 25 ms, sensor delay 0 ms" in no_delay and "sensor delay 20 ms" in delayed
@@ -132,7 +147,7 @@ def test_setpoint_scenario_asks_what_its_step_asks():
     the same peak tilt and rotor thrust as the step alone."""
     from pregme.control import check_scenario
     from pregme.scenarios import load_scenario
-    cfg, veh = get_preset("paper"), vehicle_info("paper")
+    cfg, veh = paper_as_in_issue(), vehicle_info("paper")
     sc = check_scenario(cfg, veh, load_scenario("setpoint"))
     st = check_manoeuvre(cfg, veh, step=(0.8, -0.8, 0.8))
     for name in ("tilt", "max rotor thrust", "min rotor thrust"):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pregme.control import get_preset
+from issue11_configs import paper_as_in_issue, tuned_as_in_issue
 from pregme.control.margins import (AxisModel, Timing, analyse_margins, axis_models, expm, is_stable,
                                     loop_margins, spectral_radius, zoh)
 from pregme.errors import ConfigError
@@ -88,7 +88,7 @@ def test_model_follows_the_nonlinear_core_on_the_rigid_body_at_small_amplitude()
     """Roll torque step of 1e-3 N·m; tuned with the motor model (stable), 250/100 Hz, 50 ms lag:
     the lateral position of the linear model and of the core flying the rigid body agree."""
     veh = vehicle_info("paper")
-    cfg = get_preset("tuned").replace(motor_model=True)
+    cfg = tuned_as_in_issue(motor_model=True)
     tau = 1e-3
     f = fly("pregme-tuned", veh, config=cfg, duration_s=3.0, position_hz=100, torque_step_B=(tau, 0.0, 0.0))
     m = axis_models(cfg, veh, Timing())["horizontal_y"]
@@ -107,7 +107,7 @@ def test_model_follows_the_nonlinear_core_on_the_rigid_body_at_small_amplitude()
 ])
 def test_model_follows_the_core_on_every_axis(model, force, torque, compare):
     veh = vehicle_info("paper")
-    cfg = get_preset("tuned").replace(motor_model=True)
+    cfg = tuned_as_in_issue(motor_model=True)
     f = fly("pregme-tuned", veh, config=cfg, duration_s=2.0, force_step_W=force, torque_step_B=torque)
     m = axis_models(cfg, veh, Timing())[model]
     if compare == "yaw":
@@ -127,7 +127,7 @@ def test_growth_rate_of_an_unstable_case_matches_the_simulation():
     """tuned, allocated ESO input, 50 ms lag, position every tick: the spectral radius per tick
     predicts how fast the rigid body's oscillation grows before it saturates."""
     veh = vehicle_info("paper")
-    cfg = get_preset("tuned").replace(motor_model=False)
+    cfg = tuned_as_in_issue()
     timing = Timing(position_hz=250.0)
     rho = spectral_radius(axis_models(cfg, veh, timing)["horizontal_y"].monodromy())
     rate = math.log(rho) * 250.0  # 1/s
@@ -145,13 +145,13 @@ def test_growth_rate_of_an_unstable_case_matches_the_simulation():
 ])
 def test_issue_facts_tuned_at_50_ms_lag_position_every_tick(change, stable):
     veh = vehicle_info("paper")
-    cfg = get_preset("tuned").replace(**{"motor_model": False, **change})
+    cfg = tuned_as_in_issue(**change)
     assert is_stable(cfg, veh, Timing(position_hz=250.0)) == stable
 
 
 @pytest.mark.parametrize("lag, stable", [(0.03, True), (0.035, True), (0.05, False)])
 def test_issue_facts_tuned_lag_threshold(lag, stable):
-    cfg = get_preset("tuned").replace(motor_model=False)
+    cfg = tuned_as_in_issue()
     assert is_stable(cfg, vehicle_info("paper"), Timing(position_hz=250.0, motor_tau_s=lag)) == stable
 
 
@@ -159,7 +159,7 @@ def test_paper_attitude_gains_lose_stability_to_sensor_delay():
     """The delay margin of the paper's attitude loop (roll, 25 ms motor lag, motor model) is the
     delay at which the loop goes unstable."""
     veh = vehicle_info("paper")
-    cfg = get_preset("paper").replace(motor_model=True)
+    cfg = paper_as_in_issue(motor_model=True)
     dm = axis_models(cfg, veh, Timing(motor_tau_s=0.025))["horizontal_y"].margins("attitude").delay_s
     assert 0.005 < dm < 0.03
     assert is_stable(cfg, veh, Timing(motor_tau_s=0.025, delay_s=dm - 0.002))
@@ -167,7 +167,7 @@ def test_paper_attitude_gains_lose_stability_to_sensor_delay():
 
 
 def test_report_names_loop_axis_and_margin():
-    r = analyse_margins(get_preset("tuned").replace(motor_model=True), vehicle_info("paper"), Timing(position_hz=250.0))
+    r = analyse_margins(tuned_as_in_issue(motor_model=True), vehicle_info("paper"), Timing(position_hz=250.0))
     assert r.stable and not r.ok
     text = "\n".join(r.failures())
     assert "attitude[x]: phase margin" in text and "deg < 30 deg" in text
@@ -179,4 +179,4 @@ def test_report_names_loop_axis_and_margin():
                                       ({"motor_tau_s": -0.01}, "motor_tau_s")])
 def test_bad_timing_names_the_parameter(kw, name):
     with pytest.raises(ConfigError, match=name):
-        analyse_margins(get_preset("paper"), vehicle_info("paper"), Timing(**kw))
+        analyse_margins(paper_as_in_issue(), vehicle_info("paper"), Timing(**kw))

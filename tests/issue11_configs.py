@@ -1,0 +1,17 @@
+"""Configurations pinned as issue 11 measured them, so the checker's tests do not move when the
+shipped presets are re-derived (their values are the ``paper`` and ``tuned`` presets of that day)."""
+
+from pregme.control import get_preset
+
+
+def paper_as_in_issue(**change):
+    """The paper's parameters with the ESOs fed the allocated command (no motor model)."""
+    return get_preset("paper").replace(**{"name": "paper-as-in-issue-11", "motor_model": False, **change})
+
+
+def tuned_as_in_issue(**change):
+    """The ``tuned`` preset the issue flew: the paper's gains and envelopes, α_v = 1, ε_v = 0.05,
+    α_ω = 1, ε_ω = 0.03, the allocated command as the ESOs' input."""
+    return get_preset("paper").replace(**{"name": "tuned-as-in-issue-11", "motor_model": False,
+                                          "position": {"alpha": (1.0,) * 3, "eps": (0.05,) * 3},
+                                          "attitude": {"alpha": (1.0,) * 3, "eps": (0.03,) * 3}, **change})
