@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pregme.controllers.base import rotor_wrench_matrix
+from pregme.vehicle import rotor_wrench_matrix
 from pregme.errors import ConfigError
 from pregme.sim.rigid_body import RigidBodyPlant, quat_mul, quat_to_rot, vehicle_info
 

@@ -132,3 +132,12 @@ class VehicleInfo:
     arm: ArmInfo | None = None
     weight_N: float | None = None
     esc_omega_min_ratio: float | None = None
+
+
+def rotor_wrench_matrix(vehicle: VehicleInfo) -> np.ndarray:
+    """``W`` (4, 4) with ``W @ f = (τ_x, τ_y, τ_z, T)`` for rotor thrusts ``f`` (N): the body torque
+    (FRD, N·m) of thrust ``f_i`` along −z_B at ``rotor_pos_B[i]`` plus its drag torque
+    ``spin_i κ f_i`` about z_B, and the collective thrust."""
+    r = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    return np.vstack([-r[:, 1], r[:, 0], np.asarray(vehicle.rotor_spin, dtype=float) * vehicle.yaw_moment_coeff_m,
+                      np.ones(4)])

@@ -34,6 +34,7 @@ import numpy as np
 from pregme.control.config import PreGMEConfig, _scalar, _vec3
 from pregme.control.margins import Timing, axis_models
 from pregme.errors import ConfigError
+from pregme.vehicle import rotor_wrench_matrix
 
 #: Tilt limit used when the configuration has none, degrees (PX4's MPC_TILTMAX_AIR default).
 DEFAULT_TILT_MAX_DEG = 45.0
@@ -95,7 +96,6 @@ def tilt_limit_deg(config: PreGMEConfig) -> float:
 
 
 def _wrench_inverse(vehicle) -> np.ndarray:
-    from pregme.controllers.base import rotor_wrench_matrix
     return np.linalg.inv(rotor_wrench_matrix(vehicle))  # f = W⁻¹ (τx, τy, τz, T)
 
 

@@ -52,15 +52,6 @@ def motor_thrust_slope_N(command, vehicle: VehicleInfo) -> np.ndarray:
     return 2.0 * vehicle.thrust_max_N * (1.0 - r) * (r + (1.0 - r) * o)
 
 
-def rotor_wrench_matrix(vehicle: VehicleInfo) -> np.ndarray:
-    """``W`` (4, 4) with ``W @ f = (τ_x, τ_y, τ_z, T)`` for rotor thrusts ``f`` (N): the body torque
-    (FRD, N·m) of thrust ``f_i`` along −z_B at ``rotor_pos_B[i]`` plus its drag torque
-    ``spin_i κ f_i`` about z_B, and the collective thrust."""
-    r = np.asarray(vehicle.rotor_pos_B, dtype=float)
-    return np.vstack([-r[:, 1], r[:, 0], np.asarray(vehicle.rotor_spin, dtype=float) * vehicle.yaw_moment_coeff_m,
-                      np.ones(4)])
-
-
 def hover_command(vehicle: VehicleInfo, *, use_weight: bool = True) -> float:
     """Normalised motor command at which the four rotors carry the vehicle (``weight_N`` if set and
     ``use_weight``, else ``mass_total_kg · gravity_mps2``): what PX4's hover-thrust estimator

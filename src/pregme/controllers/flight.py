@@ -65,8 +65,8 @@ from copy import deepcopy
 import numpy as np
 
 from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N,
-                                     motor_thrust_slope_N, rotor_wrench_matrix)
-from pregme.vehicle import VehicleInfo
+                                     motor_thrust_slope_N)
+from pregme.vehicle import VehicleInfo, rotor_wrench_matrix
 from pregme.errors import ConfigError
 
 _DEG = math.pi / 180.0

@@ -69,8 +69,8 @@ import math
 import numpy as np
 
 from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N,
-                                     motor_thrust_slope_N, rotor_wrench_matrix)
-from pregme.vehicle import VehicleInfo
+                                     motor_thrust_slope_N)
+from pregme.vehicle import VehicleInfo, rotor_wrench_matrix
 from pregme.errors import ConfigError
 
 #: Control effectiveness of the reference vehicle, rad/s² per unit normalised torque (see above).
