@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import base64
 import dataclasses
+import html
 import json
 import re
 from pathlib import Path
@@ -18,30 +20,34 @@ def _links(page: Path) -> list[str]:
     return re.findall(r"(?:src|href)='([^'#]+)'", page.read_text())
 
 
-def test_reproduce_writes_a_report_that_links_every_figure(tmp_path):
+def _captions(page: Path) -> list[str]:
+    return [html.unescape(re.sub("<[^>]+>", "", c)) for c in re.findall(r"<figcaption>(.*?)</figcaption>",
+                                                                           page.read_text())]
+
+
+def test_reproduce_writes_a_report_that_embeds_every_figure(tmp_path):
     report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("setpoint", "staff"),
                        trial_fn=synthetic_trial, backend="serial", progress=False)
-    links = _links(report)
-    assert links, "the report shows no figure"
-    for link in links:
-        assert (tmp_path / link).is_file(), link
-    drawn = {p.relative_to(tmp_path).as_posix() for p in (tmp_path / "figures").glob("*.png")}
-    assert drawn == set(links)  # every figure drawn is in the report, and nothing else
-    kinds = {Path(p).stem.split("-", 1)[1] for p in drawn}
-    assert kinds == {"top", "3d", "error", "joints", "raincloud", "eso"}
     text = report.read_text()
+    embedded = re.findall(r"<img src='data:image/png;base64,([^']+)'", text)
+    drawn = sorted((tmp_path / "figures").glob("*.png"))
+    assert embedded and len(embedded) == len(drawn)  # every figure drawn is in the report, and nothing else
+    assert sorted(base64.b64decode(e) for e in embedded) == sorted(p.read_bytes() for p in drawn)
+    assert not [ln for ln in _links(report) if not ln.startswith("data:")]  # nothing needed beside it
+    kinds = {p.stem.split("-", 1)[1] for p in drawn}
+    assert kinds == {"top", "3d", "error", "joints", "raincloud", "eso"}
     assert "Where our results differ from the paper" in text and "Quick run" in text
     rows = json.loads((tmp_path / "table1.json").read_text())
     assert [r["controller"] for r in rows] == ["px4", "baseline-2", "baseline-3", "pregme"]
     assert rows[3]["paper_mean_cm"] == 2.35
-    assert (tmp_path / "experiments.md").read_text().count("| staff |") == 3
+    assert (tmp_path / "experiments.md").read_text().count("| staff (") == 3
 
 
 def test_reproduce_into_a_relative_folder_links_its_figures(tmp_path, monkeypatch):
     # The README's main command writes to the default, relative results/reproduce-quick.
     monkeypatch.chdir(tmp_path)
     report = reproduce("results/quick", n_trials=1, quick=True, scenarios=("circle",),
-                       trial_fn=synthetic_trial, backend="serial", progress=False)
+                       trial_fn=synthetic_trial, backend="serial", progress=False, single_file=False)
     links = _links(report)
     assert links
     for link in links:
@@ -55,7 +61,7 @@ def test_cli_reproduce_and_table_on_synthetic_trials(tmp_path, capsys):
     assert main(["table", "--synthetic", "--trials", "1", "--duration", "1", "--backend", "serial",
                  "--no-progress", "--extra", "--out", str(tmp_path / "t")]) == 0
     out = capsys.readouterr().out
-    assert "| figure8 | PreGME |" in out and (tmp_path / "t" / "table1.csv").is_file()
+    assert "| pregme | PreGME |" in out and (tmp_path / "t" / "table1.csv").is_file()
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -103,3 +109,69 @@ def test_ranking_against_the_paper_counts_near_ties_as_agreeing():
     assert same_order({"pregme": 1.221, "baseline-3": 1.220, "px4": 3.6}, paper, names)  # a 0.1 % tie
     assert not same_order({"pregme": 1.30, "baseline-3": 1.20, "px4": 3.6}, paper, names)
     assert not same_order({"pregme": 1.2, "baseline-3": 1.25, "px4": 1.0}, paper, names)
+
+
+def _scored_like_the_runner(spec):
+    """A synthetic trial scored as the simulator's runner scores: the scenario's window cut to the flight."""
+    from pregme.experiments.metrics import compute_metrics
+    from pregme.scenarios import load_scenario
+
+    result = synthetic_trial(spec)
+    w0, w1 = load_scenario(spec.scenario_name).metrics_window_s
+    result.metrics = compute_metrics(result.series, window=(w0, min(w1, spec.duration_s)))
+    return result
+
+
+def test_every_caption_names_the_window_this_run_scored(tmp_path):
+    # The quick run scores 6 s: circle 5–11 s, setpoint 2–8 s (not the scenarios' full 5–21 s, 2–20 s).
+    extra = ["pregme-tuned", "indi"]
+    report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("setpoint", "circle"), extra=extra,
+                       trial_fn=_scored_like_the_runner, backend="serial", progress=False)
+    windows = {r["scenario"]: tuple(r["window_s"]) for r in json.loads((tmp_path / "table1.json").read_text())}
+    assert windows == {"setpoint": (2.0, 8.0), "circle": (5.0, 11.0)}
+    captions = _captions(report)
+    named = 0
+    for caption in captions:
+        scenario = caption.split(":", 1)[0]
+        for a, b in re.findall(r"(\d+(?:\.\d+)?)–(\d+(?:\.\d+)?) s\b", caption):
+            assert (float(a), float(b)) == windows[scenario], caption
+            named += 1
+    assert named >= 4  # the error and raincloud figures of both scenarios say which window they show
+    cut = [c for c in captions if "top view" in c]
+    assert cut and all("Flight cut at 11 s of the scenario's 21 s" in c for c in cut if c.startswith("circle"))
+
+
+def test_first_screen_counts_failures_and_gives_the_ratios_to_px4(tmp_path):
+    failing = ("indi", "indi", {"fail": "diverge"})  # synthetic: odd seeds diverge
+    report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("circle",), extra=[failing],
+                       trial_fn=synthetic_trial, backend="serial", progress=False)
+    text = html.unescape(re.sub("<[^>]+>", "", report.read_text().split("<nav>")[0]))
+    rows = {r["controller"]: r for r in json.loads((tmp_path / "table1.json").read_text())}
+    assert f"{rows['pregme']['ratio_to_px4']:.2f}×" in text and f"{rows['pregme']['paper_ratio_to_px4']:.2f}×" in text
+    assert "Failures: 1 of 10 trials" in text and "indi on circle 1 of 2 (DIVERGED)" in text
+    assert "vehicle" in text and "seeds 0–1" in text and "MB" in text or "kB" in text
+
+
+def test_glossary_explains_every_registered_controller(tmp_path):
+    from pregme.controllers.registry import CONTROLLERS
+    from pregme.experiments.reproduce import glossary_markdown
+
+    text = glossary_markdown(["pregme", "px4", "my-label"])
+    for name in list(CONTROLLERS) + ["pregme-search", "my-label"]:
+        assert f"- **{name}** — " in text, name
+    line = next(ln for ln in text.splitlines() if ln.startswith("- **px4**"))
+    assert "Baseline I" in line and "In this run" in line
+
+
+def test_ties_are_written_as_ties():
+    from pregme.experiments.reproduce import differences, ranking_text
+
+    assert ranking_text({"pregme": 1.221, "baseline-3": 1.220, "px4": 3.6}) == "baseline-3 ≈ pregme < px4"
+    assert ranking_text({"a": 1.0, "b": 2.0}) == "a < b"
+    rows = [{"scenario": "circle", "controller": c, "table_mean_cm": v, "paper_mean_cm": p}
+            for c, v, p in (("px4", 3.6, 6.13), ("baseline-2", 2.0, 3.57), ("baseline-3", 1.220, 2.82),
+                            ("pregme", 1.221, 2.78))]
+    (note,) = [n for n in differences(rows, [], quick=False, n_trials=1) if n.startswith("**circle**")]
+    assert "here baseline-3 ≈ pregme < baseline-2 < px4" in note
+    assert "except that the paper's pregme < baseline-3 tie here" in note
+    assert "baseline-3 < pregme" not in note  # never the order and its reverse in one breath

@@ -74,7 +74,10 @@ def test_table1_orders_rows_and_takes_ratios_to_px4():
     assert by[("circle", "pregme")]["paper_ratio_to_px4"] == pytest.approx(2.78 / 6.13)
     assert math.isnan(by[("circle", "indi")]["paper_mean_cm"])
     md = table1_markdown(rows)
-    assert "2.78 ± 0.96" in md and "| circle | indi |" in md and "Baseline I (PX4)" in md
+    assert "2.78 ± 0.96" in md and "| px4 | Baseline I (PX4) |" in md
+    paper_part, beyond = md.split("### Beyond the paper")
+    assert "| indi |" not in paper_part and "| indi | " in beyond  # the extras in their own table
+    assert md.count("How to read this table") == 4  # setpoint, circle, beyond, more statistics
 
 
 def test_tables_are_written_as_markdown_csv_and_json(tmp_path):
@@ -111,3 +114,35 @@ def test_controllers_without_envelope_or_observer_give_nan_not_a_warning():
     stats = aggregate([rec, short])
     assert math.isnan(stats["envelope_violation_frac"]) and math.isnan(stats["eso_rmse_w"])
     assert stats["mean_cm"] == pytest.approx(1.5) and stats["unscored"] == 1 and stats["failed"] == 0
+
+
+def _stored(tmp_path, scenario, label, seed, t, err_m, window, entry):
+    """A trial stored as the sweep stores it: record with metrics and a series.npz beside it."""
+    d = tmp_path / scenario / label / f"seed-{seed}"
+    d.mkdir(parents=True)
+    np.savez(d / "series.npz", t=t, err=err_m)
+    e = 100 * np.linalg.norm(err_m, axis=1)
+    inside = (t >= window[0]) & (t <= window[1])
+    rec = _record(scenario, label, seed, e[inside])
+    rec["metrics"] |= {"window_s": list(window), "steady_entry_time_s": entry}
+    return rec | {"dir": str(d), "has_series": True}
+
+
+def test_setpoint_row_compares_steady_state_mean_sd_and_max_of_one_sample_set(tmp_path):
+    t = np.arange(0.0, 8.0, 0.01)
+    records, steady = [], []
+    for seed, entry in ((0, 3.0), (1, 4.5)):
+        rng = np.random.default_rng(seed)
+        err = np.zeros((t.size, 3))
+        err[:, 0] = np.where(t < entry, 1.0, 0.02 + 0.01 * rng.random(t.size))  # a 1 m transient, then cm
+        records.append(_stored(tmp_path, "setpoint", "pregme", seed, t, err, (2.0, 7.0), entry))
+        steady.append(100 * err[(t >= entry) & (t <= 7.0), 0])
+    records.append(_stored(tmp_path, "setpoint", "px4", 0, t, np.full((t.size, 3), 0.03), (2.0, 7.0), 2.0))
+    rows = {r["controller"]: r for r in build_table1(records, scenarios=("setpoint",))}
+    both = np.concatenate(steady)
+    row = rows["pregme"]
+    assert row["table_mean_cm"] == pytest.approx(both.mean()) and row["table_sd_cm"] == pytest.approx(both.std())
+    assert row["table_max_cm"] == pytest.approx(both.max()) and row["table_max_cm"] < 3.1  # not the 100 cm step
+    assert row["max_cm"] == pytest.approx(100.0)  # the whole window keeps the step
+    assert row["ratio_to_px4"] == pytest.approx(both.mean() / (100 * np.sqrt(3) * 0.03))
+    assert row["window_s"] == [2.0, 7.0]

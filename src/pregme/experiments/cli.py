@@ -117,7 +117,8 @@ def _cmd_reproduce(args) -> int:
     report = reproduce(args.out, n_trials=trials, quick=args.quick, scenarios=args.scenarios or SCENARIOS,
                        extra=_extras(args), backend=args.backend, workers=args.workers,
                        address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
-                       videos=args.videos, flight_comparison=args.flight_comparison)
+                       videos=args.videos, flight_comparison=args.flight_comparison,
+                       single_file=not args.linked_figures)
     print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
     return 0
 
@@ -160,6 +161,9 @@ def register(subparsers) -> None:
                         "public code'; pregme.experiments.flight_comparison)")
     p.add_argument("--videos", action="store_true",
                    help="also render one flight per scenario to videos/<scenario>.mp4 (MUJOCO_GL=egl or osmesa)")
+    p.add_argument("--linked-figures", action="store_true",
+                   help="link the figures from report.html instead of embedding them (default: embedded, so "
+                        "the file alone can be mailed; the PNGs are in figures/ either way)")
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default results/reproduce, or results/reproduce-quick)")
     _add_sweep_options(p)

@@ -29,7 +29,7 @@ from pregme.errors import ConfigError
 from pregme.experiments import table as tables
 from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep
 from pregme.plotting import figures
-from pregme.report.html import FigureRef, Section, write_report
+from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
 
 #: Controllers of each experiment, as the paper compares them (Table I: four; the flights: three).
 PAPER_CONTROLLERS = {
@@ -135,62 +135,140 @@ def _window(scenario: str) -> tuple[float, float] | None:
     return (float(w[0]), float(w[1])) if w is not None else None
 
 
-def _error_samples_cm(series: dict, window: tuple[float, float] | None) -> np.ndarray:
-    e = 100.0 * np.linalg.norm(np.asarray(series["err"], dtype=float), axis=1)
+def run_window(records: Sequence[dict]) -> tuple[float, float] | None:
+    """The window actually scored in this run, as the trials' metrics record it (the scenario's
+    window cut to the flight's length); None: the whole flight was scored."""
+    return tables.scored_window(records)
+
+
+@dataclass
+class Trial:
+    """One stored trial of a scenario, with its series (empty when none was stored)."""
+
+    record: dict
+    series: dict
+
+    @property
+    def ok(self) -> bool:
+        return self.record["status"] == "OK"
+
+    @property
+    def seed(self) -> int:
+        return int(self.record["spec"]["seed"])
+
+    def ending(self) -> str:
+        """How a failed trial ended, for legends ("DIVERGED at 3.2 s")."""
+        t = self.series.get("t")
+        at = f" at {float(t[-1]):.1f} s" if t is not None and len(t) else ""
+        return f"{self.record['status']}{at}, seed {self.seed}"
+
+
+def _groups_of_six(labels: Sequence[str], paper: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """The paper's controllers in one group, the others in groups of at most six (suffix, labels)."""
+    ours = [lbl for lbl in labels if lbl in paper]
+    rest = [lbl for lbl in labels if lbl not in paper]
+    groups = [("", ours)] if ours else []
+    for i in range(0, len(rest), 6):
+        groups.append(("-more" if i == 0 else f"-more{i // 6 + 1}", rest[i:i + 6]))
+    return groups
+
+
+def _error_samples_cm(trial: Trial, window: tuple[float, float] | None, steady: bool) -> np.ndarray:
+    """The samples Table I's statistic uses: steady state (setpoint) or the scored window."""
+    if steady:
+        samples = tables.steady_state_samples(trial.record, trial.series)
+        return samples if samples is not None else np.zeros(0)
+    e = 100.0 * np.linalg.norm(np.asarray(trial.series["err"], dtype=float), axis=1)
     if window is not None:
-        t = np.asarray(series["t"])
+        t = np.asarray(trial.series["t"])
         e = e[(t >= window[0]) & (t <= window[1])]
     return e[np.isfinite(e)]
 
 
-def scenario_figures(scenario: str, runs: dict[str, list[dict]], fig_dir: Path,
-                     rng: np.random.Generator) -> list[FigureRef]:
-    """Every figure of one scenario from its trials' series (label -> OK trials, seed order)."""
-    runs = {k: v for k, v in runs.items() if v}
-    if not runs:
+def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Path, rng: np.random.Generator,
+                     *, window: tuple[float, float] | None, quick: bool) -> list[FigureRef]:
+    """Every figure of one scenario from its stored trials (label -> trials in seed order)."""
+    trials = {k: [t for t in v if t.series] for k, v in trials.items()}
+    trials = {k: v for k, v in trials.items() if v}
+    ok = {k: [t.series for t in v if t.ok] for k, v in trials.items()}
+    ok = {k: v for k, v in ok.items() if v}
+    if not trials:
         return []
-    first = {k: v[0] for k, v in runs.items()}
-    main = "pregme" if "pregme" in runs else next(iter(runs))
-    window = _window(scenario)
-    out = [
-        FigureRef(figures.trajectory_top(first, fig_dir / f"{scenario}-top.png", f"{scenario}: top view"),
-                  f"{scenario}: flown paths (first trial of each controller) and the reference, top view."),
-        FigureRef(figures.trajectory_3d(first, fig_dir / f"{scenario}-3d.png", f"{scenario}: 3-D"),
-                  f"{scenario}: flown paths in 3-D."),
-        FigureRef(figures.error_band(runs, fig_dir / f"{scenario}-error.png", f"{scenario}: position error",
-                                     envelope_from=main, window=window),
-                  f"{scenario}: position error per axis, mean ± SD over trials, and the envelope ±ρ(t) "
-                  f"of {main}."),
-        FigureRef(figures.joint_tracking(first[main], fig_dir / f"{scenario}-joints.png",
-                                         PAPER_JOINTS.get(scenario, (0, 3, 5)),
-                                         f"{scenario}: arm joints ({main}, first trial)"),
-                  f"{scenario}: desired and measured arm joint angles."),
-        FigureRef(figures.raincloud({k: np.concatenate([_error_samples_cm(s, window) for s in v])
-                                     for k, v in runs.items()},
-                                    fig_dir / f"{scenario}-raincloud.png", rng,
-                                    f"{scenario}: error distribution"),
-                  f"{scenario}: distribution of ‖e‖ over all samples of all trials"
-                  + (f" in the scored phase {window[0]:g}–{window[1]:g} s." if window else ".")),
-    ]
-    with_eso = [k for k in runs if np.isfinite(np.asarray(first[k].get("delta_hat_v", np.nan), float)).any()]
+    paper = PAPER_CONTROLLERS.get(scenario, ())
+    first = {k: v[0] for k, v in trials.items()}  # the first trial (lowest seed) of each, whatever its end
+    ended = {k: t.ending() for k, t in first.items() if not t.ok}
+    failed = [f"{k} {t.ending()}" for k, v in trials.items() for t in v if not t.ok]
+    main = "pregme" if "pregme" in ok else next(iter(ok), None)
+    own = _scenario_attr(scenario, "duration_s")
+    flown = max(float(t.series["t"][-1]) for v in trials.values() for t in v)
+    cut = (f" **Flight cut** at {flown:.0f} s of the scenario's {float(own):g} s (quick run): only that part of "
+           "the path is flown." if quick and own and flown < float(own) - 0.5 else "")
+    title_cut = f" (cut at {flown:.0f} s of {float(own):g} s)" if cut else ""
+    fail_note = (" Failed trials (not in the statistics): " + "; ".join(failed) + "." if failed else "")
+    steady = scenario in tables.STEADY_STATE_SCENARIOS
+    out: list[FigureRef] = []
+    for suffix, labels in _groups_of_six(list(trials), paper):
+        who = "the paper's controllers" if not suffix else "controllers beyond the paper"
+        sub = {k: first[k].series for k in labels}
+        note = {k: ended[k] for k in labels if k in ended}
+        marks = " A × marks where a failed flight ended." if note else ""
+        out.append(FigureRef(figures.save(
+            figures.trajectory_top(sub, f"{scenario}: top view, {who}{title_cut}", note),
+            fig_dir / f"{scenario}-top{suffix}.png"),
+            f"{scenario}: flown paths of {who} (first trial, seed {min(t.seed for k in labels for t in trials[k])}, "
+            f"of each) and the reference, top view at equal scale.{cut}{marks}"))
+        if not suffix:
+            out.append(FigureRef(figures.save(
+                figures.trajectory_3d(sub, f"{scenario}: 3-D, {who}{title_cut}", note),
+                fig_dir / f"{scenario}-3d.png"),
+                f"{scenario}: the same flights in 3-D, equal scale on every axis (up = −z).{cut}{marks}"))
+        group_ok = {k: ok[k] for k in labels if k in ok}
+        if group_ok:
+            n = min(len(v) for v in group_ok.values())
+            drawn = ("mean ± SD over trials" if n >= figures.MIN_BAND_TRIALS else
+                     f"each trial as its own line (bands need ≥ {figures.MIN_BAND_TRIALS} trials)")
+            env = main if main in group_ok else next(iter(group_ok))
+            out.append(FigureRef(figures.save(
+                figures.error_band(group_ok, f"{scenario}: position error p − p_d, {who}{title_cut}",
+                                   envelope_from=env, window=window),
+                fig_dir / f"{scenario}-error{suffix}.png"),
+                f"{scenario}: position error per axis of {who}, {drawn}, and the envelope ±ρ(t) of {env}; " +
+                (f"grey: outside the {tables.window_text(window)}." if window else "") + fail_note))
+    if main is not None:
+        out.append(FigureRef(figures.save(
+            figures.joint_tracking(ok[main][0], PAPER_JOINTS.get(scenario),
+                                   f"{scenario}: arm joints ({main}, first trial that flew to the end)"),
+            fig_dir / f"{scenario}-joints.png"),
+            f"{scenario}: desired angle and tracking error (desired − measured) of the arm joints "
+            f"{'the paper plots that move' if scenario in PAPER_JOINTS else 'that move'}, whole flight."))
+    samples = {k: np.concatenate([_error_samples_cm(r, window, steady) for r in trials[k] if r.ok]) for k in ok}
+    what = (f"steady-state samples (after the error first enters the 5 cm band) within the {tables.window_text(window)}"
+            if steady else f"samples of the {tables.window_text(window)}")
+    out.append(FigureRef(figures.save(
+        figures.raincloud(samples, rng, f"{scenario}: ‖e‖ over {'the steady state' if steady else tables.window_text(window)}"),
+        fig_dir / f"{scenario}-raincloud.png"),
+        f"{scenario}: distribution of ‖e‖ over the {what}, all trials that flew to the end: Table I's "
+        f"statistic.{fail_note}"))
+    with_eso = [k for k in ok if np.isfinite(np.asarray(ok[k][0].get("delta_hat_v", np.nan), float)).any()]
     eso_label = main if main in with_eso else (with_eso[0] if with_eso else None)
     if eso_label is not None:
         out.append(FigureRef(
-            figures.eso_estimates(first[eso_label], fig_dir / f"{scenario}-eso.png",
-                                  f"{scenario}: {eso_label} observers against the simulator's truth"),
+            figures.save(figures.eso_estimates(ok[eso_label][0],
+                                               f"{scenario}: {eso_label} observers against the simulator's truth"),
+                         fig_dir / f"{scenario}-eso.png"),
             f"{scenario}: position and attitude ESO estimates (Δ̂_v, Δ̂_ω) against the ground-truth "
-            f"coupling from the simulator ({eso_label}, first trial)."))
+            f"coupling from the simulator ({eso_label}, first trial that flew to the end); each panel's RMSE is "
+            "over the whole flight drawn (the tables' over the scored window).", wide=True))
     return out
 
 
-def _runs_of(records: Sequence[dict], scenario: str) -> dict[str, list[dict]]:
-    """Series of the trials of ``scenario`` that flew to the end: label -> list in seed order.
+def _trials_of(records: Sequence[dict], scenario: str) -> dict[str, list[Trial]]:
+    """The stored trials of ``scenario`` with their series: label -> list in seed order.
     (One scenario at a time: the series of a whole sweep need not fit in memory together.)"""
-    out: dict[str, list[dict]] = {}
+    out: dict[str, list[Trial]] = {}
     for (name, label), recs in tables.group(records).items():
         if name == scenario:
-            ok = sorted((r for r in recs if r["status"] == "OK"), key=lambda r: r["spec"]["seed"])
-            out[label] = [s for s in (load_series(r) for r in ok) if s]
+            out[label] = [Trial(r, load_series(r)) for r in sorted(recs, key=lambda r: r["spec"]["seed"])]
     return out
 
 
@@ -224,6 +302,31 @@ def same_order(ours: dict, paper: dict, names: Sequence[str], tie: float = 0.01)
     return True
 
 
+def ranking_text(values: dict[str, float], tie: float = 0.01) -> str:
+    """Best to worst, ties written as ties: ``"baseline-3 ≈ pregme < baseline-2 < px4"``; a value
+    within ``tie`` (relative) of the first of its group joins that group."""
+    order = sorted(values, key=values.get)
+    groups: list[list[str]] = []
+    for name in order:
+        if groups and values[name] <= values[groups[-1][0]] * (1.0 + tie):
+            groups[-1].append(name)
+        else:
+            groups.append([name])
+    return " < ".join(" ≈ ".join(g) for g in groups)
+
+
+def _ties_across(values: dict[str, float], paper: dict[str, float], names: Sequence[str], tie: float) -> list[str]:
+    """Pairs the paper orders that tie here, as "a ≈ b"."""
+    out = []
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            lo, hi = sorted((values[a], values[b]))
+            if hi <= lo * (1.0 + tie) and paper[a] != paper[b]:
+                first, second = sorted((a, b), key=paper.get)
+                out.append(f"{first} < {second}")
+    return out
+
+
 def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: bool,
                 n_trials: int, experiment_rows: Sequence[dict] = ()) -> list[str]:
     """Bullet points (Markdown) on where and why our numbers differ from the paper's."""
@@ -250,22 +353,24 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
             f"{s} / {lbl}: {st} (seeds {', '.join(map(str, seeds))})" for (s, lbl, st), seeds in sorted(by.items())))
     for scenario in tables.TABLE1_SCENARIOS:
         rows = [r for r in table1_rows if r["scenario"] == scenario]
-        ours = {r["controller"]: r[r["compared"]] for r in rows if math.isfinite(r[r["compared"]])}
+        ours = {r["controller"]: r["table_mean_cm"] for r in rows if math.isfinite(r["table_mean_cm"])}
         paper = {r["controller"]: r["paper_mean_cm"] for r in rows if math.isfinite(r["paper_mean_cm"])}
         common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
         if len(common) < 2:
             continue
-        rank_ours = sorted(common, key=ours.get)
-        rank_paper = sorted(common, key=paper.get)
-        verdict = ("the same order as the paper" if same_order(ours, paper, common)
-                   else "a different order from the paper")
+        agrees = same_order(ours, paper, common)
+        tied = _ties_across(ours, paper, common, 0.01)
+        verdict = ("agrees with the paper's order" if agrees and not tied else
+                   f"agrees with the paper's order except that the paper's {', '.join(tied)} tie here"
+                   if agrees else "orders them differently from the paper")
         scale = ", ".join(f"{c} {ours[c] / paper[c]:.2f}×" for c in common)
-        notes.append(f"**{scenario}**: best to worst {' < '.join(rank_ours)} — {verdict} "
-                     f"({' < '.join(rank_paper)}; values within 1 % count as tied). "
+        notes.append(f"**{scenario}** (Table I's statistic, best to worst; ≈: within 1 %, a tie): here "
+                     f"{ranking_text({c: ours[c] for c in common})}; the paper "
+                     f"{ranking_text({c: paper[c] for c in common})}. This {verdict}. "
                      f"Our error relative to the paper's: {scale}.")
         if "pregme" in ours and "baseline-3" in ours and \
                 abs(ours["pregme"] - ours["baseline-3"]) <= 0.01 * max(ours["pregme"], 1e-9):
-            notes.append(f"**{scenario}: PreGME and Baseline III agree within 1 %** "
+            notes.append(f"**{scenario}: pregme and baseline-3 tie (within 1 %)** "
                          f"({ours['pregme']:.3g} and {ours['baseline-3']:.3g} cm). They differ only by the "
                          "preset trajectory β, which starts at the initial error and decays with the rates "
                          "l and c: a flight that starts on its reference has β ≈ 0, and any β has died out "
@@ -276,11 +381,12 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         paper = {r["controller"]: r["paper_mean_cm"] for r in rows if math.isfinite(r["paper_mean_cm"])}
         common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
         if len(common) >= 2:
-            rank_ours, rank_paper = sorted(common, key=ours.get), sorted(common, key=paper.get)
-            verdict = "the same order as" if same_order(ours, paper, common) else "a different order from"
-            notes.append(f"**{scenario}** (real flight in the paper): mean ‖e‖ best to worst "
-                         f"{' < '.join(f'{c} {ours[c]:.2f} cm' for c in rank_ours)} — {verdict} the paper's "
-                         f"({' < '.join(f'{c} {paper[c]:g} cm' for c in rank_paper)}).")
+            verdict = "agrees with" if same_order(ours, paper, common) else "differs from"
+            notes.append(f"**{scenario}** (a real flight in the paper): mean ‖e‖ best to worst here "
+                         f"{ranking_text({c: ours[c] for c in common})} "
+                         f"({', '.join(f'{c} {ours[c]:.2f} cm' for c in common)}); the paper "
+                         f"{ranking_text({c: paper[c] for c in common})} "
+                         f"({', '.join(f'{c} {paper[c]:g} cm' for c in common)}). This {verdict} the paper's order.")
     observers = {}
     for (scenario, label), recs in tables.group(records).items():
         stats = tables.aggregate(recs)
@@ -312,11 +418,138 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
 # ----------------------------------------------------------------------------------------------
 
 
+TABLE1_TITLE = "Table I"
+EXPERIMENTS_TITLE = "Staff, mixology, cart (simulated here; real flights in the paper)"
+GLOSSARY_TITLE = "Glossary of controllers"
+DIFFERENCES_TITLE = "Where our results differ from the paper, and why"
+
+
+def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -> str:
+    """One line per controller: every registered one, ``pregme-search`` and any other label flown;
+    what it is, where it comes from, and the paper's name where it has one."""
+    from pregme.controllers.registry import CONTROLLERS
+    from pregme.experiments.tune import SEARCH_LABEL
+
+    configured = {c[0]: c for c in extra if not isinstance(c, str)}
+    names = list(CONTROLLERS) + [SEARCH_LABEL] + [lbl for lbl in labels if lbl not in CONTROLLERS
+                                                  and lbl != SEARCH_LABEL]
+    lines = ["Every table and figure names controllers by these labels. *In this run* marks those flown here.", ""]
+    for name in dict.fromkeys(names):
+        flown = " *In this run.*" if name in labels else ""
+        paper = f" The paper's **{tables.PAPER_NAMES[name]}**." if name in tables.PAPER_NAMES else ""
+        if name in CONTROLLERS:
+            spec = CONTROLLERS[name]
+            lines.append(f"- **{name}** — {spec.description}.{paper} Source: {spec.reference}.{flown}")
+        elif name == SEARCH_LABEL:
+            lines.append(f"- **{name}** — PreGME with the parameters found by our CMA-ES search (`pregme tune`, "
+                         "training seeds from 1,000,000 up, never the evaluation seeds); ours, not the paper's. "
+                         f"Source: `pregme.experiments.tune`, the shipped or `--tuned` result.{flown}")
+        elif name in configured:
+            lines.append(f"- **{name}** — `{configured[name][1]}` with options (section *Controllers with "
+                         f"options*).{flown}")
+        else:
+            lines.append(f"- **{name}** — a label of stored trials with no registered controller of that name.{flown}")
+    return "\n".join(lines) + "\n"
+
+
+def _vehicles(records: Sequence[dict]) -> list[str]:
+    return sorted({((r.get("summary") or {}).get("info") or {}).get("vehicle") or "not recorded" for r in records})
+
+
+def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path, *, embed: bool) -> str:
+    """What was run, in one paragraph (Markdown): scenarios, controllers, trials, seeds, vehicle,
+    flight length, the code, the report's own size, and the command that repeats it."""
+    paper = [c for c in tables.TABLE1_CONTROLLERS if any(c == _label(x) for v in plan.controllers.values() for x in v)]
+    others = list(dict.fromkeys(_label(x) for v in plan.controllers.values() for x in v if _label(x) not in paper))
+    versions = sorted({(c.get("commit") or c.get("version") or "?")[:12] + ("+changes" if c.get("dirty") else "")
+                       for c in (r.get("code") or {} for r in records)})
+    flights = (f"flights cut to the first {QUICK_SCORED_S:g} s of each scored window (quick)" if plan.quick
+               else "full flights")
+    size = (f"This file: {SIZE_TOKEN}, figures embedded (PNGs also in `figures/`)." if embed
+            else f"This file: {SIZE_TOKEN}; figures linked from `figures/`.")
+    cmd = f"pregme reproduce --trials {plan.n_trials}{' --quick' if plan.quick else ''} --out {out_dir}"
+    n_sc = len(plan.scenarios)
+    seeds = "seed 0" if plan.n_trials == 1 else f"seeds 0–{plan.n_trials - 1}"
+    return (f"**Run**: {n_sc} scenario{'s' if n_sc > 1 else ''} ({', '.join(plan.scenarios)}) × the paper's controllers "
+            f"({', '.join(paper) or 'none'})" + (f" and {len(others)} beyond the paper ({', '.join(others)})"
+                                                  if others else "")
+            + f"; {plan.n_trials} trial{'s' if plan.n_trials > 1 else ''} per pair, evaluation {seeds}; vehicle {', '.join(_vehicles(records))}; {flights}; {len(records)} trials, "
+            f"sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
+            f"Repeat: `{cmd}`.")
+
+
+def _and(parts: Sequence[str]) -> str:
+    return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else (parts[0] if parts else "")
+
+
+def _ratio_list(values: Sequence[float]) -> str:
+    return _and([f"{v:.2f}×" if math.isfinite(v) else "—" for v in values])
+
+
+def headline_markdown(t1_rows: Sequence[dict], records: Sequence[dict], sections: Sequence[Section], *,
+                      quick: bool) -> str:
+    """The first screen's result: two or three sentences with our and the paper's ratios to PX4,
+    the failures counted, and links to the details (Markdown)."""
+    by = {(r["scenario"], r["controller"]): r for r in t1_rows}
+    scenarios = list(dict.fromkeys(r["scenario"] for r in t1_rows))
+    lines = []
+    with_both = [s for s in scenarios if (s, "pregme") in by and (s, "px4") in by]
+    if with_both:
+        ours = [by[(s, "pregme")]["ratio_to_px4"] for s in with_both]
+        paper = [by[(s, "pregme")]["paper_ratio_to_px4"] for s in with_both]
+        text = (f"**Result.** PreGME with the paper's parameters (`pregme`) has {_ratio_list(ours)} the position "
+                f"error of PX4 (`px4`, the paper's Baseline I) on {_and(with_both)} here; the paper reports "
+                f"{_ratio_list(paper)}. ")
+        best = {}
+        for s in with_both:
+            cands = [r for r in t1_rows if r["scenario"] == s and math.isfinite(r["ratio_to_px4"])]
+            if cands:
+                b = min(cands, key=lambda r: r["ratio_to_px4"])
+                best[s] = (b["controller"], b["ratio_to_px4"])
+        names = {b[0] for b in best.values()}
+        if len(names) == 1:
+            text += (f"The lowest error here is {names.pop()}'s on {'all of them' if len(best) > 1 else with_both[0]} "
+                     f"({_ratio_list([b[1] for b in best.values()])} PX4's).")
+        elif best:
+            text += "The lowest error here: " + "; ".join(f"{s} {b[0]} ({b[1]:.2f}×)" for s, b in best.items()) + "."
+        lines.append(text + " (Table I's statistic: the steady-state mean on setpoint, the mean over the scored "
+                            "window on the trajectories; ratios below 1 beat PX4.)")
+    else:
+        lines.append("**Result.** This run has no Table I scenario with both `pregme` and `px4`; the tables "
+                     "below give every number.")
+    failed = [r for r in records if r["status"] != "OK"]
+    if failed:
+        groups: dict[tuple[str, str], list[dict]] = {}
+        for r in failed:
+            groups.setdefault((tables.group([r]).popitem()[0]), []).append(r)
+        total = tables.group(records)
+        parts = [f"{lbl} on {s} {len(rs)} of {len(total[(s, lbl)])} "
+                 f"({', '.join(sorted({r['status'] for r in rs}))})" for (s, lbl), rs in groups.items()]
+        lines.append(f"**Failures: {len(failed)} of {len(records)} trials** did not fly to the end — "
+                     + "; ".join(parts) + ". They are counted in the tables and left out of the statistics "
+                     f"([details](#{anchor(DIFFERENCES_TITLE)})).")
+    else:
+        lines.append(f"**Failures: none** — all {len(records)} trials flew to the end.")
+    if quick:
+        lines.append(f"**Quick run**: few trials and {QUICK_SCORED_S:g} s scored per flight — indicative only; "
+                     "the paper's numbers are over ten full flights.")
+    titles = [sec.title for sec in sections]
+    links = [(TABLE1_TITLE, "Table I"), (tables.BEYOND_HEADING, "beyond the paper"),
+             (EXPERIMENTS_TITLE, "staff, mixology, cart"), (GLOSSARY_TITLE, "glossary of controllers"),
+             (next((t for t in titles if t.startswith("Scenario: ")), ""), "figures"),
+             (DIFFERENCES_TITLE, "**where we differ from the paper, and why**")]
+    present = set(titles) | ({tables.BEYOND_HEADING} if any(r["controller"] not in tables.TABLE1_CONTROLLERS
+                                                            for r in t1_rows) else set())
+    lines.append("**Details**: " + " · ".join(f"[{text}](#{anchor(title)})" for title, text in links
+                                               if title in present))
+    return "\n\n".join(lines) + "\n"
+
+
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
               backend: str = "process", workers: int | None = None, address: str | None = None,
               trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True,
-              videos: bool = False, flight_comparison: bool = False) -> Path:
+              videos: bool = False, flight_comparison: bool = False, single_file: bool = True) -> Path:
     """Fly the paper's experiments, draw every figure, write the tables and the report.
 
     Parameters
@@ -335,6 +568,9 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         Also fly :mod:`pregme.experiments.flight_comparison` (every reading on the paper's vehicle and
         on q940, one ablation per difference; stored under ``flight-comparison/``) and add the section
         "Paper vs public code".
+    single_file : bool
+        Embed the figures in ``report.html`` (default), so the file alone shows everything; else link
+        them. The PNGs are written to ``figures/`` either way.
     videos : bool
         Also render each scenario's first PreGME flight to ``videos/<scenario>.mp4``
         (:func:`pregme.experiments.video.render_video`; needs EGL or OSMesa and the extra ``video``).
@@ -344,7 +580,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     Path
         The report, ``<out_dir>/report.html``.
     """
-    out_dir = Path(out_dir).resolve()  # figure links are made relative to the report's folder
+    out_dir = Path(out_dir).resolve()
     plan = make_plan(n_trials, quick=quick, scenarios=scenarios, extra=extra)
     start = time.perf_counter()
     records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
@@ -361,15 +597,20 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     rng = np.random.default_rng(0)  # jitter of the raincloud points only
     sections = []
     if t1_rows:
-        sections.append(Section("Table I", t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
+        sections.append(Section(TABLE1_TITLE, t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
     if ex_rows:
-        sections.append(Section("Real-flight experiments", ex_md))
+        sections.append(Section(EXPERIMENTS_TITLE, ex_md + "\nFiles: `experiments.md`, `.csv`, `.json`."))
+    labels = list(dict.fromkeys(r["spec"]["label"] for r in records))
+    sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra)))
+    by_scenario = tables.group(records)
     for scenario in plan.scenarios:
-        runs = _runs_of(records, scenario)
-        figs = scenario_figures(scenario, runs, out_dir / "figures", rng)
-        n_ok = sum(len(v) for v in runs.values())
+        recs = [r for (s, _), rs in by_scenario.items() if s == scenario for r in rs]
+        window = run_window(recs)
+        figs = scenario_figures(scenario, _trials_of(records, scenario), out_dir / "figures", rng,
+                                window=window, quick=quick)
+        n_ok = sum(r["status"] == "OK" for r in recs)
         text = (f"Controllers: {', '.join(_label(c) for c in plan.controllers[scenario])}; "
-                f"{n_ok} trials flew to the end.")
+                f"{n_ok} of {len(recs)} trials flew to the end; scored over the {tables.window_text(window)}.")
         vids = _scenario_video(records, scenario, out_dir / "videos") if videos else []
         sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
                                 "to the end.", figs, vids))
@@ -386,16 +627,14 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                        ablation_trials=max(1, n_trials // 2), scenarios=list(plan.scenarios),
                                        workers=workers, progress=progress)
         sections.append(Section("Paper vs public code", fc.report_section_text(fc_records)))
-    sections.append(Section("Where our results differ from the paper, and why",
+    sections.append(Section(DIFFERENCES_TITLE,
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials,
                                                                      experiment_rows=ex_rows))))
-    n_trials_run = len(records)
-    intro = (f"{n_trials_run} trials ({n_trials} per scenario and controller, evaluation seeds 0–{n_trials - 1}"
-             f"{', flights cut to %g s of each scored window' % QUICK_SCORED_S if quick else ''}); sweep wall time "
-             f"{sweep_s:.0f} s (reused stored trials take none). Reproduce: `pregme reproduce --trials "
-             f"{n_trials}{' --quick' if quick else ''} --out {out_dir}`.")
-    return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro)
+    intro = run_line(plan, records, sweep_s, out_dir, embed=single_file)
+    summary = headline_markdown(t1_rows, records, sections, quick=quick)
+    return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro,
+                        summary, embed=single_file)
 
 
 def table(out_dir: str | Path, *, n_trials: int = 10, extra: Sequence[Controller] = (),

@@ -13,9 +13,18 @@ Statistics across trials, for one (scenario, controller label); only trials that
 * ``eso_rmse_v`` (m/s²), ``eso_rmse_w`` (rad/s²): mean over trials of the observers' RMSE against
   the simulator's ground-truth coupling (NaN for controllers without observers).
 
-The paper's Table I prints, for the setpoint task, the steady-state mean in its mean column (its
-text gives the same four numbers as steady-state means), so for ``setpoint`` the ratio to Baseline I
-and the comparison with the paper use ``steady_mean_cm``; for the trajectories they use ``mean_cm``.
+* ``steady_sd_cm``, ``steady_max_cm`` (setpoint only): SD and maximum of ``‖e‖`` over the
+  steady-state samples of all trials (from each trial's steady-state entry to the end of its scored
+  window), read from the stored series; with them ``steady_mean_cm`` is the mean of those same
+  samples (so the three describe one set of samples), else the mean over trials of the per-trial
+  steady-state means.
+
+The paper's Table I prints, for the setpoint task, steady-state numbers (its text gives the same four
+means as steady-state means, and its maxima of 5–17 cm are far below the 1.39 m step), so for
+``setpoint`` the comparison with the paper and the ratio to Baseline I use the steady-state mean, SD
+and maximum; for the trajectories they use ``mean_cm``, ``sd_cm``, ``max_cm`` over the scored window.
+Each row carries the compared numbers as ``table_mean_cm``, ``table_sd_cm``, ``table_max_cm`` (and
+names the key in ``compared``).
 """
 
 from __future__ import annotations
@@ -39,12 +48,15 @@ TABLE1_SCENARIOS = ("setpoint", "circle", "figure8")
 TABLE1_CONTROLLERS = ("px4", "baseline-2", "baseline-3", "pregme")
 #: The reference every ratio is taken against (the paper's Baseline I).
 RATIO_REFERENCE = "px4"
+#: The sub-heading of Table I's rows for the controllers the paper does not fly.
+BEYOND_HEADING = "Beyond the paper: the same statistics for the other controllers"
 #: Scenarios whose paper number is the steady-state mean (see the module docstring).
 STEADY_STATE_SCENARIOS = frozenset({"setpoint"})
 
 COLUMNS = ("scenario", "controller", "trials", "failed", "mean_cm", "sd_cm", "max_cm",
-           "steady_mean_cm", "envelope_violation_frac", "eso_rmse_v", "eso_rmse_w", "ratio_to_px4", "paper_mean_cm",
-           "paper_sd_cm", "paper_max_cm", "paper_ratio_to_px4", "compared")
+           "steady_mean_cm", "steady_sd_cm", "steady_max_cm", "envelope_violation_frac", "eso_rmse_v",
+           "eso_rmse_w", "table_mean_cm", "table_sd_cm", "table_max_cm", "ratio_to_px4", "paper_mean_cm",
+           "paper_sd_cm", "paper_max_cm", "paper_ratio_to_px4", "compared", "window_s", "statuses")
 
 
 def paper_table1() -> dict[tuple[str, str], dict]:
@@ -139,6 +151,52 @@ def _compared(scenario: str, stats: dict) -> float:
     return stats[key]
 
 
+def scored_window(records: Iterable[dict]) -> tuple[float, float] | None:
+    """The scored window ``(t0, t1)``, s, of the trials that flew to the end, as their metrics
+    record it (the scenario's window cut to the flight's length); the widest if they differ; None
+    when no trial records one."""
+    windows = [r["metrics"]["window_s"] for r in records
+               if r["status"] == "OK" and (r.get("metrics") or {}).get("window_s")]
+    if not windows:
+        return None
+    return float(min(w[0] for w in windows)), float(max(w[1] for w in windows))
+
+
+def steady_state_samples(record: dict, series: dict | None = None) -> np.ndarray | None:
+    """‖e‖ (cm) of one trial from its steady-state entry to the end of its scored window (empty
+    when it never enters the band); None when the trial has no stored series. ``series``: the
+    trial's series when already loaded."""
+    from pregme.experiments.sweep import load_series  # the stored form; imported late (layering)
+
+    if series is None:
+        series = load_series(record) if "dir" in record else {}
+    if not series:
+        return None
+    m = record.get("metrics") or {}
+    entry = m.get("steady_entry_time_s")
+    if entry is None:
+        return np.zeros(0)
+    t = np.asarray(series["t"], dtype=float)
+    end = (m.get("window_s") or [None, t[-1]])[1]
+    e = 100.0 * np.linalg.norm(np.asarray(series["err"], dtype=float), axis=1)
+    return e[(t >= entry) & (t <= end) & np.isfinite(e)]
+
+
+def _steady_stats(records: Sequence[dict], stats: dict) -> dict:
+    """``steady_mean_cm``, ``steady_sd_cm``, ``steady_max_cm`` over all steady-state samples of the
+    trials that flew to the end (see the module docstring); SD and max NaN without stored series."""
+    ok = [r for r in records if r["status"] == "OK"]
+    parts = [steady_state_samples(r) for r in ok]
+    nan = math.nan
+    if not ok or any(p is None for p in parts):
+        return {"steady_mean_cm": stats["steady_mean_cm"], "steady_sd_cm": nan, "steady_max_cm": nan}
+    samples = np.concatenate(parts)
+    if not samples.size:
+        return {"steady_mean_cm": nan, "steady_sd_cm": nan, "steady_max_cm": nan}
+    return {"steady_mean_cm": float(samples.mean()), "steady_sd_cm": float(samples.std()),
+            "steady_max_cm": float(samples.max())}
+
+
 def build_table1(records: Iterable[dict], *, scenarios: Sequence[str] = TABLE1_SCENARIOS,
                  order: Sequence[str] = TABLE1_CONTROLLERS) -> list[dict]:
     """Rows of Table I: the paper's four methods in its order, then every other label present.
@@ -151,23 +209,39 @@ def build_table1(records: Iterable[dict], *, scenarios: Sequence[str] = TABLE1_S
     for scenario in scenarios:
         labels = [c for c in order if (scenario, c) in groups]
         labels += sorted(label for (s, label) in groups if s == scenario and label not in labels)
-        stats = {label: aggregate(groups[(scenario, label)]) for label in labels}
-        ref = _compared(scenario, stats[RATIO_REFERENCE]) if RATIO_REFERENCE in stats else math.nan
+        steady = scenario in STEADY_STATE_SCENARIOS
+        stats = {}
+        for label in labels:
+            st = aggregate(groups[(scenario, label)])
+            if steady:
+                st |= _steady_stats(groups[(scenario, label)], st)
+            else:
+                st |= {"steady_sd_cm": math.nan, "steady_max_cm": math.nan}
+            prefix = "steady_" if steady else ""
+            st |= {f"table_{k}_cm": st[f"{prefix}{k}_cm"] for k in ("mean", "sd", "max")}
+            stats[label] = st
+        ref = stats[RATIO_REFERENCE]["table_mean_cm"] if RATIO_REFERENCE in stats else math.nan
         paper_ref = paper.get((scenario, RATIO_REFERENCE), {}).get("mean_cm", math.nan)
+        window = scored_window(r for label in labels for r in groups[(scenario, label)])
         for label in labels:
             s = stats[label]
             p = paper.get((scenario, label), {})
             rows.append({
                 "scenario": scenario, "controller": label, "trials": s["trials"], "failed": s["failed"],
                 "mean_cm": s["mean_cm"], "sd_cm": s["sd_cm"], "max_cm": s["max_cm"],
-                "steady_mean_cm": s["steady_mean_cm"],
+                "steady_mean_cm": s["steady_mean_cm"], "steady_sd_cm": s["steady_sd_cm"],
+                "steady_max_cm": s["steady_max_cm"],
                 "envelope_violation_frac": s["envelope_violation_frac"],
                 "eso_rmse_v": s["eso_rmse_v"], "eso_rmse_w": s["eso_rmse_w"],
-                "ratio_to_px4": _compared(scenario, s) / ref if ref else math.nan,
+                "table_mean_cm": s["table_mean_cm"], "table_sd_cm": s["table_sd_cm"],
+                "table_max_cm": s["table_max_cm"],
+                "ratio_to_px4": s["table_mean_cm"] / ref if ref else math.nan,
                 "paper_mean_cm": p.get("mean_cm", math.nan), "paper_sd_cm": p.get("sd_cm", math.nan),
                 "paper_max_cm": p.get("max_cm", math.nan),
                 "paper_ratio_to_px4": p.get("mean_cm", math.nan) / paper_ref,
-                "compared": "steady_mean_cm" if scenario in STEADY_STATE_SCENARIOS else "mean_cm",
+                "compared": "steady_mean_cm" if steady else "mean_cm",
+                "window_s": list(window) if window else None,
+                "statuses": {k: v for k, v in s["statuses"].items() if k != "OK"},
             })
     return rows
 
@@ -182,27 +256,100 @@ def _fmt(value, digits: int = 2) -> str:
     return f"{value:.{digits}f}"
 
 
+def window_text(window, short: bool = False) -> str:
+    """How every table, caption and note names a scored window: "scored window 5–11 s" ("5–11 s"
+    with ``short``), or "whole flight" when none was recorded."""
+    if not window:
+        return "whole flight"
+    return ("" if short else "scored window ") + f"{window[0]:g}–{window[1]:g} s"
+
+
+def _pm(mean, sd) -> str:
+    return f"{_fmt(mean)} ± {_fmt(sd)}" if math.isfinite(mean) else "—"
+
+
+def _statistic(scenario: str, window) -> str:
+    """What Table I's numbers of ``scenario`` are, in words (for headings and notes)."""
+    where = f"the {window_text(window)}"
+    return f"steady state within {where}" if scenario in STEADY_STATE_SCENARIOS else where
+
+
+def _failed_text(row: dict) -> str:
+    return f"{row['trials']} ({row['failed']})"
+
+
 def table1_markdown(rows: Sequence[dict]) -> str:
-    """Table I as a Markdown table with the paper's numbers beside ours."""
-    head = ("| Scenario | Controller | Trials (failed) | Mean ± SD (cm) | Max (cm) | Steady mean (cm) "
-            "| Envelope violations | ESO RMSE Δ_v (m/s²) / Δ_ω (rad/s²) | Ratio to PX4 | Paper mean ± SD (cm) | Paper max (cm) "
-            "| Paper ratio to PX4 |")
-    lines = [head, "|" + "|".join(["---"] * 12) + "|"]
+    """Table I as Markdown: per scenario the paper's four controllers with the paper's numbers beside
+    ours (one statistic per column), then the other controllers in their own table, then the
+    statistics the paper does not print; each with a note on how to read it."""
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    lines: list[str] = []
+    for scenario in scenarios:
+        srows = [r for r in rows if r["scenario"] == scenario and r["controller"] in TABLE1_CONTROLLERS]
+        if not srows:
+            continue
+        window = srows[0]["window_s"]
+        steady = scenario in STEADY_STATE_SCENARIOS
+        lines += [f"### Table I, {scenario}: {_statistic(scenario, window)}", "",
+                  "| Controller | Paper's name | Trials (failed) | Mean ± SD (cm) | Paper: mean ± SD (cm) "
+                  "| Max (cm) | Paper: max (cm) | Mean ÷ px4's | Paper: mean ÷ Baseline I's |",
+                  "|" + "|".join(["---"] * 9) + "|"]
+        for r in srows:
+            lines.append("| " + " | ".join([
+                r["controller"], PAPER_NAMES[r["controller"]], _failed_text(r),
+                _pm(r["table_mean_cm"], r["table_sd_cm"]), _pm(r["paper_mean_cm"], r["paper_sd_cm"]),
+                _fmt(r["table_max_cm"]), _fmt(r["paper_max_cm"]), _fmt(r["ratio_to_px4"]),
+                _fmt(r["paper_ratio_to_px4"])]) + " |")
+        what = ("the samples from the moment the error first enters the ρ∞ = 5 cm band on every axis to "
+                "the end of the scored window, pooled over the trials" if steady else
+                "every sample of the scored window, pooled over the trials")
+        paper_what = ("The paper's setpoint numbers are steady-state too (its text calls them so; its maxima "
+                      "of 5–17 cm are far below the 1.39 m step)." if steady else
+                      "The paper prints the same statistic over a full lap / period of its flights.")
+        lines += ["", f"How to read this table: each number describes ‖p − p_d‖, the base's position error, "
+                      f"over {what} that flew to the end (failed trials are counted in brackets and left out). "
+                      f"{paper_what} The ratio divides a controller's mean by px4's (the paper's Baseline I) "
+                      "in the same run, so a ratio below 1 beats PX4.", ""]
+    extra = [r for r in rows if r["controller"] not in TABLE1_CONTROLLERS]
+    if extra:
+        labels = list(dict.fromkeys(r["controller"] for r in extra))
+        by = {(r["scenario"], r["controller"]): r for r in rows}
+        heads = []
+        for scenario in scenarios:
+            window = next(r["window_s"] for r in rows if r["scenario"] == scenario)
+            kind = "steady state" if scenario in STEADY_STATE_SCENARIOS else window_text(window, short=True)
+            heads += [f"{scenario} {kind}: mean ± SD (cm)", f"{scenario}: ÷ px4's"]
+        lines += [f"### {BEYOND_HEADING}", "",
+                  "| Controller | " + " | ".join(heads) + " | Trials (failed) |",
+                  "|" + "|".join(["---"] * (len(heads) + 2)) + "|"]
+        for label in labels:
+            cells = []
+            for scenario in scenarios:
+                r = by.get((scenario, label))
+                cells += ([_pm(r["table_mean_cm"], r["table_sd_cm"]), _fmt(r["ratio_to_px4"])] if r else ["—", "—"])
+            trials = ", ".join(f"{s} {_failed_text(by[(s, label)])}" for s in scenarios if (s, label) in by)
+            lines.append(f"| {label} | " + " | ".join(cells) + f" | {trials} |")
+        lines += ["", "How to read this table: the controllers the paper does not fly (see the glossary), with "
+                      "exactly the statistics of the Table I rows above (steady state on setpoint, the scored "
+                      "window on the trajectories), from the same seeds; the paper has no numbers for them.", ""]
+    lines += ["### More statistics of the same trials (the paper prints none of these)", "",
+              "| Scenario | Controller | Mean ± SD, whole scored window (cm) | Max, whole scored window (cm) "
+              "| Envelope violations (% of samples) | ESO RMSE Δ_v (m/s²) | ESO RMSE Δ_ω (rad/s²) |",
+              "|" + "|".join(["---"] * 7) + "|"]
     for r in rows:
-        paper = (f"{_fmt(r['paper_mean_cm'])} ± {_fmt(r['paper_sd_cm'])}"
-                 if math.isfinite(r["paper_mean_cm"]) else "—")
+        frac = r["envelope_violation_frac"]
         lines.append("| " + " | ".join([
-            r["scenario"], PAPER_NAMES.get(r["controller"], r["controller"]),
-            f"{r['trials']} ({r['failed']})", f"{_fmt(r['mean_cm'])} ± {_fmt(r['sd_cm'])}",
-            _fmt(r["max_cm"]), _fmt(r["steady_mean_cm"]),
-            _fmt(100 * r["envelope_violation_frac"], 1) + (" %" if math.isfinite(r["envelope_violation_frac"]) else ""),
-            f"{_fmt(r['eso_rmse_v'], 3)} / {_fmt(r['eso_rmse_w'], 3)}",
-            _fmt(r["ratio_to_px4"]), paper, _fmt(r["paper_max_cm"]), _fmt(r["paper_ratio_to_px4"]),
-        ]) + " |")
-    lines.append("")
-    lines.append("Ratios compare the steady-state mean for setpoint (the number the paper's Table I prints "
-                 "there) and the mean error for the trajectories. Only trials that flew to the end enter "
-                 "the statistics; failed trials are counted in brackets.")
+            f"{r['scenario']} ({window_text(r['window_s'], short=True)})", r["controller"], _pm(r["mean_cm"], r["sd_cm"]),
+            _fmt(r["max_cm"]), _fmt(100 * frac, 1) if math.isfinite(frac) else "—",
+            _fmt(r["eso_rmse_v"], 3), _fmt(r["eso_rmse_w"], 3)]) + " |")
+    lines += ["", "How to read this table: every sample of the scored window, the transient included (on "
+                  "setpoint the 1.39 m step dominates mean and max). **Envelope violations**: the share of those "
+                  "samples at which the position error leaves the prescribed envelope on some axis, "
+                  "|e_i| ≥ ρ_p,i(t), or (where the controller logs it) the attitude error leaves its envelope, "
+                  "|q̃_v,i| ≥ ρ_q,i(t); ρ(t) = (ρ0 − ρ∞)e^(−lt) + ρ∞ is the controller's own envelope, so only "
+                  "controllers that have one (the PreGME family) get a number. **ESO RMSE**: root mean square of "
+                  "the observers' estimate minus the simulator's true coupling Δ_v (translational, m/s²) and "
+                  "Δ_ω (rotational, rad/s²); only controllers with observers. — : no number.", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -224,6 +371,8 @@ def write_table(rows: Sequence[dict], out_dir: str | Path, stem: str = "table1",
 
 
 def _csv_value(v):
+    if isinstance(v, dict):
+        return ";".join(f"{k}={x}" for k, x in v.items())
     if isinstance(v, float):
         return "" if not math.isfinite(v) else repr(v)
     if isinstance(v, (list, tuple)):
@@ -272,6 +421,7 @@ def build_experiments_table(records: Iterable[dict]) -> list[dict]:
     for scenario in PAPER_EXPERIMENTS.values():
         labels = [c for c in TABLE1_CONTROLLERS if (scenario, c) in groups]
         labels += sorted(lbl for (s, lbl) in groups if s == scenario and lbl not in labels)
+        window = scored_window(r for label in labels for r in groups[(scenario, label)])
         for label in labels:
             s = aggregate(groups[(scenario, label)])
             p = paper.get(scenario, {})
@@ -282,24 +432,43 @@ def build_experiments_table(records: Iterable[dict]) -> list[dict]:
                 "paper_x_cm": p.get((label, "x"), math.nan), "paper_y_cm": p.get((label, "y"), math.nan),
                 "paper_z_cm": p.get((label, "z"), math.nan),
                 "paper_mean_cm": p.get((label, "overall"), math.nan),
+                "window_s": list(window) if window else None,
             })
     return rows
 
 
+def _in_paper(row: dict) -> bool:
+    return any(math.isfinite(row[k]) for k in ("paper_x_cm", "paper_y_cm", "paper_z_cm", "paper_mean_cm"))
+
+
 def experiments_markdown(rows: Sequence[dict]) -> str:
-    """The real-flight experiments' table as Markdown."""
-    head = ("| Experiment | Controller | Trials (failed) | Mean abs. error x / y / z (cm) | Mean ‖e‖ ± SD (cm) "
-            "| Paper x / y / z (cm) | Paper mean ‖e‖ (cm) |")
-    lines = [head, "|" + "|".join(["---"] * 7) + "|"]
-    for r in rows:
+    """The experiments the paper flew for real (staff, mixology, cart) as Markdown: the controllers
+    the paper reports with its numbers beside ours, then the others in their own table."""
+    head = ("| Experiment (scored window) | Controller | Trials (failed) | Mean abs. error x / y / z (cm) "
+            "| Mean ‖e‖ ± SD (cm) |")
+    paper_rows = [r for r in rows if _in_paper(r)]
+    lines = ["### The controllers the paper reports", "",
+             head.replace("| Controller |", "| Controller | Paper's name |") + " Paper: x / y / z (cm) "
+             "| Paper: mean ‖e‖ (cm) |", "|" + "|".join(["---"] * 8) + "|"]
+    for r in paper_rows:
         lines.append("| " + " | ".join([
-            r["scenario"], PAPER_NAMES.get(r["controller"], r["controller"]), f"{r['trials']} ({r['failed']})",
-            " / ".join(_fmt(r[f"mean_abs_{a}_cm"]) for a in "xyz"),
-            f"{_fmt(r['mean_cm'])} ± {_fmt(r['sd_cm'])}",
+            f"{r['scenario']} ({window_text(r['window_s'], short=True)})", r["controller"],
+            PAPER_NAMES.get(r["controller"], "—"), _failed_text(r),
+            " / ".join(_fmt(r[f"mean_abs_{a}_cm"]) for a in "xyz"), _pm(r["mean_cm"], r["sd_cm"]),
             " / ".join(_fmt(r[f"paper_{a}_cm"]) for a in "xyz"), _fmt(r["paper_mean_cm"], 0),
         ]) + " |")
-    lines.append("")
-    lines.append("The paper's numbers are from real flights (per-axis: PreGME only; overall means read off "
-                 "its raincloud plots, rounded to the cm). Ours are simulated, over each scenario's scored "
-                 "window (`metrics_window_s` of its TOML file).")
+    lines += ["", "How to read this table: ours are simulated flights, over each experiment's scored window "
+                  "(in brackets), pooled over the trials that flew to the end; the paper's are single real "
+                  "flights. Its per-axis numbers (mean |e_x|, |e_y|, |e_z|) exist for PreGME only, and its overall "
+                  "means of ‖e‖ are read off its raincloud plots, rounded to the cm. — : no number.", ""]
+    extra = [r for r in rows if not _in_paper(r)]
+    if extra:
+        lines += ["### Beyond the paper: the other controllers in the same experiments", "", head,
+                  "|" + "|".join(["---"] * 5) + "|"]
+        for r in extra:
+            lines.append("| " + " | ".join([
+                f"{r['scenario']} ({window_text(r['window_s'], short=True)})", r["controller"], _failed_text(r),
+                " / ".join(_fmt(r[f"mean_abs_{a}_cm"]) for a in "xyz"), _pm(r["mean_cm"], r["sd_cm"])]) + " |")
+        lines += ["", "How to read this table: the same statistics as above for the controllers the paper does "
+                      "not fly in these experiments (see the glossary).", ""]
     return "\n".join(lines) + "\n"

@@ -1,10 +1,19 @@
 """The figures of the paper's kind, from stored trial series.
 
-Every function takes trial series (the dicts of arrays a trial stores, names and shapes as in
-``docs/sim-interfaces.md``: positions NED in m, errors in m, time in s), writes one PNG to
-``path`` and returns that path. Plots use matplotlib's object API with the Agg canvas (no
-pyplot state, no display needed). Axes are shown in cm for errors and in m for positions;
-"up" in 3-D is ``-z`` (NED).
+Every drawing function takes trial series (the dicts of arrays a trial stores, names and shapes as
+in ``docs/sim-interfaces.md``: positions NED in m, errors in m, time in s) and returns a matplotlib
+``Figure`` (object API, Agg canvas: no pyplot state, no display); :func:`save` writes it as PNG.
+Conventions a reader can rely on in every figure:
+
+* legends sit outside the axes (right of them, or above a grid of panels), never over data;
+* paths are drawn at equal scale on every axis (top view: equal aspect; 3-D: a cube of equal
+  ranges), so a flat circle looks flat; "up" in 3-D is ``-z`` (NED);
+* tracking is drawn as error (``p - p_d`` for the base, desired − measured for the joints), in cm
+  for positions and degrees for joints;
+* a band of mean ± SD over trials only where there are at least :data:`MIN_BAND_TRIALS` trials;
+  below that every trial is drawn as its own thin line;
+* a flight that ended early (a failed trial) is drawn up to its end, marked ``×`` there, its status
+  in the legend.
 """
 
 from __future__ import annotations
@@ -17,13 +26,18 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 AXES = ("x", "y", "z")
-#: One colour per controller label, stable across figures.
+#: One colour per controller label, stable across figures (no two alike within a figure of ≤ 6).
 COLOURS = {"px4": "#d62728", "baseline-2": "#ff7f0e", "baseline-3": "#9467bd", "pregme": "#1f77b4",
            "pregme-tuned": "#2ca02c", "pregme-search": "#bcbd22", "pregme-flight": "#17becf",
-           "pregme-flight-latest": "#9edae5", "gme-linear": "#8c564b",
-           "indi": "#e377c2", "geometric": "#7f7f7f"}
+           "pregme-flight-latest": "#8c564b", "gme-linear": "#e377c2",
+           "indi": "#7f7f7f", "geometric": "#393b79"}
 _FALLBACK = ("#393b79", "#637939", "#8c6d31", "#843c39")
-_DPI = 110
+_DPI = 100
+_PALETTE = 128
+#: Fewest trials for which a mean ± SD band is drawn (below it: one line per trial).
+MIN_BAND_TRIALS = 5
+#: A joint whose desired angle spans less than this (rad) is idle and left out of joint plots.
+IDLE_JOINT_RAD = 1e-3
 
 
 def colour(label: str, index: int = 0) -> str:
@@ -37,52 +51,112 @@ def _new(figsize) -> Figure:
     return fig
 
 
-def _save(fig: Figure, path: str | Path) -> Path:
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` as PNG (folders made as needed); returns the path.
+
+    The image is reduced to a palette of :data:`_PALETTE` colours (no dithering): line plots lose
+    nothing visible and the file shrinks about threefold, which keeps a report with every figure
+    embedded small enough to mail.
+    """
+    import io
+
+    from PIL import Image
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=_DPI)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        im.convert("RGB").quantize(colors=_PALETTE, method=Image.Quantize.MEDIANCUT,
+                                   dither=Image.Dither.NONE).save(path, format="PNG", optimize=True)
     return path
 
 
-def trajectory_top(runs: Mapping[str, dict], path: str | Path, title: str = "Top view") -> Path:
-    """Top view (north against east) of one flight per controller, with the reference.
+def _legend_right(fig: Figure, ax, **kw) -> None:
+    """One legend for the figure, outside the axes on the right."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside right upper", fontsize=8, **kw)
+
+
+def _end_marker(ax, xyz: Sequence[np.ndarray], c: str) -> None:
+    ax.plot(*[np.asarray(v)[-1:] for v in xyz], "x", color=c, ms=9, mew=2.2, zorder=6)
+
+
+def trajectory_top(runs: Mapping[str, dict], title: str = "Top view",
+                   ended: Mapping[str, str] | None = None) -> Figure:
+    """Top view (north against east, equal aspect) of one flight per controller, with the reference.
 
     Parameters
     ----------
     runs : mapping label -> series
         Needs ``p`` and ``p_d`` (n, 3), NED, m.
+    ended : mapping label -> str, optional
+        Flights that ended early: their legend entry gets this note and their end an ``×``.
     """
-    fig = _new((5.5, 5.0))
+    ended = ended or {}
+    fig = _new((6.6, 4.8))
     ax = fig.add_subplot()
     ref = next(iter(runs.values()))["p_d"]
     ax.plot(ref[:, 1], ref[:, 0], "k--", lw=1.2, label="reference")
     for i, (label, s) in enumerate(runs.items()):
-        ax.plot(s["p"][:, 1], s["p"][:, 0], color=colour(label, i), lw=1.0, label=label)
+        c = colour(label, i)
+        ax.plot(s["p"][:, 1], s["p"][:, 0], color=c, lw=1.0,
+                label=label + (f" ({ended[label]}, ×)" if label in ended else ""))
+        if label in ended:
+            _end_marker(ax, (s["p"][:, 1], s["p"][:, 0]), c)
     ax.set_xlabel("east y (m)")
     ax.set_ylabel("north x (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(title)
-    return _save(fig, path)
+    _legend_right(fig, ax)
+    ax.set_title(title, fontsize=10)
+    return fig
 
 
-def trajectory_3d(runs: Mapping[str, dict], path: str | Path, title: str = "Trajectory") -> Path:
-    """3-D view (north, east, up = -z) of one flight per controller, with the reference."""
+def _cube_limits(ax, points: np.ndarray) -> None:
+    """Equal ranges on the three axes around the points' centre, and a cubic box: equal scale."""
+    finite = points[np.all(np.isfinite(points), axis=1)]
+    lo, hi = finite.min(axis=0), finite.max(axis=0)
+    centre, half = (lo + hi) / 2.0, max(float(np.max(hi - lo)) / 2.0, 0.05) * 1.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
+
+
+def trajectory_3d(runs: Mapping[str, dict], title: str = "Trajectory",
+                  ended: Mapping[str, str] | None = None) -> Figure:
+    """3-D view (north, east, up = -z) at equal scale on every axis, one flight per controller."""
     import mpl_toolkits.mplot3d  # noqa: F401  (registers the 3-D projection)
+    from matplotlib.ticker import MaxNLocator
 
-    fig = _new((6.0, 5.0))
+    ended = ended or {}
+    fig = _new((6.6, 4.8))
     ax = fig.add_subplot(projection="3d")
     ref = next(iter(runs.values()))["p_d"]
     ax.plot(ref[:, 0], ref[:, 1], -ref[:, 2], "k--", lw=1.2, label="reference")
+    drawn = [ref]
     for i, (label, s) in enumerate(runs.items()):
-        ax.plot(s["p"][:, 0], s["p"][:, 1], -s["p"][:, 2], color=colour(label, i), lw=1.0, label=label)
-    ax.set_xlabel("north x (m)")
-    ax.set_ylabel("east y (m)")
-    ax.set_zlabel("up -z (m)")
-    ax.legend(fontsize=8)
-    ax.set_title(title)
-    return _save(fig, path)
+        c = colour(label, i)
+        p = s["p"]
+        ax.plot(p[:, 0], p[:, 1], -p[:, 2], color=c, lw=1.0,
+                label=label + (f" ({ended[label]}, ×)" if label in ended else ""))
+        if label in ended:
+            _end_marker(ax, (p[:, 0], p[:, 1], -p[:, 2]), c)
+        drawn.append(p)
+    pts = np.concatenate(drawn) * np.array([1.0, 1.0, -1.0])
+    _cube_limits(ax, pts)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("north x (m)", fontsize=8)
+    ax.set_ylabel("east y (m)", fontsize=8)
+    ax.set_zlabel("up -z (m)", fontsize=8)
+    _legend_right(fig, ax)
+    ax.set_title(title + " (equal scale)", fontsize=10)
+    return fig
 
 
 def on_common_time(runs: Sequence[dict], key: str) -> tuple[np.ndarray, np.ndarray]:
@@ -119,9 +193,12 @@ def _nanstats(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, sd
 
 
-def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str = "Position error",
-               envelope_from: str | None = "pregme", window: tuple[float, float] | None = None) -> Path:
-    """Position error per axis against time: mean ± SD over trials per controller, and ±ρ(t).
+def error_band(runs: Mapping[str, Sequence[dict]], title: str = "Position error",
+               envelope_from: str | None = "pregme", window: tuple[float, float] | None = None) -> Figure:
+    """Position error ``p - p_d`` per axis against time per controller, and ±ρ(t).
+
+    With at least :data:`MIN_BAND_TRIALS` trials a controller is drawn as mean ± SD over trials,
+    with fewer as one thin line per trial.
 
     Parameters
     ----------
@@ -132,7 +209,7 @@ def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str 
     window : (float, float), optional
         The scored phase, s: time outside it is shaded grey.
     """
-    fig = _new((8.0, 7.0))
+    fig = _new((8.6, 6.4))
     axes = fig.subplots(3, 1, sharex=True)
     envelope = None
     candidates = ([envelope_from] if envelope_from in runs else []) + list(runs)
@@ -142,52 +219,91 @@ def error_band(runs: Mapping[str, Sequence[dict]], path: str | Path, title: str 
             envelope = on_common_time(trials, "rho_p")
             break
     for i, (label, trials) in enumerate(runs.items()):
+        c = colour(label, i)
         t, err = on_common_time(list(trials), "err")
-        mean, sd = _nanstats(100.0 * err)
-        for k, ax in enumerate(axes):
-            c = colour(label, i)
-            ax.plot(t, mean[:, k], color=c, lw=1.0, label=f"{label} (n={len(trials)})")
-            ax.fill_between(t, mean[:, k] - sd[:, k], mean[:, k] + sd[:, k], color=c, alpha=0.2, lw=0)
+        if len(trials) >= MIN_BAND_TRIALS:
+            mean, sd = _nanstats(100.0 * err)
+            for k, ax in enumerate(axes):
+                ax.plot(t, mean[:, k], color=c, lw=1.0, label=f"{label}: mean ± SD, n={len(trials)}")
+                ax.fill_between(t, mean[:, k] - sd[:, k], mean[:, k] + sd[:, k], color=c, alpha=0.2, lw=0)
+        else:
+            for j, trial in enumerate(trials):
+                e = 100.0 * np.asarray(trial["err"], dtype=float)
+                for k, ax in enumerate(axes):
+                    ax.plot(trial["t"], e[:, k], color=c, lw=0.8, alpha=0.85,
+                            label=(f"{label}: {len(trials)} trial{'s' if len(trials) > 1 else ''}"
+                                   if j == 0 else None))
     if envelope is not None:
         t_rho, rho = envelope
         rho_cm = 100.0 * _nanstats(rho)[0]
         for k, ax in enumerate(axes):
-            ax.plot(t_rho, rho_cm[:, k], "k:", lw=1.0, label="±ρ(t)")
+            ax.plot(t_rho, rho_cm[:, k], "k:", lw=1.0, label=f"±ρ(t) of {candidates[0]}" if k == 0 else None)
             ax.plot(t_rho, -rho_cm[:, k], "k:", lw=1.0)
+    t_end = max((float(s["t"][-1]) for tr in runs.values() for s in tr if len(s["t"])), default=0.0)
     for k, ax in enumerate(axes):
         if window is not None:
-            ax.axvspan(min(0.0, window[0]), window[0], color="0.85", lw=0, zorder=0)
+            ax.axvspan(min(0.0, window[0]), window[0], color="0.88", lw=0, zorder=0,
+                       label="not scored" if k == 0 else None)
+            if window[1] < t_end:
+                ax.axvspan(window[1], t_end, color="0.88", lw=0, zorder=0)
         ax.set_ylabel(f"e_{AXES[k]} (cm)")
         ax.grid(alpha=0.3)
         # Zoom to the errors: the envelope starts at metres and would flatten them.
         spans = [np.nanmax(np.abs(100.0 * np.asarray(s["err"])[:, k])) for tr in runs.values() for s in tr
                  if np.isfinite(np.asarray(s["err"])[:, k]).any()]
         if spans:
-            lim = 1.2 * max(spans) + 1e-3
+            lim = 1.15 * max(spans) + 1e-3
             ax.set_ylim(-lim, lim)
     axes[-1].set_xlabel("time (s)")
-    axes[0].legend(fontsize=7, ncol=3, loc="upper right")
-    axes[0].set_title(f"{title}: mean ± SD over trials" + (" (grey: not scored)" if window else ""))
-    return _save(fig, path)
+    _legend_right(fig, axes[0])
+    axes[0].set_title(title, fontsize=10)
+    return fig
 
 
-def joint_tracking(series: dict, path: str | Path, joints: Sequence[int] = (0, 3, 5),
-                   title: str = "Arm joint tracking") -> Path:
-    """Measured against desired angle of the chosen arm joints (0-based) in one flight.
+def moving_joints(series: dict, idle_rad: float = IDLE_JOINT_RAD) -> list[int]:
+    """The arm joints (0-based) whose desired angle spans at least ``idle_rad`` in ``series``."""
+    ref = np.asarray(series["joint_ref"], dtype=float)
+    span = np.nanmax(ref, axis=0) - np.nanmin(ref, axis=0)
+    return [j for j in range(ref.shape[1]) if np.isfinite(span[j]) and span[j] >= idle_rad]
 
-    Needs ``t``, ``joint_pos`` and ``joint_ref`` (n, 6), rad.
+
+def joint_tracking(series: dict, joints: Sequence[int] | None = None,
+                   title: str = "Arm joint tracking") -> Figure:
+    """Per moving arm joint: the desired angle (left) and the tracking error desired − measured
+    (right), in degrees, one flight. Idle joints (:func:`moving_joints`) are left out.
+
+    Needs ``t``, ``joint_pos`` and ``joint_ref`` (n, 6), rad. ``joints`` (0-based) restricts the
+    choice further.
     """
-    fig = _new((8.0, 2.2 * len(joints) + 0.6))
-    axes = np.atleast_1d(fig.subplots(len(joints), 1, sharex=True))
-    for ax, j in zip(axes, joints):
-        ax.plot(series["t"], series["joint_ref"][:, j], "k--", lw=1.0, label="desired")
-        ax.plot(series["t"], series["joint_pos"][:, j], color="#1f77b4", lw=1.0, label="measured")
-        ax.set_ylabel(f"joint {j + 1} (rad)")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, loc="upper right")
-    axes[0].set_title(title)
-    axes[-1].set_xlabel("time (s)")
-    return _save(fig, path)
+    moving = moving_joints(series)
+    shown = [j for j in (joints if joints is not None else moving) if j in moving]
+    t = np.asarray(series["t"], dtype=float)
+    ref = np.degrees(np.asarray(series["joint_ref"], dtype=float))
+    pos = np.degrees(np.asarray(series["joint_pos"], dtype=float))
+    fig = _new((8.6, 1.6 * max(len(shown), 1) + 0.9))
+    if not shown:
+        ax = fig.add_subplot()
+        ax.text(0.5, 0.5, "no arm joint moves in this flight", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        ax.set_title(title, fontsize=10)
+        return fig
+    axes = np.atleast_2d(fig.subplots(len(shown), 2, sharex=True))
+    for row, j in zip(axes, shown):
+        row[0].plot(t, ref[:, j], color="k", lw=1.0)
+        row[0].set_ylabel(f"joint {j + 1} (°)")
+        row[1].plot(t, ref[:, j] - pos[:, j], color="#1f77b4", lw=0.9)
+        row[1].axhline(0.0, color="k", lw=0.6)
+        row[1].set_ylabel(f"error {j + 1} (°)")
+        for ax in row:
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_title("desired angle", fontsize=9)
+    axes[0, 1].set_title("error: desired − measured", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    idle = [str(j + 1) for j in range(ref.shape[1]) if j not in moving]
+    fig.suptitle(title + (f" (idle, not drawn: joint{'s' if len(idle) > 1 else ''} {', '.join(idle)})"
+                          if idle else ""), fontsize=10)
+    return fig
 
 
 def _kde(samples: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -201,11 +317,11 @@ def _kde(samples: np.ndarray, grid: np.ndarray) -> np.ndarray:
     return np.exp(-0.5 * u**2).sum(axis=1) / (n * h * np.sqrt(2 * np.pi))
 
 
-def raincloud(samples: Mapping[str, np.ndarray], path: str | Path, rng: np.random.Generator,
-              title: str = "Position error distribution", unit: str = "cm",
-              max_points: int = 1500) -> Path:
+def raincloud(samples: Mapping[str, np.ndarray], rng: np.random.Generator,
+              title: str = "Position error distribution", xlabel: str = "position error ‖e‖ (cm)",
+              max_points: int = 1500) -> Figure:
     """Raincloud plot per controller: half violin (density), box (quartiles, 1.5 IQR whiskers)
-    and jittered points.
+    and jittered points; each row is named on the y axis (no legend).
 
     Parameters
     ----------
@@ -215,7 +331,7 @@ def raincloud(samples: Mapping[str, np.ndarray], path: str | Path, rng: np.rando
         For the jitter and the subsample of drawn points (the statistics use every sample).
     """
     labels = [k for k, v in samples.items() if np.isfinite(np.asarray(v, dtype=float)).any()]
-    fig = _new((7.0, 1.4 * max(len(labels), 1) + 1.2))
+    fig = _new((7.6, 0.75 * max(len(labels), 1) + 1.3))
     ax = fig.add_subplot()
     for i, label in enumerate(labels):
         y0 = float(len(labels) - 1 - i)
@@ -237,12 +353,13 @@ def raincloud(samples: Mapping[str, np.ndarray], path: str | Path, rng: np.rando
         ax.plot([data.mean()], [y0], "wD", ms=4, mec="k", mew=0.6, zorder=5)
         drops = data if data.size <= max_points else rng.choice(data, max_points, replace=False)
         ax.scatter(drops, y0 - 0.12 - 0.22 * rng.random(drops.size), s=2, color=c, alpha=0.4, lw=0)  # rain
-    ax.set_yticks(range(len(labels)), [f"{lbl}\nmean {np.nanmean(samples[lbl]):.2f}" for lbl in labels][::-1])
+    ax.set_yticks(range(len(labels)), [f"{lbl}  (mean {np.nanmean(samples[lbl]):.2f})" for lbl in labels][::-1],
+                  fontsize=8)
     ax.set_ylim(-0.5, len(labels) - 0.4)
-    ax.set_xlabel(f"position error ‖e‖ ({unit})")
+    ax.set_xlabel(xlabel)
     ax.grid(alpha=0.3, axis="x")
-    ax.set_title(f"{title} (diamond: mean; box: quartiles)")
-    return _save(fig, path)
+    ax.set_title(f"{title}\n(diamond: mean; bar: median; box: quartiles; whiskers: 1.5 IQR)", fontsize=10)
+    return fig
 
 
 def _box(q1: float, q3: float, y: float, c: str):
@@ -251,13 +368,14 @@ def _box(q1: float, q3: float, y: float, c: str):
     return Rectangle((q1, y - 0.06), q3 - q1, 0.12, facecolor="white", edgecolor="k", lw=0.8, zorder=3)
 
 
-def eso_estimates(series: dict, path: str | Path, title: str = "ESO estimates against ground truth") -> Path:
-    """The observers' estimates Δ̂_v, Δ̂_ω against the simulator's true Δ_v, Δ_ω, per axis.
+def eso_estimates(series: dict, title: str = "ESO estimates against ground truth") -> Figure:
+    """The observers' estimates Δ̂_v, Δ̂_ω against the simulator's true Δ_v, Δ_ω, per axis: a
+    2 × 3 grid sized for the full page width, one legend above it.
 
     Needs ``t``, ``delta_v``, ``delta_hat_v`` (n, 3), m/s², and ``delta_w``, ``delta_hat_w``
     (n, 3), rad/s². Each panel's title gives the RMSE over the samples where both are finite.
     """
-    fig = _new((11.0, 5.5))
+    fig = _new((13.0, 5.6))
     axes = fig.subplots(2, 3, sharex=True)
     rows = (("delta_v", "delta_hat_v", "Δ_v", "m/s²"), ("delta_w", "delta_hat_w", "Δ_ω", "rad/s²"))
     for r, (true_key, hat_key, sym, unit) in enumerate(rows):
@@ -266,14 +384,16 @@ def eso_estimates(series: dict, path: str | Path, title: str = "ESO estimates ag
         for k in range(3):
             ax = axes[r, k]
             ax.plot(series["t"], truth[:, k], color="k", lw=0.8, label="truth (simulator)")
-            ax.plot(series["t"], est[:, k], color="#1f77b4", lw=0.9, label="estimate")
+            ax.plot(series["t"], est[:, k], color="#1f77b4", lw=1.0, label="estimate (observer)")
             both = np.isfinite(truth[:, k]) & np.isfinite(est[:, k])
             rmse = np.sqrt(np.mean((truth[both, k] - est[both, k]) ** 2)) if both.any() else np.nan
-            ax.set_title(f"{sym},{AXES[k]}  RMSE {rmse:.3g} {unit}", fontsize=9)
-            ax.set_ylabel(f"{sym},{AXES[k]} ({unit})")
+            ax.set_title(f"{sym},{AXES[k]}   RMSE {rmse:.3g} {unit}", fontsize=11)
+            ax.set_ylabel(f"{sym},{AXES[k]} ({unit})", fontsize=10)
+            ax.tick_params(labelsize=9)
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
-        ax.set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle(title)
-    return _save(fig, path)
+        ax.set_xlabel("time (s)", fontsize=10)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside upper right", ncol=2, fontsize=10)
+    fig.suptitle(title, fontsize=12)
+    return fig
