@@ -173,5 +173,5 @@ def test_ties_are_written_as_ties():
                             ("pregme", 1.221, 2.78))]
     (note,) = [n for n in differences(rows, [], quick=False, n_trials=1) if n.startswith("**circle**")]
     assert "here baseline-3 ≈ pregme < baseline-2 < px4" in note
-    assert "except that the paper's pregme < baseline-3 tie here" in note
+    assert "except that pregme and baseline-3 (the paper: pregme < baseline-3) tie here" in note
     assert "baseline-3 < pregme" not in note  # never the order and its reverse in one breath

@@ -50,6 +50,20 @@ def _overlap_px2(a, b) -> float:
     return max(w, 0.0) * max(h, 0.0)
 
 
+def test_saving_keeps_every_controller_colour_exact(tmp_path):
+    from PIL import Image
+
+    fig = figures._new((4.0, 3.0))
+    ax = fig.add_subplot()
+    for i, c in enumerate(figures.COLOURS.values()):
+        ax.plot([0, 1], [i, i], color=c, lw=4)
+    with Image.open(figures.save(fig, tmp_path / "c.png")) as im:
+        seen = {tuple(int(v) for v in px) for px in np.asarray(im.convert("RGB")).reshape(-1, 3)}
+    for c in figures.COLOURS.values():
+        assert tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)) in seen, c
+    assert (255, 255, 255) in seen  # the page stays white
+
+
 def test_every_legend_sits_outside_every_axes_data_area(runs):
     with_legend = set()
     for kind, fig in _figure_kinds(runs).items():

@@ -203,23 +203,24 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
     flown = max(float(t.series["t"][-1]) for v in trials.values() for t in v)
     cut = (f" **Flight cut** at {flown:.0f} s of the scenario's {float(own):g} s (quick run): only that part of "
            "the path is flown." if quick and own and flown < float(own) - 0.5 else "")
-    title_cut = f" (cut at {flown:.0f} s of {float(own):g} s)" if cut else ""
+    title_cut = f" (cut: {flown:.0f} of {float(own):g} s)" if cut else ""
     fail_note = (" Failed trials (not in the statistics): " + "; ".join(failed) + "." if failed else "")
     steady = scenario in tables.STEADY_STATE_SCENARIOS
     out: list[FigureRef] = []
     for suffix, labels in _groups_of_six(list(trials), paper):
         who = "the paper's controllers" if not suffix else "controllers beyond the paper"
+        short = "paper's" if not suffix else "beyond the paper"
         sub = {k: first[k].series for k in labels}
         note = {k: ended[k] for k in labels if k in ended}
         marks = " A × marks where a failed flight ended." if note else ""
         out.append(FigureRef(figures.save(
-            figures.trajectory_top(sub, f"{scenario}: top view, {who}{title_cut}", note),
+            figures.trajectory_top(sub, f"{scenario}, {short}: top view{title_cut}", note),
             fig_dir / f"{scenario}-top{suffix}.png"),
             f"{scenario}: flown paths of {who} (first trial, seed {min(t.seed for k in labels for t in trials[k])}, "
             f"of each) and the reference, top view at equal scale.{cut}{marks}"))
         if not suffix:
             out.append(FigureRef(figures.save(
-                figures.trajectory_3d(sub, f"{scenario}: 3-D, {who}{title_cut}", note),
+                figures.trajectory_3d(sub, f"{scenario}, {short}: 3-D{title_cut}", note),
                 fig_dir / f"{scenario}-3d.png"),
                 f"{scenario}: the same flights in 3-D, equal scale on every axis (up = −z).{cut}{marks}"))
         group_ok = {k: ok[k] for k in labels if k in ok}
@@ -229,7 +230,7 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
                      f"each trial as its own line (bands need ≥ {figures.MIN_BAND_TRIALS} trials)")
             env = main if main in group_ok else next(iter(group_ok))
             out.append(FigureRef(figures.save(
-                figures.error_band(group_ok, f"{scenario}: position error p − p_d, {who}{title_cut}",
+                figures.error_band(group_ok, f"{scenario}, {short}: position error p − p_d{title_cut}",
                                    envelope_from=env, window=window),
                 fig_dir / f"{scenario}-error{suffix}.png"),
                 f"{scenario}: position error per axis of {who}, {drawn}, and the envelope ±ρ(t) of {env}; " +
@@ -316,14 +317,14 @@ def ranking_text(values: dict[str, float], tie: float = 0.01) -> str:
 
 
 def _ties_across(values: dict[str, float], paper: dict[str, float], names: Sequence[str], tie: float) -> list[str]:
-    """Pairs the paper orders that tie here, as "a ≈ b"."""
+    """Pairs the paper orders that tie here, in words."""
     out = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
             lo, hi = sorted((values[a], values[b]))
             if hi <= lo * (1.0 + tie) and paper[a] != paper[b]:
                 first, second = sorted((a, b), key=paper.get)
-                out.append(f"{first} < {second}")
+                out.append(f"{first} and {second} (the paper: {first} < {second})")
     return out
 
 
@@ -350,7 +351,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         for r in failed:
             by.setdefault((r["spec"]["scenario"], r["spec"]["label"], r["status"]), []).append(r["spec"]["seed"])
         notes.append("**Trials that did not fly to the end** (kept out of the statistics): " + "; ".join(
-            f"{s} / {lbl}: {st} (seeds {', '.join(map(str, seeds))})" for (s, lbl, st), seeds in sorted(by.items())))
+            f"{s} / {lbl}: {st} (seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))})"
+            for (s, lbl, st), seeds in sorted(by.items())))
     for scenario in tables.TABLE1_SCENARIOS:
         rows = [r for r in table1_rows if r["scenario"] == scenario]
         ours = {r["controller"]: r["table_mean_cm"] for r in rows if math.isfinite(r["table_mean_cm"])}
@@ -361,7 +363,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         agrees = same_order(ours, paper, common)
         tied = _ties_across(ours, paper, common, 0.01)
         verdict = ("agrees with the paper's order" if agrees and not tied else
-                   f"agrees with the paper's order except that the paper's {', '.join(tied)} tie here"
+                   f"agrees with the paper's order, except that {'; '.join(tied)} tie here"
                    if agrees else "orders them differently from the paper")
         scale = ", ".join(f"{c} {ours[c] / paper[c]:.2f}×" for c in common)
         notes.append(f"**{scenario}** (Table I's statistic, best to worst; ≈: within 1 %, a tie): here "
@@ -407,8 +409,9 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
         "(faster observers chosen by hand to pass the theorem's conditions, `pregme.control.config`) and "
         "`pregme-search` (our CMA-ES search, `pregme tune`) are ours, not the paper's.",
-        "**Setpoint column**: the paper's Table I prints the steady-state mean for setpoint; we compare "
-        "that with our steady-state mean (after the error first enters the ρ∞ band).",
+        "**Setpoint numbers**: the paper's Table I prints steady-state numbers for setpoint; we compare them "
+        "with our steady-state mean, SD and maximum (from the moment the error first enters the ρ∞ band to "
+        "the end of the scored window).",
         "**Real-flight numbers**: the paper's per-axis errors are PreGME's only, and its Baseline I/II "
         "overall means are read off raincloud plots (rounded to the cm).",
     ]

@@ -270,8 +270,8 @@ def _pm(mean, sd) -> str:
 
 def _statistic(scenario: str, window) -> str:
     """What Table I's numbers of ``scenario`` are, in words (for headings and notes)."""
-    where = f"the {window_text(window)}"
-    return f"steady state within {where}" if scenario in STEADY_STATE_SCENARIOS else where
+    return (f"steady state within the {window_text(window)}" if scenario in STEADY_STATE_SCENARIOS
+            else window_text(window))
 
 
 def _failed_text(row: dict) -> str:
@@ -305,11 +305,13 @@ def table1_markdown(rows: Sequence[dict]) -> str:
                 "every sample of the scored window, pooled over the trials")
         paper_what = ("The paper's setpoint numbers are steady-state too (its text calls them so; its maxima "
                       "of 5–17 cm are far below the 1.39 m step)." if steady else
-                      "The paper prints the same statistic over a full lap / period of its flights.")
+                      "The paper prints the same statistic (mean ± SD and maximum of ‖e‖; it does not state "
+                      "its averaging window).")
         lines += ["", f"How to read this table: each number describes ‖p − p_d‖, the base's position error, "
                       f"over {what} that flew to the end (failed trials are counted in brackets and left out). "
                       f"{paper_what} The ratio divides a controller's mean by px4's (the paper's Baseline I) "
-                      "in the same run, so a ratio below 1 beats PX4.", ""]
+                      "in the same run, so a ratio below 1 beats PX4; compare ratios rather than centimetres "
+                      "across simulators.", ""]
     extra = [r for r in rows if r["controller"] not in TABLE1_CONTROLLERS]
     if extra:
         labels = list(dict.fromkeys(r["controller"] for r in extra))

@@ -33,7 +33,6 @@ COLOURS = {"px4": "#d62728", "baseline-2": "#ff7f0e", "baseline-3": "#9467bd", "
            "indi": "#7f7f7f", "geometric": "#393b79"}
 _FALLBACK = ("#393b79", "#637939", "#8c6d31", "#843c39")
 _DPI = 100
-_PALETTE = 128
 #: Fewest trials for which a mean ± SD band is drawn (below it: one line per trial).
 MIN_BAND_TRIALS = 5
 #: A joint whose desired angle spans less than this (rad) is idle and left out of joint plots.
@@ -54,8 +53,9 @@ def _new(figsize) -> Figure:
 def save(fig: Figure, path: str | Path) -> Path:
     """Write ``fig`` to ``path`` as PNG (folders made as needed); returns the path.
 
-    The image is reduced to a palette of :data:`_PALETTE` colours (no dithering): line plots lose
-    nothing visible and the file shrinks about threefold, which keeps a report with every figure
+    The image is mapped, without dithering, onto a fixed palette that holds every controller colour
+    with its paler tints (bands, clouds) and a ramp of greys (:func:`_palette`): no colour of a
+    legend shifts, and the file shrinks about threefold, which keeps a report with every figure
     embedded small enough to mail.
     """
     import io
@@ -68,9 +68,34 @@ def save(fig: Figure, path: str | Path) -> Path:
     fig.savefig(buf, format="png", dpi=_DPI)
     buf.seek(0)
     with Image.open(buf) as im:
-        im.convert("RGB").quantize(colors=_PALETTE, method=Image.Quantize.MEDIANCUT,
-                                   dither=Image.Dither.NONE).save(path, format="PNG", optimize=True)
+        rgb = np.asarray(im.convert("RGB"))
+    palette = _palette()
+    # Exact nearest palette entry per distinct colour (PIL's own lookup is approximate: white
+    # would turn light grey).
+    packed = (rgb[..., 0].astype(np.int32) << 16) | (rgb[..., 1].astype(np.int32) << 8) | rgb[..., 2]
+    colours, inverse = np.unique(packed.reshape(-1), return_inverse=True)
+    distinct = np.stack([(colours >> 16) & 255, (colours >> 8) & 255, colours & 255], axis=1).astype(float)
+    nearest = np.argmin(((distinct[:, None, :] - palette[None, :, :]) ** 2).sum(axis=2), axis=1)
+    out = Image.fromarray(nearest[inverse].reshape(packed.shape).astype(np.uint8), mode="P")
+    out.putpalette(palette.astype(np.uint8).reshape(-1).tolist())
+    out.save(path, format="PNG", optimize=True)
     return path
+
+
+def _palette() -> np.ndarray:
+    """(n ≤ 256, 3) RGB: white, each figure colour at full strength, tinted towards white (alpha over
+    a white page), over the grey of unscored time, darkened; and 48 greys."""
+
+    def rgb(hexcode: str) -> np.ndarray:
+        return np.array([int(hexcode[i:i + 2], 16) for i in (1, 3, 5)], dtype=float)
+
+    shade = rgb("#e0e0e0")
+    entries = [np.full(3, 255.0)]
+    for c in [rgb(h) for h in dict.fromkeys([*COLOURS.values(), *_FALLBACK])]:
+        entries += [t * c + (1.0 - t) * 255.0 for t in (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.1)]
+        entries += [0.5 * c + 0.5 * shade, 0.6 * c]
+    entries += [np.full(3, g) for g in np.linspace(0.0, 255.0, 48)]
+    return np.clip(np.round(entries), 0, 255)
 
 
 def _legend_right(fig: Figure, ax, **kw) -> None:
