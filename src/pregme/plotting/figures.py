@@ -5,7 +5,8 @@ in ``docs/sim-interfaces.md``: positions NED in m, errors in m, time in s) and r
 ``Figure`` (object API, Agg canvas: no pyplot state, no display); :func:`save` writes it as PNG.
 Conventions a reader can rely on in every figure:
 
-* legends sit outside the axes (right of them, or above a grid of panels), never over data;
+* legends sit outside the axes (right of them, below a path view, above a grid of panels), never
+  over data;
 * paths are drawn at equal scale on every axis (top view: equal aspect; 3-D: a cube of equal
   ranges), so a flat circle looks flat; "up" in 3-D is ``-z`` (NED);
 * tracking is drawn as error (``p - p_d`` for the base, desired − measured for the joints), in cm
@@ -105,6 +106,13 @@ def _legend_right(fig: Figure, ax, **kw) -> None:
         fig.legend(handles, labels, loc="outside right upper", fontsize=8, **kw)
 
 
+def _legend_below(fig: Figure, ax) -> None:
+    """One legend for the figure, below the axes (for equal-aspect views, whose width the data set)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncol=min(3, len(handles)))
+
+
 def _end_marker(ax, xyz: Sequence[np.ndarray], c: str) -> None:
     ax.plot(*[np.asarray(v)[-1:] for v in xyz], "x", color=c, ms=9, mew=2.2, zorder=6)
 
@@ -121,7 +129,7 @@ def trajectory_top(runs: Mapping[str, dict], title: str = "Top view",
         Flights that ended early: their legend entry gets this note and their end an ``×``.
     """
     ended = ended or {}
-    fig = _new((6.6, 4.8))
+    fig = _new((6.2, 5.6))
     ax = fig.add_subplot()
     ref = next(iter(runs.values()))["p_d"]
     ax.plot(ref[:, 1], ref[:, 0], "k--", lw=1.2, label="reference")
@@ -135,7 +143,7 @@ def trajectory_top(runs: Mapping[str, dict], title: str = "Top view",
     ax.set_ylabel("north x (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    _legend_right(fig, ax)
+    _legend_below(fig, ax)
     ax.set_title(title, fontsize=10)
     return fig
 
@@ -158,7 +166,7 @@ def trajectory_3d(runs: Mapping[str, dict], title: str = "Trajectory",
     from matplotlib.ticker import MaxNLocator
 
     ended = ended or {}
-    fig = _new((6.6, 4.8))
+    fig = _new((6.2, 5.6))
     ax = fig.add_subplot(projection="3d")
     ref = next(iter(runs.values()))["p_d"]
     ax.plot(ref[:, 0], ref[:, 1], -ref[:, 2], "k--", lw=1.2, label="reference")
@@ -179,7 +187,7 @@ def trajectory_3d(runs: Mapping[str, dict], title: str = "Trajectory",
     ax.set_xlabel("north x (m)", fontsize=8)
     ax.set_ylabel("east y (m)", fontsize=8)
     ax.set_zlabel("up -z (m)", fontsize=8)
-    _legend_right(fig, ax)
+    _legend_below(fig, ax)
     ax.set_title(title + " (equal scale)", fontsize=10)
     return fig
 
