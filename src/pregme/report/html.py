@@ -73,7 +73,8 @@ def _inline(text: str) -> str:
     return re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", out)
 
 
-_NUMERIC = re.compile(r"[-+−]?[\d.]+( ?(±|/) ?[-+−]?[\d.]+)*( ?(%|×|\(\d+\)))?|—")
+_NUMBER = r"(?:[-+−]?\d[\d.]*|—)"
+_NUMERIC = re.compile(rf"{_NUMBER}(?: ?[±/] ?{_NUMBER})*(?: ?(?:%|×|\(\d+\)))?")
 
 
 def _cell(text: str) -> str:
@@ -118,7 +119,9 @@ def markdown_to_html(text: str) -> str:
             while i < len(lines) and lines[i].strip() and not lines[i].lstrip().startswith(("|", "- ", "### ")):
                 para.append(lines[i].strip())
                 i += 1
-            blocks.append(f"<p>{_inline(' '.join(para))}</p>")
+            text = " ".join(para)
+            cls = " class='how'" if text.startswith("How to read this table") else ""
+            blocks.append(f"<p{cls}>{_inline(text)}</p>")
     return "\n".join(blocks)
 
 
