@@ -3,12 +3,14 @@
 Layout of an output directory (nothing is written anywhere else)::
 
     <out>/trials/<scenario>/<controller>/seed-NNNNNN/   one stored trial (see sweep.py)
-    <out>/figures/<scenario>-<kind>.png                 every figure
+    <out>/figures/<scenario>-<kind>[-more].png          every figure (-more: controllers beyond the paper)
     <out>/table1.{md,csv,json}                          Table I beside the paper's
     <out>/experiments.{md,csv,json}                     staff, mixology, cart beside the paper's
     <out>/videos/<scenario>.mp4                         with ``--videos``: one replayed flight each
-    <out>/report.html                                   all of the above on one page
+    <out>/report.html                                   all of the above on one page, figures embedded
 
+The report's first screen says what ran and gives the result (:func:`run_line`,
+:func:`headline_markdown`); every caption names the window this run scored (:func:`run_window`).
 Rerunning with the same options resumes: stored trials are reused, only missing ones run.
 """
 
