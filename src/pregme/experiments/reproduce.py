@@ -10,7 +10,8 @@ Layout of an output directory (nothing is written anywhere else)::
     <out>/report.html                                   all of the above on one page, figures embedded
 
 The report's first screen says what ran and gives the result (:func:`run_line`,
-:func:`headline_markdown`); every caption names the window this run scored (:func:`run_window`).
+:func:`headline_markdown`); every caption names the window this run scored
+(:func:`pregme.experiments.table.scored_window`).
 Rerunning with the same options resumes: stored trials are reused, only missing ones run.
 """
 
@@ -132,17 +133,6 @@ def available_extras(names: Sequence[str], tuned_path: str | Path | None = None)
 # Figures per scenario
 
 
-def _window(scenario: str) -> tuple[float, float] | None:
-    w = _scenario_attr(scenario, "metrics_window_s")
-    return (float(w[0]), float(w[1])) if w is not None else None
-
-
-def run_window(records: Sequence[dict]) -> tuple[float, float] | None:
-    """The window actually scored in this run, as the trials' metrics record it (the scenario's
-    window cut to the flight's length); None: the whole flight was scored."""
-    return tables.scored_window(records)
-
-
 @dataclass
 class Trial:
     """One stored trial of a scenario, with its series (empty when none was stored)."""
@@ -250,8 +240,8 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
     out.append(FigureRef(figures.save(
         figures.raincloud(samples, rng, f"{scenario}: ‖e‖ over {'the steady state' if steady else tables.window_text(window)}"),
         fig_dir / f"{scenario}-raincloud.png"),
-        f"{scenario}: distribution of ‖e‖ over the {what}, all trials that flew to the end: Table I's "
-        f"statistic.{fail_note}"))
+        f"{scenario}: distribution of ‖e‖ over the {what}, all trials that flew to the end (the samples of "
+        f"the tables' {'steady-state ' if steady else ''}statistic).{fail_note}"))
     with_eso = [k for k in ok if np.isfinite(np.asarray(ok[k][0].get("delta_hat_v", np.nan), float)).any()]
     eso_label = main if main in with_eso else (with_eso[0] if with_eso else None)
     if eso_label is not None:
@@ -610,7 +600,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     by_scenario = tables.group(records)
     for scenario in plan.scenarios:
         recs = [r for (s, _), rs in by_scenario.items() if s == scenario for r in rs]
-        window = run_window(recs)
+        window = tables.scored_window(recs)
         figs = scenario_figures(scenario, _trials_of(records, scenario), out_dir / "figures", rng,
                                 window=window, quick=quick)
         n_ok = sum(r["status"] == "OK" for r in recs)
