@@ -7,7 +7,9 @@ four controllers and pregme-tuned, one trial each, the quick flight (8 s).
 
 from __future__ import annotations
 
+import html
 import json
+import re
 import shutil
 import struct
 
@@ -71,6 +73,16 @@ def test_report_of_a_real_sweep_reads_right_in_chromium(tmp_path):
     _first_screen_shows_what_ran_the_headline_numbers_failures_and_links(report, tmp_path)
     _every_image_loads_and_the_console_stays_clean(report)
     _the_report_file_alone_shows_every_figure(report, tmp_path)
+    _captions_name_the_window_the_runner_scored(report)
+
+
+def _captions_name_the_window_the_runner_scored(report):
+    (window,) = {tuple(r["window_s"]) for r in json.loads((report.parent / "table1.json").read_text())}
+    assert window == (2.0, 8.0)  # setpoint's 2–20 s, cut to the quick flight's 8 s by the runner itself
+    captions = [html.unescape(re.sub("<[^>]+>", "", c))
+                for c in re.findall(r"<figcaption>(.*?)</figcaption>", report.read_text())]
+    named = [(float(a), float(b)) for c in captions for a, b in re.findall(r"(\d+(?:\.\d+)?)–(\d+(?:\.\d+)?) s\b", c)]
+    assert named and set(named) == {window}
 
 
 def _first_screen_shows_what_ran_the_headline_numbers_failures_and_links(report, tmp_path):

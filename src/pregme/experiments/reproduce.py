@@ -497,16 +497,19 @@ def headline_markdown(t1_rows: Sequence[dict], records: Sequence[dict], sections
                 f"{_ratio_list(paper)}. ")
         best = {}
         for s in with_both:
-            cands = [r for r in t1_rows if r["scenario"] == s and math.isfinite(r["ratio_to_px4"])]
+            # A controller that lost a trial is not named the best on the trials it kept.
+            cands = [r for r in t1_rows if r["scenario"] == s and math.isfinite(r["ratio_to_px4"]) and not r["failed"]]
             if cands:
                 b = min(cands, key=lambda r: r["ratio_to_px4"])
                 best[s] = (b["controller"], b["ratio_to_px4"])
         names = {b[0] for b in best.values()}
         if len(names) == 1:
-            text += (f"The lowest error here is {names.pop()}'s on {'all of them' if len(best) > 1 else with_both[0]} "
+            text += (f"The lowest error here (among controllers that lost no trial) is {names.pop()}'s on "
+                     f"{'all of them' if len(best) > 1 else with_both[0]} "
                      f"({_ratio_list([b[1] for b in best.values()])} PX4's).")
         elif best:
-            text += "The lowest error here: " + "; ".join(f"{s} {b[0]} ({b[1]:.2f}×)" for s, b in best.items()) + "."
+            text += ("The lowest error here (among controllers that lost no trial): "
+                     + "; ".join(f"{s} {b[0]} ({b[1]:.2f}×)" for s, b in best.items()) + ".")
         lines.append(text + " (Table I's statistic: the steady-state mean on setpoint, the mean over the scored "
                             "window on the trajectories; ratios below 1 beat PX4.)")
     else:
