@@ -112,7 +112,8 @@ def test_bands_only_where_there_are_enough_trials():
     many = {"pregme": [synthetic_series("pregme", s, 1.0) for s in range(figures.MIN_BAND_TRIALS)]}
     few_ax = figures.error_band(few).axes[0]
     many_ax = figures.error_band(many).axes[0]
-    assert len(few_ax.collections) == 0 and len([ln for ln in few_ax.lines if ln.get_color() == figures.colour("pregme")]) == 2
+    drawn = [ln for ln in few_ax.lines if ln.get_color() == figures.colour("pregme")]
+    assert len(few_ax.collections) == 0 and len(drawn) == 2  # one line per trial, no band
     assert len(many_ax.collections) == 1
 
 

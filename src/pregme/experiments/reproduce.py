@@ -238,7 +238,8 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
     what = (f"steady-state samples (after the error first enters the 5 cm band) within the {tables.window_text(window)}"
             if steady else f"samples of the {tables.window_text(window)}")
     out.append(FigureRef(figures.save(
-        figures.raincloud(samples, rng, f"{scenario}: ‖e‖ over {'the steady state' if steady else tables.window_text(window)}"),
+        figures.raincloud(samples, rng, f"{scenario}: ‖e‖ over "
+                                        f"{'the steady state' if steady else tables.window_text(window)}"),
         fig_dir / f"{scenario}-raincloud.png"),
         f"{scenario}: distribution of ‖e‖ over the {what}, all trials that flew to the end (the samples of "
         f"the tables' {'steady-state ' if steady else ''}statistic).{fail_note}"))
@@ -443,7 +444,8 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
             lines.append(f"- **{name}** — `{configured[name][1]}` with options (section *Controllers with "
                          f"options*).{flown}")
         else:
-            lines.append(f"- **{name}** — a label of stored trials with no registered controller of that name.{flown}")
+            lines.append(f"- **{name}** — a label of stored trials with no registered controller of that "
+                         f"name.{flown}")
     return "\n".join(lines) + "\n"
 
 
@@ -465,10 +467,12 @@ def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path,
     cmd = f"pregme reproduce --trials {plan.n_trials}{' --quick' if plan.quick else ''} --out {out_dir}"
     n_sc = len(plan.scenarios)
     seeds = "seed 0" if plan.n_trials == 1 else f"seeds 0–{plan.n_trials - 1}"
-    return (f"**Run**: {n_sc} scenario{'s' if n_sc > 1 else ''} ({', '.join(plan.scenarios)}) × the paper's controllers "
+    return (f"**Run**: {n_sc} scenario{'s' if n_sc > 1 else ''} ({', '.join(plan.scenarios)}) × the paper's "
+            f"controllers "
             f"({', '.join(paper) or 'none'})" + (f" and {len(others)} beyond the paper ({', '.join(others)})"
                                                   if others else "")
-            + f"; {plan.n_trials} trial{'s' if plan.n_trials > 1 else ''} per pair, evaluation {seeds}; vehicle {', '.join(_vehicles(records))}; {flights}; {len(records)} trials, "
+            + f"; {plan.n_trials} trial{'s' if plan.n_trials > 1 else ''} per pair, evaluation {seeds}; vehicle "
+            f"{', '.join(_vehicles(records))}; {flights}; {len(records)} trials, "
             f"sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
             f"Repeat: `{cmd}`.")
 

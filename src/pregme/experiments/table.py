@@ -341,14 +341,16 @@ def table1_markdown(rows: Sequence[dict]) -> str:
     for r in rows:
         frac = r["envelope_violation_frac"]
         lines.append("| " + " | ".join([
-            f"{r['scenario']} ({window_text(r['window_s'], short=True)})", r["controller"], _pm(r["mean_cm"], r["sd_cm"]),
+            f"{r['scenario']} ({window_text(r['window_s'], short=True)})", r["controller"],
+            _pm(r["mean_cm"], r["sd_cm"]),
             _fmt(r["max_cm"]), _fmt(100 * frac, 1) if math.isfinite(frac) else "—",
             _fmt(r["eso_rmse_v"], 3), _fmt(r["eso_rmse_w"], 3)]) + " |")
     lines += ["", "How to read this table: every sample of the scored window, the transient included (on "
                   "setpoint the 1.39 m step dominates mean and max). **Envelope violations**: the share of those "
                   "samples at which the position error leaves the prescribed envelope on some axis, "
                   "|e_i| ≥ ρ_p,i(t), or (where the controller logs it) the attitude error leaves its envelope, "
-                  "|q̃_v,i| ≥ ρ_q,i(t); ρ(t) = (ρ0 − ρ∞)e^(−lt) + ρ∞ is the controller's own envelope, so only "
+                  "|q̃_v,i| ≥ ρ_q,i(t); ρ(t) = (ρ0 − ρ∞)e^(−lt) + ρ∞ is the controller's own envelope, "
+                  "so only "
                   "controllers that have one (the PreGME family) get a number. **ESO RMSE**: root mean square of "
                   "the observers' estimate minus the simulator's true coupling Δ_v (translational, m/s²) and "
                   "Δ_ω (rotational, rad/s²); only controllers with observers. — : no number.", ""]
