@@ -77,7 +77,7 @@ def save(fig: Figure, path: str | Path) -> Path:
     colours, inverse = np.unique(packed.reshape(-1), return_inverse=True)
     distinct = np.stack([(colours >> 16) & 255, (colours >> 8) & 255, colours & 255], axis=1).astype(float)
     nearest = np.argmin(((distinct[:, None, :] - palette[None, :, :]) ** 2).sum(axis=2), axis=1)
-    out = Image.fromarray(nearest[inverse].reshape(packed.shape).astype(np.uint8), mode="P")
+    out = Image.fromarray(nearest[inverse].reshape(packed.shape).astype(np.uint8))  # "L", then "P" with:
     out.putpalette(palette.astype(np.uint8).reshape(-1).tolist())
     out.save(path, format="PNG", optimize=True)
     return path
