@@ -2,7 +2,8 @@ r"""One self-contained HTML page: a first screen, then sections of text, tables 
 
 Text is given in a small Markdown subset (paragraphs, ``- `` lists, ``### `` sub-headings, pipe
 tables with ``\|`` for a literal bar in a cell, ``**bold**``, ```code```, ``[text](#anchor)``
-links), converted here so the report needs no extra dependency.
+links), converted here so the report needs no extra dependency. Table cells that hold numbers are
+right-aligned; a paragraph that starts "How to read this table" is set as a note.
 
 Figures are embedded in the page as PNG data (the default), so ``report.html`` alone can be mailed
 or moved and still shows every figure; the PNG files stay beside it for those who want them. With
@@ -126,6 +127,7 @@ def markdown_to_html(text: str) -> str:
 
 
 def anchor(title: str) -> str:
+    """The id of a heading with this title (a link to it is ``#`` + anchor)."""
     return re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-")
 
 
