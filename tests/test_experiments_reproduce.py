@@ -160,7 +160,8 @@ def test_glossary_explains_every_registered_controller(tmp_path):
     for name in list(CONTROLLERS) + ["pregme-search", "my-label"]:
         assert f"- **{name}** — " in text, name
     line = next(ln for ln in text.splitlines() if ln.startswith("- **px4**"))
-    assert "Baseline I" in line and "In this run" in line
+    assert "Baseline I" in line and "Flown in this run" in line
+    assert "Flown" not in next(ln for ln in text.splitlines() if ln.startswith("- **indi**"))
 
 
 def test_ties_are_written_as_ties():

@@ -429,9 +429,10 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
     names = list(CONTROLLERS) + [SEARCH_LABEL] + [lbl for lbl in labels if lbl not in CONTROLLERS
                                                   and lbl != SEARCH_LABEL]
-    lines = ["Every table and figure names controllers by these labels. *In this run* marks those flown here.", ""]
+    lines = ["Every table and figure names controllers by these labels; **flown in this run** marks those "
+             "flown here.", ""]
     for name in dict.fromkeys(names):
-        flown = " *In this run.*" if name in labels else ""
+        flown = " **Flown in this run.**" if name in labels else ""
         paper = f" The paper's **{tables.PAPER_NAMES[name]}**." if name in tables.PAPER_NAMES else ""
         if name in CONTROLLERS:
             spec = CONTROLLERS[name]
