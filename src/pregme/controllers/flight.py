@@ -55,6 +55,13 @@ Options (keyword arguments of the factories): ``preset``, ``rate_hz``, ``hover_t
 override one preset value (e.g. ``com_feedforward=False``, ``k_p=0.0``, ``L2=[0.1, 0.1, 0.1]``);
 ``tau_coe="vehicle"`` takes the vehicle's own unit torque (:func:`unit_torque_Nm`) instead of the
 preset's constant.
+
+Parameter space (:data:`FLIGHT_SPACE`, for ``pregme tune --controller pregme-flight``): over the
+v1.13 port's preset, the position loop's gains (Λ_p, K_p: horizontal and vertical), its cascade
+ESO's gains L1, L2 and ε, the attitude loop's gains (Λ_q, K_q: roll and pitch tied, yaw), its rate
+ESO's gain L_w and ε. Defaults: the preset's (``L2`` is 0.008 on x and 0.01 on y and z, so it
+has two parameters). The preset trajectory, gain-function constants, thrust mapping, ``tau_coe``
+and the flags stay the preset's.
 """
 
 from __future__ import annotations
@@ -66,6 +73,7 @@ import numpy as np
 
 from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
                                      motor_thrust_slope_N, rotor_wrench_matrix)
+from pregme.controllers.space import Parameter, ParameterSpace
 from pregme.errors import ConfigError
 
 _DEG = math.pi / 180.0
@@ -103,6 +111,33 @@ OPTION_NAMES = tuple(PRESETS["v1.13-port"])
 _BOOLS = {"injection_protection", "flip_quaternion", "com_feedforward", "eso_height_gate", "eso_compensation",
           "accel_feedforward"}
 _NONNEG = {"L1", "L2", "L_w", "c2", "thr_min", "thrust_z_slew"}
+
+
+
+def _flight_parameter(name: str, option: str, axes, unit: str, low: float, high: float, what: str) -> Parameter:
+    value = PRESETS["v1.13-port"][option]
+    default = float(value if axes is None else value[axes[0]])
+    return Parameter(name, unit, low, high, "log", default, ((option, axes),), what)
+
+
+#: What ``pregme tune --controller pregme-flight`` searches (module docstring).
+FLIGHT_SPACE = ParameterSpace("pregme-flight", (
+    _flight_parameter("Lambda_p_xy", "Lambda_p", (0, 1), "1/s", 0.3, 10.0, "horizontal sliding-surface gain"),
+    _flight_parameter("Lambda_p_z", "Lambda_p", (2,), "1/s", 0.3, 10.0, "vertical sliding-surface gain"),
+    _flight_parameter("K_p_xy", "K_p", (0, 1), "1/s", 0.3, 15.0, "horizontal position gain"),
+    _flight_parameter("K_p_z", "K_p", (2,), "1/s", 0.5, 20.0, "vertical position gain"),
+    _flight_parameter("L1", "L1", (0, 1, 2), "1", 0.001, 1.0, "cascade ESO, first-stage gain"),
+    _flight_parameter("L2_x", "L2", (0,), "1", 0.001, 1.0, "cascade ESO, second-stage gain, x"),
+    _flight_parameter("L2_yz", "L2", (1, 2), "1", 0.001, 1.0, "cascade ESO, second-stage gain, y and z"),
+    _flight_parameter("eps_p", "eps_p", None, "1", 0.05, 2.0, "cascade ESO ε"),
+    _flight_parameter("Lambda_q_xy", "Lambda_q", (0, 1), "1/s", 3.0, 60.0, "roll/pitch sliding-surface gain"),
+    _flight_parameter("Lambda_q_z", "Lambda_q", (2,), "1/s", 3.0, 60.0, "yaw sliding-surface gain"),
+    _flight_parameter("K_q_xy", "K_q", (0, 1), "1/s", 3.0, 60.0, "roll/pitch attitude gain"),
+    _flight_parameter("K_q_z", "K_q", (2,), "1/s", 3.0, 60.0, "yaw attitude gain"),
+    _flight_parameter("L_w_xy", "L_w", (0, 1), "1", 0.01, 5.0, "rate ESO gain, roll and pitch"),
+    _flight_parameter("L_w_z", "L_w", (2,), "1", 0.01, 5.0, "rate ESO gain, yaw"),
+    _flight_parameter("eps_w", "eps_w", None, "1", 0.05, 2.0, "rate ESO ε"),
+), fixed={"preset": "v1.13-port"}, note="over the v1.13 port's preset; the rest stays the preset's")
 
 # Status bits in Command.log["status"] (the core's flags).
 STATUS_INVALID_INPUT = 1

@@ -40,6 +40,12 @@ Choices (see also the header):
 Options of :func:`make_indi`: ``rate_hz``, ``filter_cutoff_hz``, ``k_att``, ``k_rate``, ``k_pos``,
 ``k_vel`` (each 3 values), ``tilt_max_deg``, ``rate_max``, ``vel_max_xy``, ``vel_max_z``,
 ``max_position_age_s`` (s, in (0, 10]).
+
+Parameter space (:data:`INDI_SPACE`, for ``pregme tune --controller indi``): the four gains (roll
+and pitch apart from yaw for ``k_att``, ``k_rate``; horizontal apart from vertical for ``k_pos``,
+``k_vel``) and the filter cut-off ``filter_cutoff_hz``. Defaults: the gains derived from the
+vehicle's motor time constant (:func:`default_gains`; bounds wide enough for the paper's 50 ms and
+q940's 12.5 ms), 10 Hz. Limits (tilt, rate, velocities) stay as above.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ import math
 import numpy as np
 
 from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.space import Parameter, ParameterSpace
 from pregme.errors import ConfigError
 
 STATUS_INPUT_INVALID = 1
@@ -85,6 +92,29 @@ def default_gains(motor_time_constant_s: float) -> dict[str, np.ndarray]:
     w_pos = math.sqrt(k_att[0]) / 4.0
     return {"k_att": k_att, "k_rate": np.array([k_rate_rp, k_rate_rp, k_rate_y]),
             "k_pos": np.full(3, w_pos / 1.8), "k_vel": np.full(3, 1.8 * w_pos)}
+
+
+def _space_defaults(vehicle: VehicleInfo) -> dict[str, float]:
+    g = default_gains(float(vehicle.motor_time_constant_s))
+    out = {}
+    for key in ("k_att", "k_rate", "k_pos", "k_vel"):
+        out[f"{key}_xy"], out[f"{key}_z"] = float(g[key][0]), float(g[key][2])
+    return out
+
+
+#: What ``pregme tune --controller indi`` searches (module docstring).
+INDI_SPACE = ParameterSpace("indi", (
+    Parameter("k_att_xy", "1/s²", 4.0, 4000.0, "log", None, (("k_att", (0, 1)),), "roll/pitch attitude gain K_η"),
+    Parameter("k_att_z", "1/s²", 1.0, 1000.0, "log", None, (("k_att", (2,)),), "yaw attitude gain K_η"),
+    Parameter("k_rate_xy", "1/s", 1.0, 200.0, "log", None, (("k_rate", (0, 1)),), "roll/pitch rate gain K_Ω"),
+    Parameter("k_rate_z", "1/s", 0.5, 100.0, "log", None, (("k_rate", (2,)),), "yaw rate gain K_Ω"),
+    Parameter("k_pos_xy", "1/s", 0.1, 20.0, "log", None, (("k_pos", (0, 1)),), "horizontal position gain"),
+    Parameter("k_pos_z", "1/s", 0.1, 20.0, "log", None, (("k_pos", (2,)),), "vertical position gain"),
+    Parameter("k_vel_xy", "1/s", 0.3, 50.0, "log", None, (("k_vel", (0, 1)),), "horizontal velocity gain"),
+    Parameter("k_vel_z", "1/s", 0.3, 50.0, "log", None, (("k_vel", (2,)),), "vertical velocity gain"),
+    Parameter("filter_cutoff_hz", "Hz", 1.0, 50.0, "log", 10.0, (("filter_cutoff_hz", None),),
+              "cut-off of the 2nd-order Butterworth H on every fed-back signal"),
+), vehicle_defaults=_space_defaults, note="gain defaults derived from the vehicle's motor time constant")
 
 
 def indi_params(vehicle: VehicleInfo, *, rate_hz: float = 500.0, filter_cutoff_hz: float = 10.0,

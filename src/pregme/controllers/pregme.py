@@ -20,15 +20,29 @@ Options (keyword arguments of every factory): ``rate_hz`` (attitude loop, Hz), `
 (``"paper"`` or ``"tuned"``), ``config`` (a :class:`~pregme.control.PreGMEConfig`, overrides
 ``preset``) and any :class:`~pregme.control.PreGMEConfig` field (e.g. ``eso_compensation=False``,
 ``position={"eps": 0.2}``).
+
+Parameter spaces (for ``pregme tune --controller``; :mod:`pregme.controllers.space`)
+-----------------------------------------------------------------------------------
+:data:`PREGME_SPACE` (``pregme``, ``baseline-2``, ``baseline-3``): the position loop's observer
+(α_v, ε_v), sliding-mode gains (K_p, Λ_p, one value on every axis), envelope and preset rate
+(ρ0, ρ∞, l, c), the attitude loop's observer (α_ω, ε_ω) and gains (K_q, Λ_q: roll and pitch tied,
+yaw apart, as the paper's diag(12, 12, 10)), and the gain function's d (how much the variable gain
+rises over its small-error value; d → 0 is the linear gain). Defaults: the paper preset. The
+attitude envelope (ρ0 = 0.4, ρ∞ = 0.06, l = 1, c = 5) and w stay the paper's: w only rescales
+what α/ε already span. :data:`GME_LINEAR_SPACE` (``gme-linear``): the same without d, which the
+linear gain does not have.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
 from pregme.control.config import PreGMEConfig, _scalar, get_preset
 from pregme.control.core import PreGMEController
 from pregme.controllers.base import Command, Reference, SensorData, VehicleInfo
+from pregme.controllers.space import Parameter, ParameterSpace
 
 
 class PreGMEAdapter:
@@ -111,3 +125,50 @@ def make_baseline_3(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
 def make_gme_linear(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
     """Fixed-gain linear ESOs ``g(e) = e/w`` (the variable gain's large-error slope)."""
     return _make(vehicle, "gme-linear", {"observer_gain": "linear"}, options)
+
+
+def _pregme_parameters() -> tuple[Parameter, ...]:
+    paper = get_preset("paper")
+    pos, att = paper.position, paper.attitude
+    xyz, xy, z = (0, 1, 2), (0, 1), (2,)
+    return (
+        Parameter("position.alpha", "1/s", 0.02, 20.0, "log", pos.alpha[0], (("position.alpha", xyz),),
+                  "position ESO gain α_v"),
+        Parameter("position.eps", "1", 0.01, 0.95, "log", pos.eps[0], (("position.eps", xyz),),
+                  "position ESO ε_v (smaller: faster)"),
+        Parameter("position.K", "1/s", 0.5, 20.0, "log", pos.K[0], (("position.K", xyz),), "position gain K_p"),
+        Parameter("position.Lambda", "1/s", 0.5, 20.0, "log", pos.Lambda[0], (("position.Lambda", xyz),),
+                  "position sliding-surface gain Λ_p"),
+        Parameter("position.rho0", "m", 1.0, 6.0, "log", pos.rho0[0], (("position.rho0", xyz),),
+                  "position envelope at a manoeuvre's start ρ0 (>= the setpoint step's 0.8 m per axis)"),
+        Parameter("position.rho_inf", "m", 0.01, 0.3, "log", pos.rho_inf[0], (("position.rho_inf", xyz),),
+                  "final position envelope ρ∞"),
+        Parameter("position.l", "1/s", 0.2, 5.0, "log", pos.l[0], (("position.l", xyz),), "envelope decay rate l"),
+        Parameter("position.c", "1/s", 0.5, 30.0, "log", pos.c[0], (("position.c", xyz),),
+                  "preset-trajectory rate c"),
+        Parameter("attitude.alpha", "1/s", 0.05, 20.0, "log", att.alpha[0], (("attitude.alpha", xyz),),
+                  "attitude ESO gain α_ω"),
+        Parameter("attitude.eps", "1", 0.002, 0.95, "log", att.eps[0], (("attitude.eps", xyz),),
+                  "attitude ESO ε_ω (smaller: faster)"),
+        Parameter("attitude.K_xy", "1/s", 2.0, 60.0, "log", att.K[0], (("attitude.K", xy),),
+                  "attitude gain K_q, roll and pitch"),
+        Parameter("attitude.K_z", "1/s", 1.0, 60.0, "log", att.K[2], (("attitude.K", z),), "attitude gain K_q, yaw"),
+        Parameter("attitude.Lambda_xy", "1/s", 2.0, 60.0, "log", att.Lambda[0], (("attitude.Lambda", xy),),
+                  "attitude sliding-surface gain Λ_q, roll and pitch"),
+        Parameter("attitude.Lambda_z", "1/s", 1.0, 60.0, "log", att.Lambda[2], (("attitude.Lambda", z),),
+                  "attitude sliding-surface gain Λ_q, yaw"),
+        Parameter("d", "1", 0.1, 50.0, "log", paper.d, (("d", None),),
+                  "gain-function d: large- to small-error gain ratio 1 + d/(2w)"),
+    )
+
+
+PREGME_SPACE = ParameterSpace(
+    "pregme", _pregme_parameters(), fixed={"preset": "paper"},
+    note="attitude envelope and w fixed at the paper's; every other value from the paper preset")
+GME_LINEAR_SPACE = ParameterSpace(
+    "gme-linear", tuple(p for p in PREGME_SPACE.params if p.name != "d"), fixed={"preset": "paper"},
+    note="as pregme's without d (the linear gain has none)")
+BASELINE_2_SPACE = dataclasses.replace(PREGME_SPACE, controller="baseline-2",
+                                       note="as pregme's (the observer runs, its estimate is not used)")
+BASELINE_3_SPACE = dataclasses.replace(PREGME_SPACE, controller="baseline-3",
+                                       note="as pregme's (c is unused without the preset trajectory)")

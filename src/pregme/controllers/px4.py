@@ -60,6 +60,13 @@ Options (keyword arguments of :func:`make_px4`): ``rate_hz``, ``att_rate_hz``, `
 parameter below by its PX4 name (its PX4 unit: degrees where PX4 uses degrees), e.g.
 ``MPC_XY_P=1.2``. Rate-loop gains given by name are the reference-vehicle values and are rescaled
 like the defaults unless ``scale_rate_gains=False``.
+
+Parameter space (:data:`PX4_SPACE`, for ``pregme tune --controller px4``): position P (xy, z),
+velocity PID (xy and z: P, I, D), attitude P (roll and pitch tied, yaw), rate PID (roll and pitch
+tied: P, I, D; yaw: P, I) and the D term's filter cut-off ``IMU_DGYRO_CUTOFF``; by PX4 name and
+unit, bounds inside PX4's own ranges (:data:`PX4_PARAMS`), defaults v1.13's. Rate gains are in
+the reference vehicle's units and rescaled as above. Limits (tilt, rates, velocities, thrust) stay
+v1.13's: they are safety settings, not gains.
 """
 
 from __future__ import annotations
@@ -70,6 +77,7 @@ import numpy as np
 
 from pregme.controllers.base import (Command, Reference, SensorData, VehicleInfo, hover_command, motor_thrust_N,
                                      motor_thrust_slope_N, rotor_wrench_matrix)
+from pregme.controllers.space import Parameter, ParameterSpace
 from pregme.errors import ConfigError
 
 #: Control effectiveness of the reference vehicle, rad/s² per unit normalised torque (see above).
@@ -122,6 +130,39 @@ PX4_PARAMS: dict[str, tuple[float, tuple[float, float], float]] = {
     "IMU_GYRO_CUTOFF": (40.0, (0.0, 1000.0), 1.0),
     "IMU_DGYRO_CUTOFF": (30.0, (0.0, 1000.0), 1.0),
 }
+
+
+
+def _px4_parameter(name: str, unit: str, low: float, high: float, what: str, *, targets=None,
+                   scale: str = "log") -> Parameter:
+    targets = targets or (name,)
+    return Parameter(name, unit, low, high, scale, PX4_PARAMS[targets[0]][0], tuple((t, None) for t in targets),
+                     what)
+
+
+#: What ``pregme tune --controller px4`` searches (module docstring).
+PX4_SPACE = ParameterSpace("px4", (
+    _px4_parameter("MPC_XY_P", "1/s", 0.2, 2.0, "horizontal position P"),
+    _px4_parameter("MPC_Z_P", "1/s", 0.2, 1.5, "vertical position P"),
+    _px4_parameter("MPC_XY_VEL_P_ACC", "1/s", 1.2, 5.0, "horizontal velocity P (m/s² per m/s)"),
+    _px4_parameter("MPC_XY_VEL_I_ACC", "1/s²", 0.05, 10.0, "horizontal velocity I"),
+    _px4_parameter("MPC_XY_VEL_D_ACC", "1", 0.1, 2.0, "horizontal velocity D"),
+    _px4_parameter("MPC_Z_VEL_P_ACC", "1/s", 2.0, 15.0, "vertical velocity P"),
+    _px4_parameter("MPC_Z_VEL_I_ACC", "1/s²", 0.2, 3.0, "vertical velocity I"),
+    _px4_parameter("MPC_Z_VEL_D_ACC", "1", 0.0, 2.0, "vertical velocity D (v1.13 default 0)", scale="linear"),
+    _px4_parameter("MC_ROLLPITCH_P", "1/s", 1.0, 12.0, "roll and pitch attitude P (tied)",
+                   targets=("MC_ROLL_P", "MC_PITCH_P")),
+    _px4_parameter("MC_YAW_P", "1/s", 0.5, 5.0, "yaw attitude P"),
+    _px4_parameter("MC_ROLLPITCHRATE_P", "1", 0.03, 0.5, "roll and pitch rate P (reference-vehicle units)",
+                   targets=("MC_ROLLRATE_P", "MC_PITCHRATE_P")),
+    _px4_parameter("MC_ROLLPITCHRATE_I", "1/s", 0.02, 2.0, "roll and pitch rate I",
+                   targets=("MC_ROLLRATE_I", "MC_PITCHRATE_I")),
+    _px4_parameter("MC_ROLLPITCHRATE_D", "s", 0.0003, 0.01, "roll and pitch rate D",
+                   targets=("MC_ROLLRATE_D", "MC_PITCHRATE_D")),
+    _px4_parameter("MC_YAWRATE_P", "1", 0.05, 0.6, "yaw rate P"),
+    _px4_parameter("MC_YAWRATE_I", "1/s", 0.01, 1.0, "yaw rate I"),
+    _px4_parameter("IMU_DGYRO_CUTOFF", "Hz", 5.0, 100.0, "low-pass cut-off of the rate loop's D term"),
+), note="limits (tilt, rates, velocities, thrust) and feed-forwards stay v1.13's")
 
 # Status bits in Command.log["status"].
 STATUS_POSITION_INVALID = 1

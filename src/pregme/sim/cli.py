@@ -25,6 +25,9 @@ def register(subparsers) -> None:
     p.add_argument("--fault", action="append", default=[], metavar="KIND[:T[:DUR[:MAG[:TARGET]]]]",
                    help="add a fault in flight (repeatable): kind, start s (default 5), duration s "
                         "('inf': to the end), magnitude, target; see pregme.sim.faults")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="set one parameter of the controller's parameter space (repeatable; the rest keep "
+                        "their defaults); see pregme.controllers.space")
     p.set_defaults(handler=_run)
 
     if "list" not in subparsers.choices:
@@ -55,7 +58,7 @@ def _run(args: argparse.Namespace) -> int:
         check_combination(faults, "--fault")
         scenario = dataclasses.replace(sc, faults=faults)
     result = run_trial(scenario, args.controller, seed=args.seed, duration_s=args.duration,
-                       vehicle=args.vehicle)
+                       vehicle=args.vehicle, controller_options=_param_options(args))
     label = args.controller.replace(":", "_").replace("/", "_")
     out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-{label}-seed{args.seed}"
     result.save(out)
@@ -65,6 +68,23 @@ def _run(args: argparse.Namespace) -> int:
 
         print(f"video -> {render_video(result, args.video)}")
     return 0 if result.status.name == "OK" else 1
+
+
+def _param_options(args: argparse.Namespace) -> dict | None:
+    """Controller options from ``--param NAME=VALUE`` over the controller's parameter space (None: none given)."""
+    if not args.param:
+        return None
+    from pregme.controllers.registry import parameter_space
+    from pregme.controllers.space import parse_assignments
+
+    space = parameter_space(args.controller)
+    changes = parse_assignments(args.param, space)
+    vehicle = None
+    if space.vehicle_defaults is not None:
+        from pregme.sim.plant import Plant
+
+        vehicle = Plant(vehicle=args.vehicle).vehicle_info
+    return space.options(space.with_values(changes, vehicle))
 
 
 def _list(args: argparse.Namespace) -> int:
