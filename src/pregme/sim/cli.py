@@ -114,4 +114,9 @@ def _list(args: argparse.Namespace) -> int:
               f"(thrust-to-weight {4 * v.thrust_max_N / weight:.2f}){esc}")
     for variant, what in mb.VEHICLE_VARIANTS.items():
         print(f"  variant :{variant}  {what}")
+    from pregme.sim.model_error import MODEL_ERROR_KEYS
+
+    print("model error (--vehicle NAME:KEY=VALUE..., the plant differs from what controllers are told):")
+    for key, (_, what) in MODEL_ERROR_KEYS.items():
+        print(f"  :{key}=  {what}")
     return 0

@@ -66,7 +66,8 @@ def split_vehicle_name(vehicle: str) -> tuple[str, tuple[str, ...]]:
     table, *variants = vehicle.split(":")
     for v in variants:
         if v not in VEHICLE_VARIANTS:
-            raise ConfigError(f"vehicle={vehicle!r}: variant {v!r} is not known; valid: {sorted(VEHICLE_VARIANTS)}")
+            raise ConfigError(f"vehicle={vehicle!r}: variant {v!r} is not known; valid: {sorted(VEHICLE_VARIANTS)}, "
+                              "or a model-error setting key=value (pregme.sim.model_error)")
     return table, tuple(variants)
 
 
@@ -74,7 +75,9 @@ def load_parameters(vehicle: str = "paper") -> dict:
     """The parameter table of a vehicle, as nested dicts (SI units, MuJoCo frames).
 
     ``vehicle`` is a table name, optionally with variants after colons (:data:`VEHICLE_VARIANTS`):
-    ``"no-arm-gravity"`` sets ``arm.gravity = false``. Each call returns a fresh copy that the
+    ``"no-arm-gravity"`` sets ``arm.gravity = false``; and model-error settings ``key=value``
+    (:mod:`pregme.sim.model_error`), which change the table (the plant) but not what
+    :class:`~pregme.sim.plant.Plant` tells the controllers. Each call returns a fresh copy that the
     caller may modify; the TOML text of each table is parsed once per process.
 
     Raises
@@ -82,13 +85,18 @@ def load_parameters(vehicle: str = "paper") -> dict:
     ConfigError
         If no table ``vehicle_<vehicle>.toml`` is shipped, or a variant is unknown.
     """
-    table, variants = split_vehicle_name(vehicle)
+    from pregme.sim.model_error import split_model_error
+
+    nominal, error = split_model_error(vehicle)
+    table, variants = split_vehicle_name(nominal)
     names = available_vehicles()
     if table not in names:
         raise ConfigError(f"vehicle={vehicle!r} is not a known vehicle; valid: {names}")
     params = _copy_table(_parsed_table(table))
     if "no-arm-gravity" in variants:
         params["arm"]["gravity"] = False
+    if not error.is_nominal:
+        error.apply(params)
     return params
 
 
@@ -230,7 +238,12 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
     wb = _sub(root, "worldbody")
     body = _sub(wb, "body", name="base", pos="0 0 1.5")
     _sub(body, "freejoint", name="base_free")
-    _sub(body, "inertial", pos="0 0 0", mass=_f(props.mass), fullinertia=_full_inertia_attr(props.inertia))
+    # Model error (pregme.sim.model_error; absent from the shipped tables): the inertia scaled, the
+    # centre of mass moved off the body frame (which the rest of the vehicle is placed from).
+    inertia = props.inertia * base["inertia_scale"] if "inertia_scale" in base else props.inertia
+    com_offset = _f(base["com_offset_flu"]) if "com_offset_flu" in base else "0 0 0"
+    _sub(body, "inertial", pos=com_offset, mass=_f(props.mass),
+         fullinertia=_full_inertia_attr(inertia))
     _add_boxes(body, base["components"], com, "0.25 0.25 0.3 1", _VEHICLE_BITS)
     by_name = {c["name"]: c for c in base["components"]}
     for i, comp_name in enumerate(rot["motor_components"], start=1):
@@ -270,6 +283,13 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
     _add_boxes(g, grip["components"], np.zeros(3), "0.15 0.15 0.15 1", _VEHICLE_BITS)
     _sub(g, "site", name="ee", pos=_f(grip["ee_site_pos"]), size="0.01", rgba="1 0.5 0 1")
     _sub(g, "site", name="grasp", pos=_f(grip["grasp_site_pos"]), size="0.008", rgba="0 1 0 1")
+    extra = grip.get("unmodelled_payload", {"mass": 0.0})
+    if extra["mass"] > 0.0:  # model error: a solid sphere held at the grasp point, no collision
+        i = 0.4 * extra["mass"] * extra["radius"] ** 2
+        pb = _sub(g, "body", name="unmodelled_payload", pos=_f(grip["grasp_site_pos"]))
+        _sub(pb, "inertial", pos="0 0 0", mass=_f(extra["mass"]), diaginertia=_f([i, i, i]))
+        _sub(pb, "geom", type="sphere", size=_f(extra["radius"]), rgba="0.9 0.3 0.1 1", contype="0",
+             conaffinity="0")
 
     _add_actuators(root, params)
     ET.indent(root)
@@ -338,7 +358,10 @@ def scene_file_name(scene: str, payload: str | None) -> str:
 
 
 def vehicle_file_name(vehicle: str) -> str:
-    return f"aerial_manipulator_{vehicle.replace(':', '_')}.xml"
+    """``aerial_manipulator_<vehicle>.xml`` with every character but letters, digits, ``.`` and ``-``
+    as ``_`` (a vehicle name may carry variants and model-error settings)."""
+    safe = "".join(c if c.isalnum() or c in ".-" else "_" for c in vehicle)
+    return f"aerial_manipulator_{safe}.xml"
 
 
 def _add_payload(wb, equality, name: str, spec: dict) -> None:

@@ -36,6 +36,7 @@ from pregme.controllers.base import ArmInfo, ArmLinkInfo, VehicleInfo
 from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb
+from pregme.sim.model_error import split_model_error
 
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
 _FLIP_MJ = np.array([1.0, -1.0, -1.0])        # frames.vec_mj_to_ned as a factor
@@ -128,7 +129,9 @@ class Plant:
     Parameters
     ----------
     vehicle : str
-        Parameter table ``pregme/models/vehicle_<vehicle>.toml``.
+        Parameter table ``pregme/models/vehicle_<vehicle>.toml``, with optional variants and
+        model-error settings after colons (``"paper:arm-mass=1.2"``, :mod:`pregme.sim.model_error`):
+        the model is built with the error, :attr:`vehicle_info` without it.
     payload : {None, "shaker", "staff"}
         Object that can be carried. At :meth:`reset` it starts held in the gripper unless
         ``payload_attached=False``.
@@ -142,7 +145,10 @@ class Plant:
     model, data : mujoco.MjModel, mujoco.MjData
         The MuJoCo model and state (MuJoCo's z-up frames).
     vehicle_info : VehicleInfo
-        Nominal numbers for controllers, read from the model (base, arm and gripper; no payload).
+        Nominal numbers for controllers, read from the model (base, arm and gripper; no payload);
+        with a model error, from the model of the nominal vehicle instead.
+    model_error : ModelError
+        How this plant differs from what :attr:`vehicle_info` says (nominal: no difference).
     joint_names : tuple of str
         The six arm joints, in the order of every joint array here.
     params : dict
@@ -152,6 +158,7 @@ class Plant:
     def __init__(self, *, vehicle: str = "paper", payload: str | None = None,
                  scene: str = "default", physics_dt: float = 0.001):
         self.params = mb.load_parameters(vehicle)  # this plant's own copy (build_xml only reads it)
+        nominal_vehicle, self.model_error = split_model_error(vehicle)
         xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt,
                                    params=self.params)
         self.vehicle = vehicle
@@ -225,7 +232,13 @@ class Plant:
                 self._objects[name] = (eq, m.body(body).id, m.site(f"{name}_grasp").id)
         self._hold_eq = m.equality("hold_base").id
 
-        self.vehicle_info = self._make_vehicle_info()
+        if self.model_error.is_nominal:
+            self.vehicle_info = self._make_vehicle_info(m, self.params)
+        else:  # what the controllers are told: the vehicle without the error
+            nominal_params = mb.load_parameters(nominal_vehicle)
+            nominal_model = mujoco.MjModel.from_xml_string(*mb.build_xml(
+                nominal_vehicle, scene=scene, payload=payload, physics_dt=physics_dt, params=nominal_params))
+            self.vehicle_info = self._make_vehicle_info(nominal_model, nominal_params)
         self._I = self.vehicle_info.inertia_base_B
         self._I_inv = np.linalg.inv(self._I)
         self._rotor_pos_B = self.vehicle_info.rotor_pos_B
@@ -237,54 +250,56 @@ class Plant:
     # ------------------------------------------------------------------------------------------
     # Nominal numbers
 
-    def _make_vehicle_info(self) -> VehicleInfo:
-        m = self.model
+    def _make_vehicle_info(self, m: mujoco.MjModel, params: dict) -> VehicleInfo:
+        """The nominal numbers of model ``m`` built from table ``params`` (the plant's own, or the
+        nominal vehicle's under a model error: same bodies, joints and sites by name)."""
+        base = m.body("base").id
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
         # Base inertia in the base frame (MuJoCo stores principal values and axes).
         Rp = np.zeros(9)
-        mujoco.mju_quat2Mat(Rp, m.body_iquat[self._base])
+        mujoco.mju_quat2Mat(Rp, m.body_iquat[base])
         Rp = Rp.reshape(3, 3)
-        I_flu = Rp @ np.diag(m.body_inertia[self._base]) @ Rp.T
+        I_flu = Rp @ np.diag(m.body_inertia[base]) @ Rp.T
         I_frd = frames.rot_mj_to_ned(I_flu)  # C I C: same transformation as a rotation matrix
         rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)])
         # Base, arm and gripper: everything under the base body (payloads and cart are separate bodies).
-        mass_total = float(m.body_subtreemass[self._base])
+        mass_total = float(m.body_subtreemass[base])
         return VehicleInfo(
             mass_total_kg=mass_total,
-            mass_base_kg=float(m.body_mass[self._base]),
+            mass_base_kg=float(m.body_mass[base]),
             inertia_base_B=I_frd,
             rotor_pos_B=rotor_pos,
             rotor_spin=self._spin.copy(),
             yaw_moment_coeff_m=self._kappa,
             thrust_min_N=self._thrust_lo,
             thrust_max_N=self._thrust_hi,
-            motor_time_constant_s=self._tau_motor,
+            motor_time_constant_s=float(params["rotors"]["motor_time_constant_s"]),
             gravity_mps2=self._g,
             arm_joint_names=self.joint_names,
-            arm=self._make_arm_info(),
-            weight_N=self._weight_N(),
+            arm=self._make_arm_info(m),
+            weight_N=self._weight_N(m),
             esc_omega_min_ratio=self._esc_ratio,
         )
 
-    def _weight_N(self) -> float | None:
-        """Gravity on the base's subtree, N, if some of it is gravity-compensated (else None)."""
-        m = self.model
-        bodies = [b for b in range(m.nbody) if b == self._base or self._in_base_subtree(b)]
+    def _weight_N(self, m: mujoco.MjModel) -> float | None:
+        """Gravity on the base's subtree of ``m``, N, if some of it is gravity-compensated (else None)."""
+        base = m.body("base").id
+        bodies = [b for b in range(m.nbody) if b == base or self._in_subtree(m, b, base)]
         if not np.any(m.body_gravcomp[bodies] != 0.0):
             return None
         return float(np.sum(m.body_mass[bodies] * (1.0 - m.body_gravcomp[bodies])) * self._g)
 
-    def _in_base_subtree(self, b: int) -> bool:
+    @staticmethod
+    def _in_subtree(m: mujoco.MjModel, b: int, root: int) -> bool:
         while b > 0:
-            if b == self._base:
+            if b == root:
                 return True
-            b = int(self.model.body_parentid[b])
+            b = int(m.body_parentid[b])
         return False
 
-    def _make_arm_info(self) -> ArmInfo:
-        """The arm's kinematic chain and masses as compiled into the model (no payload)."""
-        m = self.model
+    def _make_arm_info(self, m: mujoco.MjModel) -> ArmInfo:
+        """The arm's kinematic chain and masses as compiled into ``m`` (no payload)."""
 
         def rot(quat) -> np.ndarray:
             R = np.zeros(9)
