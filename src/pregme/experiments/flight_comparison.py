@@ -153,9 +153,9 @@ def comparison_specs(n_trials: int, ablation_trials: int, *, scenarios: Sequence
                      duration_s: float | None = None) -> list:
     """Trials of the comparison (every controller) and of the ablations, for one vehicle."""
     from pregme.experiments.sweep import make_specs
-    from pregme.scenarios import list_scenarios
+    from pregme.scenarios import PAPER_SCENARIOS
 
-    scen = list(scenarios) if scenarios else list_scenarios()
+    scen = list(scenarios) if scenarios else list(PAPER_SCENARIOS)
     specs = make_specs(scen, COMPARISON_CONTROLLERS, n_trials, duration_s=duration_s)
     if ablation_trials:
         abl = [(ablation_label(d), ABLATION_BASE, d.ablation) for d in DIFFERENCES if d.ablation is not None]

@@ -9,7 +9,11 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
 ``payload_start_p_W``                where the payload's centre starts, free and at rest (m, NED);
                                      without it the payload starts held in the gripper
 ``scene``                            "default" | "cart" (default "default")
-``start_p_W``, ``yaw_rad``           where the vehicle starts, at rest (m; rad, default 0)
+``start_p_W``, ``yaw_rad``           where the reference starts and the vehicle starts, at rest (m;
+                                     rad, default 0)
+``start_offset_m``                   the vehicle starts this far from the reference's start (m, NED,
+                                     each in [-1, 1]; default 0): ``Scenario.start_p_W`` is then the
+                                     vehicle's start, ``Scenario.reference_start_p_W`` the reference's
 ``metrics_window_s``                 [t0, t1] of the scored phase, s (default the whole trial)
 ``steady_band_m``                    per-axis band of the steady-state metric, m (default 0.05 = the
                                      paper's ρ∞ of position)
@@ -140,10 +144,12 @@ class Scenario:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     faults: tuple = ()   # of pregme.sim.faults.Fault
     source: str = ""
+    reference_start_p_W: tuple[float, float, float] | None = None  # None: start_p_W
 
     def trajectory(self) -> Trajectory:
-        """The reference of the base, starting at ``start_p_W``."""
-        return build_trajectory(self.start_p_W, self.segments)
+        """The reference of the base, starting at ``reference_start_p_W`` (default ``start_p_W``)."""
+        start = self.start_p_W if self.reference_start_p_W is None else self.reference_start_p_W
+        return build_trajectory(start, self.segments)
 
     @property
     def window(self) -> tuple[float, float]:
@@ -240,7 +246,7 @@ def _known_profiles() -> tuple[str, ...] | None:
 def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a parsed TOML table; see the module docstring."""
     top = {"name", "description", "duration_s", "physics_dt_s", "payload", "payload_start_p_W",
-           "scene", "start_p_W",
+           "scene", "start_p_W", "start_offset_m",
            "yaw_rad", "metrics_window_s", "steady_band_m", "segments", "arm", "events",
            "perturbation", "limits", "sensors", "faults"}
     _check_keys("scenario", data, top, {"name", "duration_s", "start_p_W", "segments"})
@@ -250,6 +256,13 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     duration = _number("duration_s", data["duration_s"], 0.0, 3600.0, lo_open=True)
     kw: dict = dict(name=name, description=str(data.get("description", "")), duration_s=duration,
                     start_p_W=_vec3("start_p_W", data["start_p_W"]), source=source)
+    if "start_offset_m" in data:
+        off = data["start_offset_m"]
+        if not isinstance(off, list) or len(off) != 3:
+            raise ConfigError(f"start_offset_m={off!r} must be a list of 3 numbers (m, NED)")
+        offset = tuple(_number(f"start_offset_m[{i}]", x, -1.0, 1.0) for i, x in enumerate(off))
+        kw["reference_start_p_W"] = kw["start_p_W"]
+        kw["start_p_W"] = tuple(p + d for p, d in zip(kw["start_p_W"], offset))
     if "physics_dt_s" in data:
         kw["physics_dt_s"] = _number("physics_dt_s", data["physics_dt_s"], 1e-4, 1e-3)
     if "payload" in data:
@@ -364,6 +377,10 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
 
 def _scenario_dir():
     return resources.files(__name__)
+
+
+#: The paper's six experiments (the other shipped scenarios are this project's additions).
+PAPER_SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
 
 
 def list_scenarios() -> list[str]:
