@@ -6,6 +6,8 @@ Commands (each writes only into its ``--out`` directory):
   ``pregme reproduce [--trials 10]``: the full run. Figures, tables and ``report.html``.
 * ``pregme table [--trials 10]``: Table I (setpoint, circle, figure8) as Markdown, CSV and JSON.
 * ``pregme tune``: the CMA-ES search behind the ``pregme-search`` row (optional extra ``tune``).
+* ``pregme tune --controller NAME``: the same CMA-ES tuner for every controller, in its parameter space
+  (:mod:`~pregme.experiments.tune_controller`).
 * ``--backend ray [--address ADDR]`` runs the same sweep on a Ray cluster (optional extra ``ray``).
 
 Seeds: evaluation trials use ``0 .. N-1``, training (tuning) ``1_000_000 ..``

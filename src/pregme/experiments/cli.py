@@ -125,12 +125,39 @@ def _cmd_reproduce(args) -> int:
 def _cmd_tune(args) -> int:
     from pregme.experiments.tune import run_tuning
 
-    _check_positive(args, ("--iterations", "--population", "--seeds", "--duration", "--sigma", "--workers"))
+    _check_positive(args, ("--iterations", "--population", "--seeds", "--duration", "--sigma", "--workers",
+                           "--scored"))
+    if args.controller is not None:
+        return _cmd_tune_controller(args)
+    if args.scored is not None or args.search_seed != 0:
+        raise ConfigError("--scored and --search-seed go with --controller NAME")
     start = time.perf_counter()
     preset = run_tuning(args.out, iterations=args.iterations, population=args.population,
-                        n_seeds=args.seeds, scenarios=tuple(args.scenarios), duration_s=args.duration,
-                        sigma0=args.sigma, workers=args.workers, progress=not args.no_progress)
+                        n_seeds=args.seeds, scenarios=tuple(args.scenarios or ("figure8", "setpoint")),
+                        duration_s=10.0 if args.duration is None else args.duration,
+                        sigma0=0.5 if args.sigma is None else args.sigma, workers=args.workers,
+                        progress=not args.no_progress)
     print(f"best objective {preset['objective_cm']:.3f} cm; wrote {Path(args.out) / 'pregme-tuned.json'} "
+          f"in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def _cmd_tune_controller(args) -> int:
+    """``pregme tune --controller NAME``: the same tuner for every controller (experiments.tune_controller)."""
+    from pregme.experiments import tune_controller as tc
+
+    if args.duration is not None:
+        raise ConfigError("--duration does not go with --controller; use --scored S (seconds of each "
+                          "scenario's scored window flown)")
+    out = args.out if args.out != Path("results/tune") else Path("results/tune") / args.controller
+    start = time.perf_counter()
+    record = tc.run_controller_tuning(
+        args.controller, out, iterations=args.iterations, population=args.population, n_seeds=args.seeds,
+        scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
+        sigma0=tc.SIGMA0 if args.sigma is None else args.sigma, search_seed=args.search_seed,
+        workers=args.workers, progress=not args.no_progress)
+    print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
+          f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
     return 0
 
@@ -165,20 +192,31 @@ def register(subparsers) -> None:
     _add_sweep_options(p)
     p.set_defaults(handler=_cmd_reproduce)
 
-    p = subparsers.add_parser("tune", help="CMA-ES search of a PreGME preset on training seeds (the pregme-search row)",
+    p = subparsers.add_parser("tune", help="CMA-ES search on training seeds: a PreGME preset (pregme-search), or "
+                                           "any controller with --controller NAME",
                               description="CMA-ES over PreGME's observer and gain parameters in the "
                                           "simulator, on training seeds disjoint from the evaluation seeds, "
-                                          "keeping only parameter sets that pass the theorem's conditions.")
+                                          "keeping only parameter sets that pass the theorem's conditions; with "
+                                          "--controller NAME, over that controller's parameter space with the "
+                                          "common objective, budget and optimiser (pregme.experiments.tune_controller).")
     p.add_argument("--out", type=Path, default=Path("results/tune"), help="output directory")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="tune this controller in its own parameter space (pregme.controllers.space), with the "
+                        "common objective over the paper's six scenarios (pregme.experiments.tune_controller); "
+                        "without it: the PreGME observer search behind pregme-search")
     p.add_argument("--iterations", type=int, default=20, help="CMA-ES generations")
     p.add_argument("--population", type=int, default=8, help="candidates per generation")
     p.add_argument("--seeds", type=int, default=2, help="training trials per candidate")
-    p.add_argument("--scenarios", nargs="+", default=["figure8", "setpoint"], metavar="NAME",
-                   help="training scenarios (default: figure8 setpoint)")
-    p.add_argument("--duration", type=float, default=10.0,
-                   help="training flight length, s (default 10)")
-    p.add_argument("--sigma", type=float, default=0.5,
-                   help="initial CMA-ES step in log-parameter space (default 0.5)")
+    p.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
+                   help="training scenarios (default: figure8 setpoint; with --controller the paper's six)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="training flight length, s (default 10; not with --controller)")
+    p.add_argument("--scored", type=float, default=None, metavar="S",
+                   help="with --controller: fly each scenario only S s into its scored window (default: all)")
+    p.add_argument("--sigma", type=float, default=None,
+                   help="initial CMA-ES step: in log-parameter space (default 0.5); with --controller in the "
+                        "unit cube (default 0.2)")
+    p.add_argument("--search-seed", type=int, default=0, help="seed of the search (with --controller)")
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_cmd_tune)

@@ -1,0 +1,298 @@
+"""``pregme tune --controller NAME``: one tuner for every controller, with the same objective, budget
+and optimiser, on training seeds only (issue 12: a fair benchmark).
+
+The search
+----------
+* **Space**: the controller's own :class:`~pregme.controllers.space.ParameterSpace`, declared next
+  to its defaults (:func:`pregme.controllers.registry.parameter_space`), searched in its unit cube
+  (log or linear per parameter), starting from the controller's defaults.
+* **Optimiser**: CMA-ES (the optional extra ``tune``: the ``cma`` package) in the unit cube with
+  the cube as its bounds, the same initial step ``sigma0`` (in unit-cube coordinates) and
+  population for every controller; its samples come from a ``numpy.random.Generator`` seeded by
+  ``search_seed`` (no global random state: the same options give the same search, and a rerun
+  resumes from the stored flights).
+* **Budget**: ``iterations × population`` evaluations (default 20 × 8 = 160) for every controller;
+  one evaluation flies every training scenario on ``n_seeds`` training seeds.
+* **Objective** (lower is better, cm), the mean over those flights of :func:`trial_cost`:
+  Table I's compared error in the scored window (the steady-state mean for setpoint, the mean
+  ``‖e‖`` otherwise) ``+ BAND_WEIGHT_CM × band_violation_frac`` (the fraction of scored samples
+  with ``|e_i|`` at or beyond the scenario's band, 5 cm = the paper's ρ∞ of position, on any axis:
+  the same envelope for every controller, since the peers have none of their own), and
+  ``FAILURE_PENALTY_CM`` for a flight that does not end OK (crash, divergence, fly-away, error).
+* **Seeds**: only :func:`~pregme.experiments.sweep.training_seeds` (1 000 000 up); every spec is
+  checked before it flies (:func:`check_training_only`), so no evaluation seed (0 .. 999 999) can
+  enter tuning. Evaluation of a tuned preset is the benchmark's business, on its own seeds.
+* **Rejection hook**: ``reject(options) -> (ok, deficit, failures)`` (optional, e.g. the Theorem 1-2
+  checker for the PreGME family); a rejected candidate is not flown and costs
+  ``FAILURE_PENALTY_CM × (1 + log1p(deficit))``, above every flown one. Off by default: the same
+  rules for every controller.
+
+Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
+options, objective and its weights, budget, training seeds and scenarios, optimiser and version,
+the commit and the command that regenerate it, wall time, every generation's costs), and the
+flights under ``trials/``. Shipped presets live in ``presets/tuned/<controller>.json``
+(:func:`shipped_presets`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import subprocess
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pregme.errors import ConfigError
+from pregme.experiments.sweep import TRAINING_SEED_BASE, TrialSpec, run_real_trial, run_sweep, training_seeds
+
+#: The training scenarios: the paper's six experiments.
+TRAINING_SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
+FAILURE_PENALTY_CM = 1000.0
+BAND_WEIGHT_CM = 10.0
+ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
+PRESET_DIR = "presets/tuned"
+
+
+def check_training_only(specs) -> None:
+    """Raise unless every spec flies a training seed (>= ``TRAINING_SEED_BASE``)."""
+    bad = [s for s in specs if s.seed < TRAINING_SEED_BASE]
+    if bad:
+        raise ConfigError(f"seed={bad[0].seed} is an evaluation seed and may not enter tuning; "
+                          f"training seeds are >= {TRAINING_SEED_BASE}")
+
+
+def band_violation_frac(series: dict, window, band_m: float) -> float | None:
+    """Fraction of samples in ``window`` (t0, t1) with ``|e_i| >= band_m`` on any axis (None if none)."""
+    t = np.asarray(series["t"], dtype=float)
+    err = np.asarray(series["err"], dtype=float)
+    mask = (t >= window[0]) & (t <= window[1]) & np.all(np.isfinite(err), axis=1)
+    if not mask.any():
+        return None
+    return float(np.mean(np.any(np.abs(err[mask]) >= band_m, axis=1)))
+
+
+def tuning_trial(spec: TrialSpec):
+    """A training flight in the simulator, its metrics with ``band_violation_frac`` (module level:
+    picklable for worker processes)."""
+    from pregme.scenarios import load_scenario
+
+    result = run_real_trial(spec)
+    window = result.metrics.get("window_s")
+    if window is not None and "t" in result.series:
+        band = load_scenario(spec.scenario).steady_band_m
+        result.metrics["band_violation_frac"] = band_violation_frac(result.series, window, band)
+    return result
+
+
+def trial_cost(record: dict) -> float:
+    """One training flight's cost, cm (module docstring)."""
+    if record["status"] != "OK":
+        return FAILURE_PENALTY_CM
+    m = record["metrics"]
+    scenario = Path(record["spec"]["scenario"]).stem
+    value = m.get("steady_mean_err_cm") if scenario == "setpoint" else None
+    value = m.get("mean_err_cm") if value is None else value
+    if value is None or not math.isfinite(value):
+        return FAILURE_PENALTY_CM
+    band = m.get("band_violation_frac")
+    return float(value) + (BAND_WEIGHT_CM * float(band) if band is not None else 0.0)
+
+
+def rejected_cost(deficit: float) -> float:
+    """Cost of a candidate the rejection hook refused, by its total deficit: above every flown one."""
+    return FAILURE_PENALTY_CM * (1.0 + math.log1p(max(0.0, deficit)))
+
+
+def _commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        return (out.stdout.strip() or None) if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _durations(scenarios, scored_s: float | None) -> dict:
+    """Flight length per scenario: its own (None), or the start of its scored window + ``scored_s``."""
+    from pregme.scenarios import load_scenario
+
+    out = {}
+    for name in scenarios:
+        sc = load_scenario(name)  # a bad name fails here, not in every flight
+        out[name] = None if scored_s is None else min(sc.duration_s, sc.window[0] + scored_s)
+    return out
+
+
+def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
+                   scenarios, scored_s, sigma0: float, search_seed: int) -> str:
+    """The command line that reruns this search."""
+    argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
+            str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
+    if tuple(scenarios) != TRAINING_SCENARIOS:
+        argv += ["--scenarios", *scenarios]
+    if scored_s is not None:
+        argv += ["--scored", f"{scored_s:g}"]
+    return shlex.join(argv + ["--out", str(out_dir)])
+
+
+def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATIONS, population: int = POPULATION,
+                          n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
+                          sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
+                          backend: str = "process", progress: bool = True, trial_fn=None, reject=None,
+                          vehicle: str = "paper") -> dict:
+    """Tune ``controller`` as the module docstring says; returns the preset record (also written).
+
+    Parameters
+    ----------
+    controller : str
+        A registered controller with a parameter space.
+    out_dir : path
+        Output directory (flights, ``<controller>-tuned.json``).
+    iterations, population : int
+        CMA-ES generations (>= 1) and candidates per generation (>= 2).
+    n_seeds : int
+        Training flights per scenario and candidate.
+    scenarios : sequence of str
+        Training scenarios (default the paper's six).
+    scored_s : float or None
+        Fly each scenario only up to this many seconds into its scored window (None: all of it).
+    sigma0 : float
+        Initial CMA-ES step in unit-cube coordinates, in (0, 1].
+    search_seed : int
+        Seed of the search's own generator.
+    trial_fn : callable, optional
+        Replaces the simulator (tests); default :func:`tuning_trial`.
+    reject : callable, optional
+        ``reject(options) -> (ok, deficit, failures)``: candidates not to fly (module docstring).
+    vehicle : str
+        Vehicle whose nominal numbers give vehicle-dependent defaults (the flights use ``paper``).
+    """
+    try:
+        import cma
+    except ImportError:
+        raise ConfigError("pregme tune needs CMA-ES: install the optional extra, pip install 'pregme[tune]'") from None
+    from tqdm.auto import tqdm
+
+    from pregme.controllers.registry import parameter_space
+
+    space = parameter_space(controller)
+    for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
+    if not (isinstance(sigma0, (int, float)) and 0.0 < sigma0 <= 1.0):
+        raise ConfigError(f"sigma0={sigma0!r} is not valid; expected a step in (0, 1] of the unit cube")
+    if scored_s is not None and not (isinstance(scored_s, (int, float)) and 0.0 < scored_s <= 3600.0):
+        raise ConfigError(f"scored_s={scored_s!r} is not valid; expected seconds in (0, 3600]")
+    scenarios = tuple(scenarios)
+    durations = _durations(scenarios, scored_s) if trial_fn is None else {s: None for s in scenarios}
+    vinfo = None
+    if space.vehicle_defaults is not None:
+        from pregme.sim.plant import Plant
+
+        vinfo = Plant(vehicle=vehicle).vehicle_info
+    start = space.defaults(vinfo)
+    seeds = training_seeds(n_seeds)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(search_seed)
+    es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
+        "popsize": population, "maxiter": iterations, "bounds": [0.0, 1.0], "verbose": -9,
+        "seed": float("nan"), "randn": lambda *shape: rng.standard_normal(shape)})
+    wall0 = time.perf_counter()
+    history, best = [], {"cost_cm": math.inf}
+    bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller}", unit="gen", dynamic_ncols=True)
+    try:
+        for gen in range(iterations):
+            xs = es.ask()
+            values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
+            options = [space.options(v) for v in values]
+            checks = [reject(o) if reject is not None else (True, 0.0, []) for o in options]
+            label = [f"{controller}-g{gen:03d}-c{k:02d}" for k in range(len(xs))]
+            specs = [TrialSpec(s, controller, seed, label=label[k], duration_s=durations[s], controller_options=o)
+                     for k, (o, (ok, _, _)) in enumerate(zip(options, checks)) if ok
+                     for s in scenarios for seed in seeds]
+            check_training_only(specs)
+            records = (run_sweep(specs, out_dir, trial_fn=trial_fn or tuning_trial, workers=workers,
+                                 backend=backend, progress=False) if specs else [])
+            by_label: dict[str, list[dict]] = {}
+            for r in records:
+                by_label.setdefault(r["spec"]["label"], []).append(r)
+            costs = []
+            for k, (ok, deficit, _) in enumerate(checks):
+                flights = by_label.get(label[k], [])
+                cost = float(np.mean([trial_cost(r) for r in flights])) if ok else rejected_cost(deficit)
+                costs.append(cost)
+                if ok and cost < best["cost_cm"]:
+                    failed = sum(r["status"] != "OK" for r in flights)
+                    best = {"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
+                            "candidate": k, "failed_flights": failed, "flights": len(flights)}
+            es.tell(xs, costs)
+            history.append({"generation": gen, "costs_cm": costs, "flown": int(sum(c[0] for c in checks)),
+                            "best_cm": best["cost_cm"]})
+            bar.update(1)
+            bar.set_postfix(best_cm=f"{best['cost_cm']:.2f}")
+    finally:
+        bar.close()
+    if not math.isfinite(best["cost_cm"]):
+        raise ConfigError(f"no candidate of {controller} was flown (every one rejected); try a smaller --sigma")
+    record = {
+        "label": f"{controller}-tuned", "controller": controller,
+        "values": best["values"], "controller_options": best["options"], "start_values": start,
+        "objective_cm": best["cost_cm"],
+        "objective": {
+            "definition": "mean over the training flights of: Table I's compared error in the scored window "
+                          "(cm; setpoint: steady-state mean) + band_weight_cm x fraction of scored samples with "
+                          "|e_i| >= the scenario's band (5 cm) on any axis; failure_penalty_cm for a flight "
+                          "that does not end OK",
+            "band_weight_cm": BAND_WEIGHT_CM, "failure_penalty_cm": FAILURE_PENALTY_CM,
+            "best_failed_flights": best["failed_flights"], "best_flights": best["flights"]},
+        "budget": {"evaluations": iterations * population, "iterations": iterations, "population": population,
+                   "flights_per_evaluation": len(scenarios) * len(seeds), "scenarios": list(scenarios),
+                   "training_seeds": seeds, "scored_s": scored_s,
+                   "durations_s": {s: d for s, d in durations.items()}},
+        "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
+                      "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None},
+        "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
+                  for p in space.params],
+        "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
+        "commit": _commit(),
+        "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
+                                  n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
+                                  search_seed=search_seed),
+        "wall_time_s": time.perf_counter() - wall0,
+        "history": history,
+    }
+    (out_dir / f"{controller}-tuned.json").write_text(json.dumps(record, indent=1))
+    return record
+
+
+def load_preset(path) -> tuple[str, str, dict]:
+    """``(label, controller, options)`` of a ``<controller>-tuned.json``, its values checked against
+    the controller's space (a preset outside its space is refused with one line)."""
+    from pregme.controllers.registry import parameter_space
+
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ConfigError(f"tuned preset {str(path)!r} cannot be read: {err}") from None
+    space = parameter_space(record["controller"])
+    values = space.check(record["values"])
+    if space.values_of(record["controller_options"]) != values:
+        raise ConfigError(f"tuned preset {str(path)!r}: controller_options do not carry its values")
+    return record["label"], record["controller"], space.options(values)
+
+
+def shipped_presets() -> list[tuple[str, str, dict]]:
+    """Every tuned preset shipped in ``presets/tuned/`` (empty until one is generated and shipped)."""
+    root = resources.files("pregme.experiments").joinpath(PRESET_DIR)
+    if not root.is_dir():
+        return []
+    out = []
+    for entry in sorted(root.iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".json"):
+            with resources.as_file(entry) as path:
+                out.append(load_preset(path))
+    return out

@@ -1,0 +1,157 @@
+"""pregme tune --controller: one tuner for every controller (its own space, the common objective,
+CMA-ES in the unit cube), training seeds only, reproducible and resumable, presets with provenance."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cma")
+
+from pregme.cli import main  # noqa: E402
+from pregme.controllers.registry import parameter_space  # noqa: E402
+from pregme.errors import ConfigError  # noqa: E402
+from pregme.experiments import tune_controller as tc  # noqa: E402
+from pregme.experiments.sweep import TRAINING_SEED_BASE, TrialSpec, load_sweep  # noqa: E402
+from pregme.experiments.synthetic import SyntheticResult  # noqa: E402
+
+SPACE = parameter_space("px4")
+OPTIMUM = np.linspace(0.2, 0.8, len(SPACE))  # where the made-up objective is lowest, unit cube
+FLOWN: list[TrialSpec] = []
+
+
+def bowl_trial(spec: TrialSpec):
+    """A made-up flight whose error is a bowl around OPTIMUM in the px4 space's unit cube."""
+    FLOWN.append(spec)
+    u = SPACE.to_unit(SPACE.values_of(spec.controller_options))
+    err = 1.0 + 10.0 * float(np.sum((u - OPTIMUM) ** 2)) + 0.01 * (spec.seed - TRAINING_SEED_BASE)
+    return SyntheticResult(spec.scenario, spec.controller, spec.seed, "OK", "", 1.0, 0.0,
+                           series={"t": np.zeros(1)}, metrics={"mean_err_cm": err, "band_violation_frac": 0.0})
+
+
+def tune(out, **kw):
+    args = dict(iterations=4, population=6, n_seeds=2, scenarios=("circle", "figure8"), trial_fn=bowl_trial,
+                backend="serial", progress=False)
+    return tc.run_controller_tuning("px4", out, **{**args, **kw})
+
+
+def test_the_search_improves_on_the_defaults_and_flies_training_seeds_only(tmp_path):
+    FLOWN.clear()
+    record = tune(tmp_path)
+    start_cost = 1.0 + 10.0 * float(np.sum((SPACE.to_unit(SPACE.defaults()) - OPTIMUM) ** 2)) + 0.005
+    assert record["objective_cm"] < start_cost - 0.5
+    assert FLOWN and all(s.seed >= TRAINING_SEED_BASE for s in FLOWN)
+    assert {s.seed for s in FLOWN} == {TRAINING_SEED_BASE, TRAINING_SEED_BASE + 1}
+    assert len(FLOWN) == 4 * 6 * 2 * 2  # the budget: evaluations x scenarios x seeds
+    records = load_sweep(tmp_path)
+    assert all(r["spec"]["seed"] >= TRAINING_SEED_BASE for r in records)
+    for v in record["values"].values():
+        assert math.isfinite(v)
+    SPACE.check(record["values"])  # inside the bounds
+
+
+def test_no_evaluation_seed_can_enter_tuning(tmp_path, monkeypatch):
+    with pytest.raises(ConfigError, match=r"seed=5 is an evaluation seed and may not enter tuning"):
+        tc.check_training_only([TrialSpec("circle", "px4", 5)])
+    tc.check_training_only([TrialSpec("circle", "px4", TRAINING_SEED_BASE)])
+    FLOWN.clear()
+    monkeypatch.setattr(tc, "training_seeds", lambda n: list(range(n)))  # a broken seed source
+    with pytest.raises(ConfigError, match="evaluation seed"):
+        tune(tmp_path)
+    assert FLOWN == []  # refused before anything flew
+
+
+def test_same_options_same_search_and_a_rerun_resumes(tmp_path):
+    a = tune(tmp_path / "a")
+    b = tune(tmp_path / "b")
+    assert a["history"] == b["history"] and a["values"] == b["values"]
+    FLOWN.clear()
+    again = tune(tmp_path / "a")
+    assert FLOWN == [] and again["history"] == a["history"]
+    c = tune(tmp_path / "c", search_seed=1)
+    assert c["history"] != a["history"]
+
+
+def test_the_preset_carries_its_provenance_and_loads_back(tmp_path):
+    record = tune(tmp_path)
+    stored = json.loads((tmp_path / "px4-tuned.json").read_text())
+    assert stored["budget"]["evaluations"] == 24 and stored["budget"]["training_seeds"] == [1000000, 1000001]
+    assert stored["objective"]["band_weight_cm"] == tc.BAND_WEIGHT_CM
+    assert stored["objective"]["failure_penalty_cm"] == tc.FAILURE_PENALTY_CM
+    assert stored["optimiser"]["name"] == "CMA-ES" and stored["optimiser"]["package"].startswith("cma ")
+    assert stored["command"].startswith("pregme tune --controller px4 --iterations 4 --population 6 --seeds 2")
+    assert "--scenarios circle figure8" in stored["command"]
+    assert "commit" in stored and [p["name"] for p in stored["space"]] == list(SPACE.names)
+    label, controller, options = tc.load_preset(tmp_path / "px4-tuned.json")
+    assert (label, controller) == ("px4-tuned", "px4") and options == record["controller_options"]
+    stored["values"]["MPC_XY_P"] = 9.0
+    (tmp_path / "bad.json").write_text(json.dumps(stored))
+    with pytest.raises(ConfigError, match=r"px4 parameter MPC_XY_P=9\.0 is outside its range"):
+        tc.load_preset(tmp_path / "bad.json")
+
+
+def test_rejected_candidates_are_not_flown_and_cost_more_than_any_flight(tmp_path):
+    FLOWN.clear()
+
+    def reject(options):
+        ok = options["MPC_XY_P"] <= 1.0
+        return ok, 0.0 if ok else options["MPC_XY_P"] - 1.0, [] if ok else ["MPC_XY_P > 1"]
+
+    record = tune(tmp_path, reject=reject)
+    assert FLOWN and all(s.controller_options["MPC_XY_P"] <= 1.0 for s in FLOWN)
+    flown_costs = [c for h in record["history"] for c in h["costs_cm"] if c < tc.FAILURE_PENALTY_CM]
+    rejected = [c for h in record["history"] for c in h["costs_cm"] if c >= tc.FAILURE_PENALTY_CM]
+    assert flown_costs and max(flown_costs) < min(rejected, default=math.inf)
+    assert record["values"]["MPC_XY_P"] <= 1.0
+
+
+def test_trial_cost_weights_error_band_and_failure():
+    def rec(scenario, status="OK", **metrics):
+        return {"status": status, "spec": {"scenario": scenario}, "metrics": metrics}
+
+    assert tc.trial_cost(rec("circle", mean_err_cm=2.0, band_violation_frac=0.3)) == pytest.approx(2.0 + 3.0)
+    assert tc.trial_cost(rec("setpoint", mean_err_cm=20.0, steady_mean_err_cm=1.5,
+                             band_violation_frac=0.0)) == 1.5
+    assert tc.trial_cost(rec("circle", "CRASHED", mean_err_cm=2.0)) == tc.FAILURE_PENALTY_CM
+    assert tc.trial_cost(rec("circle", mean_err_cm=None)) == tc.FAILURE_PENALTY_CM
+    assert tc.rejected_cost(0.0) == tc.FAILURE_PENALTY_CM < tc.rejected_cost(1.0)
+
+
+def test_band_violation_counts_samples_beyond_the_band_on_any_axis_in_the_window():
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    err = np.array([[0.5, 0, 0], [0.01, 0.06, 0], [0.0, 0.0, 0.05], [0.01, 0.01, 0.01], [0.2, 0, 0]])
+    # window [1, 3]: rows 1 (y 6 cm) and 2 (z exactly 5 cm) are out, row 3 is in
+    assert tc.band_violation_frac({"t": t, "err": err}, (1.0, 3.0), 0.05) == pytest.approx(2 / 3)
+    assert tc.band_violation_frac({"t": t, "err": err}, (10.0, 11.0), 0.05) is None
+
+
+def test_a_real_training_flight_is_scored_with_the_band(tmp_path):
+    record = tc.run_controller_tuning("indi", tmp_path, iterations=1, population=2, n_seeds=1,
+                                      scenarios=("circle",), scored_s=0.5, backend="serial", progress=False)
+    (r,) = [r for r in load_sweep(tmp_path) if r["spec"]["label"] == "indi-g000-c00"]
+    assert r["spec"]["duration_s"] == 5.5 and r["spec"]["seed"] == TRAINING_SEED_BASE
+    assert r["status"] == "OK" and 0.0 <= r["metrics"]["band_violation_frac"] <= 1.0
+    assert record["budget"]["durations_s"] == {"circle": 5.5}
+    assert "--scored 0.5" in record["command"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["tune", "--controller", "pregme-tuned"], "controller='pregme-tuned' has no parameter space"),
+    (["tune", "--controller", "px4", "--sigma", "2"], "sigma0=2.0 is not valid"),
+    (["tune", "--controller", "px4", "--duration", "5"], "--duration does not go with --controller"),
+    (["tune", "--scored", "3"], "--scored and --search-seed go with --controller NAME"),
+    (["tune", "--controller", "px4", "--scenarios", "moon"], "scenario='moon'"),
+])
+def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_no_shipped_preset_is_outside_its_space():
+    for label, controller, options in tc.shipped_presets():
+        assert label == f"{controller}-tuned"
+        parameter_space(controller).values_of(options)
