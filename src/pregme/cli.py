@@ -20,6 +20,7 @@ _COMMAND_MODULES = (
     "pregme.experiments.cli",  # table, reproduce, tune
     "pregme.experiments.flight_comparison",  # compare-flight
     "pregme.experiments.faults",  # faults
+    "pregme.experiments.mismatch",  # mismatch
 )
 
 

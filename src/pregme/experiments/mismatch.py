@@ -1,0 +1,204 @@
+"""``pregme mismatch``: every controller on a plant that differs from what it is told, on
+evaluation seeds, by the size of the mismatch.
+
+Each setting of :mod:`pregme.sim.model_error` is swept over :data:`LEVELS` (the first level of each
+is the nominal plant, flown once and shared); each (setting, level, controller, scenario, seed) is
+one trial on the vehicle ``paper:<setting>=<level>``. The controllers are told the nominal
+vehicle's numbers every time. Per row (setting, level, controller, scenario):
+
+* ``mean_cm`` and its 95 % BCa bootstrap interval (:mod:`pregme.experiments.stats`) of Table I's
+  compared error over the trials that ended OK (setpoint: steady-state mean; else mean ‖e‖, cm);
+* ``failed`` of ``n``: trials that did not end OK (they are left out of the mean, never hidden);
+* ``vs_nominal``: the Wilcoxon signed-rank test of this level against the nominal plant on the same
+  seeds (its p-value and median paired difference, cm), the failed pairs left out.
+
+Writes ``mismatch.json`` (the rows, for the report's figure: error and failures against the size
+of the mismatch) and ``mismatch.md`` into ``--out``; trials are stored as they finish and a rerun
+resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+#: Levels swept per setting (the first: the nominal plant). ``com`` moves the base's centre of mass
+#: forward (FRD +x) by the level in m.
+LEVELS = {
+    "payload": (0.0, 0.25, 0.5, 1.0),
+    "arm-mass": (1.0, 1.25, 1.5, 2.0),
+    "base-inertia": (1.0, 1.5, 2.0, 3.0),
+    "motor-tau": (1.0, 1.5, 2.0, 3.0),
+    "com": (0.0, 0.01, 0.02, 0.04),
+}
+UNITS = {"payload": "kg", "arm-mass": "x", "base-inertia": "x", "motor-tau": "x", "com": "m"}
+DEFAULT_CONTROLLERS = ("pregme", "pregme-tuned", "gme-linear", "px4", "indi", "pregme-flight")
+DEFAULT_SCENARIOS = ("circle", "setpoint")
+SEP = "~"  # label = <controller label>~<setting>=<level> (or ~nominal)
+
+
+def vehicle_suffix(setting: str, level: float) -> str:
+    """The model-error part of the vehicle name, ``""`` at the nominal level."""
+    if level == LEVELS[setting][0]:
+        return ""
+    value = f"{level:g},0,0" if setting == "com" else f"{level:g}"
+    return f":{setting}={value}"
+
+
+def mismatch_trial(spec):
+    """One trial on the vehicle its label names (module level: picklable for worker processes)."""
+    from pregme.sim.runner import run_trial
+
+    suffix = spec.label.split(SEP, 1)[1]
+    vehicle = "paper" if suffix == "nominal" else f"paper:{suffix}"
+    return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
+                     vehicle=vehicle, controller_options=dict(spec.controller_options) or None)
+
+
+def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None) -> list:
+    """Every trial of the sweep; the nominal plant once per (controller, scenario, seed)."""
+    from pregme.experiments.sweep import TrialSpec, evaluation_seeds
+
+    entries = [(c, c, {}) if isinstance(c, str) else tuple(c) for c in controllers]
+    suffixes = ["nominal"] + [vehicle_suffix(s, lv)[1:] for s in settings for lv in LEVELS[s][1:]]
+    return [TrialSpec(sc, ctrl, seed, label=f"{label}{SEP}{suffix}", duration_s=duration_s,
+                      controller_options=dict(opts))
+            for (label, ctrl, opts) in entries for sc in scenarios for suffix in suffixes
+            for seed in evaluation_seeds(n_trials)]
+
+
+def compared_error(record: dict) -> float:
+    """Table I's compared error of one trial, cm (NaN if it did not end OK)."""
+    if record["status"] != "OK":
+        return math.nan
+    m = record["metrics"]
+    value = m.get("steady_mean_err_cm") if Path(record["spec"]["scenario"]).stem == "setpoint" else None
+    value = m.get("mean_err_cm") if value is None else value
+    return math.nan if value is None else float(value)
+
+
+def mismatch_rows(records: list[dict], settings=tuple(LEVELS)) -> list[dict]:
+    """The table's rows (module docstring) from the sweep's records."""
+    from pregme.experiments.stats import bootstrap_mean_ci, paired_test
+
+    by: dict = {}
+    for r in records:
+        label, suffix = r["spec"]["label"].split(SEP, 1)
+        by.setdefault((label, r["spec"]["scenario"], suffix), {})[r["spec"]["seed"]] = r
+    rows = []
+    groups = sorted({(label, sc) for (label, sc, _) in by})
+    for setting in settings:
+        for level in LEVELS[setting]:
+            suffix = vehicle_suffix(setting, level)[1:] or "nominal"
+            for label, sc in groups:
+                trials = by.get((label, sc, suffix))
+                if not trials:
+                    continue
+                seeds = sorted(trials)
+                err = [compared_error(trials[s]) for s in seeds]
+                ci = bootstrap_mean_ci(err)
+                row = {"setting": setting, "level": level, "unit": UNITS[setting], "controller": label,
+                       "scenario": sc, "n": len(seeds), "failed": int(sum(not math.isfinite(e) for e in err)),
+                       "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high,
+                       "vs_nominal_p": None, "vs_nominal_median_diff_cm": None}
+                nominal = by.get((label, sc, "nominal"), {})
+                if suffix != "nominal" and nominal:
+                    base = [compared_error(nominal[s]) if s in nominal else math.nan for s in seeds]
+                    t = paired_test(err, base)
+                    row["vs_nominal_p"] = t.p_value if math.isfinite(t.p_value) else None
+                    row["vs_nominal_median_diff_cm"] = t.median_diff if math.isfinite(t.median_diff) else None
+                rows.append(row)
+    return rows
+
+
+def _num(x, digits=2) -> str:
+    return "–" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def mismatch_markdown(rows: list[dict]) -> str:
+    """The rows as a Markdown table."""
+    lines = ["| setting | level | controller | scenario | mean cm [95 % CI] | failed | vs nominal: Δ cm, p |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        vs = ("" if r["vs_nominal_p"] is None else
+              f"{_num(r['vs_nominal_median_diff_cm'])}, p = {r['vs_nominal_p']:.3g}")
+        ci = f"{_num(r['mean_cm'])} [{_num(r['ci_low_cm'])}, {_num(r['ci_high_cm'])}]"
+        lines.append(f"| {r['setting']} | {r['level']:g} {r['unit']} | {r['controller']} | {r['scenario']} | {ci} | "
+                     f"{r['failed']} of {r['n']} | {vs} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_SCENARIOS, n_trials: int = 5,
+                 settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True) -> list:
+    """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows."""
+    from pregme.experiments.sweep import run_sweep
+
+    bad = [s for s in settings if s not in LEVELS]
+    if bad:
+        raise ConfigError(f"setting={bad[0]!r} is not valid; valid: {', '.join(LEVELS)}")
+    specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s)
+    out_dir = Path(out_dir)
+    records = run_sweep(specs, out_dir, trial_fn=mismatch_trial, workers=workers, backend=backend,
+                        progress=progress, desc="mismatch")
+    rows = mismatch_rows(records, settings)
+    (out_dir / "mismatch.json").write_text(json.dumps(
+        {"levels": {s: list(LEVELS[s]) for s in settings}, "units": UNITS, "n_trials": n_trials,
+         "scenarios": list(scenarios), "rows": rows}, indent=1))
+    (out_dir / "mismatch.md").write_text(mismatch_markdown(rows))
+    return rows
+
+
+def register(subparsers) -> None:
+    """Add ``mismatch`` to the ``pregme`` command."""
+    p = subparsers.add_parser("mismatch", help="every controller on a plant that differs from its model (table)",
+                              description="Sweep each model-error setting (pregme.sim.model_error) over its "
+                                          "levels for every controller on evaluation seeds; write mismatch.md "
+                                          "and mismatch.json.")
+    p.add_argument("--trials", type=int, default=5, help="evaluation seeds 0..N-1 per cell (default 5)")
+    p.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
+                   help=f"controllers (default: {' '.join(DEFAULT_CONTROLLERS)} and every shipped tuned preset)")
+    p.add_argument("--scenarios", nargs="+", default=list(DEFAULT_SCENARIOS), metavar="NAME",
+                   help=f"scenarios (default: {' '.join(DEFAULT_SCENARIOS)})")
+    p.add_argument("--settings", nargs="+", default=list(LEVELS), metavar="KEY",
+                   help=f"model-error settings swept (default all: {' '.join(LEVELS)})")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="flight length, s (default the scenario's)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", type=Path, default=Path("results/mismatch"), help="output directory")
+    p.set_defaults(handler=_cmd_mismatch)
+
+
+def _cmd_mismatch(args: argparse.Namespace) -> int:
+    from pregme.controllers.registry import CONTROLLERS
+    from pregme.experiments.tune_controller import shipped_presets
+    from pregme.scenarios import load_scenario
+
+    if not 1 <= args.trials <= 1000:
+        raise ConfigError(f"--trials={args.trials} is not valid; valid: an integer in [1, 1000]")
+    if args.duration is not None and not (math.isfinite(args.duration) and 0.0 < args.duration <= 3600.0):
+        raise ConfigError(f"--duration={args.duration} is not valid; valid: (0, 3600] s")
+    if args.workers is not None and not 1 <= args.workers <= 256:
+        raise ConfigError(f"--workers={args.workers} is not valid; valid: an integer in [1, 256]")
+    for s in args.scenarios:
+        load_scenario(s)
+    if args.controllers is None:
+        controllers = list(DEFAULT_CONTROLLERS) + shipped_presets()
+    else:
+        for c in args.controllers:
+            if c not in CONTROLLERS:
+                raise ConfigError(f"--controllers={c!r} is not valid; valid: {', '.join(CONTROLLERS)}")
+        controllers = list(args.controllers)
+    start = time.perf_counter()
+    rows = run_mismatch(args.out, controllers=controllers, scenarios=tuple(args.scenarios), n_trials=args.trials,
+                        settings=tuple(args.settings), duration_s=args.duration, workers=args.workers,
+                        progress=not args.no_progress)
+    print(mismatch_markdown(rows))
+    print(f"wrote {args.out / 'mismatch.md'} (.json) in {time.perf_counter() - start:.0f} s")
+    return 0
