@@ -16,7 +16,8 @@ resumes it. Modules: :mod:`~pregme.experiments.sweep` (running and storing trial
 :mod:`~pregme.experiments.table` (statistics and the paper's numbers),
 :mod:`~pregme.experiments.reproduce` (the experiments and the report),
 :mod:`~pregme.experiments.tune`, :mod:`~pregme.experiments.video` (offscreen flight video),
-:mod:`~pregme.experiments.metrics` (per-trial metrics), :mod:`~pregme.experiments.stats`
+:mod:`~pregme.experiments.metrics` (per-trial metrics), :mod:`~pregme.experiments.compare`
+(rows with intervals, rankings by paired tests), :mod:`~pregme.experiments.stats`
 (bootstrap confidence intervals, paired tests over seeds), :mod:`~pregme.experiments.synthetic`
 (made-up trials for tests).
 """

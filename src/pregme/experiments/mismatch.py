@@ -74,18 +74,9 @@ def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS)
             for seed in evaluation_seeds(n_trials)]
 
 
-def compared_error(record: dict) -> float:
-    """Table I's compared error of one trial, cm (NaN if it did not end OK)."""
-    if record["status"] != "OK":
-        return math.nan
-    m = record["metrics"]
-    value = m.get("steady_mean_err_cm") if Path(record["spec"]["scenario"]).stem == "setpoint" else None
-    value = m.get("mean_err_cm") if value is None else value
-    return math.nan if value is None else float(value)
-
-
 def mismatch_rows(records: list[dict], settings=tuple(LEVELS)) -> list[dict]:
     """The table's rows (module docstring) from the sweep's records."""
+    from pregme.experiments.compare import compared_error
     from pregme.experiments.stats import bootstrap_mean_ci, paired_test
 
     by: dict = {}
