@@ -128,9 +128,12 @@ def test_band_violation_counts_samples_beyond_the_band_on_any_axis_in_the_window
     assert tc.band_violation_frac({"t": t, "err": err}, (10.0, 11.0), 0.05) is None
 
 
-def test_a_real_training_flight_is_scored_with_the_band(tmp_path):
-    record = tc.run_controller_tuning("indi", tmp_path, iterations=1, population=2, n_seeds=1,
-                                      scenarios=("circle",), scored_s=0.5, backend="serial", progress=False)
+def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
+    assert main(["tune", "--controller", "indi", "--iterations", "1", "--population", "2", "--seeds", "1",
+                 "--scenarios", "circle", "--scored", "0.5", "--backend", "serial", "--no-progress",
+                 "--out", str(tmp_path)]) == 0
+    assert "indi: best objective" in capsys.readouterr().out
+    record = json.loads((tmp_path / "indi-tuned.json").read_text())
     (r,) = [r for r in load_sweep(tmp_path) if r["spec"]["label"] == "indi-g000-c00"]
     assert r["spec"]["duration_s"] == 5.5 and r["spec"]["seed"] == TRAINING_SEED_BASE
     assert r["status"] == "OK" and 0.0 <= r["metrics"]["band_violation_frac"] <= 1.0
@@ -142,7 +145,8 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path):
     (["tune", "--controller", "pregme-tuned"], "controller='pregme-tuned' has no parameter space"),
     (["tune", "--controller", "px4", "--sigma", "2"], "sigma0=2.0 is not valid"),
     (["tune", "--controller", "px4", "--duration", "5"], "--duration does not go with --controller"),
-    (["tune", "--scored", "3"], "--scored and --search-seed go with --controller NAME"),
+    (["tune", "--scored", "3"], "--scored, --search-seed and --backend go with --controller NAME"),
+    (["tune", "--backend", "serial"], "--scored, --search-seed and --backend go with --controller NAME"),
     (["tune", "--controller", "px4", "--scenarios", "moon"], "scenario='moon'"),
 ])
 def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):

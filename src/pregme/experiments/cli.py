@@ -129,8 +129,8 @@ def _cmd_tune(args) -> int:
                            "--scored"))
     if args.controller is not None:
         return _cmd_tune_controller(args)
-    if args.scored is not None or args.search_seed != 0:
-        raise ConfigError("--scored and --search-seed go with --controller NAME")
+    if args.scored is not None or args.search_seed != 0 or args.backend is not None:
+        raise ConfigError("--scored, --search-seed and --backend go with --controller NAME")
     start = time.perf_counter()
     preset = run_tuning(args.out, iterations=args.iterations, population=args.population,
                         n_seeds=args.seeds, scenarios=tuple(args.scenarios or ("figure8", "setpoint")),
@@ -155,7 +155,7 @@ def _cmd_tune_controller(args) -> int:
         args.controller, out, iterations=args.iterations, population=args.population, n_seeds=args.seeds,
         scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
         sigma0=tc.SIGMA0 if args.sigma is None else args.sigma, search_seed=args.search_seed,
-        workers=args.workers, progress=not args.no_progress)
+        workers=args.workers, backend=args.backend or "process", progress=not args.no_progress)
     print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
           f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -217,6 +217,8 @@ def register(subparsers) -> None:
                    help="initial CMA-ES step: in log-parameter space (default 0.5); with --controller in the "
                         "unit cube (default 0.2)")
     p.add_argument("--search-seed", type=int, default=0, help="seed of the search (with --controller)")
+    p.add_argument("--backend", choices=("process", "ray", "serial"), default=None,
+                   help="with --controller: where the flights run (default process; ray needs the ray extra)")
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_cmd_tune)
