@@ -22,6 +22,7 @@ _COMMAND_MODULES = (
     "pregme.cli.compare_flight",  # compare-flight
     "pregme.cli.faults",          # faults
     "pregme.cli.replay",          # replay
+    "pregme.cli.mismatch",        # mismatch
 )
 
 

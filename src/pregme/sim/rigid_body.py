@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pregme.controllers.base import Reference, SensorData, VehicleInfo
+from pregme.controllers.base import Reference, SensorData
+from pregme.vehicle import VehicleInfo
 from pregme.errors import ConfigError
 
 _N = np.array([0.0, 0.0, 1.0])

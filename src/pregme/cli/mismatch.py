@@ -1,0 +1,60 @@
+"""``pregme mismatch``: every controller on a plant that differs from what it is told (model error)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+from pregme.errors import ConfigError
+from pregme.experiments.mismatch import DEFAULT_CONTROLLERS, DEFAULT_SCENARIOS, LEVELS, mismatch_markdown, run_mismatch
+
+
+def register(subparsers) -> None:
+    """Add ``mismatch`` to the ``pregme`` command."""
+    p = subparsers.add_parser("mismatch", help="every controller on a plant that differs from its model (table)",
+                              description="Sweep each model-error setting (pregme.sim.model_error) over its "
+                                          "levels for every controller on evaluation seeds; write mismatch.md "
+                                          "and mismatch.json.")
+    p.add_argument("--trials", type=int, default=5, help="evaluation seeds 0..N-1 per cell (default 5)")
+    p.add_argument("--controllers", nargs="+", default=None, metavar="NAME",
+                   help=f"controllers (default: {' '.join(DEFAULT_CONTROLLERS)} and every shipped tuned preset)")
+    p.add_argument("--scenarios", nargs="+", default=list(DEFAULT_SCENARIOS), metavar="NAME",
+                   help=f"scenarios (default: {' '.join(DEFAULT_SCENARIOS)})")
+    p.add_argument("--settings", nargs="+", default=list(LEVELS), metavar="KEY",
+                   help=f"model-error settings swept (default all: {' '.join(LEVELS)})")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="flight length, s (default the scenario's)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", type=Path, default=Path("results/mismatch"), help="output directory")
+    p.set_defaults(handler=_cmd_mismatch)
+
+
+def _cmd_mismatch(args: argparse.Namespace) -> int:
+    from pregme.controllers.registry import CONTROLLERS
+    from pregme.experiments.tune_controller import shipped_presets
+    from pregme.scenarios import load_scenario
+
+    if not 1 <= args.trials <= 1000:
+        raise ConfigError(f"--trials={args.trials} is not valid; valid: an integer in [1, 1000]")
+    if args.duration is not None and not (math.isfinite(args.duration) and 0.0 < args.duration <= 3600.0):
+        raise ConfigError(f"--duration={args.duration} is not valid; valid: (0, 3600] s")
+    if args.workers is not None and not 1 <= args.workers <= 256:
+        raise ConfigError(f"--workers={args.workers} is not valid; valid: an integer in [1, 256]")
+    for s in args.scenarios:
+        load_scenario(s)
+    if args.controllers is None:
+        controllers = list(DEFAULT_CONTROLLERS) + shipped_presets()
+    else:
+        for c in args.controllers:
+            if c not in CONTROLLERS:
+                raise ConfigError(f"--controllers={c!r} is not valid; valid: {', '.join(CONTROLLERS)}")
+        controllers = list(args.controllers)
+    start = time.perf_counter()
+    rows = run_mismatch(args.out, controllers=controllers, scenarios=tuple(args.scenarios), n_trials=args.trials,
+                        settings=tuple(args.settings), duration_s=args.duration, workers=args.workers,
+                        progress=not args.no_progress)
+    print(mismatch_markdown(rows))
+    print(f"wrote {args.out / 'mismatch.md'} (.json) in {time.perf_counter() - start:.0f} s")
+    return 0
