@@ -80,6 +80,41 @@ if(PREGME_BUILD_PYTHON)
   nanobind_add_stub(_core_stub MODULE _core OUTPUT _core.pyi
     PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi DESTINATION pregme)
+
+  # pregme._sim: the closed-loop trial in compiled code (cpp/sim/), against MuJoCo's C API from the
+  # `mujoco` wheel of the build interpreter (its include/ and libmujoco; no second MuJoCo build).
+  # It runs only with that same MuJoCo version (pregme/sim/compiled.py checks); without the wheel
+  # it is not built and the Python runner flies every trial.
+  execute_process(
+    COMMAND "${Python_EXECUTABLE}" -c
+      "import pathlib, mujoco; p = pathlib.Path(mujoco.__file__).parent; libs = sorted(p.glob('libmujoco.so*')) + sorted(p.glob('libmujoco*.dylib')); print(p / 'include'); print(libs[0] if libs else '')"
+    OUTPUT_VARIABLE PREGME_MUJOCO_PATHS OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE PREGME_MUJOCO_RC ERROR_QUIET)
+  if(PREGME_MUJOCO_RC EQUAL 0)
+    string(REPLACE "\n" ";" PREGME_MUJOCO_PATHS "${PREGME_MUJOCO_PATHS}")
+    list(GET PREGME_MUJOCO_PATHS 0 PREGME_MUJOCO_INCLUDE)
+    list(LENGTH PREGME_MUJOCO_PATHS PREGME_MUJOCO_N)
+    if(PREGME_MUJOCO_N GREATER 1)
+      list(GET PREGME_MUJOCO_PATHS 1 PREGME_MUJOCO_LIBRARY)
+    endif()
+  endif()
+  if(PREGME_MUJOCO_LIBRARY AND EXISTS "${PREGME_MUJOCO_INCLUDE}/mujoco/mujoco.h")
+    message(STATUS "pregme._sim: MuJoCo from ${PREGME_MUJOCO_LIBRARY}")
+    nanobind_add_module(_sim NB_STATIC NOMINSIZE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/sim/module.cpp)
+    target_include_directories(_sim PRIVATE ${PREGME_MUJOCO_INCLUDE} ${CMAKE_CURRENT_SOURCE_DIR}/cpp/sim)
+    target_link_libraries(_sim PRIVATE pregme_core ${PREGME_MUJOCO_LIBRARY})
+    # Same trial, either runner: no fused multiply-adds, so every sum rounds as numpy's does.
+    target_compile_options(_sim PRIVATE ${PREGME_WARNINGS} -ffp-contract=off)
+    # Installed next to the mujoco package in site-packages (the library is also found by its
+    # soname once `import mujoco` has loaded it, which compiled.py does first).
+    if(APPLE)
+      set_target_properties(_sim PROPERTIES INSTALL_RPATH "@loader_path/../mujoco")
+    else()
+      set_target_properties(_sim PROPERTIES INSTALL_RPATH "$ORIGIN/../mujoco")
+    endif()
+    install(TARGETS _sim LIBRARY DESTINATION pregme)
+  else()
+    message(WARNING "pregme._sim not built: no mujoco wheel for ${Python_EXECUTABLE}; the Python runner flies every trial")
+  endif()
 endif()
 
 if(PREGME_BUILD_TESTS)

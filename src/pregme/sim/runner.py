@@ -43,6 +43,7 @@ from pregme.controllers.base import Controller, Reference, SensorData
 from pregme.errors import ConfigError
 from pregme.experiments.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
+from pregme.sim import compiled
 from pregme.sim.estimator import VelocityEstimator
 from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, SensorConfig
 
@@ -53,6 +54,8 @@ GROUND_Z_NED = 0.0         # the floor, NED z (m)
 _BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
                                                   mujoco.mjtWarning.mjWARN_BADQVEL,
                                                   mujoco.mjtWarning.mjWARN_BADQACC))
+
+RUNNERS = ("auto", "compiled", "python")  # run_trial(runner=...)
 
 # Series always present (NaN where a value is absent), with their row shapes.
 _SERIES = {
@@ -244,7 +247,7 @@ def _tilt_cos(q: np.ndarray) -> float:
 def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: int,
               duration_s: float | None = None, vehicle: str = "paper",
               controller_options: dict | None = None, record_hz: float = 100.0,
-              sensors: SensorConfig | None = None, perturb: bool = True) -> TrialResult:
+              sensors: SensorConfig | None = None, perturb: bool = True, runner: str = "auto") -> TrialResult:
     """Fly one trial and return its result (never raises for a failed flight; see ExitStatus).
 
     Parameters
@@ -268,6 +271,12 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         Replaces the scenario's sensor settings (e.g. :meth:`SensorConfig.noiseless`).
     perturb : bool
         Apply the scenario's initial-state and timing perturbations (default True).
+    runner : {"auto", "compiled", "python"}
+        Which loop flies the trial (:data:`RUNNERS`): ``"python"`` the loop below, the reference,
+        which flies any controller; ``"compiled"`` the same loop in C++ (:mod:`pregme.sim.compiled`,
+        the C++ controllers only; a trial it cannot fly raises ConfigError with the reason);
+        ``"auto"`` (default) the compiled one where it can, else the Python one. Both fly the same
+        trial; ``info["runner"]`` says which one did (and ``info["runner_note"]`` why not compiled).
     """
     from pregme.sim.plant import Plant
 
@@ -384,158 +393,173 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     warn = plant.data.warning
     warn_n = warn.number  # a view: MuJoCo's warning counters
     qpos_now, qvel_now = plant.data.qpos, plant.data.qvel
-    cmd = None
-    mocap_new = False
-    i_rec = 0
-
-    def command(t, sd, ref):
-        c = ctrl.update(sd, ref, ctrl_dt)
-        f = np.asarray(c.rotor_thrust_N, dtype=float)
-        if f.shape != (4,) or not math.isfinite(sum(f.tolist())):  # (Python's sum: cheaper on 4 numbers)
-            return c, f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
-        plant.set_rotor_commands(f)
-        return c, ""
-
-    def record(i, t, truth, cmd, r):
-        rec["t"][i] = t
-        rec["p"][i] = truth.p_W
-        rec["v"][i] = truth.v_W
-        rec["q"][i] = truth.q_WB
-        rec["omega"][i] = truth.omega_B
-        rec["p_d"][i] = r.p_W
-        rec["v_d"][i] = r.v_W
-        rec["a_d"][i] = r.a_W
-        rec["err"][i] = truth.p_W - r.p_W
-        rec["T"][i] = truth.thrust_N
-        rec["tau"][i] = truth.torque_B
-        rec["rotor_thrust"][i] = truth.rotor_thrust_N
-        rec["joint_pos"][i] = truth.joint_pos
-        rec["joint_ref"][i] = truth.joint_ref
-        rec["ee_vel_rel"][i] = truth.ee_vel_rel_B
-        rec["ee_acc_rel"][i] = truth.ee_acc_rel_B
-        rec["delta_v"][i] = truth.delta_v_W
-        rec["delta_w"][i] = truth.delta_w_B
-        rec["v_est"][i] = est.v_W
-        rec["p_meas"][i] = mocap.latest.p_W
-        rec["mocap_stamp"][i] = mocap.latest.stamp
-        rec["mocap_valid"][i] = float(mocap.valid(t))
-        rec["fault_active"][i] = 0.0 if faults is None else faults.active(t)
-        if object_names:
-            held = plant.attached
-            for name, (p_obj, q_obj) in objects_now().items():
-                rec[f"obj_{name}_p"][i] = p_obj
-                rec[f"obj_{name}_q"][i] = q_obj
-                rec[f"obj_{name}_held"][i] = float(name == held)
-        if cmd is not None:
-            rec["T_cmd"][i] = cmd.thrust_N
-            rec["tau_cmd"][i] = cmd.torque_B
-            rec["rotor_cmd"][i] = cmd.rotor_thrust_N
-            for k in _LOG_KEYS:
-                v = cmd.log.get(k)
-                if v is not None:
-                    rec[k][i] = v
-            status_flags = cmd.log.get("status")
-            if status_flags is not None:
-                rec["ctrl_status"][i] = float(status_flags)
-
-    def check(t, truth, r) -> tuple[ExitStatus, str]:
-        if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
-            return ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
-        if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
-            return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
-        for g1, g2 in plant.data.contact.geom:
-            if (g1 in floor and vehicle_geoms[g2]) or (g2 in floor and vehicle_geoms[g1]):
-                other = m.geom(int(g2 if g1 in floor else g1)).name
-                return ExitStatus.CRASHED, f"vehicle part {other!r} touched the floor at t={t:.3f} s"
-        height = GROUND_Z_NED - truth.p_W[2]
-        if height < lim.crash_height_m:
-            return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
-        if _tilt_cos(truth.q_WB) < cos_tilt_min:
-            return ExitStatus.DIVERGED, f"tilt beyond {lim.max_tilt_deg:g} deg at t={t:.3f} s"
-        w = truth.omega_B
-        rate = math.sqrt(float(w @ w))
-        if rate > lim.max_rate_rad_s:
-            return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
-        e = truth.p_W - r.p_W
-        dist = math.sqrt(float(e @ e))
-        if dist > lim.flyaway_err_m:
-            return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
-        return ExitStatus.OK, ""
-
-    cmd, bad = command(0.0, sd, reference(0.0, False))  # reset() has started the manoeuvre
-    if bad:
-        status, message = ExitStatus.NAN, bad
+    if runner not in RUNNERS:
+        raise ConfigError(f"runner={runner!r} is not valid; valid: {', '.join(RUNNERS)}")
+    why_not = "" if runner == "python" else compiled.unsupported(ctrl, faults, traj, vinfo)
+    if runner == "compiled" and why_not:
+        raise ConfigError(f"runner='compiled' cannot fly this trial: {why_not}")
+    flown_by = "python" if runner == "python" or why_not else "compiled"
+    compiled_info = {}
+    if flown_by == "compiled":
+        status_name, message, i_rec, k_done, compiled_info = compiled.fly(
+            plant=plant, ctrl=ctrl, sc=sc, cfg=cfg, traj=traj, arm_schedule=arm_schedule, mocap=mocap, imu=imu,
+            enc=enc, est=est, sd=sd, events=events, manoeuvres=manoeuvres, rec=rec, object_names=object_names,
+            n_steps=n_steps, dt=dt, divisors=(arm_div, imu_div, ctrl_div, rec_div), first_step_at=_first_step_at,
+            limits=lim)
+        status = ExitStatus[status_name]
     else:
-        record(0, 0.0, truth, cmd, traj(0.0))
-        i_rec = 1
-    k_done = 0
-    new_man = False
-    k = 0
-    # The next boundaries where a mocap frame is taken and where a scripted event is due.
-    k_mocap = _first_step_at(mocap.next_capture_s, 0, dt)
-    k_event = _first_step_at(events[0].t_s, -1, dt) if events else n_steps + 1
-    while not bad and k < n_steps:
-        # Work at the step boundary k before the physics goes on: arm references, scripted events.
-        t_prev = k * dt
-        if k % arm_div == 0:
-            plant.set_arm_reference(*arm_reference(t_prev))
-        if k >= k_event:
-            while events and events[0].t_s <= t_prev + 1e-9:
-                ev = events.pop(0)
-                try:
-                    plant.attach(ev.object) if ev.action == "attach" else plant.release()
-                except ConfigError as err:
-                    status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+        cmd = None
+        mocap_new = False
+        i_rec = 0
+
+        def command(t, sd, ref):
+            c = ctrl.update(sd, ref, ctrl_dt)
+            f = np.asarray(c.rotor_thrust_N, dtype=float)
+            if f.shape != (4,) or not math.isfinite(sum(f.tolist())):  # (Python's sum: cheaper on 4 numbers)
+                return c, f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
+            plant.set_rotor_commands(f)
+            return c, ""
+
+        def record(i, t, truth, cmd, r):
+            rec["t"][i] = t
+            rec["p"][i] = truth.p_W
+            rec["v"][i] = truth.v_W
+            rec["q"][i] = truth.q_WB
+            rec["omega"][i] = truth.omega_B
+            rec["p_d"][i] = r.p_W
+            rec["v_d"][i] = r.v_W
+            rec["a_d"][i] = r.a_W
+            rec["err"][i] = truth.p_W - r.p_W
+            rec["T"][i] = truth.thrust_N
+            rec["tau"][i] = truth.torque_B
+            rec["rotor_thrust"][i] = truth.rotor_thrust_N
+            rec["joint_pos"][i] = truth.joint_pos
+            rec["joint_ref"][i] = truth.joint_ref
+            rec["ee_vel_rel"][i] = truth.ee_vel_rel_B
+            rec["ee_acc_rel"][i] = truth.ee_acc_rel_B
+            rec["delta_v"][i] = truth.delta_v_W
+            rec["delta_w"][i] = truth.delta_w_B
+            rec["v_est"][i] = est.v_W
+            rec["p_meas"][i] = mocap.latest.p_W
+            rec["mocap_stamp"][i] = mocap.latest.stamp
+            rec["mocap_valid"][i] = float(mocap.valid(t))
+            rec["fault_active"][i] = 0.0 if faults is None else faults.active(t)
+            if object_names:
+                held = plant.attached
+                for name, (p_obj, q_obj) in objects_now().items():
+                    rec[f"obj_{name}_p"][i] = p_obj
+                    rec[f"obj_{name}_q"][i] = q_obj
+                    rec[f"obj_{name}_held"][i] = float(name == held)
+            if cmd is not None:
+                rec["T_cmd"][i] = cmd.thrust_N
+                rec["tau_cmd"][i] = cmd.torque_B
+                rec["rotor_cmd"][i] = cmd.rotor_thrust_N
+                for k in _LOG_KEYS:
+                    v = cmd.log.get(k)
+                    if v is not None:
+                        rec[k][i] = v
+                status_flags = cmd.log.get("status")
+                if status_flags is not None:
+                    rec["ctrl_status"][i] = float(status_flags)
+
+        def check(t, truth, r) -> tuple[ExitStatus, str]:
+            if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
+                return ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
+            if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
+                return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+            for g1, g2 in plant.data.contact.geom:
+                if (g1 in floor and vehicle_geoms[g2]) or (g2 in floor and vehicle_geoms[g1]):
+                    other = m.geom(int(g2 if g1 in floor else g1)).name
+                    return ExitStatus.CRASHED, f"vehicle part {other!r} touched the floor at t={t:.3f} s"
+            height = GROUND_Z_NED - truth.p_W[2]
+            if height < lim.crash_height_m:
+                return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
+            if _tilt_cos(truth.q_WB) < cos_tilt_min:
+                return ExitStatus.DIVERGED, f"tilt beyond {lim.max_tilt_deg:g} deg at t={t:.3f} s"
+            w = truth.omega_B
+            rate = math.sqrt(float(w @ w))
+            if rate > lim.max_rate_rad_s:
+                return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
+            e = truth.p_W - r.p_W
+            dist = math.sqrt(float(e @ e))
+            if dist > lim.flyaway_err_m:
+                return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
+            return ExitStatus.OK, ""
+
+        cmd, bad = command(0.0, sd, reference(0.0, False))  # reset() has started the manoeuvre
+        if bad:
+            status, message = ExitStatus.NAN, bad
+        else:
+            record(0, 0.0, truth, cmd, traj(0.0))
+            i_rec = 1
+        k_done = 0
+        new_man = False
+        k = 0
+        # The next boundaries where a mocap frame is taken and where a scripted event is due.
+        k_mocap = _first_step_at(mocap.next_capture_s, 0, dt)
+        k_event = _first_step_at(events[0].t_s, -1, dt) if events else n_steps + 1
+        while not bad and k < n_steps:
+            # Work at the step boundary k before the physics goes on: arm references, scripted events.
+            t_prev = k * dt
+            if k % arm_div == 0:
+                plant.set_arm_reference(*arm_reference(t_prev))
+            if k >= k_event:
+                while events and events[0].t_s <= t_prev + 1e-9:
+                    ev = events.pop(0)
+                    try:
+                        plant.attach(ev.object) if ev.action == "attach" else plant.release()
+                    except ConfigError as err:
+                        status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+                        break
+                if status is not ExitStatus.OK:
                     break
-            if status is not ExitStatus.OK:
-                break
-            k_event = _first_step_at(events[0].t_s, k, dt) if events else n_steps + 1
-        # Nothing happens between here and the next boundary where something is due: advance the
-        # physics there in one MuJoCo call (its commands held, as they would be step by step).
-        k_next = min(n_steps, k_mocap, k_event, (k // arm_div + 1) * arm_div, (k // imu_div + 1) * imu_div,
-                     (k // ctrl_div + 1) * ctrl_div, (k // rec_div + 1) * rec_div)
-        plant.step(k_next - k)
-        k = k_next
-        t = k * dt
-        k_done = k
-        if k >= k_mocap and mocap.next_capture_s <= t + 1e-9:
-            # Only the position is needed: read it without building the whole TruthState (the
-            # same conversion as TruthState.p_W, the base body's origin at its centre of mass).
-            mocap.capture(t, qpos_now[0:3] * _FLIP)
-            k_mocap = _first_step_at(mocap.next_capture_s, k, dt)
-        if k % imu_div == 0:
-            imu.sample(t, *plant.imu_truth())
-            est.predict(t, imu.accel, imu.q_WB)
-            for frame in mocap.poll(t):
-                est.correct(t, frame.p_W)  # received now; the filter assumes the nominal delay
-                mocap_new = True
-        if k % ctrl_div == 0:
-            # a sum is non-finite if any term is (cheaper than isfinite calls): p, q, omega
-            if not math.isfinite(sum(qpos_now[0:7].tolist()) + sum(qvel_now[3:6].tolist())):
-                status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
-                break
-            if warn_n[_BADQPOS] or warn_n[_BADQVEL] or warn_n[_BADQACC]:
-                status, message = ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
-                break
-            while manoeuvres and manoeuvres[0] <= t + 1e-9:
-                manoeuvres.pop(0)
-                new_man = True
-            if faults is not None:
-                faults.tick(t)
-            jp, jv = enc.read(*plant.joint_state())
-            cmd, bad = command(t, sensor_data(t, mocap_new, jp, jv), reference(t, new_man))
-            mocap_new = new_man = False
-            if bad:
-                status, message = ExitStatus.NAN, bad
-                break
-        if k % rec_div == 0:
-            truth = plant.truth()
-            r = traj(t)
-            status, message = check(t, truth, r)
-            record(i_rec, t, truth, cmd, r)
-            i_rec += 1
-            if status is not ExitStatus.OK:
-                break
+                k_event = _first_step_at(events[0].t_s, k, dt) if events else n_steps + 1
+            # Nothing happens between here and the next boundary where something is due: advance the
+            # physics there in one MuJoCo call (its commands held, as they would be step by step).
+            k_next = min(n_steps, k_mocap, k_event, (k // arm_div + 1) * arm_div, (k // imu_div + 1) * imu_div,
+                         (k // ctrl_div + 1) * ctrl_div, (k // rec_div + 1) * rec_div)
+            plant.step(k_next - k)
+            k = k_next
+            t = k * dt
+            k_done = k
+            if k >= k_mocap and mocap.next_capture_s <= t + 1e-9:
+                # Only the position is needed: read it without building the whole TruthState (the
+                # same conversion as TruthState.p_W, the base body's origin at its centre of mass).
+                mocap.capture(t, qpos_now[0:3] * _FLIP)
+                k_mocap = _first_step_at(mocap.next_capture_s, k, dt)
+            if k % imu_div == 0:
+                imu.sample(t, *plant.imu_truth())
+                est.predict(t, imu.accel, imu.q_WB)
+                for frame in mocap.poll(t):
+                    est.correct(t, frame.p_W)  # received now; the filter assumes the nominal delay
+                    mocap_new = True
+            if k % ctrl_div == 0:
+                # a sum is non-finite if any term is (cheaper than isfinite calls): p, q, omega
+                if not math.isfinite(sum(qpos_now[0:7].tolist()) + sum(qvel_now[3:6].tolist())):
+                    status, message = ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+                    break
+                if warn_n[_BADQPOS] or warn_n[_BADQVEL] or warn_n[_BADQACC]:
+                    status, message = ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
+                    break
+                while manoeuvres and manoeuvres[0] <= t + 1e-9:
+                    manoeuvres.pop(0)
+                    new_man = True
+                if faults is not None:
+                    faults.tick(t)
+                jp, jv = enc.read(*plant.joint_state())
+                cmd, bad = command(t, sensor_data(t, mocap_new, jp, jv), reference(t, new_man))
+                mocap_new = new_man = False
+                if bad:
+                    status, message = ExitStatus.NAN, bad
+                    break
+            if k % rec_div == 0:
+                truth = plant.truth()
+                r = traj(t)
+                status, message = check(t, truth, r)
+                record(i_rec, t, truth, cmd, r)
+                i_rec += 1
+                if status is not ExitStatus.OK:
+                    break
 
     series = {k: v[:i_rec] for k, v in rec.items()}
     t_end = k_done * dt
@@ -552,9 +576,12 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             pass
     info = {"vehicle": vehicle, "object_grasp_point_final_W": final_objects, "physics_dt_s": dt, "controller_rate_hz": float(ctrl.rate_hz),
             "record_hz": float(record_hz), "duration_s": float(duration), "steps": int(k_done),
-            "mocap_frames": mocap.frames_taken, "mocap_dropped": mocap.frames_dropped,
+            "mocap_frames": compiled_info.get("mocap_frames", mocap.frames_taken),
+            "mocap_dropped": compiled_info.get("mocap_dropped", mocap.frames_dropped),
             "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
             "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source,
-            "faults": [] if faults is None else faults.describe()}
+            "faults": [] if faults is None else faults.describe(), "runner": flown_by}
+    if why_not and runner == "auto":
+        info["runner_note"] = why_not
     return TrialResult(sc.name, getattr(ctrl, "name", type(ctrl).__name__), int(seed), status, message,
                        t_end, time.perf_counter() - wall0, series, metrics, info)

@@ -1,0 +1,283 @@
+// The registered C++ controllers as the compiled trial loop calls them: the same core objects the
+// Python adapters hold (pregme/controllers/*.py), called directly, with each adapter's few lines of
+// glue (validity flags, ESC curve, held command, log values) written out here once more. Every
+// line below has its Python twin in that adapter; keep them in step.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "pregme/controller.hpp"
+#include "pregme/flight/controller.hpp"
+#include "pregme/indi.hpp"
+#include "pregme/px4/cascade.hpp"
+#include "references.hpp"
+
+namespace pregme::sim {
+
+/// What the controller sees at one tick (controllers.base.SensorData).
+struct Sensors {
+  double t = 0.0;
+  Vec3d p_W{}, v_W{};
+  std::array<double, 4> q_WB{1.0, 0.0, 0.0, 0.0};
+  Vec3d omega_B{}, accel_B{};
+  Vec6d joint_pos{}, joint_vel{};
+  double mocap_stamp = 0.0;
+  bool mocap_new = true, mocap_valid = true, imu_valid = true;
+  double mocapAge() const { return t - mocap_stamp; }
+};
+
+/// The setpoint at one tick (controllers.base.Reference).
+struct Ref {
+  Vec3d p_W{}, v_W{}, a_W{};
+  double yaw = 0.0;
+  bool new_manoeuvre = false;
+};
+
+/// Log keys the runner records from Command.log (runner._LOG_KEYS, in that order).
+enum LogKey { kRhoP, kBetaP, kRhoQ, kBetaQ, kQErrV, kDeltaHatV, kDeltaHatW, kNumLogKeys };
+
+/// A controller's output at one tick (controllers.base.Command), with the logged internals.
+struct Command {
+  std::array<double, 4> rotor_thrust{};
+  double thrust = 0.0;
+  Vec3d torque{};
+  Vec3d log[kNumLogKeys]{};
+  unsigned log_mask = 0;  // bit k: log[k] present
+  double status = 0.0;
+};
+
+inline Eigen::Vector3d v3(const Vec3d& a) { return Eigen::Vector3d(a[0], a[1], a[2]); }
+inline Eigen::Vector4d v4(const std::array<double, 4>& a) { return Eigen::Vector4d(a[0], a[1], a[2], a[3]); }
+inline void put(Vec3d& out, const Eigen::Vector3d& v) { out = {v[0], v[1], v[2]}; }
+
+/// Rotor thrusts to (torque FRD, collective) with a 4x4 matrix, rows in index order.
+inline void wrench(const double* W, const std::array<double, 4>& f, double& thrust, Vec3d& torque) {
+  double w[4];
+  for (int i = 0; i < 4; ++i) w[i] = W[4 * i] * f[0] + W[4 * i + 1] * f[1] + W[4 * i + 2] * f[2] + W[4 * i + 3] * f[3];
+  torque = {w[0], w[1], w[2]};
+  thrust = w[3];
+}
+
+/// controllers.base.motor_thrust_N, then clipped to the rotor limits (px4 and pregme-flight adapters).
+struct EscCurve {
+  double thrust_min = 0.0, thrust_max = 0.0, omega_min_ratio = 0.0;
+  bool has_ratio = false;
+  double thrust(double o) const {
+    o = std::min(std::max(o, 0.0), 1.0);
+    const double r = omega_min_ratio;
+    const double f = has_ratio ? thrust_max * std::pow(r + (1.0 - r) * o, 2.0) : thrust_max * o;
+    return std::min(std::max(f, thrust_min), thrust_max);
+  }
+};
+
+class TrialController {
+ public:
+  virtual ~TrialController() = default;
+  virtual void update(const Sensors& s, const Ref& r, double dt, Command& out) = 0;
+};
+
+/// pregme, pregme-tuned, baseline-2, baseline-3, gme-linear (controllers/pregme.py PreGMEAdapter).
+class PreGMETrial final : public TrialController {
+ public:
+  explicit PreGMETrial(PreGMEController<double>& c) : c_(c) {}
+
+  void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
+    VehicleState<double> x;
+    x.p_W = v3(s.p_W);
+    x.v_W = v3(s.v_W);
+    x.q_WB = v4(s.q_WB);
+    x.omega_B = v3(s.omega_B);
+    Setpoint<double> sp;
+    sp.p_W = v3(r.p_W);
+    sp.v_W = v3(r.v_W);
+    sp.a_W = v3(r.a_W);
+    sp.yaw = r.yaw;
+    // restart_manoeuvre(strict=False) validates first and skips non-finite input (ValueError: pass)
+    if (r.new_manoeuvre && x.p_W.allFinite() && x.v_W.allFinite() && x.q_WB.allFinite() &&
+        x.omega_B.allFinite() && sp.p_W.allFinite() && sp.v_W.allFinite() && sp.a_W.allFinite() &&
+        std::isfinite(sp.yaw) && x.q_WB.norm() > 1e-6) {
+      c_.restartManoeuvre(x, sp);
+    }
+    MeasurementHealth<double> h;
+    h.position_valid = s.mocap_valid;
+    h.position_age = s.mocapAge();
+    h.attitude_valid = s.imu_valid;
+    const auto& a = c_.update(x, sp, dt, s.mocap_new && s.mocap_valid, h);
+    out.rotor_thrust = {a.rotor_thrust[0], a.rotor_thrust[1], a.rotor_thrust[2], a.rotor_thrust[3]};
+    out.thrust = a.thrust;
+    put(out.torque, a.torque);
+    const auto& d = c_.diagnostics();
+    put(out.log[kRhoP], d.rho_p);
+    put(out.log[kBetaP], d.beta_p);
+    put(out.log[kDeltaHatV], d.delta_hat_v);
+    put(out.log[kDeltaHatW], d.delta_hat_w);
+    put(out.log[kRhoQ], d.rho_q);
+    put(out.log[kBetaQ], d.beta_q);
+    put(out.log[kQErrV], Eigen::Vector3d(d.q_err.tail<3>()));
+    out.log_mask = (1u << kNumLogKeys) - 1u;
+    out.status = static_cast<double>(c_.status().flags);
+  }
+
+ private:
+  PreGMEController<double>& c_;
+};
+
+// Status bits of the px4, indi and pregme-flight adapters (their modules' STATUS_*).
+inline constexpr std::uint32_t kPositionStaleBit = 1u << 10, kImuInvalidBit = 1u << 11;
+
+/// px4 (controllers/px4.py Px4Controller).
+class Px4Trial final : public TrialController {
+ public:
+  Px4Trial(px4::Cascade<double>& c, const EscCurve& esc, const double* wrench16, const std::array<double, 4>& last)
+      : c_(c), esc_(esc), last_(last) {
+    for (int i = 0; i < 16; ++i) W_[i] = wrench16[i];
+  }
+
+  void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
+    px4::CascadeInput<double> in;
+    in.pos = v3(s.p_W);
+    in.vel = v3(s.v_W);
+    in.q = v4(s.q_WB);
+    in.gyro = v3(s.omega_B);
+    in.position_new = s.mocap_new && s.mocap_valid;
+    in.pos_sp = v3(r.p_W);
+    in.vel_sp = v3(r.v_W);
+    in.acc_sp = v3(r.a_W);
+    in.yaw_sp = r.yaw;
+    in.yawspeed_sp = 0.0;
+    in.position_valid = s.mocap_valid;
+    in.position_age = s.mocapAge();
+    in.imu_valid = s.imu_valid;
+    const Eigen::Vector4d motors = c_.update(in, dt).motors;
+    std::array<double, 4> f;
+    for (int i = 0; i < 4; ++i) f[i] = esc_.thrust(motors[i]);
+    if (!std::isfinite(f[0] + f[1] + f[2] + f[3])) f = last_;  // cannot happen; never pass a NaN on
+    last_ = f;
+    out.rotor_thrust = f;
+    wrench(W_, f, out.thrust, out.torque);
+    const auto& st = c_.status();
+    const auto& m = st.saturation;
+    const bool rate_saturated = m.roll_pos || m.roll_neg || m.pitch_pos || m.pitch_neg || m.yaw_pos || m.yaw_neg;
+    out.status = static_cast<double>((st.position_invalid ? 1u : 0u) | (rate_saturated ? 2u : 0u) |
+                                     (st.position_stale ? kPositionStaleBit : 0u) |
+                                     (st.imu_invalid ? kImuInvalidBit : 0u));
+    out.log_mask = 0;
+  }
+
+ private:
+  px4::Cascade<double>& c_;
+  EscCurve esc_;
+  double W_[16];
+  std::array<double, 4> last_;
+};
+
+/// indi (controllers/indi.py IndiController).
+class IndiTrial final : public TrialController {
+ public:
+  explicit IndiTrial(Indi<double>& c) : c_(c) {
+    const auto E = c_.effectiveness();
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) W_[4 * i + j] = E(i, j);
+  }
+
+  void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
+    IndiInput<double> in;
+    in.pos = v3(s.p_W);
+    in.vel = v3(s.v_W);
+    in.q = v4(s.q_WB);
+    in.gyro = v3(s.omega_B);
+    in.accel = v3(s.accel_B);
+    in.pos_sp = v3(r.p_W);
+    in.vel_sp = v3(r.v_W);
+    in.acc_sp = v3(r.a_W);
+    in.yaw_sp = r.yaw;
+    in.position_valid = s.mocap_valid;
+    in.position_age = s.mocapAge();
+    in.imu_valid = s.imu_valid;
+    const Eigen::Vector4d f = c_.update(in, dt).rotor_thrust;
+    out.rotor_thrust = {f[0], f[1], f[2], f[3]};
+    wrench(W_, out.rotor_thrust, out.thrust, out.torque);
+    const auto& st = c_.status();
+    out.status = static_cast<double>((st.input_invalid ? 1u : 0u) | (st.saturated ? 2u : 0u) |
+                                     (st.position_stale ? kPositionStaleBit : 0u) |
+                                     (st.imu_invalid ? kImuInvalidBit : 0u));
+    out.log_mask = 0;
+  }
+
+ private:
+  Indi<double>& c_;
+  double W_[16];
+};
+
+/// pregme-flight, pregme-flight-latest (controllers/flight.py FlightAdapter).
+class FlightTrial final : public TrialController {
+ public:
+  struct AdapterState {
+    double yaw_prev = 0.0, yaw_rate = 0.0, t_pos = 0.0;
+    Vec6d joints_last{};
+    std::array<double, 4> last{};
+  };
+
+  FlightTrial(flight::FlightController<double>& c, const EscCurve& esc, const double* wrench16, const AdapterState& st)
+      : c_(c), esc_(esc), st_(st) {
+    for (int i = 0; i < 16; ++i) W_[i] = wrench16[i];
+  }
+
+  void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
+    const bool tick = s.mocap_new && s.mocap_valid;
+    if (std::isfinite(dt) && dt > 0.0) st_.t_pos += dt;
+    if (tick) {
+      const double yaw = r.yaw;
+      const double step = yaw - st_.yaw_prev;
+      if (std::isfinite(step) && st_.t_pos > 0.0) {
+        const double rate = std::remainder(step, 2.0 * M_PI) / st_.t_pos;
+        st_.yaw_rate = std::isfinite(rate) ? rate : 0.0;
+        st_.yaw_prev = yaw;
+      } else {
+        st_.yaw_rate = 0.0;
+        if (std::isfinite(yaw)) st_.yaw_prev = yaw;
+      }
+      st_.t_pos = 0.0;
+    }
+    bool joints_ok = true;
+    for (double q : s.joint_pos) joints_ok = joints_ok && std::isfinite(q);
+    if (joints_ok) st_.joints_last = s.joint_pos;
+    flight::FlightState<double> x;
+    x.p_W = v3(s.p_W);
+    x.v_W = v3(s.v_W);
+    x.q_WB = v4(s.q_WB);
+    x.omega_B = v3(s.omega_B);
+    for (int j = 0; j < kArmJoints; ++j) x.joint_pos[j] = st_.joints_last[j];
+    flight::FlightSetpoint<double> sp;
+    sp.p_W = v3(r.p_W);
+    sp.v_W = v3(r.v_W);
+    sp.a_W = v3(r.a_W);
+    sp.yaw = r.yaw;
+    sp.yaw_rate = st_.yaw_rate;
+    const flight::FlightHealth<double> health{s.mocap_valid, s.mocapAge(), s.imu_valid};
+    const auto& o = c_.update(x, sp, dt, tick, health);
+    std::array<double, 4> f;
+    for (int i = 0; i < 4; ++i) f[i] = esc_.thrust(o.motor[i]);
+    if (!(std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2]) && std::isfinite(f[3]))) f = st_.last;
+    st_.last = f;
+    out.rotor_thrust = f;
+    wrench(W_, f, out.thrust, out.torque);
+    const auto& d = c_.diagnostics();
+    put(out.log[kDeltaHatV], d.delta_hat_v);
+    put(out.log[kDeltaHatW], d.delta_hat_w);
+    put(out.log[kBetaP], d.k_beta_p);
+    put(out.log[kBetaQ], d.k_beta_q);
+    put(out.log[kQErrV], Eigen::Vector3d(d.q_err.tail<3>()));
+    out.log_mask = (1u << kDeltaHatV) | (1u << kDeltaHatW) | (1u << kBetaP) | (1u << kBetaQ) | (1u << kQErrV);
+    out.status = static_cast<double>(c_.flags());
+  }
+
+ private:
+  flight::FlightController<double>& c_;
+  EscCurve esc_;
+  double W_[16];
+  AdapterState st_;
+};
+
+}  // namespace pregme::sim

@@ -1,0 +1,504 @@
+// One closed-loop trial in compiled code, against MuJoCo's C API: the loop of
+// pregme/sim/runner.py (_fly_python) written out in C++, with the same boundaries, the same
+// order of work at each boundary and the same arithmetic, so that both runners fly the same
+// trial. Set-up (model, reset, sensors' first samples, the controller's reset, the random draws)
+// and the scripted events (grasp, release) stay in Python: run() returns at each event's step and
+// is called again after it.
+//
+// Timing, as in runner.py: physics every step; arm references every arm_div steps; IMU, the
+// velocity estimator and arrived mocap frames every imu_div steps; mocap frames taken on their own
+// schedule; the controller every ctrl_div steps; truth, stop checks and recording every rec_div
+// steps. Between two boundaries the physics advances in one go (mj_step n times, commands held).
+//
+// Frames: MuJoCo's world is z-up (FLU body); everything recorded is NED/FRD, converted here with
+// C = diag(1, -1, -1) on vectors and (1, 1, -1, -1) on quaternions (pregme/sim/frames.py).
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <cmath>
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "controllers.hpp"
+#include "references.hpp"
+#include "sensors.hpp"
+
+namespace pregme::sim {
+
+/// How a run() call ended; the Python side turns the code into the runner's status and message.
+enum StopCode {
+  kRunning = 0,      // not stopped (internal)
+  kFinished = 1,     // flew to n_steps
+  kEventDue = 2,     // a scripted event is due at the current step: handle it, call run() again
+  kBadCommand = 3,   // the controller returned a non-finite rotor thrust (value: the thrust)
+  kNonFinite = 4,    // non-finite state at a controller tick or a record
+  kMujocoWarn = 5,   // MuJoCo's bad-state warnings
+  kFloorContact = 6, // a vehicle geom touched the floor (index: the vehicle's geom)
+  kTooLow = 7,       // base below crash_height_m (value: the height)
+  kTilt = 8,         // tilt beyond max_tilt_deg
+  kRate = 9,         // body rate beyond max_rate_rad_s (value: the rate)
+  kFlyaway = 10,     // farther than flyaway_err_m from the reference (value: the distance)
+  kBadArmRef = 11,   // an arm reference outside the joint ranges or non-finite (index: the joint)
+  kStreamEnd = 12,   // a pre-drawn random stream ran out (a bug on the Python side, never a flight)
+};
+
+/// A recorded series: its row-major storage and its row width (runner._SERIES).
+struct Series {
+  double* data = nullptr;
+  int width = 0;
+  bool present() const { return data != nullptr; }
+  double* row(long i) const { return data + i * width; }
+};
+
+/// Everything about the plant the loop needs (indices into MuJoCo's arrays, vehicle numbers).
+struct PlantLayout {
+  int base_body = 0, ee_site = 0, ee_body = 0;
+  int qadr[kArmJoints]{}, dadr[kArmJoints]{};
+  int rotor_ctrl[4]{}, rotor_act[4]{}, rotor_actuator[4]{};
+  int joint_ctrl[kArmJoints]{}, ff_ctrl[kArmJoints]{};
+  double kd[kArmJoints]{};
+  double jrange_lo[kArmJoints]{}, jrange_hi[kArmJoints]{};
+  double thrust_lo = 0.0, thrust_hi = 0.0, tau_up = 0.0, tau_down = 0.0;
+  bool lag_asymmetric = false;
+  double mass_total = 1.0;
+  double inertia[9]{}, inertia_inv[9]{}, torque_map[12]{};  // row-major 3x3, 3x3, 3x4
+  std::vector<unsigned char> floor_geom, vehicle_geom;       // per geom
+  std::vector<int> object_root_body;                         // objects of the scene, recorded as obj_*
+};
+
+struct Limits {
+  double crash_height_m = 0.05, cos_tilt_min = 0.0, max_rate = 30.0, flyaway_err_m = 3.0;
+};
+
+struct Schedule {
+  double dt = 0.001;
+  long n_steps = 0;
+  int arm_div = 4, imu_div = 4, ctrl_div = 4, rec_div = 10;
+  double yaw = 0.0;
+  std::vector<double> manoeuvres;  // start times still to come, s
+};
+
+class Trial {
+ public:
+  // Inputs, set up by the Python side before the first run().
+  const mjModel* m = nullptr;
+  mjData* d = nullptr;
+  PlantLayout plant;
+  Limits limits;
+  Schedule sched;
+  Trajectory traj;
+  ArmSchedule arm;
+  Mocap mocap;
+  Imu imu;
+  Encoders enc;
+  VelocityEstimator est;
+  std::unique_ptr<TrialController> ctrl;
+  Sensors sd;                // the sensors of the first command (t = 0): set by Python
+  Series series[34];         // runner._SERIES order; see kSeriesNames
+  std::vector<Series> object_series;  // per object: p, q, held
+  int held_object = -1;      // index into plant.object_root_body, -1 none (set by Python after events)
+  long k_event = 0;          // step of the next scripted event (n_steps + 1: none)
+
+  // Outputs.
+  long k = 0, i_rec = 0;
+  int code = kRunning;
+  double value = 0.0, t_stop = 0.0;
+  int index = -1;
+  std::array<double, 4> bad_thrust{};
+  Vec6d joint_ref{};
+
+  static constexpr const char* kSeriesNames[34] = {
+      "t", "p", "v", "q", "omega", "p_d", "v_d", "a_d", "err", "rho_p", "beta_p", "rho_q", "beta_q",
+      "q_err_v", "T", "tau", "rotor_thrust", "T_cmd", "tau_cmd", "rotor_cmd", "joint_pos", "joint_ref",
+      "ee_vel_rel", "ee_acc_rel", "delta_v", "delta_w", "delta_hat_v", "delta_hat_w", "v_est", "p_meas",
+      "mocap_stamp", "mocap_valid", "ctrl_status", "fault_active"};
+
+  ~Trial() {
+    if (kin_) mj_deleteData(kin_);
+  }
+
+  /// Allocate the scratch buffers (after m, d and the layout are set).
+  void prepare() {
+    jacp_.assign(3 * m->nv, 0.0);
+    jacr_.assign(3 * m->nv, 0.0);
+    jacp_dot_.assign(3 * m->nv, 0.0);
+    if (!plant.object_root_body.empty() && !kin_) kin_ = mj_makeData(m);
+  }
+
+  /// The first command (t = 0, with the sensors of the controller's reset) and the first record.
+  int start() {
+    Ref ref = reference(0.0, false);  // reset() has started the manoeuvre
+    if (!command(0.0, sd, ref)) return code;
+    Truth tr = truth(false);
+    record(0, 0.0, tr, true, ref);
+    i_rec = 1;
+    return kRunning;
+  }
+
+  /// Fly until the end, a stop, or the next scripted event's step. Returns the StopCode.
+  int run() {
+    const Schedule& s = sched;
+    const double dt = s.dt;
+    const long never = s.n_steps + 1;
+    long k_mocap = mocap.nextStep(never);
+    while (k < s.n_steps) {
+      if (k >= k_event) return code = kEventDue;
+      const double t_prev = k * dt;
+      if (k % s.arm_div == 0 && !setArmReference(t_prev)) return code;
+      long k_next = std::min(s.n_steps, std::min(k_mocap, k_event));
+      k_next = std::min(k_next, (k / s.arm_div + 1) * s.arm_div);
+      k_next = std::min(k_next, (k / s.imu_div + 1) * s.imu_div);
+      k_next = std::min(k_next, (k / s.ctrl_div + 1) * s.ctrl_div);
+      k_next = std::min(k_next, (k / s.rec_div + 1) * s.rec_div);
+      for (long j = k; j < k_next; ++j) mj_step(m, d);
+      k = k_next;
+      const double t = k * dt;
+      if (k >= k_mocap) {
+        if (mocap.next >= mocap.capture_step.size()) return stop(kStreamEnd, t);
+        mocap.capture(t, position());
+        k_mocap = mocap.nextStep(never);
+      }
+      if (k % s.imu_div == 0) {
+        Vec3d w, sf;
+        double q[4];
+        imuTruth(q, w, sf);
+        if (imu.next >= imu.n_rows) return stop(kStreamEnd, t);
+        imu.sample(t, q, w, sf);
+        est.predict(t, imu.accel, imu.q);
+        while (!mocap.pending.empty() && mocap.pending.front().arrival <= t + 1e-12) {
+          const MocapFrame f = mocap.pending.front();
+          mocap.pending.pop_front();
+          mocap.latest = f;
+          est.correct(t, f.p);  // received now; the filter assumes the nominal delay
+          mocap_new = true;
+        }
+      }
+      if (k % s.ctrl_div == 0) {
+        double sum = 0.0;
+        for (int i = 0; i < 7; ++i) sum += d->qpos[i];
+        for (int i = 3; i < 6; ++i) sum += d->qvel[i];
+        if (!std::isfinite(sum)) return stop(kNonFinite, t);
+        if (badWarnings()) return stop(kMujocoWarn, t);
+        bool new_man = false;
+        while (!sched.manoeuvres.empty() && sched.manoeuvres.front() <= t + 1e-9) {
+          sched.manoeuvres.erase(sched.manoeuvres.begin());
+          new_man = true;
+        }
+        Vec6d jp, jv, jp_true, jv_true;
+        for (int j = 0; j < kArmJoints; ++j) {
+          jp_true[j] = d->qpos[plant.qadr[j]];
+          jv_true[j] = d->qvel[plant.dadr[j]];
+        }
+        if (enc.next >= enc.n_rows) return stop(kStreamEnd, t);
+        enc.read(jp_true, jv_true, jp, jv);
+        Sensors now = sensors(t, mocap_new, jp, jv);
+        if (!command(t, now, reference(t, new_man))) return code;
+        mocap_new = false;
+      }
+      if (k % s.rec_div == 0) {
+        Truth tr = truth(true);
+        Ref r = reference(t, false);
+        const int c = check(t, tr, r);
+        record(i_rec, t, tr, true, r);
+        ++i_rec;
+        if (c != kRunning) return stop(c, t);
+      }
+    }
+    return code = kFinished;
+  }
+
+ private:
+  struct Truth {
+    Vec3d p, v, omega, tau, delta_v, delta_w, ee_v, ee_a;
+    std::array<double, 4> q, f;
+    double T;
+  };
+
+  Command cmd_{};
+  bool have_cmd_ = false;
+  bool mocap_new = false;  // a frame arrived since the last controller tick (kept across run() calls)
+  mjData* kin_ = nullptr;
+  std::vector<double> jacp_, jacr_, jacp_dot_;
+
+  int stop(int c, double t) {
+    t_stop = t;
+    return code = c;
+  }
+
+  Ref reference(double t, bool new_manoeuvre) const {
+    Ref r;
+    traj(t, r.p_W, r.v_W, r.a_W);
+    r.yaw = sched.yaw;
+    r.new_manoeuvre = new_manoeuvre;
+    return r;
+  }
+
+  Sensors sensors(double t, bool new_frame, const Vec6d& jp, const Vec6d& jv) const {
+    Sensors s;
+    s.t = t;
+    s.p_W = mocap.latest.p;
+    s.v_W = est.v_W;
+    s.q_WB = imu.q;
+    s.omega_B = imu.gyro;
+    s.accel_B = imu.accel;
+    s.joint_pos = jp;
+    s.joint_vel = jv;
+    s.mocap_stamp = mocap.latest.stamp;
+    s.mocap_new = new_frame;
+    s.mocap_valid = mocap.valid(t);
+    s.imu_valid = true;
+    return s;
+  }
+
+  Vec3d position() const { return {d->qpos[0], -d->qpos[1], -d->qpos[2]}; }
+
+  bool badWarnings() const {
+    return d->warning[mjWARN_BADQPOS].number || d->warning[mjWARN_BADQVEL].number ||
+           d->warning[mjWARN_BADQACC].number;
+  }
+
+  /// runner.command: the controller's update, checked, then Plant.set_rotor_commands.
+  bool command(double t, const Sensors& s, const Ref& r) {
+    Command c;
+    ctrl->update(s, r, sched.ctrl_div * sched.dt, c);
+    const auto& f = c.rotor_thrust;
+    if (!std::isfinite(f[0] + f[1] + f[2] + f[3])) {
+      bad_thrust = f;
+      stop(kBadCommand, t);
+      return false;
+    }
+    cmd_ = c;
+    have_cmd_ = true;
+    for (int i = 0; i < 4; ++i) {
+      const double u = std::min(std::max(f[i], plant.thrust_lo), plant.thrust_hi);
+      d->ctrl[plant.rotor_ctrl[i]] = u;
+      if (plant.lag_asymmetric) {
+        m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up : plant.tau_down;
+      }
+    }
+    return true;
+  }
+
+  double& m_dynprm(int actuator) const {
+    // Plant.set_rotor_commands writes the lag's time constant into the model (q940's asymmetric lag).
+    return const_cast<mjModel*>(m)->actuator_dynprm[actuator * mjNDYN];
+  }
+
+  /// Plant.set_arm_reference at trial time t from the arm schedule.
+  bool setArmReference(double t) {
+    Vec6d q, qd;
+    arm.reference(t, q, qd);
+    for (int j = 0; j < kArmJoints; ++j) {
+      if (!(q[j] >= plant.jrange_lo[j] && q[j] <= plant.jrange_hi[j]) || !std::isfinite(qd[j])) {
+        index = j;
+        value = std::isfinite(qd[j]) ? q[j] : qd[j];
+        stop(kBadArmRef, t);
+        return false;
+      }
+    }
+    for (int j = 0; j < kArmJoints; ++j) {
+      d->ctrl[plant.joint_ctrl[j]] = q[j];
+      d->ctrl[plant.ff_ctrl[j]] = plant.kd[j] * qd[j];
+    }
+    joint_ref = q;
+    return true;
+  }
+
+  /// Plant.imu_truth after a step: (q_WB, omega_B, specific_force_B), NED/FRD.
+  void imuTruth(double* q, Vec3d& w, Vec3d& sf) const {
+    q[0] = d->qpos[3];
+    q[1] = d->qpos[4];
+    q[2] = -d->qpos[5];
+    q[3] = -d->qpos[6];
+    w = {d->qvel[3], -d->qvel[4], -d->qvel[5]};
+    const double* R = d->xmat + 9 * plant.base_body;
+    const double* g = m->opt.gravity;
+    const double a[3] = {d->qacc[0] - g[0], d->qacc[1] - g[1], d->qacc[2] - g[2]};
+    // R^T a, each entry summed in index order (numpy's R.T @ a gives the same bits)
+    for (int i = 0; i < 3; ++i) {
+      const double x = R[i] * a[0] + R[3 + i] * a[1] + R[6 + i] * a[2];
+      sf[i] = i == 0 ? x : -x;
+    }
+  }
+
+  /// Plant._make_truth after a step (stepped) or at reset (not stepped): what the record needs.
+  Truth truth(bool stepped) {
+    Truth tr{};
+    const int nv = m->nv;
+    const int b = plant.base_body;
+    const double dt = sched.dt;
+    std::vector<double>& qvel_pre = qvel_pre_;
+    qvel_pre.resize(nv);
+    for (int i = 0; i < nv; ++i) qvel_pre[i] = stepped ? d->qvel[i] - dt * d->qacc[i] : d->qvel[i];
+    const double* qacc = d->qacc;
+    auto acc = [&](int i) { return stepped ? qacc[i] : 0.0; };
+    const double* R = d->xmat + 9 * b;  // FLU base to z-up world, row-major
+    for (int i = 0; i < 4; ++i) tr.f[i] = d->act[plant.rotor_act[i]];
+    tr.T = 0.0;
+    for (int i = 0; i < 4; ++i) tr.T += tr.f[i];
+    for (int i = 0; i < 3; ++i) {
+      const double* A = plant.torque_map + 4 * i;
+      tr.tau[i] = A[0] * tr.f[0] + A[1] * tr.f[1] + A[2] * tr.f[2] + A[3] * tr.f[3];
+    }
+    const double* g = m->opt.gravity;
+    const double a_free[3] = {acc(0) - g[0], acc(1) - g[1], acc(2) - g[2]};
+    const double Tm = tr.T / plant.mass_total;
+    for (int i = 0; i < 3; ++i) {
+      const double x = a_free[i] - Tm * R[3 * i + 2];
+      tr.delta_v[i] = i == 0 ? x : -x;
+    }
+    const double omega_pre[3] = {qvel_pre[3], -qvel_pre[4], -qvel_pre[5]};
+    const double omega_dot[3] = {acc(3), -acc(4), -acc(5)};
+    double Iw[3], gyro[3];
+    for (int i = 0; i < 3; ++i) {
+      const double* I = plant.inertia + 3 * i;
+      Iw[i] = I[0] * omega_pre[0] + I[1] * omega_pre[1] + I[2] * omega_pre[2];
+    }
+    mju_cross(gyro, omega_pre, Iw);
+    const double x[3] = {tr.tau[0] - gyro[0], tr.tau[1] - gyro[1], tr.tau[2] - gyro[2]};
+    for (int i = 0; i < 3; ++i) {
+      const double* J = plant.inertia_inv + 3 * i;
+      tr.delta_w[i] = omega_dot[i] - (J[0] * x[0] + J[1] * x[1] + J[2] * x[2]);
+    }
+    // End effector relative to the base, base frame (Plant._make_truth).
+    const double* site = d->site_xpos + 3 * plant.ee_site;
+    mj_jacSite(m, d, jacp_.data(), jacr_.data(), plant.ee_site);
+    double Jqd[3] = {0, 0, 0}, ee_v[3];
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < kArmJoints; ++j) Jqd[i] += jacp_[i * nv + plant.dadr[j]] * qvel_pre[plant.dadr[j]];
+    for (int i = 0; i < 3; ++i) ee_v[i] = R[i] * Jqd[0] + R[3 + i] * Jqd[1] + R[6 + i] * Jqd[2];
+    tr.ee_v = {ee_v[0], -ee_v[1], -ee_v[2]};
+    if (stepped) {
+      mj_jacDot(m, d, jacp_dot_.data(), nullptr, site, plant.ee_body);
+      double c[3], y[3] = {0, 0, 0};
+      const double w_mj[3] = {qvel_pre[3], qvel_pre[4], qvel_pre[5]};
+      mju_cross(c, w_mj, ee_v);
+      for (int i = 0; i < 3; ++i) {
+        double s1 = 0.0, s2 = 0.0;
+        for (int j = 0; j < kArmJoints; ++j) {
+          s1 += jacp_[i * nv + plant.dadr[j]] * qacc[plant.dadr[j]];
+          s2 += jacp_dot_[i * nv + plant.dadr[j]] * qvel_pre[plant.dadr[j]];
+        }
+        y[i] = s1 + s2;
+      }
+      for (int i = 0; i < 3; ++i) {
+        const double e = R[i] * y[0] + R[3 + i] * y[1] + R[6 + i] * y[2] - c[i];
+        tr.ee_a[i] = i == 0 ? e : -e;
+      }
+    } else {
+      tr.ee_a = Vec3d{};
+    }
+    tr.p = {d->qpos[0], -d->qpos[1], -d->qpos[2]};
+    tr.v = {d->qvel[0], -d->qvel[1], -d->qvel[2]};
+    tr.q = {d->qpos[3], d->qpos[4], -d->qpos[5], -d->qpos[6]};
+    tr.omega = {d->qvel[3], -d->qvel[4], -d->qvel[5]};
+    return tr;
+  }
+  std::vector<double> qvel_pre_;
+
+  /// runner.check: the stop conditions at a record, in the same order.
+  int check(double t, const Truth& tr, const Ref& r) {
+    (void)t;
+    if (badWarnings()) return kMujocoWarn;
+    const double s = ((tr.p[0] + tr.p[1]) + tr.p[2]) + ((tr.v[0] + tr.v[1]) + tr.v[2]) +
+                     (((tr.q[0] + tr.q[1]) + tr.q[2]) + tr.q[3]) + ((tr.omega[0] + tr.omega[1]) + tr.omega[2]);
+    if (!std::isfinite(s)) return kNonFinite;
+    const int ng = m->ngeom;
+    for (int c = 0; c < d->ncon; ++c) {
+      const int g1 = d->contact[c].geom[0], g2 = d->contact[c].geom[1];
+      const bool f1 = g1 >= 0 && g1 < ng && plant.floor_geom[g1];
+      const bool f2 = g2 >= 0 && g2 < ng && plant.floor_geom[g2];
+      if ((f1 && g2 >= 0 && plant.vehicle_geom[g2]) || (f2 && g1 >= 0 && plant.vehicle_geom[g1])) {
+        index = f1 ? g2 : g1;
+        return kFloorContact;
+      }
+    }
+    const double height = 0.0 - tr.p[2];
+    if (height < limits.crash_height_m) {
+      value = height;
+      return kTooLow;
+    }
+    if (1.0 - 2.0 * (tr.q[1] * tr.q[1] + tr.q[2] * tr.q[2]) < limits.cos_tilt_min) return kTilt;
+    const double rate = std::sqrt(tr.omega[0] * tr.omega[0] + tr.omega[1] * tr.omega[1] + tr.omega[2] * tr.omega[2]);
+    if (rate > limits.max_rate) {
+      value = rate;
+      return kRate;
+    }
+    const double e[3] = {tr.p[0] - r.p_W[0], tr.p[1] - r.p_W[1], tr.p[2] - r.p_W[2]};
+    const double dist = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+    if (dist > limits.flyaway_err_m) {
+      value = dist;
+      return kFlyaway;
+    }
+    return kRunning;
+  }
+
+  static void put(const Series& s, long i, const double* x) {
+    if (!s.present()) return;
+    double* row = s.row(i);
+    for (int a = 0; a < s.width; ++a) row[a] = x[a];
+  }
+  static void put1(const Series& s, long i, double x) {
+    if (s.present()) *s.row(i) = x;
+  }
+
+  /// runner.record: one row of every series.
+  void record(long i, double t, const Truth& tr, bool with_cmd, const Ref& r) {
+    Series* S = series;
+    put1(S[0], i, t);
+    put(S[1], i, tr.p.data());
+    put(S[2], i, tr.v.data());
+    put(S[3], i, tr.q.data());
+    put(S[4], i, tr.omega.data());
+    put(S[5], i, r.p_W.data());
+    put(S[6], i, r.v_W.data());
+    put(S[7], i, r.a_W.data());
+    const double err[3] = {tr.p[0] - r.p_W[0], tr.p[1] - r.p_W[1], tr.p[2] - r.p_W[2]};
+    put(S[8], i, err);
+    put1(S[14], i, tr.T);
+    put(S[15], i, tr.tau.data());
+    put(S[16], i, tr.f.data());
+    Vec6d jp;
+    for (int j = 0; j < kArmJoints; ++j) jp[j] = d->qpos[plant.qadr[j]];
+    put(S[20], i, jp.data());
+    put(S[21], i, joint_ref.data());
+    put(S[22], i, tr.ee_v.data());
+    put(S[23], i, tr.ee_a.data());
+    put(S[24], i, tr.delta_v.data());
+    put(S[25], i, tr.delta_w.data());
+    put(S[28], i, est.v_W.data());
+    put(S[29], i, mocap.latest.p.data());
+    put1(S[30], i, mocap.latest.stamp);
+    put1(S[31], i, mocap.valid(t) ? 1.0 : 0.0);
+    put1(S[33], i, 0.0);  // no faults in the compiled runner
+    if (!object_series.empty()) {
+      mju_copy(kin_->qpos, d->qpos, m->nq);
+      mj_kinematics(m, kin_);
+      for (std::size_t o = 0; o < plant.object_root_body.size(); ++o) {
+        const int bdy = plant.object_root_body[o];
+        const double* xp = kin_->xpos + 3 * bdy;
+        const double* xq = kin_->xquat + 4 * bdy;
+        const double p[3] = {xp[0], -xp[1], -xp[2]};
+        const double q[4] = {xq[0], xq[1], -xq[2], -xq[3]};
+        put(object_series[3 * o], i, p);
+        put(object_series[3 * o + 1], i, q);
+        put1(object_series[3 * o + 2], i, static_cast<int>(o) == held_object ? 1.0 : 0.0);
+      }
+    }
+    if (with_cmd && have_cmd_) {
+      put1(S[17], i, cmd_.thrust);
+      put(S[18], i, cmd_.torque.data());
+      put(S[19], i, cmd_.rotor_thrust.data());
+      // log keys in runner._LOG_KEYS order -> series index
+      static constexpr int kLogSeries[kNumLogKeys] = {9, 10, 11, 12, 13, 26, 27};
+      for (int key = 0; key < kNumLogKeys; ++key)
+        if (cmd_.log_mask & (1u << key)) put(S[kLogSeries[key]], i, cmd_.log[key].data());
+      put1(S[32], i, cmd_.status);
+    }
+  }
+};
+
+}  // namespace pregme::sim

@@ -1,0 +1,314 @@
+"""The compiled trial loop (``pregme._sim``, ``cpp/sim/``): the runner's loop in C++ against MuJoCo's C API.
+
+:func:`pregme.sim.runner.run_trial` sets a trial up in Python (plant, sensors' first samples,
+estimator, the controller's reset) and then flies it either with its own Python loop or, for the
+registered C++ controllers, with this one: one call that releases the GIL and returns at the end,
+at a stop, or at a scripted event's step (grasps and releases are done here in Python, on the same
+plant, and the loop goes on).
+
+Same trial, either runner. The loop is the Python one written out term for term; it steps the
+plant's own ``MjModel``/``MjData`` (their ``_address``: no second parse of the model, and the
+Python side keeps using them). Nothing random is drawn in C++: every number comes from the trial's
+SeedSequence streams, drawn here in numpy exactly as the Python sensors would draw them, and is
+handed in (the motion-capture schedule, which does not depend on the flight, by running
+:meth:`Mocap.capture <pregme.sim.sensors.Mocap.capture>` itself ahead of time; the IMU's and the
+encoders' normal rows). The flight itself (state, sensors, commands, stop) is bit-identical to the
+Python runner's; a few recorded-only series (``tau``, ``delta_w``, ``ee_vel_rel``,
+``ee_acc_rel``, ``T_cmd``, ``tau_cmd``) come from small matrix products that numpy hands to
+OpenBLAS, whose run-time-selected kernels sum in their own order, so they agree to rounding
+(``tests/test_sim_compiled.py`` states the tolerance).
+
+Covered: every scenario (trajectories, arm profiles and their cross-fades, payloads, the cart,
+scripted grasp and release, sensor outages from the sensor settings), every C++ controller
+(``pregme``, ``pregme-tuned``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
+``pregme-flight``, ``pregme-flight-latest``, with any options), both vehicles, any rates and
+recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
+faults in flight (:mod:`pregme.sim.faults`), controllers written in Python, and a ``pregme._sim``
+built against another MuJoCo version than the one loaded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+# Stop codes of cpp/sim/trial.hpp (StopCode).
+_RUNNING, _FINISHED, _EVENT_DUE, _BAD_COMMAND, _NON_FINITE, _MUJOCO_WARN = 0, 1, 2, 3, 4, 5
+_FLOOR_CONTACT, _TOO_LOW, _TILT, _RATE, _FLYAWAY, _BAD_ARM_REF, _STREAM_END = 6, 7, 8, 9, 10, 11, 12
+
+
+def _module():
+    """``pregme._sim`` if it is built and matches the loaded MuJoCo, else the reason it cannot fly."""
+    import mujoco  # loads libmujoco first: _sim finds it by its soname
+
+    try:
+        from pregme import _sim
+    except ImportError as err:
+        return None, f"pregme._sim is not built or does not load ({err})"
+    built, loaded = _sim.mujoco_version(), _sim.mujoco_loaded_version()
+    if built != loaded or mujoco.mj_version() != loaded:
+        return None, (f"pregme._sim was built against MuJoCo {built} but {loaded} is loaded; "
+                      "reinstall pregme to rebuild it")
+    return _sim, ""
+
+
+def _controller_core(ctrl):
+    """(kind, core object) of a registered C++ controller's adapter, or (None, reason)."""
+    from pregme.controllers.flight import FlightAdapter
+    from pregme.controllers.indi import IndiController
+    from pregme.controllers.pregme import PreGMEAdapter
+    from pregme.controllers.px4 import Px4Controller
+
+    kinds = {PreGMEAdapter: "pregme", Px4Controller: "px4", IndiController: "indi", FlightAdapter: "flight"}
+    kind = kinds.get(type(ctrl))
+    if kind is None:
+        return None, (f"controller {getattr(ctrl, 'name', type(ctrl).__name__)!r} is not one of the C++ "
+                      "controllers (pregme family, px4, indi, pregme-flight)")
+    core = ctrl._ctrl._core if kind == "pregme" else ctrl._core
+    return kind, core
+
+
+def unsupported(ctrl, faults, traj, vehicle_info) -> str:
+    """Why the compiled runner cannot fly this trial (one line), or "" when it can."""
+    _, why = _module()
+    if why:
+        return why
+    if faults is not None:
+        return "faults in flight (pregme.sim.faults) are flown by the Python runner only"
+    kind, why = _controller_core(ctrl)
+    if kind is None:
+        return why
+    if len(vehicle_info.arm_joint_names) != 6:
+        return f"the compiled runner needs a 6-joint arm; this vehicle has {len(vehicle_info.arm_joint_names)}"
+    try:
+        _trajectory_rows(traj)
+    except TypeError as err:
+        return str(err)
+    return ""
+
+
+def _trajectory_rows(traj) -> np.ndarray:
+    """The trajectory's segments as rows of 14 numbers (cpp/sim/references.hpp Segment)."""
+    from pregme.sim import trajectories as tr
+
+    rows = []
+    for seg in traj.segments:
+        row = np.zeros(14)
+        row[1:4] = seg.start
+        if type(seg) in (tr.Hold, tr.Step):
+            row[0] = 0
+        elif type(seg) is tr.MinJerkMove:
+            row[0], row[4:7], row[7] = 1, seg.delta, seg.duration_s
+        elif type(seg) in (tr.Cruise, tr.Circle, tr.FigureEight):
+            w = seg.warp
+            row[10:14] = (w.duration_s, w.ramp_in_s, w.ramp_out_s, w.s_end)
+            if type(seg) is tr.Cruise:
+                row[0], row[4:7] = 2, seg.velocity
+            elif type(seg) is tr.Circle:
+                row[0], row[4:7], row[7], row[8] = 3, seg.centre, seg.radius_m, seg.omega
+            else:
+                row[0], row[7], row[8], row[9] = 4, seg.amp[0], seg.amp[1], seg.omega
+        else:
+            raise TypeError(f"trajectory segment {type(seg).__name__} is not known to the compiled runner")
+        rows.append(row)
+    return np.concatenate(rows)
+
+
+def _arm_rows(arm_schedule) -> np.ndarray:
+    """The arm schedule's profiles, flattened (cpp/sim/module.cpp)."""
+    out = []
+    for prof in arm_schedule.profiles:
+        out += [*map(float, prof.q_offset), float(prof.ramp_s), float(len(prof.terms))]
+        for s in prof.terms:
+            out += [float(s.joint), float(s.amplitude), float(s.omega), float(s.phase)]
+    return np.array(out, dtype=float)
+
+
+def _take_rows(normals, n: int) -> np.ndarray:
+    """The next ``n`` draws of a :class:`~pregme.sim.sensors._Normals`, exactly as ``n`` calls would
+    give them (same blocks from the same Generator), flattened row by row."""
+    parts = []
+    need = n
+    while need > 0:
+        if normals._i >= normals._block:
+            normals._buf = normals._rng.standard_normal((normals._block, *normals._shape))
+            normals._i = 0
+        take = min(need, normals._block - normals._i)
+        parts.append(normals._buf[normals._i:normals._i + take])
+        normals._i += take
+        need -= take
+    if not parts:
+        return np.zeros(0)
+    return np.ascontiguousarray(np.concatenate(parts), dtype=float).reshape(-1)
+
+
+def _mocap_schedule(mocap, n_steps: int, dt: float, first_step_at):
+    """Every capture of the trial ahead of time: the step it is taken at, lost or not, its arrival
+    time and its scaled noise. Runs :meth:`Mocap.capture` itself (from a zero position) in the
+    runner's order, so it draws exactly what the Python loop would draw; the frames are then cleared."""
+    steps, dropped, arrival, noise = [], [], [], []
+    zero = np.zeros(3)
+    k = first_step_at(mocap.next_capture_s, 0, dt)
+    pending = mocap._pending
+    while k <= n_steps:
+        n_before = len(pending)
+        mocap.capture(k * dt, zero)
+        steps.append(k)
+        if len(pending) > n_before:
+            f = pending[-1]
+            dropped.append(0.0)
+            arrival.append(f.arrival)
+            noise.append(f.p_W)  # 0 + sd * n: the noise term itself
+        else:
+            dropped.append(1.0)
+            arrival.append(0.0)
+            noise.append(zero)
+        k = first_step_at(mocap.next_capture_s, k, dt)
+    pending.clear()
+    return (np.array(steps, dtype=float), np.array(dropped), np.array(arrival, dtype=float),
+            np.ascontiguousarray(np.array(noise, dtype=float).reshape(-1)))
+
+
+def _finite_stream(name: str, arr: np.ndarray) -> None:
+    if not np.all(np.isfinite(arr)):
+        i = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise ConfigError(f"{name}[{i}]={arr[i]!r}: a pre-drawn random stream must be finite")
+
+
+def fly(*, plant, ctrl, sc, cfg, traj, arm_schedule, mocap, imu, enc, est, sd, events, manoeuvres, rec,
+        object_names, n_steps, dt, divisors, first_step_at, limits) -> tuple[str, str, int, int, dict]:
+    """Fly the trial set up by the runner; fills ``rec``. Returns
+    ``(status name, message, recorded rows, steps done, info)``; the status names those of
+    :class:`~pregme.sim.runner.ExitStatus`."""
+    import math
+
+    sim, why = _module()
+    if sim is None:
+        raise ConfigError(why)
+    kind, core = _controller_core(ctrl)
+    if kind is None:
+        raise ConfigError(core)
+    arm_div, imu_div, ctrl_div, rec_div = divisors
+    m = plant.model
+    vinfo = plant.vehicle_info
+    k_steps, dropped, arrival, noise = _mocap_schedule(mocap, n_steps, dt, first_step_at)
+    imu_rows = _take_rows(imu._noise, n_steps // imu_div)
+    enc_rows = _take_rows(enc._noise, n_steps // ctrl_div)
+    for name, arr in (("imu_rows", imu_rows), ("enc_rows", enc_rows), ("mocap_noise", noise),
+                      ("mocap_arrival", arrival)):
+        _finite_stream(name, arr)
+    floor = np.array([m.geom(i).name == "floor" for i in range(m.ngeom)], dtype=float)
+    base_root = int(m.body_rootid[m.body("base").id])
+    vehicle_geoms = np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)], dtype=float)
+
+    def idx(a):
+        a = np.arange(a.start, a.stop) if isinstance(a, slice) else np.asarray(a)
+        return np.asarray(a, dtype=float)
+
+    act_adr = m.actuator_actadr
+    rotor_act = act_adr[idx(plant._rotor_act).astype(int)]
+    esc = vinfo.esc_omega_min_ratio
+    c = {
+        "base_body": plant._base, "ee_site": plant._ee_site, "ee_body": plant._ee_body,
+        "qadr": idx(plant._qadr), "dadr": idx(plant._dadr), "rotor_ctrl": idx(plant._rotor_act),
+        "rotor_act": rotor_act.astype(float), "rotor_actuator": idx(plant._rotor_act),
+        "joint_ctrl": idx(plant._joint_act), "ff_ctrl": idx(plant._ff_act),
+        "kd": np.asarray(plant._kd, dtype=float), "jrange_lo": plant._jrange_lo.astype(float),
+        "jrange_hi": plant._jrange_hi.astype(float), "thrust_lo": plant._thrust_lo, "thrust_hi": plant._thrust_hi,
+        "tau_up": plant._tau_motor, "tau_down": plant._tau_motor_down, "lag_asymmetric": bool(plant._lag_asymmetric),
+        "mass_total": float(vinfo.mass_total_kg), "inertia": np.ascontiguousarray(plant._I, dtype=float).reshape(-1),
+        "inertia_inv": np.ascontiguousarray(plant._I_inv, dtype=float).reshape(-1),
+        "torque_map": np.ascontiguousarray(plant._torque_map, dtype=float).reshape(-1),
+        "floor_geom": floor, "vehicle_geom": vehicle_geoms,
+        "object_root_body": np.array([int(m.body_rootid[plant._objects[n][1]]) for n in object_names], dtype=float),
+        "crash_height_m": float(limits.crash_height_m),
+        "cos_tilt_min": math.cos(math.radians(limits.max_tilt_deg)),
+        "max_rate_rad_s": float(limits.max_rate_rad_s), "flyaway_err_m": float(limits.flyaway_err_m),
+        "dt": dt, "n_steps": int(n_steps), "arm_div": arm_div, "imu_div": imu_div, "ctrl_div": ctrl_div,
+        "rec_div": rec_div, "yaw": float(sc.yaw_rad), "manoeuvres": np.array(manoeuvres, dtype=float),
+        "k_event": first_step_at(events[0].t_s, -1, dt) if events else n_steps + 1,
+        "segments": _trajectory_rows(traj), "segment_starts": np.array(traj._starts, dtype=float),
+        "final_p": np.asarray(traj._final, dtype=float),
+        "arm_starts": np.array(arm_schedule.starts, dtype=float), "arm_shift": float(arm_schedule.shift),
+        "arm_profiles": _arm_rows(arm_schedule),
+        "mocap_step": k_steps, "mocap_dropped": dropped, "mocap_arrival": arrival, "mocap_noise": noise,
+        "mocap_max_age_s": float(cfg.mocap_max_age_s), "mocap_latest_stamp": float(mocap.latest.stamp),
+        "mocap_latest_arrival": float(mocap.latest.arrival), "mocap_latest_p": np.asarray(mocap.latest.p_W, float),
+        "imu_rows": imu_rows, "gyro_sd": float(cfg.gyro_noise_sd_rad_s), "accel_sd": float(cfg.accel_noise_sd_mps2),
+        "att_phi": float(imu._att_phi), "att_drive": float(imu._att_drive),
+        "gyro_bias": np.asarray(imu.gyro_bias, float), "att_err": np.asarray(imu.att_err, float),
+        "imu_gyro": np.asarray(imu.gyro, float), "imu_accel": np.asarray(imu.accel, float),
+        "imu_q": np.asarray(imu.q_WB, float), "imu_stamp": float(imu.stamp),
+        "enc_rows": enc_rows, "joint_pos_sd": float(cfg.joint_pos_noise_sd_rad),
+        "joint_vel_sd": float(cfg.joint_vel_noise_sd_rad_s),
+        "est_q_acc": est.q_acc, "est_r_pos": est.r_pos, "est_delay_s": est.delay_s,
+        "est_g_n": np.asarray(est.g_n, float), "est_t_fused": est._t_fused, "est_t_state": est._t_state,
+        "est_t_imu": est._t_imu, "est_p": np.asarray(est._p, float), "est_v": np.asarray(est._v, float),
+        "est_P": np.array(est._P, dtype=float), "est_p_W": np.asarray(est.p_W, float),
+        "est_v_W": np.asarray(est.v_W, float), "est_buffered": len(est._buf),
+        "joint_pos0": np.asarray(sd.joint_pos, float), "joint_vel0": np.asarray(sd.joint_vel, float),
+        "joint_ref0": np.asarray(plant._q_ref, float),
+        "controller_kind": kind, "esc_thrust_min": float(vinfo.thrust_min_N), "esc_thrust_max": float(vinfo.thrust_max_N),
+        "esc_has_ratio": esc is not None, "esc_ratio": 0.0 if esc is None else float(esc),
+    }
+    if kind in ("px4", "flight"):
+        c["wrench"] = np.ascontiguousarray(ctrl._wrench, dtype=float).reshape(-1)
+        c["last_thrust"] = np.asarray(ctrl._last, dtype=float)
+    if kind == "flight":
+        c |= {"flight_yaw_prev": float(ctrl._yaw_prev), "flight_yaw_rate": float(ctrl._yaw_rate),
+              "flight_t_pos": float(ctrl._t_pos), "flight_joints_last": np.asarray(ctrl._joints_last, float)}
+    object_series = [rec[f"obj_{n}_{key}"] for n in object_names for key in ("p", "q", "held")]
+    trial = sim.Trial()
+    trial.setup(m, plant.data, c, rec, object_series, core)
+
+    def held_index():
+        return object_names.index(plant.attached) if plant.attached in object_names else -1
+
+    trial.set_event(c["k_event"], held_index())
+    status, message = "OK", ""
+    code = trial.start()
+    while code == _RUNNING or code == _EVENT_DUE:
+        if code == _EVENT_DUE:
+            t_prev = trial.k * dt
+            while events and events[0].t_s <= t_prev + 1e-9:
+                ev = events.pop(0)
+                try:
+                    plant.attach(ev.object) if ev.action == "attach" else plant.release()
+                except ConfigError as err:
+                    status, message = "DIVERGED", f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+                    break
+            if status != "OK":
+                break
+            trial.set_event(first_step_at(events[0].t_s, trial.k, dt) if events else n_steps + 1, held_index())
+        code = trial.run()
+    t = trial.t_stop
+    if code == _BAD_COMMAND:
+        f = np.array(trial.bad_thrust)
+        status, message = "NAN", f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
+    elif code == _NON_FINITE:
+        status, message = "NAN", f"non-finite state at t={t:.3f} s"
+    elif code == _MUJOCO_WARN:
+        status, message = "NAN", f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
+    elif code == _FLOOR_CONTACT:
+        status, message = "CRASHED", f"vehicle part {m.geom(int(trial.index)).name!r} touched the floor at t={t:.3f} s"
+    elif code == _TOO_LOW:
+        status, message = "CRASHED", f"base {trial.value:.3f} m above the ground at t={t:.3f} s"
+    elif code == _TILT:
+        status, message = "DIVERGED", f"tilt beyond {limits.max_tilt_deg:g} deg at t={t:.3f} s"
+    elif code == _RATE:
+        status, message = "DIVERGED", f"body rate {trial.value:.1f} rad/s at t={t:.3f} s"
+    elif code == _FLYAWAY:
+        status, message = "FLYAWAY", f"{trial.value:.2f} m from the reference at t={t:.3f} s"
+    elif code == _BAD_ARM_REF:
+        plant.set_arm_reference(*arm_schedule.reference(t))  # raises the Python runner's ConfigError
+        raise ConfigError(f"arm reference at t={t:.3f} s rejected")
+    elif code == _STREAM_END:
+        raise RuntimeError(f"compiled runner: a pre-drawn random stream ran out at t={t:.3f} s (a bug)")
+    # The plant as the Python loop would leave it (truth and joint reference of the last step).
+    plant._q_ref = np.array(trial.joint_ref)
+    plant._stepped = plant._stepped or trial.k > 0
+    plant._truth = None
+    n_cap = int(trial.mocap_captures)
+    info = {"mocap_frames": n_cap, "mocap_dropped": int(dropped[:n_cap].sum())}
+    return status, message, int(trial.i_rec), int(trial.k), info
