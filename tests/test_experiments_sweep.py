@@ -61,8 +61,8 @@ def test_trial_count_must_be_a_positive_integer(bad):
 
 def test_bad_backend_and_duplicate_specs_are_refused(tmp_path):
     specs = _specs()
-    with pytest.raises(ConfigError, match="backend='threads'"):
-        run_sweep(specs, tmp_path, trial_fn=synthetic_trial, backend="threads", progress=False)
+    with pytest.raises(ConfigError, match="backend='fibers'"):
+        run_sweep(specs, tmp_path, trial_fn=synthetic_trial, backend="fibers", progress=False)
     with pytest.raises(ConfigError, match="duplicate"):
         run_sweep(specs + specs[:1], tmp_path, trial_fn=synthetic_trial, progress=False)
     with pytest.raises(ConfigError, match="duration_s=-1"):

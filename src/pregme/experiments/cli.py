@@ -18,12 +18,15 @@ def _check_positive(args, names: tuple[str, ...]) -> None:
 
 
 def _add_sweep_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=("process", "ray", "serial"), default="process",
-                   help="where trials run: local worker processes (default), a Ray cluster, or serially")
+    from pregme.experiments.sweep import BACKENDS
+
+    p.add_argument("--backend", choices=BACKENDS, default="process",
+                   help="where trials run: local worker processes (default), threads of this process "
+                        "(parallel where the compiled runner flies), a Ray cluster, or serially")
     p.add_argument("--address", default=None,
                    help="Ray cluster address (with --backend ray); default: a local Ray")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes for --backend process (default: the CPU count)")
+                   help="worker processes (or threads) for --backend process/threads (default: the CPU count)")
     p.add_argument("--extra", nargs="*", default=None, metavar="CONTROLLER",
                    help="controllers flown beside the paper's (default: pregme-tuned, pregme-search when "
                         "a search result is shipped or given with --tuned, and every registered peer "

@@ -53,7 +53,7 @@ STATUS_ERROR = "ERROR"
 #: The status of a trial that flew to the end.
 STATUS_OK = "OK"
 
-BACKENDS = ("process", "ray", "serial")
+BACKENDS = ("process", "threads", "ray", "serial")
 
 
 def evaluation_seeds(n: int) -> list[int]:
@@ -310,10 +310,15 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
         ``trial_fn(spec) -> result`` with ``.status``, ``.message``, ``.metrics``, ``.summary()``,
         ``.save(dir)``; default :func:`run_real_trial` (the MuJoCo simulator). Must be picklable
         (a module-level function) for the ``process`` and ``ray`` backends.
-    backend : {"process", "ray", "serial"}
-        Local worker processes (default), a Ray cluster, or this process (debugging).
+    backend : {"process", "threads", "ray", "serial"}
+        Local worker processes (default), threads of this process, a Ray cluster, or this process
+        one trial after the other (debugging). ``threads`` runs in parallel only where a trial
+        releases the GIL: the compiled runner's loop does (:mod:`pregme.sim.compiled`), set-up and
+        the Python runner do not; a trial that crashes the interpreter takes the sweep with it
+        (``process`` isolates that).
     workers : int, optional
-        Worker processes for ``process`` (default: the CPU count, at most the number of trials).
+        Worker processes for ``process``, threads for ``threads`` (default: the CPU count, at most
+        the number of trials).
     address : str, optional
         Ray cluster address (``ray.init(address=...)``); default: a running local Ray, else a new one.
     progress : bool
@@ -353,11 +358,29 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
                     bar.update(1)
             elif backend == "process":
                 _run_processes(todo, out_dir, trial_fn, workers, bar)
+            elif backend == "threads":
+                _run_threads(todo, out_dir, trial_fn, workers, bar)
             else:
                 _run_ray(todo, out_dir, trial_fn, address, bar)
     finally:
         bar.close()
     return [load_record(trial_dir(out_dir, s)) for s in specs]
+
+
+def _run_threads(todo, out_dir, trial_fn, workers, bar) -> None:
+    """Run ``todo`` in worker threads of this process; each finished trial is stored (by this
+    thread) the moment it ends. Ctrl-C cancels the trials not yet started; running ones finish."""
+    n = min(workers or os.cpu_count() or 1, len(todo))
+    pool = cf.ThreadPoolExecutor(max_workers=n, thread_name_prefix="pregme-trial")
+    try:
+        futures = [pool.submit(_execute, trial_fn, spec) for spec in todo]
+        for fut in cf.as_completed(futures):
+            _store(out_dir, fut.result())  # _execute never raises
+            bar.update(1)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _run_processes(todo, out_dir, trial_fn, workers, bar) -> None:

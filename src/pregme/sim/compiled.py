@@ -23,8 +23,9 @@ scripted grasp and release, sensor outages from the sensor settings), every C++ 
 (``pregme``, ``pregme-tuned``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
 ``pregme-flight``, ``pregme-flight-latest``, with any options), both vehicles, any rates and
 recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
-faults in flight (:mod:`pregme.sim.faults`), controllers written in Python, and a ``pregme._sim``
-built against another MuJoCo version than the one loaded.
+faults in flight (:mod:`pregme.sim.faults`), controllers written in Python (or any object other than
+the registered adapters, e.g. a wrapper), a plant other than :class:`~pregme.sim.plant.Plant` itself
+(an instrumented subclass), and a ``pregme._sim`` built against another MuJoCo than the one loaded.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from pregme.errors import ConfigError
+from pregme.sim.plant import Plant  # bound at import: a test's substitute for pregme.sim.plant.Plant is no Plant
 
 # Stop codes of cpp/sim/trial.hpp (StopCode).
 _RUNNING, _FINISHED, _EVENT_DUE, _BAD_COMMAND, _NON_FINITE, _MUJOCO_WARN = 0, 1, 2, 3, 4, 5
@@ -69,18 +71,20 @@ def _controller_core(ctrl):
     return kind, core
 
 
-def unsupported(ctrl, faults, traj, vehicle_info) -> str:
+def unsupported(plant, ctrl, faults, traj) -> str:
     """Why the compiled runner cannot fly this trial (one line), or "" when it can."""
     _, why = _module()
     if why:
         return why
+    if type(plant) is not Plant:  # a subclass may change what a step does; the compiled loop would not see it
+        return f"the plant is a {type(plant).__name__}, not a Plant: instrumented plants fly in the Python runner"
     if faults is not None:
         return "faults in flight (pregme.sim.faults) are flown by the Python runner only"
     kind, why = _controller_core(ctrl)
     if kind is None:
         return why
-    if len(vehicle_info.arm_joint_names) != 6:
-        return f"the compiled runner needs a 6-joint arm; this vehicle has {len(vehicle_info.arm_joint_names)}"
+    if len(plant.joint_names) != 6:
+        return f"the compiled runner needs a 6-joint arm; this vehicle has {len(plant.joint_names)}"
     try:
         _trajectory_rows(traj)
     except TypeError as err:
@@ -173,7 +177,7 @@ def _mocap_schedule(mocap, n_steps: int, dt: float, first_step_at):
 def _finite_stream(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise ConfigError(f"{name}[{i}]={arr[i]!r}: a pre-drawn random stream must be finite")
+        raise ConfigError(f"{name}[{i}]={float(arr[i])!r}: a pre-drawn random stream must be finite")
 
 
 def fly(*, plant, ctrl, sc, cfg, traj, arm_schedule, mocap, imu, enc, est, sd, events, manoeuvres, rec,
