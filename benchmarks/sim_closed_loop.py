@@ -9,7 +9,13 @@ Prints steps per second (1 step = 1 physics step of ``Plant.physics_dt``) for:
    from ``tests/`` and every registered controller that builds here), its set-up taken out;
 4. ``runner without <name>'s updates``: the same with the controller's own ``update`` time taken
    out (measured around each call): the cost of the runner itself (sensors, estimator, reference,
-   recording, stop checks, arm references) on top of ``plant.step``.
+   recording, stop checks, arm references) on top of ``plant.step``;
+5. ``compiled loop, <name>``: the same trial flown by the compiled runner (``run_trial(...,
+   runner="compiled")``, :mod:`pregme.sim.compiled`): sensors, estimator, truth at the recording
+   rate, stop checks and recording all on, as in 3; its set-up (measured on a 10 ms trial of the
+   same controller) taken out the same way. The Python-runner rows (3, 4) are the loop as it was
+   before the compiled one landed (``runner="python"``; a wrapped controller such as the timing
+   wrapper here always flies there).
 
 and each one's cost relative to the bare physics (``ratio = bare steps/s ÷ steps/s``). Absolute
 numbers on a shared machine are noisy; the ratios are what to compare. Times are this process's
@@ -78,7 +84,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", default="circle")
-    ap.add_argument("--controllers", nargs="*", default=["pregme", "px4"],
+    ap.add_argument("--controllers", nargs="*", default=["pregme", "pregme-tuned", "px4", "indi", "pregme-flight"],
                     help="registered controllers to time as well (skipped if they do not build)")
     args = ap.parse_args(argv)
 
@@ -129,8 +135,13 @@ def main(argv=None) -> int:
     def trial_time(factory, seconds):
         ctrl = Timed(factory())
         t0 = time.process_time()
-        r = run_trial(sc, ctrl, seed=0, duration_s=seconds)
+        r = run_trial(sc, ctrl, seed=0, duration_s=seconds, runner="python")
         return time.process_time() - t0, ctrl.update_s, r
+
+    def compiled_time(name, seconds):
+        t0 = time.process_time()
+        r = run_trial(sc, name, seed=0, duration_s=seconds, runner="compiled")
+        return time.process_time() - t0, r
 
     # Set-up (model compile, sensors, first update) measured on a 10 ms trial and taken out.
     setup_s = min(trial_time(factories["test-pd"], 0.01)[0] for _ in range(args.repeat))
@@ -146,6 +157,12 @@ def main(argv=None) -> int:
         note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
         rows.append((f"closed loop, {name}", n / loop_s, note))
         rows.append((f"  runner without {name}'s updates", n / max(loop_s - ctrl_s, 1e-9), ""))
+    for name in [n for n in factories if n != "test-pd"]:
+        setup_c = min(compiled_time(name, 0.01)[0] for _ in range(args.repeat))
+        total, r = min((compiled_time(name, args.seconds) for _ in range(args.repeat)), key=lambda x: x[0])
+        n = r.info["steps"]
+        note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
+        rows.append((f"compiled loop, {name}", n / max(total - setup_c, 1e-9), note))
 
     bare_rate = rows[0][1]
     print(f"# {args.scenario}, {args.seconds:g} s simulated per run, physics dt {plant.physics_dt:g} s, "

@@ -19,6 +19,7 @@ import pytest
 from pregme.errors import ConfigError
 from pregme.scenarios import Event, load_scenario
 from pregme.sim import compiled
+from pregme.sim.faults import parse_fault_spec
 from pregme.sim.runner import ExitStatus, run_trial
 
 SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
@@ -93,6 +94,22 @@ def test_scripted_release_and_grasp_fly_the_same():
     a, b = _both(sc, "pregme", seed=0, duration_s=SHORT_S)
     held = a.series["obj_staff_held"]
     assert held[0] == 1.0 and held[10] == 1.0 and held[11] == 0.0 and held[12] == 1.0
+    assert_same_trial(a, b)
+
+
+@pytest.mark.parametrize("fault, controller", [
+    ("mocap_dropout:0.1:0.1", "pregme"), ("latency_spike:0.1:0.2:0.1", "px4"), ("imu_noise:0.1:0.1:0.3", "indi"),
+    ("imu_dropout:0.1:0.05", "pregme-flight"), ("motor_loss:0.1:inf:0.3:2", "pregme-tuned"),
+    ("joint_stuck:0.1:inf::3", "px4"),
+])
+def test_faults_in_flight_fly_the_same(fault, controller):
+    sc = dataclasses.replace(load_scenario("figure8"), faults=(parse_fault_spec(fault),))
+    a, b = _both(sc, controller, seed=1, duration_s=SHORT_S)
+    active = a.series["fault_active"]
+    assert active[5] == 0.0 and active[12] == 1.0  # off before 0.1 s, on after
+    if fault.startswith("joint_stuck"):  # joint 3's reference held from the tick at 0.1 s on
+        ref = a.series["joint_ref"][:, 3]
+        assert ref[11] != ref[5] and np.all(ref[12:] == ref[12])
     assert_same_trial(a, b)
 
 
@@ -173,12 +190,9 @@ def test_what_the_compiled_runner_does_not_fly_goes_to_the_python_runner():
         run_trial("circle", ctrl, seed=0, duration_s=0.1, runner="compiled")
     r = run_trial("circle", ctrl, seed=0, duration_s=0.1)
     assert r.info["runner"] == "python" and "not one of the C++ controllers" in r.info["runner_note"]
-    sc = load_scenario("circle")
-    from pregme.sim.faults import parse_fault_spec
-
-    sc = dataclasses.replace(sc, faults=(parse_fault_spec("imu_dropout:0.05"),))
+    sc = dataclasses.replace(load_scenario("staff"), faults=(parse_fault_spec("payload_release:0.05"),))
     r = run_trial(sc, "pregme", seed=0, duration_s=0.1)
-    assert r.info["runner"] == "python" and "faults in flight" in r.info["runner_note"]
+    assert r.info["runner"] == "python" and "'payload_release'" in r.info["runner_note"]
 
 
 def test_a_module_built_for_another_mujoco_is_not_used(monkeypatch):

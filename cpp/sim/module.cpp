@@ -209,6 +209,18 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   V.v_W = fixed<3>(c, "est_v_W");
   if (nb::cast<long>(c["est_buffered"]) != 0) throw nb::value_error("the estimator must start with an empty buffer");
 
+  // Faults in flight, tabulated (compiled.py _fault_tables); absent without faults.
+  if (c.contains("fault_tick")) {
+    for (const char* key : {"fault_tick", "imu_burst", "fault_record"}) self.keep.push_back(c[key]);
+    Array ft = array(c, "fault_tick"), ib = array(c, "imu_burst"), fr = array(c, "fault_record");
+    T.fault_tick = ft.data();
+    T.n_fault_tick = ft.size() / ps::Trial::kFaultTickWidth;
+    T.imu_burst = ib.size() ? ib.data() : nullptr;
+    T.n_imu_burst = ib.size() / ps::Trial::kBurstWidth;
+    T.fault_record = fr.data();
+    T.n_fault_record = fr.size();
+  }
+
   // The sensors of the first command (those the controller was reset with).
   ps::Sensors& s0 = T.sd;
   s0.t = 0.0;
@@ -222,6 +234,7 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   s0.mocap_stamp = M.latest.stamp;
   s0.mocap_new = true;
   s0.mocap_valid = M.valid(0.0);
+  s0.imu_valid = c.contains("imu_valid0") ? nb::cast<bool>(c["imu_valid0"]) : true;
   T.joint_ref = fixed<6>(c, "joint_ref0");
 
   // Series to fill (row-major float64, rows preallocated).

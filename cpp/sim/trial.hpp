@@ -102,6 +102,18 @@ class Trial {
   int held_object = -1;      // index into plant.object_root_body, -1 none (set by Python after events)
   long k_event = 0;          // step of the next scripted event (n_steps + 1: none)
 
+  // Faults in flight (pregme/sim/faults.py), as far as they are known ahead of time; the Python
+  // side tabulates them (nullptr: none). Per controller tick (row k / ctrl_div - 1):
+  // imu_valid, rotor efficiency (4), joint stuck (6, 1: the fault acts). Per IMU sample
+  // (row k / imu_div - 1): the burst's gyro SD, then 6 standard normals (gyro, accel).
+  // Per record row: how many faults act.
+  static constexpr int kFaultTickWidth = 11, kBurstWidth = 7;
+  const double* fault_tick = nullptr;
+  const double* imu_burst = nullptr;
+  const double* fault_record = nullptr;
+  std::size_t n_fault_tick = 0, n_imu_burst = 0, n_fault_record = 0;
+  static constexpr double kAccelPerGyroSd = 10.0;  // faults.IMU_ACCEL_PER_GYRO_SD
+
   // Outputs.
   long k = 0, i_rec = 0;
   int code = kRunning;
@@ -167,6 +179,18 @@ class Trial {
         imuTruth(q, w, sf);
         if (imu.next >= imu.n_rows) return stop(kStreamEnd, t);
         imu.sample(t, q, w, sf);
+        if (imu_burst) {
+          const std::size_t row = static_cast<std::size_t>(k / s.imu_div - 1);
+          if (row >= n_imu_burst) return stop(kStreamEnd, t);
+          const double* b = imu_burst + kBurstWidth * row;
+          const double sd = b[0];
+          if (sd > 0.0) {
+            for (int a = 0; a < 3; ++a) {
+              imu.gyro[a] = imu.gyro[a] + sd * b[1 + a];
+              imu.accel[a] = imu.accel[a] + kAccelPerGyroSd * sd * b[4 + a];
+            }
+          }
+        }
         est.predict(t, imu.accel, imu.q);
         while (!mocap.pending.empty() && mocap.pending.front().arrival <= t + 1e-12) {
           const MocapFrame f = mocap.pending.front();
@@ -192,9 +216,28 @@ class Trial {
           jp_true[j] = d->qpos[plant.qadr[j]];
           jv_true[j] = d->qvel[plant.dadr[j]];
         }
+        bool imu_valid = true;
+        if (fault_tick) {  // FaultInjector.tick(t): efficiency and stuck joints for this tick
+          const std::size_t row = static_cast<std::size_t>(k / s.ctrl_div - 1);
+          if (row >= n_fault_tick) return stop(kStreamEnd, t);
+          const double* f = fault_tick + kFaultTickWidth * row;
+          imu_valid = f[0] != 0.0;
+          for (int i = 0; i < 4; ++i) efficiency_[i] = f[1 + i];
+          for (int j = 0; j < kArmJoints; ++j) {
+            if (f[5 + j] != 0.0) {
+              if (!stuck_[j]) {
+                stuck_[j] = true;
+                stuck_angle_[j] = jp_true[j];
+              }
+            } else {
+              stuck_[j] = false;
+            }
+          }
+        }
         if (enc.next >= enc.n_rows) return stop(kStreamEnd, t);
         enc.read(jp_true, jv_true, jp, jv);
         Sensors now = sensors(t, mocap_new, jp, jv);
+        now.imu_valid = imu_valid;
         if (!command(t, now, reference(t, new_man))) return code;
         mocap_new = false;
       }
@@ -220,6 +263,9 @@ class Trial {
   Command cmd_{};
   bool have_cmd_ = false;
   bool mocap_new = false;  // a frame arrived since the last controller tick (kept across run() calls)
+  std::array<double, 4> efficiency_{1.0, 1.0, 1.0, 1.0};  // motor_loss: command factor per rotor
+  bool stuck_[kArmJoints]{};                               // joint_stuck: held joints and their angles
+  double stuck_angle_[kArmJoints]{};
   mjData* kin_ = nullptr;
   std::vector<double> jacp_, jacr_, jacp_dot_;
 
@@ -273,7 +319,8 @@ class Trial {
     cmd_ = c;
     have_cmd_ = true;
     for (int i = 0; i < 4; ++i) {
-      const double u = std::min(std::max(f[i], plant.thrust_lo), plant.thrust_hi);
+      const double e = fault_tick ? f[i] * efficiency_[i] : f[i];  // motor_loss scales the command
+      const double u = std::min(std::max(e, plant.thrust_lo), plant.thrust_hi);
       d->ctrl[plant.rotor_ctrl[i]] = u;
       if (plant.lag_asymmetric) {
         m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up : plant.tau_down;
@@ -291,6 +338,12 @@ class Trial {
   bool setArmReference(double t) {
     Vec6d q, qd;
     arm.reference(t, q, qd);
+    for (int j = 0; j < kArmJoints; ++j) {
+      if (stuck_[j]) {  // joint_stuck: its reference held at the angle it had when the fault began
+        q[j] = stuck_angle_[j];
+        qd[j] = 0.0;
+      }
+    }
     for (int j = 0; j < kArmJoints; ++j) {
       if (!(q[j] >= plant.jrange_lo[j] && q[j] <= plant.jrange_hi[j]) || !std::isfinite(qd[j])) {
         index = j;
@@ -473,7 +526,7 @@ class Trial {
     put(S[29], i, mocap.latest.p.data());
     put1(S[30], i, mocap.latest.stamp);
     put1(S[31], i, mocap.valid(t) ? 1.0 : 0.0);
-    put1(S[33], i, 0.0);  // no faults in the compiled runner
+    put1(S[33], i, fault_record && static_cast<std::size_t>(i) < n_fault_record ? fault_record[i] : 0.0);
     if (!object_series.empty()) {
       mju_copy(kin_->qpos, d->qpos, m->nq);
       mj_kinematics(m, kin_);

@@ -19,11 +19,15 @@ OpenBLAS, whose run-time-selected kernels sum in their own order, so they agree 
 (``tests/test_sim_compiled.py`` states the tolerance).
 
 Covered: every scenario (trajectories, arm profiles and their cross-fades, payloads, the cart,
-scripted grasp and release, sensor outages from the sensor settings), every C++ controller
+scripted grasp and release, sensor outages from the sensor settings), the faults in flight
+``mocap_dropout``, ``latency_spike``, ``imu_noise``, ``imu_dropout``, ``motor_loss`` and
+``joint_stuck`` (tabulated ahead of time on the loop's clocks; the stuck angle is read in flight),
+every C++ controller
 (``pregme``, ``pregme-tuned``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
 ``pregme-flight``, ``pregme-flight-latest``, with any options), both vehicles, any rates and
 recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
-faults in flight (:mod:`pregme.sim.faults`), controllers written in Python (or any object other than
+the faults ``payload_grab`` and ``payload_release`` (a grasp inside a controller tick) and two
+``joint_stuck`` on one joint, controllers written in Python (or any object other than
 the registered adapters, e.g. a wrapper), a plant other than :class:`~pregme.sim.plant.Plant` itself
 (an instrumented subclass), and a ``pregme._sim`` built against another MuJoCo than the one loaded.
 """
@@ -79,7 +83,13 @@ def unsupported(plant, ctrl, faults, traj) -> str:
     if type(plant) is not Plant:  # a subclass may change what a step does; the compiled loop would not see it
         return f"the plant is a {type(plant).__name__}, not a Plant: instrumented plants fly in the Python runner"
     if faults is not None:
-        return "faults in flight (pregme.sim.faults) are flown by the Python runner only"
+        kinds = [f.kind for f in faults.faults]
+        payload = sorted({k for k in kinds if k in ("payload_grab", "payload_release")})
+        if payload:
+            return f"the fault {payload[0]!r} (a grasp or release inside a controller tick) is flown by the Python runner only"
+        stuck = [f.target for f in faults.faults if f.kind == "joint_stuck"]
+        if len(stuck) != len(set(stuck)):
+            return "two joint_stuck faults on one joint are flown by the Python runner only"
     kind, why = _controller_core(ctrl)
     if kind is None:
         return why
@@ -174,13 +184,47 @@ def _mocap_schedule(mocap, n_steps: int, dt: float, first_step_at):
             np.ascontiguousarray(np.array(noise, dtype=float).reshape(-1)))
 
 
+def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, rec_div: int) -> dict:
+    """The faults' effects tabulated on the loop's clocks (cpp/sim/trial.hpp): per controller tick
+    what FaultInjector.tick and imu_valid give, per IMU sample the burst (its SD and the normals the
+    injector's own stream gives, drawn in the same order), per record row FaultInjector.active."""
+    from pregme.sim.faults import IMU_ACCEL_PER_GYRO_SD
+
+    assert IMU_ACCEL_PER_GYRO_SD == 10.0  # the compiled loop's kAccelPerGyroSd
+    fs = faults.faults
+    ticks = []
+    for j in range(1, n_steps // ctrl_div + 1):
+        t = j * ctrl_div * dt
+        eff = np.ones(4)
+        for f in fs:
+            if f.kind == "motor_loss" and f.active(t):
+                eff[f.target - 1] *= 1.0 - f.magnitude
+        stuck = np.zeros(6)
+        for f in fs:
+            if f.kind == "joint_stuck" and f.active(t):
+                stuck[f.target] = 1.0
+        ticks.append(np.concatenate([[float(faults.imu_valid(t))], eff, stuck]))
+    bursts = [f for f in fs if f.kind == "imu_noise"]
+    burst = []
+    if bursts:
+        for j in range(1, n_steps // imu_div + 1):
+            t = j * imu_div * dt
+            sd = sum(f.magnitude for f in bursts if f.active(t))
+            n = faults._rng.standard_normal((2, 3)) if sd > 0.0 else np.zeros((2, 3))
+            burst.append(np.concatenate([[float(sd)], n.reshape(-1)]))
+    record = [faults.active(i * rec_div * dt) for i in range(n_steps // rec_div + 1)]
+    return {"fault_tick": np.ascontiguousarray(np.array(ticks, dtype=float).reshape(-1)),
+            "imu_burst": np.ascontiguousarray(np.array(burst, dtype=float).reshape(-1)),
+            "fault_record": np.array(record, dtype=float), "imu_valid0": bool(faults.imu_valid(0.0))}
+
+
 def _finite_stream(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
         raise ConfigError(f"{name}[{i}]={float(arr[i])!r}: a pre-drawn random stream must be finite")
 
 
-def fly(*, plant, ctrl, sc, cfg, traj, arm_schedule, mocap, imu, enc, est, sd, events, manoeuvres, rec,
+def fly(*, plant, ctrl, sc, cfg, faults, traj, arm_schedule, mocap, imu, enc, est, sd, events, manoeuvres, rec,
         object_names, n_steps, dt, divisors, first_step_at, limits) -> tuple[str, str, int, int, dict]:
     """Fly the trial set up by the runner; fills ``rec``. Returns
     ``(status name, message, recorded rows, steps done, info)``; the status names those of
@@ -262,6 +306,9 @@ def fly(*, plant, ctrl, sc, cfg, traj, arm_schedule, mocap, imu, enc, est, sd, e
     if kind == "flight":
         c |= {"flight_yaw_prev": float(ctrl._yaw_prev), "flight_yaw_rate": float(ctrl._yaw_rate),
               "flight_t_pos": float(ctrl._t_pos), "flight_joints_last": np.asarray(ctrl._joints_last, float)}
+    if faults is not None:
+        c |= _fault_tables(faults, n_steps, dt, ctrl_div, imu_div, rec_div)
+        _finite_stream("imu_burst", c["imu_burst"])
     object_series = [rec[f"obj_{n}_{key}"] for n in object_names for key in ("p", "q", "held")]
     trial = sim.Trial()
     trial.setup(m, plant.data, c, rec, object_series, core)

@@ -402,7 +402,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     compiled_info = {}
     if flown_by == "compiled":
         status_name, message, i_rec, k_done, compiled_info = compiled.fly(
-            plant=plant, ctrl=ctrl, sc=sc, cfg=cfg, traj=traj, arm_schedule=arm_schedule, mocap=mocap, imu=imu,
+            plant=plant, ctrl=ctrl, sc=sc, cfg=cfg, faults=faults, traj=traj, arm_schedule=arm_schedule, mocap=mocap, imu=imu,
             enc=enc, est=est, sd=sd, events=events, manoeuvres=manoeuvres, rec=rec, object_names=object_names,
             n_steps=n_steps, dt=dt, divisors=(arm_div, imu_div, ctrl_div, rec_div), first_step_at=_first_step_at,
             limits=lim)
