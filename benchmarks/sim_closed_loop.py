@@ -2,7 +2,9 @@
 
 Prints steps per second (1 step = 1 physics step of ``Plant.physics_dt``) for:
 
-1. ``bare mj_step``:   ``mujoco.mj_step`` on the plant's model, nothing else;
+1. ``bare mj_step``:   ``mujoco.mj_step`` on the plant's model, nothing else, one Python call per
+   step (the baseline of every ratio), and ``bare mj_step, one call``: the same steps in one
+   ``mj_step(m, d, nstep)`` call (MuJoCo's own C loop: the physics alone; its ratio is the last column);
 2. ``plant.step``:     the plant's single step (motor lag and joint PID run inside MuJoCo), and
    the same with ``Plant.truth()`` read at the recording rate (100 Hz);
 3. ``closed loop, <name>``: a whole trial of the scenario with a controller (the test PD controller
@@ -101,6 +103,13 @@ def main(argv=None) -> int:
         for _ in range(steps):
             mujoco.mj_step(m, d)
 
+    def bare_one_call():
+        plant.reset(p_W=[0.0, 0.0, -1.5])
+        m, d = plant.model, plant.data
+        d.ctrl[:] = 0.0
+        d.ctrl[plant._rotor_act] = hover
+        mujoco.mj_step(m, d, steps)
+
     def plant_only():
         plant.reset(p_W=[0.0, 0.0, -1.5])
         plant.set_rotor_commands(hover)
@@ -116,6 +125,7 @@ def main(argv=None) -> int:
                 plant.truth()
 
     rows = [("bare mj_step", best_rate(bare, steps, args.repeat), ""),
+            ("bare mj_step, one call", best_rate(bare_one_call, steps, args.repeat), ""),
             ("plant.step", best_rate(plant_only, steps, args.repeat), ""),
             ("plant.step + truth() at 100 Hz", best_rate(plant_truth, steps, args.repeat), "")]
 
@@ -164,12 +174,12 @@ def main(argv=None) -> int:
         note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
         rows.append((f"compiled loop, {name}", n / max(total - setup_c, 1e-9), note))
 
-    bare_rate = rows[0][1]
+    bare_rate, c_rate = rows[0][1], rows[1][1]
     print(f"# {args.scenario}, {args.seconds:g} s simulated per run, physics dt {plant.physics_dt:g} s, "
           f"best of {args.repeat}; set-up {1e3 * setup_s:.0f} ms per trial (not in the rates)")
-    print(f"{'loop':<40} {'steps/s':>10} {'ratio to bare':>14}")
+    print(f"{'loop':<40} {'steps/s':>10} {'ratio to bare':>14} {'to one call':>12}")
     for name, rate, note in rows:
-        print(f"{name:<40} {rate:>10.0f} {bare_rate / rate:>14.2f}{note}")
+        print(f"{name:<40} {rate:>10.0f} {bare_rate / rate:>14.2f} {c_rate / rate:>12.2f}{note}")
     return 0
 
 

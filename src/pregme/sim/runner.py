@@ -18,6 +18,12 @@ Every rate must divide the physics rate (checked). The controller sees only
 spawns independent streams for the initial state, the timing, the mocap, the IMU and the encoders,
 so the same seed gives the same trial bit for bit and changing one source leaves the others alone.
 
+Two loops fly a trial set up here (``run_trial(..., runner=...)``): the Python loop below, the
+reference, which flies any :class:`~pregme.controllers.base.Controller`; and the same loop in C++
+(:mod:`pregme.sim.compiled`, ``cpp/sim/``) for the registered C++ controllers, the default where it
+can fly the trial, with the same random draws and the same arithmetic: the same trial bit for bit
+(a few recorded-only series to rounding; ``tests/test_sim_compiled.py``).
+
 A trial that goes wrong stops early and returns its result with the status; it never raises for it:
 ``NAN`` (a non-finite command or state, or MuJoCo's bad-state warnings), ``CRASHED`` (a part
 of the vehicle touched the floor, or the base is lower than ``limits.crash_height_m``), ``DIVERGED`` (tilt beyond ``max_tilt_deg``,
