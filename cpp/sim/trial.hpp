@@ -183,11 +183,11 @@ class Trial {
           const std::size_t row = static_cast<std::size_t>(k / s.imu_div - 1);
           if (row >= n_imu_burst) return stop(kStreamEnd, t);
           const double* b = imu_burst + kBurstWidth * row;
-          const double sd = b[0];
-          if (sd > 0.0) {
+          const double burst_sd = b[0];
+          if (burst_sd > 0.0) {
             for (int a = 0; a < 3; ++a) {
-              imu.gyro[a] = imu.gyro[a] + sd * b[1 + a];
-              imu.accel[a] = imu.accel[a] + kAccelPerGyroSd * sd * b[4 + a];
+              imu.gyro[a] = imu.gyro[a] + burst_sd * b[1 + a];
+              imu.accel[a] = imu.accel[a] + kAccelPerGyroSd * burst_sd * b[4 + a];
             }
           }
         }
