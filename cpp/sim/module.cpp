@@ -246,11 +246,20 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
     self.keep.push_back(o);
     T.series[k].data = a.data();
     T.series[k].width = a.ndim() == 1 ? 1 : static_cast<int>(a.shape(1));
+    if (T.series[k].width != ps::Trial::kSeriesWidths[k])
+      throw nb::value_error((std::string("series ") + name + ": wrong row width").c_str());
+    const long rows = static_cast<long>(a.shape(0));
+    if (k > 0 && rows != T.n_rec) throw nb::value_error((std::string("series ") + name + ": rows differ from t's").c_str());
+    T.n_rec = rows;
   }
   for (nb::handle h : object_series) {
     Array a = nb::cast<Array>(h);
+    if (static_cast<long>(a.shape(0)) != T.n_rec) throw nb::value_error("object_series: rows differ from t's");
     self.keep.push_back(nb::borrow(h));
     T.object_series.push_back({a.data(), a.ndim() == 1 ? 1 : static_cast<int>(a.shape(1))});
+    const int expected[3] = {3, 4, 1};  // p, q, held
+    if (T.object_series.back().width != expected[(T.object_series.size() - 1) % 3])
+      throw nb::value_error("object_series: p (3), q (4) and held (1) of every object");
   }
   if (T.object_series.size() != 3 * P.object_root_body.size())
     throw nb::value_error("object_series: p, q and held of every object");

@@ -99,6 +99,7 @@ class Trial {
   Sensors sd;                // the sensors of the first command (t = 0): set by Python
   Series series[34];         // runner._SERIES order; see kSeriesNames
   std::vector<Series> object_series;  // per object: p, q, held
+  long n_rec = 0;            // rows every series has room for
   int held_object = -1;      // index into plant.object_root_body, -1 none (set by Python after events)
   long k_event = 0;          // step of the next scripted event (n_steps + 1: none)
 
@@ -127,6 +128,8 @@ class Trial {
       "q_err_v", "T", "tau", "rotor_thrust", "T_cmd", "tau_cmd", "rotor_cmd", "joint_pos", "joint_ref",
       "ee_vel_rel", "ee_acc_rel", "delta_v", "delta_w", "delta_hat_v", "delta_hat_w", "v_est", "p_meas",
       "mocap_stamp", "mocap_valid", "ctrl_status", "fault_active"};
+  static constexpr int kSeriesWidths[34] = {1, 3, 3, 4, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 1, 3, 4,
+                                            1, 3, 4, 6, 6, 3, 3, 3, 3, 3, 3, 3, 3, 1, 1, 1, 1};
 
   ~Trial() {
     if (kin_) mj_deleteData(kin_);
@@ -142,6 +145,7 @@ class Trial {
 
   /// The first command (t = 0, with the sensors of the controller's reset) and the first record.
   int start() {
+    if (n_rec < 1) return stop(kStreamEnd, 0.0);
     Ref ref = reference(0.0, false);  // reset() has started the manoeuvre
     if (!command(0.0, sd, ref)) return code;
     Truth tr = truth(false);
@@ -242,6 +246,7 @@ class Trial {
         mocap_new = false;
       }
       if (k % s.rec_div == 0) {
+        if (i_rec >= n_rec) return stop(kStreamEnd, t);
         Truth tr = truth(true);
         Ref r = reference(t, false);
         const int c = check(t, tr, r);
