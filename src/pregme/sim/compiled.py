@@ -7,8 +7,12 @@ at a stop, or at a scripted event's step (grasps and releases are done here in P
 plant, and the loop goes on).
 
 Same trial, either runner. The loop is the Python one written out term for term; it steps the
-plant's own ``MjModel``/``MjData`` (their ``_address``: no second parse of the model, and the
-Python side keeps using them). Nothing random is drawn in C++: every number comes from the trial's
+plant's own ``MjModel``/``MjData`` (their ``_address``). Why those pointers and not the XML loaded
+again in C++: the model is compiled from an XML string and in-memory assets and then changed from
+Python before and during the flight (payload placement, grasp welds written into ``eq_data``, a
+payload's mass); with one model and one data both sides always see the same thing. The price is
+that ``pregme._sim`` must run with the MuJoCo it was compiled against (the structs' layout changes
+between releases): :func:`unsupported` checks the versions and refuses on a mismatch. Nothing random is drawn in C++: every number comes from the trial's
 SeedSequence streams, drawn here in numpy exactly as the Python sensors would draw them, and is
 handed in (the motion-capture schedule, which does not depend on the flight, by running
 :meth:`Mocap.capture <pregme.sim.sensors.Mocap.capture>` itself ahead of time; the IMU's and the
