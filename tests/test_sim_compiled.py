@@ -100,17 +100,28 @@ def test_scripted_release_and_grasp_fly_the_same():
 @pytest.mark.parametrize("fault, controller", [
     ("mocap_dropout:0.1:0.1", "pregme"), ("latency_spike:0.1:0.2:0.1", "px4"), ("imu_noise:0.1:0.1:0.3", "indi"),
     ("imu_dropout:0.1:0.05", "pregme-flight"), ("motor_loss:0.1:inf:0.3:2", "pregme-tuned"),
-    ("joint_stuck:0.1:inf::3", "px4"),
+    ("joint_stuck:0.1:inf::3", "px4"), ("payload_release:0.1", "indi"), ("payload_grab:0.1::0.5", "pregme"),
 ])
 def test_faults_in_flight_fly_the_same(fault, controller):
-    sc = dataclasses.replace(load_scenario("figure8"), faults=(parse_fault_spec(fault),))
+    scenario = "circle" if fault.startswith("payload_grab") else "staff" if "release" in fault else "figure8"
+    sc = dataclasses.replace(load_scenario(scenario), faults=(parse_fault_spec(fault),))
     a, b = _both(sc, controller, seed=1, duration_s=SHORT_S)
     active = a.series["fault_active"]
-    assert active[5] == 0.0 and active[12] == 1.0  # off before 0.1 s, on after
+    assert active[5] == 0.0 and active[12] == (0.0 if fault.startswith("payload") else 1.0)  # on from 0.1 s
     if fault.startswith("joint_stuck"):  # joint 3's reference held from the tick at 0.1 s on
         ref = a.series["joint_ref"][:, 3]
         assert ref[11] != ref[5] and np.all(ref[12:] == ref[12])
+    if fault.startswith("payload"):  # held until / from the tick at 0.1 s (the sample at 0.1 s sees it)
+        held = a.series["obj_staff_held" if "release" in fault else "obj_shaker_held"]
+        assert list(held[8:12]) == ([1.0, 1.0, 0.0, 0.0] if "release" in fault else [0.0, 0.0, 1.0, 1.0])
     assert_same_trial(a, b)
+
+
+def test_two_joint_stuck_faults_on_one_joint_fly_the_same():
+    # the second one, inactive, lets go of the joint each tick the first one holds it again
+    faults = (parse_fault_spec("joint_stuck:0.1:inf::2"), parse_fault_spec("joint_stuck:0.2:0.05::2"))
+    sc = dataclasses.replace(load_scenario("figure8"), faults=faults)
+    assert_same_trial(*_both(sc, "pregme", seed=3, duration_s=SHORT_S))
 
 
 def test_a_grasp_that_finds_nothing_stops_both_runners_alike():
@@ -190,9 +201,6 @@ def test_what_the_compiled_runner_does_not_fly_goes_to_the_python_runner():
         run_trial("circle", ctrl, seed=0, duration_s=0.1, runner="compiled")
     r = run_trial("circle", ctrl, seed=0, duration_s=0.1)
     assert r.info["runner"] == "python" and "not one of the C++ controllers" in r.info["runner_note"]
-    sc = dataclasses.replace(load_scenario("staff"), faults=(parse_fault_spec("payload_release:0.05"),))
-    r = run_trial(sc, "pregme", seed=0, duration_s=0.1)
-    assert r.info["runner"] == "python" and "'payload_release'" in r.info["runner_note"]
 
 
 def test_a_module_built_for_another_mujoco_is_not_used(monkeypatch):

@@ -316,6 +316,11 @@ NB_MODULE(_sim, m) {
              s.trial.k_event = k_event;
              s.trial.held_object = held_object;
            }, "k_event"_a, "held_object"_a)
+      .def("set_fault_event", [](PyTrial& s, long k_fault_event, int held_object) {
+             s.trial.k_fault_event = k_fault_event;
+             s.trial.held_object = held_object;
+           }, "k_fault_event"_a, "held_object"_a,
+           "The controller tick of the next payload fault (a grasp or release done in Python) and what is held.")
       .def_prop_ro("k", [](const PyTrial& s) { return s.trial.k; })
       .def_prop_ro("i_rec", [](const PyTrial& s) { return s.trial.i_rec; })
       .def_prop_ro("t_stop", [](const PyTrial& s) { return s.trial.t_stop; })

@@ -43,6 +43,7 @@ enum StopCode {
   kFlyaway = 10,     // farther than flyaway_err_m from the reference (value: the distance)
   kBadArmRef = 11,   // an arm reference outside the joint ranges or non-finite (index: the joint)
   kStreamEnd = 12,   // a pre-drawn random stream ran out (a bug on the Python side, never a flight)
+  kFaultDue = 13,    // a payload fault acts in this controller tick: Python does it, then run() again
 };
 
 /// A recorded series: its row-major storage and its row width (runner._SERIES).
@@ -102,10 +103,11 @@ class Trial {
   long n_rec = 0;            // rows every series has room for
   int held_object = -1;      // index into plant.object_root_body, -1 none (set by Python after events)
   long k_event = 0;          // step of the next scripted event (n_steps + 1: none)
+  long k_fault_event = std::numeric_limits<long>::max();  // controller tick of the next payload fault
 
   // Faults in flight (pregme/sim/faults.py), as far as they are known ahead of time; the Python
   // side tabulates them (nullptr: none). Per controller tick (row k / ctrl_div - 1):
-  // imu_valid, rotor efficiency (4), joint stuck (6, 1: the fault acts). Per IMU sample
+  // imu_valid, rotor efficiency (4), joint stuck (6: 0 free, 1 held, 2 held from this tick's angle). Per IMU sample
   // (row k / imu_div - 1): the burst's gyro SD, then 6 standard normals (gyro, accel).
   // Per record row: how many faults act.
   static constexpr int kFaultTickWidth = 11, kBurstWidth = 7;
@@ -160,6 +162,14 @@ class Trial {
     const double dt = s.dt;
     const long never = s.n_steps + 1;
     long k_mocap = mocap.nextStep(never);
+    if (resume_tick_) {  // the rest of the controller tick a payload fault interrupted, and its record
+      resume_tick_ = false;
+      const double t = k * dt;
+      if (const int c = ctrlTickRest(t, resume_new_man_); c != kRunning) return c;
+      if (k % s.rec_div == 0) {
+        if (const int c = recordBoundary(t); c != kRunning) return c;
+      }
+    }
     while (k < s.n_steps) {
       if (k >= k_event) return code = kEventDue;
       const double t_prev = k * dt;
@@ -215,44 +225,19 @@ class Trial {
           sched.manoeuvres.erase(sched.manoeuvres.begin());
           new_man = true;
         }
-        Vec6d jp, jv, jp_true, jv_true;
-        for (int j = 0; j < kArmJoints; ++j) {
-          jp_true[j] = d->qpos[plant.qadr[j]];
-          jv_true[j] = d->qvel[plant.dadr[j]];
-        }
-        bool imu_valid = true;
-        if (fault_tick) {  // FaultInjector.tick(t): efficiency and stuck joints for this tick
-          const std::size_t row = static_cast<std::size_t>(k / s.ctrl_div - 1);
-          if (row >= n_fault_tick) return stop(kStreamEnd, t);
-          const double* f = fault_tick + kFaultTickWidth * row;
-          imu_valid = f[0] != 0.0;
-          for (int i = 0; i < 4; ++i) efficiency_[i] = f[1 + i];
-          for (int j = 0; j < kArmJoints; ++j) {
-            if (f[5 + j] != 0.0) {
-              if (!stuck_[j]) {
-                stuck_[j] = true;
-                stuck_angle_[j] = jp_true[j];
-              }
-            } else {
-              stuck_[j] = false;
-            }
+        if (k >= k_fault_event) {  // a payload fault acts in this tick: Python does it, then resume()
+          if (k % s.rec_div == 0) {  // the record's truth is the step's, before Python's mj_forward
+            held_truth_ = truth(true);
+            have_held_truth_ = true;
           }
+          resume_new_man_ = new_man;
+          resume_tick_ = true;
+          return code = kFaultDue;
         }
-        if (enc.next >= enc.n_rows) return stop(kStreamEnd, t);
-        enc.read(jp_true, jv_true, jp, jv);
-        Sensors now = sensors(t, mocap_new, jp, jv);
-        now.imu_valid = imu_valid;
-        if (!command(t, now, reference(t, new_man))) return code;
-        mocap_new = false;
+        if (const int c = ctrlTickRest(t, new_man); c != kRunning) return c;
       }
       if (k % s.rec_div == 0) {
-        if (i_rec >= n_rec) return stop(kStreamEnd, t);
-        Truth tr = truth(true);
-        Ref r = reference(t, false);
-        const int c = check(t, tr, r);
-        record(i_rec, t, tr, true, r);
-        ++i_rec;
-        if (c != kRunning) return stop(c, t);
+        if (const int c = recordBoundary(t); c != kRunning) return c;
       }
     }
     return code = kFinished;
@@ -277,6 +262,54 @@ class Trial {
   int stop(int c, double t) {
     t_stop = t;
     return code = c;
+  }
+
+  bool resume_tick_ = false, resume_new_man_ = false, have_held_truth_ = false;
+  Truth held_truth_{};
+
+  /// The controller tick after the stop checks and manoeuvres: faults' tick, encoders, command.
+  int ctrlTickRest(double t, bool new_man) {
+    const Schedule& s = sched;
+    Vec6d jp, jv, jp_true, jv_true;
+    for (int j = 0; j < kArmJoints; ++j) {
+      jp_true[j] = d->qpos[plant.qadr[j]];
+      jv_true[j] = d->qvel[plant.dadr[j]];
+    }
+    bool imu_valid = true;
+    if (fault_tick) {  // FaultInjector.tick(t): efficiency and stuck joints for this tick
+      const std::size_t row = static_cast<std::size_t>(k / s.ctrl_div - 1);
+      if (row >= n_fault_tick) return stop(kStreamEnd, t);
+      const double* f = fault_tick + kFaultTickWidth * row;
+      imu_valid = f[0] != 0.0;
+      for (int i = 0; i < 4; ++i) efficiency_[i] = f[1 + i];
+      for (int j = 0; j < kArmJoints; ++j) {  // 0: free; 1: held (from now on if not yet); 2: held from now
+        if (f[5 + j] != 0.0) {
+          if (!stuck_[j] || f[5 + j] == 2.0) stuck_angle_[j] = jp_true[j];
+          stuck_[j] = true;
+        } else {
+          stuck_[j] = false;
+        }
+      }
+    }
+    if (enc.next >= enc.n_rows) return stop(kStreamEnd, t);
+    enc.read(jp_true, jv_true, jp, jv);
+    Sensors now = sensors(t, mocap_new, jp, jv);
+    now.imu_valid = imu_valid;
+    if (!command(t, now, reference(t, new_man))) return code;
+    mocap_new = false;
+    return kRunning;
+  }
+
+  /// The record boundary: truth, stop checks, one row of every series.
+  int recordBoundary(double t) {
+    if (i_rec >= n_rec) return stop(kStreamEnd, t);
+    const Truth tr = have_held_truth_ ? held_truth_ : truth(true);
+    have_held_truth_ = false;
+    const Ref r = reference(t, false);
+    const int c = check(t, tr, r);
+    record(i_rec, t, tr, true, r);
+    ++i_rec;
+    return c != kRunning ? stop(c, t) : kRunning;
   }
 
   Ref reference(double t, bool new_manoeuvre) const {

@@ -26,12 +26,13 @@ Covered: every scenario (trajectories, arm profiles and their cross-fades, paylo
 scripted grasp and release, sensor outages from the sensor settings), the faults in flight
 ``mocap_dropout``, ``latency_spike``, ``imu_noise``, ``imu_dropout``, ``motor_loss`` and
 ``joint_stuck`` (tabulated ahead of time on the loop's clocks; the stuck angle is read in flight),
+``payload_grab`` and ``payload_release`` (the loop pauses inside the controller tick they act in,
+they act here in Python on the same plant, the tick goes on),
 every C++ controller
 (``pregme``, ``pregme-tuned``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
 ``pregme-flight``, ``pregme-flight-latest``, with any options), both vehicles, any rates and
 recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
-the faults ``payload_grab`` and ``payload_release`` (a grasp inside a controller tick) and two
-``joint_stuck`` on one joint, controllers written in Python (or any object other than
+controllers written in Python (or any object other than
 the registered adapters, e.g. a wrapper), a plant other than :class:`~pregme.sim.plant.Plant` itself
 (an instrumented subclass), and a ``pregme._sim`` built against another MuJoCo than the one loaded.
 """
@@ -45,7 +46,8 @@ from pregme.sim.plant import Plant  # bound at import: a test's substitute for p
 
 # Stop codes of cpp/sim/trial.hpp (StopCode).
 _RUNNING, _FINISHED, _EVENT_DUE, _BAD_COMMAND, _NON_FINITE, _MUJOCO_WARN = 0, 1, 2, 3, 4, 5
-_FLOOR_CONTACT, _TOO_LOW, _TILT, _RATE, _FLYAWAY, _BAD_ARM_REF, _STREAM_END = 6, 7, 8, 9, 10, 11, 12
+_FLOOR_CONTACT, _TOO_LOW, _TILT, _RATE, _FLYAWAY, _BAD_ARM_REF, _STREAM_END, _FAULT_DUE = 6, 7, 8, 9, 10, 11, 12, 13
+_PAYLOAD_FAULTS = ("payload_grab", "payload_release")
 
 
 def _module():
@@ -79,21 +81,13 @@ def _controller_core(ctrl):
     return kind, core
 
 
-def unsupported(plant, ctrl, faults, traj) -> str:
+def unsupported(plant, ctrl, traj) -> str:
     """Why the compiled runner cannot fly this trial (one line), or "" when it can."""
     _, why = _module()
     if why:
         return why
     if type(plant) is not Plant:  # a subclass may change what a step does; the compiled loop would not see it
         return f"the plant is a {type(plant).__name__}, not a Plant: instrumented plants fly in the Python runner"
-    if faults is not None:
-        kinds = [f.kind for f in faults.faults]
-        payload = sorted({k for k in kinds if k in ("payload_grab", "payload_release")})
-        if payload:
-            return f"the fault {payload[0]!r} (a grasp or release inside a controller tick) is flown by the Python runner only"
-        stuck = [f.target for f in faults.faults if f.kind == "joint_stuck"]
-        if len(stuck) != len(set(stuck)):
-            return "two joint_stuck faults on one joint are flown by the Python runner only"
     kind, why = _controller_core(ctrl)
     if kind is None:
         return why
@@ -197,16 +191,25 @@ def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, 
     assert IMU_ACCEL_PER_GYRO_SD == 10.0  # the compiled loop's kAccelPerGyroSd
     fs = faults.faults
     ticks = []
+    held, fresh = [False] * 6, [False] * 6  # joint held after the tick / its angle taken in this tick
     for j in range(1, n_steps // ctrl_div + 1):
         t = j * ctrl_div * dt
         eff = np.ones(4)
         for f in fs:
             if f.kind == "motor_loss" and f.active(t):
                 eff[f.target - 1] *= 1.0 - f.magnitude
-        stuck = np.zeros(6)
+        stuck = np.zeros(6)  # FaultInjector.tick's joint_stuck bookkeeping, in its order
         for f in fs:
-            if f.kind == "joint_stuck" and f.active(t):
-                stuck[f.target] = 1.0
+            if f.kind == "joint_stuck":
+                if f.active(t):
+                    if not held[f.target]:
+                        held[f.target] = True
+                        fresh[f.target] = True
+                else:
+                    held[f.target] = fresh[f.target] = False
+        for j in range(6):
+            stuck[j] = 0.0 if not held[j] else (2.0 if fresh[j] else 1.0)
+            fresh[j] = False
         ticks.append(np.concatenate([[float(faults.imu_valid(t))], eff, stuck]))
     bursts = [f for f in fs if f.kind == "imu_noise"]
     burst = []
@@ -320,11 +323,34 @@ def fly(*, plant, ctrl, sc, cfg, faults, traj, arm_schedule, mocap, imu, enc, es
     def held_index():
         return object_names.index(plant.attached) if plant.attached in object_names else -1
 
+    # Payload faults (FaultInjector.tick's grab and release): at the first controller tick at or
+    # after their start the loop pauses inside the tick, they act here on the same plant, it goes on.
+    payload_faults = [] if faults is None else [(i, f) for i, f in enumerate(faults.faults) if f.kind in _PAYLOAD_FAULTS]
+
+    def next_fault_tick() -> int:
+        ks = []
+        for i, f in payload_faults:
+            if i in faults._done:
+                continue
+            j = max(1, math.ceil(f.t_s / (ctrl_div * dt)) - 1)
+            while j * ctrl_div * dt < f.t_s:  # the first tick with t >= t_s, as FaultInjector.tick tests
+                j += 1
+            ks.append(j * ctrl_div)
+        return min(ks) if ks else n_steps + 1
+
     trial.set_event(c["k_event"], held_index())
+    trial.set_fault_event(next_fault_tick(), held_index())
     status, message = "OK", ""
     code = trial.start()
-    while code == _RUNNING or code == _EVENT_DUE:
-        if code == _EVENT_DUE:
+    while code in (_RUNNING, _EVENT_DUE, _FAULT_DUE):
+        if code == _FAULT_DUE:
+            t = trial.k * dt
+            for i, f in payload_faults:  # in the injector's order, as its tick() does them
+                if i not in faults._done and t >= f.t_s:
+                    faults._done.add(i)
+                    plant.release() if f.kind == "payload_release" else faults._grab(f)
+            trial.set_fault_event(next_fault_tick(), held_index())
+        elif code == _EVENT_DUE:
             t_prev = trial.k * dt
             while events and events[0].t_s <= t_prev + 1e-9:
                 ev = events.pop(0)

@@ -401,7 +401,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     qpos_now, qvel_now = plant.data.qpos, plant.data.qvel
     if runner not in RUNNERS:
         raise ConfigError(f"runner={runner!r} is not valid; valid: {', '.join(RUNNERS)}")
-    why_not = "" if runner == "python" else compiled.unsupported(plant, ctrl, faults, traj)
+    why_not = "" if runner == "python" else compiled.unsupported(plant, ctrl, traj)
     if runner == "compiled" and why_not:
         raise ConfigError(f"runner='compiled' cannot fly this trial: {why_not}")
     flown_by = "python" if runner == "python" or why_not else "compiled"
