@@ -34,6 +34,13 @@ batching the physics steps between the runner's events, in the same session: ``p
 3.2-3.3 -> 1.02-1.03; closed loop with pregme 7.4-7.8 -> 3.8-4.1 (runner alone 6.8-7.2 -> 3.3-3.5),
 with px4 (1 kHz) 16.1-16.5 -> 9.2-10.0, with the test PD controller 10.3-10.5 -> 6.4-6.6. The
 native PID and lag make the bare step itself about 5 % slower (108k -> 102k steps/s).
+
+Measured (2026-12-17, shared 2-core machine under a load average of 10-15, ``--seconds 4 --repeat 5``,
+one run): the compiled loop 0.86-0.98x the bare ``mj_step`` (0.90-1.03x MuJoCo's own loop in one
+call) for pregme 0.89, pregme-tuned 0.91, px4 0.97, indi 0.98, pregme-flight 0.86, with sensors,
+estimator, truth at 100 Hz, stop checks and recording on; the Python runner in the same run 5.7,
+6.3, 15.0, 7.8, 6.7. The landed benchmark (before the compiled loop), same session: 6.2, 6.2,
+13.7, 8.2, 6.8 (the issue's quieter-machine numbers were 4.1 for pregme, 8.3 for px4).
 """
 
 from __future__ import annotations

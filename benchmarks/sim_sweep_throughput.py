@@ -12,6 +12,14 @@ Usage::
     python benchmarks/sim_sweep_throughput.py [--trials 1] [--duration 6] [--configs python:process:2 ...]
 
 A config is ``RUNNER:BACKEND:WORKERS`` with RUNNER ``python`` or ``auto``.
+
+Measured (2026-12-17, shared 2-core machine, load average 9-15 from other jobs, ``--trials 2``:
+60 full-length trials, one run): Python runner, 2 processes 0.18 trials/s; compiled, 2 processes
+0.87; compiled, threads 1 worker 1.24, 2 workers 1.04. On this machine the process got 0.35-0.46
+CPU-seconds per second whether it ran 1 or 2 threads, so the 1 -> 2 thread scaling could not be
+measured here; what bounds it: 88 % of a full-length trial's wall time is inside the GIL-free
+compiled loop (0.61 of 0.70 s, circle with pregme), so two threads can give at most
+1 / (0.12 + 0.88 / 2) = 1.8x.
 """
 
 from __future__ import annotations
