@@ -9,6 +9,12 @@ whole-flight check (events, payload grasp and release, the cart, 20-30 s of clos
 Usage::
 
     python benchmarks/sim_runner_equivalence.py [--seed 0] [--scenarios ...] [--controllers ...] [--duration S]
+
+Measured (2026-12-17, seed 0, each scenario's own duration, all 6 scenarios x 9 C++ controllers):
+every pair ends with the same status (51 OK; cart with baseline-2, px4 and indi DIVERGED in both),
+all series bit-identical but the six recorded-only ones from numpy matrix products (tau, delta_w,
+ee_vel_rel, ee_acc_rel; T_cmd and tau_cmd for px4, indi, pregme-flight), which differ by at most
+2.8e-14; wall time per trial 3-22 s with the Python runner, 0.4-2.2 s compiled (a loaded machine).
 """
 
 from __future__ import annotations
