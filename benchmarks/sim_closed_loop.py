@@ -2,14 +2,22 @@
 
 Prints steps per second (1 step = 1 physics step of ``Plant.physics_dt``) for:
 
-1. ``bare mj_step``:   ``mujoco.mj_step`` on the plant's model, nothing else;
+1. ``bare mj_step``:   ``mujoco.mj_step`` on the plant's model, nothing else, one Python call per
+   step (the baseline of every ratio), and ``bare mj_step, one call``: the same steps in one
+   ``mj_step(m, d, nstep)`` call (MuJoCo's own C loop: the physics alone; its ratio is the last column);
 2. ``plant.step``:     the plant's single step (motor lag and joint PID run inside MuJoCo), and
    the same with ``Plant.truth()`` read at the recording rate (100 Hz);
 3. ``closed loop, <name>``: a whole trial of the scenario with a controller (the test PD controller
    from ``tests/`` and every registered controller that builds here), its set-up taken out;
 4. ``runner without <name>'s updates``: the same with the controller's own ``update`` time taken
    out (measured around each call): the cost of the runner itself (sensors, estimator, reference,
-   recording, stop checks, arm references) on top of ``plant.step``.
+   recording, stop checks, arm references) on top of ``plant.step``;
+5. ``compiled loop, <name>``: the same trial flown by the compiled runner (``run_trial(...,
+   runner="compiled")``, :mod:`pregme.sim.compiled`): sensors, estimator, truth at the recording
+   rate, stop checks and recording all on, as in 3; its set-up (measured on a 10 ms trial of the
+   same controller) taken out the same way. The Python-runner rows (3, 4) are the loop as it was
+   before the compiled one landed (``runner="python"``; a wrapped controller such as the timing
+   wrapper here always flies there).
 
 and each one's cost relative to the bare physics (``ratio = bare steps/s ÷ steps/s``). Absolute
 numbers on a shared machine are noisy; the ratios are what to compare. Times are this process's
@@ -26,6 +34,13 @@ batching the physics steps between the runner's events, in the same session: ``p
 3.2-3.3 -> 1.02-1.03; closed loop with pregme 7.4-7.8 -> 3.8-4.1 (runner alone 6.8-7.2 -> 3.3-3.5),
 with px4 (1 kHz) 16.1-16.5 -> 9.2-10.0, with the test PD controller 10.3-10.5 -> 6.4-6.6. The
 native PID and lag make the bare step itself about 5 % slower (108k -> 102k steps/s).
+
+Measured (2026-12-17, shared 2-core machine under a load average of 10-15, ``--seconds 4 --repeat 5``,
+one run): the compiled loop 0.86-0.98x the bare ``mj_step`` (0.90-1.03x MuJoCo's own loop in one
+call) for pregme 0.89, pregme-tuned 0.91, px4 0.97, indi 0.98, pregme-flight 0.86, with sensors,
+estimator, truth at 100 Hz, stop checks and recording on; the Python runner in the same run 5.7,
+6.3, 15.0, 7.8, 6.7. The landed benchmark (before the compiled loop), same session: 6.2, 6.2,
+13.7, 8.2, 6.8 (the issue's quieter-machine numbers were 4.1 for pregme, 8.3 for px4).
 """
 
 from __future__ import annotations
@@ -78,7 +93,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", default="circle")
-    ap.add_argument("--controllers", nargs="*", default=["pregme", "px4"],
+    ap.add_argument("--controllers", nargs="*", default=["pregme", "pregme-tuned", "px4", "indi", "pregme-flight"],
                     help="registered controllers to time as well (skipped if they do not build)")
     args = ap.parse_args(argv)
 
@@ -95,6 +110,13 @@ def main(argv=None) -> int:
         for _ in range(steps):
             mujoco.mj_step(m, d)
 
+    def bare_one_call():
+        plant.reset(p_W=[0.0, 0.0, -1.5])
+        m, d = plant.model, plant.data
+        d.ctrl[:] = 0.0
+        d.ctrl[plant._rotor_act] = hover
+        mujoco.mj_step(m, d, steps)
+
     def plant_only():
         plant.reset(p_W=[0.0, 0.0, -1.5])
         plant.set_rotor_commands(hover)
@@ -110,6 +132,7 @@ def main(argv=None) -> int:
                 plant.truth()
 
     rows = [("bare mj_step", best_rate(bare, steps, args.repeat), ""),
+            ("bare mj_step, one call", best_rate(bare_one_call, steps, args.repeat), ""),
             ("plant.step", best_rate(plant_only, steps, args.repeat), ""),
             ("plant.step + truth() at 100 Hz", best_rate(plant_truth, steps, args.repeat), "")]
 
@@ -129,8 +152,13 @@ def main(argv=None) -> int:
     def trial_time(factory, seconds):
         ctrl = Timed(factory())
         t0 = time.process_time()
-        r = run_trial(sc, ctrl, seed=0, duration_s=seconds)
+        r = run_trial(sc, ctrl, seed=0, duration_s=seconds, runner="python")
         return time.process_time() - t0, ctrl.update_s, r
+
+    def compiled_time(name, seconds):
+        t0 = time.process_time()
+        r = run_trial(sc, name, seed=0, duration_s=seconds, runner="compiled")
+        return time.process_time() - t0, r
 
     # Set-up (model compile, sensors, first update) measured on a 10 ms trial and taken out.
     setup_s = min(trial_time(factories["test-pd"], 0.01)[0] for _ in range(args.repeat))
@@ -146,13 +174,19 @@ def main(argv=None) -> int:
         note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
         rows.append((f"closed loop, {name}", n / loop_s, note))
         rows.append((f"  runner without {name}'s updates", n / max(loop_s - ctrl_s, 1e-9), ""))
+    for name in [n for n in factories if n != "test-pd"]:
+        setup_c = min(compiled_time(name, 0.01)[0] for _ in range(args.repeat))
+        total, r = min((compiled_time(name, args.seconds) for _ in range(args.repeat)), key=lambda x: x[0])
+        n = r.info["steps"]
+        note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
+        rows.append((f"compiled loop, {name}", n / max(total - setup_c, 1e-9), note))
 
-    bare_rate = rows[0][1]
+    bare_rate, c_rate = rows[0][1], rows[1][1]
     print(f"# {args.scenario}, {args.seconds:g} s simulated per run, physics dt {plant.physics_dt:g} s, "
           f"best of {args.repeat}; set-up {1e3 * setup_s:.0f} ms per trial (not in the rates)")
-    print(f"{'loop':<40} {'steps/s':>10} {'ratio to bare':>14}")
+    print(f"{'loop':<40} {'steps/s':>10} {'ratio to bare':>14} {'to one call':>12}")
     for name, rate, note in rows:
-        print(f"{name:<40} {rate:>10.0f} {bare_rate / rate:>14.2f}{note}")
+        print(f"{name:<40} {rate:>10.0f} {bare_rate / rate:>14.2f} {c_rate / rate:>12.2f}{note}")
     return 0
 
 
