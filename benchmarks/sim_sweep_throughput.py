@@ -40,7 +40,7 @@ def python_runner_trial(spec):
 
 
 def main(argv=None) -> int:
-    from pregme.experiments.cli import _extras
+    from pregme.cli.experiments import _extras
     from pregme.experiments.reproduce import table
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -19,6 +19,7 @@ MAY_USE = {  # layer -> the layers (besides the leaves and itself) it may import
     "experiments": {"control", "controllers", "scenarios", "sim", "plotting", "report"},
     "cli": {"control", "controllers", "scenarios", "sim", "plotting", "report", "experiments"},
 }
+COMPILED = {"_sim": "sim"}  # compiled modules that belong to a layer (pregme._sim: the compiled trial loop)
 PACKAGE = Path(pregme.__file__).parent
 
 
@@ -51,6 +52,7 @@ def test_every_module_imports_only_its_own_layer_the_leaves_and_the_layers_below
             if module == "pregme":  # from pregme import _core, __version__ ...
                 targets = [n for n in names if n != "__version__"]
             for target in targets:
+                target = COMPILED.get(target, target)
                 if target is None or target in LEAVES or target in allowed:
                     continue
                 bad.append(f"{rel}:{line} imports pregme.{target}")

@@ -19,7 +19,7 @@ import pytest
 from pregme.errors import ConfigError
 from pregme.scenarios import Event, load_scenario
 from pregme.sim import compiled
-from pregme.sim.faults import parse_fault_spec
+from pregme.scenarios.faults import parse_fault_spec
 from pregme.sim.runner import ExitStatus, run_trial
 
 SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")

@@ -1,5 +1,5 @@
-// The trial's references in compiled code: the base's trajectory (pregme/sim/trajectories.py) and
-// the arm's joint references (pregme/sim/arm_profiles.py, runner.ArmSchedule).
+// The trial's references in compiled code: the base's trajectory (pregme/scenarios/trajectories.py) and
+// the arm's joint references (pregme/scenarios/arm_profiles.py, runner.ArmSchedule).
 //
 // Same trial, either runner: every formula here is the Python one term for term, evaluated in the
 // same order on doubles (x**n is std::pow(x, n), as CPython computes it), so both runners give the

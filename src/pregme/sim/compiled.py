@@ -102,7 +102,7 @@ def unsupported(plant, ctrl, traj) -> str:
 
 def _trajectory_rows(traj) -> np.ndarray:
     """The trajectory's segments as rows of 14 numbers (cpp/sim/references.hpp Segment)."""
-    from pregme.sim import trajectories as tr
+    from pregme.scenarios import trajectories as tr
 
     rows = []
     for seg in traj.segments:
@@ -186,7 +186,7 @@ def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, 
     """The faults' effects tabulated on the loop's clocks (cpp/sim/trial.hpp): per controller tick
     what FaultInjector.tick and imu_valid give, per IMU sample the burst (its SD and the normals the
     injector's own stream gives, drawn in the same order), per record row FaultInjector.active."""
-    from pregme.sim.faults import IMU_ACCEL_PER_GYRO_SD
+    from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
 
     assert IMU_ACCEL_PER_GYRO_SD == 10.0  # the compiled loop's kAccelPerGyroSd
     fs = faults.faults
