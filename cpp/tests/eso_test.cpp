@@ -72,6 +72,81 @@ TEST(GainFunction, SlopeMatchesCentralDifferences) {
   EXPECT_DOUBLE_EQ(pregme::gainFunctionSlope(0.0, kW, kD, ObserverGain::kVariable), 1.0 / (kW + kD / 2));
 }
 
+TEST(GainFunction, GainAndSlopeFromOneExponentialMatchTheSeparateFunctions) {
+  for (double e = -45.0; e <= 45.0; e += 0.113) {
+    for (double d : {0.0, 0.5, kD, 100.0}) {
+      const pregme::GainAndSlope<double> gs = pregme::gainAndSlope(e, kW, d);
+      const double g = pregme::gainFunction(e, kW, d, ObserverGain::kVariable);
+      const double slope = pregme::gainFunctionSlope(e, kW, d, ObserverGain::kVariable);
+      EXPECT_NEAR(gs.g, g, 1e-14 * std::fabs(g)) << e << " " << d;
+      EXPECT_NEAR(gs.slope, slope, 1e-14 * slope) << e << " " << d;
+    }
+  }
+  const pregme::GainAndSlope<double> big = pregme::gainAndSlope(-1e300, kW, kD);
+  EXPECT_EQ(big.g, -1e300 / kW);
+  EXPECT_EQ(big.slope, 1 / kW);
+}
+
+TEST(GainFunction, CurvatureBoundCoversTheCurvatureOnAFineGrid) {
+  // |g''| from second differences of g on a 1e-3 grid (not from the slope the bound uses).
+  struct Shape { double w, d; };
+  for (const Shape sh : {Shape{kW, kD}, Shape{0.3, 0.5}, Shape{0.1, 10.0}, Shape{2.0, 1.0}, Shape{0.05, 100.0}}) {
+    auto g = [&](double e) { return pregme::gainFunction(e, sh.w, sh.d, ObserverGain::kVariable); };
+    const double h = 1e-3;
+    double worst = 0;
+    for (double e = 0; e <= 45.0; e += h) worst = std::fmax(worst, std::fabs(g(e + h) - 2 * g(e) + g(e - h)) / (h * h));
+    const double bound = pregme::gainCurvatureBound(sh.w, sh.d, ObserverGain::kVariable);
+    EXPECT_GE(bound, worst) << sh.w << " " << sh.d;
+    EXPECT_LE(bound, 1.2 * worst + 1e-6) << "a loose bound only costs iterations, but this one is far off";
+  }
+  EXPECT_EQ(pregme::gainCurvatureBound(kW, kD, ObserverGain::kLinear), 0.0);
+  EXPECT_EQ(pregme::gainCurvatureBound(kW, 0.0, ObserverGain::kVariable), 0.0);
+}
+
+// Root of e + κ g(e) = r by plain bisection in double (the independent reference).
+double bisectRoot(double r, double kappa) {
+  double lo = std::fmin(r, 0.0), hi = std::fmax(r, 0.0);
+  for (int k = 0; k < 200 && hi - lo > 0; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    if (mid == lo || mid == hi) break;
+    (mid + kappa * pregme::gainFunction(mid, kW, kD, ObserverGain::kVariable) - r > 0 ? hi : lo) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+TYPED_TEST(EsoTest, ImplicitStepMatchesABisectionRootAtEveryStep) {
+  // Errors from 1e-9 to 1e3, sign changes, jumps and varying dt: the warm-started Newton solve
+  // and its early stop must land on the root that bisection finds, to a few ulp.
+  using S = TypeParam;
+  const S alpha = S(1), eps = S(0.25);
+  VariableGainEso<S> eso(params(alpha, eps));
+  eso.reset(Vec3<S>::Zero());
+  double worst_e = 0, worst_dh = 0;
+  const double ulp = std::numeric_limits<S>::epsilon();
+  for (int k = 1; k <= 3000; ++k) {
+    const double scale = std::pow(10.0, -9.0 + 12.0 * ((k * 7919) % 1000) / 1000.0);
+    const S dt = S(k % 3 == 0 ? 0.01 : 0.004);
+    Vec3<S> x, u;
+    for (int i = 0; i < 3; ++i) {
+      x(i) = S(double(eso.auxState()(i)) + scale * std::sin(0.37 * k + i) * (k % 97 == 0 ? 1e3 / scale : 1.0));
+      u(i) = S(3.0 * std::cos(0.11 * k * (i + 1)));
+    }
+    const Vec3<S> h = eso.auxState();
+    ASSERT_TRUE(eso.update(x, u, dt));
+    for (int i = 0; i < 3; ++i) {
+      const S r = x(i) - (h(i) + dt * u(i));  // as the ESO forms it
+      const S kappa = dt * alpha / eps;
+      const double root = bisectRoot(double(r), double(kappa));
+      const double dh = double(alpha / eps) * pregme::gainFunction(root, kW, kD, ObserverGain::kVariable);
+      const double scale_e = std::fmax(std::fabs(root), std::fabs(double(r)));
+      worst_e = std::fmax(worst_e, std::fabs(double(eso.error()(i)) - root) / (ulp * scale_e));
+      worst_dh = std::fmax(worst_dh, std::fabs(double(eso.estimate()(i)) - dh) / (ulp * std::fabs(dh) + 1e-300));
+    }
+  }
+  EXPECT_LT(worst_e, 8.0) << "root error, ulp of max(|e|, |r|)";
+  EXPECT_LT(worst_dh, 16.0) << "estimate error, ulp of |Δ̂|";
+}
+
 TYPED_TEST(EsoTest, ResetStartsFromTheMeasurementWithZeroEstimate) {
   using S = TypeParam;
   VariableGainEso<S> eso(params(S(1), S(0.25)));

@@ -74,14 +74,57 @@ S gainFunctionSlope(S e, S w, S d, ObserverGain gain) {
   return (den + S(0.5) * d * se * std::tanh(e) * e) / (den * den);
 }
 
+/// g(e) and dg/de together, from one exponential (the solver's inner loop).
+/// With a = e^{−|e|}: sech e = 2a/(1 + a²) and tanh(e)·e = |e|·(1 − a²)/(1 + a²).
+template <typename S>
+struct GainAndSlope {
+  S g, slope;
+};
+
+template <typename S>
+GainAndSlope<S> gainAndSlope(S e, S w, S d) {
+  const S ae = std::fabs(e);
+  const S a = std::exp(-ae);
+  const S inv = S(1) / (S(1) + a * a);
+  const S half_d_sech = d * a * inv;           // (d/2)·sech e
+  const S den = w + half_d_sech;
+  const S g = e / den;
+  const S tanh_e_e = ae * (S(1) - a * a) * inv;  // tanh(e)·e >= 0
+  return {g, (S(1) + half_d_sech * tanh_e_e / den) / den};
+}
+
+/// An upper bound of |g''(e)| over all e (0 for the linear gain), for the solver's stopping
+/// rule. g'' is odd, smooth and decays like sech e, so its maximum lies in |e| < 40: it is taken
+/// from central differences of the analytic slope on a 0.01 grid there, plus 10% and a floor for
+/// the grid's and the differences' errors (checked against a finer grid in eso_test.cpp).
+template <typename S>
+S gainCurvatureBound(S w, S d, ObserverGain gain) {
+  if (gain == ObserverGain::kLinear || !(d > S(0))) return S(0);
+  const double h = 1e-3;
+  double m = 0;
+  for (int k = 0; k <= 4000; ++k) {
+    const double e = 0.01 * k;
+    const double c = (gainFunctionSlope(e + h, double(w), double(d), gain) -
+                      gainFunctionSlope(e - h, double(w), double(d), gain)) / (2 * h);
+    m = std::fmax(m, std::fabs(c));
+  }
+  return S(1.1 * m + 1e-6);
+}
+
 /// Three independent scalar ESOs (one per axis) sharing w, d and the gain mode.
 template <typename S>
 class VariableGainEso {
  public:
   VariableGainEso() = default;
-  explicit VariableGainEso(const EsoParams<S>& p) : p_(p) {}
+  explicit VariableGainEso(const EsoParams<S>& p) { setParams(p); }
 
-  void setParams(const EsoParams<S>& p) { p_ = p; }
+  void setParams(const EsoParams<S>& p) {
+    p_ = p;
+    slope0_ = gainFunctionSlope(S(0), p.w, p.d, p.gain);
+    curvature_max_ = gainCurvatureBound(p.w, p.d, p.gain);
+    g_.setZero();
+    slope_.setConstant(slope0_);
+  }
   const EsoParams<S>& params() const { return p_; }
 
   /// Start from the first measurement: h = x, Δ̂ = 0.
@@ -89,6 +132,8 @@ class VariableGainEso {
     h_ = x;
     e_.setZero();
     delta_hat_.setZero();
+    g_.setZero();
+    slope_.setConstant(slope0_);
   }
 
   /// Continue from a measurement x after a gap (frozen observer): h = x − e with the error e
@@ -106,11 +151,10 @@ class VariableGainEso {
     for (int i = 0; i < 3; ++i) {
       const S kappa = dt * p_.alpha(i) / p_.eps(i);
       const S e_minus = x(i) - (h_(i) + dt * u(i));
-      const S e = solveImplicit(e_minus, kappa);
-      e_(i) = e;
-      // = (e⁻ − e)/dt at the root; evaluated directly, which avoids cancellation in float.
-      delta_hat_(i) = p_.alpha(i) / p_.eps(i) * gainFunction(e, p_.w, p_.d, p_.gain);
-      h_(i) = x(i) - e;
+      const S g = solveImplicit(i, e_minus, kappa);
+      // α g(e)/ε (= (e⁻ − e)/dt at the root), evaluated directly: no cancellation in float.
+      delta_hat_(i) = p_.alpha(i) / p_.eps(i) * g;
+      h_(i) = x(i) - e_(i);
     }
     return true;
   }
@@ -128,33 +172,65 @@ class VariableGainEso {
   }
 
  private:
-  // Root of F(e) = e + κ g(e) − r (unique, between 0 and r), bracketed Newton.
-  S solveImplicit(S r, S kappa) const {
-    if (p_.gain == ObserverGain::kLinear) return r / (S(1) + kappa / p_.w);
+  // Root e of F(e) = e + κ g(e) − r (unique, between 0 and r), into e_(i); returns g(e).
+  // Bracketed Newton, one exponential per iteration (gainAndSlope). Two savings, neither of which
+  // moves the root beyond the tolerance tol = 4 ulp the iteration always had:
+  //  * the start is a Newton step from the previous root, whose g and g' are kept (no exp), so
+  //    a slowly varying error needs one evaluation;
+  //  * the iteration stops after the step that leaves the root within tol: by Taylor's theorem a
+  //    Newton step from e leaves |next − e*| <= ½κ·max|g''|·(e − e*)² (F' >= 1), and g(next) is
+  //    g(e) + g'(e)(next − e) to ½max|g''|(next − e)². Both are below tol·|next|·(w + d/2)⁻¹ once
+  //    max|g''|·δ²·max(κ, w + d/2) <= tol·|next| (|g(e)| >= |e|/(w + d/2)), checked with δ = the
+  //    step and a bound on |e − e*| that is 1.01·|δ| at that point.
+  S solveImplicit(int i, S r, S kappa) {
+    if (p_.gain == ObserverGain::kLinear) {
+      e_(i) = r / (S(1) + kappa / p_.w);
+      return e_(i) / p_.w;
+    }
+    constexpr S tol = S(4) * std::numeric_limits<S>::epsilon();
     S lo = r < S(0) ? r : S(0);
     S hi = r < S(0) ? S(0) : r;
-    // Start from the linearisation about 0 (exact for small r).
-    S e = r / (S(1) + kappa * gainFunctionSlope(S(0), p_.w, p_.d, p_.gain));
+    const S prev = e_(i);
+    S e = prev - (prev + kappa * g_(i) - r) / (S(1) + kappa * slope_(i));
+    if (!(e > lo && e < hi)) e = r / (S(1) + kappa * slope0_);  // linearisation about 0
+    const S quad = curvature_max_ * (kappa > S(0.5) * p_.d + p_.w ? kappa : S(0.5) * p_.d + p_.w);
     for (int it = 0; it < 50; ++it) {
-      const S f = e + kappa * gainFunction(e, p_.w, p_.d, p_.gain) - r;
-      if (f == S(0)) return e;
+      const GainAndSlope<S> gs = gainAndSlope(e, p_.w, p_.d);
+      const S f = e + kappa * gs.g - r;
+      if (f == S(0)) return store(i, e, gs.g, gs.slope);
       if (f > S(0)) hi = e; else lo = e;
-      const S fp = S(1) + kappa * gainFunctionSlope(e, p_.w, p_.d, p_.gain);
-      S next = e - f / fp;
-      if (!(next >= lo && next <= hi)) next = S(0.5) * (lo + hi);  // Newton left the bracket
-      if (std::fabs(next - e) <= S(4) * std::numeric_limits<S>::epsilon() * std::fabs(next) ||
-          hi - lo <= S(4) * std::numeric_limits<S>::epsilon() * std::fabs(hi)) {
-        return next;
+      const S fp = S(1) + kappa * gs.slope;
+      const S step = f / fp;
+      S next = e - step;
+      const bool newton = next >= lo && next <= hi;
+      if (!newton) next = S(0.5) * (lo + hi);  // Newton left the bracket
+      const S dn = next - e;
+      const S an = std::fabs(next);
+      if ((newton && quad * S(1.0201) * step * step <= tol * an) || std::fabs(dn) <= tol * an ||
+          hi - lo <= tol * std::fabs(hi)) {
+        return store(i, next, gs.g + gs.slope * dn, gs.slope);
       }
       e = next;
     }
-    return e;
+    const GainAndSlope<S> gs = gainAndSlope(e, p_.w, p_.d);
+    return store(i, e, gs.g, gs.slope);
+  }
+
+  S store(int i, S e, S g, S slope) {
+    e_(i) = e;
+    g_(i) = g;
+    slope_(i) = slope;
+    return g;
   }
 
   EsoParams<S> p_{};
   Vec3<S> h_ = Vec3<S>::Zero();
   Vec3<S> e_ = Vec3<S>::Zero();
   Vec3<S> delta_hat_ = Vec3<S>::Zero();
+  Vec3<S> g_ = Vec3<S>::Zero();      // g(e) at the last root, per axis
+  Vec3<S> slope_ = Vec3<S>::Ones();  // g'(e) there (a start for the next solve)
+  S slope0_ = S(1);                  // g'(0)
+  S curvature_max_ = S(0);           // an upper bound of |g''| over all e
 };
 
 }  // namespace pregme
