@@ -92,22 +92,25 @@ AttitudeError<S> attitudeError(const Mat3<S>& R, const Mat3<S>& R_d, const Vec3<
   a.omega_err = omega - a.R_err.transpose() * omega_d;
   a.Q = quatKinematicsMatrix(a.q_err);
   const Vec3<S> qv = a.q_err.template tail<3>();
-  a.qv_dot = S(0.5) * a.Q * a.omega_err;
+  a.qv_dot = S(0.5) * (a.q_err(0) * a.omega_err + qv.cross(a.omega_err));  // ½Qω̃
   a.q0_dot = S(-0.5) * qv.dot(a.omega_err);
   return a;
 }
 
 /// The drift term f (see the header comment). Q is evaluated at q̃ (not the guarded q̃0).
+/// Evaluated with vectors only: Q x = q̃0 x + q̃_v × x, Q' x = q̃0' x + q̃_v' × x, and
+/// (R̃ᵀ)'ω_d = −ω × R̃ᵀω_d (the R̃ᵀ[ω_d]x ω_d term vanishes), so
+///   f = ½(Q'ω̃ − Q(I⁻¹(ω×Iω) − ω × R̃ᵀω_d + R̃ᵀω_d')).
 template <typename S>
 Vec3<S> attitudeDrift(const AttitudeError<S>& a, const Vec3<S>& omega, const Vec3<S>& omega_d,
                       const Vec3<S>& omega_d_dot, const Mat3<S>& inertia,
                       const Mat3<S>& inertia_inv) {
-  const Mat3<S> Q_dot = a.q0_dot * Mat3<S>::Identity() + skew(a.qv_dot);
-  const Mat3<S> Rt = a.R_err.transpose();
-  const Mat3<S> Rt_dot = -skew(omega) * Rt + Rt * skew(omega_d);
+  const Vec3<S> qv = a.q_err.template tail<3>();
   const Vec3<S> gyro = omega.cross(inertia * omega);
-  return S(0.5) * (Q_dot * a.omega_err - a.Q * (inertia_inv * gyro) - a.Q * (Rt_dot * omega_d) -
-                   a.Q * (Rt * omega_d_dot));
+  const Vec3<S> inner = inertia_inv * gyro - omega.cross(a.R_err.transpose() * omega_d) +
+                        a.R_err.transpose() * omega_d_dot;
+  return S(0.5) * (a.q0_dot * a.omega_err + a.qv_dot.cross(a.omega_err) -
+                   (a.q_err(0) * inner + qv.cross(inner)));
 }
 
 }  // namespace pregme

@@ -467,11 +467,12 @@ class PreGMEController {
       flags |= kQ0Guard;
       ++status_.q0_guard_count;
     }
-    const Mat3<S> Q_inv = (q0 * q0 * Mat3<S>::Identity() + qv * qv.transpose() - q0 * skew(qv)) /
-                          (q0 * (q0 * q0 + qv.squaredNorm()));
-    const Vec3<S> rhs = -f - S(0.5) * a.Q * dh + b.beta_ddot - lq.Lambda.cwiseProduct(z_dot) -
-                        lq.K.cwiseProduct(s);
-    const Vec3<S> tau = S(2) * p_.inertia * (Q_inv * rhs);
+    // Both applied as vectors: Q x = q̃0 x + q̃_v × x, and Q_g⁻¹ x from the closed form above.
+    const Vec3<S> rhs = -f - S(0.5) * (a.q_err(0) * dh + qv.cross(dh)) + b.beta_ddot -
+                        lq.Lambda.cwiseProduct(z_dot) - lq.K.cwiseProduct(s);
+    const Vec3<S> Q_inv_rhs = (q0 * q0 * rhs + qv * qv.dot(rhs) - q0 * qv.cross(rhs)) /
+                              (q0 * (q0 * q0 + qv.squaredNorm()));
+    const Vec3<S> tau = S(2) * p_.inertia * Q_inv_rhs;
     diag_.rho_q = env_q_.rho(diag_.t_manoeuvre_q);
     diag_.beta_q = b.beta;
     diag_.z_q = z;
