@@ -99,6 +99,17 @@ TEST(Envelope, LemmaBoundHoldsOverRandomParameters) {
   }
 }
 
+TEST(ExpDecay, EqualsOneExponentialPerAxisBitForBit) {
+  // Shared exponentials for equal rates, separate ones otherwise: each entry is exp(−k_i t) exactly.
+  for (const Vec3<double>& k : {Vec3<double>(1, 1, 1), Vec3<double>(1, 2, 3), Vec3<double>(2, 1, 2),
+                                Vec3<double>(1, 3, 3), Vec3<double>(0.5, 0.5, 7)}) {
+    for (double t : {0.0, 0.004, 1.3, 40.0}) {
+      const Vec3<double> r = pregme::expDecay(k, t);
+      for (int i = 0; i < 3; ++i) EXPECT_EQ(r(i), std::exp(-k(i) * t)) << k.transpose() << " t " << t;
+    }
+  }
+}
+
 TEST(EnvelopeParams, ValidRanges) {
   auto p = paperPosition<double>();
   EXPECT_TRUE(p.valid());

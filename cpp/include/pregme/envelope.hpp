@@ -12,6 +12,7 @@
 
 #include <cmath>
 
+#include "pregme/math.hpp"
 #include "pregme/types.hpp"
 
 namespace pregme {
@@ -44,9 +45,9 @@ class PerformanceEnvelope {
   /// ρ(t), t >= 0 seconds since the start of the manoeuvre (negative t is clamped to 0).
   Vec3<S> rho(S t) const {
     const S tt = t > S(0) ? t : S(0);
+    const Vec3<S> E = expDecay(p_.l, tt);
     Vec3<S> r;
-    for (int i = 0; i < 3; ++i)
-      r(i) = (p_.rho0(i) - p_.rho_inf(i)) * std::exp(-p_.l(i) * tt) + p_.rho_inf(i);
+    for (int i = 0; i < 3; ++i) r(i) = (p_.rho0(i) - p_.rho_inf(i)) * E(i) + p_.rho_inf(i);
     return r;
   }
 
@@ -84,9 +85,10 @@ class PresetTrajectory {
   PresetSample<S> sample(S t) const {
     const S tt = t > S(0) ? t : S(0);
     PresetSample<S> s;
+    const Vec3<S> Es = expDecay(p_.l, tt), Fs = expDecay(p_.c, tt);
     for (int i = 0; i < 3; ++i) {
       const S l = p_.l(i), c = p_.c(i), b = b_(i);
-      const S E = std::exp(-l * tt), F = std::exp(-c * tt);
+      const S E = Es(i), F = Fs(i);
       const S A = beta0_(i) + (b / c) * (S(1) - F);
       s.beta(i) = E * A;
       s.beta_dot(i) = E * (b * F - l * A);

@@ -97,6 +97,17 @@ Vec3<S> rotvecFromRotation(const Mat3<S>& r) {
   return (S(2) * std::atan2(sn, q(0)) / sn) * qv;
 }
 
+/// e^{−k_i·t} per axis. One exponential serves the axes whose rates are equal (the presets'
+/// usual case): bit-identical to three calls, at a third of the cost.
+template <typename S>
+Vec3<S> expDecay(const Vec3<S>& k, S t) {
+  Vec3<S> r;
+  r(0) = std::exp(-k(0) * t);
+  r(1) = k(1) == k(0) ? r(0) : std::exp(-k(1) * t);
+  r(2) = k(2) == k(0) ? r(0) : k(2) == k(1) ? r(1) : std::exp(-k(2) * t);
+  return r;
+}
+
 /// True if every entry is finite (no NaN, no inf).
 template <typename Derived>
 bool allFinite(const Eigen::MatrixBase<Derived>& m) {
