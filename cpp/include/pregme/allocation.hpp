@@ -91,16 +91,19 @@ class Allocator {
     // (2) Collective thrust: the feasible value closest to the request. With the shares
     // ones_i > 0 (a quad-X has 1/4 each), f_i = f_tau_i + T·ones_i ∈ [fmin, fmax] bounds T.
     S t_lo = -std::numeric_limits<S>::infinity(), t_hi = std::numeric_limits<S>::infinity();
-    for (int i = 0; i < kNumRotors; ++i) {
-      t_lo = std::fmax(t_lo, (fmin - f_tau(i)) / ones(i));
-      t_hi = std::fmin(t_hi, (fmax - f_tau(i)) / ones(i));
+    for (int i = 0; i < kNumRotors; ++i) {  // comparisons, not fmax/fmin calls: no NaN here
+      const S lo_i = (fmin - f_tau(i)) / ones(i), hi_i = (fmax - f_tau(i)) / ones(i);
+      if (lo_i > t_lo) t_lo = lo_i;
+      if (hi_i < t_hi) t_hi = hi_i;
     }
     S T = thrust;
     if (T < t_lo) T = t_lo;
     if (T > t_hi) T = t_hi;
     out.rotor_thrust = f_tau + T * ones;
     for (int i = 0; i < kNumRotors; ++i) {  // rounding only
-      out.rotor_thrust(i) = std::fmin(fmax, std::fmax(fmin, out.rotor_thrust(i)));
+      S& f = out.rotor_thrust(i);
+      if (f < fmin) f = fmin;
+      if (f > fmax) f = fmax;
     }
     const Vec4<S> achieved = B_ * out.rotor_thrust;
     out.thrust = achieved(0);

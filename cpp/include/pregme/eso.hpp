@@ -122,6 +122,7 @@ class VariableGainEso {
     p_ = p;
     slope0_ = gainFunctionSlope(S(0), p.w, p.d, p.gain);
     curvature_max_ = gainCurvatureBound(p.w, p.d, p.gain);
+    den_max_ = p.w + S(0.5) * p.d;
     g_.setZero();
     slope_.setConstant(slope0_);
   }
@@ -193,7 +194,7 @@ class VariableGainEso {
     const S prev = e_(i);
     S e = prev - (prev + kappa * g_(i) - r) / (S(1) + kappa * slope_(i));
     if (!(e > lo && e < hi)) e = r / (S(1) + kappa * slope0_);  // linearisation about 0
-    const S quad = curvature_max_ * (kappa > S(0.5) * p_.d + p_.w ? kappa : S(0.5) * p_.d + p_.w);
+    const S quad = curvature_max_ * (kappa > den_max_ ? kappa : den_max_);
     for (int it = 0; it < 50; ++it) {
       const GainAndSlope<S> gs = gainAndSlope(e, p_.w, p_.d);
       const S f = e + kappa * gs.g - r;
@@ -231,6 +232,7 @@ class VariableGainEso {
   Vec3<S> slope_ = Vec3<S>::Ones();  // g'(e) there (a start for the next solve)
   S slope0_ = S(1);                  // g'(0)
   S curvature_max_ = S(0);           // an upper bound of |g''| over all e
+  S den_max_ = S(3);                 // w + d/2, the largest denominator of g
 };
 
 }  // namespace pregme
