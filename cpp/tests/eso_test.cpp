@@ -99,6 +99,8 @@ TEST(GainFunction, CurvatureBoundCoversTheCurvatureOnAFineGrid) {
     EXPECT_GE(bound, worst) << sh.w << " " << sh.d;
     EXPECT_LE(bound, 1.2 * worst + 1e-6) << "a loose bound only costs iterations, but this one is far off";
   }
+  const float bound_f = pregme::gainCurvatureBound(float(kW), float(kD), ObserverGain::kVariable);
+  EXPECT_NEAR(bound_f, pregme::gainCurvatureBound(kW, kD, ObserverGain::kVariable), 1e-4) << "float evaluates it too";
   EXPECT_EQ(pregme::gainCurvatureBound(kW, kD, ObserverGain::kLinear), 0.0);
   EXPECT_EQ(pregme::gainCurvatureBound(kW, 0.0, ObserverGain::kVariable), 0.0);
 }

@@ -95,20 +95,19 @@ GainAndSlope<S> gainAndSlope(S e, S w, S d) {
 
 /// An upper bound of |g''(e)| over all e (0 for the linear gain), for the solver's stopping
 /// rule. g'' is odd, smooth and decays like sech e, so its maximum lies in |e| < 40: it is taken
-/// from central differences of the analytic slope on a 0.01 grid there, plus 10% and a floor for
+/// from central differences (step 0.01) of the analytic slope on a 0.01 grid there, plus 10% and a floor for
 /// the grid's and the differences' errors (checked against a finer grid in eso_test.cpp).
 template <typename S>
 S gainCurvatureBound(S w, S d, ObserverGain gain) {
   if (gain == ObserverGain::kLinear || !(d > S(0))) return S(0);
-  const double h = 1e-3;
-  double m = 0;
+  const S h = S(0.01);  // in S: a float build links no double libm for this
+  S m = S(0);
   for (int k = 0; k <= 4000; ++k) {
-    const double e = 0.01 * k;
-    const double c = (gainFunctionSlope(e + h, double(w), double(d), gain) -
-                      gainFunctionSlope(e - h, double(w), double(d), gain)) / (2 * h);
+    const S e = S(0.01) * S(k);
+    const S c = (gainFunctionSlope(e + h, w, d, gain) - gainFunctionSlope(e - h, w, d, gain)) / (S(2) * h);
     m = std::fmax(m, std::fabs(c));
   }
-  return S(1.1 * m + 1e-6);
+  return S(1.1) * m + S(1e-6);
 }
 
 /// Three independent scalar ESOs (one per axis) sharing w, d and the gain mode.
