@@ -95,8 +95,8 @@ GainAndSlope<S> gainAndSlope(S e, S w, S d) {
 
 /// An upper bound of |g''(e)| over all e (0 for the linear gain), for the solver's stopping
 /// rule. g'' is odd, smooth and decays like sech e, so its maximum lies in |e| < 40: it is taken
-/// from central differences (step 0.01) of the analytic slope on a 0.01 grid there, plus 10% and a floor for
-/// the grid's and the differences' errors (checked against a finer grid in eso_test.cpp).
+/// from central differences (step 0.01) of the analytic slope on a 0.01 grid there, plus 10%
+/// and a floor for the grid's and the differences' errors (eso_test.cpp checks it on a finer grid).
 template <typename S>
 S gainCurvatureBound(S w, S d, ObserverGain gain) {
   if (gain == ObserverGain::kLinear || !(d > S(0))) return S(0);
@@ -179,9 +179,9 @@ class VariableGainEso {
   //    a slowly varying error needs one evaluation;
   //  * the iteration stops after the step that leaves the root within tol: by Taylor's theorem a
   //    Newton step from e leaves |next − e*| <= ½κ·max|g''|·(e − e*)² (F' >= 1), and g(next) is
-  //    g(e) + g'(e)(next − e) to ½max|g''|(next − e)². Both are below tol·|next|·(w + d/2)⁻¹ once
-  //    max|g''|·δ²·max(κ, w + d/2) <= tol·|next| (|g(e)| >= |e|/(w + d/2)), checked with δ = the
-  //    step and a bound on |e − e*| that is 1.01·|δ| at that point.
+  //    g(e) + g'(e)(next − e) to ½max|g''|(next − e)². Once max|g''|·(1.01δ)²·max(κ, w + d/2)
+  //    <= tol·|next| (δ the step; |e − e*| <= 1.01|δ| there) the root is within ½tol·|next| and,
+  //    as |g(next)| >= |next|/(w + d/2), g(next) within ½tol·|g(next)|.
   S solveImplicit(int i, S r, S kappa) {
     if (p_.gain == ObserverGain::kLinear) {
       e_(i) = r / (S(1) + kappa / p_.w);
