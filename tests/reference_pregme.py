@@ -7,7 +7,10 @@ uses Shepperd's branches), Q⁻¹ is a numerical inverse, and the desaturation s
 scale by bisection. The discrete-time semantics are the core's (stated in controller.hpp):
 the input of the last interval is the previous tick's allocation with the previous tick's
 measured R and ω; the position loop runs on position ticks with the mean input over its
-interval; R_d is differentiated by a first-order-filtered finite difference.
+interval; R_d is differentiated by a first-order-filtered finite difference. The ESOs' input may
+pass through the first-order motor lag (``tau``), and the position law's force vector through the
+tilt/thrust limit (``sat``), written here in polar form. Not modelled: the feasible preset rate
+and the attitude-envelope restart (manoeuvre restarts; tested in cpp/tests/limits_test.cpp).
 
 Frames NED/FRD, quaternions scalar-first, SI units.
 """
@@ -173,6 +176,8 @@ class ReferencePreGME:
         s = zd + pp["Lambda"] * z
         dh = self.eso_v.dh if P["eso"] else np.zeros(3)
         T_vec = P["m"] * (P["g"] * E3 + dh - sp["a"] - bdd + pp["Lambda"] * zd + pp["K"] * s)
+        if P["sat"]:
+            T_vec = limited_thrust(T_vec, P["tilt_max"], P["T_min"], P["T_max"])
         fallback = self.R_d if self.have_prev else rot_from_quat(x["q"])
         self.R_d, self.T = self._desired(T_vec, sp["yaw"], fallback)
         self.rho_p = rho(pp["rho0"], pp["rho_inf"], pp["l"], self.t_p)
@@ -231,10 +236,17 @@ class ReferencePreGME:
         self.beta0_q = q[1:]
         self.b_q = P["att"]["l"] * q[1:] + 0.5 * Q @ (x["w"] - (R.T @ self.R_d) @ np.zeros(3))
         self._attitude(x)
+        self.f_applied = np.full(4, P["m"] * P["g"] / 4.0)  # hovering: the rotors at hover thrust
 
     def update(self, x, sp, dt, position_tick):
         P = self.P
-        wrench = self.alloc.B @ self.f_cmd
+        f = self.f_cmd
+        if P["tau"] > 0:  # mean over the interval of f_cmd + (f0 − f_cmd) e^{−t/τ}
+            decay = math.exp(-dt / P["tau"])
+            f0 = self.f_applied
+            f = self.f_cmd + (f0 - self.f_cmd) * P["tau"] * (1.0 - decay) / dt
+            self.f_applied = self.f_cmd + (f0 - self.f_cmd) * decay
+        wrench = self.alloc.B @ f
         u_v = P["g"] * E3 - wrench[0] / P["m"] * self.b3_prev
         u_w = self.Iinv @ (wrench[1:] - np.cross(self.w_prev, self.I @ self.w_prev))
         self.u_int = self.u_int + u_v * dt
@@ -260,6 +272,20 @@ class ReferencePreGME:
             self.have_prev = True
         self._attitude(x)
         return self.f_cmd, self.T_ach, self.tau_ach
+
+
+def limited_thrust(T_vec, tilt_max, T_min, T_max):
+    """The thrust-vector limit in polar form: heading kept, the vertical part at least what the tilt
+    limit needs for the horizontal demand, then tilt and magnitude capped."""
+    h = math.hypot(T_vec[0], T_vec[1])
+    heading = math.atan2(T_vec[1], T_vec[0])
+    v = max(T_vec[2], T_min)
+    if tilt_max < math.pi / 2 and v < h / math.tan(tilt_max):
+        v = min(h / math.tan(tilt_max), T_max * math.cos(tilt_max))  # up to the cone's edge at T_max
+    v = min(v, T_max)
+    h_cap = min(v * math.tan(tilt_max) if tilt_max < math.pi / 2 else math.inf, math.sqrt(max(0.0, T_max**2 - v**2)))
+    h = min(h, h_cap)
+    return np.array([h * math.cos(heading), h * math.sin(heading), v])
 
 
 def paper_like_vehicle():
@@ -291,4 +317,7 @@ def params_from(config, vehicle):
         "gain": cfg.observer_gain, "eso": cfg.eso_compensation, "preset": cfg.preset_trajectory,
         "q0_min": cfg.q0_min, "min_thrust": 1e-3 * m * g, "omega_d_filter_s": cfg.omega_d_filter_s,
         "omega_d_max": cfg.omega_d_max, "omega_d_dot_max": cfg.omega_d_dot_max,
+        "tau": vehicle.motor_time_constant_s if cfg.motor_model else 0.0, "sat": cfg.saturation_limits,
+        "tilt_max": cfg.tilt_max_rad, "T_min": cfg.thrust_min_share * 4 * vehicle.thrust_max_N,
+        "T_max": cfg.thrust_max_share * 4 * vehicle.thrust_max_N,
     }

@@ -70,6 +70,16 @@ CASES = [
     ("check-config-loop-value", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "[position]\neps = 1.5\n"}, ["eps", "1.5"]),
     ("check-config-inconsistent", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "[position]\nrho0 = 0.01\n"}, ["rho0", "rho_inf"]),
     ("check-config-age", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "max_position_age_s = -1\n"}, ["max_position_age_s", "-1"]),
+    # ---- the saturation-aware options (issue 11): one line naming the option, its value and range
+    ("check-config-tilt", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "tilt_max_rad = 2.0\n"}, ["tilt_max_rad", "2.0", "(0, 1.5708]"]),
+    ("check-config-thrust-share", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "thrust_max_share = 1.5\n"}, ["thrust_max_share", "1.5"]),
+    ("check-config-thrust-min", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "thrust_min_share = 0.95\n"}, ["thrust_min_share", "0.95", "0.9"]),
+    ("check-config-accel-share", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "preset_accel_share = 0\n"}, ["preset_accel_share", "0"]),
+    ("check-config-att-share", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "preset_attitude_share = 1.0\n"}, ["preset_attitude_share", "1.0"]),
+    ("check-config-lag-rate", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "preset_lag_rate = -0.1\n"}, ["preset_lag_rate", "-0.1"]),
+    ("check-config-margin", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "preset_envelope_margin = nan\n"}, ["preset_envelope_margin", "nan"]),
+    ("check-config-feasible", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": 'feasible_preset = "on"\n'}, ["feasible_preset", "'on'", "true or false"]),
+    ("check-config-motor", ["check-params", "--config", "{tmp}/c.toml"], {"c.toml": "motor_model = 1\n"}, ["motor_model", "1", "true or false"]),
     ("check-initial-error-type", ["check-params", "--initial-error", "a", "0", "0"], {}, ["--initial-error", "'a'"]),
     # ---- table / reproduce / tune / faults / compare-flight
     ("table-trials", ["table", "--trials", "0"], {}, ["--trials", "0", "> 0"]),

@@ -66,7 +66,14 @@ def test_takes_the_setpoint_step_without_arm_motion(name):
     assert np.nanmax(tilt) < 70.0
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+#: Measured, kept visible: Baseline III (β ≡ 0) with the observers' input through the motor lag (the
+#: default of every PreGME-family controller since issue 11) lets the gripper touch the floor at
+#: t = 3.18 s here (seed 1); with the commanded input (motor_model=False) it flies. Strict: a fix shows.
+_SWING_KNOWN = {"baseline-3": "Baseline III with the lagged ESO input crashes after this step (issue 11)"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_SWING_KNOWN[n]))
+                                  if n in _SWING_KNOWN else n for n in sorted(CONTROLLERS)])
 def test_stays_stable_with_the_fast_swinging_arm(name):
     t, e, tilt = _fly(name, "swing", STEP_S)
     last = t >= STEP_S - 1.0

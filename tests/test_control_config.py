@@ -48,3 +48,27 @@ def test_unknown_names_are_rejected(tmp_path):
     with pytest.raises(ConfigError, match="config="):
         load_config(tmp_path / "missing.toml")
     assert set(PRESETS) == {"paper", "tuned"}
+
+
+def test_every_preset_defaults_to_the_saturation_aware_reading_and_keeps_the_literal_one_as_switches():
+    for name in ("paper", "tuned"):
+        p = get_preset(name)
+        assert p.motor_model and p.saturation_limits and p.feasible_preset and p.restart_attitude_envelope
+        assert p.tilt_max_rad == pytest.approx(0.7853981633974483)
+        literal = p.replace(motor_model=False, feasible_preset=False, saturation_limits=False,
+                            restart_attitude_envelope=False)
+        assert not (literal.motor_model or literal.feasible_preset or literal.saturation_limits)
+
+
+def test_the_new_options_reach_the_core():
+    from pregme.control.core import core_params
+    from reference_pregme import paper_like_vehicle
+
+    cfg = get_preset("tuned").replace(tilt_max_rad=0.5, thrust_max_share=0.8, thrust_min_share=0.1,
+                                      preset_accel_share=0.4, preset_attitude_share=0.3, preset_lag_rate=0.2,
+                                      preset_envelope_margin=0.25, motor_model=False)
+    p = core_params(cfg, paper_like_vehicle())
+    assert (p.tilt_max, p.thrust_max_share, p.thrust_min_share) == (0.5, 0.8, 0.1)
+    assert (p.preset_accel_share, p.preset_attitude_share, p.preset_lag_rate) == (0.4, 0.3, 0.2)
+    assert p.preset_envelope_margin == 0.25 and not p.eso_motor_model
+    assert p.motor_time_constant == 0.03  # the vehicle's lag still informs the preset rate

@@ -37,12 +37,18 @@ def _smooth_states(rng: np.random.Generator, n: int, dt: float):
         yield x, sp
 
 
+#: The oracle has no manoeuvre-restart logic (feasible preset rate, attitude-envelope restart).
+NO_RESTART_LOGIC = {"feasible_preset": False, "restart_attitude_envelope": False}
+
+
 @pytest.mark.parametrize("preset,changes", [
     ("paper", {}), ("tuned", {}), ("paper", {"eso_compensation": False}),
     ("paper", {"preset_trajectory": False}), ("tuned", {"observer_gain": "linear"}),
+    ("tuned", {"motor_model": False}), ("paper", {"saturation_limits": False}),
+    ("tuned", {"tilt_max_rad": 0.05, "thrust_max_share": 0.55}),  # the limits bite on most ticks
 ])
 def test_core_agrees_with_the_independent_numpy_implementation(preset, changes):
-    cfg = get_preset(preset).replace(**changes) if changes else get_preset(preset)
+    cfg = get_preset(preset).replace(**{**NO_RESTART_LOGIC, **changes})
     rng = np.random.default_rng(12345)
     core = PreGMEController(VEHICLE, cfg)
     ref = ReferencePreGME(params_from(cfg, VEHICLE))

@@ -32,7 +32,11 @@ def test_reproduce_writes_a_report_that_links_every_figure(tmp_path):
     text = report.read_text()
     assert "Where our results differ from the paper" in text and "Quick run" in text
     rows = json.loads((tmp_path / "table1.json").read_text())
-    assert [r["controller"] for r in rows] == ["px4", "baseline-2", "baseline-3", "pregme"]
+    # The paper's four, then the ablation rows of our departures from its literal reading.
+    assert [r["controller"] for r in rows] == ["px4", "baseline-2", "baseline-3", "pregme",
+                                               "pregme~commanded-input", "pregme~fixed-c"]
+    assert "row <code>pregme~commanded-input</code>" in text and "row <code>pregme~fixed-c</code>" in text
+    assert "Measured on setpoint: pregme: 0/2 failed" in text
     assert rows[3]["paper_mean_cm"] == 2.35
     assert (tmp_path / "experiments.md").read_text().count("| staff |") == 3
 

@@ -103,3 +103,31 @@ def test_trial_cost_uses_the_steady_state_mean_for_setpoint_and_penalises_failur
     assert trial_cost(rec("setpoint", mean_err_cm=30.0, steady_mean_err_cm=None)) == 30.0
     assert trial_cost(rec("figure8", mean_err_cm=1.5, steady_mean_err_cm=1.0)) == 1.5
     assert trial_cost(rec("figure8", "CRASHED", mean_err_cm=1.5)) == PENALTY_CM
+
+
+def _crash_when_k_is_high(spec):
+    """Synthetic flights; candidates with a position K above 3.5 crash on their second training seed."""
+    import dataclasses
+
+    k = spec.controller_options["position"]["K"][0]
+    opts = {"fail": "diverge"} if k > 3.5 and spec.seed == TRAINING_SEED_BASE + 1 else {}
+    return synthetic_trial(dataclasses.replace(spec, controller_options=opts))
+
+
+def test_a_candidate_with_a_failed_training_flight_is_never_the_result(tmp_path):
+    result = run_tuning(tmp_path, iterations=3, population=4, n_seeds=2, duration_s=1.0, sigma0=0.3,
+                        trial_fn=_crash_when_k_is_high, progress=False, workers=1)
+    failed = [n for h in result["history"] for n in h["failed_flights"]]
+    assert any(n > 0 for n in failed), "the test needs some candidate with a crash"
+    assert result["parameters"]["position.K"] <= 3.5
+    assert result["search"]["training_seeds"] == [TRAINING_SEED_BASE, TRAINING_SEED_BASE + 1]
+
+
+def test_candidate_check_is_the_one_gate_and_names_what_fails():
+    from pregme.control import get_preset
+    from pregme.experiments.tune import candidate_check
+
+    ok, deficit, failures = candidate_check(get_preset("tuned"))
+    assert ok and deficit == 0.0 and failures == []
+    ok, deficit, failures = candidate_check(get_preset("paper"))
+    assert not ok and deficit > 0 and failures

@@ -10,6 +10,7 @@
 #include "pregme/controller.hpp"
 #include "pregme/envelope.hpp"
 #include "pregme/eso.hpp"
+#include "pregme/limits.hpp"
 #include "pregme/math.hpp"
 
 namespace nb = nanobind;
@@ -42,6 +43,9 @@ nb::dict diagnosticsDict(const pregme::PreGMEController<S>& c) {
   out["delta_hat_v"] = d.delta_hat_v;
   out["delta_hat_w"] = d.delta_hat_w;
   out["T_vec"] = d.T_vec;
+  out["T_vec_demand"] = d.T_vec_demand;
+  out["c_p"] = d.c_p;
+  out["peak_accel_p"] = d.peak_accel_p;
   out["R_d"] = d.R_d;
   out["q_err"] = d.q_err;
   out["omega_d"] = d.omega_d;
@@ -94,8 +98,14 @@ void bind_pregme(nb::module_& m) {
 
   nb::class_<pregme::PresetTrajectory<S>>(m, "PresetTrajectory")
       .def(nb::init<const pregme::EnvelopeParams<S>&>(), "params"_a)
-      .def("restart", &pregme::PresetTrajectory<S>::restart, "xi0"_a, "xi0_dot"_a)
+      .def("restart", [](pregme::PresetTrajectory<S>& p, const V3& xi0, const V3& xi0_dot) {
+        p.restart(xi0, xi0_dot);
+      }, "xi0"_a, "xi0_dot"_a)
       .def_prop_ro("b", &pregme::PresetTrajectory<S>::b)
+      .def_prop_ro("c", &pregme::PresetTrajectory<S>::c)
+      .def("restart_with_rate", [](pregme::PresetTrajectory<S>& p, const V3& xi0, const V3& xi0_dot,
+                                   const V3& c) { p.restart(xi0, xi0_dot, c); },
+           "xi0"_a, "xi0_dot"_a, "c"_a, "Restart with the rate c (3,) chosen for this manoeuvre.")
       .def("sample", [](const pregme::PresetTrajectory<S>& p, S t) {
         const auto s = p.sample(t);
         return nb::make_tuple(s.beta, s.beta_dot, s.beta_ddot);
@@ -151,6 +161,17 @@ void bind_pregme(nb::module_& m) {
       .def_rw("omega_d_feedforward", &CP::omega_d_feedforward)
       .def_rw("motor_time_constant", &CP::motor_time_constant)
       .def_rw("max_position_age", &CP::max_position_age)
+      .def_rw("eso_motor_model", &CP::eso_motor_model)
+      .def_rw("saturation_limits", &CP::saturation_limits)
+      .def_rw("tilt_max", &CP::tilt_max)
+      .def_rw("thrust_max_share", &CP::thrust_max_share)
+      .def_rw("thrust_min_share", &CP::thrust_min_share)
+      .def_rw("feasible_preset", &CP::feasible_preset)
+      .def_rw("preset_accel_share", &CP::preset_accel_share)
+      .def_rw("preset_attitude_share", &CP::preset_attitude_share)
+      .def_rw("preset_lag_rate", &CP::preset_lag_rate)
+      .def_rw("preset_envelope_margin", &CP::preset_envelope_margin)
+      .def_rw("restart_attitude_envelope", &CP::restart_attitude_envelope)
       .def("valid", &CP::valid);
 
   m.attr("STATUS_INVALID_INPUT") = static_cast<unsigned>(pregme::kInvalidInput);
@@ -165,6 +186,9 @@ void bind_pregme(nb::module_& m) {
   m.attr("STATUS_OMEGA_D_CLAMPED") = static_cast<unsigned>(pregme::kOmegaDClamped);
   m.attr("STATUS_POSITION_STALE") = static_cast<unsigned>(pregme::kPositionStale);
   m.attr("STATUS_ATTITUDE_STALE") = static_cast<unsigned>(pregme::kAttitudeStale);
+  m.attr("STATUS_TILT_LIMITED") = static_cast<unsigned>(pregme::kTiltLimited);
+  m.attr("STATUS_THRUST_LIMITED") = static_cast<unsigned>(pregme::kThrustLimited);
+  m.attr("STATUS_PRESET_INFEASIBLE") = static_cast<unsigned>(pregme::kPresetInfeasible);
 
   using C = pregme::PreGMEController<S>;
   nb::class_<C>(m, "PreGMEController")
@@ -206,6 +230,13 @@ void bind_pregme(nb::module_& m) {
                               V3(d.q_err.template tail<3>()));
       }, "(rho_p, beta_p, delta_hat_v, delta_hat_w, rho_q, beta_q, q_err_v): the flight log's subset, fast.");
 
+  m.def("peak_beta_ddot", &pregme::peakBetaDdot<S>, "beta0"_a, "b"_a, "l"_a, "c"_a,
+        "max over t >= 0 of |beta''(t)| for one axis (envelope.hpp).");
+  m.def("limit_thrust_vector", [](const V3& T_vec, S tilt_max, S T_min, S T_max) {
+    const auto r = pregme::limitThrustVector<S>(T_vec, tilt_max, T_min, T_max);
+    return nb::make_tuple(V3(r.T_vec), r.tilt_limited, r.thrust_limited);
+  }, "T_vec"_a, "tilt_max"_a, "T_min"_a, "T_max"_a,
+  "(T_vec (3,), tilt_limited, thrust_limited): the thrust-vector limit of limits.hpp.");
   m.def("quat_from_rotation", &pregme::quatFromRotation<S>, "R"_a);
   m.def("rotation_from_quat", &pregme::rotationFromQuat<S>, "q"_a);
   m.def("desired_attitude", [](const V3& T_vec, S yaw, const M3& fallback, S min_thrust) {

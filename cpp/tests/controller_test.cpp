@@ -51,6 +51,16 @@ struct RigidBody {
   Vec4<double> q = Vec4<double>(1, 0, 0, 0);
   Mat3<double> I = paper_vehicle::inertiaDiagonal<double>().asDiagonal();
   double coupling_scale = 1.0;
+  double motor_tau = 0.0;                 // first-order lag of thrust and torque behind the command, s
+  double T_act = kMass * kG;              // what the rotors produce (hover at the start)
+  Vec3<double> tau_act = Vec3<double>::Zero();
+
+  // The rotors' first-order lag (exact over h; thrust and torque are linear in the rotor thrusts).
+  void lag(double h, double T_cmd, const Vec3<double>& tau_cmd) {
+    const double a = motor_tau > 0 ? std::exp(-h / motor_tau) : 0.0;
+    T_act = T_cmd + a * (T_act - T_cmd);
+    tau_act = tau_cmd + a * (tau_act - tau_cmd);
+  }
 
   Vec3<double> deltaV(double t) const {
     return coupling_scale * Vec3<double>(0.8 * std::sin(2 * M_PI * 0.7 * t), 0.6 * std::cos(2 * M_PI * 0.5 * t) - 0.6,
@@ -93,6 +103,9 @@ struct LoopStats {
   double late_deviation_p = 0;        // max |p̃ − β_p| from 2 s after the step on
   double final_error = 0;             // ‖p̃‖ at the end
   double eso_v_rms = 0;               // RMS of Δ̂_v − Δ_v over the last half
+  double eso_w_rms = 0;               // RMS of Δ̂_ω − Δ_ω over the last half
+  double worst_tilt = 0;              // max tilt of the thrust vector T_vec the law sent on, rad
+  std::uint32_t flags_seen = 0;       // OR of every status word
   std::vector<Vec3<double>> positions;
   bool all_finite = true;
 };
@@ -104,10 +117,11 @@ const bool kDebug = std::getenv("PREGME_TEST_DEBUG") != nullptr;  // print each 
 
 template <typename S>
 LoopStats flyStep(const ControllerParams<S>& params, const Vec3<double>& target, double duration,
-                  double coupling_scale = 1.0) {
+                  double coupling_scale = 1.0, double motor_tau = 0.0) {
   PreGMEController<S> ctrl(params);
   RigidBody body;
   body.coupling_scale = coupling_scale;
+  body.motor_tau = motor_tau;
   body.p = Vec3<double>(0, 0, -1.5);
   Setpoint<S> sp;
   sp.p_W = body.p.cast<S>();
@@ -121,13 +135,16 @@ LoopStats flyStep(const ControllerParams<S>& params, const Vec3<double>& target,
   };
   EXPECT_TRUE(ctrl.reset(state(), sp));
   LoopStats st;
-  double t = 0, sq = 0;
+  double t = 0, sq = 0, sq_w = 0;
   int n_sq = 0;
   long last_pos_tick = 0;
   bool stepped = false;
   AllocationResult<S> cmd = ctrl.lastCommand();
   while (t < kHoverS + duration - 1e-9) {
-    for (int k = 0; k < 4; ++k) body.step(t + k * kPhysDt, kPhysDt, double(cmd.thrust), cmd.torque.template cast<double>());
+    for (int k = 0; k < 4; ++k) {
+      body.lag(kPhysDt, double(cmd.thrust), cmd.torque.template cast<double>());
+      body.step(t + k * kPhysDt, kPhysDt, body.T_act, body.tau_act);
+    }
     t += kAttDt;
     if (!stepped && t >= kHoverS - 1e-9) {
       stepped = true;
@@ -150,16 +167,22 @@ LoopStats flyStep(const ControllerParams<S>& params, const Vec3<double>& target,
     if (t > kHoverS + 2.0) st.late_deviation_p = std::fmax(st.late_deviation_p, deviation);
     if (t > kHoverS + duration / 2) {
       sq += (d.delta_hat_v.template cast<double>() - body.deltaV(t)).squaredNorm() / 3;
+      sq_w += (d.delta_hat_w.template cast<double>() - body.deltaW(t)).squaredNorm() / 3;
       ++n_sq;
     }
     st.positions.push_back(body.p);
+    const Vec3<double> Tv = d.T_vec.template cast<double>();
+    st.worst_tilt = std::fmax(st.worst_tilt, std::atan2(std::hypot(Tv(0), Tv(1)), Tv(2)));
+    st.flags_seen |= ctrl.status().flags;
   }
   st.final_error = (body.p - target).norm();
   st.eso_v_rms = std::sqrt(sq / n_sq);
+  st.eso_w_rms = std::sqrt(sq_w / n_sq);
   if (kDebug) {
-    std::printf("envelope ratio p %.3f q %.3f, deviation worst %.4f late %.4f, final %.4f, eso_v rms %.3f\n",
+    std::printf("envelope ratio p %.3f q %.3f, deviation worst %.4f late %.4f, final %.4f, eso_v rms %.3f "
+                "eso_w rms %.3f, tilt %.3f, flags %x\n",
                 st.worst_envelope_ratio_p, st.worst_envelope_ratio_q, st.worst_deviation_p,
-                st.late_deviation_p, st.final_error, st.eso_v_rms);
+                st.late_deviation_p, st.final_error, st.eso_v_rms, st.eso_w_rms, st.worst_tilt, st.flags_seen);
   }
   return st;
 }
@@ -308,7 +331,9 @@ TEST(Controller, FlagsAnInitialErrorOutsideTheEnvelope) {
 
 TEST(Controller, ZeroThrustVectorIsFlaggedAndTheCommandStaysFinite) {
   // A setpoint acceleration of exactly g n cancels gravity: T_vec = 0 at zero error.
-  PreGMEController<double> ctrl(paperParams<double>(false));
+  ControllerParams<double> p = paperParams<double>(false);
+  p.saturation_limits = false;  // with them, the thrust floor keeps T_vec away from zero (below)
+  PreGMEController<double> ctrl(p);
   VehicleState<double> x;
   Setpoint<double> sp;
   ASSERT_TRUE(ctrl.reset(x, sp));
@@ -317,6 +342,74 @@ TEST(Controller, ZeroThrustVectorIsFlaggedAndTheCommandStaysFinite) {
   EXPECT_TRUE(ctrl.status().flags & kZeroThrustVector);
   EXPECT_TRUE(r.rotor_thrust.allFinite());
   EXPECT_NEAR(r.thrust, 0.0, 1e-9);
+}
+
+TEST(Controller, WithTheSaturationLimitsAFreeFallDemandStaysAtTheThrustFloor) {
+  PreGMEController<double> ctrl(paperParams<double>(false));
+  VehicleState<double> x;
+  Setpoint<double> sp;
+  ASSERT_TRUE(ctrl.reset(x, sp));
+  sp.a_W = Vec3<double>(0.3, 0, kG + 2.0);  // asks for more than free fall, and a little sideways
+  ctrl.update(x, sp, kAttDt, true);
+  EXPECT_TRUE(ctrl.status().flags & kThrustLimited);
+  EXPECT_FALSE(ctrl.status().flags & kZeroThrustVector);
+  const auto& d = ctrl.diagnostics();
+  EXPECT_NEAR(d.T_vec(2), 0.05 * 4 * paper_vehicle::kThrustMax, 1e-9);
+  EXPECT_LT(d.T_vec_demand(2), 0.0);
+}
+
+// The paper's setpoint step (0.8 m on each axis, from rest) with a 50 ms motor lag, ideal sensing.
+const Vec3<double> kPaperStep(0.8, -0.8, -0.7);
+
+TEST(Controller, ThePapersStepKeepsTheTiltLimitAndBothEnvelopesWithTheFeasibleRate) {
+  for (bool tuned : {false, true}) {
+    ControllerParams<double> p = paperParams<double>(tuned);
+    p.motor_time_constant = 0.025;
+    const LoopStats s = flyStep(p, kPaperStep, 6.0, 0.0, 0.025);
+    EXPECT_TRUE(s.all_finite);
+    EXPECT_LE(s.worst_tilt, p.tilt_max + 1e-9);
+    EXPECT_LT(s.worst_envelope_ratio_p, 1.0);
+    EXPECT_LT(s.worst_envelope_ratio_q, 1.0);
+    EXPECT_FALSE(s.flags_seen & kPresetInfeasible);
+    EXPECT_LT(s.final_error, 0.05);
+  }
+}
+
+TEST(Controller, WithA50msLagTheOmegaDFeedForwardIsWhatPushesTheStepOutOfTheAttitudeEnvelope) {
+  // Measured, not wanted: on this ideal plant with the paper vehicle's 50 ms motor lag the loop
+  // through R_d's numerical derivative into the attitude law overshoots after the step (the
+  // discrete-time margins of that path are the extended checker's business); without ω_d it holds.
+  ControllerParams<double> p = paperParams<double>(true);
+  p.motor_time_constant = 0.05;
+  const LoopStats with_wd = flyStep(p, kPaperStep, 6.0, 0.0, 0.05);
+  p.omega_d_feedforward = false;
+  const LoopStats without_wd = flyStep(p, kPaperStep, 6.0, 0.0, 0.05);
+  EXPECT_GT(with_wd.worst_envelope_ratio_q, 1.0);
+  EXPECT_LT(without_wd.worst_envelope_ratio_q, 1.0);
+  EXPECT_LT(without_wd.worst_envelope_ratio_p, 1.0);
+  EXPECT_LE(without_wd.worst_tilt, p.tilt_max + 1e-9);
+}
+
+TEST(Controller, WithThePapersFixedRateTheSameStepLeavesTheAttitudeEnvelope) {
+  ControllerParams<double> p = paperParams<double>(true);
+  p.motor_time_constant = 0.05;
+  p.feasible_preset = false;             // the paper's fixed c = 5
+  p.restart_attitude_envelope = false;   // and ρ_q not restarted: the landed behaviour
+  p.saturation_limits = false;
+  const LoopStats s = flyStep(p, kPaperStep, 6.0, 0.0, 0.05);
+  EXPECT_GT(s.worst_envelope_ratio_q, 1.0);
+  EXPECT_GT(s.worst_tilt, 0.9);  // 52° and more: β''(0) = l(c + l)·0.8 m = 4.8 m/s² per axis
+}
+
+TEST(Controller, WithTheMotorModelTheAttitudeObserverSeesTheCouplingNotTheLag) {
+  // A plant whose rotors lag 50 ms: an observer fed the commanded torque attributes the lag's
+  // effect to the coupling; fed the lagged torque it estimates the coupling itself.
+  ControllerParams<double> p = paperParams<double>(true);
+  p.motor_time_constant = 0.05;
+  const LoopStats with = flyStep(p, kTarget, 6.0, 1.0, 0.05);
+  p.eso_motor_model = false;
+  const LoopStats without = flyStep(p, kTarget, 6.0, 1.0, 0.05);
+  EXPECT_LT(with.eso_w_rms, 0.8 * without.eso_w_rms);
 }
 
 TEST(Controller, Q0GuardIsReportedNearAHalfTurn) {

@@ -7,11 +7,15 @@
 // One call per attitude tick:  update(state, setpoint, dt, position_tick).
 //  1. The input applied since the previous tick is reconstructed: the rotor thrusts allocated at
 //     the previous tick, passed through the first-order motor model (time constant
-//     motor_time_constant_s, 0: none; exact mean over the interval), give (T, τ); with the R and ω
+//     motor_time_constant, 0: none; exact mean over the interval; eso_motor_model = false: the
+//     allocated thrusts without lag, the paper's literal reading), give (T, τ); with the R and ω
 //     measured at the previous tick they give u_v = g n − T R n/m and u_ω = I⁻¹(τ − ω×Iω). The
 //     attitude ESO uses u_ω of the last interval, the position ESO the mean of u_v over its interval.
 //  2. If position_tick (a new motion-capture sample, 100 Hz): position ESO (x = v), β_p, the law
 //       T_vec = m(g n + Δ̂_v − p_d'' − β_p'' + Λ_p z_p' + K_p s_p),  z_p = p̃ − β_p,  s_p = z_p' + Λ_p z_p,
+//     T_vec through the thrust-vector limit (saturation_limits: tilt <= tilt_max, collective in
+//     [thrust_min_share, thrust_max_share]·Σ f_max, altitude never traded; limits.hpp; flags
+//     kTiltLimited / kThrustLimited, the demand before the cut in Diagnostics::T_vec_demand),
 //     R_d from T_vec and ψ_d; ω_d, ω_d' by filtered numerical differentiation of the R_d history:
 //       ω_raw = log(R_d,prevᵀ R_d)/Δt, first-order low-pass (time constant omega_d_filter_s),
 //       ω_d' = low-passed difference of the filtered ω_d; both clamped to omega_d_max / omega_d_dot_max.
@@ -28,6 +32,21 @@
 // ahead of the restart instant (for a 0.8 m step, |Δβ| ≈ ½|β''(0)| (10 ms)² = 2.4e-4 m). The attitude envelope and
 // preset trajectory restart there only if restart_attitude_on_manoeuvre (default false: β_q then
 // starts once, at reset, and a position step does not deliberately slow the attitude loop to 1/l_q).
+// With restart_attitude_envelope (default true) the attitude ENVELOPE restarts at each manoeuvre
+// (ρ_q back to ρ0_q) while β_q continues smoothly (re-started from its own value and rate), so the
+// attitude error that a position step causes is judged against ρ0_q, not the decayed ρ_q.
+//
+// Saturation (what keeps the promise at the actuator limits):
+//  * feasible_preset (default true): at each (re)start of β_p its rate c is chosen per manoeuvre
+//    by the rule in limits.hpp (feasiblePresetRate): the preset's peak acceleration fits the tilt
+//    and thrust limits and the motor lag, the attitude step it causes fits the restarted ρ_q, and
+//    the Lemma's lower bound on c holds; the configured c is the upper bound. kPresetInfeasible when
+//    no c meets both ends (c then takes the Lemma's bound). false: the paper's fixed c. It also
+//    keeps the restart's step in R_d out of ω_d: the first position tick after a restart records
+//    R_d without differentiating it (a step is not a rate to feed forward).
+//  * Nothing else integrates while saturated: the ESOs take the achieved, lagged thrust as input
+//    (above), the position law has no integrator, ω_d's filter is clamped after each step, and the
+//    thrust-vector limit is continuous, so the R_d it gives has no steps to differentiate.
 //
 // Invalid input (NaN/inf in the state or setpoint, dt <= 0, update before reset, invalid
 // parameters): nothing is updated, the previous command is returned (hover thrust before the
@@ -54,6 +73,7 @@
 #include "pregme/attitude.hpp"
 #include "pregme/envelope.hpp"
 #include "pregme/eso.hpp"
+#include "pregme/limits.hpp"
 #include "pregme/math.hpp"
 #include "pregme/types.hpp"
 
@@ -74,6 +94,9 @@ enum StatusFlag : std::uint32_t {
   kOmegaDClamped = 1u << 9,      ///< ω_d or ω_d' hit its clamp
   kPositionStale = 1u << 10,     ///< position measurement stale/invalid: position loop frozen and held
   kAttitudeStale = 1u << 11,     ///< attitude/rate measurement invalid: ESO frozen, command held
+  kTiltLimited = 1u << 12,       ///< the position law's thrust vector was cut by the tilt limit
+  kThrustLimited = 1u << 13,     ///< the position law's collective thrust was cut to its limits
+  kPresetInfeasible = 1u << 14,  ///< at the last (re)start no c met both the actuators and the Lemma
 };
 
 /// Health of the measurements passed to one update() (the default: everything fresh).
@@ -115,8 +138,19 @@ struct ControllerParams {
   S omega_d_max = S(10);                      ///< |ω_d| clamp per axis, rad/s, > 0
   S omega_d_dot_max = S(100);                 ///< |ω_d'| clamp per axis, rad/s², > 0
   bool omega_d_feedforward = true;            ///< false: ω_d = ω_d' = 0
-  S motor_time_constant = S(0);               ///< rotor thrust lag behind its command, s, >= 0 (0: none)
+  S motor_time_constant = S(0);               ///< the vehicle's rotor thrust lag behind its command, s, >= 0 (0: none)
+  bool eso_motor_model = true;                ///< ESO input through the motor lag (false: commanded, no lag)
   S max_position_age = S(0.1);                ///< older position samples are stale, s, > 0
+  bool saturation_limits = true;              ///< false: no tilt/thrust limit in the position law
+  S tilt_max = S(0.78539816339744831);        ///< tilt limit of the thrust vector, rad, (0, π/2]
+  S thrust_max_share = S(0.9);                ///< position law's collective thrust <= this · Σ f_max, (0, 1]
+  S thrust_min_share = S(0.05);               ///< ... >= this · Σ f_max, [0, thrust_max_share)
+  bool feasible_preset = true;                ///< choose c per manoeuvre (limits.hpp); false: fixed c
+  S preset_accel_share = S(0.5);              ///< κ: headroom share of the preset, (0, 1]
+  S preset_attitude_share = S(0.5);           ///< κ_q: attitude step at a restart <= κ_q ρ0_q, (0, 1)
+  S preset_lag_rate = S(0.25);                ///< max c·τ_m, > 0
+  S preset_envelope_margin = S(0.5);          ///< μ: the Lemma's ε = μ ρ∞_p, (0, 1)
+  bool restart_attitude_envelope = true;      ///< restart ρ_q (β_q continues) at each manoeuvre
 
   bool valid() const {
     auto pos3 = [](const Vec3<S>& v) { return v.allFinite() && (v.array() > S(0)).all(); };
@@ -136,7 +170,13 @@ struct ControllerParams {
            min_thrust > S(0) && omega_d_filter_s >= S(0) && omega_d_max > S(0) &&
            omega_d_dot_max > S(0) && std::isfinite(min_thrust) && std::isfinite(omega_d_filter_s) &&
            std::isfinite(motor_time_constant) && motor_time_constant >= S(0) &&
-           std::isfinite(max_position_age) && max_position_age > S(0);
+           std::isfinite(max_position_age) && max_position_age > S(0) &&
+           tilt_max > S(0) && tilt_max <= S(1.5707963267948966) && thrust_max_share > S(0) &&
+           thrust_max_share <= S(1) && thrust_min_share >= S(0) &&
+           thrust_min_share < thrust_max_share && preset_accel_share > S(0) &&
+           preset_accel_share <= S(1) && preset_attitude_share > S(0) &&
+           preset_attitude_share < S(1) && std::isfinite(preset_lag_rate) &&
+           preset_lag_rate > S(0) && preset_envelope_margin > S(0) && preset_envelope_margin < S(1);
   }
 };
 
@@ -176,7 +216,10 @@ struct Diagnostics {
   Vec3<S> rho_q = Vec3<S>::Zero(), beta_q = Vec3<S>::Zero();
   Vec3<S> z_q = Vec3<S>::Zero(), s_q = Vec3<S>::Zero();
   Vec3<S> delta_hat_v = Vec3<S>::Zero(), delta_hat_w = Vec3<S>::Zero();
-  Vec3<S> T_vec = Vec3<S>::Zero();
+  Vec3<S> T_vec = Vec3<S>::Zero();         ///< force vector after the thrust-vector limit, N
+  Vec3<S> T_vec_demand = Vec3<S>::Zero();  ///< the law's force vector before the limit, N
+  Vec3<S> c_p = Vec3<S>::Zero();           ///< c of the current position manoeuvre, 1/s
+  Vec3<S> peak_accel_p = Vec3<S>::Zero();  ///< its preset's peak |β_p''| per axis, m/s²
   Mat3<S> R_d = Mat3<S>::Identity();
   Vec4<S> q_err = Vec4<S>(S(1), S(0), S(0), S(0));
   Vec3<S> omega_d = Vec3<S>::Zero(), omega_d_dot = Vec3<S>::Zero();
@@ -205,6 +248,10 @@ class PreGMEController {
       env_q_.setParams(p.attitude.envelope);
       pre_p_.setParams(p.position.envelope);
       pre_q_.setParams(p.attitude.envelope);
+      const S f_sum = S(kNumRotors) * p.rotors.thrust_max;
+      T_lim_min_ = p.thrust_min_share * f_sum;
+      T_lim_max_ = p.thrust_max_share * f_sum;
+      tau_eso_ = p.eso_motor_model ? p.motor_time_constant : S(0);
     }
     is_reset_ = false;
     status_ = Status{};
@@ -244,7 +291,7 @@ class PreGMEController {
     rotor_applied_ = last_.rotor_thrust;  // "has been hovering": the motors are at hover thrust
     is_reset_ = true;
     std::uint32_t flags = 0;
-    restartPosition(x, sp, flags);
+    restartPosition(x, sp, R, true, flags);
     positionLaw(x, sp, R, flags);
     restartAttitude(x, R, flags);
     attitudeLawAndAllocate(x, R, flags);
@@ -257,12 +304,18 @@ class PreGMEController {
   void restartManoeuvre(const VehicleState<S>& x, const Setpoint<S>& sp) {
     if (!is_reset_ || !params_ok_ || !inputFinite(x, sp)) return;
     std::uint32_t flags = 0;
-    restartPosition(x, sp, flags);
+    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    restartPosition(x, sp, R, p_.restart_attitude_on_manoeuvre || p_.restart_attitude_envelope, flags);
     if (p_.restart_attitude_on_manoeuvre) {
-      const Mat3<S> R = rotationFromQuat(x.q_WB);
       positionLaw(x, sp, R, flags);
       restartAttitude(x, R, flags);
+    } else if (p_.restart_attitude_envelope) {
+      // ρ_q restarts; β_q goes on from where it is (same value and rate, a fresh decay).
+      const PresetSample<S> b = pre_q_.sample(diag_.t_manoeuvre_q);
+      pre_q_.restart(b.beta, b.beta_dot);
+      diag_.t_manoeuvre_q = S(0);
     }
+    if (p_.feasible_preset) have_R_d_prev_ = false;  // the restart's step in R_d is no rate
     status_.flags |= flags;
   }
 
@@ -381,10 +434,43 @@ class PreGMEController {
     return alloc_.allocate(p_.mass * p_.gravity, Vec3<S>::Zero());
   }
 
-  void restartPosition(const VehicleState<S>& x, const Setpoint<S>& sp, std::uint32_t& flags) {
+  void restartPosition(const VehicleState<S>& x, const Setpoint<S>& sp, const Mat3<S>& R,
+                       bool attitude_restarts, std::uint32_t& flags) {
     const Vec3<S> xi = x.p_W - sp.p_W, xi_dot = x.v_W - sp.v_W;
-    pre_p_.restart(xi, xi_dot);
+    if (p_.feasible_preset && p_.preset_trajectory) {
+      PresetFeasibilityInput<S> in;
+      in.xi0 = xi;
+      in.xi0_dot = xi_dot;
+      in.envelope = p_.position.envelope;
+      const Vec3<S> dh = p_.eso_compensation ? eso_v_.estimate() : Vec3<S>(Vec3<S>::Zero());
+      in.w0 = p_.gravity * e3() + dh - sp.a_W;
+      in.mass = p_.mass;
+      in.T_min = p_.saturation_limits ? T_lim_min_ : S(0);
+      in.T_max = p_.saturation_limits ? T_lim_max_ : S(kNumRotors) * p_.rotors.thrust_max;
+      in.tilt_max = p_.saturation_limits ? p_.tilt_max : S(1.5707963267948966);
+      in.motor_time_constant = p_.motor_time_constant;
+      in.accel_share = p_.preset_accel_share;
+      in.attitude_share = p_.preset_attitude_share;
+      in.lag_rate = p_.preset_lag_rate;
+      in.envelope_margin = p_.preset_envelope_margin;
+      in.check_attitude = attitude_restarts;
+      in.attitude_rho0 = p_.attitude.envelope.rho0;
+      in.R = R;
+      in.R_fallback = have_R_d_prev_ ? diag_.R_d : R;
+      in.yaw = sp.yaw;
+      in.min_thrust = p_.min_thrust;
+      const PresetRate<S> rate = feasiblePresetRate(in);
+      pre_p_.restart(xi, xi_dot, rate.c);
+      diag_.peak_accel_p = rate.peak_accel;
+      if (!rate.feasible) flags |= kPresetInfeasible;
+    } else {
+      pre_p_.restart(xi, xi_dot);
+      diag_.peak_accel_p.setZero();
+    }
+    diag_.c_p = pre_p_.c();
     diag_.t_manoeuvre_p = S(0);
+    diag_.rho_p = env_p_.rho(S(0));  // the log shows the restarted envelope from this tick on
+    diag_.beta_p = xi;
     if ((xi.cwiseAbs().array() >= p_.position.envelope.rho0.array()).any()) flags |= kEnvelopeTooSmall;
   }
 
@@ -405,8 +491,15 @@ class PreGMEController {
     const Vec3<S> z = xi - b.beta, z_dot = xi_dot - b.beta_dot;
     const Vec3<S> s = z_dot + lp.Lambda.cwiseProduct(z);
     const Vec3<S> dh = p_.eso_compensation ? eso_v_.estimate() : Vec3<S>(Vec3<S>::Zero());
-    const Vec3<S> T_vec = p_.mass * (p_.gravity * e3() + dh - sp.a_W - b.beta_ddot +
-                                     lp.Lambda.cwiseProduct(z_dot) + lp.K.cwiseProduct(s));
+    const Vec3<S> T_demand = p_.mass * (p_.gravity * e3() + dh - sp.a_W - b.beta_ddot +
+                                        lp.Lambda.cwiseProduct(z_dot) + lp.K.cwiseProduct(s));
+    Vec3<S> T_vec = T_demand;
+    if (p_.saturation_limits) {
+      const LimitedThrust<S> lim = limitThrustVector(T_demand, p_.tilt_max, T_lim_min_, T_lim_max_);
+      T_vec = lim.T_vec;
+      if (lim.tilt_limited) flags |= kTiltLimited;
+      if (lim.thrust_limited) flags |= kThrustLimited;
+    }
     const Mat3<S> fallback = have_R_d_prev_ ? diag_.R_d : R;
     const DesiredAttitude<S> da = desiredAttitude(T_vec, sp.yaw, fallback, p_.min_thrust);
     if (da.zero_thrust) flags |= kZeroThrustVector;
@@ -416,6 +509,7 @@ class PreGMEController {
     diag_.z_p = z;
     diag_.s_p = s;
     diag_.T_vec = T_vec;
+    diag_.T_vec_demand = T_demand;
     diag_.R_d = da.R_d;
     diag_.thrust_cmd = da.zero_thrust ? S(0) : da.thrust;
     diag_.delta_hat_v = eso_v_.estimate();
@@ -494,14 +588,14 @@ class PreGMEController {
   // command allocated at the previous tick; advances the modelled rotor state to now.
   Vec4<S> appliedRotorThrust(S dt) {
     const Vec4<S> cmd = last_.rotor_thrust;
-    if (!(p_.motor_time_constant > S(0))) {
+    if (!(tau_eso_ > S(0))) {
       rotor_applied_ = cmd;
       return cmd;
     }
-    const S a = std::exp(-dt / p_.motor_time_constant);
+    const S a = std::exp(-dt / tau_eso_);
     const Vec4<S> gap = rotor_applied_ - cmd;
     // ∫ over [0, dt] of cmd + gap·e^{−t/τ}, divided by dt.
-    const S mean_factor = p_.motor_time_constant / dt * (S(1) - a);
+    const S mean_factor = tau_eso_ / dt * (S(1) - a);
     rotor_applied_ = cmd + a * gap;
     return cmd + mean_factor * gap;
   }
@@ -514,6 +608,8 @@ class PreGMEController {
   PerformanceEnvelope<S> env_p_{}, env_q_{};
   PresetTrajectory<S> pre_p_{}, pre_q_{};
   Allocator<S> alloc_{};
+  S T_lim_min_ = S(0), T_lim_max_ = S(0);                // position law's collective thrust limits, N
+  S tau_eso_ = S(0);                                     // motor lag of the ESOs' input model, s
   Vec3<S> u_v_int_ = Vec3<S>::Zero();
   S t_int_ = S(0);
   Vec4<S> rotor_applied_ = Vec4<S>::Zero();              // modelled rotor thrusts, N

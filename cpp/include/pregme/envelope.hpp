@@ -6,7 +6,16 @@
 // Writing E = e^{−lt}, F = e^{−ct}, A = β(0) + (b/c)(1 − F):
 //   β = E·A,   β' = E·(bF − lA),   β'' = E·(l²A − (c + 2l)·bF).
 // Lemma: c > |b| / (ρ0 − |ξ̃(0)| − ε)  ⇒  |β(t)| < ρ(t) − ε for all t >= 0.
-// t is the time since the start of the manoeuvre; restart() begins a new one (a setpoint step).
+// t is the time since the start of the manoeuvre; restart() begins a new one (a setpoint step),
+// with the configured c or with a c chosen for this manoeuvre (limits.hpp, feasiblePresetRate).
+//
+// Peak of |β''| over t >= 0 (peakBetaDdot; what the preset asks of the actuators). With
+// X = l²A − (c + 2l)bF, β'' = E·X and X' = bF(c + l)², so
+//   β''' = E·(bF·K1 − l³A),  K1 = (c + l)² + l(c + 2l).
+// β''' = 0 is linear in F (A is affine in F): F* = l³(β(0) + b/c) / (b(K1 + l³/c)). β'' is
+// smooth and tends to 0, so max|β''| is |β''(0)| = |l²β(0) − (c + 2l)b| or, when F* ∈ (0, 1),
+// |β''(t*)| at t* = −ln(F*)/c (b = 0: β'' = l²β(0)e^{−lt}, peak l²|β(0)|). For ξ̃'(0) = 0 the
+// peak is at t = 0: l(c + l)|ξ̃(0)|, growing with c.
 // "Disabled" (Baseline III) means β ≡ 0, β' ≡ β'' ≡ 0.
 #pragma once
 
@@ -67,25 +76,31 @@ template <typename S>
 class PresetTrajectory {
  public:
   PresetTrajectory() = default;
-  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p) {}
-  void setParams(const EnvelopeParams<S>& p) { p_ = p; }
+  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p), c_(p.c) {}
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; c_ = p.c; }
   const EnvelopeParams<S>& params() const { return p_; }
 
-  /// Start a manoeuvre from the error ξ̃(0) and its rate ξ̃'(0).
-  void restart(const Vec3<S>& xi0, const Vec3<S>& xi0_dot) {
+  /// Start a manoeuvre from the error ξ̃(0) and its rate ξ̃'(0), with the configured c.
+  void restart(const Vec3<S>& xi0, const Vec3<S>& xi0_dot) { restart(xi0, xi0_dot, p_.c); }
+
+  /// Start a manoeuvre with the rate c (> 0 per axis, 1/s) chosen for it.
+  void restart(const Vec3<S>& xi0, const Vec3<S>& xi0_dot, const Vec3<S>& c) {
     beta0_ = xi0;
     b_ = p_.l.cwiseProduct(xi0) + xi0_dot;
+    c_ = c;
   }
 
   const Vec3<S>& beta0() const { return beta0_; }
   const Vec3<S>& b() const { return b_; }
+  /// c of the current manoeuvre, 1/s.
+  const Vec3<S>& c() const { return c_; }
 
   /// β, β', β'' at t seconds since restart() (negative t is clamped to 0).
   PresetSample<S> sample(S t) const {
     const S tt = t > S(0) ? t : S(0);
     PresetSample<S> s;
     for (int i = 0; i < 3; ++i) {
-      const S l = p_.l(i), c = p_.c(i), b = b_(i);
+      const S l = p_.l(i), c = c_(i), b = b_(i);
       const S E = std::exp(-l * tt), F = std::exp(-c * tt);
       const S A = beta0_(i) + (b / c) * (S(1) - F);
       s.beta(i) = E * A;
@@ -97,8 +112,24 @@ class PresetTrajectory {
 
  private:
   EnvelopeParams<S> p_{};
+  Vec3<S> c_ = Vec3<S>::Constant(S(5));
   Vec3<S> beta0_ = Vec3<S>::Zero();
   Vec3<S> b_ = Vec3<S>::Zero();
 };
+
+/// max over t >= 0 of |β''(t)| for one axis (header comment), l > 0, c > 0.
+template <typename S>
+S peakBetaDdot(S beta0, S b, S l, S c) {
+  const S at0 = std::fabs(l * l * beta0 - (c + S(2) * l) * b);
+  if (b == S(0)) return at0;
+  const S l3 = l * l * l;
+  const S K1 = (c + l) * (c + l) + l * (c + S(2) * l);
+  const S F = l3 * (beta0 + b / c) / (b * (K1 + l3 / c));
+  if (!(F > S(0) && F < S(1))) return at0;
+  const S t = -std::log(F) / c;
+  const S A = beta0 + (b / c) * (S(1) - F);
+  const S at_t = std::fabs(std::exp(-l * t) * (l * l * A - (c + S(2) * l) * b * F));
+  return at_t > at0 ? at_t : at0;
+}
 
 }  // namespace pregme

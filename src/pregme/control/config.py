@@ -25,6 +25,14 @@ Presets
     (``python benchmarks/core_tuned_grid.py``). It passes all three conditions of Theorems 1 and 2 on the setpoint
     scenario with the checker's default bounds (``pregme check-params --preset tuned``).
     An experiments search may replace these values; they are a starting point, not an optimum.
+
+Both presets fly with the saturation-aware defaults (issue 11): the ESOs' input through the motor
+lag (``motor_model``), the position law's tilt and thrust limits (``saturation_limits``,
+``tilt_max_rad``, ``thrust_*_share``), the preset rate c chosen per manoeuvre (``feasible_preset``,
+``preset_*``) and the attitude envelope restarted with each manoeuvre
+(``restart_attitude_envelope``). These are not the paper's parameters but how its law meets the
+actuator limits; each can be switched back to the literal reading. The ``tuned`` observers were
+kept under these defaults (the grid above was chosen with ``motor_model=False``; it was not re-flown).
 """
 
 from __future__ import annotations
@@ -160,14 +168,45 @@ class PreGMEConfig:
     omega_d_feedforward : bool
         False: ω_d = ω_d' = 0.
     motor_model : bool
-        False (default, DESIGN.md: "the torque actually allocated"): the ESOs' input is the
-        allocated thrust and torque. True: the allocated rotor thrusts passed through the vehicle's
-        first-order motor lag (``VehicleInfo.motor_time_constant_s``), the thrust the rotors are
-        expected to produce. With False the ESO also sees the lag and partly compensates it, which
-        in the MuJoCo setpoint scenario (3 seeds, 50 ms lag, ``benchmarks/core_sim_flights.py``)
-        halves the attitude observer's error against the ground-truth coupling (RMSE 2.1 vs
-        4.6 rad/s² for ``tuned``); the linearised loop (``benchmarks/core_attitude_margins.py``) is
-        better damped with True (0.29 vs 0.11 for ``tuned``). Off by default; both measured.
+        True (default, DESIGN.md "The observers' input is what the rotors produce"): the ESOs'
+        input is the allocated, saturated rotor thrusts passed through the vehicle's first-order
+        motor lag (``VehicleInfo.motor_time_constant_s``), the thrust the rotors produce. False: the
+        paper's literal reading, the commanded (allocated) thrust and torque without lag; then the
+        observers attribute the lag's effect to the coupling, and on a plant with a 50 ms lag the
+        ``tuned`` attitude loop oscillates (``cpp/tests/controller_test.cpp``,
+        ``WithTheMotorModelTheAttitudeObserverSeesTheCouplingNotTheLag``). An ablation row
+        (``pregme~commanded-input``, :mod:`pregme.experiments.reproduce`).
+    saturation_limits : bool
+        True (default): the position law's thrust vector goes through the tilt and thrust limits
+        below before R_d is built (``cpp/include/pregme/limits.hpp``); False: no limit (the landed
+        behaviour before issue 11; the allocation still clips the rotors).
+    tilt_max_rad : float
+        Tilt limit of the thrust vector, rad, in (0, π/2] (default π/4 = 45°, as a multicopter's
+        MPC_TILTMAX_AIR). The horizontal part is cut first; the vertical part is kept.
+    thrust_max_share, thrust_min_share : float
+        The position law's collective thrust stays in ``[thrust_min_share, thrust_max_share] · 4
+        f_max`` (dimensionless shares of the vehicle's total rotor thrust; ``0 <= min < max <= 1``;
+        defaults 0.05 and 0.9): below 1 every rotor keeps room for roll/pitch torque.
+    feasible_preset : bool
+        True (default, beyond the paper): at each manoeuvre (re)start the preset rate c is chosen
+        (per axis, the configured c is its upper bound) so that the preset's peak acceleration
+        fits the tilt and thrust limits, the motor lag, and the restarted attitude envelope, while
+        the Lemma's lower bound on c holds (the rule and its derivation: ``limits.hpp``). False: the
+        paper's fixed c (ablation row ``pregme~fixed-c``).
+    preset_accel_share : float
+        κ, the share of the thrust/tilt headroom the preset's feed-forward may use, (0, 1]
+        (default 0.5: the other half is left to the feedback and the observer).
+    preset_attitude_share : float
+        κ_q: the attitude error step that a restart causes stays below κ_q ρ0_q, (0, 1) (default 0.5).
+    preset_lag_rate : float
+        Upper bound on c·τ_m (dimensionless, > 0, default 0.25): with a 50 ms motor lag c <= 5/s.
+    preset_envelope_margin : float
+        μ: the Lemma's ε = μ ρ∞_p in the lower bound on c, (0, 1) (default 0.5).
+    restart_attitude_envelope : bool
+        True (default): at each manoeuvre the attitude envelope ρ_q restarts at ρ0_q while β_q goes
+        on smoothly, so the attitude step of a position step is judged against ρ0_q (sized by
+        ``preset_attitude_share``). ``restart_attitude_on_manoeuvre`` (full restart of β_q too)
+        takes precedence.
     max_position_age_s : float
         A position measurement older than this (s since it was taken, > 0) is stale: the position
         loop freezes and holds (``controller.hpp``, status ``position_stale``).
@@ -187,8 +226,18 @@ class PreGMEConfig:
     omega_d_max: float = 10.0
     omega_d_dot_max: float = 100.0
     omega_d_feedforward: bool = True
-    motor_model: bool = False
+    motor_model: bool = True
     max_position_age_s: float = 0.1
+    saturation_limits: bool = True
+    tilt_max_rad: float = math.pi / 4
+    thrust_max_share: float = 0.9
+    thrust_min_share: float = 0.05
+    feasible_preset: bool = True
+    preset_accel_share: float = 0.5
+    preset_attitude_share: float = 0.5
+    preset_lag_rate: float = 0.25
+    preset_envelope_margin: float = 0.5
+    restart_attitude_envelope: bool = True
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def validated(self) -> "PreGMEConfig":
@@ -196,7 +245,8 @@ class PreGMEConfig:
         if self.observer_gain not in ("variable", "linear"):
             raise ConfigError(f"observer_gain={self.observer_gain!r}: valid: 'variable', 'linear'")
         for flag in ("eso_compensation", "preset_trajectory", "restart_attitude_on_manoeuvre",
-                     "omega_d_feedforward", "motor_model"):
+                     "omega_d_feedforward", "motor_model", "saturation_limits", "feasible_preset",
+                     "restart_attitude_envelope"):
             value = getattr(self, flag)
             if not isinstance(value, (bool, np.bool_)):
                 raise ConfigError(f"{flag}={value!r}: valid: true or false")
@@ -211,6 +261,17 @@ class PreGMEConfig:
             omega_d_max=_scalar("omega_d_max", self.omega_d_max, low=0.0),
             omega_d_dot_max=_scalar("omega_d_dot_max", self.omega_d_dot_max, low=0.0),
             max_position_age_s=_scalar("max_position_age_s", self.max_position_age_s, low=0.0, high=10.0),
+            tilt_max_rad=_scalar("tilt_max_rad", self.tilt_max_rad, low=0.0, high=math.pi / 2, high_inclusive=True),
+            thrust_max_share=_scalar("thrust_max_share", self.thrust_max_share, low=0.0, high=1.0,
+                                     high_inclusive=True),
+            thrust_min_share=_scalar("thrust_min_share", self.thrust_min_share, low=0.0, low_inclusive=True,
+                                     high=_scalar("thrust_max_share", self.thrust_max_share, low=0.0, high=1.0,
+                                                  high_inclusive=True)),
+            preset_accel_share=_scalar("preset_accel_share", self.preset_accel_share, low=0.0, high=1.0,
+                                       high_inclusive=True),
+            preset_attitude_share=_scalar("preset_attitude_share", self.preset_attitude_share, low=0.0, high=1.0),
+            preset_lag_rate=_scalar("preset_lag_rate", self.preset_lag_rate, low=0.0, high=1e3),
+            preset_envelope_margin=_scalar("preset_envelope_margin", self.preset_envelope_margin, low=0.0, high=1.0),
         )
 
     def replace(self, **changes) -> "PreGMEConfig":

@@ -29,6 +29,9 @@ STATUS_FLAGS: dict[str, int] = {
     "omega_d_clamped": _core.STATUS_OMEGA_D_CLAMPED,
     "position_stale": _core.STATUS_POSITION_STALE,
     "attitude_stale": _core.STATUS_ATTITUDE_STALE,
+    "tilt_limited": _core.STATUS_TILT_LIMITED,
+    "thrust_limited": _core.STATUS_THRUST_LIMITED,
+    "preset_infeasible": _core.STATUS_PRESET_INFEASIBLE,
 }
 
 
@@ -210,8 +213,20 @@ def core_params(config: PreGMEConfig, vehicle: VehicleInfo) -> "_core.Controller
     p.omega_d_max = cfg.omega_d_max
     p.omega_d_dot_max = cfg.omega_d_dot_max
     p.omega_d_feedforward = bool(cfg.omega_d_feedforward)
-    p.motor_time_constant = (_scalar("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, low=0.0,
-                                     low_inclusive=True) if cfg.motor_model else 0.0)
+    # The vehicle's lag always informs the feasible preset rate; the ESOs see it only with motor_model.
+    p.motor_time_constant = _scalar("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, low=0.0,
+                                    low_inclusive=True)
+    p.eso_motor_model = bool(cfg.motor_model)
+    p.saturation_limits = bool(cfg.saturation_limits)
+    p.tilt_max = cfg.tilt_max_rad
+    p.thrust_max_share = cfg.thrust_max_share
+    p.thrust_min_share = cfg.thrust_min_share
+    p.feasible_preset = bool(cfg.feasible_preset)
+    p.preset_accel_share = cfg.preset_accel_share
+    p.preset_attitude_share = cfg.preset_attitude_share
+    p.preset_lag_rate = cfg.preset_lag_rate
+    p.preset_envelope_margin = cfg.preset_envelope_margin
+    p.restart_attitude_envelope = bool(cfg.restart_attitude_envelope)
     p.min_thrust = 1e-3 * p.mass * p.gravity
     p.max_position_age = cfg.max_position_age_s
     if not p.valid():

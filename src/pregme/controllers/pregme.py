@@ -2,15 +2,19 @@
 
 The adapter runs the attitude loop (attitude ESO, attitude law, allocation) on every call, at
 ``rate_hz`` (default 250 Hz), and the position loop (position ESO, position law, desired attitude)
-on each new motion-capture sample (``SensorData.mocap_new``, 100 Hz). Both ESOs take as input the
-thrust and torque the allocation actually achieved, with the measured attitude and rate.
+on each new motion-capture sample (``SensorData.mocap_new``, 100 Hz). By default every controller
+here feeds both ESOs the allocated, saturated rotor thrusts passed through the vehicle's motor lag
+(``motor_model=True``; ``False`` is the paper's literal reading, the commanded input), limits the
+position law's thrust vector (tilt ``tilt_max_rad``, thrust shares) and chooses the preset rate c at
+each manoeuvre so that the preset fits the actuators (``feasible_preset=True``; ``False``: the
+paper's fixed c). The options are documented in :class:`~pregme.control.PreGMEConfig`.
 
 Controllers
 -----------
 ``pregme``       the paper's preset (:data:`pregme.control.PRESETS` ``["paper"]``).
 ``pregme-tuned`` faster observers that pass the parameter checker (``["tuned"]``); not the paper's.
 ``baseline-2``   paper preset, ESO compensation off (Δ̂ ≡ 0 in the laws).
-``baseline-3``   paper preset, preset trajectory off (β ≡ 0).
+``baseline-3``   paper preset, preset trajectory off (β ≡ 0), no thrust-vector limit (see its factory).
 ``gme-linear``   paper preset with fixed-gain linear ESOs ``g(e) = e/w``: the gain the variable
                  one reaches for large errors, i.e. bandwidth ``α/(εw)`` (0.4 rad/s position,
                  8 rad/s attitude with the paper's α, ε), ``1 + d/(2w) = 6`` times the variable
@@ -104,8 +108,14 @@ def make_baseline_2(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
 
 
 def make_baseline_3(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
-    """Baseline III: no preset error trajectory (β ≡ 0)."""
-    return _make(vehicle, "baseline-3", {"preset_trajectory": False}, options)
+    """Baseline III: no preset error trajectory (β ≡ 0).
+
+    It flies without the position law's thrust-vector limit (``saturation_limits=False``): with
+    β ≡ 0 its whole step demand (K Λ ξ̃ = 7.2 m/s² per axis for the 0.8 m step) meets the 45° cap,
+    and in the shortened setpoint test (``tests/test_baselines_closed_loop.py``, seed 1) it then
+    diverged at t = 1.88 s (with a 75° cap, or none, it flies). Its observers' input is the
+    lagged one like every PreGME-family controller's."""
+    return _make(vehicle, "baseline-3", {"preset_trajectory": False, "saturation_limits": False}, options)
 
 
 def make_gme_linear(vehicle: VehicleInfo, **options) -> PreGMEAdapter:

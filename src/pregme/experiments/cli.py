@@ -172,7 +172,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, default=Path("results/tune"), help="output directory")
     p.add_argument("--iterations", type=int, default=20, help="CMA-ES generations")
     p.add_argument("--population", type=int, default=8, help="candidates per generation")
-    p.add_argument("--seeds", type=int, default=2, help="training trials per candidate")
+    p.add_argument("--seeds", type=int, default=4,
+                   help="training trials per candidate and scenario, seeds 1000000.. (default 4)")
     p.add_argument("--scenarios", nargs="+", default=["figure8", "setpoint"], metavar="NAME",
                    help="training scenarios (default: figure8 setpoint)")
     p.add_argument("--duration", type=float, default=10.0,

@@ -41,6 +41,14 @@ PAPER_CONTROLLERS = {
     "cart": ("pregme",),
 }
 SCENARIOS = tuple(PAPER_CONTROLLERS)
+#: Ablation rows of our departures from the paper's literal reading, flown by ``pregme reproduce`` in
+#: the scenario where they matter (the setpoint step: the only manoeuvre restart at the actuator limits).
+ABLATIONS: dict[str, tuple[tuple[str, str, dict], ...]] = {
+    "setpoint": (
+        ("pregme~commanded-input", "pregme", {"motor_model": False}),
+        ("pregme~fixed-c", "pregme", {"feasible_preset": False}),
+    ),
+}
 #: The arm joints the paper plots per experiment (0-based).
 PAPER_JOINTS = {"staff": (0, 3, 5), "mixology": (0, 1, 5)}
 #: ``--quick``: trials per pair, and seconds of each scenario's scored window that are flown.
@@ -89,8 +97,9 @@ def _scenario_attr(scenario: str, name: str) -> Any:
 
 
 def make_plan(n_trials: int, *, quick: bool = False, scenarios: Sequence[str] = SCENARIOS,
-              extra: Sequence[Controller] = ()) -> Plan:
-    """The paper's experiments with ``n_trials`` each (``quick``: shortened flights)."""
+              extra: Sequence[Controller] = (), ablations: bool = False) -> Plan:
+    """The paper's experiments with ``n_trials`` each (``quick``: shortened flights; ``ablations``:
+    also the rows of :data:`ABLATIONS`)."""
     unknown = [s for s in scenarios if s not in PAPER_CONTROLLERS]
     if unknown:
         raise ConfigError(f"scenario={unknown[0]!r} is not an experiment of the paper; "
@@ -99,6 +108,8 @@ def make_plan(n_trials: int, *, quick: bool = False, scenarios: Sequence[str] = 
     for s in scenarios:
         paper = tuple(PAPER_CONTROLLERS[s])
         controllers[s] = paper + tuple(c for c in extra if _label(c) not in paper)  # no row twice
+        if ablations:
+            controllers[s] += ABLATIONS.get(s, ())
     return Plan(tuple(scenarios), controllers, n_trials, quick)
 
 
@@ -292,6 +303,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         notes.append("**Observer accuracy** (RMSE of Δ̂_v / Δ̂_ω against the simulator's ground truth, mean "
                      "over scenarios): " + "; ".join(parts) + ". Baseline II runs the observers without "
                      "feeding them back.")
+    notes += ablation_notes(records)
     notes += [
         "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
         "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "
@@ -307,6 +319,36 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         "overall means are read off raincloud plots (rounded to the cm).",
     ]
     return notes
+
+
+def ablation_notes(records: Sequence[dict]) -> list[str]:
+    """The departures from the paper's literal reading that are defaults of every PreGME-family
+    controller, each with its ablation row's measured effect where it was flown."""
+    groups = tables.group(records)
+
+    def effect(scenario: str, label: str) -> str:
+        if (scenario, label) not in groups or (scenario, "pregme") not in groups:
+            return ""
+        parts = []
+        for lbl in ("pregme", label):
+            st = tables.aggregate(groups[(scenario, lbl)])
+            viol = st["envelope_violation_frac"]
+            parts.append(f"{lbl}: {st['failed']}/{st['trials']} failed, envelope violations "
+                         f"{100 * viol:.2f} %" if math.isfinite(viol) else f"{lbl}: {st['failed']}/{st['trials']} failed")
+        return f" Measured on {scenario}: " + "; ".join(parts) + "."
+
+    return [
+        "**Observer input** (not the paper's literal reading): every PreGME-family controller feeds its ESOs the "
+        "allocated, saturated rotor thrusts passed through the vehicle's first-order motor lag, the input that "
+        "actually acts (DESIGN.md); the paper's u read literally is the commanded input without lag, flown as the "
+        "row `pregme~commanded-input` (`motor_model=False`)." + effect("setpoint", "pregme~commanded-input"),
+        "**Preset rate c chosen per manoeuvre** (beyond the paper, whose c is fixed): at each (re)start c is the "
+        "largest value up to the configured one whose preset fits the tilt limit (45°), the thrust limits, the "
+        "motor lag and the restarted attitude envelope, and at least the Lemma's bound (`limits.hpp`); the "
+        "attitude envelope restarts with the position manoeuvre and the position law's thrust vector is "
+        "tilt- and thrust-limited. The paper's fixed c is the row `pregme~fixed-c` (`feasible_preset=False`)."
+        + effect("setpoint", "pregme~fixed-c"),
+    ]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -345,7 +387,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         The report, ``<out_dir>/report.html``.
     """
     out_dir = Path(out_dir).resolve()  # figure links are made relative to the report's folder
-    plan = make_plan(n_trials, quick=quick, scenarios=scenarios, extra=extra)
+    plan = make_plan(n_trials, quick=quick, scenarios=scenarios, extra=extra, ablations=True)
     start = time.perf_counter()
     records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
                         address=address, progress=progress, desc="reproduce")

@@ -6,16 +6,19 @@ The search (rerunnable; a rerun with the same options resumes from the stored tr
   position ``α_v, ε_v, K_p, Λ_p`` and attitude ``α_ω, ε_ω`` (:data:`PARAMETERS`). Envelopes,
   preset-trajectory rates, attitude gains and the gain function ``(w, d)`` stay the paper's.
 * Start: the ``tuned`` preset of :mod:`pregme.control.config` (hand-picked faster observers).
-* Feasibility first: a candidate that fails any condition of Theorems 1-2
-  (:func:`pregme.control.check_conditions` with its default bounds) is not flown; its cost is
-  above every flown candidate's and grows with its total failing margin
+* Feasibility first: every candidate goes through one hook, :func:`candidate_check` (today the
+  conditions of Theorems 1-2, :func:`pregme.control.check_conditions` with its default bounds; the
+  extended checker's margins and actuator feasibility join it there). A candidate that fails it is
+  not flown; its cost is above every flown candidate's and grows with its total failing margin
   (:func:`infeasible_cost`), so CMA-ES is pushed back into the feasible set.
 * Cost of a feasible candidate: the mean over the training scenarios (default figure8 and
   setpoint: a trajectory and a large step, so that gains that only suit one are not chosen) and
   ``n_seeds`` training flights each (seeds from :data:`~pregme.experiments.sweep.TRAINING_SEED_BASE`,
   never an evaluation seed) of Table I's compared error in the scored window (cm): the
   steady-state mean for setpoint, the mean ``‖e‖`` otherwise (:func:`trial_cost`). A flight that
-  does not end ``OK`` costs ``PENALTY_CM``.
+  does not end ``OK`` costs ``PENALTY_CM`` in that mean, and a candidate with any failed training
+  flight is never chosen as the result (its failures are counted in the history). Default 4
+  training seeds per scenario (a crash that shows on one seed in four is seen).
 * CMA-ES (the optional extra ``tune``: ``pip install 'pregme[tune]'``) draws its samples from a
   ``numpy.random.Generator`` seeded by ``search_seed``: no global random state, and the same
   options give the same search.
@@ -99,10 +102,20 @@ def config_of(options: dict):
 
 
 def feasibility(options: dict) -> tuple[bool, float, list[str]]:
-    """Whether the conditions of Theorems 1-2 hold, the total failing margin, and the failures."""
+    """:func:`candidate_check` of the configuration that ``options`` describe."""
+    return candidate_check(config_of(options))
+
+
+def candidate_check(config) -> tuple[bool, float, list[str]]:
+    """The one gate every candidate passes before it is flown: whether it passes, its total failing
+    margin (0 when it passes; used by :func:`infeasible_cost`) and the failures, one line each.
+
+    Today: the conditions of Theorems 1-2 (:func:`pregme.control.check_conditions`, default bounds).
+    Further checks (discrete-time margins, actuator feasibility) are added here and only here.
+    """
     from pregme.control import check_conditions
 
-    report = check_conditions(config_of(options))
+    report = check_conditions(config)
     deficit = sum(max(0.0, -m) for a in report.axes for m in (a.margin_a, a.margin_b, a.margin_c)
                   if math.isfinite(m)) + sum(1.0 for a in report.axes
                                              for m in (a.margin_a, a.margin_b, a.margin_c)
@@ -134,7 +147,7 @@ def _cost(records: list[dict]) -> float:
     return float(np.mean([trial_cost(r) for r in records]))
 
 
-def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8, n_seeds: int = 2,
+def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8, n_seeds: int = 4,
                scenarios: tuple[str, ...] = ("figure8", "setpoint"), duration_s: float | None = 10.0,
                sigma0: float = 0.5,
                search_seed: int = 0, workers: int | None = None, progress: bool = True,
@@ -201,21 +214,25 @@ def run_tuning(out_dir: str | Path, *, iterations: int = 20, population: int = 8
             by_label: dict[str, list[dict]] = {}
             for r in records:
                 by_label.setdefault(r["spec"]["label"], []).append(r)
-            costs = []
+            costs, failed = [], []
             for k, (o, (ok, deficit, failures)) in enumerate(zip(candidates, checks)):
-                cost = _cost(by_label[f"g{gen:03d}-c{k:02d}"]) if ok else infeasible_cost(deficit)
+                flown = by_label[f"g{gen:03d}-c{k:02d}"] if ok else []
+                n_failed = sum(r["status"] != "OK" for r in flown)
+                cost = _cost(flown) if ok else infeasible_cost(deficit)
                 costs.append(cost)
-                if ok and cost < best["cost_cm"]:
+                failed.append(n_failed)
+                if ok and n_failed == 0 and cost < best["cost_cm"]:
                     best = {"cost_cm": cost, "options": o, "generation": gen, "candidate": k}
             es.tell(xs, costs)
             history.append({"generation": gen, "costs_cm": costs, "feasible": sum(c[0] for c in checks),
-                            "best_cm": best["cost_cm"]})
+                            "failed_flights": failed, "best_cm": best["cost_cm"]})
             bar.update(1)
             bar.set_postfix(best_cm=f"{best['cost_cm']:.2f}")
     finally:
         bar.close()
     if not math.isfinite(best["cost_cm"]):
-        raise ConfigError("no candidate passed the conditions of Theorems 1-2; try a smaller --sigma")
+        raise ConfigError("no candidate passed the checks and flew every training flight to the end; "
+                          "try a smaller --sigma or more --iterations")
     record = {
         "name": "pregme-tuned (CMA-ES search)", "objective_cm": best["cost_cm"],
         "objective": f"mean of Table I's compared error (cm) over {n_seeds} training flight(s) each of "
