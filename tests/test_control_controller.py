@@ -328,3 +328,38 @@ def test_log_values_are_the_diagnostics_subset():
     for key in ("rho_p", "beta_p", "delta_hat_v", "delta_hat_w", "rho_q", "beta_q"):
         np.testing.assert_array_equal(log[key], d[key])
     np.testing.assert_array_equal(log["q_err_v"], d["q_err"][1:])
+
+
+def test_a_setpoint_step_gets_a_feasible_preset_rate_and_the_papers_fixed_c_is_a_switch():
+    hover = dict(v_W=np.zeros(3), q_WB=np.array([1.0, 0, 0, 0]), omega_B=np.zeros(3))
+    start, target = np.array([0.0, 0.0, -1.5]), np.array([0.8, -0.8, -0.7])  # the setpoint scenario's step
+    for feasible in (True, False):
+        ctrl = PreGMEController(VEHICLE, get_preset("paper").replace(feasible_preset=feasible))
+        ctrl.reset(start, hover["v_W"], hover["q_WB"], hover["omega_B"], start)
+        ctrl.restart_manoeuvre(start, hover["v_W"], hover["q_WB"], hover["omega_B"], target)
+        d = ctrl.diagnostics()
+        if not feasible:
+            assert np.allclose(d["c_p"], 5.0)
+            continue
+        c = d["c_p"]
+        assert np.all(c < 5.0) and np.all(c > 0.8 / (3.0 - 0.8 - 0.025))  # below the paper's, above the Lemma's
+        assert np.allclose(d["peak_accel_p"], 1.0 * (c + 1.0) * 0.8)        # from rest: l (c + l) |ξ̃(0)|
+        assert "preset_infeasible" not in status_names(ctrl.status)
+        assert np.allclose(d["rho_p"], 3.0)  # the restarted envelope shows from this tick on
+
+
+
+
+def test_the_tilt_limit_caps_the_desired_attitude_of_a_large_step():
+    cfg = get_preset("tuned").replace(tilt_max_rad=0.3, feasible_preset=False)
+    ctrl = PreGMEController(VEHICLE, cfg)
+    p0 = np.array([0.0, 0.0, -1.5])
+    ctrl.reset(p0, np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), p0 + np.array([2.0, 0.0, 0.0]),
+               strict=False)
+    out = ctrl.update(p0, np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), p0 + np.array([2.0, 0.0, 0.0]),
+                      dt=ATT_DT)
+    d = ctrl.diagnostics()
+    tilt = math.atan2(np.hypot(*d["T_vec"][:2]), d["T_vec"][2])
+    demand_tilt = math.atan2(np.hypot(*d["T_vec_demand"][:2]), d["T_vec_demand"][2])
+    assert demand_tilt > 0.4 and tilt == pytest.approx(0.3, abs=1e-9)
+    assert "tilt_limited" in status_names(out.status)
