@@ -175,7 +175,11 @@ class PreGMEConfig:
         observers attribute the lag's effect to the coupling, and on a plant with a 50 ms lag the
         ``tuned`` attitude loop oscillates (``cpp/tests/controller_test.cpp``,
         ``WithTheMotorModelTheAttitudeObserverSeesTheCouplingNotTheLag``). An ablation row
-        (``pregme~commanded-input``, :mod:`pregme.experiments.reproduce`).
+        (``pregme~commanded-input``, :mod:`pregme.experiments.reproduce`). Measured cost in the
+        MuJoCo scenarios (paper vehicle, seeds 0-9): the commanded-input observer partly absorbs the
+        50 ms lag and rejects the shaking better: with True, mixology's attitude error touches
+        ρ∞_q = 0.06 in 0.05 % (tuned) / 2.0 % (paper) of the samples, 0.0 % with False (seed 3 / 0
+        rechecked), and the setpoint's mean error over 10-20 s is 0.70 cm (tuned) against 0.66.
     saturation_limits : bool
         True (default): the position law's thrust vector goes through the tilt and thrust limits
         below before R_d is built (``cpp/include/pregme/limits.hpp``); False: no limit (the landed
