@@ -157,7 +157,7 @@ void checkCommand(const PreGMEController<S>& c) {
       if (r.rotor_thrust(i) < rg.thrust_min - tol || r.rotor_thrust(i) > rg.thrust_max + tol)
         finding("rotor thrust outside its limits", double(r.rotor_thrust(i)));
   }
-  const std::uint32_t known = (1u << 12) - 1u;
+  const std::uint32_t known = (1u << 15) - 1u;  // kStatusOk .. kPresetInfeasible (controller.hpp)
   if (c.status().flags & ~known) finding("undefined status bit", double(c.status().flags));
 }
 
