@@ -9,7 +9,7 @@ from pregme.cli import main
 from issue11_configs import paper_as_in_issue, tuned_as_in_issue
 
 from pregme.control import Timing, certify, check_manoeuvre
-from pregme.control.feasibility import DEFAULT_TILT_MAX_DEG, tilt_limit_deg
+from pregme.control.feasibility import tilt_limit_deg
 from pregme.errors import ConfigError
 from pregme.sim.rigid_body import vehicle_info
 
@@ -30,7 +30,7 @@ def test_step_feasibility_matches_the_preset_trajectory_at_the_start():
     tilt = math.degrees(math.acos(T_vec[2] / np.linalg.norm(T_vec)))
     assert _check(r, "tilt").demand == pytest.approx(tilt, rel=1e-9)
     assert _check(r, "tilt").at_s == 0.0
-    assert not _check(r, "tilt").ok and _check(r, "tilt").limit == DEFAULT_TILT_MAX_DEG
+    assert not _check(r, "tilt").ok and _check(r, "tilt").limit == pytest.approx(45.0)
     # a small step asks little: everything feasible on the paper vehicle
     small = check_manoeuvre(cfg, veh, step=(0.05, 0.0, 0.0), timing=Timing(motor_tau_s=0.0))
     assert small.ok, small.table()
@@ -48,9 +48,9 @@ def test_vehicles_are_judged_on_their_own_limits():
     assert _check(q940, "tilt").demand == pytest.approx(0.0, abs=1e-6)
 
 
-def test_tilt_limit_read_from_the_config_when_it_has_one():
+def test_tilt_limit_read_from_the_config():
     cfg = paper_as_in_issue()
-    assert tilt_limit_deg(cfg) == getattr(cfg, "tilt_max_deg", DEFAULT_TILT_MAX_DEG)
+    assert tilt_limit_deg(cfg) == pytest.approx(math.degrees(cfg.tilt_max_rad))
 
 
 def test_certify_today_tuned_fails_the_margins_but_keeps_theorems_1_2():

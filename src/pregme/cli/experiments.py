@@ -148,7 +148,8 @@ def _cmd_tune(args) -> int:
         raise ConfigError("--scored, --search-seed and --backend go with --controller NAME")
     start = time.perf_counter()
     preset = run_tuning(args.out, iterations=args.iterations, population=args.population,
-                        n_seeds=args.seeds, scenarios=tuple(args.scenarios or ("figure8", "setpoint")),
+                        n_seeds=4 if args.seeds is None else args.seeds,
+                        scenarios=tuple(args.scenarios or ("figure8", "setpoint")),
                         duration_s=10.0 if args.duration is None else args.duration,
                         sigma0=0.5 if args.sigma is None else args.sigma, workers=args.workers,
                         progress=not args.no_progress)
@@ -167,7 +168,8 @@ def _cmd_tune_controller(args) -> int:
     out = args.out if args.out != Path("results/tune") else Path("results/tune") / args.controller
     start = time.perf_counter()
     record = tc.run_controller_tuning(
-        args.controller, out, iterations=args.iterations, population=args.population, n_seeds=args.seeds,
+        args.controller, out, iterations=args.iterations, population=args.population,
+        n_seeds=tc.N_SEEDS if args.seeds is None else args.seeds,
         scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
         sigma0=tc.SIGMA0 if args.sigma is None else args.sigma, search_seed=args.search_seed,
         workers=args.workers, backend=args.backend or "process", progress=not args.no_progress)
@@ -224,7 +226,8 @@ def register(subparsers) -> None:
                         "without it: the PreGME observer search behind pregme-search")
     p.add_argument("--iterations", type=int, default=20, help="CMA-ES generations")
     p.add_argument("--population", type=int, default=8, help="candidates per generation")
-    p.add_argument("--seeds", type=int, default=2, help="training trials per candidate")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="training seeds (1000000..) per candidate and scenario (default 4; with --controller 2)")
     p.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
                    help="training scenarios (default: figure8 setpoint; with --controller the paper's six)")
     p.add_argument("--duration", type=float, default=None,

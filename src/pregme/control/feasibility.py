@@ -15,8 +15,8 @@ Checks (each a demand against a limit, failing when the demand exceeds it):
 * ``rotor thrust``: the largest rotor thrust ``T/4 + Σ_i |W⁻¹|_{r,i} |τ_i|`` (worst sign
   combination of the torques, W the rotor-to-wrench matrix) against ``thrust_max_N``; and the
   smallest against ``thrust_min_N``;
-* ``tilt``: the angle of T_vec to the vertical against the tilt limit (``tilt_max_deg`` of the
-  configuration where it has one, else :data:`DEFAULT_TILT_MAX_DEG`, PX4's MPC_TILTMAX_AIR default);
+* ``tilt``: the angle of T_vec to the vertical against the configuration's tilt limit
+  (``tilt_max_rad``, default 45°, PX4's MPC_TILTMAX_AIR default);
 * ``attitude envelope``: max |q̃_v,i|/ρ_q,i(t) < 1 (ρ_q restarts with the manoeuvre only if
   ``restart_attitude_on_manoeuvre``; otherwise it is taken at ρ∞, where it is after the start);
 * ``position envelope``: max |β_i + z_i|/ρ_p,i(t) < 1.
@@ -27,6 +27,7 @@ limits the real loop saturates and the prediction stops being one: that is the p
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,6 @@ from pregme.errors import ConfigError
 from pregme.vehicle import rotor_wrench_matrix
 
 #: Tilt limit used when the configuration has none, degrees (PX4's MPC_TILTMAX_AIR default).
-DEFAULT_TILT_MAX_DEG = 45.0
 
 
 @dataclass(frozen=True)
@@ -90,9 +90,8 @@ def _u(unit: str) -> str:
 
 
 def tilt_limit_deg(config: PreGMEConfig) -> float:
-    """The configuration's tilt limit (``tilt_max_deg``) where it has one, else the default."""
-    value = getattr(config, "tilt_max_deg", None)
-    return DEFAULT_TILT_MAX_DEG if value is None else float(value)
+    """The configuration's tilt limit (``tilt_max_rad``), deg: what the position law caps R_d at."""
+    return math.degrees(float(config.tilt_max_rad))
 
 
 def _wrench_inverse(vehicle) -> np.ndarray:

@@ -676,11 +676,9 @@ def axis_models(config, vehicle, timing: Timing = Timing()) -> dict[str, AxisMod
                           low_inclusive=True)
     g = _scalar("vehicle.gravity_mps2", vehicle.gravity_mps2, low=0.0)
     tau = tau_vehicle if t.motor_tau_s is None else t.motor_tau_s
-    # the controller's motor model: the vehicle's lag (core_params), unless the configuration
-    # carries its own (a field ``motor_time_constant_s``, read where a version has it)
-    told = getattr(cfg, "motor_time_constant_s", None)
+    # the controller's motor model: the vehicle's lag (core_params) when motor_model is on
     ctau = (t.controller_motor_tau_s if t.controller_motor_tau_s is not None
-            else ((tau_vehicle if told is None else float(told)) if cfg.motor_model else 0.0))
+            else (tau_vehicle if cfg.motor_model else 0.0))
     bw = {name: VariableGainESO(getattr(cfg, name).alpha, getattr(cfg, name).eps, cfg.w, cfg.d,
                                 cfg.observer_gain).small_error_bandwidth() for name in ("position", "attitude")}
     P, A = cfg.position, cfg.attitude
