@@ -4,10 +4,11 @@
 # counts and prints (Ir(N2) − Ir(N1)) / (N2 − N1), which cancels start-up and printing.
 # The process also runs a crude plant and both scalar types, so the per-update controller cost is
 # taken from callgrind's inclusive count of controllerUpdate<S> (the controller call alone).
-# Measured (issue 11, shared 2-core machine; instruction counts do not depend on load): before the
-# actuator-limit pieces 4496 (double) / 3892 (float) per update, after them 4572 / 3962 (+1.7 %,
-# +1.8 %): the thrust-vector limit every position tick, and the feasible-c search at each
-# manoeuvre restart (here one per 4000 updates, so amortised).
+# Measured (instruction counts do not depend on load): landed before issues 11/15 4496 (double) /
+# 3892 (float) per update; the cheaper update (issue 15 item 2: ESO warm start, vector attitude
+# terms, shared exponentials) 2914 / 2720; with the actuator-limit pieces of issue 11 on top (the
+# thrust-vector limit every position tick, the feasible-c search at each manoeuvre restart, here one
+# per 4000 updates) 3070 / 2864 on the merged main.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${PYTHON:-$PWD/.venv/bin/python}
