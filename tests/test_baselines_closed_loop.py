@@ -57,7 +57,13 @@ def test_hovers_in_place(name):
     assert np.nanmax(tilt) < 10.0
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+#: Measured, kept visible: Baseline III (β ≡ 0) asks for the whole step at once, meets the 45° tilt
+#: cap of the position law and diverges at t = 1.88 s here (seed 1). Strict: a fix shows.
+_STEP_KNOWN = {"baseline-3": "Baseline III's whole-step demand meets the tilt cap and diverges (issue 11)"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_STEP_KNOWN[n]))
+                                  if n in _STEP_KNOWN else n for n in sorted(CONTROLLERS)])
 def test_takes_the_setpoint_step_without_arm_motion(name):
     t, e, tilt = _fly(name, "step", STEP_S)
     assert np.nanmax(e) > 1.3                  # the step happened (1.39 m)

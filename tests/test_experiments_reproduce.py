@@ -35,7 +35,8 @@ def test_reproduce_writes_a_report_that_embeds_every_figure(tmp_path):
     assert sorted(base64.b64decode(e) for e in embedded) == sorted(p.read_bytes() for p in drawn)
     assert not [ln for ln in _links(report) if not ln.startswith("data:")]  # nothing needed beside it
     kinds = {p.stem.split("-", 1)[1] for p in drawn}
-    assert kinds == {"top", "3d", "error", "joints", "raincloud", "eso"}
+    # the rows beyond the paper's four (here the two ablation rows) go into the "-more" figures
+    assert {k.removesuffix("-more") for k in kinds} == {"top", "3d", "error", "joints", "raincloud", "eso"}
     assert "Where our results differ from the paper" in text and "Quick run" in text
     rows = json.loads((tmp_path / "table1.json").read_text())
     # The paper's four, then the ablation rows of our departures from its literal reading.

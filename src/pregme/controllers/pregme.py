@@ -123,14 +123,14 @@ def make_baseline_2(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
 
 
 def make_baseline_3(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
-    """Baseline III: no preset error trajectory (β ≡ 0).
+    """Baseline III: no preset error trajectory (β ≡ 0); everything else as ``pregme``.
 
-    It flies without the position law's thrust-vector limit (``saturation_limits=False``): with
-    β ≡ 0 its whole step demand (K Λ ξ̃ = 7.2 m/s² per axis for the 0.8 m step) meets the 45° cap,
-    and in the shortened setpoint test (``tests/test_baselines_closed_loop.py``, seed 1) it then
-    diverged at t = 1.88 s (with a 75° cap, or none, it flies). Its observers' input is the
-    lagged one like every PreGME-family controller's."""
-    return _make(vehicle, "baseline-3", {"preset_trajectory": False, "saturation_limits": False}, options)
+    Measured with the saturation-aware defaults: β ≡ 0 asks for the whole step at once
+    (K Λ ξ̃ = 7.2 m/s² per axis for the 0.8 m step), which meets the 45° tilt cap; in the shortened
+    setpoint test (``tests/test_baselines_closed_loop.py``, seed 1) it diverges at t = 1.88 s (with a
+    75° cap, or none, it flies), and it fails every setpoint trial of Table I either way. It keeps the
+    cap so that it differs from ``pregme`` by its one switch, as the paper's ablation does."""
+    return _make(vehicle, "baseline-3", {"preset_trajectory": False}, options)
 
 
 def make_gme_linear(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
