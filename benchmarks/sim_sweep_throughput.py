@@ -13,6 +13,11 @@ Usage::
 
 A config is ``RUNNER:BACKEND:WORKERS`` with RUNNER ``python`` or ``auto``.
 
+Measured idle (2026-12-17, 2 cores, nothing else running, one run each): ``--trials 10`` (the 300
+trials of ``pregme table --trials 10``): Python runner, 2 processes 0.79 trials/s (379 s); compiled,
+2 processes 5.32 trials/s (56 s), 6.7x. ``--trials 1``: compiled, threads 1 worker 2.73 trials/s,
+2 workers 4.50 (1.65x).
+
 Measured (2026-12-17, shared 2-core machine, load average 9-15 from other jobs, ``--trials 2``:
 60 full-length trials, one run): Python runner, 2 processes 0.18 trials/s; compiled, 2 processes
 0.87; compiled, threads 1 worker 1.24, 2 workers 1.04. On this machine the process got 0.35-0.46
