@@ -7,6 +7,7 @@ import math
 import time
 from pathlib import Path
 
+from pregme.cli.flags import check_duration, check_trials, check_workers
 from pregme.errors import ConfigError
 from pregme.experiments.faults import DEFAULT_CONTROLLERS, aggregate, run_faults, save, table_markdown
 from pregme.scenarios.faults import FAULT_KINDS
@@ -35,12 +36,9 @@ def register(subparsers) -> None:
 def _cmd_faults(args: argparse.Namespace) -> int:
     from pregme.controllers.registry import CONTROLLERS
 
-    if args.trials < 1 or args.trials > 1000:
-        raise ConfigError(f"--trials={args.trials} is not valid; valid: an integer in [1, 1000]")
-    if args.workers < 1 or args.workers > 256:
-        raise ConfigError(f"--workers={args.workers} is not valid; valid: an integer in [1, 256]")
-    if not (math.isfinite(args.duration) and 0.0 < args.duration <= 3600.0):
-        raise ConfigError(f"--duration={args.duration} is not valid; valid: (0, 3600] s")
+    check_trials(args.trials)
+    check_workers(args.workers)
+    check_duration(args.duration)
     if not (math.isfinite(args.at) and 0.0 <= args.at < args.duration):
         raise ConfigError(f"--at={args.at} is not valid; valid: [0, --duration={args.duration:g}) s")
     controllers = tuple(args.controllers or DEFAULT_CONTROLLERS)

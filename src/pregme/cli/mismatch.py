@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 
+from pregme.cli.flags import check_duration, check_trials, check_workers
 from pregme.errors import ConfigError
 from pregme.experiments.mismatch import DEFAULT_CONTROLLERS, DEFAULT_SCENARIOS, LEVELS, mismatch_markdown, run_mismatch
 
@@ -36,12 +36,9 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
     from pregme.experiments.tune_controller import shipped_presets
     from pregme.scenarios import load_scenario
 
-    if not 1 <= args.trials <= 1000:
-        raise ConfigError(f"--trials={args.trials} is not valid; valid: an integer in [1, 1000]")
-    if args.duration is not None and not (math.isfinite(args.duration) and 0.0 < args.duration <= 3600.0):
-        raise ConfigError(f"--duration={args.duration} is not valid; valid: (0, 3600] s")
-    if args.workers is not None and not 1 <= args.workers <= 256:
-        raise ConfigError(f"--workers={args.workers} is not valid; valid: an integer in [1, 256]")
+    check_trials(args.trials)
+    check_duration(args.duration)
+    check_workers(args.workers)
     for s in args.scenarios:
         load_scenario(s)
     if args.controllers is None:
