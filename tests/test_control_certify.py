@@ -19,33 +19,67 @@ def _check(report, name):
 
 
 def test_step_feasibility_matches_the_preset_trajectory_at_the_start():
-    """At t = 0 the law asks T_vec = m(g n − β''(0)), β''(0) = −ξ̃(0) l (c + l) with ξ̃(0) = −step."""
+    """At t = 0 the law asks T_vec = m(g n − β''(0)), β''(0) = −ξ̃(0) l (c + l) with ξ̃(0) = −step:
+    with the paper's fixed c = 5, and with the c the core picks (``feasible_preset``), which the
+    report names and which is what the core's own restart chose (below 5 for this step)."""
     veh = vehicle_info("paper")
-    cfg = paper_as_in_issue()
     step = np.array([0.8, -0.8, 0.8])
-    r = check_manoeuvre(cfg, veh, step=step, timing=Timing(motor_tau_s=0.0))
-    l, c = cfg.position.l[0], cfg.position.c[0]
-    beta_dd = step * l * (c + l)                 # −ξ̃(0) l (c + l)
-    T_vec = veh.mass_total_kg * (np.array([0.0, 0.0, veh.gravity_mps2]) - beta_dd)
-    tilt = math.degrees(math.acos(T_vec[2] / np.linalg.norm(T_vec)))
-    assert _check(r, "tilt").demand == pytest.approx(tilt, rel=1e-9)
-    assert _check(r, "tilt").at_s == 0.0
-    assert not _check(r, "tilt").ok and _check(r, "tilt").limit == pytest.approx(45.0)
+    for cfg in (paper_as_in_issue(feasible_preset=False), paper_as_in_issue()):
+        r = check_manoeuvre(cfg, veh, step=step, timing=Timing(motor_tau_s=0.0))
+        (t0, rate), = r.preset_rates
+        assert t0 == 0.0
+        if not cfg.feasible_preset:
+            assert rate.c == pytest.approx(cfg.position.c)
+        else:
+            assert all(0.3 < c < 5.0 for c in rate.c), rate
+        l, c = cfg.position.l[0], rate.c[0]
+        beta_dd = step * l * (c + l)                 # −ξ̃(0) l (c + l)
+        T_vec = veh.mass_total_kg * (np.array([0.0, 0.0, veh.gravity_mps2]) - beta_dd)
+        tilt = math.degrees(math.acos(T_vec[2] / np.linalg.norm(T_vec)))
+        if not cfg.feasible_preset:  # the feed-forward's step dominates: the peak is at t = 0
+            assert _check(r, "tilt").demand == pytest.approx(tilt, rel=1e-9)
+            assert _check(r, "tilt").at_s == 0.0
+        else:  # a gentler start: the feedback through the loop adds a little just after it
+            assert tilt <= _check(r, "tilt").demand <= 1.02 * tilt
+        assert _check(r, "tilt").limit == pytest.approx(45.0)
+        assert _check(r, "tilt").ok == cfg.feasible_preset, r.table()  # 64° with c = 5; the core's c fits
     # a small step asks little: everything feasible on the paper vehicle
-    small = check_manoeuvre(cfg, veh, step=(0.05, 0.0, 0.0), timing=Timing(motor_tau_s=0.0))
+    small = check_manoeuvre(paper_as_in_issue(), veh, step=(0.05, 0.0, 0.0), timing=Timing(motor_tau_s=0.0))
     assert small.ok, small.table()
 
 
-def test_vehicles_are_judged_on_their_own_limits():
-    """A climb of 1.2 m with the paper's c: the collective demand m(g + 6·1.2) needs T/W 1.73, which
-    the paper vehicle has (2.1) and q940 has not (1.47)."""
+def test_the_checkers_preset_rate_is_the_flown_cores():
+    """The rate in the report is the one the core picks when the same step restarts it in flight
+    (the core's rule, limits.hpp, run by the core: no copy of it in Python)."""
+    from pregme.control.core import PreGMEController
+    veh = vehicle_info("q940")
     cfg = paper_as_in_issue(motor_model=True)
+    step = np.array([0.8, -0.8, 0.8])
+    (_, rate), = check_manoeuvre(cfg, veh, step=step).preset_rates
+    ctrl = PreGMEController(veh, cfg)
+    p0, q = np.array([0.0, 0.0, -2.0]), np.array([1.0, 0.0, 0.0, 0.0])
+    ctrl.reset(p0, np.zeros(3), q, np.zeros(3), p0)
+    for _ in range(50):  # a hover long enough for the envelope's clock to run
+        ctrl.update(p0, np.zeros(3), q, np.zeros(3), p0, dt=0.004)
+    ctrl.restart_manoeuvre(p0, np.zeros(3), q, np.zeros(3), p0 + step)
+    assert np.asarray(ctrl.diagnostics()["c_p"]) == pytest.approx(rate.c, rel=1e-9)
+    assert rate.c[0] < cfg.position.c[0]
+
+
+def test_vehicles_are_judged_on_their_own_limits():
+    """A climb of 1.2 m with the paper's fixed c: the collective demand m(g + 6·1.2) needs T/W 1.73,
+    which the paper vehicle has (2.1) and q940 has not (1.47). With the core's feasible c the
+    same climb fits q940 (it slows the preset down)."""
+    cfg = paper_as_in_issue(motor_model=True, feasible_preset=False)
     step = (0.0, 0.0, -1.2)
     paper = check_manoeuvre(cfg, vehicle_info("paper"), step=step)
     q940 = check_manoeuvre(cfg, vehicle_info("q940"), step=step)
     assert _check(paper, "max rotor thrust").ok, paper.table()
     assert not _check(q940, "max rotor thrust").ok, q940.table()
     assert _check(q940, "tilt").demand == pytest.approx(0.0, abs=1e-6)
+    q940_rule = check_manoeuvre(cfg.replace(feasible_preset=True), vehicle_info("q940"), step=step)
+    assert _check(q940_rule, "collective thrust").demand < _check(q940, "collective thrust").demand
+    assert q940_rule.preset_rates[0][1].c[2] < 5.0
 
 
 def test_tilt_limit_read_from_the_config():

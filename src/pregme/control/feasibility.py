@@ -3,7 +3,13 @@
 For a manoeuvre (a setpoint step, or a reference trajectory with its restart times) the position
 law asks, while the error rides its preset trajectory (z = 0, Δ̂ = 0),
 ``T_vec(t) = m (g n − p_d''(t) − β''(t))``; its norm is the collective thrust, its angle to n the
-tilt. The torque is what the attitude law commands to follow the resulting R_d through the
+tilt. β is the core's own: at each (re)start the rate c is the one the core picks
+(``feasible_preset``: the core's controller is restarted on the manoeuvre and its c read back,
+:func:`core_preset_rate`; one implementation of the rule, ``limits.hpp``), and β is sampled by the
+core's ``PresetTrajectory`` with that c. As in the core, the restart's step in R_d is recorded,
+not differentiated into ω_d (with ``feasible_preset``, and always at a reset), and the attitude
+envelope restarts with each manoeuvre when ``restart_attitude_envelope`` (or
+``restart_attitude_on_manoeuvre``). The torque is what the attitude law commands to follow the resulting R_d through the
 motor lag, at the configured rates: the linearised loop of :mod:`pregme.control.margins`
 (:meth:`~pregme.control.margins.AxisModel.track`, with the core's ω_d clamps) driven by the
 feed-forward, ``τ_i = I_ii a_c,i``. The same simulation gives the attitude error θ − θ_d
@@ -17,8 +23,9 @@ Checks (each a demand against a limit, failing when the demand exceeds it):
   smallest against ``thrust_min_N``;
 * ``tilt``: the angle of T_vec to the vertical against the configuration's tilt limit
   (``tilt_max_rad``, default 45°, PX4's MPC_TILTMAX_AIR default);
-* ``attitude envelope``: max |q̃_v,i|/ρ_q,i(t) < 1 (ρ_q restarts with the manoeuvre only if
-  ``restart_attitude_on_manoeuvre``; otherwise it is taken at ρ∞, where it is after the start);
+* ``attitude envelope``: max |q̃_v,i|/ρ_q,i(t) < 1 (ρ_q restarts with the manoeuvre if
+  ``restart_attitude_envelope`` or ``restart_attitude_on_manoeuvre``; otherwise it runs from the
+  reset: for a scenario from t = 0, for a step from hover it is taken at ρ∞);
 * ``position envelope``: max |β_i + z_i|/ρ_p,i(t) < 1.
 
 It is a linearised prediction (no saturation, no coupling Δ, small attitude errors); beyond the
@@ -32,12 +39,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pregme import _core
 from pregme.control.config import PreGMEConfig, _scalar, _vec3
 from pregme.control.margins import Timing, axis_models
 from pregme.errors import ConfigError
 from pregme.vehicle import rotor_wrench_matrix
-
-#: Tilt limit used when the configuration has none, degrees (PX4's MPC_TILTMAX_AIR default).
 
 
 @dataclass(frozen=True)
@@ -63,6 +69,7 @@ class FeasibilityReport:
     checks: tuple[Demand, ...]
     peak_torque_Nm: tuple[float, float, float]
     available_torque_Nm: tuple[float, float]   # roll, pitch torque at hover thrust with nothing else asked
+    preset_rates: tuple = ()   # (restart time s, PresetRate) the core chose at each (re)start with an error
 
     @property
     def ok(self) -> bool:
@@ -77,7 +84,12 @@ class FeasibilityReport:
         lines = [f"actuator feasibility of {self.manoeuvre} for config {self.config_name!r} "
                  f"(linearised prediction, no saturation): peak torque "
                  f"({', '.join(f'{x:.3g}' for x in self.peak_torque_Nm)}) N·m; roll/pitch torque available at "
-                 f"hover ({self.available_torque_Nm[0]:.3g}, {self.available_torque_Nm[1]:.3g}) N·m",
+                 f"hover ({self.available_torque_Nm[0]:.3g}, {self.available_torque_Nm[1]:.3g}) N·m"
+                 + "".join(f"\n  restart at t = {t0:.2f} s: the core's preset rate c = "
+                           f"({', '.join(f'{x:.3g}' for x in r.c)}) 1/s, peak |beta''| = "
+                           f"({', '.join(f'{x:.3g}' for x in r.peak_accel)}) m/s^2"
+                           f"{'' if r.feasible else ' (the core flags it infeasible)'}"
+                           for t0, r in self.preset_rates),
                  f"{'check':<26}{'demand':>11}{'limit':>11}  {'unit':<6}{'at t[s]':>8}  ok"]
         for c in self.checks:
             lines.append(f"{c.name:<26}{c.demand:>11.4g}{c.limit:>11.4g}  {c.unit:<6}{c.at_s:>8.3f}  "
@@ -89,6 +101,12 @@ def _u(unit: str) -> str:
     return f" {unit}" if unit else ""
 
 
+def _envelope_params(loop) -> "_core.EnvelopeParams":
+    e = _core.EnvelopeParams()
+    e.rho0, e.rho_inf, e.l, e.c = (np.array(loop.rho0), np.array(loop.rho_inf), np.array(loop.l), np.array(loop.c))
+    return e
+
+
 def tilt_limit_deg(config: PreGMEConfig) -> float:
     """The configuration's tilt limit (``tilt_max_rad``), deg: what the position law caps R_d at."""
     return math.degrees(float(config.tilt_max_rad))
@@ -96,6 +114,37 @@ def tilt_limit_deg(config: PreGMEConfig) -> float:
 
 def _wrench_inverse(vehicle) -> np.ndarray:
     return np.linalg.inv(rotor_wrench_matrix(vehicle))  # f = W⁻¹ (τx, τy, τz, T)
+
+
+@dataclass(frozen=True)
+class PresetRate:
+    """What the core chose at one (re)start: c (1/s), its preset's peak |β''| (m/s²) per axis, and
+    whether the actuator constraints held at that c (the core's ``preset_infeasible`` bit clear)."""
+
+    c: tuple[float, float, float]
+    peak_accel: tuple[float, float, float]
+    feasible: bool
+
+
+def core_preset_rate(config: PreGMEConfig, vehicle, before, after, *, yaw: float = 0.0) -> PresetRate:
+    """The preset rate the core picks when a manoeuvre restarts from ``before`` to ``after``
+    (each ``(p_d, v_d, a_d)``, NED SI): the core's controller is reset on the old reference (on it,
+    hovering at the attitude that holds its acceleration, Δ̂ = 0) and restarted on the new one;
+    c and the peak are read from its diagnostics. With ``feasible_preset`` off: the configured c."""
+    from pregme.control.core import PreGMEController, STATUS_FLAGS
+
+    cfg = config.validated()
+    p0, v0, a0 = (np.asarray(x, dtype=float) for x in before)
+    p1, v1, a1 = (np.asarray(x, dtype=float) for x in after)
+    m, g = float(vehicle.mass_total_kg), float(vehicle.gravity_mps2)
+    R, _, _, _ = _core.desired_attitude(m * (g * np.array([0.0, 0.0, 1.0]) - a0), yaw, np.eye(3), 1e-9)
+    q = np.asarray(_core.quat_from_rotation(np.asarray(R)))
+    ctrl = PreGMEController(vehicle, cfg)
+    ctrl.reset(p0, v0, q, np.zeros(3), p0, v0, a0, yaw, strict=False)
+    ctrl.restart_manoeuvre(p0, v0, q, np.zeros(3), p1, v1, a1, yaw, strict=False)
+    d = ctrl.diagnostics()
+    feasible = not (ctrl.status & STATUS_FLAGS["preset_infeasible"])
+    return PresetRate(tuple(float(x) for x in d["c_p"]), tuple(float(x) for x in d["peak_accel_p"]), feasible)
 
 
 def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None, restart_times=(0.0,),
@@ -132,30 +181,37 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
             return s.copy(), np.zeros(3), np.zeros(3)
 
         jumps = {0.0: (-s, np.zeros(3))}
+        rates = {0.0: core_preset_rate(cfg, vehicle, (np.zeros(3),) * 3, (s, np.zeros(3), np.zeros(3)))}
+        resets = ()          # a step from hover is a restart long after the reset (the setpoint scenario's)
     else:
         if duration_s is None:
             raise ConfigError("duration_s: needed with a reference")
         duration = duration_s
         name = name or "reference"
-        jumps = {}
+        jumps, rates = {}, {}
         for t0 in restart_times:
             before, after = reference(max(t0 - 1e-6, 0.0)), reference(t0)
             jumps[float(t0)] = (np.asarray(before[0]) - np.asarray(after[0]),
                                 np.asarray(before[1]) - np.asarray(after[1]))
+            rates[float(t0)] = (core_preset_rate(cfg, vehicle, before, after) if float(t0) > 0.0 else
+                                PresetRate(tuple(P.c), (0.0,) * 3, True))  # at the reset ξ̃ = 0: β ≡ 0
+        resets = (0.0,)      # the scenario starts with the controller's reset
     duration = _scalar("duration_s", duration, low=0.0, high=600.0)
     starts = sorted(jumps)
+    envelope = _envelope_params(P)
+    presets = {}
+    for t0 in starts:  # the core's preset trajectory, restarted with the core's c
+        pre = _core.PresetTrajectory(envelope)
+        pre.restart_with_rate(jumps[t0][0], jumps[t0][1], np.array(rates[t0].c))
+        presets[t0] = pre
 
     def preset(t):
         """β, β', β'' per axis at absolute time t (the newest restart before t)."""
         t0 = max([s0 for s0 in starts if s0 <= t], default=None)
         if t0 is None:
             return np.zeros(3), np.zeros(3), np.zeros(3)
-        xi0, xi0d = jumps[t0]
-        b = l * xi0 + xi0d
-        tt = t - t0
-        E, F = np.exp(-l * tt), np.exp(-c * tt)
-        A = xi0 + (b / c) * (1.0 - F)
-        return E * A, E * (b * F - l * A), E * (l * l * A - (c + 2 * l) * b * F)
+        b_, bd, bdd = presets[t0].sample(t - t0)
+        return np.array(b_), np.array(bd), np.array(bdd)
 
     if not cfg.preset_trajectory:
         def preset(t):  # noqa: F811 - Baseline III: β ≡ 0, the error is the raw step
@@ -173,8 +229,10 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     models = axis_models(cfg, vehicle, timing)
     # with β ≡ 0 (Baseline III) z is the error itself: it jumps at each restart
     z_jumps = [] if cfg.preset_trajectory else [(int(round(t0 / dt)), *jumps[t0]) for t0 in starts]
+    # the restart's step in R_d kept out of ω_d: always at a reset, at a restart with feasible_preset
+    no_rate = [int(round(t0 / dt)) for t0 in starts if t0 in resets or cfg.feasible_preset]
     runs = {i: models[key].track(ff[:, i], ff_mid[:, i], voff[:, i],
-                                 jumps=[(k0, dz[i], dzd[i]) for k0, dz, dzd in z_jumps])
+                                 jumps=[(k0, dz[i], dzd[i]) for k0, dz, dzd in z_jumps], restarts=no_rate)
             for i, key in ((0, "horizontal_x"), (1, "horizontal_y"), (2, "vertical"))}
     # what the position law asks: the feed-forward plus the feedback the lag and the rates cause
     # (x, y from the held desired tilt w/g; z from the thrust command δT/m)
@@ -192,15 +250,23 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     f_lo = np.min(f_mean - spread, axis=1)
     # envelopes
     A = cfg.attitude
-    t_abs = t
-    rho_q = np.array([(np.array(A.rho0) - np.array(A.rho_inf)) * np.exp(-np.array(A.l) * tk) + np.array(A.rho_inf)
-                      if cfg.restart_attitude_on_manoeuvre else np.array(A.rho_inf) for tk in t_abs])
-    qv = 0.5 * np.stack([runs[1]["att_err"], runs[0]["att_err"], np.zeros_like(t)], axis=1)
     starts_arr = np.array(starts)
+    att_restarts = starts_arr if (cfg.restart_attitude_envelope or cfg.restart_attitude_on_manoeuvre) \
+        else np.array(resets)
+    env_q = _core.PerformanceEnvelope(_envelope_params(A))
+
+    def rho_q_at(tk):
+        before = att_restarts[att_restarts <= tk]
+        return np.array(env_q.rho(tk - before.max())) if before.size else np.array(A.rho_inf)
+
+    rho_q = np.array([rho_q_at(tk) for tk in t])
+    qv = 0.5 * np.stack([runs[1]["att_err"], runs[0]["att_err"], np.zeros_like(t)], axis=1)
+
+    env_p = _core.PerformanceEnvelope(envelope)
 
     def rho_p_at(tk):
         t0 = starts_arr[starts_arr <= tk].max() if np.any(starts_arr <= tk) else 0.0
-        return (np.array(P.rho0) - np.array(P.rho_inf)) * np.exp(-l * (tk - t0)) + np.array(P.rho_inf)
+        return np.array(env_p.rho(tk - t0))
 
     rho_p = np.array([rho_p_at(tk) for tk in t])
     xi = np.array([b_[0] for b_ in pre_t]) + np.stack([runs[i]["z"] for i in range(3)], axis=1)
@@ -221,7 +287,9 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     hover = m * g / 4.0
     head = min(float(vehicle.thrust_max_N) - hover, hover - float(vehicle.thrust_min_N))
     avail = (head / float(np.max(np.abs(Winv[:, 0]))), head / float(np.max(np.abs(Winv[:, 1]))))
-    return FeasibilityReport(name, cfg.name, checks, tuple(float(x) for x in np.max(np.abs(tau), axis=0)), avail)
+    used = tuple((t0, rates[t0]) for t0 in starts if np.any(jumps[t0][0] != 0) or np.any(jumps[t0][1] != 0))
+    return FeasibilityReport(name, cfg.name, checks, tuple(float(x) for x in np.max(np.abs(tau), axis=0)), avail,
+                             used if cfg.preset_trajectory else ())
 
 
 def check_scenario(config: PreGMEConfig, vehicle, scenario, *, timing: Timing = Timing()) -> FeasibilityReport:

@@ -388,7 +388,7 @@ class AxisModel:
         return self._layout({})[name]
 
     def track(self, feedforward: np.ndarray, feedforward_mid: np.ndarray, velocity_offset: np.ndarray,
-              jumps=()) -> dict[str, np.ndarray]:
+              jumps=(), restarts=()) -> dict[str, np.ndarray]:
         """Response to a manoeuvre on this axis, one attitude tick per array entry:
         ``feedforward[k]`` is the position law's ``−p_d'' − β''`` (m/s²) at tick k,
         ``feedforward_mid[k]`` the same in the middle of the interval after it, and
@@ -419,6 +419,7 @@ class AxisModel:
         steps = len(feedforward)
         out = {k: np.zeros(steps) for k in ("z", "att_err", "cmd", "tilt_d")}
         jump_at = {int(k): (dz, dzd) for k, dz, dzd in jumps}
+        pending = sorted(int(k) for k in restarts)
         w_held = 0.0
         for k in range(steps):
             j = k % len(sched)
@@ -427,8 +428,11 @@ class AxisModel:
                 X[lay["v"], 0] += jump_at[k][1]
             if sched[j]:
                 w_held = float(feedforward[k])
+            record_only = bool(sched[j] and pending and pending[0] <= k)
+            if record_only:
+                pending = [r for r in pending if r > k]
             model._controller_tick(X, lay, sched[j], dt_pos.get(j, 0.0), "none", 1.0, w_ff=w_held,
-                                   v_offset=float(velocity_offset[k]), clamp=True)
+                                   v_offset=float(velocity_offset[k]), clamp=True, record_only=record_only)
             out["z"][k] = X[lay["p"], 0]
             out["cmd"][k] = X[lay["cmd"], 0]
             if self.kind == "horizontal":
@@ -468,7 +472,8 @@ class AxisModel:
         X[lay["mm"]] = cmd + a * gap
         return mean
 
-    def _controller_tick(self, X, lay, pos_tick, dt_p, break_at, gain, w_ff=0.0, v_offset=0.0, clamp=False):
+    def _controller_tick(self, X, lay, pos_tick, dt_p, break_at, gain, w_ff=0.0, v_offset=0.0, clamp=False,
+                         record_only=False):
         dt = 1.0 / self.attitude_hz
         g = self.gravity
         comp = 1.0 if self.eso_compensation else 0.0
@@ -498,7 +503,9 @@ class AxisModel:
             if break_at == "position":
                 w = gain * w
             thd_new = w / g
-            if self.omega_d_feedforward:
+            if self.omega_d_feedforward and record_only:
+                pass  # a restart's step in θ_d is recorded, not differentiated (ω_d, ω_d' hold)
+            elif self.omega_d_feedforward:
                 k = dt_p / (self.omega_d_filter_s + dt_p)
                 raw = (thd_new - X[lay["thd"]]) / dt_p
                 omf_prev = X[lay["omf"]].copy()
