@@ -2,6 +2,7 @@
 checker predicts.
 
 Usage: python benchmarks/checker_model_error.py [--vehicle paper] [--presets pregme pregme-tuned ...]
+       python benchmarks/checker_model_error.py --simulator [--seeds 2] [--workers 2] [--presets ...]
 
 The controller is always told the vehicle's nominal numbers (50 ms motor lag on the paper
 vehicle); the plant's motor lag, base inertia (a factor on it) or centre of mass (an offset along
@@ -18,6 +19,16 @@ x_B) differ. For each preset it prints
   outside the position and attitude envelopes.
 
 Sizes: 7 lags, 5 inertia factors, 4 centre-of-mass offsets per preset (about 1 min for five presets).
+
+``--simulator``: the same question in the MuJoCo simulator (the arm swinging, sensors, the full
+vehicle), with its model-error vehicle (``paper:motor-tau=F``, ``paper:base-inertia=F``,
+``paper:com=X,0,0``; :mod:`pregme.sim.model_error`): the setpoint scenario, seeds 0..N-1; a
+setting "flies" when no trial fails and the steady-state error (the paper's metric) stays below
+the position envelope's ρ∞ (5 cm). Beside it the checker's prediction: the margins (all loops
+and axes, thresholds 6 dB / 30° / 10 ms) with the plant's lag differing from the controller's,
+and the inertia factors the attitude gain margins tolerate; for the centre of mass the checker has
+no model (a constant torque m g |Δc| the attitude observer must absorb), its feasibility bound is
+the roll/pitch torque available at hover, ``Δc_max = τ_avail/(m g)``.
 """
 
 from __future__ import annotations
@@ -27,7 +38,7 @@ import math
 
 import numpy as np
 
-from pregme.control import Timing, analyse_margins, get_preset, is_stable
+from pregme.control import Timing, analyse_margins, check_manoeuvre, get_preset, is_stable
 from pregme.sim.rigid_body import fly, simulated_stable, vehicle_info
 
 LAGS = (0.0, 0.025, 0.04, 0.05, 0.065, 0.08, 0.1)
@@ -53,11 +64,95 @@ def _fmt(values, oks) -> str:
     return " ".join(f"{v:g}{'+' if ok else '-'}" for v, ok in zip(values, oks))
 
 
+SIM_TAU = (0.5, 1.0, 1.3, 1.6, 2.0)         # motor time constant x factor
+SIM_INERTIA = (0.5, 1.0, 1.5, 2.0, 3.0)     # base inertia x factor
+SIM_COM_X = (0.0, 0.03, 0.06, 0.1)          # CoM offset along x_B, m
+SIM_LABEL_SEP = "@"
+
+
+def model_error_trial(spec):
+    """One MuJoCo trial on the model-error vehicle its label names (module level: picklable)."""
+    from pregme.sim.runner import run_trial
+
+    return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
+                     vehicle=spec.label.split(SIM_LABEL_SEP, 1)[1],
+                     controller_options=dict(spec.controller_options) or None)
+
+
+def simulator_settings():
+    """(kind, value, vehicle string) of every model-error setting flown."""
+    out = [("motor-tau", f, "paper" if f == 1.0 else f"paper:motor-tau={f:g}") for f in SIM_TAU]
+    out += [("base-inertia", f, f"paper:base-inertia={f:g}") for f in SIM_INERTIA if f != 1.0]
+    out += [("com", c, f"paper:com={c:g},0,0") for c in SIM_COM_X if c != 0.0]
+    return out
+
+
+def predicted(cfg, veh) -> dict:
+    """The checker's predictions for ``cfg`` on ``veh`` (module docstring)."""
+    tau0 = veh.motor_time_constant_s
+    ctau = tau0 if cfg.motor_model else 0.0
+    lag_ok = {f: analyse_margins(cfg, veh, Timing(motor_tau_s=f * tau0, controller_motor_tau_s=ctau)).ok
+              for f in SIM_TAU}
+    lag_stable = {f: is_stable(cfg, veh, Timing(motor_tau_s=f * tau0, controller_motor_tau_s=ctau)) for f in SIM_TAU}
+    lo, hi = analyse_margins(cfg, veh, Timing()).inertia_scale_range()
+    avail = min(check_manoeuvre(cfg, veh, step=(0.01, 0.0, 0.0)).available_torque_Nm)
+    return {"lag_ok": lag_ok, "lag_stable": lag_stable, "inertia": (lo, hi),
+            "com_max": avail / (veh.mass_total_kg * veh.gravity_mps2)}
+
+
+def simulator_main(args) -> None:
+    from pregme.experiments.sweep import TrialSpec, run_sweep
+    from pregme.sim.rigid_body import vehicle_info
+
+    veh = vehicle_info("paper")
+    settings = simulator_settings()
+    specs = [TrialSpec("setpoint", name, seed, label=f"{name}{SIM_LABEL_SEP}{v}")
+             for name in args.presets for _, _, v in settings for seed in range(args.seeds)]
+    records = run_sweep(specs, args.out, trial_fn=model_error_trial, workers=args.workers, progress=False)
+    print(f"MuJoCo setpoint scenario, seeds 0..{args.seeds - 1}; '+' flies (no failed trial, steady error "
+          f"< 5 cm), '-' not; checker: margins pass / linearised loop stable")
+    for name in args.presets:
+        preset, change = CONFIGS[name]
+        cfg = get_preset(preset).replace(**change) if change else get_preset(preset)
+        pr = predicted(cfg, veh)
+        print(f"\n{name} (config {cfg.name!r})")
+        for kind in ("motor-tau", "base-inertia", "com"):
+            cells = []
+            for k, value, v in [s_ for s_ in settings if s_[0] == kind] + (
+                    [("base-inertia", 1.0, "paper"), ] if kind == "base-inertia" else []):
+                rs = [r for r in records if r["spec"]["label"] == f"{name}{SIM_LABEL_SEP}{v}"]
+                failed = sum(r["status"] != "OK" for r in rs)
+                st = [r["metrics"].get("steady_mean_err_cm") for r in rs if r["status"] == "OK"]
+                st = [x for x in st if x is not None]
+                err = max(st) if len(st) == len(rs) and st else math.inf
+                vq = max((r["metrics"].get("envelope_violation_frac_q") or 0.0) for r in rs) if rs else math.nan
+                vp = max((r["metrics"].get("envelope_violation_frac_p") or 0.0) for r in rs) if rs else math.nan
+                flies = failed == 0 and err < 5.0
+                cells.append((value, f"{value:g}:{'+' if flies else '-'}"
+                              f"({failed}f,{err:.2f}cm,viol p {100 * vp:.1f}% q {100 * vq:.1f}%)"))
+            cells.sort()
+            print(f"  simulated {kind:<13}: " + " ".join(c for _, c in cells))
+        print("  checker, motor-tau x      : " + " ".join(
+            f"{f:g}:{'pass' if pr['lag_ok'][f] else ('stable' if pr['lag_stable'][f] else 'unstable')}"
+            for f in SIM_TAU))
+        lo, hi = pr["inertia"]
+        print(f"  checker, inertia x range   : {lo:.3g} .. {hi:.3g} (attitude gain margins)" if np.isfinite(lo)
+              else "  checker, inertia x range   : none (unstable at the nominal lag)")
+        print(f"  checker, CoM offset bound  : {pr['com_max'] * 100:.0f} cm (roll/pitch torque at hover)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicle", default="paper")
     ap.add_argument("--presets", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
+    ap.add_argument("--simulator", action="store_true", help="fly the MuJoCo simulator's model-error vehicles")
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="results/i11-model-error")
     args = ap.parse_args()
+    if args.simulator:
+        simulator_main(args)
+        return
     veh = vehicle_info(args.vehicle)
     tau0 = veh.motor_time_constant_s
     print(f"vehicle {args.vehicle}: controller told motor lag {tau0 * 1e3:g} ms; '+' stable/flies, '-' not")

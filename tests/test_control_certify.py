@@ -187,3 +187,73 @@ def test_setpoint_scenario_asks_what_its_step_asks():
     for name in ("tilt", "max rotor thrust", "min rotor thrust"):
         assert _check(sc, name).demand == pytest.approx(_check(st, name).demand, rel=1e-6), name
         assert _check(sc, name).at_s == pytest.approx(2.0 + _check(st, name).at_s, abs=1e-9)
+
+
+def _fly_core_step(cfg, veh, step, *, hold_s=0.5, duration_s=3.0):
+    """The real core (pregme._core via pregme.control.core) on the rigid-body plant, position loop
+    at 100 Hz, attitude at 250 Hz; the setpoint steps by ``step`` after ``hold_s`` (a restart).
+    Returns the peaks of what the core commanded from the step on: collective ‖T_vec‖ (after
+    its limit), tilt of T_vec, largest and smallest allocated rotor thrust, and its c."""
+    from pregme.control.core import PreGMEController
+    from pregme.sim.rigid_body import RigidBodyPlant
+    plant = RigidBodyPlant(veh, physics_dt=0.004)
+    ctrl = PreGMEController(veh, cfg)
+    dt = 1.0 / 250.0
+    s = plant.state
+    p0 = s.p_W.copy()
+    ctrl.reset(s.p_W, s.v_W, s.q_WB, s.omega_B, p0)
+    T, tilt, f_hi, f_lo, c = [], [], [], [], None
+    for k in range(int(round((hold_s + duration_s) / dt))):
+        t, s = k * dt, plant.state
+        stepped = t >= hold_s - 1e-9
+        p_d = p0 + (np.asarray(step) if stepped else 0.0)
+        if stepped and c is None:
+            ctrl.restart_manoeuvre(s.p_W, s.v_W, s.q_WB, s.omega_B, p_d)
+            c = ctrl.diagnostics()["c_p"]
+        out = ctrl.update(s.p_W, s.v_W, s.q_WB, s.omega_B, p_d, dt=dt, position_tick=k % 5 in (0, 2))  # 100 Hz
+        if stepped:
+            T_vec = ctrl.diagnostics()["T_vec"]
+            T.append(np.linalg.norm(T_vec))
+            tilt.append(math.degrees(math.acos(T_vec[2] / np.linalg.norm(T_vec))))
+            f_hi.append(out.rotor_thrust.max())
+            f_lo.append(out.rotor_thrust.min())
+        plant.step(out.rotor_thrust, dt)
+    return dict(T=max(T), tilt=max(tilt), f_hi=max(f_hi), f_lo=min(f_lo), c=np.asarray(c))
+
+
+@pytest.mark.parametrize("vehicle", ["paper", "q940"])
+def test_predicted_step_demand_is_what_the_flown_core_commands(vehicle):
+    """The feasibility check's peaks for the setpoint step agree with what the core commands when it
+    flies that step on the rigid-body plant (the certified ``tuned`` preset, so the position law's
+    limits do not cut and the linearised prediction applies): the same c (to 0.1 %: the flown
+    vehicle is not exactly at rest), peak collective thrust within 3 % (measured: 80.3 vs 80.7 N
+    paper, 77.2 vs 77.3 N q940), peak tilt within 1.5° (26.7 vs 26.9°, 11.4 vs 11.7°)."""
+    from pregme.control import get_preset
+    veh = vehicle_info(vehicle)
+    cfg = get_preset("tuned")
+    step = (0.8, -0.8, 0.8)
+    r = check_manoeuvre(cfg, veh, step=step)
+    flown = _fly_core_step(cfg, veh, step)
+    assert flown["c"] == pytest.approx(r.preset_rates[0][1].c, rel=1e-3)
+    assert flown["T"] == pytest.approx(_check(r, "collective thrust").demand, rel=0.03)
+    assert flown["tilt"] == pytest.approx(_check(r, "tilt").demand, abs=1.5)
+    assert r.ok, r.table()
+
+
+@pytest.mark.parametrize("vehicle", [
+    pytest.param("paper", marks=pytest.mark.xfail(strict=True, reason=(
+        "measured: the core asks 29.5 N max / 0.0 N min of one rotor, the check predicts 21.3 / 11.5 N: "
+        "at the restart R_d jumps to a 27° diagonal tilt whose yaw component (R_d from b3 and the heading) "
+        "asks ~1 N·m of yaw torque, which the per-axis linear model leaves out"))),
+    "q940",
+])
+def test_predicted_rotor_extremes_are_what_the_flown_core_commands(vehicle):
+    """The largest and smallest rotor thrust of the same flight within 10 %/2 N of the check's (q940:
+    19.8 vs 19.7 N, 14.6 vs 13.6 N); on the paper vehicle they are not (the xfail's reason)."""
+    from pregme.control import get_preset
+    veh = vehicle_info(vehicle)
+    cfg = get_preset("tuned")
+    r = check_manoeuvre(cfg, veh, step=(0.8, -0.8, 0.8))
+    flown = _fly_core_step(cfg, veh, (0.8, -0.8, 0.8))
+    assert flown["f_hi"] == pytest.approx(_check(r, "max rotor thrust").demand, rel=0.10)
+    assert flown["f_lo"] == pytest.approx(_check(r, "min rotor thrust").demand, abs=2.0)

@@ -15,14 +15,15 @@ def test_margins_are_the_conditions_evaluated_by_hand():
     cfg = get_preset("tuned")
     r = check_conditions(cfg, initial_error=(0.8, 0.0, -0.5), initial_error_rate=(0.2, 0, 0),
                          delta_f=(0.3, 2.0), delta_b=(2.0, 20.0), t_f=(0.5, 0.1))
-    ax = r.axes[0]  # position x
-    kf, kb = 0.3 / (3 * 3), 2.0 / (3 * 3)
+    ax = r.axes[0]  # position x: Λ_xx = 1.5, λmin(K_p) = 2.7 (the tuned preset's)
+    assert cfg.position.Lambda[0] == 1.5 and min(cfg.position.K) == 2.7
+    kf, kb = 0.3 / (1.5 * 2.7), 2.0 / (1.5 * 2.7)
     assert ax.margin_a == pytest.approx(min(0.05, 3 - 0.8) - kf)
     assert ax.c_min == pytest.approx(abs(1.0 * 0.8 + 0.2) / (3 - 0.8 - kf))
     assert ax.margin_b == pytest.approx(5 - ax.c_min)
     assert ax.margin_c == pytest.approx(3 - ((0.8 + kb - 0.05) * math.exp(0.5) + 0.05))
     att_z = r.axes[5]
-    assert att_z.kappa_f == pytest.approx(2.0 / (10 * 10))  # Λ_zz = 10, λmin(K_q) = 10
+    assert att_z.kappa_f == pytest.approx(2.0 / (4 * 14.5))  # Λ_zz = 4, λmin(K_q) = 14.5
 
 
 def test_proposed_c_and_rho0_make_a_failing_axis_pass():

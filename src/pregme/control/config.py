@@ -11,28 +11,63 @@ Presets
     observers are slow: small-error bandwidth ``α/(ε(w + d/2))`` of 0.067 rad/s (position) and
     1.33 rad/s (attitude).
 ``tuned``
-    Not the paper's. The same gains, envelopes and gain-function shape, with faster observers:
-    ``α_v = 1, ε_v = 0.05`` (position: small-error bandwidth 6.7 rad/s, 40 rad/s for large
-    errors) and ``α_ω = 1, ε_ω = 0.03`` (attitude: 11.1 rad/s small, 67 rad/s large).
-    How chosen: with the paper's w = 0.5, d = 5 the gain only rises for |e| of order 1 (m/s,
-    rad/s), so against a 0.5-2 Hz arm coupling the observers work in their small-error, linear
-    regime. A small grid, ε_v ∈ {0.02, 0.05} × ε_ω ∈ {0.01, 0.03, 0.06}, was flown in the MuJoCo
-    setpoint, circle, mixology and staff scenarios; this pair had the lowest attitude observer
-    error against the simulator's ground truth and no worse position error than its neighbours
-    (faster attitude observers start to absorb the 50 ms motor lag and noise; slower ones miss the
-    coupling). First chosen on seed 0, then re-run on the training seeds 1000000-1000001 (disjoint
-    from the evaluation seeds of the tables), where the same pair wins: 1.13 cm, 1.42 rad/s²
-    (``python benchmarks/core_tuned_grid.py``). It passes all three conditions of Theorems 1 and 2 on the setpoint
-    scenario with the checker's default bounds (``pregme check-params --preset tuned``).
-    An experiments search may replace these values; they are a starting point, not an optimum.
+    Not the paper's; certified by the extended checker (``pregme check-params --preset tuned``,
+    exit 0, on the paper vehicle and on q940: Theorems 1-2, the margins of every loop and axis, the
+    feasibility of the setpoint step and the six scenarios). The paper's envelopes, preset rate c
+    and gain-function shape (w, d) are kept; gains, observers and the ω_d filter are re-derived:
+
+    ======================  ==========================  ===========================
+    parameter               tuned (every axis)          paper
+    ======================  ==========================  ===========================
+    position K, Λ           2.7, 1.5                    3, 3
+    position α, ε           1, 0.1                      0.1, 0.5
+    attitude K, Λ           14.5, 4                     (12, 12, 10), (14, 14, 10)
+    attitude α, ε           1, 0.0025                   1, 0.25
+    omega_d_filter_s        0.2 s                       0.02 s (the default)
+    ======================  ==========================  ===========================
+
+    Small-error observer bandwidths ``α/(ε(w + d/2))``: 3.3 rad/s (position), 133 rad/s
+    (attitude; 800 rad/s for large errors, the implicit update keeps it stable at 250 Hz). What
+    bounds what (``python benchmarks/tuned_preset_search.py`` for the linear part):
+
+    * the **50 ms motor lag** (paper vehicle) bounds the attitude loop: its crossover sits near the
+      rate gain Λ_q + K_q, and the lag's phase ``atan(τ ω)`` plus the sampling's eat the phase
+      margin; the old gains (Λ_q + K_q = 26) had 3.2°;
+    * **Theorems 1-2** bound the gains from below: (a) needs ``Λ_i λmin(K) > δ_f/ρ∞``, i.e. > 4
+      (position, δ_f = 0.2 m/s², ρ∞ = 5 cm) and > 33 (attitude, δ_f = 2 rad/s², ρ∞ = 0.06), and
+      (c) with the restarted ρ0_q = 0.4 needs Λ_q K_q of about 58 with a fast observer (its
+      convergence time ``t_f = ln(δ_b/δ_f)/bandwidth`` enters as ``e^{l t_f}``). λmin(K) couples
+      the axes, so yaw keeps roll/pitch's K_q;
+    * at fixed Λ_q K_q the rate gain is smallest with Λ_q < K_q, and the ω_d path gains phase: the
+      search ends at Λ_q = 4 (its box edge), K_q = 14.5 (Λ_q K_q = 58);
+    * the **position loop** sits on the attitude loop: its gain-up margin (1.5 dB before) caps
+      Λ_p + K_p, and Theorem (a) keeps Λ_p K_p > 4: K_p = 2.7, Λ_p = 1.5 (4.05);
+    * the **ω_d feed-forward** (the filtered second derivative of R_d) feeds the position loop's
+      output into the attitude law; the 0.2 s filter (the box edge) keeps the attitude gain-down
+      margin beyond -6 dB (-1.67 dB before);
+    * the **observers**, inside what the margins and the Theorems allow, were chosen in the MuJoCo
+      simulator (setpoint, mixology, staff, cart, seeds 0-1): the linear search's ε_v = ε_ω = 0.01
+      flew with 9 % (setpoint) to 60 % (mixology) of the samples outside ρ_q; a faster attitude
+      observer (ε_ω 0.01 → 0.0025) brought setpoint to 0 %, a slower position observer
+      (ε_v 0.01 → 0.1, the largest the position gain margin allows) brought mixology from 60 % to
+      0 % (mocap noise and the shaker's force otherwise reach R_d at 33 rad/s).
+
+    The linear search maximises disturbance rejection (the peak error after a step of acceleration
+    and of angular-acceleration disturbance) subject to every margin at 1.05 × its threshold at
+    both motor lags (50 ms; q940's 12.5 ms) and both loop layouts, and to Theorems 1-2. Margins on
+    the paper vehicle, 100 Hz position loop: position x/y +6.2 dB / 34.3° / > 50 ms, z +33.1 dB /
+    64°; attitude roll/pitch +27.3 / -7.7 dB / 39.3° / 29 ms, yaw 38.4° / 30 ms. It tracks worse
+    than the old, uncertified preset (README, "Where the numbers stand").
+    Before (issue 11): the paper's gains with faster observers (α_v = 1, ε_v = 0.05, α_ω = 1,
+    ε_ω = 0.03, chosen by a MuJoCo grid, ``benchmarks/core_tuned_grid.py``); with the motor model it
+    had 3.2° of roll/pitch phase margin (``tests/issue11_configs.py`` keeps it for the tests).
 
 Both presets fly with the saturation-aware defaults (issue 11): the ESOs' input through the motor
 lag (``motor_model``), the position law's tilt and thrust limits (``saturation_limits``,
 ``tilt_max_rad``, ``thrust_*_share``), the preset rate c chosen per manoeuvre (``feasible_preset``,
 ``preset_*``) and the attitude envelope restarted with each manoeuvre
 (``restart_attitude_envelope``). These are not the paper's parameters but how its law meets the
-actuator limits; each can be switched back to the literal reading. The ``tuned`` observers were
-kept under these defaults (the grid above was chosen with ``motor_model=False``; it was not re-flown).
+actuator limits; each can be switched back to the literal reading.
 """
 
 from __future__ import annotations
@@ -305,8 +340,9 @@ def _tuned() -> PreGMEConfig:
     paper = _paper()
     return paper.replace(
         name="tuned",
-        position={"alpha": (1.0,) * 3, "eps": (0.05,) * 3},
-        attitude={"alpha": (1.0,) * 3, "eps": (0.03,) * 3},
+        position={"alpha": (1.0,) * 3, "eps": (0.1,) * 3, "K": (2.7,) * 3, "Lambda": (1.5,) * 3},
+        attitude={"alpha": (1.0,) * 3, "eps": (0.0025,) * 3, "K": (14.5,) * 3, "Lambda": (4.0,) * 3},
+        omega_d_filter_s=0.2,
     )
 
 
