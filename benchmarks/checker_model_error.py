@@ -64,8 +64,8 @@ def _fmt(values, oks) -> str:
     return " ".join(f"{v:g}{'+' if ok else '-'}" for v, ok in zip(values, oks))
 
 
-SIM_TAU = (0.5, 1.0, 1.3, 1.6, 2.0)         # motor time constant x factor
-SIM_INERTIA = (0.5, 1.0, 1.5, 2.0, 3.0)     # base inertia x factor
+SIM_TAU = (0.3, 0.5, 1.0, 1.3, 1.6, 2.0, 2.5, 3.0)       # motor time constant x factor
+SIM_INERTIA = (0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0)   # base inertia x factor
 SIM_COM_X = (0.0, 0.03, 0.06, 0.1)          # CoM offset along x_B, m
 SIM_LABEL_SEP = "@"
 

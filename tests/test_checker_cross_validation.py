@@ -15,8 +15,13 @@ first-order rotor lag, exact state), flown by the real core through the registry
    the checker certifies the preset (Theorems 1-2, margins, feasibility of that step), the flight
    is stable and never leaves the envelopes; and the margins' stability verdict agrees with the
    simulation everywhere. Measured with the presets of issue 11's day: certified only pregme-tuned at
-   0 ms lag (both layouts), 0 disagreements of 40. The configurations are the registry's own
-   (they follow the presets); the grid's base is pinned (``issue11_configs``).
+   0 ms lag (both layouts), 0 disagreements of 40. With the re-derived (certified) tuned preset:
+   certified pregme-tuned at 0 ms (250 Hz layout), 25 ms and 50 ms (both layouts), no other preset
+   anywhere; every certified case stable and inside both envelopes; 0 disagreements of 40. The
+   configurations are the registry's own (they follow the presets); the grid's base is pinned
+   (``issue11_configs``).
+3. Model error: the certified tuned preset at one plant lag and one inertia factor inside the
+   range the checker predicts and one outside each.
 """
 
 import dataclasses
@@ -108,3 +113,21 @@ def test_inertia_error_tolerance_predicted_by_the_attitude_gain_margins():
         f = fly("pregme-tuned", VEH, config=cfg, duration_s=3.0, motor_tau_s=0.0, inertia_scale=s, initial_omega_B=KICK,
                 physics_dt=PHYSICS_DT)
         assert simulated_stable(f) == stable, (s, lo, hi)
+
+
+def test_certified_tuned_tolerates_the_predicted_plant_lag_and_inertia_ranges():
+    """The shipped (certified) tuned preset, told the vehicle's 50 ms lag and nominal inertia: the
+    linearised loop predicts stability for a plant lag up to 2.5x (125 ms; unstable from 3x) and
+    an inertia factor in (0.043, 2.43) (attitude gain margins); the rigid body agrees at one point
+    inside and one outside each range (lag 100 / 175 ms, inertia x2 / x3.5)."""
+    from pregme.control import analyse_margins, get_preset
+    cfg = get_preset("tuned")
+    lo, hi = analyse_margins(cfg, VEH, Timing()).inertia_scale_range()
+    assert 0.03 < lo < 0.06 and 2.2 < hi < 2.7, (lo, hi)
+    for lag, inside in ((0.10, True), (0.175, False)):
+        assert is_stable(cfg, VEH, Timing(motor_tau_s=lag, controller_motor_tau_s=0.05)) == inside, lag
+        f = fly("pregme-tuned", VEH, duration_s=3.0, motor_tau_s=lag, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
+        assert simulated_stable(f) == inside, lag
+    for s, inside in ((2.0, True), (3.5, False)):
+        f = fly("pregme-tuned", VEH, duration_s=3.0, inertia_scale=s, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
+        assert simulated_stable(f) == inside, s
