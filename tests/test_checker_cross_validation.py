@@ -131,3 +131,18 @@ def test_certified_tuned_tolerates_the_predicted_plant_lag_and_inertia_ranges():
     for s, inside in ((2.0, True), (3.5, False)):
         f = fly("pregme-tuned", VEH, duration_s=3.0, inertia_scale=s, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
         assert simulated_stable(f) == inside, s
+
+
+def test_certified_tuned_in_the_simulator_inside_and_outside_the_tolerated_motor_lag():
+    """The MuJoCo simulator's model-error vehicle (the controller told 50 ms): the setpoint step flies
+    with the plant's motor time constant at 1.6x (inside the range the checker predicts stable, up
+    to 2.5x; measured 1.58 cm steady, no envelope violation) and diverges at 3x (outside it;
+    measured: tilt beyond 80° at 3.0-3.5 s). ``benchmarks/checker_model_error.py --simulator``."""
+    from pregme.sim.runner import run_trial
+    inside = run_trial("setpoint", "pregme-tuned", seed=0, duration_s=6.0, vehicle="paper:motor-tau=1.6")
+    assert inside.status.name == "OK", inside.one_line()
+    outside = run_trial("setpoint", "pregme-tuned", seed=0, duration_s=6.0, vehicle="paper:motor-tau=3")
+    assert outside.status.name == "DIVERGED", outside.one_line()
+    cfg = make_controller("pregme-tuned", VEH).config
+    assert is_stable(cfg, VEH, Timing(motor_tau_s=0.08, controller_motor_tau_s=0.05))
+    assert not is_stable(cfg, VEH, Timing(motor_tau_s=0.15, controller_motor_tau_s=0.05))
