@@ -14,7 +14,7 @@ Search (per linearised model, they are independent, ``pregme.control.margins``):
   vehicle's 50 ms and q940's 12.5 ms motor lag, position loop at 100 Hz and at every 250 Hz
   attitude tick (four timings); (2) Theorems 1-2's conditions (a)-(c) at the checker's default
   bounds on the setpoint step with the paper's envelopes (``conditions_ok``; λmin(K) couples the
-  axes: yaw takes roll/pitch's K_q, Λ_q in the preset and is checked, not searched); (3) a box
+  axes: yaw is searched with the horizontal result in place); (3) a box
   (``BOX``): ε >= 0.01 (the linear model knows no sensor noise, and without a floor the objective
   drives ε_ω towards 0), ω_d filter <= 0.2 s. The observers' ε were then set by MuJoCo flights
   inside the certified set (``pregme/control/config.py``, ``tuned``);
@@ -160,7 +160,7 @@ def _set_reference() -> None:
     REF["yaw_th"] = np.abs(X[:, m.state_index("th")]).max()
 
 
-def search(kind: str, start, slack: float) -> tuple[dict, float]:
+def search(kind: str, start, slack: float, maxfev: int = 300) -> tuple[dict, float]:
     box = BOX[kind]
 
     def unpack(z):
@@ -173,7 +173,7 @@ def search(kind: str, start, slack: float) -> tuple[dict, float]:
             return 100.0 + pen
         return objective(kind, x) + 50.0 * max(0.0, worst_margin(kind, x) + slack)
 
-    r = minimize(f, np.log(start), method="Nelder-Mead", options=dict(maxfev=300, xatol=1e-3, fatol=1e-4))
+    r = minimize(f, np.log(start), method="Nelder-Mead", options=dict(maxfev=maxfev, xatol=1e-3, fatol=1e-4))
     return unpack(r.x), float(r.fun)
 
 
@@ -181,6 +181,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--slack", type=float, default=0.05)
     ap.add_argument("--models", nargs="+", default=list(BOX), choices=list(BOX))
+    ap.add_argument("--maxfev", type=int, default=300, help="Nelder-Mead evaluations per start")
     args = ap.parse_args()
     _set_reference()
     old = _old()
@@ -191,7 +192,7 @@ def main() -> None:
               f"{worst_margin(kind, old[kind]):+.3f} (> 0 fails)")
         best, best_f = None, math.inf
         for start in STARTS[kind]:
-            x, fx = search(kind, start, args.slack)
+            x, fx = search(kind, start, args.slack, args.maxfev)
             print(f"  from {start}: f {fx:.3f} " + ", ".join(f"{n}={v:.4g}" for n, v in x.items()))
             if fx < best_f:
                 best, best_f = x, fx
