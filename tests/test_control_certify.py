@@ -226,8 +226,8 @@ def test_predicted_step_demand_is_what_the_flown_core_commands(vehicle):
     """The feasibility check's peaks for the setpoint step agree with what the core commands when it
     flies that step on the rigid-body plant (the certified ``tuned`` preset, so the position law's
     limits do not cut and the linearised prediction applies): the same c (to 0.1 %: the flown
-    vehicle is not exactly at rest), peak collective thrust within 3 % (measured: 80.3 vs 80.7 N
-    paper, 77.2 vs 77.3 N q940), peak tilt within 1.5° (26.7 vs 26.9°, 11.4 vs 11.7°)."""
+    vehicle is not exactly at rest), peak collective thrust within 3 % (measured: 80.5 vs 80.4 N
+    paper, 77.2 vs 77.3 N q940), peak tilt within 1.5° (26.6 vs 26.6°, 11.4 vs 11.6°)."""
     from pregme.control import get_preset
     veh = vehicle_info(vehicle)
     cfg = get_preset("tuned")
@@ -242,14 +242,14 @@ def test_predicted_step_demand_is_what_the_flown_core_commands(vehicle):
 
 @pytest.mark.parametrize("vehicle", [
     pytest.param("paper", marks=pytest.mark.xfail(strict=True, reason=(
-        "measured: the core asks 29.5 N max / 0.0 N min of one rotor, the check predicts 21.3 / 11.5 N: "
+        "measured: the core asks 28.3 N max / 0.4 N min of one rotor, the check predicts 21.2 / 11.5 N: "
         "at the restart R_d jumps to a 27° diagonal tilt whose yaw component (R_d from b3 and the heading) "
         "asks ~1 N·m of yaw torque, which the per-axis linear model leaves out"))),
     "q940",
 ])
 def test_predicted_rotor_extremes_are_what_the_flown_core_commands(vehicle):
     """The largest and smallest rotor thrust of the same flight within 10 %/2 N of the check's (q940:
-    19.8 vs 19.7 N, 14.6 vs 13.6 N); on the paper vehicle they are not (the xfail's reason)."""
+    19.8 vs 19.7 N, 14.6 vs 13.7 N); on the paper vehicle they are not (the xfail's reason)."""
     from pregme.control import get_preset
     veh = vehicle_info(vehicle)
     cfg = get_preset("tuned")
