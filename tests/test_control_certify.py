@@ -240,16 +240,13 @@ def test_predicted_step_demand_is_what_the_flown_core_commands(vehicle):
     assert r.ok, r.table()
 
 
-@pytest.mark.parametrize("vehicle", [
-    pytest.param("paper", marks=pytest.mark.xfail(strict=True, reason=(
-        "measured: the core asks 28.3 N max / 0.4 N min of one rotor, the check predicts 21.2 / 11.5 N: "
-        "at the restart R_d jumps to a 27° diagonal tilt whose yaw component (R_d from b3 and the heading) "
-        "asks ~1 N·m of yaw torque, which the per-axis linear model leaves out"))),
-    "q940",
-])
+@pytest.mark.parametrize("vehicle", ["paper", "q940"])
 def test_predicted_rotor_extremes_are_what_the_flown_core_commands(vehicle):
-    """The largest and smallest rotor thrust of the same flight within 10 %/2 N of the check's (q940:
-    19.8 vs 19.7 N, 14.6 vs 13.7 N); on the paper vehicle they are not (the xfail's reason)."""
+    """The largest and smallest rotor thrust of the same flight within 10 % / 2 N of the check's. On
+    the paper vehicle they hang on the yaw torque that the restart's R_d jump asks (a 27° diagonal
+    tilt built from b3 and the heading has a yaw component; the check runs the yaw loop from it):
+    measured 28.3 / 0.4 N flown, 30.2 / 1.9 N predicted (21.2 / 11.5 N without the yaw part);
+    q940 19.7 / 13.7 N flown, 20.4 / 13.9 N predicted."""
     from pregme.control import get_preset
     veh = vehicle_info(vehicle)
     cfg = get_preset("tuned")
@@ -257,3 +254,4 @@ def test_predicted_rotor_extremes_are_what_the_flown_core_commands(vehicle):
     flown = _fly_core_step(cfg, veh, (0.8, -0.8, 0.8))
     assert flown["f_hi"] == pytest.approx(_check(r, "max rotor thrust").demand, rel=0.10)
     assert flown["f_lo"] == pytest.approx(_check(r, "min rotor thrust").demand, abs=2.0)
+    assert r.peak_torque_Nm[2] > (0.5 if vehicle == "paper" else 0.05)

@@ -12,7 +12,8 @@ envelope restarts with each manoeuvre when ``restart_attitude_envelope`` (or
 ``restart_attitude_on_manoeuvre``). The torque is what the attitude law commands to follow the resulting R_d through the
 motor lag, at the configured rates: the linearised loop of :mod:`pregme.control.margins`
 (:meth:`~pregme.control.margins.AxisModel.track`, with the core's ω_d clamps) driven by the
-feed-forward, ``τ_i = I_ii a_c,i``. The same simulation gives the attitude error θ − θ_d
+feed-forward, ``τ_i = I_ii a_c,i``; on yaw, the yaw loop started at each restart from the yaw
+component of R_d's jump (``_restart_yaw_demand``). The same simulation gives the attitude error θ − θ_d
 (q̃_v ≈ half of it) and the position error's deviation z from β, which are held against the
 envelopes ρ_q and ρ_p.
 
@@ -35,7 +36,7 @@ limits the real loop saturates and the prediction stops being one: that is the p
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -241,8 +242,10 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     T = np.linalg.norm(T_vec, axis=1)
     tilt = np.degrees(np.arccos(np.clip(T_vec[:, 2] / T, -1.0, 1.0)))
     I = np.asarray(vehicle.inertia_base_B, dtype=float)
-    # pitch (body y) moves x, roll (body x) moves y
-    tau = np.stack([I[0, 0] * runs[1]["cmd"], I[1, 1] * runs[0]["cmd"], np.zeros_like(t)], axis=1)
+    # pitch (body y) moves x, roll (body x) moves y; yaw: what the restarts' R_d jumps ask (below)
+    tau = np.stack([I[0, 0] * runs[1]["cmd"], I[1, 1] * runs[0]["cmd"],
+                    I[2, 2] * _restart_yaw_demand(cfg, vehicle, models["yaw"], T_vec, starts, jumps, reference, dt)],
+                   axis=1)
     Winv = _wrench_inverse(vehicle)
     f_mean = T[:, None] * Winv[:, 3][None, :]
     spread = np.abs(tau) @ np.abs(Winv[:, :3]).T
@@ -290,6 +293,39 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     used = tuple((t0, rates[t0]) for t0 in starts if np.any(jumps[t0][0] != 0) or np.any(jumps[t0][1] != 0))
     return FeasibilityReport(name, cfg.name, checks, tuple(float(x) for x in np.max(np.abs(tau), axis=0)), avail,
                              used if cfg.preset_trajectory else ())
+
+
+def _restart_yaw_demand(cfg, vehicle, yaw_model, T_vec, starts, jumps, reference, dt) -> np.ndarray:
+    """The yaw loop's angular-acceleration command (rad/s², per attitude tick) that the restarts ask.
+
+    At a restart R_d jumps to the new thrust direction; built from b3 and the heading (the core's
+    ``desiredAttitude``), a diagonal tilt has a yaw component against the attitude the vehicle had
+    (on the old reference), and the attitude law turns it into yaw torque at once (for a 27°
+    diagonal tilt about 1 N·m, which a quad-X makes from its rotors' differences). It is the
+    linearised yaw loop (``margins.AxisModel``, one step per tick) started from that yaw error,
+    the responses of the restarts added."""
+    m, g = float(vehicle.mass_total_kg), float(vehicle.gravity_mps2)
+    model = replace(yaw_model, substeps=1)
+    maps = model.period_maps()
+    lay_th, lay_cmd = model.state_index("th"), model.state_index("cmd")
+    out = np.zeros(len(T_vec))
+    for t0 in starts:
+        if not (np.any(jumps[t0][0] != 0) or np.any(jumps[t0][1] != 0)):
+            continue
+        k0 = int(round(t0 / dt))
+        a_before = np.asarray(reference(max(t0 - 1e-6, 0.0))[2], dtype=float)
+        R_before = np.asarray(_core.desired_attitude(m * (g * _E3 - a_before), 0.0, np.eye(3), 1e-9)[0])
+        R_after = np.asarray(_core.desired_attitude(T_vec[k0], 0.0, R_before, 1e-9)[0])
+        q = np.asarray(_core.attitude_error(R_before, R_after, np.zeros(3), np.zeros(3))[0])
+        x = np.zeros(maps[0][0].shape[0])
+        x[lay_th] = 2.0 * q[3]          # the yaw error, rad (q̃_z ≈ half of it)
+        for k in range(k0, len(T_vec)):
+            x = maps[(k - k0) % len(maps)][0] @ x
+            out[k] += x[lay_cmd]
+    return out
+
+
+_E3 = np.array([0.0, 0.0, 1.0])
 
 
 def check_scenario(config: PreGMEConfig, vehicle, scenario, *, timing: Timing = Timing()) -> FeasibilityReport:
