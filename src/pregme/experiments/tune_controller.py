@@ -141,7 +141,7 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
 def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATIONS, population: int = POPULATION,
                           n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
-                          backend: str = "process", progress: bool = True, trial_fn=None, reject=None,
+                          backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
                           vehicle: str = "paper") -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
@@ -165,10 +165,13 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         Seed of the search's own generator.
     trial_fn : callable, optional
         Replaces the simulator (tests); default :func:`tuning_trial`.
-    reject : callable, optional
+    reject : callable, "certify" or None
         ``reject(options) -> (ok, deficit, failures)``: candidates not to fly (module docstring).
+        Default ``"certify"``: :func:`certify_gate` (the extended checker for
+        :data:`CERTIFIED_FAMILY`, no gate for the others); None: no gate.
     vehicle : str
-        Vehicle whose nominal numbers give vehicle-dependent defaults (the flights use ``paper``).
+        The tuning vehicle: its nominal numbers give vehicle-dependent defaults and the certify
+        gate judges candidates on it (the flights use ``paper``).
     """
     try:
         import cma
@@ -179,6 +182,12 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     from pregme.controllers.registry import parameter_space
 
     space = parameter_space(controller)
+    gate = None
+    if isinstance(reject, str):
+        if reject != "certify":
+            raise ConfigError(f"reject={reject!r} is not valid; expected 'certify', None or a callable")
+        reject = certify_gate(controller, vehicle)
+        gate = None if reject is None else GATE_TEXT
     for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
@@ -238,6 +247,10 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         bar.close()
     if not math.isfinite(best["cost_cm"]):
         raise ConfigError(f"no candidate of {controller} was flown (every one rejected); try a smaller --sigma")
+    if reject is not None:
+        ok, _, failures = reject(best["options"])
+        if not ok:  # the gate is deterministic: a refused candidate was never flown, so never the best
+            raise RuntimeError(f"{controller}: the result fails the gate: {failures[0]}")
     record = {
         "label": f"{controller}-tuned", "controller": controller,
         "values": best["values"], "controller_options": best["options"], "start_values": start,
@@ -254,7 +267,9 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                    "training_seeds": seeds, "scored_s": scored_s,
                    "durations_s": {s: d for s, d in durations.items()}},
         "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
-                      "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None},
+                      "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None,
+                      "certify_gate": gate, "vehicle": vehicle,
+                      "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history))},
         "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
                   for p in space.params],
         "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
@@ -267,6 +282,70 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     }
     (out_dir / f"{controller}-tuned.json").write_text(json.dumps(record, indent=1))
     return record
+
+
+# ----------------------------------------------------------------------------------------------
+# The certify gate of the PreGME family (issue 11 item 5)
+
+GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults (Theorems 1-2, discrete-time "
+             "margins >= 6 dB / 30 deg / 10 ms at 250/100 Hz with the vehicle's motor lag, actuator feasibility "
+             "of the setpoint step): a candidate that fails it is not flown and costs "
+             "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
+             "never an advantage): the peers have no checker and search their whole space.")
+#: Controllers whose candidates must pass :func:`pregme.control.certify.certify` before they fly.
+#: The gate only restricts them (a handicap, never an advantage): the peers have no checker, and a
+#: PreGME candidate the checker refuses is not flown even where it might fly well.
+CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
+
+
+def certificate_deficit(cert) -> float:
+    """How far a :class:`~pregme.control.certify.Certificate` is from passing, a number >= 0 that is
+    0 exactly when it passes: the Theorem 1-2 margins' shortfalls (1 for a non-finite one), each
+    discrete-time margin's shortfall relative to its threshold (2 + the spectral radius's excess
+    for an unstable loop) and each infeasible demand's relative excess over its limit."""
+    total = 0.0
+    if cert.conditions is not None:
+        for a in cert.conditions.axes:
+            for m in (a.margin_a, a.margin_b, a.margin_c):
+                total += (max(0.0, -m) if math.isfinite(m) else 1.0)
+    if cert.margins is not None:
+        for row in cert.margins.rows:
+            m, (g, p, d) = row.margins, row.thresholds
+            if not m.stable:
+                total += 2.0 + max(0.0, m.spectral_radius - 1.0)
+                continue
+            total += (max(0.0, g - m.gain_up_db) / g + max(0.0, g + m.gain_down_db) / g
+                      + max(0.0, p - m.phase_deg) / p + max(0.0, d - m.delay_s) / d)
+    for f in cert.feasibility:
+        for c in f.checks:
+            if not c.ok:
+                scale = abs(c.limit) if c.limit else 1.0
+                total += abs(c.demand - c.limit) / scale
+    if not cert.ok and total <= 0.0:
+        total = 1e-6  # failing by a check not measured above: still a failure
+    return float(total)
+
+
+def certify_gate(controller: str, vehicle: str = "paper"):
+    """The reject hook for ``controller`` (None outside :data:`CERTIFIED_FAMILY`): it builds the
+    configuration a candidate's options make (the controller's own factory, so the ablation's
+    switch is in it) and runs the extended checker on the tuning vehicle with its defaults (Theorems
+    1-2, discrete-time margins at 250/100 Hz with the vehicle's motor lag, the setpoint step's
+    feasibility)."""
+    if controller not in CERTIFIED_FAMILY:
+        return None
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    info = Plant(vehicle=vehicle).vehicle_info
+
+    def reject(options: dict):
+        config = make_controller(controller, info, **options).config
+        cert = certify(config, info, vehicle_name=vehicle)
+        return cert.ok, certificate_deficit(cert), cert.failures()
+
+    return reject
 
 
 def load_preset(path) -> tuple[str, str, dict]:
