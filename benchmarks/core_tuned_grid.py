@@ -9,7 +9,7 @@ lowest observer error whose position error is no worse than its neighbours'.
 
     python benchmarks/core_tuned_grid.py [--seeds 2] [--workers 2]
 
-(The CMA-ES search over more parameters is ``pregme tune``; its result is the ``pregme-search`` row.)
+(The CMA-ES search over more parameters is ``pregme tune``; its result is the ``pregme (tuned)`` row.)
 """
 
 from __future__ import annotations

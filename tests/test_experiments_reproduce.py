@@ -82,13 +82,42 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
 
 
 def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
-    extra = [("pregme-search", "pregme", {"position": {"eps": [0.05] * 3}})]
+    extra = [("pregme-fast", "pregme", {"position": {"eps": [0.05] * 3}})]
     report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("circle",), extra=extra,
                        trial_fn=synthetic_trial, backend="serial", progress=False)
     text = report.read_text()
-    assert "Controllers with options" in text and "pregme-search" in text and "0.05" in text
+    assert "Controllers with options" in text and "pregme-fast" in text and "0.05" in text
     rows = json.loads((tmp_path / "table1.json").read_text())
-    assert rows[-1]["controller"] == "pregme-search"
+    assert rows[-1]["controller"] == "pregme-fast"
+    assert "Fair benchmark" not in text  # no tuned row among the extras: no section
+
+
+def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_intervals_and_tests(tmp_path):
+    from pregme.experiments.fair import SCENARIOS
+    from pregme.experiments.reproduce import FAIR_TITLE
+    from pregme.experiments.tune_controller import tuned_label
+
+    extra = [(tuned_label("px4"), "px4", {}), (tuned_label("indi"), "indi", {}), "gme-linear"]
+    report = reproduce(tmp_path, n_trials=6, quick=True, scenarios=("setpoint", "cart"), extra=extra,
+                       trial_fn=synthetic_trial, backend="serial", progress=False)
+    text = html.unescape(report.read_text())
+    assert FAIR_TITLE in text and "95 % BCa" in text
+    fair = json.loads((tmp_path / "fair.json").read_text())
+    rows = {(r["scenario"], r["label"]): r for r in fair["rows"]}
+    for scenario in ("setpoint", "cart"):  # px4 is not flown on the cart by the paper: the fair rows add it
+        for label in ("px4", "px4 (tuned)", "indi", "indi (tuned)"):
+            r = rows[(scenario, label)]
+            assert r["trials"] == 6 and r["seeds"] == list(range(6)), (scenario, label)
+            assert r["failed"] > 0 or r["ci_low_cm"] <= r["mean_cm"] <= r["ci_high_cm"]
+    assert ("cart", "gme-linear") not in rows  # a controller without a tuned row is not a fair row
+    assert all(max(r["seeds"]) < 1_000_000 for r in fair["rows"])  # evaluation seeds only
+    assert {c["scenario"] for c in fair["vs_default"]} == {"setpoint", "cart"}
+    for c in fair["vs_default"] + fair["ranking"]:
+        assert 0.0 <= c["p_holm"] <= 1.0 and c["p_holm"] >= c["p"]  # Holm never lowers a p-value
+        assert f"p = {c['p_holm']:.3g}" in c["sentence"] and c["sentence"] in text
+    assert len(fair["ranking"]) == 2 and set(SCENARIOS) >= {c["scenario"] for c in fair["ranking"]}
+    t1 = json.loads((tmp_path / "table1.json").read_text())
+    assert "px4 (tuned)" in {r["controller"] for r in t1}  # the tuned rows are in Table I too
 
 
 def test_reproduce_with_videos_links_one_video_per_scenario(tmp_path):
@@ -162,11 +191,16 @@ def test_glossary_explains_every_registered_controller(tmp_path):
     from pregme.experiments.reproduce import glossary_markdown
 
     text = glossary_markdown(["pregme", "px4", "my-label"])
-    for name in list(CONTROLLERS) + ["pregme-search", "my-label"]:
+    text = glossary_markdown(["pregme", "px4", "my-label", "px4 (tuned)", "gme-linear (tuned)"])
+    for name in list(CONTROLLERS) + ["my-label", "px4 (tuned)"]:
         assert f"- **{name}** — " in text, name
     line = next(ln for ln in text.splitlines() if ln.startswith("- **px4**"))
     assert "Baseline I" in line and "Flown in this run" in line
     assert "Flown" not in next(ln for ln in text.splitlines() if ln.startswith("- **indi**"))
+    tuned = next(ln for ln in text.splitlines() if ln.startswith("- **px4 (tuned)**"))
+    assert "pregme tune --controller px4" in tuned and "presets/tuned/px4.json" in tuned
+    assert "extended checker" not in tuned
+    assert "extended checker" in next(ln for ln in text.splitlines() if ln.startswith("- **gme-linear (tuned)**"))
 
 
 def test_ties_are_written_as_ties():

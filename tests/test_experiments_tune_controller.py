@@ -86,7 +86,7 @@ def test_the_preset_carries_its_provenance_and_loads_back(tmp_path):
     assert "--scenarios circle figure8" in stored["command"]
     assert "commit" in stored and [p["name"] for p in stored["space"]] == list(SPACE.names)
     label, controller, options = tc.load_preset(tmp_path / "px4-tuned.json")
-    assert (label, controller) == ("px4-tuned", "px4") and options == record["controller_options"]
+    assert (label, controller) == ("px4 (tuned)", "px4") and options == record["controller_options"]
     stored["values"]["MPC_XY_P"] = 9.0
     (tmp_path / "bad.json").write_text(json.dumps(stored))
     with pytest.raises(ConfigError, match=r"px4 parameter MPC_XY_P=9\.0 is outside its range"):
@@ -144,9 +144,9 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["tune", "--controller", "pregme-tuned"], "controller='pregme-tuned' has no parameter space"),
     (["tune", "--controller", "px4", "--sigma", "2"], "sigma0=2.0 is not valid"),
-    (["tune", "--controller", "px4", "--duration", "5"], "--duration does not go with --controller"),
-    (["tune", "--scored", "3"], "--scored, --search-seed and --backend go with --controller NAME"),
-    (["tune", "--backend", "serial"], "--scored, --search-seed and --backend go with --controller NAME"),
+    (["tune", "--controller", "px4", "--iterations", "0"], "--iterations=0 is not valid"),
+    (["tune", "--controller", "px4", "--population", "1"], "population=1 is not valid"),
+    (["tune", "--controller", "px4", "--scored", "-1"], "--scored=-1.0 is not valid"),
     (["tune", "--controller", "px4", "--scenarios", "moon"], "scenario='moon'"),
 ])
 def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
@@ -155,7 +155,108 @@ def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, 
     assert message in err and len(err.splitlines()) == 1
 
 
-def test_no_shipped_preset_is_outside_its_space():
-    for label, controller, options in tc.shipped_presets():
-        assert label == f"{controller}-tuned"
+def test_the_old_search_is_gone_and_pregme_is_the_default_controller(tmp_path, capsys):
+    import importlib.util
+
+    assert importlib.util.find_spec("pregme.experiments.tune") is None  # one tuner
+    assert main(["tune", "--iterations", "0", "--out", str(tmp_path)]) == 2
+    assert "--iterations=0" in capsys.readouterr().err
+    from pregme.cli import build_parser
+
+    args = build_parser().parse_args(["tune"])
+    assert (args.controller, args.iterations, args.population, args.seeds) == (
+        "pregme", tc.ITERATIONS, tc.POPULATION, tc.N_SEEDS)
+
+
+def _reject_high_xy_p(options):
+    ok = options["MPC_XY_P"] <= 1.0
+    return ok, 0.0 if ok else options["MPC_XY_P"] - 1.0, [] if ok else ["MPC_XY_P > 1"]
+
+
+def test_a_start_the_gate_refuses_is_moved_into_the_allowed_set_without_flying(tmp_path):
+    FLOWN.clear()
+    start = SPACE.with_values({"MPC_XY_P": 1.5})
+    values, info = tc.certified_start(SPACE, _reject_high_xy_p, start, population=6, sigma0=0.2, search_seed=0)
+    assert values["MPC_XY_P"] <= 1.0 and info["from"] == "certified-start search" and info["generations"] >= 1
+    assert FLOWN == []  # the gate alone, nothing flown
+    same, info = tc.certified_start(SPACE, _reject_high_xy_p, SPACE.defaults(), population=6, sigma0=0.2,
+                                    search_seed=0)
+    assert same == SPACE.defaults() and info["from"] == "defaults"
+    with pytest.raises(ConfigError, match="no candidate passes the certify gate after 2 generations"):
+        tc.certified_start(SPACE, lambda o: (False, 1.0, ["never"]), start, population=4, sigma0=0.2,
+                           search_seed=0, max_generations=2)
+
+
+def test_the_certify_gate_restricts_the_pregme_family_only_and_refuses_the_paper_preset():
+    assert tc.certify_gate("px4") is None and tc.certify_gate("indi") is None
+    assert set(tc.CERTIFIED_FAMILY) == {"pregme", "baseline-2", "baseline-3", "gme-linear"}
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    space = parameter_space("pregme")
+    gate = tc.certify_gate("pregme")
+    ok, deficit, failures = gate(space.options(space.defaults()))  # the paper preset: Theorem 1-2 (c) fails
+    assert not ok and deficit > 0 and any("condition (c)" in f for f in failures)
+    info = Plant(vehicle="paper").vehicle_info
+    cert = certify(make_controller("pregme", info, **space.options(space.defaults())).config, info)
+    assert tc.certificate_deficit(cert) == deficit and cert.failures() == failures
+    # the ablation's own switch is in the judged configuration
+    b2 = tc.certify_gate("baseline-2")
+    assert make_controller("baseline-2", info, **space.options(space.defaults())).config.eso_compensation is False
+    assert b2(space.options(space.defaults()))[0] is False
+
+
+def test_the_gate_is_on_by_default_for_the_family_and_a_refused_candidate_is_never_the_result(tmp_path,
+                                                                                              monkeypatch):
+    """pregme's real gate replaced by a known rule (position.K <= 2): what the tuner does with it."""
+    space = parameter_space("pregme")
+    calls = []
+
+    def gate(controller, vehicle="paper"):
+        def reject(options):
+            calls.append(options)
+            k = options["position"]["K"][0]
+            return k <= 2.0, max(0.0, k - 2.0), [] if k <= 2.0 else [f"K={k} > 2"]
+        return reject
+
+    monkeypatch.setattr(tc, "certify_gate", gate)
+    flown = []
+
+    def trial(spec):
+        flown.append(spec)
+        k = spec.controller_options["position"]["K"][0]
+        return SyntheticResult(spec.scenario, spec.controller, spec.seed, "OK", "", 1.0, 0.0,
+                               series={"t": np.zeros(1)},
+                               metrics={"mean_err_cm": 5.0 - k, "band_violation_frac": 0.0})  # better with K up
+
+    record = tc.run_controller_tuning("pregme", tmp_path, iterations=3, population=4, n_seeds=1,
+                                      scenarios=("circle",), trial_fn=trial, backend="serial", progress=False)
+    assert calls and flown and all(s.controller_options["position"]["K"][0] <= 2.0 for s in flown)
+    assert record["values"]["position.K"] <= 2.0  # the objective pulls up; the gate holds it
+    assert record["optimiser"]["certify_gate"] and "handicap" in record["optimiser"]["certify_gate"]
+    assert space.defaults()["position.K"] > 2.0 and record["start_values"]["position.K"] <= 2.0
+    assert record["start"]["from"] == "certified-start search"  # the refused defaults were never flown
+    off = tc.run_controller_tuning("pregme", tmp_path / "off", iterations=3, population=4, n_seeds=1,
+                                   scenarios=("circle",), trial_fn=trial, backend="serial", progress=False,
+                                   reject=None)
+    assert off["optimiser"]["certify_gate"] is None and off["optimiser"]["rejected"] == 0
+
+
+def test_every_shipped_preset_validates_against_its_space_and_carries_its_provenance():
+    from importlib import resources
+
+    root = resources.files("pregme.experiments").joinpath(tc.PRESET_DIR)
+    files = sorted(p.name for p in root.iterdir() if p.name.endswith(".json")) if root.is_dir() else []
+    shipped = tc.shipped_presets()
+    assert [c for _, c, _ in shipped] == [f[: -len(".json")] for f in files]
+    for label, controller, options in shipped:
+        assert label == tc.tuned_label(controller) == f"{controller} (tuned)"
+        assert tc.tuned_controller_of(label) == controller
         parameter_space(controller).values_of(options)
+        record = json.loads(root.joinpath(f"{controller}.json").read_text())
+        for key in ("objective", "budget", "optimiser", "commit", "command", "wall_time_s", "start", "space"):
+            assert key in record, (controller, key)
+        assert all(s >= TRAINING_SEED_BASE for s in record["budget"]["training_seeds"])
+        assert record["command"].startswith(f"pregme tune --controller {controller} ")
+        assert (record["optimiser"]["certify_gate"] is not None) == (controller in tc.CERTIFIED_FAMILY)

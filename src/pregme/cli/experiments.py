@@ -28,13 +28,14 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (or threads) for --backend process/threads (default: the CPU count)")
     p.add_argument("--extra", nargs="*", default=None, metavar="CONTROLLER",
-                   help="controllers flown beside the paper's (default: pregme-tuned, pregme-search when "
-                        "a search result is shipped or given with --tuned, and every registered peer "
-                        "whose module exists); '--extra' alone flies none")
+                   help="controllers flown beside the paper's (default: pregme-tuned, every registered peer "
+                        "whose module exists and every shipped tuned preset, e.g. 'px4 (tuned)'); "
+                        "'--extra' alone flies none")
     p.add_argument("--ulog", action="store_true",
                    help="also write every stored trial as a PX4 ULog (trial.ulg beside its series.npz)")
-    p.add_argument("--tuned", type=Path, default=None, metavar="JSON",
-                   help="a 'pregme tune' result (pregme-tuned.json) flown as the extra row pregme-search")
+    p.add_argument("--tuned", type=Path, nargs="+", default=(), metavar="JSON",
+                   help="'pregme tune' results (<controller>-tuned.json) flown as the rows '<controller> "
+                        "(tuned)', in place of the shipped presets of the same controllers")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--vehicle", default="paper",
                    help="vehicle of every trial: paper (default), q940, q940:no-arm-gravity")
@@ -42,22 +43,20 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
                    help="made-up trials instead of the simulator, to check the pipeline (numbers meaningless)")
 
 
-#: Extra rows by default: the tuned preset and the peers beyond the paper, where they exist.
-DEFAULT_EXTRAS = ("pregme-tuned", "pregme-search", "pregme-flight", "pregme-flight-latest", "gme-linear", "indi",
-                  "geometric")
+#: Extra rows by default: the hand-picked preset and the peers beyond the paper, where they exist; the
+#: shipped tuned presets join them (:func:`_extras`).
+DEFAULT_EXTRAS = ("pregme-tuned", "pregme-flight", "pregme-flight-latest", "gme-linear", "indi", "geometric")
 
 
 def _extras(args) -> list:
     from pregme.controllers.registry import CONTROLLERS
     from pregme.experiments.reproduce import available_extras
-
-    from pregme.experiments.tune import SEARCH_LABEL
+    from pregme.experiments.tune_controller import shipped_presets
 
     if args.extra is None:
-        names = [n for n in DEFAULT_EXTRAS if n in CONTROLLERS or n == SEARCH_LABEL]
+        names = [n for n in DEFAULT_EXTRAS if n in CONTROLLERS] + [entry[0] for entry in shipped_presets()]
         return _buildable(available_extras(names, args.tuned))
-    names = list(args.extra) + ([SEARCH_LABEL] if args.tuned and SEARCH_LABEL not in args.extra else [])
-    return available_extras(names, args.tuned)
+    return available_extras(list(args.extra), args.tuned)
 
 
 def _buildable(entries: list) -> list:
@@ -138,41 +137,18 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_tune(args) -> int:
-    from pregme.experiments.tune import run_tuning
-
-    _check_positive(args, ("--iterations", "--population", "--seeds", "--duration", "--sigma", "--workers",
-                           "--scored"))
-    if args.controller is not None:
-        return _cmd_tune_controller(args)
-    if args.scored is not None or args.search_seed != 0 or args.backend is not None:
-        raise ConfigError("--scored, --search-seed and --backend go with --controller NAME")
-    start = time.perf_counter()
-    preset = run_tuning(args.out, iterations=args.iterations, population=args.population,
-                        n_seeds=4 if args.seeds is None else args.seeds,
-                        scenarios=tuple(args.scenarios or ("figure8", "setpoint")),
-                        duration_s=10.0 if args.duration is None else args.duration,
-                        sigma0=0.5 if args.sigma is None else args.sigma, workers=args.workers,
-                        progress=not args.no_progress)
-    print(f"best objective {preset['objective_cm']:.3f} cm; wrote {Path(args.out) / 'pregme-tuned.json'} "
-          f"in {time.perf_counter() - start:.0f} s")
-    return 0
-
-
-def _cmd_tune_controller(args) -> int:
-    """``pregme tune --controller NAME``: the same tuner for every controller (experiments.tune_controller)."""
+    """``pregme tune [--controller NAME]``: the one tuner, the same for every controller
+    (experiments.tune_controller); default controller pregme."""
     from pregme.experiments import tune_controller as tc
 
-    if args.duration is not None:
-        raise ConfigError("--duration does not go with --controller; use --scored S (seconds of each "
-                          "scenario's scored window flown)")
-    out = args.out if args.out != Path("results/tune") else Path("results/tune") / args.controller
+    _check_positive(args, ("--iterations", "--population", "--seeds", "--sigma", "--workers", "--scored"))
+    out = args.out if args.out is not None else Path("results/tune") / args.controller
     start = time.perf_counter()
     record = tc.run_controller_tuning(
         args.controller, out, iterations=args.iterations, population=args.population,
-        n_seeds=tc.N_SEEDS if args.seeds is None else args.seeds,
-        scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
-        sigma0=tc.SIGMA0 if args.sigma is None else args.sigma, search_seed=args.search_seed,
-        workers=args.workers, backend=args.backend or "process", progress=not args.no_progress)
+        n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
+        sigma0=args.sigma, search_seed=args.search_seed, workers=args.workers, backend=args.backend,
+        progress=not args.no_progress)
     print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
           f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -212,34 +188,33 @@ def register(subparsers) -> None:
     _add_sweep_options(p)
     p.set_defaults(handler=_cmd_reproduce)
 
-    p = subparsers.add_parser("tune", help="CMA-ES search on training seeds: a PreGME preset (pregme-search), or "
-                                           "any controller with --controller NAME",
-                              description="CMA-ES over PreGME's observer and gain parameters in the "
-                                          "simulator, on training seeds disjoint from the evaluation seeds, "
-                                          "keeping only parameter sets that pass the theorem's conditions; with "
-                                          "--controller NAME, over that controller's parameter space with the "
-                                          "common objective, budget and optimiser (pregme.experiments.tune_controller).")
-    p.add_argument("--out", type=Path, default=Path("results/tune"), help="output directory")
-    p.add_argument("--controller", default=None, metavar="NAME",
-                   help="tune this controller in its own parameter space (pregme.controllers.space), with the "
-                        "common objective over the paper's six scenarios (pregme.experiments.tune_controller); "
-                        "without it: the PreGME observer search behind pregme-search")
-    p.add_argument("--iterations", type=int, default=20, help="CMA-ES generations")
-    p.add_argument("--population", type=int, default=8, help="candidates per generation")
-    p.add_argument("--seeds", type=int, default=None,
-                   help="training seeds (1000000..) per candidate and scenario (default 4; with --controller 2)")
+    from pregme.experiments import tune_controller as tc
+
+    p = subparsers.add_parser("tune", help="CMA-ES tuning of one controller on training seeds (the same tuner, "
+                                           "objective and budget for every controller)",
+                              description="CMA-ES over the controller's parameter space (pregme.controllers.space) "
+                                          "in its unit cube, objective: the common trial cost over the paper's six "
+                                          "scenarios on training seeds (>= 1000000) only; the PreGME family's "
+                                          "candidates must pass the extended checker (pregme.control.certify) "
+                                          "first (pregme.experiments.tune_controller).")
+    p.add_argument("--controller", default="pregme", metavar="NAME",
+                   help="the controller to tune (default pregme); one with a parameter space")
+    p.add_argument("--out", type=Path, default=None, help="output directory (default results/tune/NAME)")
+    p.add_argument("--iterations", type=int, default=tc.ITERATIONS,
+                   help=f"CMA-ES generations (default {tc.ITERATIONS})")
+    p.add_argument("--population", type=int, default=tc.POPULATION,
+                   help=f"candidates per generation (default {tc.POPULATION})")
+    p.add_argument("--seeds", type=int, default=tc.N_SEEDS,
+                   help=f"training seeds (1000000..) per candidate and scenario (default {tc.N_SEEDS})")
     p.add_argument("--scenarios", nargs="+", default=None, metavar="NAME",
-                   help="training scenarios (default: figure8 setpoint; with --controller the paper's six)")
-    p.add_argument("--duration", type=float, default=None,
-                   help="training flight length, s (default 10; not with --controller)")
+                   help="training scenarios (default: the paper's six)")
     p.add_argument("--scored", type=float, default=None, metavar="S",
-                   help="with --controller: fly each scenario only S s into its scored window (default: all)")
-    p.add_argument("--sigma", type=float, default=None,
-                   help="initial CMA-ES step: in log-parameter space (default 0.5); with --controller in the "
-                        "unit cube (default 0.2)")
-    p.add_argument("--search-seed", type=int, default=0, help="seed of the search (with --controller)")
-    p.add_argument("--backend", choices=("process", "ray", "serial"), default=None,
-                   help="with --controller: where the flights run (default process; ray needs the ray extra)")
+                   help="fly each scenario only S s into its scored window (default: all of it)")
+    p.add_argument("--sigma", type=float, default=tc.SIGMA0,
+                   help=f"initial CMA-ES step in the unit cube (default {tc.SIGMA0:g})")
+    p.add_argument("--search-seed", type=int, default=0, help="seed of the search")
+    p.add_argument("--backend", choices=("process", "threads", "ray", "serial"), default="process",
+                   help="where the flights run (default process; ray needs the ray extra)")
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_cmd_tune)

@@ -120,24 +120,26 @@ def _label(c: Controller) -> str:
     return c if isinstance(c, str) else c[0]
 
 
-def available_extras(names: Sequence[str], tuned_path: str | Path | None = None) -> list[Controller]:
-    """The named extra controllers: registered names, and ``pregme-search`` (a ``pregme tune``
-    result: ``tuned_path``, else the one shipped with the package, else left out)."""
+def available_extras(names: Sequence[str], tuned_paths: Sequence[str | Path] = ()) -> list[Controller]:
+    """The named extra controllers: registered names and tuned rows (``"px4 (tuned)"``: the preset
+    shipped in ``presets/tuned/``, :func:`~pregme.experiments.tune_controller.shipped_presets`),
+    then the ``pregme tune`` results in ``tuned_paths`` (each replacing a row of its name)."""
     from pregme.controllers.registry import CONTROLLERS
-    from pregme.experiments.tune import SEARCH_LABEL, tuned_controller
+    from pregme.experiments.tune_controller import load_preset, shipped_presets
 
+    shipped = {label: entry for entry in shipped_presets() for label in [entry[0]]}
+    given = [load_preset(path) for path in tuned_paths]
     out: list[Controller] = []
     for name in names:
         if name in CONTROLLERS:
             out.append(name)
-        elif name == SEARCH_LABEL:
-            entry = tuned_controller(tuned_path)
-            if entry is not None:
-                out.append(entry)
+        elif name in shipped:
+            out.append(shipped[name])
         else:
             raise ConfigError(f"controller={name!r} is not known; valid: "
-                              f"{', '.join(sorted(set(CONTROLLERS) | {SEARCH_LABEL}))}")
-    return out
+                              f"{', '.join(sorted(CONTROLLERS) + sorted(shipped))}")
+    given_labels = {g[0] for g in given}
+    return [c for c in out if _label(c) not in given_labels] + given
 
 
 # ----------------------------------------------------------------------------------------------
@@ -413,7 +415,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
         "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
         "(faster observers chosen by hand to pass the theorem's conditions, `pregme.control.config`) and "
-        "`pregme-search` (our CMA-ES search, `pregme tune`) are ours, not the paper's.",
+        "the rows `<controller> (tuned)` (our CMA-ES tuner, `pregme tune`) are ours, not the paper's.",
         "**Setpoint numbers**: the paper's Table I prints steady-state numbers for setpoint; we compare them "
         "with our steady-state mean, SD and maximum (from the moment the error first enters the ρ∞ band to "
         "the end of the scored window).",
@@ -463,14 +465,13 @@ DIFFERENCES_TITLE = "Where our results differ from the paper, and why"
 
 
 def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -> str:
-    """One line per controller: every registered one, ``pregme-search`` and any other label flown;
-    what it is, where it comes from, and the paper's name where it has one."""
+    """One line per controller: every registered one and any other label flown (tuned rows among
+    them); what it is, where it comes from, and the paper's name where it has one."""
     from pregme.controllers.registry import CONTROLLERS
-    from pregme.experiments.tune import SEARCH_LABEL
+    from pregme.experiments.tune_controller import CERTIFIED_FAMILY, tuned_controller_of
 
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
-    names = list(CONTROLLERS) + [SEARCH_LABEL] + [lbl for lbl in labels if lbl not in CONTROLLERS
-                                                  and lbl != SEARCH_LABEL]
+    names = list(CONTROLLERS) + [lbl for lbl in labels if lbl not in CONTROLLERS]
     lines = ["Every table and figure names controllers by these labels; **flown in this run** marks those "
              "flown here.", ""]
     for name in dict.fromkeys(names):
@@ -479,10 +480,14 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
         if name in CONTROLLERS:
             spec = CONTROLLERS[name]
             lines.append(f"- **{name}** — {spec.description}.{paper} Source: {spec.reference}.{flown}")
-        elif name == SEARCH_LABEL:
-            lines.append(f"- **{name}** — PreGME with the parameters found by our CMA-ES search (`pregme tune`, "
-                         "training seeds from 1,000,000 up, never the evaluation seeds); ours, not the paper's. "
-                         f"Source: `pregme.experiments.tune`, the shipped or `--tuned` result.{flown}")
+        elif tuned_controller_of(name) in CONTROLLERS:
+            base = tuned_controller_of(name)
+            gate = (" Its candidates had to pass the extended checker first (a restriction the peers do not "
+                    "have)." if base in CERTIFIED_FAMILY else "")
+            lines.append(f"- **{name}** — `{base}` with the parameters our tuner found (`pregme tune --controller "
+                         f"{base}`: the same CMA-ES, objective and budget for every controller, training seeds "
+                         f"from 1,000,000 up, never the evaluation seeds); ours, not the paper's.{gate} Source: "
+                         f"`presets/tuned/{base}.json` (its provenance) or `--tuned`.{flown}")
         elif name in configured:
             lines.append(f"- **{name}** — `{configured[name][1]}` with options (section *Controllers with "
                          f"options*).{flown}")
@@ -663,8 +668,12 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     if configured:
         sections.append(Section("Controllers with options", "\n".join(
             f"- **{label}**: `{name}` with `{json.dumps(opts, sort_keys=True)}`" for label, name, opts in configured)
-            + "\n\n`pregme-search` is the result of `pregme tune` (CMA-ES on training seeds, see "
-              "`pregme.experiments.tune`), not a preset of the paper."))
+            + "\n\nThe rows `<controller> (tuned)` are results of `pregme tune` (CMA-ES on training seeds, see "
+              "`pregme.experiments.tune_controller`), not presets of the paper."))
+    fair = fair_benchmark_section(out_dir, plan, extra, backend=backend, workers=workers, address=address,
+                                  trial_fn=trial_fn, progress=progress)
+    if fair is not None:
+        sections.append(fair)
     if flight_comparison:
         from pregme.experiments import flight_comparison as fc
 
@@ -680,6 +689,34 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     summary = headline_markdown(t1_rows, records, sections, quick=quick)
     return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro,
                         summary, embed=single_file)
+
+
+# ----------------------------------------------------------------------------------------------
+# The fair benchmark: every tunable controller at its defaults and tuned (issue 12; experiments.fair)
+
+FAIR_TITLE = "Fair benchmark: every controller at its defaults and tuned"
+
+
+def fair_benchmark_section(out_dir: Path, plan: Plan, extra: Sequence[Controller], *, backend: str = "process",
+                           workers: int | None = None, address: str | None = None,
+                           trial_fn: Callable[[TrialSpec], Any] | None = None,
+                           progress: bool = True) -> Section | None:
+    """Fly (or reuse) the fair benchmark's trials for the tuned rows among ``extra`` on the plan's
+    scenarios, seeds and durations, write ``fair.{md,json}`` and return the report section (None
+    when no tuned row is flown)."""
+    from pregme.experiments import fair
+
+    scenarios = [s for s in fair.SCENARIOS if s in plan.scenarios]
+    specs = fair.fair_specs(extra, plan.n_trials, {s: _duration(s, plan.quick) for s in scenarios}, scenarios)
+    if not specs:
+        return None
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn, backend=backend, workers=workers, address=address,
+                        progress=progress, desc="fair benchmark")
+    results = fair.fair_results(records, extra, scenarios)
+    text = fair.fair_markdown(results, n_trials=plan.n_trials, quick=plan.quick)
+    (out_dir / "fair.md").write_text(text)
+    (out_dir / "fair.json").write_text(json.dumps(fair.results_json(results), indent=1))
+    return Section(FAIR_TITLE, text + "\nFiles: `fair.md`, `fair.json`.")
 
 
 def table(out_dir: str | Path, *, n_trials: int = 10, extra: Sequence[Controller] = (),

@@ -5,7 +5,7 @@ Seed scheme (stated once, used everywhere)
 * Evaluation trials use seeds ``0 .. N-1`` (:func:`evaluation_seeds`): trial ``k`` of every
   (scenario, controller) pair gets seed ``k``, so all controllers meet the same noise and
   perturbations.
-* Training (parameter search, :mod:`pregme.experiments.tune`) uses seeds from
+* Training (parameter search, :mod:`pregme.experiments.tune_controller`) uses seeds from
   ``TRAINING_SEED_BASE = 1_000_000`` upward (:func:`training_seeds`), a range evaluation never
   reaches, so a tuned preset is never scored on the seeds it was tuned on.
 * The seed is handed to :func:`pregme.sim.runner.run_trial`, which builds its own

@@ -22,16 +22,24 @@ The search
 * **Seeds**: only :func:`~pregme.experiments.sweep.training_seeds` (1 000 000 up); every spec is
   checked before it flies (:func:`check_training_only`), so no evaluation seed (0 .. 999 999) can
   enter tuning. Evaluation of a tuned preset is the benchmark's business, on its own seeds.
-* **Rejection hook**: ``reject(options) -> (ok, deficit, failures)`` (optional, e.g. the Theorem 1-2
-  checker for the PreGME family); a rejected candidate is not flown and costs
-  ``FAILURE_PENALTY_CM × (1 + log1p(deficit))``, above every flown one. Off by default: the same
-  rules for every controller.
+* **The certify gate** (the PreGME family only, :data:`CERTIFIED_FAMILY`: pregme, baseline-2,
+  baseline-3, gme-linear; issue 11 item 5): every candidate's configuration (built by the
+  controller's own factory, so an ablation's switch is in it) must pass the extended checker
+  :func:`pregme.control.certify.certify` on the tuning vehicle before it flies. A refused candidate
+  is not flown and costs ``FAILURE_PENALTY_CM × (1 + log1p(deficit))`` (:func:`certificate_deficit`),
+  above every flown one, so it can never be the result (the result is checked again at the end).
+  Where the defaults themselves are refused (the paper preset fails Theorem 1-2's condition (c)),
+  the search starts from the first candidate a deficit-only CMA-ES finds that passes
+  (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
+  PreGME: it is a handicap, never an advantage, and the provenance says so. Any other
+  ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
-options, objective and its weights, budget, training seeds and scenarios, optimiser and version,
-the commit and the command that regenerate it, wall time, every generation's costs), and the
-flights under ``trials/``. Shipped presets live in ``presets/tuned/<controller>.json``
-(:func:`shipped_presets`).
+options, start, objective and its weights, budget, training seeds and scenarios, optimiser and
+version, the gate, the commit and the command that regenerate it, wall time, every generation's
+costs), and the flights under ``trials/``. Shipped presets live in
+``presets/tuned/<controller>.json`` (package data; :func:`shipped_presets`), flown as the rows
+``"<controller> (tuned)"`` (:func:`tuned_label`) by ``pregme reproduce`` and ``pregme table``.
 """
 
 from __future__ import annotations
@@ -55,6 +63,18 @@ FAILURE_PENALTY_CM = 1000.0
 BAND_WEIGHT_CM = 10.0
 ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
 PRESET_DIR = "presets/tuned"
+
+
+def tuned_label(controller: str) -> str:
+    """The row name of ``controller``'s tuned preset in every table, e.g. ``"px4 (tuned)"`` (the
+    registered ``pregme-tuned`` is a hand-picked preset, not this tuner's result)."""
+    return f"{controller} (tuned)"
+
+
+def tuned_controller_of(label: str) -> str | None:
+    """The controller whose tuned row ``label`` is (:func:`tuned_label`), else None."""
+    suffix = tuned_label("")
+    return label[: -len(suffix)] if label.endswith(suffix) and len(label) > len(suffix) else None
 
 
 def check_training_only(specs) -> None:
@@ -202,7 +222,11 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         from pregme.sim.plant import Plant
 
         vinfo = Plant(vehicle=vehicle).vehicle_info
-    start = space.defaults(vinfo)
+    defaults = space.defaults(vinfo)
+    start, start_info = defaults, {"from": "defaults", "generations": 0, "checked": 0}
+    if reject is not None:
+        start, start_info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
+                                            search_seed=search_seed)
     seeds = training_seeds(n_seeds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -252,8 +276,9 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         if not ok:  # the gate is deterministic: a refused candidate was never flown, so never the best
             raise RuntimeError(f"{controller}: the result fails the gate: {failures[0]}")
     record = {
-        "label": f"{controller}-tuned", "controller": controller,
-        "values": best["values"], "controller_options": best["options"], "start_values": start,
+        "label": tuned_label(controller), "controller": controller,
+        "values": best["values"], "controller_options": best["options"],
+        "start_values": start, "default_values": defaults, "start": start_info,
         "objective_cm": best["cost_cm"],
         "objective": {
             "definition": "mean over the training flights of: Table I's compared error in the scored window "
@@ -292,6 +317,7 @@ GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults 
              "of the setpoint step): a candidate that fails it is not flown and costs "
              "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
              "never an advantage): the peers have no checker and search their whole space.")
+FEASIBLE_START_GENERATIONS = 60
 #: Controllers whose candidates must pass :func:`pregme.control.certify.certify` before they fly.
 #: The gate only restricts them (a handicap, never an advantage): the peers have no checker, and a
 #: PreGME candidate the checker refuses is not flown even where it might fly well.
@@ -324,6 +350,40 @@ def certificate_deficit(cert) -> float:
     if not cert.ok and total <= 0.0:
         total = 1e-6  # failing by a check not measured above: still a failure
     return float(total)
+
+
+def certified_start(space, reject, start: dict, *, population: int, sigma0: float, search_seed: int,
+                    max_generations: int = FEASIBLE_START_GENERATIONS) -> tuple[dict, dict]:
+    """A start that passes ``reject``: ``start`` itself if it does, else the first candidate that
+    passes in a CMA-ES search (same population and step as the main search, its own generator from
+    ``search_seed``) that minimises the gate's deficit alone. Nothing flies in this phase, so it
+    costs no part of the flight budget; it only moves the start into the set the gate allows.
+    Returns ``(values, info)``; raises ConfigError if no candidate passes in ``max_generations``."""
+    import cma
+
+    ok, deficit, failures = reject(space.options(start))
+    if ok:
+        return start, {"from": "defaults", "generations": 0, "checked": 1}
+    rng = np.random.default_rng([search_seed, 1])
+    es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
+        "popsize": population, "bounds": [0.0, 1.0], "verbose": -9, "seed": float("nan"),
+        "randn": lambda *shape: rng.standard_normal(shape)})
+    checked, best = 1, (deficit, failures)
+    for gen in range(max_generations):
+        xs = es.ask()
+        values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
+        results = [reject(space.options(v)) for v in values]
+        checked += len(xs)
+        for v, (ok, d, f) in zip(values, results):
+            if ok:
+                return v, {"from": "certified-start search", "generations": gen + 1, "checked": checked,
+                           "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+            if d < best[0]:
+                best = (d, f)
+        es.tell(xs, [math.log1p(d) for _, d, _ in results])
+    raise ConfigError(f"{space.controller}: no candidate passes the certify gate after {max_generations} generations "
+                      f"of the certified-start search ({checked} checked; closest: deficit {best[0]:.3g}, "
+                      f"{best[1][0] if best[1] else ''})")
 
 
 def certify_gate(controller: str, vehicle: str = "paper"):
@@ -361,7 +421,7 @@ def load_preset(path) -> tuple[str, str, dict]:
     values = space.check(record["values"])
     if space.values_of(record["controller_options"]) != values:
         raise ConfigError(f"tuned preset {str(path)!r}: controller_options do not carry its values")
-    return record["label"], record["controller"], space.options(values)
+    return tuned_label(record["controller"]), record["controller"], space.options(values)
 
 
 def shipped_presets() -> list[tuple[str, str, dict]]:

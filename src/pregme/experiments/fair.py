@@ -1,0 +1,173 @@
+"""The fair benchmark (issue 12): every tunable controller at its defaults and tuned, side by side.
+
+What it flies: each tunable controller that has a tuned row (a preset shipped in ``presets/tuned/``
+or a ``--tuned`` result; :mod:`pregme.experiments.tune_controller`) twice, at its defaults (the
+registered name) and tuned (``"<controller> (tuned)"``), in all six scenarios, on the evaluation
+seeds ``0 .. n-1`` (never a training seed: tuning used 1 000 000 up). Stored trials of the main
+sweep are reused (same scenario, label, seed and options: same trial).
+
+What it reports, per scenario and row:
+
+* **the per-trial value**: Table I's compared error of one flight, cm: its steady-state mean on
+  setpoint (``steady_mean_err_cm``), its mean ``‖e‖`` in the scored window otherwise
+  (``mean_err_cm``); a flight that did not end OK has none and is counted as failed;
+* **the mean with its 95 % BCa bootstrap interval** over the flights that ended OK
+  (:func:`pregme.experiments.stats.bootstrap_mean_ci`) and the failures;
+* **paired Wilcoxon signed-rank tests** over the same seeds (:func:`~pregme.experiments.stats.paired_test`):
+  each tuned row against its own defaults, and the lowest tuned row against every other tuned row
+  of the scenario, Holm-adjusted within each family of comparisons. A pair where either flight
+  failed is left out of the test (the failures are in the table).
+
+Every ranking sentence is one of those tests, with its p-value; where the difference is not
+significant at 5 % the sentence says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from pregme.experiments import stats
+from pregme.experiments.sweep import TrialSpec, make_specs
+
+SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
+
+
+def fair_controllers(extra: Sequence) -> list:
+    """The rows to fly: for every tuned row among ``extra`` (``(label, controller, options)`` with
+    ``label == tuned_label(controller)``), the controller at its defaults and the tuned row."""
+    from pregme.experiments.tune_controller import tuned_controller_of
+
+    tuned = [c for c in extra if not isinstance(c, str) and tuned_controller_of(c[0]) == c[1]]
+    out: list = []
+    for entry in tuned:
+        out += [entry[1], entry]
+    return out
+
+
+def fair_specs(extra: Sequence, n_trials: int, durations: dict, scenarios: Sequence[str] = SCENARIOS
+               ) -> list[TrialSpec]:
+    """Every (scenario, row, evaluation seed) of the fair benchmark; ``durations``: scenario -> s or None."""
+    rows = fair_controllers(extra)
+    out: list[TrialSpec] = []
+    for s in scenarios:
+        out += make_specs([s], rows, n_trials, duration_s=durations.get(s))
+    return out
+
+
+def trial_value(record: dict) -> float:
+    """One flight's compared error, cm (module docstring); NaN for a flight that did not end OK."""
+    if record["status"] != "OK":
+        return math.nan
+    m = record.get("metrics") or {}
+    scenario = record["spec"]["scenario"].rsplit("/", 1)[-1].removesuffix(".toml")
+    v = m.get("steady_mean_err_cm") if scenario == "setpoint" else None
+    v = m.get("mean_err_cm") if v is None else v
+    return float(v) if v is not None and math.isfinite(float(v)) else math.nan
+
+
+def _per_seed(records: Sequence[dict]) -> dict[tuple[str, str], dict[int, float]]:
+    out: dict[tuple[str, str], dict[int, float]] = {}
+    for r in records:
+        scenario = r["spec"]["scenario"].rsplit("/", 1)[-1].removesuffix(".toml")
+        out.setdefault((scenario, r["spec"]["label"]), {})[int(r["spec"]["seed"])] = trial_value(r)
+    return out
+
+
+def _paired(a: dict[int, float], b: dict[int, float]) -> stats.PairedTest:
+    seeds = sorted(set(a) & set(b))
+    return stats.paired_test([a[s] for s in seeds], [b[s] for s in seeds])
+
+
+def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[str] = SCENARIOS) -> dict:
+    """Rows (mean, CI, failures per scenario and label) and the paired tests (module docstring)."""
+    from pregme.experiments.tune_controller import tuned_label
+
+    per = _per_seed(records)
+    rows_of = fair_controllers(extra)
+    labels = [c if isinstance(c, str) else c[0] for c in rows_of]
+    controllers = [c for c in rows_of if isinstance(c, str)]
+    rows, vs_default, ranking = [], [], []
+    for s in scenarios:
+        for label in labels:
+            vals = per.get((s, label), {})
+            if not vals:
+                continue
+            x = np.array([vals[k] for k in sorted(vals)], dtype=float)
+            ci = stats.bootstrap_mean_ci(x[np.isfinite(x)])
+            rows.append({"scenario": s, "label": label, "trials": int(x.size),
+                         "failed": int(np.sum(~np.isfinite(x))), "seeds": sorted(vals),
+                         "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high})
+        tests = [(c, _paired(per[(s, tuned_label(c))], per[(s, c)])) for c in controllers
+                 if (s, c) in per and (s, tuned_label(c)) in per]
+        adjusted = stats.holm([t.p_value for _, t in tests]) if tests else []
+        for (c, t), p in zip(tests, adjusted):
+            vs_default.append({"scenario": s, "a": tuned_label(c), "b": c, "test": t, "p_holm": float(p)})
+        tuned = {tuned_label(c): per[(s, tuned_label(c))] for c in controllers if (s, tuned_label(c)) in per}
+        if len(tuned) >= 2:
+            means = {k: _ok_mean(v) for k, v in tuned.items()}
+            fails = {k: sum(not math.isfinite(x) for x in v.values()) for k, v in tuned.items()}
+            best = min(tuned, key=lambda k: (fails[k], means[k] if math.isfinite(means[k]) else math.inf))
+            others = [k for k in tuned if k != best]
+            tests = [_paired(tuned[best], tuned[k]) for k in others]
+            adjusted = stats.holm([t.p_value for t in tests])
+            for k, t, p in zip(others, tests, adjusted):
+                ranking.append({"scenario": s, "a": best, "b": k, "test": t, "p_holm": float(p)})
+    return {"rows": rows, "vs_default": vs_default, "ranking": ranking}
+
+
+def _ok_mean(v: dict[int, float]) -> float:
+    x = np.array([y for y in v.values() if math.isfinite(y)])
+    return float(x.mean()) if x.size else math.nan
+
+
+def _sentence(c: dict) -> str:
+    return c["test"].sentence(c["a"], c["b"], p_value=c["p_holm"]) + " (Holm-adjusted)"
+
+
+def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
+    """The section's text: the table, then every ranking sentence with its test."""
+    rows = results["rows"]
+    if not rows:
+        return ("No tuned row was flown: no preset is shipped in `presets/tuned/` and none was given with "
+                "`--tuned`.")
+    seeds = sorted({s for r in rows for s in r["seeds"]})
+    lines = [
+        f"Every tunable controller with a tuned preset, at its defaults and tuned (`pregme tune --controller NAME`: "
+        f"the same CMA-ES, objective and budget for all, on training seeds from 1,000,000 up; provenance in "
+        f"`presets/tuned/<controller>.json`), flown on the evaluation seeds {seeds[0]}–{seeds[-1]} "
+        f"({len(rows)} rows, {sum(r['trials'] for r in rows)} trials"
+        + (", quick: shortened flights, indicative only" if quick else "") + "). "
+        "Value per flight: Table I's compared error (setpoint: the flight's steady-state mean; otherwise its "
+        "mean ‖e‖ over the scored window), cm. Mean over the flights that ended OK with its 95 % BCa bootstrap "
+        "interval; failed flights are counted, not averaged. The PreGME family's tuning had to pass the extended "
+        "checker (`pregme.control.certify`) first: a restriction the peers did not have.", "",
+        "| scenario | controller | mean cm [95 % CI] | failed |", "|---|---|---|---|"]
+    for r in rows:
+        ci = (f"{r['mean_cm']:.2f} [{r['ci_low_cm']:.2f}, {r['ci_high_cm']:.2f}]" if math.isfinite(r["ci_low_cm"])
+              else (f"{r['mean_cm']:.2f}" if math.isfinite(r["mean_cm"]) else "—"))
+        lines.append(f"| {r['scenario']} | {r['label']} | {ci} | {r['failed']} of {r['trials']} |")
+    lines += ["", "**Ranking of the tuned rows** (per scenario: the lowest tuned row, fewest failures first, "
+              "against every other tuned row; paired Wilcoxon signed-rank over the seeds where both flew, "
+              "Holm-adjusted within the scenario):", ""]
+    lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["ranking"]] or ["- (fewer than two tuned rows)"]
+    lines += ["", "**Tuned against its own defaults** (same test, Holm-adjusted within each scenario):", ""]
+    lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["vs_default"]]
+    if n_trials < 6:
+        lines += ["", f"With {n_trials} seeds no paired test can reach p < 0.05 (the smallest two-sided p is "
+                  f"{2 / 2 ** n_trials:.3g}): no difference here is claimed as significant."]
+    return "\n".join(lines) + "\n"
+
+
+def results_json(results: dict) -> dict:
+    """``results`` with each test as plain numbers (for ``fair.json``)."""
+    def test(c):
+        t = c["test"]
+        return {"scenario": c["scenario"], "a": c["a"], "b": c["b"], "n": t.n, "n_dropped": t.n_dropped,
+                "median_diff_cm": t.median_diff, "mean_diff_cm": t.mean_diff, "p": t.p_value, "p_holm": c["p_holm"],
+                "sentence": _sentence(c)}
+
+    return {"rows": results["rows"], "vs_default": [test(c) for c in results["vs_default"]],
+            "ranking": [test(c) for c in results["ranking"]]}
