@@ -213,7 +213,7 @@ def test_the_gate_is_on_by_default_for_the_family_and_a_refused_candidate_is_nev
     space = parameter_space("pregme")
     calls = []
 
-    def gate(controller, vehicle="paper"):
+    def gate(controller, vehicle="paper", checks=None):
         def reject(options):
             calls.append(options)
             k = options["position"]["K"][0]
@@ -234,7 +234,9 @@ def test_the_gate_is_on_by_default_for_the_family_and_a_refused_candidate_is_nev
                                       scenarios=("circle",), trial_fn=trial, backend="serial", progress=False)
     assert calls and flown and all(s.controller_options["position"]["K"][0] <= 2.0 for s in flown)
     assert record["values"]["position.K"] <= 2.0  # the objective pulls up; the gate holds it
-    assert record["optimiser"]["certify_gate"] and "handicap" in record["optimiser"]["certify_gate"]
+    gate_record = record["optimiser"]["certify_gate"]
+    assert gate_record["checks"] == list(tc.GATE_CHECKS) and gate_record["left_out"] == []
+    assert "handicap" in gate_record["rule"]
     assert space.defaults()["position.K"] > 2.0 and record["start_values"]["position.K"] <= 2.0
     assert record["start"]["from"] == "certified-start search"  # the refused defaults were never flown
     off = tc.run_controller_tuning("pregme", tmp_path / "off", iterations=3, population=4, n_seeds=1,

@@ -148,7 +148,7 @@ def _cmd_tune(args) -> int:
         args.controller, out, iterations=args.iterations, population=args.population,
         n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
         sigma0=args.sigma, search_seed=args.search_seed, workers=args.workers, backend=args.backend,
-        progress=not args.no_progress)
+        progress=not args.no_progress, gate_checks=tuple(args.gate_checks))
     print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
           f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -213,6 +213,9 @@ def register(subparsers) -> None:
     p.add_argument("--sigma", type=float, default=tc.SIGMA0,
                    help=f"initial CMA-ES step in the unit cube (default {tc.SIGMA0:g})")
     p.add_argument("--search-seed", type=int, default=0, help="seed of the search")
+    p.add_argument("--gate-checks", nargs="+", choices=tc.GATE_CHECKS, default=list(tc.GATE_CHECKS),
+                   help="the checks of pregme.control.certify a PreGME-family candidate must pass before it "
+                        "flies (default: all three; the peers have no gate)")
     p.add_argument("--backend", choices=("process", "threads", "ray", "serial"), default="process",
                    help="where the flights run (default process; ray needs the ray extra)")
     p.add_argument("--workers", type=int, default=None, help="worker processes")

@@ -63,6 +63,18 @@ FAILURE_PENALTY_CM = 1000.0
 BAND_WEIGHT_CM = 10.0
 ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
 PRESET_DIR = "presets/tuned"
+GATE_CHECKS = ("theorems", "margins", "feasibility")
+GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults and the checks named "
+             "(theorems: Theorems 1-2; margins: discrete-time margins >= 6 dB / 30 deg / 10 ms at 250/100 Hz "
+             "with the vehicle's motor lag; feasibility: the setpoint step's actuator demands): a candidate that "
+             "fails it is not flown and costs "
+             "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
+             "never an advantage): the peers have no checker and search their whole space.")
+FEASIBLE_START_GENERATIONS = 60
+#: Controllers whose candidates must pass :func:`pregme.control.certify.certify` before they fly.
+#: The gate only restricts them (a handicap, never an advantage): the peers have no checker, and a
+#: PreGME candidate the checker refuses is not flown even where it might fly well.
+CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
 
 
 def tuned_label(controller: str) -> str:
@@ -147,7 +159,7 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 
 
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
-                   scenarios, scored_s, sigma0: float, search_seed: int) -> str:
+                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None) -> str:
     """The command line that reruns this search."""
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
             str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
@@ -155,6 +167,8 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
         argv += ["--scenarios", *scenarios]
     if scored_s is not None:
         argv += ["--scored", f"{scored_s:g}"]
+    if gate_checks is not None and tuple(gate_checks) != GATE_CHECKS:
+        argv += ["--gate-checks", *gate_checks]
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
@@ -162,7 +176,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                           n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
                           backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
-                          vehicle: str = "paper") -> dict:
+                          vehicle: str = "paper", gate_checks=GATE_CHECKS) -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
     Parameters
@@ -206,8 +220,14 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     if isinstance(reject, str):
         if reject != "certify":
             raise ConfigError(f"reject={reject!r} is not valid; expected 'certify', None or a callable")
-        reject = certify_gate(controller, vehicle)
-        gate = None if reject is None else GATE_TEXT
+        unknown = [c for c in gate_checks if c not in GATE_CHECKS]
+        if unknown or not gate_checks:
+            raise ConfigError(f"gate_checks={list(gate_checks)!r} is not valid; expected a non-empty subset of "
+                              f"{', '.join(GATE_CHECKS)}")
+        reject = certify_gate(controller, vehicle, checks=tuple(gate_checks))
+        if reject is not None:
+            gate = {"checks": list(gate_checks), "rule": GATE_TEXT,
+                    "left_out": [c for c in GATE_CHECKS if c not in gate_checks]}
     for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
@@ -301,7 +321,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         "commit": _commit(),
         "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
-                                  search_seed=search_seed),
+                                  search_seed=search_seed, gate_checks=gate["checks"] if gate else None),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
@@ -312,16 +332,6 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
 # ----------------------------------------------------------------------------------------------
 # The certify gate of the PreGME family (issue 11 item 5)
 
-GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults (Theorems 1-2, discrete-time "
-             "margins >= 6 dB / 30 deg / 10 ms at 250/100 Hz with the vehicle's motor lag, actuator feasibility "
-             "of the setpoint step): a candidate that fails it is not flown and costs "
-             "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
-             "never an advantage): the peers have no checker and search their whole space.")
-FEASIBLE_START_GENERATIONS = 60
-#: Controllers whose candidates must pass :func:`pregme.control.certify.certify` before they fly.
-#: The gate only restricts them (a handicap, never an advantage): the peers have no checker, and a
-#: PreGME candidate the checker refuses is not flown even where it might fly well.
-CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
 
 
 def certificate_deficit(cert) -> float:
@@ -386,7 +396,7 @@ def certified_start(space, reject, start: dict, *, population: int, sigma0: floa
                       f"{best[1][0] if best[1] else ''})")
 
 
-def certify_gate(controller: str, vehicle: str = "paper"):
+def certify_gate(controller: str, vehicle: str = "paper", checks=None):
     """The reject hook for ``controller`` (None outside :data:`CERTIFIED_FAMILY`): it builds the
     configuration a candidate's options make (the controller's own factory, so the ablation's
     switch is in it) and runs the extended checker on the tuning vehicle with its defaults (Theorems
@@ -402,7 +412,7 @@ def certify_gate(controller: str, vehicle: str = "paper"):
 
     def reject(options: dict):
         config = make_controller(controller, info, **options).config
-        cert = certify(config, info, vehicle_name=vehicle)
+        cert = certify(config, info, vehicle_name=vehicle, checks=GATE_CHECKS if checks is None else checks)
         return cert.ok, certificate_deficit(cert), cert.failures()
 
     return reject
