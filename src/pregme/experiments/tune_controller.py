@@ -254,7 +254,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
         "popsize": population, "maxiter": iterations, "bounds": [0.0, 1.0], "verbose": -9,
         "seed": float("nan"), "randn": lambda *shape: rng.standard_normal(shape)})
-    wall0 = time.perf_counter()
+    wall0, commit = time.perf_counter(), _commit()  # the commit that runs, not the one at the end
     history, best = [], {"cost_cm": math.inf}
     bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller}", unit="gen", dynamic_ncols=True)
     try:
@@ -318,7 +318,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
                   for p in space.params],
         "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
-        "commit": _commit(),
+        "commit": commit,
         "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
                                   search_seed=search_seed, gate_checks=gate["checks"] if gate else None),
