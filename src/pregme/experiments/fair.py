@@ -171,3 +171,19 @@ def results_json(results: dict) -> dict:
 
     return {"rows": results["rows"], "vs_default": [test(c) for c in results["vs_default"]],
             "ranking": [test(c) for c in results["ranking"]]}
+
+
+def ranking_tests_text(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
+    """The paired tests behind a ranking ``order`` (best first) of one scenario: each neighbour pair,
+    Wilcoxon over the seeds both flew, Holm-adjusted over the pairs; "" when fewer than two rows."""
+    per = _per_seed(records)
+    pairs = [(a, b) for a, b in zip(order, order[1:]) if (scenario, a) in per and (scenario, b) in per]
+    if not pairs:
+        return ""
+    tests = [_paired(per[(scenario, a)], per[(scenario, b)]) for a, b in pairs]
+    adjusted = stats.holm([t.p_value for t in tests])
+    parts = []
+    for (a, b), t, p in zip(pairs, tests, adjusted):
+        verdict = "significant" if t.significant() and math.isfinite(p) and p < stats.ALPHA else "not significant"
+        parts.append(f"{a} vs {b}: p = {p:.3g}, n = {t.n}, {verdict}")
+    return ("Paired Wilcoxon signed-rank over seeds per neighbour pair, Holm-adjusted: " + "; ".join(parts) + ".")

@@ -375,7 +375,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         notes.append(f"**{scenario}** (Table I's statistic, best to worst; ≈: within 1 %, a tie): here "
                      f"{ranking_text({c: ours[c] for c in common})}; the paper "
                      f"{ranking_text({c: paper[c] for c in common})}. This {verdict}. "
-                     f"Our error relative to the paper's: {scale}.")
+                     f"Our error relative to the paper's: {scale}. "
+                     + _ranking_tests(records, scenario, sorted(common, key=ours.get)))
         if "pregme" in ours and "baseline-3" in ours and \
                 abs(ours["pregme"] - ours["baseline-3"]) <= 0.01 * max(ours["pregme"], 1e-9):
             notes.append(f"**{scenario}: pregme and baseline-3 tie (within 1 %)** "
@@ -394,7 +395,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
                          f"{ranking_text({c: ours[c] for c in common})} "
                          f"({', '.join(f'{c} {ours[c]:.2f} cm' for c in common)}); the paper "
                          f"{ranking_text({c: paper[c] for c in common})} "
-                         f"({', '.join(f'{c} {paper[c]:g} cm' for c in common)}). This {verdict} the paper's order.")
+                         f"({', '.join(f'{c} {paper[c]:g} cm' for c in common)}). This {verdict} the paper's order. "
+                         + _ranking_tests(records, scenario, sorted(common, key=ours.get)))
     observers = {}
     for (scenario, label), recs in tables.group(records).items():
         stats = tables.aggregate(recs)
@@ -689,6 +691,13 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     summary = headline_markdown(t1_rows, records, sections, quick=quick)
     return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro,
                         summary, embed=single_file)
+
+
+def _ranking_tests(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
+    """The paired tests behind a ranking sentence (experiments.fair.ranking_tests_text)."""
+    from pregme.experiments.fair import ranking_tests_text
+
+    return ranking_tests_text(records, scenario, order)
 
 
 # ----------------------------------------------------------------------------------------------

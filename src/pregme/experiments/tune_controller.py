@@ -29,8 +29,9 @@ The search
   is not flown and costs ``FAILURE_PENALTY_CM × (1 + log1p(deficit))`` (:func:`certificate_deficit`),
   above every flown one, so it can never be the result (the result is checked again at the end).
   Where the defaults themselves are refused (the paper preset fails Theorem 1-2's condition (c)),
-  the search starts from the first candidate a deficit-only CMA-ES finds that passes
-  (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
+  the search starts from the hand-picked ``tuned`` preset's values if they pass (the repository's
+  own gate-passing PreGME preset), else from the first candidate a deficit-only CMA-ES finds that
+  passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
   PreGME: it is a handicap, never an advantage, and the provenance says so. Any other
   ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
 
@@ -71,6 +72,9 @@ GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults 
              "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
              "never an advantage): the peers have no checker and search their whole space.")
 FEASIBLE_START_GENERATIONS = 60
+#: Where the gate refuses a PreGME-family controller's defaults (the paper preset fails Theorem 1-2's
+#: condition (c)), its search starts from this preset's values if they pass (:func:`fallback_start`).
+FALLBACK_PRESET = "tuned"
 #: Controllers whose candidates must pass :func:`pregme.control.certify.certify` before they fly.
 #: The gate only restricts them (a handicap, never an advantage): the peers have no checker, and a
 #: PreGME candidate the checker refuses is not flown even where it might fly well.
@@ -246,7 +250,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     start, start_info = defaults, {"from": "defaults", "generations": 0, "checked": 0}
     if reject is not None:
         start, start_info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
-                                            search_seed=search_seed)
+                                            search_seed=search_seed, fallback=fallback_start(space))
     seeds = training_seeds(n_seeds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -362,18 +366,45 @@ def certificate_deficit(cert) -> float:
     return float(total)
 
 
+def fallback_start(space):
+    """``(name, values)`` of the preset the PreGME family starts from where the gate refuses its
+    defaults: :data:`FALLBACK_PRESET` (``tuned``, the hand-picked preset that passes Theorems 1-2)
+    read in the space's parameters; None outside the family or where a value is out of bounds."""
+    if space.controller not in CERTIFIED_FAMILY:
+        return None
+    from pregme.control.config import get_preset
+
+    cfg, values = get_preset(FALLBACK_PRESET), {}
+    for p in space.params:
+        path, axes = p.targets[0]
+        node = cfg
+        for key in path.split("."):
+            node = getattr(node, key)
+        values[p.name] = float(node if axes is None else node[axes[0]])
+    try:
+        return FALLBACK_PRESET, space.check(values)
+    except ConfigError:
+        return None
+
+
 def certified_start(space, reject, start: dict, *, population: int, sigma0: float, search_seed: int,
-                    max_generations: int = FEASIBLE_START_GENERATIONS) -> tuple[dict, dict]:
-    """A start that passes ``reject``: ``start`` itself if it does, else the first candidate that
-    passes in a CMA-ES search (same population and step as the main search, its own generator from
-    ``search_seed``) that minimises the gate's deficit alone. Nothing flies in this phase, so it
-    costs no part of the flight budget; it only moves the start into the set the gate allows.
+                    max_generations: int = FEASIBLE_START_GENERATIONS, fallback=None) -> tuple[dict, dict]:
+    """A start that passes ``reject``: ``start`` itself if it does; else ``fallback`` (``(name,
+    values)``, e.g. :func:`fallback_start`) if it does; else the first candidate that passes in a
+    CMA-ES search from ``start`` (same population and step as the main search, its own generator
+    from ``search_seed``) that minimises the gate's deficit alone. Nothing flies in this phase, so
+    it costs no part of the flight budget; it only moves the start into the set the gate allows.
     Returns ``(values, info)``; raises ConfigError if no candidate passes in ``max_generations``."""
     import cma
 
     ok, deficit, failures = reject(space.options(start))
     if ok:
         return start, {"from": "defaults", "generations": 0, "checked": 1}
+    if fallback is not None:
+        name, values = fallback
+        if reject(space.options(values))[0]:
+            return values, {"from": f"preset {name!r} (the defaults fail the gate)", "generations": 0,
+                            "checked": 2, "defaults_deficit": deficit, "defaults_failures": failures[:5]}
     rng = np.random.default_rng([search_seed, 1])
     es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
         "popsize": population, "bounds": [0.0, 1.0], "verbose": -9, "seed": float("nan"),

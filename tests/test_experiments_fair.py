@@ -1,0 +1,58 @@
+"""The fair benchmark's statistics (experiments.fair) on hand-made records with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pregme.experiments import fair
+from pregme.experiments.tune_controller import tuned_label
+
+
+def rec(scenario, label, seed, value, status="OK", key="mean_err_cm"):
+    return {"status": status, "spec": {"scenario": scenario, "label": label, "seed": seed},
+            "metrics": {key: value, "mean_err_cm": 99.0 if key != "mean_err_cm" else value}}
+
+
+def test_the_per_flight_value_is_table_i_s_statistic_and_a_failure_has_none():
+    assert fair.trial_value(rec("setpoint", "px4", 0, 1.5, key="steady_mean_err_cm")) == 1.5  # not the 99
+    assert fair.trial_value(rec("circle", "px4", 0, 2.5)) == 2.5
+    assert math.isnan(fair.trial_value(rec("circle", "px4", 0, 2.5, status="DIVERGED")))
+
+
+def test_defaults_and_tuned_rows_with_intervals_failures_and_holm_adjusted_tests():
+    px4_t, indi_t = tuned_label("px4"), tuned_label("indi")
+    extra = [(px4_t, "px4", {}), (indi_t, "indi", {}), "gme-linear", ("pregme-fast", "pregme", {})]
+    assert fair.fair_controllers(extra) == ["px4", extra[0], "indi", extra[1]]
+    records = []
+    for seed in range(8):
+        records += [rec("circle", "px4", seed, 3.0 + 0.1 * seed), rec("circle", px4_t, seed, 2.0 + 0.1 * seed),
+                    rec("circle", "indi", seed, 4.0, status="DIVERGED" if seed < 2 else "OK"),
+                    rec("circle", indi_t, seed, 2.5 + 0.05 * seed * (-1) ** seed)]
+    out = fair.fair_results(records, extra, scenarios=("circle",))
+    rows = {r["label"]: r for r in out["rows"]}
+    assert rows["indi"]["failed"] == 2 and rows["indi"]["trials"] == 8
+    assert rows["indi"]["mean_cm"] == rows["indi"]["ci_low_cm"] == rows["indi"]["ci_high_cm"] == 4.0
+    assert rows[px4_t]["mean_cm"] == pytest.approx(2.35)
+    assert rows[px4_t]["ci_low_cm"] < rows[px4_t]["mean_cm"] < rows[px4_t]["ci_high_cm"]
+    vs = {c["b"]: c for c in out["vs_default"]}
+    # px4: tuned lower by exactly 1 on all 8 seeds: exact two-sided p = 2 / 2^8, Holm over 2 tests doubles it
+    assert vs["px4"]["test"].p_value == pytest.approx(2 / 2 ** 8)
+    assert vs["px4"]["p_holm"] == pytest.approx(min(1.0, 2 * 2 / 2 ** 8))
+    assert vs["indi"]["test"].n == 6  # the two failed default flights leave their pairs out
+    assert "px4 (tuned) is lower than px4" in fair._sentence(vs["px4"])
+    (rank,) = out["ranking"]
+    assert rank["a"] == px4_t and rank["b"] == indi_t
+    text = fair.fair_markdown(out, n_trials=8, quick=False)
+    assert "| circle | indi | 4.00 [4.00, 4.00] | 2 of 8 |" in text and fair._sentence(rank) in text
+
+
+def test_ranking_tests_name_each_neighbour_pair_with_its_holm_adjusted_p():
+    records = [rec("figure8", lbl, s, v + 0.01 * s) for s in range(6)
+               for lbl, v in (("a", 1.0), ("b", 2.0), ("c", 2.0))]
+    text = fair.ranking_tests_text(records, "figure8", ["a", "b", "c"])
+    # a vs b: lower on all 6 seeds, exact p = 2/64; b vs c: all differences zero, p = 1; Holm x2 on the smaller
+    assert f"a vs b: p = {2 * 2 / 64:.3g}, n = 6, not significant" in text  # 0.0625 after Holm
+    assert "b vs c: p = 1, n = 6, not significant" in text
+    assert fair.ranking_tests_text(records, "figure8", ["a"]) == ""
