@@ -124,7 +124,8 @@ def _ok_mean(v: dict[int, float]) -> float:
 
 
 def _sentence(c: dict) -> str:
-    return c["test"].sentence(c["a"], c["b"], p_value=c["p_holm"]) + " (Holm-adjusted)"
+    text = c["test"].sentence(c["a"], c["b"], p_value=c["p_holm"])
+    return text + (" (Holm-adjusted)" if c["test"].n else "; the failures are in the table")
 
 
 def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
