@@ -44,7 +44,18 @@ def test_defaults_and_tuned_rows_with_intervals_failures_and_holm_adjusted_tests
     assert "px4 (tuned) is lower than px4" in fair._sentence(vs["px4"])
     (rank,) = out["ranking"]
     assert rank["a"] == px4_t and rank["b"] == indi_t
+    assert "claims" in fair.results_json(out)
+    # the claims: pregme (tuned) against every other tuned row; none here (no pregme row)
+    assert out["claims"] == []
+    records += [rec("circle", tuned_label("pregme"), seed, 1.0 + 0.01 * seed) for seed in range(8)]
+    extra.append((tuned_label("pregme"), "pregme", {}))
+    out = fair.fair_results(records, extra, scenarios=("circle",))
+    claims = {c["b"]: c for c in out["claims"]}
+    assert set(claims) == {px4_t, indi_t} and all(c["a"] == "pregme (tuned)" for c in claims.values())
+    assert claims[px4_t]["p_holm"] == pytest.approx(2 * 2 / 2 ** 8) and claims[px4_t]["failed"] == (0, 0)
     text = fair.fair_markdown(out, n_trials=8, quick=False)
+    assert "pregme (tuned) is lower than px4 (tuned)" in text
+    (rank,) = [c for c in out["ranking"] if c["b"] == px4_t]
     assert "| circle | indi | 4.00 [4.00, 4.00] | 2 of 8 |" in text and fair._sentence(rank) in text
 
 

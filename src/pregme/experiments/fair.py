@@ -15,7 +15,8 @@ What it reports, per scenario and row:
   (:func:`pregme.experiments.stats.bootstrap_mean_ci`) and the failures;
 * **paired Wilcoxon signed-rank tests** over the same seeds (:func:`~pregme.experiments.stats.paired_test`):
   each tuned row against its own defaults, and the lowest tuned row against every other tuned row
-  of the scenario, Holm-adjusted within each family of comparisons. A pair where either flight
+  of the scenario, Holm-adjusted within each family of comparisons, and PreGME's claims: `pregme (tuned)` against every
+  other tuned row in every scenario, Holm-adjusted within the scenario. A pair where either flight
   failed is left out of the test (the failures are in the table).
 
 Every ranking sentence is one of those tests, with its p-value; where the difference is not
@@ -33,6 +34,8 @@ from pregme.experiments import stats
 from pregme.experiments.sweep import TrialSpec, make_specs
 
 SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
+#: The controller whose claims the benchmark tests: its tuned row against every other tuned row.
+CLAIM_CONTROLLER = "pregme"
 
 
 def fair_controllers(extra: Sequence) -> list:
@@ -115,7 +118,22 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
             adjusted = stats.holm([t.p_value for t in tests])
             for k, t, p in zip(others, tests, adjusted):
                 ranking.append({"scenario": s, "a": best, "b": k, "test": t, "p_holm": float(p)})
-    return {"rows": rows, "vs_default": vs_default, "ranking": ranking}
+    claims = []
+    ref = tuned_label(CLAIM_CONTROLLER)
+    for s in scenarios:
+        if (s, ref) not in per:
+            continue
+        for c in controllers:
+            if c != CLAIM_CONTROLLER and (s, tuned_label(c)) in per:
+                claims.append({"scenario": s, "a": ref, "b": tuned_label(c),
+                               "test": _paired(per[(s, ref)], per[(s, tuned_label(c))]),
+                               "failed": (sum(not math.isfinite(x) for x in per[(s, ref)].values()),
+                                          sum(not math.isfinite(x) for x in per[(s, tuned_label(c))].values()))})
+    for s in scenarios:  # Holm within each scenario, as the other families
+        family = [c for c in claims if c["scenario"] == s]
+        for c, p in zip(family, stats.holm([c["test"].p_value for c in family]) if family else []):
+            c["p_holm"] = float(p)
+    return {"rows": rows, "vs_default": vs_default, "ranking": ranking, "claims": claims}
 
 
 def _ok_mean(v: dict[int, float]) -> float:
@@ -154,8 +172,17 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
               "against every other tuned row; paired Wilcoxon signed-rank over the seeds where both flew, "
               "Holm-adjusted within the scenario):", ""]
     lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["ranking"]] or ["- (fewer than two tuned rows)"]
+    if results.get("claims"):
+        lines += ["", f"**PreGME's claims at equal tuning**: `{CLAIM_CONTROLLER} (tuned)` against every other tuned "
+                  "row in every scenario (paired Wilcoxon over the seeds where both flew, Holm-adjusted within the "
+                  "scenario; failures of each row in brackets):", ""]
+        lines += [f"- {c['scenario']}: {_sentence(c)} [failed {c['failed'][0]} and {c['failed'][1]}]."
+                  for c in results["claims"]]
     lines += ["", "**Tuned against its own defaults** (same test, Holm-adjusted within each scenario):", ""]
     lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["vs_default"]]
+    k = max([sum(c["scenario"] == s for c in results["ranking"]) for s in SCENARIOS] + [1])
+    lines += ["", f"Power: with {n_trials} seeds the smallest two-sided Wilcoxon p is {2 / 2 ** n_trials:.3g}, and the "
+              f"smallest Holm-adjusted p in a family of {k} comparisons {min(1.0, k * 2 / 2 ** n_trials):.3g}."]
     if n_trials < 6:
         lines += ["", f"With {n_trials} seeds no paired test can reach p < 0.05 (the smallest two-sided p is "
                   f"{2 / 2 ** n_trials:.3g}): no difference here is claimed as significant."]
@@ -171,7 +198,8 @@ def results_json(results: dict) -> dict:
                 "sentence": _sentence(c)}
 
     return {"rows": results["rows"], "vs_default": [test(c) for c in results["vs_default"]],
-            "ranking": [test(c) for c in results["ranking"]]}
+            "ranking": [test(c) for c in results["ranking"]],
+            "claims": [{**test(c), "failed": list(c["failed"])} for c in results.get("claims", [])]}
 
 
 def ranking_tests_text(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
