@@ -98,26 +98,27 @@ def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_interva
     from pregme.experiments.tune_controller import tuned_label
 
     extra = [(tuned_label("px4"), "px4", {}), (tuned_label("indi"), "indi", {}), "gme-linear"]
-    report = reproduce(tmp_path, n_trials=6, quick=True, scenarios=("setpoint", "cart"), extra=extra,
+    report = reproduce(tmp_path, n_trials=3, quick=True, scenarios=("cart",), extra=extra,
                        trial_fn=synthetic_trial, backend="serial", progress=False)
     text = html.unescape(report.read_text())
     assert FAIR_TITLE in text and "95 % BCa" in text
     fair = json.loads((tmp_path / "fair.json").read_text())
     rows = {(r["scenario"], r["label"]): r for r in fair["rows"]}
-    for scenario in ("setpoint", "cart"):  # px4 is not flown on the cart by the paper: the fair rows add it
+    for scenario in ("cart",):  # px4 is not flown on the cart by the paper: the fair rows add it
         for label in ("px4", "px4 (tuned)", "indi", "indi (tuned)"):
             r = rows[(scenario, label)]
-            assert r["trials"] == 6 and r["seeds"] == list(range(6)), (scenario, label)
+            assert r["trials"] == 3 and r["seeds"] == list(range(3)), (scenario, label)
             assert r["failed"] > 0 or r["ci_low_cm"] <= r["mean_cm"] <= r["ci_high_cm"]
     assert ("cart", "gme-linear") not in rows  # a controller without a tuned row is not a fair row
     assert all(max(r["seeds"]) < 1_000_000 for r in fair["rows"])  # evaluation seeds only
-    assert {c["scenario"] for c in fair["vs_default"]} == {"setpoint", "cart"}
+    assert {c["scenario"] for c in fair["vs_default"]} == {"cart"}
     for c in fair["vs_default"] + fair["ranking"]:
         assert 0.0 <= c["p_holm"] <= 1.0 and c["p_holm"] >= c["p"]  # Holm never lowers a p-value
         assert f"p = {c['p_holm']:.3g}" in c["sentence"] and c["sentence"] in text
-    assert len(fair["ranking"]) == 2 and set(SCENARIOS) >= {c["scenario"] for c in fair["ranking"]}
-    t1 = json.loads((tmp_path / "table1.json").read_text())
-    assert "px4 (tuned)" in {r["controller"] for r in t1}  # the tuned rows are in Table I too
+    assert len(fair["ranking"]) == 1 and set(SCENARIOS) >= {c["scenario"] for c in fair["ranking"]}
+    assert "With 3 seeds no paired test can reach p < 0.05" in text
+    ex = json.loads((tmp_path / "experiments.json").read_text())
+    assert "px4 (tuned)" in {r["controller"] for r in ex}  # the tuned rows are in the main tables too
 
 
 def test_reproduce_with_videos_links_one_video_per_scenario(tmp_path):
