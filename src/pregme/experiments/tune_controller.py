@@ -1,11 +1,12 @@
-"""``pregme tune --controller NAME``: one tuner for every controller, with the same objective, budget
-and optimiser, on training seeds only (issue 12: a fair benchmark).
+"""``pregme tune [--controller NAME]`` (default pregme): the one tuner, for every controller, with the
+same objective, budget and optimiser, on training seeds only (issue 12: a fair benchmark).
 
 The search
 ----------
 * **Space**: the controller's own :class:`~pregme.controllers.space.ParameterSpace`, declared next
   to its defaults (:func:`pregme.controllers.registry.parameter_space`), searched in its unit cube
-  (log or linear per parameter), starting from the controller's defaults.
+  (log or linear per parameter), starting from the controller's defaults (the PreGME family: see
+  the certify gate).
 * **Optimiser**: CMA-ES (the optional extra ``tune``: the ``cma`` package) in the unit cube with
   the cube as its bounds, the same initial step ``sigma0`` (in unit-cube coordinates) and
   population for every controller; its samples come from a ``numpy.random.Generator`` seeded by
@@ -32,7 +33,10 @@ The search
   the search starts from the hand-picked ``tuned`` preset's values if they pass (the repository's
   own gate-passing PreGME preset), else from the first candidate a deficit-only CMA-ES finds that
   passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
-  PreGME: it is a handicap, never an advantage, and the provenance says so. Any other
+  PreGME: it is a handicap, never an advantage, and the provenance says so. ``gate_checks``
+  (``--gate-checks``) names which of certify's checks it runs (default all three; measured on this
+  commit's checker, no candidate of the pregme space passes all three, so the shipped family
+  presets used ``theorems``: ``benchmarks/fair_benchmark.md``). Any other
   ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
