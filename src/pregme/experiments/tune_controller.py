@@ -1,11 +1,12 @@
-"""``pregme tune --controller NAME``: one tuner for every controller, with the same objective, budget
-and optimiser, on training seeds only (issue 12: a fair benchmark).
+"""``pregme tune [--controller NAME]`` (default pregme): the one tuner, for every controller, with the
+same objective, budget and optimiser, on training seeds only (issue 12: a fair benchmark).
 
 The search
 ----------
 * **Space**: the controller's own :class:`~pregme.controllers.space.ParameterSpace`, declared next
   to its defaults (:func:`pregme.controllers.registry.parameter_space`), searched in its unit cube
-  (log or linear per parameter), starting from the controller's defaults.
+  (log or linear per parameter), starting from the controller's defaults (the PreGME family: see
+  the certify gate).
 * **Optimiser**: CMA-ES (the optional extra ``tune``: the ``cma`` package) in the unit cube with
   the cube as its bounds, the same initial step ``sigma0`` (in unit-cube coordinates) and
   population for every controller; its samples come from a ``numpy.random.Generator`` seeded by
@@ -22,16 +23,28 @@ The search
 * **Seeds**: only :func:`~pregme.experiments.sweep.training_seeds` (1 000 000 up); every spec is
   checked before it flies (:func:`check_training_only`), so no evaluation seed (0 .. 999 999) can
   enter tuning. Evaluation of a tuned preset is the benchmark's business, on its own seeds.
-* **Rejection hook**: ``reject(options) -> (ok, deficit, failures)`` (optional, e.g. the Theorem 1-2
-  checker for the PreGME family); a rejected candidate is not flown and costs
-  ``FAILURE_PENALTY_CM × (1 + log1p(deficit))``, above every flown one. Off by default: the same
-  rules for every controller.
+* **The certify gate** (the PreGME family only, :data:`CERTIFIED_FAMILY`: pregme, baseline-2,
+  baseline-3, gme-linear; issue 11 item 5): every candidate's configuration (built by the
+  controller's own factory, so an ablation's switch is in it) must pass the extended checker
+  :func:`pregme.control.certify.certify` on the tuning vehicle before it flies. A refused candidate
+  is not flown and costs ``FAILURE_PENALTY_CM × (1 + log1p(deficit))`` (:func:`certificate_deficit`),
+  above every flown one, so it can never be the result (the result is checked again at the end).
+  Where the defaults themselves are refused (the paper preset fails Theorem 1-2's condition (c)),
+  the search starts from the hand-picked ``tuned`` preset's values if they pass (the repository's
+  own gate-passing PreGME preset), else from the first candidate a deficit-only CMA-ES finds that
+  passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
+  PreGME: it is a handicap, never an advantage, and the provenance says so. ``gate_checks``
+  (``--gate-checks``) names which of certify's checks it runs (default all three; measured on this
+  commit's checker, no candidate of the pregme space passes all three, so the shipped family
+  presets used ``theorems``: ``benchmarks/fair_benchmark.md``). Any other
+  ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
-options, objective and its weights, budget, training seeds and scenarios, optimiser and version,
-the commit and the command that regenerate it, wall time, every generation's costs), and the
-flights under ``trials/``. Shipped presets live in ``presets/tuned/<controller>.json``
-(:func:`shipped_presets`).
+options, start, objective and its weights, budget, training seeds and scenarios, optimiser and
+version, the gate, the commit and the command that regenerate it, wall time, every generation's
+costs), and the flights under ``trials/``. Shipped presets live in
+``presets/tuned/<controller>.json`` (package data; :func:`shipped_presets`), flown as the rows
+``"<controller> (tuned)"`` (:func:`tuned_label`) by ``pregme reproduce`` and ``pregme table``.
 """
 
 from __future__ import annotations
@@ -55,6 +68,33 @@ FAILURE_PENALTY_CM = 1000.0
 BAND_WEIGHT_CM = 10.0
 ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
 PRESET_DIR = "presets/tuned"
+GATE_CHECKS = ("theorems", "margins", "feasibility")
+GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults and the checks named "
+             "(theorems: Theorems 1-2; margins: discrete-time margins >= 6 dB / 30 deg / 10 ms at 250/100 Hz "
+             "with the vehicle's motor lag; feasibility: the setpoint step's actuator demands): a candidate that "
+             "fails it is not flown and costs "
+             "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
+             "never an advantage): the peers have no checker and search their whole space.")
+FEASIBLE_START_GENERATIONS = 60
+#: Where the gate refuses a PreGME-family controller's defaults (the paper preset fails Theorem 1-2's
+#: condition (c)), its search starts from this preset's values if they pass (:func:`fallback_start`).
+FALLBACK_PRESET = "tuned"
+#: Controllers whose candidates must pass :func:`pregme.control.certify.certify` before they fly.
+#: The gate only restricts them (a handicap, never an advantage): the peers have no checker, and a
+#: PreGME candidate the checker refuses is not flown even where it might fly well.
+CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
+
+
+def tuned_label(controller: str) -> str:
+    """The row name of ``controller``'s tuned preset in every table, e.g. ``"px4 (tuned)"`` (the
+    registered ``pregme-tuned`` is a hand-picked preset, not this tuner's result)."""
+    return f"{controller} (tuned)"
+
+
+def tuned_controller_of(label: str) -> str | None:
+    """The controller whose tuned row ``label`` is (:func:`tuned_label`), else None."""
+    suffix = tuned_label("")
+    return label[: -len(suffix)] if label.endswith(suffix) and len(label) > len(suffix) else None
 
 
 def check_training_only(specs) -> None:
@@ -127,7 +167,7 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 
 
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
-                   scenarios, scored_s, sigma0: float, search_seed: int) -> str:
+                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None) -> str:
     """The command line that reruns this search."""
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
             str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
@@ -135,14 +175,16 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
         argv += ["--scenarios", *scenarios]
     if scored_s is not None:
         argv += ["--scored", f"{scored_s:g}"]
+    if gate_checks is not None and tuple(gate_checks) != GATE_CHECKS:
+        argv += ["--gate-checks", *gate_checks]
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
 def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATIONS, population: int = POPULATION,
                           n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
-                          backend: str = "process", progress: bool = True, trial_fn=None, reject=None,
-                          vehicle: str = "paper") -> dict:
+                          backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
+                          vehicle: str = "paper", gate_checks=GATE_CHECKS) -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
     Parameters
@@ -165,10 +207,13 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         Seed of the search's own generator.
     trial_fn : callable, optional
         Replaces the simulator (tests); default :func:`tuning_trial`.
-    reject : callable, optional
+    reject : callable, "certify" or None
         ``reject(options) -> (ok, deficit, failures)``: candidates not to fly (module docstring).
+        Default ``"certify"``: :func:`certify_gate` (the extended checker for
+        :data:`CERTIFIED_FAMILY`, no gate for the others); None: no gate.
     vehicle : str
-        Vehicle whose nominal numbers give vehicle-dependent defaults (the flights use ``paper``).
+        The tuning vehicle: its nominal numbers give vehicle-dependent defaults and the certify
+        gate judges candidates on it (the flights use ``paper``).
     """
     try:
         import cma
@@ -179,6 +224,18 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     from pregme.controllers.registry import parameter_space
 
     space = parameter_space(controller)
+    gate = None
+    if isinstance(reject, str):
+        if reject != "certify":
+            raise ConfigError(f"reject={reject!r} is not valid; expected 'certify', None or a callable")
+        unknown = [c for c in gate_checks if c not in GATE_CHECKS]
+        if unknown or not gate_checks:
+            raise ConfigError(f"gate_checks={list(gate_checks)!r} is not valid; expected a non-empty subset of "
+                              f"{', '.join(GATE_CHECKS)}")
+        reject = certify_gate(controller, vehicle, checks=tuple(gate_checks))
+        if reject is not None:
+            gate = {"checks": list(gate_checks), "rule": GATE_TEXT,
+                    "left_out": [c for c in GATE_CHECKS if c not in gate_checks]}
     for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
@@ -193,7 +250,11 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         from pregme.sim.plant import Plant
 
         vinfo = Plant(vehicle=vehicle).vehicle_info
-    start = space.defaults(vinfo)
+    defaults = space.defaults(vinfo)
+    start, start_info = defaults, {"from": "defaults", "generations": 0, "checked": 0}
+    if reject is not None:
+        start, start_info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
+                                            search_seed=search_seed, fallback=fallback_start(space))
     seeds = training_seeds(n_seeds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -201,7 +262,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
         "popsize": population, "maxiter": iterations, "bounds": [0.0, 1.0], "verbose": -9,
         "seed": float("nan"), "randn": lambda *shape: rng.standard_normal(shape)})
-    wall0 = time.perf_counter()
+    wall0, commit = time.perf_counter(), _commit()  # the commit that runs, not the one at the end
     history, best = [], {"cost_cm": math.inf}
     bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller}", unit="gen", dynamic_ncols=True)
     try:
@@ -238,9 +299,14 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         bar.close()
     if not math.isfinite(best["cost_cm"]):
         raise ConfigError(f"no candidate of {controller} was flown (every one rejected); try a smaller --sigma")
+    if reject is not None:
+        ok, _, failures = reject(best["options"])
+        if not ok:  # the gate is deterministic: a refused candidate was never flown, so never the best
+            raise RuntimeError(f"{controller}: the result fails the gate: {failures[0]}")
     record = {
-        "label": f"{controller}-tuned", "controller": controller,
-        "values": best["values"], "controller_options": best["options"], "start_values": start,
+        "label": tuned_label(controller), "controller": controller,
+        "values": best["values"], "controller_options": best["options"],
+        "start_values": start, "default_values": defaults, "start": start_info,
         "objective_cm": best["cost_cm"],
         "objective": {
             "definition": "mean over the training flights of: Table I's compared error in the scored window "
@@ -254,19 +320,137 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                    "training_seeds": seeds, "scored_s": scored_s,
                    "durations_s": {s: d for s, d in durations.items()}},
         "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
-                      "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None},
+                      "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None,
+                      "certify_gate": gate, "vehicle": vehicle,
+                      "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history))},
         "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
                   for p in space.params],
         "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
-        "commit": _commit(),
+        "commit": commit,
         "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
-                                  search_seed=search_seed),
+                                  search_seed=search_seed, gate_checks=gate["checks"] if gate else None),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
     (out_dir / f"{controller}-tuned.json").write_text(json.dumps(record, indent=1))
     return record
+
+
+# ----------------------------------------------------------------------------------------------
+# The certify gate of the PreGME family (issue 11 item 5)
+
+
+
+def certificate_deficit(cert) -> float:
+    """How far a :class:`~pregme.control.certify.Certificate` is from passing, a number >= 0 that is
+    0 exactly when it passes: the Theorem 1-2 margins' shortfalls (1 for a non-finite one), each
+    discrete-time margin's shortfall relative to its threshold (2 + the spectral radius's excess
+    for an unstable loop) and each infeasible demand's relative excess over its limit."""
+    total = 0.0
+    if cert.conditions is not None:
+        for a in cert.conditions.axes:
+            for m in (a.margin_a, a.margin_b, a.margin_c):
+                total += (max(0.0, -m) if math.isfinite(m) else 1.0)
+    if cert.margins is not None:
+        for row in cert.margins.rows:
+            m, (g, p, d) = row.margins, row.thresholds
+            if not m.stable:
+                total += 2.0 + max(0.0, m.spectral_radius - 1.0)
+                continue
+            total += (max(0.0, g - m.gain_up_db) / g + max(0.0, g + m.gain_down_db) / g
+                      + max(0.0, p - m.phase_deg) / p + max(0.0, d - m.delay_s) / d)
+    for f in cert.feasibility:
+        for c in f.checks:
+            if not c.ok:
+                scale = abs(c.limit) if c.limit else 1.0
+                total += abs(c.demand - c.limit) / scale
+    if not cert.ok and total <= 0.0:
+        total = 1e-6  # failing by a check not measured above: still a failure
+    return float(total)
+
+
+def fallback_start(space):
+    """``(name, values)`` of the preset the PreGME family starts from where the gate refuses its
+    defaults: :data:`FALLBACK_PRESET` (``tuned``, the hand-picked preset that passes Theorems 1-2)
+    read in the space's parameters; None outside the family or where a value is out of bounds."""
+    if space.controller not in CERTIFIED_FAMILY:
+        return None
+    from pregme.control.config import get_preset
+
+    cfg, values = get_preset(FALLBACK_PRESET), {}
+    for p in space.params:
+        path, axes = p.targets[0]
+        node = cfg
+        for key in path.split("."):
+            node = getattr(node, key)
+        values[p.name] = float(node if axes is None else node[axes[0]])
+    try:
+        return FALLBACK_PRESET, space.check(values)
+    except ConfigError:
+        return None
+
+
+def certified_start(space, reject, start: dict, *, population: int, sigma0: float, search_seed: int,
+                    max_generations: int = FEASIBLE_START_GENERATIONS, fallback=None) -> tuple[dict, dict]:
+    """A start that passes ``reject``: ``start`` itself if it does; else ``fallback`` (``(name,
+    values)``, e.g. :func:`fallback_start`) if it does; else the first candidate that passes in a
+    CMA-ES search from ``start`` (same population and step as the main search, its own generator
+    from ``search_seed``) that minimises the gate's deficit alone. Nothing flies in this phase, so
+    it costs no part of the flight budget; it only moves the start into the set the gate allows.
+    Returns ``(values, info)``; raises ConfigError if no candidate passes in ``max_generations``."""
+    import cma
+
+    ok, deficit, failures = reject(space.options(start))
+    if ok:
+        return start, {"from": "defaults", "generations": 0, "checked": 1}
+    if fallback is not None:
+        name, values = fallback
+        if reject(space.options(values))[0]:
+            return values, {"from": f"preset {name!r} (the defaults fail the gate)", "generations": 0,
+                            "checked": 2, "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+    rng = np.random.default_rng([search_seed, 1])
+    es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
+        "popsize": population, "bounds": [0.0, 1.0], "verbose": -9, "seed": float("nan"),
+        "randn": lambda *shape: rng.standard_normal(shape)})
+    checked, best = 1, (deficit, failures)
+    for gen in range(max_generations):
+        xs = es.ask()
+        values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
+        results = [reject(space.options(v)) for v in values]
+        checked += len(xs)
+        for v, (ok, d, f) in zip(values, results):
+            if ok:
+                return v, {"from": "certified-start search", "generations": gen + 1, "checked": checked,
+                           "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+            if d < best[0]:
+                best = (d, f)
+        es.tell(xs, [math.log1p(d) for _, d, _ in results])
+    raise ConfigError(f"{space.controller}: no candidate passes the certify gate after {max_generations} generations "
+                      f"of the certified-start search ({checked} checked; closest: deficit {best[0]:.3g}, "
+                      f"{best[1][0] if best[1] else ''})")
+
+
+def certify_gate(controller: str, vehicle: str = "paper", checks=None):
+    """The reject hook for ``controller`` (None outside :data:`CERTIFIED_FAMILY`): it builds the
+    configuration a candidate's options make (the controller's own factory, so the ablation's
+    switch is in it) and runs the extended checker on the tuning vehicle with its defaults (Theorems
+    1-2, discrete-time margins at 250/100 Hz with the vehicle's motor lag, the setpoint step's
+    feasibility)."""
+    if controller not in CERTIFIED_FAMILY:
+        return None
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    info = Plant(vehicle=vehicle).vehicle_info
+
+    def reject(options: dict):
+        config = make_controller(controller, info, **options).config
+        cert = certify(config, info, vehicle_name=vehicle, checks=GATE_CHECKS if checks is None else checks)
+        return cert.ok, certificate_deficit(cert), cert.failures()
+
+    return reject
 
 
 def load_preset(path) -> tuple[str, str, dict]:
@@ -282,7 +466,7 @@ def load_preset(path) -> tuple[str, str, dict]:
     values = space.check(record["values"])
     if space.values_of(record["controller_options"]) != values:
         raise ConfigError(f"tuned preset {str(path)!r}: controller_options do not carry its values")
-    return record["label"], record["controller"], space.options(values)
+    return tuned_label(record["controller"]), record["controller"], space.options(values)
 
 
 def shipped_presets() -> list[tuple[str, str, dict]]:
