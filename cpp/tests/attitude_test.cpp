@@ -156,6 +156,47 @@ TEST(AttitudeError, DriftTermFMatchesTheSecondDerivativeOfTheErrorQuaternion) {
   EXPECT_LT(worst, 1e-4);
 }
 
+TEST(Math, RotationVectorOfAQuaternionMatchesAtan2IncludingItsSmallAngleSeries) {
+  // rotvecFromQuat's series (|q_v| < 2e-3 q0) against the closed form 2 atan2(|q_v|, q0) q_v/|q_v|,
+  // on both sides of the switch and for large angles; and q0 < 0 is never given (q0 >= 0 convention).
+  std::mt19937 gen(11u);
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (int i = 0; i < 3000; ++i) {
+    V3 axis(N(gen), N(gen), N(gen));
+    axis.normalize();
+    const double angle = std::pow(10.0, -9.0 + 9.5 * std::fabs(std::sin(N(gen))));  // 1e-9 .. ~3 rad
+    if (angle >= M_PI) continue;
+    const V4 q(std::cos(angle / 2), std::sin(angle / 2) * axis(0), std::sin(angle / 2) * axis(1),
+               std::sin(angle / 2) * axis(2));
+    const V3 qv = q.tail<3>();
+    const V3 closed = (2 * std::atan2(qv.norm(), q(0)) / qv.norm()) * qv;
+    EXPECT_LE((rotvecFromQuat(q) - closed).norm(), 1e-15 * closed.norm()) << angle;
+    EXPECT_LE((rotvecFromQuat(q) - angle * axis).norm(), 1e-15 * angle + 1e-300) << angle;
+  }
+  EXPECT_EQ(rotvecFromQuat(V4(1, 0, 0, 0)).norm(), 0.0);
+}
+
+TEST(AttitudeError, QuaternionErrorEqualsTheQuaternionOfTheMatrixError) {
+  // quatError(quat(R_d), quat(R)) = quat(R_dᵀR) with q̃0 >= 0, for random pairs, near-identical
+  // pairs and errors near a half turn (where the sign choice matters).
+  std::mt19937 gen(5u);
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (int i = 0; i < 3000; ++i) {
+    const M3 R_d = rotationFromRotvec<double>(V3(N(gen), N(gen), N(gen)));
+    V3 axis(N(gen), N(gen), N(gen));
+    axis.normalize();
+    const double angle = (i % 3 == 0) ? 1e-6 * std::fabs(N(gen)) : (i % 3 == 1) ? M_PI - 1e-3 * std::fabs(N(gen))
+                                                                                 : M_PI * std::fabs(std::sin(N(gen)));
+    const M3 R = R_d * rotationFromRotvec<double>(angle * axis);
+    V4 q = quatFromRotation(R), q_d = quatFromRotation(R_d);
+    if (i % 2) q = -q;  // either sign of the measured quaternion
+    const V4 expected = quatFromRotation(M3(R_d.transpose() * R));
+    const V4 got = quatError(q_d, q);
+    EXPECT_GE(got(0), 0.0);
+    EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), 1e-14) << angle;
+  }
+}
+
 TEST(AttitudeError, IsZeroWhenTheAttitudeAndRateMatch) {
   const M3 R = rotationFromRotvec<double>(V3(0.4, -0.3, 2.0));
   const V3 wd(0.3, -0.1, 0.8);

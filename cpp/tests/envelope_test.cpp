@@ -110,6 +110,38 @@ TEST(ExpDecay, EqualsOneExponentialPerAxisBitForBit) {
   }
 }
 
+TEST(DecayClock, MatchesTheExponentialOfTheSummedTimeToRoundoff) {
+  // Advanced by a 250 Hz tick (attitude) or the alternating 8/12 ms position interval for 60 s:
+  // E = e^{−l t}, F = e^{−c t} with t the sum of the steps, relative error <= k·2ε (envelope.hpp).
+  const Vec3<double> l(1.0, 1.0, 0.5), c(5.0, 3.0, 5.0);
+  for (const bool alternating : {false, true}) {
+    pregme::DecayClock<double> clock;
+    clock.restart(l, c);
+    EXPECT_EQ(clock.E(), Vec3<double>::Ones());
+    double t = 0, worst = 0;
+    int k = 0;
+    for (; t < 60.0; ++k) {
+      const double dt = alternating ? (k % 2 ? 0.012 : 0.008) : 0.004;
+      clock.advance(dt);
+      t += dt;
+      for (int i = 0; i < 3; ++i) {
+        worst = std::fmax(worst, std::fabs(clock.E()(i) / std::exp(-l(i) * t) - 1));
+        if (c(i) * t < 600) worst = std::fmax(worst, std::fabs(clock.F()(i) / std::exp(-c(i) * t) - 1));
+      }
+    }
+    EXPECT_LT(worst, 2.0 * k * 2.2e-16) << alternating;
+    EXPECT_GT(worst, 0.0);  // a product, not the exponential: the test sees the difference
+  }
+  // restart() begins again from 1 with the new rates.
+  pregme::DecayClock<double> clock;
+  clock.restart(l, c);
+  clock.advance(0.5);
+  clock.restart(l, Vec3<double>(2, 2, 2));
+  clock.advance(0.5);
+  EXPECT_NEAR(clock.F()(0), std::exp(-1.0), 1e-16);
+  EXPECT_NEAR(clock.E()(2), std::exp(-0.25), 1e-16);
+}
+
 TEST(EnvelopeParams, ValidRanges) {
   auto p = paperPosition<double>();
   EXPECT_TRUE(p.valid());

@@ -32,9 +32,10 @@ struct DesiredAttitude {
 /// Guards: if ‖T_vec‖ < min_thrust, b3 = the third column of R_fallback (the previous R_d);
 /// if ‖b3×a‖ < 1e-3 (thrust axis along the heading), b2 = b3 × (the fallback's first column),
 /// and, if that is degenerate too, the fallback's second column projected. Flags report it.
+/// cos_yaw, sin_yaw: the heading of ψ_d (the controller keeps them while ψ_d is unchanged).
 template <typename S>
-DesiredAttitude<S> desiredAttitude(const Vec3<S>& T_vec, S yaw, const Mat3<S>& R_fallback,
-                                   S min_thrust) {
+DesiredAttitude<S> desiredAttitude(const Vec3<S>& T_vec, S cos_yaw, S sin_yaw,
+                                   const Mat3<S>& R_fallback, S min_thrust) {
   DesiredAttitude<S> out;
   out.thrust = T_vec.norm();
   Vec3<S> b3;
@@ -44,7 +45,7 @@ DesiredAttitude<S> desiredAttitude(const Vec3<S>& T_vec, S yaw, const Mat3<S>& R
   } else {
     b3 = T_vec / out.thrust;
   }
-  const Vec3<S> a(std::cos(yaw), std::sin(yaw), S(0));
+  const Vec3<S> a(cos_yaw, sin_yaw, S(0));
   Vec3<S> c = b3.cross(a);
   S cn = c.norm();
   const S kSingular = S(1e-3);
@@ -63,6 +64,12 @@ DesiredAttitude<S> desiredAttitude(const Vec3<S>& T_vec, S yaw, const Mat3<S>& R
   out.R_d.col(1) = b2;
   out.R_d.col(2) = b3;
   return out;
+}
+
+template <typename S>
+DesiredAttitude<S> desiredAttitude(const Vec3<S>& T_vec, S yaw, const Mat3<S>& R_fallback,
+                                   S min_thrust) {
+  return desiredAttitude(T_vec, S(std::cos(yaw)), S(std::sin(yaw)), R_fallback, min_thrust);
 }
 
 /// Q = q̃0 I + [q̃_v]x.
@@ -97,6 +104,29 @@ AttitudeError<S> attitudeError(const Mat3<S>& R, const Mat3<S>& R_d, const Vec3<
   return a;
 }
 
+/// q̃ = quat(R_dᵀR) from the unit quaternions of R_d and R: q̃ = q_d* ⊗ q, sign chosen so that
+/// q̃0 >= 0 (what quatFromRotation(R_dᵀR) gives, without the 3×3 product and its square root).
+template <typename S>
+Vec4<S> quatError(const Vec4<S>& q_d, const Vec4<S>& q) {
+  const Vec3<S> dv = q_d.template tail<3>(), v = q.template tail<3>();
+  const S w = q_d(0) * q(0) + dv.dot(v);
+  const Vec3<S> u = q_d(0) * v - q(0) * dv - dv.cross(v);
+  Vec4<S> e(w, u(0), u(1), u(2));
+  return w < S(0) ? Vec4<S>(-e) : e;
+}
+
+/// The drift term f (below) from its parts, all in the body frame: q̃ and its rates, ω̃, ω,
+/// R̃ᵀω_d, R̃ᵀω_d' and I⁻¹(ω×Iω) (the controller has them at hand: it reuses ω×Iω as the next
+/// observer input and rotates ω_d, ω_d' from the world frame).
+template <typename S>
+Vec3<S> attitudeDriftFrom(const Vec4<S>& q_err, const Vec3<S>& qv_dot, S q0_dot, const Vec3<S>& omega_err,
+                          const Vec3<S>& omega, const Vec3<S>& omega_d_body, const Vec3<S>& omega_d_dot_body,
+                          const Vec3<S>& inertia_inv_gyro) {
+  const Vec3<S> qv = q_err.template tail<3>();
+  const Vec3<S> inner = inertia_inv_gyro - omega.cross(omega_d_body) + omega_d_dot_body;
+  return S(0.5) * (q0_dot * omega_err + qv_dot.cross(omega_err) - (q_err(0) * inner + qv.cross(inner)));
+}
+
 /// The drift term f (see the header comment). Q is evaluated at q̃ (not the guarded q̃0).
 /// Evaluated with vectors only: Q x = q̃0 x + q̃_v × x, Q' x = q̃0' x + q̃_v' × x, and
 /// (R̃ᵀ)'ω_d = −ω × R̃ᵀω_d (the R̃ᵀ[ω_d]x ω_d term vanishes), so
@@ -105,12 +135,9 @@ template <typename S>
 Vec3<S> attitudeDrift(const AttitudeError<S>& a, const Vec3<S>& omega, const Vec3<S>& omega_d,
                       const Vec3<S>& omega_d_dot, const Mat3<S>& inertia,
                       const Mat3<S>& inertia_inv) {
-  const Vec3<S> qv = a.q_err.template tail<3>();
-  const Vec3<S> gyro = omega.cross(inertia * omega);
-  const Vec3<S> inner = inertia_inv * gyro - omega.cross(a.R_err.transpose() * omega_d) +
-                        a.R_err.transpose() * omega_d_dot;
-  return S(0.5) * (a.q0_dot * a.omega_err + a.qv_dot.cross(a.omega_err) -
-                   (a.q_err(0) * inner + qv.cross(inner)));
+  return attitudeDriftFrom(a.q_err, a.qv_dot, a.q0_dot, a.omega_err, omega,
+                           Vec3<S>(a.R_err.transpose() * omega_d), Vec3<S>(a.R_err.transpose() * omega_d_dot),
+                           Vec3<S>(inertia_inv * Vec3<S>(omega.cross(inertia * omega))));
 }
 
 }  // namespace pregme

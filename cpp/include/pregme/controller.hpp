@@ -240,6 +240,7 @@ class PreGMEController {
     params_ok_ = p.valid() && alloc_.configure(p.rotors);
     if (params_ok_) {
       inertia_inv_ = p.inertia.inverse();
+      inertia_diagonal_ = isDiagonal(p.inertia) && isDiagonal(inertia_inv_);
       EsoParams<S> ev{p.position.alpha, p.position.eps, p.w, p.d, p.gain};
       EsoParams<S> ew{p.attitude.alpha, p.attitude.eps, p.w, p.d, p.gain};
       eso_v_.setParams(ev);
@@ -252,6 +253,9 @@ class PreGMEController {
       T_lim_min_ = p.thrust_min_share * f_sum;
       T_lim_max_ = p.thrust_max_share * f_sum;
       tau_eso_ = p.eso_motor_model ? p.motor_time_constant : S(0);
+      motor_dt_ = S(-1);
+      tan_tilt_ = std::tan(p.tilt_max);
+      cos_tilt_ = std::cos(p.tilt_max);
     }
     is_reset_ = false;
     status_ = Status{};
@@ -311,9 +315,10 @@ class PreGMEController {
       restartAttitude(x, R, flags);
     } else if (p_.restart_attitude_envelope) {
       // ρ_q restarts; β_q goes on from where it is (same value and rate, a fresh decay).
-      const PresetSample<S> b = pre_q_.sample(diag_.t_manoeuvre_q);
+      const PresetSample<S> b = pre_q_.sampleFromDecays(clock_q_.E(), clock_q_.F());
       pre_q_.restart(b.beta, b.beta_dot);
       diag_.t_manoeuvre_q = S(0);
+      clock_q_.restart(p_.attitude.envelope.l, pre_q_.c());
     }
     if (p_.feasible_preset) have_R_d_prev_ = false;  // the restart's step in R_d is no rate
     status_.flags |= flags;
@@ -362,6 +367,7 @@ class PreGMEController {
       ++status_.attitude_stale_count;
       (void)appliedRotorThrust(dt);
       diag_.t_manoeuvre_q += dt;
+      clock_q_.advance(dt);
       t_int_ += dt;
       position_was_stale_ = true;  // the position ESO's input integral is void: re-base it
       status_.flags = flags;
@@ -375,16 +381,17 @@ class PreGMEController {
     const Vec4<S> f_mean = appliedRotorThrust(dt);
     const Vec4<S> wrench = alloc_.effectiveness() * f_mean;
     const Vec3<S> u_v = p_.gravity * e3() - (wrench(0) / p_.mass) * b3_prev_;
-    const Vec3<S> u_w = inertia_inv_ * (Vec3<S>(wrench.template tail<3>()) -
-                                        omega_prev_.cross(p_.inertia * omega_prev_));
+    const Vec3<S> u_w = inertiaInvTimes(Vec3<S>(Vec3<S>(wrench.template tail<3>()) - gyro_prev_));
     u_v_int_ += u_v * dt;
     t_int_ += dt;
     diag_.t_manoeuvre_q += dt;
+    clock_q_.advance(dt);
     eso_w_.update(x.omega_B, u_w, dt);
     // 2. Position loop.
     if (position_tick && position_was_stale_) {
       // First valid sample after an outage: the ESO is re-based (Δ̂_v kept), the integral restarts.
       diag_.t_manoeuvre_p += t_int_;
+      clock_p_.advance(t_int_);
       eso_v_.rebase(x.v_W);
       u_v_int_.setZero();
       t_int_ = S(0);
@@ -394,6 +401,7 @@ class PreGMEController {
       differentiateRd(S(1), flags);
     } else if (position_tick) {
       diag_.t_manoeuvre_p += t_int_;
+      clock_p_.advance(t_int_);
       eso_v_.update(x.v_W, u_v_int_ / t_int_, t_int_);
       const S dt_p = t_int_;
       u_v_int_.setZero();
@@ -418,9 +426,11 @@ class PreGMEController {
   static Vec3<S> e3() { return Vec3<S>(S(0), S(0), S(1)); }
 
   static bool inputFinite(const VehicleState<S>& x, const Setpoint<S>& sp) {
-    return x.p_W.allFinite() && x.v_W.allFinite() && x.q_WB.allFinite() &&
-           x.omega_B.allFinite() && x.q_WB.norm() > S(1e-6) && sp.p_W.allFinite() &&
-           sp.v_W.allFinite() && sp.a_W.allFinite() && std::isfinite(sp.yaw);
+    // v − v is 0 for a finite v and NaN for ±inf or NaN, so the sum is 0 exactly when all are finite.
+    const S z = (x.p_W - x.p_W).sum() + (x.v_W - x.v_W).sum() + (x.q_WB - x.q_WB).sum() +
+                (x.omega_B - x.omega_B).sum() + (sp.p_W - sp.p_W).sum() + (sp.v_W - sp.v_W).sum() +
+                (sp.a_W - sp.a_W).sum() + (sp.yaw - sp.yaw);
+    return z == S(0) && x.q_WB.squaredNorm() > S(1e-12);
   }
 
   AllocationResult<S> hoverCommand() const {
@@ -469,6 +479,7 @@ class PreGMEController {
     }
     diag_.c_p = pre_p_.c();
     diag_.t_manoeuvre_p = S(0);
+    clock_p_.restart(p_.position.envelope.l, pre_p_.c());
     diag_.rho_p = env_p_.rho(S(0));  // the log shows the restarted envelope from this tick on
     diag_.beta_p = xi;
     if ((xi.cwiseAbs().array() >= p_.position.envelope.rho0.array()).any()) flags |= kEnvelopeTooSmall;
@@ -479,14 +490,16 @@ class PreGMEController {
     const Vec3<S> qv = a.q_err.template tail<3>();
     pre_q_.restart(qv, a.qv_dot);
     diag_.t_manoeuvre_q = S(0);
+    clock_q_.restart(p_.attitude.envelope.l, pre_q_.c());
     if ((qv.cwiseAbs().array() >= p_.attitude.envelope.rho0.array()).any()) flags |= kEnvelopeTooSmall;
   }
 
   void positionLaw(const VehicleState<S>& x, const Setpoint<S>& sp, const Mat3<S>& R,
                    std::uint32_t& flags) {
     const LoopParams<S>& lp = p_.position;
+    const Vec3<S>& E = clock_p_.E();  // e^{−l t}, shared by ρ_p and β_p
     PresetSample<S> b;
-    if (p_.preset_trajectory) b = pre_p_.sample(diag_.t_manoeuvre_p);
+    if (p_.preset_trajectory) b = pre_p_.sampleFromDecays(E, clock_p_.F());
     const Vec3<S> xi = x.p_W - sp.p_W, xi_dot = x.v_W - sp.v_W;
     const Vec3<S> z = xi - b.beta, z_dot = xi_dot - b.beta_dot;
     const Vec3<S> s = z_dot + lp.Lambda.cwiseProduct(z);
@@ -495,22 +508,29 @@ class PreGMEController {
                                         lp.Lambda.cwiseProduct(z_dot) + lp.K.cwiseProduct(s));
     Vec3<S> T_vec = T_demand;
     if (p_.saturation_limits) {
-      const LimitedThrust<S> lim = limitThrustVector(T_demand, p_.tilt_max, T_lim_min_, T_lim_max_);
+      const LimitedThrust<S> lim = limitThrustVector(T_demand, p_.tilt_max, tan_tilt_, cos_tilt_, T_lim_min_, T_lim_max_);
       T_vec = lim.T_vec;
       if (lim.tilt_limited) flags |= kTiltLimited;
       if (lim.thrust_limited) flags |= kThrustLimited;
     }
     const Mat3<S> fallback = have_R_d_prev_ ? diag_.R_d : R;
-    const DesiredAttitude<S> da = desiredAttitude(T_vec, sp.yaw, fallback, p_.min_thrust);
+    if (sp.yaw != yaw_) {  // the heading's cos and sin, recomputed only when ψ_d changes
+      yaw_ = sp.yaw;
+      cos_yaw_ = std::cos(yaw_);
+      sin_yaw_ = std::sin(yaw_);
+    }
+    const DesiredAttitude<S> da = desiredAttitude(T_vec, cos_yaw_, sin_yaw_, fallback, p_.min_thrust);
     if (da.zero_thrust) flags |= kZeroThrustVector;
     if (da.heading_singular) flags |= kHeadingSingular;
-    diag_.rho_p = env_p_.rho(diag_.t_manoeuvre_p);
+    diag_.rho_p = env_p_.rhoFromDecay(E);
     diag_.beta_p = b.beta;
     diag_.z_p = z;
     diag_.s_p = s;
     diag_.T_vec = T_vec;
     diag_.T_vec_demand = T_demand;
     diag_.R_d = da.R_d;
+    q_d_ = quatFromRotation(da.R_d);
+    desiredRatesInWorld();
     diag_.thrust_cmd = da.zero_thrust ? S(0) : da.thrust;
     diag_.delta_hat_v = eso_v_.estimate();
   }
@@ -520,7 +540,8 @@ class PreGMEController {
       omega_d_f_.setZero();
       omega_d_dot_f_.setZero();
     } else if (have_R_d_prev_) {
-      const Vec3<S> raw = rotvecFromRotation(Mat3<S>(R_d_prev_.transpose() * diag_.R_d)) / dt_p;
+      // log(R_d,prevᵀ R_d) from the quaternions: quat(R_d,prevᵀR_d) = q_d,prev* ⊗ q_d.
+      const Vec3<S> raw = rotvecFromQuat(quatError(q_d_prev_, q_d_)) / dt_p;
       const S k = dt_p / (p_.omega_d_filter_s + dt_p);
       const Vec3<S> prev = omega_d_f_;
       omega_d_f_ += k * (raw - omega_d_f_);
@@ -529,10 +550,29 @@ class PreGMEController {
       omega_d_dot_f_ += k * (raw_dot - omega_d_dot_f_);
       if (clamp(omega_d_dot_f_, p_.omega_d_dot_max)) flags |= kOmegaDClamped;
     }
-    R_d_prev_ = diag_.R_d;
+    q_d_prev_ = q_d_;
     have_R_d_prev_ = true;
     diag_.omega_d = omega_d_f_;
     diag_.omega_d_dot = omega_d_dot_f_;
+    desiredRatesInWorld();
+  }
+
+  // R_d ω_d and R_d ω_d' (held between position ticks, as R_d and ω_d are).
+  void desiredRatesInWorld() {
+    omega_d_W_ = diag_.R_d * omega_d_f_;
+    omega_d_dot_W_ = diag_.R_d * omega_d_dot_f_;
+  }
+
+  static bool isDiagonal(const Mat3<S>& m) {
+    return m(0, 1) == S(0) && m(0, 2) == S(0) && m(1, 0) == S(0) && m(1, 2) == S(0) && m(2, 0) == S(0) &&
+           m(2, 1) == S(0);
+  }
+  // I v and I⁻¹ v; for a diagonal I the dropped terms are exact zeros, so the result is the same.
+  Vec3<S> inertiaTimes(const Vec3<S>& v) const {
+    return inertia_diagonal_ ? Vec3<S>(p_.inertia.diagonal().cwiseProduct(v)) : Vec3<S>(p_.inertia * v);
+  }
+  Vec3<S> inertiaInvTimes(const Vec3<S>& v) const {
+    return inertia_diagonal_ ? Vec3<S>(inertia_inv_.diagonal().cwiseProduct(v)) : Vec3<S>(inertia_inv_ * v);
   }
 
   static bool clamp(Vec3<S>& v, S limit) {
@@ -546,35 +586,45 @@ class PreGMEController {
 
   void attitudeLawAndAllocate(const VehicleState<S>& x, const Mat3<S>& R, std::uint32_t& flags) {
     const LoopParams<S>& lq = p_.attitude;
+    const Vec3<S>& E = clock_q_.E();  // e^{−l t}, shared by ρ_q and β_q
     PresetSample<S> b;
-    if (p_.preset_trajectory) b = pre_q_.sample(diag_.t_manoeuvre_q);
-    const AttitudeError<S> a = attitudeError(R, diag_.R_d, x.omega_B, omega_d_f_);
-    const Vec3<S> qv = a.q_err.template tail<3>();
-    const Vec3<S> z = qv - b.beta, z_dot = a.qv_dot - b.beta_dot;
+    if (p_.preset_trajectory) b = pre_q_.sampleFromDecays(E, clock_q_.F());
+    // Attitude error (attitude.hpp) from quaternions, q̃ = q_d* ⊗ q, and R̃ᵀω_d = Rᵀ(R_d ω_d) with
+    // R_d ω_d, R_d ω_d' kept from the position tick: no R_dᵀR product, no matrix→quaternion.
+    const Vec4<S> q_err = quatError(q_d_, Vec4<S>(x.q_WB / x.q_WB.norm()));
+    const Vec3<S> qv = q_err.template tail<3>();
+    const Vec3<S> omega_d_body = R.transpose() * omega_d_W_;
+    const Vec3<S> omega_d_dot_body = R.transpose() * omega_d_dot_W_;
+    const Vec3<S> omega_err = x.omega_B - omega_d_body;
+    const Vec3<S> qv_dot = S(0.5) * (q_err(0) * omega_err + qv.cross(omega_err));  // ½Qω̃
+    const S q0_dot = S(-0.5) * qv.dot(omega_err);
+    const Vec3<S> z = qv - b.beta, z_dot = qv_dot - b.beta_dot;
     const Vec3<S> s = z_dot + lq.Lambda.cwiseProduct(z);
-    const Vec3<S> f = attitudeDrift(a, x.omega_B, omega_d_f_, omega_d_dot_f_, p_.inertia, inertia_inv_);
+    const Vec3<S> gyro = x.omega_B.cross(inertiaTimes(x.omega_B));  // ω×Iω, also the next tick's ESO input
+    const Vec3<S> f = attitudeDriftFrom(q_err, qv_dot, q0_dot, omega_err, x.omega_B, omega_d_body,
+                                        omega_d_dot_body, inertiaInvTimes(gyro));
     const Vec3<S> dh = p_.eso_compensation ? eso_w_.estimate() : Vec3<S>(Vec3<S>::Zero());
     // Q_g⁻¹ in closed form: (q0 I + [v]x)⁻¹ = (q0² I + v vᵀ − q0 [v]x) / (q0 (q0² + |v|²)).
-    S q0 = a.q_err(0);
+    S q0 = q_err(0);
     if (q0 < p_.q0_min) {
       q0 = p_.q0_min;
       flags |= kQ0Guard;
       ++status_.q0_guard_count;
     }
     // Both applied as vectors: Q x = q̃0 x + q̃_v × x, and Q_g⁻¹ x from the closed form above.
-    const Vec3<S> rhs = -f - S(0.5) * (a.q_err(0) * dh + qv.cross(dh)) + b.beta_ddot -
+    const Vec3<S> rhs = -f - S(0.5) * (q_err(0) * dh + qv.cross(dh)) + b.beta_ddot -
                         lq.Lambda.cwiseProduct(z_dot) - lq.K.cwiseProduct(s);
     const Vec3<S> Q_inv_rhs = (q0 * q0 * rhs + qv * qv.dot(rhs) - q0 * qv.cross(rhs)) /
                               (q0 * (q0 * q0 + qv.squaredNorm()));
-    const Vec3<S> tau = S(2) * p_.inertia * Q_inv_rhs;
-    diag_.rho_q = env_q_.rho(diag_.t_manoeuvre_q);
+    const Vec3<S> tau = S(2) * inertiaTimes(Q_inv_rhs);
+    diag_.rho_q = env_q_.rhoFromDecay(E);
     diag_.beta_q = b.beta;
     diag_.z_q = z;
     diag_.s_q = s;
-    diag_.q_err = a.q_err;
+    diag_.q_err = q_err;
     diag_.delta_hat_w = eso_w_.estimate();
     diag_.torque_cmd = tau;
-    if (!tau.allFinite() || !std::isfinite(diag_.thrust_cmd)) {  // cannot happen with finite input
+    if (!((tau - tau).sum() + (diag_.thrust_cmd - diag_.thrust_cmd) == S(0))) {  // not finite: cannot happen with finite input
       flags |= kInvalidInput;
       return;  // keep the previous command
     }
@@ -582,7 +632,7 @@ class PreGMEController {
     if (last_.thrust_saturated) flags |= kThrustSaturated;
     if (last_.torque_saturated) flags |= kTorqueSaturated;
     b3_prev_ = R.col(2);
-    omega_prev_ = x.omega_B;
+    gyro_prev_ = gyro;
   }
 
   // Mean rotor thrust over the last dt seconds under the first-order motor model, driven by the
@@ -593,32 +643,42 @@ class PreGMEController {
       rotor_applied_ = cmd;
       return cmd;
     }
-    const S a = std::exp(-dt / tau_eso_);
+    if (dt != motor_dt_) {  // the factors depend on dt alone: recomputed only when it changes
+      motor_dt_ = dt;
+      motor_a_ = std::exp(-dt / tau_eso_);
+      // ∫ over [0, dt] of cmd + gap·e^{−t/τ}, divided by dt.
+      motor_mean_ = tau_eso_ / dt * (S(1) - motor_a_);
+    }
     const Vec4<S> gap = rotor_applied_ - cmd;
-    // ∫ over [0, dt] of cmd + gap·e^{−t/τ}, divided by dt.
-    const S mean_factor = tau_eso_ / dt * (S(1) - a);
-    rotor_applied_ = cmd + a * gap;
-    return cmd + mean_factor * gap;
+    rotor_applied_ = cmd + motor_a_ * gap;
+    return cmd + motor_mean_ * gap;
   }
 
   ControllerParams<S> p_{};
   bool params_ok_ = false;
   bool is_reset_ = false;
   Mat3<S> inertia_inv_ = Mat3<S>::Identity();
+  bool inertia_diagonal_ = true;  // I and I⁻¹ diagonal (the usual case): products of 3, not 9 terms
   VariableGainEso<S> eso_v_{}, eso_w_{};
   PerformanceEnvelope<S> env_p_{}, env_q_{};
   PresetTrajectory<S> pre_p_{}, pre_q_{};
+  DecayClock<S> clock_p_{}, clock_q_{};                  // e^{−lt}, e^{−ct} at t_manoeuvre_p, _q
   Allocator<S> alloc_{};
   S T_lim_min_ = S(0), T_lim_max_ = S(0);                // position law's collective thrust limits, N
   S tau_eso_ = S(0);                                     // motor lag of the ESOs' input model, s
+  S motor_dt_ = S(-1), motor_a_ = S(0), motor_mean_ = S(0);  // e^{−dt/τ} and the mean's factor for motor_dt_
+  S tan_tilt_ = S(1), cos_tilt_ = S(0);                  // of tilt_max (limitThrustVector)
+  S yaw_ = S(0), cos_yaw_ = S(1), sin_yaw_ = S(0);       // the heading of the last position tick
+  Vec3<S> gyro_prev_ = Vec3<S>::Zero();                  // ω×Iω at the previous tick
   Vec3<S> u_v_int_ = Vec3<S>::Zero();
   S t_int_ = S(0);
   Vec4<S> rotor_applied_ = Vec4<S>::Zero();              // modelled rotor thrusts, N
   Vec3<S> b3_prev_ = Vec3<S>::UnitZ();                   // R n at the previous tick
-  Vec3<S> omega_prev_ = Vec3<S>::Zero();                 // ω at the previous tick, rad/s
-  Mat3<S> R_d_prev_ = Mat3<S>::Identity();
+  Vec4<S> q_d_prev_ = Vec4<S>(S(1), S(0), S(0), S(0));  // quat(R_d) at the previous position tick
   bool have_R_d_prev_ = false;
   Vec3<S> omega_d_f_ = Vec3<S>::Zero(), omega_d_dot_f_ = Vec3<S>::Zero();
+  Vec4<S> q_d_ = Vec4<S>(S(1), S(0), S(0), S(0));       // quat(R_d), q0 >= 0
+  Vec3<S> omega_d_W_ = Vec3<S>::Zero(), omega_d_dot_W_ = Vec3<S>::Zero();  // R_d ω_d, R_d ω_d'
   Diagnostics<S> diag_{};
   VehicleState<S> last_valid_{};                         // newest usable measurements
   bool position_was_stale_ = false;                      // re-base the position ESO at the next tick

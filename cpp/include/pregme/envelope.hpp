@@ -52,9 +52,10 @@ class PerformanceEnvelope {
   const EnvelopeParams<S>& params() const { return p_; }
 
   /// ρ(t), t >= 0 seconds since the start of the manoeuvre (negative t is clamped to 0).
-  Vec3<S> rho(S t) const {
-    const S tt = t > S(0) ? t : S(0);
-    const Vec3<S> E = expDecay(p_.l, tt);
+  Vec3<S> rho(S t) const { return rhoFromDecay(expDecay(p_.l, t > S(0) ? t : S(0))); }
+
+  /// ρ from E = e^{−l t} per axis (the controller shares E with the preset trajectory).
+  Vec3<S> rhoFromDecay(const Vec3<S>& E) const {
     Vec3<S> r;
     for (int i = 0; i < 3; ++i) r(i) = (p_.rho0(i) - p_.rho_inf(i)) * E(i) + p_.rho_inf(i);
     return r;
@@ -99,8 +100,12 @@ class PresetTrajectory {
   /// β, β', β'' at t seconds since restart() (negative t is clamped to 0).
   PresetSample<S> sample(S t) const {
     const S tt = t > S(0) ? t : S(0);
+    return sampleFromDecays(expDecay(p_.l, tt), expDecay(c_, tt));
+  }
+
+  /// The same from E = e^{−l t} and F = e^{−c t} per axis at one t.
+  PresetSample<S> sampleFromDecays(const Vec3<S>& Es, const Vec3<S>& Fs) const {
     PresetSample<S> s;
-    const Vec3<S> Es = expDecay(p_.l, tt), Fs = expDecay(c_, tt);
     for (int i = 0; i < 3; ++i) {
       const S l = p_.l(i), c = c_(i), b = b_(i);
       const S E = Es(i), F = Fs(i);
@@ -117,6 +122,48 @@ class PresetTrajectory {
   Vec3<S> c_ = Vec3<S>::Constant(S(5));
   Vec3<S> beta0_ = Vec3<S>::Zero();
   Vec3<S> b_ = Vec3<S>::Zero();
+};
+
+/// E = e^{−l t} and F = e^{−c t} per axis of a manoeuvre's clock t, advanced with it by
+/// multiplication, E ← E·e^{−l Δt}: no exponential per tick once the factors of a Δt are known.
+/// The factors of the last two distinct Δt are kept (the position loop's interval alternates
+/// between 2 and 3 attitude ticks). Against e^{−l t} with t the sum of the Δt, E differs by the
+/// rounding of each product and factor: relative error <= k·2ε after k steps (ε the unit
+/// roundoff; 1e-12 after 10⁴ ticks in double; the float firmware's tolerance holds it too, and
+/// E → 0 as k grows, so the absolute error stays below 2ε/(e·l·Δt)).
+template <typename S>
+class DecayClock {
+ public:
+  /// t = 0 with the rates l and c (per axis, 1/s): E = F = 1.
+  void restart(const Vec3<S>& l, const Vec3<S>& c) {
+    l_ = l;
+    c_ = c;
+    E_.setOnes();
+    F_.setOnes();
+    dt_[0] = dt_[1] = S(-1);
+  }
+  /// t ← t + dt (dt > 0).
+  void advance(S dt) {
+    int k = dt == dt_[0] ? 0 : dt == dt_[1] ? 1 : -1;
+    if (k < 0) {
+      k = next_;
+      next_ = 1 - next_;
+      dt_[k] = dt;
+      fE_[k] = expDecay(l_, dt);
+      fF_[k] = expDecay(c_, dt);
+    }
+    E_ = E_.cwiseProduct(fE_[k]);
+    F_ = F_.cwiseProduct(fF_[k]);
+  }
+  const Vec3<S>& E() const { return E_; }  ///< e^{−l t}
+  const Vec3<S>& F() const { return F_; }  ///< e^{−c t}
+
+ private:
+  Vec3<S> l_ = Vec3<S>::Ones(), c_ = Vec3<S>::Ones();
+  Vec3<S> E_ = Vec3<S>::Ones(), F_ = Vec3<S>::Ones();
+  S dt_[2] = {S(-1), S(-1)};
+  Vec3<S> fE_[2] = {Vec3<S>::Ones(), Vec3<S>::Ones()}, fF_[2] = {Vec3<S>::Ones(), Vec3<S>::Ones()};
+  int next_ = 0;
 };
 
 /// max over t >= 0 of |β''(t)| for one axis (header comment), l > 0, c > 0.

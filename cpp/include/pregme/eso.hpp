@@ -147,7 +147,8 @@ class VariableGainEso {
   /// One step: x_k is the new measurement, u the input applied over the last dt seconds.
   /// Returns false (and changes nothing) on non-finite input or dt <= 0.
   bool update(const Vec3<S>& x, const Vec3<S>& u, S dt) {
-    if (!(dt > S(0)) || !std::isfinite(dt) || !x.allFinite() || !u.allFinite()) return false;
+    // v − v is 0 for a finite v and NaN otherwise: one sum checks all six inputs.
+    if (!(dt > S(0)) || !std::isfinite(dt) || !((x - x).sum() + (u - u).sum() == S(0))) return false;
     for (int i = 0; i < 3; ++i) {
       const S kappa = dt * p_.alpha(i) / p_.eps(i);
       const S e_minus = x(i) - (h_(i) + dt * u(i));

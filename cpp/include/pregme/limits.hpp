@@ -63,17 +63,19 @@ struct LimitedThrust {
 };
 
 /// The thrust-vector limit of the header comment. tilt_max ∈ (0, π/2] rad, 0 <= T_min < T_max, N.
+/// tan_tilt and cos_tilt are tan and cos of tilt_max (the controller computes them once).
 template <typename S>
-LimitedThrust<S> limitThrustVector(const Vec3<S>& T_vec, S tilt_max, S T_min, S T_max) {
+LimitedThrust<S> limitThrustVector(const Vec3<S>& T_vec, S tilt_max, S tan_tilt_max, S cos_tilt_max,
+                                   S T_min, S T_max) {
   LimitedThrust<S> out;
   S v = T_vec(2);
   Vec3<S> h(T_vec(0), T_vec(1), S(0));
   const S hn = h.norm();
   const bool has_tilt_limit = tilt_max < S(1.5707963);
-  const S tan_tilt = has_tilt_limit ? std::tan(tilt_max) : S(1);
+  const S tan_tilt = has_tilt_limit ? tan_tilt_max : S(1);
   if (v < T_min) { v = T_min; out.thrust_limited = true; }
   if (has_tilt_limit && v < hn / tan_tilt) {
-    v = std::fmin(hn / tan_tilt, T_max * std::cos(tilt_max));
+    v = std::fmin(hn / tan_tilt, T_max * cos_tilt_max);
     out.tilt_limited = true;
   }
   if (v > T_max) { v = T_max; out.thrust_limited = true; }
@@ -86,6 +88,11 @@ LimitedThrust<S> limitThrustVector(const Vec3<S>& T_vec, S tilt_max, S T_min, S 
   }
   out.T_vec = Vec3<S>(h(0), h(1), v);
   return out;
+}
+
+template <typename S>
+LimitedThrust<S> limitThrustVector(const Vec3<S>& T_vec, S tilt_max, S T_min, S T_max) {
+  return limitThrustVector(T_vec, tilt_max, S(std::tan(tilt_max)), S(std::cos(tilt_max)), T_min, T_max);
 }
 
 /// Inputs of feasiblePresetRate() (header comment), all per position axis where a Vec3.

@@ -86,15 +86,27 @@ Mat3<S> rotationFromRotvec(const Vec3<S>& theta) {
   return Mat3<S>::Identity() + (std::sin(a) / a) * k + ((S(1) - std::cos(a)) / (a * a)) * k * k;
 }
 
+/// Rotation vector (axis × angle, |angle| <= π) of a unit quaternion with q0 >= 0:
+/// 2·atan2(|q_v|, q0)·q_v/|q_v|. For |q_v| < 2e-3·q0 (a rotation below 0.23°, the usual step of a
+/// desired attitude between two samples) atan(x)/x = 1 − x²/3 + x⁴/5 − x⁶/7 with x = |q_v|/q0,
+/// whose first omitted term x⁸/9 < 3e-23 is far below the double rounding: no atan2 call.
+template <typename S>
+Vec3<S> rotvecFromQuat(const Vec4<S>& q) {
+  const Vec3<S> qv = q.template tail<3>();
+  const S sn2 = qv.squaredNorm();
+  if (sn2 < S(4e-6) * q(0) * q(0)) {
+    const S x2 = sn2 / (q(0) * q(0));
+    return (S(2) / q(0) * (S(1) - x2 * (S(1) / S(3) - x2 * (S(0.2) - x2 / S(7))))) * qv;
+  }
+  const S sn = std::sqrt(sn2);
+  return (S(2) * std::atan2(sn, q(0)) / sn) * qv;
+}
+
 /// Rotation vector (axis × angle, |angle| <= π) of a rotation matrix: the inverse of
 /// rotationFromRotvec(), through the robust quaternion conversion.
 template <typename S>
 Vec3<S> rotvecFromRotation(const Mat3<S>& r) {
-  const Vec4<S> q = quatFromRotation(r);  // q(0) >= 0
-  const Vec3<S> qv = q.template tail<3>();
-  const S sn = qv.norm();
-  if (sn < S(1e-6)) return S(2) * qv;  // angle ≈ 2·sn, exact to O(sn³)
-  return (S(2) * std::atan2(sn, q(0)) / sn) * qv;
+  return rotvecFromQuat(Vec4<S>(quatFromRotation(r)));
 }
 
 /// e^{−k_i·t} per axis. One exponential serves the axes whose rates are equal (the presets'
