@@ -8,7 +8,11 @@
 # 3892 (float) per update; the cheaper update (issue 15 item 2: ESO warm start, vector attitude
 # terms, shared exponentials) 2914 / 2720; with the actuator-limit pieces of issue 11 on top (the
 # thrust-vector limit every position tick, the feasible-c search at each manoeuvre restart, here one
-# per 4000 updates) 3070 / 2864 on the merged main.
+# per 4000 updates) 3070 / 2864 on the merged main; the second cost pass of issue 15 item 2
+# (attitude error and ω_d from quaternions, decay clocks instead of exponentials per tick, the
+# observers' e^{−|e|} from its last value, factors kept until their inputs change; golden run:
+# tests/test_core_golden.py) 2127 / 2149, against 1425 for our PX4 cascade
+# (benchmarks/baselines_callgrind.sh): 1.49x in double.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${PYTHON:-$PWD/.venv/bin/python}

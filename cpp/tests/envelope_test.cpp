@@ -112,18 +112,20 @@ TEST(ExpDecay, EqualsOneExponentialPerAxisBitForBit) {
 
 TEST(DecayClock, MatchesTheExponentialOfTheSummedTimeToRoundoff) {
   // Advanced by a 250 Hz tick (attitude) or the alternating 8/12 ms position interval for 60 s:
-  // E = e^{−l t}, F = e^{−c t} with t the sum of the steps, relative error <= k·2ε (envelope.hpp).
+  // E = e^{−l t}, F = e^{−c t}, t the exact sum of the k steps (counted, not accumulated: a
+  // running sum has rounding errors of its own), relative error <= k·2ε (envelope.hpp).
   const Vec3<double> l(1.0, 1.0, 0.5), c(5.0, 3.0, 5.0);
   for (const bool alternating : {false, true}) {
     pregme::DecayClock<double> clock;
     clock.restart(l, c);
     EXPECT_EQ(clock.E(), Vec3<double>::Ones());
     double t = 0, worst = 0;
-    int k = 0;
+    int k = 0, n8 = 0, n12 = 0;
     for (; t < 60.0; ++k) {
       const double dt = alternating ? (k % 2 ? 0.012 : 0.008) : 0.004;
       clock.advance(dt);
-      t += dt;
+      (dt == 0.012 ? n12 : n8) += 1;
+      t = alternating ? n8 * 0.008 + n12 * 0.012 : n8 * 0.004;
       for (int i = 0; i < 3; ++i) {
         worst = std::fmax(worst, std::fabs(clock.E()(i) / std::exp(-l(i) * t) - 1));
         if (c(i) * t < 600) worst = std::fmax(worst, std::fabs(clock.F()(i) / std::exp(-c(i) * t) - 1));

@@ -280,7 +280,8 @@ class PreGMEController {
       status_.flags = kInvalidInput | kNotReset;
       return false;
     }
-    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    q_unit_ = x.q_WB / x.q_WB.norm();  // > 1e-6 (inputFinite)
+    const Mat3<S> R = rotationFromUnitQuat(q_unit_);
     eso_v_.reset(x.v_W);
     eso_w_.reset(x.omega_B);
     last_valid_ = x;
@@ -334,16 +335,21 @@ class PreGMEController {
     const bool pos_stale = !health.position_valid || !(health.position_age >= S(0)) ||
                            !(health.position_age <= p_.max_position_age);
     const bool att_stale = !health.attitude_valid;
-    // Stale parts are replaced by the last valid ones before the finiteness check.
-    VehicleState<S> x = x_in;
-    if (pos_stale) {
-      x.p_W = last_valid_.p_W;
-      x.v_W = last_valid_.v_W;
+    // Stale parts are replaced by the last valid ones before the finiteness check (a copy of the
+    // input only then).
+    VehicleState<S> x_held;
+    if (pos_stale || att_stale) {
+      x_held = x_in;
+      if (pos_stale) {
+        x_held.p_W = last_valid_.p_W;
+        x_held.v_W = last_valid_.v_W;
+      }
+      if (att_stale) {
+        x_held.q_WB = last_valid_.q_WB;
+        x_held.omega_B = last_valid_.omega_B;
+      }
     }
-    if (att_stale) {
-      x.q_WB = last_valid_.q_WB;
-      x.omega_B = last_valid_.omega_B;
-    }
+    const VehicleState<S>& x = (pos_stale || att_stale) ? x_held : x_in;
     if (!params_ok_) flags |= kInvalidParams;
     if (!is_reset_) flags |= kNotReset;
     if (!inputFinite(x, sp) || !(dt > S(0)) || !std::isfinite(dt)) flags |= kInvalidInput;
@@ -376,7 +382,8 @@ class PreGMEController {
     last_valid_.q_WB = x.q_WB;
     last_valid_.omega_B = x.omega_B;
     if (pos_stale) position_tick = false;
-    const Mat3<S> R = rotationFromQuat(x.q_WB);
+    q_unit_ = x.q_WB / x.q_WB.norm();  // > 1e-6 (inputFinite)
+    const Mat3<S> R = rotationFromUnitQuat(q_unit_);
     // 1. The input applied over the last interval, then the attitude ESO.
     const Vec4<S> f_mean = appliedRotorThrust(dt);
     const Vec4<S> wrench = alloc_.effectiveness() * f_mean;
@@ -498,8 +505,7 @@ class PreGMEController {
                    std::uint32_t& flags) {
     const LoopParams<S>& lp = p_.position;
     const Vec3<S>& E = clock_p_.E();  // e^{−l t}, shared by ρ_p and β_p
-    PresetSample<S> b;
-    if (p_.preset_trajectory) b = pre_p_.sampleFromDecays(E, clock_p_.F());
+    const PresetSample<S> b = p_.preset_trajectory ? pre_p_.sampleFromDecays(E, clock_p_.F()) : PresetSample<S>{};
     const Vec3<S> xi = x.p_W - sp.p_W, xi_dot = x.v_W - sp.v_W;
     const Vec3<S> z = xi - b.beta, z_dot = xi_dot - b.beta_dot;
     const Vec3<S> s = z_dot + lp.Lambda.cwiseProduct(z);
@@ -587,11 +593,10 @@ class PreGMEController {
   void attitudeLawAndAllocate(const VehicleState<S>& x, const Mat3<S>& R, std::uint32_t& flags) {
     const LoopParams<S>& lq = p_.attitude;
     const Vec3<S>& E = clock_q_.E();  // e^{−l t}, shared by ρ_q and β_q
-    PresetSample<S> b;
-    if (p_.preset_trajectory) b = pre_q_.sampleFromDecays(E, clock_q_.F());
+    const PresetSample<S> b = p_.preset_trajectory ? pre_q_.sampleFromDecays(E, clock_q_.F()) : PresetSample<S>{};
     // Attitude error (attitude.hpp) from quaternions, q̃ = q_d* ⊗ q, and R̃ᵀω_d = Rᵀ(R_d ω_d) with
     // R_d ω_d, R_d ω_d' kept from the position tick: no R_dᵀR product, no matrix→quaternion.
-    const Vec4<S> q_err = quatError(q_d_, Vec4<S>(x.q_WB / x.q_WB.norm()));
+    const Vec4<S> q_err = quatError(q_d_, q_unit_);
     const Vec3<S> qv = q_err.template tail<3>();
     const Vec3<S> omega_d_body = R.transpose() * omega_d_W_;
     const Vec3<S> omega_d_dot_body = R.transpose() * omega_d_dot_W_;
@@ -678,6 +683,7 @@ class PreGMEController {
   bool have_R_d_prev_ = false;
   Vec3<S> omega_d_f_ = Vec3<S>::Zero(), omega_d_dot_f_ = Vec3<S>::Zero();
   Vec4<S> q_d_ = Vec4<S>(S(1), S(0), S(0), S(0));       // quat(R_d), q0 >= 0
+  Vec4<S> q_unit_ = Vec4<S>(S(1), S(0), S(0), S(0));    // the measured q_WB normalised, this tick
   Vec3<S> omega_d_W_ = Vec3<S>::Zero(), omega_d_dot_W_ = Vec3<S>::Zero();  // R_d ω_d, R_d ω_d'
   Diagnostics<S> diag_{};
   VehicleState<S> last_valid_{};                         // newest usable measurements

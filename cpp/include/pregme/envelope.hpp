@@ -47,8 +47,8 @@ template <typename S>
 class PerformanceEnvelope {
  public:
   PerformanceEnvelope() = default;
-  explicit PerformanceEnvelope(const EnvelopeParams<S>& p) : p_(p) {}
-  void setParams(const EnvelopeParams<S>& p) { p_ = p; }
+  explicit PerformanceEnvelope(const EnvelopeParams<S>& p) : p_(p), span_(p.rho0 - p.rho_inf) {}
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; span_ = p.rho0 - p.rho_inf; }
   const EnvelopeParams<S>& params() const { return p_; }
 
   /// ρ(t), t >= 0 seconds since the start of the manoeuvre (negative t is clamped to 0).
@@ -57,12 +57,13 @@ class PerformanceEnvelope {
   /// ρ from E = e^{−l t} per axis (the controller shares E with the preset trajectory).
   Vec3<S> rhoFromDecay(const Vec3<S>& E) const {
     Vec3<S> r;
-    for (int i = 0; i < 3; ++i) r(i) = (p_.rho0(i) - p_.rho_inf(i)) * E(i) + p_.rho_inf(i);
+    for (int i = 0; i < 3; ++i) r(i) = span_(i) * E(i) + p_.rho_inf(i);
     return r;
   }
 
  private:
   EnvelopeParams<S> p_{};
+  Vec3<S> span_ = Vec3<S>::Constant(S(0.9));  // ρ0 − ρ∞
 };
 
 /// β(t), β'(t), β''(t) of one manoeuvre.
@@ -78,8 +79,8 @@ template <typename S>
 class PresetTrajectory {
  public:
   PresetTrajectory() = default;
-  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p), c_(p.c) {}
-  void setParams(const EnvelopeParams<S>& p) { p_ = p; c_ = p.c; }
+  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p), c_(p.c) { factors(); }
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; c_ = p.c; factors(); }
   const EnvelopeParams<S>& params() const { return p_; }
 
   /// Start a manoeuvre from the error ξ̃(0) and its rate ξ̃'(0), with the configured c.
@@ -90,6 +91,7 @@ class PresetTrajectory {
     beta0_ = xi0;
     b_ = p_.l.cwiseProduct(xi0) + xi0_dot;
     c_ = c;
+    factors();
   }
 
   const Vec3<S>& beta0() const { return beta0_; }
@@ -107,12 +109,11 @@ class PresetTrajectory {
   PresetSample<S> sampleFromDecays(const Vec3<S>& Es, const Vec3<S>& Fs) const {
     PresetSample<S> s;
     for (int i = 0; i < 3; ++i) {
-      const S l = p_.l(i), c = c_(i), b = b_(i);
       const S E = Es(i), F = Fs(i);
-      const S A = beta0_(i) + (b / c) * (S(1) - F);
+      const S A = beta0_(i) + b_over_c_(i) * (S(1) - F);
       s.beta(i) = E * A;
-      s.beta_dot(i) = E * (b * F - l * A);
-      s.beta_ddot(i) = E * (l * l * A - (c + S(2) * l) * b * F);
+      s.beta_dot(i) = E * (b_(i) * F - p_.l(i) * A);
+      s.beta_ddot(i) = E * (l2_(i) * A - k2b_(i) * F);
     }
     return s;
   }
@@ -122,15 +123,25 @@ class PresetTrajectory {
   Vec3<S> c_ = Vec3<S>::Constant(S(5));
   Vec3<S> beta0_ = Vec3<S>::Zero();
   Vec3<S> b_ = Vec3<S>::Zero();
+  void factors() {  // the constant factors of sampleFromDecays, once per manoeuvre
+    for (int i = 0; i < 3; ++i) {
+      b_over_c_(i) = b_(i) / c_(i);
+      l2_(i) = p_.l(i) * p_.l(i);
+      k2b_(i) = (c_(i) + S(2) * p_.l(i)) * b_(i);
+    }
+  }
+
+  Vec3<S> b_over_c_ = Vec3<S>::Zero(), l2_ = Vec3<S>::Ones(), k2b_ = Vec3<S>::Zero();  // b/c, l², (c + 2l)b
 };
 
 /// E = e^{−l t} and F = e^{−c t} per axis of a manoeuvre's clock t, advanced with it by
 /// multiplication, E ← E·e^{−l Δt}: no exponential per tick once the factors of a Δt are known.
 /// The factors of the last two distinct Δt are kept (the position loop's interval alternates
-/// between 2 and 3 attitude ticks). Against e^{−l t} with t the sum of the Δt, E differs by the
-/// rounding of each product and factor: relative error <= k·2ε after k steps (ε the unit
-/// roundoff; 1e-12 after 10⁴ ticks in double; the float firmware's tolerance holds it too, and
-/// E → 0 as k grows, so the absolute error stays below 2ε/(e·l·Δt)).
+/// between 2 and 3 attitude ticks). Against e^{−l t} with t the exact sum of the Δt, E differs by
+/// the rounding of each product and factor: relative error <= k·2ε after k steps (ε the unit
+/// roundoff; 4e-12 after 10⁴ ticks in double; E → 0 as k grows, so the absolute error stays
+/// below 2ε/(e·l·Δt)). The exponential of the running sum t (t += Δt) it replaces was no closer:
+/// that sum's own rounding, up to k·ε·t, enters the exponent times l.
 template <typename S>
 class DecayClock {
  public:

@@ -81,16 +81,21 @@ struct GainAndSlope {
   S g, slope;
 };
 
+/// gainAndSlope() with a = e^{−|e|} given (the observer updates it from its last value).
 template <typename S>
-GainAndSlope<S> gainAndSlope(S e, S w, S d) {
+GainAndSlope<S> gainAndSlopeFromDecay(S e, S a, S w, S d) {
   const S ae = std::fabs(e);
-  const S a = std::exp(-ae);
   const S inv = S(1) / (S(1) + a * a);
   const S half_d_sech = d * a * inv;           // (d/2)·sech e
   const S den = w + half_d_sech;
   const S g = e / den;
   const S tanh_e_e = ae * (S(1) - a * a) * inv;  // tanh(e)·e >= 0
   return {g, (S(1) + half_d_sech * tanh_e_e / den) / den};
+}
+
+template <typename S>
+GainAndSlope<S> gainAndSlope(S e, S w, S d) {
+  return gainAndSlopeFromDecay(e, S(std::exp(-std::fabs(e))), w, d);
 }
 
 /// An upper bound of |g''(e)| over all e (0 for the linear gain), for the solver's stopping
@@ -122,8 +127,11 @@ class VariableGainEso {
     slope0_ = gainFunctionSlope(S(0), p.w, p.d, p.gain);
     curvature_max_ = gainCurvatureBound(p.w, p.d, p.gain);
     den_max_ = p.w + S(0.5) * p.d;
+    for (int i = 0; i < 3; ++i) gain_(i) = p.alpha(i) / p.eps(i);
+    kappa_dt_[0] = kappa_dt_[1] = S(-1);
     g_.setZero();
     slope_.setConstant(slope0_);
+    forgetDecays();
   }
   const EsoParams<S>& params() const { return p_; }
 
@@ -134,6 +142,7 @@ class VariableGainEso {
     delta_hat_.setZero();
     g_.setZero();
     slope_.setConstant(slope0_);
+    forgetDecays();
   }
 
   /// Continue from a measurement x after a gap (frozen observer): h = x − e with the error e
@@ -149,12 +158,20 @@ class VariableGainEso {
   bool update(const Vec3<S>& x, const Vec3<S>& u, S dt) {
     // v − v is 0 for a finite v and NaN otherwise: one sum checks all six inputs.
     if (!(dt > S(0)) || !std::isfinite(dt) || !((x - x).sum() + (u - u).sum() == S(0))) return false;
+    // κ = dt·α/ε for the last two distinct dt (the position loop's interval alternates).
+    int k = dt == kappa_dt_[0] ? 0 : dt == kappa_dt_[1] ? 1 : -1;
+    if (k < 0) {
+      k = kappa_next_;
+      kappa_next_ = 1 - kappa_next_;
+      kappa_dt_[k] = dt;
+      for (int i = 0; i < 3; ++i) kappa_[k](i) = dt * p_.alpha(i) / p_.eps(i);
+    }
+    const Vec3<S>& kappa = kappa_[k];
     for (int i = 0; i < 3; ++i) {
-      const S kappa = dt * p_.alpha(i) / p_.eps(i);
       const S e_minus = x(i) - (h_(i) + dt * u(i));
-      const S g = solveImplicit(i, e_minus, kappa);
+      const S g = solveImplicit(i, e_minus, kappa(i));
       // α g(e)/ε (= (e⁻ − e)/dt at the root), evaluated directly: no cancellation in float.
-      delta_hat_(i) = p_.alpha(i) / p_.eps(i) * g;
+      delta_hat_(i) = gain_(i) * g;
       h_(i) = x(i) - e_(i);
     }
     return true;
@@ -174,8 +191,11 @@ class VariableGainEso {
 
  private:
   // Root e of F(e) = e + κ g(e) − r (unique, between 0 and r), into e_(i); returns g(e).
-  // Bracketed Newton, one exponential per iteration (gainAndSlope). Two savings, neither of which
-  // moves the root beyond the tolerance tol = 4 ulp the iteration always had:
+  // Bracketed Newton, one evaluation of g and g' per iteration (gainAndSlopeFromDecay, with
+  // e^{−|e|} from decay(): a product with the last value, std::exp every kExactEvery-th time; its
+  // error, within about 3·kExactEvery ulp, moves g, and so the root, by as much relative: the
+  // tolerance of the result is that, not the 4 ulp below). Two savings, neither of which moves
+  // the root beyond the tolerance tol = 4 ulp of the iteration itself:
   //  * the start is a Newton step from the previous root, whose g and g' are kept (no exp), so
   //    a slowly varying error needs one evaluation;
   //  * the iteration stops after the step that leaves the root within tol: by Taylor's theorem a
@@ -196,7 +216,7 @@ class VariableGainEso {
     if (!(e > lo && e < hi)) e = r / (S(1) + kappa * slope0_);  // linearisation about 0
     const S quad = curvature_max_ * (kappa > den_max_ ? kappa : den_max_);
     for (int it = 0; it < 50; ++it) {
-      const GainAndSlope<S> gs = gainAndSlope(e, p_.w, p_.d);
+      const GainAndSlope<S> gs = gainAndSlopeFromDecay(e, decay(i, std::fabs(e)), p_.w, p_.d);
       const S f = e + kappa * gs.g - r;
       if (f == S(0)) return store(i, e, gs.g, gs.slope);
       if (f > S(0)) hi = e; else lo = e;
@@ -217,6 +237,29 @@ class VariableGainEso {
     return store(i, e, gs.g, gs.slope);
   }
 
+  // e^{−|e|} from the last one evaluated for this axis, a_last·e^{−δ}, δ = |e| − |e|_last, with
+  // e^{−δ} = 1 − δ + δ²/2 − δ³/6 + δ⁴/24 for |δ| < 2⁻¹⁰ (the usual change of the error between
+  // two ticks; the first omitted term δ⁵/120 < 8e-18 is below the rounding), and std::exp
+  // otherwise and at every kExactEvery-th evaluation: each product adds a few roundings, so the
+  // value stays within about 3·kExactEvery ulp of e^{−|e|} (1e-14 in double, 3e-6 in float,
+  // relative), and g (whose d-term it scales) as well.
+  static constexpr int kExactEvery = 16;
+  S decay(int i, S ae) {
+    const S delta = ae - ae_last_(i);
+    S a;
+    if (since_exact_[i] < kExactEvery && std::fabs(delta) < S(9.765625e-4)) {
+      a = a_last_(i) * (S(1) - delta * (S(1) - delta * (S(0.5) - delta * (S(1) / S(6) - delta * (S(1) / S(24))))));
+      ++since_exact_[i];
+    } else {
+      a = std::exp(-ae);
+      since_exact_[i] = 0;
+    }
+    ae_last_(i) = ae;
+    a_last_(i) = a;
+    return a;
+  }
+  void forgetDecays() { since_exact_[0] = since_exact_[1] = since_exact_[2] = kExactEvery; }
+
   S store(int i, S e, S g, S slope) {
     e_(i) = e;
     g_(i) = g;
@@ -233,6 +276,12 @@ class VariableGainEso {
   S slope0_ = S(1);                  // g'(0)
   S curvature_max_ = S(0);           // an upper bound of |g''| over all e
   S den_max_ = S(3);                 // w + d/2, the largest denominator of g
+  Vec3<S> gain_ = Vec3<S>::Constant(S(2));  // α/ε
+  Vec3<S> kappa_[2] = {Vec3<S>::Zero(), Vec3<S>::Zero()};  // κ = dt·α/ε for dt = kappa_dt_[k]
+  S kappa_dt_[2] = {S(-1), S(-1)};
+  int kappa_next_ = 0;
+  Vec3<S> ae_last_ = Vec3<S>::Zero(), a_last_ = Vec3<S>::Ones();  // |e| and e^{−|e|} last evaluated
+  int since_exact_[3] = {kExactEvery, kExactEvery, kExactEvery};   // evaluations since std::exp
 };
 
 }  // namespace pregme

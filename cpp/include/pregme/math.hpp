@@ -30,9 +30,17 @@ Vec3<S> vee(const Mat3<S>& m) {
 /// Rotation matrix of a unit quaternion q = (w, x, y, z). q is normalised first;
 /// a zero quaternion gives the identity.
 template <typename S>
+Mat3<S> rotationFromUnitQuat(const Vec4<S>& q);
+
+template <typename S>
 Mat3<S> rotationFromQuat(const Vec4<S>& q_in) {
   const S n = q_in.norm();
-  const Vec4<S> q = n > S(0) ? Vec4<S>(q_in / n) : Vec4<S>(S(1), S(0), S(0), S(0));
+  return rotationFromUnitQuat(n > S(0) ? Vec4<S>(q_in / n) : Vec4<S>(S(1), S(0), S(0), S(0)));
+}
+
+/// The same for a quaternion already of unit norm (not normalised again).
+template <typename S>
+Mat3<S> rotationFromUnitQuat(const Vec4<S>& q) {
   const S w = q(0), x = q(1), y = q(2), z = q(3);
   Mat3<S> r;
   r << S(1) - S(2) * (y * y + z * z), S(2) * (x * y - w * z), S(2) * (x * z + w * y),
