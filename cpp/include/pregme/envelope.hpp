@@ -47,21 +47,23 @@ template <typename S>
 class PerformanceEnvelope {
  public:
   PerformanceEnvelope() = default;
-  explicit PerformanceEnvelope(const EnvelopeParams<S>& p) : p_(p) {}
-  void setParams(const EnvelopeParams<S>& p) { p_ = p; }
+  explicit PerformanceEnvelope(const EnvelopeParams<S>& p) : p_(p), span_(p.rho0 - p.rho_inf) {}
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; span_ = p.rho0 - p.rho_inf; }
   const EnvelopeParams<S>& params() const { return p_; }
 
   /// ρ(t), t >= 0 seconds since the start of the manoeuvre (negative t is clamped to 0).
-  Vec3<S> rho(S t) const {
-    const S tt = t > S(0) ? t : S(0);
-    const Vec3<S> E = expDecay(p_.l, tt);
+  Vec3<S> rho(S t) const { return rhoFromDecay(expDecay(p_.l, t > S(0) ? t : S(0))); }
+
+  /// ρ from E = e^{−l t} per axis (the controller shares E with the preset trajectory).
+  Vec3<S> rhoFromDecay(const Vec3<S>& E) const {
     Vec3<S> r;
-    for (int i = 0; i < 3; ++i) r(i) = (p_.rho0(i) - p_.rho_inf(i)) * E(i) + p_.rho_inf(i);
+    for (int i = 0; i < 3; ++i) r(i) = span_(i) * E(i) + p_.rho_inf(i);
     return r;
   }
 
  private:
   EnvelopeParams<S> p_{};
+  Vec3<S> span_ = Vec3<S>::Constant(S(0.9));  // ρ0 − ρ∞
 };
 
 /// β(t), β'(t), β''(t) of one manoeuvre.
@@ -77,8 +79,8 @@ template <typename S>
 class PresetTrajectory {
  public:
   PresetTrajectory() = default;
-  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p), c_(p.c) {}
-  void setParams(const EnvelopeParams<S>& p) { p_ = p; c_ = p.c; }
+  explicit PresetTrajectory(const EnvelopeParams<S>& p) : p_(p), c_(p.c) { factors(); }
+  void setParams(const EnvelopeParams<S>& p) { p_ = p; c_ = p.c; factors(); }
   const EnvelopeParams<S>& params() const { return p_; }
 
   /// Start a manoeuvre from the error ξ̃(0) and its rate ξ̃'(0), with the configured c.
@@ -89,6 +91,7 @@ class PresetTrajectory {
     beta0_ = xi0;
     b_ = p_.l.cwiseProduct(xi0) + xi0_dot;
     c_ = c;
+    factors();
   }
 
   const Vec3<S>& beta0() const { return beta0_; }
@@ -99,15 +102,18 @@ class PresetTrajectory {
   /// β, β', β'' at t seconds since restart() (negative t is clamped to 0).
   PresetSample<S> sample(S t) const {
     const S tt = t > S(0) ? t : S(0);
+    return sampleFromDecays(expDecay(p_.l, tt), expDecay(c_, tt));
+  }
+
+  /// The same from E = e^{−l t} and F = e^{−c t} per axis at one t.
+  PresetSample<S> sampleFromDecays(const Vec3<S>& Es, const Vec3<S>& Fs) const {
     PresetSample<S> s;
-    const Vec3<S> Es = expDecay(p_.l, tt), Fs = expDecay(c_, tt);
     for (int i = 0; i < 3; ++i) {
-      const S l = p_.l(i), c = c_(i), b = b_(i);
       const S E = Es(i), F = Fs(i);
-      const S A = beta0_(i) + (b / c) * (S(1) - F);
+      const S A = beta0_(i) + b_over_c_(i) * (S(1) - F);
       s.beta(i) = E * A;
-      s.beta_dot(i) = E * (b * F - l * A);
-      s.beta_ddot(i) = E * (l * l * A - (c + S(2) * l) * b * F);
+      s.beta_dot(i) = E * (b_(i) * F - p_.l(i) * A);
+      s.beta_ddot(i) = E * (l2_(i) * A - k2b_(i) * F);
     }
     return s;
   }
@@ -117,6 +123,58 @@ class PresetTrajectory {
   Vec3<S> c_ = Vec3<S>::Constant(S(5));
   Vec3<S> beta0_ = Vec3<S>::Zero();
   Vec3<S> b_ = Vec3<S>::Zero();
+  void factors() {  // the constant factors of sampleFromDecays, once per manoeuvre
+    for (int i = 0; i < 3; ++i) {
+      b_over_c_(i) = b_(i) / c_(i);
+      l2_(i) = p_.l(i) * p_.l(i);
+      k2b_(i) = (c_(i) + S(2) * p_.l(i)) * b_(i);
+    }
+  }
+
+  Vec3<S> b_over_c_ = Vec3<S>::Zero(), l2_ = Vec3<S>::Ones(), k2b_ = Vec3<S>::Zero();  // b/c, l², (c + 2l)b
+};
+
+/// E = e^{−l t} and F = e^{−c t} per axis of a manoeuvre's clock t, advanced with it by
+/// multiplication, E ← E·e^{−l Δt}: no exponential per tick once the factors of a Δt are known.
+/// The factors of the last two distinct Δt are kept (the position loop's interval alternates
+/// between 2 and 3 attitude ticks). Against e^{−l t} with t the exact sum of the Δt, E differs by
+/// the rounding of each product and factor: relative error <= k·2ε after k steps (ε the unit
+/// roundoff; 4e-12 after 10⁴ ticks in double; E → 0 as k grows, so the absolute error stays
+/// below 2ε/(e·l·Δt)). The exponential of the running sum t (t += Δt) it replaces was no closer:
+/// that sum's own rounding, up to k·ε·t, enters the exponent times l.
+template <typename S>
+class DecayClock {
+ public:
+  /// t = 0 with the rates l and c (per axis, 1/s): E = F = 1.
+  void restart(const Vec3<S>& l, const Vec3<S>& c) {
+    l_ = l;
+    c_ = c;
+    E_.setOnes();
+    F_.setOnes();
+    dt_[0] = dt_[1] = S(-1);
+  }
+  /// t ← t + dt (dt > 0).
+  void advance(S dt) {
+    int k = dt == dt_[0] ? 0 : dt == dt_[1] ? 1 : -1;
+    if (k < 0) {
+      k = next_;
+      next_ = 1 - next_;
+      dt_[k] = dt;
+      fE_[k] = expDecay(l_, dt);
+      fF_[k] = expDecay(c_, dt);
+    }
+    E_ = E_.cwiseProduct(fE_[k]);
+    F_ = F_.cwiseProduct(fF_[k]);
+  }
+  const Vec3<S>& E() const { return E_; }  ///< e^{−l t}
+  const Vec3<S>& F() const { return F_; }  ///< e^{−c t}
+
+ private:
+  Vec3<S> l_ = Vec3<S>::Ones(), c_ = Vec3<S>::Ones();
+  Vec3<S> E_ = Vec3<S>::Ones(), F_ = Vec3<S>::Ones();
+  S dt_[2] = {S(-1), S(-1)};
+  Vec3<S> fE_[2] = {Vec3<S>::Ones(), Vec3<S>::Ones()}, fF_[2] = {Vec3<S>::Ones(), Vec3<S>::Ones()};
+  int next_ = 0;
 };
 
 /// max over t >= 0 of |β''(t)| for one axis (header comment), l > 0, c > 0.

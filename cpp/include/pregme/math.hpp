@@ -30,9 +30,17 @@ Vec3<S> vee(const Mat3<S>& m) {
 /// Rotation matrix of a unit quaternion q = (w, x, y, z). q is normalised first;
 /// a zero quaternion gives the identity.
 template <typename S>
+Mat3<S> rotationFromUnitQuat(const Vec4<S>& q);
+
+template <typename S>
 Mat3<S> rotationFromQuat(const Vec4<S>& q_in) {
   const S n = q_in.norm();
-  const Vec4<S> q = n > S(0) ? Vec4<S>(q_in / n) : Vec4<S>(S(1), S(0), S(0), S(0));
+  return rotationFromUnitQuat(n > S(0) ? Vec4<S>(q_in / n) : Vec4<S>(S(1), S(0), S(0), S(0)));
+}
+
+/// The same for a quaternion already of unit norm (not normalised again).
+template <typename S>
+Mat3<S> rotationFromUnitQuat(const Vec4<S>& q) {
   const S w = q(0), x = q(1), y = q(2), z = q(3);
   Mat3<S> r;
   r << S(1) - S(2) * (y * y + z * z), S(2) * (x * y - w * z), S(2) * (x * z + w * y),
@@ -86,15 +94,27 @@ Mat3<S> rotationFromRotvec(const Vec3<S>& theta) {
   return Mat3<S>::Identity() + (std::sin(a) / a) * k + ((S(1) - std::cos(a)) / (a * a)) * k * k;
 }
 
+/// Rotation vector (axis × angle, |angle| <= π) of a unit quaternion with q0 >= 0:
+/// 2·atan2(|q_v|, q0)·q_v/|q_v|. For |q_v| < 2e-3·q0 (a rotation below 0.23°, the usual step of a
+/// desired attitude between two samples) atan(x)/x = 1 − x²/3 + x⁴/5 − x⁶/7 with x = |q_v|/q0,
+/// whose first omitted term x⁸/9 < 3e-23 is far below the double rounding: no atan2 call.
+template <typename S>
+Vec3<S> rotvecFromQuat(const Vec4<S>& q) {
+  const Vec3<S> qv = q.template tail<3>();
+  const S sn2 = qv.squaredNorm();
+  if (sn2 < S(4e-6) * q(0) * q(0)) {
+    const S x2 = sn2 / (q(0) * q(0));
+    return (S(2) / q(0) * (S(1) - x2 * (S(1) / S(3) - x2 * (S(0.2) - x2 / S(7))))) * qv;
+  }
+  const S sn = std::sqrt(sn2);
+  return (S(2) * std::atan2(sn, q(0)) / sn) * qv;
+}
+
 /// Rotation vector (axis × angle, |angle| <= π) of a rotation matrix: the inverse of
 /// rotationFromRotvec(), through the robust quaternion conversion.
 template <typename S>
 Vec3<S> rotvecFromRotation(const Mat3<S>& r) {
-  const Vec4<S> q = quatFromRotation(r);  // q(0) >= 0
-  const Vec3<S> qv = q.template tail<3>();
-  const S sn = qv.norm();
-  if (sn < S(1e-6)) return S(2) * qv;  // angle ≈ 2·sn, exact to O(sn³)
-  return (S(2) * std::atan2(sn, q(0)) / sn) * qv;
+  return rotvecFromQuat(Vec4<S>(quatFromRotation(r)));
 }
 
 /// e^{−k_i·t} per axis. One exponential serves the axes whose rates are equal (the presets'
