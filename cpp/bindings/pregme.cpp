@@ -152,6 +152,7 @@ void bind_pregme(nb::module_& m) {
       .def_rw("gain", &CP::gain)
       .def_rw("eso_compensation", &CP::eso_compensation)
       .def_rw("preset_trajectory", &CP::preset_trajectory)
+      .def_rw("envelope_shaping", &CP::envelope_shaping)
       .def_rw("restart_attitude_on_manoeuvre", &CP::restart_attitude_on_manoeuvre)
       .def_rw("q0_min", &CP::q0_min)
       .def_rw("min_thrust", &CP::min_thrust)

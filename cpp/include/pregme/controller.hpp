@@ -26,6 +26,12 @@
 //  4. Allocation of (T, τ); the achieved pair is the ESOs' next input.
 // Ablations: eso_compensation = false uses Δ̂ ≡ 0 in both laws (the ESOs still run, for logging;
 // the paper's Baseline II); preset_trajectory = false uses β ≡ 0 (Baseline III).
+// envelope_shaping = false: the envelope ρ(t) no longer shapes the control. The laws never read ρ
+// (they act on z = ξ̃ − β, not on a ρ-normalised error: PreGME has no barrier or error
+// transformation); ρ enters only through the preset rate c of feasible_preset, as the Lemma's lower
+// bound (6) and the attitude-step bound (4) of limits.hpp. Off, c comes from the actuator bounds
+// alone; β, the gains and the laws are the same. With feasible_preset = false (fixed c) or
+// preset_trajectory = false it changes nothing.
 // Manoeuvre time starts at reset() and restarts at restartManoeuvre(); each update() then advances
 // it by its dt (the position clock by the position interval), so the update right after a restart
 // sees t = dt (attitude) or the time since the last position tick: β is then up to one period
@@ -131,6 +137,7 @@ struct ControllerParams {
   ObserverGain gain = ObserverGain::kVariable;
   bool eso_compensation = true;               ///< false: Baseline II (Δ̂ ≡ 0 in the laws)
   bool preset_trajectory = true;              ///< false: Baseline III (β ≡ 0)
+  bool envelope_shaping = true;               ///< false: ρ does not bound the feasible c (header)
   bool restart_attitude_on_manoeuvre = false;
   S q0_min = S(0.1);                          ///< q̃0 guard, (0, 1)
   S min_thrust = S(1e-3);                     ///< ‖T_vec‖ below this is "zero", N, > 0
@@ -453,7 +460,8 @@ class PreGMEController {
       in.attitude_share = p_.preset_attitude_share;
       in.lag_rate = p_.preset_lag_rate;
       in.envelope_margin = p_.preset_envelope_margin;
-      in.check_attitude = attitude_restarts;
+      in.check_attitude = attitude_restarts && p_.envelope_shaping;
+      in.envelope_bound = p_.envelope_shaping;
       in.attitude_rho0 = p_.attitude.envelope.rho0;
       in.R = R;
       in.R_fallback = have_R_d_prev_ ? diag_.R_d : R;

@@ -43,6 +43,9 @@
 // before the actuators' comfort) and `feasible` is false. If ρ0_i <= |ξ̃_i(0)| + μ ρ∞_i the
 // envelope cannot hold (the controller flags it) and c_min,i = c_cfg,i.
 // The configured c is therefore an upper bound; with the switch off the paper's fixed c is used.
+// envelope_bound = false (ControllerParams::envelope_shaping off, an ablation): the envelope does
+// not enter the rule: no lower bound (6) (c_min = the floor 1e-3 c_cfg) and no attitude check (4);
+// c then comes from the actuators' bounds (1)-(3), (5) alone.
 #pragma once
 
 #include <cmath>
@@ -103,6 +106,7 @@ struct PresetFeasibilityInput {
   S lag_rate = S(0.25);             ///< max c τ_m, > 0
   S envelope_margin = S(0.5);       ///< μ ∈ (0, 1)
   bool check_attitude = false;      ///< constraint (4) on (the attitude envelope restarts)
+  bool envelope_bound = true;       ///< constraint (6) on (false: the envelope does not bound c)
   Vec3<S> attitude_rho0 = Vec3<S>::Constant(S(0.4));  ///< ρ0_q
   Mat3<S> R = Mat3<S>::Identity();  ///< measured attitude at the restart
   Mat3<S> R_fallback = Mat3<S>::Identity();  ///< for desiredAttitude's guards
@@ -156,7 +160,7 @@ PresetRate<S> feasiblePresetRate(const PresetFeasibilityInput<S>& in) {
     const S room = e.rho0(i) - std::fabs(in.xi0(i)) - in.envelope_margin * e.rho_inf(i);
     c_max(i) = e.c(i);
     if (in.motor_time_constant > S(0)) c_max(i) = std::fmin(c_max(i), in.lag_rate / in.motor_time_constant);
-    c_min(i) = room > S(0) ? std::fabs(b(i)) / room : e.c(i);
+    c_min(i) = !in.envelope_bound ? S(0) : room > S(0) ? std::fabs(b(i)) / room : e.c(i);
     // c must stay > 0 (a step of zero size: any c works; keep a small floor of the configured one).
     c_min(i) = std::fmax(c_min(i), S(1e-3) * e.c(i));
   }

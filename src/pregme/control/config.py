@@ -157,6 +157,16 @@ class PreGMEConfig:
         False: Δ̂ ≡ 0 in the laws (Baseline II).
     preset_trajectory : bool
         False: β ≡ 0 (Baseline III).
+    envelope_shaping : bool
+        True (default, the paper): the envelope ρ(t) bounds the preset rate c. False (the ablation
+        row ``pregme~no-envelope``): it does not. PreGME's laws never read ρ: they act on
+        z = ξ̃ − β with the same gains either way (the paper has no barrier function or
+        ρ-normalised error transformation, only the preset trajectory β); ρ enters the control
+        only where ``feasible_preset`` chooses c, as the Lemma's lower bound
+        ``c >= |b|/(ρ0 − |ξ̃(0)| − μρ∞)`` and the bound on the attitude step a restart causes
+        (``κ_q ρ0_q``). Off, c comes from the tilt, thrust and motor-lag bounds alone
+        (``cpp/include/pregme/limits.hpp``). With ``feasible_preset=False`` or
+        ``preset_trajectory=False`` the switch changes nothing (ρ then only scores violations).
     restart_attitude_on_manoeuvre : bool
         Restart the attitude envelope and β_q at a new manoeuvre (default: only at reset).
     q0_min : float
@@ -224,6 +234,7 @@ class PreGMEConfig:
     observer_gain: str = "variable"
     eso_compensation: bool = True
     preset_trajectory: bool = True
+    envelope_shaping: bool = True
     restart_attitude_on_manoeuvre: bool = False
     q0_min: float = 0.1
     omega_d_filter_s: float = 0.02
@@ -248,9 +259,9 @@ class PreGMEConfig:
         """A copy with normalised fields; raises ConfigError on the first invalid one."""
         if self.observer_gain not in ("variable", "linear"):
             raise ConfigError(f"observer_gain={self.observer_gain!r}: valid: 'variable', 'linear'")
-        for flag in ("eso_compensation", "preset_trajectory", "restart_attitude_on_manoeuvre",
-                     "omega_d_feedforward", "motor_model", "saturation_limits", "feasible_preset",
-                     "restart_attitude_envelope"):
+        for flag in ("eso_compensation", "preset_trajectory", "envelope_shaping",
+                     "restart_attitude_on_manoeuvre", "omega_d_feedforward", "motor_model",
+                     "saturation_limits", "feasible_preset", "restart_attitude_envelope"):
             value = getattr(self, flag)
             if not isinstance(value, (bool, np.bool_)):
                 raise ConfigError(f"{flag}={value!r}: valid: true or false")

@@ -207,6 +207,7 @@ def core_params(config: PreGMEConfig, vehicle: VehicleInfo) -> "_core.Controller
     p.gain = _gain(cfg.observer_gain)
     p.eso_compensation = bool(cfg.eso_compensation)
     p.preset_trajectory = bool(cfg.preset_trajectory)
+    p.envelope_shaping = bool(cfg.envelope_shaping)
     p.restart_attitude_on_manoeuvre = bool(cfg.restart_attitude_on_manoeuvre)
     p.q0_min = cfg.q0_min
     p.omega_d_filter_s = cfg.omega_d_filter_s

@@ -20,6 +20,12 @@ Controllers
                  8 rad/s attitude with the paper's α, ε), ``1 + d/(2w) = 6`` times the variable
                  gain's small-error bandwidth.
 
+One-switch ablations (:data:`ABLATION_SWITCHES`, issue 12: what each part buys): PreGME with one
+part taken away and every other value kept, ``pregme~<suffix>``: ``linear-gain`` (the observers'
+gain fixed, = ``gme-linear``), ``no-preset`` (β ≡ 0, = ``baseline-3``), ``no-eso`` (Δ̂ ≡ 0, =
+``baseline-2``), ``no-envelope`` (ρ does not bound the preset rate c; ``envelope_shaping`` in
+:class:`~pregme.control.PreGMEConfig` says exactly what that is).
+
 Options (keyword arguments of every factory): ``rate_hz`` (attitude loop, Hz), ``preset``
 (``"paper"`` or ``"tuned"``), ``config`` (a :class:`~pregme.control.PreGMEConfig`, overrides
 ``preset``) and any :class:`~pregme.control.PreGMEConfig` field (e.g. ``eso_compensation=False``,
@@ -48,6 +54,17 @@ from pregme.control.core import PreGMEController
 from pregme.controllers.base import Command, Reference, SensorData
 from pregme.vehicle import VehicleInfo
 from pregme.controllers.space import Parameter, ParameterSpace
+
+
+#: One-switch ablations of PreGME: label suffix -> (the part taken away, its switch as factory options).
+ABLATION_SWITCHES: dict[str, tuple[str, dict]] = {
+    "linear-gain": ("variable observer gain (fixed linear gain instead)", {"observer_gain": "linear"}),
+    "no-preset": ("preset error trajectory (β ≡ 0)", {"preset_trajectory": False}),
+    "no-eso": ("ESO compensation (Δ̂ ≡ 0 in the laws)", {"eso_compensation": False}),
+    "no-envelope": ("envelope shaping (ρ does not bound the preset rate c)", {"envelope_shaping": False}),
+}
+#: The registered controller that is the same switch on the paper preset, where there is one.
+ABLATION_REGISTERED = {"linear-gain": "gme-linear", "no-preset": "baseline-3", "no-eso": "baseline-2"}
 
 
 class PreGMEAdapter:

@@ -1,0 +1,288 @@
+"""What each part of PreGME buys, at equal tuning (issue 12 item 3): one-switch ablations.
+
+The full controller is PreGME at its **base values**: the tuned ``pregme`` preset shipped by
+``pregme tune --controller pregme`` (:func:`pregme.experiments.tune_controller.shipped_presets`),
+or, when none is shipped, the defaults (the paper preset); the table says which. Each ablation is
+the same values with one part taken away (:data:`pregme.controllers.pregme.ABLATION_SWITCHES`):
+
+* ``pregme~linear-gain``: the observers' fixed linear gain instead of the variable one;
+* ``pregme~no-preset``: no preset error trajectory (β ≡ 0);
+* ``pregme~no-eso``: no ESO compensation (Δ̂ ≡ 0 in the laws);
+* ``pregme~no-envelope``: the envelope does not bound the preset rate c (``envelope_shaping``).
+
+Where a variant's registered controller has its own tuned preset shipped (``gme-linear``,
+``baseline-3``, ``baseline-2``), that row is flown too: the switch at its own best values.
+
+Every row flies the same scenarios (:data:`SCENARIOS`: the paper's six, the two that start 0.3 m
+off the reference and the unannounced payload grab) on the same evaluation seeds. Per (scenario,
+row): Table I's compared error (:func:`pregme.experiments.compare.compared_error`), its mean with
+the 95 % BCa interval, the failures, and the Wilcoxon signed-rank test against the full controller
+on the seeds both flew (failed pairs left out, failures counted apart). The p-values of the table
+are Holm-adjusted together (one family). The overall row per variant pools every (scenario, seed)
+pair: the test is on the log of the error ratio (scale-free across scenarios), its median shown as
+a percentage change; the overall tests are Holm-adjusted as a second family.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pregme.experiments.compare import compared_error, per_seed
+from pregme.experiments.stats import ALPHA, bootstrap_mean_ci, holm, paired_test
+
+#: The paper's six experiments, then the cases where the parts should matter.
+SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart", "circle-offset", "figure8-offset",
+             "grab")
+#: The scenario each added one is built on (reproduce flies it only where its parent is flown).
+PARENT = {"circle-offset": "circle", "figure8-offset": "figure8", "grab": "circle"}
+FULL = "pregme"
+#: The registered controllers that are a variant of PreGME and may ship their own tuned preset.
+OWN_TUNED = ("gme-linear", "baseline-3", "baseline-2")
+
+
+@dataclass(frozen=True)
+class Base:
+    """The full controller's values: ``options`` for the ``pregme`` factory, and where they come from."""
+
+    options: dict
+    source: str
+    tuned: bool
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One row of the ablation: ``label`` flies registered ``controller`` with ``options``."""
+
+    label: str
+    controller: str
+    options: dict
+    part: str  # what it takes away ("" for the full controller); "own tuned preset" rows say so
+
+    def as_controller(self) -> tuple[str, str, dict]:
+        return (self.label, self.controller, dict(self.options))
+
+
+def _presets_by_controller(presets) -> dict[str, tuple[str, str, dict]]:
+    if presets is None:
+        from pregme.experiments.tune_controller import shipped_presets
+
+        presets = shipped_presets()
+    return {p[1]: p for p in presets}
+
+
+def distinct_label(label: str) -> str:
+    """A shipped preset's label, made distinct from every registered controller's name (the tuned
+    ``pregme`` preset is labelled ``pregme-tuned``, which is also the hand-tuned registered preset)."""
+    from pregme.controllers.registry import CONTROLLERS
+
+    return f"{label}-shipped" if label in CONTROLLERS else label
+
+
+def base_values(presets=None) -> Base:
+    """The tuned ``pregme`` preset when one is shipped (``presets``: ``(label, controller, options)``
+    as :func:`~pregme.experiments.tune_controller.shipped_presets` gives; default: those shipped), else
+    the defaults."""
+    by = _presets_by_controller(presets)
+    if FULL in by:
+        label, _, options = by[FULL]
+        return Base(dict(options), f"the tuned preset `{distinct_label(label)}` (`pregme tune --controller pregme`, "
+                                   "shipped)", True)
+    return Base({}, "the defaults (paper preset): **no tuned `pregme` preset is shipped**, so the ablation "
+                    "is not at equal tuning", False)
+
+
+def entries(presets=None) -> list[Entry]:
+    """The full controller, its one-switch variants, and the variants' own tuned rows where shipped."""
+    from pregme.controllers.pregme import ABLATION_SWITCHES
+
+    base = base_values(presets)
+    out = [Entry(FULL, "pregme", dict(base.options), "")]
+    for suffix, (part, switch) in ABLATION_SWITCHES.items():
+        out.append(Entry(f"{FULL}~{suffix}", "pregme", {**base.options, **switch}, part))
+    by = _presets_by_controller(presets)
+    for name in OWN_TUNED:
+        if name in by:
+            label, ctrl, options = by[name]
+            out.append(Entry(distinct_label(label), ctrl, dict(options), f"{name} at its own tuned preset"))
+    return out
+
+
+def ablation_specs(rows: Sequence[Entry], scenarios: Sequence[str], n_trials: int,
+                   duration_s: Callable[[str], float | None] | None = None) -> list:
+    """Every trial: each row on each scenario on evaluation seeds ``0 .. n_trials-1``."""
+    from pregme.experiments.sweep import make_specs
+
+    out = []
+    for sc in scenarios:
+        out += make_specs([sc], [e.as_controller() for e in rows], n_trials,
+                          duration_s=duration_s(sc) if duration_s else None)
+    return out
+
+
+def _log_ratio(a: float, b: float) -> float:
+    return math.log(a / b) if (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0) else math.nan
+
+
+def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) -> dict:
+    """``{"cells": [...], "overall": [...]}`` (module docstring) from the sweep's records.
+
+    A cell: scenario, label, part, n, failed, mean_cm, ci_low_cm, ci_high_cm, and against the
+    full controller (None for the full one itself): pairs, median_diff_cm, change_pct (of the
+    means), p, p_holm, significant. An overall row: label, part, pairs, failed, n, median_change_pct
+    (the median paired ratio − 1), p, p_holm, significant."""
+    data = per_seed(records)
+    labels = [e.label for e in rows] if rows else list(dict.fromkeys(lbl for _, lbl in data))
+    parts = {e.label: e.part for e in rows} if rows else {}
+    scenarios = list(dict.fromkeys(sc for sc, _ in data))
+    cells, tested = [], []
+    pooled: dict[str, tuple[list, list]] = {}
+    for sc in scenarios:
+        full = data.get((sc, FULL), {})
+        for label in labels:
+            by_seed = data.get((sc, label))
+            if not by_seed:
+                continue
+            seeds = sorted(by_seed)
+            ci = bootstrap_mean_ci([by_seed[s] for s in seeds])
+            cell = {"scenario": sc, "label": label, "part": parts.get(label, ""), "n": len(seeds),
+                    "failed": ci.n_dropped, "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high,
+                    "pairs": None, "median_diff_cm": None, "change_pct": None, "p": None, "p_holm": None,
+                    "significant": None}
+            if label != FULL and full:
+                common = [s for s in seeds if s in full]
+                t = paired_test([by_seed[s] for s in common], [full[s] for s in common])
+                full_mean = bootstrap_mean_ci([full[s] for s in common]).mean if common else math.nan
+                cell.update(pairs=t.n, median_diff_cm=_finite(t.median_diff), p=_finite(t.p_value),
+                            change_pct=_finite(100.0 * (ci.mean / full_mean - 1.0))
+                            if math.isfinite(ci.mean) and math.isfinite(full_mean) and full_mean > 0 else None)
+                tested.append(cell)
+                a, b = pooled.setdefault(label, ([], []))
+                for s in common:
+                    a.append(_log_ratio(by_seed[s], full[s]))
+                    b.append(0.0)
+            cells.append(cell)
+    _adjust(tested)
+    overall = []
+    for label in labels:
+        if label == FULL or label not in pooled:
+            continue
+        a, b = pooled[label]
+        t = paired_test(a, b)
+        mine = [c for c in cells if c["label"] == label]
+        overall.append({"label": label, "part": parts.get(label, ""), "pairs": t.n,
+                        "failed": sum(c["failed"] for c in mine), "n": sum(c["n"] for c in mine),
+                        "median_change_pct": _finite(100.0 * (math.exp(t.median_diff) - 1.0))
+                        if math.isfinite(t.median_diff) else None,
+                        "p": _finite(t.p_value), "p_holm": None, "significant": None,
+                        "smallest_possible_p": t.smallest_possible_p})
+    _adjust(overall)
+    full_failed = sum(c["failed"] for c in cells if c["label"] == FULL)
+    return {"cells": cells, "overall": overall, "full_failed": full_failed,
+            "full_n": sum(c["n"] for c in cells if c["label"] == FULL)}
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def _adjust(rows: list[dict]) -> None:
+    """Holm-adjust the ``p`` of ``rows`` together, in place (None stays None)."""
+    p = [r["p"] if r["p"] is not None else math.nan for r in rows]
+    if not rows:
+        return
+    for r, ph in zip(rows, holm(p)):
+        r["p_holm"] = _finite(float(ph))
+        r["significant"] = bool(r["p_holm"] is not None and r["p_holm"] < ALPHA)
+
+
+def _num(x, digits: int = 2) -> str:
+    return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _p(x) -> str:
+    return "—" if x is None else f"{x:.2g}"
+
+
+def cells_markdown(result: dict) -> str:
+    """Every cell as a long table (mean [95 % CI], failures, Δ against the full controller, p, Holm p)."""
+    lines = ["| scenario | row | mean cm [95 % CI] | failed | vs pregme: median Δ cm | change of mean | p | "
+             "Holm p |", "|---|---|---|---|---|---|---|---|"]
+    for c in result["cells"]:
+        ci = f"{_num(c['mean_cm'])} [{_num(c['ci_low_cm'])}, {_num(c['ci_high_cm'])}]"
+        change = "" if c["change_pct"] is None else f"{c['change_pct']:+.0f} %"
+        sig = "" if c["p_holm"] is None else (" **significant**" if c["significant"] else " n.s.")
+        lines.append(f"| {c['scenario']} | {c['label']} | {ci} | {c['failed']} of {c['n']} | "
+                     f"{'' if c['label'] == FULL else _num(c['median_diff_cm'])} | {change} | {_p(c['p'])} | "
+                     f"{_p(c['p_holm'])}{sig} |")
+    return "\n".join(lines) + "\n"
+
+
+def overall_markdown(result: dict) -> str:
+    """One row per variant: what taking its part away does over every scenario and seed."""
+    lines = ["| row | part taken away | pairs | failed | median change of the error | p | Holm p | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in result["overall"]:
+        change = "—" if r["median_change_pct"] is None else f"{r['median_change_pct']:+.1f} %"
+        lines.append(f"| {r['label']} | {r['part']} | {r['pairs']} | {r['failed']} of {r['n']} | {change} | "
+                     f"{_p(r['p'])} | {_p(r['p_holm'])} | {verdict(r)} |")
+    return "\n".join(lines) + "\n"
+
+
+def verdict(r: dict) -> str:
+    """A plain sentence for an overall row: does the part pay off, cost, or not differ."""
+    if r["pairs"] == 0:
+        return "no pair flew"
+    if r["median_change_pct"] is not None and r["median_change_pct"] == 0.0 and (r["p"] or 1.0) >= 1.0:
+        return "identical flights: the part never acted"
+    if not r["significant"]:
+        few = (f"; {r['pairs']} pairs cannot reach p < {ALPHA:g}" if r["smallest_possible_p"] >= ALPHA else "")
+        return "not significant" + few
+    return ("the part pays off (error higher without it)" if r["median_change_pct"] > 0
+            else "the part costs (error lower without it)")
+
+
+def summary_sentences(result: dict, base: Base) -> list[str]:
+    """The findings in words, each backed by the overall test it names."""
+    out = [f"Base values: {base.source}."]
+    for r in result["overall"]:
+        change = "—" if r["median_change_pct"] is None else f"{r['median_change_pct']:+.1f} %"
+        fails = f"; {r['failed']} of {r['n']} of its flights failed" if r["failed"] else ""
+        out.append(f"**{r['label']}** ({r['part']}): median error change {change} over {r['pairs']} paired "
+                   f"flights, Holm p = {_p(r['p_holm'])}: {verdict(r)}{fails}.")
+    if result["full_failed"]:
+        out.append(f"The full controller itself failed {result['full_failed']} of {result['full_n']} flights "
+                   "(left out of every pair).")
+    return out
+
+
+def run_ablation(out_dir, *, n_trials: int = 10, scenarios: Sequence[str] = SCENARIOS, presets=None,
+                 duration_s: Callable[[str], float | None] | None = None, trial_fn: Callable | None = None,
+                 workers=None, backend: str = "process", progress: bool = True) -> tuple[dict, Base, list[Entry]]:
+    """Fly the ablation (resuming stored trials under ``out_dir``), write ``ablation.json`` and
+    ``ablation.md``; return the result, the base values and the rows."""
+    from pregme.experiments.sweep import run_sweep
+
+    rows = entries(presets)
+    specs = ablation_specs(rows, scenarios, n_trials, duration_s)
+    out_dir = Path(out_dir)
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend, progress=progress,
+                        desc="ablation")
+    result = ablation_rows(records, rows)
+    base = base_values(presets)
+    (out_dir / "ablation.json").write_text(json.dumps(
+        {"base": base.source, "base_tuned": base.tuned, "n_trials": n_trials, "scenarios": list(scenarios),
+         "rows": [{"label": e.label, "controller": e.controller, "options": e.options, "part": e.part}
+                  for e in rows], **result}, indent=1, default=_jsonable))
+    (out_dir / "ablation.md").write_text(overall_markdown(result) + "\n" + cells_markdown(result))
+    return result, base, rows
+
+
+def _jsonable(x: Any):
+    if isinstance(x, tuple):
+        return list(x)
+    return float(x)
