@@ -12,6 +12,7 @@ with the same gains and the β of that c.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -25,6 +26,7 @@ from pregme.control.core import PreGMEController  # noqa: E402
 from pregme.controllers.pregme import ABLATION_REGISTERED, ABLATION_SWITCHES  # noqa: E402
 from pregme.controllers.registry import make_controller  # noqa: E402
 from pregme.experiments import ablation as ab  # noqa: E402
+from pregme.experiments.mismatch import DEFAULT_CONTROLLERS as DEFAULT_MISMATCH  # noqa: E402
 
 E3 = np.array([0.0, 0.0, 1.0])
 DT = 0.004
@@ -70,7 +72,7 @@ def test_envelope_on_gives_the_lemmas_c_and_off_the_thrust_bounds_c(vehicle):
     cfg, on, c_on = _fly_one_tick(vehicle)
     _, off, c_off = _fly_one_tick(vehicle, envelope_shaping=False)
     mu, rho_inf = cfg.preset_envelope_margin, cfg.position.rho_inf[0]
-    assert c_on[0] == pytest.approx(0.9 / (1.0 - 0.9 - mu * rho_inf), rel=1e-12)  # 12 /s, above the configured 5
+    assert c_on[0] == pytest.approx(0.9 / (1.0 - 0.9 - mu * rho_inf), rel=1e-12)  # 12 /s > the configured 5
     kappa, t_max = cfg.preset_accel_share, cfg.thrust_max_share * 4 * F_MAX
     c_thrust = kappa * (t_max / MASS - G) / (1.0 * 0.9) - 1.0  # peak |β''| = l(c + l)|ξ̃(0)| at the bound
     assert c_off[0] == pytest.approx(c_thrust, rel=1e-6) and c_off[0] < cfg.position.c[0]
@@ -168,3 +170,34 @@ def test_a_part_that_pays_off_significantly_is_named_so():
     assert row["pairs"] == 12 and row["significant"] and row["p_holm"] < 0.05
     assert ab.verdict(row) == "the part pays off (error higher without it)"
     assert math.isfinite(row["median_change_pct"]) and row["median_change_pct"] > 50
+
+
+def test_reproduce_carries_the_ablation_and_the_model_error_sections(tmp_path):
+    """The section builders on synthetic trials: their tables, figures (embedded), files and words."""
+    import base64
+    import html
+    import re
+
+    from pregme.experiments.reproduce import ABLATION_TITLE, MISMATCH_TITLE, reproduce
+    from pregme.experiments.synthetic import synthetic_trial
+
+    report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("circle",), trial_fn=synthetic_trial,
+                       backend="serial", progress=False, presets=[])
+    text = report.read_text()
+    drawn = {p.stem: p for p in (tmp_path / "figures").glob("*.png")}
+    embedded = {base64.b64decode(e) for e in re.findall(r"<img src='data:image/png;base64,([^']+)'", text)}
+    for name in ("ablation", "mismatch-circle"):
+        assert drawn[name].read_bytes() in embedded
+    plain = html.unescape(re.sub("<[^>]+>", "", text))
+    assert ABLATION_TITLE in plain and MISMATCH_TITLE in plain
+    # the ablation: the base values named (no preset shipped here), the added scenarios flown, every row
+    assert "no tuned pregme preset is shipped" in plain and "circle, circle-offset, grab" in plain
+    for suffix in ABLATION_SWITCHES:
+        assert f"pregme~{suffix}" in plain
+    stored = json.loads((tmp_path / "ablation" / "ablation.json").read_text())
+    assert {c["scenario"] for c in stored["cells"]} == {"circle", "circle-offset", "grab"}
+    assert all(r["p_holm"] is not None for r in stored["overall"])  # synthetic: the same made-up flights
+    # the model error: every controller, the largest size of every setting, the seed count that cannot test
+    mism = json.loads((tmp_path / "mismatch" / "mismatch.json").read_text())
+    assert {r["controller"] for r in mism["rows"]} == set(DEFAULT_MISMATCH)
+    assert "payload 1 kg" in plain and "with 1 seed no difference can be significant" in plain

@@ -70,3 +70,38 @@ def test_mismatch_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, m
     assert main(argv + ["--out", str(tmp_path), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_the_controller_on_a_mismatched_plant_is_told_the_nominal_numbers():
+    """The plant changes (test_model_error.py); the controller built from it carries the nominal
+    vehicle's mass, inertia, rotor limits and motor lag, bit for bit."""
+    from pregme.control.core import core_params
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    nominal = Plant(vehicle="paper")
+    changed = Plant(vehicle="paper:arm-mass=2:base-inertia=3:motor-tau=3:com=0.04,0,0:payload=1")
+    assert changed.model.body_subtreemass[1] > nominal.model.body_subtreemass[1] + 1.0  # the plant did change
+    a = core_params(make_controller("pregme", nominal.vehicle_info).config, nominal.vehicle_info)
+    b = core_params(make_controller("pregme", changed.vehicle_info).config, changed.vehicle_info)
+    assert (a.mass, a.motor_time_constant, a.rotors.thrust_max) == (b.mass, b.motor_time_constant, b.rotors.thrust_max)
+    assert (a.inertia == b.inertia).all()
+
+
+def test_default_controllers_carry_the_shipped_presets_under_distinct_labels():
+    presets = [("pregme-tuned", "pregme", {"preset": "paper"}), ("px4-tuned", "px4", {})]
+    controllers = mm.default_controllers(presets)
+    assert controllers[:len(mm.DEFAULT_CONTROLLERS)] == list(mm.DEFAULT_CONTROLLERS)
+    assert controllers[-2:] == [("pregme-tuned-shipped", "pregme", {"preset": "paper"}), ("px4-tuned", "px4", {})]
+    specs = mm.mismatch_specs(controllers, ["circle"], 1, settings=("payload",))
+    assert len({s.key for s in specs}) == len(specs)  # no two rows share a label
+
+
+def test_report_table_gives_each_controller_at_the_largest_size_of_each_setting():
+    rows = [{"setting": "payload", "level": lv, "unit": "kg", "controller": "px4", "scenario": "circle", "n": 6,
+             "failed": f, "mean_cm": m, "ci_low_cm": m - 0.1, "ci_high_cm": m + 0.1,
+             "vs_nominal_p": p, "vs_nominal_median_diff_cm": d}
+            for lv, f, m, p, d in ((0.0, 0, 1.0, None, None), (0.5, 0, 1.5, 0.03, 0.5), (1.0, 2, 2.0, 0.06, 1.0))]
+    text = mm.report_markdown(rows)
+    assert "| controller | nominal plant: mean cm [95 % CI] | payload 1 kg |" in text
+    assert "| px4 | 1.00 [0.90, 1.10] | 2.00 (+1.00, p 0.06), **2 of 6 failed** |" in text

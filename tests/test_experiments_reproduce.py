@@ -27,7 +27,7 @@ def _captions(page: Path) -> list[str]:
 
 def test_reproduce_writes_a_report_that_embeds_every_figure(tmp_path):
     report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("setpoint", "staff"),
-                       trial_fn=synthetic_trial, backend="serial", progress=False)
+                       trial_fn=synthetic_trial, ablation=False, mismatch=False, backend="serial", progress=False)
     text = report.read_text()
     embedded = re.findall(r"<img src='data:image/png;base64,([^']+)'", text)
     drawn = sorted((tmp_path / "figures").glob("*.png"))
@@ -41,7 +41,7 @@ def test_reproduce_writes_a_report_that_embeds_every_figure(tmp_path):
     rows = json.loads((tmp_path / "table1.json").read_text())
     # The paper's four, then the ablation rows of our departures from its literal reading.
     assert [r["controller"] for r in rows] == ["px4", "baseline-2", "baseline-3", "pregme",
-                                               "pregme~commanded-input", "pregme~fixed-c"]
+                                               "pregme~commanded-input", "pregme~fixed-c", "pregme~no-envelope"]
     assert "row <code>pregme~commanded-input</code>" in text and "row <code>pregme~fixed-c</code>" in text
     assert "Measured on setpoint: pregme: 0/2 failed" in text
     assert rows[3]["paper_mean_cm"] == 2.35
@@ -52,7 +52,8 @@ def test_reproduce_into_a_relative_folder_links_its_figures(tmp_path, monkeypatc
     # The README's main command writes to the default, relative results/reproduce-quick.
     monkeypatch.chdir(tmp_path)
     report = reproduce("results/quick", n_trials=1, quick=True, scenarios=("circle",),
-                       trial_fn=synthetic_trial, backend="serial", progress=False, single_file=False)
+                       trial_fn=synthetic_trial, ablation=False, mismatch=False, backend="serial", progress=False,
+                       single_file=False)
     links = _links(report)
     assert links
     for link in links:
@@ -84,7 +85,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
 def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
     extra = [("pregme-search", "pregme", {"position": {"eps": [0.05] * 3}})]
     report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("circle",), extra=extra,
-                       trial_fn=synthetic_trial, backend="serial", progress=False)
+                       trial_fn=synthetic_trial, ablation=False, mismatch=False, backend="serial", progress=False)
     text = report.read_text()
     assert "Controllers with options" in text and "pregme-search" in text and "0.05" in text
     rows = json.loads((tmp_path / "table1.json").read_text())
@@ -101,6 +102,7 @@ def test_reproduce_with_videos_links_one_video_per_scenario(tmp_path):
         return synthetic_trial(dataclasses.replace(spec, duration_s=1.0))
 
     report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("circle",), trial_fn=one_second,
+                       ablation=False, mismatch=False,
                        backend="serial", progress=False, videos=True)
     videos = re.findall(r"<video[^>]* src='([^']+)'", report.read_text())
     assert videos == ["videos/circle.mp4"] and (tmp_path / videos[0]).stat().st_size > 1000
@@ -149,7 +151,7 @@ def test_every_caption_names_the_window_this_run_scored(tmp_path):
 def test_first_screen_counts_failures_and_gives_the_ratios_to_px4(tmp_path):
     failing = ("indi", "indi", {"fail": "diverge"})  # synthetic: odd seeds diverge
     report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("circle",), extra=[failing],
-                       trial_fn=synthetic_trial, backend="serial", progress=False)
+                       trial_fn=synthetic_trial, ablation=False, mismatch=False, backend="serial", progress=False)
     text = html.unescape(re.sub("<[^>]+>", "", report.read_text().split("<nav>")[0]))
     rows = {r["controller"]: r for r in json.loads((tmp_path / "table1.json").read_text())}
     assert f"{rows['pregme']['ratio_to_px4']:.2f}×" in text and f"{rows['pregme']['paper_ratio_to_px4']:.2f}×" in text

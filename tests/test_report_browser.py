@@ -69,7 +69,8 @@ def test_report_of_a_real_sweep_reads_right_in_chromium(tmp_path):
     from pregme.experiments.reproduce import reproduce
 
     report = reproduce(tmp_path / "run", n_trials=1, quick=True, scenarios=("setpoint",),
-                       extra=("pregme-tuned",), workers=2, progress=False)
+                       extra=("pregme-tuned",), workers=2, progress=False,
+                       mismatch=False)  # its 96 flights: tests/test_ablation.py draws that section on synthetic ones
     _first_screen_shows_what_ran_the_headline_numbers_failures_and_links(report, tmp_path)
     _every_image_loads_and_the_console_stays_clean(report)
     _the_report_file_alone_shows_every_figure(report, tmp_path)

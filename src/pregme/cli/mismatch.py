@@ -8,7 +8,8 @@ from pathlib import Path
 
 from pregme.cli.flags import check_duration, check_trials, check_workers
 from pregme.errors import ConfigError
-from pregme.experiments.mismatch import DEFAULT_CONTROLLERS, DEFAULT_SCENARIOS, LEVELS, mismatch_markdown, run_mismatch
+from pregme.experiments.mismatch import (DEFAULT_CONTROLLERS, DEFAULT_SCENARIOS, LEVELS, default_controllers,
+                                         mismatch_markdown, run_mismatch)
 
 
 def register(subparsers) -> None:
@@ -33,7 +34,6 @@ def register(subparsers) -> None:
 
 def _cmd_mismatch(args: argparse.Namespace) -> int:
     from pregme.controllers.registry import CONTROLLERS
-    from pregme.experiments.tune_controller import shipped_presets
     from pregme.scenarios import load_scenario
 
     check_trials(args.trials)
@@ -42,7 +42,7 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
     for s in args.scenarios:
         load_scenario(s)
     if args.controllers is None:
-        controllers = list(DEFAULT_CONTROLLERS) + shipped_presets()
+        controllers = default_controllers()
     else:
         for c in args.controllers:
             if c not in CONTROLLERS:

@@ -96,11 +96,12 @@ def base_values(presets=None) -> Base:
                     "is not at equal tuning", False)
 
 
-def entries(presets=None) -> list[Entry]:
-    """The full controller, its one-switch variants, and the variants' own tuned rows where shipped."""
+def entries(presets=None, base: Base | None = None) -> list[Entry]:
+    """The full controller (at ``base``, default :func:`base_values`), its one-switch variants, and the
+    variants' own tuned rows where shipped."""
     from pregme.controllers.pregme import ABLATION_SWITCHES
 
-    base = base_values(presets)
+    base = base or base_values(presets)
     out = [Entry(FULL, "pregme", dict(base.options), "")]
     for suffix, (part, switch) in ABLATION_SWITCHES.items():
         out.append(Entry(f"{FULL}~{suffix}", "pregme", {**base.options, **switch}, part))
@@ -261,19 +262,21 @@ def summary_sentences(result: dict, base: Base) -> list[str]:
 
 
 def run_ablation(out_dir, *, n_trials: int = 10, scenarios: Sequence[str] = SCENARIOS, presets=None,
+                 base: Base | None = None,
                  duration_s: Callable[[str], float | None] | None = None, trial_fn: Callable | None = None,
                  workers=None, backend: str = "process", progress: bool = True) -> tuple[dict, Base, list[Entry]]:
     """Fly the ablation (resuming stored trials under ``out_dir``), write ``ablation.json`` and
-    ``ablation.md``; return the result, the base values and the rows."""
+    ``ablation.md``; return the result, the base values and the rows (``base``: other base values
+    than :func:`base_values`, e.g. a hand-tuned preset)."""
     from pregme.experiments.sweep import run_sweep
 
-    rows = entries(presets)
+    base = base or base_values(presets)
+    rows = entries(presets, base)
     specs = ablation_specs(rows, scenarios, n_trials, duration_s)
     out_dir = Path(out_dir)
     records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend, progress=progress,
                         desc="ablation")
     result = ablation_rows(records, rows)
-    base = base_values(presets)
     (out_dir / "ablation.json").write_text(json.dumps(
         {"base": base.source, "base_tuned": base.tuned, "n_trials": n_trials, "scenarios": list(scenarios),
          "rows": [{"label": e.label, "controller": e.controller, "options": e.options, "part": e.part}

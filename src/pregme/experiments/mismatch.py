@@ -123,9 +123,60 @@ def mismatch_markdown(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def default_controllers(presets=None) -> list:
+    """:data:`DEFAULT_CONTROLLERS` at their defaults, and every shipped tuned preset
+    (:func:`pregme.experiments.tune_controller.shipped_presets`) under a label distinct from the
+    registered names (:func:`pregme.experiments.ablation.distinct_label`)."""
+    from pregme.experiments.ablation import distinct_label
+
+    if presets is None:
+        from pregme.experiments.tune_controller import shipped_presets
+
+        presets = shipped_presets()
+    return list(DEFAULT_CONTROLLERS) + [(distinct_label(label), ctrl, dict(opts)) for label, ctrl, opts in presets]
+
+
+def report_markdown(rows: list[dict]) -> str:
+    """The report's compact table per scenario: each controller on the nominal plant and at the
+    largest level of each setting (mean cm, its change against the nominal plant on the same seeds
+    with the Wilcoxon p, failures). Every level is in the figure and in ``mismatch.md``."""
+    out = []
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    settings = list(dict.fromkeys(r["setting"] for r in rows))
+    top = {s: max(r["level"] for r in rows if r["setting"] == s) for s in settings}
+    by = {(r["scenario"], r["controller"], r["setting"], r["level"]): r for r in rows}
+    for sc in scenarios:
+        labels = list(dict.fromkeys(r["controller"] for r in rows if r["scenario"] == sc))
+        head = ["controller", "nominal plant: mean cm [95 % CI]"] + [
+            f"{s} {top[s]:g} {UNITS[s]}".replace(" x", "×") for s in settings]
+        lines = [f"### Model error, {sc}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for label in labels:
+            nominal = next((r for r in rows if r["scenario"] == sc and r["controller"] == label
+                            and r["level"] == LEVELS[r["setting"]][0]), None)
+            cells = [label, "—" if nominal is None else
+                     f"{_num(nominal['mean_cm'])} [{_num(nominal['ci_low_cm'])}, {_num(nominal['ci_high_cm'])}]"
+                     + (f", {nominal['failed']} of {nominal['n']} failed" if nominal["failed"] else "")]
+            for s in settings:
+                r = by.get((sc, label, s, top[s]))
+                if r is None:
+                    cells.append("—")
+                    continue
+                text = _num(r["mean_cm"])
+                if r["vs_nominal_median_diff_cm"] is not None:
+                    text += f" ({r['vs_nominal_median_diff_cm']:+.2f}, p {r['vs_nominal_p']:.2g})"
+                if r["failed"]:
+                    text += f", **{r['failed']} of {r['n']} failed**"
+                cells.append(text)
+            lines.append("| " + " | ".join(cells) + " |")
+        out.append("\n".join(lines))
+    return "\n\n".join(out) + "\n"
+
+
 def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_SCENARIOS, n_trials: int = 5,
-                 settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True) -> list:
-    """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows."""
+                 settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True,
+                 trial_fn=None) -> list:
+    """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows.
+    ``trial_fn``: flies one spec (default :func:`mismatch_trial`; tests pass a synthetic one)."""
     from pregme.experiments.sweep import run_sweep
 
     bad = [s for s in settings if s not in LEVELS]
@@ -133,7 +184,7 @@ def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_
         raise ConfigError(f"setting={bad[0]!r} is not valid; valid: {', '.join(LEVELS)}")
     specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s)
     out_dir = Path(out_dir)
-    records = run_sweep(specs, out_dir, trial_fn=mismatch_trial, workers=workers, backend=backend,
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn or mismatch_trial, workers=workers, backend=backend,
                         progress=progress, desc="mismatch")
     rows = mismatch_rows(records, settings)
     (out_dir / "mismatch.json").write_text(json.dumps(

@@ -50,6 +50,7 @@ ABLATIONS: dict[str, tuple[tuple[str, str, dict], ...]] = {
     "setpoint": (
         ("pregme~commanded-input", "pregme", {"motor_model": False}),
         ("pregme~fixed-c", "pregme", {"feasible_preset": False}),
+        ("pregme~no-envelope", "pregme", {"envelope_shaping": False}),
     ),
 }
 #: The arm joints the paper plots per experiment (0-based).
@@ -450,6 +451,9 @@ def ablation_notes(records: Sequence[dict]) -> list[str]:
         "attitude envelope restarts with the position manoeuvre and the position law's thrust vector is "
         "tilt- and thrust-limited. The paper's fixed c is the row `pregme~fixed-c` (`feasible_preset=False`)."
         + effect("setpoint", "pregme~fixed-c"),
+        "**The envelope's part** in that choice (the Lemma's lower bound on c and the attitude-step bound) is "
+        "switched off in the row `pregme~no-envelope` (`envelope_shaping=False`): PreGME's laws never read ρ(t), "
+        "so this is the only way the envelope acts on the flight." + effect("setpoint", "pregme~no-envelope"),
     ]
 
 
@@ -590,11 +594,114 @@ def headline_markdown(t1_rows: Sequence[dict], records: Sequence[dict], sections
     return "\n\n".join(lines) + "\n"
 
 
+# ----------------------------------------------------------------------------------------------
+# What each part buys (ablation) and model error (mismatch), each in its own sub-folder
+
+ABLATION_TITLE = "What each part of PreGME buys (ablation)"
+MISMATCH_TITLE = "Model error: a plant that differs from what the controller is told"
+#: Model-error sizes: ``--quick`` one seed of circle, cut as the other quick flights; else circle,
+#: full flights, at most :data:`MISMATCH_MAX_TRIALS` seeds (a Wilcoxon test needs 6 for p < 0.05).
+MISMATCH_SCENARIOS = ("circle",)
+MISMATCH_QUICK_TRIALS = 1
+MISMATCH_MAX_TRIALS = 6
+
+
+def _seeds(n: int) -> str:
+    return "seed 0" if n == 1 else f"seeds 0–{n - 1}"
+
+
+def ablation_scenarios(scenarios: Sequence[str]) -> list[str]:
+    """The flown experiments, and the added cases (off-reference starts, the grab) built on one of them."""
+    from pregme.experiments.ablation import PARENT
+
+    return list(scenarios) + [s for s, parent in PARENT.items() if parent in scenarios]
+
+
+def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, quick: bool, presets=None,
+                     trial_fn=None, backend: str = "process", workers=None, progress: bool = True) -> Section:
+    """Fly the one-switch ablations of :mod:`pregme.experiments.ablation` (under ``out_dir/ablation``)
+    and draw their table and figure."""
+    from pregme.experiments import ablation as ab
+
+    flown = ablation_scenarios(scenarios)
+    start = time.perf_counter()
+    result, base, rows = ab.run_ablation(out_dir / "ablation", n_trials=n_trials, scenarios=flown, presets=presets,
+                                         duration_s=lambda sc: _duration(sc, quick), trial_fn=trial_fn,
+                                         workers=workers, backend=backend, progress=progress)
+    took = time.perf_counter() - start
+    n_flights = len(rows) * len(flown) * n_trials
+    fig = figures.save(figures.ablation_effects(result["cells"], result["overall"],
+                                                title="Each part of PreGME taken away, one at a time"),
+                       out_dir / "figures" / "ablation.png")
+    own = [e for e in rows if e.part.endswith("own tuned preset")]
+    text = "\n\n".join([
+        f"Each row is the full controller (`pregme` at {base.source}) with one part taken away and every other "
+        f"value kept; {len(flown)} scenarios ({', '.join(flown)}) × evaluation {_seeds(n_trials)}"
+        + (", flights cut as the quick run's" if quick else ", full flights")
+        + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "
+        + ("Rows at their own tuned preset: " + ", ".join(f"`{e.label}`" for e in own) + "." if own else
+           "No variant ships its own tuned preset, so every row uses the full controller's values."),
+        "How to read this table: the change is the median over every (scenario, seed) pair of the variant's error "
+        "divided by the full controller's on the same seed, minus one (positive: worse without the part); p is the "
+        "Wilcoxon signed-rank test of the log ratio, Holm-adjusted over the rows. Failed flights are counted and "
+        "left out of the pairs. `pregme~no-envelope`: the laws never read ρ(t) (PreGME has no error transformation), "
+        "ρ only bounds the preset rate c (`envelope_shaping` in `PreGMEConfig`), so where that bound never binds "
+        "the flights are identical.",
+        ab.overall_markdown(result),
+        "\n".join(f"- {line}" for line in ab.summary_sentences(result, base)),
+        "### Every scenario",
+        ab.cells_markdown(result) + "\nFiles: `ablation/ablation.md`, `ablation/ablation.json`.",
+    ])
+    caption = ("Mean error of each variant over the full controller's, per scenario, and the pooled median (bottom); "
+               "filled: Holm-adjusted p < 0.05, hollow: not significant; × n failed: flights the variant lost there.")
+    return Section(ABLATION_TITLE, text, [FigureRef(fig, caption, wide=True)])
+
+
+def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, quick: bool, presets=None,
+                     trial_fn=None, backend: str = "process", workers=None, progress: bool = True) -> Section:
+    """Fly :mod:`pregme.experiments.mismatch` for every controller at its defaults and, where shipped, its
+    tuned preset (under ``out_dir/mismatch``), and draw its table and figure."""
+    from pregme.experiments import mismatch as mm
+
+    n = MISMATCH_QUICK_TRIALS if quick else min(n_trials, MISMATCH_MAX_TRIALS)
+    controllers = mm.default_controllers(presets)
+    flown = [s for s in MISMATCH_SCENARIOS if s in scenarios] or list(scenarios[:1])
+    start = time.perf_counter()
+    rows = mm.run_mismatch(out_dir / "mismatch", controllers=controllers, scenarios=flown, n_trials=n,
+                           duration_s=_duration(flown[0], quick), workers=workers, backend=backend,
+                           progress=progress, trial_fn=trial_fn)
+    took = time.perf_counter() - start
+    n_flights = len(controllers) * len(flown) * n * (1 + sum(len(lv) - 1 for lv in mm.LEVELS.values()))
+    figs = [FigureRef(figures.save(figures.mismatch_curves(rows, sc, "Error against the size of the model error"),
+                                   out_dir / "figures" / f"mismatch-{sc}.png"),
+                      f"{sc}: mean error (band: 95 % BCa interval) of every controller against the size of each "
+                      "mismatch; the first point of each panel is the nominal plant; × n/m: flights lost.", wide=True)
+            for sc in flown]
+    levels = "; ".join(f"{s} {', '.join(f'{v:g}' for v in lv)} {mm.UNITS[s]}".replace(" x", " × nominal")
+                       for s, lv in mm.LEVELS.items())
+    labels = [c if isinstance(c, str) else c[0] for c in controllers]
+    text = "\n\n".join([
+        f"Every controller is told the nominal vehicle's numbers while the simulated plant changes: {levels} "
+        "(`com`: the base's centre of mass moved forward). "
+        f"Controllers: {', '.join(labels)}; {', '.join(flown)}; evaluation {_seeds(n)}"
+        + (" (quick: one seed, flights cut; indicative only)" if quick else ", full flights")
+        + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "
+        "Same command on its own: `pregme mismatch`.",
+        "How to read this table: each cell is the mean error at the largest size of that mismatch, in brackets its "
+        "median paired change against the nominal plant on the same seeds (cm) and the Wilcoxon p (not adjusted; "
+        + (f"with {n} seed{'s' if n > 1 else ''} no difference can be significant" if n < 6 else
+           "six or more seeds are needed for p < 0.05") + "); failures are counted, never averaged.",
+        mm.report_markdown(rows) + "\nEvery level: `mismatch/mismatch.md` and `mismatch/mismatch.json`.",
+    ])
+    return Section(MISMATCH_TITLE, text, figs)
+
+
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
               backend: str = "process", workers: int | None = None, address: str | None = None,
               trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True,
-              videos: bool = False, flight_comparison: bool = False, single_file: bool = True) -> Path:
+              videos: bool = False, flight_comparison: bool = False, single_file: bool = True,
+              ablation: bool = True, mismatch: bool = True, presets=None) -> Path:
     """Fly the paper's experiments, draw every figure, write the tables and the report.
 
     Parameters
@@ -616,6 +723,12 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     single_file : bool
         Embed the figures in ``report.html`` (default), so the file alone shows everything; else link
         them. The PNGs are written to ``figures/`` either way.
+    ablation, mismatch : bool
+        Also fly the one-switch ablations (:func:`ablation_section`) and the model-error sweep
+        (:func:`mismatch_section`), each into its own sub-folder, and add their sections.
+    presets : list or None
+        Tuned presets ``(label, controller, options)`` for those two sections (default: the shipped
+        ones, :func:`pregme.experiments.tune_controller.shipped_presets`).
     videos : bool
         Also render each scenario's first PreGME flight to ``videos/<scenario>.mp4``
         (:func:`pregme.experiments.video.render_video`; needs EGL or OSMesa and the extra ``video``).
@@ -672,6 +785,11 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                        ablation_trials=max(1, n_trials // 2), scenarios=list(plan.scenarios),
                                        workers=workers, progress=progress)
         sections.append(Section("Paper vs public code", fc.report_section_text(fc_records)))
+    part_kw = dict(presets=presets, trial_fn=trial_fn, backend=backend, workers=workers, progress=progress)
+    if ablation:
+        sections.append(ablation_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw))
+    if mismatch:
+        sections.append(mismatch_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw))
     sections.append(Section(DIFFERENCES_TITLE,
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials,

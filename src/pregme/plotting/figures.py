@@ -19,6 +19,7 @@ Conventions a reader can rely on in every figure:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -429,4 +430,107 @@ def eso_estimates(series: dict, title: str = "ESO estimates against ground truth
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside upper right", ncol=2, fontsize=10)
     fig.suptitle(title, fontsize=12)
+    return fig
+
+
+# ----------------------------------------------------------------------------------------------
+# What each part buys (ablation) and model error (mismatch): drawn from their table rows
+
+
+def ablation_effects(cells: Sequence[Mapping], overall: Sequence[Mapping] = (), full: str = "pregme",
+                     title: str = "What each part buys") -> Figure:
+    """Ratio of each variant's mean error to the full controller's, per scenario (log x axis, 1 =
+    no change, right of 1: worse without the part). Filled marker: Holm-adjusted p < 0.05; hollow:
+    not significant; ``×`` at the right edge: a variant that lost flights there (count beside it).
+    The bottom row is the pooled median ratio over every scenario and seed (``overall``).
+
+    ``cells``: rows of :func:`pregme.experiments.ablation.ablation_rows` (``scenario``, ``label``,
+    ``mean_cm``, ``failed``, ``significant``); ``overall``: its overall rows (``median_change_pct``)."""
+    scenarios = list(dict.fromkeys(c["scenario"] for c in cells))
+    labels = [lbl for lbl in dict.fromkeys(c["label"] for c in cells) if lbl != full]
+    means = {(c["scenario"], c["label"]): c for c in cells}
+    rows = scenarios + (["overall (median)"] if overall else [])
+    fig = _new((9.0, 0.42 * len(rows) + 1.6))
+    ax = fig.add_subplot()
+    ratios = []
+    offsets = np.linspace(-0.28, 0.28, max(len(labels), 1))
+    for j, label in enumerate(labels):
+        c = colour(label, j)
+        ys, xs, filled, fails = [], [], [], []
+        for i, sc in enumerate(scenarios):
+            cell, ref = means.get((sc, label)), means.get((sc, full))
+            if cell is None or ref is None:
+                continue
+            y = len(rows) - 1 - i + offsets[j]
+            m, m0 = cell["mean_cm"], ref["mean_cm"]
+            if m is not None and m0 is not None and math.isfinite(m) and math.isfinite(m0) and m0 > 0 and m > 0:
+                ys.append(y), xs.append(m / m0), filled.append(bool(cell.get("significant")))
+            if cell.get("failed"):
+                fails.append((y, int(cell["failed"])))
+        for r in overall:
+            if r["label"] == label and r.get("median_change_pct") is not None:
+                ys.append(offsets[j]), xs.append(1.0 + r["median_change_pct"] / 100.0)
+                filled.append(bool(r.get("significant")))
+        ratios += xs
+        xs_a, ys_a, f_a = np.asarray(xs), np.asarray(ys), np.asarray(filled, dtype=bool)
+        # one legend entry per variant (its colour); the fill is explained in the title
+        ax.scatter(xs_a[f_a], ys_a[f_a], s=36, color=c, zorder=4, label=label if f_a.any() else None)
+        ax.scatter(xs_a[~f_a], ys_a[~f_a], s=36, facecolors="white", edgecolors=c, linewidths=1.5, zorder=4,
+                   label=None if f_a.any() else label)
+        for y, n in fails:
+            ax.annotate(f"× {n} failed", (1.0, y), xycoords=("axes fraction", "data"), xytext=(3, 0),
+                        textcoords="offset points", color=c, fontsize=7, va="center", annotation_clip=False)
+    finite = [r for r in ratios if math.isfinite(r) and r > 0]
+    lo, hi = (min(finite + [1.0]), max(finite + [1.0])) if finite else (0.5, 2.0)
+    ax.set_xscale("log")
+    ax.set_xlim(min(lo, 0.9) / 1.15, max(hi, 1.1) * 1.15)
+    ax.axvline(1.0, color="k", lw=0.8)
+    ax.set_yticks(range(len(rows)), rows[::-1], fontsize=8)
+    ax.set_ylim(-0.6, len(rows) - 0.4)
+    ax.set_xlabel(f"mean error of the variant / mean error of {full} (log scale; > 1: worse without the part)")
+    ax.grid(alpha=0.3, axis="x")
+    ax.set_title(f"{title}\n(filled: Holm-adjusted p < 0.05 against {full}; hollow: not significant)", fontsize=10)
+    _legend_right(fig, ax)
+    return fig
+
+
+def mismatch_curves(rows: Sequence[Mapping], scenario: str, title: str = "Model error") -> Figure:
+    """Mean error (cm, with its 95 % interval) against the size of each mismatch, one panel per
+    setting, one line per controller; a level where a controller lost flights is marked ``×`` with
+    the count. ``rows``: :func:`pregme.experiments.mismatch.mismatch_rows` of one scenario or more
+    (only ``scenario`` is drawn)."""
+    rows = [r for r in rows if r["scenario"] == scenario]
+    settings = list(dict.fromkeys(r["setting"] for r in rows))
+    labels = list(dict.fromkeys(r["controller"] for r in rows))
+    fig = _new((3.2 * max(len(settings), 1) + 2.2, 3.4))
+    axes = fig.subplots(1, max(len(settings), 1), squeeze=False, sharey=True)[0]
+    for ax, setting in zip(axes, settings):
+        mine = [r for r in rows if r["setting"] == setting]
+        for j, label in enumerate(labels):
+            pts = sorted((r["level"], r) for r in mine if r["controller"] == label)
+            if not pts:
+                continue
+            c = colour(label, j)
+            x = np.array([p[0] for p in pts], dtype=float)
+            y = np.array([p[1]["mean_cm"] if p[1]["mean_cm"] is not None else np.nan for p in pts], dtype=float)
+            lo = np.array([p[1]["ci_low_cm"] if p[1]["ci_low_cm"] is not None else np.nan for p in pts], float)
+            hi = np.array([p[1]["ci_high_cm"] if p[1]["ci_high_cm"] is not None else np.nan for p in pts], float)
+            ax.plot(x, y, "-o", color=c, ms=3.5, lw=1.2, label=label)
+            band = np.isfinite(lo) & np.isfinite(hi)
+            if band.any():
+                ax.fill_between(x[band], lo[band], hi[band], color=c, alpha=0.2, lw=0)
+            for xi, p in zip(x, pts):
+                if p[1]["failed"]:
+                    yi = np.nanmax(y) if np.isfinite(y).any() else 1.0
+                    ax.plot([xi], [yi], "x", color=c, ms=8, mew=2)
+                    ax.annotate(f"{p[1]['failed']}/{p[1]['n']}", (xi, yi), xytext=(3, 3),
+                                textcoords="offset points", color=c, fontsize=7)
+        unit = mine[0]["unit"] if mine else ""
+        ax.set_xlabel(f"{setting} ({'× nominal' if unit == 'x' else unit})", fontsize=9)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=8)
+    axes[0].set_ylabel(f"{scenario}: mean error (cm, log)", fontsize=9)
+    fig.suptitle(f"{title} ({scenario}; × n/m: failed flights of m at that size)", fontsize=10)
+    _legend_right(fig, axes[0])
     return fig
