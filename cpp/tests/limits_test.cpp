@@ -200,4 +200,14 @@ TEST(FeasiblePresetRate, AConfiguredCBelowTheLemmasBoundIsRaised) {
   EXPECT_NEAR(rate.c(0), 0.5 / (3 - 0.5 - 0.025), 1e-12);
 }
 
+TEST(FeasiblePresetRate, WithoutTheEnvelopeBoundTheActuatorsAloneChooseC) {
+  // envelope_shaping off: the Lemma's lower bound (6) is not applied, so a configured c below it stays.
+  auto in = paperStep(Vec3<double>(0.5, 0, 0));
+  in.envelope.c.setConstant(0.05);
+  in.envelope_bound = false;
+  const auto rate = feasiblePresetRate(in);
+  EXPECT_TRUE(rate.feasible);
+  EXPECT_NEAR(rate.c(0), 0.05, 1e-12);  // not the Lemma's 0.5 / (3 − 0.5 − 0.025) = 0.202
+}
+
 }  // namespace

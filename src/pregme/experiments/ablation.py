@@ -32,7 +32,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pregme.experiments.compare import compared_error, per_seed
+import numpy as np
+
+from pregme.experiments.compare import per_seed
 from pregme.experiments.stats import ALPHA, bootstrap_mean_ci, holm, paired_test
 
 #: The paper's six experiments, then the cases where the parts should matter.
@@ -125,6 +127,17 @@ def ablation_specs(rows: Sequence[Entry], scenarios: Sequence[str], n_trials: in
     return out
 
 
+def _violations(record: dict) -> float:
+    """Envelope violations of one trial that flew (fraction of samples, position or attitude), else NaN."""
+    v = (record.get("metrics") or {}).get("envelope_violation_frac") if record["status"] == "OK" else None
+    return math.nan if v is None else float(v)
+
+
+def _mean_pct(values) -> float | None:
+    finite = [v for v in values if math.isfinite(v)]
+    return 100.0 * sum(finite) / len(finite) if finite else None
+
+
 def _log_ratio(a: float, b: float) -> float:
     return math.log(a / b) if (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0) else math.nan
 
@@ -137,6 +150,7 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
     means), p, p_holm, significant. An overall row: label, part, pairs, failed, n, median_change_pct
     (the median paired ratio − 1), p, p_holm, significant."""
     data = per_seed(records)
+    viol = per_seed(records, _violations)
     labels = [e.label for e in rows] if rows else list(dict.fromkeys(lbl for _, lbl in data))
     parts = {e.label: e.part for e in rows} if rows else {}
     scenarios = list(dict.fromkeys(sc for sc, _ in data))
@@ -152,6 +166,7 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
             ci = bootstrap_mean_ci([by_seed[s] for s in seeds])
             cell = {"scenario": sc, "label": label, "part": parts.get(label, ""), "n": len(seeds),
                     "failed": ci.n_dropped, "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high,
+                    "violations_pct": _mean_pct(viol.get((sc, label), {}).values()),
                     "pairs": None, "median_diff_cm": None, "change_pct": None, "p": None, "p_holm": None,
                     "significant": None}
             if label != FULL and full:
@@ -174,16 +189,23 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
             continue
         a, b = pooled[label]
         t = paired_test(a, b)
+        changed = [x for x in a if math.isfinite(x) and x != 0.0]
         mine = [c for c in cells if c["label"] == label]
+        flights = [v for (sc, lbl), by_seed in viol.items() if lbl == label for v in by_seed.values()]
         overall.append({"label": label, "part": parts.get(label, ""), "pairs": t.n,
                         "failed": sum(c["failed"] for c in mine), "n": sum(c["n"] for c in mine),
                         "median_change_pct": _finite(100.0 * (math.exp(t.median_diff) - 1.0))
                         if math.isfinite(t.median_diff) else None,
+                        "changed_pairs": len(changed),
+                        "median_change_changed_pct": _finite(100.0 * (math.exp(float(np.median(changed))) - 1.0))
+                        if changed else None,
+                        "violations_pct": _mean_pct(flights),
                         "p": _finite(t.p_value), "p_holm": None, "significant": None,
                         "smallest_possible_p": t.smallest_possible_p})
     _adjust(overall)
     full_failed = sum(c["failed"] for c in cells if c["label"] == FULL)
-    return {"cells": cells, "overall": overall, "full_failed": full_failed,
+    full_viol = [v for (sc, lbl), by_seed in viol.items() if lbl == FULL for v in by_seed.values()]
+    return {"cells": cells, "overall": overall, "full_failed": full_failed, "full_violations_pct": _mean_pct(full_viol),
             "full_n": sum(c["n"] for c in cells if c["label"] == FULL)}
 
 
@@ -209,52 +231,82 @@ def _p(x) -> str:
     return "—" if x is None else f"{x:.2g}"
 
 
+def _smallest_holm_p(n_pairs: int, m: int) -> float:
+    """The smallest Holm-adjusted two-sided p that ``n_pairs`` pairs can reach in a family of ``m``."""
+    return min(1.0, m * 2.0 / 2.0 ** n_pairs) if n_pairs else 1.0
+
+
 def cells_markdown(result: dict) -> str:
-    """Every cell as a long table (mean [95 % CI], failures, Δ against the full controller, p, Holm p)."""
-    lines = ["| scenario | row | mean cm [95 % CI] | failed | vs pregme: median Δ cm | change of mean | p | "
-             "Holm p |", "|---|---|---|---|---|---|---|---|"]
+    """Every cell as a long table (mean [95 % CI], failures, envelope violations, Δ against the full
+    controller, p, Holm p over the table's cells), then what the seed count allows."""
+    lines = ["| scenario | row | mean cm [95 % CI] | failed | envelope violations | vs pregme: median Δ cm | "
+             "change of mean | p | Holm p |", "|---|---|---|---|---|---|---|---|---|"]
+    tested = [c for c in result["cells"] if c["p"] is not None]
     for c in result["cells"]:
         ci = f"{_num(c['mean_cm'])} [{_num(c['ci_low_cm'])}, {_num(c['ci_high_cm'])}]"
         change = "" if c["change_pct"] is None else f"{c['change_pct']:+.0f} %"
         sig = "" if c["p_holm"] is None else (" **significant**" if c["significant"] else " n.s.")
-        lines.append(f"| {c['scenario']} | {c['label']} | {ci} | {c['failed']} of {c['n']} | "
+        viol = "—" if c.get("violations_pct") is None else f"{c['violations_pct']:.2f} %"
+        lines.append(f"| {c['scenario']} | {c['label']} | {ci} | {c['failed']} of {c['n']} | {viol} | "
                      f"{'' if c['label'] == FULL else _num(c['median_diff_cm'])} | {change} | {_p(c['p'])} | "
                      f"{_p(c['p_holm'])}{sig} |")
-    return "\n".join(lines) + "\n"
+    out = "\n".join(lines) + "\n"
+    if tested:
+        pairs = min(c["pairs"] or 0 for c in tested)
+        floor = _smallest_holm_p(pairs, len(tested))
+        if floor >= ALPHA:
+            out += (f"\nWith {pairs} pairs per cell and {len(tested)} cells in the family, no cell can reach a "
+                    f"Holm-adjusted p below {floor:.2g}: \"n.s.\" here is the seed count, not the data. The pooled "
+                    "rows above carry the verdicts.\n")
+    return out
 
 
 def overall_markdown(result: dict) -> str:
     """One row per variant: what taking its part away does over every scenario and seed."""
-    lines = ["| row | part taken away | pairs | failed | median change of the error | p | Holm p | verdict |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| row | part taken away | pairs (differing) | failed | median change of the error (over the differing "
+             "pairs) | envelope violations | p | Holm p | verdict |", "|---|---|---|---|---|---|---|---|---|"]
     for r in result["overall"]:
         change = "—" if r["median_change_pct"] is None else f"{r['median_change_pct']:+.1f} %"
-        lines.append(f"| {r['label']} | {r['part']} | {r['pairs']} | {r['failed']} of {r['n']} | {change} | "
-                     f"{_p(r['p'])} | {_p(r['p_holm'])} | {verdict(r)} |")
+        if r.get("median_change_changed_pct") is not None and r["changed_pairs"] < r["pairs"]:
+            change += f" ({r['median_change_changed_pct']:+.1f} %)"
+        viol = "—" if r.get("violations_pct") is None else f"{r['violations_pct']:.2f} %"
+        lines.append(f"| {r['label']} | {r['part']} | {r['pairs']} ({r.get('changed_pairs', r['pairs'])}) | "
+                     f"{r['failed']} of {r['n']} | {change} | {viol} | {_p(r['p'])} | {_p(r['p_holm'])} | "
+                     f"{verdict(r)} |")
     return "\n".join(lines) + "\n"
 
 
 def verdict(r: dict) -> str:
-    """A plain sentence for an overall row: does the part pay off, cost, or not differ."""
+    """A plain sentence for an overall row: does the part pay off, cost, or not differ. The direction
+    of a significant test is that of the pairs that differ (the signed-rank test drops the others)."""
     if r["pairs"] == 0:
-        return "no pair flew"
-    if r["median_change_pct"] is not None and r["median_change_pct"] == 0.0 and (r["p"] or 1.0) >= 1.0:
+        return "no pair flew" + (f"; {r['failed']} flights failed" if r["failed"] else "")
+    if r.get("changed_pairs") == 0:
         return "identical flights: the part never acted"
     if not r["significant"]:
         few = (f"; {r['pairs']} pairs cannot reach p < {ALPHA:g}" if r["smallest_possible_p"] >= ALPHA else "")
         return "not significant" + few
-    return ("the part pays off (error higher without it)" if r["median_change_pct"] > 0
+    direction = r.get("median_change_changed_pct")
+    direction = r["median_change_pct"] if direction is None else direction
+    return ("the part pays off (error higher without it)" if direction > 0
             else "the part costs (error lower without it)")
 
 
 def summary_sentences(result: dict, base: Base) -> list[str]:
     """The findings in words, each backed by the overall test it names."""
-    out = [f"Base values: {base.source}."]
+    viol = result.get("full_violations_pct")
+    out = [f"Base values: {base.source}." + ("" if viol is None else
+                                             f" The full controller's envelope violations: {viol:.2f} % of samples.")]
     for r in result["overall"]:
         change = "—" if r["median_change_pct"] is None else f"{r['median_change_pct']:+.1f} %"
-        fails = f"; {r['failed']} of {r['n']} of its flights failed" if r["failed"] else ""
-        out.append(f"**{r['label']}** ({r['part']}): median error change {change} over {r['pairs']} paired "
-                   f"flights, Holm p = {_p(r['p_holm'])}: {verdict(r)}{fails}.")
+        if r.get("median_change_changed_pct") is not None and r["changed_pairs"] < r["pairs"]:
+            change += (f" over all {r['pairs']} paired flights, {r['median_change_changed_pct']:+.1f} % over the "
+                       f"{r['changed_pairs']} that differ")
+        else:
+            change += f" over {r['pairs']} paired flights"
+        fails = f"; {r['failed']} of {r['n']} of its flights failed (not in the pairs)" if r["failed"] else ""
+        out.append(f"**{r['label']}** ({r['part']}): median error change {change}, Holm p = {_p(r['p_holm'])}: "
+                   f"{verdict(r)}{fails}.")
     if result["full_failed"]:
         out.append(f"The full controller itself failed {result['full_failed']} of {result['full_n']} flights "
                    "(left out of every pair).")
