@@ -105,3 +105,8 @@ def test_report_table_gives_each_controller_at_the_largest_size_of_each_setting(
     text = mm.report_markdown(rows)
     assert "| controller | nominal plant: mean cm [95 % CI] | payload 1 kg |" in text
     assert "| px4 | 1.00 [0.90, 1.10] | 2.00 (+1.00, p 0.06), **2 of 6 failed** |" in text
+
+
+def test_a_subset_of_levels_flies_the_nominal_plant_and_those_sizes_only():
+    specs = mm.mismatch_specs(["px4"], ["circle"], 1, settings=("payload",), levels={"payload": (0.0, 1.0)})
+    assert sorted(s.label for s in specs) == ["px4~nominal", "px4~payload=1"]

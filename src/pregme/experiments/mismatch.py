@@ -59,12 +59,16 @@ def mismatch_trial(spec):
                      vehicle=vehicle, controller_options=dict(spec.controller_options) or None)
 
 
-def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None) -> list:
-    """Every trial of the sweep; the nominal plant once per (controller, scenario, seed)."""
+def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None,
+                   levels: dict | None = None) -> list:
+    """Every trial of the sweep; the nominal plant once per (controller, scenario, seed). ``levels``:
+    the sizes flown per setting (default :data:`LEVELS`; the nominal one is always flown)."""
+    levels = levels or LEVELS
     from pregme.experiments.sweep import TrialSpec, evaluation_seeds
 
     entries = [(c, c, {}) if isinstance(c, str) else tuple(c) for c in controllers]
-    suffixes = ["nominal"] + [vehicle_suffix(s, lv)[1:] for s in settings for lv in LEVELS[s][1:]]
+    suffixes = ["nominal"] + [vehicle_suffix(s, lv)[1:] for s in settings for lv in levels[s]
+                              if lv != LEVELS[s][0]]
     return [TrialSpec(sc, ctrl, seed, label=f"{label}{SEP}{suffix}", duration_s=duration_s,
                       controller_options=dict(opts))
             for (label, ctrl, opts) in entries for sc in scenarios for suffix in suffixes
@@ -174,21 +178,22 @@ def report_markdown(rows: list[dict]) -> str:
 
 def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_SCENARIOS, n_trials: int = 5,
                  settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True,
-                 trial_fn=None) -> list:
+                 trial_fn=None, levels: dict | None = None) -> list:
     """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows.
-    ``trial_fn``: flies one spec (default :func:`mismatch_trial`; tests pass a synthetic one)."""
+    ``trial_fn``: flies one spec (default :func:`mismatch_trial`; tests pass a synthetic one); ``levels``:
+    the sizes per setting (default :data:`LEVELS`)."""
     from pregme.experiments.sweep import run_sweep
 
     bad = [s for s in settings if s not in LEVELS]
     if bad:
         raise ConfigError(f"setting={bad[0]!r} is not valid; valid: {', '.join(LEVELS)}")
-    specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s)
+    specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s, levels)
     out_dir = Path(out_dir)
     records = run_sweep(specs, out_dir, trial_fn=trial_fn or mismatch_trial, workers=workers, backend=backend,
                         progress=progress, desc="mismatch")
     rows = mismatch_rows(records, settings)
     (out_dir / "mismatch.json").write_text(json.dumps(
-        {"levels": {s: list(LEVELS[s]) for s in settings}, "units": UNITS, "n_trials": n_trials,
+        {"levels": {s: list((levels or LEVELS)[s]) for s in settings}, "units": UNITS, "n_trials": n_trials,
          "scenarios": list(scenarios), "rows": rows}, indent=1))
     (out_dir / "mismatch.md").write_text(mismatch_markdown(rows))
     return rows

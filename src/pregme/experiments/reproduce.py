@@ -599,11 +599,14 @@ def headline_markdown(t1_rows: Sequence[dict], records: Sequence[dict], sections
 
 ABLATION_TITLE = "What each part of PreGME buys (ablation)"
 MISMATCH_TITLE = "Model error: a plant that differs from what the controller is told"
-#: Model-error sizes: ``--quick`` one seed of circle, cut as the other quick flights; else circle,
-#: full flights, at most :data:`MISMATCH_MAX_TRIALS` seeds (a Wilcoxon test needs 6 for p < 0.05).
+#: Model-error sizes: ``--quick`` one seed of circle at the nominal and the largest size of each
+#: mismatch, cut as the other quick flights; else circle at every size, full flights, at most
+#: :data:`MISMATCH_MAX_TRIALS` seeds (a Wilcoxon test needs 6 for p < 0.05).
+#: The ablation flies :data:`ABLATION_QUICK_TRIALS` seed(s) with ``--quick``, else the run's trials.
 MISMATCH_SCENARIOS = ("circle",)
 MISMATCH_QUICK_TRIALS = 1
 MISMATCH_MAX_TRIALS = 6
+ABLATION_QUICK_TRIALS = 1
 
 
 def _seeds(n: int) -> str:
@@ -664,27 +667,29 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     from pregme.experiments import mismatch as mm
 
     n = MISMATCH_QUICK_TRIALS if quick else min(n_trials, MISMATCH_MAX_TRIALS)
+    levels = {s: (lv[0], lv[-1]) for s, lv in mm.LEVELS.items()} if quick else mm.LEVELS
     controllers = mm.default_controllers(presets)
     flown = [s for s in MISMATCH_SCENARIOS if s in scenarios] or list(scenarios[:1])
     start = time.perf_counter()
     rows = mm.run_mismatch(out_dir / "mismatch", controllers=controllers, scenarios=flown, n_trials=n,
                            duration_s=_duration(flown[0], quick), workers=workers, backend=backend,
-                           progress=progress, trial_fn=trial_fn)
+                           progress=progress, trial_fn=trial_fn, levels=levels)
     took = time.perf_counter() - start
-    n_flights = len(controllers) * len(flown) * n * (1 + sum(len(lv) - 1 for lv in mm.LEVELS.values()))
+    n_flights = len(controllers) * len(flown) * n * (1 + sum(len(lv) - 1 for lv in levels.values()))
     figs = [FigureRef(figures.save(figures.mismatch_curves(rows, sc, "Error against the size of the model error"),
                                    out_dir / "figures" / f"mismatch-{sc}.png"),
                       f"{sc}: mean error (band: 95 % BCa interval) of every controller against the size of each "
                       "mismatch; the first point of each panel is the nominal plant; × n/m: flights lost.", wide=True)
             for sc in flown]
-    levels = "; ".join(f"{s} {', '.join(f'{v:g}' for v in lv)} {mm.UNITS[s]}".replace(" x", " × nominal")
-                       for s, lv in mm.LEVELS.items())
+    sizes = "; ".join(f"{s} {', '.join(f'{v:g}' for v in lv)} {mm.UNITS[s]}".replace(" x", " × nominal")
+                      for s, lv in levels.items())
     labels = [c if isinstance(c, str) else c[0] for c in controllers]
     text = "\n\n".join([
-        f"Every controller is told the nominal vehicle's numbers while the simulated plant changes: {levels} "
+        f"Every controller is told the nominal vehicle's numbers while the simulated plant changes: {sizes} "
         "(`com`: the base's centre of mass moved forward). "
         f"Controllers: {', '.join(labels)}; {', '.join(flown)}; evaluation {_seeds(n)}"
-        + (" (quick: one seed, flights cut; indicative only)" if quick else ", full flights")
+        + (" (quick: one seed, the largest sizes only, flights cut; indicative only; every size without "
+           "`--quick`)" if quick else ", full flights")
         + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "
         "Same command on its own: `pregme mismatch`.",
         "How to read this table: each cell is the mean error at the largest size of that mismatch, in brackets its "
@@ -787,7 +792,8 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         sections.append(Section("Paper vs public code", fc.report_section_text(fc_records)))
     part_kw = dict(presets=presets, trial_fn=trial_fn, backend=backend, workers=workers, progress=progress)
     if ablation:
-        sections.append(ablation_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw))
+        sections.append(ablation_section(out_dir, plan.scenarios, ABLATION_QUICK_TRIALS if quick else n_trials,
+                                         quick=quick, **part_kw))
     if mismatch:
         sections.append(mismatch_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw))
     sections.append(Section(DIFFERENCES_TITLE,
