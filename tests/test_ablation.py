@@ -131,6 +131,9 @@ def test_a_shipped_variant_preset_is_its_own_row_and_labels_stay_distinct():
     assert [r.label for r in rows][-1] == "gme-linear-tuned" and rows[-1].controller == "gme-linear"
     assert ab.distinct_label("pregme-tuned") == "pregme-tuned-shipped"  # the registered hand-tuned preset
     assert "pregme-tuned-shipped" in ab.base_values(presets).source
+    row = {"label": "gme-linear-tuned", "part": rows[-1].part, "pairs": 9, "changed_pairs": 9, "significant": True,
+           "median_change_pct": -5.0, "median_change_changed_pct": -5.0, "smallest_possible_p": 0.004}
+    assert ab.verdict(row) == "gme-linear-tuned lower"  # a whole controller, not a part taken away
 
 
 def _rec(label, seed, err, scenario="circle", status="OK"):

@@ -45,6 +45,7 @@ PARENT = {"circle-offset": "circle", "figure8-offset": "figure8", "grab": "circl
 FULL = "pregme"
 #: The registered controllers that are a variant of PreGME and may ship their own tuned preset.
 OWN_TUNED = ("gme-linear", "baseline-3", "baseline-2")
+OWN_TUNED_PART = "own tuned preset"
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,7 @@ def entries(presets=None, base: Base | None = None) -> list[Entry]:
     for name in OWN_TUNED:
         if name in by:
             label, ctrl, options = by[name]
-            out.append(Entry(distinct_label(label), ctrl, dict(options), f"{name} at its own tuned preset"))
+            out.append(Entry(distinct_label(label), ctrl, dict(options), f"{name} at its {OWN_TUNED_PART}"))
     return out
 
 
@@ -288,6 +289,8 @@ def verdict(r: dict) -> str:
         return "not significant" + few
     direction = r.get("median_change_changed_pct")
     direction = r["median_change_pct"] if direction is None else direction
+    if r.get("part", "").endswith(OWN_TUNED_PART):  # a whole controller at its own values, not one part
+        return f"{FULL} lower" if direction > 0 else f"{r['label']} lower"
     return ("the part pays off (error higher without it)" if direction > 0
             else "the part costs (error lower without it)")
 

@@ -636,7 +636,7 @@ def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     fig = figures.save(figures.ablation_effects(result["cells"], result["overall"],
                                                 title="Each part of PreGME taken away, one at a time"),
                        out_dir / "figures" / "ablation.png")
-    own = [e for e in rows if e.part.endswith("own tuned preset")]
+    own = [e for e in rows if e.part.endswith(ab.OWN_TUNED_PART)]
     text = "\n\n".join([
         f"Each row is the full controller (`pregme` at {base.source}) with one part taken away and every other "
         f"value kept; {len(flown)} scenarios ({', '.join(flown)}) × evaluation {_seeds(n_trials)}"
