@@ -104,7 +104,7 @@ def test_report_table_gives_each_controller_at_the_largest_size_of_each_setting(
             for lv, f, m, p, d in ((0.0, 0, 1.0, None, None), (0.5, 0, 1.5, 0.03, 0.5), (1.0, 2, 2.0, 0.06, 1.0))]
     text = mm.report_markdown(rows)
     assert "| controller | nominal plant: mean cm [95 % CI] | payload 1 kg |" in text
-    assert "| px4 | 1.00 [0.90, 1.10] | 2.00 (+1.00, p 0.06), **2 of 6 failed** |" in text
+    assert "| px4 | 1.00 [0.90, 1.10] | 2.00 (+1.00, p 0.06), **2 of 6 failed**; none failed at 0.5 kg: 1.50 |" in text
 
 
 def test_a_subset_of_levels_flies_the_nominal_plant_and_those_sizes_only():

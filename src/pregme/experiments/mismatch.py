@@ -140,10 +140,16 @@ def default_controllers(presets=None) -> list:
     return list(DEFAULT_CONTROLLERS) + [(distinct_label(label), ctrl, dict(opts)) for label, ctrl, opts in presets]
 
 
+def size_text(setting: str, level: float) -> str:
+    """``"1 kg"``, ``"2×"`` (a factor on the nominal), ``"0.04 m"``."""
+    return f"{level:g}×" if UNITS[setting] == "x" else f"{level:g} {UNITS[setting]}"
+
+
 def report_markdown(rows: list[dict]) -> str:
     """The report's compact table per scenario: each controller on the nominal plant and at the
     largest level of each setting (mean cm, its change against the nominal plant on the same seeds
-    with the Wilcoxon p, failures). Every level is in the figure and in ``mismatch.md``."""
+    with the Wilcoxon p, failures; where flights failed, the largest level flown without a failure).
+    Every level is in the figure and in ``mismatch.md``."""
     out = []
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     settings = list(dict.fromkeys(r["setting"] for r in rows))
@@ -152,7 +158,7 @@ def report_markdown(rows: list[dict]) -> str:
     for sc in scenarios:
         labels = list(dict.fromkeys(r["controller"] for r in rows if r["scenario"] == sc))
         head = ["controller", "nominal plant: mean cm [95 % CI]"] + [
-            f"{s} {top[s]:g} {UNITS[s]}".replace(" x", "×") for s in settings]
+            f"{s} {size_text(s, top[s])}" for s in settings]
         lines = [f"### Model error, {sc}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for label in labels:
             nominal = next((r for r in rows if r["scenario"] == sc and r["controller"] == label
@@ -170,6 +176,11 @@ def report_markdown(rows: list[dict]) -> str:
                     text += f" ({r['vs_nominal_median_diff_cm']:+.2f}, p {r['vs_nominal_p']:.2g})"
                 if r["failed"]:
                     text += f", **{r['failed']} of {r['n']} failed**"
+                    clean = [q for q in rows if q["scenario"] == sc and q["controller"] == label
+                             and q["setting"] == s and not q["failed"] and q["level"] < top[s]]
+                    if clean:
+                        best = max(clean, key=lambda q: q["level"])
+                        text += f"; none failed at {size_text(s, best['level'])}: {_num(best['mean_cm'])}"
                 cells.append(text)
             lines.append("| " + " | ".join(cells) + " |")
         out.append("\n".join(lines))

@@ -483,7 +483,11 @@ def ablation_effects(cells: Sequence[Mapping], overall: Sequence[Mapping] = (), 
     finite = [r for r in ratios if math.isfinite(r) and r > 0]
     lo, hi = (min(finite + [1.0]), max(finite + [1.0])) if finite else (0.5, 2.0)
     ax.set_xscale("log")
-    ax.set_xlim(min(lo, 0.9) / 1.15, max(hi, 1.1) * 1.15)
+    x0, x1 = min(lo, 0.9) / 1.15, max(hi, 1.1) * 1.15
+    ax.set_xlim(x0, x1)
+    ticks = [t for t in (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0, 10.0, 20.0) if x0 <= t <= x1]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.set_xticks([], minor=True)
     ax.axvline(1.0, color="k", lw=0.8)
     ax.set_yticks(range(len(rows)), rows[::-1], fontsize=8)
     ax.set_ylim(-0.6, len(rows) - 0.4)
