@@ -291,8 +291,9 @@ def verdict(r: dict) -> str:
     direction = r["median_change_pct"] if direction is None else direction
     if r.get("part", "").endswith(OWN_TUNED_PART):  # a whole controller at its own values, not one part
         return f"{FULL} lower" if direction > 0 else f"{r['label']} lower"
+    lost = f"; but {r['failed']} of {r['n']} flights failed without it" if r.get("failed") else ""
     return ("the part pays off (error higher without it)" if direction > 0
-            else "the part costs (error lower without it)")
+            else "the part costs (error lower without it)" + lost)
 
 
 def summary_sentences(result: dict, base: Base) -> list[str]:
@@ -307,7 +308,8 @@ def summary_sentences(result: dict, base: Base) -> list[str]:
                        f"{r['changed_pairs']} that differ")
         else:
             change += f" over {r['pairs']} paired flights"
-        fails = f"; {r['failed']} of {r['n']} of its flights failed (not in the pairs)" if r["failed"] else ""
+        fails = (f"; {r['failed']} of {r['n']} of its flights failed (not in the pairs)"
+                 if r["failed"] and "failed without it" not in verdict(r) else "")
         out.append(f"**{r['label']}** ({r['part']}): median error change {change}, Holm p = {_p(r['p_holm'])}: "
                    f"{verdict(r)}{fails}.")
     if result["full_failed"]:
