@@ -23,6 +23,8 @@ def main() -> None:
     p.add_argument("--scenarios", nargs="+", default=list(ab.SCENARIOS))
     p.add_argument("--base", choices=("shipped", "tuned"), default="shipped",
                    help="base values: the shipped tuned preset (else defaults), or the hand-tuned 'tuned' preset")
+    p.add_argument("--presets", default=None, metavar="DIR",
+                   help="tuned presets (<controller>.json, the tuner's format) instead of the shipped ones")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--backend", default="threads")
     p.add_argument("--out", default="results/ablation")
@@ -30,8 +32,16 @@ def main() -> None:
     base = None if args.base == "shipped" else ab.Base(
         {"preset": "tuned"}, "the hand-tuned `tuned` preset (`pregme-tuned`'s faster observers; not the "
         "equal-budget tuner's)", False)
+    presets = None
+    if args.presets:
+        from pathlib import Path
+
+        from pregme.experiments.tune_controller import load_preset
+
+        presets = [load_preset(f) for f in sorted(Path(args.presets).glob("*.json"))]
     start = time.perf_counter()
     result, base, rows = ab.run_ablation(args.out, n_trials=args.trials, scenarios=args.scenarios, base=base,
+                                         presets=presets,
                                          workers=args.workers, backend=args.backend, progress=False)
     took = time.perf_counter() - start
     print(f"{len(rows)} rows x {len(args.scenarios)} scenarios x seeds 0-{args.trials - 1} = "
