@@ -59,12 +59,16 @@ def mismatch_trial(spec):
                      vehicle=vehicle, controller_options=dict(spec.controller_options) or None)
 
 
-def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None) -> list:
-    """Every trial of the sweep; the nominal plant once per (controller, scenario, seed)."""
+def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None,
+                   levels: dict | None = None) -> list:
+    """Every trial of the sweep; the nominal plant once per (controller, scenario, seed). ``levels``:
+    the sizes flown per setting (default :data:`LEVELS`; the nominal one is always flown)."""
+    levels = levels or LEVELS
     from pregme.experiments.sweep import TrialSpec, evaluation_seeds
 
     entries = [(c, c, {}) if isinstance(c, str) else tuple(c) for c in controllers]
-    suffixes = ["nominal"] + [vehicle_suffix(s, lv)[1:] for s in settings for lv in LEVELS[s][1:]]
+    suffixes = ["nominal"] + [vehicle_suffix(s, lv)[1:] for s in settings for lv in levels[s]
+                              if lv != LEVELS[s][0]]
     return [TrialSpec(sc, ctrl, seed, label=f"{label}{SEP}{suffix}", duration_s=duration_s,
                       controller_options=dict(opts))
             for (label, ctrl, opts) in entries for sc in scenarios for suffix in suffixes
@@ -123,21 +127,84 @@ def mismatch_markdown(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def default_controllers(presets=None) -> list:
+    """:data:`DEFAULT_CONTROLLERS` at their defaults, and every shipped tuned preset
+    (:func:`pregme.experiments.tune_controller.shipped_presets`) under a label distinct from the
+    registered names (:func:`pregme.experiments.ablation.distinct_label`)."""
+    from pregme.experiments.ablation import distinct_label
+
+    if presets is None:
+        from pregme.experiments.tune_controller import shipped_presets
+
+        presets = shipped_presets()
+    return list(DEFAULT_CONTROLLERS) + [(distinct_label(label), ctrl, dict(opts)) for label, ctrl, opts in presets]
+
+
+def size_text(setting: str, level: float) -> str:
+    """``"1 kg"``, ``"2×"`` (a factor on the nominal), ``"0.04 m"``."""
+    return f"{level:g}×" if UNITS[setting] == "x" else f"{level:g} {UNITS[setting]}"
+
+
+def report_markdown(rows: list[dict]) -> str:
+    """The report's compact table per scenario: each controller on the nominal plant and at the
+    largest level of each setting (mean cm, its change against the nominal plant on the same seeds
+    with the Wilcoxon p, failures; where flights failed, the largest level flown without a failure).
+    Every level is in the figure and in ``mismatch.md``."""
+    out = []
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    settings = list(dict.fromkeys(r["setting"] for r in rows))
+    top = {s: max(r["level"] for r in rows if r["setting"] == s) for s in settings}
+    by = {(r["scenario"], r["controller"], r["setting"], r["level"]): r for r in rows}
+    for sc in scenarios:
+        labels = list(dict.fromkeys(r["controller"] for r in rows if r["scenario"] == sc))
+        head = ["controller", "nominal plant: mean cm [95 % CI]"] + [
+            f"{s} {size_text(s, top[s])}" for s in settings]
+        lines = [f"### Model error, {sc}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for label in labels:
+            nominal = next((r for r in rows if r["scenario"] == sc and r["controller"] == label
+                            and r["level"] == LEVELS[r["setting"]][0]), None)
+            cells = [label, "—" if nominal is None else
+                     f"{_num(nominal['mean_cm'])} [{_num(nominal['ci_low_cm'])}, {_num(nominal['ci_high_cm'])}]"
+                     + (f", {nominal['failed']} of {nominal['n']} failed" if nominal["failed"] else "")]
+            for s in settings:
+                r = by.get((sc, label, s, top[s]))
+                if r is None:
+                    cells.append("—")
+                    continue
+                text = _num(r["mean_cm"])
+                if r["vs_nominal_median_diff_cm"] is not None:
+                    text += f" ({r['vs_nominal_median_diff_cm']:+.2f}, p {r['vs_nominal_p']:.2g})"
+                if r["failed"]:
+                    text += f", **{r['failed']} of {r['n']} failed**"
+                    clean = [q for q in rows if q["scenario"] == sc and q["controller"] == label
+                             and q["setting"] == s and not q["failed"] and q["level"] < top[s]]
+                    if clean:
+                        best = max(clean, key=lambda q: q["level"])
+                        text += f"; none failed at {size_text(s, best['level'])}: {_num(best['mean_cm'])}"
+                cells.append(text)
+            lines.append("| " + " | ".join(cells) + " |")
+        out.append("\n".join(lines))
+    return "\n\n".join(out) + "\n"
+
+
 def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_SCENARIOS, n_trials: int = 5,
-                 settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True) -> list:
-    """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows."""
+                 settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True,
+                 trial_fn=None, levels: dict | None = None) -> list:
+    """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows.
+    ``trial_fn``: flies one spec (default :func:`mismatch_trial`; tests pass a synthetic one); ``levels``:
+    the sizes per setting (default :data:`LEVELS`)."""
     from pregme.experiments.sweep import run_sweep
 
     bad = [s for s in settings if s not in LEVELS]
     if bad:
         raise ConfigError(f"setting={bad[0]!r} is not valid; valid: {', '.join(LEVELS)}")
-    specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s)
+    specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s, levels)
     out_dir = Path(out_dir)
-    records = run_sweep(specs, out_dir, trial_fn=mismatch_trial, workers=workers, backend=backend,
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn or mismatch_trial, workers=workers, backend=backend,
                         progress=progress, desc="mismatch")
     rows = mismatch_rows(records, settings)
     (out_dir / "mismatch.json").write_text(json.dumps(
-        {"levels": {s: list(LEVELS[s]) for s in settings}, "units": UNITS, "n_trials": n_trials,
+        {"levels": {s: list((levels or LEVELS)[s]) for s in settings}, "units": UNITS, "n_trials": n_trials,
          "scenarios": list(scenarios), "rows": rows}, indent=1))
     (out_dir / "mismatch.md").write_text(mismatch_markdown(rows))
     return rows
