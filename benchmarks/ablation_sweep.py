@@ -5,7 +5,7 @@
 Flies :mod:`pregme.experiments.ablation` (the full controller at the shipped tuned ``pregme`` preset, else
 the defaults, and each variant with one part taken away) on its nine scenarios, full flights, and prints
 the overall table (pooled over scenarios and seeds, Holm-adjusted), the findings in words and every cell.
-``--base tuned`` takes the hand-tuned ``tuned`` preset (faster observers, not the equal-budget one) as the
+``--base tuned`` takes the hand-tuned ``tuned`` preset (certified by the extended checker; not the equal-budget one) as the
 base values instead. Stored trials are reused: a rerun resumes.
 """
 
@@ -30,7 +30,7 @@ def main() -> None:
     p.add_argument("--out", default="results/ablation")
     args = p.parse_args()
     base = None if args.base == "shipped" else ab.Base(
-        {"preset": "tuned"}, "the hand-tuned `tuned` preset (`pregme-tuned`'s faster observers; not the "
+        {"preset": "tuned"}, "the hand-tuned `tuned` preset (`pregme-tuned`'s certified values; not the "
         "equal-budget tuner's)", False)
     presets = None
     if args.presets:

@@ -1,4 +1,5 @@
-"""The grid search behind the ``tuned`` preset (``pregme-tuned``), on training seeds.
+"""The grid search behind the first ``tuned`` preset (before issue 11 re-derived it against the extended
+checker; ``tuned_preset_search.py`` is the search behind today's), on training seeds.
 
 Flies PreGME with the paper's gains and envelopes and faster observers, ε_v × ε_ω on a small grid
 (α = 1), in the setpoint, circle, mixology and staff scenarios, on training seeds (disjoint from the

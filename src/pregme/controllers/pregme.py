@@ -12,7 +12,7 @@ paper's fixed c). The options are documented in :class:`~pregme.control.PreGMECo
 Controllers
 -----------
 ``pregme``       the paper's preset (:data:`pregme.control.PRESETS` ``["paper"]``).
-``pregme-tuned`` faster observers that pass the parameter checker (``["tuned"]``); not the paper's.
+``pregme-tuned`` the ``tuned`` preset, re-derived to pass the extended checker (``["tuned"]``); not the paper's.
 ``baseline-2``   paper preset, ESO compensation off (Δ̂ ≡ 0 in the laws).
 ``baseline-3``   paper preset, preset trajectory off (β ≡ 0), no thrust-vector limit (see its factory).
 ``gme-linear``   paper preset with fixed-gain linear ESOs ``g(e) = e/w``: the gain the variable
@@ -129,7 +129,7 @@ def make_pregme(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
 
 
 def make_pregme_tuned(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
-    """PreGME with the ``tuned`` preset (faster observers; passes the checker). Not the paper's."""
+    """PreGME with the ``tuned`` preset (certified by the extended checker on both vehicles). Not the paper's."""
     options.setdefault("preset", "tuned")
     return _make(vehicle, "pregme-tuned", {}, options)
 

@@ -31,7 +31,7 @@ CONTROLLERS: dict[str, ControllerSpec] = {
                        "PreGME with the paper's parameters (variable-gain ESOs, envelope, preset trajectory)",
                        "PreGME paper, Sections II-III", "pregme.controllers.pregme:PREGME_SPACE"),
         ControllerSpec("pregme-tuned", "pregme.controllers.pregme:make_pregme_tuned",
-                       "PreGME with faster observers that pass the Theorem 1-2 checker (not the paper's values)",
+                       "PreGME with the 'tuned' preset, certified by the extended checker (not the paper's values)",
                        "PreGME paper, Sections II-III; preset 'tuned' in pregme.control.config"),
         ControllerSpec("baseline-2", "pregme.controllers.pregme:make_baseline_2",
                        "PreGME without ESO compensation (paper's Baseline II)",

@@ -67,7 +67,7 @@ DIFFERENCES: tuple[Difference, ...] = (
                {"L2": [0.037, 0.037, 0.037], "L_w": [0.73, 0.73, 0.73]},
                "stage-2 and rate-ESO gains raised to the paper's small-error bandwidth"),
     Difference("fast-observers", "Observer bandwidth (beyond both)",
-               "(the tuned preset: faster observers)", "as above",
+               "(the tuned preset, certified by the extended checker)", "as above",
                {"L1": [2.0, 2.0, 2.0], "L2": [2.0, 2.0, 2.0], "L_w": [5.0, 5.0, 5.0]},
                "all observer gains ×200 / ×25 (stage 1 then tracks the velocity)"),
     Difference("paper-gain-shape", "Gain function shape",

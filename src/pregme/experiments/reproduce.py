@@ -417,7 +417,8 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         "**The paper preset's observers are slow**: read literally in SI units, its ESO parameters give a "
         "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
         "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
-        "(faster observers chosen by hand to pass the theorem's conditions, `pregme.control.config`) and "
+        "(gains, observers and ω_d filter re-derived to pass the extended checker on both vehicles, "
+        "`pregme.control.config`) and "
         "the rows `<controller> (tuned)` (our CMA-ES tuner, `pregme tune`) are ours, not the paper's.",
         "**Setpoint numbers**: the paper's Table I prints steady-state numbers for setpoint; we compare them "
         "with our steady-state mean, SD and maximum (from the moment the error first enters the ρ∞ band to "
