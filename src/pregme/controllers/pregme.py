@@ -31,7 +31,8 @@ Parameter spaces (for ``pregme tune --controller``; :mod:`pregme.controllers.spa
 (α_v, ε_v), sliding-mode gains (K_p, Λ_p, one value on every axis), envelope and preset rate
 (ρ0, ρ∞, l, c), the attitude loop's observer (α_ω, ε_ω) and gains (K_q, Λ_q: roll and pitch tied,
 yaw apart, as the paper's diag(12, 12, 10)), and the gain function's d (how much the variable gain
-rises over its small-error value; d → 0 is the linear gain). Defaults: the paper preset. The
+rises over its small-error value; d → 0 is the linear gain), and the ω_d filter's time constant
+(with the 50 ms motor lag it bounds the attitude loop's margins: the extended checker's gate needs it). Defaults: the paper preset. The
 attitude envelope (ρ0 = 0.4, ρ∞ = 0.06, l = 1, c = 5) and w stay the paper's: w only rescales
 what α/ε already span. :data:`GME_LINEAR_SPACE` (``gme-linear``): the same without d, which the
 linear gain does not have.
@@ -170,6 +171,8 @@ def _pregme_parameters() -> tuple[Parameter, ...]:
                   "attitude sliding-surface gain Λ_q, yaw"),
         Parameter("d", "1", 0.1, 50.0, "log", paper.d, (("d", None),),
                   "gain-function d: large- to small-error gain ratio 1 + d/(2w)"),
+        Parameter("omega_d_filter_s", "s", 0.005, 0.5, "log", paper.omega_d_filter_s, (("omega_d_filter_s", None),),
+                  "time constant of the filter on R_d's derivative (ω_d); it sets the attitude loop's gain-down margin"),
     )
 
 
