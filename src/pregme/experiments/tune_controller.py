@@ -34,9 +34,11 @@ The search
   own gate-passing PreGME preset), else from the first candidate a deficit-only CMA-ES finds that
   passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
   PreGME: it is a handicap, never an advantage, and the provenance says so. ``gate_checks``
-  (``--gate-checks``) names which of certify's checks it runs (default all three; measured on this
-  commit's checker, no candidate of the pregme space passes all three, so the shipped family
-  presets used ``theorems``: ``benchmarks/fair_benchmark.md``). Any other
+  (``--gate-checks``) names which of certify's checks it runs (default all three). Measured: the certified ``tuned`` preset passes all three, but it
+  sits at a corner of Theorem 1-2's conditions (a) and (c) and the position loop's gain-up margin,
+  and every CMA-ES candidate around it is refused (σ0 0.2 and 0.05; 24 of 24 perturbations at 0.05
+  fail a theorem condition), so the full gate flies nothing. The shipped family presets therefore
+  used ``margins feasibility``, the stability half (``benchmarks/fair_benchmark.md``). Any other
   ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
