@@ -67,3 +67,12 @@ def test_ranking_tests_name_each_neighbour_pair_with_its_holm_adjusted_p():
     assert f"a vs b: p = {2 * 2 / 64:.3g}, n = 6, not significant" in text  # 0.0625 after Holm
     assert "b vs c: p = 1, n = 6, not significant" in text
     assert fair.ranking_tests_text(records, "figure8", ["a"]) == ""
+
+
+def test_a_failing_row_gets_its_measured_reason_or_the_command_that_measures_it():
+    rows = [{"scenario": "cart", "label": "px4", "failed": 10, "trials": 10},
+            {"scenario": "staff", "label": "gme-linear (tuned)", "failed": 1, "trials": 10},
+            {"scenario": "circle", "label": "indi", "failed": 0, "trials": 10}]
+    known, unknown = fair.failure_lines(rows)
+    assert known.startswith("- px4 on cart (10 of 10 failed): the rotors reach their limits")
+    assert "peer_failures.py --cases staff:gme-linear --seeds 2 --tuned" in unknown

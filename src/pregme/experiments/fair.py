@@ -146,6 +146,40 @@ def _sentence(c: dict) -> str:
     return text + (" (Holm-adjusted)" if c["test"].n else "; the failures are in the table")
 
 
+#: Why a row fails a scenario, as measured on the evaluation seeds (``python benchmarks/peer_failures.py
+#: --cases SCENARIO:CONTROLLER --seeds 2 [--tuned]``); printed under the table wherever that row fails there.
+FAILURE_REASONS: dict[tuple[str, str], str] = {
+    ("cart", "px4"): "the rotors reach their limits 1.7-4.3 s into the pull; the error along the pull then grows "
+                     "to 55-150 cm while the vehicle sinks, until the tilt passes 80° (a slow divergence at the "
+                     "rotor limits, not an oscillation)",
+    ("cart", "indi"): "as px4: the rotors at their limits early in the pull, then a slow divergence past 80° of tilt",
+    ("cart", "baseline-2"): "as px4: the rotors at their limits early in the pull, then a slow divergence past 80° "
+                            "of tilt (without ESO compensation nothing takes up the cart's pull)",
+    ("setpoint", "baseline-2 (tuned)"): "it never settles: without ESO compensation the arm's static load leaves a "
+                                        "steady 16 cm offset in y, outside the 5 cm band (the flight itself ends OK)",
+    ("mixology", "baseline-2 (tuned)"): "the same 13 cm steady offset in y keeps the gripper 0.13 m from the shaker's "
+                                        "grasp point at the scripted grasp (valid: <= 0.05 m)",
+    ("cart", "baseline-2 (tuned)"): "the same 12-13 cm steady offset in y keeps the gripper 0.12-0.13 m from the "
+                                    "cart's grasp point at the scripted grasp (valid: <= 0.05 m)",
+    ("cart", "baseline-3 (tuned)"): "the rotors reach their limits at t = 10.9 s of the pull (84-90 % of the last "
+                                    "second at a limit) and the tilt diverges past 80° at 11.7 s",
+}
+
+
+def failure_lines(rows: Sequence[dict]) -> list[str]:
+    """One line per (scenario, row) with failed flights: its measured reason, or how to measure it."""
+    out = []
+    for r in rows:
+        if not r["failed"]:
+            continue
+        why = FAILURE_REASONS.get((r["scenario"], r["label"]))
+        out.append(f"- {r['label']} on {r['scenario']} ({r['failed']} of {r['trials']} failed): "
+                   + (why + "." if why else "reason not measured here (`python benchmarks/peer_failures.py "
+                      f"--cases {r['scenario']}:{r['label'].removesuffix(' (tuned)')} --seeds 2"
+                      + (" --tuned" if r["label"].endswith(" (tuned)") else "") + "`)."))
+    return out
+
+
 def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
     """The section's text: the table, then every ranking sentence with its test."""
     rows = results["rows"]
@@ -168,6 +202,9 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
         ci = (f"{r['mean_cm']:.2f} [{r['ci_low_cm']:.2f}, {r['ci_high_cm']:.2f}]" if math.isfinite(r["ci_low_cm"])
               else (f"{r['mean_cm']:.2f}" if math.isfinite(r["mean_cm"]) else "—"))
         lines.append(f"| {r['scenario']} | {r['label']} | {ci} | {r['failed']} of {r['trials']} |")
+    failures = failure_lines(rows)
+    if failures:
+        lines += ["", "**Why a row fails** (measured on the evaluation seeds):", ""] + failures
     lines += ["", "**Ranking of the tuned rows** (per scenario: the lowest tuned row, fewest failures first, "
               "against every other tuned row; paired Wilcoxon signed-rank over the seeds where both flew, "
               "Holm-adjusted within the scenario):", ""]
