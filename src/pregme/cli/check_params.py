@@ -55,6 +55,9 @@ def register(subparsers) -> None:
                    help="a setpoint step, m NED (repeatable; default: minus --initial-error)")
     m.add_argument("--scenario", action="append", default=[], metavar="NAME",
                    help="a scenario by name (pregme list), its reference and setpoint steps (repeatable)")
+    m.add_argument("--no-coupling", action="store_true",
+                   help="judge the scenarios without their coupling on the base (by default it is measured "
+                        "in a noiseless reference flight of each scenario with the paper preset, about 1 s each)")
     p.set_defaults(handler=_run)
 
 
@@ -91,8 +94,15 @@ def _run(args) -> int:
             if name not in list_scenarios():
                 raise ConfigError(f"--scenario={name!r} is not known; valid: {list_scenarios()}")
             scenarios.append(load_scenario(name))
+    couplings = None
+    if scenarios and not args.no_coupling:
+        from pregme.sim.coupling import scenario_couplings
+        print(f"measuring the coupling of {', '.join(s.name for s in scenarios)} on {args.vehicle} "
+              "(reference flights)...", flush=True)
+        couplings = scenario_couplings(scenarios, args.vehicle)
     cert = certify(cfg, vehicle, vehicle_name=args.vehicle, timing=timing, steps=steps, scenarios=scenarios,
                    thresholds=thresholds, checks=tuple(args.checks), initial_error=args.initial_error,
+                   couplings=couplings,
                    initial_error_rate=args.initial_error_rate,
                    initial_attitude_error=args.initial_attitude_error, delta_f=args.delta_f,
                    delta_b=args.delta_b, t_f=tuple(args.t_f) if args.t_f else (None, None))

@@ -20,7 +20,7 @@ import numpy as np
 
 from pregme.control.conditions import DEFAULT_INITIAL_ERROR, ConditionReport, check_conditions
 from pregme.control.config import PreGMEConfig
-from pregme.control.feasibility import FeasibilityReport, check_manoeuvre, check_scenario
+from pregme.control.feasibility import Coupling, FeasibilityReport, check_manoeuvre, check_scenario
 from pregme.control.margins import DEFAULT_THRESHOLDS, MarginReport, Timing, analyse_margins
 from pregme.errors import ConfigError
 
@@ -65,7 +65,7 @@ class Certificate:
 def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Timing = Timing(),
             steps=None, scenarios=(), thresholds=DEFAULT_THRESHOLDS, checks=CHECKS,
             initial_error=DEFAULT_INITIAL_ERROR, stop_at_first_failure: bool = False,
-            **condition_options) -> Certificate:
+            couplings: dict[str, Coupling] | None = None, **condition_options) -> Certificate:
     """Check ``config`` on ``vehicle`` (a ``VehicleInfo``).
 
     Parameters
@@ -77,6 +77,10 @@ def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Ti
         ``−initial_error`` (the setpoint scenario's (0.8, −0.8, 0.8) m). ``()``: none.
     scenarios : sequence of Scenario
         Scenarios (``pregme.scenarios.load_scenario``) whose references are checked too.
+    couplings : dict of scenario name -> Coupling, optional
+        Each scenario's coupling on the base, for its feasibility check
+        (:func:`pregme.sim.coupling.scenario_couplings` measures them); a scenario without one is
+        checked without coupling, and its report says so.
     thresholds : (gain dB, phase deg, delay s)
         Pass thresholds of the margins.
     checks : subset of :data:`CHECKS`
@@ -115,5 +119,6 @@ def certify(config: PreGMEConfig, vehicle, *, vehicle_name: str = "", timing: Ti
                 feas.append(check_manoeuvre(cfg, vehicle, step=s, timing=timing))
         for sc in scenarios:
             if not done():
-                feas.append(check_scenario(cfg, vehicle, sc, timing=timing))
+                feas.append(check_scenario(cfg, vehicle, sc, timing=timing,
+                                           coupling=(couplings or {}).get(sc.name)))
     return Certificate(cfg.name, vehicle_name, cond, marg, tuple(feas))

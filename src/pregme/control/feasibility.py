@@ -29,8 +29,19 @@ Checks (each a demand against a limit, failing when the demand exceeds it):
   reset: for a scenario from t = 0, for a step from hover it is taken at ρ∞);
 * ``position envelope``: max |β_i + z_i|/ρ_p,i(t) < 1.
 
-It is a linearised prediction (no saturation, no coupling Δ, small attitude errors); beyond the
-limits the real loop saturates and the prediction stops being one: that is the point of failing.
+**The coupling** (``coupling=``, a :class:`Coupling`): the arm's and the payload's or the cart's
+push on the base, Δ_v (world, m/s²) and Δ_ω (body, rad/s²) over the manoeuvre's time. The same
+linearised loops are driven by it (:meth:`~pregme.control.margins.AxisModel.respond`: Δ_v,x and
+Δ_ω,y on x and pitch, Δ_v,y and −Δ_ω,x on y and roll (the model's tilt is −roll there), Δ_v,z on z,
+Δ_ω,z on yaw) and, by linearity, their response is added to the manoeuvre's: to z, the attitude
+error, the desired tilt, the thrust and the torque. So the envelopes and the rotors are judged
+with what the observers have not yet cancelled and with what their compensation costs. Where the
+coupling comes from is the caller's (``pregme check-params`` records it in the simulator:
+:func:`pregme.sim.coupling.record_coupling`); without it the check models none.
+
+It is a linearised prediction (no saturation, small attitude errors, the coupling taken as given,
+not as a reaction to the vehicle's motion); beyond the limits the real loop saturates and the
+prediction stops being one: that is the point of failing.
 """
 
 from __future__ import annotations
@@ -64,6 +75,38 @@ class Demand:
 
 
 @dataclass(frozen=True)
+class Coupling:
+    """A coupling profile: ``accel_W[k]`` = Δ_v (NED, m/s²) and ``angular_B[k]`` = Δ_ω (FRD body,
+    rad/s²) at ``t_s[k]`` (s, increasing, from the manoeuvre's or scenario's t = 0); linear in
+    between, zero outside. ``source`` says where it was measured (printed in the report)."""
+
+    t_s: np.ndarray
+    accel_W: np.ndarray
+    angular_B: np.ndarray
+    source: str = ""
+
+    def validated(self) -> "Coupling":
+        t = np.asarray(self.t_s, dtype=float).reshape(-1)
+        a = np.asarray(self.accel_W, dtype=float)
+        w = np.asarray(self.angular_B, dtype=float)
+        if t.size < 2 or a.shape != (t.size, 3) or w.shape != (t.size, 3):
+            raise ConfigError(f"coupling: t_s {t.shape}, accel_W {a.shape}, angular_B {w.shape}: expected "
+                              "(N,), (N, 3), (N, 3) with N >= 2")
+        for name, v in (("t_s", t), ("accel_W", a), ("angular_B", w)):
+            if not np.all(np.isfinite(v)):
+                raise ConfigError(f"coupling.{name}: every entry must be finite")
+        if not np.all(np.diff(t) > 0):
+            raise ConfigError("coupling.t_s: must be strictly increasing")
+        return Coupling(t, a, w, str(self.source))
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Δ_v, Δ_ω) at the times ``t``, each (len(t), 3)."""
+        def one(v):
+            return np.stack([np.interp(t, self.t_s, v[:, i], left=0.0, right=0.0) for i in range(3)], axis=1)
+        return one(self.accel_W), one(self.angular_B)
+
+
+@dataclass(frozen=True)
 class FeasibilityReport:
     manoeuvre: str
     config_name: str
@@ -71,6 +114,7 @@ class FeasibilityReport:
     peak_torque_Nm: tuple[float, float, float]
     available_torque_Nm: tuple[float, float]   # roll, pitch torque at hover thrust with nothing else asked
     preset_rates: tuple = ()   # (restart time s, PresetRate) the core chose at each (re)start with an error
+    coupling: str | None = None  # the coupling profile's source; None: no coupling modelled
 
     @property
     def ok(self) -> bool:
@@ -90,7 +134,8 @@ class FeasibilityReport:
                            f"({', '.join(f'{x:.3g}' for x in r.c)}) 1/s, peak |beta''| = "
                            f"({', '.join(f'{x:.3g}' for x in r.peak_accel)}) m/s^2"
                            f"{'' if r.feasible else ' (the core flags it infeasible)'}"
-                           for t0, r in self.preset_rates),
+                           for t0, r in self.preset_rates)
+                 + f"\n  coupling: {self.coupling if self.coupling is not None else 'none modelled'}",
                  f"{'check':<26}{'demand':>11}{'limit':>11}  {'unit':<6}{'at t[s]':>8}  ok"]
         for c in self.checks:
             lines.append(f"{c.name:<26}{c.demand:>11.4g}{c.limit:>11.4g}  {c.unit:<6}{c.at_s:>8.3f}  "
@@ -150,7 +195,7 @@ def core_preset_rate(config: PreGMEConfig, vehicle, before, after, *, yaw: float
 
 def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None, restart_times=(0.0,),
                     duration_s: float | None = None, timing: Timing = Timing(), name: str | None = None,
-                    ) -> FeasibilityReport:
+                    coupling: Coupling | None = None) -> FeasibilityReport:
     """Feasibility of one manoeuvre (see the module docstring).
 
     Parameters
@@ -166,8 +211,13 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
         reference's span otherwise).
     timing : Timing
         Rates, motor lag and delay, as for the margins.
+    coupling : Coupling or None
+        The coupling on the base over the manoeuvre's time (module docstring); None: none.
     """
     cfg = config.validated()
+    if coupling is not None and not isinstance(coupling, Coupling):
+        raise ConfigError(f"coupling={type(coupling).__name__}: expected a feasibility.Coupling or None")
+    coupling = coupling.validated() if coupling is not None else None
     if (step is None) == (reference is None):
         raise ConfigError("check_manoeuvre: give exactly one of step=(dx, dy, dz) or reference=")
     m, g = float(vehicle.mass_total_kg), float(vehicle.gravity_mps2)
@@ -235,6 +285,22 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     runs = {i: models[key].track(ff[:, i], ff_mid[:, i], voff[:, i],
                                  jumps=[(k0, dz[i], dzd[i]) for k0, dz, dzd in z_jumps], restarts=no_rate)
             for i, key in ((0, "horizontal_x"), (1, "horizontal_y"), (2, "vertical"))}
+    yaw_coupling = np.zeros(len(t))
+    if coupling is not None:  # linear: the coupling's response adds to the manoeuvre's
+        dv, dw = coupling.sample(t)
+        drive = {0: (dv[:, 0], dw[:, 1]), 1: (dv[:, 1], -dw[:, 0]), 2: (dv[:, 2], np.zeros(len(t)))}
+        for i, key in ((0, "horizontal_x"), (1, "horizontal_y"), (2, "vertical")):
+            r = models[key].respond(*drive[i])
+            runs[i]["z"] = runs[i]["z"] + r["p"]
+            runs[i]["cmd"] = runs[i]["cmd"] + r["cmd"]
+            if i < 2:
+                runs[i]["att_err"] = runs[i]["att_err"] + r["att_err"]
+                runs[i]["tilt_d"] = runs[i]["tilt_d"] + r["tilt_d"]
+        r = models["yaw"].respond(np.zeros(len(t)), dw[:, 2])
+        yaw_coupling = r["cmd"]
+        yaw_err = r["att_err"]
+    else:
+        yaw_err = np.zeros(len(t))
     # what the position law asks: the feed-forward plus the feedback the lag and the rates cause
     # (x, y from the held desired tilt w/g; z from the thrust command δT/m)
     w_total = np.stack([g * runs[0]["tilt_d"], g * runs[1]["tilt_d"], runs[2]["cmd"]], axis=1)
@@ -244,7 +310,8 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     I = np.asarray(vehicle.inertia_base_B, dtype=float)
     # pitch (body y) moves x, roll (body x) moves y; yaw: what the restarts' R_d jumps ask (below)
     tau = np.stack([I[0, 0] * runs[1]["cmd"], I[1, 1] * runs[0]["cmd"],
-                    I[2, 2] * _restart_yaw_demand(cfg, vehicle, models["yaw"], T_vec, starts, jumps, reference, dt)],
+                    I[2, 2] * (_restart_yaw_demand(cfg, vehicle, models["yaw"], T_vec, starts, jumps, reference, dt)
+                               + yaw_coupling)],
                    axis=1)
     Winv = _wrench_inverse(vehicle)
     f_mean = T[:, None] * Winv[:, 3][None, :]
@@ -263,7 +330,7 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
         return np.array(env_q.rho(tk - before.max())) if before.size else np.array(A.rho_inf)
 
     rho_q = np.array([rho_q_at(tk) for tk in t])
-    qv = 0.5 * np.stack([runs[1]["att_err"], runs[0]["att_err"], np.zeros_like(t)], axis=1)
+    qv = 0.5 * np.stack([runs[1]["att_err"], runs[0]["att_err"], yaw_err], axis=1)
 
     env_p = _core.PerformanceEnvelope(envelope)
 
@@ -273,7 +340,7 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
 
     rho_p = np.array([rho_p_at(tk) for tk in t])
     xi = np.array([b_[0] for b_ in pre_t]) + np.stack([runs[i]["z"] for i in range(3)], axis=1)
-    att_use = np.max(np.abs(qv[:, :2]) / rho_q[:, :2], axis=1)
+    att_use = np.max(np.abs(qv) / rho_q, axis=1)
     pos_use = np.max(np.abs(xi) / rho_p, axis=1)
     tilt_max = tilt_limit_deg(cfg)
     k = {n_: int(np.argmax(v)) for n_, v in (("hi", f_hi), ("tilt", tilt), ("att", att_use), ("pos", pos_use),
@@ -292,7 +359,8 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     avail = (head / float(np.max(np.abs(Winv[:, 0]))), head / float(np.max(np.abs(Winv[:, 1]))))
     used = tuple((t0, rates[t0]) for t0 in starts if np.any(jumps[t0][0] != 0) or np.any(jumps[t0][1] != 0))
     return FeasibilityReport(name, cfg.name, checks, tuple(float(x) for x in np.max(np.abs(tau), axis=0)), avail,
-                             used if cfg.preset_trajectory else ())
+                             used if cfg.preset_trajectory else (),
+                             None if coupling is None else (coupling.source or "given"))
 
 
 def _restart_yaw_demand(cfg, vehicle, yaw_model, T_vec, starts, jumps, reference, dt) -> np.ndarray:
@@ -328,9 +396,11 @@ def _restart_yaw_demand(cfg, vehicle, yaw_model, T_vec, starts, jumps, reference
 _E3 = np.array([0.0, 0.0, 1.0])
 
 
-def check_scenario(config: PreGMEConfig, vehicle, scenario, *, timing: Timing = Timing()) -> FeasibilityReport:
-    """Feasibility of a scenario (a :class:`pregme.scenarios.Scenario`): its reference of the base
-    and its manoeuvre (re)starts (t = 0 and each setpoint step)."""
+def check_scenario(config: PreGMEConfig, vehicle, scenario, *, timing: Timing = Timing(),
+                   coupling: Coupling | None = None) -> FeasibilityReport:
+    """Feasibility of a scenario (a :class:`pregme.scenarios.Scenario`): its reference of the base,
+    its manoeuvre (re)starts (t = 0 and each setpoint step) and, if given, its coupling (from the
+    scenario's t = 0)."""
     traj = scenario.trajectory()
 
     def reference(t):
@@ -340,4 +410,4 @@ def check_scenario(config: PreGMEConfig, vehicle, scenario, *, timing: Timing = 
     restarts = tuple(sorted({0.0, *traj.manoeuvre_start_times()}))
     return check_manoeuvre(config, vehicle, reference=reference, restart_times=restarts,
                            duration_s=min(float(scenario.duration_s), traj.duration_s + 3.0),
-                           timing=timing, name=f"scenario {scenario.name}")
+                           timing=timing, name=f"scenario {scenario.name}", coupling=coupling)

@@ -442,6 +442,39 @@ class AxisModel:
             X[moved, 0] += Gam[:, 1] * float(feedforward_mid[k])
         return out
 
+    def respond(self, accel: np.ndarray, angular: np.ndarray) -> dict[str, np.ndarray]:
+        """Response to a time-varying disturbance from rest, one attitude tick per array entry:
+        ``accel[k]`` on v' (m/s²; the horizontal and vertical models) and ``angular[k]`` on ω'
+        (rad/s²; the horizontal and yaw models), held over tick k. Nothing else drives the loop
+        (no reference, β ≡ 0, no clamps), so the response adds to :meth:`track`'s by linearity.
+        Returns, after tick k: ``p`` (m, the position deviation), ``att_err`` (θ − θ_d, rad),
+        ``cmd`` (the actuator command, rad/s² or δT/m) and ``tilt_d`` (θ_d, rad); what a model
+        lacks is 0. Built from :meth:`period_maps` (one base step per tick), which are linear in d.
+        """
+        accel = np.asarray(accel, dtype=float).reshape(-1)
+        angular = np.asarray(angular, dtype=float).reshape(-1)
+        if angular.shape != accel.shape:
+            raise ValueError(f"respond: accel {accel.shape} and angular {angular.shape} differ in shape")
+        model = replace(self, substeps=1)
+        maps_a = model.period_maps(disturbance="accel")
+        maps_w = model.period_maps(disturbance="angular")
+        lay = model._layout({})
+        rows = {k: lay.get(k) for k in ("p", "th", "thd", "cmd")}
+        x = np.zeros(maps_a[0][0].shape[0])
+        steps = len(accel)
+        hist = np.zeros((steps, 4))
+        period = len(maps_a)
+        Phi = [m[0] for m in maps_a]
+        Ga = [m[1][:, 0] for m in maps_a]
+        Gw = [m[1][:, 0] for m in maps_w]
+        pick = [rows[k] if rows[k] is not None else -1 for k in ("p", "th", "thd", "cmd")]
+        for k in range(steps):
+            j = k % period
+            x = Phi[j] @ x + Ga[j] * accel[k] + Gw[j] * angular[k]
+            hist[k] = [x[i] if i >= 0 else 0.0 for i in pick]
+        p, th, thd, cmd = hist.T
+        return {"p": p, "att_err": th - thd, "cmd": cmd, "tilt_d": thd}
+
     # -- pieces -----------------------------------------------------------------------------------
     def _meas(self, X, lay, grp):
         start, length, keys = lay["buf"][grp]
