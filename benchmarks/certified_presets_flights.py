@@ -7,8 +7,9 @@ Per controller, vehicle and scenario it prints the failed trials (any exit statu
 envelope violations (fraction of samples with some |e_i| >= rho_i, position and attitude, mean
 and worst over the trials) and, for setpoint, the steady-state error (the paper's metric, mean
 over the trials), and whether ``pregme.control.certify`` certifies the controller's configuration
-on that vehicle (Theorems 1-2, margins, feasibility of the setpoint step and the six scenarios).
-Trials resume from ``--out``.
+for that vehicle and scenario (Theorems 1-2, margins, feasibility of the setpoint step and of the
+scenario with the coupling of the configuration's nominal flight, as ``pregme check-params
+--scenario`` judges it). Trials resume from ``--out``.
 """
 
 from __future__ import annotations
@@ -33,15 +34,21 @@ def vehicle_trial(spec: TrialSpec):
                      controller_options=dict(spec.controller_options) or None)
 
 
-def certified(controller: str, vehicle: str) -> bool:
+def certified(controller: str, vehicle: str, scenario: str) -> bool:
     from pregme.control import certify
     from pregme.controllers.registry import make_controller
     from pregme.scenarios import load_scenario
+    from pregme.sim.coupling import NominalFlightFailed, record_coupling
     from pregme.sim.rigid_body import vehicle_info
 
     veh = vehicle_info(vehicle)
     cfg = make_controller(controller, veh).config
-    return certify(cfg, veh, scenarios=[load_scenario(s) for s in PAPER_SCENARIOS]).ok
+    sc = load_scenario(scenario)
+    try:
+        coupling = record_coupling(sc, vehicle, cfg)
+    except NominalFlightFailed:
+        return False
+    return certify(cfg, veh, scenarios=[sc], couplings={sc.name: coupling}).ok
 
 
 def _pct(values) -> str:
@@ -67,8 +74,8 @@ def main() -> None:
           f"{'viol p % mean/max':>20}{'viol q % mean/max':>20}{'steady cm':>11}")
     for veh in args.vehicles:
         for ctrl in args.controllers:
-            cert = certified(ctrl, veh)
             for sc in args.scenarios:
+                cert = certified(ctrl, veh, sc)
                 rs = [r for r in records if r["spec"]["label"] == f"{ctrl}{SEP}{veh}" and r["spec"]["scenario"] == sc]
                 failed = [r["spec"]["seed"] for r in rs if r["status"] != "OK"]
                 m = [r["metrics"] for r in rs]

@@ -3,38 +3,39 @@
 The extended checker (``pregme check-params``) is cheap where the flights are not: the linearised,
 discrete-time margins of one loop pair take a fraction of a second. So the preset is chosen on
 the linear model, then certified (Theorems 1-2, margins, feasibility of the setpoint step and the
-six scenarios, on both vehicles), then flown.
+six scenarios with their coupling, on both vehicles), then flown.
 
-Search (per linearised model, they are independent, ``pregme.control.margins``):
+Search (the horizontal model: position x/y with pitch/roll, ``pregme.control.margins``):
 
-* horizontal (position x/y with pitch/roll): K_q, Λ_q (roll/pitch), K_p, Λ_p, ε_ω, ε_v (α = 1), the
-  ω_d filter; yaw: K_q,z, Λ_q,z, ε_ω,z.
+* parameters: K_q, Λ_q (roll/pitch), K_p, Λ_p, ε_ω, ε_v (α = 1), the ω_d filter;
 * constraints: (1) every margin at or above the checker's thresholds (6 dB both ways, 30°, 10 ms)
   with a normalised slack (``--slack``, default 0.05: 6.3 dB, 31.5°, 10.5 ms), at the paper
   vehicle's 50 ms and q940's 12.5 ms motor lag, position loop at 100 Hz and at every 250 Hz
   attitude tick (four timings); (2) Theorems 1-2's conditions (a)-(c) at the checker's default
-  bounds on the setpoint step with the paper's envelopes (``conditions_ok``; λmin(K) couples the
-  axes: yaw is searched with the horizontal result in place); (3) a box
-  (``BOX``): ε >= 0.01 (the linear model knows no sensor noise, and without a floor the objective
-  drives ε_ω towards 0), ω_d filter <= 0.2 s. The observers' ε were then set by MuJoCo flights
-  inside the certified set (``pregme/control/config.py``, ``tuned``);
-* objective: disturbance rejection relative to the old ``tuned`` preset, the peak |p| after a unit
-  step of horizontal acceleration disturbance plus the peak |θ| after a unit step of angular
-  acceleration (what the arm's coupling is; both from ``AxisModel.simulate`` on the paper vehicle),
-  for yaw twice the peak |ψ|. Lower is better; 1 + 1 = 2 is the old preset;
-* method: Nelder-Mead on the objective plus a penalty on the constraints (log parameters clipped
-  to the box), from the starts in ``STARTS``.
-  Log-uniform random sampling of the box found no point meeting (1) and (2) in 400 samples: the
-  feasible set is a thin sliver (position Λ_p K_p just above δ_f/ρ∞ = 4, attitude Λ_q K_q above
-  ~60 for (c), and the 50 ms lag capping the attitude loop's crossover).
+  bounds on the setpoint step with the paper's envelopes (``conditions_ok``); (3) a box (``BOX``);
+* objective ``coupling`` (default): the worst envelope use the scenarios' coupling causes, max over
+  the six scenarios, both vehicles, position (max |p|/ρ∞_p) and attitude (max |θ − θ_d|/2/ρ∞_q),
+  from t = 3 s: the linear loop (``AxisModel.respond``) driven by the ground-truth Δ_v, Δ_ω of the
+  paper preset's nominal flight of each scenario (``pregme.sim.coupling.record_coupling``; one fixed
+  set of disturbances for every candidate: the checker itself uses each configuration's own
+  flight). Objective ``step`` (the previous derivation): the peak |p| after a unit step of
+  horizontal acceleration disturbance plus the peak |θ| after a unit step of angular acceleration,
+  relative to the issue's ``tuned`` (2 = that preset);
+* method: log-uniform random samples of the box (``--samples``), then Nelder-Mead on the objective
+  plus a penalty on the constraints from the best feasible sample and from ``STARTS``.
 
-    python benchmarks/tuned_preset_search.py [--slack 0.05] [--models horizontal yaw]
+    python benchmarks/tuned_preset_search.py [--objective coupling|step] [--slack 0.05] [--samples 400]
 
-Measured (the horizontal search from the first start, slack 0.05): K_q = 14.6, Λ_q = 4.0, K_p = 2.78, Λ_p = 1.51,
-ε_ω = ε_v = 0.01, ω_d filter 0.2 s, objective 3.12 (the old preset's 2.0, which fails the margins).
+Measured (coupling objective, seed 0): 1 of 400 random samples meets (1) and (2) (use 1.50);
+Nelder-Mead from it reaches 0.946 at K_q = 26.7, Λ_q = 2.59, K_p = 2.89, Λ_p = 2.48, ε_ω = 0.001
+(the box edge), ε_v = 0.11, ω_d filter 0.07 s (the preset before it: 1.50; paper mixology
+position 1.47 → 0.87, q940 cart 1.35 → 0.95). The step objective (the previous derivation) ended
+at K_q = 14.6, Λ_q = 4.0, K_p = 2.78, Λ_p = 1.51: it rewards the low-frequency rejection of a
+step and misses the 0.8 Hz shaker, which the stiffer point rejects.
 
-The preset rounds it and gives every axis the x/y values (one value per loop field, as the tuner's
-parameter space has; position z and yaw pass the margins with them too). Prints the best point per model, its margins, and the objective of the old preset.
+The preset rounds the coupling result (K_q 27, Λ_q 2.6, K_p 2.9, Λ_p 2.5, ε_v 0.11, ε_ω 0.001,
+filter 0.07 s) and sets yaw's K_q to 20: with 27 the setpoint step's restart asks a rotor for
+-0.8 N on the paper vehicle (feasibility), with 20 it keeps 1.9 N and Theorems 1-2 still hold.
 """
 
 from __future__ import annotations
@@ -56,11 +57,11 @@ TIMINGS = [Timing(position_hz=p, motor_tau_s=lag, controller_motor_tau_s=lag)
 
 # (name, low, high) of each model's parameters
 BOX = {
-    "horizontal": [("Kq", 4.0, 20.0), ("Lq", 4.0, 20.0), ("Kp", 1.0, 5.0), ("Lp", 1.0, 5.0),
-                   ("eps_w", 0.01, 0.5), ("eps_v", 0.01, 0.5), ("filt", 0.005, 0.2)],
+    "horizontal": [("Kq", 4.0, 30.0), ("Lq", 2.0, 20.0), ("Kp", 1.0, 6.0), ("Lp", 0.5, 6.0),
+                   ("eps_w", 0.001, 0.05), ("eps_v", 0.03, 1.0), ("filt", 0.01, 0.3)],
     "yaw": [("Kq", 3.0, 25.0), ("Lq", 3.0, 25.0), ("eps_w", 0.01, 0.5)],
 }
-STARTS = {"horizontal": [(10.9, 9.1, 2.1, 2.0, 0.01, 0.05, 0.2), (8.0, 8.0, 2.2, 2.2, 0.01, 0.05, 0.15)],
+STARTS = {"horizontal": [(14.5, 4.0, 2.7, 1.5, 0.0025, 0.1, 0.2)],   # the preset before the coupling
           "yaw": [(6.0, 10.0, 0.01), (10.0, 10.0, 0.02)]}
 BREAKS = {"horizontal": ("position", "attitude"), "yaw": ("attitude",)}
 HORIZONTAL: dict = {}   # the horizontal result, in place while yaw is searched
@@ -177,12 +178,117 @@ def search(kind: str, start, slack: float, maxfev: int = 300) -> tuple[dict, flo
     return unpack(r.x), float(r.fun)
 
 
+# -- the coupling objective ----------------------------------------------------------------------
+SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
+VEHICLE_LAG = {"paper": 0.05, "q940": 0.0125}
+PROFILES: dict = {}     # (scenario, vehicle) -> (t, Δ_v, Δ_ω) at the attitude ticks
+
+
+def record_profiles() -> None:
+    """The paper preset's nominal flight of each scenario on each vehicle (about 1 s each)."""
+    from pregme.sim.coupling import record_coupling
+    for veh in VEHICLE_LAG:
+        for sc in SCENARIOS:
+            c = record_coupling(sc, veh)
+            t = np.arange(0.0, c.t_s[-1], 1.0 / 250.0)
+            PROFILES[(sc, veh)] = (t, *c.sample(t))
+
+
+def _response(model, accel, angular):
+    """respond() of the model, the loop written out over its period maps (the search calls it often)."""
+    m1 = replace(model, substeps=1)
+    A, W = m1.period_maps(disturbance="accel"), m1.period_maps(disturbance="angular")
+    ip, ith, ithd = (m1.state_index(k) for k in ("p", "th", "thd"))
+    x = np.zeros(A[0][0].shape[0])
+    P, E = np.empty(len(accel)), np.empty(len(accel))
+    for k in range(len(accel)):
+        j = k % len(A)
+        x = A[j][0] @ x + A[j][1][:, 0] * accel[k] + W[j][1][:, 0] * angular[k]
+        P[k], E[k] = x[ip], x[ith] - x[ithd]
+    return P, E
+
+
+def coupling_use(x: dict, detail: bool = False):
+    """Worst envelope use (module docstring) and, with ``detail``, one row per (vehicle, scenario)."""
+    rows = []
+    for veh, lag in VEHICLE_LAG.items():
+        m = model_of("horizontal", x, Timing(motor_tau_s=lag, controller_motor_tau_s=lag))
+        for sc in SCENARIOS:
+            t, dv, dw = PROFILES[(sc, veh)]
+            keep = t > 3.0
+            px, ex = _response(m, dv[:, 0], dw[:, 1])
+            py, ey = _response(m, dv[:, 1], -dw[:, 0])   # the model's tilt is −roll on y
+            pos = max(np.abs(px[keep]).max(), np.abs(py[keep]).max()) / 0.05
+            att = max(np.abs(ex[keep]).max(), np.abs(ey[keep]).max()) / 2.0 / 0.06
+            rows.append((veh, sc, float(pos), float(att)))
+    worst = max(max(r[2], r[3]) for r in rows)
+    return (worst, rows) if detail else worst
+
+
+def search_coupling(slack: float, samples: int, maxfev: int, seed: int) -> tuple[dict, float]:
+    box = BOX["horizontal"]
+    logs = [(math.log(lo), math.log(hi)) for _, lo, hi in box]
+
+    def unpack(z):
+        return {n: math.exp(min(max(zi, lo), hi)) for zi, (n, _, _), (lo, hi) in zip(z, box, logs)}
+
+    def feasible(x):
+        return conditions_ok("horizontal", x) == 0 and worst_margin("horizontal", x) + slack <= 0
+
+    def f(z):
+        x = unpack(z)
+        pen = conditions_ok("horizontal", x)
+        if pen > 0:
+            return 100.0 + pen
+        wm = worst_margin("horizontal", x)
+        if wm + slack > 0:
+            return 10.0 + 50.0 * (wm + slack)
+        return coupling_use(x)
+
+    rng = np.random.default_rng(seed)
+    found = []
+    for _ in range(samples):
+        x = unpack([rng.uniform(lo, hi) for lo, hi in logs])
+        if feasible(x):
+            found.append((coupling_use(x), x))
+    print(f"  {len(found)} of {samples} random samples meet the constraints"
+          + (f" (best use {min(u for u, _ in found):.3f})" if found else ""))
+    starts = [dict(zip([n for n, _, _ in box], s)) for s in STARTS["horizontal"]]
+    starts += [min(found, key=lambda r: r[0])[1]] if found else []
+    best, best_f = None, math.inf
+    for x0 in starts:
+        r = minimize(f, [math.log(x0[n]) for n, _, _ in box], method="Nelder-Mead",
+                     options=dict(maxfev=maxfev, xatol=1e-3, fatol=1e-4))
+        x = unpack(r.x)
+        print(f"  from {', '.join(f'{k}={v:.4g}' for k, v in x0.items())}: use {r.fun:.3f} at "
+              + ", ".join(f"{k}={v:.4g}" for k, v in x.items()))
+        if r.fun < best_f:
+            best, best_f = x, float(r.fun)
+    return best, best_f
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objective", choices=("coupling", "step"), default="coupling")
     ap.add_argument("--slack", type=float, default=0.05)
-    ap.add_argument("--models", nargs="+", default=list(BOX), choices=list(BOX))
-    ap.add_argument("--maxfev", type=int, default=300, help="Nelder-Mead evaluations per start")
+    ap.add_argument("--models", nargs="+", default=list(BOX), choices=list(BOX), help="step objective only")
+    ap.add_argument("--maxfev", type=int, default=200, help="Nelder-Mead evaluations per start")
+    ap.add_argument("--samples", type=int, default=400, help="random samples (coupling objective)")
+    ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
+    if args.objective == "coupling":
+        record_profiles()
+        before = dict(zip([n for n, _, _ in BOX["horizontal"]], STARTS["horizontal"][0]))
+        print(f"constraint: every margin >= (1 + {args.slack:g}) x threshold at {len(TIMINGS)} timings "
+              "(lag 50/12.5 ms x position 100/250 Hz), Theorems 1-2; objective: worst envelope use of the "
+              f"six scenarios' coupling on both vehicles; the preset before it: {coupling_use(before):.3f}")
+        best, use = search_coupling(args.slack, args.samples, args.maxfev, args.seed)
+        worst, rows = coupling_use(best, detail=True)
+        print(f"best: use {worst:.3f}, worst margin {worst_margin('horizontal', best):+.3f}; per vehicle and "
+              "scenario (position, attitude):")
+        for veh, sc, pos, att in rows:
+            print(f"  {veh:<6}{sc:<10}{pos:7.3f}{att:7.3f}")
+        return
     _set_reference()
     old = _old()
     print(f"constraint: every margin >= (1 + {args.slack:g}) x threshold at {len(TIMINGS)} timings "

@@ -117,14 +117,14 @@ def test_inertia_error_tolerance_predicted_by_the_attitude_gain_margins():
 
 def test_certified_tuned_tolerates_the_predicted_plant_lag_and_inertia_ranges():
     """The shipped (certified) tuned preset, told the vehicle's 50 ms lag and nominal inertia: the
-    linearised loop predicts stability for a plant lag up to 2.5x (125 ms; unstable from 3x) and
-    an inertia factor in (0.043, 2.43) (attitude gain margins); the rigid body agrees at one point
-    inside and one outside each range (lag 100 / 175 ms, inertia x2 / x3.5)."""
+    linearised loop predicts stability for a plant lag up to 95 ms (1.9x; unstable from 100 ms) and
+    an inertia factor in (0.045, 2.11) (attitude gain margins); the rigid body agrees at one point
+    inside and one outside each range (lag 80 / 125 ms, inertia x2 / x3.5)."""
     from pregme.control import analyse_margins, get_preset
     cfg = get_preset("tuned")
     lo, hi = analyse_margins(cfg, VEH, Timing()).inertia_scale_range()
-    assert 0.03 < lo < 0.06 and 2.2 < hi < 2.7, (lo, hi)
-    for lag, inside in ((0.10, True), (0.175, False)):
+    assert 0.03 < lo < 0.06 and 2.0 < hi < 2.3, (lo, hi)
+    for lag, inside in ((0.08, True), (0.125, False)):
         assert is_stable(cfg, VEH, Timing(motor_tau_s=lag, controller_motor_tau_s=0.05)) == inside, lag
         f = fly("pregme-tuned", VEH, duration_s=3.0, motor_tau_s=lag, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
         assert simulated_stable(f) == inside, lag
@@ -136,13 +136,17 @@ def test_certified_tuned_tolerates_the_predicted_plant_lag_and_inertia_ranges():
 def test_certified_tuned_in_the_simulator_inside_and_outside_the_tolerated_motor_lag():
     """The MuJoCo simulator's model-error vehicle (the controller told 50 ms): the setpoint step flies
     with the plant's motor time constant at 1.6x (inside the range the checker predicts stable, up
-    to 2.5x; measured 1.58 cm steady, no envelope violation) and diverges at 3x (outside it;
-    measured: tilt beyond 80° at 3.0-3.5 s). ``benchmarks/checker_model_error.py --simulator``."""
+    to 1.9x; measured 1.29 cm steady, no envelope violation) and does not at 3x (outside it;
+    measured 8.2 cm steady, 70 % of the samples outside ρ_p). In the simulator it still flies at
+    2.5x, where the checker already refuses: on lag the checker errs on the safe side.
+    ``benchmarks/checker_model_error.py --simulator``."""
     from pregme.sim.runner import run_trial
-    inside = run_trial("setpoint", "pregme-tuned", seed=0, duration_s=6.0, vehicle="paper:motor-tau=1.6")
-    assert inside.status.name == "OK", inside.one_line()
-    outside = run_trial("setpoint", "pregme-tuned", seed=0, duration_s=6.0, vehicle="paper:motor-tau=3")
-    assert outside.status.name == "DIVERGED", outside.one_line()
+    inside = run_trial("setpoint", "pregme-tuned", seed=0, vehicle="paper:motor-tau=1.6")
+    assert inside.status.name == "OK" and inside.metrics["steady_mean_err_cm"] < 5.0, inside.one_line()
+    assert inside.metrics["envelope_violation_frac"] == 0.0
+    outside = run_trial("setpoint", "pregme-tuned", seed=0, vehicle="paper:motor-tau=3")
+    steady = outside.metrics["steady_mean_err_cm"]
+    assert outside.status.name != "OK" or steady is None or steady > 5.0, outside.one_line()
     cfg = make_controller("pregme-tuned", VEH).config
     assert is_stable(cfg, VEH, Timing(motor_tau_s=0.08, controller_motor_tau_s=0.05))
     assert not is_stable(cfg, VEH, Timing(motor_tau_s=0.15, controller_motor_tau_s=0.05))

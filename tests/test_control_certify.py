@@ -242,16 +242,39 @@ def test_predicted_step_demand_is_what_the_flown_core_commands(vehicle):
 
 @pytest.mark.parametrize("vehicle", ["paper", "q940"])
 def test_predicted_rotor_extremes_are_what_the_flown_core_commands(vehicle):
-    """The largest and smallest rotor thrust of the same flight within 10 % / 2 N of the check's. On
-    the paper vehicle they hang on the yaw torque that the restart's R_d jump asks (a 27° diagonal
-    tilt built from b3 and the heading has a yaw component; the check runs the yaw loop from it):
-    measured 28.3 / 0.4 N flown, 30.2 / 1.9 N predicted (21.2 / 11.5 N without the yaw part);
-    q940 19.7 / 13.7 N flown, 20.4 / 13.9 N predicted."""
-    from pregme.control import get_preset
+    """The largest and smallest rotor thrust of the same flight within 10 % / 2 N of the check's,
+    for the margins-only ``tuned`` (``tuned_before_coupling``). On the paper vehicle they hang on the
+    yaw torque that the restart's R_d jump asks (a 27° diagonal tilt built from b3 and the heading
+    has a yaw component; the check runs the yaw loop from it): measured 28.3 / 0.4 N flown, 30.2 /
+    1.9 N predicted (21.2 / 11.5 N without the yaw part); q940 19.7 / 13.7 N flown, 20.4 / 13.9 N.
+    The shipped ``tuned`` is outside this on the paper vehicle (below)."""
+    from issue11_configs import tuned_before_coupling
     veh = vehicle_info(vehicle)
-    cfg = get_preset("tuned")
+    cfg = tuned_before_coupling()
     r = check_manoeuvre(cfg, veh, step=(0.8, -0.8, 0.8))
     flown = _fly_core_step(cfg, veh, (0.8, -0.8, 0.8))
     assert flown["f_hi"] == pytest.approx(_check(r, "max rotor thrust").demand, rel=0.10)
     assert flown["f_lo"] == pytest.approx(_check(r, "min rotor thrust").demand, abs=2.0)
     assert r.peak_torque_Nm[2] > (0.5 if vehicle == "paper" else 0.05)
+
+
+def test_shipped_tuned_step_rotor_extremes_beyond_the_prediction_on_the_paper_vehicle():
+    """A limit of the check, measured and pinned: with the shipped ``tuned`` (stiffer roll/pitch,
+    the fast attitude observer) the flown step asks more of the rotors than the linear prediction
+    on the paper vehicle: 34.0 / 0.9 N flown against 26.5 / 6.3 N predicted. The flight's peak
+    comes 0.19 s after the restart, with 1.1 N·m of yaw torque against the 0.52 N·m the check's
+    yaw part (the restart's R_d jump only) predicts: the yaw error that builds up while a diagonal
+    tilt develops is second order and not in the linearised loops. The flight stays inside the
+    rotors' 0-41.3 N; on q940 the prediction holds (21.3 / 13.0 N against 20.5 / 12.2 N flown)."""
+    from pregme.control import get_preset
+    cfg = get_preset("tuned")
+    paper, q940 = vehicle_info("paper"), vehicle_info("q940")
+    r = check_manoeuvre(cfg, paper, step=(0.8, -0.8, 0.8))
+    flown = _fly_core_step(cfg, paper, (0.8, -0.8, 0.8))
+    assert flown["f_hi"] > 1.2 * _check(r, "max rotor thrust").demand
+    assert flown["f_lo"] < _check(r, "min rotor thrust").demand - 4.0
+    assert 0.0 <= flown["f_lo"] and flown["f_hi"] <= paper.thrust_max_N
+    r = check_manoeuvre(cfg, q940, step=(0.8, -0.8, 0.8))
+    flown = _fly_core_step(cfg, q940, (0.8, -0.8, 0.8))
+    assert flown["f_hi"] == pytest.approx(_check(r, "max rotor thrust").demand, rel=0.10)
+    assert flown["f_lo"] == pytest.approx(_check(r, "min rotor thrust").demand, abs=2.0)

@@ -12,10 +12,11 @@ from pregme.control import check_conditions, get_preset, load_config
 
 
 def test_margins_are_the_conditions_evaluated_by_hand():
-    cfg = get_preset("tuned")
+    from issue11_configs import tuned_before_coupling
+    cfg = tuned_before_coupling()
     r = check_conditions(cfg, initial_error=(0.8, 0.0, -0.5), initial_error_rate=(0.2, 0, 0),
                          delta_f=(0.3, 2.0), delta_b=(2.0, 20.0), t_f=(0.5, 0.1))
-    ax = r.axes[0]  # position x: Λ_xx = 1.5, λmin(K_p) = 2.7 (the tuned preset's)
+    ax = r.axes[0]  # position x: Λ_xx = 1.5, λmin(K_p) = 2.7
     assert cfg.position.Lambda[0] == 1.5 and min(cfg.position.K) == 2.7
     kf, kb = 0.3 / (1.5 * 2.7), 2.0 / (1.5 * 2.7)
     assert ax.margin_a == pytest.approx(min(0.05, 3 - 0.8) - kf)

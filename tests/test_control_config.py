@@ -26,17 +26,20 @@ def test_paper_preset_is_exactly_the_papers_parameters():
 
 
 def test_tuned_preset_keeps_the_papers_envelopes_and_is_named_apart():
-    """tuned re-derives gains, observers and the ω_d filter (config.py); the envelopes, the preset
-    rate c, the gain function's shape and every switch stay the paper's."""
+    """tuned re-derives gains, observers, the ω_d filter and the preset's share of the thrust headroom
+    (config.py); the envelopes, the preset rate c, the gain function's shape and every switch stay
+    the paper's."""
     paper, tuned = get_preset("paper"), get_preset("tuned")
     assert tuned.name == "tuned" != paper.name
     for loop in ("position", "attitude"):
         a, b = getattr(paper, loop), getattr(tuned, loop)
         diff = {f.name for f in dataclasses.fields(a) if getattr(a, f.name) != getattr(b, f.name)}
         assert diff <= {"alpha", "eps", "K", "Lambda"} and "eps" in diff, (loop, diff)
-    assert tuned.omega_d_filter_s == 0.2 != paper.omega_d_filter_s
+    assert tuned.omega_d_filter_s == 0.07 != paper.omega_d_filter_s
+    assert tuned.preset_accel_share == 0.4 != paper.preset_accel_share
     assert dataclasses.replace(tuned, name="paper", position=paper.position, attitude=paper.attitude,
-                               omega_d_filter_s=paper.omega_d_filter_s) == paper
+                               omega_d_filter_s=paper.omega_d_filter_s,
+                               preset_accel_share=paper.preset_accel_share) == paper
 
 
 def test_unknown_names_are_rejected(tmp_path):

@@ -73,10 +73,11 @@ def _sine_coupling(amp_accel, amp_angular=0.0, f_hz=0.8, span=30.0):
 
 def test_coupling_enters_the_envelope_and_rotor_checks():
     """No coupling and a zero coupling give the same report; a 0.8 Hz push of 0.6 m/s² (the shaker
-    on q940) takes the tuned preset's position error past ρ∞ = 5 cm (its linear response there is
+    on q940) takes the position error of the tuned preset before this check past ρ∞ = 5 cm (its linear response there is
     about 0.08 s², 4.8 cm), twice it asks more thrust, and the report names the coupling."""
     veh = vehicle_info("q940")
-    cfg = get_preset("tuned")
+    from issue11_configs import tuned_before_coupling
+    cfg = tuned_before_coupling()
     step = (0.0, 0.0, 0.0)
     none = check_manoeuvre(cfg, veh, step=step, duration_s=12.0)
     zero = check_manoeuvre(cfg, veh, step=step, duration_s=12.0, coupling=_sine_coupling(0.0))
@@ -105,25 +106,37 @@ def test_bad_coupling_names_the_parameter(kw, name):
         check_manoeuvre(get_preset("tuned"), vehicle_info("paper"), step=(0.1, 0, 0), coupling={"t": 1})
 
 
-def test_recorded_coupling_predicts_the_flown_error_of_mixology_on_q940():
-    """The shaker on q940 (MuJoCo): the check's predicted peak position error with the recorded
-    coupling against the error the tuned preset flies (seed 0). Measured: 1.35 ρ∞ predicted
-    (linearised, the reference flight's coupling) against 1.14 flown; the check must not claim
-    less than the flight shows, nor more than half again."""
+@pytest.mark.parametrize("vehicle", ["q940", "paper"])
+def test_recorded_coupling_predicts_the_nominal_flight_of_mixology(vehicle):
+    """The shaker (MuJoCo): the check's predicted peak position use max |e|/ρ_p with the coupling of
+    the configuration's nominal flight against that flight's own. Measured with the issue's
+    ``tuned`` preset (``issue11_configs``: the one that left the envelope): 1.06 predicted against
+    1.04 flown on q940, 0.96 against 0.90 on the paper vehicle."""
+    from issue11_configs import tuned_before_coupling
     from pregme.scenarios import load_scenario
+    from pregme.scenarios.sensors import SensorConfig
     from pregme.sim.coupling import record_coupling
     from pregme.sim.runner import run_trial
 
+    cfg = tuned_before_coupling()
     sc = load_scenario("mixology")
-    veh = vehicle_info("q940")
-    rep = check_scenario(get_preset("tuned"), veh, sc, coupling=record_coupling(sc, "q940"))
+    rep = check_scenario(cfg, vehicle_info(vehicle), sc, coupling=record_coupling(sc, vehicle, cfg))
     predicted = next(c for c in rep.checks if c.name.startswith("position envelope")).demand
-    r = run_trial(sc, "pregme-tuned", seed=0, vehicle="q940")
-    s = r.series
+    s = run_trial(sc, "pregme", seed=0, vehicle=vehicle, sensors=SensorConfig.noiseless(), perturb=False,
+                  controller_options={"config": cfg}).series
     flown = float(np.max(np.abs(s["err"]) / s["rho_p"]))
-    assert flown > 1.0                       # it leaves the envelope (issue 11's measurement)
-    assert flown <= predicted <= 1.5 * flown, (predicted, flown)
-    assert "reference flight" in rep.coupling
+    assert flown > 0.85
+    assert flown <= predicted <= 1.1 * flown, (predicted, flown)
+    assert "nominal flight" in rep.coupling
+
+
+def test_a_configuration_that_cannot_fly_the_scenario_has_no_coupling():
+    from pregme.scenarios import load_scenario
+    from pregme.sim.coupling import NominalFlightFailed, record_coupling
+
+    weak = get_preset("tuned").replace(name="weak", attitude={"K": (0.2,) * 3, "Lambda": (0.2,) * 3})
+    with pytest.raises(NominalFlightFailed, match="nominal flight of config 'weak' on paper ended"):
+        record_coupling(load_scenario("setpoint"), "paper", weak)
 
 
 def test_cli_measures_the_scenarios_coupling_unless_told_not_to(capsys):
@@ -133,4 +146,12 @@ def test_cli_measures_the_scenarios_coupling_unless_told_not_to(capsys):
     assert "coupling: none modelled" in out
     main(["check-params", "--preset", "tuned", "--vehicle", "q940", "--checks", "feasibility", "--scenario", "circle"])
     out = capsys.readouterr().out
-    assert "measuring the coupling of circle on q940" in out and "coupling: ground-truth Delta" in out
+    assert "measuring the coupling of circle on q940" in out and "coupling: ground-truth Delta of the nominal" in out
+
+
+def test_cli_scenario_all_is_the_papers_six(capsys):
+    assert main(["check-params", "--preset", "tuned", "--vehicle", "q940", "--checks", "feasibility",
+                 "--scenario", "all", "--scenario", "circle", "--no-coupling"]) == 0
+    out = capsys.readouterr().out
+    for name in ("setpoint", "circle", "figure8", "staff", "mixology", "cart"):
+        assert out.count(f"of scenario {name} ") == 1, name

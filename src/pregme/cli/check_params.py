@@ -54,10 +54,11 @@ def register(subparsers) -> None:
     m.add_argument("--step", nargs=3, type=float, action="append", metavar=("DX", "DY", "DZ"),
                    help="a setpoint step, m NED (repeatable; default: minus --initial-error)")
     m.add_argument("--scenario", action="append", default=[], metavar="NAME",
-                   help="a scenario by name (pregme list), its reference and setpoint steps (repeatable)")
+                   help="a scenario by name (pregme list), its reference and setpoint steps (repeatable); "
+                        "'all': the paper's six")
     m.add_argument("--no-coupling", action="store_true",
                    help="judge the scenarios without their coupling on the base (by default it is measured "
-                        "in a noiseless reference flight of each scenario with the paper preset, about 1 s each)")
+                        "in the nominal flight of each scenario: this config, noiseless, about 1 s each)")
     p.set_defaults(handler=_run)
 
 
@@ -89,17 +90,23 @@ def _run(args) -> int:
     steps = [_vec3("--step", s, low=-100.0, high=100.0) for s in args.step] if args.step else None
     scenarios = []
     if args.scenario and "feasibility" in args.checks:
-        from pregme.scenarios import list_scenarios, load_scenario
-        for name in args.scenario:
+        from pregme.scenarios import PAPER_SCENARIOS, list_scenarios, load_scenario
+        names = [n for a in args.scenario for n in (PAPER_SCENARIOS if a == "all" else (a,))]
+        for name in dict.fromkeys(names):
             if name not in list_scenarios():
-                raise ConfigError(f"--scenario={name!r} is not known; valid: {list_scenarios()}")
+                raise ConfigError(f"--scenario={name!r} is not known; valid: 'all' or {list_scenarios()}")
             scenarios.append(load_scenario(name))
-    couplings = None
+    couplings, unflown = None, []
     if scenarios and not args.no_coupling:
-        from pregme.sim.coupling import scenario_couplings
+        from pregme.sim.coupling import NominalFlightFailed, record_coupling
         print(f"measuring the coupling of {', '.join(s.name for s in scenarios)} on {args.vehicle} "
-              "(reference flights)...", flush=True)
-        couplings = scenario_couplings(scenarios, args.vehicle)
+              "(nominal flights)...", flush=True)
+        couplings = {}
+        for sc in scenarios:
+            try:
+                couplings[sc.name] = record_coupling(sc, args.vehicle, cfg)
+            except NominalFlightFailed as err:
+                unflown.append(str(err))
     cert = certify(cfg, vehicle, vehicle_name=args.vehicle, timing=timing, steps=steps, scenarios=scenarios,
                    thresholds=thresholds, checks=tuple(args.checks), initial_error=args.initial_error,
                    couplings=couplings,
@@ -108,9 +115,9 @@ def _run(args) -> int:
                    delta_b=args.delta_b, t_f=tuple(args.t_f) if args.t_f else (None, None))
     print(cert.table())
     print()
-    if cert.ok:
+    if cert.ok and not unflown:
         print(f"certified: every check holds ({', '.join(args.checks)})")
         return 0
-    for line in cert.failures():
+    for line in cert.failures() + unflown:
         print(line)
     return 1

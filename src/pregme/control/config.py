@@ -11,54 +11,58 @@ Presets
     observers are slow: small-error bandwidth ``α/(ε(w + d/2))`` of 0.067 rad/s (position) and
     1.33 rad/s (attitude).
 ``tuned``
-    Not the paper's; certified by the extended checker (``pregme check-params --preset tuned``,
-    exit 0, on the paper vehicle and on q940: Theorems 1-2, the margins of every loop and axis, the
-    feasibility of the setpoint step and the six scenarios). The paper's envelopes, preset rate c
-    and gain-function shape (w, d) are kept; gains, observers and the ω_d filter are re-derived:
+    Not the paper's; certified by the extended checker on the paper vehicle and on q940
+    (``pregme check-params --preset tuned --vehicle paper|q940 --scenario all``, exit 0: Theorems
+    1-2, the margins of every loop and axis at both loop layouts, the feasibility of the setpoint
+    step and of the six scenarios with their coupling). The paper's envelopes, preset rate c and
+    gain-function shape (w, d) are kept; gains, observers and the ω_d filter are re-derived:
 
     ======================  ==========================  ===========================
-    parameter               tuned (every axis)          paper
+    parameter               tuned                       paper
     ======================  ==========================  ===========================
-    position K, Λ           2.7, 1.5                    3, 3
-    position α, ε           1, 0.1                      0.1, 0.5
-    attitude K, Λ           14.5, 4                     (12, 12, 10), (14, 14, 10)
-    attitude α, ε           1, 0.0025                   1, 0.25
-    omega_d_filter_s        0.2 s                       0.02 s (the default)
+    position K, Λ           2.9, 2.5                    3, 3
+    position α, ε           1, 0.11                     0.1, 0.5
+    attitude K              (27, 27, 20)                (12, 12, 10)
+    attitude Λ              2.6                         (14, 14, 10)
+    attitude α, ε           1, 0.001                    1, 0.25
+    omega_d_filter_s        0.07 s                      0.02 s (the default)
+    preset_accel_share      0.4                         0.5 (the default)
     ======================  ==========================  ===========================
 
-    Small-error observer bandwidths ``α/(ε(w + d/2))``: 3.3 rad/s (position), 133 rad/s
-    (attitude; 800 rad/s for large errors, the implicit update keeps it stable at 250 Hz). What
-    bounds what (``python benchmarks/tuned_preset_search.py`` for the linear part):
+    Small-error observer bandwidths ``α/(ε(w + d/2))``: 3.0 rad/s (position), 333 rad/s
+    (attitude; 2000 rad/s for large errors: at 250 Hz the implicit update makes it a one-tick
+    estimate of what the rotors' torque did not explain, much as INDI's). How it was found
+    (``python benchmarks/tuned_preset_search.py``, the linear model):
 
-    * the **50 ms motor lag** (paper vehicle) bounds the attitude loop: its crossover sits near the
-      rate gain Λ_q + K_q, and the lag's phase ``atan(τ ω)`` plus the sampling's eat the phase
-      margin; the old gains (Λ_q + K_q = 26) had 3.2°;
-    * **Theorems 1-2** bound the gains from below: (a) needs ``Λ_i λmin(K) > δ_f/ρ∞``, i.e. > 4
-      (position, δ_f = 0.2 m/s², ρ∞ = 5 cm) and > 33 (attitude, δ_f = 2 rad/s², ρ∞ = 0.06), and
-      (c) with the restarted ρ0_q = 0.4 needs Λ_q K_q of about 58 with a fast observer (its
-      convergence time ``t_f = ln(δ_b/δ_f)/bandwidth`` enters as ``e^{l t_f}``). λmin(K) couples
-      the axes, so yaw keeps roll/pitch's K_q;
-    * at fixed Λ_q K_q the rate gain is smallest with Λ_q < K_q, and the ω_d path gains phase: the
-      search ends at Λ_q = 4 (its box edge), K_q = 14.5 (Λ_q K_q = 58);
-    * the **position loop** sits on the attitude loop: its gain-up margin (1.5 dB before) caps
-      Λ_p + K_p, and Theorem (a) keeps Λ_p K_p > 4: K_p = 2.7, Λ_p = 1.5 (4.05);
-    * the **ω_d feed-forward** (the filtered second derivative of R_d) feeds the position loop's
-      output into the attitude law; the 0.2 s filter (the box edge) keeps the attitude gain-down
-      margin beyond -6 dB (-1.67 dB before);
-    * the **observers**, inside what the margins and the Theorems allow, were chosen in the MuJoCo
-      simulator (setpoint, mixology, staff, cart, seeds 0-1): the linear search's ε_v = ε_ω = 0.01
-      flew with 9 % (setpoint) to 60 % (mixology) of the samples outside ρ_q; a faster attitude
-      observer (ε_ω 0.01 → 0.0025) brought setpoint to 0 %, a slower position observer
-      (ε_v 0.01 → 0.1, the largest the position gain margin allows) brought mixology from 60 % to
-      0 % (mocap noise and the shaker's force otherwise reach R_d at 33 rad/s).
+    * **the structure**: with z tracking β, the sliding law places each loop's poles at −Λ and −K,
+      so a loop is as fast as its smaller gain. The **50 ms motor lag** (paper vehicle) caps the
+      attitude rate gain Λ_q + K_q (the paper's 26 had 3.2° of phase margin); the position loop must
+      stay well below the attitude loop, and its gain-up margin caps Λ_p + K_p;
+    * **Theorems 1-2** bound the gains from below: (a) ``Λ_i λmin(K) > δ_f/ρ∞`` (> 4 position,
+      > 33 attitude at the checker's default bounds), (c) with the restarted ρ0_q = 0.4 about
+      ``Λ_q K_q > 58``; λmin(K) couples the axes, so yaw's K_q stays at 20;
+    * **the coupling decides** between the points that pass: the objective is the worst envelope use
+      the six scenarios' coupling (the paper preset's nominal flights, both vehicles) causes in the
+      linear loop. The previous derivation (the peak after a step of disturbance: K_p 2.7, Λ_p 1.5,
+      K_q 14.5, Λ_q 4, ε_v 0.1, ε_ω 0.0025, filter 0.2 s) rejected slow pushes and missed the
+      shaker's 0.8 Hz: its position loop amplified it twice over and it left ρ_p in mixology
+      (0.71 % of the samples on the paper vehicle, 9.6 % on q940) and on q940's cart (14.5 %);
+      the checker now refuses it there (``tests/issue11_configs.py`` keeps it). Its use 1.50
+      falls to 0.94 here: a stiffer position loop (Λ_p K_p 7.25 against 4.05) on an attitude loop
+      whose fast observer cancels the arm's torque before the slow pole Λ_q = 2.6 matters;
+    * **yaw's K_q** is 20, not 27: with 27 the setpoint step's restart asks one rotor for −0.8 N on
+      the paper vehicle;
+    * **the preset's share of the thrust headroom** is 0.4, not 0.5: the observer now cancels the
+      arm's roll torque (up to 6.8 N·m in the setpoint scenario on the paper vehicle), and at 0.5
+      the step's thrust drop and that torque asked one rotor for −0.75 N (the core picks c = 2.2/s;
+      at 0.4 it picks 1.6/s and the lowest rotor keeps 3.3 N).
 
-    The linear search maximises disturbance rejection (the peak error after a step of acceleration
-    and of angular-acceleration disturbance) subject to every margin at 1.05 × its threshold at
-    both motor lags (50 ms; q940's 12.5 ms) and both loop layouts, and to Theorems 1-2. Margins on
-    the paper vehicle, 100 Hz position loop: position x/y +6.2 dB / 34.3° / > 50 ms, z +33.1 dB /
-    64°; attitude roll/pitch +27.3 / -7.7 dB / 39.3° / 29 ms, yaw 38.4° / 30 ms. It tracks worse
-    than the old, uncertified preset (README, "Where the numbers stand").
-    Before (issue 11): the paper's gains with faster observers (α_v = 1, ε_v = 0.05, α_ω = 1,
+    Margins on the paper vehicle, 100 Hz position loop: position x/y +6.7 dB / 51° / > 50 ms, z
+    +30.8 dB / 59°; attitude roll/pitch +26.9 / −6.5 dB / 32.3° / 19 ms, yaw +27.4 / −17.5 dB /
+    38.6° / 27 ms. Flown (MuJoCo, six scenarios × seeds 0-19 × both vehicles, 240 trials): none
+    failed, no sample outside either envelope; the largest envelope use 0.86 (cart).
+
+    Before issue 11: the paper's gains with faster observers (α_v = 1, ε_v = 0.05, α_ω = 1,
     ε_ω = 0.03, chosen by a MuJoCo grid, ``benchmarks/core_tuned_grid.py``); with the motor model it
     had 3.2° of roll/pitch phase margin (``tests/issue11_configs.py`` keeps it for the tests).
 
@@ -351,9 +355,9 @@ def _tuned() -> PreGMEConfig:
     paper = _paper()
     return paper.replace(
         name="tuned",
-        position={"alpha": (1.0,) * 3, "eps": (0.1,) * 3, "K": (2.7,) * 3, "Lambda": (1.5,) * 3},
-        attitude={"alpha": (1.0,) * 3, "eps": (0.0025,) * 3, "K": (14.5,) * 3, "Lambda": (4.0,) * 3},
-        omega_d_filter_s=0.2,
+        position={"alpha": (1.0,) * 3, "eps": (0.11,) * 3, "K": (2.9,) * 3, "Lambda": (2.5,) * 3},
+        attitude={"alpha": (1.0,) * 3, "eps": (0.001,) * 3, "K": (27.0, 27.0, 20.0), "Lambda": (2.6,) * 3},
+        omega_d_filter_s=0.07, preset_accel_share=0.4,
     )
 
 
