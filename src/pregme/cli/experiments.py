@@ -148,7 +148,8 @@ def _cmd_tune(args) -> int:
         args.controller, out, iterations=args.iterations, population=args.population,
         n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
         sigma0=args.sigma, search_seed=args.search_seed, workers=args.workers, backend=args.backend,
-        progress=not args.no_progress, gate_checks=tuple(args.gate_checks))
+        progress=not args.no_progress, gate_checks=tuple(args.gate_checks),
+        repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin)
     print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
           f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -216,6 +217,13 @@ def register(subparsers) -> None:
     p.add_argument("--gate-checks", nargs="+", choices=tc.GATE_CHECKS, default=list(tc.GATE_CHECKS),
                    help="the checks of pregme.control.certify a PreGME-family candidate must pass before it "
                         "flies (default: all three; the peers have no gate)")
+    p.add_argument("--repair-margin", type=float, default=tc.REPAIR_MARGIN, metavar="FRAC",
+                   help="how far inside each bound of Theorems 1-2 the theorem repair moves a PreGME-family "
+                        f"candidate before the gate, a fraction in (0, {tc.REPAIR_MARGIN_MAX:g}] "
+                        f"(default {tc.REPAIR_MARGIN:g})")
+    p.add_argument("--no-repair", action="store_true",
+                   help="judge the PreGME family's candidates as sampled (no theorem repair; with the full "
+                        "gate nearly every one is refused)")
     p.add_argument("--backend", choices=("process", "threads", "ray", "serial"), default="process",
                    help="where the flights run (default process; ray needs the ray extra)")
     p.add_argument("--workers", type=int, default=None, help="worker processes")

@@ -78,6 +78,17 @@ GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults 
              "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
              "never an advantage): the peers have no checker and search their whole space.")
 FEASIBLE_START_GENERATIONS = 60
+#: The theorem repair (:func:`theorem_repair`): how far inside each bound it moves a candidate, and
+#: the largest margin allowed; passes of (check, raise) before the gate decides.
+REPAIR_MARGIN, REPAIR_MARGIN_MAX, REPAIR_PASSES = 0.01, 0.5, 6
+REPAIR_TEXT = ("before the gate, each candidate is moved onto the set where Theorems 1-2's conditions hold, "
+               "from check_conditions' report: where (a) fails, and (c) in a loop whose rho0 is not searched or "
+               "at its bound, every K and Lambda of that loop is scaled by sqrt(s), the least s that meets every "
+               "axis's bound times (1 + margin) (Lambda_i lambda_min(K) times s, kappa over s, their ratios kept); "
+               "where (b) or (c) fails, the loop's rho0 is raised to the checker's rho0_min x (1 + margin), or at "
+               "its bound c to c_min x (1 + margin); values clipped to the space; repeated up to 'passes' times. "
+               "Only what fails is moved, only upwards; the full gate then judges the moved candidate, which is "
+               "what flies; CMA-ES is told its cost at the point it sampled.")
 #: Where the gate refuses a PreGME-family controller's defaults (the paper preset fails Theorem 1-2's
 #: condition (c)), its search starts from this preset's values if they pass (:func:`fallback_start`).
 FALLBACK_PRESET = "tuned"
@@ -169,7 +180,8 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 
 
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
-                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None) -> str:
+                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None, repair=None,
+                   theorems_gated: bool = False) -> str:
     """The command line that reruns this search."""
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
             str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
@@ -179,6 +191,10 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
         argv += ["--scored", f"{scored_s:g}"]
     if gate_checks is not None and tuple(gate_checks) != GATE_CHECKS:
         argv += ["--gate-checks", *gate_checks]
+    if theorems_gated and repair is None:
+        argv += ["--no-repair"]
+    elif repair is not None and repair.get("margin", REPAIR_MARGIN) != REPAIR_MARGIN:
+        argv += ["--repair-margin", f"{repair['margin']:g}"]
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
@@ -186,7 +202,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                           n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
                           backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
-                          vehicle: str = "paper", gate_checks=GATE_CHECKS) -> dict:
+                          vehicle: str = "paper", gate_checks=GATE_CHECKS, repair="theorems",
+                          repair_margin: float = REPAIR_MARGIN) -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
     Parameters
@@ -216,6 +233,15 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     vehicle : str
         The tuning vehicle: its nominal numbers give vehicle-dependent defaults and the certify
         gate judges candidates on it (the flights use ``paper``).
+    gate_checks : subset of :data:`GATE_CHECKS`
+        The checks of the certify gate (default all three).
+    repair : "theorems", callable or None
+        ``repair(values) -> (values, changes)`` applied to every candidate before the gate (module
+        docstring, "The theorem repair"). Default ``"theorems"``: :func:`theorem_repair` wherever
+        the certify gate runs the theorems check, else none; None: no repair.
+    repair_margin : float
+        How far inside each theorem bound the repair moves a candidate, a fraction in
+        (0, :data:`REPAIR_MARGIN_MAX`].
     """
     try:
         import cma
@@ -238,6 +264,18 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         if reject is not None:
             gate = {"checks": list(gate_checks), "rule": GATE_TEXT,
                     "left_out": [c for c in GATE_CHECKS if c not in gate_checks]}
+    repair_record = None
+    _check_repair_margin(repair_margin)
+    if isinstance(repair, str):
+        if repair != "theorems":
+            raise ConfigError(f"repair={repair!r} is not valid; expected 'theorems', None or a callable")
+        repair = (theorem_repair(controller, vehicle, repair_margin)
+                  if gate is not None and "theorems" in gate["checks"] else None)
+        if repair is not None:
+            repair_record = {"name": "theorems", "rule": REPAIR_TEXT, "margin": repair_margin,
+                             "passes": REPAIR_PASSES}
+    elif repair is not None:
+        repair_record = {"name": getattr(repair, "__name__", "custom"), "rule": "a caller's repair hook"}
     for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
@@ -256,7 +294,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     start, start_info = defaults, {"from": "defaults", "generations": 0, "checked": 0}
     if reject is not None:
         start, start_info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
-                                            search_seed=search_seed, fallback=fallback_start(space))
+                                            search_seed=search_seed, fallback=fallback_start(space),
+                                            repair=repair)
     seeds = training_seeds(n_seeds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -271,6 +310,9 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         for gen in range(iterations):
             xs = es.ask()
             values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
+            # the repaired candidate flies; CMA-ES is told its cost at the point it sampled
+            repaired = [repair(v) if repair is not None else (v, {}) for v in values]
+            values, changes = [r[0] for r in repaired], [r[1] for r in repaired]
             options = [space.options(v) for v in values]
             checks = [reject(o) if reject is not None else (True, 0.0, []) for o in options]
             label = [f"{controller}-g{gen:03d}-c{k:02d}" for k in range(len(xs))]
@@ -291,10 +333,11 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                 if ok and cost < best["cost_cm"]:
                     failed = sum(r["status"] != "OK" for r in flights)
                     best = {"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
-                            "candidate": k, "failed_flights": failed, "flights": len(flights)}
+                            "candidate": k, "failed_flights": failed, "flights": len(flights),
+                            "repaired": changes[k]}
             es.tell(xs, costs)
             history.append({"generation": gen, "costs_cm": costs, "flown": int(sum(c[0] for c in checks)),
-                            "best_cm": best["cost_cm"]})
+                            "repaired": int(sum(bool(c) for c in changes)), "best_cm": best["cost_cm"]})
             bar.update(1)
             bar.set_postfix(best_cm=f"{best['cost_cm']:.2f}")
     finally:
@@ -323,15 +366,19 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                    "durations_s": {s: d for s, d in durations.items()}},
         "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
                       "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None,
-                      "certify_gate": gate, "vehicle": vehicle,
-                      "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history))},
+                      "certify_gate": gate, "theorem_repair": repair_record, "vehicle": vehicle,
+                      "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history)),
+                      "repaired": int(sum(h["repaired"] for h in history))},
         "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
                   for p in space.params],
         "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
+        "repaired": best["repaired"],
         "commit": commit,
         "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
-                                  search_seed=search_seed, gate_checks=gate["checks"] if gate else None),
+                                  search_seed=search_seed, gate_checks=gate["checks"] if gate else None,
+                                  repair=repair_record,
+                                  theorems_gated=gate is not None and "theorems" in gate["checks"]),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
@@ -394,23 +441,32 @@ def fallback_start(space):
 
 
 def certified_start(space, reject, start: dict, *, population: int, sigma0: float, search_seed: int,
-                    max_generations: int = FEASIBLE_START_GENERATIONS, fallback=None) -> tuple[dict, dict]:
+                    max_generations: int = FEASIBLE_START_GENERATIONS, fallback=None,
+                    repair=None) -> tuple[dict, dict]:
     """A start that passes ``reject``: ``start`` itself if it does; else ``fallback`` (``(name,
     values)``, e.g. :func:`fallback_start`) if it does; else the first candidate that passes in a
     CMA-ES search from ``start`` (same population and step as the main search, its own generator
     from ``search_seed``) that minimises the gate's deficit alone. Nothing flies in this phase, so
     it costs no part of the flight budget; it only moves the start into the set the gate allows.
+    With ``repair`` (``values -> (values, changes)``), every point is repaired before it is judged
+    and the repaired point is returned (``info["repaired"]``: its changes).
     Returns ``(values, info)``; raises ConfigError if no candidate passes in ``max_generations``."""
     import cma
 
-    ok, deficit, failures = reject(space.options(start))
+    def fix(values):
+        return repair(values) if repair is not None else (values, {})
+
+    fixed, changes = fix(start)
+    ok, deficit, failures = reject(space.options(fixed))
     if ok:
-        return start, {"from": "defaults", "generations": 0, "checked": 1}
+        return fixed, {"from": "defaults", "generations": 0, "checked": 1, "repaired": changes}
     if fallback is not None:
         name, values = fallback
+        values, changes = fix(values)
         if reject(space.options(values))[0]:
             return values, {"from": f"preset {name!r} (the defaults fail the gate)", "generations": 0,
-                            "checked": 2, "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+                            "checked": 2, "defaults_deficit": deficit, "defaults_failures": failures[:5],
+                            "repaired": changes}
     rng = np.random.default_rng([search_seed, 1])
     es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
         "popsize": population, "bounds": [0.0, 1.0], "verbose": -9, "seed": float("nan"),
@@ -418,13 +474,13 @@ def certified_start(space, reject, start: dict, *, population: int, sigma0: floa
     checked, best = 1, (deficit, failures)
     for gen in range(max_generations):
         xs = es.ask()
-        values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
-        results = [reject(space.options(v)) for v in values]
+        fixed = [fix(space.from_unit(np.clip(x, 0.0, 1.0), clip=True)) for x in xs]
+        results = [reject(space.options(v)) for v, _ in fixed]
         checked += len(xs)
-        for v, (ok, d, f) in zip(values, results):
+        for (v, ch), (ok, d, f) in zip(fixed, results):
             if ok:
                 return v, {"from": "certified-start search", "generations": gen + 1, "checked": checked,
-                           "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+                           "defaults_deficit": deficit, "defaults_failures": failures[:5], "repaired": ch}
             if d < best[0]:
                 best = (d, f)
         es.tell(xs, [math.log1p(d) for _, d, _ in results])
@@ -453,6 +509,92 @@ def certify_gate(controller: str, vehicle: str = "paper", checks=None):
         return cert.ok, certificate_deficit(cert), cert.failures()
 
     return reject
+
+
+# ----------------------------------------------------------------------------------------------
+# The theorem repair: each candidate moved onto the set where Theorems 1-2 hold, before the gate
+
+
+def _loop_params(space, loop: str, field_name: str) -> list:
+    """The space's parameters that set ``<loop>.<field_name>`` (e.g. ``position.K``)."""
+    return [p for p in space.params if any(path == f"{loop}.{field_name}" for path, _ in p.targets)]
+
+
+def _raise_to(values: dict, p, target: float, changes: dict) -> None:
+    """``values[p.name]`` raised to ``target`` (clipped to its bound); the change noted in ``changes``."""
+    new = min(max(values[p.name], target), p.high)
+    if new > values[p.name]:
+        changes.setdefault(p.name, [values[p.name], new])[1] = new
+        values[p.name] = new
+
+
+def _check_repair_margin(margin) -> None:
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not 0.0 < margin <= REPAIR_MARGIN_MAX:
+        raise ConfigError(f"repair_margin={margin!r} is not valid; expected a fraction in (0, {REPAIR_MARGIN_MAX:g}]")
+
+
+def theorem_repair(controller: str, vehicle: str = "paper", margin: float = REPAIR_MARGIN):
+    """The repair hook ``repair(values) -> (values, changes)`` for ``controller`` (None outside
+    :data:`CERTIFIED_FAMILY`): a deterministic map of a candidate onto the set where the conditions
+    of Theorems 1-2 hold (module docstring, "The theorem repair"). ``changes`` is ``{name: [before,
+    after]}`` of what moved (empty where the candidate already satisfies them). It reads only what
+    :func:`pregme.control.conditions.check_conditions` reports for the candidate's configuration;
+    the gate (:func:`certify_gate`) judges the result unchanged."""
+    if controller not in CERTIFIED_FAMILY:
+        return None
+    _check_repair_margin(margin)
+    from pregme.control.conditions import check_conditions
+    from pregme.controllers.registry import make_controller, parameter_space
+    from pregme.sim.plant import Plant
+
+    space = parameter_space(controller)
+    info = Plant(vehicle=vehicle).vehicle_info
+    grow = 1.0 + float(margin)
+
+    def report(values):
+        config = make_controller(controller, info, **space.options(values)).config
+        return config, check_conditions(config)
+
+    def repair(values: dict):
+        v, changes = space.check(values), {}
+        for _ in range(REPAIR_PASSES):
+            config, rep = report(v)
+            if rep.ok:
+                break
+            for loop in ("position", "attitude"):
+                axes = [a for a in rep.axes if a.loop == loop and not a.ok]
+                if not axes:
+                    continue
+                cfg = getattr(config, loop)
+                rho0_p, c_p = _loop_params(space, loop, "rho0"), _loop_params(space, loop, "c")
+                rho0_free = any(v[p.name] < p.high for p in rho0_p)  # rho0 searched and not at its bound
+                # (a), and (c) where rho0 cannot rise: scaling every K and Lambda of the loop by sqrt(s)
+                # scales Lambda_i lambda_min(K) by s, kappa_f and kappa_b by 1/s.
+                need = 1.0
+                for a in axes:
+                    room_a = min(cfg.rho_inf[a.axis], cfg.rho0[a.axis] - a.e0)
+                    if room_a > 0.0:
+                        need = max(need, a.kappa_f / room_a)
+                    if not rho0_free:  # (c): kappa_b < (rho0 - rho_inf) e^(-l t_f) + rho_inf - e0
+                        room_c = ((cfg.rho0[a.axis] - cfg.rho_inf[a.axis]) * math.exp(-cfg.l[a.axis] * a.t_f)
+                                  + cfg.rho_inf[a.axis] - a.e0)
+                        if room_c > 0.0:
+                            need = max(need, a.kappa_b / room_c)
+                if need > 1.0:
+                    for p in _loop_params(space, loop, "K") + _loop_params(space, loop, "Lambda"):
+                        _raise_to(v, p, v[p.name] * math.sqrt(need * grow), changes)
+                    continue  # the gains moved: rho0_min and c_min are read again in the next pass
+                # (b), (c): rho0 up to the checker's own rho0_min; where it is at its bound, c up to c_min
+                if rho0_free and any(not (a.ok_b and a.ok_c) for a in axes):
+                    for p in rho0_p:
+                        _raise_to(v, p, grow * max(a.rho0_min for a in axes), changes)
+                elif c_p and any(not a.ok_b for a in axes):
+                    c_min = max((a.c_min for a in axes if math.isfinite(a.c_min)), default=0.0)
+                    for p in c_p:
+                        _raise_to(v, p, grow * c_min, changes)
+        return v, changes
+
+    return repair
 
 
 def load_preset(path) -> tuple[str, str, dict]:
