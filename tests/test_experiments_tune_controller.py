@@ -262,3 +262,109 @@ def test_every_shipped_preset_validates_against_its_space_and_carries_its_proven
         assert all(s >= TRAINING_SEED_BASE for s in record["budget"]["training_seeds"])
         assert record["command"].startswith(f"pregme tune --controller {controller} ")
         assert (record["optimiser"]["certify_gate"] is not None) == (controller in tc.CERTIFIED_FAMILY)
+
+
+# ------------------------------------------------------------------------------------------------
+# The theorem repair (issue 11 item 5: the full gate must not starve the PreGME family's search)
+
+
+def _conditions(controller, values):
+    from pregme.control.conditions import check_conditions
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    info = Plant(vehicle="paper").vehicle_info
+    return check_conditions(make_controller(controller, info, **parameter_space(controller).options(values)).config)
+
+
+def test_the_theorem_repair_maps_candidates_around_the_start_into_the_theorem_set():
+    space = parameter_space("pregme")
+    repair = tc.theorem_repair("pregme")
+    start = tc.fallback_start(space)[1]
+    assert _conditions("pregme", start).ok and repair(start) == (start, {})  # what holds is not moved
+    rng = np.random.default_rng(7)
+    raw_fail = 0
+    for _ in range(12):
+        u = np.clip(space.to_unit(start) + 0.05 * rng.standard_normal(len(space)), 0.0, 1.0)
+        raw = space.from_unit(u)
+        raw_fail += not _conditions("pregme", raw).ok
+        fixed, changes = repair(raw)
+        assert _conditions("pregme", fixed).ok, changes
+        assert all(after > before and fixed[name] == after and raw[name] == before
+                   for name, (before, after) in changes.items())  # only upwards, and recorded
+        for a, b in (("position.K", "position.Lambda"), ("attitude.K_xy", "attitude.Lambda_z")):
+            assert fixed[a] / fixed[b] == pytest.approx(raw[a] / raw[b], rel=1e-12)  # the loop's ratios kept
+        space.check(fixed)
+    assert raw_fail >= 10  # the start sits on the theorems' boundary: nearly every raw neighbour fails
+
+
+def test_the_repair_raises_the_position_product_to_the_bound_of_condition_a_times_the_margin():
+    """Only (a) fails (K_p Lambda_p = 3 < delta_f / rho_inf = 0.2 / 0.05 = 4): the gains move to 4 x 1.02."""
+    space = parameter_space("pregme")
+    start = tc.fallback_start(space)[1]
+    raw = {**start, "position.K": 2.0, "position.Lambda": 1.5}
+    rep = _conditions("pregme", raw)
+    assert [f for f in rep.failures()] == [f"position[{a}] condition (a) fails by {0.2 / 3 - 0.05:.4g}" for a in "xyz"]
+    fixed, changes = tc.theorem_repair("pregme", margin=0.02)(raw)
+    assert set(changes) == {"position.K", "position.Lambda"}
+    assert fixed["position.K"] * fixed["position.Lambda"] == pytest.approx(4.0 * 1.02, rel=1e-12)
+    assert fixed["position.K"] / fixed["position.Lambda"] == pytest.approx(2.0 / 1.5, rel=1e-12)
+    assert _conditions("pregme", fixed).ok
+
+
+def test_the_repair_raises_rho0_to_the_checkers_rho0_min_where_condition_c_fails():
+    space = parameter_space("pregme")
+    start = tc.fallback_start(space)[1]
+    raw = {**start, "position.rho0": 1.0}  # e0 = 0.8: (c) needs rho0 > (e0 + kappa_b - rho_inf) e^(l t_f) + rho_inf
+    rep = _conditions("pregme", raw)
+    assert not rep.ok and all(a.ok_a for a in rep.axes)
+    fixed, changes = tc.theorem_repair("pregme")(raw)
+    rho0_min = max(a.rho0_min for a in rep.axes if a.loop == "position")
+    assert changes == {"position.rho0": [1.0, pytest.approx(1.01 * rho0_min, rel=1e-12)]}
+    assert _conditions("pregme", fixed).ok
+
+
+def _flat_trial(spec: TrialSpec):
+    k = spec.controller_options["position"]["K"][0]
+    return SyntheticResult(spec.scenario, spec.controller, spec.seed, "OK", "", 1.0, 0.0, series={"t": np.zeros(1)},
+                           metrics={"mean_err_cm": 1.0 + k, "band_violation_frac": 0.0})
+
+
+def test_a_tiny_full_gate_tuning_of_pregme_flies_and_its_result_passes_certify(tmp_path):
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    kw = dict(n_seeds=1, scenarios=("circle",), sigma0=0.05, trial_fn=_flat_trial, backend="serial", progress=False)
+    record = tc.run_controller_tuning("pregme", tmp_path / "on", iterations=2, population=4, **kw)
+    info = Plant(vehicle="paper").vehicle_info
+    cert = certify(make_controller("pregme", info, **record["controller_options"]).config, info)
+    assert cert.ok, cert.failures()
+    opt = record["optimiser"]
+    assert opt["certify_gate"]["checks"] == list(tc.GATE_CHECKS)  # the full gate is the default
+    assert opt["theorem_repair"]["name"] == "theorems" and opt["theorem_repair"]["margin"] == tc.REPAIR_MARGIN
+    assert opt["repaired"] > 0 and sum(h["flown"] for h in record["history"]) > 0
+    assert "--gate-checks" not in record["command"] and "repair" not in record["command"]
+    with pytest.raises(ConfigError, match="no candidate of pregme was flown"):  # what the repair changes
+        tc.run_controller_tuning("pregme", tmp_path / "off", iterations=1, population=4, repair=None, **kw)
+
+
+def test_the_repair_is_off_where_the_gate_leaves_the_theorems_out(tmp_path):
+    record = tc.run_controller_tuning("pregme", tmp_path, iterations=1, population=4, n_seeds=1,
+                                      scenarios=("circle",), sigma0=0.05, trial_fn=_flat_trial, backend="serial",
+                                      progress=False, gate_checks=("feasibility",))
+    assert record["optimiser"]["theorem_repair"] is None and record["optimiser"]["repaired"] == 0
+    assert tc.theorem_repair("px4") is None
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--repair-margin", "0.7"], "repair_margin=0.7 is not valid; expected a fraction in (0, 0.5]"),
+    (["--repair-margin", "0"], "repair_margin=0.0 is not valid; expected a fraction in (0, 0.5]"),
+    (["--repair-margin", "nan"], "repair_margin=nan is not valid; expected a fraction in (0, 0.5]"),
+])
+def test_repair_margin_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert main(["tune", "--controller", "px4"] + argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    with pytest.raises(ConfigError, match=r"repair='yes' is not valid; expected 'theorems', None or a callable"):
+        tune(tmp_path, repair="yes")

@@ -34,12 +34,38 @@ The search
   own gate-passing PreGME preset), else from the first candidate a deficit-only CMA-ES finds that
   passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
   PreGME: it is a handicap, never an advantage, and the provenance says so. ``gate_checks``
-  (``--gate-checks``) names which of certify's checks it runs (default all three). Measured: the certified ``tuned`` preset passes all three, but it
-  sits at a corner of Theorem 1-2's conditions (a) and (c) and the position loop's gain-up margin,
-  and every CMA-ES candidate around it is refused (σ0 0.2 and 0.05; 24 of 24 perturbations at 0.05
-  fail a theorem condition), so the full gate flies nothing. The shipped family presets therefore
-  used ``margins feasibility``, the stability half (``benchmarks/fair_benchmark.md``). Any other
-  ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
+  (``--gate-checks``) names which of certify's checks it runs (default all three, with the theorem
+  repair below). Any other ``reject(options) -> (ok, deficit, failures)`` can replace it
+  (``reject=None``: no gate).
+* **The theorem repair** (:func:`theorem_repair`; on wherever the gate runs the theorems check,
+  ``--no-repair`` turns it off, ``--repair-margin`` sets m, default 1 %). The hand-derived
+  ``tuned`` preset passes all three checks but sits on the boundary of Theorem 1-2's conditions
+  (a) and (c) (position Λ_p K_p = 4.05 against the bound δ_f/ρ∞ = 4; attitude Λ_q K_q = 58, about
+  what (c) needs): without the repair every CMA-ES candidate around it fails a theorem condition
+  (24 of 24 at σ0 0.2 and at 0.05), so the full gate flies nothing. These conditions are bounds on
+  gain products, ρ0 and c, so before the gate each candidate is moved, deterministically, onto the
+  set where they hold, reading only :func:`~pregme.control.conditions.check_conditions`' report
+  of its configuration:
+
+  - where (a) fails (κ_f = δ_f/(Λ_i λmin(K)) ≥ min(ρ∞_i, ρ0_i − e0_i)), and (c) in a loop whose
+    ρ0 is not searched or is at its bound (the attitude loop: κ_b must stay below
+    (ρ0 − ρ∞) e^{−l t_f} + ρ∞ − e0), every K and Λ of that loop is multiplied by √s, with s the
+    least factor that meets every axis's bound × (1 + m): Λ_i λmin(K) grows by s, κ shrinks by
+    1/s, and the loop's K/Λ ratios (what the margins see besides the product) are kept;
+  - where (b) or (c) fails, the loop's ρ0 is raised to the checker's own ``rho0_min`` × (1 + m);
+    at ρ0's bound, c to the checker's ``c_min`` × (1 + m);
+  - values stay inside the space (clipped), only failing conditions move anything, and only
+    upwards; the check is repeated (:data:`REPAIR_PASSES`) since each raise relaxes the others.
+
+  The gate is unchanged: the repaired candidate must pass the full :func:`certify`, and it is
+  what flies and what the result holds (``repaired`` in the result: each changed value, before
+  and after); CMA-ES is told its cost at the point it sampled (the repair is a fixed map, so the
+  search still sees where the margins refuse). Measured around ``tuned``
+  (``python benchmarks/tune_gate_acceptance.py``, 3 first generations of 8 per σ0, nothing flown):
+  the full gate accepts 8 of 24 repaired candidates at σ0 0.05 (0 of 24 raw; the stability half
+  ``margins feasibility`` alone accepts 12 of 24 raw) and 0 of 24 at 0.2, where the theorems hold
+  for 19 of 24 after the repair and the margins refuse them (the stability half alone: 1 of 24);
+  so for the family ``--sigma 0.05`` is the step that searches.
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
 options, start, objective and its weights, budget, training seeds and scenarios, optimiser and
