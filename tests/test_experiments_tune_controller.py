@@ -44,8 +44,11 @@ def test_the_search_improves_on_the_defaults_and_flies_training_seeds_only(tmp_p
     start_cost = 1.0 + 10.0 * float(np.sum((SPACE.to_unit(SPACE.defaults()) - OPTIMUM) ** 2)) + 0.005
     assert record["objective_cm"] < start_cost - 0.5
     assert FLOWN and all(s.seed >= TRAINING_SEED_BASE for s in FLOWN)
-    assert {s.seed for s in FLOWN} == {TRAINING_SEED_BASE, TRAINING_SEED_BASE + 1}
-    assert len(FLOWN) == 4 * 6 * 2 * 2  # the budget: evaluations x scenarios x seeds
+    # the search's 2 seeds, then the confirmation's 4 more
+    assert {s.seed for s in FLOWN} == set(range(TRAINING_SEED_BASE, TRAINING_SEED_BASE + 2 + tc.CONFIRM_SEEDS))
+    # the budget: evaluations x scenarios x seeds, + the confirmation: top 3 x scenarios x 4 seeds
+    assert len(FLOWN) == 4 * 6 * 2 * 2 + tc.CONFIRM_TOP * 2 * tc.CONFIRM_SEEDS
+    assert record["budget"]["confirmation_flights"] == tc.CONFIRM_TOP * 2 * tc.CONFIRM_SEEDS
     records = load_sweep(tmp_path)
     assert all(r["spec"]["seed"] >= TRAINING_SEED_BASE for r in records)
     for v in record["values"].values():
@@ -148,6 +151,8 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
     (["tune", "--controller", "px4", "--population", "1"], "population=1 is not valid"),
     (["tune", "--controller", "px4", "--scored", "-1"], "--scored=-1.0 is not valid"),
     (["tune", "--controller", "px4", "--scenarios", "moon"], "scenario='moon'"),
+    (["tune", "--controller", "px4", "--confirm-seeds", "-1"], "confirm_seeds=-1 is not valid; expected an integer >= 0"),
+    (["tune", "--controller", "px4", "--confirm-top", "0"], "confirm_top=0 is not valid; expected an integer >= 1"),
 ])
 def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
     assert main(argv + ["--out", str(tmp_path)]) == 2
@@ -368,3 +373,27 @@ def test_repair_margin_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, 
     assert message in err and len(err.splitlines()) == 1
     with pytest.raises(ConfigError, match=r"repair='yes' is not valid; expected 'theorems', None or a callable"):
         tune(tmp_path, repair="yes")
+
+
+def test_a_candidate_that_fails_on_the_confirmation_seeds_is_not_the_result(tmp_path):
+    """The search's best crashes on one further training seed: the confirmation puts the runner-up first."""
+    plain = tune(tmp_path / "plain", confirm_seeds=0)
+    assert plain["confirmation"]["flights"] == 0 and plain["objective_cm"] == plain["search_objective_cm"]
+    fragile = plain["controller_options"]
+
+    def trial(spec):
+        if spec.controller_options == fragile and spec.seed == TRAINING_SEED_BASE + 3:
+            return SyntheticResult(spec.scenario, spec.controller, spec.seed, "CRASHED", "", 1.0, 0.0,
+                                   series={"t": np.zeros(1)}, metrics={})
+        return bowl_trial(spec)
+
+    record = tune(tmp_path / "confirmed", trial_fn=trial)
+    conf = record["confirmation"]
+    assert conf["seeds"] == [TRAINING_SEED_BASE + k for k in range(2, 2 + tc.CONFIRM_SEEDS)]
+    assert conf["changed_result"] and record["controller_options"] != fragile
+    first = conf["candidates"][0]  # the search's best: both scenarios fail on that seed, 2 of its 2 x 6 flights
+    assert first["search_cost_cm"] == plain["objective_cm"] and first["failed_flights"] == 2
+    assert first["flights"] == 2 * (2 + tc.CONFIRM_SEEDS) and first["cost_cm"] > 2 * tc.FAILURE_PENALTY_CM / 12
+    assert record["objective_cm"] == min(c["cost_cm"] for c in conf["candidates"]) < first["cost_cm"]
+    assert record["objective"]["best_flights"] == 2 * (2 + tc.CONFIRM_SEEDS)
+    assert "--confirm-seeds" not in record["command"] and "--confirm-seeds 0" in plain["command"]

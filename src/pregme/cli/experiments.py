@@ -149,7 +149,8 @@ def _cmd_tune(args) -> int:
         n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
         sigma0=args.sigma, search_seed=args.search_seed, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, gate_checks=tuple(args.gate_checks),
-        repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin)
+        repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin,
+        confirm_seeds=args.confirm_seeds, confirm_top=args.confirm_top)
     print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
           f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -217,6 +218,11 @@ def register(subparsers) -> None:
     p.add_argument("--gate-checks", nargs="+", choices=tc.GATE_CHECKS, default=list(tc.GATE_CHECKS),
                    help="the checks of pregme.control.certify a PreGME-family candidate must pass before it "
                         "flies (default: all three; the peers have no gate)")
+    p.add_argument("--confirm-seeds", type=int, default=tc.CONFIRM_SEEDS, metavar="N",
+                   help=f"further training seeds the best candidates fly after the search; the result is the best "
+                        f"over all its flights (default {tc.CONFIRM_SEEDS}; 0: none)")
+    p.add_argument("--confirm-top", type=int, default=tc.CONFIRM_TOP, metavar="K",
+                   help=f"how many of the best distinct candidates fly them (default {tc.CONFIRM_TOP})")
     p.add_argument("--repair-margin", type=float, default=tc.REPAIR_MARGIN, metavar="FRAC",
                    help="how far inside each bound of Theorems 1-2 the theorem repair moves a PreGME-family "
                         f"candidate before the gate, a fraction in (0, {tc.REPAIR_MARGIN_MAX:g}] "

@@ -13,7 +13,18 @@ The search
   ``search_seed`` (no global random state: the same options give the same search, and a rerun
   resumes from the stored flights).
 * **Budget**: ``iterations × population`` evaluations (default 20 × 8 = 160) for every controller;
-  one evaluation flies every training scenario on ``n_seeds`` training seeds.
+  one evaluation flies every training scenario on ``n_seeds`` training seeds (default 2), plus the
+  confirmation's ``confirm_top × scenarios × confirm_seeds`` flights (default 3 × 6 × 4 = 72, 4 %
+  of the search's 1 920).
+* **Confirmation** (issue 11 item 5: failed trials penalised over more training seeds; every
+  controller alike): after the search, the ``confirm_top`` (``--confirm-top``, 3) best distinct
+  flown candidates fly every training scenario on ``confirm_seeds`` (``--confirm-seeds``, 4)
+  further training seeds, and the result is the one with the lowest mean cost over all its
+  flights (search + confirmation: 36 by default). A failed flight costs ``FAILURE_PENALTY_CM``
+  wherever it happens, so a candidate whose rare failure the search's 2 seeds missed loses to one
+  that flies them all; the minimum over noisy evaluations also stops rewarding a lucky seed.
+  ``objective_cm`` is that mean, ``search_objective_cm`` the search's; ``confirmation`` lists
+  each confirmed candidate.
 * **Objective** (lower is better, cm), the mean over those flights of :func:`trial_cost`:
   Table I's compared error in the scored window (the steady-state mean for setpoint, the mean
   ``‖e‖`` otherwise) ``+ BAND_WEIGHT_CM × band_violation_frac`` (the fraction of scored samples
@@ -95,6 +106,9 @@ TRAINING_SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "car
 FAILURE_PENALTY_CM = 1000.0
 BAND_WEIGHT_CM = 10.0
 ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
+#: The confirmation (every controller): the CONFIRM_TOP best flown candidates fly CONFIRM_SEEDS more
+#: training seeds, and the result is the best over all its flights.
+CONFIRM_SEEDS, CONFIRM_TOP = 4, 3
 PRESET_DIR = "presets/tuned"
 GATE_CHECKS = ("theorems", "margins", "feasibility")
 GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults and the checks named "
@@ -103,6 +117,10 @@ GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults 
              "fails it is not flown and costs "
              "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
              "never an advantage): the peers have no checker and search their whole space.")
+CONFIRM_TEXT = ("after the search, the confirm_top best distinct flown candidates fly every training scenario on "
+                "the further training seeds listed; each one's cost is its mean over all its flights (a failed "
+                "flight costs failure_penalty_cm), and the result is the lowest; the same rule for every "
+                "controller")
 FEASIBLE_START_GENERATIONS = 60
 #: The theorem repair (:func:`theorem_repair`): how far inside each bound it moves a candidate, and
 #: the largest margin allowed; passes of (check, raise) before the gate decides.
@@ -207,7 +225,8 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
                    scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None, repair=None,
-                   theorems_gated: bool = False) -> str:
+                   theorems_gated: bool = False, confirm_seeds: int = CONFIRM_SEEDS,
+                   confirm_top: int = CONFIRM_TOP) -> str:
     """The command line that reruns this search."""
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
             str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
@@ -221,6 +240,10 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
         argv += ["--no-repair"]
     elif repair is not None and repair.get("margin", REPAIR_MARGIN) != REPAIR_MARGIN:
         argv += ["--repair-margin", f"{repair['margin']:g}"]
+    if confirm_seeds != CONFIRM_SEEDS:
+        argv += ["--confirm-seeds", str(confirm_seeds)]
+    if confirm_top != CONFIRM_TOP:
+        argv += ["--confirm-top", str(confirm_top)]
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
@@ -229,7 +252,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
                           backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
                           vehicle: str = "paper", gate_checks=GATE_CHECKS, repair="theorems",
-                          repair_margin: float = REPAIR_MARGIN) -> dict:
+                          repair_margin: float = REPAIR_MARGIN, confirm_seeds: int = CONFIRM_SEEDS,
+                          confirm_top: int = CONFIRM_TOP) -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
     Parameters
@@ -268,6 +292,9 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     repair_margin : float
         How far inside each theorem bound the repair moves a candidate, a fraction in
         (0, :data:`REPAIR_MARGIN_MAX`].
+    confirm_seeds, confirm_top : int
+        The confirmation (module docstring): the ``confirm_top`` (>= 1) best flown candidates fly
+        ``confirm_seeds`` (>= 0; 0: no confirmation) further training seeds.
     """
     try:
         import cma
@@ -302,7 +329,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                              "passes": REPAIR_PASSES}
     elif repair is not None:
         repair_record = {"name": getattr(repair, "__name__", "custom"), "rule": "a caller's repair hook"}
-    for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
+    for name, value, low in (("iterations", iterations, 1), ("population", population, 2),
+                             ("confirm_seeds", confirm_seeds, 0), ("confirm_top", confirm_top, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
     if not (isinstance(sigma0, (int, float)) and 0.0 < sigma0 <= 1.0):
@@ -330,7 +358,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         "popsize": population, "maxiter": iterations, "bounds": [0.0, 1.0], "verbose": -9,
         "seed": float("nan"), "randn": lambda *shape: rng.standard_normal(shape)})
     wall0, commit = time.perf_counter(), _commit()  # the commit that runs, not the one at the end
-    history, best = [], {"cost_cm": math.inf}
+    history, best, flown = [], {"cost_cm": math.inf}, []
     bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller}", unit="gen", dynamic_ncols=True)
     try:
         for gen in range(iterations):
@@ -356,11 +384,12 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                 flights = by_label.get(label[k], [])
                 cost = float(np.mean([trial_cost(r) for r in flights])) if ok else rejected_cost(deficit)
                 costs.append(cost)
-                if ok and cost < best["cost_cm"]:
-                    failed = sum(r["status"] != "OK" for r in flights)
-                    best = {"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
-                            "candidate": k, "failed_flights": failed, "flights": len(flights),
-                            "repaired": changes[k]}
+                if ok:
+                    flown.append({"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
+                                  "candidate": k, "failed_flights": sum(r["status"] != "OK" for r in flights),
+                                  "flight_costs": [trial_cost(r) for r in flights], "repaired": changes[k]})
+                    if cost < best["cost_cm"]:
+                        best = flown[-1]
             es.tell(xs, costs)
             history.append({"generation": gen, "costs_cm": costs, "flown": int(sum(c[0] for c in checks)),
                             "repaired": int(sum(bool(c) for c in changes)), "best_cm": best["cost_cm"]})
@@ -370,6 +399,9 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         bar.close()
     if not math.isfinite(best["cost_cm"]):
         raise ConfigError(f"no candidate of {controller} was flown (every one rejected); try a smaller --sigma")
+    best, confirmation = _confirm(controller, flown, out_dir, n_seeds=n_seeds, confirm_seeds=confirm_seeds,
+                                  confirm_top=confirm_top, scenarios=scenarios, durations=durations,
+                                  trial_fn=trial_fn or tuning_trial, workers=workers, backend=backend)
     if reject is not None:
         ok, _, failures = reject(best["options"])
         if not ok:  # the gate is deterministic: a refused candidate was never flown, so never the best
@@ -378,18 +410,20 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         "label": tuned_label(controller), "controller": controller,
         "values": best["values"], "controller_options": best["options"],
         "start_values": start, "default_values": defaults, "start": start_info,
-        "objective_cm": best["cost_cm"],
+        "objective_cm": best["cost_cm"], "search_objective_cm": best["search_cost_cm"],
         "objective": {
             "definition": "mean over the training flights of: Table I's compared error in the scored window "
                           "(cm; setpoint: steady-state mean) + band_weight_cm x fraction of scored samples with "
                           "|e_i| >= the scenario's band (5 cm) on any axis; failure_penalty_cm for a flight "
-                          "that does not end OK",
+                          "that does not end OK; the result's over its search and confirmation flights",
             "band_weight_cm": BAND_WEIGHT_CM, "failure_penalty_cm": FAILURE_PENALTY_CM,
-            "best_failed_flights": best["failed_flights"], "best_flights": best["flights"]},
+            "best_failed_flights": best["failed_flights"], "best_flights": len(best["flight_costs"])},
         "budget": {"evaluations": iterations * population, "iterations": iterations, "population": population,
                    "flights_per_evaluation": len(scenarios) * len(seeds), "scenarios": list(scenarios),
                    "training_seeds": seeds, "scored_s": scored_s,
-                   "durations_s": {s: d for s, d in durations.items()}},
+                   "durations_s": {s: d for s, d in durations.items()},
+                   "confirmation_flights": confirmation["flights"]},
+        "confirmation": confirmation,
         "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
                       "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None,
                       "certify_gate": gate, "theorem_repair": repair_record, "vehicle": vehicle,
@@ -404,12 +438,48 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
                                   search_seed=search_seed, gate_checks=gate["checks"] if gate else None,
                                   repair=repair_record,
-                                  theorems_gated=gate is not None and "theorems" in gate["checks"]),
+                                  theorems_gated=gate is not None and "theorems" in gate["checks"],
+                                  confirm_seeds=confirm_seeds, confirm_top=confirm_top),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
     (out_dir / f"{controller}-tuned.json").write_text(json.dumps(record, indent=1))
     return record
+
+
+def _confirm(controller, flown, out_dir, *, n_seeds, confirm_seeds, confirm_top, scenarios, durations, trial_fn,
+             workers, backend):
+    """The confirmation: ``confirm_top`` best distinct flown candidates fly ``confirm_seeds`` more
+    training seeds; returns ``(best, record)``, ``best`` the flown candidate with the lowest mean
+    over all its flights (``cost_cm``; its search cost is ``search_cost_cm``)."""
+    ranked, seen = [], set()
+    for c in sorted(flown, key=lambda c: c["cost_cm"]):  # stable: ties keep the search's order
+        key = json.dumps(c["values"], sort_keys=True)
+        if key not in seen:
+            seen.add(key)
+            ranked.append(c)
+    top = ranked[:confirm_top] if confirm_seeds > 0 else ranked[:1]
+    seeds = training_seeds(n_seeds + confirm_seeds)[n_seeds:] if confirm_seeds > 0 else []
+    label = {id(c): f"{controller}-confirm-g{c['generation']:03d}-c{c['candidate']:02d}" for c in top}
+    specs = [TrialSpec(s, controller, seed, label=label[id(c)], duration_s=durations[s], controller_options=c["options"])
+             for c in top for s in scenarios for seed in seeds]
+    check_training_only(specs)
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend,
+                        progress=False) if specs else []
+    out = []
+    for c in top:
+        mine = [r for r in records if r["spec"]["label"] == label[id(c)]]
+        costs = c["flight_costs"] + [trial_cost(r) for r in mine]
+        out.append({**c, "search_cost_cm": c["cost_cm"], "cost_cm": float(np.mean(costs)), "flight_costs": costs,
+                    "failed_flights": c["failed_flights"] + sum(r["status"] != "OK" for r in mine)})
+    best = min(out, key=lambda c: c["cost_cm"])
+    record = {"rule": CONFIRM_TEXT, "seeds": seeds, "top": len(top), "flights": len(specs),
+              "changed_result": best is not out[0],
+              "candidates": [{"generation": c["generation"], "candidate": c["candidate"],
+                              "search_cost_cm": c["search_cost_cm"], "cost_cm": c["cost_cm"],
+                              "failed_flights": c["failed_flights"], "flights": len(c["flight_costs"])}
+                             for c in out]}
+    return best, record
 
 
 # ----------------------------------------------------------------------------------------------
