@@ -75,8 +75,10 @@ The search
   (``python benchmarks/tune_gate_acceptance.py``, 3 first generations of 8 per σ0, nothing flown):
   the full gate accepts 8 of 24 repaired candidates at σ0 0.05 (0 of 24 raw; the stability half
   ``margins feasibility`` alone accepts 12 of 24 raw) and 0 of 24 at 0.2, where the theorems hold
-  for 19 of 24 after the repair and the margins refuse them (the stability half alone: 1 of 24);
-  so for the family ``--sigma 0.05`` is the step that searches.
+  for 19 of 24 after the repair and the margins refuse them (the stability half alone: 1 of 24).
+  At σ0 0.2 the search still gets going, as the refused candidates' deficit steers it: a 10 × 8
+  search with a stand-in objective (nothing flown) passed 0, 0, 1, 3, 1, 3, 2, 3, 2, 3 of 8 per
+  generation (18 of 80); at 0.05 it flies from the first generation.
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
 options, start, objective and its weights, budget, training seeds and scenarios, optimiser and
