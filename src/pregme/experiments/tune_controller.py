@@ -618,12 +618,15 @@ def _loop_params(space, loop: str, field_name: str) -> list:
     return [p for p in space.params if any(path == f"{loop}.{field_name}" for path, _ in p.targets)]
 
 
-def _raise_to(values: dict, p, target: float, changes: dict) -> None:
-    """``values[p.name]`` raised to ``target`` (clipped to its bound); the change noted in ``changes``."""
+def _raise_to(values: dict, p, target: float, changes: dict) -> bool:
+    """``values[p.name]`` raised to ``target`` (clipped to its bound), the change noted in ``changes``;
+    whether it moved."""
     new = min(max(values[p.name], target), p.high)
-    if new > values[p.name]:
-        changes.setdefault(p.name, [values[p.name], new])[1] = new
-        values[p.name] = new
+    if not new > values[p.name]:
+        return False
+    changes.setdefault(p.name, [values[p.name], new])[1] = new
+    values[p.name] = new
+    return True
 
 
 def _check_repair_margin(margin) -> None:
@@ -678,9 +681,9 @@ def theorem_repair(controller: str, vehicle: str = "paper", margin: float = REPA
                                   + cfg.rho_inf[a.axis] - a.e0)
                         if room_c > 0.0:
                             need = max(need, a.kappa_b / room_c)
-                if need > 1.0:
-                    for p in _loop_params(space, loop, "K") + _loop_params(space, loop, "Lambda"):
-                        _raise_to(v, p, v[p.name] * math.sqrt(need * grow), changes)
+                gains = _loop_params(space, loop, "K") + _loop_params(space, loop, "Lambda")
+                moved = [_raise_to(v, p, v[p.name] * math.sqrt(need * grow), changes) for p in gains if need > 1.0]
+                if any(moved):
                     continue  # the gains moved: rho0_min and c_min are read again in the next pass
                 # (b), (c): rho0 up to the checker's own rho0_min; where it is at its bound, c up to c_min
                 if rho0_free and any(not (a.ok_b and a.ok_c) for a in axes):
