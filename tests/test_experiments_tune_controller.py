@@ -151,7 +151,8 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
     (["tune", "--controller", "px4", "--population", "1"], "population=1 is not valid"),
     (["tune", "--controller", "px4", "--scored", "-1"], "--scored=-1.0 is not valid"),
     (["tune", "--controller", "px4", "--scenarios", "moon"], "scenario='moon'"),
-    (["tune", "--controller", "px4", "--confirm-seeds", "-1"], "confirm_seeds=-1 is not valid; expected an integer >= 0"),
+    (["tune", "--controller", "px4", "--confirm-seeds", "-1"],
+     "confirm_seeds=-1 is not valid; expected an integer >= 0"),
     (["tune", "--controller", "px4", "--confirm-top", "0"], "confirm_top=0 is not valid; expected an integer >= 1"),
 ])
 def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):

@@ -463,8 +463,8 @@ def _confirm(controller, flown, out_dir, *, n_seeds, confirm_seeds, confirm_top,
     top = ranked[:confirm_top] if confirm_seeds > 0 else ranked[:1]
     seeds = training_seeds(n_seeds + confirm_seeds)[n_seeds:] if confirm_seeds > 0 else []
     label = {id(c): f"{controller}-confirm-g{c['generation']:03d}-c{c['candidate']:02d}" for c in top}
-    specs = [TrialSpec(s, controller, seed, label=label[id(c)], duration_s=durations[s], controller_options=c["options"])
-             for c in top for s in scenarios for seed in seeds]
+    specs = [TrialSpec(s, controller, seed, label=label[id(c)], duration_s=durations[s],
+                       controller_options=c["options"]) for c in top for s in scenarios for seed in seeds]
     check_training_only(specs)
     records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend,
                         progress=False) if specs else []
