@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import re
 import time
 
 import cma
@@ -21,6 +22,14 @@ import numpy as np
 
 from pregme.controllers.registry import parameter_space
 from pregme.experiments import tune_controller as tc
+
+
+def _kind(failure: str) -> str:
+    """A failure line without its axis and numbers, e.g. ``position: gain margin up``."""
+    head, _, tail = failure.partition(": ")
+    if " condition (" in failure:
+        return failure.split("[")[0] + " condition (" + failure.split(" condition (")[1][0] + ")"
+    return head.split("[")[0] + ": " + re.split(r" -?\d", tail)[0]
 
 
 def main() -> None:
@@ -57,8 +66,7 @@ def main() -> None:
                 counts["repaired"] += ok
                 counts["theorems"] += not any("condition (" in f for f in failures)
                 counts["half"] += half(space.options(raw))[0]
-                why.update({f.split(":")[0].split(" fails")[0] + ":" + f.split(":")[1].split(" <")[0].split(" >")[0]
-                            if ":" in f else f.split(" fails")[0] for f in failures})
+                why.update({_kind(f) for f in failures})
         n = counts["n"]
         top = "; ".join(f"{k} ({v})" for k, v in why.most_common(3)) or "-"
         print(f"| {sigma:g} | {n} | {counts['raw']} | {counts['repaired']} | {counts['theorems']} | {counts['half']} "

@@ -398,3 +398,18 @@ def test_a_candidate_that_fails_on_the_confirmation_seeds_is_not_the_result(tmp_
     assert record["objective_cm"] == min(c["cost_cm"] for c in conf["candidates"]) < first["cost_cm"]
     assert record["objective"]["best_flights"] == 2 * (2 + tc.CONFIRM_SEEDS)
     assert "--confirm-seeds" not in record["command"] and "--confirm-seeds 0" in plain["command"]
+
+
+def test_the_command_records_the_repair_and_confirmation_options():
+    kw = dict(iterations=2, population=4, n_seeds=1, scenarios=tc.TRAINING_SCENARIOS, scored_s=None, sigma0=0.05,
+              search_seed=0)
+    assert "--no-repair" in tc.tuning_command("pregme", "out", repair=None, theorems_gated=True, **kw)
+    assert "repair" not in tc.tuning_command("pregme", "out", repair=None, theorems_gated=False, **kw)
+    margin = {"name": "theorems", "margin": 0.05}
+    assert "--repair-margin 0.05" in tc.tuning_command("pregme", "out", repair=margin, theorems_gated=True, **kw)
+    line = tc.tuning_command("px4", "out", confirm_seeds=2, confirm_top=5, **kw)
+    assert "--confirm-seeds 2 --confirm-top 5" in line
+    from pregme.cli import build_parser
+
+    args = build_parser().parse_args(line.split()[1:])  # the recorded line parses back to the same options
+    assert (args.confirm_seeds, args.confirm_top, args.sigma, args.seeds) == (2, 5, 0.05, 1)

@@ -71,11 +71,13 @@ The search
   The gate is unchanged: the repaired candidate must pass the full :func:`certify`, and it is
   what flies and what the result holds (``repaired`` in the result: each changed value, before
   and after); CMA-ES is told its cost at the point it sampled (the repair is a fixed map, so the
-  search still sees where the margins refuse). Measured around ``tuned``
+  search still sees where margins and feasibility refuse). Measured around ``tuned``
   (``python benchmarks/tune_gate_acceptance.py``, 3 first generations of 8 per σ0, nothing flown):
   the full gate accepts 8 of 24 repaired candidates at σ0 0.05 (0 of 24 raw; the stability half
   ``margins feasibility`` alone accepts 12 of 24 raw) and 0 of 24 at 0.2, where the theorems hold
-  for 19 of 24 after the repair and the margins refuse them (the stability half alone: 1 of 24).
+  for 19 of 24 after the repair and the step's feasibility (22 of 24: a rotor below 0 N) and the
+  attitude phase margin (19) refuse them (the stability half alone: 1 of 24); at 0.05 the
+  refusals are the step's feasibility (9 of 16) and the position margins (8).
   At σ0 0.2 the search still gets going, as the refused candidates' deficit steers it: a 10 × 8
   search with a stand-in objective (nothing flown) passed 0, 0, 1, 3, 1, 3, 2, 3, 2, 3 of 8 per
   generation (18 of 80); at 0.05 it flies from the first generation.
