@@ -90,6 +90,8 @@ CASES = [
     ("reproduce-trials", ["reproduce", "--trials", "0"], {}, ["--trials", "0"]),
     ("tune-iterations", ["tune", "--iterations", "0"], {}, ["--iterations", "0"]),
     ("tune-sigma", ["tune", "--sigma", "-1"], {}, ["--sigma", "-1"]),
+    ("tune-repair-margin", ["tune", "--repair-margin", "2", "--out", "{tmp}/t"], {}, ["repair_margin=2.0", "(0, 0.5]"]),
+    ("tune-confirm-seeds", ["tune", "--confirm-seeds", "-3", "--out", "{tmp}/t"], {}, ["confirm_seeds=-3", ">= 0"]),
     ("faults-trials", ["faults", "--trials", "0"], {}, ["--trials", "0", "[1, 1000]"]),
     ("faults-kind", ["faults", "--kinds", "meteor"], {}, ["--kinds", "'meteor'", "motor_loss"]),
     ("faults-controller", ["faults", "--controllers", "nope"], {}, ["--controllers", "'nope'", "pregme"]),
