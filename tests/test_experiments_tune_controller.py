@@ -44,8 +44,11 @@ def test_the_search_improves_on_the_defaults_and_flies_training_seeds_only(tmp_p
     start_cost = 1.0 + 10.0 * float(np.sum((SPACE.to_unit(SPACE.defaults()) - OPTIMUM) ** 2)) + 0.005
     assert record["objective_cm"] < start_cost - 0.5
     assert FLOWN and all(s.seed >= TRAINING_SEED_BASE for s in FLOWN)
-    assert {s.seed for s in FLOWN} == {TRAINING_SEED_BASE, TRAINING_SEED_BASE + 1}
-    assert len(FLOWN) == 4 * 6 * 2 * 2  # the budget: evaluations x scenarios x seeds
+    # the search's 2 seeds, then the confirmation's 4 more
+    assert {s.seed for s in FLOWN} == set(range(TRAINING_SEED_BASE, TRAINING_SEED_BASE + 2 + tc.CONFIRM_SEEDS))
+    # the budget: evaluations x scenarios x seeds, + the confirmation: top 3 x scenarios x 4 seeds
+    assert len(FLOWN) == 4 * 6 * 2 * 2 + tc.CONFIRM_TOP * 2 * tc.CONFIRM_SEEDS
+    assert record["budget"]["confirmation_flights"] == tc.CONFIRM_TOP * 2 * tc.CONFIRM_SEEDS
     records = load_sweep(tmp_path)
     assert all(r["spec"]["seed"] >= TRAINING_SEED_BASE for r in records)
     for v in record["values"].values():
@@ -148,6 +151,9 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
     (["tune", "--controller", "px4", "--population", "1"], "population=1 is not valid"),
     (["tune", "--controller", "px4", "--scored", "-1"], "--scored=-1.0 is not valid"),
     (["tune", "--controller", "px4", "--scenarios", "moon"], "scenario='moon'"),
+    (["tune", "--controller", "px4", "--confirm-seeds", "-1"],
+     "confirm_seeds=-1 is not valid; expected an integer >= 0"),
+    (["tune", "--controller", "px4", "--confirm-top", "0"], "confirm_top=0 is not valid; expected an integer >= 1"),
 ])
 def test_tune_controller_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
     assert main(argv + ["--out", str(tmp_path)]) == 2
@@ -262,3 +268,148 @@ def test_every_shipped_preset_validates_against_its_space_and_carries_its_proven
         assert all(s >= TRAINING_SEED_BASE for s in record["budget"]["training_seeds"])
         assert record["command"].startswith(f"pregme tune --controller {controller} ")
         assert (record["optimiser"]["certify_gate"] is not None) == (controller in tc.CERTIFIED_FAMILY)
+
+
+# ------------------------------------------------------------------------------------------------
+# The theorem repair (issue 11 item 5: the full gate must not starve the PreGME family's search)
+
+
+def _conditions(controller, values):
+    from pregme.control.conditions import check_conditions
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    info = Plant(vehicle="paper").vehicle_info
+    return check_conditions(make_controller(controller, info, **parameter_space(controller).options(values)).config)
+
+
+def test_the_theorem_repair_maps_candidates_around_the_start_into_the_theorem_set():
+    space = parameter_space("pregme")
+    repair = tc.theorem_repair("pregme")
+    start = tc.fallback_start(space)[1]
+    assert _conditions("pregme", start).ok and repair(start) == (start, {})  # what holds is not moved
+    rng = np.random.default_rng(7)
+    raw_fail = 0
+    for _ in range(12):
+        u = np.clip(space.to_unit(start) + 0.05 * rng.standard_normal(len(space)), 0.0, 1.0)
+        raw = space.from_unit(u)
+        raw_fail += not _conditions("pregme", raw).ok
+        fixed, changes = repair(raw)
+        assert _conditions("pregme", fixed).ok, changes
+        assert all(after > before and fixed[name] == after and raw[name] == before
+                   for name, (before, after) in changes.items())  # only upwards, and recorded
+        for a, b in (("position.K", "position.Lambda"), ("attitude.K_xy", "attitude.Lambda_z")):
+            assert fixed[a] / fixed[b] == pytest.approx(raw[a] / raw[b], rel=1e-12)  # the loop's ratios kept
+        space.check(fixed)
+    assert raw_fail >= 10  # the start sits on the theorems' boundary: nearly every raw neighbour fails
+
+
+def test_the_repair_raises_the_position_product_to_the_bound_of_condition_a_times_the_margin():
+    """Only (a) fails (K_p Lambda_p = 3 < delta_f / rho_inf = 0.2 / 0.05 = 4): the gains move to 4 x 1.02."""
+    space = parameter_space("pregme")
+    start = tc.fallback_start(space)[1]
+    raw = {**start, "position.K": 2.0, "position.Lambda": 1.5}
+    rep = _conditions("pregme", raw)
+    assert [f for f in rep.failures()] == [f"position[{a}] condition (a) fails by {0.2 / 3 - 0.05:.4g}" for a in "xyz"]
+    fixed, changes = tc.theorem_repair("pregme", margin=0.02)(raw)
+    assert set(changes) == {"position.K", "position.Lambda"}
+    assert fixed["position.K"] * fixed["position.Lambda"] == pytest.approx(4.0 * 1.02, rel=1e-12)
+    assert fixed["position.K"] / fixed["position.Lambda"] == pytest.approx(2.0 / 1.5, rel=1e-12)
+    assert _conditions("pregme", fixed).ok
+
+
+def test_the_repair_raises_rho0_to_the_checkers_rho0_min_where_condition_c_fails():
+    space = parameter_space("pregme")
+    start = tc.fallback_start(space)[1]
+    raw = {**start, "position.rho0": 1.0}  # e0 = 0.8: (c) needs rho0 > (e0 + kappa_b - rho_inf) e^(l t_f) + rho_inf
+    rep = _conditions("pregme", raw)
+    assert not rep.ok and all(a.ok_a for a in rep.axes)
+    fixed, changes = tc.theorem_repair("pregme")(raw)
+    rho0_min = max(a.rho0_min for a in rep.axes if a.loop == "position")
+    assert changes == {"position.rho0": [1.0, pytest.approx(1.01 * rho0_min, rel=1e-12)]}
+    assert _conditions("pregme", fixed).ok
+
+
+def _flat_trial(spec: TrialSpec):
+    k = spec.controller_options["position"]["K"][0]
+    return SyntheticResult(spec.scenario, spec.controller, spec.seed, "OK", "", 1.0, 0.0, series={"t": np.zeros(1)},
+                           metrics={"mean_err_cm": 1.0 + k, "band_violation_frac": 0.0})
+
+
+def test_a_tiny_full_gate_tuning_of_pregme_flies_and_its_result_passes_certify(tmp_path):
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    kw = dict(n_seeds=1, scenarios=("circle",), sigma0=0.05, trial_fn=_flat_trial, backend="serial", progress=False)
+    record = tc.run_controller_tuning("pregme", tmp_path / "on", iterations=2, population=4, **kw)
+    info = Plant(vehicle="paper").vehicle_info
+    cert = certify(make_controller("pregme", info, **record["controller_options"]).config, info)
+    assert cert.ok, cert.failures()
+    opt = record["optimiser"]
+    assert opt["certify_gate"]["checks"] == list(tc.GATE_CHECKS)  # the full gate is the default
+    assert opt["theorem_repair"]["name"] == "theorems" and opt["theorem_repair"]["margin"] == tc.REPAIR_MARGIN
+    assert opt["repaired"] > 0 and sum(h["flown"] for h in record["history"]) > 0
+    assert "--gate-checks" not in record["command"] and "repair" not in record["command"]
+    with pytest.raises(ConfigError, match="no candidate of pregme was flown"):  # what the repair changes
+        tc.run_controller_tuning("pregme", tmp_path / "off", iterations=1, population=4, repair=None, **kw)
+
+
+def test_the_repair_is_off_where_the_gate_leaves_the_theorems_out(tmp_path):
+    record = tc.run_controller_tuning("pregme", tmp_path, iterations=1, population=4, n_seeds=1,
+                                      scenarios=("circle",), sigma0=0.05, trial_fn=_flat_trial, backend="serial",
+                                      progress=False, gate_checks=("feasibility",))
+    assert record["optimiser"]["theorem_repair"] is None and record["optimiser"]["repaired"] == 0
+    assert tc.theorem_repair("px4") is None
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--repair-margin", "0.7"], "repair_margin=0.7 is not valid; expected a fraction in (0, 0.5]"),
+    (["--repair-margin", "0"], "repair_margin=0.0 is not valid; expected a fraction in (0, 0.5]"),
+    (["--repair-margin", "nan"], "repair_margin=nan is not valid; expected a fraction in (0, 0.5]"),
+])
+def test_repair_margin_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert main(["tune", "--controller", "px4"] + argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    with pytest.raises(ConfigError, match=r"repair='yes' is not valid; expected 'theorems', None or a callable"):
+        tune(tmp_path, repair="yes")
+
+
+def test_a_candidate_that_fails_on_the_confirmation_seeds_is_not_the_result(tmp_path):
+    """The search's best crashes on one further training seed: the confirmation puts the runner-up first."""
+    plain = tune(tmp_path / "plain", confirm_seeds=0)
+    assert plain["confirmation"]["flights"] == 0 and plain["objective_cm"] == plain["search_objective_cm"]
+    fragile = plain["controller_options"]
+
+    def trial(spec):
+        if spec.controller_options == fragile and spec.seed == TRAINING_SEED_BASE + 3:
+            return SyntheticResult(spec.scenario, spec.controller, spec.seed, "CRASHED", "", 1.0, 0.0,
+                                   series={"t": np.zeros(1)}, metrics={})
+        return bowl_trial(spec)
+
+    record = tune(tmp_path / "confirmed", trial_fn=trial)
+    conf = record["confirmation"]
+    assert conf["seeds"] == [TRAINING_SEED_BASE + k for k in range(2, 2 + tc.CONFIRM_SEEDS)]
+    assert conf["changed_result"] and record["controller_options"] != fragile
+    first = conf["candidates"][0]  # the search's best: both scenarios fail on that seed, 2 of its 2 x 6 flights
+    assert first["search_cost_cm"] == plain["objective_cm"] and first["failed_flights"] == 2
+    assert first["flights"] == 2 * (2 + tc.CONFIRM_SEEDS) and first["cost_cm"] > 2 * tc.FAILURE_PENALTY_CM / 12
+    assert record["objective_cm"] == min(c["cost_cm"] for c in conf["candidates"]) < first["cost_cm"]
+    assert record["objective"]["best_flights"] == 2 * (2 + tc.CONFIRM_SEEDS)
+    assert "--confirm-seeds" not in record["command"] and "--confirm-seeds 0" in plain["command"]
+
+
+def test_the_command_records_the_repair_and_confirmation_options():
+    kw = dict(iterations=2, population=4, n_seeds=1, scenarios=tc.TRAINING_SCENARIOS, scored_s=None, sigma0=0.05,
+              search_seed=0)
+    assert "--no-repair" in tc.tuning_command("pregme", "out", repair=None, theorems_gated=True, **kw)
+    assert "repair" not in tc.tuning_command("pregme", "out", repair=None, theorems_gated=False, **kw)
+    margin = {"name": "theorems", "margin": 0.05}
+    assert "--repair-margin 0.05" in tc.tuning_command("pregme", "out", repair=margin, theorems_gated=True, **kw)
+    line = tc.tuning_command("px4", "out", confirm_seeds=2, confirm_top=5, **kw)
+    assert "--confirm-seeds 2 --confirm-top 5" in line
+    from pregme.cli import build_parser
+
+    args = build_parser().parse_args(line.split()[1:])  # the recorded line parses back to the same options
+    assert (args.confirm_seeds, args.confirm_top, args.sigma, args.seeds) == (2, 5, 0.05, 1)

@@ -13,7 +13,18 @@ The search
   ``search_seed`` (no global random state: the same options give the same search, and a rerun
   resumes from the stored flights).
 * **Budget**: ``iterations × population`` evaluations (default 20 × 8 = 160) for every controller;
-  one evaluation flies every training scenario on ``n_seeds`` training seeds.
+  one evaluation flies every training scenario on ``n_seeds`` training seeds (default 2), plus the
+  confirmation's ``confirm_top × scenarios × confirm_seeds`` flights (default 3 × 6 × 4 = 72, 4 %
+  of the search's 1 920).
+* **Confirmation** (issue 11 item 5: failed trials penalised over more training seeds; every
+  controller alike): after the search, the ``confirm_top`` (``--confirm-top``, 3) best distinct
+  flown candidates fly every training scenario on ``confirm_seeds`` (``--confirm-seeds``, 4)
+  further training seeds, and the result is the one with the lowest mean cost over all its
+  flights (search + confirmation: 36 by default). A failed flight costs ``FAILURE_PENALTY_CM``
+  wherever it happens, so a candidate whose rare failure the search's 2 seeds missed loses to one
+  that flies them all; the minimum over noisy evaluations also stops rewarding a lucky seed.
+  ``objective_cm`` is that mean, ``search_objective_cm`` the search's; ``confirmation`` lists
+  each confirmed candidate.
 * **Objective** (lower is better, cm), the mean over those flights of :func:`trial_cost`:
   Table I's compared error in the scored window (the steady-state mean for setpoint, the mean
   ``‖e‖`` otherwise) ``+ BAND_WEIGHT_CM × band_violation_frac`` (the fraction of scored samples
@@ -34,12 +45,42 @@ The search
   own gate-passing PreGME preset), else from the first candidate a deficit-only CMA-ES finds that
   passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
   PreGME: it is a handicap, never an advantage, and the provenance says so. ``gate_checks``
-  (``--gate-checks``) names which of certify's checks it runs (default all three). Measured: the certified ``tuned`` preset passes all three, but it
-  sits at a corner of Theorem 1-2's conditions (a) and (c) and the position loop's gain-up margin,
-  and every CMA-ES candidate around it is refused (σ0 0.2 and 0.05; 24 of 24 perturbations at 0.05
-  fail a theorem condition), so the full gate flies nothing. The shipped family presets therefore
-  used ``margins feasibility``, the stability half (``benchmarks/fair_benchmark.md``). Any other
-  ``reject(options) -> (ok, deficit, failures)`` can replace it (``reject=None``: no gate).
+  (``--gate-checks``) names which of certify's checks it runs (default all three, with the theorem
+  repair below). Any other ``reject(options) -> (ok, deficit, failures)`` can replace it
+  (``reject=None``: no gate).
+* **The theorem repair** (:func:`theorem_repair`; on wherever the gate runs the theorems check,
+  ``--no-repair`` turns it off, ``--repair-margin`` sets m, default 1 %). The hand-derived
+  ``tuned`` preset passes all three checks but sits on the boundary of Theorem 1-2's conditions
+  (a) and (c) (position Λ_p K_p = 4.05 against the bound δ_f/ρ∞ = 4; attitude Λ_q K_q = 58, about
+  what (c) needs): without the repair every CMA-ES candidate around it fails a theorem condition
+  (24 of 24 at σ0 0.2 and at 0.05), so the full gate flies nothing. These conditions are bounds on
+  gain products, ρ0 and c, so before the gate each candidate is moved, deterministically, onto the
+  set where they hold, reading only :func:`~pregme.control.conditions.check_conditions`' report
+  of its configuration:
+
+  - where (a) fails (κ_f = δ_f/(Λ_i λmin(K)) ≥ min(ρ∞_i, ρ0_i − e0_i)), and (c) in a loop whose
+    ρ0 is not searched or is at its bound (the attitude loop: κ_b must stay below
+    (ρ0 − ρ∞) e^{−l t_f} + ρ∞ − e0), every K and Λ of that loop is multiplied by √s, with s the
+    least factor that meets every axis's bound × (1 + m): Λ_i λmin(K) grows by s, κ shrinks by
+    1/s, and the loop's K/Λ ratios (what the margins see besides the product) are kept;
+  - where (b) or (c) fails, the loop's ρ0 is raised to the checker's own ``rho0_min`` × (1 + m);
+    at ρ0's bound, c to the checker's ``c_min`` × (1 + m);
+  - values stay inside the space (clipped), only failing conditions move anything, and only
+    upwards; the check is repeated (:data:`REPAIR_PASSES`) since each raise relaxes the others.
+
+  The gate is unchanged: the repaired candidate must pass the full :func:`certify`, and it is
+  what flies and what the result holds (``repaired`` in the result: each changed value, before
+  and after); CMA-ES is told its cost at the point it sampled (the repair is a fixed map, so the
+  search still sees where margins and feasibility refuse). Measured around ``tuned``
+  (``python benchmarks/tune_gate_acceptance.py``, 3 first generations of 8 per σ0, nothing flown):
+  the full gate accepts 8 of 24 repaired candidates at σ0 0.05 (0 of 24 raw; the stability half
+  ``margins feasibility`` alone accepts 12 of 24 raw) and 0 of 24 at 0.2, where the theorems hold
+  for 19 of 24 after the repair and the step's feasibility (22 of 24: a rotor below 0 N) and the
+  attitude phase margin (19) refuse them (the stability half alone: 1 of 24); at 0.05 the
+  refusals are the step's feasibility (9 of 16) and the position margins (8).
+  At σ0 0.2 the search still gets going, as the refused candidates' deficit steers it: a 10 × 8
+  search with a stand-in objective (nothing flown) passed 0, 0, 1, 3, 1, 3, 2, 3, 2, 3 of 8 per
+  generation (18 of 80); at 0.05 it flies from the first generation.
 
 Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
 options, start, objective and its weights, budget, training seeds and scenarios, optimiser and
@@ -69,6 +110,9 @@ TRAINING_SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "car
 FAILURE_PENALTY_CM = 1000.0
 BAND_WEIGHT_CM = 10.0
 ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
+#: The confirmation (every controller): the CONFIRM_TOP best flown candidates fly CONFIRM_SEEDS more
+#: training seeds, and the result is the best over all its flights.
+CONFIRM_SEEDS, CONFIRM_TOP = 4, 3
 PRESET_DIR = "presets/tuned"
 GATE_CHECKS = ("theorems", "margins", "feasibility")
 GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults and the checks named "
@@ -77,7 +121,22 @@ GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults 
              "fails it is not flown and costs "
              "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
              "never an advantage): the peers have no checker and search their whole space.")
+CONFIRM_TEXT = ("after the search, the confirm_top best distinct flown candidates fly every training scenario on "
+                "the further training seeds listed; each one's cost is its mean over all its flights (a failed "
+                "flight costs failure_penalty_cm), and the result is the lowest; the same rule for every "
+                "controller")
 FEASIBLE_START_GENERATIONS = 60
+#: The theorem repair (:func:`theorem_repair`): how far inside each bound it moves a candidate, and
+#: the largest margin allowed; passes of (check, raise) before the gate decides.
+REPAIR_MARGIN, REPAIR_MARGIN_MAX, REPAIR_PASSES = 0.01, 0.5, 6
+REPAIR_TEXT = ("before the gate, each candidate is moved onto the set where Theorems 1-2's conditions hold, "
+               "from check_conditions' report: where (a) fails, and (c) in a loop whose rho0 is not searched or "
+               "at its bound, every K and Lambda of that loop is scaled by sqrt(s), the least s that meets every "
+               "axis's bound times (1 + margin) (Lambda_i lambda_min(K) times s, kappa over s, their ratios kept); "
+               "where (b) or (c) fails, the loop's rho0 is raised to the checker's rho0_min x (1 + margin), or at "
+               "its bound c to c_min x (1 + margin); values clipped to the space; repeated up to 'passes' times. "
+               "Only what fails is moved, only upwards; the full gate then judges the moved candidate, which is "
+               "what flies; CMA-ES is told its cost at the point it sampled.")
 #: Where the gate refuses a PreGME-family controller's defaults (the paper preset fails Theorem 1-2's
 #: condition (c)), its search starts from this preset's values if they pass (:func:`fallback_start`).
 FALLBACK_PRESET = "tuned"
@@ -169,7 +228,9 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 
 
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
-                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None) -> str:
+                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None, repair=None,
+                   theorems_gated: bool = False, confirm_seeds: int = CONFIRM_SEEDS,
+                   confirm_top: int = CONFIRM_TOP) -> str:
     """The command line that reruns this search."""
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
             str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
@@ -179,6 +240,14 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
         argv += ["--scored", f"{scored_s:g}"]
     if gate_checks is not None and tuple(gate_checks) != GATE_CHECKS:
         argv += ["--gate-checks", *gate_checks]
+    if theorems_gated and repair is None:
+        argv += ["--no-repair"]
+    elif repair is not None and repair.get("margin", REPAIR_MARGIN) != REPAIR_MARGIN:
+        argv += ["--repair-margin", f"{repair['margin']:g}"]
+    if confirm_seeds != CONFIRM_SEEDS:
+        argv += ["--confirm-seeds", str(confirm_seeds)]
+    if confirm_top != CONFIRM_TOP:
+        argv += ["--confirm-top", str(confirm_top)]
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
@@ -186,7 +255,9 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                           n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
                           backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
-                          vehicle: str = "paper", gate_checks=GATE_CHECKS) -> dict:
+                          vehicle: str = "paper", gate_checks=GATE_CHECKS, repair="theorems",
+                          repair_margin: float = REPAIR_MARGIN, confirm_seeds: int = CONFIRM_SEEDS,
+                          confirm_top: int = CONFIRM_TOP) -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
     Parameters
@@ -216,6 +287,18 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     vehicle : str
         The tuning vehicle: its nominal numbers give vehicle-dependent defaults and the certify
         gate judges candidates on it (the flights use ``paper``).
+    gate_checks : subset of :data:`GATE_CHECKS`
+        The checks of the certify gate (default all three).
+    repair : "theorems", callable or None
+        ``repair(values) -> (values, changes)`` applied to every candidate before the gate (module
+        docstring, "The theorem repair"). Default ``"theorems"``: :func:`theorem_repair` wherever
+        the certify gate runs the theorems check, else none; None: no repair.
+    repair_margin : float
+        How far inside each theorem bound the repair moves a candidate, a fraction in
+        (0, :data:`REPAIR_MARGIN_MAX`].
+    confirm_seeds, confirm_top : int
+        The confirmation (module docstring): the ``confirm_top`` (>= 1) best flown candidates fly
+        ``confirm_seeds`` (>= 0; 0: no confirmation) further training seeds.
     """
     try:
         import cma
@@ -238,7 +321,20 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         if reject is not None:
             gate = {"checks": list(gate_checks), "rule": GATE_TEXT,
                     "left_out": [c for c in GATE_CHECKS if c not in gate_checks]}
-    for name, value, low in (("iterations", iterations, 1), ("population", population, 2)):
+    repair_record = None
+    _check_repair_margin(repair_margin)
+    if isinstance(repair, str):
+        if repair != "theorems":
+            raise ConfigError(f"repair={repair!r} is not valid; expected 'theorems', None or a callable")
+        repair = (theorem_repair(controller, vehicle, repair_margin)
+                  if gate is not None and "theorems" in gate["checks"] else None)
+        if repair is not None:
+            repair_record = {"name": "theorems", "rule": REPAIR_TEXT, "margin": repair_margin,
+                             "passes": REPAIR_PASSES}
+    elif repair is not None:
+        repair_record = {"name": getattr(repair, "__name__", "custom"), "rule": "a caller's repair hook"}
+    for name, value, low in (("iterations", iterations, 1), ("population", population, 2),
+                             ("confirm_seeds", confirm_seeds, 0), ("confirm_top", confirm_top, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
     if not (isinstance(sigma0, (int, float)) and 0.0 < sigma0 <= 1.0):
@@ -256,7 +352,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     start, start_info = defaults, {"from": "defaults", "generations": 0, "checked": 0}
     if reject is not None:
         start, start_info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
-                                            search_seed=search_seed, fallback=fallback_start(space))
+                                            search_seed=search_seed, fallback=fallback_start(space),
+                                            repair=repair)
     seeds = training_seeds(n_seeds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -265,12 +362,15 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         "popsize": population, "maxiter": iterations, "bounds": [0.0, 1.0], "verbose": -9,
         "seed": float("nan"), "randn": lambda *shape: rng.standard_normal(shape)})
     wall0, commit = time.perf_counter(), _commit()  # the commit that runs, not the one at the end
-    history, best = [], {"cost_cm": math.inf}
+    history, best, flown = [], {"cost_cm": math.inf}, []
     bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller}", unit="gen", dynamic_ncols=True)
     try:
         for gen in range(iterations):
             xs = es.ask()
             values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
+            # the repaired candidate flies; CMA-ES is told its cost at the point it sampled
+            repaired = [repair(v) if repair is not None else (v, {}) for v in values]
+            values, changes = [r[0] for r in repaired], [r[1] for r in repaired]
             options = [space.options(v) for v in values]
             checks = [reject(o) if reject is not None else (True, 0.0, []) for o in options]
             label = [f"{controller}-g{gen:03d}-c{k:02d}" for k in range(len(xs))]
@@ -288,19 +388,24 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                 flights = by_label.get(label[k], [])
                 cost = float(np.mean([trial_cost(r) for r in flights])) if ok else rejected_cost(deficit)
                 costs.append(cost)
-                if ok and cost < best["cost_cm"]:
-                    failed = sum(r["status"] != "OK" for r in flights)
-                    best = {"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
-                            "candidate": k, "failed_flights": failed, "flights": len(flights)}
+                if ok:
+                    flown.append({"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
+                                  "candidate": k, "failed_flights": sum(r["status"] != "OK" for r in flights),
+                                  "flight_costs": [trial_cost(r) for r in flights], "repaired": changes[k]})
+                    if cost < best["cost_cm"]:
+                        best = flown[-1]
             es.tell(xs, costs)
             history.append({"generation": gen, "costs_cm": costs, "flown": int(sum(c[0] for c in checks)),
-                            "best_cm": best["cost_cm"]})
+                            "repaired": int(sum(bool(c) for c in changes)), "best_cm": best["cost_cm"]})
             bar.update(1)
             bar.set_postfix(best_cm=f"{best['cost_cm']:.2f}")
     finally:
         bar.close()
     if not math.isfinite(best["cost_cm"]):
         raise ConfigError(f"no candidate of {controller} was flown (every one rejected); try a smaller --sigma")
+    best, confirmation = _confirm(controller, flown, out_dir, n_seeds=n_seeds, confirm_seeds=confirm_seeds,
+                                  confirm_top=confirm_top, scenarios=scenarios, durations=durations,
+                                  trial_fn=trial_fn or tuning_trial, workers=workers, backend=backend)
     if reject is not None:
         ok, _, failures = reject(best["options"])
         if not ok:  # the gate is deterministic: a refused candidate was never flown, so never the best
@@ -309,34 +414,76 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         "label": tuned_label(controller), "controller": controller,
         "values": best["values"], "controller_options": best["options"],
         "start_values": start, "default_values": defaults, "start": start_info,
-        "objective_cm": best["cost_cm"],
+        "objective_cm": best["cost_cm"], "search_objective_cm": best["search_cost_cm"],
         "objective": {
             "definition": "mean over the training flights of: Table I's compared error in the scored window "
                           "(cm; setpoint: steady-state mean) + band_weight_cm x fraction of scored samples with "
                           "|e_i| >= the scenario's band (5 cm) on any axis; failure_penalty_cm for a flight "
-                          "that does not end OK",
+                          "that does not end OK; the result's over its search and confirmation flights",
             "band_weight_cm": BAND_WEIGHT_CM, "failure_penalty_cm": FAILURE_PENALTY_CM,
-            "best_failed_flights": best["failed_flights"], "best_flights": best["flights"]},
+            "best_failed_flights": best["failed_flights"], "best_flights": len(best["flight_costs"])},
         "budget": {"evaluations": iterations * population, "iterations": iterations, "population": population,
                    "flights_per_evaluation": len(scenarios) * len(seeds), "scenarios": list(scenarios),
                    "training_seeds": seeds, "scored_s": scored_s,
-                   "durations_s": {s: d for s, d in durations.items()}},
+                   "durations_s": {s: d for s, d in durations.items()},
+                   "confirmation_flights": confirmation["flights"]},
+        "confirmation": confirmation,
         "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
                       "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None,
-                      "certify_gate": gate, "vehicle": vehicle,
-                      "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history))},
+                      "certify_gate": gate, "theorem_repair": repair_record, "vehicle": vehicle,
+                      "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history)),
+                      "repaired": int(sum(h["repaired"] for h in history))},
         "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
                   for p in space.params],
         "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
+        "repaired": best["repaired"],
         "commit": commit,
         "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
-                                  search_seed=search_seed, gate_checks=gate["checks"] if gate else None),
+                                  search_seed=search_seed, gate_checks=gate["checks"] if gate else None,
+                                  repair=repair_record,
+                                  theorems_gated=gate is not None and "theorems" in gate["checks"],
+                                  confirm_seeds=confirm_seeds, confirm_top=confirm_top),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
     (out_dir / f"{controller}-tuned.json").write_text(json.dumps(record, indent=1))
     return record
+
+
+def _confirm(controller, flown, out_dir, *, n_seeds, confirm_seeds, confirm_top, scenarios, durations, trial_fn,
+             workers, backend):
+    """The confirmation: ``confirm_top`` best distinct flown candidates fly ``confirm_seeds`` more
+    training seeds; returns ``(best, record)``, ``best`` the flown candidate with the lowest mean
+    over all its flights (``cost_cm``; its search cost is ``search_cost_cm``)."""
+    ranked, seen = [], set()
+    for c in sorted(flown, key=lambda c: c["cost_cm"]):  # stable: ties keep the search's order
+        key = json.dumps(c["values"], sort_keys=True)
+        if key not in seen:
+            seen.add(key)
+            ranked.append(c)
+    top = ranked[:confirm_top] if confirm_seeds > 0 else ranked[:1]
+    seeds = training_seeds(n_seeds + confirm_seeds)[n_seeds:] if confirm_seeds > 0 else []
+    label = {id(c): f"{controller}-confirm-g{c['generation']:03d}-c{c['candidate']:02d}" for c in top}
+    specs = [TrialSpec(s, controller, seed, label=label[id(c)], duration_s=durations[s],
+                       controller_options=c["options"]) for c in top for s in scenarios for seed in seeds]
+    check_training_only(specs)
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend,
+                        progress=False) if specs else []
+    out = []
+    for c in top:
+        mine = [r for r in records if r["spec"]["label"] == label[id(c)]]
+        costs = c["flight_costs"] + [trial_cost(r) for r in mine]
+        out.append({**c, "search_cost_cm": c["cost_cm"], "cost_cm": float(np.mean(costs)), "flight_costs": costs,
+                    "failed_flights": c["failed_flights"] + sum(r["status"] != "OK" for r in mine)})
+    best = min(out, key=lambda c: c["cost_cm"])
+    record = {"rule": CONFIRM_TEXT, "seeds": seeds, "top": len(top), "flights": len(specs),
+              "changed_result": best is not out[0],
+              "candidates": [{"generation": c["generation"], "candidate": c["candidate"],
+                              "search_cost_cm": c["search_cost_cm"], "cost_cm": c["cost_cm"],
+                              "failed_flights": c["failed_flights"], "flights": len(c["flight_costs"])}
+                             for c in out]}
+    return best, record
 
 
 # ----------------------------------------------------------------------------------------------
@@ -394,23 +541,32 @@ def fallback_start(space):
 
 
 def certified_start(space, reject, start: dict, *, population: int, sigma0: float, search_seed: int,
-                    max_generations: int = FEASIBLE_START_GENERATIONS, fallback=None) -> tuple[dict, dict]:
+                    max_generations: int = FEASIBLE_START_GENERATIONS, fallback=None,
+                    repair=None) -> tuple[dict, dict]:
     """A start that passes ``reject``: ``start`` itself if it does; else ``fallback`` (``(name,
     values)``, e.g. :func:`fallback_start`) if it does; else the first candidate that passes in a
     CMA-ES search from ``start`` (same population and step as the main search, its own generator
     from ``search_seed``) that minimises the gate's deficit alone. Nothing flies in this phase, so
     it costs no part of the flight budget; it only moves the start into the set the gate allows.
+    With ``repair`` (``values -> (values, changes)``), every point is repaired before it is judged
+    and the repaired point is returned (``info["repaired"]``: its changes).
     Returns ``(values, info)``; raises ConfigError if no candidate passes in ``max_generations``."""
     import cma
 
-    ok, deficit, failures = reject(space.options(start))
+    def fix(values):
+        return repair(values) if repair is not None else (values, {})
+
+    fixed, changes = fix(start)
+    ok, deficit, failures = reject(space.options(fixed))
     if ok:
-        return start, {"from": "defaults", "generations": 0, "checked": 1}
+        return fixed, {"from": "defaults", "generations": 0, "checked": 1, "repaired": changes}
     if fallback is not None:
         name, values = fallback
+        values, changes = fix(values)
         if reject(space.options(values))[0]:
             return values, {"from": f"preset {name!r} (the defaults fail the gate)", "generations": 0,
-                            "checked": 2, "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+                            "checked": 2, "defaults_deficit": deficit, "defaults_failures": failures[:5],
+                            "repaired": changes}
     rng = np.random.default_rng([search_seed, 1])
     es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
         "popsize": population, "bounds": [0.0, 1.0], "verbose": -9, "seed": float("nan"),
@@ -418,13 +574,13 @@ def certified_start(space, reject, start: dict, *, population: int, sigma0: floa
     checked, best = 1, (deficit, failures)
     for gen in range(max_generations):
         xs = es.ask()
-        values = [space.from_unit(np.clip(x, 0.0, 1.0), clip=True) for x in xs]
-        results = [reject(space.options(v)) for v in values]
+        fixed = [fix(space.from_unit(np.clip(x, 0.0, 1.0), clip=True)) for x in xs]
+        results = [reject(space.options(v)) for v, _ in fixed]
         checked += len(xs)
-        for v, (ok, d, f) in zip(values, results):
+        for (v, ch), (ok, d, f) in zip(fixed, results):
             if ok:
                 return v, {"from": "certified-start search", "generations": gen + 1, "checked": checked,
-                           "defaults_deficit": deficit, "defaults_failures": failures[:5]}
+                           "defaults_deficit": deficit, "defaults_failures": failures[:5], "repaired": ch}
             if d < best[0]:
                 best = (d, f)
         es.tell(xs, [math.log1p(d) for _, d, _ in results])
@@ -453,6 +609,95 @@ def certify_gate(controller: str, vehicle: str = "paper", checks=None):
         return cert.ok, certificate_deficit(cert), cert.failures()
 
     return reject
+
+
+# ----------------------------------------------------------------------------------------------
+# The theorem repair: each candidate moved onto the set where Theorems 1-2 hold, before the gate
+
+
+def _loop_params(space, loop: str, field_name: str) -> list:
+    """The space's parameters that set ``<loop>.<field_name>`` (e.g. ``position.K``)."""
+    return [p for p in space.params if any(path == f"{loop}.{field_name}" for path, _ in p.targets)]
+
+
+def _raise_to(values: dict, p, target: float, changes: dict) -> bool:
+    """``values[p.name]`` raised to ``target`` (clipped to its bound), the change noted in ``changes``;
+    whether it moved."""
+    new = min(max(values[p.name], target), p.high)
+    if not new > values[p.name]:
+        return False
+    changes.setdefault(p.name, [values[p.name], new])[1] = new
+    values[p.name] = new
+    return True
+
+
+def _check_repair_margin(margin) -> None:
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not 0.0 < margin <= REPAIR_MARGIN_MAX:
+        raise ConfigError(f"repair_margin={margin!r} is not valid; expected a fraction in (0, {REPAIR_MARGIN_MAX:g}]")
+
+
+def theorem_repair(controller: str, vehicle: str = "paper", margin: float = REPAIR_MARGIN):
+    """The repair hook ``repair(values) -> (values, changes)`` for ``controller`` (None outside
+    :data:`CERTIFIED_FAMILY`): a deterministic map of a candidate onto the set where the conditions
+    of Theorems 1-2 hold (module docstring, "The theorem repair"). ``changes`` is ``{name: [before,
+    after]}`` of what moved (empty where the candidate already satisfies them). It reads only what
+    :func:`pregme.control.conditions.check_conditions` reports for the candidate's configuration;
+    the gate (:func:`certify_gate`) judges the result unchanged."""
+    if controller not in CERTIFIED_FAMILY:
+        return None
+    _check_repair_margin(margin)
+    from pregme.control.conditions import check_conditions
+    from pregme.controllers.registry import make_controller, parameter_space
+    from pregme.sim.plant import Plant
+
+    space = parameter_space(controller)
+    info = Plant(vehicle=vehicle).vehicle_info
+    grow = 1.0 + float(margin)
+
+    def report(values):
+        config = make_controller(controller, info, **space.options(values)).config
+        return config, check_conditions(config)
+
+    def repair(values: dict):
+        v, changes = space.check(values), {}
+        for _ in range(REPAIR_PASSES):
+            config, rep = report(v)
+            if rep.ok:
+                break
+            for loop in ("position", "attitude"):
+                axes = [a for a in rep.axes if a.loop == loop and not a.ok]
+                if not axes:
+                    continue
+                cfg = getattr(config, loop)
+                rho0_p, c_p = _loop_params(space, loop, "rho0"), _loop_params(space, loop, "c")
+                rho0_free = any(v[p.name] < p.high for p in rho0_p)  # rho0 searched and not at its bound
+                # (a), and (c) where rho0 cannot rise: scaling every K and Lambda of the loop by sqrt(s)
+                # scales Lambda_i lambda_min(K) by s, kappa_f and kappa_b by 1/s.
+                need = 1.0
+                for a in axes:
+                    room_a = min(cfg.rho_inf[a.axis], cfg.rho0[a.axis] - a.e0)
+                    if room_a > 0.0:
+                        need = max(need, a.kappa_f / room_a)
+                    if not rho0_free:  # (c): kappa_b < (rho0 - rho_inf) e^(-l t_f) + rho_inf - e0
+                        room_c = ((cfg.rho0[a.axis] - cfg.rho_inf[a.axis]) * math.exp(-cfg.l[a.axis] * a.t_f)
+                                  + cfg.rho_inf[a.axis] - a.e0)
+                        if room_c > 0.0:
+                            need = max(need, a.kappa_b / room_c)
+                gains = _loop_params(space, loop, "K") + _loop_params(space, loop, "Lambda")
+                moved = [_raise_to(v, p, v[p.name] * math.sqrt(need * grow), changes) for p in gains if need > 1.0]
+                if any(moved):
+                    continue  # the gains moved: rho0_min and c_min are read again in the next pass
+                # (b), (c): rho0 up to the checker's own rho0_min; where it is at its bound, c up to c_min
+                if rho0_free and any(not (a.ok_b and a.ok_c) for a in axes):
+                    for p in rho0_p:
+                        _raise_to(v, p, grow * max(a.rho0_min for a in axes), changes)
+                elif c_p and any(not a.ok_b for a in axes):
+                    c_min = max((a.c_min for a in axes if math.isfinite(a.c_min)), default=0.0)
+                    for p in c_p:
+                        _raise_to(v, p, grow * c_min, changes)
+        return v, changes
+
+    return repair
 
 
 def load_preset(path) -> tuple[str, str, dict]:
