@@ -301,14 +301,16 @@ def test_the_theorem_repair_maps_candidates_around_the_start_into_the_theorem_se
         for a, b in (("position.K", "position.Lambda"), ("attitude.K_xy", "attitude.Lambda_z")):
             assert fixed[a] / fixed[b] == pytest.approx(raw[a] / raw[b], rel=1e-12)  # the loop's ratios kept
         space.check(fixed)
-    assert raw_fail >= 10  # the start sits on the theorems' boundary: nearly every raw neighbour fails
+    # the repair is exercised: measured 8 of 12 raw neighbours fail around the shipped tuned (it sits
+    # near the theorems' attitude bound), 12 of 12 around the margins-only tuned before it
+    assert raw_fail >= 6
 
 
 def test_the_repair_raises_the_position_product_to_the_bound_of_condition_a_times_the_margin():
     """Only (a) fails (K_p Lambda_p = 3 < delta_f / rho_inf = 0.2 / 0.05 = 4): the gains move to 4 x 1.02."""
     space = parameter_space("pregme")
     start = tc.fallback_start(space)[1]
-    raw = {**start, "position.K": 2.0, "position.Lambda": 1.5}
+    raw = {**start, "position.K": 2.0, "position.Lambda": 1.5, "position.eps": 0.1}  # (c) holds at this ε_v
     rep = _conditions("pregme", raw)
     assert [f for f in rep.failures()] == [f"position[{a}] condition (a) fails by {0.2 / 3 - 0.05:.4g}" for a in "xyz"]
     fixed, changes = tc.theorem_repair("pregme", margin=0.02)(raw)

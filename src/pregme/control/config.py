@@ -61,6 +61,12 @@ Presets
     +30.8 dB / 59°; attitude roll/pitch +26.9 / −6.5 dB / 32.3° / 19 ms, yaw +27.4 / −17.5 dB /
     38.6° / 27 ms. Flown (MuJoCo, six scenarios × seeds 0-19 × both vehicles, 240 trials): none
     failed, no sample outside either envelope; the largest envelope use 0.86 (cart).
+    Model error it tolerates, told the nominal paper vehicle (``python
+    benchmarks/checker_model_error.py [--simulator]``): the checker predicts stability for a plant
+    motor lag up to 1.9x (95 ms) and a base inertia of 0.045-2.11x; the rigid body flies the step
+    with lags of 0-80 ms (not 100), inertia 0.25-2x (not 4x) and a CoM 10 cm off; the MuJoCo
+    setpoint scenario (seeds 0-1) flies at motor lags of 0.3-2.5x (1.29 cm steady; 3x: 8.2 cm,
+    70 % outside ρ_p), base inertia 0.3-4x and a CoM 10 cm off, all without leaving an envelope.
 
     Before issue 11: the paper's gains with faster observers (α_v = 1, ε_v = 0.05, α_ω = 1,
     ε_ω = 0.03, chosen by a MuJoCo grid, ``benchmarks/core_tuned_grid.py``); with the motor model it

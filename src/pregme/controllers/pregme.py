@@ -177,7 +177,7 @@ def _pregme_parameters() -> tuple[Parameter, ...]:
                   "preset-trajectory rate c"),
         Parameter("attitude.alpha", "1/s", 0.05, 20.0, "log", att.alpha[0], (("attitude.alpha", xyz),),
                   "attitude ESO gain α_ω"),
-        Parameter("attitude.eps", "1", 0.002, 0.95, "log", att.eps[0], (("attitude.eps", xyz),),
+        Parameter("attitude.eps", "1", 0.0005, 0.95, "log", att.eps[0], (("attitude.eps", xyz),),
                   "attitude ESO ε_ω (smaller: faster)"),
         Parameter("attitude.K_xy", "1/s", 2.0, 60.0, "log", att.K[0], (("attitude.K", xy),),
                   "attitude gain K_q, roll and pitch"),
