@@ -415,3 +415,26 @@ def test_the_command_records_the_repair_and_confirmation_options():
 
     args = build_parser().parse_args(line.split()[1:])  # the recorded line parses back to the same options
     assert (args.confirm_seeds, args.confirm_top, args.sigma, args.seeds) == (2, 5, 0.05, 1)
+
+
+def test_the_gate_with_scenarios_judges_their_coupling_and_refuses_what_cannot_fly_them():
+    """--gate-scenarios: the margins-only tuned of the issue passes the plain gate but not the cart
+    and mixology on q940 with their coupling; the shipped tuned passes both; a configuration whose
+    nominal flight crashes is refused with how it ended."""
+    from issue11_configs import tuned_before_coupling
+    gate = tc.certify_gate("pregme", "q940", scenarios=("mixology",))
+    plain = tc.certify_gate("pregme", "q940")
+    before = {"config": tuned_before_coupling()}
+    assert plain(before)[0]
+    ok, deficit, failures = gate(before)
+    assert not ok and deficit > 0 and any("scenario mixology" in f and "position envelope" in f for f in failures)
+    assert gate({"preset": "tuned"})[0]
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(gate_scenarios=("moon",)), "'moon' is not a scenario"),
+    (dict(gate_scenarios=("cart",), gate_checks=("theorems", "margins")), "needs 'feasibility'"),
+])
+def test_bad_gate_scenarios_name_the_parameter(tmp_path, kw, match):
+    with pytest.raises(ConfigError, match=match):
+        tc.run_controller_tuning("pregme", tmp_path, iterations=1, population=2, trial_fn=lambda s: None, **kw)

@@ -150,7 +150,7 @@ def _cmd_tune(args) -> int:
         sigma0=args.sigma, search_seed=args.search_seed, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, gate_checks=tuple(args.gate_checks),
         repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin,
-        confirm_seeds=args.confirm_seeds, confirm_top=args.confirm_top)
+        confirm_seeds=args.confirm_seeds, confirm_top=args.confirm_top, gate_scenarios=tuple(args.gate_scenarios))
     print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
           f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
           f"in {time.perf_counter() - start:.0f} s")
@@ -218,6 +218,9 @@ def register(subparsers) -> None:
     p.add_argument("--gate-checks", nargs="+", choices=tc.GATE_CHECKS, default=list(tc.GATE_CHECKS),
                    help="the checks of pregme.control.certify a PreGME-family candidate must pass before it "
                         "flies (default: all three; the peers have no gate)")
+    p.add_argument("--gate-scenarios", nargs="+", default=[], metavar="NAME",
+                   help="also the feasibility of these scenarios ('all': the paper's six) with the coupling of "
+                        "each candidate's nominal flight (about 1 s a scenario and candidate; default: none)")
     p.add_argument("--confirm-seeds", type=int, default=tc.CONFIRM_SEEDS, metavar="N",
                    help=f"further training seeds the best candidates fly after the search; the result is the best "
                         f"over all its flights (default {tc.CONFIRM_SEEDS}; 0: none)")

@@ -46,7 +46,10 @@ The search
   passes (:func:`certified_start`; no flight, so no part of the flight budget). The gate only restricts
   PreGME: it is a handicap, never an advantage, and the provenance says so. ``gate_checks``
   (``--gate-checks``) names which of certify's checks it runs (default all three, with the theorem
-  repair below). Any other ``reject(options) -> (ok, deficit, failures)`` can replace it
+  repair below); ``gate_scenarios`` (``--gate-scenarios NAME|all``) adds those scenarios'
+  feasibility with the coupling of each candidate's nominal flight (seed-free; about 1 s a scenario
+  and candidate, so off by default): certified candidates that crashed on the cart in a 4 × 6 run
+  were certified without it. Any other ``reject(options) -> (ok, deficit, failures)`` can replace it
   (``reject=None``: no gate).
 * **The theorem repair** (:func:`theorem_repair`; on wherever the gate runs the theorems check,
   ``--no-repair`` turns it off, ``--repair-margin`` sets m, default 1 %). The hand-derived
@@ -117,7 +120,8 @@ PRESET_DIR = "presets/tuned"
 GATE_CHECKS = ("theorems", "margins", "feasibility")
 GATE_TEXT = ("pregme.control.certify.certify(config, vehicle) with its defaults and the checks named "
              "(theorems: Theorems 1-2; margins: discrete-time margins >= 6 dB / 30 deg / 10 ms at 250/100 Hz "
-             "with the vehicle's motor lag; feasibility: the setpoint step's actuator demands): a candidate that "
+             "with the vehicle's motor lag; feasibility: the setpoint step's actuator demands and, for the scenarios "
+             "listed under 'scenarios', theirs with the coupling of the candidate's nominal flight): a candidate that "
              "fails it is not flown and costs "
              "failure_penalty_cm x (1 + log1p(deficit)). It restricts only the PreGME family (a handicap, "
              "never an advantage): the peers have no checker and search their whole space.")
@@ -230,7 +234,7 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
                    scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None, repair=None,
                    theorems_gated: bool = False, confirm_seeds: int = CONFIRM_SEEDS,
-                   confirm_top: int = CONFIRM_TOP) -> str:
+                   confirm_top: int = CONFIRM_TOP, gate_scenarios=()) -> str:
     """The command line that reruns this search."""
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
             str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
@@ -248,6 +252,8 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
         argv += ["--confirm-seeds", str(confirm_seeds)]
     if confirm_top != CONFIRM_TOP:
         argv += ["--confirm-top", str(confirm_top)]
+    if gate_scenarios:
+        argv += ["--gate-scenarios", *gate_scenarios]
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
@@ -257,7 +263,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                           backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
                           vehicle: str = "paper", gate_checks=GATE_CHECKS, repair="theorems",
                           repair_margin: float = REPAIR_MARGIN, confirm_seeds: int = CONFIRM_SEEDS,
-                          confirm_top: int = CONFIRM_TOP) -> dict:
+                          confirm_top: int = CONFIRM_TOP, gate_scenarios=()) -> dict:
     """Tune ``controller`` as the module docstring says; returns the preset record (also written).
 
     Parameters
@@ -317,10 +323,12 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         if unknown or not gate_checks:
             raise ConfigError(f"gate_checks={list(gate_checks)!r} is not valid; expected a non-empty subset of "
                               f"{', '.join(GATE_CHECKS)}")
-        reject = certify_gate(controller, vehicle, checks=tuple(gate_checks))
+        gate_scenarios = _gate_scenarios(gate_scenarios, gate_checks)
+        reject = certify_gate(controller, vehicle, checks=tuple(gate_checks), scenarios=gate_scenarios)
         if reject is not None:
             gate = {"checks": list(gate_checks), "rule": GATE_TEXT,
-                    "left_out": [c for c in GATE_CHECKS if c not in gate_checks]}
+                    "left_out": [c for c in GATE_CHECKS if c not in gate_checks],
+                    "scenarios": list(gate_scenarios)}
     repair_record = None
     _check_repair_margin(repair_margin)
     if isinstance(repair, str):
@@ -443,7 +451,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                                   search_seed=search_seed, gate_checks=gate["checks"] if gate else None,
                                   repair=repair_record,
                                   theorems_gated=gate is not None and "theorems" in gate["checks"],
-                                  confirm_seeds=confirm_seeds, confirm_top=confirm_top),
+                                  confirm_seeds=confirm_seeds, confirm_top=confirm_top,
+                                  gate_scenarios=gate["scenarios"] if gate else ()),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
@@ -589,23 +598,56 @@ def certified_start(space, reject, start: dict, *, population: int, sigma0: floa
                       f"{best[1][0] if best[1] else ''})")
 
 
-def certify_gate(controller: str, vehicle: str = "paper", checks=None):
+def _gate_scenarios(names, gate_checks) -> tuple:
+    """The scenarios whose feasibility, with their coupling, the gate checks (``"all"``: the paper's
+    six); they need the feasibility check in the gate."""
+    from pregme.scenarios import PAPER_SCENARIOS, list_scenarios
+    out = tuple(dict.fromkeys(n for a in names for n in (PAPER_SCENARIOS if a == "all" else (a,))))
+    bad = [n for n in out if n not in list_scenarios()]
+    if bad:
+        raise ConfigError(f"gate_scenarios={list(names)!r}: {bad[0]!r} is not a scenario; valid: 'all' or "
+                          f"{', '.join(list_scenarios())}")
+    if out and "feasibility" not in gate_checks:
+        raise ConfigError(f"gate_scenarios={list(names)!r} needs 'feasibility' in gate_checks={list(gate_checks)!r}")
+    return out
+
+
+def certify_gate(controller: str, vehicle: str = "paper", checks=None, scenarios=()):
     """The reject hook for ``controller`` (None outside :data:`CERTIFIED_FAMILY`): it builds the
     configuration a candidate's options make (the controller's own factory, so the ablation's
     switch is in it) and runs the extended checker on the tuning vehicle with its defaults (Theorems
     1-2, discrete-time margins at 250/100 Hz with the vehicle's motor lag, the setpoint step's
-    feasibility)."""
+    feasibility). With ``scenarios`` (names) also their feasibility with the coupling of the
+    candidate's nominal flight (:func:`pregme.sim.coupling.record_coupling`: noiseless,
+    unperturbed, seed-free, so no evaluation seed enters; about 1 s a scenario, after the cheaper
+    checks pass); a candidate that cannot fly a scenario's nominal flight is refused."""
     if controller not in CERTIFIED_FAMILY:
         return None
     from pregme.control.certify import certify
     from pregme.controllers.registry import make_controller
+    from pregme.scenarios import load_scenario
+    from pregme.sim.coupling import NominalFlightFailed, record_coupling
     from pregme.sim.plant import Plant
 
     info = Plant(vehicle=vehicle).vehicle_info
+    checks = GATE_CHECKS if checks is None else checks
+    loaded = [load_scenario(n) for n in scenarios]
 
     def reject(options: dict):
         config = make_controller(controller, info, **options).config
-        cert = certify(config, info, vehicle_name=vehicle, checks=GATE_CHECKS if checks is None else checks)
+        cert = certify(config, info, vehicle_name=vehicle, checks=checks)
+        if not cert.ok or not loaded:
+            return cert.ok, certificate_deficit(cert), cert.failures()
+        couplings, unflown = {}, []
+        for sc in loaded:
+            try:
+                couplings[sc.name] = record_coupling(sc, vehicle, config)
+            except NominalFlightFailed as err:
+                unflown.append(str(err))
+        if unflown:
+            return False, 1.0 * len(unflown), unflown
+        cert = certify(config, info, vehicle_name=vehicle, checks=("feasibility",), steps=(), scenarios=loaded,
+                       couplings=couplings)
         return cert.ok, certificate_deficit(cert), cert.failures()
 
     return reject

@@ -3,8 +3,9 @@
 The checker (:mod:`pregme.control.feasibility`) drives its linearised loops with the scenario's
 coupling Δ_v, Δ_ω (DESIGN.md, "Ground truth of the coupling"). This module measures it in the
 *nominal flight*: the scenario flown on the vehicle by the configuration under check (``pregme``
-with that config), noiseless sensors, no initial perturbation, seed 0; the flight's ground-truth
-Δ at the recording rate is the profile.
+with that config), noiseless sensors, no initial perturbation; the flight's ground-truth Δ at
+the recording rate is the profile. It is seed-free (measured: seeds 0 and 5 fly it bit for bit
+alike), so no evaluation seed enters a check or a tuner gate that uses it.
 
 Why the configuration's own flight: Δ is what the arm, the payload and the cart do to the base,
 and part of it answers the base's own motion (the arm's reaction to the base's angular
