@@ -219,7 +219,7 @@ def test_the_gate_is_on_by_default_for_the_family_and_a_refused_candidate_is_nev
     space = parameter_space("pregme")
     calls = []
 
-    def gate(controller, vehicle="paper", checks=None):
+    def gate(controller, vehicle="paper", checks=None, scenarios=()):
         def reject(options):
             calls.append(options)
             k = options["position"]["K"][0]
