@@ -8,6 +8,11 @@ population, generators seeded 0, 1, ...) around the start the tuner uses (:func:
 feasibility``) on the raw candidate. Nothing flies.
 
     python benchmarks/tune_gate_acceptance.py [--controller pregme] [--sigmas 0.2 0.05] [--runs 3]
+
+Measured (3 x 8 candidates per sigma0; full gate raw / repaired / margins + feasibility raw): around
+the shipped ``tuned`` 0 / 0 / 1 at 0.2 and 2 / 3 / 10 at 0.05 (what refuses the repaired ones:
+the attitude phase margin, the step's lowest rotor); around the margins-only ``tuned`` before it
+0 / 0 / 1 and 0 / 8 / 12. The shipped preset sits closer to the margins (32.3° against 30°).
 """
 
 from __future__ import annotations
