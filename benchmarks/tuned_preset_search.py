@@ -195,17 +195,9 @@ def record_profiles() -> None:
 
 
 def _response(model, accel, angular):
-    """respond() of the model, the loop written out over its period maps (the search calls it often)."""
-    m1 = replace(model, substeps=1)
-    A, W = m1.period_maps(disturbance="accel"), m1.period_maps(disturbance="angular")
-    ip, ith, ithd = (m1.state_index(k) for k in ("p", "th", "thd"))
-    x = np.zeros(A[0][0].shape[0])
-    P, E = np.empty(len(accel)), np.empty(len(accel))
-    for k in range(len(accel)):
-        j = k % len(A)
-        x = A[j][0] @ x + A[j][1][:, 0] * accel[k] + W[j][1][:, 0] * angular[k]
-        P[k], E[k] = x[ip], x[ith] - x[ithd]
-    return P, E
+    """(position, θ − θ_d) of ``AxisModel.respond``."""
+    r = model.respond(accel, angular)
+    return r["p"], r["att_err"]
 
 
 def coupling_use(x: dict, detail: bool = False):
