@@ -25,6 +25,7 @@ import numpy as np
 
 from pregme.control.feasibility import Coupling
 
+
 class NominalFlightFailed(RuntimeError):
     """The nominal flight did not end OK: the configuration does not fly the scenario at all."""
 
