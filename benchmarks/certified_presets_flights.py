@@ -34,21 +34,23 @@ def vehicle_trial(spec: TrialSpec):
                      controller_options=dict(spec.controller_options) or None)
 
 
-def certified(controller: str, vehicle: str, scenario: str) -> bool:
+def certified(controller: str, vehicle: str, scenarios) -> dict[str, bool]:
+    """Per scenario: Theorems 1-2, the margins and the step (once), and that scenario's feasibility
+    with the coupling of the configuration's nominal flight (False where that flight fails)."""
     from pregme.control import certify
     from pregme.controllers.registry import make_controller
     from pregme.scenarios import load_scenario
-    from pregme.sim.coupling import NominalFlightFailed, record_coupling
+    from pregme.sim.coupling import scenario_couplings
     from pregme.sim.rigid_body import vehicle_info
 
     veh = vehicle_info(vehicle)
     cfg = make_controller(controller, veh).config
-    sc = load_scenario(scenario)
-    try:
-        coupling = record_coupling(sc, vehicle, cfg)
-    except NominalFlightFailed:
-        return False
-    return certify(cfg, veh, scenarios=[sc], couplings={sc.name: coupling}).ok
+    loaded = [load_scenario(s) for s in scenarios]
+    couplings, _ = scenario_couplings(loaded, vehicle, cfg)
+    cert = certify(cfg, veh, scenarios=[sc for sc in loaded if sc.name in couplings], couplings=couplings)
+    common = cert.conditions.ok and cert.margins.ok and cert.feasibility[0].ok   # [0]: the setpoint step
+    by_name = {f.manoeuvre.removeprefix("scenario "): f.ok for f in cert.feasibility[1:]}
+    return {sc: common and by_name.get(sc, False) for sc in scenarios}
 
 
 def _pct(values) -> str:
@@ -74,8 +76,9 @@ def main() -> None:
           f"{'viol p % mean/max':>20}{'viol q % mean/max':>20}{'steady cm':>11}")
     for veh in args.vehicles:
         for ctrl in args.controllers:
+            cert_of = certified(ctrl, veh, args.scenarios)
             for sc in args.scenarios:
-                cert = certified(ctrl, veh, sc)
+                cert = cert_of[sc]
                 rs = [r for r in records if r["spec"]["label"] == f"{ctrl}{SEP}{veh}" and r["spec"]["scenario"] == sc]
                 failed = [r["spec"]["seed"] for r in rs if r["status"] != "OK"]
                 m = [r["metrics"] for r in rs]

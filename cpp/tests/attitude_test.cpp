@@ -26,6 +26,13 @@ struct SmoothRotation {
   V3 rateDot(double t, double h = 1e-4) const { return (rate(t + h) - rate(t - h)) / (2 * h); }
 };
 
+// A unit vector of normally drawn components.
+V3 randomAxis(std::mt19937& gen, std::normal_distribution<double>& N) {
+  V3 a(N(gen), N(gen), N(gen));
+  a.normalize();
+  return a;
+}
+
 SmoothRotation randomRotation(std::mt19937& gen) {
   std::normal_distribution<double> N(0.0, 1.0);
   SmoothRotation r;
@@ -46,8 +53,7 @@ TEST(Math, QuaternionFromRotationRoundTripsEverywhereIncludingNearAHalfTurn) {
   std::mt19937 gen(7u);
   std::normal_distribution<double> N(0.0, 1.0);
   for (int i = 0; i < 2000; ++i) {
-    V3 axis(N(gen), N(gen), N(gen));
-    axis.normalize();
+    const V3 axis = randomAxis(gen, N);
     // Angles all over (0, π], with many within 1e-6 of π, where 1/(4 q0) would fail.
     const double angle = (i % 3 == 0) ? M_PI - 1e-7 * std::fabs(N(gen)) : M_PI * std::fabs(std::sin(N(gen)));
     const M3 R = rotationFromRotvec<double>(angle * axis);
@@ -162,8 +168,7 @@ TEST(Math, RotationVectorOfAQuaternionMatchesAtan2IncludingItsSmallAngleSeries) 
   std::mt19937 gen(11u);
   std::normal_distribution<double> N(0.0, 1.0);
   for (int i = 0; i < 3000; ++i) {
-    V3 axis(N(gen), N(gen), N(gen));
-    axis.normalize();
+    const V3 axis = randomAxis(gen, N);
     const double angle = std::pow(10.0, -9.0 + 9.5 * std::fabs(std::sin(N(gen))));  // 1e-9 .. ~3 rad
     if (angle >= M_PI) continue;
     const V4 q(std::cos(angle / 2), std::sin(angle / 2) * axis(0), std::sin(angle / 2) * axis(1),
@@ -183,8 +188,7 @@ TEST(AttitudeError, QuaternionErrorEqualsTheQuaternionOfTheMatrixError) {
   std::normal_distribution<double> N(0.0, 1.0);
   for (int i = 0; i < 3000; ++i) {
     const M3 R_d = rotationFromRotvec<double>(V3(N(gen), N(gen), N(gen)));
-    V3 axis(N(gen), N(gen), N(gen));
-    axis.normalize();
+    const V3 axis = randomAxis(gen, N);
     const double angle = (i % 3 == 0) ? 1e-6 * std::fabs(N(gen)) : (i % 3 == 1) ? M_PI - 1e-3 * std::fabs(N(gen))
                                                                                  : M_PI * std::fabs(std::sin(N(gen)));
     const M3 R = R_d * rotationFromRotvec<double>(angle * axis);

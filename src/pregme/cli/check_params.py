@@ -90,23 +90,14 @@ def _run(args) -> int:
     steps = [_vec3("--step", s, low=-100.0, high=100.0) for s in args.step] if args.step else None
     scenarios = []
     if args.scenario and "feasibility" in args.checks:
-        from pregme.scenarios import PAPER_SCENARIOS, list_scenarios, load_scenario
-        names = [n for a in args.scenario for n in (PAPER_SCENARIOS if a == "all" else (a,))]
-        for name in dict.fromkeys(names):
-            if name not in list_scenarios():
-                raise ConfigError(f"--scenario={name!r} is not known; valid: 'all' or {list_scenarios()}")
-            scenarios.append(load_scenario(name))
+        from pregme.scenarios import load_scenario, scenario_names
+        scenarios = [load_scenario(n) for n in scenario_names(args.scenario, "--scenario")]
     couplings, unflown = None, []
     if scenarios and not args.no_coupling:
-        from pregme.sim.coupling import NominalFlightFailed, record_coupling
+        from pregme.sim.coupling import scenario_couplings
         print(f"measuring the coupling of {', '.join(s.name for s in scenarios)} on {args.vehicle} "
               "(nominal flights)...", flush=True)
-        couplings = {}
-        for sc in scenarios:
-            try:
-                couplings[sc.name] = record_coupling(sc, args.vehicle, cfg)
-            except NominalFlightFailed as err:
-                unflown.append(str(err))
+        couplings, unflown = scenario_couplings(scenarios, args.vehicle, cfg)
     cert = certify(cfg, vehicle, vehicle_name=args.vehicle, timing=timing, steps=steps, scenarios=scenarios,
                    thresholds=thresholds, checks=tuple(args.checks), initial_error=args.initial_error,
                    couplings=couplings,

@@ -222,7 +222,7 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
         raise ConfigError("check_manoeuvre: give exactly one of step=(dx, dy, dz) or reference=")
     m, g = float(vehicle.mass_total_kg), float(vehicle.gravity_mps2)
     P = cfg.position
-    l, c = np.array(P.l), np.array(P.c)
+    l = np.array(P.l)
     if step is not None:
         s = np.asarray(_vec3("step", step, low=-100.0, high=100.0), dtype=float)
         name = name or f"step ({s[0]:g}, {s[1]:g}, {s[2]:g}) m"
@@ -285,7 +285,7 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     runs = {i: models[key].track(ff[:, i], ff_mid[:, i], voff[:, i],
                                  jumps=[(k0, dz[i], dzd[i]) for k0, dz, dzd in z_jumps], restarts=no_rate)
             for i, key in ((0, "horizontal_x"), (1, "horizontal_y"), (2, "vertical"))}
-    yaw_coupling = np.zeros(len(t))
+    yaw_coupling, yaw_err = np.zeros(len(t)), np.zeros(len(t))
     if coupling is not None:  # linear: the coupling's response adds to the manoeuvre's
         dv, dw = coupling.sample(t)
         drive = {0: (dv[:, 0], dw[:, 1]), 1: (dv[:, 1], -dw[:, 0]), 2: (dv[:, 2], np.zeros(len(t)))}
@@ -297,10 +297,7 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
                 runs[i]["att_err"] = runs[i]["att_err"] + r["att_err"]
                 runs[i]["tilt_d"] = runs[i]["tilt_d"] + r["tilt_d"]
         r = models["yaw"].respond(np.zeros(len(t)), dw[:, 2])
-        yaw_coupling = r["cmd"]
-        yaw_err = r["att_err"]
-    else:
-        yaw_err = np.zeros(len(t))
+        yaw_coupling, yaw_err = r["cmd"], r["att_err"]
     # what the position law asks: the feed-forward plus the feedback the lag and the rates cause
     # (x, y from the held desired tilt w/g; z from the thrust command δT/m)
     w_total = np.stack([g * runs[0]["tilt_d"], g * runs[1]["tilt_d"], runs[2]["cmd"]], axis=1)

@@ -601,12 +601,8 @@ def certified_start(space, reject, start: dict, *, population: int, sigma0: floa
 def _gate_scenarios(names, gate_checks) -> tuple:
     """The scenarios whose feasibility, with their coupling, the gate checks (``"all"``: the paper's
     six); they need the feasibility check in the gate."""
-    from pregme.scenarios import PAPER_SCENARIOS, list_scenarios
-    out = tuple(dict.fromkeys(n for a in names for n in (PAPER_SCENARIOS if a == "all" else (a,))))
-    bad = [n for n in out if n not in list_scenarios()]
-    if bad:
-        raise ConfigError(f"gate_scenarios={list(names)!r}: {bad[0]!r} is not a scenario; valid: 'all' or "
-                          f"{', '.join(list_scenarios())}")
+    from pregme.scenarios import scenario_names
+    out = scenario_names(names, "gate_scenarios")
     if out and "feasibility" not in gate_checks:
         raise ConfigError(f"gate_scenarios={list(names)!r} needs 'feasibility' in gate_checks={list(gate_checks)!r}")
     return out
@@ -626,7 +622,7 @@ def certify_gate(controller: str, vehicle: str = "paper", checks=None, scenarios
     from pregme.control.certify import certify
     from pregme.controllers.registry import make_controller
     from pregme.scenarios import load_scenario
-    from pregme.sim.coupling import NominalFlightFailed, record_coupling
+    from pregme.sim.coupling import scenario_couplings
     from pregme.sim.plant import Plant
 
     info = Plant(vehicle=vehicle).vehicle_info
@@ -638,12 +634,7 @@ def certify_gate(controller: str, vehicle: str = "paper", checks=None, scenarios
         cert = certify(config, info, vehicle_name=vehicle, checks=checks)
         if not cert.ok or not loaded:
             return cert.ok, certificate_deficit(cert), cert.failures()
-        couplings, unflown = {}, []
-        for sc in loaded:
-            try:
-                couplings[sc.name] = record_coupling(sc, vehicle, config)
-            except NominalFlightFailed as err:
-                unflown.append(str(err))
+        couplings, unflown = scenario_couplings(loaded, vehicle, config)
         if unflown:
             return False, 1.0 * len(unflown), unflown
         cert = certify(config, info, vehicle_name=vehicle, checks=("feasibility",), steps=(), scenarios=loaded,

@@ -388,6 +388,16 @@ def list_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in _scenario_dir().iterdir() if p.name.endswith(".toml"))
 
 
+def scenario_names(names, what: str = "scenario") -> tuple[str, ...]:
+    """Shipped scenario names, ``"all"`` read as the paper's six, repeats dropped, in order; raises
+    ConfigError naming ``what`` for a name that is not shipped."""
+    out = tuple(dict.fromkeys(n for a in names for n in (PAPER_SCENARIOS if a == "all" else (a,))))
+    for n in out:
+        if n not in list_scenarios():
+            raise ConfigError(f"{what}={n!r} is not a scenario; valid: 'all' or {', '.join(list_scenarios())}")
+    return out
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a shipped scenario by name (``"setpoint"``) or any TOML file by path.
 

@@ -57,3 +57,15 @@ def record_coupling(scenario, vehicle: str = "paper", config=None) -> Coupling:
     return Coupling(np.asarray(s["t"]), np.asarray(s["delta_v"]), np.asarray(s["delta_w"]),
                     source=f"ground-truth Delta of the nominal flight (config {cfg.name!r}, noiseless, "
                            f"unperturbed, seed 0) of {r.scenario} on {vehicle}").validated()
+
+
+def scenario_couplings(scenarios, vehicle: str = "paper", config=None) -> tuple[dict[str, Coupling], list[str]]:
+    """:func:`record_coupling` of each scenario: ``({name: Coupling}, [why each nominal flight
+    that failed failed])``."""
+    couplings, unflown = {}, []
+    for sc in scenarios:
+        try:
+            couplings[sc.name] = record_coupling(sc, vehicle, config)
+        except NominalFlightFailed as err:
+            unflown.append(str(err))
+    return couplings, unflown
