@@ -25,7 +25,7 @@ def register(subparsers) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--preset", choices=sorted(PRESETS), default="paper")
     src.add_argument("--config", metavar="FILE.toml", help="a TOML configuration (overrides a preset)")
-    p.add_argument("--vehicle", default="paper", help="vehicle table (pregme list): its mass, inertia, rotors, "
+    p.add_argument("--vehicle", default="paper", help="vehicle (pregme list) or a vehicle file PATH.toml: its mass, inertia, rotors, "
                    "thrust limits and motor lag")
     p.add_argument("--checks", nargs="+", choices=CHECKS, default=list(CHECKS), help="which checks to run")
     p.add_argument("--initial-error", nargs=3, type=float, metavar=("EX", "EY", "EZ"),
@@ -63,12 +63,10 @@ def register(subparsers) -> None:
 
 
 def _vehicle(name: str):
-    from pregme.sim.model_builder import available_vehicles, split_vehicle_name
+    from pregme.sim.model_builder import load_parameters
     from pregme.sim.rigid_body import vehicle_info
 
-    table, _ = split_vehicle_name(name)
-    if table not in available_vehicles():
-        raise ConfigError(f"--vehicle={name!r} is not a known vehicle; valid: {available_vehicles()}")
+    load_parameters(name)  # an unknown name or a bad vehicle file fails here, in one line
     return vehicle_info(name)
 
 

@@ -38,7 +38,7 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
                         "(tuned)', in place of the shipped presets of the same controllers")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--vehicle", default="paper",
-                   help="vehicle of every trial: paper (default), q940, q940:no-arm-gravity")
+                   help="vehicle of every trial: paper (default), q940, q940:no-arm-gravity, or a vehicle file PATH.toml")
     p.add_argument("--synthetic", action="store_true",
                    help="made-up trials instead of the simulator, to check the pipeline (numbers meaningless)")
 

@@ -17,7 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="trial seed, integer >= 0 (default 0)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="flight length in s (default: the scenario's)")
-    p.add_argument("--vehicle", default="paper", help="vehicle parameter table, with an optional :variant (see `pregme list`; default: paper)")
+    p.add_argument("--vehicle", default="paper", help="vehicle: a shipped name or a vehicle file PATH.toml (docs/vehicles.md), with optional :variant and model-error suffixes (see `pregme list`; default: paper)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default: runs/<scenario>-<controller>-seed<N>)")
     p.add_argument("--video", default=None, metavar="FILE.mp4",
@@ -111,7 +111,7 @@ def _list(args: argparse.Namespace) -> int:
     for name in names:
         sc = load_scenario(name)
         print(f"  {name:<{width}}  {sc.description} ({sc.duration_s:g} s)")
-    print("vehicles (--vehicle NAME[:VARIANT]):")
+    print("vehicles (--vehicle NAME[:VARIANT], or your own file PATH.toml: docs/vehicles.md):")
     names = mb.available_vehicles()
     width = max(len(n) for n in names)
     for name in names:

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from pregme.errors import ConfigError
+from pregme.sim import vehicle_file
 
 SCENES = ("default", "cart")
 PAYLOADS = (None, "shaker", "staff")
@@ -74,7 +75,8 @@ def split_vehicle_name(vehicle: str) -> tuple[str, tuple[str, ...]]:
 def load_parameters(vehicle: str = "paper") -> dict:
     """The parameter table of a vehicle, as nested dicts (SI units, MuJoCo frames).
 
-    ``vehicle`` is a table name, optionally with variants after colons (:data:`VEHICLE_VARIANTS`):
+    ``vehicle`` is a shipped table's name or a vehicle file's path (``PATH.toml``, the same format,
+    :mod:`pregme.sim.vehicle_file`), optionally with variants after colons (:data:`VEHICLE_VARIANTS`):
     ``"no-arm-gravity"`` sets ``arm.gravity = false``; and model-error settings ``key=value``
     (:mod:`pregme.sim.model_error`), which change the table (the plant) but not what
     :class:`~pregme.sim.plant.Plant` tells the controllers. Each call returns a fresh copy that the
@@ -83,16 +85,21 @@ def load_parameters(vehicle: str = "paper") -> dict:
     Raises
     ------
     ConfigError
-        If no table ``vehicle_<vehicle>.toml`` is shipped, or a variant is unknown.
+        If no table ``vehicle_<vehicle>.toml`` is shipped, the file does not exist or fails
+        validation (one line naming the key and its value), or a variant is unknown.
     """
     from pregme.sim.model_error import split_model_error
 
     nominal, error = split_model_error(vehicle)
     table, variants = split_vehicle_name(nominal)
-    names = available_vehicles()
-    if table not in names:
-        raise ConfigError(f"vehicle={vehicle!r} is not a known vehicle; valid: {names}")
-    params = _copy_table(_parsed_table(table))
+    if vehicle_file.is_vehicle_path(table):
+        params = vehicle_file.read(table)
+    else:
+        names = available_vehicles()
+        if table not in names:
+            raise ConfigError(f"vehicle={vehicle!r} is not a known vehicle; valid: {names}, "
+                              "or a vehicle file PATH.toml (docs/vehicles.md)")
+        params = _copy_table(_parsed_table(table))
     if "no-arm-gravity" in variants:
         params["arm"]["gravity"] = False
     if not error.is_nominal:
@@ -102,8 +109,10 @@ def load_parameters(vehicle: str = "paper") -> dict:
 
 @functools.lru_cache(maxsize=None)
 def _parsed_table(table: str) -> dict:
-    """``vehicle_<table>.toml`` parsed (cached: never hand it out, only :func:`_copy_table` of it)."""
-    return tomllib.loads(resources.files("pregme.models").joinpath(f"vehicle_{table}.toml").read_text())
+    """``vehicle_<table>.toml`` parsed and validated (cached: never hand it out, only :func:`_copy_table` of it)."""
+    params = tomllib.loads(resources.files("pregme.models").joinpath(f"vehicle_{table}.toml").read_text())
+    vehicle_file.validate(params, where=f"vehicle_{table}.toml")
+    return params
 
 
 def _copy_table(value):

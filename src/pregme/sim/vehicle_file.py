@@ -1,0 +1,381 @@
+"""The vehicle file: one TOML table per aerial manipulator, its every key, unit and valid range.
+
+The shipped vehicles (``pregme/models/vehicle_<name>.toml``) and a user's own file
+(``--vehicle PATH.toml``) are the same format and go through the same checks: :func:`validate`
+walks :data:`SCHEMA` key by key and raises one :class:`~pregme.errors.ConfigError` naming the key
+and its value for the first problem: an unknown or missing key, a value of the wrong kind or out of
+range, a list of the wrong length, an arm link whose inertia is not positive definite (or breaks
+the triangle inequality), a rotor that does not sit on the frame. ``docs/vehicles.md`` is the
+reader's version of :data:`SCHEMA` (a test checks that every key is documented there).
+
+Frames are MuJoCo's inside the file (x forward, y left, z up; FLU), SI units. Model error
+(``my.toml:arm-mass=1.2``, :mod:`pregme.sim.model_error`) is applied after validation and is not
+part of the file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pregme.errors import ConfigError
+
+_TWO_PI = 2.0 * math.pi
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key: its kind, unit, valid range (per element for lists) and whether it may be left out.
+
+    kind: ``float``, ``bool``, ``str``, ``vec2``, ``vec3``, ``vec6`` (fixed-length float
+    lists), ``floats`` (one float per arm joint), ``strs``/``ints`` (one per rotor).
+    ``lo``/``hi`` bound the value; ``lo_open``/``hi_open`` exclude the bound itself.
+    """
+
+    kind: str
+    unit: str
+    lo: float = -_INF
+    hi: float = _INF
+    doc: str = ""
+    required: bool = True
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def range_text(self) -> str:
+        if self.kind in ("str", "strs", "bool"):
+            return "-"
+        left = "(" if self.lo_open else "["
+        right = ")" if self.hi_open else "]"
+        lo = "-inf" if self.lo == -_INF else f"{self.lo:g}"
+        hi = "inf" if self.hi == _INF else f"{self.hi:g}"
+        return f"{left}{lo}, {hi}{right}"
+
+
+def _pos(unit, hi=_INF, doc="", **kw):  # a positive quantity
+    return Key("float", unit, 0.0, hi, doc, lo_open=True, **kw)
+
+
+_BOX = {  # a solid box of the base or the gripper
+    "name": Key("str", "", doc="unique within its list"),
+    "mass": _pos("kg", 100.0, "its mass"),
+    "size": Key("vec3", "m", 0.0, 5.0, "full edge lengths", lo_open=True),
+    "pos": Key("vec3", "m", -5.0, 5.0, "centre, relative to the hub centre (gripper: the flange)"),
+    "yaw": Key("float", "rad", -_TWO_PI, _TWO_PI, "about z", required=False),
+}
+
+_INERTIAL = {  # an arm link's mass properties and its capsule (collision, drawing, strike check)
+    "mass": _pos("kg", 50.0, "its mass"),
+    "cad_mass": _pos("kg", 50.0, "the mass the tensor was given for: the tensor is scaled by mass / cad_mass"),
+    "com": Key("vec3", "m", -2.0, 2.0, "centre of mass, link frame"),
+    "cad_inertia": Key("vec6", "kg m^2", -10.0, 10.0, "[ixx, iyy, izz, ixy, ixz, iyz] about the CoM, link frame"),
+    "capsule_radius": _pos("m", 0.5, "radius of the link's capsule"),
+    "capsule_to": Key("vec3", "m", -2.0, 2.0, "the capsule runs from the link origin to this point"),
+}
+
+#: Every table and key of the vehicle file. A dict is a table; ``[dict]`` an array of tables.
+SCHEMA: dict = {
+    "base": {
+        "components": [_BOX],
+        "arm_mount_pos": Key("vec3", "m", -2.0, 2.0, "the arm's base plate, relative to the hub centre"),
+        "arm_mount_rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "its orientation, roll-pitch-yaw about fixed x, y, z"),
+    },
+    "rotors": {
+        "motor_components": Key("strs", "", doc="the base component each rotor sits on, in the controllers' rotor order"),
+        "spin": Key("ints", "", -1, 1, "+1 counter-clockwise seen from above, -1 clockwise"),
+        "thrust_site_height": Key("float", "m", 0.0, 0.5, "the rotor plane above the motor box centre"),
+        "thrust_max_N": _pos("N", 1000.0, "per rotor"),
+        "thrust_min_N": Key("float", "N", 0.0, 1000.0, "per rotor; below thrust_max_N"),
+        "yaw_moment_coeff_m": _pos("m", 0.2, "drag torque per unit thrust"),
+        "motor_time_constant_s": _pos("s", 1.0, "first-order lag of the thrust (spinning up)"),
+        "motor_time_constant_down_s": _pos("s", 1.0, "spinning down, when it differs", required=False),
+        "esc_omega_min_ratio": Key("float", "", 0.0, 1.0, "the ESC's idle speed / its top speed "
+                                   "(a normalised output o gives thrust_max (r + (1 - r) o)^2)",
+                                   required=False, hi_open=True),
+    },
+    "arm": {
+        "gravity": Key("bool", "", doc="false: the arm links feel no gravity (as the q940 Gazebo model)", required=False),
+        "base_link": dict(_INERTIAL),
+        "links": [dict(_INERTIAL, **{
+            "name": Key("str", "", doc="unique"),
+            "joint": Key("str", "", doc="the revolute joint that moves the link; unique"),
+            "pos": Key("vec3", "m", -2.0, 2.0, "the joint's origin in the parent link's frame"),
+            "rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "the joint frame's orientation in the parent's"),
+            "axis": Key("vec3", "", -1.0, 1.0, "the joint axis in its frame (default z)", required=False),
+            "range": Key("vec2", "rad", -_TWO_PI, _TWO_PI, "joint limits, low < high"),
+        })],
+        "drive": {
+            "damping": Key("floats", "N m s/rad", 0.0, 1e3, "joint damping"),
+            "frictionloss": Key("floats", "N m", 0.0, 1e3, "dry friction"),
+            "armature": Key("floats", "kg m^2", 0.0, 10.0, "reflected rotor inertia"),
+            "torque_limit_Nm": Key("floats", "N m", 0.0, 1e4, "servo torque limit", lo_open=True),
+        },
+    },
+    "arm_pid": {
+        "kp": Key("floats", "N m/rad", 0.0, 1e5, "the servos' position gain"),
+        "ki": Key("floats", "N m/(rad s)", 0.0, 1e5, "integral gain"),
+        "kd": Key("floats", "N m s/rad", 0.0, 1e4, "derivative gain"),
+        "integral_limit_Nm": Key("floats", "N m", 0.0, 1e4, "the integral term's clamp"),
+    },
+    "gripper": {
+        "mount_pos": Key("vec3", "m", -1.0, 1.0, "on the last link's flange (default 0)", required=False),
+        "components": [_BOX],
+        "ee_site_pos": Key("vec3", "m", -1.0, 1.0, "the end-effector point, flange frame"),
+        "grasp_site_pos": Key("vec3", "m", -1.0, 1.0, "where a grasped object is held, flange frame"),
+    },
+    "payloads": {
+        "shaker": {
+            "mass": _pos("kg", 20.0, "the mixology scenario's shaker"),
+            "radius": _pos("m", 1.0, "a cylinder"),
+            "half_height": _pos("m", 2.0, ""),
+            "grasp_offset": Key("vec3", "m", -2.0, 2.0, "grasp point from its centre, its frame"),
+            "grasp_rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "its frame relative to the grasp frame"),
+        },
+        "staff": {
+            "mass": _pos("kg", 20.0, "the staff scenario's rod"),
+            "radius": _pos("m", 1.0, ""),
+            "half_length": _pos("m", 5.0, ""),
+            "grasp_offset": Key("vec3", "m", -5.0, 5.0, "grasp point from its centre, its frame"),
+            "grasp_rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "its frame relative to the grasp frame"),
+        },
+    },
+    "cart": {
+        "mass_chassis": _pos("kg", 1e3, "the cart scenario's cart"),
+        "mass_handle": _pos("kg", 1e2, ""),
+        "chassis_size": Key("vec3", "m", 0.0, 10.0, "full edge lengths", lo_open=True),
+        "chassis_height": _pos("m", 5.0, "floor to chassis centre"),
+        "wheel_radius": _pos("m", 1.0, ""),
+        "rolling_resistance_coeff": Key("float", "", 0.0, 1.0, "C_rr"),
+        "damping_Ns_per_m": Key("float", "N s/m", 0.0, 1e4, "viscous, on each horizontal axis"),
+        "yaw_frictionloss_Nm": Key("float", "N m", 0.0, 1e4, ""),
+        "handle_height": _pos("m", 5.0, "floor to the handle's grasp point"),
+        "handle_xy": Key("vec2", "m", -10.0, 10.0, "handle post, cart frame"),
+        "position": Key("vec2", "m", -100.0, 100.0, "cart centre on the floor (x, y)"),
+    },
+    "scene": {
+        "gravity_mps2": _pos("m/s^2", 30.0, ""),
+        "floor_size": Key("vec2", "m", 0.0, 1e3, "", lo_open=True),
+    },
+}
+
+#: Rotor counts the simulator flies today. The allocation (cpp/include/pregme/allocation.hpp) takes
+#: any N >= 4; the model builder, the controllers and the compiled loop are still quad-only.
+FLOWN_ROTOR_COUNTS = (4,)
+_ROTOR_ON_FRAME_TOL_M = 0.01
+
+
+def _fail(where: str, key: str, value, why: str):
+    raise ConfigError(f"{where}: {key} = {value!r} {why}")
+
+
+def _check_number(where: str, name: str, x, key: Key):
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        _fail(where, name, x, "must be a number")
+    if not math.isfinite(x):
+        _fail(where, name, x, f"must be finite; valid: {key.range_text()} {key.unit}".rstrip())
+    below = x <= key.lo if key.lo_open else x < key.lo
+    above = x >= key.hi if key.hi_open else x > key.hi
+    if below or above:
+        _fail(where, name, x, f"is out of range; valid: {key.range_text()} {key.unit}".rstrip())
+
+
+def _check_value(where: str, name: str, value, key: Key, *, n_joints: int, n_rotors: int):
+    kind = key.kind
+    if kind == "str":
+        if not isinstance(value, str) or not value:
+            _fail(where, name, value, "must be a non-empty string")
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            _fail(where, name, value, "must be true or false")
+    elif kind == "float":
+        _check_number(where, name, value, key)
+    else:
+        length = {"vec2": 2, "vec3": 3, "vec6": 6, "floats": n_joints, "strs": None, "ints": n_rotors}[kind]
+        if not isinstance(value, list):
+            _fail(where, name, value, "must be a list")
+        if length is not None and len(value) != length:
+            what = {"floats": "one per arm joint", "ints": "one per rotor"}.get(kind, "elements")
+            _fail(where, name, value, f"must have {length} entries ({what})")
+        for i, x in enumerate(value):
+            if kind == "strs":
+                if not isinstance(x, str) or not x:
+                    _fail(where, f"{name}[{i}]", x, "must be a non-empty string")
+            elif kind == "ints":
+                if isinstance(x, bool) or x not in (-1, 1):
+                    _fail(where, f"{name}[{i}]", x, "must be +1 or -1")
+            else:
+                _check_number(where, f"{name}[{i}]", x, key)
+
+
+def _walk(where: str, path: str, table, schema: dict, *, n_joints: int, n_rotors: int):
+    if not isinstance(table, dict):
+        _fail(where, path or "the file", table, "must be a table")
+    for k in table:
+        if k not in schema:
+            _fail(where, f"{path}{k}", table[k], f"is not a known key here; valid: {sorted(schema)}")
+    for k, sub in schema.items():
+        name = f"{path}{k}"
+        if k not in table:
+            if isinstance(sub, Key) and not sub.required:
+                continue
+            raise ConfigError(f"{where}: {name} is missing (docs/vehicles.md lists every key)")
+        value = table[k]
+        if isinstance(sub, Key):
+            _check_value(where, name, value, sub, n_joints=n_joints, n_rotors=n_rotors)
+        elif isinstance(sub, list):
+            if not isinstance(value, list) or not value:
+                _fail(where, name, value, "must be a non-empty array of tables")
+            for i, item in enumerate(value):
+                _walk(where, f"{name}[{i}].", item, sub[0], n_joints=n_joints, n_rotors=n_rotors)
+        else:
+            _walk(where, f"{name}.", value, sub, n_joints=n_joints, n_rotors=n_rotors)
+
+
+def link_inertia_tensor(link: dict) -> np.ndarray:
+    """The link's 3x3 inertia about its CoM (kg m^2): the CAD tensor scaled by mass / cad_mass."""
+    ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in link["cad_inertia"])
+    scale = float(link["mass"]) / float(link["cad_mass"])
+    return scale * np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
+def _check_inertia(where: str, name: str, link: dict):
+    inertia = link_inertia_tensor(link)
+    eig = np.linalg.eigvalsh(inertia)
+    if not eig[0] > 0.0:
+        _fail(where, f"{name}.cad_inertia", link["cad_inertia"],
+              f"is not positive definite (smallest principal moment {eig[0]:.3g} kg m^2)")
+    a, b, c = eig
+    if a + b < c * (1.0 - 1e-9):  # a real body's principal moments obey the triangle inequality
+        _fail(where, f"{name}.cad_inertia", link["cad_inertia"],
+              f"breaks the triangle inequality of principal moments ({a:.3g} + {b:.3g} < {c:.3g} kg m^2)")
+
+
+def _box_corners_xy(comp: dict) -> np.ndarray:
+    sx, sy = 0.5 * comp["size"][0], 0.5 * comp["size"][1]
+    yaw = comp.get("yaw", 0.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[sx, sy], [sx, -sy], [-sx, sy], [-sx, -sy]])
+    return local @ np.array([[c, s], [-s, c]]) + np.array(comp["pos"][:2])
+
+
+def _boxes_touch_xy(a: dict, b: dict, tol: float) -> bool:
+    """Whether two yawed boxes overlap in the horizontal plane (separating-axis test), within tol."""
+    ca, cb = _box_corners_xy(a), _box_corners_xy(b)
+    for comp in (a, b):
+        yaw = comp.get("yaw", 0.0)
+        for axis in (np.array([math.cos(yaw), math.sin(yaw)]), np.array([-math.sin(yaw), math.cos(yaw)])):
+            pa, pb = ca @ axis, cb @ axis
+            if pa.max() + tol < pb.min() or pb.max() + tol < pa.min():
+                return False
+    return True
+
+
+def _check_cross_keys(where: str, params: dict):
+    comps = params["base"]["components"]
+    names = [c["name"] for c in comps]
+    for i, n in enumerate(names):
+        if names.index(n) != i:
+            _fail(where, f"base.components[{i}].name", n, "is used twice")
+    rot = params["rotors"]
+    motors = rot["motor_components"]
+    if len(motors) not in FLOWN_ROTOR_COUNTS:
+        _fail(where, "rotors.motor_components", motors,
+              f"has {len(motors)} rotors; this version flies {', '.join(map(str, FLOWN_ROTOR_COUNTS))}-rotor "
+              "layouts (the N-rotor allocation exists; the model builder and controllers follow)")
+    if len(set(motors)) != len(motors):
+        _fail(where, "rotors.motor_components", motors, "names a component twice")
+    frame = [c for c in comps if c["name"] not in motors]
+    for i, m in enumerate(motors):
+        if m not in names:
+            _fail(where, f"rotors.motor_components[{i}]", m, f"is not a base component; valid: {names}")
+        motor = comps[names.index(m)]
+        if not any(_boxes_touch_xy(motor, f, _ROTOR_ON_FRAME_TOL_M) for f in frame):
+            _fail(where, f"rotors.motor_components[{i}]", m,
+                  f"sits at {motor['pos']} m, outside the frame: its box touches no other base component")
+    if not rot["thrust_min_N"] < rot["thrust_max_N"]:
+        _fail(where, "rotors.thrust_min_N", rot["thrust_min_N"],
+              f"must be below rotors.thrust_max_N = {rot['thrust_max_N']!r}")
+    arm = params["arm"]
+    _check_inertia(where, "arm.base_link", arm["base_link"])
+    seen_names, seen_joints = set(), set()
+    for i, link in enumerate(arm["links"]):
+        _check_inertia(where, f"arm.links[{i}]", link)
+        lo, hi = link["range"]
+        if not lo < hi:
+            _fail(where, f"arm.links[{i}].range", link["range"], "must be [low, high] with low < high")
+        if "axis" in link and not np.linalg.norm(link["axis"]) > 0.5:
+            _fail(where, f"arm.links[{i}].axis", link["axis"], "must be a unit vector")
+        for key, seen in (("name", seen_names), ("joint", seen_joints)):
+            if link[key] in seen:
+                _fail(where, f"arm.links[{i}].{key}", link[key], "is used twice")
+            seen.add(link[key])
+    grip = [c["name"] for c in params["gripper"]["components"]]
+    for i, n in enumerate(grip):
+        if grip.index(n) != i:
+            _fail(where, f"gripper.components[{i}].name", n, "is used twice")
+
+
+def validate(params: dict, *, where: str) -> None:
+    """Check a parsed vehicle table against :data:`SCHEMA` and the rules between keys.
+
+    ``where`` names the table in every message (the file's path, or the shipped name).
+
+    Raises
+    ------
+    ConfigError
+        At the first problem, naming the key (dotted, with list indices) and its value.
+    """
+    links = params.get("arm", {}).get("links") if isinstance(params.get("arm"), dict) else None
+    n_joints = len(links) if isinstance(links, list) else 0
+    rotors = params.get("rotors", {})
+    motors = rotors.get("motor_components") if isinstance(rotors, dict) else None
+    n_rotors = len(motors) if isinstance(motors, list) else 0
+    _walk(where, "", params, SCHEMA, n_joints=n_joints, n_rotors=n_rotors)
+    _check_cross_keys(where, params)
+
+
+def is_vehicle_path(table: str) -> bool:
+    """Whether a vehicle name is a file (it ends in ``.toml``) rather than a shipped name."""
+    return table.endswith(".toml")
+
+
+def read(path: str | Path) -> dict:
+    """Parse and validate a vehicle file; the parsed table (a fresh dict).
+
+    Raises
+    ------
+    ConfigError
+        If the file does not exist or is not TOML (one line, with the path), or fails :func:`validate`.
+    """
+    import tomllib
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"vehicle={str(path)!r}: no such file")
+    try:
+        params = tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"vehicle={str(path)!r} is not valid TOML: {e}") from None
+    validate(params, where=str(path))
+    return params
+
+
+def schema_rows() -> list[tuple[str, str, str, str, str]]:
+    """``(key, kind, unit, valid range, meaning)`` for every key of :data:`SCHEMA`, in file order."""
+    rows = []
+
+    def walk(prefix: str, schema: dict):
+        for k, sub in schema.items():
+            if isinstance(sub, Key):
+                req = "" if sub.required else " (optional)"
+                rows.append((f"{prefix}{k}", sub.kind, sub.unit or "-", sub.range_text(), sub.doc + req))
+            elif isinstance(sub, list):
+                walk(f"{prefix}{k}[].", sub[0])
+            else:
+                walk(f"{prefix}{k}.", sub)
+
+    walk("", SCHEMA)
+    return rows
