@@ -258,7 +258,7 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
     for i, comp_name in enumerate(rot["motor_components"], start=1):
         c = by_name[comp_name]
         site_pos = np.asarray(c["pos"]) - com + [0.0, 0.0, rot["thrust_site_height"]]
-        _sub(body, "site", name=f"rotor{i}", pos=_f(site_pos), type="cylinder", size="0.2286 0.004",
+        _sub(body, "site", name=f"rotor{i}", pos=_f(site_pos), type="cylinder", size=_f([rot["propeller_radius_m"], 0.004]),
              rgba="0.8 0.2 0.2 0.3" if rot["spin"][i - 1] > 0 else "0.2 0.2 0.8 0.3")
     _sub(body, "site", name="imu", pos="0 0 0", size="0.01")
 

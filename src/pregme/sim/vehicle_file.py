@@ -87,6 +87,7 @@ SCHEMA: dict = {
         "motor_components": Key("strs", "", doc="the base component each rotor sits on, in the controllers' rotor order"),
         "spin": Key("ints", "", -1, 1, "+1 counter-clockwise seen from above, -1 clockwise"),
         "thrust_site_height": Key("float", "m", 0.0, 0.5, "the rotor plane above the motor box centre"),
+        "propeller_radius_m": _pos("m", 1.0, "the rotor disc (drawing, the arm's strike check)"),
         "thrust_max_N": _pos("N", 1000.0, "per rotor"),
         "thrust_min_N": Key("float", "N", 0.0, 1000.0, "per rotor; below thrust_max_N"),
         "yaw_moment_coeff_m": _pos("m", 0.2, "drag torque per unit thrust"),
@@ -122,6 +123,7 @@ SCHEMA: dict = {
     },
     "gripper": {
         "mount_pos": Key("vec3", "m", -1.0, 1.0, "on the last link's flange (default 0)", required=False),
+        "mount_rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "its orientation on the flange (default 0)", required=False),
         "components": [_BOX],
         "ee_site_pos": Key("vec3", "m", -1.0, 1.0, "the end-effector point, flange frame"),
         "grasp_site_pos": Key("vec3", "m", -1.0, 1.0, "where a grasped object is held, flange frame"),
