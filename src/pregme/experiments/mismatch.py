@@ -25,6 +25,7 @@ from pathlib import Path
 
 
 from pregme.errors import ConfigError
+from pregme.experiments.sweep import describes_flights, flight_description
 
 #: Levels swept per setting (the first: the nominal plant). ``com`` moves the base's centre of mass
 #: forward (FRD +x) by the level in m.
@@ -49,14 +50,20 @@ def vehicle_suffix(setting: str, level: float) -> str:
     return f":{setting}={value}"
 
 
+def trial_vehicle(spec) -> str:
+    """The simulated vehicle a mismatch trial's label names."""
+    suffix = spec.label.split(SEP, 1)[1]
+    return "paper" if suffix == "nominal" else f"paper:{suffix}"
+
+
+@describes_flights(lambda spec: flight_description(spec, vehicle=trial_vehicle(spec)))
 def mismatch_trial(spec):
-    """One trial on the vehicle its label names (module level: picklable for worker processes)."""
+    """One trial on the vehicle its label names (module level: picklable for worker processes). The
+    nominal plant's flights are the other sections' (pregme.experiments.sweep.shared_flights)."""
     from pregme.sim.runner import run_trial
 
-    suffix = spec.label.split(SEP, 1)[1]
-    vehicle = "paper" if suffix == "nominal" else f"paper:{suffix}"
     return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
-                     vehicle=vehicle, controller_options=dict(spec.controller_options) or None)
+                     vehicle=trial_vehicle(spec), controller_options=dict(spec.controller_options) or None)
 
 
 def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None,

@@ -21,12 +21,26 @@ killed at any moment leaves only complete trials behind; the next run of the sam
 them and runs only the missing ones. A stored trial whose settings (duration, controller
 options) differ from the requested one is never reused: the sweep stops with an error instead. A trial that diverges, crashes or raises is stored with
 its status and never stops the sweep.
+
+Shared flights
+--------------
+Inside :func:`shared_flights` (``pregme reproduce`` opens one around all its sections), a trial
+whose flight was already stored by any sweep of the block, under another label or in another
+sweep directory, is not flown again: its stored files are linked (hard links, a copy where the
+file system has none) into the new trial's directory and its ``record.json`` gets the new key and
+spec plus ``"shared_from"`` (the directory it came from). What identifies a flight is its content
+key (:func:`flight_key`): the full description of what the trial function flies (scenario,
+controller, options, seed, duration, vehicle), never the label. Within one sweep, trials with the
+same content key are flown once, with or without the block.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
+import contextvars
 import functools
+import hashlib
 import json
 import math
 import multiprocessing
@@ -152,6 +166,24 @@ def make_specs(scenarios: Iterable[str], controllers: Iterable[str | tuple[str, 
             for s in scenarios for (label, ctrl, opts) in entries for seed in seeds]
 
 
+def flight_description(spec: TrialSpec, *, vehicle: str = "paper") -> dict:
+    """What :func:`run_real_trial` flies for ``spec`` (the label is only its name): the content of
+    :func:`flight_key`. A trial function on another vehicle passes it."""
+    return {"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed,
+            "duration_s": spec.duration_s, "controller_options": spec.controller_options, "vehicle": vehicle}
+
+
+def describes_flights(describe: Callable[[TrialSpec], dict]):
+    """Decorator of a trial function: ``describe(spec)`` is the flight it flies for ``spec`` (see
+    :func:`flight_description`), so that sweeps can share its stored trials. A trial function
+    without one never shares."""
+    def mark(trial_fn):
+        trial_fn.flight_description = describe
+        return trial_fn
+    return mark
+
+
+@describes_flights(flight_description)
 def run_real_trial(spec: TrialSpec):
     """The default trial function: one closed-loop flight in the MuJoCo simulator."""
     from pregme.sim.runner import run_trial
@@ -349,6 +381,7 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
             # Resuming must never mix trials of different settings under one name.
             raise ConfigError(f"out={str(out_dir)!r} already holds trial {spec.key} flown with other "
                               "settings (duration or controller options); use another output directory")
+    todo, copies = _share_flights(todo, out_dir, trial_fn)
     bar = _progress(len(specs), len(specs) - len(todo), progress, desc)
     try:
         if todo:
@@ -364,7 +397,100 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
                 _run_ray(todo, out_dir, trial_fn, address, bar)
     finally:
         bar.close()
-    return [load_record(trial_dir(out_dir, s)) for s in specs]
+    _link_copies(out_dir, copies, trial_fn)
+    records = [load_record(trial_dir(out_dir, s)) for s in specs]
+    _remember_flights(specs, records, trial_fn)
+    return records
+
+
+# ----------------------------------------------------------------------------------------------
+# Shared flights (module docstring): one flight per content key
+
+_SHARED: contextvars.ContextVar[dict | None] = contextvars.ContextVar("pregme_shared_flights", default=None)
+
+
+@contextlib.contextmanager
+def shared_flights():
+    """Within this block, every :func:`run_sweep` reuses the flights stored by the block's earlier
+    sweeps (any sweep directory) instead of flying them again. Yields the index: content key ->
+    stored trial directory."""
+    token = _SHARED.set({})
+    try:
+        yield _SHARED.get()
+    finally:
+        _SHARED.reset(token)
+
+
+def flight_key(spec: TrialSpec, trial_fn: Callable[[TrialSpec], Any]) -> str | None:
+    """The content key of the flight ``trial_fn`` flies for ``spec`` (a hash of its full description),
+    or None when the trial function does not describe its flights (:func:`describes_flights`)."""
+    describe = getattr(trial_fn, "flight_description", None)
+    if describe is None:
+        return None
+    text = json.dumps(_jsonable(describe(spec)), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _share_flights(todo: list[TrialSpec], out_dir: Path, trial_fn) -> tuple[list[TrialSpec], list]:
+    """Split the trials to run into those to fly (one per content key, none already stored in the
+    shared index) and ``(spec, source)`` pairs to link once the sources are stored (a source: a
+    stored directory, or a spec of this sweep)."""
+    index = _SHARED.get() or {}
+    fly: list[TrialSpec] = []
+    copies: list = []
+    first: dict[str, TrialSpec] = {}
+    for spec in todo:
+        key = flight_key(spec, trial_fn)
+        if key is None:
+            fly.append(spec)
+        elif key in index and (Path(index[key]) / "record.json").is_file():
+            copies.append((spec, Path(index[key])))
+        elif key in first:
+            copies.append((spec, first[key]))
+        else:
+            first[key] = spec
+            fly.append(spec)
+    return fly, copies
+
+
+def _link_copies(out_dir: Path, copies: list, trial_fn) -> None:
+    """Store each ``(spec, source)`` as a copy of its source's stored trial (module docstring)."""
+    for spec, source in copies:
+        src = source if isinstance(source, Path) else trial_dir(out_dir, source)
+        record = load_record(src)
+        if record["status"] == STATUS_ERROR:  # the source raised (maybe a lost worker): fly this one itself
+            _store(out_dir, _execute(trial_fn, spec))
+            continue
+        final = trial_dir(out_dir, spec)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp = final.parent / f".{final.name}.tmp-{os.getpid()}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        for f in src.iterdir():
+            if f.name != "record.json" and f.is_file():
+                try:
+                    os.link(f, tmp / f.name)
+                except OSError:
+                    shutil.copy2(f, tmp / f.name)
+        record.pop("dir")
+        record.update(key=spec.key, spec=_jsonable(asdict(spec)), shared_from=str(src))
+        (tmp / "record.json").write_text(json.dumps(record, indent=1, sort_keys=True))
+        try:
+            os.rename(tmp, final)
+        except OSError:  # stored meanwhile by another run of the same sweep: keep the first
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _remember_flights(specs: Sequence[TrialSpec], records: Sequence[dict], trial_fn) -> None:
+    """Put this sweep's stored flights into the shared index (when a :func:`shared_flights` block is open)."""
+    index = _SHARED.get()
+    if index is None:
+        return
+    for spec, record in zip(specs, records):
+        key = flight_key(spec, trial_fn)
+        if key is not None and record["status"] != STATUS_ERROR:
+            index.setdefault(key, record["dir"])
 
 
 def _run_threads(todo, out_dir, trial_fn, workers, bar) -> None:
