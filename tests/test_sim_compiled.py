@@ -204,10 +204,10 @@ def test_what_the_compiled_runner_does_not_fly_goes_to_the_python_runner():
 
 
 def test_a_module_built_for_another_mujoco_is_not_used(monkeypatch):
-    monkeypatch.setattr(_sim, "mujoco_version", lambda: 3_000_000)
+    monkeypatch.setattr(_sim, "mujoco_version", lambda: 3_000_000)  # 3.0.0 in the 3.5+ numbering
     r = run_trial("circle", "pregme", seed=0, duration_s=0.05)
     assert r.info["runner"] == "python"
-    assert r.info["runner_note"].startswith("pregme._sim was built against MuJoCo 3000000 but ")
+    assert r.info["runner_note"].startswith("pregme._sim was built against MuJoCo 3.0.0 but ")
 
 
 def test_the_threads_backend_stores_the_same_trials_and_resumes(tmp_path):

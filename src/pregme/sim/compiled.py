@@ -42,6 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from pregme.errors import ConfigError
+from pregme.sim.mujoco_compat import version_text
 from pregme.sim.plant import Plant  # bound at import: a test's substitute for pregme.sim.plant.Plant is no Plant
 
 # Stop codes of cpp/sim/trial.hpp (StopCode).
@@ -60,8 +61,8 @@ def _module():
         return None, f"pregme._sim is not built or does not load ({err})"
     built, loaded = _sim.mujoco_version(), _sim.mujoco_loaded_version()
     if built != loaded or mujoco.mj_version() != loaded:
-        return None, (f"pregme._sim was built against MuJoCo {built} but {loaded} is loaded; "
-                      "reinstall pregme to rebuild it")
+        return None, (f"pregme._sim was built against MuJoCo {version_text(built)} but "
+                      f"{version_text(mujoco.mj_version())} is loaded; reinstall pregme to rebuild it")
     return _sim, ""
 
 
