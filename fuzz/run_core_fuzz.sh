@@ -32,6 +32,10 @@ if [ "${PREGME_FUZZ_LIBFUZZER:-auto}" != "off" ] && command -v clang++ >/dev/nul
 else
   bin="$out/core_fuzz_driver"
   newest=$(ls -t fuzz/core_fuzz.cpp fuzz/driver.cpp cpp/include/pregme/*.hpp cpp/tests/paper_vehicle.hpp | head -1)
-  [ -x "$bin" ] && [ "$bin" -nt "$newest" ] || g++ "${flags[@]}" fuzz/core_fuzz.cpp fuzz/driver.cpp -o "$bin"
+  if ! { [ -x "$bin" ] && [ "$bin" -nt "$newest" ]; }; then
+    launcher=(); command -v ccache >/dev/null && launcher=(ccache)  # one object per file: ccache can reuse each
+    for src in core_fuzz driver; do "${launcher[@]}" g++ "${flags[@]}" -c "fuzz/$src.cpp" -o "$out/$src.o"; done
+    g++ "${flags[@]}" "$out/core_fuzz.o" "$out/driver.o" -o "$bin"
+  fi
   "$bin" "$seconds" "$seed"
 fi

@@ -118,6 +118,7 @@ def _write_ulogs(args) -> None:
 
 def _cmd_reproduce(args) -> int:
     from pregme.experiments.reproduce import QUICK_TRIALS, SCENARIOS, reproduce
+    from pregme.experiments.sweep import shared_flights
 
     _default_out(args)
     _check_positive(args, ("--trials", "--workers"))
@@ -126,12 +127,15 @@ def _cmd_reproduce(args) -> int:
         if s not in SCENARIOS:
             raise ConfigError(f"--scenarios={s!r} is not valid; expected some of {', '.join(SCENARIOS)}")
     start = time.perf_counter()
-    report = reproduce(args.out, n_trials=trials, quick=args.quick, scenarios=args.scenarios or SCENARIOS,
-                       extra=_extras(args), backend=args.backend, workers=args.workers,
-                       address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
-                       videos=args.videos, flight_comparison=args.flight_comparison,
-                       single_file=not args.linked_figures)
-    print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
+    with shared_flights() as share:
+        report = reproduce(args.out, n_trials=trials, quick=args.quick, scenarios=args.scenarios or SCENARIOS,
+                           extra=_extras(args), backend=args.backend, workers=args.workers,
+                           address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
+                           videos=args.videos, flight_comparison=args.flight_comparison,
+                           single_file=not args.linked_figures)
+    took = time.perf_counter() - start
+    print(f"wrote {report} in {took:.0f} s")
+    print(share.timing_line(took))
     _write_ulogs(args)
     return 0
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from pregme.errors import ConfigError
 from pregme.experiments import table as tables
-from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep
+from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep, shared_flights
 from pregme.plotting import figures
 from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
 
@@ -709,6 +709,7 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     return Section(MISMATCH_TITLE, text, figs)
 
 
+@shared_flights()  # a flight several sections need is flown once (sweep.shared_flights)
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
               backend: str = "process", workers: int | None = None, address: str | None = None,

@@ -369,6 +369,7 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
     dup = sorted(k for k, n in counts.items() if n > 1)
     if dup:
         raise ConfigError(f"specs contain duplicate trials: {', '.join(dup[:3])}")
+    start = time.perf_counter()
     out_dir = Path(out_dir)
     (out_dir / "trials").mkdir(parents=True, exist_ok=True)
     _remove_partial(out_dir, specs)
@@ -399,22 +400,45 @@ def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
         bar.close()
     _link_copies(out_dir, copies, trial_fn)
     records = [load_record(trial_dir(out_dir, s)) for s in specs]
-    _remember_flights(specs, records, trial_fn)
+    _remember_flights(specs, records, trial_fn, desc, len(todo), len(copies), time.perf_counter() - start)
     return records
 
 
 # ----------------------------------------------------------------------------------------------
 # Shared flights (module docstring): one flight per content key
 
-_SHARED: contextvars.ContextVar[dict | None] = contextvars.ContextVar("pregme_shared_flights", default=None)
+@dataclass
+class FlightShare:
+    """The open :func:`shared_flights` block: its index and what each of its sweeps did."""
+
+    #: content key (:func:`flight_key`) -> directory of a stored trial that flew it
+    index: dict[str, str] = field(default_factory=dict)
+    #: one entry per run_sweep: desc, trials, flown, shared (linked to a stored flight), seconds
+    sweeps: list[dict] = field(default_factory=list)
+
+    def timing_line(self, total_s: float) -> str:
+        """Where the time went, per sweep (by its ``desc``) and the rest (figures, tables, report)."""
+        parts = []
+        for sw in self.sweeps:
+            counts = f"{sw['trials']} trials: {sw['flown']} flown, {sw['shared']} shared"
+            parts.append(f"{sw['desc']} {sw['seconds']:.0f} s ({counts})")
+        rest = total_s - sum(sw["seconds"] for sw in self.sweeps)
+        return f"time per section: {'; '.join(parts)}; figures, tables and report {rest:.0f} s; total {total_s:.0f} s"
+
+
+_SHARED: contextvars.ContextVar[FlightShare | None] = contextvars.ContextVar("pregme_shared_flights", default=None)
 
 
 @contextlib.contextmanager
 def shared_flights():
     """Within this block, every :func:`run_sweep` reuses the flights stored by the block's earlier
-    sweeps (any sweep directory) instead of flying them again. Yields the index: content key ->
-    stored trial directory."""
-    token = _SHARED.set({})
+    sweeps (any sweep directory) instead of flying them again. Yields the :class:`FlightShare`; a
+    block opened inside another joins it. Also a decorator (``@shared_flights()``)."""
+    outer = _SHARED.get()
+    if outer is not None:
+        yield outer
+        return
+    token = _SHARED.set(FlightShare())
     try:
         yield _SHARED.get()
     finally:
@@ -435,7 +459,8 @@ def _share_flights(todo: list[TrialSpec], out_dir: Path, trial_fn) -> tuple[list
     """Split the trials to run into those to fly (one per content key, none already stored in the
     shared index) and ``(spec, source)`` pairs to link once the sources are stored (a source: a
     stored directory, or a spec of this sweep)."""
-    index = _SHARED.get() or {}
+    share = _SHARED.get()
+    index = share.index if share is not None else {}
     fly: list[TrialSpec] = []
     copies: list = []
     first: dict[str, TrialSpec] = {}
@@ -482,15 +507,18 @@ def _link_copies(out_dir: Path, copies: list, trial_fn) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _remember_flights(specs: Sequence[TrialSpec], records: Sequence[dict], trial_fn) -> None:
-    """Put this sweep's stored flights into the shared index (when a :func:`shared_flights` block is open)."""
-    index = _SHARED.get()
-    if index is None:
+def _remember_flights(specs: Sequence[TrialSpec], records: Sequence[dict], trial_fn, desc: str, flown: int,
+                      shared: int, seconds: float) -> None:
+    """Put this sweep's stored flights into the open :func:`shared_flights` block's index, and its counts."""
+    share = _SHARED.get()
+    if share is None:
         return
     for spec, record in zip(specs, records):
         key = flight_key(spec, trial_fn)
         if key is not None and record["status"] != STATUS_ERROR:
-            index.setdefault(key, record["dir"])
+            share.index.setdefault(key, record["dir"])
+    share.sweeps.append({"desc": desc, "trials": len(specs), "flown": flown, "shared": shared,
+                         "seconds": seconds})
 
 
 def _run_threads(todo, out_dir, trial_fn, workers, bar) -> None:
