@@ -62,6 +62,7 @@ class RigidBodyState:
     v_W: np.ndarray
     q_WB: np.ndarray
     omega_B: np.ndarray
+    f_B: np.ndarray = field(default_factory=lambda: np.zeros(3))  # specific force, FRD, m/s² (the accelerometer)
 
 
 class RigidBodyPlant:
@@ -107,7 +108,7 @@ class RigidBodyPlant:
         """At rest at ``p_W`` with the rotors at hover thrust."""
         q = np.asarray(q_WB, dtype=float)
         self.state = RigidBodyState(np.asarray(p_W, dtype=float).copy(), np.zeros(3), q / np.linalg.norm(q),
-                                    np.asarray(omega_B, dtype=float).copy())
+                                    np.asarray(omega_B, dtype=float).copy(), np.array([0.0, 0.0, -self.g]))
         self.rotor_thrust = np.full(4, self.mass * self.g / 4.0)
         self.t = 0.0
 
@@ -165,7 +166,9 @@ class RigidBodyPlant:
             y[6:10] = [v / nq for v in y[6:10]]
         y = np.array(y)
         self.t += duration_s
-        self.state = RigidBodyState(y[0:3].copy(), y[3:6].copy(), y[6:10].copy(), y[10:13].copy())
+        # the accelerometer at the end of the step: rotor thrust along -z_B and the external force, per unit mass
+        f_B = (np.array([0.0, 0.0, -float(self.rotor_thrust.sum())]) + quat_to_rot(y[6:10]).T @ fW) / self.mass
+        self.state = RigidBodyState(y[0:3].copy(), y[3:6].copy(), y[6:10].copy(), y[10:13].copy(), f_B)
 
 
 @dataclass
@@ -183,6 +186,7 @@ class RigidBodyFlight:
     rotor_cmd: np.ndarray      # (n, 4)
     diverged: bool             # tilt beyond 80°, |p − p_d| beyond 10 m, or a non-finite state
     info: dict = field(default_factory=dict)
+    attitude: np.ndarray | None = None   # (n, 3) true 2·q_v of q_WB (≈ roll, pitch, yaw for small angles), rad
 
     def peak(self, x: np.ndarray, t0: float, t1: float) -> float:
         m = (self.t >= t0) & (self.t < t1)
@@ -199,14 +203,17 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
         position_hz: float = 100.0, delay_s: float = 0.0, motor_tau_s: float | None = None,
         inertia_scale: float = 1.0, com_offset_B=(0.0, 0.0, 0.0), step_W=(0.0, 0.0, 0.0), step_at_s: float = 0.5,
         torque_step_B=(0.0, 0.0, 0.0), torque_at_s: float = 0.0, force_step_W=(0.0, 0.0, 0.0),
-        initial_omega_B=(0.0, 0.0, 0.0),
+        initial_omega_B=(0.0, 0.0, 0.0), hold_position: bool = False,
         physics_dt: float = 0.001, controller_vehicle: VehicleInfo | None = None, **options) -> RigidBodyFlight:
     """Fly registry controller ``controller`` (e.g. ``"pregme-tuned"``; ``options`` go to its
     factory) on a :class:`RigidBodyPlant` of ``vehicle`` from hover at (0, 0, −2) m.
 
     The setpoint steps by ``step_W`` (m, NED) at ``step_at_s`` (a new manoeuvre); a constant body
     torque ``torque_step_B`` (N·m) and world force ``force_step_W`` (N) act from ``torque_at_s``;
-    ``initial_omega_B`` (rad/s) kicks the start. The controller is told
+    ``initial_omega_B`` (rad/s) kicks the start. ``hold_position``: position and velocity are held
+    between the ``position_hz`` samples (as the simulator's motion capture; default: exact at every
+    tick, which only a controller that reads them between samples can tell). The accelerometer reads
+    the true specific force (``RigidBodyState.f_B``). The controller is told
     ``controller_vehicle`` (default ``vehicle``); the plant's lag, inertia and centre of mass may
     differ (``motor_tau_s``, ``inertia_scale``, ``com_offset_B``). Stops early (``diverged``) when
     the tilt passes 80°, the position error 10 m, or a state is not finite.
@@ -229,6 +236,8 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
     history: list[RigidBodyState] = []
     rows = {k: np.full((n, 3), np.nan) for k in ("p_W", "p_err", "q_err_v", "rho_p", "beta_p", "rho_q", "beta_q")}
     rotor = np.full((n, 4), np.nan)
+    attitude = np.full((n, 3), np.nan)
+    held = None
     t_arr = np.arange(n) * dt
     diverged = False
     last_sample = -1
@@ -243,11 +252,14 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
         sample = math.floor(t * pos + 1e-9)
         new = sample != last_sample
         last_sample = sample
+        if new or held is None:
+            held = s
         p_d = p0 + (step if t >= step_at_s else 0.0)
         new_manoeuvre = t >= step_at_s and not stepped and np.any(step != 0)
         stepped = stepped or t >= step_at_s
-        sensors = SensorData(t=t, p_W=s.p_W, v_W=s.v_W, q_WB=s.q_WB, omega_B=s.omega_B,
-                             accel_B=np.array([0.0, 0.0, -plant.g]), joint_pos=np.zeros(6), joint_vel=np.zeros(6),
+        pv = held if hold_position else s
+        sensors = SensorData(t=t, p_W=pv.p_W, v_W=pv.v_W, q_WB=s.q_WB, omega_B=s.omega_B,
+                             accel_B=s.f_B.copy(), joint_pos=np.zeros(6), joint_vel=np.zeros(6),
                              mocap_stamp=t, mocap_new=new)
         ref = Reference(p_W=p_d, new_manoeuvre=bool(new_manoeuvre))
         if k == 0:
@@ -262,6 +274,8 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
         if "q_err_v" in log:
             rows["q_err_v"][k] = log["q_err_v"]
         rotor[k] = cmd.rotor_thrust_N
+        q = plant.state.q_WB
+        attitude[k] = 2.0 * np.sign(q[0] or 1.0) * q[1:]
         on = t >= torque_at_s
         plant.step(cmd.rotor_thrust_N, dt, torque_B=np.asarray(torque_step_B, dtype=float) * on,
                    force_W=np.asarray(force_step_W, dtype=float) * on)
@@ -277,7 +291,7 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
                            rows["rho_p"][cut], rows["beta_p"][cut], rows["rho_q"][cut], rows["beta_q"][cut],
                            rotor[cut], diverged,
                            {"controller": controller, "motor_tau_s": plant.tau_m, "attitude_hz": att,
-                            "position_hz": pos, "delay_s": delay})
+                            "position_hz": pos, "delay_s": delay}, attitude[cut])
 
 
 def simulated_stable(flight: RigidBodyFlight, *, decay: float = 0.9) -> bool:
