@@ -308,3 +308,27 @@ def simulated_stable(flight: RigidBodyFlight, *, decay: float = 0.9) -> bool:
         raise ConfigError("duration_s: a stability verdict needs at least 3 s of flight by a controller that "
                           "logs q_err_v (the PreGME family)")
     return late <= decay * early or late < 1e-12
+
+
+def kick_response_stable(flight: RigidBodyFlight, *, decay: float = 0.9, settled: float = 0.1) -> bool:
+    """The simulation's stability verdict for any controller (it reads the true attitude, so a peer
+    without an attitude-error log is judged too), after a transient perturbation at t = 0: not
+    diverged, and the attitude's largest component peaks over the last second at most ``decay``
+    times its peak over the second after the first, or at most ``settled`` times its peak over the
+    first second. The second clause admits a response that has settled into a residual far below
+    the kick's: the slow position modes of a stable cascade, and the sub-0.03° limit cycle of PX4's
+    ``limitTilt`` corner case (a tilt below √FLT_EPSILON rad is turned towards x), which INDI's
+    outer loop shares."""
+    if flight.diverged:
+        return False
+    T = flight.t[-1]
+    if flight.attitude is None or T < 2.9:
+        raise ConfigError("duration_s: a stability verdict needs at least 3 s of flight")
+    a = np.max(np.abs(flight.attitude), axis=1)
+
+    def peak(t0, t1):
+        m = (flight.t >= t0) & (flight.t < t1)
+        return float(np.max(a[m]))
+
+    first, early, late = peak(0.0, 1.0), peak(1.0, 2.0), peak(T - 1.0, T + 1.0)
+    return late <= decay * early or late <= settled * first
