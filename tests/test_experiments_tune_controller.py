@@ -33,8 +33,9 @@ def bowl_trial(spec: TrialSpec):
 
 
 def tune(out, **kw):
+    """A bowl search from the defaults alone (the shipped presets as starts: test_starts_* below)."""
     args = dict(iterations=4, population=6, n_seeds=2, scenarios=("circle", "figure8"), trial_fn=bowl_trial,
-                backend="serial", progress=False)
+                backend="serial", progress=False, starts=[("defaults", SPACE.defaults())])
     return tc.run_controller_tuning("px4", out, **{**args, **kw})
 
 
@@ -46,9 +47,12 @@ def test_the_search_improves_on_the_defaults_and_flies_training_seeds_only(tmp_p
     assert FLOWN and all(s.seed >= TRAINING_SEED_BASE for s in FLOWN)
     # the search's 2 seeds, then the confirmation's 4 more
     assert {s.seed for s in FLOWN} == set(range(TRAINING_SEED_BASE, TRAINING_SEED_BASE + 2 + tc.CONFIRM_SEEDS))
-    # the budget: evaluations x scenarios x seeds, + the confirmation: top 3 x scenarios x 4 seeds
-    assert len(FLOWN) == 4 * 6 * 2 * 2 + tc.CONFIRM_TOP * 2 * tc.CONFIRM_SEEDS
-    assert record["budget"]["confirmation_flights"] == tc.CONFIRM_TOP * 2 * tc.CONFIRM_SEEDS
+    # the budget: (the start + evaluations) x scenarios x seeds, + the confirmation: the top 3 and the
+    # start (not among them here) x scenarios x 4 seeds
+    assert not record["start"]["kept"] and record["start"]["from"] == "defaults"
+    assert len(FLOWN) == (1 + 4 * 6) * 2 * 2 + (tc.CONFIRM_TOP + 1) * 2 * tc.CONFIRM_SEEDS
+    assert record["budget"]["confirmation_flights"] == (tc.CONFIRM_TOP + 1) * 2 * tc.CONFIRM_SEEDS
+    assert record["objective_cm"] <= record["start"]["objective_cm"] and record["never_worse_than_start"]
     records = load_sweep(tmp_path)
     assert all(r["spec"]["seed"] >= TRAINING_SEED_BASE for r in records)
     for v in record["values"].values():
@@ -135,9 +139,9 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
     assert main(["tune", "--controller", "indi", "--iterations", "1", "--population", "2", "--seeds", "1",
                  "--scenarios", "circle", "--scored", "0.5", "--backend", "serial", "--no-progress",
                  "--out", str(tmp_path)]) == 0
-    assert "indi: best objective" in capsys.readouterr().out
+    assert "indi (tuned): best objective" in capsys.readouterr().out
     record = json.loads((tmp_path / "indi-tuned.json").read_text())
-    (r,) = [r for r in load_sweep(tmp_path) if r["spec"]["label"] == "indi-g000-c00"]
+    (r,) = [r for r in load_sweep(tmp_path) if r["spec"]["label"] == "indi-tuned-s0-g000-c00"]
     assert r["spec"]["duration_s"] == 5.5 and r["spec"]["seed"] == TRAINING_SEED_BASE
     assert r["status"] == "OK" and 0.0 <= r["metrics"]["band_violation_frac"] <= 1.0
     assert record["budget"]["durations_s"] == {"circle": 5.5}
@@ -213,8 +217,8 @@ def test_the_certify_gate_restricts_the_pregme_family_only_and_refuses_the_paper
     assert b2(space.options(space.defaults()))[0] is False
 
 
-def test_the_gate_is_on_by_default_for_the_family_and_a_refused_candidate_is_never_the_result(tmp_path,
-                                                                                              monkeypatch):
+def test_the_full_gate_on_the_robust_row_of_the_family_and_a_refused_candidate_is_never_the_result(tmp_path,
+                                                                                                  monkeypatch):
     """pregme's real gate replaced by a known rule (position.K <= 2): what the tuner does with it."""
     space = parameter_space("pregme")
     calls = []
@@ -236,19 +240,21 @@ def test_the_gate_is_on_by_default_for_the_family_and_a_refused_candidate_is_nev
                                series={"t": np.zeros(1)},
                                metrics={"mean_err_cm": 5.0 - k, "band_violation_frac": 0.0})  # better with K up
 
-    record = tc.run_controller_tuning("pregme", tmp_path, iterations=3, population=4, n_seeds=1,
-                                      scenarios=("circle",), trial_fn=trial, backend="serial", progress=False)
+    kw = dict(iterations=3, population=4, n_seeds=1, scenarios=("circle",), trial_fn=trial, backend="serial",
+              progress=False, starts=[("defaults", space.defaults())])
+    record = tc.run_controller_tuning("pregme", tmp_path, row="robust", gate_checks=tc.GATE_CHECKS, **kw)
     assert calls and flown and all(s.controller_options["position"]["K"][0] <= 2.0 for s in flown)
     assert record["values"]["position.K"] <= 2.0  # the objective pulls up; the gate holds it
     gate_record = record["optimiser"]["certify_gate"]
     assert gate_record["checks"] == list(tc.GATE_CHECKS) and gate_record["left_out"] == []
-    assert "handicap" in gate_record["rule"]
+    assert gate_record["one_sided_extras"] == ["theorems", "feasibility"] and "handicap" in gate_record["rule"]
     assert space.defaults()["position.K"] > 2.0 and record["start_values"]["position.K"] <= 2.0
-    assert record["start"]["from"] == "certified-start search"  # the refused defaults were never flown
-    off = tc.run_controller_tuning("pregme", tmp_path / "off", iterations=3, population=4, n_seeds=1,
-                                   scenarios=("circle",), trial_fn=trial, backend="serial", progress=False,
-                                   reject=None)
+    # the refused defaults were never flown; the provenance says that no start passed
+    assert record["start"]["none_passes_gate"] and record["start"]["from"].startswith("certified-start search")
+    assert "--row robust" in record["command"] and "--gate-checks theorems margins feasibility" in record["command"]
+    off = tc.run_controller_tuning("pregme", tmp_path / "off", **kw)   # row tuned: no gate
     assert off["optimiser"]["certify_gate"] is None and off["optimiser"]["rejected"] == 0
+    assert off["row"] == "tuned" and off["label"] == "pregme (tuned)"
 
 
 def test_every_shipped_preset_validates_against_its_space_and_carries_its_provenance():
@@ -344,23 +350,28 @@ def test_a_tiny_full_gate_tuning_of_pregme_flies_and_its_result_passes_certify(t
     from pregme.sim.plant import Plant
 
     kw = dict(n_seeds=1, scenarios=("circle",), sigma0=0.05, trial_fn=_flat_trial, backend="serial", progress=False)
-    record = tc.run_controller_tuning("pregme", tmp_path / "on", iterations=2, population=4, **kw)
+    record = tc.run_controller_tuning("pregme", tmp_path / "on", iterations=2, population=4, row="robust",
+                                      gate_checks=tc.GATE_CHECKS, **kw)
     info = Plant(vehicle="paper").vehicle_info
     cert = certify(make_controller("pregme", info, **record["controller_options"]).config, info)
     assert cert.ok, cert.failures()
     opt = record["optimiser"]
-    assert opt["certify_gate"]["checks"] == list(tc.GATE_CHECKS)  # the full gate is the default
+    assert opt["certify_gate"]["checks"] == list(tc.GATE_CHECKS)
     assert opt["theorem_repair"]["name"] == "theorems" and opt["theorem_repair"]["margin"] == tc.REPAIR_MARGIN
     assert opt["repaired"] > 0 and sum(h["flown"] for h in record["history"]) > 0
-    assert "--gate-checks" not in record["command"] and "repair" not in record["command"]
-    with pytest.raises(ConfigError, match="no candidate of pregme was flown"):  # what the repair changes
-        tc.run_controller_tuning("pregme", tmp_path / "off", iterations=1, population=4, repair=None, **kw)
+    assert "repair" not in record["command"]
+    # what the repair changes: without it the full gate refuses every search candidate (the starts fly)
+    off = tc.run_controller_tuning("pregme", tmp_path / "off", iterations=1, population=4, repair=None, row="robust",
+                                   gate_checks=tc.GATE_CHECKS, starts=[tc.fallback_start(parameter_space("pregme"))],
+                                   **kw)
+    assert sum(h["flown"] for h in off["history"]) == 0 and off["start"]["kept"]
 
 
 def test_the_repair_is_off_where_the_gate_leaves_the_theorems_out(tmp_path):
     record = tc.run_controller_tuning("pregme", tmp_path, iterations=1, population=4, n_seeds=1,
                                       scenarios=("circle",), sigma0=0.05, trial_fn=_flat_trial, backend="serial",
-                                      progress=False, gate_checks=("feasibility",))
+                                      progress=False, row="robust", gate_checks=("margins", "feasibility"),
+                                      starts=[tc.fallback_start(parameter_space("pregme"))])
     assert record["optimiser"]["theorem_repair"] is None and record["optimiser"]["repaired"] == 0
     assert tc.theorem_repair("px4") is None
 
@@ -437,4 +448,117 @@ def test_the_gate_with_scenarios_judges_their_coupling_and_refuses_what_cannot_f
 ])
 def test_bad_gate_scenarios_name_the_parameter(tmp_path, kw, match):
     with pytest.raises(ConfigError, match=match):
-        tc.run_controller_tuning("pregme", tmp_path, iterations=1, population=2, trial_fn=lambda s: None, **kw)
+        tc.run_controller_tuning("pregme", tmp_path, iterations=1, population=2, trial_fn=lambda s: None,
+                                 row="robust", **kw)
+
+
+# ------------------------------------------------------------------------------------------------
+# Issue 25: two rows (tuned, robust) for every controller, never worse than the start, convergence
+
+
+def test_the_start_is_kept_when_the_search_does_worse(tmp_path):
+    """A stub objective whose minimum is the start itself: every search candidate is worse, so the
+    result is the start, with the start's own objective over the same flights."""
+    start = SPACE.defaults()
+    at = SPACE.to_unit(start)
+
+    def trial(spec):
+        u = SPACE.to_unit(SPACE.values_of(spec.controller_options))
+        err = 1.0 + 10.0 * float(np.sum((u - at) ** 2)) + 0.01 * (spec.seed - TRAINING_SEED_BASE)
+        return SyntheticResult(spec.scenario, spec.controller, spec.seed, "OK", "", 1.0, 0.0,
+                               series={"t": np.zeros(1)}, metrics={"mean_err_cm": err, "band_violation_frac": 0.0})
+
+    record = tune(tmp_path, trial_fn=trial)
+    assert record["start"]["kept"] and record["values"] == start and record["never_worse_than_start"]
+    assert record["objective_cm"] == record["start"]["objective_cm"]
+    assert record["optimiser"]["search_best_cm"] > record["start"]["search_objective_cm"]  # the search did worse
+    assert record["found_at"]["generation"] == -1
+
+
+def test_the_start_is_the_best_of_the_defaults_and_shipped_presets_that_pass_the_gate(tmp_path):
+    """px4: the defaults (MPC_XY_P 0.95) and the shipped tuner preset (1.72) are both starts; a gate
+    refusing MPC_XY_P > 1.5 leaves the defaults; without it the bowl prefers the better one."""
+    names = [n for n, _ in tc.start_candidates("px4", SPACE, SPACE.defaults())]
+    assert names == ["defaults", "shipped preset presets/tuned/px4.json"]
+    kw = dict(starts=None, iterations=1, population=2, confirm_seeds=0)
+    gated = tune(tmp_path / "gated", reject=lambda o: (o["MPC_XY_P"] <= 1.5, max(0.0, o["MPC_XY_P"] - 1.5), []), **kw)
+    cands = {c["name"]: c for c in gated["start"]["candidates"]}
+    assert not cands["shipped preset presets/tuned/px4.json"]["passes_gate"] and cands["defaults"]["passes_gate"]
+    assert gated["start"]["from"] == "defaults" and not gated["start"]["none_passes_gate"]
+    free = tune(tmp_path / "free", **kw)
+    costs = {c["name"]: c["cost_cm"] for c in free["start"]["candidates"]}
+    assert free["start"]["from"] == min(costs, key=costs.get)
+    assert free["budget"]["start_evaluations"] == 2
+
+
+def test_the_robust_row_gates_every_controller_by_its_margins():
+    reject, checks = tc.row_gate("px4", "robust")
+    ok, deficit, failures = reject(SPACE.options(SPACE.defaults()))
+    assert checks == ["margins"] and not ok and deficit > 0   # PX4's defaults: pitch phase margin 29.2 deg
+    assert failures == ["attitude[y]: phase margin 29.2 deg < 30 deg"]
+    indi = parameter_space("indi")
+    reject, _ = tc.row_gate("indi", "robust")
+    assert reject(indi.options(indi.defaults(tc_vehicle())))[0]
+    assert tc.row_gate("px4", "tuned") == (None, []) and tc.row_gate("pregme", "tuned") == (None, [])
+    assert tc.row_gate("pregme", "robust")[1] == ["margins"]
+    with pytest.raises(ConfigError, match="only 'margins'"):
+        tc.row_gate("px4", "robust", checks=("margins", "theorems"))
+    with pytest.raises(ConfigError, match="row='tuned'"):
+        tc.row_gate("pregme", "tuned", checks=("margins",))
+    with pytest.raises(ConfigError, match="expected 'margins'"):
+        tc.row_gate("pregme", "robust", checks=("theorems",))
+    with pytest.raises(ConfigError, match="row='best' is not valid"):
+        tc.row_gate("px4", "best")
+
+
+def tc_vehicle():
+    from pregme.sim.plant import Plant
+    return Plant(vehicle="paper").vehicle_info
+
+
+def test_two_search_seeds_record_their_curves_agreement_and_a_figure(tmp_path):
+    record = tc.run_row("px4", tmp_path, search_seeds=(0, 1), iterations=3, population=4, n_seeds=2,
+                        scenarios=("circle",), trial_fn=bowl_trial, backend="serial", progress=False,
+                        starts=[("defaults", SPACE.defaults())])
+    stored = json.loads((tmp_path / "px4-tuned.json").read_text())
+    assert stored["agreement"] == record["agreement"] and len(stored["searches"]) == 2
+    a = record["agreement"]
+    objs = [s["objective_cm"] for s in record["searches"]]
+    assert a["search_seeds"] == [0, 1] and a["objectives_cm"] == objs
+    assert a["spread"] == pytest.approx((max(objs) - min(objs)) / min(objs)) and a["agree"] == (a["spread"] <= 0.05)
+    assert record["objective_cm"] == min(objs)
+    for s in record["searches"]:
+        rows = np.asarray(s["curve"])
+        assert len(rows) == 1 + 3 * 4 and list(rows[:, 0]) == list(range(1, 14))
+        assert np.all(np.diff(rows[:, 2]) <= 0)   # the best so far never rises
+    assert (tmp_path / "px4-tuned-search0.json").exists() and (tmp_path / "px4-tuned-search1.json").exists()
+    assert (tmp_path / "px4-tuned-convergence.png").stat().st_size > 1000
+    assert "--search-seed 0 1" in record["command"]
+    with pytest.raises(ConfigError, match="search_seeds"):
+        tc.run_row("px4", tmp_path, search_seeds=(1, 1), trial_fn=bowl_trial)
+
+
+def test_the_robust_row_preset_loads_as_its_row(tmp_path):
+    tune(tmp_path, iterations=1, population=2, confirm_seeds=0, row="robust", reject=lambda o: (True, 0.0, []))
+    label, controller, _ = tc.load_preset(tmp_path / "px4-robust.json")
+    assert (label, controller) == ("px4 (robust)", "px4")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--search-seed", "-1"], "--search-seed=-1 is not valid; expected integers >= 0"),
+    (["--search-seed", "2", "2"], "--search-seed=2 2 is not valid; expected distinct seeds"),
+    (["--gate-checks", "margins"], "gate_checks=['margins'] is not valid for row='tuned'"),
+    (["--row", "robust", "--gate-checks", "theorems"], "gate_checks=['theorems'] is not valid; expected 'margins'"),
+    (["--row", "robust", "--gate-checks", "margins", "feasibility"], "is not valid for px4: only 'margins'"),
+])
+def test_row_and_search_seed_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert main(["tune", "--controller", "px4", "--iterations", "1"] + argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_an_unknown_row_is_one_line_and_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["tune", "--row", "best", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert exit_.value.code == 2 and "argument --row: invalid choice: 'best'" in err and len(err.splitlines()) == 1

@@ -142,18 +142,28 @@ def _cmd_tune(args) -> int:
     from pregme.experiments import tune_controller as tc
 
     _check_positive(args, ("--iterations", "--population", "--seeds", "--sigma", "--workers", "--scored"))
-    out = args.out if args.out is not None else Path("results/tune") / args.controller
+    for seed in args.search_seed:
+        if seed < 0:
+            raise ConfigError(f"--search-seed={seed} is not valid; expected integers >= 0")
+    if len(set(args.search_seed)) != len(args.search_seed):
+        raise ConfigError(f"--search-seed={' '.join(map(str, args.search_seed))} is not valid; expected distinct seeds")
+    default_out = args.controller if args.row == "tuned" else f"{args.controller}-{args.row}"
+    out = args.out if args.out is not None else Path("results/tune") / default_out
     start = time.perf_counter()
-    record = tc.run_controller_tuning(
-        args.controller, out, iterations=args.iterations, population=args.population,
-        n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS), scored_s=args.scored,
-        sigma0=args.sigma, search_seed=args.search_seed, workers=args.workers, backend=args.backend,
-        progress=not args.no_progress, gate_checks=tuple(args.gate_checks),
+    record = tc.run_row(
+        args.controller, out, search_seeds=tuple(args.search_seed), row=args.row, iterations=args.iterations,
+        population=args.population, n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS),
+        scored_s=args.scored, sigma0=args.sigma, workers=args.workers, backend=args.backend,
+        progress=not args.no_progress, gate_checks=None if args.gate_checks is None else tuple(args.gate_checks),
         repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin,
         confirm_seeds=args.confirm_seeds, confirm_top=args.confirm_top, gate_scenarios=tuple(args.gate_scenarios))
-    print(f"{args.controller}: best objective {record['objective_cm']:.3f} cm after "
-          f"{record['budget']['evaluations']} evaluations; wrote {out / (args.controller + '-tuned.json')} "
-          f"in {time.perf_counter() - start:.0f} s")
+    agreement = record["agreement"]
+    agree = ("" if agreement is None else f"; {len(agreement['search_seeds'])} searches within "
+             f"{100 * agreement['spread']:.1f} % ({'agree' if agreement['agree'] else 'DO NOT agree'} at "
+             f"{100 * agreement['tolerance']:g} %)")
+    print(f"{record['label']}: best objective {record['objective_cm']:.3f} cm (start {record['start']['from']}: "
+          f"{record['start']['objective_cm']:.3f} cm) after {record['budget']['evaluations']} evaluations{agree}; "
+          f"wrote {out / tc.preset_name(args.controller, args.row)} in {time.perf_counter() - start:.0f} s")
     return 0
 
 
@@ -196,9 +206,10 @@ def register(subparsers) -> None:
                                            "objective and budget for every controller)",
                               description="CMA-ES over the controller's parameter space (pregme.controllers.space) "
                                           "in its unit cube, objective: the common trial cost over the paper's six "
-                                          "scenarios on training seeds (>= 1000000) only; the PreGME family's "
-                                          "candidates must pass the extended checker (pregme.control.certify) "
-                                          "first (pregme.experiments.tune_controller).")
+                                          "scenarios on training seeds (>= 1000000) only, from the best of the "
+                                          "defaults and shipped presets; --row robust: every candidate must pass "
+                                          "the discrete-time margins first, every controller alike "
+                                          "(pregme.experiments.tune_controller).")
     p.add_argument("--controller", default="pregme", metavar="NAME",
                    help="the controller to tune (default pregme); one with a parameter space")
     p.add_argument("--out", type=Path, default=None, help="output directory (default results/tune/NAME)")
@@ -214,10 +225,16 @@ def register(subparsers) -> None:
                    help="fly each scenario only S s into its scored window (default: all of it)")
     p.add_argument("--sigma", type=float, default=tc.SIGMA0,
                    help=f"initial CMA-ES step in the unit cube (default {tc.SIGMA0:g})")
-    p.add_argument("--search-seed", type=int, default=0, help="seed of the search")
-    p.add_argument("--gate-checks", nargs="+", choices=tc.GATE_CHECKS, default=list(tc.GATE_CHECKS),
-                   help="the checks of pregme.control.certify a PreGME-family candidate must pass before it "
-                        "flies (default: all three; the peers have no gate)")
+    p.add_argument("--search-seed", type=int, nargs="+", default=[0], metavar="N",
+                   help="seed of the search; several: independent searches, the row's preset is the best and "
+                        "records their agreement (default 0)")
+    p.add_argument("--row", choices=tc.ROWS, default="tuned",
+                   help="tuned: every candidate flies (only flights count); robust: every candidate must first "
+                        "pass the discrete-time margins (6 dB / 30 deg / 10 ms), the same gate for every "
+                        "controller (default tuned)")
+    p.add_argument("--gate-checks", nargs="+", choices=tc.GATE_CHECKS, default=None,
+                   help="the robust row's checks (default: margins); a PreGME-family controller may add "
+                        "theorems and feasibility, which no peer has (a one-sided gate, so recorded as such)")
     p.add_argument("--gate-scenarios", nargs="+", default=[], metavar="NAME",
                    help="also the feasibility of these scenarios ('all': the paper's six) with the coupling of "
                         "each candidate's nominal flight (about 1 s a scenario and candidate; default: none)")

@@ -112,7 +112,15 @@ from pregme.experiments.sweep import TRAINING_SEED_BASE, TrialSpec, run_real_tri
 TRAINING_SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
 FAILURE_PENALTY_CM = 1000.0
 BAND_WEIGHT_CM = 10.0
-ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 2, 0.2
+ITERATIONS, POPULATION, N_SEEDS, SIGMA0 = 20, 8, 3, 0.2
+#: The two tuned rows of every controller, at the same budget: ``tuned`` flies every candidate (only
+#: flights count); ``robust`` flies only candidates that pass the discrete-time margins (every
+#: controller alike; :data:`ROBUST_CHECKS`).
+ROWS = ("tuned", "robust")
+ROBUST_CHECKS = ("margins",)
+#: Two searches (different ``--search-seed``) agree when their training objectives are within this
+#: fraction of the lower one.
+AGREEMENT_TOL = 0.05
 #: The confirmation (every controller): the CONFIRM_TOP best flown candidates fly CONFIRM_SEEDS more
 #: training seeds, and the result is the best over all its flights.
 CONFIRM_SEEDS, CONFIRM_TOP = 4, 3
@@ -129,6 +137,16 @@ CONFIRM_TEXT = ("after the search, the confirm_top best distinct flown candidate
                 "the further training seeds listed; each one's cost is its mean over all its flights (a failed "
                 "flight costs failure_penalty_cm), and the result is the lowest; the same rule for every "
                 "controller")
+PEER_GATE_TEXT = ("pregme.controllers.peer_margins.analyse_peer_margins(controller, vehicle, **options): the "
+                  "discrete-time margins >= 6 dB / 30 deg / 10 ms of the linearised loop (position samples at 100 Hz, "
+                  "the vehicle's motor lag, the controller's own inner rates), the PreGME family's thresholds and "
+                  "timing: a candidate that fails it is not flown and costs failure_penalty_cm x (1 + log1p(deficit))")
+START_TEXT = ("the start is the best, on the search's training flights, of the defaults and the shipped presets "
+              "(the tuner's preset of this controller and, for the PreGME family, the hand-derived 'tuned') that pass "
+              "the row's gate; every start that passes is flown and stays a candidate, the best start flies the "
+              "confirmation too, so the result (the lowest mean over the same flights) is never worse than it; "
+              "where none passes, the start is the first candidate of a deficit-only search (nothing flown) and "
+              "none_passes_gate says so")
 FEASIBLE_START_GENERATIONS = 60
 #: The theorem repair (:func:`theorem_repair`): how far inside each bound it moves a candidate, and
 #: the largest margin allowed; passes of (check, raise) before the gate decides.
@@ -150,10 +168,17 @@ FALLBACK_PRESET = "tuned"
 CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
 
 
-def tuned_label(controller: str) -> str:
-    """The row name of ``controller``'s tuned preset in every table, e.g. ``"px4 (tuned)"`` (the
-    registered ``pregme-tuned`` is a hand-picked preset, not this tuner's result)."""
-    return f"{controller} (tuned)"
+def tuned_label(controller: str, row: str = "tuned") -> str:
+    """The row name of ``controller``'s tuned preset in every table, e.g. ``"px4 (tuned)"`` or, for
+    the margins-gated row, ``"px4 (robust)"`` (the registered ``pregme-tuned`` is a hand-picked
+    preset, not this tuner's result)."""
+    _check_row(row)
+    return f"{controller} ({row})"
+
+
+def _check_row(row) -> None:
+    if row not in ROWS:
+        raise ConfigError(f"row={row!r} is not valid; expected one of: {', '.join(ROWS)}")
 
 
 def tuned_controller_of(label: str) -> str | None:
@@ -232,17 +257,21 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 
 
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
-                   scenarios, scored_s, sigma0: float, search_seed: int, gate_checks=None, repair=None,
+                   scenarios, scored_s, sigma0: float, search_seed, gate_checks=None, repair=None,
                    theorems_gated: bool = False, confirm_seeds: int = CONFIRM_SEEDS,
-                   confirm_top: int = CONFIRM_TOP, gate_scenarios=()) -> str:
-    """The command line that reruns this search."""
+                   confirm_top: int = CONFIRM_TOP, gate_scenarios=(), row: str = "tuned") -> str:
+    """The command line that reruns this search (``search_seed``: one seed or several)."""
+    seeds = [search_seed] if isinstance(search_seed, int) else list(search_seed)
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
-            str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed", str(search_seed)]
+            str(population), "--seeds", str(n_seeds), "--sigma", f"{sigma0:g}", "--search-seed",
+            *[str(x) for x in seeds]]
+    if row != "tuned":
+        argv += ["--row", row]
     if tuple(scenarios) != TRAINING_SCENARIOS:
         argv += ["--scenarios", *scenarios]
     if scored_s is not None:
         argv += ["--scored", f"{scored_s:g}"]
-    if gate_checks is not None and tuple(gate_checks) != GATE_CHECKS:
+    if gate_checks is not None and row == "robust" and tuple(gate_checks) != ROBUST_CHECKS:
         argv += ["--gate-checks", *gate_checks]
     if theorems_gated and repair is None:
         argv += ["--no-repair"]
@@ -257,25 +286,63 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
     return shlex.join(argv + ["--out", str(out_dir)])
 
 
+def preset_name(controller: str, row: str = "tuned") -> str:
+    """File name of a tuning result: ``<controller>-tuned.json`` or ``<controller>-robust.json``."""
+    _check_row(row)
+    return f"{controller}-{row}.json"
+
+
+def _values_key(values: dict) -> str:
+    import hashlib
+    return hashlib.sha1(json.dumps(values, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def start_candidates(controller: str, space, defaults: dict) -> list[tuple[str, dict]]:
+    """Where a search may start: the defaults, the shipped tuner preset of ``controller`` (any row)
+    and, for the PreGME family, the hand-derived ``tuned`` preset; each inside the space, distinct."""
+    out = [("defaults", defaults)]
+    root = resources.files("pregme.experiments").joinpath(PRESET_DIR)
+    if root.is_dir():
+        for entry in sorted(root.iterdir(), key=lambda p: p.name):
+            if entry.name in (f"{controller}.json", f"{controller}-robust.json"):
+                record = json.loads(entry.read_text())
+                try:
+                    out.append((f"shipped preset {PRESET_DIR}/{entry.name}", space.check(record["values"])))
+                except (ConfigError, KeyError):
+                    pass
+    fallback = fallback_start(space)
+    if fallback is not None:
+        out.append((f"preset {fallback[0]!r}", fallback[1]))
+    unique, seen = [], set()
+    for name, values in out:
+        key = _values_key(values)
+        if key not in seen:
+            seen.add(key)
+            unique.append((name, values))
+    return unique
+
+
 def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATIONS, population: int = POPULATION,
                           n_seeds: int = N_SEEDS, scenarios=TRAINING_SCENARIOS, scored_s: float | None = None,
                           sigma0: float = SIGMA0, search_seed: int = 0, workers: int | None = None,
-                          backend: str = "process", progress: bool = True, trial_fn=None, reject="certify",
-                          vehicle: str = "paper", gate_checks=GATE_CHECKS, repair="theorems",
+                          backend: str = "process", progress: bool = True, trial_fn=None, reject="row",
+                          row: str = "tuned", vehicle: str = "paper", gate_checks=None, repair="theorems",
                           repair_margin: float = REPAIR_MARGIN, confirm_seeds: int = CONFIRM_SEEDS,
-                          confirm_top: int = CONFIRM_TOP, gate_scenarios=()) -> dict:
-    """Tune ``controller`` as the module docstring says; returns the preset record (also written).
+                          confirm_top: int = CONFIRM_TOP, gate_scenarios=(), starts=None,
+                          write: bool = True) -> dict:
+    """Tune ``controller`` for ``row`` as the module docstring says; returns the preset record (also
+    written to ``out_dir/<controller>-<row>.json`` unless ``write`` is False).
 
     Parameters
     ----------
     controller : str
         A registered controller with a parameter space.
     out_dir : path
-        Output directory (flights, ``<controller>-tuned.json``).
+        Output directory (flights, the preset).
     iterations, population : int
         CMA-ES generations (>= 1) and candidates per generation (>= 2).
     n_seeds : int
-        Training flights per scenario and candidate.
+        Training flights per scenario and candidate (default 3).
     scenarios : sequence of str
         Training scenarios (default the paper's six).
     scored_s : float or None
@@ -286,25 +353,31 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         Seed of the search's own generator.
     trial_fn : callable, optional
         Replaces the simulator (tests); default :func:`tuning_trial`.
-    reject : callable, "certify" or None
-        ``reject(options) -> (ok, deficit, failures)``: candidates not to fly (module docstring).
-        Default ``"certify"``: :func:`certify_gate` (the extended checker for
-        :data:`CERTIFIED_FAMILY`, no gate for the others); None: no gate.
+    row : "tuned" or "robust"
+        ``tuned``: no gate; ``robust``: every candidate must pass the discrete-time margins first
+        (:func:`row_gate`).
+    reject : "row", callable or None
+        ``reject(options) -> (ok, deficit, failures)``: candidates not to fly. Default ``"row"``: the
+        row's gate (:func:`row_gate`); a callable replaces it (tests); None: no gate.
     vehicle : str
-        The tuning vehicle: its nominal numbers give vehicle-dependent defaults and the certify
-        gate judges candidates on it (the flights use ``paper``).
-    gate_checks : subset of :data:`GATE_CHECKS`
-        The checks of the certify gate (default all three).
+        The tuning vehicle: its nominal numbers give vehicle-dependent defaults and the gate judges
+        candidates on it (the flights use ``paper``).
+    gate_checks : subset of :data:`GATE_CHECKS` or None
+        The robust row's checks (default :data:`ROBUST_CHECKS`; the PreGME family may add
+        ``theorems``, ``feasibility``).
     repair : "theorems", callable or None
         ``repair(values) -> (values, changes)`` applied to every candidate before the gate (module
         docstring, "The theorem repair"). Default ``"theorems"``: :func:`theorem_repair` wherever
-        the certify gate runs the theorems check, else none; None: no repair.
+        the gate runs the theorems check, else none; None: no repair.
     repair_margin : float
         How far inside each theorem bound the repair moves a candidate, a fraction in
         (0, :data:`REPAIR_MARGIN_MAX`].
     confirm_seeds, confirm_top : int
-        The confirmation (module docstring): the ``confirm_top`` (>= 1) best flown candidates fly
-        ``confirm_seeds`` (>= 0; 0: no confirmation) further training seeds.
+        The confirmation (module docstring): the ``confirm_top`` (>= 1) best flown candidates and
+        the start fly ``confirm_seeds`` (>= 0; 0: no confirmation) further training seeds.
+    starts : list of (name, values), optional
+        Where the search may start (default :func:`start_candidates`): each that passes the gate
+        flies the training flights, the best is the search's start and stays a candidate.
     """
     try:
         import cma
@@ -315,20 +388,20 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     from pregme.controllers.registry import parameter_space
 
     space = parameter_space(controller)
+    _check_row(row)
     gate = None
     if isinstance(reject, str):
-        if reject != "certify":
-            raise ConfigError(f"reject={reject!r} is not valid; expected 'certify', None or a callable")
-        unknown = [c for c in gate_checks if c not in GATE_CHECKS]
-        if unknown or not gate_checks:
-            raise ConfigError(f"gate_checks={list(gate_checks)!r} is not valid; expected a non-empty subset of "
-                              f"{', '.join(GATE_CHECKS)}")
-        gate_scenarios = _gate_scenarios(gate_scenarios, gate_checks)
-        reject = certify_gate(controller, vehicle, checks=tuple(gate_checks), scenarios=gate_scenarios)
+        if reject != "row":
+            raise ConfigError(f"reject={reject!r} is not valid; expected 'row', None or a callable")
+        reject, checks = row_gate(controller, row, vehicle, checks=gate_checks, scenarios=tuple(gate_scenarios))
         if reject is not None:
-            gate = {"checks": list(gate_checks), "rule": GATE_TEXT,
-                    "left_out": [c for c in GATE_CHECKS if c not in gate_checks],
-                    "scenarios": list(gate_scenarios)}
+            one_sided = [c for c in checks if c not in ROBUST_CHECKS]
+            gate = {"checks": checks, "rule": GATE_TEXT if controller in CERTIFIED_FAMILY else PEER_GATE_TEXT,
+                    "left_out": [c for c in GATE_CHECKS if c not in checks],
+                    "one_sided_extras": one_sided, "scenarios": list(gate_scenarios)}
+    elif reject is not None:
+        gate = {"checks": ["custom"], "rule": "a caller's reject hook", "left_out": [], "one_sided_extras": [],
+                "scenarios": []}
     repair_record = None
     _check_repair_margin(repair_margin)
     if isinstance(repair, str):
@@ -342,7 +415,8 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
     elif repair is not None:
         repair_record = {"name": getattr(repair, "__name__", "custom"), "rule": "a caller's repair hook"}
     for name, value, low in (("iterations", iterations, 1), ("population", population, 2),
-                             ("confirm_seeds", confirm_seeds, 0), ("confirm_top", confirm_top, 1)):
+                             ("confirm_seeds", confirm_seeds, 0), ("confirm_top", confirm_top, 1),
+                             ("search_seed", search_seed, 0)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"{name}={value!r} is not valid; expected an integer >= {low}")
     if not (isinstance(sigma0, (int, float)) and 0.0 < sigma0 <= 1.0):
@@ -351,27 +425,74 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         raise ConfigError(f"scored_s={scored_s!r} is not valid; expected seconds in (0, 3600]")
     scenarios = tuple(scenarios)
     durations = _durations(scenarios, scored_s) if trial_fn is None else {s: None for s in scenarios}
+    trial_fn = trial_fn or tuning_trial
     vinfo = None
     if space.vehicle_defaults is not None:
         from pregme.sim.plant import Plant
 
         vinfo = Plant(vehicle=vehicle).vehicle_info
     defaults = space.defaults(vinfo)
-    start, start_info = defaults, {"from": "defaults", "generations": 0, "checked": 0}
-    if reject is not None:
-        start, start_info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
-                                            search_seed=search_seed, fallback=fallback_start(space),
-                                            repair=repair)
     seeds = training_seeds(n_seeds)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    wall0, commit = time.perf_counter(), _commit()  # the commit that runs, not the one at the end
+
+    def fly_candidates(cands: list[dict]) -> None:
+        """Fly every candidate's training flights (one sweep), cost each; ``cands``: dicts with
+        ``label`` and ``options``, filled in with ``cost_cm``, ``flight_costs``, ``failed_flights``."""
+        specs = [TrialSpec(s, controller, seed, label=c["label"], duration_s=durations[s],
+                           controller_options=c["options"]) for c in cands for s in scenarios for seed in seeds]
+        check_training_only(specs)
+        records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend,
+                            progress=False) if specs else []
+        by_label: dict[str, list[dict]] = {}
+        for r in records:
+            by_label.setdefault(r["spec"]["label"], []).append(r)
+        for c in cands:
+            flights = by_label.get(c["label"], [])
+            c["flight_costs"] = [trial_cost(r) for r in flights]
+            c["cost_cm"] = float(np.mean(c["flight_costs"]))
+            c["failed_flights"] = sum(r["status"] != "OK" for r in flights)
+
+    # -- the start: the best of the defaults and the shipped presets that pass the gate, flown ----------
+    start_pool = []
+    for name, values in (start_candidates(controller, space, defaults) if starts is None else starts):
+        fixed, changes = repair(values) if repair is not None else (space.check(values), {})
+        ok, deficit, failures = reject(space.options(fixed)) if reject is not None else (True, 0.0, [])
+        start_pool.append({"name": name, "values": fixed, "repaired": changes, "passes_gate": bool(ok),
+                           "deficit": deficit, "failures": list(failures)[:5]})
+    passing = [c for c in start_pool if c["passes_gate"]]
+    search_start_note = None
+    if not passing:
+        # no start passes: the first candidate a deficit-only search finds (nothing flown in it)
+        values, info = certified_start(space, reject, defaults, population=population, sigma0=sigma0,
+                                       search_seed=search_seed, repair=repair)
+        passing = [{"name": "certified-start search (no start passes the gate)", "values": values,
+                    "repaired": info.get("repaired", {}), "passes_gate": True, "deficit": 0.0, "failures": []}]
+        search_start_note = {k: v for k, v in info.items() if k != "repaired"}
+    for c in passing:
+        c.update(options=space.options(c["values"]), label=f"{controller}-start-{_values_key(c['values'])}")
+    fly_candidates(passing)
+    start = min(passing, key=lambda c: c["cost_cm"])
+    flown = [dict(cost_cm=c["cost_cm"], values=c["values"], options=c["options"], generation=-1, candidate=k,
+                  failed_flights=c["failed_flights"], flight_costs=c["flight_costs"], repaired=c["repaired"],
+                  start=c["name"]) for k, c in enumerate(passing)]
+    start_flown = flown[passing.index(start)]
+    curve = []  # (evaluation, cost of that candidate, best so far), the starts first
+    best_so_far = math.inf
+    for c in flown:
+        best_so_far = min(best_so_far, c["cost_cm"])
+        curve.append([len(curve) + 1, c["cost_cm"], best_so_far])
+
+    # -- the search ----------------------------------------------------------------------------------
     rng = np.random.default_rng(search_seed)
-    es = cma.CMAEvolutionStrategy(space.to_unit(start), sigma0, {
+    es = cma.CMAEvolutionStrategy(space.to_unit(start["values"]), sigma0, {
         "popsize": population, "maxiter": iterations, "bounds": [0.0, 1.0], "verbose": -9,
         "seed": float("nan"), "randn": lambda *shape: rng.standard_normal(shape)})
-    wall0, commit = time.perf_counter(), _commit()  # the commit that runs, not the one at the end
-    history, best, flown = [], {"cost_cm": math.inf}, []
-    bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller}", unit="gen", dynamic_ncols=True)
+    history, best = [], min(flown, key=lambda c: c["cost_cm"])
+    tag = f"{controller}-{row}-s{search_seed}"
+    bar = tqdm(total=iterations, disable=not progress, desc=f"tune {controller} ({row})", unit="gen",
+               dynamic_ncols=True)
     try:
         for gen in range(iterations):
             xs = es.ask()
@@ -381,27 +502,23 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
             values, changes = [r[0] for r in repaired], [r[1] for r in repaired]
             options = [space.options(v) for v in values]
             checks = [reject(o) if reject is not None else (True, 0.0, []) for o in options]
-            label = [f"{controller}-g{gen:03d}-c{k:02d}" for k in range(len(xs))]
-            specs = [TrialSpec(s, controller, seed, label=label[k], duration_s=durations[s], controller_options=o)
-                     for k, (o, (ok, _, _)) in enumerate(zip(options, checks)) if ok
-                     for s in scenarios for seed in seeds]
-            check_training_only(specs)
-            records = (run_sweep(specs, out_dir, trial_fn=trial_fn or tuning_trial, workers=workers,
-                                 backend=backend, progress=False) if specs else [])
-            by_label: dict[str, list[dict]] = {}
-            for r in records:
-                by_label.setdefault(r["spec"]["label"], []).append(r)
+            cands = [{"label": f"{tag}-g{gen:03d}-c{k:02d}", "options": options[k]}
+                     for k, (ok, _, _) in enumerate(checks) if ok]
+            fly_candidates(cands)
+            by_label = {c["label"]: c for c in cands}
             costs = []
             for k, (ok, deficit, _) in enumerate(checks):
-                flights = by_label.get(label[k], [])
-                cost = float(np.mean([trial_cost(r) for r in flights])) if ok else rejected_cost(deficit)
+                c = by_label.get(f"{tag}-g{gen:03d}-c{k:02d}")
+                cost = c["cost_cm"] if ok else rejected_cost(deficit)
                 costs.append(cost)
                 if ok:
                     flown.append({"cost_cm": cost, "values": values[k], "options": options[k], "generation": gen,
-                                  "candidate": k, "failed_flights": sum(r["status"] != "OK" for r in flights),
-                                  "flight_costs": [trial_cost(r) for r in flights], "repaired": changes[k]})
+                                  "candidate": k, "failed_flights": c["failed_flights"],
+                                  "flight_costs": c["flight_costs"], "repaired": changes[k]})
                     if cost < best["cost_cm"]:
                         best = flown[-1]
+                    best_so_far = min(best_so_far, cost)
+                curve.append([len(curve) + 1, cost, best_so_far])
             es.tell(xs, costs)
             history.append({"generation": gen, "costs_cm": costs, "flown": int(sum(c[0] for c in checks)),
                             "repaired": int(sum(bool(c) for c in changes)), "best_cm": best["cost_cm"]})
@@ -409,20 +526,29 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
             bar.set_postfix(best_cm=f"{best['cost_cm']:.2f}")
     finally:
         bar.close()
-    if not math.isfinite(best["cost_cm"]):
-        raise ConfigError(f"no candidate of {controller} was flown (every one rejected); try a smaller --sigma")
-    best, confirmation = _confirm(controller, flown, out_dir, n_seeds=n_seeds, confirm_seeds=confirm_seeds,
+    search_best = min((c for c in flown if c["generation"] >= 0), key=lambda c: c["cost_cm"], default=None)
+    best, confirmation = _confirm(tag, flown, out_dir, n_seeds=n_seeds, confirm_seeds=confirm_seeds,
                                   confirm_top=confirm_top, scenarios=scenarios, durations=durations,
-                                  trial_fn=trial_fn or tuning_trial, workers=workers, backend=backend)
+                                  trial_fn=trial_fn, workers=workers, backend=backend, always=start_flown,
+                                  controller=controller)
+    start_confirmed = next(c for c in confirmation["_confirmed"] if c["values"] is start_flown["values"])
+    del confirmation["_confirmed"]
     if reject is not None:
         ok, _, failures = reject(best["options"])
         if not ok:  # the gate is deterministic: a refused candidate was never flown, so never the best
             raise RuntimeError(f"{controller}: the result fails the gate: {failures[0]}")
     record = {
-        "label": tuned_label(controller), "controller": controller,
+        "label": tuned_label(controller, row), "controller": controller, "row": row,
         "values": best["values"], "controller_options": best["options"],
-        "start_values": start, "default_values": defaults, "start": start_info,
+        "start_values": start["values"], "default_values": defaults,
+        "start": {"from": start["name"], "objective_cm": start_confirmed["cost_cm"],
+                  "search_objective_cm": start["cost_cm"], "kept": best["values"] is start_flown["values"],
+                  "candidates": [{k: c.get(k) for k in ("name", "passes_gate", "deficit", "failures", "cost_cm")}
+                                 for c in start_pool],
+                  "none_passes_gate": search_start_note is not None, "certified_start": search_start_note,
+                  "rule": START_TEXT},
         "objective_cm": best["cost_cm"], "search_objective_cm": best["search_cost_cm"],
+        "never_worse_than_start": best["cost_cm"] <= start_confirmed["cost_cm"],
         "objective": {
             "definition": "mean over the training flights of: Table I's compared error in the scored window "
                           "(cm; setpoint: steady-state mean) + band_weight_cm x fraction of scored samples with "
@@ -430,21 +556,28 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                           "that does not end OK; the result's over its search and confirmation flights",
             "band_weight_cm": BAND_WEIGHT_CM, "failure_penalty_cm": FAILURE_PENALTY_CM,
             "best_failed_flights": best["failed_flights"], "best_flights": len(best["flight_costs"])},
-        "budget": {"evaluations": iterations * population, "iterations": iterations, "population": population,
+        "budget": {"evaluations": iterations * population, "start_evaluations": len(passing),
+                   "iterations": iterations, "population": population,
                    "flights_per_evaluation": len(scenarios) * len(seeds), "scenarios": list(scenarios),
                    "training_seeds": seeds, "scored_s": scored_s,
                    "durations_s": {s: d for s, d in durations.items()},
                    "confirmation_flights": confirmation["flights"]},
         "confirmation": confirmation,
+        "curve": {"columns": ["evaluation", "cost_cm", "best_cm"], "rows": curve,
+                  "note": "every evaluation in order, the starts first; a candidate the gate refused is not flown "
+                          "and costs failure_penalty_cm x (1 + log1p(deficit)); best_cm: the lowest flown so far "
+                          "(search flights only, before the confirmation)"},
         "optimiser": {"name": "CMA-ES", "package": f"cma {cma.__version__}", "space": "unit cube",
                       "sigma0": sigma0, "search_seed": search_seed, "rejection_hook": reject is not None,
                       "certify_gate": gate, "theorem_repair": repair_record, "vehicle": vehicle,
                       "rejected": int(sum(len(h["costs_cm"]) - h["flown"] for h in history)),
-                      "repaired": int(sum(h["repaired"] for h in history))},
+                      "repaired": int(sum(h["repaired"] for h in history)),
+                      "search_best_cm": None if search_best is None else search_best["cost_cm"]},
         "space": [{"name": p.name, "unit": p.unit, "low": p.low, "high": p.high, "scale": p.scale}
                   for p in space.params],
         "found_at": {"generation": best["generation"], "candidate": best["candidate"]},
         "repaired": best["repaired"],
+        "pregme_extras": pregme_extras(controller, best["options"], vehicle),
         "commit": commit,
         "command": tuning_command(controller, out_dir, iterations=iterations, population=population,
                                   n_seeds=n_seeds, scenarios=scenarios, scored_s=scored_s, sigma0=sigma0,
@@ -452,19 +585,87 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                                   repair=repair_record,
                                   theorems_gated=gate is not None and "theorems" in gate["checks"],
                                   confirm_seeds=confirm_seeds, confirm_top=confirm_top,
-                                  gate_scenarios=gate["scenarios"] if gate else ()),
+                                  gate_scenarios=gate["scenarios"] if gate else (), row=row),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
-    (out_dir / f"{controller}-tuned.json").write_text(json.dumps(record, indent=1))
+    if write:
+        (out_dir / preset_name(controller, row)).write_text(json.dumps(record, indent=1))
     return record
 
 
-def _confirm(controller, flown, out_dir, *, n_seeds, confirm_seeds, confirm_top, scenarios, durations, trial_fn,
-             workers, backend):
-    """The confirmation: ``confirm_top`` best distinct flown candidates fly ``confirm_seeds`` more
-    training seeds; returns ``(best, record)``, ``best`` the flown candidate with the lowest mean
-    over all its flights (``cost_cm``; its search cost is ``search_cost_cm``)."""
+def pregme_extras(controller: str, options: dict, vehicle: str = "paper") -> dict | None:
+    """Theorems 1-2 and the setpoint step's feasibility of a PreGME-family result, reported beside
+    it (no peer has them, so they gate nothing unless a robust run names them); None for a peer."""
+    if controller not in CERTIFIED_FAMILY:
+        return None
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    info = Plant(vehicle=vehicle).vehicle_info
+    cert = certify(make_controller(controller, info, **options).config, info, vehicle_name=vehicle,
+                   checks=("theorems", "feasibility"))
+    return {"checks": ["theorems", "feasibility"], "ok": cert.ok, "failures": cert.failures()[:10],
+            "rule": "reported, not gated: the peers have neither check"}
+
+
+def search_agreement(records: list[dict], tol: float = AGREEMENT_TOL) -> dict:
+    """Whether searches with different search seeds reached the same training objective: the
+    spread ``(max − min)/min`` of their ``objective_cm`` against ``tol``."""
+    objectives = [float(r["objective_cm"]) for r in records]
+    spread = (max(objectives) - min(objectives)) / min(objectives) if min(objectives) > 0 else math.inf
+    return {"search_seeds": [r["optimiser"]["search_seed"] for r in records], "objectives_cm": objectives,
+            "spread": spread, "tolerance": tol, "agree": bool(spread <= tol),
+            "rule": "(max - min) / min of the searches' training objectives (each over its own search and "
+                    "confirmation flights) against the tolerance"}
+
+
+def run_row(controller: str, out_dir, *, search_seeds=(0,), row: str = "tuned", **options) -> dict:
+    """One tuned row from one or more independent searches (``search_seeds``, each in its own
+    generator, all flying into ``out_dir``): each search's record is written as
+    ``<controller>-<row>-search<seed>.json``; the row's preset (``<controller>-<row>.json``) is the
+    search with the lowest training objective, with every search's seed, objective and curve and,
+    for two or more, their agreement (:func:`search_agreement`)."""
+    seeds = list(search_seeds)
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"search_seeds={seeds!r} is not valid; expected distinct integers >= 0")
+    out_dir = Path(out_dir)
+    records = []
+    for seed in seeds:
+        rec = run_controller_tuning(controller, out_dir, search_seed=seed, row=row, write=False, **options)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / f"{controller}-{row}-search{seed}.json").write_text(json.dumps(rec, indent=1))
+        records.append(rec)
+    best = dict(min(records, key=lambda r: r["objective_cm"]))
+    best["searches"] = [{"search_seed": r["optimiser"]["search_seed"], "objective_cm": r["objective_cm"],
+                         "never_worse_than_start": r["never_worse_than_start"], "curve": r["curve"]["rows"],
+                         "wall_time_s": r["wall_time_s"]} for r in records]
+    best["agreement"] = search_agreement(records) if len(records) > 1 else None
+    best["wall_time_s_all_searches"] = float(sum(r["wall_time_s"] for r in records))
+    first = records[0]
+    best["command"] = tuning_command(
+        controller, out_dir, iterations=first["budget"]["iterations"], population=first["budget"]["population"],
+        n_seeds=len(first["budget"]["training_seeds"]), scenarios=first["budget"]["scenarios"],
+        scored_s=first["budget"]["scored_s"], sigma0=first["optimiser"]["sigma0"], search_seed=seeds,
+        gate_checks=(first["optimiser"]["certify_gate"] or {}).get("checks"),
+        repair=first["optimiser"]["theorem_repair"],
+        theorems_gated="theorems" in ((first["optimiser"]["certify_gate"] or {}).get("checks") or []),
+        confirm_seeds=len(first["confirmation"]["seeds"]) if first["confirmation"]["seeds"] else 0,
+        confirm_top=first["confirmation"]["top"], gate_scenarios=(first["optimiser"]["certify_gate"] or {}).get(
+            "scenarios") or (), row=row)
+    (out_dir / preset_name(controller, row)).write_text(json.dumps(best, indent=1))
+    from pregme.plotting.tuning import save_convergence
+    save_convergence([best], out_dir / f"{controller}-{row}-convergence.png")
+    return best
+
+
+def _confirm(tag, flown, out_dir, *, n_seeds, confirm_seeds, confirm_top, scenarios, durations, trial_fn,
+             workers, backend, always=None, controller=None):
+    """The confirmation: ``confirm_top`` best distinct flown candidates, and ``always`` (the start)
+    if it is not among them, fly ``confirm_seeds`` more training seeds; returns ``(best, record)``,
+    ``best`` the confirmed candidate with the lowest mean over all its flights (``cost_cm``; its
+    search cost is ``search_cost_cm``). ``record["_confirmed"]``: every confirmed candidate."""
     ranked, seen = [], set()
     for c in sorted(flown, key=lambda c: c["cost_cm"]):  # stable: ties keep the search's order
         key = json.dumps(c["values"], sort_keys=True)
@@ -472,26 +673,39 @@ def _confirm(controller, flown, out_dir, *, n_seeds, confirm_seeds, confirm_top,
             seen.add(key)
             ranked.append(c)
     top = ranked[:confirm_top] if confirm_seeds > 0 else ranked[:1]
+    if always is not None and not any(c["values"] is always["values"] for c in top):
+        same = [c for c in top if json.dumps(c["values"], sort_keys=True) == json.dumps(always["values"],
+                                                                                         sort_keys=True)]
+        if same:  # the search re-found the start: one candidate
+            top = [always if c is same[0] else c for c in top]
+        else:
+            top = top + [always]
     seeds = training_seeds(n_seeds + confirm_seeds)[n_seeds:] if confirm_seeds > 0 else []
-    label = {id(c): f"{controller}-confirm-g{c['generation']:03d}-c{c['candidate']:02d}" for c in top}
-    specs = [TrialSpec(s, controller, seed, label=label[id(c)], duration_s=durations[s],
-                       controller_options=c["options"]) for c in top for s in scenarios for seed in seeds]
+
+    def lab(c):
+        if c["generation"] < 0:  # a start: the same flights for every search and row that has it
+            return f"{controller}-start-{_values_key(c['values'])}-confirm"
+        return f"{tag}-confirm-g{c['generation']:03d}-c{c['candidate']:02d}"
+
+    specs = [TrialSpec(s, controller, seed, label=lab(c), duration_s=durations[s], controller_options=c["options"])
+             for c in top for s in scenarios for seed in seeds]
     check_training_only(specs)
     records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend,
                         progress=False) if specs else []
     out = []
     for c in top:
-        mine = [r for r in records if r["spec"]["label"] == label[id(c)]]
+        mine = [r for r in records if r["spec"]["label"] == lab(c)]
         costs = c["flight_costs"] + [trial_cost(r) for r in mine]
         out.append({**c, "search_cost_cm": c["cost_cm"], "cost_cm": float(np.mean(costs)), "flight_costs": costs,
                     "failed_flights": c["failed_flights"] + sum(r["status"] != "OK" for r in mine)})
     best = min(out, key=lambda c: c["cost_cm"])
-    record = {"rule": CONFIRM_TEXT, "seeds": seeds, "top": len(top), "flights": len(specs),
+    record = {"rule": CONFIRM_TEXT, "seeds": seeds, "top": confirm_top, "flights": len(specs),
               "changed_result": best is not out[0],
               "candidates": [{"generation": c["generation"], "candidate": c["candidate"],
-                              "search_cost_cm": c["search_cost_cm"], "cost_cm": c["cost_cm"],
+                              "start": c.get("start"), "search_cost_cm": c["search_cost_cm"], "cost_cm": c["cost_cm"],
                               "failed_flights": c["failed_flights"], "flights": len(c["flight_costs"])}
-                             for c in out]}
+                             for c in out],
+              "_confirmed": out}
     return best, record
 
 
@@ -511,13 +725,7 @@ def certificate_deficit(cert) -> float:
             for m in (a.margin_a, a.margin_b, a.margin_c):
                 total += (max(0.0, -m) if math.isfinite(m) else 1.0)
     if cert.margins is not None:
-        for row in cert.margins.rows:
-            m, (g, p, d) = row.margins, row.thresholds
-            if not m.stable:
-                total += 2.0 + max(0.0, m.spectral_radius - 1.0)
-                continue
-            total += (max(0.0, g - m.gain_up_db) / g + max(0.0, g + m.gain_down_db) / g
-                      + max(0.0, p - m.phase_deg) / p + max(0.0, d - m.delay_s) / d)
+        total += margins_deficit(cert.margins)
     for f in cert.feasibility:
         for c in f.checks:
             if not c.ok:
@@ -526,6 +734,73 @@ def certificate_deficit(cert) -> float:
     if not cert.ok and total <= 0.0:
         total = 1e-6  # failing by a check not measured above: still a failure
     return float(total)
+
+
+def margins_deficit(report) -> float:
+    """How far a :class:`~pregme.control.margins.MarginReport` is from passing (0 exactly when it
+    passes): each margin's shortfall relative to its threshold, 2 + the spectral radius's excess
+    for an unstable loop."""
+    total = 0.0
+    for row in report.rows:
+        m, (g, p, d) = row.margins, row.thresholds
+        if not m.stable:
+            total += 2.0 + max(0.0, m.spectral_radius - 1.0)
+            continue
+        total += (max(0.0, g - m.gain_up_db) / g + max(0.0, g + m.gain_down_db) / g
+                  + max(0.0, p - m.phase_deg) / p + max(0.0, d - m.delay_s) / d)
+    if not report.ok and total <= 0.0:
+        total = 1e-6
+    return float(total)
+
+
+def peer_margins_gate(controller: str, vehicle: str = "paper"):
+    """The robust row's reject hook for a peer (PX4, INDI): its discrete-time margins
+    (:func:`pregme.controllers.peer_margins.analyse_peer_margins`) at the PreGME family's thresholds
+    and timing (position samples at 100 Hz, the vehicle's motor lag, no delay), each controller at
+    its own inner rates; None for a controller without a peer margin model."""
+    from pregme.controllers.peer_margins import PEERS, analyse_peer_margins
+    from pregme.sim.plant import Plant
+
+    if controller not in PEERS:
+        return None
+    info = Plant(vehicle=vehicle).vehicle_info
+
+    def reject(options: dict):
+        report = analyse_peer_margins(controller, info, **options)
+        return report.ok, margins_deficit(report), report.failures()
+
+    return reject
+
+
+def row_gate(controller: str, row: str, vehicle: str = "paper", checks=None, scenarios=()):
+    """``(reject, checks)`` of ``row`` for ``controller``: ``tuned``: no gate (``(None, [])``);
+    ``robust``: the discrete-time margins for every controller (:data:`ROBUST_CHECKS`); a PreGME-family
+    controller may add ``theorems`` and ``feasibility`` (``checks``), which no peer has, so that
+    gate is one-sided and its provenance says so."""
+    _check_row(row)
+    if row == "tuned":
+        if checks is not None and tuple(checks) != ():
+            raise ConfigError(f"gate_checks={list(checks)!r} is not valid for row='tuned' (ungated); "
+                              "the checks apply to row='robust'")
+        if scenarios:
+            raise ConfigError(f"gate_scenarios={list(scenarios)!r} is not valid for row='tuned' (ungated); "
+                              "they apply to row='robust' with the feasibility check")
+        return None, []
+    checks = tuple(ROBUST_CHECKS if checks is None else checks)
+    unknown = [c for c in checks if c not in GATE_CHECKS]
+    if unknown or not checks or "margins" not in checks:
+        raise ConfigError(f"gate_checks={list(checks)!r} is not valid; expected 'margins' and any of "
+                          f"{', '.join(c for c in GATE_CHECKS if c != 'margins')} (the PreGME family's extras)")
+    if controller in CERTIFIED_FAMILY:
+        scenarios = _gate_scenarios(scenarios, checks)
+        return certify_gate(controller, vehicle, checks=checks, scenarios=scenarios), list(checks)
+    if checks != ROBUST_CHECKS or scenarios:
+        raise ConfigError(f"gate_checks={list(checks)!r} is not valid for {controller}: only 'margins' (theorems "
+                          f"and feasibility are the PreGME family's)")
+    reject = peer_margins_gate(controller, vehicle)
+    if reject is None:
+        raise ConfigError(f"controller={controller!r} has no margin analysis, so no robust row")
+    return reject, list(checks)
 
 
 def fallback_start(space):
@@ -746,7 +1021,7 @@ def load_preset(path) -> tuple[str, str, dict]:
     values = space.check(record["values"])
     if space.values_of(record["controller_options"]) != values:
         raise ConfigError(f"tuned preset {str(path)!r}: controller_options do not carry its values")
-    return tuned_label(record["controller"]), record["controller"], space.options(values)
+    return tuned_label(record["controller"], record.get("row", "tuned")), record["controller"], space.options(values)
 
 
 def shipped_presets() -> list[tuple[str, str, dict]]:
