@@ -1,21 +1,46 @@
 """``pregme tune [--controller NAME]`` (default pregme): the one tuner, for every controller, with the
-same objective, budget and optimiser, on training seeds only (issue 12: a fair benchmark).
+same objective, budget and optimiser, on training seeds only (issue 12: a fair benchmark; issue 25:
+two rows per controller, never worse than the start, convergence; ``docs/fair-benchmark.md``).
+
+The rows
+--------
+Every controller gets two rows at the same budget (``--row``): ``tuned`` (:func:`tuned_label`,
+``"<controller> (tuned)"``): no gate, only flights count; ``robust`` (``"<controller> (robust)"``):
+every candidate must first pass the linearised discrete-time margins (6 dB / 30° / 10 ms on every
+loop and axis), the same analysis for every controller (:func:`row_gate`: the PreGME family by
+:mod:`pregme.control.margins` through :func:`certify_gate` with ``checks=("margins",)``, PX4 and
+INDI by :mod:`pregme.controllers.peer_margins`). Theorems 1-2 and feasibility exist only for the
+PreGME family: they are reported with its result (``pregme_extras``) and gate nothing unless a
+robust run names them in ``gate_checks`` (then the provenance lists them as ``one_sided_extras``).
+
+**The start** (:func:`start_candidates`): the defaults and the shipped presets (the tuner's preset
+of this controller; for the PreGME family also the hand-derived ``tuned``) that pass the row's gate
+are flown on the search's training flights; the best is the search's start, every one stays a
+candidate, and the best start also flies the confirmation, so the result, the lowest mean over the
+same flights, is never worse than its start (``never_worse_than_start``, ``start.kept``). Where none
+passes, the start is the first candidate of a deficit-only search (:func:`certified_start`, nothing
+flown) and ``start.none_passes_gate`` says so.
+
+**Convergence** (:func:`run_row`): ``--search-seed 0 1`` runs independent searches; the row's
+preset is the best, with every search's curve (``curve``: each evaluation's cost and the best so far,
+the starts first) and their agreement (:func:`search_agreement`: the objectives' spread within
+:data:`AGREEMENT_TOL`), drawn as ``<controller>-<row>-convergence.png``.
 
 The search
 ----------
 * **Space**: the controller's own :class:`~pregme.controllers.space.ParameterSpace`, declared next
   to its defaults (:func:`pregme.controllers.registry.parameter_space`), searched in its unit cube
-  (log or linear per parameter), starting from the controller's defaults (the PreGME family: see
-  the certify gate).
+  (log or linear per parameter), starting from the start above.
 * **Optimiser**: CMA-ES (the optional extra ``tune``: the ``cma`` package) in the unit cube with
   the cube as its bounds, the same initial step ``sigma0`` (in unit-cube coordinates) and
   population for every controller; its samples come from a ``numpy.random.Generator`` seeded by
   ``search_seed`` (no global random state: the same options give the same search, and a rerun
   resumes from the stored flights).
 * **Budget**: ``iterations × population`` evaluations (default 20 × 8 = 160) for every controller;
-  one evaluation flies every training scenario on ``n_seeds`` training seeds (default 2), plus the
-  confirmation's ``confirm_top × scenarios × confirm_seeds`` flights (default 3 × 6 × 4 = 72, 4 %
-  of the search's 1 920).
+  one evaluation flies every training scenario on ``n_seeds`` training seeds (default 3), plus the
+  starts' evaluations and the confirmation's ``(confirm_top + 1) × scenarios × confirm_seeds``
+  flights (default 4 × 6 × 4 = 96, 3 % of the search's 2 880; the + 1: the start, where the search
+  did not re-find it).
 * **Confirmation** (issue 11 item 5: failed trials penalised over more training seeds; every
   controller alike): after the search, the ``confirm_top`` (``--confirm-top``, 3) best distinct
   flown candidates fly every training scenario on ``confirm_seeds`` (``--confirm-seeds``, 4)
@@ -34,8 +59,10 @@ The search
 * **Seeds**: only :func:`~pregme.experiments.sweep.training_seeds` (1 000 000 up); every spec is
   checked before it flies (:func:`check_training_only`), so no evaluation seed (0 .. 999 999) can
   enter tuning. Evaluation of a tuned preset is the benchmark's business, on its own seeds.
-* **The certify gate** (the PreGME family only, :data:`CERTIFIED_FAMILY`: pregme, baseline-2,
-  baseline-3, gme-linear; issue 11 item 5): every candidate's configuration (built by the
+* **The certify gate** (the robust row of the PreGME family, :data:`CERTIFIED_FAMILY`: pregme,
+  baseline-2, baseline-3, gme-linear; issue 11 item 5; by default its margins check alone, the
+  robust row of every controller; the checks below apply where ``gate_checks`` names them): every
+  candidate's configuration (built by the
   controller's own factory, so an ablation's switch is in it) must pass the extended checker
   :func:`pregme.control.certify.certify` on the tuning vehicle before it flies. A refused candidate
   is not flown and costs ``FAILURE_PENALTY_CM × (1 + log1p(deficit))`` (:func:`certificate_deficit`),
