@@ -76,3 +76,17 @@ def test_a_failing_row_gets_its_measured_reason_or_the_command_that_measures_it(
     known, unknown = fair.failure_lines(rows)
     assert known.startswith("- px4 on cart (10 of 10 failed): the rotors reach their limits")
     assert "peer_failures.py --cases staff:gme-linear --seeds 2 --tuned" in unknown
+
+
+def test_a_robust_row_flies_beside_the_tuned_one_and_is_tested_against_the_defaults():
+    px4_t, px4_r = tuned_label("px4"), tuned_label("px4", "robust")
+    extra = [(px4_t, "px4", {}), (px4_r, "px4", {"MPC_XY_P": 0.5})]
+    assert fair.fair_controllers(extra) == ["px4", extra[0], extra[1]]   # the defaults once
+    records = []
+    for seed in range(8):
+        records += [rec("circle", "px4", seed, 3.0 + 0.1 * seed), rec("circle", px4_t, seed, 2.0 + 0.1 * seed),
+                    rec("circle", px4_r, seed, 2.5 + 0.1 * seed)]
+    out = fair.fair_results(records, extra, scenarios=("circle",))
+    vs = {c["a"]: c for c in out["vs_default"]}
+    assert set(vs) == {px4_t, px4_r} and all(c["b"] == "px4" for c in vs.values())
+    assert vs[px4_r]["p_holm"] == pytest.approx(2 * 2 / 2 ** 8)   # lower on all 8 seeds; Holm over 2 tests

@@ -39,14 +39,15 @@ CLAIM_CONTROLLER = "pregme"
 
 
 def fair_controllers(extra: Sequence) -> list:
-    """The rows to fly: for every tuned row among ``extra`` (``(label, controller, options)`` with
-    ``label == tuned_label(controller)``), the controller at its defaults and the tuned row."""
-    from pregme.experiments.tune_controller import tuned_controller_of
+    """The rows to fly: for every tuner row among ``extra`` (``(label, controller, options)`` with
+    ``label == tuned_label(controller, row)``, row tuned or robust), the controller at its defaults
+    (once) and the row."""
+    from pregme.experiments.tune_controller import row_of_label
 
-    tuned = [c for c in extra if not isinstance(c, str) and tuned_controller_of(c[0]) == c[1]]
+    tuned = [c for c in extra if not isinstance(c, str) and (row_of_label(c[0]) or ("",))[0] == c[1]]
     out: list = []
     for entry in tuned:
-        out += [entry[1], entry]
+        out += [entry[1], entry] if entry[1] not in out else [entry]
     return out
 
 
@@ -86,7 +87,7 @@ def _paired(a: dict[int, float], b: dict[int, float]) -> stats.PairedTest:
 
 def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[str] = SCENARIOS) -> dict:
     """Rows (mean, CI, failures per scenario and label) and the paired tests (module docstring)."""
-    from pregme.experiments.tune_controller import tuned_label
+    from pregme.experiments.tune_controller import ROWS, tuned_label
 
     per = _per_seed(records)
     rows_of = fair_controllers(extra)
@@ -103,11 +104,11 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
             rows.append({"scenario": s, "label": label, "trials": int(x.size),
                          "failed": int(np.sum(~np.isfinite(x))), "seeds": sorted(vals),
                          "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high})
-        tests = [(c, _paired(per[(s, tuned_label(c))], per[(s, c)])) for c in controllers
-                 if (s, c) in per and (s, tuned_label(c)) in per]
-        adjusted = stats.holm([t.p_value for _, t in tests]) if tests else []
-        for (c, t), p in zip(tests, adjusted):
-            vs_default.append({"scenario": s, "a": tuned_label(c), "b": c, "test": t, "p_holm": float(p)})
+        tests = [(c, row, _paired(per[(s, tuned_label(c, row))], per[(s, c)])) for c in controllers for row in ROWS
+                 if (s, c) in per and (s, tuned_label(c, row)) in per]
+        adjusted = stats.holm([t.p_value for _, _, t in tests]) if tests else []
+        for (c, row, t), p in zip(tests, adjusted):
+            vs_default.append({"scenario": s, "a": tuned_label(c, row), "b": c, "test": t, "p_holm": float(p)})
         tuned = {tuned_label(c): per[(s, tuned_label(c))] for c in controllers if (s, tuned_label(c)) in per}
         if len(tuned) >= 2:
             means = {k: _ok_mean(v) for k, v in tuned.items()}

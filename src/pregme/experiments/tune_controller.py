@@ -214,6 +214,15 @@ def tuned_controller_of(label: str) -> str | None:
     return label[: -len(suffix)] if label.endswith(suffix) and len(label) > len(suffix) else None
 
 
+def row_of_label(label: str) -> tuple[str, str] | None:
+    """``(controller, row)`` of a tuner row's label (:func:`tuned_label`), else None."""
+    for row in ROWS:
+        suffix = f" ({row})"
+        if label.endswith(suffix) and len(label) > len(suffix):
+            return label[: -len(suffix)], row
+    return None
+
+
 def check_training_only(specs) -> None:
     """Raise unless every spec flies a training seed (>= ``TRAINING_SEED_BASE``)."""
     bad = [s for s in specs if s.seed < TRAINING_SEED_BASE]
