@@ -263,17 +263,24 @@ def test_every_shipped_preset_validates_against_its_space_and_carries_its_proven
     root = resources.files("pregme.experiments").joinpath(tc.PRESET_DIR)
     files = sorted(p.name for p in root.iterdir() if p.name.endswith(".json")) if root.is_dir() else []
     shipped = tc.shipped_presets()
-    assert [c for _, c, _ in shipped] == [f[: -len(".json")] for f in files]
-    for label, controller, options in shipped:
-        assert label == tc.tuned_label(controller) == f"{controller} (tuned)"
-        assert tc.tuned_controller_of(label) == controller
+    # presets/tuned/<controller>.json: the tuned row; <controller>-robust.json: the robust row
+    names = [f"{c}.json" if tc.row_of_label(label)[1] == "tuned" else f"{c}-robust.json" for label, c, _ in shipped]
+    assert names == files
+    for (label, controller, options), name in zip(shipped, names):
+        row = tc.row_of_label(label)[1]
+        assert label == tc.tuned_label(controller, row) == f"{controller} ({row})"
+        assert tc.row_of_label(label) == (controller, row)
         parameter_space(controller).values_of(options)
-        record = json.loads(root.joinpath(f"{controller}.json").read_text())
+        record = json.loads(root.joinpath(name).read_text())
         for key in ("objective", "budget", "optimiser", "commit", "command", "wall_time_s", "start", "space"):
             assert key in record, (controller, key)
         assert all(s >= TRAINING_SEED_BASE for s in record["budget"]["training_seeds"])
         assert record["command"].startswith(f"pregme tune --controller {controller} ")
-        assert (record["optimiser"]["certify_gate"] is not None) == (controller in tc.CERTIFIED_FAMILY)
+        if "row" not in record:  # before issue 25: the PreGME family alone was gated
+            assert (record["optimiser"]["certify_gate"] is not None) == (controller in tc.CERTIFIED_FAMILY)
+        else:
+            assert (record["optimiser"]["certify_gate"] is not None) == (record["row"] == "robust")
+            assert record["never_worse_than_start"] and record["label"] == label
 
 
 # ------------------------------------------------------------------------------------------------
