@@ -53,6 +53,7 @@ def test_the_search_improves_on_the_defaults_and_flies_training_seeds_only(tmp_p
     assert len(FLOWN) == (1 + 4 * 6) * 2 * 2 + (tc.CONFIRM_TOP + 1) * 2 * tc.CONFIRM_SEEDS
     assert record["budget"]["confirmation_flights"] == (tc.CONFIRM_TOP + 1) * 2 * tc.CONFIRM_SEEDS
     assert record["objective_cm"] <= record["start"]["objective_cm"] and record["never_worse_than_start"]
+    assert record["pregme_extras"] is None and record["optimiser"]["certify_gate"] is None  # a peer, row tuned
     records = load_sweep(tmp_path)
     assert all(r["spec"]["seed"] >= TRAINING_SEED_BASE for r in records)
     for v in record["values"].values():
@@ -255,6 +256,10 @@ def test_the_full_gate_on_the_robust_row_of_the_family_and_a_refused_candidate_i
     off = tc.run_controller_tuning("pregme", tmp_path / "off", **kw)   # row tuned: no gate
     assert off["optimiser"]["certify_gate"] is None and off["optimiser"]["rejected"] == 0
     assert off["row"] == "tuned" and off["label"] == "pregme (tuned)"
+    # Theorems 1-2 and feasibility reported beside a family result, gating nothing in the tuned row
+    extras = off["pregme_extras"]
+    assert extras["checks"] == ["theorems", "feasibility"] and "not gated" in extras["rule"]
+    assert isinstance(extras["ok"], bool) and (extras["ok"] or extras["failures"])
 
 
 def test_every_shipped_preset_validates_against_its_space_and_carries_its_provenance():
