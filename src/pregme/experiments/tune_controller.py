@@ -112,12 +112,15 @@ The search
   search with a stand-in objective (nothing flown) passed 0, 0, 1, 3, 1, 3, 2, 3, 2, 3 of 8 per
   generation (18 of 80); at 0.05 it flies from the first generation.
 
-Output in ``out_dir``: ``<controller>-tuned.json``, the preset with its provenance (space, values,
-options, start, objective and its weights, budget, training seeds and scenarios, optimiser and
-version, the gate, the commit and the command that regenerate it, wall time, every generation's
-costs), and the flights under ``trials/``. Shipped presets live in
-``presets/tuned/<controller>.json`` (package data; :func:`shipped_presets`), flown as the rows
-``"<controller> (tuned)"`` (:func:`tuned_label`) by ``pregme reproduce`` and ``pregme table``.
+Output in ``out_dir``: ``<controller>-<row>.json``, the preset with its provenance (row, space,
+values, options, the start and its candidates, objective and its weights, budget, training seeds
+and scenarios, optimiser and version, the gate, the PreGME family's extras, the commit and the
+command that regenerate it, wall time, every generation's costs, the curve, every search and their
+agreement), ``<controller>-<row>-search<seed>.json`` per search, ``<controller>-<row>-convergence.png``
+and the flights under ``trials/``. Shipped presets live in ``presets/tuned/<controller>.json``
+(the tuned row) and ``presets/tuned/<controller>-robust.json`` (package data;
+:func:`shipped_presets`), flown as the rows ``"<controller> (tuned)"`` / ``"<controller> (robust)"``
+(:func:`tuned_label`) by ``pregme reproduce`` and ``pregme table``.
 """
 
 from __future__ import annotations
