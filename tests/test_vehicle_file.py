@@ -154,3 +154,114 @@ def test_every_key_is_documented_with_its_unit_and_range():
         assert row, f"docs/vehicles.md lacks the key {key}"
         cells = [c.strip() for c in row.group(1).split("|")]
         assert cells[:3] == [kind, unit, rng], (key, cells[:3], (kind, unit, rng))
+
+
+# ---- An arm from URDF or MJCF (pregme.sim.arm_import) ----------------------------------------
+
+def _arm_as_urdf(arm: dict) -> str:
+    """The paper's arm table written as URDF (our own writer: links, revolute joints, inertials)."""
+    def inertial(t):
+        ixx, iyy, izz, ixy, ixz, iyz = (v * t["mass"] / t["cad_mass"] for v in t["cad_inertia"])
+        x, y, z = t["com"]
+        return (f'<inertial><origin xyz="{x!r} {y!r} {z!r}"/><mass value="{t["mass"]!r}"/>'
+                f'<inertia ixx="{ixx!r}" iyy="{iyy!r}" izz="{izz!r}" ixy="{ixy!r}" ixz="{ixz!r}" iyz="{iyz!r}"/>'
+                "</inertial>")
+
+    def capsule(t):
+        return (f'<collision><geometry><cylinder radius="{t["capsule_radius"]!r}" length="0.01"/></geometry>'
+                "</collision>")
+
+    out = ['<robot name="ti5">', f'<link name="base_link">{inertial(arm["base_link"])}{capsule(arm["base_link"])}</link>']
+    parent = "base_link"
+    for link in arm["links"]:
+        out.append(f'<link name="{link["name"]}">{inertial(link)}{capsule(link)}</link>')
+        (x, y, z), (r, p, w), (lo, hi) = link["pos"], link["rpy"], link["range"]
+        out.append(f'<joint name="{link["joint"]}" type="revolute"><parent link="{parent}"/>'
+                   f'<child link="{link["name"]}"/><origin xyz="{x!r} {y!r} {z!r}" rpy="{r!r} {p!r} {w!r}"/>'
+                   f'<axis xyz="0 0 1"/><limit lower="{lo!r}" upper="{hi!r}" effort="10" velocity="5"/></joint>')
+        parent = link["name"]
+    return "\n".join(out + ["</robot>"])
+
+
+def _vehicle_with_arm_file(tmp_path, arm_key: str, arm_file: str, arm_text: str) -> Path:
+    params = _shipped("paper")
+    params["arm"] = {arm_key: arm_file, "drive": params["arm"]["drive"]}
+    (tmp_path / arm_file).write_text(arm_text)
+    return _write(tmp_path, params, "urdf_vehicle.toml")
+
+
+def test_an_arm_from_urdf_gives_the_controllers_the_same_vehicle_as_the_table(tmp_path):
+    from pregme.sim.plant import Plant
+
+    path = _vehicle_with_arm_file(tmp_path, "urdf", "ti5.urdf", _arm_as_urdf(_shipped("paper")["arm"]))
+    a, b = Plant(vehicle="paper"), Plant(vehicle=str(path))
+    assert b.vehicle_info.mass_total_kg == pytest.approx(a.vehicle_info.mass_total_kg, rel=1e-12)
+    np.testing.assert_allclose(b.vehicle_info.inertia_base_B, a.vehicle_info.inertia_base_B, rtol=1e-12)
+    for la, lb in zip(a.vehicle_info.arm.links, b.vehicle_info.arm.links):
+        assert la.joint == lb.joint
+        np.testing.assert_allclose(lb.origin_pos, la.origin_pos, atol=1e-12)
+        np.testing.assert_allclose(lb.axis, la.axis, atol=1e-12)
+        assert lb.mass_kg == pytest.approx(la.mass_kg, rel=1e-12)
+        np.testing.assert_allclose(lb.com, la.com, atol=1e-12)
+    # The same multibody: equal body masses and inertias in MuJoCo's compiled model.
+    np.testing.assert_allclose(b.model.body_mass, a.model.body_mass, rtol=1e-12)
+    np.testing.assert_allclose(np.sort(b.model.body_inertia, axis=1), np.sort(a.model.body_inertia, axis=1),
+                               rtol=1e-9, atol=1e-15)
+
+
+_INERTIAL = '<inertial><mass value="1"/><inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>'
+ARM_BAD = [
+    ("no such file", None, r"arm file '.*missing\.urdf': no such file"),
+    ("a branch", '<robot name="b"><link name="base"/><link name="a">' + _INERTIAL + '</link><link name="c">'
+     + _INERTIAL + '</link>'
+     '<joint name="ja" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
+     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+     '<joint name="jc" type="revolute"><parent link="base"/><child link="c"/><axis xyz="0 0 1"/>'
+     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>', r"arm body 'base' has 2 children"),
+    ("a prismatic joint", '<robot name="p"><link name="base"/><link name="a"><inertial><mass value="1"/>'
+     '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+     '<joint name="ja" type="prismatic"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
+     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>', r"arm joint 'ja' is not revolute"),
+]
+
+
+@pytest.mark.parametrize("what, urdf, words", ARM_BAD, ids=[b[0] for b in ARM_BAD])
+def test_an_arm_file_that_is_not_a_chain_of_revolute_joints_is_refused_in_one_line(what, urdf, words, tmp_path):
+    if urdf is None:
+        params = _shipped("paper")
+        params["arm"] = {"urdf": "missing.urdf", "drive": params["arm"]["drive"]}
+        path = _write(tmp_path, params)
+    else:
+        path = _vehicle_with_arm_file(tmp_path, "urdf", "arm.urdf", urdf)
+    with pytest.raises(ConfigError, match=words) as err:
+        mb.load_parameters(str(path))
+    assert "\n" not in str(err.value)
+
+
+def test_an_arm_given_twice_is_refused(tmp_path):
+    params = _shipped("paper")
+    params["arm"]["urdf"] = "ti5.urdf"
+    (tmp_path / "ti5.urdf").write_text(_arm_as_urdf(_shipped("paper")["arm"]))
+    with pytest.raises(ConfigError, match=r"give the arm either as arm\.urdf or arm\.mjcf, or as arm\.base_link"):
+        mb.load_parameters(str(_write(tmp_path, params)))
+
+
+def test_an_arm_from_mjcf_equals_the_same_arm_from_urdf(tmp_path):
+    import mujoco
+
+    from pregme.sim.arm_import import import_arm
+
+    urdf = tmp_path / "ti5.urdf"
+    urdf.write_text(_arm_as_urdf(_shipped("paper")["arm"]))
+    spec = mujoco.MjSpec.from_file(str(urdf))
+    spec.compiler.fusestatic = False
+    spec.compile()
+    mjcf = tmp_path / "ti5.xml"
+    mjcf.write_text(spec.to_xml())  # MuJoCo's own MJCF of the same arm
+    a, b = import_arm(urdf), import_arm(mjcf)
+    assert [l["joint"] for l in a["links"]] == [l["joint"] for l in b["links"]]
+    for ta, tb in zip([a["base_link"], *a["links"]], [b["base_link"], *b["links"]]):
+        for key in ("mass", "com", "cad_inertia", "pos", "capsule_to"):
+            if key in ta:
+                # to_xml prints about 7 significant digits: the two agree to that, not to the bit
+                np.testing.assert_allclose(tb[key], ta[key], rtol=1e-5, atol=1e-9, err_msg=key)

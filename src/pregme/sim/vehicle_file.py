@@ -98,6 +98,11 @@ SCHEMA: dict = {
                                    required=False, hi_open=True),
     },
     "arm": {
+        "urdf": Key("str", "", doc="the arm from a URDF file, relative to the vehicle file (instead of "
+                    "base_link and links; pregme.sim.arm_import)", required=False),
+        "mjcf": Key("str", "", doc="the arm from an MJCF file, likewise", required=False),
+        "link_radius_m": _pos("m", 0.5, "capsule radius of an imported link that has no primitive geom",
+                              required=False),
         "gravity": Key("bool", "", doc="false: the arm links feel no gravity (as the q940 Gazebo model)", required=False),
         "base_link": dict(_INERTIAL),
         "links": [dict(_INERTIAL, **{
@@ -166,6 +171,9 @@ SCHEMA: dict = {
 #: Rotor counts the simulator flies today. The allocation (cpp/include/pregme/allocation.hpp) takes
 #: any N >= 4; the model builder, the controllers and the compiled loop are still quad-only.
 FLOWN_ROTOR_COUNTS = (4,)
+#: Arm joint counts the simulator flies today (the plant, the scenarios' arm profiles and the
+#: compiled loop are written for six).
+FLOWN_ARM_JOINTS = (6,)
 _ROTOR_ON_FRAME_TOL_M = 0.01
 
 
@@ -301,6 +309,9 @@ def _check_cross_keys(where: str, params: dict):
         _fail(where, "rotors.thrust_min_N", rot["thrust_min_N"],
               f"must be below rotors.thrust_max_N = {rot['thrust_max_N']!r}")
     arm = params["arm"]
+    if len(arm["links"]) not in FLOWN_ARM_JOINTS:
+        _fail(where, "arm.links", [link["name"] for link in arm["links"]],
+              f"has {len(arm['links'])} joints; this version flies {', '.join(map(str, FLOWN_ARM_JOINTS))}-joint arms")
     _check_inertia(where, "arm.base_link", arm["base_link"])
     seen_names, seen_joints = set(), set()
     for i, link in enumerate(arm["links"]):
@@ -361,8 +372,29 @@ def read(path: str | Path) -> dict:
         params = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"vehicle={str(path)!r} is not valid TOML: {e}") from None
+    arm = params.get("arm")
+    if isinstance(arm, dict) and ("urdf" in arm or "mjcf" in arm):
+        _import_arm(params, p, where=str(path))
     validate(params, where=str(path))
     return params
+
+
+def _import_arm(params: dict, path: Path, *, where: str) -> None:
+    """Fill ``arm.base_link`` and ``arm.links`` from the arm file the table names."""
+    from pregme.sim.arm_import import import_arm
+
+    arm = params["arm"]
+    kinds = [k for k in ("urdf", "mjcf") if k in arm]
+    if len(kinds) > 1 or "base_link" in arm or "links" in arm:
+        given = kinds + [k for k in ("base_link", "links") if k in arm]
+        raise ConfigError(f"{where}: arm gives {given}; give the arm either as arm.urdf or arm.mjcf, or as "
+                          "arm.base_link and arm.links")
+    file = arm[kinds[0]]
+    if not isinstance(file, str) or not file:
+        _fail(where, f"arm.{kinds[0]}", file, "must be a file name")
+    radius = arm.get("link_radius_m")
+    arm.update(import_arm(path.parent / file, link_radius_m=radius if isinstance(radius, (int, float)) else None,
+                          where=where))
 
 
 def schema_rows() -> list[tuple[str, str, str, str, str]]:
