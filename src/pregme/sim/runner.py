@@ -89,6 +89,14 @@ class ExitStatus(enum.Enum):
     DIVERGED = "diverged"
     NAN = "nan"
     FLYAWAY = "flyaway"
+    # Link faults of a trial flown by PX4 (pregme.sim.px4_sitl); run_trial never returns them.
+    NO_PEER = "no_peer"              # PX4 never connected
+    DISCONNECTED = "disconnected"    # PX4 closed the link
+    STALLED = "stalled"              # no actuator message within the timeout
+    BAD_MESSAGE = "bad_message"      # malformed, out-of-order or non-finite message
+    NOT_ARMED = "not_armed"          # PX4 never armed (or disarmed in flight)
+    NO_OFFBOARD = "no_offboard"      # PX4 armed but never entered offboard (or left it)
+    NO_TAKEOFF = "no_takeoff"        # PX4 never lifted off and settled at the start
 
 
 @dataclass
@@ -251,6 +259,45 @@ def _tilt_cos(q: np.ndarray) -> float:
     return 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
 
 
+def floor_and_vehicle_geoms(plant) -> tuple[set, np.ndarray]:
+    """The floor's geom ids, and per geom whether it belongs to the vehicle (for :func:`stop_check`)."""
+    m = plant.model
+    floor = {i for i in range(m.ngeom) if m.geom(i).name == "floor"}
+    base_root = int(m.body_rootid[m.body("base").id])
+    return floor, np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)])
+
+
+def stop_check(plant, truth, p_ref_W, t: float, lim, floor: set, vehicle_geoms: np.ndarray,
+               cos_tilt_min: float) -> tuple[ExitStatus, str]:
+    """Why a trial stops at this record (see the module docstring), or ``(OK, "")``: MuJoCo's
+    bad-state warnings, a non-finite state, floor contact, too low, tilt, rate, flyaway from the
+    reference position ``p_ref_W``. ``floor``: the floor's geom ids; ``vehicle_geoms``: per geom,
+    whether it belongs to the vehicle; ``lim``: the scenario's limits."""
+    warn = plant.data.warning
+    if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
+        return ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
+    if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
+        return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
+    for g1, g2 in plant.data.contact.geom:
+        if (g1 in floor and vehicle_geoms[g2]) or (g2 in floor and vehicle_geoms[g1]):
+            other = plant.model.geom(int(g2 if g1 in floor else g1)).name
+            return ExitStatus.CRASHED, f"vehicle part {other!r} touched the floor at t={t:.3f} s"
+    height = GROUND_Z_NED - truth.p_W[2]
+    if height < lim.crash_height_m:
+        return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
+    if _tilt_cos(truth.q_WB) < cos_tilt_min:
+        return ExitStatus.DIVERGED, f"tilt beyond {lim.max_tilt_deg:g} deg at t={t:.3f} s"
+    w = truth.omega_B
+    rate = math.sqrt(float(w @ w))
+    if rate > lim.max_rate_rad_s:
+        return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
+    e = truth.p_W - p_ref_W
+    dist = math.sqrt(float(e @ e))
+    if dist > lim.flyaway_err_m:
+        return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
+    return ExitStatus.OK, ""
+
+
 def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: int,
               duration_s: float | None = None, vehicle: str = "paper",
               controller_options: dict | None = None, record_hz: float = 100.0,
@@ -392,10 +439,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     events = list(sc.events)
     status, message = ExitStatus.OK, ""
     lim = sc.limits
-    m = plant.model
-    floor = {i for i in range(m.ngeom) if m.geom(i).name == "floor"}
-    base_root = int(m.body_rootid[m.body("base").id])
-    vehicle_geoms = np.array([int(m.body_rootid[m.geom_bodyid[i]]) == base_root for i in range(m.ngeom)])
+    floor, vehicle_geoms = floor_and_vehicle_geoms(plant)
     cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
     warn = plant.data.warning
     warn_n = warn.number  # a view: MuJoCo's warning counters
@@ -470,28 +514,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
                     rec["ctrl_status"][i] = float(status_flags)
 
         def check(t, truth, r) -> tuple[ExitStatus, str]:
-            if (warn[_BADQPOS].number or warn[_BADQVEL].number or warn[_BADQACC].number):
-                return ExitStatus.NAN, f"MuJoCo found a non-finite or huge state by t={t:.3f} s"
-            if not math.isfinite(truth.p_W.sum() + truth.v_W.sum() + truth.q_WB.sum() + truth.omega_B.sum()):
-                return ExitStatus.NAN, f"non-finite state at t={t:.3f} s"
-            for g1, g2 in plant.data.contact.geom:
-                if (g1 in floor and vehicle_geoms[g2]) or (g2 in floor and vehicle_geoms[g1]):
-                    other = m.geom(int(g2 if g1 in floor else g1)).name
-                    return ExitStatus.CRASHED, f"vehicle part {other!r} touched the floor at t={t:.3f} s"
-            height = GROUND_Z_NED - truth.p_W[2]
-            if height < lim.crash_height_m:
-                return ExitStatus.CRASHED, f"base {height:.3f} m above the ground at t={t:.3f} s"
-            if _tilt_cos(truth.q_WB) < cos_tilt_min:
-                return ExitStatus.DIVERGED, f"tilt beyond {lim.max_tilt_deg:g} deg at t={t:.3f} s"
-            w = truth.omega_B
-            rate = math.sqrt(float(w @ w))
-            if rate > lim.max_rate_rad_s:
-                return ExitStatus.DIVERGED, f"body rate {rate:.1f} rad/s at t={t:.3f} s"
-            e = truth.p_W - r.p_W
-            dist = math.sqrt(float(e @ e))
-            if dist > lim.flyaway_err_m:
-                return ExitStatus.FLYAWAY, f"{dist:.2f} m from the reference at t={t:.3f} s"
-            return ExitStatus.OK, ""
+            return stop_check(plant, truth, r.p_W, t, lim, floor, vehicle_geoms, cos_tilt_min)
 
         cmd, bad = command(0.0, sd, reference(0.0, False))  # reset() has started the manoeuvre
         if bad:
