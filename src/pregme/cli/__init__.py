@@ -23,6 +23,7 @@ _COMMAND_MODULES = (
     "pregme.cli.faults",          # faults
     "pregme.cli.replay",          # replay
     "pregme.cli.mismatch",        # mismatch
+    "pregme.cli.px4",             # px4-sim
 )
 
 

@@ -1,0 +1,742 @@
+"""``pregme px4-sim``: our MuJoCo plant as PX4's external simulator, so PX4 itself flies a scenario.
+
+PX4's ``simulator_mavlink`` module (SITL; a Pixhawk in HIL mode over a serial port for HITL)
+connects to an external simulator and exchanges HIL messages with it (PX4 user guide,
+"Simulation" / "Simulator MAVLink API"; the facts we rely on, with sources:
+``shared/reference/px4-simulator-interface.md``). Here we are that simulator:
+
+* a TCP server on port ``4560 + instance`` (PX4 connects, retrying), or a serial port (HITL);
+* every sensor step (``sensor_rate_hz``, 250 Hz as PX4 SITL expects with ``IMU_INTEG_RATE 250``)
+  we send ``HIL_SENSOR`` (id 0): accelerometer (specific force, m/s², body FRD), gyro (rad/s,
+  FRD), magnetometer (gauss, FRD), barometer (hPa, pressure altitude m, °C), with
+  ``fields_updated`` = accel | gyro | mag | baro bits (0x1BFF), ``time_usec`` = the simulated time
+  in µs (PX4's clock in lockstep), strictly increasing;
+* motion capture as EKF2 fuses it: ``ODOMETRY`` with estimator type VISION (a MOCAP one reaches a
+  topic EKF2 ignores), position NED and attitude, velocity unknown (NaN), ``time_usec`` the
+  capture time; the frames are those of the scenario's motion capture
+  (:class:`~pregme.sim.sensors.Mocap`: rate, latency, jitter, noise, drops, outages);
+* ``HIL_STATE_QUATERNION`` ground truth at the interval PX4 asks for (``SET_MESSAGE_INTERVAL``);
+* PX4 answers every sensor step with ``HIL_ACTUATOR_CONTROLS``; ``controls[0:4]`` (motors, in
+  [0, 1], PX4's quad-X order, the same as ours) go through the vehicle's ESC/thrust curve
+  (:func:`~pregme.controllers.base.motor_thrust_N`) to the plant's rotors, whose motor lag acts
+  in the physics.
+
+Lockstep (the default): we wait for that answer before the physics goes on (a blocking read
+with a timeout, never a busy wait); until PX4's first answer we run paced by the wall clock, as
+PX4's boot waits for sensor data. Free-running (``lockstep=False``, and always over a serial
+port): the physics is paced by the wall clock and the newest actuator message acts.
+
+A trial flown by PX4: the vehicle starts held on a stand at the scenario's start pose (the
+base welded to the world, :meth:`Plant.hold_base`, rotors off); our offboard client
+(:mod:`pregme.sim.px4_offboard`) arms PX4, switches it to offboard and streams the setpoint; the
+stand lets go when PX4's thrust carries the weight; once the vehicle has stayed within
+``settle_band_m`` of the start for ``settle_s``, the trial starts (its t = 0): the reference
+trajectory goes to PX4 as the setpoint (position, velocity, acceleration feed-forward), the arm
+profiles, payloads, cart and scripted events run as in :func:`~pregme.sim.runner.run_trial`, and
+the trial is recorded (same series at ``record_hz``), checked (:func:`~pregme.sim.runner.stop_check`)
+and scored (:func:`~pregme.metrics.compute_metrics`) as there. What happened before t = 0 (the
+PX4 clock, arming, take-off) is kept in ``pretrial`` (saved as ``pretrial.npz``).
+
+Faults end the trial with a named status (:class:`~pregme.sim.runner.ExitStatus`) and keep what
+was recorded: ``NO_PEER`` (nobody connected), ``DISCONNECTED``, ``STALLED`` (no actuator message
+within ``stall_timeout_s``), ``BAD_MESSAGE`` (a bad checksum or stray bytes on TCP, an actuator
+message older than the previous one, a non-finite motor command while armed), ``NOT_ARMED``,
+``NO_OFFBOARD``, ``NO_TAKEOFF``. The sockets are closed in every case.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import socket
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from pregme.controllers.base import motor_thrust_N
+from pregme.errors import ConfigError
+from pregme.metrics import compute_metrics
+from pregme.scenarios import Scenario, load_scenario
+from pregme.sim import mavlink_frames as mf
+from pregme.sim.runner import (_OBJECT_SERIES, _SERIES, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
+                               _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check)
+from pregme.sim.sensors import Mocap, MocapFrame
+
+SIM_PORT_BASE = 4560                 # PX4: simulator_mavlink connects to TCP 4560 + instance
+HIL_SENSOR_FIELDS = 0b111 | 0b111000 | 0b111000000 | 0b1101000000000   # accel, gyro, mag, baro: 7167
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+HIL_STATE_INTERVAL_US = 5000         # PX4 asks for this (SET_MESSAGE_INTERVAL); until then, ours
+# The world the sensors read (our own choice: a mocap room with its x axis to magnetic north).
+HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 47.397742, 8.545594, 488.0   # PX4 SITL's default home
+MAG_FIELD_W_GAUSS = (0.21, 0.0, 0.43)   # NED, no declination (about Zurich's magnitude)
+MAG_NOISE_SD_GAUSS = 0.002
+BARO_NOISE_SD_M = 0.05
+MOCAP_ATT_NOISE_SD_RAD = math.radians(0.1)   # a Vicon room's attitude noise (sub-degree)
+# PX4 flags sensor data that never changes as stale; a noiseless sensor setting keeps this much.
+IMU_NOISE_FLOOR = (1e-5, 1e-4)       # gyro rad/s, accel m/s²
+EARTH_RADIUS_M = 6378137.0
+_FLIP = np.array([1.0, -1.0, -1.0])        # MuJoCo z-up to NED (pregme.sim.frames)
+_QFLIP = np.array([1.0, 1.0, -1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class Px4SimOptions:
+    """How ``pregme px4-sim`` serves PX4. Wall-clock timeouts: ``connect_timeout_s``,
+    ``stall_timeout_s``; PX4-clock (simulated) ones: ``arm_timeout_s`` (from the first sensor step),
+    ``offboard_timeout_s`` (from arming), ``takeoff_timeout_s`` (from offboard; without our client
+    from arming)."""
+
+    instance: int = 0
+    host: str = "127.0.0.1"
+    lockstep: bool = True
+    serial: str | None = None           # "DEVICE[:BAUD]": HITL over pyserial (free-running)
+    sensor_rate_hz: float = 250.0
+    offboard: bool = True               # run our offboard client (else someone else flies PX4)
+    connect_timeout_s: float = 120.0
+    stall_timeout_s: float = 10.0
+    first_reply_timeout_s: float = 120.0
+    arm_timeout_s: float = 90.0
+    offboard_timeout_s: float = 15.0
+    takeoff_timeout_s: float = 40.0
+    settle_s: float = 2.0
+    settle_band_m: float = 0.1
+    takeoff_lift_m: float = 0.3         # the first setpoint is this far above the start (take-off)
+
+    _RANGES = {"instance": (0, 999), "sensor_rate_hz": (50.0, 1000.0), "connect_timeout_s": (0.1, 3600.0),
+               "stall_timeout_s": (0.01, 600.0), "first_reply_timeout_s": (0.1, 3600.0),
+               "arm_timeout_s": (0.1, 3600.0), "offboard_timeout_s": (0.1, 3600.0),
+               "takeoff_timeout_s": (0.1, 3600.0), "settle_s": (0.0, 600.0), "settle_band_m": (0.001, 10.0),
+               "takeoff_lift_m": (0.0, 5.0)}
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            lo_hi = self._RANGES.get(f.name)
+            if lo_hi is None:
+                continue
+            lo, hi = lo_hi
+            ok = (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and lo <= v <= hi
+                  and (f.name != "instance" or isinstance(v, int)))
+            if not ok:
+                raise ConfigError(f"{f.name}={v!r} is out of range; valid: [{lo:g}, {hi:g}]"
+                                  + (" (an integer)" if f.name == "instance" else ""))
+
+    @property
+    def port(self) -> int:
+        return SIM_PORT_BASE + self.instance
+
+
+class LinkFault(Exception):
+    """The PX4 link failed; ``status`` is the trial's ExitStatus."""
+
+    def __init__(self, status: ExitStatus, message: str):
+        super().__init__(message)
+        self.status, self.message = status, message
+
+
+class TcpLink:
+    """The simulator side of PX4's TCP link: listen on ``host:port``, accept PX4, send and receive."""
+
+    strict = True
+
+    def __init__(self, host: str, port: int, connect_timeout_s: float):
+        self.conn = None
+        self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        try:
+            self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            self.server.bind((host, port))
+        except OSError as err:
+            self.server.close()
+            raise ConfigError(f"instance: cannot listen on TCP {host}:{port} ({err.strerror}); "
+                              "is another simulator running on it?") from None
+        self.server.listen(1)
+        self.server.settimeout(connect_timeout_s)
+        self.timeout_s = connect_timeout_s
+        self.where = f"TCP {host}:{port}"
+
+    def accept(self) -> None:
+        try:
+            conn, _ = self.server.accept()
+        except socket.timeout:
+            raise LinkFault(ExitStatus.NO_PEER, f"PX4 did not connect to {self.where} within "
+                                                f"{self.timeout_s:g} s") from None
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        conn.setblocking(False)
+        self.conn = conn
+
+    def send(self, data: bytes) -> None:
+        try:
+            self.conn.sendall(data)
+        except BlockingIOError:  # the kernel buffer is full: PX4 is not reading; wait for it
+            self.conn.setblocking(True)
+            self.conn.settimeout(5.0)
+            try:
+                self.conn.sendall(data)
+            except OSError as err:
+                raise LinkFault(ExitStatus.DISCONNECTED, f"PX4 stopped reading the link ({err})") from None
+            finally:
+                self.conn.setblocking(False)
+        except OSError as err:
+            raise LinkFault(ExitStatus.DISCONNECTED, f"PX4 closed the link ({err.strerror or err})") from None
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        """Bytes received within ``timeout_s`` (0: only what is there), None if none."""
+        if timeout_s > 0.0:
+            ready, _, _ = select.select([self.conn], [], [], timeout_s)
+            if not ready:
+                return None
+        try:
+            data = self.conn.recv(65536)
+        except BlockingIOError:
+            return None
+        except OSError as err:
+            raise LinkFault(ExitStatus.DISCONNECTED, f"PX4 closed the link ({err.strerror or err})") from None
+        if not data:
+            raise LinkFault(ExitStatus.DISCONNECTED, "PX4 closed the link")
+        return data
+
+    def close(self) -> None:
+        for s in (self.conn, self.server):
+            if s is not None:
+                try:
+                    s.close()
+                except OSError:
+                    pass
+
+
+class SerialLink:
+    """HITL: a Pixhawk in HIL mode on a serial port (pyserial); bytes may be lost, so not strict."""
+
+    strict = False
+
+    def __init__(self, spec: str):
+        try:
+            import serial
+        except ImportError:
+            raise ConfigError("serial: HITL needs pyserial (pip install pyserial)") from None
+        dev, _, baud = spec.partition(":")
+        try:
+            rate = int(baud) if baud else 921600
+        except ValueError:
+            raise ConfigError(f"serial={spec!r}: the baud rate {baud!r} is no integer; valid: DEVICE[:BAUD]") from None
+        try:
+            self.port = serial.Serial(dev, rate, timeout=0, write_timeout=1.0)
+        except (serial.SerialException, ValueError) as err:
+            raise ConfigError(f"serial={spec!r}: cannot open it ({err})") from None
+        self.where = f"serial {dev} at {rate} baud"
+
+    def accept(self) -> None:
+        pass
+
+    def send(self, data: bytes) -> None:
+        try:
+            self.port.write(data)
+        except Exception as err:  # pyserial's SerialException/SerialTimeoutException
+            raise LinkFault(ExitStatus.DISCONNECTED, f"the serial port failed ({err})") from None
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        try:
+            self.port.timeout = timeout_s
+            data = self.port.read(max(1, self.port.in_waiting))
+        except Exception as err:
+            raise LinkFault(ExitStatus.DISCONNECTED, f"the serial port failed ({err})") from None
+        return data or None
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def _pressure_hpa(alt_m: float) -> float:
+    """ISA pressure at altitude ``alt_m`` (m above mean sea level), hPa."""
+    return 1013.25 * (1.0 - 2.25577e-5 * alt_m) ** 5.25588
+
+
+def _world_to_body(q, v):
+    """``R(q)ᵀ v`` on Python floats: a world vector in the body frame (q scalar-first, body to world)."""
+    w, x, y, z = q
+    a, b, c = v
+    return ((1 - 2 * (y * y + z * z)) * a + 2 * (x * y + w * z) * b + 2 * (x * z - w * y) * c,
+            2 * (x * y - w * z) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z + w * x) * c,
+            2 * (x * z + w * y) * a + 2 * (y * z - w * x) * b + (1 - 2 * (x * x + y * y)) * c)
+
+
+class _Blocks:
+    """Standard normal rows of width ``n`` from ``rng``, drawn 1024 rows at a time."""
+
+    def __init__(self, rng, n):
+        self.rng, self.n, self.i, self.buf = rng, n, 1024, None
+
+    def __call__(self):
+        if self.i >= 1024:
+            self.buf = self.rng.standard_normal((1024, self.n)).tolist()
+            self.i = 0
+        self.i += 1
+        return self.buf[self.i - 1]
+
+
+class SensorStream:
+    """The messages of one sensor step, packed (see the module docstring for content and units)."""
+
+    def __init__(self, cfg, rng, packer: mf.Packer):
+        self.packer = packer
+        self.gyro_sd = max(cfg.gyro_noise_sd_rad_s, IMU_NOISE_FLOOR[0])
+        self.accel_sd = max(cfg.accel_noise_sd_mps2, IMU_NOISE_FLOOR[1])
+        self.gyro_bias = (cfg.gyro_bias_sd_rad_s * rng.standard_normal(3)).tolist()
+        self.noise = _Blocks(rng, 11)  # gyro 3, accel 3, mag 3, baro 1, spare
+        self.pos_var = max(cfg.mocap_pos_noise_sd_m, 1e-4) ** 2
+        self.att_var = MOCAP_ATT_NOISE_SD_RAD ** 2
+
+    def hil_sensor(self, t_us: int, q, omega_B, f_B, p_W) -> bytes:
+        n = self.noise()
+        gs, as_ = self.gyro_sd, self.accel_sd
+        b = self.gyro_bias
+        mag = _world_to_body(q, MAG_FIELD_W_GAUSS)
+        alt = HOME_ALT_M - p_W[2] + BARO_NOISE_SD_M * n[9]
+        return self.packer.pack(
+            mf.HIL_SENSOR, t_us,
+            f_B[0] + as_ * n[3], f_B[1] + as_ * n[4], f_B[2] + as_ * n[5],
+            omega_B[0] + b[0] + gs * n[0], omega_B[1] + b[1] + gs * n[1], omega_B[2] + b[2] + gs * n[2],
+            mag[0] + MAG_NOISE_SD_GAUSS * n[6], mag[1] + MAG_NOISE_SD_GAUSS * n[7], mag[2] + MAG_NOISE_SD_GAUSS * n[8],
+            _pressure_hpa(alt), 0.0, alt, 15.0 - 0.0065 * alt, HIL_SENSOR_FIELDS, 0)
+
+    def odometry(self, t_us: int, p_W, q) -> bytes:
+        cov = [0.0] * 21
+        cov[0] = cov[6] = cov[11] = self.pos_var
+        cov[15] = cov[18] = cov[20] = self.att_var
+        vcov = [math.nan] + [0.0] * 20  # velocity unknown
+        nan = math.nan
+        return self.packer.pack(mf.ODOMETRY, t_us, p_W[0], p_W[1], p_W[2], *q, nan, nan, nan, nan, nan, nan,
+                                *cov, *vcov, mf.mavlink.MAV_FRAME_LOCAL_NED, mf.mavlink.MAV_FRAME_BODY_FRD, 0,
+                                mf.mavlink.MAV_ESTIMATOR_TYPE_VISION, 100)
+
+    def state(self, t_us: int, q, omega_B, p_W, v_W, f_B) -> bytes:
+        lat = HOME_LAT_DEG + math.degrees(p_W[0] / EARTH_RADIUS_M)
+        lon = HOME_LON_DEG + math.degrees(p_W[1] / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))))
+
+        def i16(x):
+            return int(max(-32767, min(32767, round(x))))
+        speed = math.sqrt(v_W[0] ** 2 + v_W[1] ** 2 + v_W[2] ** 2)
+        g = 9.80665
+        return self.packer.pack(mf.HIL_STATE_QUATERNION, t_us, *q, *omega_B, int(round(lat * 1e7)),
+                                int(round(lon * 1e7)), int(round((HOME_ALT_M - p_W[2]) * 1000.0)),
+                                i16(100 * v_W[0]), i16(100 * v_W[1]), i16(100 * v_W[2]),
+                                min(65535, int(100 * speed)), min(65535, int(100 * speed)),
+                                i16(1000 * f_B[0] / g), i16(1000 * f_B[1] / g), i16(1000 * f_B[2] / g))
+
+
+def _quat_noise(q, sd, rng):
+    """``q ⊗ exp(δθ)``, δθ ~ N(0, sd²) per axis, normalised (a mocap frame's attitude)."""
+    d = sd * rng.standard_normal(3)
+    a = float(np.linalg.norm(d))
+    e = np.array([1.0, *(0.5 * d)]) if a < 1e-12 else np.array([math.cos(a / 2), *(math.sin(a / 2) / a * d)])
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = e
+    out = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return out / np.linalg.norm(out)
+
+
+def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, duration_s: float | None = None,
+            options: Px4SimOptions | None = None, record_hz: float = 100.0, perturb: bool = True,
+            log=None) -> TrialResult:
+    """Serve PX4 as its simulator and fly ``scenario`` with it; returns the trial (never raises for a
+    failed flight or a link fault: see the module docstring). ``log``: a callable for progress lines."""
+    from pregme.sim.plant import Plant
+
+    wall0 = time.perf_counter()
+    opt = options or Px4SimOptions()
+    say = log or (lambda s: None)
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if sc.faults:
+        raise ConfigError(f"scenario={sc.name!r} has [[faults]]: px4-sim flies scenarios without in-flight "
+                          "fault injection (run_trial injects them)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed={seed!r} must be an integer >= 0")
+    duration = sc.duration_s if duration_s is None else duration_s
+    if not (isinstance(duration, (int, float)) and 0.0 < duration <= 3600.0):
+        raise ConfigError(f"duration_s={duration_s!r} must be in (0, 3600] s")
+    cfg = sc.sensors
+    plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
+                  scene=sc.scene, physics_dt=sc.physics_dt_s)
+    dt = plant.physics_dt
+    vinfo = plant.vehicle_info
+    s_div = _divisor(opt.sensor_rate_hz, dt, "sensor_rate_hz")
+    rec_div = _divisor(record_hz, dt, "record_hz")
+    arm_div = max(1, round(ARM_REF_PERIOD_S / dt))
+    grid = math.lcm(s_div, rec_div, arm_div)   # the trial starts on a step where every clock ticks
+
+    # The same random streams as run_trial's (initial state and timing, mocap, IMU).
+    ss = np.random.SeedSequence(int(seed))
+    rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in ss.spawn(5))
+    rng_att = np.random.default_rng(ss.spawn(1)[0])  # mocap attitude noise (px4-sim only)
+    pert = sc.perturbation
+    p0 = np.array(sc.start_p_W, dtype=float)
+    yaw0, arm_dt0, mocap_phase = sc.yaw_rad, 0.0, 0.0
+    if perturb:
+        p0 = p0 + pert.p0_sd_m * rng_init.standard_normal(3)
+        yaw0 = yaw0 + pert.yaw0_sd_rad * rng_init.standard_normal()
+        arm_dt0 = pert.arm_time_sd_s * rng_time.standard_normal()
+        if pert.mocap_phase:
+            mocap_phase = rng_time.uniform(0.0, 1.0 / cfg.mocap_rate_hz)
+    traj = sc.trajectory()
+    if duration > traj.duration_s + 1e-9 and not traj.ends_at_rest():
+        raise ConfigError(f"duration_s={duration!r} is longer than the reference of {sc.name!r} "
+                          f"({traj.duration_s:g} s), which ends moving; valid: (0, {traj.duration_s:g}] s")
+    arm_reference = ArmSchedule(sc, arm_dt0).reference
+    q_arm0, _ = arm_reference(0.0)
+    if sc.payload_start_p_W is not None:
+        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
+        plant.place_object(sc.payload, sc.payload_start_p_W)
+    else:
+        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
+    plant.set_arm_reference(*arm_reference(0.0))
+    weight_N = float(np.sum(plant.truth().rotor_thrust_N))  # reset() sets the thrust that carries it
+    plant.hold_base(True)                                     # the stand
+    plant.set_rotor_commands(np.zeros(4))
+
+    mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase)
+    mocap_att: dict[float, np.ndarray] = {}
+    packer = mf.Packer()
+    stream = SensorStream(cfg, rng_imu, packer)
+    floor, vehicle_geoms = floor_and_vehicle_geoms(plant)
+    lim = sc.limits
+    cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
+    yaw_ref = sc.yaw_rad
+    start = np.array(sc.reference_start_p_W or sc.start_p_W, dtype=float)
+
+    n_steps = int(round(duration / dt))
+    n_rec = n_steps // rec_div + 1
+    rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _SERIES.items()}
+    object_names = tuple(plant.object_poses_W())
+    for name in object_names:
+        rec |= {f"obj_{name}_{k}": np.full((n_rec, *shape), np.nan) for k, shape in _OBJECT_SERIES.items()}
+    pre = {"t_px4": [], "p": [], "v": [], "q": [], "rotor_cmd": [], "armed": [], "phase": []}
+    PHASES = ("stand", "takeoff", "trial")
+
+    status, message = ExitStatus.OK, ""
+    link = client = None
+    stats = {"hil_sensor": 0, "odometry": 0, "hil_state_quaternion": 0, "hil_actuator_controls": 0,
+             "other_messages": 0, "first_reply_s": None, "released_s": None, "trial_start_px4_s": None,
+             "settled_s": None}
+    i_rec = 0
+    k = 0
+    k0 = None           # the trial's first step (PX4 clock)
+    step_wall = []
+    try:
+        link = SerialLink(opt.serial) if opt.serial else TcpLink(opt.host, opt.port, opt.connect_timeout_s)
+        lockstep = opt.lockstep and opt.serial is None
+        if opt.offboard:
+            from pregme.sim.px4_offboard import OffboardClient
+
+            try:
+                client = OffboardClient(opt.instance)
+            except OSError as err:
+                raise ConfigError(f"instance={opt.instance}: the offboard client cannot bind UDP "
+                                  f"{14540 + opt.instance} ({err.strerror or err})") from None
+        say(f"waiting for PX4 on {link.where} ...")
+        link.accept()
+        say(f"PX4 connected on {link.where}; {'lockstep' if lockstep else 'free-running'}")
+        parser = mf.Parser(strict=link.strict)
+        state_interval_us = HIL_STATE_INTERVAL_US
+        next_state_us = 0
+        thrust_cmd = np.zeros(4)
+        armed = False
+        have_reply = False
+        last_act_us = -1
+        last_reply_wall = time.perf_counter()
+        wall_start = time.perf_counter()
+        phase = 0            # index into PHASES
+        armed_at = offboard_at = released_at = None
+        settle_since = None
+        k_mocap = _first_step_at(mocap.next_capture_s, 0, dt)
+        events = list(sc.events)
+        k_event = None
+        cmd_row = np.full(4, np.nan)
+
+        def handle(frames):
+            """Take PX4's messages; returns True if an actuator message came."""
+            nonlocal armed, last_act_us, thrust_cmd, state_interval_us, cmd_row
+            got = False
+            for msgid, _, _, v in frames:
+                if msgid == mf.HIL_ACTUATOR_CONTROLS.msgid:
+                    t_us, mode = v[0], v[18]
+                    if t_us < last_act_us:
+                        raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS out of order: time_usec "
+                                                                f"{t_us} after {last_act_us} (t={k * dt:.3f} s)")
+                    last_act_us = t_us
+                    armed = bool(mode & MAV_MODE_FLAG_SAFETY_ARMED)
+                    c = v[2:6]
+                    if armed:
+                        if not math.isfinite(c[0] + c[1] + c[2] + c[3]):
+                            raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS controls[0:4]="
+                                                                    f"{list(c)} while armed (t={k * dt:.3f} s)")
+                        thrust_cmd = motor_thrust_N(c, vinfo)
+                    else:   # disarmed: motors off (PX4 sends 0, or NaN for outputs it does not drive)
+                        thrust_cmd = np.zeros(4)
+                    cmd_row = thrust_cmd
+                    stats["hil_actuator_controls"] += 1
+                    got = True
+                elif msgid == mf.COMMAND_LONG.msgid and v is not None:
+                    # (param1..7, command, target_system, target_component, confirmation)
+                    if int(v[7]) == mf.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL and int(v[0]) == mf.HIL_STATE_QUATERNION.msgid:
+                        state_interval_us = int(v[1]) if v[1] > 0 else HIL_STATE_INTERVAL_US
+                else:
+                    stats["other_messages"] += 1
+            return got
+
+        def receive(timeout_s):
+            data = link.recv(timeout_s)
+            if data is None:
+                return False
+            try:
+                return handle(parser.feed(data))
+            except mf.FrameError as err:
+                raise LinkFault(ExitStatus.BAD_MESSAGE, f"{err} (t={k * dt:.3f} s)") from None
+
+        def record(i, tt, truth, p_ref, v_ref, a_ref):
+            rec["t"][i] = tt
+            rec["p"][i] = truth.p_W
+            rec["v"][i] = truth.v_W
+            rec["q"][i] = truth.q_WB
+            rec["omega"][i] = truth.omega_B
+            rec["p_d"][i] = p_ref
+            rec["v_d"][i] = v_ref
+            rec["a_d"][i] = a_ref
+            rec["err"][i] = truth.p_W - p_ref
+            rec["T"][i] = truth.thrust_N
+            rec["tau"][i] = truth.torque_B
+            rec["rotor_thrust"][i] = truth.rotor_thrust_N
+            rec["rotor_cmd"][i] = cmd_row
+            rec["joint_pos"][i] = truth.joint_pos
+            rec["joint_ref"][i] = truth.joint_ref
+            rec["ee_vel_rel"][i] = truth.ee_vel_rel_B
+            rec["ee_acc_rel"][i] = truth.ee_acc_rel_B
+            rec["delta_v"][i] = truth.delta_v_W
+            rec["delta_w"][i] = truth.delta_w_B
+            if mocap.latest is not None:
+                rec["p_meas"][i] = mocap.latest.p_W
+                rec["mocap_stamp"][i] = mocap.latest.stamp - k0 * dt
+            rec["mocap_valid"][i] = float(mocap.valid(k * dt))
+            rec["fault_active"][i] = 0.0
+            if object_names:
+                held = plant.attached
+                for name, (p_obj, q_obj) in plant.object_poses_W().items():
+                    rec[f"obj_{name}_p"][i] = p_obj
+                    rec[f"obj_{name}_q"][i] = q_obj
+                    rec[f"obj_{name}_held"][i] = float(name == held)
+
+        while True:
+            # ---- work at step boundary k (PX4 clock t = k dt) before the physics goes on
+            t = k * dt
+            kt = None if k0 is None else k - k0        # trial step
+            if k % arm_div == 0:
+                plant.set_arm_reference(*arm_reference(0.0 if kt is None else kt * dt))
+            if kt is not None and events and k >= k_event:
+                while events and events[0].t_s <= kt * dt + 1e-9:
+                    ev = events.pop(0)
+                    try:
+                        plant.attach(ev.object) if ev.action == "attach" else plant.release()
+                    except ConfigError as err:
+                        status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+                        break
+                if status is not ExitStatus.OK:
+                    break
+                k_event = k0 + _first_step_at(events[0].t_s, kt, dt) if events else None
+            nxt = [(k // s_div + 1) * s_div, (k // arm_div + 1) * arm_div, k_mocap]
+            if kt is not None:
+                nxt += [(k // rec_div + 1) * rec_div, k0 + n_steps]
+                if k_event is not None:
+                    nxt.append(k_event)
+            k_next = min(nxt)
+            plant.step(k_next - k)
+            k = k_next
+            t = k * dt
+            if k >= k_mocap and mocap.next_capture_s <= t + 1e-9:
+                qpos = plant.data.qpos
+                dropped_before = mocap.frames_dropped
+                mocap.capture(t, qpos[0:3] * _FLIP)
+                if mocap.frames_dropped == dropped_before:   # taken, not lost: its attitude too
+                    mocap_att[t] = _quat_noise(qpos[3:7] * _QFLIP, MOCAP_ATT_NOISE_SD_RAD, rng_att)
+                k_mocap = _first_step_at(mocap.next_capture_s, k, dt)
+            kt = None if k0 is None else k - k0
+            if kt is not None and kt % rec_div == 0:
+                tt = kt * dt
+                truth = plant.truth()
+                r = traj(tt)
+                status, message = stop_check(plant, truth, r.p_W, tt, lim, floor, vehicle_geoms, cos_tilt_min)
+                record(i_rec, tt, truth, r.p_W, r.v_W, r.a_W)
+                i_rec += 1
+                if status is not ExitStatus.OK:
+                    break
+            if kt is not None and kt >= n_steps:
+                break
+            if k % s_div:
+                continue
+
+            # ---- a sensor step: the messages, then PX4's answer
+            w0 = time.perf_counter()
+            t_us = int(round(t * 1e6))
+            q, w, f = plant.imu_truth()
+            qpos, qvel = plant.data.qpos, plant.data.qvel
+            p_W = (qpos[0] * 1.0, -qpos[1], -qpos[2])
+            out = stream.hil_sensor(t_us, q.tolist(), w.tolist(), f.tolist(), p_W)
+            stats["hil_sensor"] += 1
+            for frame in mocap.poll(t):
+                out += stream.odometry(int(round(frame.stamp * 1e6)), frame.p_W.tolist(),
+                                       mocap_att.pop(frame.stamp).tolist())
+                stats["odometry"] += 1
+            if t_us >= next_state_us:
+                next_state_us = t_us + state_interval_us
+                v_W = (qvel[0], -qvel[1], -qvel[2])
+                out += stream.state(t_us, q.tolist(), w.tolist(), p_W, v_W, f.tolist())
+                stats["hil_state_quaternion"] += 1
+            link.send(out)
+
+            # Offboard client: the setpoint of this phase.
+            if client is not None:
+                if phase == 2:
+                    r = traj((k - k0) * dt)
+                    client.tick(t, r.p_W, r.v_W, r.a_W, yaw_ref)
+                else:
+                    lift = opt.takeoff_lift_m if phase == 0 else 0.0
+                    client.tick(t, (p0[0], p0[1], p0[2] - lift), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), yaw_ref)
+
+            if lockstep and have_reply:
+                # Lockstep: block (select with a timeout) until PX4 has answered this step.
+                deadline = time.perf_counter() + opt.stall_timeout_s
+                while not receive(max(0.0, deadline - time.perf_counter())):
+                    if time.perf_counter() >= deadline:
+                        raise LinkFault(ExitStatus.STALLED, f"no HIL_ACTUATOR_CONTROLS within {opt.stall_timeout_s:g} s "
+                                                            f"of the sensor step at t={t:.3f} s (lockstep stall)")
+            else:
+                # Paced by the wall clock: sleep until this step is due, then take what has come.
+                due = wall_start + t
+                got = receive(max(0.0, due - time.perf_counter()))
+                while not got and time.perf_counter() < due:
+                    got = receive(max(0.0, due - time.perf_counter()))
+                now = time.perf_counter()
+                if got:
+                    last_reply_wall = now
+                    if not have_reply:
+                        have_reply = True
+                        stats["first_reply_s"] = t
+                        say(f"PX4's first actuator message at t={t:.3f} s")
+                        if lockstep:
+                            wall_start = now - t
+                elif not have_reply and now - wall_start > opt.first_reply_timeout_s:
+                    raise LinkFault(ExitStatus.STALLED, f"no HIL_ACTUATOR_CONTROLS within {opt.first_reply_timeout_s:g} s "
+                                                        "of the first sensor step (PX4 did not start)")
+                elif have_reply and now - last_reply_wall > opt.stall_timeout_s:
+                    raise LinkFault(ExitStatus.STALLED, f"no HIL_ACTUATOR_CONTROLS for {opt.stall_timeout_s:g} s "
+                                                        f"(t={t:.3f} s)")
+            plant.set_rotor_commands(thrust_cmd)
+            if k0 is not None:
+                step_wall.append(time.perf_counter() - w0)
+
+            # ---- phases: stand -> take-off -> trial
+            if armed and armed_at is None:
+                armed_at = t
+                say(f"PX4 armed at t={t:.3f} s")
+            if client is not None and client.offboard_s is not None and offboard_at is None:
+                offboard_at = t
+                say(f"PX4 in offboard at t={t:.3f} s")
+            if phase < 2 or k % (s_div * 25) == 0:   # the slower checks at 10 Hz in the trial
+                if armed_at is None and t > opt.arm_timeout_s:
+                    raise LinkFault(ExitStatus.NOT_ARMED, f"PX4 did not arm within {opt.arm_timeout_s:g} s"
+                                    + (f" (offboard client: {client.state})" if client else ""))
+                if armed_at is not None and not armed:
+                    raise LinkFault(ExitStatus.NOT_ARMED, f"PX4 disarmed at t={t:.3f} s")
+                if client is not None and armed_at is not None and offboard_at is None \
+                        and t - armed_at > opt.offboard_timeout_s:
+                    raise LinkFault(ExitStatus.NO_OFFBOARD, f"PX4 armed at t={armed_at:.3f} s but did not enter "
+                                                            f"offboard within {opt.offboard_timeout_s:g} s")
+                if client is not None and offboard_at is not None and client.state != "offboard":
+                    raise LinkFault(ExitStatus.NO_OFFBOARD, f"PX4 left offboard at t={t:.3f} s")
+            if phase == 2:
+                continue
+            going = offboard_at if client is not None else armed_at
+            if going is not None and t - going > opt.takeoff_timeout_s:
+                raise LinkFault(ExitStatus.NO_TAKEOFF, f"the vehicle did not {'lift off' if phase == 0 else 'settle'} "
+                                                       f"within {opt.takeoff_timeout_s:g} s of "
+                                                       f"{'offboard' if client else 'arming'}")
+            truth = plant.truth()
+            if k % (s_div * 25) == 0:
+                pre["t_px4"].append(t)
+                pre["p"].append(truth.p_W)
+                pre["v"].append(truth.v_W)
+                pre["q"].append(truth.q_WB)
+                pre["rotor_cmd"].append(thrust_cmd.copy())
+                pre["armed"].append(float(armed))
+                pre["phase"].append(float(phase))
+            if phase == 0:
+                tilt_c = 1.0 - 2.0 * (truth.q_WB[1] ** 2 + truth.q_WB[2] ** 2)
+                if armed and going is not None and truth.thrust_N * tilt_c >= weight_N:
+                    plant.hold_base(False)
+                    phase, released_at = 1, t
+                    stats["released_s"] = t
+                    say(f"lifted off the stand at t={t:.3f} s")
+                continue
+            st, msg = stop_check(plant, truth, start, t, lim, set(), np.zeros(len(vehicle_geoms), bool), cos_tilt_min)
+            if st is not ExitStatus.OK:
+                status, message = st, f"before the trial (PX4 clock): {msg}"
+                break
+            near = (np.linalg.norm(truth.p_W - start) < opt.settle_band_m
+                    and np.linalg.norm(truth.v_W) < opt.settle_band_m)
+            settle_since = (settle_since if settle_since is not None else t) if near else None
+            if settle_since is not None and t - settle_since >= opt.settle_s and k % grid == 0:
+                phase, k0 = 2, k
+                stats["settled_s"] = t - released_at
+                stats["trial_start_px4_s"] = t
+                k_event = k0 + _first_step_at(events[0].t_s, -1, dt) if events else None
+                say(f"settled at the start; the trial starts at t={t:.3f} s (PX4 clock)")
+                truth = plant.truth()
+                r = traj(0.0)
+                record(0, 0.0, truth, r.p_W, r.v_W, r.a_W)
+                i_rec = 1
+    except LinkFault as fault:
+        status, message = fault.status, fault.message
+    finally:
+        if client is not None:
+            client.close()
+        if link is not None:
+            link.close()
+    say(f"{status.name}{': ' + message if message else ''}")
+
+    series = {kk: v[:i_rec] for kk, v in rec.items()}
+    t_end = 0.0 if k0 is None else (k - k0) * dt
+    w0_, w1_ = sc.window
+    metrics = compute_metrics(series, window=(w0_, min(w1_, t_end)), steady_band_m=sc.steady_band_m)
+    pretrial = {kk: np.array(v, dtype=float) for kk, v in pre.items()}
+    info = {"vehicle": vehicle, "runner": "px4-sitl", "physics_dt_s": dt, "record_hz": float(record_hz),
+            "duration_s": float(duration), "steps": int(0 if k0 is None else k - k0),
+            "sensor_rate_hz": float(opt.sensor_rate_hz), "lockstep": bool(opt.lockstep and not opt.serial),
+            "link": opt.serial or f"tcp:{opt.host}:{opt.port}", "px4_clock_s": k * dt,
+            "mocap_frames": mocap.frames_taken, "mocap_dropped": mocap.frames_dropped,
+            "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
+            "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source, "faults": [],
+            "messages": stats, "offboard": None if client is None else client.describe(),
+            "pretrial_phases": list(PHASES)}
+    if step_wall:
+        sw = np.array(step_wall)
+        info["sensor_step_wall_us"] = {"mean": float(sw.mean() * 1e6), "p50": float(np.median(sw) * 1e6),
+                                       "p99": float(np.percentile(sw, 99) * 1e6)}
+    result = TrialResult(sc.name, "px4-sitl", int(seed), status, message, t_end, time.perf_counter() - wall0,
+                         series, metrics, info)
+    result.pretrial = pretrial
+    return result
+
+
+def save_px4_trial(result: TrialResult, out_dir) -> None:
+    """``series.npz``, ``summary.json`` (as run_trial's), ``pretrial.npz`` and our side's ``trial.ulg``."""
+    from pathlib import Path
+
+    from pregme.sim.plant import Plant
+    from pregme.sim.ulog import write_trial_ulog
+
+    out = Path(out_dir)
+    result.save(out)
+    np.savez_compressed(out / "pretrial.npz", **getattr(result, "pretrial", {}))
+    if len(result.series["t"]):
+        vinfo = Plant(vehicle=result.info["vehicle"]).vehicle_info
+        write_trial_ulog(result, out / "trial.ulg", vehicle=vinfo)
