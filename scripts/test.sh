@@ -9,7 +9,7 @@ venv=${PREGME_VENV:-.venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 py="$(cd "$venv" && pwd)/bin/python"
 "$py" -m pip install -q --upgrade pip
-"$py" -m pip install -q ".[test,ray,tune,video,fuzz]"
+"$py" -m pip install -q ".[test,ray,tune,video,fuzz,px4]"
 
 echo "== C++ tests (ctest)"
 cmake -S . -B build/cpp-tests -G Ninja -DCMAKE_BUILD_TYPE=Release \

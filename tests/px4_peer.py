@@ -32,7 +32,8 @@ R_EARTH = 6378137.0
 
 class Px4Peer(threading.Thread):
     def __init__(self, port: int, vehicle, hover_p_W, *, arm_at_s: float = 0.2, fault: str | None = None,
-                 fault_at_s: float = math.inf, stop_after_s: float = math.inf, hover: bool = True):
+                 fault_at_s: float = math.inf, stop_after_s: float = math.inf, hover: bool = True,
+                 arm_when=None):
         super().__init__(daemon=True)
         from hover_controller import HoverController
 
@@ -41,6 +42,7 @@ class Px4Peer(threading.Thread):
         self.hover_p_W = np.asarray(hover_p_W, float)
         self.arm_at_s, self.fault, self.fault_at_s, self.stop_after_s = arm_at_s, fault, fault_at_s, stop_after_s
         self.hover = hover
+        self.arm_when = arm_when  # a callable: armed now (e.g. by the offboard client's command)
         self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
         self.mav.robust_parsing = False
         self.counts: dict[str, int] = {}
@@ -133,7 +135,7 @@ class Px4Peer(threading.Thread):
                             if self.fault == "garbage":
                                 sock.sendall(b"\x00\x01\x02hello")
                                 continue
-                        armed = t >= self.arm_at_s and self.fault != "never_arm"
+                        armed = (self.arm_when() if self.arm_when else t >= self.arm_at_s) and self.fault != "never_arm"
                         ctl = self.controls(t) if armed else [0.0] * 16
                         stamp = m.time_usec
                         if self.fault == "out_of_order" and t >= self.fault_at_s:
@@ -147,3 +149,58 @@ class Px4Peer(threading.Thread):
                         if self.fault == "bad_crc" and t >= self.fault_at_s:
                             raw[-1] ^= 0xFF
                         sock.sendall(bytes(raw))
+
+
+class OffboardEndpoint(threading.Thread):
+    """PX4's offboard API link (UDP, PX4's side): heartbeats to 14540 + instance, estimator ready,
+    arms on MAV_CMD_COMPONENT_ARM_DISARM and enters offboard on MAV_CMD_DO_SET_MODE (custom main
+    mode 6) unless ``refuse_offboard``; records what the client sent."""
+
+    def __init__(self, instance: int, *, refuse_offboard: bool = False):
+        super().__init__(daemon=True)
+        self.addr = ("127.0.0.1", 14540 + instance)
+        self.refuse_offboard = refuse_offboard
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.02)
+        self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.armed = False
+        self.main_mode = 0
+        self.setpoints = []
+        self.commands = []
+        self.stop = threading.Event()
+
+    def _say(self):
+        hb = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4,
+                                               (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+                                               | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                               self.main_mode << 16, mavlink.MAV_STATE_STANDBY, 3)
+        st = mavlink.MAVLink_estimator_status_message(0, 0x3FF, 0, 0, 0, 0, 0, 0, 0, 0)
+        for m in (hb, st):
+            try:
+                self.sock.sendto(m.pack(self.mav), self.addr)
+            except OSError:
+                pass
+
+    def run(self):
+        next_hb = 0.0
+        while not self.stop.is_set():
+            if time.monotonic() >= next_hb:
+                self._say()
+                next_hb = time.monotonic() + 0.05
+            try:
+                data, _ = self.sock.recvfrom(65536)
+            except (socket.timeout, OSError):
+                continue
+            for m in self.mav.parse_buffer(data) or []:
+                kind = m.get_type()
+                if kind == "SET_POSITION_TARGET_LOCAL_NED":
+                    self.setpoints.append(m)
+                elif kind == "COMMAND_LONG":
+                    self.commands.append(m)
+                    if m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+                        self.armed = m.param1 == 1.0
+                    elif m.command == mavlink.MAV_CMD_DO_SET_MODE and not self.refuse_offboard:
+                        self.main_mode = int(m.param2)
+                    self._say()
+        self.sock.close()

@@ -41,6 +41,10 @@ def register(subparsers) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    try:
+        import pymavlink  # noqa: F401
+    except ImportError:
+        raise ConfigError("px4-sim needs pymavlink: install the px4 extra (pip install 'pregme[px4]')") from None
     from pregme.sim.px4_sitl import Px4SimOptions, fly_px4, save_px4_trial
 
     if args.seed < 0:

@@ -519,6 +519,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                 rec["mocap_stamp"][i] = mocap.latest.stamp - k0 * dt
             rec["mocap_valid"][i] = float(mocap.valid(k * dt))
             rec["fault_active"][i] = 0.0
+            rec["ctrl_status"][i] = 0.0    # no controller flags on our side (PX4's are in its own log)
             if object_names:
                 held = plant.attached
                 for name, (p_obj, q_obj) in plant.object_poses_W().items():

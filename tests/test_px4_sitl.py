@@ -1,0 +1,279 @@
+"""pregme px4-sim against PX4's side of the protocol played by tests/px4_peer.py (pymavlink): the
+frames, the message set, rates, units, fields_updated, monotonic time, a lockstep hover, the
+offboard sequence, and every link fault (each ends with its named status, keeps the data and
+frees the port)."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import socket
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pymavlink")
+
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from pregme.scenarios import load_scenario  # noqa: E402
+from pregme.sim import mavlink_frames as mf  # noqa: E402
+from pregme.sim.px4_sitl import HIL_SENSOR_FIELDS, Px4SimOptions, fly_px4, save_px4_trial  # noqa: E402
+from pregme.sim.runner import ExitStatus  # noqa: E402
+from px4_peer import OffboardEndpoint, Px4Peer  # noqa: E402
+
+START = np.array(load_scenario("setpoint").start_p_W)
+HOVER = START + [0.0, 0.0, -0.03]   # the peer's hover point: 3 cm above the stand, inside the settle band
+
+
+def _vehicle():
+    from pregme.sim.plant import Plant
+
+    return Plant(vehicle="paper").vehicle_info
+
+
+def _port_free(kind, port) -> bool:
+    """Nobody listens on it (a server may take it again: SO_REUSEADDR, as ours)."""
+    s = socket.socket(socket.AF_INET, kind)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        s.bind(("127.0.0.1", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
+
+
+def free_instance() -> int:
+    """An instance whose simulator (TCP 4560+N) and offboard (UDP 14540+N) ports are free."""
+    for _ in range(200):
+        n = random.randint(100, 999)
+        if _port_free(socket.SOCK_STREAM, 4560 + n) and _port_free(socket.SOCK_DGRAM, 14540 + n):
+            return n
+    raise RuntimeError("no free PX4 instance ports")
+
+
+def fly(peer_kw=None, duration_s=0.5, **opt):
+    inst = free_instance()
+    peer = Px4Peer(4560 + inst, _vehicle(), HOVER, **(peer_kw or {}))
+    peer.start()
+    kw = dict(instance=inst, offboard=False, settle_s=0.2, connect_timeout_s=20.0, stall_timeout_s=5.0) | opt
+    r = fly_px4("setpoint", duration_s=duration_s, options=Px4SimOptions(**kw), perturb=False)
+    peer.join(10.0)
+    return r, peer, inst
+
+
+# ---- framing, against pymavlink byte for byte
+
+def test_crc_is_mavlinks_x25():
+    rng = np.random.default_rng(0)
+    for n in (0, 1, 7, 81, 255):
+        data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+        assert mf.crc_mcrf4xx(data) == mavlink.x25crc(data).crc
+
+
+def test_packed_frames_are_pymavlinks():
+    packer = mf.Packer()
+    mav = mavlink.MAVLink(None, srcSystem=packer.sysid, srcComponent=packer.compid)
+    cov = [float(i) for i in range(21)]
+    cases = [
+        (mf.HIL_SENSOR, (123456, 0.1, -0.2, -9.8, 0.01, 0.02, -0.03, 0.2, 0.0, 0.4, 955.0, 0.0, 490.0, 12.0, 7167, 0),
+         mavlink.MAVLink_hil_sensor_message(123456, 0.1, -0.2, -9.8, 0.01, 0.02, -0.03, 0.2, 0.0, 0.4, 955.0, 0.0,
+                                            490.0, 12.0, 7167, 0)),
+        (mf.ODOMETRY, (5, 1.0, 2.0, -3.0, 1.0, 0.0, 0.0, 0.0, *[math.nan] * 6, *cov, *cov, 1, 12, 0, 2, 100),
+         mavlink.MAVLink_odometry_message(
+             time_usec=5, x=1.0, y=2.0, z=-3.0, q=[1.0, 0.0, 0.0, 0.0], vx=math.nan, vy=math.nan, vz=math.nan,
+             rollspeed=math.nan, pitchspeed=math.nan, yawspeed=math.nan, pose_covariance=cov,
+             velocity_covariance=cov, frame_id=1, child_frame_id=12, reset_counter=0, estimator_type=2, quality=100)),
+        (mf.HIL_STATE_QUATERNION, (9, 1.0, 0.0, 0.0, 0.0, 0.1, 0.2, 0.3, 473977420, 85455940, 490000, 1, -2, 3,
+                                   4, 4, -5, 6, -1000),
+         mavlink.MAVLink_hil_state_quaternion_message(
+             time_usec=9, attitude_quaternion=[1.0, 0.0, 0.0, 0.0], rollspeed=0.1, pitchspeed=0.2, yawspeed=0.3,
+             lat=473977420, lon=85455940, alt=490000, vx=1, vy=-2, vz=3, ind_airspeed=4, true_airspeed=4,
+             xacc=-5, yacc=6, zacc=-1000)),
+    ]
+    for d, values, msg in cases:
+        mav.seq = packer.seq  # (pymavlink counts its sequence in send(), not in pack())
+        assert packer.pack(d, *values) == msg.pack(mav), d.name
+
+
+def test_parser_reads_pymavlinks_frames_v1_and_v2_split_anywhere():
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    controls = [0.5, 0.25, 0.0, 1.0] + [0.0] * 12
+    v2 = mavlink.MAVLink_hil_actuator_controls_message(4000, controls, 129, 1).pack(mav)
+    v1 = mavlink.MAVLink_hil_actuator_controls_message(8000, controls, 0, 0).pack(mav, force_mavlink1=True)
+    hb = mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 0, 3).pack(mav)
+    stream = v2 + hb + v1
+    p = mf.Parser()
+    got = []
+    for i in range(len(stream)):
+        got += p.feed(stream[i:i + 1])
+    assert [g[0] for g in got] == [93, 0, 93]
+    assert got[0][3][0] == 4000 and list(got[0][3][2:6]) == controls[:4] and got[0][3][18] == 129
+    assert got[2][3][0] == 8000 and got[2][3][18] == 0
+
+
+def test_parser_rejects_bad_checksum_and_junk_on_tcp_and_skips_them_on_serial():
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    good = mavlink.MAVLink_hil_actuator_controls_message(4000, [0.5] * 16, 129, 1).pack(mav)
+    bad = bytearray(good)
+    bad[-1] ^= 0xFF
+    with pytest.raises(mf.FrameError, match="checksum"):
+        mf.Parser(strict=True).feed(bytes(bad))
+    with pytest.raises(mf.FrameError, match="start no MAVLink frame"):
+        mf.Parser(strict=True).feed(b"\x00\x01" + good)
+    lax = mf.Parser(strict=False)
+    got = lax.feed(bytes(bad) + b"\x00\x01" + good)
+    assert [g[0] for g in got] == [93] and lax.bad_frames == 1 and lax.junk_bytes >= 2
+
+
+# ---- one lockstep hover, checked from PX4's side
+
+@pytest.fixture(scope="module")
+def hover(tmp_path_factory):
+    r, peer, inst = fly(duration_s=1.0)
+    out = tmp_path_factory.mktemp("px4")
+    save_px4_trial(r, out)
+    return r, peer, inst, out
+
+
+def test_message_set_time_and_rates(hover):
+    r, peer, _, _ = hover
+    assert peer.error is None and peer.problems == []
+    assert set(peer.counts) == {"HIL_SENSOR", "HIL_STATE_QUATERNION", "ODOMETRY"}
+    ts = np.array(peer.sensor_times)
+    assert ts[0] > 0 and np.all(np.diff(ts) == 4000)          # µs, strictly increasing, 250 Hz
+    st = np.diff(peer.state_times)
+    assert st.min() >= 5000 and st.max() <= 8000               # the 5 ms interval PX4 asked for
+    od = np.diff(peer.odometry_times)
+    assert np.median(od) == 10000 and od.min() > 0             # the scenario's 100 Hz mocap, capture times
+    assert r.info["messages"]["hil_actuator_controls"] == len(ts)   # one answer per sensor step
+
+
+def test_units_frames_and_fields(hover):
+    r, peer, _, _ = hover
+    s = peer.last_sensor
+    assert s.fields_updated == HIL_SENSOR_FIELDS == 0b1101111111111 and s.id == 0
+    acc = np.array([s.xacc, s.yacc, s.zacc])
+    assert s.zacc < -9.0 and abs(np.linalg.norm(acc) - 9.81) < 0.5    # m/s², FRD: specific force up = -z
+    assert np.linalg.norm([s.xgyro, s.ygyro, s.zgyro]) < 0.5          # rad/s
+    assert abs(np.linalg.norm([s.xmag, s.ymag, s.zmag]) - math.hypot(0.21, 0.43)) < 0.02   # gauss
+    assert s.zmag > 0.3                                                # field points down (north hemisphere)
+    alt = 488.0 - r.series["p"][-1, 2]
+    assert abs(s.pressure_alt - alt) < 0.3
+    assert abs(s.abs_pressure - 1013.25 * (1 - 2.25577e-5 * alt) ** 5.25588) < 0.1   # hPa
+    o = peer.last_odometry
+    assert o.estimator_type == mavlink.MAV_ESTIMATOR_TYPE_VISION
+    assert (o.frame_id, o.child_frame_id) == (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD)
+    assert abs(np.linalg.norm(o.q) - 1.0) < 1e-6 and math.isnan(o.vx) and math.isnan(o.velocity_covariance[0])
+    assert np.linalg.norm(np.array([o.x, o.y, o.z]) - r.series["p"][-1]) < 0.02
+    p, v, q, w = peer.truth_from_state(peer.state)
+    assert np.linalg.norm(p - r.series["p"][-1]) < 0.02 and abs(np.linalg.norm(q) - 1.0) < 1e-6
+
+
+def test_lockstep_hover_and_recorded_like_run_trial(hover):
+    r, _, _, out = hover
+    assert r.status is ExitStatus.OK, r.message
+    assert r.info["messages"]["trial_start_px4_s"] > r.info["messages"]["released_s"] > 0.0
+    t = r.series["t"]
+    assert t[0] == 0.0 and abs(t[-1] - 1.0) < 1e-9 and np.allclose(np.diff(t), 0.01)
+    err = np.linalg.norm(r.series["err"], axis=1)
+    assert err.max() < 0.06 and np.all(np.isfinite(r.series["rotor_cmd"]))   # the peer hovers it 3 cm up
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "OK" and s["controller"] == "px4-sitl" and s["info"]["runner"] == "px4-sitl"
+    assert (out / "series.npz").exists() and (out / "pretrial.npz").exists()
+    from pyulog import ULog
+
+    ulog = ULog(str(out / "trial.ulg"))
+    assert any(d.name == "vehicle_local_position" for d in ulog.data_list)
+
+
+# ---- the offboard client, against PX4's offboard link played by the test
+
+def test_offboard_client_arms_switches_and_streams_the_reference():
+    inst = free_instance()
+    ep = OffboardEndpoint(inst)
+    ep.start()
+    peer = Px4Peer(4560 + inst, _vehicle(), HOVER, arm_when=lambda: ep.armed)
+    peer.start()
+    try:
+        r = fly_px4("setpoint", duration_s=0.3, perturb=False,
+                    options=Px4SimOptions(instance=inst, settle_s=0.2, connect_timeout_s=20.0, stall_timeout_s=5.0))
+    finally:
+        ep.stop.set()
+        peer.join(10.0)
+        ep.join(5.0)
+    assert r.status is ExitStatus.OK, r.message
+    ob = r.info["offboard"]
+    assert ob["state"] == "offboard" and ob["heartbeat_s"] <= ob["armed_s"] <= ob["offboard_s"]
+    cmds = [(c.command, c.param1, c.param2) for c in ep.commands]
+    assert (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0) in cmds
+    assert (mavlink.MAV_CMD_DO_SET_MODE, float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 6.0) in cmds
+    sp = ep.setpoints
+    assert all(s.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED and s.type_mask == 2048 for s in sp)
+    ms = np.array([s.time_boot_ms for s in sp])
+    assert np.median(np.diff(ms)) == 20                                   # 50 Hz on PX4's clock
+    first, last = sp[0], sp[-1]
+    assert np.allclose([first.x, first.y, first.z], START + [0, 0, -0.3], atol=1e-6)   # take-off: above the stand
+    assert np.allclose([last.x, last.y, last.z], START, atol=1e-6)       # the trial's reference (setpoint: holds)
+
+
+# ---- faults: each ends with its status, keeps what was recorded, frees the port
+
+@pytest.mark.parametrize("fault, status, words", [
+    ("disconnect", ExitStatus.DISCONNECTED, "closed"),
+    ("stall", ExitStatus.STALLED, "lockstep stall"),
+    ("out_of_order", ExitStatus.BAD_MESSAGE, "out of order"),
+    ("nan", ExitStatus.BAD_MESSAGE, "nan"),
+    ("garbage", ExitStatus.BAD_MESSAGE, "start no MAVLink frame"),
+    ("bad_crc", ExitStatus.BAD_MESSAGE, "checksum"),
+])
+def test_link_fault_in_the_trial(fault, status, words):
+    r, peer, inst = fly({"fault": fault, "fault_at_s": 0.9}, duration_s=1.0, stall_timeout_s=0.3)
+    assert r.status is status and words in r.message, r.message
+    assert 0 < len(r.series["t"]) < 101 and np.all(np.isfinite(r.series["p"]))   # the trial so far, kept
+    assert len(r.pretrial["t_px4"]) > 0
+    assert _port_free(socket.SOCK_STREAM, 4560 + inst)
+
+
+def test_never_armed_no_takeoff_no_peer():
+    r, _, inst = fly({"fault": "never_arm"}, arm_timeout_s=0.5)
+    assert r.status is ExitStatus.NOT_ARMED and len(r.pretrial["t_px4"]) >= 4 and len(r.series["t"]) == 0
+    r, _, _ = fly({"hover": False}, takeoff_timeout_s=0.5)
+    assert r.status is ExitStatus.NO_TAKEOFF and "lift off" in r.message
+    inst = free_instance()
+    r = fly_px4("setpoint", duration_s=0.5, options=Px4SimOptions(instance=inst, offboard=False, connect_timeout_s=0.2))
+    assert r.status is ExitStatus.NO_PEER and _port_free(socket.SOCK_STREAM, 4560 + inst)
+
+
+def test_never_enters_offboard():
+    inst = free_instance()
+    ep = OffboardEndpoint(inst, refuse_offboard=True)
+    ep.start()
+    peer = Px4Peer(4560 + inst, _vehicle(), HOVER, arm_when=lambda: ep.armed)
+    peer.start()
+    try:
+        r = fly_px4("setpoint", duration_s=0.5, perturb=False,
+                    options=Px4SimOptions(instance=inst, offboard_timeout_s=1.5, connect_timeout_s=20.0))
+    finally:
+        ep.stop.set()
+        peer.join(10.0)
+        ep.join(5.0)
+    assert r.status is ExitStatus.NO_OFFBOARD and "did not enter offboard" in r.message, r.message
+    assert r.info["offboard"]["armed_s"] is not None and r.info["offboard"]["offboard_s"] is None
+    assert _port_free(socket.SOCK_DGRAM, 14540 + inst)
+
+
+def test_bad_flags_one_line_exit_2(capsys):
+    from pregme.cli import main
+
+    for flags, words in ((["--instance", "-1"], "--instance=-1"), (["--stall-timeout", "0"], "--stall-timeout=0"),
+                         (["--seed", "-3"], "--seed=-3"), (["--instance", "x"], "'x'")):
+        try:
+            code = main(["px4-sim", "setpoint", *flags])
+        except SystemExit as e:  # argparse's own errors
+            code = e.code
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and words in err, err
