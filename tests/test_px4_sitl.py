@@ -129,6 +129,19 @@ def test_parser_rejects_bad_checksum_and_junk_on_tcp_and_skips_them_on_serial():
     assert [g[0] for g in got] == [93] and lax.bad_frames == 1 and lax.junk_bytes >= 2
 
 
+def test_thrust_from_controls_is_the_vehicles_esc_curve():
+    from pregme.controllers.base import motor_thrust_N
+    from pregme.sim.plant import Plant
+    from pregme.sim.px4_sitl import thrust_from_controls
+
+    c = [-0.5, 0.0, 0.37, 1.2]
+    for name in ("paper", "q940"):
+        v = Plant(vehicle=name).vehicle_info
+        assert np.allclose(thrust_from_controls(c, v.thrust_max_N, v.esc_omega_min_ratio), motor_thrust_N(c, v),
+                           rtol=1e-15, atol=0.0)
+    assert thrust_from_controls(c, 10.0, 0.15)[2] == pytest.approx(10.0 * (0.15 + 0.85 * 0.37) ** 2)
+
+
 # ---- one lockstep hover, checked from PX4's side
 
 @pytest.fixture(scope="module")

@@ -54,7 +54,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from pregme.controllers.base import motor_thrust_N
 from pregme.errors import ConfigError
 from pregme.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
@@ -325,16 +324,28 @@ class SensorStream:
                                 i16(1000 * f_B[0] / g), i16(1000 * f_B[1] / g), i16(1000 * f_B[2] / g))
 
 
-def _quat_noise(q, sd, rng):
-    """``q ⊗ exp(δθ)``, δθ ~ N(0, sd²) per axis, normalised (a mocap frame's attitude)."""
-    d = sd * rng.standard_normal(3)
-    a = float(np.linalg.norm(d))
-    e = np.array([1.0, *(0.5 * d)]) if a < 1e-12 else np.array([math.cos(a / 2), *(math.sin(a / 2) / a * d)])
+def thrust_from_controls(c, thrust_max_N: float, esc_omega_min_ratio: float | None) -> np.ndarray:
+    """Rotor thrusts, N, of PX4's motor outputs ``c`` (clipped to [0, 1]) on the vehicle's ESC curve:
+    :func:`~pregme.controllers.base.motor_thrust_N` on Python floats (cheaper on 4 numbers; tested equal)."""
+    r = esc_omega_min_ratio
+    if r is None:
+        return np.array([thrust_max_N * min(max(x, 0.0), 1.0) for x in c])
+    return np.array([thrust_max_N * (r + (1.0 - r) * min(max(x, 0.0), 1.0)) ** 2 for x in c])
+
+
+def _quat_noise(q, n, sd=MOCAP_ATT_NOISE_SD_RAD):
+    """``q ⊗ exp(sd n)`` normalised, on Python floats: a mocap frame's attitude (``n``: 3 standard normals)."""
+    dx, dy, dz = sd * n[0], sd * n[1], sd * n[2]
+    a = math.sqrt(dx * dx + dy * dy + dz * dz)
+    c, k = (1.0, 0.5) if a < 1e-12 else (math.cos(0.5 * a), math.sin(0.5 * a) / a)
+    w2, x2, y2, z2 = c, k * dx, k * dy, k * dz
     w1, x1, y1, z1 = q
-    w2, x2, y2, z2 = e
-    out = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-    return out / np.linalg.norm(out)
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    r = math.sqrt(w * w + x * x + y * y + z * z)
+    return (w / r, x / r, y / r, z / r)
 
 
 def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, duration_s: float | None = None,
@@ -369,7 +380,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     # The same random streams as run_trial's (initial state and timing, mocap, IMU).
     ss = np.random.SeedSequence(int(seed))
     rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in ss.spawn(5))
-    rng_att = np.random.default_rng(ss.spawn(1)[0])  # mocap attitude noise (px4-sim only)
+    att_noise = _Blocks(np.random.default_rng(ss.spawn(1)[0]), 3)  # mocap attitude noise (px4-sim only)
     pert = sc.perturbation
     p0 = np.array(sc.start_p_W, dtype=float)
     yaw0, arm_dt0, mocap_phase = sc.yaw_rad, 0.0, 0.0
@@ -422,7 +433,9 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     i_rec = 0
     k = 0
     k0 = None           # the trial's first step (PX4 clock)
-    step_wall = []
+    trial_wall0 = None  # wall clock at the trial's start; time spent waiting for PX4 in the trial
+    wait_wall = 0.0
+    trial_sensor_steps = 0
     try:
         link = SerialLink(opt.serial) if opt.serial else TcpLink(opt.host, opt.port, opt.connect_timeout_s)
         lockstep = opt.lockstep and opt.serial is None
@@ -453,6 +466,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
         events = list(sc.events)
         k_event = None
         cmd_row = np.full(4, np.nan)
+        t_max, esc = float(vinfo.thrust_max_N), vinfo.esc_omega_min_ratio
 
         def handle(frames):
             """Take PX4's messages; returns True if an actuator message came."""
@@ -471,7 +485,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                         if not math.isfinite(c[0] + c[1] + c[2] + c[3]):
                             raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS controls[0:4]="
                                                                     f"{list(c)} while armed (t={k * dt:.3f} s)")
-                        thrust_cmd = motor_thrust_N(c, vinfo)
+                        thrust_cmd = thrust_from_controls(c, t_max, esc)
                     else:   # disarmed: motors off (PX4 sends 0, or NaN for outputs it does not drive)
                         thrust_cmd = np.zeros(4)
                     cmd_row = thrust_cmd
@@ -558,7 +572,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                 dropped_before = mocap.frames_dropped
                 mocap.capture(t, qpos[0:3] * _FLIP)
                 if mocap.frames_dropped == dropped_before:   # taken, not lost: its attitude too
-                    mocap_att[t] = _quat_noise(qpos[3:7] * _QFLIP, MOCAP_ATT_NOISE_SD_RAD, rng_att)
+                    mocap_att[t] = _quat_noise((qpos[3:7] * _QFLIP).tolist(), att_noise())
                 k_mocap = _first_step_at(mocap.next_capture_s, k, dt)
             kt = None if k0 is None else k - k0
             if kt is not None and kt % rec_div == 0:
@@ -576,7 +590,6 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                 continue
 
             # ---- a sensor step: the messages, then PX4's answer
-            w0 = time.perf_counter()
             t_us = int(round(t * 1e6))
             q, w, f = plant.imu_truth()
             qpos, qvel = plant.data.qpos, plant.data.qvel
@@ -585,7 +598,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             stats["hil_sensor"] += 1
             for frame in mocap.poll(t):
                 out += stream.odometry(int(round(frame.stamp * 1e6)), frame.p_W.tolist(),
-                                       mocap_att.pop(frame.stamp).tolist())
+                                       mocap_att.pop(frame.stamp))
                 stats["odometry"] += 1
             if t_us >= next_state_us:
                 next_state_us = t_us + state_interval_us
@@ -605,11 +618,14 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
 
             if lockstep and have_reply:
                 # Lockstep: block (select with a timeout) until PX4 has answered this step.
-                deadline = time.perf_counter() + opt.stall_timeout_s
+                w_wait = time.perf_counter()
+                deadline = w_wait + opt.stall_timeout_s
                 while not receive(max(0.0, deadline - time.perf_counter())):
                     if time.perf_counter() >= deadline:
                         raise LinkFault(ExitStatus.STALLED, f"no HIL_ACTUATOR_CONTROLS within {opt.stall_timeout_s:g} s "
                                                             f"of the sensor step at t={t:.3f} s (lockstep stall)")
+                if k0 is not None:
+                    wait_wall += time.perf_counter() - w_wait
             else:
                 # Paced by the wall clock: sleep until this step is due, then take what has come.
                 due = wall_start + t
@@ -633,7 +649,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                                                         f"(t={t:.3f} s)")
             plant.set_rotor_commands(thrust_cmd)
             if k0 is not None:
-                step_wall.append(time.perf_counter() - w0)
+                trial_sensor_steps += 1
 
             # ---- phases: stand -> take-off -> trial
             if armed and armed_at is None:
@@ -695,9 +711,11 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                 r = traj(0.0)
                 record(0, 0.0, truth, r.p_W, r.v_W, r.a_W)
                 i_rec = 1
+                trial_wall0, trial_cpu0 = time.perf_counter(), time.process_time()
     except LinkFault as fault:
         status, message = fault.status, fault.message
     finally:
+        wall_end, cpu_end = time.perf_counter(), time.process_time()
         if client is not None:
             client.close()
         if link is not None:
@@ -718,10 +736,14 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source, "faults": [],
             "messages": stats, "offboard": None if client is None else client.describe(),
             "pretrial_phases": list(PHASES)}
-    if step_wall:
-        sw = np.array(step_wall)
-        info["sensor_step_wall_us"] = {"mean": float(sw.mean() * 1e6), "p50": float(np.median(sw) * 1e6),
-                                       "p99": float(np.percentile(sw, 99) * 1e6)}
+    if trial_wall0 is not None and trial_sensor_steps:
+        # Wall time of the trial per sensor step: all of it, and ours alone (less the waits for PX4).
+        total = wall_end - trial_wall0
+        info["trial_wall"] = {"s": total, "sensor_steps": trial_sensor_steps, "waiting_for_px4_s": wait_wall,
+                              "per_step_us": 1e6 * total / trial_sensor_steps,
+                              "ours_per_step_us": 1e6 * (total - wait_wall) / trial_sensor_steps,
+                              "cpu_per_step_us": 1e6 * (cpu_end - trial_cpu0) / trial_sensor_steps,
+                              "real_time_factor": t_end / total if total > 0 else None}
     result = TrialResult(sc.name, "px4-sitl", int(seed), status, message, t_end, time.perf_counter() - wall0,
                          series, metrics, info)
     result.pretrial = pretrial
