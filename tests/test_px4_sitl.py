@@ -290,3 +290,24 @@ def test_bad_flags_one_line_exit_2(capsys):
             code = e.code
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and words in err, err
+
+
+def test_shipped_parameter_files_are_what_the_vehicle_gives():
+    from pregme.sim.plant import Plant
+    from pregme.sim.px4_params import format_parameters, px4_parameters, shipped_parameters_path
+
+    for name in ("paper", "q940"):
+        rows = px4_parameters(name)
+        text = shipped_parameters_path(name).read_text()
+        assert text.split("\n", 3)[3] == format_parameters(rows, "").split("\n", 3)[3], name  # (title aside)
+        p = {n: v for n, v, _ in rows}
+        v = Plant(vehicle=name).vehicle_info
+        i_ccw = int(np.flatnonzero(v.rotor_spin > 0)[0])
+        assert p[f"CA_ROTOR{i_ccw}_KM"] > 0 and p["CA_ROTOR0_PX"] > 0 and p["CA_ROTOR0_PY"] > 0   # rotor 1: front right
+        assert p["CA_ROTOR0_CT"] == v.thrust_max_N
+        r = v.esc_omega_min_ratio
+        if r is not None:   # PX4's (1-f) u + f u^2 is our curve above idle
+            f = p["THR_MDL_FAC"]
+            u = np.linspace(0, 1, 11)
+            ours = (r + (1 - r) * u) ** 2
+            assert np.allclose((ours - r * r) / (1 - r * r), (1 - f) * u + f * u * u, atol=1e-6)

@@ -37,6 +37,9 @@ def register(subparsers) -> None:
                    help="end the trial if PX4 sends no actuator message for this long, s (default 10)")
     p.add_argument("--arm-timeout", type=float, default=90.0, metavar="S",
                    help="end the trial if PX4 has not armed by this PX4 time, s (default 90)")
+    p.add_argument("--write-params", default=None, metavar="FILE",
+                   help="write the PX4 parameter file of --vehicle for this scenario's sensors and exit "
+                        "(the shipped vehicles' are in pregme/models/px4_<vehicle>.params)")
     p.set_defaults(handler=_run)
 
 
@@ -46,6 +49,16 @@ def _run(args: argparse.Namespace) -> int:
     except ImportError:
         raise ConfigError("px4-sim needs pymavlink: install the px4 extra (pip install 'pregme[px4]')") from None
     from pregme.sim.px4_sitl import Px4SimOptions, fly_px4, save_px4_trial
+
+    if args.write_params:
+        from pregme.scenarios import load_scenario
+        from pregme.sim.px4_params import write_px4_parameters
+
+        sc = load_scenario(args.scenario)
+        path = write_px4_parameters(args.write_params, args.vehicle, sc.sensors,
+                                    f"pregme vehicle {args.vehicle!r}, scenario {sc.name!r}: PX4 parameters for pregme px4-sim")
+        print(f"PX4 parameters -> {path}")
+        return 0
 
     if args.seed < 0:
         raise ConfigError(f"--seed={args.seed} must be an integer >= 0")
