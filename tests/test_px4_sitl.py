@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from pregme.scenarios import load_scenario  # noqa: E402
 from pregme.sim import mavlink_frames as mf  # noqa: E402
-from pregme.sim.px4_sitl import HIL_SENSOR_FIELDS, Px4SimOptions, fly_px4, save_px4_trial  # noqa: E402
+from pregme.sim.px4_sitl import HIL_SENSOR_FIELDS, Px4SimOptions, fly_px4  # noqa: E402
 from pregme.sim.runner import ExitStatus  # noqa: E402
 from px4_peer import OffboardEndpoint, Px4Peer  # noqa: E402
 
@@ -148,7 +148,7 @@ def test_thrust_from_controls_is_the_vehicles_esc_curve():
 def hover(tmp_path_factory):
     r, peer, inst = fly(duration_s=1.0)
     out = tmp_path_factory.mktemp("px4")
-    save_px4_trial(r, out)
+    r.save(out)
     return r, peer, inst, out
 
 
@@ -311,3 +311,20 @@ def test_shipped_parameter_files_are_what_the_vehicle_gives():
             u = np.linspace(0, 1, 11)
             ours = (r + (1 - r) * u) ** 2
             assert np.allclose((ours - r * r) / (1 - r * r), (1 - f) * u + f * u * u, atol=1e-6)
+
+
+def test_table_gets_the_px4_sitl_row(tmp_path, monkeypatch, capsys):
+    """`pregme table --px4-sitl` stores the row's trials beside the others and tables them (PX4's
+    trials replaced by the synthetic ones here: the row's plumbing, not PX4)."""
+    from pregme.cli import main
+    from pregme.experiments import px4_row
+    from pregme.experiments.synthetic import synthetic_trial
+
+    monkeypatch.setattr(px4_row.Px4SitlTrial, "__call__", lambda self, spec: synthetic_trial(spec))
+    code = main(["table", "--synthetic", "--trials", "1", "--extra", "--no-progress", "--backend", "serial",
+                 "--px4-sitl", "--out", str(tmp_path)])
+    assert code == 0
+    md = (tmp_path / "table1.md").read_text()
+    for scenario in ("setpoint", "circle", "figure8"):   # a row in every Table I scenario
+        assert any(line.startswith(f"| {scenario}") and "| px4-sitl |" in line for line in md.splitlines())
+    assert (tmp_path / "trials" / "setpoint" / "px4-sitl" / "seed-000000" / "record.json").exists()

@@ -103,10 +103,29 @@ def _cmd_table(args) -> int:
     rows = table(args.out, n_trials=args.trials, extra=_extras(args), backend=args.backend,
                  workers=args.workers, address=args.address, trial_fn=_trial_fn(args),
                  progress=not args.no_progress, duration_s=args.duration)
+    if args.px4_sitl:
+        rows = _px4_sitl_row(args)
     print(table1_markdown(rows))
     print(f"wrote {Path(args.out) / 'table1.md'} (.csv, .json) in {time.perf_counter() - start:.0f} s")
     _write_ulogs(args)
     return 0
+
+
+def _px4_sitl_row(args) -> list:
+    """Fly Table I's scenarios with PX4 SITL through ``pregme px4-sim`` (row ``px4-sitl``) and rebuild
+    the table from the stored trials (pregme.experiments.px4_row)."""
+    from pregme.experiments import table as tables
+    from pregme.experiments.px4_row import fly_px4_sitl_row, table_records
+    from pregme.experiments.reproduce import make_plan
+
+    if not 0 <= args.px4_instance <= 999:
+        raise ConfigError(f"--px4-instance={args.px4_instance} is not valid; valid: an integer in [0, 999]")
+    px4 = fly_px4_sitl_row(args.out, tables.TABLE1_SCENARIOS, args.trials, duration_s=args.duration,
+                           instance=args.px4_instance, progress=not args.no_progress)
+    keys = {s.key for s in make_plan(args.trials, scenarios=tables.TABLE1_SCENARIOS, extra=_extras(args)).specs()}
+    rows = tables.build_table1(table_records(args.out, keys | {r["key"] for r in px4}))
+    tables.write_table(rows, args.out, "table1")
+    return rows
 
 
 def _write_ulogs(args) -> None:
@@ -167,6 +186,10 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, default=Path("results/table1"), help="output directory")
     p.add_argument("--duration", type=float, default=None,
                    help="override every flight's length, s (default: the scenario's)")
+    p.add_argument("--px4-sitl", action="store_true",
+                   help="also fly the row 'px4-sitl': PX4 SITL itself through `pregme px4-sim`, one freshly "
+                        "started PX4 per trial (docs/px4.md)")
+    p.add_argument("--px4-instance", type=int, default=0, metavar="N", help="PX4 instance for --px4-sitl (default 0)")
     _add_sweep_options(p)
     p.set_defaults(handler=_cmd_table)
 

@@ -48,7 +48,7 @@ def _run(args: argparse.Namespace) -> int:
         import pymavlink  # noqa: F401
     except ImportError:
         raise ConfigError("px4-sim needs pymavlink: install the px4 extra (pip install 'pregme[px4]')") from None
-    from pregme.sim.px4_sitl import Px4SimOptions, fly_px4, save_px4_trial
+    from pregme.sim.px4_sitl import Px4SimOptions, fly_px4
 
     if args.write_params:
         from pregme.scenarios import load_scenario
@@ -77,6 +77,6 @@ def _run(args: argparse.Namespace) -> int:
     result = fly_px4(args.scenario, vehicle=args.vehicle, seed=args.seed, duration_s=args.duration, options=opt,
                      log=lambda s: print(f"px4-sim: {s}", file=sys.stderr, flush=True))
     out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-px4-sitl-seed{args.seed}"
-    save_px4_trial(result, out)
+    result.save(out)
     print(f"{result.one_line()} -> {out}")
     return 0 if result.status.name == "OK" else 1

@@ -50,7 +50,8 @@ import math
 import select
 import socket
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -744,22 +745,24 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                               "ours_per_step_us": 1e6 * (total - wait_wall) / trial_sensor_steps,
                               "cpu_per_step_us": 1e6 * (cpu_end - trial_cpu0) / trial_sensor_steps,
                               "real_time_factor": t_end / total if total > 0 else None}
-    result = TrialResult(sc.name, "px4-sitl", int(seed), status, message, t_end, time.perf_counter() - wall0,
-                         series, metrics, info)
-    result.pretrial = pretrial
-    return result
+    return Px4TrialResult(sc.name, "px4-sitl", int(seed), status, message, t_end, time.perf_counter() - wall0,
+                          series, metrics, info, pretrial)
 
 
-def save_px4_trial(result: TrialResult, out_dir) -> None:
-    """``series.npz``, ``summary.json`` (as run_trial's), ``pretrial.npz`` and our side's ``trial.ulg``."""
-    from pathlib import Path
+@dataclass
+class Px4TrialResult(TrialResult):
+    """A trial flown by PX4: run_trial's result plus ``pretrial`` (PX4 clock ``t_px4``, truth ``p``,
+    ``v``, ``q``, ``rotor_cmd`` N, ``armed``, ``phase`` index into ``info["pretrial_phases"]``, at 10 Hz)."""
 
-    from pregme.sim.plant import Plant
-    from pregme.sim.ulog import write_trial_ulog
+    pretrial: dict = field(default_factory=dict)
 
-    out = Path(out_dir)
-    result.save(out)
-    np.savez_compressed(out / "pretrial.npz", **getattr(result, "pretrial", {}))
-    if len(result.series["t"]):
-        vinfo = Plant(vehicle=result.info["vehicle"]).vehicle_info
-        write_trial_ulog(result, out / "trial.ulg", vehicle=vinfo)
+    def save(self, out_dir) -> None:
+        """``series.npz`` and ``summary.json`` (as run_trial's), ``pretrial.npz`` and our side's ``trial.ulg``."""
+        from pregme.sim.plant import Plant
+        from pregme.sim.ulog import write_trial_ulog
+
+        super().save(out_dir)
+        out = Path(out_dir)
+        np.savez_compressed(out / "pretrial.npz", **self.pretrial)
+        if len(self.series["t"]):
+            write_trial_ulog(self, out / "trial.ulg", vehicle=Plant(vehicle=self.info["vehicle"]).vehicle_info)
