@@ -5,9 +5,9 @@ they never drift from the simulated vehicle; ``src/pregme/models/px4_<vehicle>.p
 files for the shipped vehicles with the default sensor settings (a test checks they are what
 this module writes; ``pregme px4-sim SCENARIO --write-params FILE`` writes one for any).
 
-The file is a PX4 shell script of ``param set-default NAME VALUE`` lines, the format of PX4's
-airframe files (``ROMFS/px4fmu_common/init.d-posix/airframes/``), which can also be pasted into
-the ``pxh>`` shell. Names are those of PX4 v1.14 and later (control allocation ``CA_*``,
+The file is a PX4 shell script of ``param set NAME VALUE`` lines: pasted into the ``pxh>`` shell
+of a running PX4 SITL they take effect and are saved with its parameters (restart PX4 once for
+the ones read at boot); the lines are also valid in an airframe file of your own PX4 tree. Names are those of PX4 v1.14 and later (control allocation ``CA_*``,
 ``EKF2_EV_CTRL``); v1.13, the paper's release, took the geometry from a mixer file and the
 vision settings from ``EKF2_AID_MASK``/``EKF2_HGT_MODE`` (noted in the file).
 
@@ -105,7 +105,7 @@ def format_parameters(rows, title: str) -> str:
     lines = ["#!/bin/sh", f"# {title}", "# Written by pregme.sim.px4_params (docs/px4.md); PX4 v1.14+ names.", ""]
     for name, value, comment in rows:
         v = f"{value:g}" if isinstance(value, float) else str(value)
-        lines.append(f"param set-default {name} {v}" + (f"    # {comment}" if comment else ""))
+        lines.append(f"param set {name} {v}" + (f"    # {comment}" if comment else ""))
     return "\n".join(lines) + "\n"
 
 
