@@ -105,7 +105,9 @@ def format_parameters(rows, title: str) -> str:
     lines = ["#!/bin/sh", f"# {title}", "# Written by pregme.sim.px4_params (docs/px4.md); PX4 v1.14+ names.", ""]
     for name, value, comment in rows:
         v = f"{value:g}" if isinstance(value, float) else str(value)
-        lines.append(f"param set {name} {v}" + (f"    # {comment}" if comment else ""))
+        if comment:  # on its own line: a command line takes no comment in PX4's shell
+            lines.append(f"# {name}: {comment}")
+        lines.append(f"param set {name} {v}")
     return "\n".join(lines) + "\n"
 
 
