@@ -415,7 +415,6 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     lim = sc.limits
     cos_tilt_min = math.cos(math.radians(lim.max_tilt_deg))
     yaw_ref = sc.yaw_rad
-    start = np.array(sc.reference_start_p_W or sc.start_p_W, dtype=float)
 
     n_steps = int(round(duration / dt))
     n_rec = n_steps // rec_div + 1
@@ -695,11 +694,13 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                     stats["released_s"] = t
                     say(f"lifted off the stand at t={t:.3f} s")
                 continue
-            st, msg = stop_check(plant, truth, start, t, lim, set(), np.zeros(len(vehicle_geoms), bool), cos_tilt_min)
+            st, msg = stop_check(plant, truth, p0, t, lim, set(), np.zeros(len(vehicle_geoms), bool), cos_tilt_min)
             if st is not ExitStatus.OK:
                 status, message = st, f"before the trial (PX4 clock): {msg}"
                 break
-            near = (np.linalg.norm(truth.p_W - start) < opt.settle_band_m
+            # Settled where the stand held it (run_trial's start, perturbation included): the trial
+            # then begins with run_trial's initial offset from the reference.
+            near = (np.linalg.norm(truth.p_W - p0) < opt.settle_band_m
                     and np.linalg.norm(truth.v_W) < opt.settle_band_m)
             settle_since = (settle_since if settle_since is not None else t) if near else None
             if settle_since is not None and t - settle_since >= opt.settle_s and k % grid == 0:
