@@ -33,7 +33,7 @@ R_EARTH = 6378137.0
 class Px4Peer(threading.Thread):
     def __init__(self, port: int, vehicle, hover_p_W, *, arm_at_s: float = 0.2, fault: str | None = None,
                  fault_at_s: float = math.inf, stop_after_s: float = math.inf, hover: bool = True,
-                 arm_when=None):
+                 arm_when=None, pty_fd: int | None = None):
         super().__init__(daemon=True)
         from hover_controller import HoverController
 
@@ -43,6 +43,7 @@ class Px4Peer(threading.Thread):
         self.arm_at_s, self.fault, self.fault_at_s, self.stop_after_s = arm_at_s, fault, fault_at_s, stop_after_s
         self.hover = hover
         self.arm_when = arm_when  # a callable: armed now (e.g. by the offboard client's command)
+        self.pty_fd = pty_fd      # HITL: the master side of a pseudo-terminal instead of TCP
         self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
         self.mav.robust_parsing = False
         self.counts: dict[str, int] = {}
@@ -85,6 +86,8 @@ class Px4Peer(threading.Thread):
             self.error = err
 
     def _run(self):
+        if self.pty_fd is not None:
+            return self._talk(_PtyLink(self.pty_fd))
         deadline = time.monotonic() + 20.0
         while True:
             try:
@@ -96,11 +99,15 @@ class Px4Peer(threading.Thread):
                 time.sleep(0.02)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         sock.settimeout(15.0)
+        with sock:
+            self._talk(sock)
+
+    def _talk(self, sock):
         self._send(sock, mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0, 3))
         self._send(sock, mavlink.MAVLink_command_long_message(0, 0, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                                                               mavlink.MAVLINK_MSG_ID_HIL_STATE_QUATERNION, 5000, 0, 0, 0, 0, 0))
         last_act = 0
-        with sock:
+        if True:
             while True:
                 try:
                     data = sock.recv(65536)
@@ -204,3 +211,29 @@ class OffboardEndpoint(threading.Thread):
                         self.main_mode = int(m.param2)
                     self._say()
         self.sock.close()
+
+
+class _PtyLink:
+    """The master side of a pseudo-terminal with a socket's recv/sendall (a Pixhawk on USB, played)."""
+
+    def __init__(self, fd):
+        self.fd = fd
+
+    def recv(self, n):
+        import os
+        import select
+
+        r, _, _ = select.select([self.fd], [], [], 15.0)
+        if not r:
+            raise socket.timeout()
+        try:
+            return os.read(self.fd, n)
+        except OSError:
+            return b""
+
+    def sendall(self, data):
+        import os
+
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self.fd, view):]

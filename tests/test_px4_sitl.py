@@ -203,6 +203,32 @@ def test_lockstep_hover_and_recorded_like_run_trial(hover):
     assert any(d.name == "vehicle_local_position" for d in ulog.data_list)
 
 
+def test_free_running_over_tcp_and_hitl_over_a_serial_port():
+    import os
+    import time
+
+    w0 = time.perf_counter()
+    r, peer, _ = fly(duration_s=0.3, lockstep=False)
+    assert r.status is ExitStatus.OK and not r.info["lockstep"], r.message
+    assert time.perf_counter() - w0 >= r.info["px4_clock_s"]      # paced by the wall clock
+    master, slave = os.openpty()
+    import tty
+
+    tty.setraw(master)
+    tty.setraw(slave)
+    peer = Px4Peer(0, _vehicle(), HOVER, pty_fd=master)
+    peer.start()
+    try:
+        r = fly_px4("setpoint", duration_s=0.3, perturb=False, options=Px4SimOptions(
+            serial=os.ttyname(slave) + ":921600", offboard=False, settle_s=0.2, stall_timeout_s=5.0))
+    finally:
+        os.close(slave)   # the peer reads the hang-up and stops
+        peer.join(10.0)
+        os.close(master)
+    assert r.status is ExitStatus.OK, r.message
+    assert r.info["link"].endswith(":921600") and peer.problems == [] and peer.counts["HIL_SENSOR"] > 100
+
+
 # ---- the offboard client, against PX4's offboard link played by the test
 
 def test_offboard_client_arms_switches_and_streams_the_reference():

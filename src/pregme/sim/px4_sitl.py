@@ -629,9 +629,12 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             else:
                 # Paced by the wall clock: sleep until this step is due, then take what has come.
                 due = wall_start + t
-                got = receive(max(0.0, due - time.perf_counter()))
-                while not got and time.perf_counter() < due:
-                    got = receive(max(0.0, due - time.perf_counter()))
+                got = False
+                while True:   # select() sleeps until data or the step's time; then once without waiting
+                    remaining = due - time.perf_counter()
+                    got = receive(max(0.0, remaining)) or got
+                    if remaining <= 0.0:
+                        break
                 now = time.perf_counter()
                 if got:
                     last_reply_wall = now
