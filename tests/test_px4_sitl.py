@@ -229,6 +229,33 @@ def test_free_running_over_tcp_and_hitl_over_a_serial_port():
     assert r.info["link"].endswith(":921600") and peer.problems == [] and peer.counts["HIL_SENSOR"] > 100
 
 
+def test_scenario_faults_and_events_act_on_the_trial_clock():
+    """grab's payload_grab (here at 0.6 s) and a mocap dropout (0.2-0.5 s) act in trial time, though
+    the mocap runs on PX4's clock from the start; unsupported kinds are refused in one line."""
+    import dataclasses
+
+    from pregme.errors import ConfigError
+    from pregme.scenarios.faults import parse_fault_spec
+
+    sc = load_scenario("grab")
+    grab = dataclasses.replace(sc.faults[0], t_s=0.6)
+    sc = dataclasses.replace(sc, faults=(grab, parse_fault_spec("mocap_dropout:0.2:0.3", 1.0)))
+    inst = free_instance()
+    peer = Px4Peer(4560 + inst, _vehicle(), np.array(sc.start_p_W) + [0.0, 0.0, -0.03])
+    peer.start()
+    r = fly_px4(sc, duration_s=1.0, perturb=False,
+                options=Px4SimOptions(instance=inst, offboard=False, settle_s=0.2, connect_timeout_s=20.0))
+    peer.join(10.0)
+    assert r.status is ExitStatus.OK, r.message
+    t, held = r.series["t"], r.series["obj_shaker_held"]
+    assert held[t < 0.59].max() == 0.0 and held[t > 0.61].min() == 1.0
+    stamps = r.series["mocap_stamp"]
+    assert np.all((stamps[(t > 0.25) & (t < 0.5)] < 0.2 + 1e-9)) and stamps[-1] > 0.9   # no frame taken in the outage
+    assert r.series["fault_active"][(t > 0.3) & (t < 0.45)].min() == 1.0
+    with pytest.raises(ConfigError, match="latency_spike"):
+        fly_px4(dataclasses.replace(sc, faults=(parse_fault_spec("latency_spike:1:1:0.1", 2.0),)))
+
+
 # ---- the offboard client, against PX4's offboard link played by the test
 
 def test_offboard_client_arms_switches_and_streams_the_reference():

@@ -36,6 +36,8 @@ profiles, payloads, cart and scripted events run as in :func:`~pregme.sim.runner
 the trial is recorded (same series at ``record_hz``), checked (:func:`~pregme.sim.runner.stop_check`)
 and scored (:func:`~pregme.metrics.compute_metrics`) as there. What happened before t = 0 (the
 PX4 clock, arming, take-off) is kept in ``pretrial`` (saved as ``pretrial.npz``).
+The scenario's faults in flight (:mod:`pregme.sim.faults`) act on the trial's clock, except the
+kinds in :data:`UNSUPPORTED_FAULTS`.
 
 Faults end the trial with a named status (:class:`~pregme.sim.runner.ExitStatus`) and keep what
 was recorded: ``NO_PEER`` (nobody connected), ``DISCONNECTED``, ``STALLED`` (no actuator message
@@ -61,7 +63,8 @@ from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import mavlink_frames as mf
 from pregme.sim.runner import (_OBJECT_SERIES, _SERIES, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
                                _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check)
-from pregme.sim.sensors import Mocap, MocapFrame
+from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
+from pregme.sim.sensors import Mocap
 
 SIM_PORT_BASE = 4560                 # PX4: simulator_mavlink connects to TCP 4560 + instance
 HIL_SENSOR_FIELDS = 0b111 | 0b111000 | 0b111000000 | 0b1101000000000   # accel, gyro, mag, baro: 7167
@@ -125,6 +128,18 @@ class Px4SimOptions:
     @property
     def port(self) -> int:
         return SIM_PORT_BASE + self.instance
+
+
+# Fault kinds px4-sim does not inject, and why.
+UNSUPPORTED_FAULTS = {"imu_dropout": "lockstep needs HIL_SENSOR at every step",
+                      "latency_spike": "its mocap wrapper reads trial time, our mocap runs on PX4's clock"}
+
+
+class _NoImu:
+    """FaultInjector.install wraps an Imu's ``sample``; px4-sim adds imu_noise itself."""
+
+    def sample(self, *args):
+        pass
 
 
 class LinkFault(Exception):
@@ -360,15 +375,28 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     opt = options or Px4SimOptions()
     say = log or (lambda s: None)
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    if sc.faults:
-        raise ConfigError(f"scenario={sc.name!r} has [[faults]]: px4-sim flies scenarios without in-flight "
-                          "fault injection (run_trial injects them)")
+    unsupported = sorted({f.kind for f in sc.faults} & set(UNSUPPORTED_FAULTS))
+    if unsupported:
+        raise ConfigError(f"scenario={sc.name!r}: fault kind {unsupported[0]!r} is not injected by px4-sim "
+                          f"({UNSUPPORTED_FAULTS[unsupported[0]]}); valid: "
+                          "mocap_dropout, imu_noise, motor_loss, payload_grab, payload_release, joint_stuck")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"seed={seed!r} must be an integer >= 0")
     duration = sc.duration_s if duration_s is None else duration_s
     if not (isinstance(duration, (int, float)) and 0.0 < duration <= 3600.0):
         raise ConfigError(f"duration_s={duration_s!r} must be in (0, 3600] s")
     cfg = sc.sensors
+    # Random streams: run_trial's five (initial state and timing, mocap, IMU, encoders) and its
+    # faults' (the sixth), then px4-sim's own: mocap attitude noise, IMU noise bursts.
+    streams = np.random.SeedSequence(int(seed)).spawn(8)
+    faults = None
+    if sc.faults:
+        from pregme.sim.faults import FaultInjector
+
+        faults = FaultInjector(sc.faults, np.random.default_rng(streams[5]))
+        sc, cfg = faults.prepare(sc, cfg)
+    bursts = [f for f in sc.faults if f.kind == "imu_noise"]
+    burst_noise = _Blocks(np.random.default_rng(streams[7]), 6)
     plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
                   scene=sc.scene, physics_dt=sc.physics_dt_s)
     dt = plant.physics_dt
@@ -378,10 +406,8 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     arm_div = max(1, round(ARM_REF_PERIOD_S / dt))
     grid = math.lcm(s_div, rec_div, arm_div)   # the trial starts on a step where every clock ticks
 
-    # The same random streams as run_trial's (initial state and timing, mocap, IMU).
-    ss = np.random.SeedSequence(int(seed))
-    rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in ss.spawn(5))
-    att_noise = _Blocks(np.random.default_rng(ss.spawn(1)[0]), 3)  # mocap attitude noise (px4-sim only)
+    rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in streams[:5])
+    att_noise = _Blocks(np.random.default_rng(streams[6]), 3)
     pert = sc.perturbation
     p0 = np.array(sc.start_p_W, dtype=float)
     yaw0, arm_dt0, mocap_phase = sc.yaw_rad, 0.0, 0.0
@@ -407,7 +433,11 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     plant.hold_base(True)                                     # the stand
     plant.set_rotor_commands(np.zeros(4))
 
-    mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase)
+    # Mocap runs on PX4's clock from the start; the outages (the scenario's and the faults') are
+    # in trial time and are moved onto PX4's clock when the trial starts.
+    mocap = Mocap(cfg.replace(mocap_outages=()), rng_mocap, phase_s=mocap_phase)
+    if faults is not None:   # (imu_noise is added to HIL_SENSOR here, not by the injector's Imu wrapper)
+        faults.install(plant, mocap, _NoImu())
     mocap_att: dict[float, np.ndarray] = {}
     packer = mf.Packer()
     stream = SensorStream(cfg, rng_imu, packer)
@@ -532,7 +562,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                 rec["p_meas"][i] = mocap.latest.p_W
                 rec["mocap_stamp"][i] = mocap.latest.stamp - k0 * dt
             rec["mocap_valid"][i] = float(mocap.valid(k * dt))
-            rec["fault_active"][i] = 0.0
+            rec["fault_active"][i] = 0.0 if faults is None else faults.active(tt)
             rec["ctrl_status"][i] = 0.0    # no controller flags on our side (PX4's are in its own log)
             if object_names:
                 held = plant.attached
@@ -591,10 +621,21 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
 
             # ---- a sensor step: the messages, then PX4's answer
             t_us = int(round(t * 1e6))
+            if faults is not None and k0 is not None:
+                faults.tick((k - k0) * dt)   # as run_trial at each controller tick, before the command
             q, w, f = plant.imu_truth()
             qpos, qvel = plant.data.qpos, plant.data.qvel
             p_W = (qpos[0] * 1.0, -qpos[1], -qpos[2])
-            out = stream.hil_sensor(t_us, q.tolist(), w.tolist(), f.tolist(), p_W)
+            w = w_true = w.tolist()
+            f = f_true = f.tolist()
+            if bursts and k0 is not None:
+                sd = sum(b.magnitude for b in bursts if b.active((k - k0) * dt))
+                if sd > 0.0:
+                    n = burst_noise()
+                    a = IMU_ACCEL_PER_GYRO_SD * sd
+                    w = [w[0] + sd * n[0], w[1] + sd * n[1], w[2] + sd * n[2]]
+                    f = [f[0] + a * n[3], f[1] + a * n[4], f[2] + a * n[5]]
+            out = stream.hil_sensor(t_us, q.tolist(), w, f, p_W)
             stats["hil_sensor"] += 1
             for frame in mocap.poll(t):
                 out += stream.odometry(int(round(frame.stamp * 1e6)), frame.p_W.tolist(),
@@ -603,7 +644,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             if t_us >= next_state_us:
                 next_state_us = t_us + state_interval_us
                 v_W = (qvel[0], -qvel[1], -qvel[2])
-                out += stream.state(t_us, q.tolist(), w.tolist(), p_W, v_W, f.tolist())
+                out += stream.state(t_us, q.tolist(), w_true, p_W, v_W, f_true)
                 stats["hil_state_quaternion"] += 1
             link.send(out)
 
@@ -708,6 +749,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             settle_since = (settle_since if settle_since is not None else t) if near else None
             if settle_since is not None and t - settle_since >= opt.settle_s and k % grid == 0:
                 phase, k0 = 2, k
+                mocap.cfg = cfg.replace(mocap_outages=tuple((a + t, b + t) for a, b in cfg.mocap_outages))
                 stats["settled_s"] = t - released_at
                 stats["trial_start_px4_s"] = t
                 k_event = k0 + _first_step_at(events[0].t_s, -1, dt) if events else None
@@ -738,7 +780,8 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             "link": opt.serial or f"tcp:{opt.host}:{opt.port}", "px4_clock_s": k * dt,
             "mocap_frames": mocap.frames_taken, "mocap_dropped": mocap.frames_dropped,
             "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
-            "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source, "faults": [],
+            "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source,
+            "faults": [] if faults is None else faults.describe(),
             "messages": stats, "offboard": None if client is None else client.describe(),
             "pretrial_phases": list(PHASES)}
     if trial_wall0 is not None and trial_sensor_steps:
