@@ -13,7 +13,8 @@ vision settings from ``EKF2_AID_MASK``/``EKF2_HGT_MODE`` (noted in the file).
 
 What is in it:
 
-* the airframe: ``CA_*`` rotor positions (FRD, m, from the base's centre of mass), moment
+* the airframe: outputs 1-4 = motors 1-4 (``PWM_MAIN_FUNCn``; PX4's simulator sends output i as
+  ``controls[i]``, non-reversible motors scaled to [0, 1]), ``CA_*`` rotor positions (FRD, m, from the base's centre of mass), moment
   coefficients (``KM``, + for counter-clockwise rotors), thrust coefficient ``CT`` = the rotor's
   full thrust (N at output 1), and ``THR_MDL_FAC`` for the ESC curve: our curve
   ``T = T_max (r + (1 − r) u)²`` is, above its idle thrust, exactly PX4's ``(1 − f) u + f u²``
@@ -55,6 +56,8 @@ def px4_parameters(vehicle: str = "paper", sensors: SensorConfig | None = None) 
         add(f"CA_ROTOR{i}_PZ", round(float(p[2]), 6))
         add(f"CA_ROTOR{i}_KM", round(float(spin * v.yaw_moment_coeff_m), 6), "drag torque / thrust, + CCW")
         add(f"CA_ROTOR{i}_CT", round(float(v.thrust_max_N), 6), "N at output 1")
+    for i in range(4):   # simulator_mavlink sends output i as HIL_ACTUATOR_CONTROLS.controls[i]
+        add(f"PWM_MAIN_FUNC{i + 1}", 101 + i, f"Motor {i + 1} (SITL; HITL: HIL_ACT_FUNC{i + 1})" if i == 0 else "")
     r = v.esc_omega_min_ratio
     add("THR_MDL_FAC", 0.0 if r is None else round((1.0 - r) / (1.0 + r), 6),
         "linear thrust" if r is None else f"ESC curve with omega_min/omega_max = {r:g}")

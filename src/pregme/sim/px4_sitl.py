@@ -79,6 +79,10 @@ MOCAP_ATT_NOISE_SD_RAD = math.radians(0.1)   # a Vicon room's attitude noise (su
 # PX4 flags sensor data that never changes as stale; a noiseless sensor setting keeps this much.
 IMU_NOISE_FLOOR = (1e-5, 1e-4)       # gyro rad/s, accel m/s²
 EARTH_RADIUS_M = 6378137.0
+HOME_LAT_E7, HOME_LON_E7 = HOME_LAT_DEG * 1e7, HOME_LON_DEG * 1e7
+_DEGE7_PER_M_N = math.degrees(1.0 / EARTH_RADIUS_M) * 1e7
+_DEGE7_PER_M_E = math.degrees(1.0 / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG)))) * 1e7
+_MG_PER_MPS2 = 1000.0 / 9.80665
 _FLIP = np.array([1.0, -1.0, -1.0])        # MuJoCo z-up to NED (pregme.sim.frames)
 _QFLIP = np.array([1.0, 1.0, -1.0, -1.0])
 
@@ -326,27 +330,24 @@ class SensorStream:
                                 mf.mavlink.MAV_ESTIMATOR_TYPE_VISION, 100)
 
     def state(self, t_us: int, q, omega_B, p_W, v_W, f_B) -> bytes:
-        lat = HOME_LAT_DEG + math.degrees(p_W[0] / EARTH_RADIUS_M)
-        lon = HOME_LON_DEG + math.degrees(p_W[1] / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))))
-
-        def i16(x):
-            return int(max(-32767, min(32767, round(x))))
-        speed = math.sqrt(v_W[0] ** 2 + v_W[1] ** 2 + v_W[2] ** 2)
-        g = 9.80665
-        return self.packer.pack(mf.HIL_STATE_QUATERNION, t_us, *q, *omega_B, int(round(lat * 1e7)),
-                                int(round(lon * 1e7)), int(round((HOME_ALT_M - p_W[2]) * 1000.0)),
-                                i16(100 * v_W[0]), i16(100 * v_W[1]), i16(100 * v_W[2]),
-                                min(65535, int(100 * speed)), min(65535, int(100 * speed)),
-                                i16(1000 * f_B[0] / g), i16(1000 * f_B[1] / g), i16(1000 * f_B[2] / g))
+        """Ground truth: lat/lon degE7 around the home (flat earth), alt mm, velocity cm/s,
+        airspeed cm/s (no wind), specific force mG (MAVLink's integer units, clipped to int16)."""
+        speed = min(65535, int(100.0 * math.sqrt(v_W[0] ** 2 + v_W[1] ** 2 + v_W[2] ** 2)))
+        v0, v1, v2 = (int(max(-32767.0, min(32767.0, 100.0 * x))) for x in v_W)
+        a0, a1, a2 = (int(max(-32767.0, min(32767.0, _MG_PER_MPS2 * x))) for x in f_B)
+        return self.packer.pack(mf.HIL_STATE_QUATERNION, t_us, *q, *omega_B,
+                                int(HOME_LAT_E7 + _DEGE7_PER_M_N * p_W[0]), int(HOME_LON_E7 + _DEGE7_PER_M_E * p_W[1]),
+                                int(1000.0 * (HOME_ALT_M - p_W[2])), v0, v1, v2, speed, speed, a0, a1, a2)
 
 
 def thrust_from_controls(c, thrust_max_N: float, esc_omega_min_ratio: float | None) -> np.ndarray:
     """Rotor thrusts, N, of PX4's motor outputs ``c`` (clipped to [0, 1]) on the vehicle's ESC curve:
     :func:`~pregme.controllers.base.motor_thrust_N` on Python floats (cheaper on 4 numbers; tested equal)."""
     r = esc_omega_min_ratio
+    u = [1.0 if x > 1.0 else (x if x > 0.0 else 0.0) for x in c]
     if r is None:
-        return np.array([thrust_max_N * min(max(x, 0.0), 1.0) for x in c])
-    return np.array([thrust_max_N * (r + (1.0 - r) * min(max(x, 0.0), 1.0)) ** 2 for x in c])
+        return np.array([thrust_max_N * x for x in u])
+    return np.array([thrust_max_N * (r + (1.0 - r) * x) ** 2 for x in u])
 
 
 def _quat_noise(q, n, sd=MOCAP_ATT_NOISE_SD_RAD):
