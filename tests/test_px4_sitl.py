@@ -273,7 +273,7 @@ def test_offboard_client_arms_switches_and_streams_the_reference():
         ep.join(5.0)
     assert r.status is ExitStatus.OK, r.message
     ob = r.info["offboard"]
-    assert ob["state"] == "offboard" and ob["heartbeat_s"] <= ob["armed_s"] <= ob["offboard_s"]
+    assert ob["state"] == "offboard" and ob["heartbeat_s"] <= ob["offboard_s"] <= ob["armed_s"]   # offboard, then arm
     cmds = [(c.command, c.param1, c.param2) for c in ep.commands]
     assert (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0) in cmds
     assert (mavlink.MAV_CMD_DO_SET_MODE, float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 6.0) in cmds
@@ -322,13 +322,14 @@ def test_never_enters_offboard():
     peer.start()
     try:
         r = fly_px4("setpoint", duration_s=0.5, perturb=False,
-                    options=Px4SimOptions(instance=inst, offboard_timeout_s=1.5, connect_timeout_s=20.0))
+                    options=Px4SimOptions(instance=inst, offboard_timeout_s=2.5, connect_timeout_s=20.0))
     finally:
         ep.stop.set()
         peer.join(10.0)
         ep.join(5.0)
     assert r.status is ExitStatus.NO_OFFBOARD and "did not enter offboard" in r.message, r.message
-    assert r.info["offboard"]["armed_s"] is not None and r.info["offboard"]["offboard_s"] is None
+    ob = r.info["offboard"]
+    assert ob["heartbeat_s"] is not None and ob["offboard_s"] is None and ob["armed_s"] is None   # never armed outside offboard
     assert _port_free(socket.SOCK_DGRAM, 14540 + inst)
 
 

@@ -16,8 +16,9 @@ messages and PX4's custom modes, PX4 user guide "Offboard mode"):
    feed-forward + yaw; yaw rate ignored) at ``rate_hz`` from the start, as PX4 requires before
    and during offboard;
 3. once EKF2 reports attitude and position (or ``ekf_wait_s`` has passed), sends
-   MAV_CMD_COMPONENT_ARM_DISARM until HEARTBEAT says armed, then MAV_CMD_DO_SET_MODE (custom
-   main mode 6, OFFBOARD) until HEARTBEAT says offboard.
+   MAV_CMD_DO_SET_MODE (custom main mode 6, OFFBOARD) until HEARTBEAT says offboard, then
+   MAV_CMD_COMPONENT_ARM_DISARM until it says armed (the order of PX4's ROS 2 offboard example:
+   switching while disarmed needs only the setpoint stream).
 
 The setpoint comes from the caller at each tick (the simulator knows the trial's reference).
 """
@@ -45,8 +46,9 @@ def offboard_port(instance: int) -> int:
 class OffboardClient:
     """Arms PX4, switches to offboard and streams setpoints; call :meth:`tick` at every sensor step.
 
-    ``state`` is one of ``"waiting"`` (no PX4 heartbeat yet), ``"arming"``, ``"switching"``
-    (armed, not yet offboard), ``"offboard"``. Times are PX4's clock (the simulator's), s.
+    ``state`` is one of ``"waiting"`` (no PX4 heartbeat yet), ``"switching"`` (not yet in
+    offboard), ``"arming"`` (in offboard, not armed), ``"offboard"`` (both). Times are PX4's clock
+    (the simulator's), s.
     """
 
     def __init__(self, instance: int = 0, *, url: str | None = None, rate_hz: float = 50.0,
@@ -109,25 +111,25 @@ class OffboardClient:
                 *map(float, p_W), *map(float, v_W), *map(float, a_W), float(yaw), 0.0)
             self.setpoints_sent += 1
         offboard = self.main_mode == PX4_MAIN_MODE_OFFBOARD
+        if offboard and self.offboard_s is None:
+            self.offboard_s = t
         if self.armed and self.armed_s is None:
             self.armed_s = t
         if self.armed and offboard:
-            if self.offboard_s is None:
-                self.offboard_s = t
             self.state = "offboard"
             return
-        self.state = "arming" if not self.armed else "switching"
+        self.state = "switching" if not offboard else "arming"
         if t < self._next_try:
             return
         ekf_ok = self.ekf_ready_s is not None or t - self.heartbeat_s >= self.ekf_wait_s
         if not ekf_ok or t - self.heartbeat_s < 1.0:  # a second of setpoints before asking
             return
         self._next_try = t + self.retry_s
-        if not self.armed:
-            self._command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-        else:
+        if not offboard:
             self._command(mavlink.MAV_CMD_DO_SET_MODE, float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
                           float(PX4_MAIN_MODE_OFFBOARD))
+        else:
+            self._command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
 
     def describe(self) -> dict:
         """What happened, for the trial's info (times on PX4's clock, s; None where it never did)."""

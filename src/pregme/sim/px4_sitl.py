@@ -61,6 +61,7 @@ from pregme.errors import ConfigError
 from pregme.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import mavlink_frames as mf
+from pregme.sim.px4_offboard import PX4_MAIN_MODE_OFFBOARD, OffboardClient
 from pregme.sim.runner import (_OBJECT_SERIES, _SERIES, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
                                _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check)
 from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
@@ -90,9 +91,9 @@ _QFLIP = np.array([1.0, 1.0, -1.0, -1.0])
 @dataclass(frozen=True)
 class Px4SimOptions:
     """How ``pregme px4-sim`` serves PX4. Wall-clock timeouts: ``connect_timeout_s``,
-    ``stall_timeout_s``; PX4-clock (simulated) ones: ``arm_timeout_s`` (from the first sensor step),
-    ``offboard_timeout_s`` (from arming), ``takeoff_timeout_s`` (from offboard; without our client
-    from arming)."""
+    ``stall_timeout_s``; PX4-clock (simulated) ones, from the first sensor step: ``offboard_timeout_s``
+    (our client: in offboard by then), ``arm_timeout_s`` (armed by then); ``takeoff_timeout_s`` from
+    arming (lifted off the stand and settled at the start by then)."""
 
     instance: int = 0
     host: str = "127.0.0.1"
@@ -104,7 +105,7 @@ class Px4SimOptions:
     stall_timeout_s: float = 10.0
     first_reply_timeout_s: float = 120.0
     arm_timeout_s: float = 90.0
-    offboard_timeout_s: float = 15.0
+    offboard_timeout_s: float = 60.0
     takeoff_timeout_s: float = 40.0
     settle_s: float = 2.0
     settle_band_m: float = 0.1
@@ -471,8 +472,6 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
         link = SerialLink(opt.serial) if opt.serial else TcpLink(opt.host, opt.port, opt.connect_timeout_s)
         lockstep = opt.lockstep and opt.serial is None
         if opt.offboard:
-            from pregme.sim.px4_offboard import OffboardClient
-
             try:
                 client = OffboardClient(opt.instance)
             except OSError as err:
@@ -704,24 +703,23 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                 offboard_at = t
                 say(f"PX4 in offboard at t={t:.3f} s")
             if phase < 2 or k % (s_div * 25) == 0:   # the slower checks at 10 Hz in the trial
+                # Our client switches to offboard first, then arms (px4_offboard); without it only arming counts.
+                if client is not None and offboard_at is None and t > opt.offboard_timeout_s:
+                    raise LinkFault(ExitStatus.NO_OFFBOARD, f"PX4 did not enter offboard within "
+                                                            f"{opt.offboard_timeout_s:g} s (offboard client: {client.state})")
                 if armed_at is None and t > opt.arm_timeout_s:
                     raise LinkFault(ExitStatus.NOT_ARMED, f"PX4 did not arm within {opt.arm_timeout_s:g} s"
                                     + (f" (offboard client: {client.state})" if client else ""))
                 if armed_at is not None and not armed:
                     raise LinkFault(ExitStatus.NOT_ARMED, f"PX4 disarmed at t={t:.3f} s")
-                if client is not None and armed_at is not None and offboard_at is None \
-                        and t - armed_at > opt.offboard_timeout_s:
-                    raise LinkFault(ExitStatus.NO_OFFBOARD, f"PX4 armed at t={armed_at:.3f} s but did not enter "
-                                                            f"offboard within {opt.offboard_timeout_s:g} s")
-                if client is not None and offboard_at is not None and client.state != "offboard":
+                if client is not None and armed_at is not None and client.main_mode != PX4_MAIN_MODE_OFFBOARD:
                     raise LinkFault(ExitStatus.NO_OFFBOARD, f"PX4 left offboard at t={t:.3f} s")
             if phase == 2:
                 continue
-            going = offboard_at if client is not None else armed_at
+            going = armed_at
             if going is not None and t - going > opt.takeoff_timeout_s:
                 raise LinkFault(ExitStatus.NO_TAKEOFF, f"the vehicle did not {'lift off' if phase == 0 else 'settle'} "
-                                                       f"within {opt.takeoff_timeout_s:g} s of "
-                                                       f"{'offboard' if client else 'arming'}")
+                                                       f"within {opt.takeoff_timeout_s:g} s of arming")
             truth = plant.truth()
             if k % (s_div * 25) == 0:
                 pre["t_px4"].append(t)
