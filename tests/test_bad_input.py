@@ -56,6 +56,7 @@ CASES = [
     ("fault-combination", ["run", "setpoint", "--controller", "pregme", "--fault", "payload_grab:1", "--fault", "payload_release:2"], {},
      ["payload_grab", "payload_release", "at most one"]),
     ("fault-grab-with-payload", ["run", "staff", "--controller", "pregme", "--fault", "payload_grab:1"], {}, ["payload_grab", "'staff'", "payload = 'none'"]),
+    ("px4-sim-instance", ["px4-sim", "setpoint", "--instance", "-1"], {}, ["--instance", "-1", "[0, 999]"]),
     # ---- check-params
     ("check-preset", ["check-params", "--preset", "nope"], {}, ["--preset", "'nope'", "paper"]),
     ("check-config-missing", ["check-params", "--config", "{tmp}/none.toml"], {}, ["config", "none.toml"]),
