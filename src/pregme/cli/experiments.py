@@ -17,6 +17,13 @@ def _check_positive(args, names: tuple[str, ...]) -> None:
             raise ConfigError(f"{name}={value!r} is not valid; expected a finite number > 0")
 
 
+def _add_px4_sitl_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--px4-sitl", action="store_true",
+                   help="also fly Table I's scenarios as the row 'px4-sitl': PX4 SITL itself through "
+                        "`pregme px4-sim`, one freshly started PX4 per trial (docs/px4.md)")
+    p.add_argument("--px4-instance", type=int, default=0, metavar="N", help="PX4 instance for --px4-sitl (default 0)")
+
+
 def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     from pregme.experiments.sweep import BACKENDS
 
@@ -141,6 +148,8 @@ def _cmd_reproduce(args) -> int:
     _default_out(args)
     _check_positive(args, ("--trials", "--workers"))
     trials = args.trials or (QUICK_TRIALS if args.quick else 10)
+    if args.px4_sitl and not 0 <= args.px4_instance <= 999:
+        raise ConfigError(f"--px4-instance={args.px4_instance} is not valid; valid: an integer in [0, 999]")
     for s in args.scenarios or ():
         if s not in SCENARIOS:
             raise ConfigError(f"--scenarios={s!r} is not valid; expected some of {', '.join(SCENARIOS)}")
@@ -149,7 +158,8 @@ def _cmd_reproduce(args) -> int:
                        extra=_extras(args), backend=args.backend, workers=args.workers,
                        address=args.address, trial_fn=_trial_fn(args), progress=not args.no_progress,
                        videos=args.videos, flight_comparison=args.flight_comparison,
-                       single_file=not args.linked_figures)
+                       single_file=not args.linked_figures,
+                       px4_sitl_instance=args.px4_instance if args.px4_sitl else None)
     print(f"wrote {report} in {time.perf_counter() - start:.0f} s")
     _write_ulogs(args)
     return 0
@@ -186,10 +196,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", type=Path, default=Path("results/table1"), help="output directory")
     p.add_argument("--duration", type=float, default=None,
                    help="override every flight's length, s (default: the scenario's)")
-    p.add_argument("--px4-sitl", action="store_true",
-                   help="also fly the row 'px4-sitl': PX4 SITL itself through `pregme px4-sim`, one freshly "
-                        "started PX4 per trial (docs/px4.md)")
-    p.add_argument("--px4-instance", type=int, default=0, metavar="N", help="PX4 instance for --px4-sitl (default 0)")
+    _add_px4_sitl_options(p)
     _add_sweep_options(p)
     p.set_defaults(handler=_cmd_table)
 
@@ -210,6 +217,7 @@ def register(subparsers) -> None:
                         "the file alone can be mailed; the PNGs are in figures/ either way)")
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default results/reproduce, or results/reproduce-quick)")
+    _add_px4_sitl_options(p)
     _add_sweep_options(p)
     p.set_defaults(handler=_cmd_reproduce)
 

@@ -714,7 +714,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               backend: str = "process", workers: int | None = None, address: str | None = None,
               trial_fn: Callable[[TrialSpec], Any] | None = None, progress: bool = True,
               videos: bool = False, flight_comparison: bool = False, single_file: bool = True,
-              ablation: bool = True, mismatch: bool = True, presets=None) -> Path:
+              ablation: bool = True, mismatch: bool = True, presets=None, px4_sitl_instance: int | None = None) -> Path:
     """Fly the paper's experiments, draw every figure, write the tables and the report.
 
     Parameters
@@ -742,6 +742,9 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     presets : list or None
         Tuned presets ``(label, controller, options)`` for those two sections (default: the shipped
         ones, :func:`pregme.experiments.tune_controller.shipped_presets`).
+    px4_sitl_instance : int or None
+        Also fly the row ``px4-sitl`` of Table I's scenarios with PX4 SITL on this instance
+        (:mod:`pregme.experiments.px4_row`; a freshly started PX4 per trial).
     videos : bool
         Also render each scenario's first PreGME flight to ``videos/<scenario>.mp4``
         (:func:`pregme.experiments.video.render_video`; needs EGL or OSMesa and the extra ``video``).
@@ -756,6 +759,11 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     start = time.perf_counter()
     records = run_sweep(plan.specs(), out_dir, trial_fn=trial_fn, backend=backend, workers=workers,
                         address=address, progress=progress, desc="reproduce")
+    if px4_sitl_instance is not None:
+        from pregme.experiments.px4_row import fly_px4_sitl_row
+
+        records += fly_px4_sitl_row(out_dir, [s for s in tables.TABLE1_SCENARIOS if s in scenarios], n_trials,
+                                    instance=px4_sitl_instance, progress=progress)
     sweep_s = time.perf_counter() - start
     t1_rows = tables.build_table1(records, scenarios=[s for s in tables.TABLE1_SCENARIOS if s in scenarios])
     ex_rows = tables.build_experiments_table(records)
