@@ -183,7 +183,8 @@ class OffboardEndpoint(threading.Thread):
                                                | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                                self.main_mode << 16, mavlink.MAV_STATE_STANDBY, 3)
         st = mavlink.MAVLink_estimator_status_message(0, 0x3FF, 0, 0, 0, 0, 0, 0, 0, 0)
-        for m in (hb, st):
+        text = mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, b"Ready for takeoff!")
+        for m in (hb, st, text):
             try:
                 self.sock.sendto(m.pack(self.mav), self.addr)
             except OSError:

@@ -274,6 +274,7 @@ def test_offboard_client_arms_switches_and_streams_the_reference():
     assert r.status is ExitStatus.OK, r.message
     ob = r.info["offboard"]
     assert ob["state"] == "offboard" and ob["heartbeat_s"] <= ob["offboard_s"] <= ob["armed_s"]   # offboard, then arm
+    assert any(text.endswith("Ready for takeoff!") for text in ob["statustexts"])
     cmds = [(c.command, c.param1, c.param2) for c in ep.commands]
     assert (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0) in cmds
     assert (mavlink.MAV_CMD_DO_SET_MODE, float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 6.0) in cmds

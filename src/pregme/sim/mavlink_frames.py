@@ -51,6 +51,27 @@ class MessageDef:
         return cls(msg_class.msgname, msg_class.id, msg_class.crc_extra, msg_class.unpacker,
                    tuple(msg_class.ordered_fieldnames))
 
+    def index(self, field: str) -> int:
+        """Where ``field`` starts in the unpacked tuple (arrays are flattened into it)."""
+        i = 0
+        for name, fmt_len in zip(self.fields, _field_widths(self.layout.format)):
+            if name == field:
+                return i
+            i += fmt_len
+        raise KeyError(f"{self.name} has no field {field!r}")
+
+
+def _field_widths(fmt: str) -> list[int]:
+    """How many unpacked values each field of a ``struct`` format gives (``16f`` 16, ``50s`` 1)."""
+    out, num = [], ""
+    for ch in fmt.lstrip("<"):
+        if ch.isdigit():
+            num += ch
+            continue
+        out.append(1 if ch == "s" or not num else int(num))
+        num = ""
+    return out
+
 
 # The messages of the simulator link (PX4's user guide, "Simulator MAVLink API").
 HIL_SENSOR = MessageDef.of(mavlink.MAVLink_hil_sensor_message)
@@ -59,8 +80,11 @@ HIL_ACTUATOR_CONTROLS = MessageDef.of(mavlink.MAVLink_hil_actuator_controls_mess
 ODOMETRY = MessageDef.of(mavlink.MAVLink_odometry_message)
 HEARTBEAT = MessageDef.of(mavlink.MAVLink_heartbeat_message)
 COMMAND_LONG = MessageDef.of(mavlink.MAVLink_command_long_message)
+# ... and those the offboard client reads on PX4's offboard link.
+ESTIMATOR_STATUS = MessageDef.of(mavlink.MAVLink_estimator_status_message)
+STATUSTEXT = MessageDef.of(mavlink.MAVLink_statustext_message)
 _KNOWN = {d.msgid: d for d in (HIL_SENSOR, HIL_STATE_QUATERNION, HIL_ACTUATOR_CONTROLS, ODOMETRY,
-                               HEARTBEAT, COMMAND_LONG)}
+                               HEARTBEAT, COMMAND_LONG, ESTIMATOR_STATUS, STATUSTEXT)}
 # CRC_EXTRA of every message of the dialect (a frame of another message is checked, then skipped).
 _CRC_EXTRA = {msgid: cls.crc_extra for msgid, cls in mavlink.mavlink_map.items()}
 

@@ -1,10 +1,13 @@
 """The offboard client of ``pregme px4-sim``: arms PX4, switches it to offboard, streams the reference.
 
 It talks to PX4's offboard API link (SITL: PX4 listens on UDP 14580 + instance and sends to
-14540 + instance, the port this client binds) with pymavlink. Why pymavlink and not MAVSDK: the
-simulator link already needs pymavlink's message definitions (:mod:`pregme.sim.mavlink_frames`),
-MAVSDK would add a gRPC server binary and an asyncio loop, and this client must be stepped on the
-simulator's clock: in lockstep PX4's time is the simulator's, so the client is a non-blocking
+14540 + instance, the port this client binds; it answers to where PX4's datagrams come from) with
+pymavlink's message definitions: its messages are packed by pymavlink, and what PX4 streams on
+that link (hundreds of messages per simulated second) is checked and skipped by the fast parser
+of :mod:`pregme.sim.mavlink_frames`, which decodes only the few the client reads. Why pymavlink
+and not MAVSDK: the simulator link already needs pymavlink's definitions, MAVSDK would add a gRPC
+server binary and an asyncio loop, and this client must be stepped on the simulator's clock: in
+lockstep PX4's time is the simulator's, so the client is a non-blocking
 :meth:`OffboardClient.tick` that the simulator calls at every sensor step, which keeps the
 setpoint stream on the simulated clock and the whole trial reproducible.
 
@@ -26,9 +29,11 @@ The setpoint comes from the caller at each tick (the simulator knows the trial's
 from __future__ import annotations
 
 import math
+import socket
 
-from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
+
+from pregme.sim import mavlink_frames as mf
 
 PX4_MAIN_MODE_OFFBOARD = 6          # PX4's px4_custom_mode.h: main mode in bits 16-23 of custom_mode
 # Position + velocity + acceleration (not force) + yaw used; yaw rate ignored (POSITION_TARGET_TYPEMASK).
@@ -36,6 +41,11 @@ SETPOINT_TYPE_MASK = mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 # ESTIMATOR_STATUS flags that say EKF2 has aligned and has a local position.
 EKF_READY_FLAGS = (mavlink.ESTIMATOR_ATTITUDE | mavlink.ESTIMATOR_VELOCITY_HORIZ | mavlink.ESTIMATOR_VELOCITY_VERT
                    | mavlink.ESTIMATOR_POS_HORIZ_REL | mavlink.ESTIMATOR_POS_VERT_ABS)
+
+
+_HB, _EST, _TEXT = mf.HEARTBEAT, mf.ESTIMATOR_STATUS, mf.STATUSTEXT
+_HB_CUSTOM_MODE, _HB_AUTOPILOT, _HB_BASE_MODE = _HB.index("custom_mode"), _HB.index("autopilot"), _HB.index("base_mode")
+_EST_FLAGS, _TEXT_TEXT = _EST.index("flags"), _TEXT.index("text")
 
 
 def offboard_port(instance: int) -> int:
@@ -51,11 +61,18 @@ class OffboardClient:
     (the simulator's), s.
     """
 
-    def __init__(self, instance: int = 0, *, url: str | None = None, rate_hz: float = 50.0,
+    def __init__(self, instance: int = 0, *, host: str = "127.0.0.1", rate_hz: float = 50.0,
                  ekf_wait_s: float = 20.0, retry_s: float = 1.0):
-        self.url = url or f"udpin:127.0.0.1:{offboard_port(instance)}"
-        self.conn = mavutil.mavlink_connection(self.url, source_system=255, source_component=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER,
-                                               dialect="common")
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, offboard_port(instance)))
+        except OSError:
+            self.sock.close()
+            raise
+        self.sock.setblocking(False)
+        self.peer = None             # where PX4's datagrams come from; we answer there
+        self.mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=mavlink.MAV_COMP_ID_ONBOARD_COMPUTER)
+        self.parser = mf.Parser(strict=False)
         self.period_s = 1.0 / rate_hz
         self.ekf_wait_s, self.retry_s = ekf_wait_s, retry_s
         self.state = "waiting"
@@ -72,31 +89,46 @@ class OffboardClient:
         self.setpoints_sent = 0
 
     def close(self) -> None:
-        self.conn.close()
+        self.sock.close()
+
+    def _send(self, msg) -> None:
+        if self.peer is None:
+            return
+        try:
+            self.sock.sendto(msg.pack(self.mav), self.peer)
+        except OSError:   # PX4 gone: the simulator link notices
+            pass
+        self.mav.seq = (self.mav.seq + 1) % 256
 
     def _receive(self, t: float) -> None:
         while True:
-            msg = self.conn.recv_msg()
-            if msg is None:
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except (BlockingIOError, InterruptedError):
                 return
-            kind = msg.get_type()
-            if kind == "HEARTBEAT" and msg.autopilot == mavlink.MAV_AUTOPILOT_PX4:
-                if self.heartbeat_s is None:
-                    self.heartbeat_s = t
-                    self.target = (msg.get_srcSystem(), msg.get_srcComponent())
-                    self._command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                                  mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS, 100_000)
-                self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-                self.main_mode = (msg.custom_mode >> 16) & 0xFF
-            elif kind == "ESTIMATOR_STATUS" and self.ekf_ready_s is None:
-                if msg.flags & EKF_READY_FLAGS == EKF_READY_FLAGS:
-                    self.ekf_ready_s = t
-            elif kind == "STATUSTEXT":
-                self.statustexts.append((t, msg.text))
+            except OSError:
+                return
+            for msgid, sysid, compid, v in self.parser.feed(data):
+                if msgid == _HB.msgid:
+                    if v[_HB_AUTOPILOT] != mavlink.MAV_AUTOPILOT_PX4:
+                        continue
+                    self.peer = addr
+                    if self.heartbeat_s is None:
+                        self.heartbeat_s = t
+                        self.target = (sysid, compid)
+                        self._command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                      mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS, 100_000)
+                    self.armed = bool(v[_HB_BASE_MODE] & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                    self.main_mode = (v[_HB_CUSTOM_MODE] >> 16) & 0xFF
+                elif msgid == _EST.msgid and self.ekf_ready_s is None:
+                    if v[_EST_FLAGS] & EKF_READY_FLAGS == EKF_READY_FLAGS:
+                        self.ekf_ready_s = t
+                elif msgid == _TEXT.msgid:
+                    self.statustexts.append((t, v[_TEXT_TEXT].rstrip(b"\0").decode("ascii", "replace")))
 
     def _command(self, command: int, *params: float) -> None:
         p = list(params) + [0.0] * (7 - len(params))
-        self.conn.mav.command_long_send(*self.target, command, 0, *p)
+        self._send(mavlink.MAVLink_command_long_message(*self.target, command, 0, *p))
 
     def tick(self, t: float, p_W, v_W, a_W, yaw: float) -> None:
         """At PX4 time ``t`` (s): read what PX4 sent, send the setpoint (NED, SI) when due, and
@@ -106,9 +138,9 @@ class OffboardClient:
             return
         if t >= self._next_setpoint:
             self._next_setpoint = t + self.period_s
-            self.conn.mav.set_position_target_local_ned_send(
+            self._send(mavlink.MAVLink_set_position_target_local_ned_message(
                 int(t * 1000.0) & 0xFFFFFFFF, *self.target, mavlink.MAV_FRAME_LOCAL_NED, SETPOINT_TYPE_MASK,
-                *map(float, p_W), *map(float, v_W), *map(float, a_W), float(yaw), 0.0)
+                *map(float, p_W), *map(float, v_W), *map(float, a_W), float(yaw), 0.0))
             self.setpoints_sent += 1
         offboard = self.main_mode == PX4_MAIN_MODE_OFFBOARD
         if offboard and self.offboard_s is None:

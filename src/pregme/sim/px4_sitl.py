@@ -140,6 +140,10 @@ UNSUPPORTED_FAULTS = {"imu_dropout": "lockstep needs HIL_SENSOR at every step",
                       "latency_spike": "its mocap wrapper reads trial time, our mocap runs on PX4's clock"}
 
 
+_ACT_MODE, _ACT_CONTROLS = mf.HIL_ACTUATOR_CONTROLS.index("mode"), mf.HIL_ACTUATOR_CONTROLS.index("controls")
+_CMD_COMMAND, _CMD_PARAM1 = mf.COMMAND_LONG.index("command"), mf.COMMAND_LONG.index("param1")
+
+
 class _NoImu:
     """FaultInjector.install wraps an Imu's ``sample``; px4-sim adds imu_noise itself."""
 
@@ -504,13 +508,13 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             got = False
             for msgid, _, _, v in frames:
                 if msgid == mf.HIL_ACTUATOR_CONTROLS.msgid:
-                    t_us, mode = v[0], v[18]
+                    t_us, mode = v[0], v[_ACT_MODE]
                     if t_us < last_act_us:
                         raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS out of order: time_usec "
                                                                 f"{t_us} after {last_act_us} (t={k * dt:.3f} s)")
                     last_act_us = t_us
                     armed = bool(mode & MAV_MODE_FLAG_SAFETY_ARMED)
-                    c = v[2:6]
+                    c = v[_ACT_CONTROLS:_ACT_CONTROLS + 4]
                     if armed:
                         if not math.isfinite(c[0] + c[1] + c[2] + c[3]):
                             raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS controls[0:4]="
@@ -522,9 +526,10 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                     stats["hil_actuator_controls"] += 1
                     got = True
                 elif msgid == mf.COMMAND_LONG.msgid and v is not None:
-                    # (param1..7, command, target_system, target_component, confirmation)
-                    if int(v[7]) == mf.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL and int(v[0]) == mf.HIL_STATE_QUATERNION.msgid:
-                        state_interval_us = int(v[1]) if v[1] > 0 else HIL_STATE_INTERVAL_US
+                    if (int(v[_CMD_COMMAND]) == mf.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL
+                            and int(v[_CMD_PARAM1]) == mf.HIL_STATE_QUATERNION.msgid):
+                        interval = v[_CMD_PARAM1 + 1]   # param2, µs
+                        state_interval_us = int(interval) if interval > 0 else HIL_STATE_INTERVAL_US
                 else:
                     stats["other_messages"] += 1
             return got
@@ -575,8 +580,8 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             # ---- work at step boundary k (PX4 clock t = k dt) before the physics goes on
             t = k * dt
             kt = None if k0 is None else k - k0        # trial step
-            if k % arm_div == 0:
-                plant.set_arm_reference(*arm_reference(0.0 if kt is None else kt * dt))
+            if kt is not None and k % arm_div == 0:   # (before the trial the arm holds its first pose)
+                plant.set_arm_reference(*arm_reference(kt * dt))
             if kt is not None and events and k >= k_event:
                 while events and events[0].t_s <= kt * dt + 1e-9:
                     ev = events.pop(0)
