@@ -338,7 +338,8 @@ def test_bad_flags_one_line_exit_2(capsys):
     from pregme.cli import main
 
     for flags, words in ((["--instance", "-1"], "--instance=-1"), (["--stall-timeout", "0"], "--stall-timeout=0"),
-                         (["--seed", "-3"], "--seed=-3"), (["--instance", "x"], "'x'")):
+                         (["--seed", "-3"], "--seed=-3"), (["--instance", "x"], "'x'"),
+                         (["--host", "256.0.0.1", "--no-offboard"], "--host/--instance")):
         try:
             code = main(["px4-sim", "setpoint", *flags])
         except SystemExit as e:  # argparse's own errors

@@ -25,6 +25,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, metavar="DIR", help="output directory (default: runs/<scenario>-px4-sitl-seed<N>)")
     p.add_argument("--seed", type=int, default=0, help="trial seed, integer >= 0 (default 0)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="trial length, s (default: the scenario's)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on for PX4 (default 127.0.0.1; 0.0.0.0 for a PX4 in a container or "
+                        "on another machine, started with PX4_SIM_HOSTNAME)")
     p.add_argument("--free-run", action="store_true",
                    help="pace the physics by the wall clock instead of lockstep (always so with --serial)")
     p.add_argument("--serial", default=None, metavar="DEVICE[:BAUD]",
@@ -67,7 +70,7 @@ def _run(args: argparse.Namespace) -> int:
     flags = {"instance": ("--instance", args.instance), "connect_timeout_s": ("--connect-timeout", args.connect_timeout),
              "stall_timeout_s": ("--stall-timeout", args.stall_timeout), "arm_timeout_s": ("--arm-timeout", args.arm_timeout)}
     try:
-        opt = Px4SimOptions(instance=args.instance, lockstep=not args.free_run, serial=args.serial,
+        opt = Px4SimOptions(instance=args.instance, host=args.host, lockstep=not args.free_run, serial=args.serial,
                             offboard=not args.no_offboard, connect_timeout_s=args.connect_timeout,
                             stall_timeout_s=args.stall_timeout, arm_timeout_s=args.arm_timeout)
     except ConfigError as err:

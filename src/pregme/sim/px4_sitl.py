@@ -172,8 +172,8 @@ class TcpLink:
             self.server.bind((host, port))
         except OSError as err:
             self.server.close()
-            raise ConfigError(f"instance: cannot listen on TCP {host}:{port} ({err.strerror}); "
-                              "is another simulator running on it?") from None
+            raise ConfigError(f"--host/--instance: cannot listen on TCP {host}:{port} ({err.strerror}); "
+                              "valid: a local address and a free port (another simulator on it?)") from None
         self.server.listen(1)
         self.server.settimeout(connect_timeout_s)
         self.timeout_s = connect_timeout_s
