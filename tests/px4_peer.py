@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import socket
-import struct
 import threading
 import time
 
