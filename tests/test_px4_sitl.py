@@ -142,6 +142,34 @@ def test_thrust_from_controls_is_the_vehicles_esc_curve():
     assert thrust_from_controls(c, 10.0, 0.15)[2] == pytest.approx(10.0 * (0.15 + 0.85 * 0.37) ** 2)
 
 
+def test_sensor_messages_rotate_and_place_the_right_way():
+    """Yaw 0.5 rad (nose east of north): the north field appears at -0.5 rad in the body; 10 m north
+    and 20 m east of home raise latitude and longitude; 5 m up raises altitude, lowers pressure."""
+    from pregme.scenarios.sensors import SensorConfig
+    from pregme.sim.px4_sitl import HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG, SensorStream
+
+    cfg = SensorConfig().replace(gyro_noise_sd_rad_s=0.0, accel_noise_sd_mps2=0.0)
+    stream = SensorStream(cfg, np.random.default_rng(0), mf.Packer())
+    mav = mavlink.MAVLink(None)
+    yaw = 0.5
+    q = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    s = mav.parse_buffer(stream.hil_sensor(4000, q, [0.1, -0.2, 0.3], [0.0, 0.0, -9.81], (10.0, 20.0, -5.0)))[0]
+    assert s.xmag == pytest.approx(0.21 * math.cos(yaw), abs=0.01) and s.ymag == pytest.approx(-0.21 * math.sin(yaw), abs=0.01)
+    assert s.zmag == pytest.approx(0.43, abs=0.01)
+    assert (s.xgyro, s.ygyro, s.zgyro) == pytest.approx((0.1, -0.2, 0.3), abs=1e-3)
+    assert s.pressure_alt == pytest.approx(HOME_ALT_M + 5.0, abs=0.3)
+    low = mav.parse_buffer(stream.hil_sensor(8000, q, [0.0] * 3, [0.0, 0.0, -9.81], (10.0, 20.0, 0.0)))[0]
+    assert s.abs_pressure < low.abs_pressure                      # higher up, lower pressure
+    st = mav.parse_buffer(stream.state(4000, q, [0.0] * 3, (10.0, 20.0, -5.0), (1.0, -2.0, 0.5), [0.0, 0.0, -9.81]))[0]
+    m_per_deg = math.radians(1.0) * 6378137.0
+    assert (st.lat * 1e-7 - HOME_LAT_DEG) * m_per_deg == pytest.approx(10.0, abs=0.02)
+    assert (st.lon * 1e-7 - HOME_LON_DEG) * m_per_deg * math.cos(math.radians(HOME_LAT_DEG)) == pytest.approx(20.0, abs=0.02)
+    assert st.alt == pytest.approx(1000 * (HOME_ALT_M + 5.0), abs=1) and (st.vx, st.vy, st.vz) == (100, -200, 50)
+    assert st.zacc == pytest.approx(-1000, abs=1)                 # mG
+    w, x, y, z = st.attitude_quaternion
+    assert math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)) == pytest.approx(yaw, abs=1e-6)
+
+
 # ---- one lockstep hover, checked from PX4's side
 
 @pytest.fixture(scope="module")
