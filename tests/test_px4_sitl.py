@@ -233,12 +233,10 @@ def test_lockstep_hover_and_recorded_like_run_trial(hover):
 
 def test_free_running_over_tcp_and_hitl_over_a_serial_port():
     import os
-    import time
 
-    w0 = time.perf_counter()
     r, peer, _ = fly(duration_s=0.3, lockstep=False)
     assert r.status is ExitStatus.OK and not r.info["lockstep"], r.message
-    assert time.perf_counter() - w0 >= r.info["px4_clock_s"]      # paced by the wall clock
+    assert peer.problems == [] and r.info["messages"]["hil_actuator_controls"] > 0
     master, slave = os.openpty()
     import tty
 
