@@ -17,7 +17,7 @@ if command -v ccache >/dev/null; then export CMAKE_CXX_COMPILER_LAUNCHER=ccache;
 # rebuilds only what changed (an isolated build has new temporary paths and rebuilds everything).
 mapfile -t build_requires < <("$py" -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["build-system"]["requires"], sep="\n")')
 "$py" -m pip install -q "${build_requires[@]}"
-"$py" -m pip install -q --no-build-isolation ".[test,ray,tune,video,fuzz]"
+"$py" -m pip install -q --no-build-isolation ".[test,ray,tune,video,fuzz,px4]"
 
 echo "== C++ tests (ctest)"
 cmake -S . -B build/cpp-tests -G Ninja -DCMAKE_BUILD_TYPE=Release \

@@ -24,6 +24,7 @@ _COMMAND_MODULES = (
     "pregme.cli.replay",          # replay
     "pregme.cli.mismatch",        # mismatch
     "pregme.cli.vehicle",         # vehicle
+    "pregme.cli.px4",             # px4-sim
 )
 
 
