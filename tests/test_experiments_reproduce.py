@@ -155,17 +155,19 @@ def _scored_like_the_runner(spec):
 
     result = synthetic_trial(spec)
     w0, w1 = load_scenario(spec.scenario_name).metrics_window_s
-    result.metrics = compute_metrics(result.series, window=(w0, min(w1, spec.duration_s)))
+    result.metrics = compute_metrics(result.series, window=(w0, min(w1, spec.duration_s)),
+                                     settled_from_s=load_scenario(spec.scenario_name).settled_from_s)
     return result
 
 
 def test_every_caption_names_the_window_this_run_scored(tmp_path):
-    # The quick run scores 6 s: circle 5–11 s, setpoint 2–8 s (not the scenarios' full 5–21 s, 2–20 s).
+    # The quick run scores 6 s: circle 5–11 s, setpoint its settled window 8–14 s (the scored window 2–14 s),
+    # not the scenarios' full 5–21 s, 2–20 s.
     extra = ["pregme-tuned", "indi"]
     report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("setpoint", "circle"), extra=extra,
                        trial_fn=_scored_like_the_runner, backend="serial", progress=False)
     windows = {r["scenario"]: tuple(r["window_s"]) for r in json.loads((tmp_path / "table1.json").read_text())}
-    assert windows == {"setpoint": (2.0, 8.0), "circle": (5.0, 11.0)}
+    assert windows == {"setpoint": (2.0, 14.0), "circle": (5.0, 11.0)}
     captions = _captions(report)
     named = 0
     for caption in captions:

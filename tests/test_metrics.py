@@ -93,3 +93,28 @@ def test_empty_window_gives_none_not_nan():
 def test_band_must_be_positive():
     with pytest.raises(ValueError, match="steady_band_m"):
         compute_metrics(hand_series(), steady_band_m=0.0)
+
+
+def test_settled_window_is_fixed_whatever_the_entry_time():
+    # hand series: |e| 50, 6, 5, 2, 1 cm; enters the 5 cm band at t = 0.2 s
+    m = compute_metrics(hand_series(), settled_from_s=0.1)
+    assert m["settled_status"] == "settled"
+    assert m["settled_mean_err_cm"] == pytest.approx((6.0 + 5.0 + 2.0 + 1.0) / 4.0)  # from 0.1 s, before entry too
+    assert m["steady_mean_err_cm"] == pytest.approx((5.0 + 2.0 + 1.0) / 3.0)  # the paper's: from its own entry
+    assert m["settled_window_s"] == [0.1, 0.4]
+    assert m["max_after_entry_cm"] == pytest.approx(5.0)
+
+
+def test_a_flight_that_never_enters_the_band_did_not_settle():
+    s = hand_series()
+    s["err"] = s["err"] + 0.06  # every axis outside the 5 cm band
+    m = compute_metrics(s, settled_from_s=0.2)
+    assert m["settled_status"] == "did not settle"
+    assert m["settled_mean_err_cm"] is None and m["max_after_entry_cm"] is None
+    assert m["mean_err_cm"] is not None  # the whole-window mean exists, and is not the settled one
+
+
+def test_a_flight_cut_before_the_settled_window_has_not_flown_it():
+    m = compute_metrics(hand_series(), settled_from_s=1.0)
+    assert m["settled_status"] == "not flown" and m["settled_mean_err_cm"] is None
+    assert compute_metrics(hand_series())["settled_status"] is None  # no settled window defined

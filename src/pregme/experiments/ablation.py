@@ -34,8 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from pregme.experiments.compare import per_seed
-from pregme.experiments.stats import ALPHA, bootstrap_mean_ci, holm, paired_test
+from pregme.experiments.compare import FAILED, causes_text, no_value_text, outcome_counts, per_seed
+from pregme.experiments.stats import (ALPHA, MIN_N, bootstrap_mean_ci, holm, mean_text, p_text, paired_test,
+                                      too_few_text)
 
 #: The paper's six experiments, then the cases where the parts should matter.
 SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart", "circle-offset", "figure8-offset",
@@ -152,6 +153,9 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
     (the median paired ratio − 1), p, p_holm, significant."""
     data = per_seed(records)
     viol = per_seed(records, _violations)
+    recs: dict[tuple[str, str], list[dict]] = {}
+    for r in records:
+        recs.setdefault((Path(r["spec"]["scenario"]).stem, r["spec"]["label"]), []).append(r)
     labels = [e.label for e in rows] if rows else list(dict.fromkeys(lbl for _, lbl in data))
     parts = {e.label: e.part for e in rows} if rows else {}
     scenarios = list(dict.fromkeys(sc for sc, _ in data))
@@ -165,8 +169,10 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
                 continue
             seeds = sorted(by_seed)
             ci = bootstrap_mean_ci([by_seed[s] for s in seeds])
+            counts = outcome_counts(recs.get((sc, label), []))
             cell = {"scenario": sc, "label": label, "part": parts.get(label, ""), "n": len(seeds),
-                    "failed": ci.n_dropped, "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high,
+                    "failed": counts.pop(FAILED), "no_value": counts, "causes": causes_text(recs.get((sc, label), [])),
+                    "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high,
                     "violations_pct": _mean_pct(viol.get((sc, label), {}).values()),
                     "pairs": None, "median_diff_cm": None, "change_pct": None, "p": None, "p_holm": None,
                     "significant": None}
@@ -195,6 +201,7 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
         flights = [v for (sc, lbl), by_seed in viol.items() if lbl == label for v in by_seed.values()]
         overall.append({"label": label, "part": parts.get(label, ""), "pairs": t.n,
                         "failed": sum(c["failed"] for c in mine), "n": sum(c["n"] for c in mine),
+                        "no_value": {w: sum(c["no_value"][w] for c in mine) for w in mine[0]["no_value"]},
                         "median_change_pct": _finite(100.0 * (math.exp(t.median_diff) - 1.0))
                         if math.isfinite(t.median_diff) else None,
                         "changed_pairs": len(changed),
@@ -228,52 +235,63 @@ def _num(x, digits: int = 2) -> str:
     return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def _p(x) -> str:
-    return "—" if x is None else f"{x:.2g}"
-
-
 def _smallest_holm_p(n_pairs: int, m: int) -> float:
     """The smallest Holm-adjusted two-sided p that ``n_pairs`` pairs can reach in a family of ``m``."""
     return min(1.0, m * 2.0 / 2.0 ** n_pairs) if n_pairs else 1.0
 
 
+def _outcome_text(c: dict) -> str:
+    """A cell's flights without a value: "1 of 2 failed (tilt limit at 5.5 s (seed 1))", "2 of 2 did not settle"."""
+    parts = [f"{c['failed']} of {c['n']} failed" + (f" ({c['causes']})" if c.get("causes") else "")] if c["failed"] else []
+    parts += [f"{k} of {c['n']} {why}" for why, k in (c.get("no_value") or {}).items() if k]
+    return "; ".join(parts) or "0"
+
+
 def cells_markdown(result: dict) -> str:
-    """Every cell as a long table (mean [95 % CI], failures, envelope violations, Δ against the full
-    controller, p, Holm p over the table's cells), then what the seed count allows."""
-    lines = ["| scenario | row | mean cm [95 % CI] | failed | envelope violations | vs pregme: median Δ cm | "
+    """Every cell as a long table (mean [95 % CI] where n allows, flights without a value and why,
+    envelope violations, Δ against the full controller, p and Holm p over the table's cells where
+    n allows), then what the seed count allows."""
+    lines = ["| scenario | row | mean cm [95 % CI] | failed / no value | envelope violations | vs pregme: median Δ cm | "
              "change of mean | p | Holm p |", "|---|---|---|---|---|---|---|---|---|"]
     tested = [c for c in result["cells"] if c["p"] is not None]
     for c in result["cells"]:
-        ci = f"{_num(c['mean_cm'])} [{_num(c['ci_low_cm'])}, {_num(c['ci_high_cm'])}]"
+        valued = c["n"] - c["failed"] - sum((c.get("no_value") or {}).values())
+        ci = (mean_text(c["mean_cm"], c["ci_low_cm"], c["ci_high_cm"], valued) if c["mean_cm"] is not None
+              and math.isfinite(c["mean_cm"]) else no_value_text({"failed": c["failed"], **c.get("no_value", {})},
+                                                                 c["n"]))
         change = "" if c["change_pct"] is None else f"{c['change_pct']:+.0f} %"
-        sig = "" if c["p_holm"] is None else (" **significant**" if c["significant"] else " n.s.")
+        pairs = c["pairs"] or 0
+        sig = "" if c["p_holm"] is None or pairs < MIN_N else (" **significant**" if c["significant"] else " n.s.")
         viol = "—" if c.get("violations_pct") is None else f"{c['violations_pct']:.2f} %"
-        lines.append(f"| {c['scenario']} | {c['label']} | {ci} | {c['failed']} of {c['n']} | {viol} | "
-                     f"{'' if c['label'] == FULL else _num(c['median_diff_cm'])} | {change} | {_p(c['p'])} | "
-                     f"{_p(c['p_holm'])}{sig} |")
+        lines.append(f"| {c['scenario']} | {c['label']} | {ci} | {_outcome_text(c)} | {viol} | "
+                     f"{'' if c['label'] == FULL else _num(c['median_diff_cm'])} | {change} | {p_text(c['p'], pairs)} | "
+                     f"{p_text(c['p_holm'], pairs)}{sig} |")
     out = "\n".join(lines) + "\n"
     if tested:
         pairs = min(c["pairs"] or 0 for c in tested)
-        floor = _smallest_holm_p(pairs, len(tested))
-        if floor >= ALPHA:
-            out += (f"\nWith {pairs} pairs per cell and {len(tested)} cells in the family, no cell can reach a "
-                    f"Holm-adjusted p below {floor:.2g}: \"n.s.\" here is the seed count, not the data. The pooled "
-                    "rows above carry the verdicts.\n")
+        if pairs < MIN_N:
+            out += f"\nPer cell: {too_few_text(pairs)}. The pooled rows above carry the verdicts.\n"
+        else:
+            floor = _smallest_holm_p(pairs, len(tested))
+            if floor >= ALPHA:
+                out += (f"\nWith {pairs} pairs per cell and {len(tested)} cells in the family, no cell can reach a "
+                        f"Holm-adjusted p below {floor:.2g}: \"n.s.\" here is the seed count, not the data. The "
+                        "pooled rows above carry the verdicts.\n")
     return out
 
 
 def overall_markdown(result: dict) -> str:
     """One row per variant: what taking its part away does over every scenario and seed."""
-    lines = ["| row | part taken away | pairs (differing) | failed | median change of the error (over the differing "
-             "pairs) | envelope violations | p | Holm p | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| row | part taken away | pairs (differing) | failed / no value | median change of the error (over the "
+             "differing pairs) | envelope violations | p | Holm p | verdict |", "|---|---|---|---|---|---|---|---|---|"]
     for r in result["overall"]:
         change = "—" if r["median_change_pct"] is None else f"{r['median_change_pct']:+.1f} %"
         if r.get("median_change_changed_pct") is not None and r["changed_pairs"] < r["pairs"]:
             change += f" ({r['median_change_changed_pct']:+.1f} %)"
         viol = "—" if r.get("violations_pct") is None else f"{r['violations_pct']:.2f} %"
         lines.append(f"| {r['label']} | {r['part']} | {r['pairs']} ({r.get('changed_pairs', r['pairs'])}) | "
-                     f"{r['failed']} of {r['n']} | {change} | {viol} | {_p(r['p'])} | {_p(r['p_holm'])} | "
-                     f"{verdict(r)} |")
+                     f"{_outcome_text(r)} | {change} | {viol} | {p_text(r['p'], r['pairs'])} | "
+                     f"{p_text(r['p_holm'], r['pairs'])} | {verdict(r)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -284,6 +302,8 @@ def verdict(r: dict) -> str:
         return "no pair flew" + (f"; {r['failed']} flights failed" if r["failed"] else "")
     if r.get("changed_pairs") == 0:
         return "identical flights: the part never acted"
+    if r["pairs"] < MIN_N:
+        return too_few_text(r["pairs"])
     if not r["significant"]:
         few = (f"; {r['pairs']} pairs cannot reach p < {ALPHA:g}" if r["smallest_possible_p"] >= ALPHA else "")
         return "not significant" + few
@@ -310,8 +330,8 @@ def summary_sentences(result: dict, base: Base) -> list[str]:
             change += f" over {r['pairs']} paired flights"
         fails = (f"; {r['failed']} of {r['n']} of its flights failed (not in the pairs)"
                  if r["failed"] and "failed without it" not in verdict(r) else "")
-        out.append(f"**{r['label']}** ({r['part']}): median error change {change}, Holm p = {_p(r['p_holm'])}: "
-                   f"{verdict(r)}{fails}.")
+        out.append(f"**{r['label']}** ({r['part']}): median error change {change}, Holm p = "
+                   f"{p_text(r['p_holm'], r['pairs'])}: {verdict(r)}{fails}.")
     if result["full_failed"]:
         out.append(f"The full controller itself failed {result['full_failed']} of {result['full_n']} flights "
                    "(left out of every pair).")

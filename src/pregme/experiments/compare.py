@@ -1,9 +1,14 @@
 """Controllers compared over the same seeds: the mean of each with its 95 % interval, and rankings
 whose every step is a paired test (for the tables and sentences of the report).
 
-* :func:`compared_error`: Table I's compared error of one stored trial, cm (setpoint: the
-  steady-state mean; otherwise the mean ‖e‖ in the scored window); NaN for a trial that did not end
-  OK, so it is left out of every mean and pair and counted as a failure.
+* :func:`compared_error`: the compared error of one stored trial, cm, the one rule of every
+  comparison we make (fair benchmark, ablation, model error, tests, rankings): on a scenario with a
+  settled window (setpoint) the mean ‖e‖ over that fixed window, the same for every controller
+  (:mod:`pregme.metrics`, ``settled_mean_err_cm``); otherwise the mean ‖e‖ over the scored window.
+  NaN for a trial that did not end OK, did not settle, or did not fly the settled window; so it is
+  left out of every mean and pair, and :func:`outcome` says which of those it was (every table
+  prints that word instead of a number). The paper's own setpoint statistic (the mean after each
+  controller's own entry into the band) appears only beside the paper's Table I numbers.
 * :func:`summary_rows`: per (scenario, label) the mean, its BCa bootstrap interval and the failures
   (:func:`pregme.experiments.stats.bootstrap_mean_ci`).
 * :func:`rank`: the labels of one scenario ordered by mean, and a Wilcoxon signed-rank test
@@ -16,23 +21,54 @@ whose every step is a paired test (for the tables and sentences of the report).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from pregme.experiments.stats import ALPHA, MeanCI, PairedTest, bootstrap_mean_ci, holm, paired_test
 
-STEADY_STATE_SCENARIOS = ("setpoint",)
+#: How a trial without a compared error ended, as every table prints it.
+FAILED = "failed"
+DID_NOT_SETTLE = "did not settle"
+NOT_FLOWN = "needs a full run"  # the flight ended before the settled window (a quick run)
+
+
+def outcome(record: dict) -> str:
+    """``""`` when the trial has a compared error, else why not: :data:`FAILED`,
+    :data:`DID_NOT_SETTLE` or :data:`NOT_FLOWN`."""
+    if record["status"] != "OK":
+        return FAILED
+    status = (record.get("metrics") or {}).get("settled_status")
+    if status == "did not settle":
+        return DID_NOT_SETTLE
+    if status == "not flown":
+        return NOT_FLOWN
+    return ""
 
 
 def compared_error(record: dict) -> float:
-    """Table I's compared error of one trial record, cm; NaN if the trial did not end OK."""
-    if record["status"] != "OK":
+    """The compared error of one trial record, cm (module docstring); NaN when :func:`outcome` is not ``""``."""
+    if outcome(record):
         return math.nan
-    m = record["metrics"]
-    scenario = Path(record["spec"]["scenario"]).stem
-    value = m.get("steady_mean_err_cm") if scenario in STEADY_STATE_SCENARIOS else None
-    value = m.get("mean_err_cm") if value is None else value
+    m = record.get("metrics") or {}
+    value = m.get("settled_mean_err_cm") if m.get("settled_status") else m.get("mean_err_cm")
     return math.nan if value is None else float(value)
+
+
+def outcome_counts(records) -> dict[str, int]:
+    """``{FAILED: n, DID_NOT_SETTLE: n, NOT_FLOWN: n}`` over ``records`` (zeros included)."""
+    counts = {FAILED: 0, DID_NOT_SETTLE: 0, NOT_FLOWN: 0}
+    for r in records:
+        why = outcome(r)
+        if why:
+            counts[why] += 1
+    return counts
+
+
+def no_value_text(counts: dict[str, int], n: int) -> str:
+    """What a cell without a mean says: "did not settle (2 of 2)", "failed (1 of 2), did not settle (1 of 2)"."""
+    parts = [f"{why} ({k} of {n})" for why, k in counts.items() if k]
+    return ", ".join(parts) or "—"
 
 
 def per_seed(records, value=compared_error) -> dict[tuple[str, str], dict[int, float]]:
@@ -113,3 +149,28 @@ def rank(records, scenario: str, labels=None, value=compared_error) -> Ranking:
     adjusted = holm([t.p_value for _, _, t in tests]) if tests else []
     steps = tuple(Step(a, b, t, float(p)) for (a, b, t), p in zip(tests, adjusted))
     return Ranking(scenario, order, steps)
+
+
+#: The measured cause of a failed trial, from the simulator's exit status and its message
+#: (:func:`pregme.sim.runner.run_trial` names what stopped the flight), first match wins.
+_CAUSES = (("failed: attach", "missed grasp"), ("grasp point", "missed grasp"), ("tilt beyond", "tilt limit"),
+           ("body rate", "body-rate limit"), ("touched the floor", "hit the ground"),
+           ("above the ground", "hit the ground"), ("from the reference", "flew away (3 m off)"),
+           ("non-finite", "non-finite state"), ("worker process died", "worker died"))
+
+
+def failure_cause(record: dict) -> str:
+    """How a failed trial ended, in words with its time ("tilt limit at 5.5 s"); ``""`` for one that ended OK."""
+    if record["status"] == "OK":
+        return ""
+    message = str(record.get("message") or "")
+    cause = next((why for key, why in _CAUSES if key in message), None)
+    if cause is None:
+        cause = "error in the trial" if record["status"] == "ERROR" else record["status"].lower()
+    at = re.search(r"t=([0-9.]+) s", message)
+    return f"{cause} at {float(at.group(1)):.1f} s" if at else cause
+
+
+def causes_text(records) -> str:
+    """The failed trials' causes counted: "tilt limit at 5.5 s (seed 1); missed grasp at 6.0 s (seed 0)"."""
+    return "; ".join(f"{failure_cause(r)} (seed {r['spec']['seed']})" for r in records if r["status"] != "OK")

@@ -8,9 +8,10 @@ sweep are reused (same scenario, label, seed and options: same trial).
 
 What it reports, per scenario and row:
 
-* **the per-trial value**: Table I's compared error of one flight, cm: its steady-state mean on
-  setpoint (``steady_mean_err_cm``), its mean ``‖e‖`` in the scored window otherwise
-  (``mean_err_cm``); a flight that did not end OK has none and is counted as failed;
+* **the per-trial value**: the compared error of one flight, cm
+  (:func:`pregme.experiments.compare.compared_error`: on setpoint the mean ``‖e‖`` over the settled
+  window, the same for every controller; its mean ``‖e‖`` in the scored window otherwise); a flight
+  that did not end OK, or did not settle, has none and is counted as such, with its cause;
 * **the mean with its 95 % BCa bootstrap interval** over the flights that ended OK
   (:func:`pregme.experiments.stats.bootstrap_mean_ci`) and the failures;
 * **paired Wilcoxon signed-rank tests** over the same seeds (:func:`~pregme.experiments.stats.paired_test`):
@@ -61,14 +62,18 @@ def fair_specs(extra: Sequence, n_trials: int, durations: dict, scenarios: Seque
 
 
 def trial_value(record: dict) -> float:
-    """One flight's compared error, cm (module docstring); NaN for a flight that did not end OK."""
-    if record["status"] != "OK":
-        return math.nan
-    m = record.get("metrics") or {}
-    scenario = record["spec"]["scenario"].rsplit("/", 1)[-1].removesuffix(".toml")
-    v = m.get("steady_mean_err_cm") if scenario == "setpoint" else None
-    v = m.get("mean_err_cm") if v is None else v
-    return float(v) if v is not None and math.isfinite(float(v)) else math.nan
+    """One flight's compared error, cm (module docstring); NaN for a flight without one."""
+    from pregme.experiments.compare import compared_error
+
+    return compared_error(record)
+
+
+def _records_by(records: Sequence[dict]) -> dict[tuple[str, str], list[dict]]:
+    out: dict[tuple[str, str], list[dict]] = {}
+    for r in records:
+        scenario = r["spec"]["scenario"].rsplit("/", 1)[-1].removesuffix(".toml")
+        out.setdefault((scenario, r["spec"]["label"]), []).append(r)
+    return out
 
 
 def _per_seed(records: Sequence[dict]) -> dict[tuple[str, str], dict[int, float]]:
@@ -88,7 +93,10 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
     """Rows (mean, CI, failures per scenario and label) and the paired tests (module docstring)."""
     from pregme.experiments.tune_controller import tuned_label
 
+    from pregme.experiments.compare import FAILED, causes_text, outcome_counts
+
     per = _per_seed(records)
+    by = _records_by(records)
     rows_of = fair_controllers(extra)
     labels = [c if isinstance(c, str) else c[0] for c in rows_of]
     controllers = [c for c in rows_of if isinstance(c, str)]
@@ -100,9 +108,10 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
                 continue
             x = np.array([vals[k] for k in sorted(vals)], dtype=float)
             ci = stats.bootstrap_mean_ci(x[np.isfinite(x)])
+            counts = outcome_counts(by[(s, label)])
             rows.append({"scenario": s, "label": label, "trials": int(x.size),
-                         "failed": int(np.sum(~np.isfinite(x))), "seeds": sorted(vals),
-                         "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high})
+                         "failed": counts.pop(FAILED), "no_value": counts, "causes": causes_text(by[(s, label)]),
+                         "seeds": sorted(vals), "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high})
         tests = [(c, _paired(per[(s, tuned_label(c))], per[(s, c)])) for c in controllers
                  if (s, c) in per and (s, tuned_label(c)) in per]
         adjusted = stats.holm([t.p_value for _, t in tests]) if tests else []
@@ -170,13 +179,15 @@ def failure_lines(rows: Sequence[dict]) -> list[str]:
     """One line per (scenario, row) with failed flights: its measured reason, or how to measure it."""
     out = []
     for r in rows:
-        if not r["failed"]:
+        unsettled = sum((r.get("no_value") or {}).values())
+        if not r["failed"] and not unsettled:
             continue
         why = FAILURE_REASONS.get((r["scenario"], r["label"]))
-        out.append(f"- {r['label']} on {r['scenario']} ({r['failed']} of {r['trials']} failed): "
-                   + (why + "." if why else "reason not measured here (`python benchmarks/peer_failures.py "
-                      f"--cases {r['scenario']}:{r['label'].removesuffix(' (tuned)')} --seeds 2"
-                      + (" --tuned" if r["label"].endswith(" (tuned)") else "") + "`)."))
+        what = ", ".join(part for part in [f"{r['failed']} of {r['trials']} failed" if r["failed"] else ""]
+                         + [f"{k} of {r['trials']} {w}" for w, k in (r.get("no_value") or {}).items() if k] if part)
+        measured = f"{r['causes']}" if r.get("causes") else ""
+        out.append(f"- {r['label']} on {r['scenario']} ({what}): " + "; ".join(
+            x for x in (measured, why) if x) + ".")
     return out
 
 
@@ -199,8 +210,11 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
         "checker (`pregme.control.certify`) first: a restriction the peers did not have.", "",
         "| scenario | controller | mean cm [95 % CI] | failed |", "|---|---|---|---|"]
     for r in rows:
-        ci = (f"{r['mean_cm']:.2f} [{r['ci_low_cm']:.2f}, {r['ci_high_cm']:.2f}]" if math.isfinite(r["ci_low_cm"])
-              else (f"{r['mean_cm']:.2f}" if math.isfinite(r["mean_cm"]) else "—"))
+        from pregme.experiments.compare import no_value_text
+
+        ci = (stats.mean_text(r["mean_cm"], r["ci_low_cm"], r["ci_high_cm"], r["trials"] - r["failed"]
+                              - sum((r.get("no_value") or {}).values()))
+              if math.isfinite(r["mean_cm"]) else no_value_text(r.get("no_value") or {}, r["trials"]))
         lines.append(f"| {r['scenario']} | {r['label']} | {ci} | {r['failed']} of {r['trials']} |")
     failures = failure_lines(rows)
     if failures:

@@ -77,7 +77,7 @@ def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS)
 
 def mismatch_rows(records: list[dict], settings=tuple(LEVELS)) -> list[dict]:
     """The table's rows (module docstring) from the sweep's records."""
-    from pregme.experiments.compare import compared_error
+    from pregme.experiments.compare import FAILED, compared_error, outcome_counts
     from pregme.experiments.stats import bootstrap_mean_ci, paired_test
 
     by: dict = {}
@@ -96,8 +96,9 @@ def mismatch_rows(records: list[dict], settings=tuple(LEVELS)) -> list[dict]:
                 seeds = sorted(trials)
                 err = [compared_error(trials[s]) for s in seeds]
                 ci = bootstrap_mean_ci(err)
+                counts = outcome_counts([trials[s] for s in seeds])
                 row = {"setting": setting, "level": level, "unit": UNITS[setting], "controller": label,
-                       "scenario": sc, "n": len(seeds), "failed": int(sum(not math.isfinite(e) for e in err)),
+                       "scenario": sc, "n": len(seeds), "failed": counts.pop(FAILED), "no_value": counts,
                        "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high,
                        "vs_nominal_p": None, "vs_nominal_median_diff_cm": None}
                 nominal = by.get((label, sc, "nominal"), {})
@@ -114,16 +115,33 @@ def _num(x, digits=2) -> str:
     return "–" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
+def _mean(r: dict) -> str:
+    """A row's mean, with its interval where n allows, or why it has none ("did not settle (1 of 1)")."""
+    from pregme.experiments.compare import no_value_text
+    from pregme.experiments.stats import mean_text
+
+    if r["mean_cm"] is None or not math.isfinite(r["mean_cm"]):
+        return no_value_text({"failed": r["failed"], **r.get("no_value", {})}, r["n"])
+    valued = r["n"] - r["failed"] - sum(r.get("no_value", {}).values())
+    return mean_text(r["mean_cm"], r["ci_low_cm"], r["ci_high_cm"], valued)
+
+
+def _vs(r: dict) -> str:
+    from pregme.experiments.stats import p_text
+
+    if r["vs_nominal_median_diff_cm"] is None:
+        return ""
+    p = p_text(r["vs_nominal_p"], r["n"])
+    return f"{r['vs_nominal_median_diff_cm']:+.2f}" + ("" if p == "—" else f", p {p}")
+
+
 def mismatch_markdown(rows: list[dict]) -> str:
     """The rows as a Markdown table."""
     lines = ["| setting | level | controller | scenario | mean cm [95 % CI] | failed | vs nominal: Δ cm, p |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
-        vs = ("" if r["vs_nominal_p"] is None else
-              f"{_num(r['vs_nominal_median_diff_cm'])}, p = {r['vs_nominal_p']:.3g}")
-        ci = f"{_num(r['mean_cm'])} [{_num(r['ci_low_cm'])}, {_num(r['ci_high_cm'])}]"
-        lines.append(f"| {r['setting']} | {r['level']:g} {r['unit']} | {r['controller']} | {r['scenario']} | {ci} | "
-                     f"{r['failed']} of {r['n']} | {vs} |")
+        lines.append(f"| {r['setting']} | {r['level']:g} {r['unit']} | {r['controller']} | {r['scenario']} | "
+                     f"{_mean(r)} | {r['failed']} of {r['n']} | {_vs(r)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -163,17 +181,16 @@ def report_markdown(rows: list[dict]) -> str:
         for label in labels:
             nominal = next((r for r in rows if r["scenario"] == sc and r["controller"] == label
                             and r["level"] == LEVELS[r["setting"]][0]), None)
-            cells = [label, "—" if nominal is None else
-                     f"{_num(nominal['mean_cm'])} [{_num(nominal['ci_low_cm'])}, {_num(nominal['ci_high_cm'])}]"
+            cells = [label, "—" if nominal is None else _mean(nominal)
                      + (f", {nominal['failed']} of {nominal['n']} failed" if nominal["failed"] else "")]
             for s in settings:
                 r = by.get((sc, label, s, top[s]))
                 if r is None:
                     cells.append("—")
                     continue
-                text = _num(r["mean_cm"])
-                if r["vs_nominal_median_diff_cm"] is not None:
-                    text += f" ({r['vs_nominal_median_diff_cm']:+.2f}, p {r['vs_nominal_p']:.2g})"
+                text = _mean(r)
+                if _vs(r):
+                    text += f" ({_vs(r)})"
                 if r["failed"]:
                     text += f", **{r['failed']} of {r['n']} failed**"
                     clean = [q for q in rows if q["scenario"] == sc and q["controller"] == label

@@ -30,9 +30,11 @@ import numpy as np
 
 from pregme.errors import ConfigError
 from pregme.experiments import table as tables
-from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep
+from pregme.experiments.sweep import TrialSpec, load_record, load_series, make_specs, run_sweep, trial_dir
 from pregme.plotting import figures
 from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
+from pregme.report.summary import (AblationFinding, MismatchLimit, Outcome, PartCount, Ratio, ReproduceResult,
+                                  summary_markdown)
 
 #: Controllers of each experiment, as the paper compares them (Table I: four; the flights: three).
 PAPER_CONTROLLERS = {
@@ -81,12 +83,15 @@ class Plan:
 
 def _duration(scenario: str, quick: bool) -> float | None:
     """The flight length: the scenario's own (None); with ``quick``, cut to
-    :data:`QUICK_SCORED_S` s of its scored window (but never longer than the scenario)."""
+    :data:`QUICK_SCORED_S` s of its scored window, or of its settled window where it has one (so a
+    quick setpoint flies the same fixed window for every controller), never longer than the scenario."""
     if not quick:
         return None
     own = _scenario_attr(scenario, "duration_s")
     window = _scenario_attr(scenario, "metrics_window_s")
-    cut = (float(window[0]) if window is not None else 0.0) + QUICK_SCORED_S
+    settled = _scenario_attr(scenario, "settled_from_s")
+    start = settled if settled is not None else (window[0] if window is not None else 0.0)
+    cut = float(start) + QUICK_SCORED_S
     return min(cut, float(own)) if own else cut
 
 
@@ -629,9 +634,10 @@ def ablation_scenarios(scenarios: Sequence[str]) -> list[str]:
 
 
 def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, quick: bool, presets=None,
-                     trial_fn=None, backend: str = "process", workers=None, progress: bool = True) -> Section:
+                     trial_fn=None, backend: str = "process", workers=None,
+                     progress: bool = True) -> tuple[Section, list[dict], dict]:
     """Fly the one-switch ablations of :mod:`pregme.experiments.ablation` (under ``out_dir/ablation``)
-    and draw their table and figure."""
+    and draw their table and figure; returns the section, its trials' records and the ablation's result."""
     from pregme.experiments import ablation as ab
 
     flown = ablation_scenarios(scenarios)
@@ -665,13 +671,17 @@ def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     ])
     caption = ("Mean error of each variant over the full controller's, per scenario, and the pooled median (bottom); "
                "filled: Holm-adjusted p < 0.05, hollow: not significant; × n failed: flights the variant lost there.")
-    return Section(ABLATION_TITLE, text, [FigureRef(fig, caption, wide=True)])
+    specs = ab.ablation_specs(rows, flown, n_trials, lambda sc: _duration(sc, quick))
+    return (Section(ABLATION_TITLE, text, [FigureRef(fig, caption, wide=True)]),
+            _stored(out_dir / "ablation", specs), result)
 
 
 def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, quick: bool, presets=None,
-                     trial_fn=None, backend: str = "process", workers=None, progress: bool = True) -> Section:
+                     trial_fn=None, backend: str = "process", workers=None,
+                     progress: bool = True) -> tuple[Section, list[dict], list[dict]]:
     """Fly :mod:`pregme.experiments.mismatch` for every controller at its defaults and, where shipped, its
-    tuned preset (under ``out_dir/mismatch``), and draw its table and figure."""
+    tuned preset (under ``out_dir/mismatch``), and draw its table and figure; returns the section, its
+    trials' records and its rows."""
     from pregme.experiments import mismatch as mm
 
     n = MISMATCH_QUICK_TRIALS if quick else min(n_trials, MISMATCH_MAX_TRIALS)
@@ -706,7 +716,8 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
            "six or more seeds are needed for p < 0.05") + "); failures are counted, never averaged.",
         mm.report_markdown(rows) + "\nEvery level: `mismatch/mismatch.md` and `mismatch/mismatch.json`.",
     ])
-    return Section(MISMATCH_TITLE, text, figs)
+    specs = mm.mismatch_specs(controllers, flown, n, duration_s=_duration(flown[0], quick), levels=levels)
+    return Section(MISMATCH_TITLE, text, figs), _stored(out_dir / "mismatch", specs), rows
 
 
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
@@ -766,12 +777,14 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         tables.write_table(ex_rows, out_dir, "experiments", ex_md)
 
     rng = np.random.default_rng(0)  # jitter of the raincloud points only
+    fair, fair_records = fair_benchmark_section(out_dir, plan, extra, backend=backend, workers=workers,
+                                                address=address, trial_fn=trial_fn, progress=progress)
     sections = []
     if t1_rows:
         sections.append(Section(TABLE1_TITLE, t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
     if ex_rows:
         sections.append(Section(EXPERIMENTS_TITLE, ex_md + "\nFiles: `experiments.md`, `.csv`, `.json`."))
-    labels = list(dict.fromkeys(r["spec"]["label"] for r in records))
+    labels = list(dict.fromkeys(r["spec"]["label"] for r in records + fair_records))
     sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra)))
     by_scenario = tables.group(records)
     for scenario in plan.scenarios:
@@ -781,18 +794,14 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                 window=window, quick=quick)
         n_ok = sum(r["status"] == "OK" for r in recs)
         text = (f"Controllers: {', '.join(_label(c) for c in plan.controllers[scenario])}; "
-                f"{n_ok} of {len(recs)} trials flew to the end; scored over the {tables.window_text(window)}.")
+                f"{n_ok} of {len(recs)} trials flew to the end; scored over the {tables.window_text(window)}."
+                + _elsewhere(scenario, recs, fair_records))
         vids = _scenario_video(records, scenario, out_dir / "videos") if videos else []
         sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
-                                "to the end.", figs, vids))
+                                "to the end.", figs, vids, folded=True))
     configured = [c for c in extra if not isinstance(c, str)]
     if configured:
-        sections.append(Section("Controllers with options", "\n".join(
-            f"- **{label}**: `{name}` with `{json.dumps(opts, sort_keys=True)}`" for label, name, opts in configured)
-            + "\n\nThe rows `<controller> (tuned)` are results of `pregme tune` (CMA-ES on training seeds, see "
-              "`pregme.experiments.tune_controller`), not presets of the paper."))
-    fair = fair_benchmark_section(out_dir, plan, extra, backend=backend, workers=workers, address=address,
-                                  trial_fn=trial_fn, progress=progress)
+        sections.append(Section(OPTIONS_TITLE, options_markdown(configured), folded=True))
     if fair is not None:
         sections.append(fair)
     if flight_comparison:
@@ -803,19 +812,161 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                        workers=workers, progress=progress)
         sections.append(Section("Paper vs public code", fc.report_section_text(fc_records)))
     part_kw = dict(presets=presets, trial_fn=trial_fn, backend=backend, workers=workers, progress=progress)
+    parts = [("experiments", records), ("fair benchmark", fair_records)]
+    ab_result, mm_rows = None, None
     if ablation:
-        sections.append(ablation_section(out_dir, plan.scenarios, ABLATION_QUICK_TRIALS if quick else n_trials,
-                                         quick=quick, **part_kw))
+        section, ab_records, ab_result = ablation_section(out_dir, plan.scenarios, ABLATION_QUICK_TRIALS if quick
+                                                          else n_trials, quick=quick, **part_kw)
+        sections.append(section)
+        parts.append(("ablation", ab_records))
     if mismatch:
-        sections.append(mismatch_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw))
+        section, mm_records, mm_rows = mismatch_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw)
+        sections.append(section)
+        parts.append(("model error", mm_records))
     sections.append(Section(DIFFERENCES_TITLE,
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials,
                                                                      experiment_rows=ex_rows))))
+    sections.append(Section(REPRODUCE_TITLE, reproduction_markdown(plan, out_dir)))
+    result = build_result(plan, out_dir, parts, t1_rows, ab_result, mm_rows)
+    (out_dir / "result.json").write_text(json.dumps(result.to_json(), indent=1))
     intro = run_line(plan, records, sweep_s, out_dir, embed=single_file)
-    summary = headline_markdown(t1_rows, records, sections, quick=quick)
+    summary = summary_markdown(result, _links(sections))
     return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro,
                         summary, embed=single_file)
+
+
+def _elsewhere(scenario: str, recs: Sequence[dict], fair_records: Sequence[dict]) -> str:
+    """The other controllers flown on ``scenario`` (in the fair benchmark), with their failures, so that
+    a failure counted in the summary is never missing from its scenario's section."""
+    from pregme.experiments.compare import causes_text
+
+    seen = {r["dir"] for r in recs}
+    others = tables.group(r for r in fair_records if r["dir"] not in seen)
+    parts = []
+    for (sc, label), rs in others.items():
+        if sc != scenario:
+            continue
+        lost = [r for r in rs if r["status"] != "OK"]
+        parts.append(f"{label}" + (f" ({len(lost)} of {len(rs)} failed: {causes_text(lost)})" if lost else ""))
+    return (f" Also flown here in the [fair benchmark](#{anchor(FAIR_TITLE)}): " + ", ".join(parts) + "."
+            if parts else "")
+
+
+def build_result(plan: Plan, out_dir: Path, parts: Sequence[tuple[str, Sequence[dict]]],
+                 t1_rows: Sequence[dict], ablation_result: dict | None, mismatch_rows) -> ReproduceResult:
+    """The one result object of a reproduce run (:class:`pregme.report.summary.ReproduceResult`):
+    every trial counted once (a trial two parts share is counted by the first), each failure with
+    its measured cause, the flights that did not settle, the headline ratios, the ablation's pooled
+    rows and the model-error sizes where flights were lost."""
+    from pregme.experiments import mismatch as mm
+    from pregme.experiments.compare import DID_NOT_SETTLE, failure_cause, outcome
+
+    cmd = f"pregme reproduce --trials {plan.n_trials}{' --quick' if plan.quick else ''} --out {out_dir}"
+    result = ReproduceResult(command=cmd, quick=plan.quick, n_trials=plan.n_trials)
+    seen: set[str] = set()
+    for part, recs in parts:
+        shared = sum(r["dir"] in seen for r in recs)
+        result.parts.append(PartCount(part, len(recs), shared))
+        for r in recs:
+            if r["dir"] in seen:
+                continue
+            seen.add(r["dir"])
+            spec = r["spec"]
+            where = (part, Path(spec["scenario"]).stem, spec["label"], int(spec["seed"]))
+            if r["status"] != "OK":
+                result.failures.append(Outcome(*where, failure_cause(r)))
+            elif outcome(r) == DID_NOT_SETTLE:
+                result.unsettled.append(Outcome(*where, DID_NOT_SETTLE))
+    by = {(r["scenario"], r["controller"]): r for r in t1_rows}
+    for sc in tables.TABLE1_SCENARIOS:
+        if (sc, "pregme") in by and (sc, "px4") in by:
+            result.ratios.append(Ratio(sc, by[(sc, "pregme")]["ratio_to_px4"], by[(sc, "pregme")]["paper_ratio_to_px4"]))
+    if ablation_result is not None:
+        from pregme.experiments.ablation import verdict
+
+        for r in ablation_result["overall"]:
+            result.ablation.append(AblationFinding(r["label"], r["part"], r["median_change_pct"], r["pairs"],
+                                                   verdict(r)))
+    for r in mismatch_rows or []:
+        if r["failed"]:
+            result.mismatch.append(MismatchLimit(r["controller"], r["setting"], mm.size_text(r["setting"], r["level"]),
+                                                 r["failed"], r["n"]))
+    result.findings = findings()
+    return result
+
+
+def findings() -> list[str]:
+    """Measured facts about the paper's preset that every reader should see first (each with its number
+    and where it is measured)."""
+    return ["Paper preset's observers: read literally in SI units, its ESO parameters give a small-error "
+            "bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far below the "
+            "0.5–2 Hz swing of the arm (`pregme check-params`); `pregme` flies them as printed."]
+
+
+def _links(sections: Sequence[Section]) -> str:
+    titles = [sec.title for sec in sections]
+    wanted = [(TABLE1_TITLE, "Table I"), (EXPERIMENTS_TITLE, "staff, mixology, cart"),
+              (FAIR_TITLE, "fair benchmark"), (ABLATION_TITLE, "ablation"), (MISMATCH_TITLE, "model error"),
+              (GLOSSARY_TITLE, "glossary"), (DIFFERENCES_TITLE, "**where we differ from the paper, and why**"),
+              (REPRODUCE_TITLE, "commands")]
+    return "**Details**: " + " · ".join(f"[{text}](#{anchor(title)})" for title, text in wanted if title in titles)
+
+
+OPTIONS_TITLE = "Controllers with options"
+REPRODUCE_TITLE = "How to reproduce this report"
+
+
+def options_markdown(configured: Sequence[tuple[str, str, dict]]) -> str:
+    """Each configured row's options as a table, numbers rounded to 4 significant digits (units as the
+    controller's config documents them: SI; PX4 parameters in PX4's own units)."""
+    lines = []
+    for label, name, opts in configured:
+        flat = _flatten(opts)
+        lines += [f"**{label}**: `{name}` with", "", "| option | value |", "|---|---|"]
+        lines += [f"| `{k}` | {_rounded(v)} |" for k, v in flat]
+        lines.append("")
+    lines.append("The rows `<controller> (tuned)` are results of `pregme tune` (CMA-ES on training seeds, see "
+                 "`pregme.experiments.tune_controller`), not presets of the paper. Units: SI (m, s, rad; gains in "
+                 "their SI units); `MPC_*`/`MC_*` are PX4 v1.13 parameters in PX4's units. Full precision: "
+                 "`presets/tuned/<controller>.json`.")
+    return "\n".join(lines)
+
+
+def _flatten(opts: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for k, v in opts.items():
+        if isinstance(v, dict):
+            out += _flatten(v, f"{prefix}{k}.")
+        else:
+            out.append((f"{prefix}{k}", v))
+    return out
+
+
+def _rounded(v: Any) -> str:
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return str(v)
+    if isinstance(v, (int, float)):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        vals = [_rounded(x) for x in v]
+        return vals[0] + " (each axis)" if len(set(vals)) == 1 and len(vals) > 1 else ", ".join(vals)
+    return str(v)
+
+
+def reproduction_markdown(plan: Plan, out_dir: Path) -> str:
+    """The exact commands behind this report and its parts."""
+    trials = f"--trials {plan.n_trials}"
+    return "\n".join([
+        "- Install (Python ≥ 3.11, a C++17 compiler, CMake): `pip install .` in a clone of the repository "
+        "(`pip install '.[test,tune]'` for the tests and the tuner).",
+        f"- This report: `pregme reproduce {trials}{' --quick' if plan.quick else ''} --out {out_dir}` (a rerun "
+        "resumes: stored trials are reused); the full run: `pregme reproduce --trials 10`.",
+        f"- The ablation alone: `python benchmarks/ablation_sweep.py {trials} --out OUT` (from a clone).",
+        f"- The model-error sweep alone: `pregme mismatch {trials} --out OUT`.",
+        "- A tuned preset: `pregme tune --controller NAME` (training seeds only; `--tuned FILE` flies it here).",
+        "- Every number of the first screen is in `result.json` beside this file.",
+    ])
 
 
 def _ranking_tests(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
@@ -834,23 +985,28 @@ FAIR_TITLE = "Fair benchmark: every controller at its defaults and tuned"
 def fair_benchmark_section(out_dir: Path, plan: Plan, extra: Sequence[Controller], *, backend: str = "process",
                            workers: int | None = None, address: str | None = None,
                            trial_fn: Callable[[TrialSpec], Any] | None = None,
-                           progress: bool = True) -> Section | None:
+                           progress: bool = True) -> tuple[Section | None, list[dict]]:
     """Fly (or reuse) the fair benchmark's trials for the tuned rows among ``extra`` on the plan's
     scenarios, seeds and durations, write ``fair.{md,json}`` and return the report section (None
-    when no tuned row is flown)."""
+    when no tuned row is flown) and the trials' records."""
     from pregme.experiments import fair
 
     scenarios = [s for s in fair.SCENARIOS if s in plan.scenarios]
     specs = fair.fair_specs(extra, plan.n_trials, {s: _duration(s, plan.quick) for s in scenarios}, scenarios)
     if not specs:
-        return None
+        return None, []
     records = run_sweep(specs, out_dir, trial_fn=trial_fn, backend=backend, workers=workers, address=address,
                         progress=progress, desc="fair benchmark")
     results = fair.fair_results(records, extra, scenarios)
     text = fair.fair_markdown(results, n_trials=plan.n_trials, quick=plan.quick)
     (out_dir / "fair.md").write_text(text)
     (out_dir / "fair.json").write_text(json.dumps(fair.results_json(results), indent=1))
-    return Section(FAIR_TITLE, text + "\nFiles: `fair.md`, `fair.json`.")
+    return Section(FAIR_TITLE, text + "\nFiles: `fair.md`, `fair.json`."), records
+
+
+def _stored(out_dir: Path, specs: Sequence[TrialSpec]) -> list[dict]:
+    """The stored records of ``specs`` (a sweep that has just run them all)."""
+    return [load_record(trial_dir(out_dir, s)) for s in specs]
 
 
 def table(out_dir: str | Path, *, n_trials: int = 10, extra: Sequence[Controller] = (),

@@ -23,6 +23,10 @@ Choices, stated once:
 * **Several comparisons at once** (a ranking of k controllers): :func:`holm` adjusts the p-values
   (Holm–Bonferroni step-down, which controls the family-wise error rate without assuming
   independence).
+* **What the report prints** (:data:`MIN_N`): below five trials (or pairs) a report shows the mean
+  alone and one line, :func:`too_few_text`, instead of an interval or a test: five is the least
+  where a paired test can come near 5 % (2/2⁵ = 0.0625) and where a bootstrap interval is more than
+  the spread of a handful of values. :func:`mean_text` and :func:`p_text` apply the rule.
 """
 
 from __future__ import annotations
@@ -37,6 +41,30 @@ from pregme.errors import ConfigError
 CONFIDENCE = 0.95
 N_RESAMPLES = 9999
 ALPHA = 0.05
+#: The fewest trials (pairs) for which a report prints an interval or a test (module docstring).
+MIN_N = 5
+
+
+def too_few_text(n: int) -> str:
+    """The one line a report prints instead of intervals and tests below :data:`MIN_N`."""
+    return f"n = {n}: no interval or test (fewer than {MIN_N}); run `--trials 10`"
+
+
+def mean_text(mean: float, low: float, high: float, n: int, digits: int = 2) -> str:
+    """``"1.23 [1.10, 1.41]"`` with ``n >= MIN_N`` and a finite interval, else ``"1.23"``; ``"—"``
+    without a mean."""
+    if not math.isfinite(mean):
+        return "—"
+    if n >= MIN_N and math.isfinite(low) and math.isfinite(high):
+        return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    return f"{mean:.{digits}f}"
+
+
+def p_text(p: float | None, n: int) -> str:
+    """A p-value for a table cell: ``"0.031"``, or ``"—"`` without one or with ``n < MIN_N``."""
+    if p is None or not math.isfinite(p) or n < MIN_N:
+        return "—"
+    return f"{p:.2g}"
 
 
 def _finite_1d(name: str, values) -> np.ndarray:

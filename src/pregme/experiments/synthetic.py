@@ -92,8 +92,10 @@ def synthetic_trial(spec: TrialSpec) -> SyntheticResult:
     ledger_dir : str
         Directory where every execution leaves one marker file (to count executions).
     fail : {"raise", "diverge", "die"}
-        Raise an exception, end with status ``DIVERGED``, or kill its own process (as a segfault
-        would); odd seeds only.
+        Raise an exception, end with status ``DIVERGED`` (a tilt past the limit), or kill its own
+        process (as a segfault would); odd seeds only.
+    offset_m : float
+        A constant error added on every axis (0.1: the flight never enters the 5 cm band, never settles).
     """
     opts = spec.controller_options
     start = time.perf_counter()
@@ -109,8 +111,21 @@ def synthetic_trial(spec: TrialSpec) -> SyntheticResult:
     duration = spec.duration_s or 4.0
     status, message = "OK", ""
     if opts.get("fail") == "diverge" and spec.seed % 2 == 1:
-        duration, status, message = duration / 2, "DIVERGED", "synthetic divergence"
+        duration, status, message = duration / 2, "DIVERGED", f"tilt beyond 80 deg at t={duration / 2:.3f} s"
     series = synthetic_series(spec.label, spec.seed, duration)
+    if opts.get("offset_m"):
+        series["err"] = series["err"] + float(opts["offset_m"])
     return SyntheticResult(spec.scenario_name, spec.label, spec.seed, status, message,
                            float(series["t"][-1]), time.perf_counter() - start, series,
-                           compute_metrics(series))
+                           compute_metrics(series, settled_from_s=settled_from(spec.scenario)))
+
+
+def settled_from(scenario: str) -> float | None:
+    """The scenario's settled window start (None for a name that is not a shipped scenario)."""
+    from pregme.errors import ConfigError
+    from pregme.scenarios import load_scenario
+
+    try:
+        return load_scenario(scenario).settled_from_s
+    except (ConfigError, FileNotFoundError, OSError):
+        return None

@@ -8,7 +8,12 @@ Statistics across trials, for one (scenario, controller label); only trials that
   "mean ± SD" is this spread of the error, not the spread of the trial means.
 * ``max_cm``: the largest error in any trial, cm.
 * ``steady_mean_cm``: mean over trials of the per-trial steady-state mean (after the error first
-  enters the ρ∞ band), cm.
+  enters the ρ∞ band), cm: the paper's setpoint statistic, shown only beside the paper's numbers.
+* ``entry_s``: mean over trials of the time the error first enters the band, s; ``max_after_entry_cm``:
+  the largest error after that entry in any trial (the overshoot after entry), cm.
+* ``settled_mean_cm``: mean over trials of the settled-window mean (``settled_mean_err_cm``: the
+  fixed window, the same for every controller; what every comparison of ours uses), cm, with
+  ``did_not_settle`` and ``not_flown`` counting the flights without one.
 * ``envelope_violation_frac``: mean over trials of the fraction of samples outside the envelope.
 * ``eso_rmse_v`` (m/s²), ``eso_rmse_w`` (rad/s²): mean over trials of the observers' RMSE against
   the simulator's ground-truth coupling (NaN for controllers without observers).
@@ -54,9 +59,11 @@ BEYOND_HEADING = "Beyond the paper: the same statistics for the other controller
 STEADY_STATE_SCENARIOS = frozenset({"setpoint"})
 
 COLUMNS = ("scenario", "controller", "trials", "failed", "mean_cm", "sd_cm", "max_cm",
-           "steady_mean_cm", "steady_sd_cm", "steady_max_cm", "envelope_violation_frac", "eso_rmse_v",
+           "steady_mean_cm", "steady_sd_cm", "steady_max_cm", "entry_s", "max_after_entry_cm", "settled_mean_cm",
+           "did_not_settle", "not_flown", "envelope_violation_frac", "eso_rmse_v",
            "eso_rmse_w", "table_mean_cm", "table_sd_cm", "table_max_cm", "ratio_to_px4", "paper_mean_cm",
-           "paper_sd_cm", "paper_max_cm", "paper_ratio_to_px4", "compared", "window_s", "statuses")
+           "paper_sd_cm", "paper_max_cm", "paper_ratio_to_px4", "compared", "window_s", "settled_window_s",
+           "statuses")
 
 
 def paper_table1() -> dict[tuple[str, str], dict]:
@@ -77,6 +84,8 @@ def paper_experiments() -> list[dict]:
 METRIC_KEYS = {"mean_cm": "mean_err_cm", "sd_cm": "sd_err_cm", "max_cm": "max_err_cm",
                "steady_mean_cm": "steady_mean_err_cm", "mean_abs_cm": "mean_abs_err_cm",
                "envelope_violation_frac": "envelope_violation_frac", "n_samples": "n_samples",
+               "entry_s": "steady_entry_time_s", "max_after_entry_cm": "max_after_entry_cm",
+               "settled_mean_cm": "settled_mean_err_cm",
                "eso_rmse_v": "eso_rmse_v", "eso_rmse_w": "eso_rmse_w"}
 
 
@@ -90,6 +99,12 @@ def _nanmean(values) -> float:
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     return float(v.mean()) if v.size else math.nan
+
+
+def _nanmax(values) -> float:
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.max()) if v.size else math.nan
 
 
 def aggregate(records: Sequence[dict]) -> dict:
@@ -109,13 +124,16 @@ def aggregate(records: Sequence[dict]) -> dict:
     flown = [r["metrics"] for r in records if r["status"] == "OK"]
     # A trial that flew but has no finite error in its scored window (too short) is not scored.
     ok = [m for m in flown if math.isfinite(_num(m, "mean_cm")) and (m.get(METRIC_KEYS["n_samples"]) or 1) > 0]
+    settled = [(m.get("settled_status")) for m in ok]
     out = {"trials": len(records), "failed": len(records) - len(flown), "unscored": len(flown) - len(ok),
-           "statuses": statuses}
+           "statuses": statuses, "did_not_settle": settled.count("did not settle"),
+           "not_flown": settled.count("not flown")}
     if not ok:
         nan = math.nan
         return out | {"mean_cm": nan, "sd_cm": nan, "max_cm": nan, "steady_mean_cm": nan,
                       "envelope_violation_frac": nan, "mean_abs_cm": [nan] * 3,
-                      "eso_rmse_v": nan, "eso_rmse_w": nan}
+                      "eso_rmse_v": nan, "eso_rmse_w": nan, "entry_s": nan, "max_after_entry_cm": nan,
+                      "settled_mean_cm": nan}
     n = np.array([float(m.get(METRIC_KEYS["n_samples"]) or 1.0) for m in ok])
     means = np.array([_num(m, "mean_cm") for m in ok])
     sds = np.array([_num(m, "sd_cm") for m in ok])
@@ -129,6 +147,9 @@ def aggregate(records: Sequence[dict]) -> dict:
         "sd_cm": math.sqrt(pooled_var),
         "max_cm": float(np.max([_num(m, "max_cm") for m in ok])),
         "steady_mean_cm": _nanmean(steady),
+        "entry_s": _nanmean([_num(m, "entry_s") for m in ok]),
+        "max_after_entry_cm": _nanmax([_num(m, "max_after_entry_cm") for m in ok]),
+        "settled_mean_cm": _nanmean([_num(m, "settled_mean_cm") for m in ok]),
         "envelope_violation_frac": _nanmean([_num(m, "envelope_violation_frac") for m in ok]),
         "eso_rmse_v": _nanmean([_num(m, "eso_rmse_v") for m in ok]),
         "eso_rmse_w": _nanmean([_num(m, "eso_rmse_w") for m in ok]),
@@ -160,6 +181,15 @@ def scored_window(records: Iterable[dict]) -> tuple[float, float] | None:
     if not windows:
         return None
     return float(min(w[0] for w in windows)), float(max(w[1] for w in windows))
+
+
+def settled_window(records: Iterable[dict]) -> tuple[float, float] | None:
+    """The settled window ``(t0, t1)``, s, of the trials that flew it (the widest if they differ); None if none did."""
+    spans = [r["metrics"]["settled_window_s"] for r in records
+             if r["status"] == "OK" and (r.get("metrics") or {}).get("settled_window_s")]
+    if not spans:
+        return None
+    return float(min(w[0] for w in spans)), float(max(w[1] for w in spans))
 
 
 def steady_state_samples(record: dict, series: dict | None = None) -> np.ndarray | None:
@@ -223,6 +253,7 @@ def build_table1(records: Iterable[dict], *, scenarios: Sequence[str] = TABLE1_S
         ref = stats[RATIO_REFERENCE]["table_mean_cm"] if RATIO_REFERENCE in stats else math.nan
         paper_ref = paper.get((scenario, RATIO_REFERENCE), {}).get("mean_cm", math.nan)
         window = scored_window(r for label in labels for r in groups[(scenario, label)])
+        settled = settled_window(r for label in labels for r in groups[(scenario, label)])
         for label in labels:
             s = stats[label]
             p = paper.get((scenario, label), {})
@@ -230,7 +261,9 @@ def build_table1(records: Iterable[dict], *, scenarios: Sequence[str] = TABLE1_S
                 "scenario": scenario, "controller": label, "trials": s["trials"], "failed": s["failed"],
                 "mean_cm": s["mean_cm"], "sd_cm": s["sd_cm"], "max_cm": s["max_cm"],
                 "steady_mean_cm": s["steady_mean_cm"], "steady_sd_cm": s["steady_sd_cm"],
-                "steady_max_cm": s["steady_max_cm"],
+                "steady_max_cm": s["steady_max_cm"], "entry_s": s["entry_s"],
+                "max_after_entry_cm": s["max_after_entry_cm"], "settled_mean_cm": s["settled_mean_cm"],
+                "did_not_settle": s["did_not_settle"], "not_flown": s["not_flown"],
                 "envelope_violation_frac": s["envelope_violation_frac"],
                 "eso_rmse_v": s["eso_rmse_v"], "eso_rmse_w": s["eso_rmse_w"],
                 "table_mean_cm": s["table_mean_cm"], "table_sd_cm": s["table_sd_cm"],
@@ -241,6 +274,7 @@ def build_table1(records: Iterable[dict], *, scenarios: Sequence[str] = TABLE1_S
                 "paper_ratio_to_px4": p.get("mean_cm", math.nan) / paper_ref,
                 "compared": "steady_mean_cm" if steady else "mean_cm",
                 "window_s": list(window) if window else None,
+                "settled_window_s": list(settled) if settled else None,
                 "statuses": {k: v for k, v in s["statuses"].items() if k != "OK"},
             })
     return rows
@@ -268,10 +302,29 @@ def _pm(mean, sd) -> str:
     return f"{_fmt(mean)} ± {_fmt(sd)}" if math.isfinite(mean) else "—"
 
 
+def _no_value(row: dict) -> str:
+    """What a row without a steady or settled number says instead of a dash."""
+    flew = row["trials"] - row["failed"]
+    if flew and row.get("not_flown") == flew:
+        return "needs a full run"
+    if flew and row.get("did_not_settle"):
+        return f"did not settle ({row['did_not_settle']} of {row['trials']})"
+    return "—"
+
+
+def _steady_pm(row: dict) -> str:
+    return _pm(row["table_mean_cm"], row["table_sd_cm"]) if math.isfinite(row["table_mean_cm"]) else _no_value(row)
+
+
 def _statistic(scenario: str, window) -> str:
     """What Table I's numbers of ``scenario`` are, in words (for headings and notes)."""
     return (f"steady state within the {window_text(window)}" if scenario in STEADY_STATE_SCENARIOS
             else window_text(window))
+
+
+def _settled_span(rows: Sequence[dict]) -> str:
+    span = next((r.get("settled_window_s") for r in rows if r.get("settled_window_s")), None)
+    return window_text(span, short=True) if span else "(not flown)"
 
 
 def _failed_text(row: dict) -> str:
@@ -290,21 +343,32 @@ def table1_markdown(rows: Sequence[dict]) -> str:
             continue
         window = srows[0]["window_s"]
         steady = scenario in STEADY_STATE_SCENARIOS
-        lines += [f"### Table I, {scenario}: {_statistic(scenario, window)}", "",
+        extra_heads = (["Entry into ρ∞ (s)", "Max after entry (cm)", f"Ours: settled window {_settled_span(srows)} "
+                        "(cm)"] if steady else [])
+        lines += [f"### Table I (the paper's simulation), {scenario}: {_statistic(scenario, window)}", "",
                   "| Controller | Paper's name | Trials (failed) | Mean ± SD (cm) | Paper: mean ± SD (cm) "
-                  "| Max (cm) | Paper: max (cm) | Mean ÷ px4's | Paper: mean ÷ Baseline I's |",
-                  "|" + "|".join(["---"] * 9) + "|"]
+                  "| Max (cm) | Paper: max (cm) | Mean ÷ px4's | Paper: mean ÷ Baseline I's |"
+                  + "".join(f" {h} |" for h in extra_heads),
+                  "|" + "|".join(["---"] * (9 + len(extra_heads))) + "|"]
         for r in srows:
+            more = ([_fmt(r["entry_s"]), _fmt(r["max_after_entry_cm"]),
+                     _fmt(r["settled_mean_cm"]) if math.isfinite(r["settled_mean_cm"]) else _no_value(r)]
+                    if steady else [])
             lines.append("| " + " | ".join([
                 r["controller"], PAPER_NAMES[r["controller"]], _failed_text(r),
-                _pm(r["table_mean_cm"], r["table_sd_cm"]), _pm(r["paper_mean_cm"], r["paper_sd_cm"]),
+                _steady_pm(r), _pm(r["paper_mean_cm"], r["paper_sd_cm"]),
                 _fmt(r["table_max_cm"]), _fmt(r["paper_max_cm"]), _fmt(r["ratio_to_px4"]),
-                _fmt(r["paper_ratio_to_px4"])]) + " |")
+                _fmt(r["paper_ratio_to_px4"])] + more) + " |")
         what = ("the samples from the moment the error first enters the ρ∞ = 5 cm band on every axis to "
                 "the end of the scored window, pooled over the trials" if steady else
                 "every sample of the scored window, pooled over the trials")
         paper_what = ("The paper's setpoint numbers are steady-state too (its text calls them so; its maxima "
-                      "of 5–17 cm are far below the 1.39 m step)." if steady else
+                      "of 5–17 cm are far below the 1.39 m step). That statistic starts at each controller's own "
+                      "entry time (its own column), so its samples differ between controllers; every comparison of "
+                      "ours (fair benchmark, ablation, model error, tests) uses instead the settled window, the "
+                      "same fixed window for every controller (last column; the scenario's `settled_from_s`: 6 s "
+                      "after the step, when the paper preset's envelope is within 7 mm of ρ∞). A flight that "
+                      "never enters the band reads *did not settle*." if steady else
                       "The paper prints the same statistic (mean ± SD and maximum of ‖e‖; it does not state "
                       "its averaging window).")
         lines += ["", f"How to read this table: each number describes ‖p − p_d‖, the base's position error, "
@@ -328,7 +392,7 @@ def table1_markdown(rows: Sequence[dict]) -> str:
             cells = []
             for scenario in scenarios:
                 r = by.get((scenario, label))
-                cells += ([_pm(r["table_mean_cm"], r["table_sd_cm"]), _fmt(r["ratio_to_px4"])] if r else ["—", "—"])
+                cells += ([_steady_pm(r), _fmt(r["ratio_to_px4"])] if r else ["—", "—"])
             trials = ", ".join(f"{s} {_failed_text(by[(s, label)])}" for s in scenarios if (s, label) in by)
             lines.append(f"| {label} | " + " | ".join(cells) + f" | {trials} |")
         lines += ["", "How to read this table: the controllers the paper does not fly (see the glossary), with "

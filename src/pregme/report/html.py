@@ -39,6 +39,7 @@ class Section:
     text: str = ""
     figures: list[FigureRef] = field(default_factory=list)
     videos: list[FigureRef] = field(default_factory=list)
+    folded: bool = False  # figures (and a long text) inside a closed <details>: the page stays short
 
 
 #: Replaced, wherever it appears in the text, by the size of the written report ("2.3 MB").
@@ -184,8 +185,13 @@ def write_report(path: str | os.PathLike, title: str, sections: list[Section], i
                                              for s in sections) + "</nav>")
     for s in sections:
         parts.append(f"<h2 id='{anchor(s.title)}'>{html.escape(s.title)}</h2>")
-        if s.text:
+        if s.folded and not s.figures and s.text:
+            parts.append(f"<details><summary>Show</summary>{markdown_to_html(s.text)}</details>")
+        elif s.text:
             parts.append(markdown_to_html(s.text))
+        if s.folded and s.figures:
+            parts.append(f"<details><summary>{len(s.figures)} figure{'s' if len(s.figures) > 1 else ''}"
+                         "</summary>")
         for fig in s.figures:
             src = _image_src(fig.path, root, s.title, embed)
             img = f"<img src='{src}' alt='{html.escape(fig.caption, quote=True)}'>"
@@ -194,6 +200,8 @@ def write_report(path: str | os.PathLike, title: str, sections: list[Section], i
             cls = " class='wide'" if fig.wide else ""
             parts.append(f"<figure{cls}>{img}"
                          f"<figcaption>{_inline(fig.caption)}</figcaption></figure>")
+        if s.folded and s.figures:
+            parts.append("</details>")
         for vid in s.videos:
             rel = _relative(vid.path, root, s.title)
             parts.append(f"<figure><video controls preload='metadata' src='{rel}'></video>"

@@ -17,6 +17,9 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
 ``metrics_window_s``                 [t0, t1] of the scored phase, s (default the whole trial)
 ``steady_band_m``                    per-axis band of the steady-state metric, m (default 0.05 = the
                                      paper's ρ∞ of position)
+``settled_from_s``                   start of the settled window, s, inside ``metrics_window_s``: the
+                                     fixed window of the settled metric (:mod:`pregme.metrics`),
+                                     the same for every controller (default: none)
 ``[[segments]]``                     the reference of the base (see :mod:`pregme.scenarios.trajectories`):
                                      ``kind`` and its fields
 ``[[arm]]``                          ``t_s`` and ``profile`` (a name of :mod:`pregme.scenarios.arm_profiles`);
@@ -139,6 +142,7 @@ class Scenario:
     scene: str = "default"
     metrics_window_s: tuple[float, float] | None = None
     steady_band_m: float = 0.05
+    settled_from_s: float | None = None
     perturbation: Perturbation = field(default_factory=Perturbation)
     limits: Limits = field(default_factory=Limits)
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -247,7 +251,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a parsed TOML table; see the module docstring."""
     top = {"name", "description", "duration_s", "physics_dt_s", "payload", "payload_start_p_W",
            "scene", "start_p_W", "start_offset_m",
-           "yaw_rad", "metrics_window_s", "steady_band_m", "segments", "arm", "events",
+           "yaw_rad", "metrics_window_s", "steady_band_m", "settled_from_s", "segments", "arm", "events",
            "perturbation", "limits", "sensors", "faults"}
     _check_keys("scenario", data, top, {"name", "duration_s", "start_p_W", "segments"})
     name = data["name"]
@@ -287,6 +291,9 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         if not t1 > t0:
             raise ConfigError(f"metrics_window_s={w!r} must have t1 > t0, both in [0, duration_s={duration}]")
         kw["metrics_window_s"] = (t0, t1)
+    if "settled_from_s" in data:
+        w0, w1 = kw.get("metrics_window_s", (0.0, duration))
+        kw["settled_from_s"] = _number("settled_from_s", data["settled_from_s"], w0, w1)
 
     segs = data["segments"]
     if not isinstance(segs, list) or not segs:

@@ -572,7 +572,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     t_end = k_done * dt
     w0, w1 = sc.window
     window = (w0, min(w1, t_end))
-    metrics = compute_metrics(series, window=window, steady_band_m=sc.steady_band_m)
+    metrics = compute_metrics(series, window=window, steady_band_m=sc.steady_band_m,
+                              settled_from_s=sc.settled_from_s)
     # Where the manipulated objects ended up (did the task happen: shaker placed, cart pulled?).
     objects = ([sc.payload] if sc.payload != "none" else []) + (["cart"] if sc.scene == "cart" else [])
     final_objects = {}
