@@ -5,19 +5,42 @@ import math
 import numpy as np
 import pytest
 
-from pregme.experiments.compare import compared_error, rank, summary_rows
+from pregme.experiments.compare import compared_error, failure_cause, outcome, rank, summary_rows
 
 
-def rec(label, seed, err, scenario="circle", status="OK", steady=None):
+def rec(label, seed, err, scenario="circle", status="OK", steady=None, settled=None, settled_status=None):
     return {"spec": {"label": label, "seed": seed, "scenario": scenario}, "status": status,
-            "metrics": {"mean_err_cm": err, "steady_mean_err_cm": steady}}
+            "metrics": {"mean_err_cm": err, "steady_mean_err_cm": steady, "settled_mean_err_cm": settled,
+                        "settled_status": settled_status}}
 
 
-def test_compared_error_is_table_ones_and_nan_for_a_failure():
-    assert compared_error(rec("a", 0, 9.0, scenario="setpoint", steady=2.0)) == 2.0
-    assert compared_error(rec("a", 0, 9.0, scenario="setpoint")) == 9.0
+def test_compared_error_is_the_settled_window_mean_on_setpoint_and_nan_without_one():
+    # setpoint: the fixed settled window's mean, never the entry-based (2.0) nor the whole window's (9.0)
+    assert compared_error(rec("a", 0, 9.0, scenario="setpoint", steady=2.0, settled=3.0,
+                              settled_status="settled")) == 3.0
+    unsettled = rec("a", 0, 9.0, scenario="setpoint", settled_status="did not settle")
+    assert math.isnan(compared_error(unsettled)) and outcome(unsettled) == "did not settle"
+    cut = rec("a", 0, 9.0, scenario="setpoint", settled_status="not flown")
+    assert math.isnan(compared_error(cut)) and outcome(cut) == "needs a full run"
+    old = rec("a", 0, 9.0, scenario="setpoint")
+    del old["metrics"]["settled_status"]  # stored before the settled window existed: no silent fallback
+    assert math.isnan(compared_error(old)) and outcome(old) == "stored by older code"
     assert compared_error(rec("a", 0, 1.5, steady=1.0)) == 1.5
-    assert math.isnan(compared_error(rec("a", 0, 1.5, status="CRASHED")))
+    crashed = rec("a", 0, 1.5, status="CRASHED")
+    assert math.isnan(compared_error(crashed)) and outcome(crashed) == "failed"
+
+
+def test_a_failure_is_labelled_by_its_measured_cause():
+    def failed(message, status="DIVERGED"):
+        return {"status": status, "message": message, "spec": {"seed": 3}}
+
+    assert failure_cause(failed("attach at t=6 s failed: attach('shaker'): its grasp point is 0.130 m from the "
+                                "gripper; valid: <= 0.05 m")) == "missed grasp at 6.0 s"
+    assert failure_cause(failed("tilt beyond 80 deg at t=5.512 s")) == "tilt limit at 5.5 s"
+    assert failure_cause(failed("base 0.010 m above the ground at t=2.000 s", "CRASHED")) == "hit the ground at 2.0 s"
+    assert failure_cause(failed("3.20 m from the reference at t=7.100 s", "FLYAWAY")) == "flew away (3 m off) at 7.1 s"
+    assert failure_cause(failed("Traceback ...", "ERROR")) == "error in the trial"
+    assert failure_cause({"status": "OK"}) == ""
 
 
 def three_controllers():

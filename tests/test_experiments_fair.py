@@ -10,15 +10,31 @@ from pregme.experiments import fair
 from pregme.experiments.tune_controller import tuned_label
 
 
-def rec(scenario, label, seed, value, status="OK", key="mean_err_cm"):
+def rec(scenario, label, seed, value, status="OK", key="mean_err_cm", settled=None):
+    metrics = {key: value, "mean_err_cm": 99.0 if key != "mean_err_cm" else value}
+    if settled:
+        metrics["settled_status"] = settled
     return {"status": status, "spec": {"scenario": scenario, "label": label, "seed": seed},
-            "metrics": {key: value, "mean_err_cm": 99.0 if key != "mean_err_cm" else value}}
+            "metrics": metrics, "message": "tilt beyond 80 deg at t=5.512 s" if status != "OK" else ""}
 
 
-def test_the_per_flight_value_is_table_i_s_statistic_and_a_failure_has_none():
-    assert fair.trial_value(rec("setpoint", "px4", 0, 1.5, key="steady_mean_err_cm")) == 1.5  # not the 99
+def test_the_per_flight_value_is_the_settled_window_mean_and_an_unsettled_or_failed_flight_has_none():
+    assert fair.trial_value(rec("setpoint", "px4", 0, 1.5, key="settled_mean_err_cm", settled="settled")) == 1.5
+    # a flight that never entered the band has no value: never its whole-window mean (the 99)
+    assert math.isnan(fair.trial_value(rec("setpoint", "px4", 0, None, key="settled_mean_err_cm",
+                                           settled="did not settle")))
     assert fair.trial_value(rec("circle", "px4", 0, 2.5)) == 2.5
     assert math.isnan(fair.trial_value(rec("circle", "px4", 0, 2.5, status="DIVERGED")))
+
+
+def test_an_unsettled_row_reads_did_not_settle_in_the_fair_table():
+    extra = [(tuned_label("px4"), "px4", {})]
+    records = [rec("setpoint", lbl, seed, None, key="settled_mean_err_cm", settled="did not settle")
+               for seed in range(2) for lbl in ("px4", tuned_label("px4"))]
+    out = fair.fair_results(records, extra, scenarios=("setpoint",))
+    text = fair.fair_markdown(out, n_trials=2, quick=True)
+    assert "| setpoint | px4 (tuned) | did not settle (2 of 2) | 0 of 2 |" in text
+    assert "no interval or test" in text and "p =" not in text
 
 
 def test_defaults_and_tuned_rows_with_intervals_failures_and_holm_adjusted_tests():
@@ -54,9 +70,11 @@ def test_defaults_and_tuned_rows_with_intervals_failures_and_holm_adjusted_tests
     assert set(claims) == {px4_t, indi_t} and all(c["a"] == "pregme (tuned)" for c in claims.values())
     assert claims[px4_t]["p_holm"] == pytest.approx(2 * 2 / 2 ** 8) and claims[px4_t]["failed"] == (0, 0)
     text = fair.fair_markdown(out, n_trials=8, quick=False)
-    assert "pregme (tuned) is lower than px4 (tuned)" in text
-    (rank,) = [c for c in out["ranking"] if c["b"] == px4_t]
-    assert "| circle | indi | 4.00 [4.00, 4.00] | 2 of 8 |" in text and fair._sentence(rank) in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| pregme (tuned) vs the others | circle | "
+                                                                "pregme (tuned) vs px4 (tuned) | 8 |"))
+    assert row.endswith(f"| {2 * 2 / 2 ** 8:.2g} | pregme (tuned) lower |")  # one table of Holm-adjusted p
+    assert "| circle | indi | 4.00 [4.00, 4.00] | 2 of 8 |" in text
+    assert "tilt limit at 5.5 s (seed 0)" in text  # the failures' measured cause
 
 
 def test_ranking_tests_name_each_neighbour_pair_with_its_holm_adjusted_p():

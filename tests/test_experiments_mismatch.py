@@ -54,7 +54,10 @@ def test_a_small_sweep_writes_its_table(tmp_path):
     rows = mm.run_mismatch(tmp_path, controllers=["pregme-tuned"], scenarios=["setpoint"], n_trials=1,
                            settings=("payload",), duration_s=2.5, backend="serial", progress=False)
     assert [r["level"] for r in rows] == [0.0, 0.25, 0.5, 1.0]
-    assert all(r["failed"] == 0 and math.isfinite(r["mean_cm"]) for r in rows)
+    # 2.5 s ends before setpoint's settled window (8 s on): no value, and every row says why
+    assert all(r["failed"] == 0 and not math.isfinite(r["mean_cm"]) for r in rows)
+    assert all(r["no_value"]["needs a full run"] == 1 for r in rows)
+    assert "needs a full run (1 of 1)" in mm.report_markdown(rows)
     stored = json.loads((tmp_path / "mismatch.json").read_text())
     assert stored["levels"] == {"payload": [0.0, 0.25, 0.5, 1.0]} and len(stored["rows"]) == 4
     assert (tmp_path / "mismatch.md").read_text().startswith("| setting |")

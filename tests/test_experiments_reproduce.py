@@ -93,7 +93,7 @@ def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
     assert "Fair benchmark" not in text  # no tuned row among the extras: no section
 
 
-def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_intervals_and_tests(tmp_path):
+def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_and_print_no_test_below_n_5(tmp_path):
     from pregme.experiments.fair import SCENARIOS
     from pregme.experiments.reproduce import FAIR_TITLE
     from pregme.experiments.tune_controller import tuned_label
@@ -102,7 +102,7 @@ def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_interva
     report = reproduce(tmp_path, n_trials=3, quick=True, scenarios=("cart",), extra=extra,
                        trial_fn=synthetic_trial, backend="serial", progress=False)
     text = html.unescape(report.read_text())
-    assert FAIR_TITLE in text and "95 % BCa" in text
+    assert FAIR_TITLE in text
     fair = json.loads((tmp_path / "fair.json").read_text())
     rows = {(r["scenario"], r["label"]): r for r in fair["rows"]}
     for scenario in ("cart",):  # px4 is not flown on the cart by the paper: the fair rows add it
@@ -115,9 +115,9 @@ def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_interva
     assert {c["scenario"] for c in fair["vs_default"]} == {"cart"}
     for c in fair["vs_default"] + fair["ranking"]:
         assert 0.0 <= c["p_holm"] <= 1.0 and c["p_holm"] >= c["p"]  # Holm never lowers a p-value
-        assert f"p = {c['p_holm']:.3g}" in c["sentence"] and c["sentence"] in text
+        assert c["sentence"] not in text  # n = 3: the report prints no test (stats.MIN_N)
+    assert "Paired tests: n = 3: no interval or test" in text
     assert len(fair["ranking"]) == 1 and set(SCENARIOS) >= {c["scenario"] for c in fair["ranking"]}
-    assert "With 3 seeds no paired test can reach p < 0.05" in text
     ex = json.loads((tmp_path / "experiments.json").read_text())
     assert "px4 (tuned)" in {r["controller"] for r in ex}  # the tuned rows are in the main tables too
 
@@ -187,7 +187,8 @@ def test_first_screen_counts_failures_and_gives_the_ratios_to_px4(tmp_path):
     text = html.unescape(re.sub("<[^>]+>", "", report.read_text().split("<nav>")[0]))
     rows = {r["controller"]: r for r in json.loads((tmp_path / "table1.json").read_text())}
     assert f"{rows['pregme']['ratio_to_px4']:.2f}×" in text and f"{rows['pregme']['paper_ratio_to_px4']:.2f}×" in text
-    assert "Failures: 1 of 10 trials" in text and "indi on circle 1 of 2 (DIVERGED)" in text
+    assert "Trials: 10, each counted once" in text and "1 failed" in text
+    assert "indi on circle 1 (tilt limit)" in text  # its measured cause, not the exit status
     assert "vehicle" in text and "seeds 0–1" in text and "MB" in text or "kB" in text
 
 

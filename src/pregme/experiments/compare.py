@@ -20,6 +20,7 @@ whose every step is a paired test (for the tables and sentences of the report).
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -31,14 +32,30 @@ from pregme.experiments.stats import ALPHA, MeanCI, PairedTest, bootstrap_mean_c
 FAILED = "failed"
 DID_NOT_SETTLE = "did not settle"
 NOT_FLOWN = "needs a full run"  # the flight ended before the settled window (a quick run)
+STALE = "stored by older code"  # a record without the settled metrics, on a scenario that has them
+
+
+@functools.lru_cache(maxsize=64)
+def has_settled_window(scenario: str) -> bool:
+    """Whether ``scenario`` (a name or TOML path) defines a settled window (False if it cannot be loaded)."""
+    from pregme.errors import ConfigError
+    from pregme.scenarios import load_scenario
+
+    try:
+        return load_scenario(scenario).settled_from_s is not None
+    except (ConfigError, OSError):
+        return False
 
 
 def outcome(record: dict) -> str:
     """``""`` when the trial has a compared error, else why not: :data:`FAILED`,
-    :data:`DID_NOT_SETTLE` or :data:`NOT_FLOWN`."""
+    :data:`DID_NOT_SETTLE`, :data:`NOT_FLOWN` or :data:`STALE`."""
     if record["status"] != "OK":
         return FAILED
-    status = (record.get("metrics") or {}).get("settled_status")
+    metrics = record.get("metrics") or {}
+    if "settled_status" not in metrics and has_settled_window(record["spec"]["scenario"]):
+        return STALE  # never its whole-window mean in place of the settled one
+    status = metrics.get("settled_status")
     if status == "did not settle":
         return DID_NOT_SETTLE
     if status == "not flown":
@@ -56,8 +73,8 @@ def compared_error(record: dict) -> float:
 
 
 def outcome_counts(records) -> dict[str, int]:
-    """``{FAILED: n, DID_NOT_SETTLE: n, NOT_FLOWN: n}`` over ``records`` (zeros included)."""
-    counts = {FAILED: 0, DID_NOT_SETTLE: 0, NOT_FLOWN: 0}
+    """``{FAILED: n, DID_NOT_SETTLE: n, NOT_FLOWN: n, STALE: n}`` over ``records`` (zeros included)."""
+    counts = {FAILED: 0, DID_NOT_SETTLE: 0, NOT_FLOWN: 0, STALE: 0}
     for r in records:
         why = outcome(r)
         if why:
@@ -174,3 +191,32 @@ def failure_cause(record: dict) -> str:
 def causes_text(records) -> str:
     """The failed trials' causes counted: "tilt limit at 5.5 s (seed 1); missed grasp at 6.0 s (seed 0)"."""
     return "; ".join(f"{failure_cause(r)} (seed {r['spec']['seed']})" for r in records if r["status"] != "OK")
+
+
+def tests_markdown(tests, *, unit: str = "cm") -> str:
+    """Paired tests as one table of Holm-adjusted p-values: ``tests`` are dicts with ``family``,
+    ``scenario``, ``a``, ``b``, ``test`` (a :class:`~pregme.experiments.stats.PairedTest`) and
+    ``p_holm``. Below :data:`~pregme.experiments.stats.MIN_N` pairs a row gives no p and no verdict;
+    when no row has enough pairs, the table is one line instead."""
+    from pregme.experiments.stats import MIN_N, too_few_text
+
+    tests = list(tests)
+    if not tests:
+        return ""
+    most = max(t["test"].n for t in tests)
+    if most < MIN_N:
+        return f"Paired tests: {too_few_text(most)}."
+    lines = [f"| family | scenario | a vs b | pairs | median a − b ({unit}) | Holm p | verdict |",
+             "|---|---|---|---|---|---|---|"]
+    for t in tests:
+        pt, p = t["test"], t["p_holm"]
+        if pt.n < MIN_N:
+            verdict, p_cell = f"n = {pt.n}: no test", "—"
+        else:
+            p_cell = f"{p:.2g}" if math.isfinite(p) else "—"
+            verdict = ((f"{t['a']} lower" if pt.median_diff < 0 else f"{t['b']} lower")
+                       if math.isfinite(p) and p < ALPHA else "not significant")
+        median = f"{pt.median_diff:+.2f}" if math.isfinite(pt.median_diff) else "—"
+        lines.append(f"| {t['family']} | {t['scenario']} | {t['a']} vs {t['b']} | {pt.n} | {median} | {p_cell} | "
+                     f"{verdict} |")
+    return "\n".join(lines) + "\n"

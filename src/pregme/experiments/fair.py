@@ -20,8 +20,9 @@ What it reports, per scenario and row:
   other tuned row in every scenario, Holm-adjusted within the scenario. A pair where either flight
   failed is left out of the test (the failures are in the table).
 
-Every ranking sentence is one of those tests, with its p-value; where the difference is not
-significant at 5 % the sentence says so.
+and the paper's key pair, ``pregme`` against ``px4`` at their defaults, in every scenario (one family,
+Holm-adjusted over the scenarios). The report prints every test in one table of Holm-adjusted
+p-values, and no p-value or interval below :data:`pregme.experiments.stats.MIN_N` trials.
 """
 
 from __future__ import annotations
@@ -142,7 +143,12 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
         family = [c for c in claims if c["scenario"] == s]
         for c, p in zip(family, stats.holm([c["test"].p_value for c in family]) if family else []):
             c["p_holm"] = float(p)
-    return {"rows": rows, "vs_default": vs_default, "ranking": ranking, "claims": claims}
+    key_pair = [{"scenario": s, "a": CLAIM_CONTROLLER, "b": "px4", "test": _paired(per[(s, CLAIM_CONTROLLER)],
+                                                                                per[(s, "px4")])}
+                for s in scenarios if (s, CLAIM_CONTROLLER) in per and (s, "px4") in per]
+    for c, p in zip(key_pair, stats.holm([c["test"].p_value for c in key_pair]) if key_pair else []):
+        c["p_holm"] = float(p)  # one family over the scenarios
+    return {"rows": rows, "vs_default": vs_default, "ranking": ranking, "claims": claims, "key_pair": key_pair}
 
 
 def _ok_mean(v: dict[int, float]) -> float:
@@ -185,9 +191,12 @@ def failure_lines(rows: Sequence[dict]) -> list[str]:
         why = FAILURE_REASONS.get((r["scenario"], r["label"]))
         what = ", ".join(part for part in [f"{r['failed']} of {r['trials']} failed" if r["failed"] else ""]
                          + [f"{k} of {r['trials']} {w}" for w, k in (r.get("no_value") or {}).items() if k] if part)
-        measured = f"{r['causes']}" if r.get("causes") else ""
-        out.append(f"- {r['label']} on {r['scenario']} ({what}): " + "; ".join(
-            x for x in (measured, why) if x) + ".")
+        measured = r.get("causes") or ""
+        how = ("reason not measured here (`python benchmarks/peer_failures.py --cases "
+               f"{r['scenario']}:{r['label'].removesuffix(' (tuned)')} --seeds 2"
+               + (" --tuned" if r["label"].endswith(" (tuned)") else "") + "`)")
+        out.append(f"- {r['label']} on {r['scenario']} ({what}): " + ("; ".join(
+            x for x in (measured, why) if x) or how) + ".")
     return out
 
 
@@ -219,24 +228,16 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
     failures = failure_lines(rows)
     if failures:
         lines += ["", "**Why a row fails** (measured on the evaluation seeds):", ""] + failures
-    lines += ["", "**Ranking of the tuned rows** (per scenario: the lowest tuned row, fewest failures first, "
-              "against every other tuned row; paired Wilcoxon signed-rank over the seeds where both flew, "
-              "Holm-adjusted within the scenario):", ""]
-    lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["ranking"]] or ["- (fewer than two tuned rows)"]
-    if results.get("claims"):
-        lines += ["", f"**PreGME's claims at equal tuning**: `{CLAIM_CONTROLLER} (tuned)` against every other tuned "
-                  "row in every scenario (paired Wilcoxon over the seeds where both flew, Holm-adjusted within the "
-                  "scenario; failures of each row in brackets):", ""]
-        lines += [f"- {c['scenario']}: {_sentence(c)} [failed {c['failed'][0]} and {c['failed'][1]}]."
-                  for c in results["claims"]]
-    lines += ["", "**Tuned against its own defaults** (same test, Holm-adjusted within each scenario):", ""]
-    lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["vs_default"]]
-    k = max([sum(c["scenario"] == s for c in results["ranking"]) for s in SCENARIOS] + [1])
-    lines += ["", f"Power: with {n_trials} seeds the smallest two-sided Wilcoxon p is {2 / 2 ** n_trials:.3g}, and the "
-              f"smallest Holm-adjusted p in a family of {k} comparisons {min(1.0, k * 2 / 2 ** n_trials):.3g}."]
-    if n_trials < 6:
-        lines += ["", f"With {n_trials} seeds no paired test can reach p < 0.05 (the smallest two-sided p is "
-                  f"{2 / 2 ** n_trials:.3g}): no difference here is claimed as significant."]
+    from pregme.experiments.compare import tests_markdown
+
+    families = ([dict(c, family="lowest tuned row vs the others") for c in results["ranking"]]
+                + [dict(c, family=f"{CLAIM_CONTROLLER} (tuned) vs the others") for c in results.get("claims", [])]
+                + [dict(c, family="tuned vs its defaults") for c in results["vs_default"]]
+                + [dict(c, family="pregme vs px4") for c in results.get("key_pair", [])])
+    lines += ["", "**Paired tests** (Wilcoxon signed-rank over the seeds where both flew; Holm-adjusted within each "
+              "family and scenario; flights without a value are left out of the pairs and counted in the table "
+              "above). `pregme vs px4`: the paper's key pair, each at its defaults, in every scenario.", "",
+              tests_markdown(families)]
     return "\n".join(lines) + "\n"
 
 
@@ -250,7 +251,8 @@ def results_json(results: dict) -> dict:
 
     return {"rows": results["rows"], "vs_default": [test(c) for c in results["vs_default"]],
             "ranking": [test(c) for c in results["ranking"]],
-            "claims": [{**test(c), "failed": list(c["failed"])} for c in results.get("claims", [])]}
+            "claims": [{**test(c), "failed": list(c["failed"])} for c in results.get("claims", [])],
+            "key_pair": [test(c) for c in results.get("key_pair", [])]}
 
 
 def ranking_tests_text(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
