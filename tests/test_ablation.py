@@ -111,12 +111,16 @@ TUNED = [("pregme-tuned", "pregme", {"preset": "paper", "position": {"alpha": (0
 def test_every_ablation_row_is_the_full_controller_with_one_switch(vehicle, presets):
     rows = ab.entries(presets)
     full = make_controller(rows[0].controller, vehicle, **rows[0].options).config
-    assert rows[0].label == "pregme" and ab.base_values(presets).tuned == bool(presets)
+    base = ab.base_values(presets)
+    assert rows[0].label == ("pregme-tuned-shipped" if presets else "pregme") == base.label
+    assert base.tuned == bool(presets)
+    # every variant carries its base's full label, so a row's name says which values it flies
+    assert all(r.label.startswith(base.label + "~") for r in rows[1:] if r.controller == "pregme")
     if presets:
         assert full.position.alpha == (0.5,) * 3 and full.position.K == (4.0,) * 3
     by_label = {r.label: r for r in rows}
     for suffix, (_, switch) in ABLATION_SWITCHES.items():
-        row = by_label[f"pregme~{suffix}"]
+        row = by_label[f"{base.label}~{suffix}"]
         cfg = make_controller(row.controller, vehicle, **row.options).config
         assert _fields_that_differ(full, cfg) == set(switch)
     # the registered rows of the paper's ablation are the same switches on the paper preset

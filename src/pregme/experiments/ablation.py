@@ -56,6 +56,7 @@ class Base:
     options: dict
     source: str
     tuned: bool
+    label: str = "pregme"  # the full controller's row; every variant's label starts with it
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ def base_values(presets=None) -> Base:
     if FULL in by:
         label, _, options = by[FULL]
         return Base(dict(options), f"the tuned preset `{distinct_label(label)}` (`pregme tune --controller pregme`, "
-                                   "shipped)", True)
+                                   "shipped)", True, distinct_label(label))
     return Base({}, "the defaults (paper preset): **no tuned `pregme` preset is shipped**, so the ablation "
                     "is not at equal tuning", False)
 
@@ -106,9 +107,9 @@ def entries(presets=None, base: Base | None = None) -> list[Entry]:
     from pregme.controllers.pregme import ABLATION_SWITCHES
 
     base = base or base_values(presets)
-    out = [Entry(FULL, "pregme", dict(base.options), "")]
-    for suffix, (part, switch) in ABLATION_SWITCHES.items():
-        out.append(Entry(f"{FULL}~{suffix}", "pregme", {**base.options, **switch}, part))
+    out = [Entry(base.label, "pregme", dict(base.options), "")]
+    for suffix, (part, switch) in ABLATION_SWITCHES.items():  # a variant carries its base's full label
+        out.append(Entry(f"{base.label}~{suffix}", "pregme", {**base.options, **switch}, part))
     by = _presets_by_controller(presets)
     for name in OWN_TUNED:
         if name in by:
@@ -151,6 +152,7 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
     full controller (None for the full one itself): pairs, median_diff_cm, change_pct (of the
     means), p, p_holm, significant. An overall row: label, part, pairs, failed, n, median_change_pct
     (the median paired ratio − 1), p, p_holm, significant."""
+    full_label = next((e.label for e in rows if not e.part), FULL) if rows else FULL
     data = per_seed(records)
     viol = per_seed(records, _violations)
     recs: dict[tuple[str, str], list[dict]] = {}
@@ -162,7 +164,7 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
     cells, tested = [], []
     pooled: dict[str, tuple[list, list]] = {}
     for sc in scenarios:
-        full = data.get((sc, FULL), {})
+        full = data.get((sc, full_label), {})
         for label in labels:
             by_seed = data.get((sc, label))
             if not by_seed:
@@ -176,7 +178,7 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
                     "violations_pct": _mean_pct(viol.get((sc, label), {}).values()),
                     "pairs": None, "median_diff_cm": None, "change_pct": None, "p": None, "p_holm": None,
                     "significant": None}
-            if label != FULL and full:
+            if label != full_label and full:
                 common = [s for s in seeds if s in full]
                 t = paired_test([by_seed[s] for s in common], [full[s] for s in common])
                 full_mean = bootstrap_mean_ci([full[s] for s in common]).mean if common else math.nan
@@ -192,14 +194,14 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
     _adjust(tested)
     overall = []
     for label in labels:
-        if label == FULL or label not in pooled:
+        if label == full_label or label not in pooled:
             continue
         a, b = pooled[label]
         t = paired_test(a, b)
         changed = [x for x in a if math.isfinite(x) and x != 0.0]
         mine = [c for c in cells if c["label"] == label]
         flights = [v for (sc, lbl), by_seed in viol.items() if lbl == label for v in by_seed.values()]
-        overall.append({"label": label, "part": parts.get(label, ""), "pairs": t.n,
+        overall.append({"label": label, "full": full_label, "part": parts.get(label, ""), "pairs": t.n,
                         "failed": sum(c["failed"] for c in mine), "n": sum(c["n"] for c in mine),
                         "no_value": {w: sum(c["no_value"][w] for c in mine) for w in mine[0]["no_value"]},
                         "median_change_pct": _finite(100.0 * (math.exp(t.median_diff) - 1.0))
@@ -211,10 +213,10 @@ def ablation_rows(records: Sequence[dict], rows: Sequence[Entry] | None = None) 
                         "p": _finite(t.p_value), "p_holm": None, "significant": None,
                         "smallest_possible_p": t.smallest_possible_p})
     _adjust(overall)
-    full_failed = sum(c["failed"] for c in cells if c["label"] == FULL)
-    full_viol = [v for (sc, lbl), by_seed in viol.items() if lbl == FULL for v in by_seed.values()]
+    full_failed = sum(c["failed"] for c in cells if c["label"] == full_label)
+    full_viol = [v for (sc, lbl), by_seed in viol.items() if lbl == full_label for v in by_seed.values()]
     return {"cells": cells, "overall": overall, "full_failed": full_failed, "full_violations_pct": _mean_pct(full_viol),
-            "full_n": sum(c["n"] for c in cells if c["label"] == FULL)}
+            "full_n": sum(c["n"] for c in cells if c["label"] == full_label), "full_label": full_label}
 
 
 def _finite(x: float) -> float | None:
@@ -251,7 +253,8 @@ def cells_markdown(result: dict) -> str:
     """Every cell as a long table (mean [95 % CI] where n allows, flights without a value and why,
     envelope violations, Δ against the full controller, p and Holm p over the table's cells where
     n allows), then what the seed count allows."""
-    lines = ["| scenario | row | mean cm [95 % CI] | failed / no value | envelope violations | vs pregme: median Δ cm | "
+    full = result.get("full_label", FULL)
+    lines = [f"| scenario | row | mean cm [95 % CI] | failed / no value | envelope violations | vs {full}: median Δ cm | "
              "change of mean | p | Holm p |", "|---|---|---|---|---|---|---|---|---|"]
     tested = [c for c in result["cells"] if c["p"] is not None]
     for c in result["cells"]:
@@ -264,7 +267,7 @@ def cells_markdown(result: dict) -> str:
         sig = "" if c["p_holm"] is None or pairs < MIN_N else (" **significant**" if c["significant"] else " n.s.")
         viol = "—" if c.get("violations_pct") is None else f"{c['violations_pct']:.2f} %"
         lines.append(f"| {c['scenario']} | {c['label']} | {ci} | {_outcome_text(c)} | {viol} | "
-                     f"{'' if c['label'] == FULL else _num(c['median_diff_cm'])} | {change} | {p_text(c['p'], pairs)} | "
+                     f"{'' if c['label'] == full else _num(c['median_diff_cm'])} | {change} | {p_text(c['p'], pairs)} | "
                      f"{p_text(c['p_holm'], pairs)}{sig} |")
     out = "\n".join(lines) + "\n"
     if tested:
@@ -310,7 +313,7 @@ def verdict(r: dict) -> str:
     direction = r.get("median_change_changed_pct")
     direction = r["median_change_pct"] if direction is None else direction
     if r.get("part", "").endswith(OWN_TUNED_PART):  # a whole controller at its own values, not one part
-        return f"{FULL} lower" if direction > 0 else f"{r['label']} lower"
+        return f"{r.get('full', FULL)} lower" if direction > 0 else f"{r['label']} lower"
     lost = f"; but {r['failed']} of {r['n']} flights failed without it" if r.get("failed") else ""
     return ("the part pays off (error higher without it)" if direction > 0
             else "the part costs (error lower without it)" + lost)

@@ -257,15 +257,22 @@ def results_json(results: dict) -> dict:
 
 def ranking_tests_text(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
     """The paired tests behind a ranking ``order`` (best first) of one scenario: each neighbour pair,
-    Wilcoxon over the seeds both flew, Holm-adjusted over the pairs; "" when fewer than two rows."""
+    Wilcoxon over the seeds both flew, Holm-adjusted over the pairs; "" when fewer than two rows; one
+    line instead of any test when the pairs are fewer than :data:`pregme.experiments.stats.MIN_N`."""
     per = _per_seed(records)
     pairs = [(a, b) for a, b in zip(order, order[1:]) if (scenario, a) in per and (scenario, b) in per]
     if not pairs:
         return ""
     tests = [_paired(per[(scenario, a)], per[(scenario, b)]) for a, b in pairs]
+    most = max(t.n for t in tests)
+    if most < stats.MIN_N:
+        return f"Paired tests: {stats.too_few_text(most)}."
     adjusted = stats.holm([t.p_value for t in tests])
     parts = []
     for (a, b), t, p in zip(pairs, tests, adjusted):
+        if t.n < stats.MIN_N:
+            parts.append(f"{a} vs {b}: n = {t.n}, no test")
+            continue
         verdict = "significant" if t.significant() and math.isfinite(p) and p < stats.ALPHA else "not significant"
         parts.append(f"{a} vs {b}: p = {p:.3g}, n = {t.n}, {verdict}")
     return ("Paired Wilcoxon signed-rank over seeds per neighbour pair, Holm-adjusted: " + "; ".join(parts) + ".")

@@ -357,19 +357,22 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
     elif versions and versions[0].endswith("+changes"):
         notes.append(f"**Uncommitted changes**: the trials ran on {versions[0]} (a work tree with changes "
                      "to src/ or cpp/).")
+    from pregme.experiments.compare import causes_text
+
     failed = [r for r in records if r["status"] != "OK"]
     if failed:
-        by = {}
+        by: dict[tuple[str, str], list[dict]] = {}
         for r in failed:
-            by.setdefault((r["spec"]["scenario"], r["spec"]["label"], r["status"]), []).append(r["spec"]["seed"])
-        notes.append("**Trials that did not fly to the end** (kept out of the statistics): " + "; ".join(
-            f"{s} / {lbl}: {st} (seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))})"
-            for (s, lbl, st), seeds in sorted(by.items())))
+            by.setdefault((r["spec"]["scenario"], r["spec"]["label"]), []).append(r)
+        notes.append("**Trials that did not fly to the end** (kept out of the statistics; the cause each trial "
+                     "measured): " + "; ".join(f"{s} / {lbl}: {causes_text(rs)}" for (s, lbl), rs in sorted(by.items())))
     for scenario in tables.TABLE1_SCENARIOS:
         rows = [r for r in table1_rows if r["scenario"] == scenario]
         ours = {r["controller"]: r["table_mean_cm"] for r in rows if math.isfinite(r["table_mean_cm"])}
         paper = {r["controller"]: r["paper_mean_cm"] for r in rows if math.isfinite(r["paper_mean_cm"])}
         common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
+        missing = [f"{r['controller']} ({tables.no_value_text(r)})" for r in rows
+                   if r["controller"] in tables.TABLE1_CONTROLLERS and r["controller"] not in ours]
         if len(common) < 2:
             continue
         agrees = same_order(ours, paper, common)
@@ -382,6 +385,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
                      f"{ranking_text({c: ours[c] for c in common})}; the paper "
                      f"{ranking_text({c: paper[c] for c in common})}. This {verdict}. "
                      f"Our error relative to the paper's: {scale}. "
+                     + (f"Not in this order, no number here: {', '.join(missing)}. " if missing else "")
                      + _ranking_tests(records, scenario, sorted(common, key=ours.get)))
         if "pregme" in ours and "baseline-3" in ours and \
                 abs(ours["pregme"] - ours["baseline-3"]) <= 0.01 * max(ours["pregme"], 1e-9):
@@ -652,7 +656,8 @@ def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
                        out_dir / "figures" / "ablation.png")
     own = [e for e in rows if e.part.endswith(ab.OWN_TUNED_PART)]
     text = "\n\n".join([
-        f"Each row is the full controller (`pregme` at {base.source}) with one part taken away and every other "
+        f"Each row is the full controller (`{base.label}`: `pregme` at {base.source}) with one part taken away and "
+        "every other "
         f"value kept; {len(flown)} scenarios ({', '.join(flown)}) × evaluation {_seeds(n_trials)}"
         + (", flights cut as the quick run's" if quick else ", full flights")
         + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "

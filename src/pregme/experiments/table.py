@@ -302,6 +302,13 @@ def _pm(mean, sd) -> str:
     return f"{_fmt(mean)} ± {_fmt(sd)}" if math.isfinite(mean) else "—"
 
 
+def no_value_text(row: dict) -> str:
+    """Why a Table I row has no number: "did not settle (2 of 2)", "failed (2 of 2)", "needs a full run"."""
+    if row["failed"] == row["trials"]:
+        return f"failed ({row['failed']} of {row['trials']})"
+    return _no_value(row)
+
+
 def _no_value(row: dict) -> str:
     """What a row without a steady or settled number says instead of a dash."""
     flew = row["trials"] - row["failed"]
