@@ -536,8 +536,8 @@ def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path,
             f"({', '.join(paper) or 'none'})" + (f" and {len(others)} beyond the paper ({', '.join(others)})"
                                                   if others else "")
             + f"; {plan.n_trials} trial{'s' if plan.n_trials > 1 else ''} per pair, evaluation {seeds}; vehicle "
-            f"{', '.join(_vehicles(records))}; {flights}; {len(records)} trials, "
-            f"sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
+            f"{', '.join(_vehicles(records))}; {flights}; "
+            f"experiments' sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
             f"Repeat: `{cmd}`.")
 
 

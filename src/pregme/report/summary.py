@@ -10,6 +10,7 @@ one place against it.
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 
@@ -113,14 +114,20 @@ def count_line(result: ReproduceResult) -> str:
             f"**{len(result.failures)} failed**, **{len(result.unsettled)} did not settle**.")
 
 
-def _grouped(outcomes: list[Outcome]) -> str:
-    """"px4 on cart 2 (tilt limit ×2)": per (label, scenario) the count and the causes."""
-    groups: dict[tuple[str, str], list[str]] = {}
+def _grouped(outcomes: list[Outcome], causes: bool = True) -> str:
+    """"px4 on cart 2 (tilt limit ×2)": per (label, scenario) the count and the causes; a variant
+    (``label~...``) is grouped under its base's label."""
+    groups: dict[tuple[str, str, str], list[str]] = {}
     for o in outcomes:
-        groups.setdefault((o.label, o.scenario), []).append(o.why.split(" at ")[0])
-    return "; ".join(f"{label} on {sc} {len(whys)} (" + ", ".join(
-        f"{w}" + (f" ×{k}" if k > 1 else "") for w, k in Counter(whys).items()) + ")"
-        for (label, sc), whys in groups.items())
+        base = o.label.split("~", 1)[0] + (" and its variants" if "~" in o.label else "")
+        groups.setdefault((o.part, base.replace(" and its variants", ""), o.scenario), []).append(
+            o.why.split(" at ")[0] if causes else o.label)
+    out = []
+    for (part, label, sc), whys in groups.items():
+        head = f"{label}{' (and variants)' if any('~' in w for w in whys) else ''} on {sc} {len(whys)}"
+        out.append(head + (" (" + ", ".join(f"{w}" + (f" ×{k}" if k > 1 else "") for w, k in Counter(whys).items())
+                           + ")" if causes else "") + f" [{part}]")
+    return "; ".join(out)
 
 
 def summary_markdown(result: ReproduceResult, links: str = "") -> str:
@@ -133,11 +140,13 @@ def summary_markdown(result: ReproduceResult, links: str = "") -> str:
                      f"{_and([r.scenario for r in result.ratios])}; the paper reports "
                      f"{_and([_x(r.paper) for r in result.ratios])} (Table I's statistics; below 1 beats PX4).")
     lines.append(count_line(result) + (f" Failed: {_grouped(result.failures)}." if result.failures else "")
-                 + (f" Did not settle: {_grouped(result.unsettled)}." if result.unsettled else ""))
+                 + (f" Did not settle: {_grouped(result.unsettled, causes=False)}." if result.unsettled else ""))
     if result.ablation:
         lines.append("**Ablation** (median change of the error without the part, over every scenario and seed): "
                      + "; ".join(f"{a.part or a.label} "
-                                 + ("—" if a.change_pct is None else f"{a.change_pct:+.1f} %") + f" ({a.verdict})"
+                                 + ("—" if a.change_pct is None else f"{a.change_pct:+.1f} %") + f" ({a.verdict}"
+                                 + ("; **against the paper's claim** that every part lowers the error"
+                                    if a.verdict.startswith("the part costs") else "") + ")"
                                  for a in result.ablation) + ".")
     if result.mismatch:
         lines.append("**Model error: where flights were lost**: " + "; ".join(
@@ -146,8 +155,9 @@ def summary_markdown(result: ReproduceResult, links: str = "") -> str:
         lines.append("**Model error**: no flight was lost at any size flown.")
     lines += [f"**{f.split(':', 1)[0]}**:{f.split(':', 1)[1]}" if ":" in f else f for f in result.findings]
     if result.quick:
-        lines.append("**Quick run**: few trials, flights cut (setpoint flies its whole settled window): indicative "
-                     f"only; no interval or test below n = 5. Full run: `{result.command.replace(' --quick', '')}`.")
+        full = re.sub(r"--trials \d+", "--trials 10", result.command.replace(" --quick", ""))
+        lines.append("**Quick run**: few trials, flights cut to 6 s of each scored window (setpoint: of its settled "
+                     f"window): indicative only; no interval or test below n = 5. Full run: `{full}`.")
     if links:
         lines.append(links)
     return "\n\n".join(lines) + "\n"
