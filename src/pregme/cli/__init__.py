@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
+import threading
 
 from pregme.errors import ConfigError
 
@@ -51,9 +54,22 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"pregme {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"pregme {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        return interrupted(args.command, err)
+
+
+def interrupted(command: str, err: KeyboardInterrupt) -> int:
+    """One line and the exit status 128 + the signal (130 for SIGINT, 143 for SIGTERM:
+    :class:`pregme.experiments.sweep.Interrupted`); a trial still running in a thread (``--backend
+    threads``) cannot be stopped and must not keep the process alive, so then the process ends here."""
+    signum = getattr(err, "signum", signal.SIGINT)
+    print(f"pregme {command}: interrupted ({signal.Signals(signum).name}); finished trials are stored, rerun "
+          "the same command to resume", file=sys.stderr)
+    if threading.active_count() > 1:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(128 + signum)
+    return 128 + signum
 
 
 if __name__ == "__main__":

@@ -30,7 +30,8 @@ import numpy as np
 
 from pregme.errors import ConfigError
 from pregme.experiments import table as tables
-from pregme.experiments.sweep import TrialSpec, load_record, load_series, make_specs, run_sweep, trial_dir
+from pregme.experiments.sweep import (TrialSpec, load_record, load_series, locks_output, make_specs, run_sweep,
+                                     trial_dir)
 from pregme.plotting import figures
 from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
 from pregme.report.summary import (AblationFinding, MismatchLimit, Outcome, PartCount, Ratio, ReproduceResult,
@@ -725,6 +726,7 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     return Section(MISMATCH_TITLE, text, figs), _stored(out_dir / "mismatch", specs), rows
 
 
+@locks_output  # one run per folder; SIGTERM/SIGINT stop it cleanly (experiments.sweep)
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
               backend: str = "process", workers: int | None = None, address: str | None = None,

@@ -21,18 +21,33 @@ killed at any moment leaves only complete trials behind; the next run of the sam
 them and runs only the missing ones. A stored trial whose settings (duration, controller
 options) differ from the requested one is never reused: the sweep stops with an error instead. A trial that diverges, crashes or raises is stored with
 its status and never stops the sweep.
+
+One sweep per folder, ended cleanly (:func:`output_lock`)
+--------------------------------------------------------
+A sweep holds ``<out>/.pregme-lock`` (its pid, host and start time) while it runs: a second sweep
+into the same folder stops at once with one line naming the folder and the holder's pid
+(:class:`~pregme.errors.ConfigError`, exit 2); a lock whose holder is gone is taken over with a
+note. While it holds the lock, SIGTERM and SIGINT raise :class:`Interrupted` in the main thread:
+the workers are stopped (their running trials are lost, every finished trial stays stored), the
+lock is released, and ``pregme`` exits with 128 + the signal number (143, 130). A rerun resumes.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import functools
+import inspect
 import json
 import math
 import multiprocessing
 import os
 import shutil
+import signal
+import socket
 import subprocess
+import sys
+import threading
 import time
 import traceback
 from collections import Counter
@@ -294,6 +309,122 @@ def _progress(total: int, initial: int, enabled: bool, desc: str):
                 dynamic_ncols=True)
 
 
+LOCK_NAME = ".pregme-lock"
+_held_locks: dict[Path, int] = {}  # lock path -> depth: a process may re-enter its own lock
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGINT arrived while a sweep ran (``signum``: which); a KeyboardInterrupt, so every
+    path that stops workers on Ctrl-C stops them for both."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = int(signum)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def _read_lock(path: Path) -> tuple[int, str, str] | None:
+    """(pid, host, since) of a lock file, None if it is gone or unreadable."""
+    try:
+        pid, host, since = path.read_text().split()[:3]
+        return int(pid), host, since
+    except (OSError, ValueError):
+        return None
+
+
+def _acquire(path: Path) -> None:
+    mine = f"{os.getpid()} {socket.gethostname()} {time.strftime('%Y-%m-%dT%H:%M:%S')}\n"
+    for _ in range(3):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _read_lock(path)
+            if holder is not None:
+                pid, host, since = holder
+                if host != socket.gethostname() or _pid_alive(pid):
+                    raise ConfigError(f"out={str(path.parent)!r} is in use by another sweep (pid {pid} on {host}, "
+                                      f"since {since}); wait for it to end or use another --out") from None
+                print(f"note: out={str(path.parent)!r}: the sweep that held it (pid {pid}, since {since}) is gone; "
+                      "taking it over", file=sys.stderr)
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+            continue
+        with os.fdopen(fd, "w") as f:
+            f.write(mine)
+        return
+    raise ConfigError(f"out={str(path.parent)!r}: its lock {LOCK_NAME} could not be taken; remove it if no "
+                      "sweep runs there")
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGTERM and SIGINT raise :class:`Interrupted` in the main thread (where their handlers are the
+    defaults), the previous handlers restored afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    for sig, default in ((signal.SIGTERM, signal.SIG_DFL), (signal.SIGINT, signal.default_int_handler)):
+        if signal.getsignal(sig) is default:
+            previous[sig] = signal.signal(sig, _raise_interrupted)
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def output_lock(out_dir: str | os.PathLike):
+    """Hold ``out_dir``'s lock (module docstring) for the block; re-entrant within one process."""
+    path = Path(out_dir).resolve() / LOCK_NAME
+    if path in _held_locks:
+        _held_locks[path] += 1
+        try:
+            yield
+        finally:
+            _held_locks[path] -= 1
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _acquire(path)
+    _held_locks[path] = 1
+    try:
+        with _signals_interrupt():
+            yield
+    finally:
+        del _held_locks[path]
+        holder = _read_lock(path)
+        if holder is not None and holder[0] == os.getpid():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+
+
+def locks_output(fn):
+    """Decorator: ``fn(..., out_dir, ...)`` runs holding :func:`output_lock` on its ``out_dir`` argument."""
+    sig = inspect.signature(fn)
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with output_lock(sig.bind(*args, **kwargs).arguments["out_dir"]):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+@locks_output
 def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
               trial_fn: Callable[[TrialSpec], Any] | None = None, backend: str = "process",
               workers: int | None = None, address: str | None = None, progress: bool = True,
