@@ -30,7 +30,7 @@ def main() -> None:
     p.add_argument("--out", default="results/ablation")
     args = p.parse_args()
     base = None if args.base == "shipped" else ab.Base(
-        {"preset": "tuned"}, "the hand-tuned `tuned` preset (`pregme-tuned`'s certified values; not the "
+        {"preset": "tuned"}, "the hand-tuned `tuned` preset (`pregme-checked`'s certified values; not the "
         "equal-budget tuner's)", False)
     presets = None
     if args.presets:

@@ -1,7 +1,7 @@
 """Issue 11's flight criteria: the PreGME presets over the six scenarios, seeds 0..N-1, both vehicles.
 
     nice -n 15 python benchmarks/certified_presets_flights.py --trials 20 --workers 2 \
-        [--controllers pregme pregme-tuned] [--vehicles paper q940] [--out results/i11-flights]
+        [--controllers pregme pregme-checked] [--vehicles paper q940] [--out results/i11-flights]
 
 Per controller, vehicle and scenario it prints the failed trials (any exit status but OK), the
 envelope violations (fraction of samples with some |e_i| >= rho_i, position and attitude, mean
@@ -62,7 +62,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--controllers", nargs="+", default=["pregme", "pregme-tuned"])
+    ap.add_argument("--controllers", nargs="+", default=["pregme", "pregme-checked"])
     ap.add_argument("--vehicles", nargs="+", default=["paper", "q940"])
     ap.add_argument("--scenarios", nargs="+", default=list(PAPER_SCENARIOS))
     ap.add_argument("--out", default="results/i11-flights")

@@ -1,7 +1,7 @@
 """Model error each PreGME preset tolerates on the non-MuJoCo rigid-body plant, and what the
 checker predicts.
 
-Usage: python benchmarks/checker_model_error.py [--vehicle paper] [--presets pregme pregme-tuned ...]
+Usage: python benchmarks/checker_model_error.py [--vehicle paper] [--presets pregme pregme-checked ...]
        python benchmarks/checker_model_error.py --simulator [--seeds 2] [--workers 2] [--presets ...]
 
 The controller is always told the vehicle's nominal numbers (50 ms motor lag on the paper
@@ -45,7 +45,7 @@ LAGS = (0.0, 0.025, 0.04, 0.05, 0.065, 0.08, 0.1)
 INERTIA = (0.25, 0.5, 1.0, 2.0, 4.0)
 COM_X = (0.0, 0.02, 0.05, 0.1)
 STEP = (0.8, -0.8, 0.8)
-CONFIGS = {"pregme": ("paper", {}), "pregme-tuned": ("tuned", {}), "baseline-2": ("paper", {"eso_compensation": False}),
+CONFIGS = {"pregme": ("paper", {}), "pregme-checked": ("tuned", {}), "baseline-2": ("paper", {"eso_compensation": False}),
            "baseline-3": ("paper", {"preset_trajectory": False}), "gme-linear": ("paper", {"observer_gain": "linear"})}
 
 

@@ -20,13 +20,13 @@ from pregme.sim.runner import run_trial
 
 VARIANTS = [
     ("pregme", {}),
-    ("pregme-tuned", {}),
+    ("pregme-checked", {}),
     ("baseline-2", {}),
     ("baseline-3", {}),
     ("gme-linear", {}),
     ("pregme", {"omega_d_feedforward": False}),
-    ("pregme-tuned", {"omega_d_feedforward": False}),
-    ("pregme-tuned", {"motor_model": True}),
+    ("pregme-checked", {"omega_d_feedforward": False}),
+    ("pregme-checked", {"motor_model": True}),
 ]
 SAT = STATUS_FLAGS["thrust_saturated"] | STATUS_FLAGS["torque_saturated"]
 

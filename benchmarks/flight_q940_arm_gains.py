@@ -34,7 +34,7 @@ def main() -> None:
 
     for label, loader in (("q940 table (SDF arm drive)", original), ("paper vehicle's arm drive", with_paper_drive)):
         mb.load_parameters = loader
-        for c in ("pregme", "pregme-tuned", "pregme-flight", "pregme-flight-latest", "px4"):
+        for c in ("pregme", "pregme-checked", "pregme-flight", "pregme-flight-latest", "px4"):
             r = run_trial("setpoint", c, seed=args.seed, vehicle="q940", duration_s=args.duration)
             print(f"{label:36s} {r.one_line()}")
     mb.load_parameters = original

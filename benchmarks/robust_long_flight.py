@@ -9,7 +9,7 @@ error (cm). "No drift" means these stay level from minute 1 to minute 10.
 
 Run::
 
-    python benchmarks/robust_long_flight.py [--minutes 10] [--controllers pregme pregme-tuned] [--seed 0]
+    python benchmarks/robust_long_flight.py [--minutes 10] [--controllers pregme pregme-checked] [--seed 0]
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def per_minute(series: dict, minutes: float) -> list[dict]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=10.0)
-    ap.add_argument("--controllers", nargs="+", default=["pregme", "pregme-tuned"])
+    ap.add_argument("--controllers", nargs="+", default=["pregme", "pregme-checked"])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sample-s", type=float, default=1.0, help="memory sampling period, s of wall time")
     ap.add_argument("--tracemalloc", action="store_true", help="also trace the Python heap (slower)")

@@ -37,7 +37,7 @@ native PID and lag make the bare step itself about 5 % slower (108k -> 102k step
 
 Measured (2026-12-17, shared 2-core machine under a load average of 10-15, ``--seconds 4 --repeat 5``,
 one run): the compiled loop 0.86-0.98x the bare ``mj_step`` (0.90-1.03x MuJoCo's own loop in one
-call) for pregme 0.89, pregme-tuned 0.91, px4 0.97, indi 0.98, pregme-flight 0.86, with sensors,
+call) for pregme 0.89, pregme-checked 0.91, px4 0.97, indi 0.98, pregme-flight 0.86, with sensors,
 estimator, truth at 100 Hz, stop checks and recording on; the Python runner in the same run 5.7,
 6.3, 15.0, 7.8, 6.7. The landed benchmark (before the compiled loop), same session: 6.2, 6.2,
 13.7, 8.2, 6.8 (the issue's quieter-machine numbers were 4.1 for pregme, 8.3 for px4).
@@ -93,7 +93,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", default="circle")
-    ap.add_argument("--controllers", nargs="*", default=["pregme", "pregme-tuned", "px4", "indi", "pregme-flight"],
+    ap.add_argument("--controllers", nargs="*", default=["pregme", "pregme-checked", "px4", "indi", "pregme-flight"],
                     help="registered controllers to time as well (skipped if they do not build)")
     args = ap.parse_args(argv)
 

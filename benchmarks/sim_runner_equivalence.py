@@ -28,7 +28,7 @@ import numpy as np
 from pregme.sim.runner import run_trial
 
 SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
-CPP_CONTROLLERS = ("pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear", "px4", "indi",
+CPP_CONTROLLERS = ("pregme", "pregme-checked", "baseline-2", "baseline-3", "gme-linear", "px4", "indi",
                    "pregme-flight", "pregme-flight-latest")
 
 

@@ -1,4 +1,4 @@
-"""The margins-guided search behind the ``tuned`` preset (``pregme-tuned``).
+"""The margins-guided search behind the ``tuned`` preset (``pregme-checked``).
 
 The extended checker (``pregme check-params``) is cheap where the flights are not: the linearised,
 discrete-time margins of one loop pair take a fraction of a second. So the preset is chosen on

@@ -38,7 +38,7 @@ def main() -> None:
         label = f"tuned eps_v={ev} eps_w={ew}"
         options = {"position": {"eps": [ev] * 3}, "attitude": {"eps": [ew] * 3}}
         certified[label] = certify(get_preset("tuned").replace(**options), info, vehicle_name="paper").ok
-        specs += [TrialSpec(s, "pregme-tuned", seed, label=label, controller_options=options)
+        specs += [TrialSpec(s, "pregme-checked", seed, label=label, controller_options=options)
                   for s, seed in itertools.product(tc.TRAINING_SCENARIOS, SEEDS)]
     tc.check_training_only(specs)
     rows: dict[str, dict] = {}

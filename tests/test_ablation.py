@@ -104,7 +104,7 @@ def _fields_that_differ(a, b) -> set[str]:
     return {f.name for f in dataclasses.fields(a) if getattr(a, f.name) != getattr(b, f.name)}
 
 
-TUNED = [("pregme-tuned", "pregme", {"preset": "paper", "position": {"alpha": (0.5,) * 3, "K": (4.0,) * 3}})]
+TUNED = [("pregme-checked", "pregme", {"preset": "paper", "position": {"alpha": (0.5,) * 3, "K": (4.0,) * 3}})]
 
 
 @pytest.mark.parametrize("presets", [[], TUNED])
@@ -112,7 +112,7 @@ def test_every_ablation_row_is_the_full_controller_with_one_switch(vehicle, pres
     rows = ab.entries(presets)
     full = make_controller(rows[0].controller, vehicle, **rows[0].options).config
     base = ab.base_values(presets)
-    assert rows[0].label == ("pregme-tuned-shipped" if presets else "pregme") == base.label
+    assert rows[0].label == ("pregme-checked-shipped" if presets else "pregme") == base.label
     assert base.tuned == bool(presets)
     # every variant carries its base's full label, so a row's name says which values it flies
     assert all(r.label.startswith(base.label + "~") for r in rows[1:] if r.controller == "pregme")
@@ -133,8 +133,8 @@ def test_a_shipped_variant_preset_is_its_own_row_and_labels_stay_distinct():
     presets = TUNED + [("gme-linear-tuned", "gme-linear", {"preset": "paper"})]
     rows = ab.entries(presets)
     assert [r.label for r in rows][-1] == "gme-linear-tuned" and rows[-1].controller == "gme-linear"
-    assert ab.distinct_label("pregme-tuned") == "pregme-tuned-shipped"  # the registered hand-tuned preset
-    assert "pregme-tuned-shipped" in ab.base_values(presets).source
+    assert ab.distinct_label("pregme-checked") == "pregme-checked-shipped"  # the registered hand-tuned preset
+    assert "pregme-checked-shipped" in ab.base_values(presets).source
     row = {"label": "gme-linear-tuned", "part": rows[-1].part, "pairs": 9, "changed_pairs": 9, "significant": True,
            "median_change_pct": -5.0, "median_change_changed_pct": -5.0, "smallest_possible_p": 0.004}
     assert ab.verdict(row) == "gme-linear-tuned lower"  # a whole controller, not a part taken away

@@ -34,7 +34,7 @@ CASES = [
     ("run-duration-zero", ["run", "setpoint", "--controller", "pregme", "--duration", "0"], {}, ["--duration", "0", "(0, 3600]"]),
     ("run-duration-nan", ["run", "setpoint", "--controller", "pregme", "--duration", "nan"], {}, ["--duration", "nan", "(0, 3600]"]),
     ("run-duration-long", ["run", "setpoint", "--controller", "pregme", "--duration", "1e9"], {}, ["--duration", "(0, 3600]"]),
-    ("run-controller", ["run", "setpoint", "--controller", "nope"], {}, ["controller", "'nope'", "pregme-tuned"]),
+    ("run-controller", ["run", "setpoint", "--controller", "nope"], {}, ["controller", "'nope'", "pregme-checked"]),
     ("run-scenario", ["run", "nope", "--controller", "pregme"], {}, ["scenario", "'nope'", "setpoint"]),
     ("run-scenario-file", ["run", "{tmp}/missing.toml", "--controller", "pregme"], {}, ["missing.toml", "no such file"]),
     ("run-vehicle", ["run", "setpoint", "--controller", "pregme", "--vehicle", "nope"], {}, ["vehicle", "'nope'", "paper"]),

@@ -9,14 +9,14 @@ first-order rotor lag, exact state), flown by the real core through the registry
    initial roll rate of 0.01 rad/s; stable if the attitude error's peak over 2-3 s is at most 0.9 of
    its peak over 1-2 s and the vehicle does not tip over: a growing or sustained oscillation, a
    saturated limit cycle included, is unstable). Measured: 0 disagreements of 24.
-2. Every shipped PreGME preset (pregme, pregme-tuned, baseline-2, baseline-3, gme-linear) at
+2. Every shipped PreGME preset (pregme, pregme-checked, baseline-2, baseline-3, gme-linear) at
    motor lags 0, 25, 50, 80 ms and both loop-rate layouts (40 cases): the same roll-rate kick at
    t = 0 (stability verdict over 0-3 s), then a 2 cm setpoint step at 3 s flown for 2 s: wherever
    the checker certifies the preset (Theorems 1-2, margins, feasibility of that step), the flight
    is stable and never leaves the envelopes; and the margins' stability verdict agrees with the
-   simulation everywhere. Measured with the presets of issue 11's day: certified only pregme-tuned at
+   simulation everywhere. Measured with the presets of issue 11's day: certified only pregme-checked at
    0 ms lag (both layouts), 0 disagreements of 40. With the re-derived (certified) tuned preset:
-   certified pregme-tuned at 0 ms (250 Hz layout), 25 ms and 50 ms (both layouts), no other preset
+   certified pregme-checked at 0 ms (250 Hz layout), 25 ms and 50 ms (both layouts), no other preset
    anywhere; every certified case stable and inside both envelopes; 0 disagreements of 40. The
    configurations are the registry's own (they follow the presets); the grid's base is pinned
    (``issue11_configs``).
@@ -38,7 +38,7 @@ LAYOUTS = (100.0, 250.0)
 KICK = (0.01, 0.0, 0.0)       # initial roll rate, rad/s: the transient perturbation
 GRID_SCALES = (0.5, 1.0, 2.0)
 GRID_DISAGREEMENTS = 0          # measured on the 24-case grid (stated in the docstring)
-SHIPPED = ("pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear")
+SHIPPED = ("pregme", "pregme-checked", "baseline-2", "baseline-3", "gme-linear")
 STEP = (0.02, -0.02, 0.02)   # small enough that its demand is feasible at lag 0 (the law's ω_d' spike)
 STEP_AT = 3.0                 # after the stability windows (1-2 s, 2-3 s after the kick at 0)
 PHYSICS_DT = 0.004            # one RK4 step per attitude tick (the lag is integrated exactly anyway)
@@ -54,7 +54,7 @@ def test_cross_validation_grid_gains_by_motor_lag():
         for lag in LAGS:
             for pos_hz in LAYOUTS:
                 predicted = is_stable(cfg, VEH, Timing(position_hz=pos_hz, motor_tau_s=lag))
-                f = fly("pregme-tuned", VEH, config=cfg, duration_s=3.0, position_hz=pos_hz, motor_tau_s=lag,
+                f = fly("pregme-checked", VEH, config=cfg, duration_s=3.0, position_hz=pos_hz, motor_tau_s=lag,
                         initial_omega_B=KICK, physics_dt=PHYSICS_DT)
                 rows.append((s, lag, pos_hz, predicted, simulated_stable(f)))
     disagree = [r for r in rows if r[3] != r[4]]
@@ -110,7 +110,7 @@ def test_inertia_error_tolerance_predicted_by_the_attitude_gain_margins():
     lo, hi = analyse_margins(cfg, VEH, Timing(motor_tau_s=0.0)).inertia_scale_range()
     assert 0.05 < lo < 0.1 and 3.0 < hi < 5.0
     for s, stable in ((0.8 * lo, False), (1.25 * lo, True), (0.8 * hi, True), (1.25 * hi, False)):
-        f = fly("pregme-tuned", VEH, config=cfg, duration_s=3.0, motor_tau_s=0.0, inertia_scale=s, initial_omega_B=KICK,
+        f = fly("pregme-checked", VEH, config=cfg, duration_s=3.0, motor_tau_s=0.0, inertia_scale=s, initial_omega_B=KICK,
                 physics_dt=PHYSICS_DT)
         assert simulated_stable(f) == stable, (s, lo, hi)
 
@@ -126,10 +126,10 @@ def test_certified_tuned_tolerates_the_predicted_plant_lag_and_inertia_ranges():
     assert 0.03 < lo < 0.06 and 2.0 < hi < 2.3, (lo, hi)
     for lag, inside in ((0.08, True), (0.125, False)):
         assert is_stable(cfg, VEH, Timing(motor_tau_s=lag, controller_motor_tau_s=0.05)) == inside, lag
-        f = fly("pregme-tuned", VEH, duration_s=3.0, motor_tau_s=lag, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
+        f = fly("pregme-checked", VEH, duration_s=3.0, motor_tau_s=lag, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
         assert simulated_stable(f) == inside, lag
     for s, inside in ((2.0, True), (3.5, False)):
-        f = fly("pregme-tuned", VEH, duration_s=3.0, inertia_scale=s, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
+        f = fly("pregme-checked", VEH, duration_s=3.0, inertia_scale=s, initial_omega_B=KICK, physics_dt=PHYSICS_DT)
         assert simulated_stable(f) == inside, s
 
 
@@ -141,12 +141,12 @@ def test_certified_tuned_in_the_simulator_inside_and_outside_the_tolerated_motor
     2.5x, where the checker already refuses: on lag the checker errs on the safe side.
     ``benchmarks/checker_model_error.py --simulator``."""
     from pregme.sim.runner import run_trial
-    inside = run_trial("setpoint", "pregme-tuned", seed=0, vehicle="paper:motor-tau=1.6")
+    inside = run_trial("setpoint", "pregme-checked", seed=0, vehicle="paper:motor-tau=1.6")
     assert inside.status.name == "OK" and inside.metrics["steady_mean_err_cm"] < 5.0, inside.one_line()
     assert inside.metrics["envelope_violation_frac"] == 0.0
-    outside = run_trial("setpoint", "pregme-tuned", seed=0, vehicle="paper:motor-tau=3")
+    outside = run_trial("setpoint", "pregme-checked", seed=0, vehicle="paper:motor-tau=3")
     steady = outside.metrics["steady_mean_err_cm"]
     assert outside.status.name != "OK" or steady is None or steady > 5.0, outside.one_line()
-    cfg = make_controller("pregme-tuned", VEH).config
+    cfg = make_controller("pregme-checked", VEH).config
     assert is_stable(cfg, VEH, Timing(motor_tau_s=0.08, controller_motor_tau_s=0.05))
     assert not is_stable(cfg, VEH, Timing(motor_tau_s=0.15, controller_motor_tau_s=0.05))

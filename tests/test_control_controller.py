@@ -238,7 +238,7 @@ def _sensors(p, q=(1.0, 0, 0, 0), mocap_new=True):
                       mocap_stamp=0.0, mocap_new=mocap_new)
 
 
-@pytest.mark.parametrize("name", ["pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear"])
+@pytest.mark.parametrize("name", ["pregme", "pregme-checked", "baseline-2", "baseline-3", "gme-linear"])
 def test_registered_adapters_implement_the_controller_protocol_and_log_internals(name):
     ctrl = make_controller(name, VEHICLE)
     assert isinstance(ctrl, Controller)
@@ -261,7 +261,7 @@ def test_adapter_options_select_ablations_rate_and_fields():
     assert make_controller("baseline-2", VEHICLE).config.eso_compensation is False
     assert make_controller("baseline-3", VEHICLE).config.preset_trajectory is False
     assert make_controller("gme-linear", VEHICLE).config.observer_gain == "linear"
-    assert make_controller("pregme-tuned", VEHICLE).config.name == "tuned"
+    assert make_controller("pregme-checked", VEHICLE).config.name == "tuned"
     c = make_controller("pregme", VEHICLE, rate_hz=500, position={"eps": 0.2})
     assert c.rate_hz == 500 and c.config.position.eps == (0.2, 0.2, 0.2)
     with pytest.raises(ConfigError, match="rate_hz"):

@@ -48,7 +48,7 @@ def test_coupling_frames_follow_the_core_on_the_rigid_body(roll_sign):
     veh = vehicle_info("paper")
     cfg = get_preset("tuned")
     force, torque = 0.4, roll_sign * 0.3   # each alone moves y by about 3 mm
-    f = fly("pregme-tuned", veh, duration_s=3.0, force_step_W=(0.0, force, 0.0), torque_step_B=(torque, 0.0, 0.0))
+    f = fly("pregme-checked", veh, duration_s=3.0, force_step_W=(0.0, force, 0.0), torque_step_B=(torque, 0.0, 0.0))
     m = axis_models(cfg, veh, Timing())["horizontal_y"]
     n = len(f.t)
     dv = np.full(n, force / veh.mass_total_kg)

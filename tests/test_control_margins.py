@@ -90,7 +90,7 @@ def test_model_follows_the_nonlinear_core_on_the_rigid_body_at_small_amplitude()
     veh = vehicle_info("paper")
     cfg = tuned_as_in_issue(motor_model=True)
     tau = 1e-3
-    f = fly("pregme-tuned", veh, config=cfg, duration_s=3.0, position_hz=100, torque_step_B=(tau, 0.0, 0.0))
+    f = fly("pregme-checked", veh, config=cfg, duration_s=3.0, position_hz=100, torque_step_B=(tau, 0.0, 0.0))
     m = axis_models(cfg, veh, Timing())["horizontal_y"]
     # generic tilt θ = −roll (v_y' = g·roll = −g θ), so a roll torque is −τ/I_xx on θ''
     _, X = m.simulate(3.0, "angular", -tau / veh.inertia_base_B[0, 0])
@@ -108,7 +108,7 @@ def test_model_follows_the_nonlinear_core_on_the_rigid_body_at_small_amplitude()
 def test_model_follows_the_core_on_every_axis(model, force, torque, compare):
     veh = vehicle_info("paper")
     cfg = tuned_as_in_issue(motor_model=True)
-    f = fly("pregme-tuned", veh, config=cfg, duration_s=2.0, force_step_W=force, torque_step_B=torque)
+    f = fly("pregme-checked", veh, config=cfg, duration_s=2.0, force_step_W=force, torque_step_B=torque)
     m = axis_models(cfg, veh, Timing())[model]
     if compare == "yaw":
         _, X = m.simulate(2.0, "angular", torque[2] / veh.inertia_base_B[2, 2])
@@ -131,7 +131,7 @@ def test_growth_rate_of_an_unstable_case_matches_the_simulation():
     timing = Timing(position_hz=250.0)
     rho = spectral_radius(axis_models(cfg, veh, timing)["horizontal_y"].monodromy())
     rate = math.log(rho) * 250.0  # 1/s
-    f = fly("pregme-tuned", veh, config=cfg, duration_s=3.0, position_hz=250, torque_step_B=(1e-3, 0.0, 0.0))
+    f = fly("pregme-checked", veh, config=cfg, duration_s=3.0, position_hz=250, torque_step_B=(1e-3, 0.0, 0.0))
     grown = math.log(f.peak(f.q_err_v, 2.0, 3.0) / f.peak(f.q_err_v, 1.0, 2.0))
     assert rate > 0
     assert grown == pytest.approx(rate, rel=0.25)

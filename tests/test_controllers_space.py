@@ -27,8 +27,8 @@ def vehicle_info(name="paper"):
 def test_the_controllers_of_the_benchmark_are_tunable():
     assert {"pregme", "gme-linear", "px4", "indi", "pregme-flight", "baseline-2", "baseline-3"} <= set(
         tunable_controllers())
-    with pytest.raises(ConfigError, match=r"controller='pregme-tuned' has no parameter space; valid: pregme"):
-        parameter_space("pregme-tuned")
+    with pytest.raises(ConfigError, match=r"controller='pregme-checked' has no parameter space; valid: pregme"):
+        parameter_space("pregme-checked")
     for name in tunable_controllers():
         assert parameter_space(name).controller == name
 
@@ -176,5 +176,5 @@ def test_cli_param_flies_the_value_and_bad_values_exit_2(tmp_path, capsys):
     assert err.count("\n") == 0 and "MPC_XY_P=5.0" in err and "[0.2, 2]" in err
     assert main(["run", "circle", "--controller", "indi", "--param", "k_pos_xy"]) == 2
     assert "must be NAME=VALUE" in capsys.readouterr().err
-    assert main(["run", "circle", "--controller", "pregme-tuned", "--param", "d=3"]) == 2
+    assert main(["run", "circle", "--controller", "pregme-checked", "--param", "d=3"]) == 2
     assert "has no parameter space" in capsys.readouterr().err

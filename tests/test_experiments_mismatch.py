@@ -23,9 +23,9 @@ def test_specs_cover_every_level_once_and_the_nominal_plant_once():
 
 
 def test_a_trial_flies_the_vehicle_its_label_names():
-    r = mm.mismatch_trial(TrialSpec("circle", "pregme-tuned", 0, label="pregme-tuned~payload=0.5", duration_s=0.2))
+    r = mm.mismatch_trial(TrialSpec("circle", "pregme-checked", 0, label="pregme-checked~payload=0.5", duration_s=0.2))
     assert r.info["vehicle"] == "paper:payload=0.5" and r.status.name == "OK"
-    r = mm.mismatch_trial(TrialSpec("circle", "pregme-tuned", 0, label="pregme-tuned~nominal", duration_s=0.2))
+    r = mm.mismatch_trial(TrialSpec("circle", "pregme-checked", 0, label="pregme-checked~nominal", duration_s=0.2))
     assert r.info["vehicle"] == "paper"
 
 
@@ -51,7 +51,7 @@ def test_rows_carry_mean_interval_failures_and_the_paired_test_against_nominal()
 
 
 def test_a_small_sweep_writes_its_table(tmp_path):
-    rows = mm.run_mismatch(tmp_path, controllers=["pregme-tuned"], scenarios=["setpoint"], n_trials=1,
+    rows = mm.run_mismatch(tmp_path, controllers=["pregme-checked"], scenarios=["setpoint"], n_trials=1,
                            settings=("payload",), duration_s=2.5, backend="serial", progress=False)
     assert [r["level"] for r in rows] == [0.0, 0.25, 0.5, 1.0]
     # 2.5 s ends before setpoint's settled window (8 s on): no value, and every row says why
@@ -92,10 +92,10 @@ def test_the_controller_on_a_mismatched_plant_is_told_the_nominal_numbers():
 
 
 def test_default_controllers_carry_the_shipped_presets_under_distinct_labels():
-    presets = [("pregme-tuned", "pregme", {"preset": "paper"}), ("px4-tuned", "px4", {})]
+    presets = [("pregme-checked", "pregme", {"preset": "paper"}), ("px4-tuned", "px4", {})]
     controllers = mm.default_controllers(presets)
     assert controllers[:len(mm.DEFAULT_CONTROLLERS)] == list(mm.DEFAULT_CONTROLLERS)
-    assert controllers[-2:] == [("pregme-tuned-shipped", "pregme", {"preset": "paper"}), ("px4-tuned", "px4", {})]
+    assert controllers[-2:] == [("pregme-checked-shipped", "pregme", {"preset": "paper"}), ("px4-tuned", "px4", {})]
     specs = mm.mismatch_specs(controllers, ["circle"], 1, settings=("payload",))
     assert len({s.key for s in specs}) == len(specs)  # no two rows share a label
 

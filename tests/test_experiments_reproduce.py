@@ -163,7 +163,7 @@ def _scored_like_the_runner(spec):
 def test_every_caption_names_the_window_this_run_scored(tmp_path):
     # The quick run scores 6 s: circle 5–11 s, setpoint its settled window 8–14 s (the scored window 2–14 s),
     # not the scenarios' full 5–21 s, 2–20 s.
-    extra = ["pregme-tuned", "indi"]
+    extra = ["pregme-checked", "indi"]
     report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("setpoint", "circle"), extra=extra,
                        trial_fn=_scored_like_the_runner, backend="serial", progress=False)
     windows = {r["scenario"]: tuple(r["window_s"]) for r in json.loads((tmp_path / "table1.json").read_text())}

@@ -145,7 +145,7 @@ def test_a_real_training_flight_is_scored_with_the_band(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["tune", "--controller", "pregme-tuned"], "controller='pregme-tuned' has no parameter space"),
+    (["tune", "--controller", "pregme-checked"], "controller='pregme-checked' has no parameter space"),
     (["tune", "--controller", "px4", "--sigma", "2"], "sigma0=2.0 is not valid"),
     (["tune", "--controller", "px4", "--iterations", "0"], "--iterations=0 is not valid"),
     (["tune", "--controller", "px4", "--population", "1"], "population=1 is not valid"),

@@ -22,7 +22,7 @@ HOVER = {"name": "hover_swing", "duration_s": DURATION, "start_p_W": [0.0, 0.0, 
          "arm": [{"t_s": 0.0, "profile": "fast_swing"}]}
 
 
-def fly(*faults, controller="pregme-tuned", seed=0, duration=DURATION):
+def fly(*faults, controller="pregme-checked", seed=0, duration=DURATION):
     data = dict(HOVER, duration_s=duration, segments=[{"kind": "hold", "duration_s": duration}])
     if faults:
         data["faults"] = [dict(f) for f in faults]
@@ -61,7 +61,7 @@ def test_stale_position_is_flagged_during_the_fault_only(kind):
 
 
 def test_a_long_dropout_ends_with_a_status_and_a_finite_command_for_every_pregme_variant():
-    for ctrl in ("pregme", "pregme-tuned", "baseline-2", "baseline-3"):
+    for ctrl in ("pregme", "pregme-checked", "baseline-2", "baseline-3"):
         r = fly({"kind": "mocap_dropout", "t_s": 1.0, "duration_s": 2.5}, controller=ctrl)
         assert r.status.name in ("OK", "FLYAWAY", "CRASHED", "DIVERGED"), ctrl  # never NAN
         assert np.all(np.isfinite(r.series["rotor_cmd"][1:])), ctrl

@@ -140,8 +140,8 @@ def test_an_unmodelled_payload_weighs_on_the_plant_and_shows_in_the_ground_truth
 
 
 def test_a_flight_with_model_error_differs_and_records_the_vehicle():
-    a = run_trial("circle", "pregme-tuned", seed=1, duration_s=2.0)
-    b = run_trial("circle", "pregme-tuned", seed=1, duration_s=2.0, vehicle="paper:payload=0.5:arm-mass=1.3")
+    a = run_trial("circle", "pregme-checked", seed=1, duration_s=2.0)
+    b = run_trial("circle", "pregme-checked", seed=1, duration_s=2.0, vehicle="paper:payload=0.5:arm-mass=1.3")
     assert a.status.name == b.status.name == "OK", b.message
     assert b.info["vehicle"] == "paper:payload=0.5:arm-mass=1.3"
     assert not np.array_equal(a.series["p"], b.series["p"])

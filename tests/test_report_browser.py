@@ -2,7 +2,7 @@
 
 Needs a Chromium-family browser (Debian: ``apt-get install chromium``; ``.ci/run`` installs it);
 without one these tests skip and say why. The sweep is real but small: setpoint only, the paper's
-four controllers and pregme-tuned, one trial each, the quick flight (8 s).
+four controllers and pregme-checked, one trial each, the quick flight (8 s).
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def test_report_of_a_real_sweep_reads_right_in_chromium(tmp_path):
     from pregme.experiments.reproduce import reproduce
 
     report = reproduce(tmp_path / "run", n_trials=1, quick=True, scenarios=("setpoint",),
-                       extra=("pregme-tuned",), workers=2, progress=False,
+                       extra=("pregme-checked",), workers=2, progress=False,
                        mismatch=False)  # its 96 flights: tests/test_ablation.py draws that section on synthetic ones
     _first_screen_shows_what_ran_the_headline_numbers_failures_and_links(report, tmp_path)
     _every_image_loads_and_the_console_stays_clean(report)

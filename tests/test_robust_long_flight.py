@@ -22,7 +22,7 @@ def _stats(series, window):
             100 * np.linalg.norm(series["err"][w], axis=1).mean())
 
 
-@pytest.mark.parametrize("controller", ["pregme-tuned"])
+@pytest.mark.parametrize("controller", ["pregme-checked"])
 def test_observers_do_not_drift_over_a_long_swinging_hover(controller):
     sc = parse_scenario({"name": "long_hover_swing", "duration_s": DURATION, "start_p_W": [0.0, 0.0, -2.5],
                          "segments": [{"kind": "hold", "duration_s": DURATION}],

@@ -25,7 +25,7 @@ def sensors(t, p, v=(0.0, 0.0, 0.0), *, stamp=None, mocap_new=True, mocap_valid=
                       mocap_new=mocap_new, mocap_valid=mocap_valid, imu_valid=imu_valid)
 
 
-def warm(name="pregme-tuned"):
+def warm(name="pregme-checked"):
     """An adapter after 0.4 s of a slowly creeping velocity (non-zero estimates)."""
     ctrl = make_controller(name, VEHICLE)
     ref = Reference(p_W=HOVER_P.copy())
@@ -38,7 +38,7 @@ def warm(name="pregme-tuned"):
     return ctrl, ref, t
 
 
-@pytest.mark.parametrize("name", ["pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear"])
+@pytest.mark.parametrize("name", ["pregme", "pregme-checked", "baseline-2", "baseline-3", "gme-linear"])
 def test_invalid_mocap_freezes_the_position_observer_and_raises_the_flag(name):
     ctrl, ref, t = warm(name)
     held = ctrl._ctrl.diagnostics()

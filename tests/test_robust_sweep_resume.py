@@ -35,7 +35,7 @@ kind = "imu_noise"
 t_s = 1.2
 duration_s = 0.3
 """
-CONTROLLERS = ["pregme", "pregme-tuned", "px4"]
+CONTROLLERS = ["pregme", "pregme-checked", "px4"]
 N_SEEDS = 5
 
 _SWEEP = """

@@ -40,7 +40,7 @@ def test_grab_scenario_grasps_an_unannounced_payload_mid_flight():
     (fault,) = sc.faults
     assert (fault.kind, fault.t_s, fault.magnitude) == ("payload_grab", 10.0, 0.5)
     assert sc.payload == "none" and sc.window == (5.0, 21.0)
-    r = run_trial("grab", "pregme-tuned", seed=0, duration_s=11.0)
+    r = run_trial("grab", "pregme-checked", seed=0, duration_s=11.0)
     assert r.status.name == "OK", r.message
     held = r.series["obj_shaker_held"] > 0.5
     assert not held[r.series["t"] < 9.99].any() and held[r.series["t"] >= 10.0].all()

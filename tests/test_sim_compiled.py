@@ -23,7 +23,7 @@ from pregme.scenarios.faults import parse_fault_spec
 from pregme.sim.runner import ExitStatus, run_trial
 
 SCENARIOS = ("setpoint", "circle", "figure8", "staff", "mixology", "cart")
-CPP_CONTROLLERS = ("pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear", "px4", "indi",
+CPP_CONTROLLERS = ("pregme", "pregme-checked", "baseline-2", "baseline-3", "gme-linear", "px4", "indi",
                    "pregme-flight", "pregme-flight-latest")
 #: Recorded only, from numpy matrix products in the Python runner (see the module docstring).
 BLAS_SERIES = {"tau", "delta_w", "ee_vel_rel", "ee_acc_rel", "T_cmd", "tau_cmd"}
@@ -99,7 +99,7 @@ def test_scripted_release_and_grasp_fly_the_same():
 
 @pytest.mark.parametrize("fault, controller", [
     ("mocap_dropout:0.1:0.1", "pregme"), ("latency_spike:0.1:0.2:0.1", "px4"), ("imu_noise:0.1:0.1:0.3", "indi"),
-    ("imu_dropout:0.1:0.05", "pregme-flight"), ("motor_loss:0.1:inf:0.3:2", "pregme-tuned"),
+    ("imu_dropout:0.1:0.05", "pregme-flight"), ("motor_loss:0.1:inf:0.3:2", "pregme-checked"),
     ("joint_stuck:0.1:inf::3", "px4"), ("payload_release:0.1", "indi"), ("payload_grab:0.1::0.5", "pregme"),
 ])
 def test_faults_in_flight_fly_the_same(fault, controller):

@@ -77,7 +77,7 @@ class TrialController {
   virtual void update(const Sensors& s, const Ref& r, double dt, Command& out) = 0;
 };
 
-/// pregme, pregme-tuned, baseline-2, baseline-3, gme-linear (controllers/pregme.py PreGMEAdapter).
+/// pregme, pregme-checked, baseline-2, baseline-3, gme-linear (controllers/pregme.py PreGMEAdapter).
 class PreGMETrial final : public TrialController {
  public:
   explicit PreGMETrial(PreGMEController<double>& c) : c_(c) {}

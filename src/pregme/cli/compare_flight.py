@@ -11,7 +11,7 @@ from pregme.experiments.flight_comparison import report_section_text, run_compar
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("compare-flight", help="paper vs public flight code: comparison table and ablations",
-                              description="Fly pregme, pregme-flight (both presets), pregme-tuned and px4 on "
+                              description="Fly pregme, pregme-flight (both presets), pregme-checked and px4 on "
                                           "the paper's vehicle and q940, plus one ablation per difference; "
                                           "write comparison.md.")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (resumable)")

@@ -28,7 +28,7 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (or threads) for --backend process/threads (default: the CPU count)")
     p.add_argument("--extra", nargs="*", default=None, metavar="CONTROLLER",
-                   help="controllers flown beside the paper's (default: pregme-tuned, every registered peer "
+                   help="controllers flown beside the paper's (default: pregme-checked, every registered peer "
                         "whose module exists and every shipped tuned preset, e.g. 'px4 (tuned)'); "
                         "'--extra' alone flies none")
     p.add_argument("--ulog", action="store_true",
@@ -45,7 +45,7 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
 
 #: Extra rows by default: the hand-picked preset and the peers beyond the paper, where they exist; the
 #: shipped tuned presets join them (:func:`_extras`).
-DEFAULT_EXTRAS = ("pregme-tuned", "pregme-flight", "pregme-flight-latest", "gme-linear", "indi", "geometric")
+DEFAULT_EXTRAS = ("pregme-checked", "pregme-flight", "pregme-flight-latest", "gme-linear", "indi", "geometric")
 
 
 def _extras(args) -> list:

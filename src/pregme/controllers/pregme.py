@@ -12,7 +12,7 @@ paper's fixed c). The options are documented in :class:`~pregme.control.PreGMECo
 Controllers
 -----------
 ``pregme``       the paper's preset (:data:`pregme.control.PRESETS` ``["paper"]``).
-``pregme-tuned`` the ``tuned`` preset, re-derived to pass the extended checker (``["tuned"]``); not the paper's.
+``pregme-checked`` the ``tuned`` preset, re-derived to pass the extended checker (``["tuned"]``); not the paper's.
 ``baseline-2``   paper preset, ESO compensation off (Δ̂ ≡ 0 in the laws).
 ``baseline-3``   paper preset, preset trajectory off (β ≡ 0), no thrust-vector limit (see its factory).
 ``gme-linear``   paper preset with fixed-gain linear ESOs ``g(e) = e/w``: the gain the variable
@@ -129,10 +129,10 @@ def make_pregme(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
     return _make(vehicle, "pregme", {}, options)
 
 
-def make_pregme_tuned(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
+def make_pregme_checked(vehicle: VehicleInfo, **options) -> PreGMEAdapter:
     """PreGME with the ``tuned`` preset (certified by the extended checker on both vehicles). Not the paper's."""
     options.setdefault("preset", "tuned")
-    return _make(vehicle, "pregme-tuned", {}, options)
+    return _make(vehicle, "pregme-checked", {}, options)
 
 
 def make_baseline_2(vehicle: VehicleInfo, **options) -> PreGMEAdapter:

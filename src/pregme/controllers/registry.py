@@ -30,8 +30,11 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         ControllerSpec("pregme", "pregme.controllers.pregme:make_pregme",
                        "PreGME with the paper's parameters (variable-gain ESOs, envelope, preset trajectory)",
                        "PreGME paper, Sections II-III", "pregme.controllers.pregme:PREGME_SPACE"),
-        ControllerSpec("pregme-tuned", "pregme.controllers.pregme:make_pregme_tuned",
-                       "PreGME with the 'tuned' preset, certified by the extended checker (not the paper's values)",
+        ControllerSpec("pregme-checked", "pregme.controllers.pregme:make_pregme_checked",
+                       "PreGME with the hand-derived preset 'tuned' (formerly `pregme-tuned`): gains, observers and "
+                       "ω_d filter chosen by hand so that the extended checker (`pregme check-params`: Theorems 1-2, "
+                       "margins, feasibility) passes on both vehicles; not the paper's values, and not the tuner's "
+                       "`pregme (tuned)`",
                        "PreGME paper, Sections II-III; preset 'tuned' in pregme.control.config"),
         ControllerSpec("baseline-2", "pregme.controllers.pregme:make_baseline_2",
                        "PreGME without ESO compensation (paper's Baseline II)",

@@ -81,8 +81,8 @@ def _presets_by_controller(presets) -> dict[str, tuple[str, str, dict]]:
 
 
 def distinct_label(label: str) -> str:
-    """A shipped preset's label, made distinct from every registered controller's name (the tuned
-    ``pregme`` preset is labelled ``pregme-tuned``, which is also the hand-tuned registered preset)."""
+    """A shipped preset's label, made distinct from every registered controller's name (a preset
+    labelled as a registered controller would otherwise share its rows)."""
     from pregme.controllers.registry import CONTROLLERS
 
     return f"{label}-shipped" if label in CONTROLLERS else label

@@ -34,7 +34,7 @@ from pregme.errors import ConfigError
 from pregme.scenarios.faults import FAULT_KINDS, Fault, make_fault
 
 STALE_BITS = (1 << 10) | (1 << 11)  # kPositionStale | kAttitudeStale (controller.hpp); the baselines' too
-DEFAULT_CONTROLLERS = ("pregme", "pregme-tuned", "baseline-2", "baseline-3", "gme-linear", "pregme-flight",
+DEFAULT_CONTROLLERS = ("pregme", "pregme-checked", "baseline-2", "baseline-3", "gme-linear", "pregme-flight",
                        "px4", "indi")
 
 

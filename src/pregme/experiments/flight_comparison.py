@@ -31,10 +31,10 @@ import numpy as np
 
 from pregme.errors import ConfigError
 
-COMPARISON_CONTROLLERS = ("pregme", "pregme-flight", "pregme-flight-latest", "pregme-tuned", "px4")
+COMPARISON_CONTROLLERS = ("pregme", "pregme-flight", "pregme-flight-latest", "pregme-checked", "px4")
 VEHICLES = ("paper", "q940")
 #: The readings whose Table I ordering against px4 is checked.
-READINGS = ("pregme", "pregme-flight", "pregme-flight-latest", "pregme-tuned")
+READINGS = ("pregme", "pregme-flight", "pregme-flight-latest", "pregme-checked")
 ABLATION_BASE = "pregme-flight"
 _PAPER_RATIO = {"setpoint": 2.35 / 5.54, "circle": 2.78 / 6.13, "figure8": 4.04 / 8.86}
 

@@ -36,7 +36,7 @@ LEVELS = {
     "com": (0.0, 0.01, 0.02, 0.04),
 }
 UNITS = {"payload": "kg", "arm-mass": "x", "base-inertia": "x", "motor-tau": "x", "com": "m"}
-DEFAULT_CONTROLLERS = ("pregme", "pregme-tuned", "gme-linear", "px4", "indi", "pregme-flight")
+DEFAULT_CONTROLLERS = ("pregme", "pregme-checked", "gme-linear", "px4", "indi", "pregme-flight")
 DEFAULT_SCENARIOS = ("circle", "setpoint")
 SEP = "~"  # label = <controller label>~<setting>=<level> (or ~nominal)
 

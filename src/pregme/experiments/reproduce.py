@@ -426,7 +426,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         "Table I was itself a simulation in the paper, but of a different simulator and vehicle model.",
         "**The paper preset's observers are slow**: read literally in SI units, its ESO parameters give a "
         "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
-        "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
+        "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-checked` "
         "(gains, observers and ω_d filter re-derived to pass the extended checker on both vehicles, "
         "`pregme.control.config`) and "
         "the rows `<controller> (tuned)` (our CMA-ES tuner, `pregme tune`) are ours, not the paper's.",

@@ -103,7 +103,7 @@ class TrialSpec:
     label : str
         Name under which the trial is stored and reported; defaults to ``controller``. Two specs
         with the same controller but different ``controller_options`` need different labels
-        (e.g. ``"pregme-tuned"`` = ``"pregme"`` with the tuned preset's options).
+        (e.g. ``"pregme-checked"`` = ``"pregme"`` with the tuned preset's options).
     duration_s : float or None
         Flight length in s; None = the scenario's own.
     controller_options : dict

@@ -152,7 +152,7 @@ CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
 
 def tuned_label(controller: str) -> str:
     """The row name of ``controller``'s tuned preset in every table, e.g. ``"px4 (tuned)"`` (the
-    registered ``pregme-tuned`` is a hand-picked preset, not this tuner's result)."""
+    registered ``pregme-checked`` is a hand-picked preset, not this tuner's result)."""
     return f"{controller} (tuned)"
 
 

@@ -30,7 +30,7 @@ from matplotlib.figure import Figure
 AXES = ("x", "y", "z")
 #: One colour per controller label, stable across figures (no two alike within a figure of ≤ 6).
 COLOURS = {"px4": "#d62728", "baseline-2": "#ff7f0e", "baseline-3": "#9467bd", "pregme": "#1f77b4",
-           "pregme-tuned": "#2ca02c", "pregme (tuned)": "#bcbd22", "pregme-flight": "#17becf",
+           "pregme-checked": "#2ca02c", "pregme (tuned)": "#bcbd22", "pregme-flight": "#17becf",
            "pregme-flight-latest": "#8c564b", "gme-linear": "#e377c2",
            "indi": "#7f7f7f", "geometric": "#393b79"}
 _FALLBACK = ("#393b79", "#637939", "#8c6d31", "#843c39")

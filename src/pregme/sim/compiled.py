@@ -29,7 +29,7 @@ scripted grasp and release, sensor outages from the sensor settings), the faults
 ``payload_grab`` and ``payload_release`` (the loop pauses inside the controller tick they act in,
 they act here in Python on the same plant, the tick goes on),
 every C++ controller
-(``pregme``, ``pregme-tuned``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
+(``pregme``, ``pregme-checked``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
 ``pregme-flight``, ``pregme-flight-latest``, with any options), both vehicles, any rates and
 recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
 controllers written in Python (or any object other than

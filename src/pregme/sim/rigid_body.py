@@ -201,7 +201,7 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
         torque_step_B=(0.0, 0.0, 0.0), torque_at_s: float = 0.0, force_step_W=(0.0, 0.0, 0.0),
         initial_omega_B=(0.0, 0.0, 0.0),
         physics_dt: float = 0.001, controller_vehicle: VehicleInfo | None = None, **options) -> RigidBodyFlight:
-    """Fly registry controller ``controller`` (e.g. ``"pregme-tuned"``; ``options`` go to its
+    """Fly registry controller ``controller`` (e.g. ``"pregme-checked"``; ``options`` go to its
     factory) on a :class:`RigidBodyPlant` of ``vehicle`` from hover at (0, 0, −2) m.
 
     The setpoint steps by ``step_W`` (m, NED) at ``step_at_s`` (a new manoeuvre); a constant body
