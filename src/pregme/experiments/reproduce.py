@@ -9,9 +9,10 @@ Layout of an output directory (nothing is written anywhere else)::
     <out>/videos/<scenario>.mp4                         with ``--videos``: one replayed flight each
     <out>/report.html                                   all of the above on one page, figures embedded
 
-The report's first screen says what ran and gives the result (:func:`run_line`,
-:func:`headline_markdown`); every caption names the window this run scored
-(:func:`pregme.experiments.table.scored_window`).
+The report's first screen says what ran (:func:`run_line`) and what it found: :func:`build_result`
+computes one :class:`pregme.report.summary.ReproduceResult` (also written as ``result.json``) and
+:func:`pregme.report.summary.summary_markdown` says it. Every caption names the window this run
+scored (:func:`pregme.experiments.table.scored_window`).
 Rerunning with the same options resumes: stored trials are reused, only missing ones run.
 """
 
@@ -477,7 +478,31 @@ def ablation_notes(records: Sequence[dict]) -> list[str]:
 
 TABLE1_TITLE = "Table I"
 EXPERIMENTS_TITLE = "Staff, mixology, cart (simulated here; real flights in the paper)"
-GLOSSARY_TITLE = "Glossary of controllers"
+GLOSSARY_TITLE = "Glossary: controllers and terms"
+#: Every term the report uses that is not plain English, defined once.
+TERMS = {
+    "`<controller> (tuned)`": "the controller at the parameters our tuner found (`pregme tune`, CMA-ES on training "
+                              "seeds); not the paper's values",
+    "`pregme-checked`": "the hand-derived preset (formerly named `pregme-tuned`): chosen by hand to pass the extended "
+                        "checker on both vehicles; not the tuner's `pregme (tuned)`",
+    "`<row>~<variant>`": "the row before `~` with one change: an ablation switch (`~no-eso`), or in the model-error "
+                         "sweep a plant that differs from the one the controller is told (`~payload=1`)",
+    "extended checker": "`pregme check-params` (`pregme.control.certify`): the paper's Theorems 1-2 plus stability "
+                        "margins and actuator feasibility of a configuration on a vehicle",
+    "certified": "passes the extended checker",
+    "settled window": "the fixed window every comparison scores on setpoint, the same for every controller: from "
+                      "6 s after the step (`settled_from_s` = 8 s) to the end of the flight",
+    "did not settle": "the error never entered the 5 cm band (ρ∞) on every axis: the flight has no settled "
+                      "value, in every table and test",
+    "entry time": "when the error first enters the 5 cm band; the paper's setpoint statistic starts there",
+    "failed": "the flight stopped early; its cause is measured by the simulator (tilt limit, missed grasp, hit the "
+              "ground, flew away, non-finite state)",
+    "missed grasp": "at a scripted grasp the gripper was more than 5 cm from the object's grasp point",
+    "circle-offset, figure8-offset": "circle and figure8 starting 0.3 m off the reference",
+    "grab": "circle with an unannounced payload grabbed in flight",
+    "Lemma's bound": "the paper's lower bound on the preset rate c (its Lemma), computed in `cpp/include/pregme/limits.hpp`",
+    "n < 5": "too few trials for an interval or a test: the report prints the mean alone",
+}
 DIFFERENCES_TITLE = "Where our results differ from the paper, and why"
 
 
@@ -489,8 +514,9 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
 
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
     names = list(CONTROLLERS) + [lbl for lbl in labels if lbl not in CONTROLLERS]
-    lines = ["Every table and figure names controllers by these labels; **flown in this run** marks those "
-             "flown here.", ""]
+    lines = ["**Terms**:", ""] + [f"- **{term}** — {text}." for term, text in TERMS.items()]
+    lines += ["", "**Controllers**: every table and figure names them by these labels; **flown in this run** marks "
+              "those flown here.", ""]
     for name in dict.fromkeys(names):
         flown = " **Flown in this run.**" if name in labels else ""
         paper = f" The paper's **{tables.PAPER_NAMES[name]}**." if name in tables.PAPER_NAMES else ""
@@ -540,76 +566,6 @@ def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path,
             f"{', '.join(_vehicles(records))}; {flights}; "
             f"experiments' sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
             f"Repeat: `{cmd}`.")
-
-
-def _and(parts: Sequence[str]) -> str:
-    return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else (parts[0] if parts else "")
-
-
-def _ratio_list(values: Sequence[float]) -> str:
-    return _and([f"{v:.2f}×" if math.isfinite(v) else "—" for v in values])
-
-
-def headline_markdown(t1_rows: Sequence[dict], records: Sequence[dict], sections: Sequence[Section], *,
-                      quick: bool) -> str:
-    """The first screen's result: two or three sentences with our and the paper's ratios to PX4,
-    the failures counted, and links to the details (Markdown)."""
-    by = {(r["scenario"], r["controller"]): r for r in t1_rows}
-    scenarios = list(dict.fromkeys(r["scenario"] for r in t1_rows))
-    lines = []
-    with_both = [s for s in scenarios if (s, "pregme") in by and (s, "px4") in by]
-    if with_both:
-        ours = [by[(s, "pregme")]["ratio_to_px4"] for s in with_both]
-        paper = [by[(s, "pregme")]["paper_ratio_to_px4"] for s in with_both]
-        text = (f"**Result.** PreGME with the paper's parameters (`pregme`) has {_ratio_list(ours)} the position "
-                f"error of PX4 (`px4`, the paper's Baseline I) on {_and(with_both)} here; the paper reports "
-                f"{_ratio_list(paper)}. ")
-        best = {}
-        for s in with_both:
-            # A controller that lost a trial is not named the best on the trials it kept.
-            cands = [r for r in t1_rows if r["scenario"] == s and math.isfinite(r["ratio_to_px4"]) and not r["failed"]]
-            if cands:
-                b = min(cands, key=lambda r: r["ratio_to_px4"])
-                best[s] = (b["controller"], b["ratio_to_px4"])
-        names = {b[0] for b in best.values()}
-        if len(names) == 1:
-            text += (f"The lowest error here (among controllers that lost no trial) is {names.pop()}'s on "
-                     f"{'all of them' if len(best) > 1 else with_both[0]} "
-                     f"({_ratio_list([b[1] for b in best.values()])} PX4's).")
-        elif best:
-            text += ("The lowest error here (among controllers that lost no trial): "
-                     + "; ".join(f"{s} {b[0]} ({b[1]:.2f}×)" for s, b in best.items()) + ".")
-        lines.append(text + " (Table I's statistic: the steady-state mean on setpoint, the mean over the scored "
-                            "window on the trajectories; ratios below 1 beat PX4.)")
-    else:
-        lines.append("**Result.** This run has no Table I scenario with both `pregme` and `px4`; the tables "
-                     "below give every number.")
-    failed = [r for r in records if r["status"] != "OK"]
-    if failed:
-        groups: dict[tuple[str, str], list[dict]] = {}
-        for r in failed:
-            groups.setdefault((tables.group([r]).popitem()[0]), []).append(r)
-        total = tables.group(records)
-        parts = [f"{lbl} on {s} {len(rs)} of {len(total[(s, lbl)])} "
-                 f"({', '.join(sorted({r['status'] for r in rs}))})" for (s, lbl), rs in groups.items()]
-        lines.append(f"**Failures: {len(failed)} of {len(records)} trials** did not fly to the end — "
-                     + "; ".join(parts) + ". They are counted in the tables and left out of the statistics "
-                     f"([details](#{anchor(DIFFERENCES_TITLE)})).")
-    else:
-        lines.append(f"**Failures: none** — all {len(records)} trials flew to the end.")
-    if quick:
-        lines.append(f"**Quick run**: few trials and {QUICK_SCORED_S:g} s scored per flight — indicative only; "
-                     "the paper's numbers are over ten full flights.")
-    titles = [sec.title for sec in sections]
-    links = [(TABLE1_TITLE, "Table I"), (tables.BEYOND_HEADING, "beyond the paper"),
-             (EXPERIMENTS_TITLE, "staff, mixology, cart"), (GLOSSARY_TITLE, "glossary of controllers"),
-             (next((t for t in titles if t.startswith("Scenario: ")), ""), "figures"),
-             (DIFFERENCES_TITLE, "**where we differ from the paper, and why**")]
-    present = set(titles) | ({tables.BEYOND_HEADING} if any(r["controller"] not in tables.TABLE1_CONTROLLERS
-                                                            for r in t1_rows) else set())
-    lines.append("**Details**: " + " · ".join(f"[{text}](#{anchor(title)})" for title, text in links
-                                               if title in present))
-    return "\n\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------------------------
