@@ -35,6 +35,7 @@ from pregme.experiments.sweep import (TrialSpec, load_record, load_series, locks
                                      trial_dir)
 from pregme.plotting import figures
 from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
+from pregme.report.text import TERMS, options_markdown, reproduction_markdown
 from pregme.report.summary import (AblationFinding, MismatchLimit, Outcome, PartCount, Ratio, ReproduceResult,
                                   summary_markdown)
 
@@ -479,30 +480,6 @@ def ablation_notes(records: Sequence[dict]) -> list[str]:
 TABLE1_TITLE = "Table I"
 EXPERIMENTS_TITLE = "Staff, mixology, cart (simulated here; real flights in the paper)"
 GLOSSARY_TITLE = "Glossary: controllers and terms"
-#: Every term the report uses that is not plain English, defined once.
-TERMS = {
-    "`<controller> (tuned)`": "the controller at the parameters our tuner found (`pregme tune`, CMA-ES on training "
-                              "seeds); not the paper's values",
-    "`pregme-checked`": "the hand-derived preset (formerly named `pregme-tuned`): chosen by hand to pass the extended "
-                        "checker on both vehicles; not the tuner's `pregme (tuned)`",
-    "`<row>~<variant>`": "the row before `~` with one change: an ablation switch (`~no-eso`), or in the model-error "
-                         "sweep a plant that differs from the one the controller is told (`~payload=1`)",
-    "extended checker": "`pregme check-params` (`pregme.control.certify`): the paper's Theorems 1-2 plus stability "
-                        "margins and actuator feasibility of a configuration on a vehicle",
-    "certified": "passes the extended checker",
-    "settled window": "the fixed window every comparison scores on setpoint, the same for every controller: from "
-                      "6 s after the step (`settled_from_s` = 8 s) to the end of the flight",
-    "did not settle": "the error never entered the 5 cm band (ρ∞) on every axis: the flight has no settled "
-                      "value, in every table and test",
-    "entry time": "when the error first enters the 5 cm band; the paper's setpoint statistic starts there",
-    "failed": "the flight stopped early; its cause is measured by the simulator (tilt limit, missed grasp, hit the "
-              "ground, flew away, non-finite state)",
-    "missed grasp": "at a scripted grasp the gripper was more than 5 cm from the object's grasp point",
-    "circle-offset, figure8-offset": "circle and figure8 starting 0.3 m off the reference",
-    "grab": "circle with an unannounced payload grabbed in flight",
-    "Lemma's bound": "the paper's lower bound on the preset rate c (its Lemma), computed in `cpp/include/pregme/limits.hpp`",
-    "n < 5": "too few trials for an interval or a test: the report prints the mean alone",
-}
 DIFFERENCES_TITLE = "Where our results differ from the paper, and why"
 
 
@@ -514,7 +491,7 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
 
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
     names = list(CONTROLLERS) + [lbl for lbl in labels if lbl not in CONTROLLERS]
-    lines = ["**Terms**:", ""] + [f"- **{term}** — {text}." for term, text in TERMS.items()]
+    lines = ["**Terms**:", ""] + [f"- **{term}** — {text}." for term, text in TERMS.items()]  # report.text
     lines += ["", "**Controllers**: every table and figure names them by these labels; **flown in this run** marks "
               "those flown here.", ""]
     for name in dict.fromkeys(names):
@@ -790,7 +767,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials,
                                                                      experiment_rows=ex_rows))))
-    sections.append(Section(REPRODUCE_TITLE, reproduction_markdown(plan, out_dir)))
+    sections.append(Section(REPRODUCE_TITLE, reproduction_markdown(plan.n_trials, plan.quick, out_dir)))
     result = build_result(plan, out_dir, parts, t1_rows, ab_result, mm_rows)
     (out_dir / "result.json").write_text(json.dumps(result.to_json(), indent=1))
     intro = run_line(plan, records, sweep_s, out_dir, embed=single_file)
@@ -878,58 +855,6 @@ def _links(sections: Sequence[Section]) -> str:
 
 OPTIONS_TITLE = "Controllers with options"
 REPRODUCE_TITLE = "How to reproduce this report"
-
-
-def options_markdown(configured: Sequence[tuple[str, str, dict]]) -> str:
-    """Each configured row's options as a table, numbers rounded to 4 significant digits (units as the
-    controller's config documents them: SI; PX4 parameters in PX4's own units)."""
-    lines = []
-    for label, name, opts in configured:
-        flat = _flatten(opts)
-        lines += [f"**{label}**: `{name}` with", "", "| option | value |", "|---|---|"]
-        lines += [f"| `{k}` | {_rounded(v)} |" for k, v in flat]
-        lines.append("")
-    lines.append("The rows `<controller> (tuned)` are results of `pregme tune` (CMA-ES on training seeds, see "
-                 "`pregme.experiments.tune_controller`), not presets of the paper. Units: SI (m, s, rad; gains in "
-                 "their SI units); `MPC_*`/`MC_*` are PX4 v1.13 parameters in PX4's units. Full precision: "
-                 "`presets/tuned/<controller>.json`.")
-    return "\n".join(lines)
-
-
-def _flatten(opts: dict, prefix: str = "") -> list[tuple[str, Any]]:
-    out: list[tuple[str, Any]] = []
-    for k, v in opts.items():
-        if isinstance(v, dict):
-            out += _flatten(v, f"{prefix}{k}.")
-        else:
-            out.append((f"{prefix}{k}", v))
-    return out
-
-
-def _rounded(v: Any) -> str:
-    if isinstance(v, bool) or v is None or isinstance(v, str):
-        return str(v)
-    if isinstance(v, (int, float)):
-        return f"{v:.4g}"
-    if isinstance(v, (list, tuple)):
-        vals = [_rounded(x) for x in v]
-        return vals[0] + " (each axis)" if len(set(vals)) == 1 and len(vals) > 1 else ", ".join(vals)
-    return str(v)
-
-
-def reproduction_markdown(plan: Plan, out_dir: Path) -> str:
-    """The exact commands behind this report and its parts."""
-    trials = f"--trials {plan.n_trials}"
-    return "\n".join([
-        "- Install (Python ≥ 3.11, a C++17 compiler, CMake): `pip install .` in a clone of the repository "
-        "(`pip install '.[test,tune]'` for the tests and the tuner).",
-        f"- This report: `pregme reproduce {trials}{' --quick' if plan.quick else ''} --out {out_dir}` (a rerun "
-        "resumes: stored trials are reused); the full run: `pregme reproduce --trials 10`.",
-        f"- The ablation alone: `python benchmarks/ablation_sweep.py {trials} --out OUT` (from a clone).",
-        f"- The model-error sweep alone: `pregme mismatch {trials} --out OUT`.",
-        "- A tuned preset: `pregme tune --controller NAME` (training seeds only; `--tuned FILE` flies it here).",
-        "- Every number of the first screen is in `result.json` beside this file.",
-    ])
 
 
 def _ranking_tests(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
