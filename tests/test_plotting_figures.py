@@ -158,3 +158,39 @@ def test_kernel_density_integrates_to_one_and_peaks_at_the_mode():
     assert grid[np.argmax(dens)] == pytest.approx(2.0, abs=0.15)
     # the peak of a normal density is 1/(sd*sqrt(2*pi)); smoothing lowers it a little
     assert 0.7 < dens.max() * 0.5 * np.sqrt(2 * np.pi) < 1.0
+
+
+def test_one_colour_per_controller_in_every_figure_and_tuned_rows_share_its_hue():
+    from pregme.plotting.figures import COLOURS, VARIANT_COLOURS, error_band, style, trajectory_top
+
+    def _series():
+        return synthetic_series("x", 0, 1.0)
+
+    names = list(COLOURS)
+    assert len(set(COLOURS.values()) | set(VARIANT_COLOURS.values())) == len(COLOURS) + len(VARIANT_COLOURS)
+    for name in names:
+        assert style(f"{name} (tuned)")["color"] == style(name)["color"]  # same hue ...
+        assert style(f"{name} (tuned)")["ls"] != style(name)["ls"]  # ... another line style
+    assert style("pregme-checked-shipped")["color"] == COLOURS["pregme-checked"]
+    # ablation variants differ from each other and from their base
+    variants = [style(f"pregme (tuned)~{v}")["color"] for v in VARIANT_COLOURS]
+    assert len(set(variants)) == len(variants) and COLOURS["pregme"] not in variants
+    # the colour is the name's, never the place in a figure: two figures with other orders agree
+    top = trajectory_top({"indi (tuned)": _series(), "px4": _series(), "gme-linear (tuned)": _series()}, "a")
+    err = error_band({"gme-linear (tuned)": [_series()], "indi (tuned)": [_series()], "px4": [_series()]},
+                     "b", envelope_from="px4")
+
+    def drawn(fig):
+        out = {}
+        for ax in fig.axes:
+            for line in ax.get_lines():
+                label = line.get_label().split(":")[0]
+                if not label.startswith("_"):
+                    out[label] = line.get_color()
+        return out
+
+    a, b = drawn(top), drawn(err)
+    common = set(a) & set(b)
+    assert {"px4", "indi (tuned)", "gme-linear (tuned)"} <= common
+    assert all(a[k] == b[k] for k in common)
+    assert len({a[k] for k in common}) == len(common)  # no two controllers alike (olive thrice before)

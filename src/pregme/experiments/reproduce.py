@@ -171,10 +171,14 @@ class Trial:
         return int(self.record["spec"]["seed"])
 
     def ending(self) -> str:
-        """How a failed trial ended, for legends ("DIVERGED at 3.2 s")."""
+        """How a failed trial ended, its measured cause, for legends ("tilt limit at 3.2 s, seed 1")."""
+        from pregme.experiments.compare import failure_cause
+
+        cause = failure_cause(self.record)
         t = self.series.get("t")
-        at = f" at {float(t[-1]):.1f} s" if t is not None and len(t) else ""
-        return f"{self.record['status']}{at}, seed {self.seed}"
+        if " at " not in cause and t is not None and len(t):
+            cause += f" at {float(t[-1]):.1f} s"
+        return f"{cause}, seed {self.seed}"
 
 
 def _groups_of_six(labels: Sequence[str], paper: Sequence[str]) -> list[tuple[str, list[str]]]:
@@ -211,14 +215,16 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
     paper = PAPER_CONTROLLERS.get(scenario, ())
     first = {k: v[0] for k, v in trials.items()}  # the first trial (lowest seed) of each, whatever its end
     ended = {k: t.ending() for k, t in first.items() if not t.ok}
-    failed = [f"{k} {t.ending()}" for k, v in trials.items() for t in v if not t.ok]
     main = "pregme" if "pregme" in ok else next(iter(ok), None)
     own = _scenario_attr(scenario, "duration_s")
     flown = max(float(t.series["t"][-1]) for v in trials.values() for t in v)
     cut = (f" **Flight cut** at {flown:.0f} s of the scenario's {float(own):g} s (quick run): only that part of "
            "the path is flown." if quick and own and flown < float(own) - 0.5 else "")
     title_cut = f" (cut: {flown:.0f} of {float(own):g} s)" if cut else ""
-    fail_note = (" Failed trials (not in the statistics): " + "; ".join(failed) + "." if failed else "")
+    def fail_note(labels) -> str:  # only the failures of the controllers drawn
+        mine = [f"{k} {t.ending()}" for k in labels for t in trials.get(k, []) if not t.ok]
+        return " Failed trials (not in the statistics): " + "; ".join(mine) + "." if mine else ""
+
     steady = scenario in tables.STEADY_STATE_SCENARIOS
     out: list[FigureRef] = []
     for suffix, labels in _groups_of_six(list(trials), paper):
@@ -248,8 +254,8 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
                                    envelope_from=env, window=window),
                 fig_dir / f"{scenario}-error{suffix}.png"),
                 f"{scenario}: position error per axis of {who}, {drawn}, and the envelope ±ρ(t) of {env}; " +
-                (f"grey: outside the {tables.window_text(window)}." if window else "") + fail_note))
-    if main is not None:
+                (f"grey: outside the {tables.window_text(window)}." if window else "") + fail_note(labels)))
+    if main is not None and figures.moving_joints(ok[main][0]):  # no empty panel where no joint moves
         out.append(FigureRef(figures.save(
             figures.joint_tracking(ok[main][0], PAPER_JOINTS.get(scenario),
                                    f"{scenario}: arm joints ({main}, first trial that flew to the end)"),
@@ -264,7 +270,7 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
                                         f"{'the steady state' if steady else tables.window_text(window)}"),
         fig_dir / f"{scenario}-raincloud.png"),
         f"{scenario}: distribution of ‖e‖ over the {what}, all trials that flew to the end (the samples of "
-        f"the tables' {'steady-state ' if steady else ''}statistic).{fail_note}"))
+        f"the tables' {'steady-state ' if steady else ''}statistic).{fail_note(list(ok))}"))
     with_eso = [k for k in ok if np.isfinite(np.asarray(ok[k][0].get("delta_hat_v", np.nan), float)).any()]
     eso_label = main if main in with_eso else (with_eso[0] if with_eso else None)
     if eso_label is not None:
@@ -635,8 +641,10 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     n_flights = len(controllers) * len(flown) * n * (1 + sum(len(lv) - 1 for lv in levels.values()))
     figs = [FigureRef(figures.save(figures.mismatch_curves(rows, sc, "Error against the size of the model error"),
                                    out_dir / "figures" / f"mismatch-{sc}.png"),
-                      f"{sc}: mean error (band: 95 % BCa interval) of every controller against the size of each "
-                      "mismatch; the first point of each panel is the nominal plant; × n/m: flights lost.", wide=True)
+                      f"{sc}: mean error of every controller against the size of each mismatch"
+                      + (" (band: 95 % BCa interval)" if n >= 5 else f" (n = {n}: no interval)")
+                      + "; the first point of each panel is the nominal plant; × n/m: flights lost; at most six "
+                      "controllers per row; solid: defaults, dashed: tuned (same hue as its controller).", wide=True)
             for sc in flown]
     sizes = "; ".join(f"{s} {', '.join(f'{v:g}' for v in lv)} {mm.UNITS[s]}".replace(" x", " × nominal")
                       for s, lv in levels.items())

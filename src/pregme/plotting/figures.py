@@ -28,22 +28,47 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 AXES = ("x", "y", "z")
-#: One colour per controller label, stable across figures (no two alike within a figure of ≤ 6).
+#: One colour per controller, keyed by its name, the same in every figure (:func:`style`). A tuned
+#: row (``"px4 (tuned)"``, a shipped ``"-shipped"`` preset) shares its controller's hue, dashed.
 COLOURS = {"px4": "#d62728", "baseline-2": "#ff7f0e", "baseline-3": "#9467bd", "pregme": "#1f77b4",
-           "pregme-checked": "#2ca02c", "pregme (tuned)": "#bcbd22", "pregme-flight": "#17becf",
+           "pregme-checked": "#2ca02c", "pregme-flight": "#17becf",
            "pregme-flight-latest": "#8c564b", "gme-linear": "#e377c2",
            "indi": "#7f7f7f", "geometric": "#393b79"}
-_FALLBACK = ("#393b79", "#637939", "#8c6d31", "#843c39")
+#: One colour per one-switch variant (``<row>~<switch>``), so the ablation's rows differ in hue too.
+VARIANT_COLOURS = {"linear-gain": "#bcbd22", "no-preset": "#637939", "no-eso": "#843c39",
+                   "no-envelope": "#8c6d31", "commanded-input": "#e7969c", "fixed-c": "#5254a3"}
+#: Colours of labels outside both tables, picked by a hash of the name (stable across figures).
+_FALLBACK = ("#7b4173", "#3182bd", "#e6550d", "#31a354")
+TUNED_SUFFIXES = (" (tuned)", "-shipped")
 _DPI = 100
+#: Most series drawn in one axes (more go into another row or figure).
+MAX_SERIES = 6
 #: Fewest trials for which a mean ± SD band is drawn (below it: one line per trial).
 MIN_BAND_TRIALS = 5
 #: A joint whose desired angle spans less than this (rad) is idle and left out of joint plots.
 IDLE_JOINT_RAD = 1e-3
 
 
+def style(label: str) -> dict:
+    """``{"color", "ls"}`` of a row, keyed by its name alone (never by its place in a figure): its
+    controller's colour, or its switch's for a variant ``<row>~<switch>``; dashed for a tuned row."""
+    import zlib
+
+    base, _, variant = label.partition("~")
+    tuned = base.endswith(TUNED_SUFFIXES)
+    for suffix in TUNED_SUFFIXES:
+        base = base.removesuffix(suffix)
+    switch = variant.split("=", 1)[0]
+    if switch in VARIANT_COLOURS:
+        c = VARIANT_COLOURS[switch]
+    else:
+        c = COLOURS.get(base) or _FALLBACK[zlib.crc32(base.encode()) % len(_FALLBACK)]
+    return {"color": c, "ls": "--" if tuned else "-"}
+
+
 def colour(label: str, index: int = 0) -> str:
-    """The colour of ``label`` (a fixed palette for known controllers)."""
-    return COLOURS.get(label, _FALLBACK[index % len(_FALLBACK)])
+    """The colour of ``label`` (:func:`style`; ``index`` is ignored: a colour never depends on the order)."""
+    return style(label)["color"]
 
 
 def _new(figsize) -> Figure:
@@ -93,7 +118,7 @@ def _palette() -> np.ndarray:
 
     shade = rgb("#e0e0e0")
     entries = [np.full(3, 255.0)]
-    for c in [rgb(h) for h in dict.fromkeys([*COLOURS.values(), *_FALLBACK])]:
+    for c in [rgb(h) for h in dict.fromkeys([*COLOURS.values(), *VARIANT_COLOURS.values(), *_FALLBACK])]:
         entries += [t * c + (1.0 - t) * 255.0 for t in (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.1)]
         entries += [0.5 * c + 0.5 * shade, 0.6 * c]
     entries += [np.full(3, g) for g in np.linspace(0.0, 255.0, 48)]
@@ -136,7 +161,7 @@ def trajectory_top(runs: Mapping[str, dict], title: str = "Top view",
     ax.plot(ref[:, 1], ref[:, 0], "k--", lw=1.2, label="reference")
     for i, (label, s) in enumerate(runs.items()):
         c = colour(label, i)
-        ax.plot(s["p"][:, 1], s["p"][:, 0], color=c, lw=1.0,
+        ax.plot(s["p"][:, 1], s["p"][:, 0], color=c, ls=style(label)["ls"], lw=1.0,
                 label=label + (f" ({ended[label]}, ×)" if label in ended else ""))
         if label in ended:
             _end_marker(ax, (s["p"][:, 1], s["p"][:, 0]), c)
@@ -175,7 +200,7 @@ def trajectory_3d(runs: Mapping[str, dict], title: str = "Trajectory",
     for i, (label, s) in enumerate(runs.items()):
         c = colour(label, i)
         p = s["p"]
-        ax.plot(p[:, 0], p[:, 1], -p[:, 2], color=c, lw=1.0,
+        ax.plot(p[:, 0], p[:, 1], -p[:, 2], color=c, ls=style(label)["ls"], lw=1.0,
                 label=label + (f" ({ended[label]}, ×)" if label in ended else ""))
         if label in ended:
             _end_marker(ax, (p[:, 0], p[:, 1], -p[:, 2]), c)
@@ -258,13 +283,14 @@ def error_band(runs: Mapping[str, Sequence[dict]], title: str = "Position error"
         if len(trials) >= MIN_BAND_TRIALS:
             mean, sd = _nanstats(100.0 * err)
             for k, ax in enumerate(axes):
-                ax.plot(t, mean[:, k], color=c, lw=1.0, label=f"{label}: mean ± SD, n={len(trials)}")
+                ax.plot(t, mean[:, k], color=c, ls=style(label)["ls"], lw=1.0,
+                        label=f"{label}: mean ± SD, n={len(trials)}")
                 ax.fill_between(t, mean[:, k] - sd[:, k], mean[:, k] + sd[:, k], color=c, alpha=0.2, lw=0)
         else:
             for j, trial in enumerate(trials):
                 e = 100.0 * np.asarray(trial["err"], dtype=float)
                 for k, ax in enumerate(axes):
-                    ax.plot(trial["t"], e[:, k], color=c, lw=0.8, alpha=0.85,
+                    ax.plot(trial["t"], e[:, k], color=c, ls=style(label)["ls"], lw=0.8, alpha=0.85,
                             label=(f"{label}: {len(trials)} trial{'s' if len(trials) > 1 else ''}"
                                    if j == 0 else None))
     if envelope is not None:
@@ -505,9 +531,19 @@ def mismatch_curves(rows: Sequence[Mapping], scenario: str, title: str = "Model 
     (only ``scenario`` is drawn)."""
     rows = [r for r in rows if r["scenario"] == scenario]
     settings = list(dict.fromkeys(r["setting"] for r in rows))
-    labels = list(dict.fromkeys(r["controller"] for r in rows))
-    fig = _new((3.2 * max(len(settings), 1) + 2.2, 3.4))
-    axes = fig.subplots(1, max(len(settings), 1), squeeze=False, sharey=True)[0]
+    every = list(dict.fromkeys(r["controller"] for r in rows))
+    groups = [every[i:i + MAX_SERIES] for i in range(0, len(every), MAX_SERIES)] or [[]]
+    fig = _new((2.7 * max(len(settings), 1) + 2.4, 2.9 * len(groups) + 0.4))
+    grid = fig.subplots(len(groups), max(len(settings), 1), squeeze=False, sharey=True)
+    for axes, labels in zip(grid, groups):
+        _mismatch_row(axes, rows, settings, labels, scenario)
+    fig.suptitle(f"{title} ({scenario}; × n/m: failed flights of m at that size; at most {MAX_SERIES} "
+                 "controllers per panel)", fontsize=10)
+    return fig
+
+
+def _mismatch_row(axes, rows, settings, labels, scenario) -> None:
+    """One row of :func:`mismatch_curves`: a panel per setting, the controllers ``labels``, a legend on the right."""
     for ax, setting in zip(axes, settings):
         mine = [r for r in rows if r["setting"] == setting]
         for j, label in enumerate(labels):
@@ -519,8 +555,9 @@ def mismatch_curves(rows: Sequence[Mapping], scenario: str, title: str = "Model 
             y = np.array([p[1]["mean_cm"] if p[1]["mean_cm"] is not None else np.nan for p in pts], dtype=float)
             lo = np.array([p[1]["ci_low_cm"] if p[1]["ci_low_cm"] is not None else np.nan for p in pts], float)
             hi = np.array([p[1]["ci_high_cm"] if p[1]["ci_high_cm"] is not None else np.nan for p in pts], float)
-            ax.plot(x, y, "-o", color=c, ms=3.5, lw=1.2, label=label)
-            band = np.isfinite(lo) & np.isfinite(hi)
+            ax.plot(x, y, marker="o", color=c, ls=style(label)["ls"], ms=3.5, lw=1.2, label=label)
+            enough = np.array([p[1]["n"] - p[1]["failed"] >= MIN_BAND_TRIALS for p in pts])
+            band = np.isfinite(lo) & np.isfinite(hi) & enough  # an interval only where the tables print one
             if band.any():
                 ax.fill_between(x[band], lo[band], hi[band], color=c, alpha=0.2, lw=0)
             for xi, p in zip(x, pts):
@@ -535,6 +572,6 @@ def mismatch_curves(rows: Sequence[Mapping], scenario: str, title: str = "Model 
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
     axes[0].set_ylabel(f"{scenario}: mean error (cm, log)", fontsize=9)
-    fig.suptitle(f"{title} ({scenario}; × n/m: failed flights of m at that size)", fontsize=10)
-    _legend_right(fig, axes[0])
-    return fig
+    handles, names = axes[0].get_legend_handles_labels()
+    if handles:
+        axes[-1].legend(handles, names, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
