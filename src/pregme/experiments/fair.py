@@ -234,10 +234,12 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
                 + [dict(c, family=f"{CLAIM_CONTROLLER} (tuned) vs the others") for c in results.get("claims", [])]
                 + [dict(c, family="tuned vs its defaults") for c in results["vs_default"]]
                 + [dict(c, family="pregme vs px4") for c in results.get("key_pair", [])])
+    table = tests_markdown(families)
+    fold = table.startswith("|")  # the report folds the long table (report.html's +++); one line stays open
     lines += ["", "**Paired tests** (Wilcoxon signed-rank over the seeds where both flew; Holm-adjusted within each "
               "family and scenario; flights without a value are left out of the pairs and counted in the table "
-              "above). `pregme vs px4`: the paper's key pair, each at its defaults, in every scenario.", "",
-              tests_markdown(families)]
+              "above). `pregme vs px4`: the paper's key pair, each at its defaults, in every scenario.", ""]
+    lines += (["+++ Every paired test (Holm-adjusted p)", "", table, "+++"] if fold else [table])
     return "\n".join(lines) + "\n"
 
 

@@ -483,7 +483,7 @@ def ablation_notes(records: Sequence[dict]) -> list[str]:
 # ----------------------------------------------------------------------------------------------
 
 
-TABLE1_TITLE = "Table I"
+TABLE1_TITLE = "Table I (the paper's simulation)"
 EXPERIMENTS_TITLE = "Staff, mixology, cart (simulated here; real flights in the paper)"
 GLOSSARY_TITLE = "Glossary: controllers and terms"
 DIFFERENCES_TITLE = "Where our results differ from the paper, and why"
@@ -611,8 +611,10 @@ def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
         "the flights are identical.",
         ab.overall_markdown(result),
         "\n".join(f"- {line}" for line in ab.summary_sentences(result, base)),
-        "### Every scenario",
-        ab.cells_markdown(result) + "\nFiles: `ablation/ablation.md`, `ablation/ablation.json`.",
+        "+++ Every scenario and row (the cells behind the pooled rows)",
+        ab.cells_markdown(result),
+        "+++",
+        "Files: `ablation/ablation.md`, `ablation/ablation.json`.",
     ])
     caption = ("Mean error of each variant over the full controller's, per scenario, and the pooled median (bottom); "
                "filled: Holm-adjusted p < 0.05, hollow: not significant; × n failed: flights the variant lost there.")
@@ -729,11 +731,14 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                                 address=address, trial_fn=trial_fn, progress=progress)
     sections = []
     if t1_rows:
-        sections.append(Section(TABLE1_TITLE, t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
+        text = t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."
+        text = _fold(_fold(text, tables.BEYOND_HEADING, "The other controllers, the same statistics"),
+                     "More statistics", "More statistics of the same trials (whole window, envelope, observers)")
+        sections.append(Section(TABLE1_TITLE, text))
     if ex_rows:
         sections.append(Section(EXPERIMENTS_TITLE, ex_md + "\nFiles: `experiments.md`, `.csv`, `.json`."))
     labels = list(dict.fromkeys(r["spec"]["label"] for r in records + fair_records))
-    sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra)))
+    sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra), folded=True))
     by_scenario = tables.group(records)
     for scenario in plan.scenarios:
         recs = [r for (s, _), rs in by_scenario.items() if s == scenario for r in rs]
@@ -782,6 +787,17 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
     summary = summary_markdown(result, _links(sections))
     return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro,
                         summary, embed=single_file)
+
+
+def _fold(text: str, heading: str, summary: str) -> str:
+    """``text`` with its sub-section ``### <heading>...`` (to the next ``### `` or the end) folded
+    under ``summary`` (report.html's ``+++``: a closed <details>); unchanged when it has none."""
+    lines = text.split("\n")
+    start = next((i for i, ln in enumerate(lines) if ln.startswith(f"### {heading}")), None)
+    if start is None:
+        return text
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith(("### ", "Files:"))), len(lines))
+    return "\n".join(lines[:start] + [f"+++ {summary}"] + lines[start:end] + ["+++"] + lines[end:])
 
 
 def _elsewhere(scenario: str, recs: Sequence[dict], fair_records: Sequence[dict]) -> str:
@@ -895,7 +911,7 @@ def fair_benchmark_section(out_dir: Path, plan: Plan, extra: Sequence[Controller
                         progress=progress, desc="fair benchmark")
     results = fair.fair_results(records, extra, scenarios)
     text = fair.fair_markdown(results, n_trials=plan.n_trials, quick=plan.quick)
-    (out_dir / "fair.md").write_text(text)
+    (out_dir / "fair.md").write_text("\n".join(ln for ln in text.split("\n") if not ln.startswith("+++")))
     (out_dir / "fair.json").write_text(json.dumps(fair.results_json(results), indent=1))
     return Section(FAIR_TITLE, text + "\nFiles: `fair.md`, `fair.json`."), records
 

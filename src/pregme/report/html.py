@@ -2,7 +2,8 @@ r"""One self-contained HTML page: a first screen, then sections of text, tables 
 
 Text is given in a small Markdown subset (paragraphs, ``- `` lists, ``### `` sub-headings, pipe
 tables with ``\|`` for a literal bar in a cell, ``**bold**``, ```code```, ``[text](#anchor)``
-links), converted here so the report needs no extra dependency. Table cells that hold numbers are
+links, and ``+++ Title`` ... ``+++`` lines around a part folded under a ``<details>`` that the
+reader opens), converted here so the report needs no extra dependency. Table cells that hold numbers are
 right-aligned; a paragraph that starts "How to read this table" is set as a note.
 
 Figures are embedded in the page as PNG data (the default), so ``report.html`` alone can be mailed
@@ -95,7 +96,11 @@ def markdown_to_html(text: str) -> str:
         if not line.strip():
             i += 1
             continue
-        if line.startswith("### "):
+        if line.startswith("+++"):  # a folded part: closed until the reader opens it
+            title = line[3:].strip()
+            blocks.append(f"<details><summary>{_inline(title)}</summary>" if title else "</details>")
+            i += 1
+        elif line.startswith("### "):
             blocks.append(f"<h3 id='{anchor(line[4:])}'>{_inline(line[4:])}</h3>")
             i += 1
         elif line.lstrip().startswith("|"):
@@ -118,7 +123,7 @@ def markdown_to_html(text: str) -> str:
             blocks.append("<ul>" + "".join(items) + "</ul>")
         else:
             para = []
-            while i < len(lines) and lines[i].strip() and not lines[i].lstrip().startswith(("|", "- ", "### ")):
+            while i < len(lines) and lines[i].strip() and not lines[i].lstrip().startswith(("|", "- ", "### ", "+++")):
                 para.append(lines[i].strip())
                 i += 1
             text = " ".join(para)
