@@ -2,7 +2,8 @@
 
 Needs a Chromium-family browser (Debian: ``apt-get install chromium``; ``.ci/run`` installs it);
 without one these tests skip and say why. The sweep is real but small: setpoint only, the paper's
-four controllers and pregme-checked, one trial each, the quick flight (8 s).
+four controllers and pregme-checked, one trial each, the quick flight (14 s: setpoint flies its settled
+window).
 """
 
 from __future__ import annotations
@@ -75,11 +76,33 @@ def test_report_of_a_real_sweep_reads_right_in_chromium(tmp_path):
     _every_image_loads_and_the_console_stays_clean(report)
     _the_report_file_alone_shows_every_figure(report, tmp_path)
     _captions_name_the_window_the_runner_scored(report)
+    _the_findings_are_above_the_fold_and_the_page_is_at_most_20_screens(report)
+
+
+#: A laptop's screen: the report's default must read in about 20 of them, details folded.
+LAPTOP = (1366, 900)
+MAX_SCREENS = 20
+
+
+def _the_findings_are_above_the_fold_and_the_page_is_at_most_20_screens(report):
+    ours, paper = _headline_numbers(report)
+    findings = ["Result.", ours, paper, "Trials:", "failed", "did not settle", "Ablation", "Paper preset's observers",
+                "0.07 rad/s", "Quick run"]
+    probe = PROBE.replace("NEEDLES", json.dumps(findings)).replace(
+        "scrollWidth: document.documentElement.scrollWidth,",
+        "scrollWidth: document.documentElement.scrollWidth, height: document.documentElement.scrollHeight,")
+    visit = open_page(report, probe, width=LAPTOP[0], height=LAPTOP[1])
+    for needle in findings:
+        box = visit.probe["found"][needle]
+        assert box is not None, f"{needle!r} is not on the page"
+        assert box["bottom"] <= LAPTOP[1], f"{needle!r} is below the fold at {LAPTOP}: {box}"
+    assert visit.probe["height"] <= MAX_SCREENS * LAPTOP[1], \
+        f"the page is {visit.probe['height'] / LAPTOP[1]:.1f} screens at {LAPTOP[0]} px"
 
 
 def _captions_name_the_window_the_runner_scored(report):
     (window,) = {tuple(r["window_s"]) for r in json.loads((report.parent / "table1.json").read_text())}
-    assert window == (2.0, 8.0)  # setpoint's 2–20 s, cut to the quick flight's 8 s by the runner itself
+    assert window == (2.0, 14.0)  # setpoint's 2–20 s, cut to the quick flight's 14 s by the runner itself
     captions = [html.unescape(re.sub("<[^>]+>", "", c))
                 for c in re.findall(r"<figcaption>(.*?)</figcaption>", report.read_text())]
     named = [(float(a), float(b)) for c in captions for a, b in re.findall(r"(\d+(?:\.\d+)?)–(\d+(?:\.\d+)?) s\b", c)]
@@ -88,8 +111,8 @@ def _captions_name_the_window_the_runner_scored(report):
 
 def _first_screen_shows_what_ran_the_headline_numbers_failures_and_links(report, tmp_path):
     ours, paper = _headline_numbers(report)
-    needles = ["Run", "setpoint", "vehicle paper", "1 trial per pair", ours, paper, "Failures",
-               "where we differ from the paper", "Table I", "glossary of controllers"]
+    needles = ["Run", "setpoint", "vehicle paper", "1 trial per pair", ours, paper, "Trials:",
+               "where we differ from the paper", "Table I", "glossary"]
     visit = _visit(report, needles)
     (tmp_path / "first-screen.png").write_bytes(visit.screenshot_png)
     assert _png_size(visit.screenshot_png) == (WIDTH, HEIGHT)
