@@ -1,6 +1,6 @@
 """ULog in: pregme replay of our PX4 port against the three real PX4 logs in shared/data/px4-ulog.
 
-Thresholds, from what the logs contain (the note in README, "Our PX4 port against real logs"):
+Thresholds, from what the logs contain (docs/px4-logs.md, "PX4 logs in and out"):
 
 * Rate loop with the firmware's own integrator (rate_ctrl_status, logged at 5 Hz and interpolated):
   P, D and feed-forward are then the whole difference. Correlation >= 0.97 and RMS difference

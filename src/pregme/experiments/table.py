@@ -533,8 +533,8 @@ def experiments_markdown(rows: Sequence[dict]) -> str:
             " / ".join(_fmt(r[f"paper_{a}_cm"]) for a in "xyz"), _fmt(r["paper_mean_cm"], 0),
         ]) + " |")
     lines += ["", "How to read this table: ours are simulated flights, over each experiment's scored window "
-                  "(in brackets), pooled over the trials that flew to the end; the paper's are single real "
-                  "flights. Its per-axis numbers (mean |e_x|, |e_y|, |e_z|) exist for PreGME only, and its overall "
+                  "(in brackets), pooled over the trials that flew to the end; the paper's are real flights "
+                  "(it reports ten repeated trials for the staff and for the mixology). Its per-axis numbers (mean |e_x|, |e_y|, |e_z|) exist for PreGME only, and its overall "
                   "means of ‖e‖ are read off its raincloud plots, rounded to the cm. — : no number.", ""]
     extra = [r for r in rows if not _in_paper(r)]
     if extra:
