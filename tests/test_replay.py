@@ -18,6 +18,7 @@ Thresholds, from what the logs contain (docs/px4-logs.md, "PX4 logs in and out")
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +54,8 @@ def test_axis_agreement_finds_a_known_lag():
     m = R.axis_agreement(fw, late, 0.004)
     assert m["lag_ms"] == pytest.approx(20.0)
     assert R.axis_agreement(fw, fw, 0.004) == pytest.approx({"samples": 2000, "correlation": 1.0, "rms_rel": 0.0,
-                                                            "lag_ms": 0.0, "rms_firmware": np.sqrt(np.mean(fw ** 2))})
+                                                            "lag_ms": 0.0, "rms_firmware": np.sqrt(np.mean(fw ** 2)),
+                                                            "verdict": "compared"})
     assert R.axis_agreement(fw, -fw, 0.004)["correlation"] == pytest.approx(-1.0)
     assert R.axis_agreement(fw, 2 * fw, 0.004)["rms_rel"] == pytest.approx(1.0)
 
@@ -169,3 +171,26 @@ def test_synthetic_multicopter_log_replays(tmp_path):
 
 def test_only_px4_can_be_replayed(capsys):
     _expect_exit_2(capsys, ["replay", str(_log("sample.ulg")), "--controller", "pregme"], ["--controller"])
+
+
+def test_a_segment_that_cannot_be_compared_says_why_and_gives_no_correlation():
+    t = np.arange(400) * 0.004
+    fw = np.column_stack([np.sin(t), np.cos(t), 0.01 * np.sin(3 * t)])
+    noisy = fw + 0.3 * np.random.default_rng(0).standard_normal(fw.shape)
+    small = 0.003 * fw  # the SITL log that never left the ground: output rms 0.003 of the torque's full scale
+    on_ground = R.LoopComparison("rate loop", t, small, noisy * 0.003, landed=np.ones(len(t), bool),
+                                 ground_floor=R.RATE_GROUND_FLOOR)
+    m = on_ground.metrics(0.004)
+    assert all(m[a]["verdict"] == "landed, at the noise floor" and math.isnan(m[a]["correlation"]) for a in R.AXES)
+    bench = R.LoopComparison("rate loop", t, fw, fw, landed=np.ones(len(t), bool), ground_floor=R.RATE_GROUND_FLOOR)
+    assert bench.metrics(0.004)["roll"]["verdict"] == "compared"  # a bench log moved by hand: a real signal
+    flying = R.LoopComparison("rate loop", t, fw, fw, landed=np.zeros(len(t), bool)).metrics(0.004)
+    assert all(flying[a]["verdict"] == "compared" and flying[a]["correlation"] == pytest.approx(1.0) for a in R.AXES)
+    short = R.axis_agreement(fw[:20, 0], fw[:20, 0], 0.004)
+    assert short["verdict"] == "too few samples" and math.isnan(short["correlation"])
+    flat = R.axis_agreement(np.full(400, 0.003), fw[:, 0], 0.004)
+    assert flat["verdict"] == "at the noise floor" and math.isnan(flat["correlation"])
+    summary = {"log": "x.ulg", "px4": "v1.13", "hardware": "SITL", "vehicle": "quad", "duration_s": 1.6,
+               "rate_loop": {"info": {}, "open_loop": m}, "attitude_loop": {"info": {}}}
+    line = R.format_summary(summary).splitlines()[1]
+    assert "roll: landed, at the noise floor, no correlation" in line and "r=" not in line

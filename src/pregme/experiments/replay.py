@@ -30,7 +30,16 @@ JSON lists the log's parameters that our port does not model where they are acti
 ``MC_AIRMODE``, which changes the mixer's saturation and so the integrator's anti-windup).
 
 Per axis: Pearson correlation, RMS of the difference relative to the RMS of the firmware's signal,
-and the lag (ms) that maximises the cross-correlation (positive: ours is late). Unusable logs
+and the lag (ms) that maximises the cross-correlation (positive: ours is late), each with its
+``verdict``: ``"compared"``, or why a segment cannot say anything and gets no correlation and no lag:
+``"landed, at the noise floor"`` (at least 90 % of its samples on the ground or disarmed, where the
+firmware holds or resets its integrators and nothing is flown, and an output below the loop's
+``ground_floor``: for the rate loop 1 % of the normalised torque's full scale, so a bench log whose
+rates were moved by hand is still compared; the attitude loop is never compared on the ground, where
+PX4 keeps resetting its setpoints), ``"too few samples"`` (fewer than :data:`MIN_SAMPLES`) or ``"at
+the noise floor"`` (the firmware's output does not vary). A small output in flight is not the noise
+floor: the replay is fed the same logged gyro samples as the firmware, so it reproduces even a 1e-3
+torque (v1.15's yaw, correlation 0.97). Unusable logs
 (unreadable or truncated files, a fixed-wing vehicle, missing topics) raise :class:`ConfigError`
 with one line (the CLI exits 2).
 """
@@ -46,6 +55,12 @@ import numpy as np
 from pregme.errors import ConfigError
 
 AXES = ("roll", "pitch", "yaw")
+#: Fewest samples a segment needs for a verdict on its agreement.
+MIN_SAMPLES = 50
+#: A segment with at least this share of its samples landed (or disarmed) is not compared.
+LANDED_SHARE = 0.9
+#: The rate loop's output (normalised torque, full scale 1) below which a landed segment is noise.
+RATE_GROUND_FLOOR = 0.01
 _FIXED_WING_MAV_TYPES = {1, 16}  # MAV_TYPE_FIXED_WING, MAV_TYPE_FLAPPING_WING
 _ROTARY_MAV_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, heli, hexa, octo, tri
 _VTOL_MAV_TYPES = set(range(19, 26))
@@ -60,11 +75,18 @@ class LoopComparison:
     firmware: np.ndarray
     ours: np.ndarray
     note: str = ""
+    landed: np.ndarray | None = None  # per sample: on the ground or disarmed (integrators held or reset)
+    ground_floor: float = math.inf  # output RMS below which a landed segment is noise (module docstring)
 
     def metrics(self, dt_s: float) -> dict:
+        share = float(np.mean(self.landed)) if self.landed is not None and len(self.landed) else 0.0
         out = {}
         for k, axis in enumerate(AXES):
             out[axis] = axis_agreement(self.firmware[:, k], self.ours[:, k], dt_s)
+            out[axis]["landed_share"] = share
+            if share >= LANDED_SHARE and out[axis]["rms_firmware"] < self.ground_floor:
+                out[axis] |= {"verdict": "landed, at the noise floor", "correlation": float("nan"),
+                              "lag_ms": float("nan")}
         return out
 
 
@@ -77,9 +99,11 @@ def axis_agreement(fw: np.ndarray, ours: np.ndarray, dt_s: float, max_lag_s: flo
     n = len(fw)
     rms_fw = float(np.sqrt(np.mean(fw ** 2))) if n else float("nan")
     rel = float(np.sqrt(np.mean((ours - fw) ** 2)) / rms_fw) if n and rms_fw > 0 else float("nan")
-    if n < 3 or np.std(fw) == 0 or np.std(ours) == 0:
+    verdict = ("too few samples" if n < MIN_SAMPLES else "at the noise floor" if np.std(fw) == 0 else
+               "compared")
+    if verdict != "compared" or np.std(ours) == 0:
         return {"samples": int(n), "correlation": float("nan"), "rms_rel": rel, "lag_ms": float("nan"),
-                "rms_firmware": rms_fw}
+                "rms_firmware": rms_fw, "verdict": verdict}
     corr = float(np.corrcoef(fw, ours)[0, 1])
     a, b = fw - fw.mean(), ours - ours.mean()
     max_lag = max(1, min(n // 4, int(round(max_lag_s / dt_s))))
@@ -87,7 +111,7 @@ def axis_agreement(fw: np.ndarray, ours: np.ndarray, dt_s: float, max_lag_s: flo
     cc = [np.dot(a[max(0, -L):n - max(0, L)], b[max(0, L):n - max(0, -L)]) for L in lags]
     lag = int(lags[int(np.argmax(cc))])
     return {"samples": int(n), "correlation": corr, "rms_rel": rel, "lag_ms": float(lag * dt_s * 1e3),
-            "rms_firmware": rms_fw}
+            "rms_firmware": rms_fw, "verdict": verdict}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -342,11 +366,14 @@ def replay_rate_loop(ulog, path: Path) -> tuple[LoopComparison, LoopComparison, 
         ours_pdff[k] = u - before
     mc = _multicopter(ulog, t_out)
     t = (t_out - t0) * 1e-6
-    open_loop = LoopComparison("rate loop, open loop (our integrator from 0)", t[mc], fw[mc], ours[mc])
+    grounded = (np.asarray(landed, bool) | reset)[mc]
+    open_loop = LoopComparison("rate loop, open loop (our integrator from 0)", t[mc], fw[mc], ours[mc],
+                               landed=grounded, ground_floor=RATE_GROUND_FLOOR)
     with_int = None
     if logged_int is not None:
         with_int = LoopComparison("rate loop with the logged integrator (rate_ctrl_status, 5 Hz, interpolated)",
-                                  t[mc], fw[mc], (ours_pdff + logged_int)[mc])
+                                  t[mc], fw[mc], (ours_pdff + logged_int)[mc], landed=grounded,
+                                  ground_floor=RATE_GROUND_FLOOR)
     info = {"output": out_src, "rate": rate_src, "angular_acceleration": accel_src,
             "rate_setpoint": "vehicle_rates_setpoint (interpolated between logged samples)",
             "integrator_runs_when": integrate_rule,
@@ -404,7 +431,23 @@ def replay_attitude_loop(ulog, path: Path) -> tuple[LoopComparison | None, dict]
             "output": "vehicle_rates_setpoint (roll, pitch, yaw)", "samples_used": int(use.sum()),
             "samples_left_out_near_attitude_resets": int(near_reset.sum()),
             "rate_setpoint_log_hz": float(fs)}
-    return LoopComparison("attitude loop", t_s[use], fw[use], ours[use]), info
+    return LoopComparison("attitude loop", t_s[use], fw[use], ours[use], landed=_grounded(ulog, t)[use]), info
+
+
+def _grounded(ulog, t: np.ndarray) -> np.ndarray:
+    """Per time ``t`` (µs): landed or maybe landed (``vehicle_land_detected``), or disarmed; all False
+    where the log has neither topic."""
+    out = np.zeros(len(t), bool)
+    land = _topic(ulog, "vehicle_land_detected")
+    if land is not None:
+        flag = np.asarray(land["landed"]) != 0
+        if "maybe_landed" in land:
+            flag |= np.asarray(land["maybe_landed"]) != 0
+        out |= _hold(np.asarray(land["timestamp"], np.int64), flag, t)
+    mode = _topic(ulog, "vehicle_control_mode")
+    if mode is not None and "flag_armed" in mode:
+        out |= ~_hold(np.asarray(mode["timestamp"], np.int64), np.asarray(mode["flag_armed"]) != 0, t)
+    return out
 
 
 def replay(path, controller: str = "px4") -> tuple[dict, list[LoopComparison]]:
@@ -474,7 +517,9 @@ def format_summary(summary: dict) -> str:
             if m is None:
                 continue
             cells = "  ".join(f"{a}: r={m[a]['correlation']:.3f} rms={m[a]['rms_rel']:.2f} lag={m[a]['lag_ms']:+.0f} ms"
-                              for a in AXES)
+                              if m[a].get("verdict", "compared") == "compared" else
+                              f"{a}: {m[a]['verdict']}, no correlation ({m[a]['samples']} samples, "
+                              f"{100 * m[a].get('landed_share', 0):.0f} % landed)" for a in AXES)
             lines.append(f"  {key.replace('_', ' ')} ({sub.replace('_', ' ')}): {cells}")
         if "skipped" in summary[key]["info"]:
             lines.append(f"  {key.replace('_', ' ')}: skipped ({summary[key]['info']['skipped']})")
