@@ -184,7 +184,8 @@ def test_every_record_names_the_code_it_ran_with(tmp_path):
 
     records = run_sweep(_specs()[:1], tmp_path, trial_fn=synthetic_trial, backend="serial", progress=False)
     code = records[0]["code"]
-    assert code["version"] == pregme.__version__ and set(code) == {"version", "commit", "dirty"}
+    assert code["version"] == pregme.__version__ and set(code) == {"version", "commit", "dirty", "source_sha256"}
+    assert len(code["source_sha256"]) == 16  # the code is named even where there is no git
 
 
 def test_ctrl_c_stops_a_sweep_at_once_and_keeps_what_finished(tmp_path):

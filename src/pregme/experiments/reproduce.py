@@ -357,7 +357,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         notes.append(f"**Quick run**: {n_trials} trials per pair and flights cut to the first "
                      f"{QUICK_SCORED_S:g} s of each scored window; the statistics are not comparable to the paper's ten full "
                      "trials. Run `pregme reproduce` without `--quick` for that.")
-    versions = sorted({(c.get("commit") or c.get("version") or "?") + ("+changes" if c.get("dirty") else "")
+    versions = sorted({(c.get("commit") or c.get("source_sha256") or c.get("version") or "?") + ("+changes" if c.get("dirty") else "")
                        for c in (r.get("code") or {} for r in records)})
     if len(versions) > 1:
         notes.append(f"**Trials from {len(versions)} code versions** ({', '.join(versions[:6])}"
@@ -532,7 +532,7 @@ def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path,
     flight length, the code, the report's own size, and the command that repeats it."""
     paper = [c for c in tables.TABLE1_CONTROLLERS if any(c == _label(x) for v in plan.controllers.values() for x in v)]
     others = list(dict.fromkeys(_label(x) for v in plan.controllers.values() for x in v if _label(x) not in paper))
-    versions = sorted({(c.get("commit") or c.get("version") or "?")[:12] + ("+changes" if c.get("dirty") else "")
+    versions = sorted({(c.get("commit") or c.get("source_sha256") or c.get("version") or "?")[:12] + ("+changes" if c.get("dirty") else "")
                        for c in (r.get("code") or {} for r in records)})
     flights = (f"flights cut to the first {QUICK_SCORED_S:g} s of each scored window (quick)" if plan.quick
                else "full flights")

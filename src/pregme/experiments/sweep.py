@@ -223,13 +223,17 @@ def _jsonable(obj: Any) -> Any:
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> dict:
-    """The code a trial ran with: package version and, in a git checkout, the commit and whether
-    the work tree had changes (so results from different code are never mistaken for one run)."""
+    """The code a trial ran with: package version, ``source_sha256`` (a hash of every file of the
+    installed package, compiled modules included: the same hash, the same code, with or without git),
+    and the git commit with whether the work tree had changes, found from the package's own checkout
+    or, for a ``pip install`` from a clone, from the directory pip recorded (``direct_url.json``)."""
     import pregme
 
-    out = {"version": pregme.__version__, "commit": None, "dirty": None}
-    root = Path(pregme.__file__).resolve().parents[2]
-    if (root / ".git").exists():
+    package = Path(pregme.__file__).resolve().parent
+    out = {"version": pregme.__version__, "commit": None, "dirty": None, "source_sha256": _source_hash(package)}
+    for root in (package.parents[1], _installed_from()):
+        if root is None or not (root / ".git").exists():
+            continue
         try:
             run = functools.partial(subprocess.run, cwd=root, capture_output=True, text=True, timeout=10)
             head = run(["git", "rev-parse", "--short=12", "HEAD"])
@@ -237,9 +241,32 @@ def code_version() -> dict:
                 out["commit"] = head.stdout.strip()
                 status = run(["git", "status", "--porcelain", "--untracked-files=no", "--", "src", "cpp"])
                 out["dirty"] = bool(status.stdout.strip()) if status.returncode == 0 else None
+                break
         except (OSError, subprocess.SubprocessError):
             pass
     return out
+
+
+def _source_hash(package: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    for path in sorted(p for p in package.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+        digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _installed_from() -> Path | None:
+    """The local directory ``pip install`` took the package from (PEP 610 ``direct_url.json``), if any."""
+    from importlib import metadata
+    from urllib.parse import unquote, urlparse
+
+    try:
+        text = metadata.distribution("pregme").read_text("direct_url.json")
+        url = urlparse(json.loads(text)["url"]) if text else None
+    except (metadata.PackageNotFoundError, KeyError, ValueError, OSError):
+        return None
+    return Path(unquote(url.path)) if url is not None and url.scheme == "file" else None
 
 
 def _store(out_dir: Path, outcome: _Outcome) -> dict:
