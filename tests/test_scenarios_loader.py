@@ -117,3 +117,13 @@ def test_sensor_overrides_reach_the_scenario():
     assert sc.sensors.mocap_latency_s == 0.03 and sc.sensors.imu_rate_hz == 500.0
     assert sc.sensors.mocap_outages == ((3.0, 3.5),)
     assert load_scenario("setpoint").sensors.imu_rate_hz is None  # default: the controller's rate
+
+
+def test_the_settled_window_starts_inside_the_scored_window():
+    data = raw()
+    data["metrics_window_s"] = [2.0, 10.0]
+    data["settled_from_s"] = 12.0
+    with pytest.raises(ConfigError, match="settled_from_s=12.0"):
+        parse_scenario(data)
+    data["settled_from_s"] = 8.0
+    assert parse_scenario(data).settled_from_s == 8.0

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -291,9 +291,6 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         if not t1 > t0:
             raise ConfigError(f"metrics_window_s={w!r} must have t1 > t0, both in [0, duration_s={duration}]")
         kw["metrics_window_s"] = (t0, t1)
-    if "settled_from_s" in data:
-        w0, w1 = kw.get("metrics_window_s", (0.0, duration))
-        kw["settled_from_s"] = _number("settled_from_s", data["settled_from_s"], w0, w1)
 
     segs = data["segments"]
     if not isinstance(segs, list) or not segs:
@@ -379,6 +376,9 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         raise ConfigError(f"segments last {traj.duration_s:.3f} s, less than duration_s={duration!r}, and the "
                           "last one ends moving; valid: segments that fill the trial, or a last one that "
                           "ends at rest (ramp_out_s, or a hold)")
+    if "settled_from_s" in data:  # checked last: it must fall inside the scored window
+        w0, w1 = sc.window
+        return replace(sc, settled_from_s=_number("settled_from_s", data["settled_from_s"], w0, w1))
     return sc
 
 
