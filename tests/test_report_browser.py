@@ -87,7 +87,7 @@ MAX_SCREENS = 20
 def _the_findings_are_above_the_fold_and_the_page_is_at_most_20_screens(report):
     ours, paper = _headline_numbers(report)
     findings = ["Result.", ours, paper, "Trials:", "failed", "did not settle", "Ablation", "Paper preset's observers",
-                "0.07 rad/s", "Quick run"]
+                "0.067 rad/s", "Quick run"]
     probe = PROBE.replace("NEEDLES", json.dumps(findings)).replace(
         "scrollWidth: document.documentElement.scrollWidth,",
         "scrollWidth: document.documentElement.scrollWidth, height: document.documentElement.scrollHeight,")

@@ -861,11 +861,20 @@ def build_result(plan: Plan, out_dir: Path, parts: Sequence[tuple[str, Sequence[
 
 
 def findings() -> list[str]:
-    """Measured facts about the paper's preset that every reader should see first (each with its number
-    and where it is measured)."""
-    return ["Paper preset's observers: read literally in SI units, its ESO parameters give a small-error "
-            "bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far below the "
-            "0.5–2 Hz swing of the arm (`pregme check-params`); `pregme` flies them as printed."]
+    """Measured facts about the paper's preset that every reader should see first, each computed here
+    from the controller's own core (the observers' small-error bandwidth α/(ε(w + d/2)),
+    :meth:`pregme.control.core.VariableGainESO.small_error_bandwidth`)."""
+    from pregme.control import get_preset
+    from pregme.control.core import VariableGainESO
+
+    cfg = get_preset("paper")
+    bw = {name: float(np.min(VariableGainESO(loop.alpha, loop.eps, cfg.w, cfg.d, cfg.observer_gain)
+                             .small_error_bandwidth()))
+          for name, loop in (("position", cfg.position), ("attitude", cfg.attitude))}
+    return [f"Paper preset's observers: read literally in SI units, its ESO parameters give a small-error "
+            f"bandwidth α/(ε(w+d/2)) of {bw['position']:.2g} rad/s (position) and {bw['attitude']:.2g} rad/s "
+            "(attitude), far below the 0.5–2 Hz swing of the arm (`pregme check-params --preset paper`); "
+            "`pregme` flies them as printed."]
 
 
 def _links(sections: Sequence[Section]) -> str:
