@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from pregme.errors import ConfigError
+from pregme.experiments import stats
 from pregme.experiments import table as tables
 from pregme.experiments.sweep import (TrialSpec, load_record, load_series, locks_output, make_specs, run_sweep,
                                      trial_dir)
@@ -660,9 +661,9 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
         + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "
         "Same command on its own: `pregme mismatch`.",
         "How to read this table: each cell is the mean error at the largest size of that mismatch, in brackets its "
-        "median paired change against the nominal plant on the same seeds (cm) and the Wilcoxon p (not adjusted; "
-        + (f"with {n} seed{'s' if n > 1 else ''} no difference can be significant" if n < 6 else
-           "six or more seeds are needed for p < 0.05") + "); failures are counted, never averaged.",
+        "median paired change against the nominal plant on the same seeds (cm)"
+        + (f"; {stats.too_few_text(n)}" if n < stats.MIN_N else " and the Wilcoxon p (not adjusted)")
+        + "; flights without a value (failed, did not settle) are counted, never averaged.",
         mm.report_markdown(rows) + "\nEvery level: `mismatch/mismatch.md` and `mismatch/mismatch.json`.",
     ])
     specs = mm.mismatch_specs(controllers, flown, n, duration_s=_duration(flown[0], quick), levels=levels)
