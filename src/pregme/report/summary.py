@@ -98,6 +98,10 @@ class ReproduceResult:
         return out
 
 
+#: The parts whose failures the first screen lists one by one (the others: a count, details in their sections).
+DETAILED_PARTS = ("experiments", "fair benchmark")
+
+
 def _and(parts: list[str]) -> str:
     return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else (parts[0] if parts else "")
 
@@ -139,7 +143,10 @@ def summary_markdown(result: ReproduceResult, links: str = "") -> str:
                      f"the position error of PX4 (`px4`, the paper's Baseline I) on "
                      f"{_and([r.scenario for r in result.ratios])}; the paper reports "
                      f"{_and([_x(r.paper) for r in result.ratios])} (Table I's statistics; below 1 beats PX4).")
-    lines.append(count_line(result) + (f" Failed: {_grouped(result.failures)}." if result.failures else "")
+    main = [o for o in result.failures if o.part in DETAILED_PARTS]
+    others = Counter(o.part for o in result.failures if o.part not in DETAILED_PARTS)
+    failed = ("; ".join(x for x in [_grouped(main)] + [f"{part}: {n} (its section)" for part, n in others.items()] if x))
+    lines.append(count_line(result) + (f" Failed: {failed}." if result.failures else "")
                  + (f" Did not settle: {_grouped(result.unsettled, causes=False)}." if result.unsettled else ""))
     if result.ablation:
         lines.append("**Ablation** (median change of the error without the part, over every scenario and seed): "
