@@ -213,9 +213,10 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
         f"`presets/tuned/<controller>.json`), flown on the evaluation seeds {seeds[0]}–{seeds[-1]} "
         f"({len(rows)} rows, {sum(r['trials'] for r in rows)} trials"
         + (", quick: shortened flights, indicative only" if quick else "") + "). "
-        "Value per flight: Table I's compared error (setpoint: the flight's steady-state mean; otherwise its "
-        "mean ‖e‖ over the scored window), cm. Mean over the flights that ended OK with its 95 % BCa bootstrap "
-        "interval; failed flights are counted, not averaged. The PreGME family's tuning had to pass the extended "
+        "Value per flight: the compared error, cm: on setpoint the mean ‖e‖ over the settled window (the same "
+        "fixed window for every controller; a flight that never enters the 5 cm band *did not settle* and has "
+        "none), otherwise the mean ‖e‖ over the scored window. Mean over the flights with a value, with its "
+        "95 % BCa bootstrap interval from 5 flights on; failed flights are counted, not averaged. The PreGME family's tuning had to pass the extended "
         "checker (`pregme.control.certify`) first: a restriction the peers did not have.", "",
         "| scenario | controller | mean cm [95 % CI] | failed |", "|---|---|---|---|"]
     for r in rows:
@@ -223,7 +224,8 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
 
         ci = (stats.mean_text(r["mean_cm"], r["ci_low_cm"], r["ci_high_cm"], r["trials"] - r["failed"]
                               - sum((r.get("no_value") or {}).values()))
-              if math.isfinite(r["mean_cm"]) else no_value_text(r.get("no_value") or {}, r["trials"]))
+              if math.isfinite(r["mean_cm"]) else
+              no_value_text({"failed": r["failed"], **(r.get("no_value") or {})}, r["trials"]))
         lines.append(f"| {r['scenario']} | {r['label']} | {ci} | {r['failed']} of {r['trials']} |")
     failures = failure_lines(rows)
     if failures:

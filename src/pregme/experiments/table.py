@@ -320,7 +320,7 @@ def _no_value(row: dict) -> str:
 
 
 def _steady_pm(row: dict) -> str:
-    return _pm(row["table_mean_cm"], row["table_sd_cm"]) if math.isfinite(row["table_mean_cm"]) else _no_value(row)
+    return _pm(row["table_mean_cm"], row["table_sd_cm"]) if math.isfinite(row["table_mean_cm"]) else no_value_text(row)
 
 
 def _statistic(scenario: str, window) -> str:
@@ -359,7 +359,7 @@ def table1_markdown(rows: Sequence[dict]) -> str:
                   "|" + "|".join(["---"] * (9 + len(extra_heads))) + "|"]
         for r in srows:
             more = ([_fmt(r["entry_s"]), _fmt(r["max_after_entry_cm"]),
-                     _fmt(r["settled_mean_cm"]) if math.isfinite(r["settled_mean_cm"]) else _no_value(r)]
+                     _fmt(r["settled_mean_cm"]) if math.isfinite(r["settled_mean_cm"]) else no_value_text(r)]
                     if steady else [])
             lines.append("| " + " | ".join([
                 r["controller"], PAPER_NAMES[r["controller"]], _failed_text(r),
