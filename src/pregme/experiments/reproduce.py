@@ -36,7 +36,8 @@ from pregme.experiments.sweep import (TrialSpec, load_record, load_series, locks
                                      trial_dir)
 from pregme.plotting import figures
 from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
-from pregme.report.text import TERMS, options_markdown, reproduction_markdown
+from pregme.report.text import (DEPARTURES, TERMS, options_markdown, reproduction_markdown,
+                                standing_differences)
 from pregme.report.summary import (AblationFinding, MismatchLimit, Outcome, PartCount, Ratio, ReproduceResult,
                                   summary_markdown)
 
@@ -429,22 +430,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
                      "over scenarios): " + "; ".join(parts) + ". Baseline II runs the observers without "
                      "feeding them back.")
     notes += ablation_notes(records)
-    notes += [
-        "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
-        "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "
-        "Table I was itself a simulation in the paper, but of a different simulator and vehicle model.",
-        "**The paper preset's observers are slow**: read literally in SI units, its ESO parameters give a "
-        "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
-        "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-checked` "
-        "(gains, observers and ω_d filter re-derived to pass the extended checker on both vehicles, "
-        "`pregme.control.config`) and "
-        "the rows `<controller> (tuned)` (our CMA-ES tuner, `pregme tune`) are ours, not the paper's.",
-        "**Setpoint numbers**: the paper's Table I prints steady-state numbers for setpoint; we compare them "
-        "with our steady-state mean, SD and maximum (from the moment the error first enters the ρ∞ band to "
-        "the end of the scored window).",
-        "**Real-flight numbers**: the paper's per-axis errors are PreGME's only, and its Baseline I/II "
-        "overall means are read off raincloud plots (rounded to the cm).",
-    ]
+    notes += standing_differences(findings())  # report.text: the differences that hold for every run
     return notes
 
 
@@ -464,21 +450,7 @@ def ablation_notes(records: Sequence[dict]) -> list[str]:
                          f"{100 * viol:.2f} %" if math.isfinite(viol) else f"{lbl}: {st['failed']}/{st['trials']} failed")
         return f" Measured on {scenario}: " + "; ".join(parts) + "."
 
-    return [
-        "**Observer input** (not the paper's literal reading): every PreGME-family controller feeds its ESOs the "
-        "allocated, saturated rotor thrusts passed through the vehicle's first-order motor lag, the input that "
-        "actually acts (DESIGN.md); the paper's u read literally is the commanded input without lag, flown as the "
-        "row `pregme~commanded-input` (`motor_model=False`)." + effect("setpoint", "pregme~commanded-input"),
-        "**Preset rate c chosen per manoeuvre** (beyond the paper, whose c is fixed): at each (re)start c is the "
-        "largest value up to the configured one whose preset fits the tilt limit (45°), the thrust limits, the "
-        "motor lag and the restarted attitude envelope, and at least the Lemma's bound (`limits.hpp`); the "
-        "attitude envelope restarts with the position manoeuvre and the position law's thrust vector is "
-        "tilt- and thrust-limited. The paper's fixed c is the row `pregme~fixed-c` (`feasible_preset=False`)."
-        + effect("setpoint", "pregme~fixed-c"),
-        "**The envelope's part** in that choice (the Lemma's lower bound on c and the attitude-step bound) is "
-        "switched off in the row `pregme~no-envelope` (`envelope_shaping=False`): PreGME's laws never read ρ(t), "
-        "so this is the only way the envelope acts on the flight." + effect("setpoint", "pregme~no-envelope"),
-    ]
+    return [text + effect("setpoint", label) for label, text in DEPARTURES.items()]  # report.text
 
 
 # ----------------------------------------------------------------------------------------------

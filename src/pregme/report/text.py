@@ -82,3 +82,45 @@ def reproduction_markdown(n_trials: int, quick: bool, out_dir) -> str:
         "- A tuned preset: `pregme tune --controller NAME` (training seeds only; `--tuned FILE` flies it here).",
         "- Every number of the first screen is in `result.json` beside this file.",
     ])
+
+
+def standing_differences(findings: Sequence[str]) -> list[str]:
+    """The differences from the paper that hold for every run (Markdown bullets); ``findings``: the
+    measured facts of the first screen (the observers' bandwidth), repeated here word for word."""
+    return [
+        "**Simulation against real flight**: staff, mixology and cart were real flights in the paper (ten "
+        "repeated trials each for the staff and the mixology); here they are MuJoCo flights of a modelled "
+        "vehicle (DESIGN.md, models/README), with modelled sensors. Table I was itself a simulation in the "
+        "paper, but of a different simulator and vehicle model.",
+        *(f"**{f.split(':', 1)[0]}**:{f.split(':', 1)[1]}" for f in findings),
+        "**Ours, not the paper's**: `pregme-checked` (gains, observers and ω_d filter derived by hand to pass "
+        "the extended checker on both vehicles, `pregme.control.config`) and the rows `<controller> (tuned)` "
+        "(our CMA-ES tuner, `pregme tune`).",
+        "**Setpoint numbers**: beside the paper's Table I we print its statistic (the mean from the moment the "
+        "error first enters the ρ∞ band), with each controller's entry time and its largest error after entry; "
+        "every comparison of ours scores the settled window instead, the same for every controller "
+        "(docs/report.md).",
+        "**Real-flight numbers**: the paper's per-axis errors are PreGME's only, and its Baseline I/II "
+        "overall means are read off raincloud plots (rounded to the cm).",
+    ]
+
+
+#: Our departures from the paper's literal reading (defaults of every PreGME-family controller), keyed
+#: by the ablation row that flies the paper's reading; the report adds each row's measured effect.
+DEPARTURES = {
+    "pregme~commanded-input":
+        "**Observer input** (not the paper's literal reading): every PreGME-family controller feeds its ESOs the "
+        "allocated, saturated rotor thrusts passed through the vehicle's first-order motor lag, the input that "
+        "actually acts (DESIGN.md); the paper's u read literally is the commanded input without lag, flown as the "
+        "row `pregme~commanded-input` (`motor_model=False`).",
+    "pregme~fixed-c":
+        "**Preset rate c chosen per manoeuvre** (beyond the paper, whose c is fixed): at each (re)start c is the "
+        "largest value up to the configured one whose preset fits the tilt limit (45°), the thrust limits, the "
+        "motor lag and the restarted attitude envelope, and at least the Lemma's bound (`limits.hpp`); the "
+        "attitude envelope restarts with the position manoeuvre and the position law's thrust vector is "
+        "tilt- and thrust-limited. The paper's fixed c is the row `pregme~fixed-c` (`feasible_preset=False`).",
+    "pregme~no-envelope":
+        "**The envelope's part** in that choice (the Lemma's lower bound on c and the attitude-step bound) is "
+        "switched off in the row `pregme~no-envelope` (`envelope_shaping=False`): PreGME's laws never read ρ(t), "
+        "so this is the only way the envelope acts on the flight.",
+}
