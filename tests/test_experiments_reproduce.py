@@ -93,7 +93,7 @@ def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
     assert "Fair benchmark" not in text  # no tuned row among the extras: no section
 
 
-def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_intervals_and_tests(tmp_path):
+def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_and_print_no_test_below_n_5(tmp_path):
     from pregme.experiments.fair import SCENARIOS
     from pregme.experiments.reproduce import FAIR_TITLE
     from pregme.experiments.tune_controller import tuned_label
@@ -102,7 +102,7 @@ def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_interva
     report = reproduce(tmp_path, n_trials=3, quick=True, scenarios=("cart",), extra=extra,
                        trial_fn=synthetic_trial, backend="serial", progress=False)
     text = html.unescape(report.read_text())
-    assert FAIR_TITLE in text and "95 % BCa" in text
+    assert FAIR_TITLE in text
     fair = json.loads((tmp_path / "fair.json").read_text())
     rows = {(r["scenario"], r["label"]): r for r in fair["rows"]}
     for scenario in ("cart",):  # px4 is not flown on the cart by the paper: the fair rows add it
@@ -115,9 +115,9 @@ def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_interva
     assert {c["scenario"] for c in fair["vs_default"]} == {"cart"}
     for c in fair["vs_default"] + fair["ranking"]:
         assert 0.0 <= c["p_holm"] <= 1.0 and c["p_holm"] >= c["p"]  # Holm never lowers a p-value
-        assert f"p = {c['p_holm']:.3g}" in c["sentence"] and c["sentence"] in text
+        assert c["sentence"] not in text  # n = 3: the report prints no test (stats.MIN_N)
+    assert "Paired tests: n = 3: no interval or test" in text
     assert len(fair["ranking"]) == 1 and set(SCENARIOS) >= {c["scenario"] for c in fair["ranking"]}
-    assert "With 3 seeds no paired test can reach p < 0.05" in text
     ex = json.loads((tmp_path / "experiments.json").read_text())
     assert "px4 (tuned)" in {r["controller"] for r in ex}  # the tuned rows are in the main tables too
 
@@ -155,17 +155,19 @@ def _scored_like_the_runner(spec):
 
     result = synthetic_trial(spec)
     w0, w1 = load_scenario(spec.scenario_name).metrics_window_s
-    result.metrics = compute_metrics(result.series, window=(w0, min(w1, spec.duration_s)))
+    result.metrics = compute_metrics(result.series, window=(w0, min(w1, spec.duration_s)),
+                                     settled_from_s=load_scenario(spec.scenario_name).settled_from_s)
     return result
 
 
 def test_every_caption_names_the_window_this_run_scored(tmp_path):
-    # The quick run scores 6 s: circle 5–11 s, setpoint 2–8 s (not the scenarios' full 5–21 s, 2–20 s).
-    extra = ["pregme-tuned", "indi"]
+    # The quick run scores 6 s: circle 5–11 s, setpoint its settled window 8–14 s (the scored window 2–14 s),
+    # not the scenarios' full 5–21 s, 2–20 s.
+    extra = ["pregme-checked", "indi"]
     report = reproduce(tmp_path, n_trials=1, quick=True, scenarios=("setpoint", "circle"), extra=extra,
                        trial_fn=_scored_like_the_runner, backend="serial", progress=False)
     windows = {r["scenario"]: tuple(r["window_s"]) for r in json.loads((tmp_path / "table1.json").read_text())}
-    assert windows == {"setpoint": (2.0, 8.0), "circle": (5.0, 11.0)}
+    assert windows == {"setpoint": (2.0, 14.0), "circle": (5.0, 11.0)}
     captions = _captions(report)
     named = 0
     for caption in captions:
@@ -185,7 +187,8 @@ def test_first_screen_counts_failures_and_gives_the_ratios_to_px4(tmp_path):
     text = html.unescape(re.sub("<[^>]+>", "", report.read_text().split("<nav>")[0]))
     rows = {r["controller"]: r for r in json.loads((tmp_path / "table1.json").read_text())}
     assert f"{rows['pregme']['ratio_to_px4']:.2f}×" in text and f"{rows['pregme']['paper_ratio_to_px4']:.2f}×" in text
-    assert "Failures: 1 of 10 trials" in text and "indi on circle 1 of 2 (DIVERGED)" in text
+    assert "Trials: 10, each counted once" in text and "1 failed" in text
+    assert "indi on circle 1 (tilt limit)" in text  # its measured cause, not the exit status
     assert "vehicle" in text and "seeds 0–1" in text and "MB" in text or "kB" in text
 
 

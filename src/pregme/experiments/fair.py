@@ -8,9 +8,10 @@ sweep are reused (same scenario, label, seed and options: same trial).
 
 What it reports, per scenario and row:
 
-* **the per-trial value**: Table I's compared error of one flight, cm: its steady-state mean on
-  setpoint (``steady_mean_err_cm``), its mean ``‖e‖`` in the scored window otherwise
-  (``mean_err_cm``); a flight that did not end OK has none and is counted as failed;
+* **the per-trial value**: the compared error of one flight, cm
+  (:func:`pregme.experiments.compare.compared_error`: on setpoint the mean ``‖e‖`` over the settled
+  window, the same for every controller; its mean ``‖e‖`` in the scored window otherwise); a flight
+  that did not end OK, or did not settle, has none and is counted as such, with its cause;
 * **the mean with its 95 % BCa bootstrap interval** over the flights that ended OK
   (:func:`pregme.experiments.stats.bootstrap_mean_ci`) and the failures;
 * **paired Wilcoxon signed-rank tests** over the same seeds (:func:`~pregme.experiments.stats.paired_test`):
@@ -19,8 +20,9 @@ What it reports, per scenario and row:
   other tuned row in every scenario, Holm-adjusted within the scenario. A pair where either flight
   failed is left out of the test (the failures are in the table).
 
-Every ranking sentence is one of those tests, with its p-value; where the difference is not
-significant at 5 % the sentence says so.
+and the paper's key pair, ``pregme`` against ``px4`` at their defaults, in every scenario (one family,
+Holm-adjusted over the scenarios). The report prints every test in one table of Holm-adjusted
+p-values, and no p-value or interval below :data:`pregme.experiments.stats.MIN_N` trials.
 """
 
 from __future__ import annotations
@@ -62,14 +64,18 @@ def fair_specs(extra: Sequence, n_trials: int, durations: dict, scenarios: Seque
 
 
 def trial_value(record: dict) -> float:
-    """One flight's compared error, cm (module docstring); NaN for a flight that did not end OK."""
-    if record["status"] != "OK":
-        return math.nan
-    m = record.get("metrics") or {}
-    scenario = record["spec"]["scenario"].rsplit("/", 1)[-1].removesuffix(".toml")
-    v = m.get("steady_mean_err_cm") if scenario == "setpoint" else None
-    v = m.get("mean_err_cm") if v is None else v
-    return float(v) if v is not None and math.isfinite(float(v)) else math.nan
+    """One flight's compared error, cm (module docstring); NaN for a flight without one."""
+    from pregme.experiments.compare import compared_error
+
+    return compared_error(record)
+
+
+def _records_by(records: Sequence[dict]) -> dict[tuple[str, str], list[dict]]:
+    out: dict[tuple[str, str], list[dict]] = {}
+    for r in records:
+        scenario = r["spec"]["scenario"].rsplit("/", 1)[-1].removesuffix(".toml")
+        out.setdefault((scenario, r["spec"]["label"]), []).append(r)
+    return out
 
 
 def _per_seed(records: Sequence[dict]) -> dict[tuple[str, str], dict[int, float]]:
@@ -89,7 +95,10 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
     """Rows (mean, CI, failures per scenario and label) and the paired tests (module docstring)."""
     from pregme.experiments.tune_controller import ROWS, tuned_label
 
+    from pregme.experiments.compare import FAILED, causes_text, outcome_counts
+
     per = _per_seed(records)
+    by = _records_by(records)
     rows_of = fair_controllers(extra)
     labels = [c if isinstance(c, str) else c[0] for c in rows_of]
     controllers = [c for c in rows_of if isinstance(c, str)]
@@ -101,9 +110,10 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
                 continue
             x = np.array([vals[k] for k in sorted(vals)], dtype=float)
             ci = stats.bootstrap_mean_ci(x[np.isfinite(x)])
+            counts = outcome_counts(by[(s, label)])
             rows.append({"scenario": s, "label": label, "trials": int(x.size),
-                         "failed": int(np.sum(~np.isfinite(x))), "seeds": sorted(vals),
-                         "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high})
+                         "failed": counts.pop(FAILED), "no_value": counts, "causes": causes_text(by[(s, label)]),
+                         "seeds": sorted(vals), "mean_cm": ci.mean, "ci_low_cm": ci.low, "ci_high_cm": ci.high})
         tests = [(c, row, _paired(per[(s, tuned_label(c, row))], per[(s, c)])) for c in controllers for row in ROWS
                  if (s, c) in per and (s, tuned_label(c, row)) in per]
         adjusted = stats.holm([t.p_value for _, _, t in tests]) if tests else []
@@ -134,7 +144,12 @@ def fair_results(records: Sequence[dict], extra: Sequence, scenarios: Sequence[s
         family = [c for c in claims if c["scenario"] == s]
         for c, p in zip(family, stats.holm([c["test"].p_value for c in family]) if family else []):
             c["p_holm"] = float(p)
-    return {"rows": rows, "vs_default": vs_default, "ranking": ranking, "claims": claims}
+    key_pair = [{"scenario": s, "a": CLAIM_CONTROLLER, "b": "px4", "test": _paired(per[(s, CLAIM_CONTROLLER)],
+                                                                                per[(s, "px4")])}
+                for s in scenarios if (s, CLAIM_CONTROLLER) in per and (s, "px4") in per]
+    for c, p in zip(key_pair, stats.holm([c["test"].p_value for c in key_pair]) if key_pair else []):
+        c["p_holm"] = float(p)  # one family over the scenarios
+    return {"rows": rows, "vs_default": vs_default, "ranking": ranking, "claims": claims, "key_pair": key_pair}
 
 
 def _ok_mean(v: dict[int, float]) -> float:
@@ -171,13 +186,18 @@ def failure_lines(rows: Sequence[dict]) -> list[str]:
     """One line per (scenario, row) with failed flights: its measured reason, or how to measure it."""
     out = []
     for r in rows:
-        if not r["failed"]:
+        unsettled = sum((r.get("no_value") or {}).values())
+        if not r["failed"] and not unsettled:
             continue
         why = FAILURE_REASONS.get((r["scenario"], r["label"]))
-        out.append(f"- {r['label']} on {r['scenario']} ({r['failed']} of {r['trials']} failed): "
-                   + (why + "." if why else "reason not measured here (`python benchmarks/peer_failures.py "
-                      f"--cases {r['scenario']}:{r['label'].removesuffix(' (tuned)')} --seeds 2"
-                      + (" --tuned" if r["label"].endswith(" (tuned)") else "") + "`)."))
+        what = ", ".join(part for part in [f"{r['failed']} of {r['trials']} failed" if r["failed"] else ""]
+                         + [f"{k} of {r['trials']} {w}" for w, k in (r.get("no_value") or {}).items() if k] if part)
+        measured = r.get("causes") or ""
+        how = ("reason not measured here (`python benchmarks/peer_failures.py --cases "
+               f"{r['scenario']}:{r['label'].removesuffix(' (tuned)')} --seeds 2"
+               + (" --tuned" if r["label"].endswith(" (tuned)") else "") + "`)")
+        out.append(f"- {r['label']} on {r['scenario']} ({what}): " + ("; ".join(
+            x for x in (measured, why) if x) or how) + ".")
     return out
 
 
@@ -194,36 +214,35 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
         f"`presets/tuned/<controller>.json`), flown on the evaluation seeds {seeds[0]}–{seeds[-1]} "
         f"({len(rows)} rows, {sum(r['trials'] for r in rows)} trials"
         + (", quick: shortened flights, indicative only" if quick else "") + "). "
-        "Value per flight: Table I's compared error (setpoint: the flight's steady-state mean; otherwise its "
-        "mean ‖e‖ over the scored window), cm. Mean over the flights that ended OK with its 95 % BCa bootstrap "
-        "interval; failed flights are counted, not averaged. The PreGME family's tuning had to pass the extended "
+        "Value per flight: the compared error, cm: on setpoint the mean ‖e‖ over the settled window (the same "
+        "fixed window for every controller; a flight that never enters the 5 cm band *did not settle* and has "
+        "none), otherwise the mean ‖e‖ over the scored window. Mean over the flights with a value, with its "
+        "95 % BCa bootstrap interval from 5 flights on; failed flights are counted, not averaged. The PreGME family's tuning had to pass the extended "
         "checker (`pregme.control.certify`) first: a restriction the peers did not have.", "",
         "| scenario | controller | mean cm [95 % CI] | failed |", "|---|---|---|---|"]
     for r in rows:
-        ci = (f"{r['mean_cm']:.2f} [{r['ci_low_cm']:.2f}, {r['ci_high_cm']:.2f}]" if math.isfinite(r["ci_low_cm"])
-              else (f"{r['mean_cm']:.2f}" if math.isfinite(r["mean_cm"]) else "—"))
+        from pregme.experiments.compare import no_value_text
+
+        ci = (stats.mean_text(r["mean_cm"], r["ci_low_cm"], r["ci_high_cm"], r["trials"] - r["failed"]
+                              - sum((r.get("no_value") or {}).values()))
+              if math.isfinite(r["mean_cm"]) else
+              no_value_text({"failed": r["failed"], **(r.get("no_value") or {})}, r["trials"]))
         lines.append(f"| {r['scenario']} | {r['label']} | {ci} | {r['failed']} of {r['trials']} |")
     failures = failure_lines(rows)
     if failures:
         lines += ["", "**Why a row fails** (measured on the evaluation seeds):", ""] + failures
-    lines += ["", "**Ranking of the tuned rows** (per scenario: the lowest tuned row, fewest failures first, "
-              "against every other tuned row; paired Wilcoxon signed-rank over the seeds where both flew, "
-              "Holm-adjusted within the scenario):", ""]
-    lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["ranking"]] or ["- (fewer than two tuned rows)"]
-    if results.get("claims"):
-        lines += ["", f"**PreGME's claims at equal tuning**: `{CLAIM_CONTROLLER} (tuned)` against every other tuned "
-                  "row in every scenario (paired Wilcoxon over the seeds where both flew, Holm-adjusted within the "
-                  "scenario; failures of each row in brackets):", ""]
-        lines += [f"- {c['scenario']}: {_sentence(c)} [failed {c['failed'][0]} and {c['failed'][1]}]."
-                  for c in results["claims"]]
-    lines += ["", "**Tuned against its own defaults** (same test, Holm-adjusted within each scenario):", ""]
-    lines += [f"- {c['scenario']}: {_sentence(c)}." for c in results["vs_default"]]
-    k = max([sum(c["scenario"] == s for c in results["ranking"]) for s in SCENARIOS] + [1])
-    lines += ["", f"Power: with {n_trials} seeds the smallest two-sided Wilcoxon p is {2 / 2 ** n_trials:.3g}, and the "
-              f"smallest Holm-adjusted p in a family of {k} comparisons {min(1.0, k * 2 / 2 ** n_trials):.3g}."]
-    if n_trials < 6:
-        lines += ["", f"With {n_trials} seeds no paired test can reach p < 0.05 (the smallest two-sided p is "
-                  f"{2 / 2 ** n_trials:.3g}): no difference here is claimed as significant."]
+    from pregme.experiments.compare import tests_markdown
+
+    families = ([dict(c, family="lowest tuned row vs the others") for c in results["ranking"]]
+                + [dict(c, family=f"{CLAIM_CONTROLLER} (tuned) vs the others") for c in results.get("claims", [])]
+                + [dict(c, family="tuned vs its defaults") for c in results["vs_default"]]
+                + [dict(c, family="pregme vs px4") for c in results.get("key_pair", [])])
+    table = tests_markdown(families)
+    fold = table.startswith("|")  # the report folds the long table (report.html's +++); one line stays open
+    lines += ["", "**Paired tests** (Wilcoxon signed-rank over the seeds where both flew; Holm-adjusted within each "
+              "family and scenario; flights without a value are left out of the pairs and counted in the table "
+              "above). `pregme vs px4`: the paper's key pair, each at its defaults, in every scenario.", ""]
+    lines += (["+++ Every paired test (Holm-adjusted p)", "", table, "+++"] if fold else [table])
     return "\n".join(lines) + "\n"
 
 
@@ -237,20 +256,28 @@ def results_json(results: dict) -> dict:
 
     return {"rows": results["rows"], "vs_default": [test(c) for c in results["vs_default"]],
             "ranking": [test(c) for c in results["ranking"]],
-            "claims": [{**test(c), "failed": list(c["failed"])} for c in results.get("claims", [])]}
+            "claims": [{**test(c), "failed": list(c["failed"])} for c in results.get("claims", [])],
+            "key_pair": [test(c) for c in results.get("key_pair", [])]}
 
 
 def ranking_tests_text(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
     """The paired tests behind a ranking ``order`` (best first) of one scenario: each neighbour pair,
-    Wilcoxon over the seeds both flew, Holm-adjusted over the pairs; "" when fewer than two rows."""
+    Wilcoxon over the seeds both flew, Holm-adjusted over the pairs; "" when fewer than two rows; one
+    line instead of any test when the pairs are fewer than :data:`pregme.experiments.stats.MIN_N`."""
     per = _per_seed(records)
     pairs = [(a, b) for a, b in zip(order, order[1:]) if (scenario, a) in per and (scenario, b) in per]
     if not pairs:
         return ""
     tests = [_paired(per[(scenario, a)], per[(scenario, b)]) for a, b in pairs]
+    most = max(t.n for t in tests)
+    if most < stats.MIN_N:
+        return f"Paired tests: {stats.too_few_text(most)}."
     adjusted = stats.holm([t.p_value for t in tests])
     parts = []
     for (a, b), t, p in zip(pairs, tests, adjusted):
+        if t.n < stats.MIN_N:
+            parts.append(f"{a} vs {b}: n = {t.n}, no test")
+            continue
         verdict = "significant" if t.significant() and math.isfinite(p) and p < stats.ALPHA else "not significant"
         parts.append(f"{a} vs {b}: p = {p:.3g}, n = {t.n}, {verdict}")
     return ("Paired Wilcoxon signed-rank over seeds per neighbour pair, Holm-adjusted: " + "; ".join(parts) + ".")

@@ -9,9 +9,10 @@ Layout of an output directory (nothing is written anywhere else)::
     <out>/videos/<scenario>.mp4                         with ``--videos``: one replayed flight each
     <out>/report.html                                   all of the above on one page, figures embedded
 
-The report's first screen says what ran and gives the result (:func:`run_line`,
-:func:`headline_markdown`); every caption names the window this run scored
-(:func:`pregme.experiments.table.scored_window`).
+The report's first screen says what ran (:func:`run_line`) and what it found: :func:`build_result`
+computes one :class:`pregme.report.summary.ReproduceResult` (also written as ``result.json``) and
+:func:`pregme.report.summary.summary_markdown` says it. Every caption names the window this run
+scored (:func:`pregme.experiments.table.scored_window`).
 Rerunning with the same options resumes: stored trials are reused, only missing ones run.
 """
 
@@ -29,10 +30,16 @@ from typing import Any
 import numpy as np
 
 from pregme.errors import ConfigError
+from pregme.experiments import stats
 from pregme.experiments import table as tables
-from pregme.experiments.sweep import TrialSpec, load_series, make_specs, run_sweep, shared_flights
+from pregme.experiments.sweep import (TrialSpec, load_record, load_series, locks_output, make_specs, run_sweep,
+                                     shared_flights, trial_dir)
 from pregme.plotting import figures
 from pregme.report.html import SIZE_TOKEN, FigureRef, Section, anchor, write_report
+from pregme.report.text import (DEPARTURES, TERMS, options_markdown, reproduction_markdown,
+                                standing_differences)
+from pregme.report.summary import (AblationFinding, MismatchLimit, Outcome, PartCount, Ratio, ReproduceResult,
+                                  summary_markdown)
 
 #: Controllers of each experiment, as the paper compares them (Table I: four; the flights: three).
 PAPER_CONTROLLERS = {
@@ -81,12 +88,15 @@ class Plan:
 
 def _duration(scenario: str, quick: bool) -> float | None:
     """The flight length: the scenario's own (None); with ``quick``, cut to
-    :data:`QUICK_SCORED_S` s of its scored window (but never longer than the scenario)."""
+    :data:`QUICK_SCORED_S` s of its scored window, or of its settled window where it has one (so a
+    quick setpoint flies the same fixed window for every controller), never longer than the scenario."""
     if not quick:
         return None
     own = _scenario_attr(scenario, "duration_s")
     window = _scenario_attr(scenario, "metrics_window_s")
-    cut = (float(window[0]) if window is not None else 0.0) + QUICK_SCORED_S
+    settled = _scenario_attr(scenario, "settled_from_s")
+    start = settled if settled is not None else (window[0] if window is not None else 0.0)
+    cut = float(start) + QUICK_SCORED_S
     return min(cut, float(own)) if own else cut
 
 
@@ -163,10 +173,14 @@ class Trial:
         return int(self.record["spec"]["seed"])
 
     def ending(self) -> str:
-        """How a failed trial ended, for legends ("DIVERGED at 3.2 s")."""
+        """How a failed trial ended, its measured cause, for legends ("tilt limit at 3.2 s, seed 1")."""
+        from pregme.experiments.compare import failure_cause
+
+        cause = failure_cause(self.record)
         t = self.series.get("t")
-        at = f" at {float(t[-1]):.1f} s" if t is not None and len(t) else ""
-        return f"{self.record['status']}{at}, seed {self.seed}"
+        if " at " not in cause and t is not None and len(t):
+            cause += f" at {float(t[-1]):.1f} s"
+        return f"{cause}, seed {self.seed}"
 
 
 def _groups_of_six(labels: Sequence[str], paper: Sequence[str]) -> list[tuple[str, list[str]]]:
@@ -203,14 +217,16 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
     paper = PAPER_CONTROLLERS.get(scenario, ())
     first = {k: v[0] for k, v in trials.items()}  # the first trial (lowest seed) of each, whatever its end
     ended = {k: t.ending() for k, t in first.items() if not t.ok}
-    failed = [f"{k} {t.ending()}" for k, v in trials.items() for t in v if not t.ok]
     main = "pregme" if "pregme" in ok else next(iter(ok), None)
     own = _scenario_attr(scenario, "duration_s")
     flown = max(float(t.series["t"][-1]) for v in trials.values() for t in v)
     cut = (f" **Flight cut** at {flown:.0f} s of the scenario's {float(own):g} s (quick run): only that part of "
            "the path is flown." if quick and own and flown < float(own) - 0.5 else "")
     title_cut = f" (cut: {flown:.0f} of {float(own):g} s)" if cut else ""
-    fail_note = (" Failed trials (not in the statistics): " + "; ".join(failed) + "." if failed else "")
+    def fail_note(labels) -> str:  # only the failures of the controllers drawn
+        mine = [f"{k} {t.ending()}" for k in labels for t in trials.get(k, []) if not t.ok]
+        return " Failed trials (not in the statistics): " + "; ".join(mine) + "." if mine else ""
+
     steady = scenario in tables.STEADY_STATE_SCENARIOS
     out: list[FigureRef] = []
     for suffix, labels in _groups_of_six(list(trials), paper):
@@ -240,8 +256,8 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
                                    envelope_from=env, window=window),
                 fig_dir / f"{scenario}-error{suffix}.png"),
                 f"{scenario}: position error per axis of {who}, {drawn}, and the envelope ±ρ(t) of {env}; " +
-                (f"grey: outside the {tables.window_text(window)}." if window else "") + fail_note))
-    if main is not None:
+                (f"grey: outside the {tables.window_text(window)}." if window else "") + fail_note(labels)))
+    if main is not None and figures.moving_joints(ok[main][0]):  # no empty panel where no joint moves
         out.append(FigureRef(figures.save(
             figures.joint_tracking(ok[main][0], PAPER_JOINTS.get(scenario),
                                    f"{scenario}: arm joints ({main}, first trial that flew to the end)"),
@@ -256,7 +272,7 @@ def scenario_figures(scenario: str, trials: dict[str, list[Trial]], fig_dir: Pat
                                         f"{'the steady state' if steady else tables.window_text(window)}"),
         fig_dir / f"{scenario}-raincloud.png"),
         f"{scenario}: distribution of ‖e‖ over the {what}, all trials that flew to the end (the samples of "
-        f"the tables' {'steady-state ' if steady else ''}statistic).{fail_note}"))
+        f"the tables' {'steady-state ' if steady else ''}statistic).{fail_note(list(ok))}"))
     with_eso = [k for k in ok if np.isfinite(np.asarray(ok[k][0].get("delta_hat_v", np.nan), float)).any()]
     eso_label = main if main in with_eso else (with_eso[0] if with_eso else None)
     if eso_label is not None:
@@ -343,7 +359,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
         notes.append(f"**Quick run**: {n_trials} trials per pair and flights cut to the first "
                      f"{QUICK_SCORED_S:g} s of each scored window; the statistics are not comparable to the paper's ten full "
                      "trials. Run `pregme reproduce` without `--quick` for that.")
-    versions = sorted({(c.get("commit") or c.get("version") or "?") + ("+changes" if c.get("dirty") else "")
+    versions = sorted({(c.get("commit") or c.get("source_sha256") or c.get("version") or "?") + ("+changes" if c.get("dirty") else "")
                        for c in (r.get("code") or {} for r in records)})
     if len(versions) > 1:
         notes.append(f"**Trials from {len(versions)} code versions** ({', '.join(versions[:6])}"
@@ -352,19 +368,22 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
     elif versions and versions[0].endswith("+changes"):
         notes.append(f"**Uncommitted changes**: the trials ran on {versions[0]} (a work tree with changes "
                      "to src/ or cpp/).")
+    from pregme.experiments.compare import causes_text
+
     failed = [r for r in records if r["status"] != "OK"]
     if failed:
-        by = {}
+        by: dict[tuple[str, str], list[dict]] = {}
         for r in failed:
-            by.setdefault((r["spec"]["scenario"], r["spec"]["label"], r["status"]), []).append(r["spec"]["seed"])
-        notes.append("**Trials that did not fly to the end** (kept out of the statistics): " + "; ".join(
-            f"{s} / {lbl}: {st} (seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))})"
-            for (s, lbl, st), seeds in sorted(by.items())))
+            by.setdefault((r["spec"]["scenario"], r["spec"]["label"]), []).append(r)
+        notes.append("**Trials that did not fly to the end** (kept out of the statistics; the cause each trial "
+                     "measured): " + "; ".join(f"{s} / {lbl}: {causes_text(rs)}" for (s, lbl), rs in sorted(by.items())))
     for scenario in tables.TABLE1_SCENARIOS:
         rows = [r for r in table1_rows if r["scenario"] == scenario]
         ours = {r["controller"]: r["table_mean_cm"] for r in rows if math.isfinite(r["table_mean_cm"])}
         paper = {r["controller"]: r["paper_mean_cm"] for r in rows if math.isfinite(r["paper_mean_cm"])}
         common = [c for c in tables.TABLE1_CONTROLLERS if c in ours and c in paper]
+        missing = [f"{r['controller']} ({tables.no_value_text(r)})" for r in rows
+                   if r["controller"] in tables.TABLE1_CONTROLLERS and r["controller"] not in ours]
         if len(common) < 2:
             continue
         agrees = same_order(ours, paper, common)
@@ -377,6 +396,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
                      f"{ranking_text({c: ours[c] for c in common})}; the paper "
                      f"{ranking_text({c: paper[c] for c in common})}. This {verdict}. "
                      f"Our error relative to the paper's: {scale}. "
+                     + (f"Not in this order, no number here: {', '.join(missing)}. " if missing else "")
                      + _ranking_tests(records, scenario, sorted(common, key=ours.get)))
         if "pregme" in ours and "baseline-3" in ours and \
                 abs(ours["pregme"] - ours["baseline-3"]) <= 0.01 * max(ours["pregme"], 1e-9):
@@ -410,22 +430,7 @@ def differences(table1_rows: Sequence[dict], records: Sequence[dict], *, quick: 
                      "over scenarios): " + "; ".join(parts) + ". Baseline II runs the observers without "
                      "feeding them back.")
     notes += ablation_notes(records)
-    notes += [
-        "**Simulation against real flight**: staff, mixology and cart were real flights in the paper; here "
-        "they are MuJoCo flights of a modelled vehicle (DESIGN.md, models/README), with modelled sensors. "
-        "Table I was itself a simulation in the paper, but of a different simulator and vehicle model.",
-        "**The paper preset's observers are slow**: read literally in SI units, its ESO parameters give a "
-        "small-error bandwidth α/(ε(w+d/2)) of about 0.07 rad/s (position) and 1.3 rad/s (attitude), far "
-        "below the 0.5–2 Hz coupling of the swinging arm; `pregme` flies them as printed. `pregme-tuned` "
-        "(gains, observers and ω_d filter re-derived to pass the extended checker on both vehicles, "
-        "`pregme.control.config`) and "
-        "the rows `<controller> (tuned)` (our CMA-ES tuner, `pregme tune`) are ours, not the paper's.",
-        "**Setpoint numbers**: the paper's Table I prints steady-state numbers for setpoint; we compare them "
-        "with our steady-state mean, SD and maximum (from the moment the error first enters the ρ∞ band to "
-        "the end of the scored window).",
-        "**Real-flight numbers**: the paper's per-axis errors are PreGME's only, and its Baseline I/II "
-        "overall means are read off raincloud plots (rounded to the cm).",
-    ]
+    notes += standing_differences(findings())  # report.text: the differences that hold for every run
     return notes
 
 
@@ -445,29 +450,15 @@ def ablation_notes(records: Sequence[dict]) -> list[str]:
                          f"{100 * viol:.2f} %" if math.isfinite(viol) else f"{lbl}: {st['failed']}/{st['trials']} failed")
         return f" Measured on {scenario}: " + "; ".join(parts) + "."
 
-    return [
-        "**Observer input** (not the paper's literal reading): every PreGME-family controller feeds its ESOs the "
-        "allocated, saturated rotor thrusts passed through the vehicle's first-order motor lag, the input that "
-        "actually acts (DESIGN.md); the paper's u read literally is the commanded input without lag, flown as the "
-        "row `pregme~commanded-input` (`motor_model=False`)." + effect("setpoint", "pregme~commanded-input"),
-        "**Preset rate c chosen per manoeuvre** (beyond the paper, whose c is fixed): at each (re)start c is the "
-        "largest value up to the configured one whose preset fits the tilt limit (45°), the thrust limits, the "
-        "motor lag and the restarted attitude envelope, and at least the Lemma's bound (`limits.hpp`); the "
-        "attitude envelope restarts with the position manoeuvre and the position law's thrust vector is "
-        "tilt- and thrust-limited. The paper's fixed c is the row `pregme~fixed-c` (`feasible_preset=False`)."
-        + effect("setpoint", "pregme~fixed-c"),
-        "**The envelope's part** in that choice (the Lemma's lower bound on c and the attitude-step bound) is "
-        "switched off in the row `pregme~no-envelope` (`envelope_shaping=False`): PreGME's laws never read ρ(t), "
-        "so this is the only way the envelope acts on the flight." + effect("setpoint", "pregme~no-envelope"),
-    ]
+    return [text + effect("setpoint", label) for label, text in DEPARTURES.items()]  # report.text
 
 
 # ----------------------------------------------------------------------------------------------
 
 
-TABLE1_TITLE = "Table I"
+TABLE1_TITLE = "Table I (the paper's simulation)"
 EXPERIMENTS_TITLE = "Staff, mixology, cart (simulated here; real flights in the paper)"
-GLOSSARY_TITLE = "Glossary of controllers"
+GLOSSARY_TITLE = "Glossary: controllers and terms"
 DIFFERENCES_TITLE = "Where our results differ from the paper, and why"
 
 
@@ -479,8 +470,9 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
 
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
     names = list(CONTROLLERS) + [lbl for lbl in labels if lbl not in CONTROLLERS]
-    lines = ["Every table and figure names controllers by these labels; **flown in this run** marks those "
-             "flown here.", ""]
+    lines = ["**Terms**:", ""] + [f"- **{term}** — {text}." for term, text in TERMS.items()]  # report.text
+    lines += ["", "**Controllers**: every table and figure names them by these labels; **flown in this run** marks "
+              "those flown here.", ""]
     for name in dict.fromkeys(names):
         flown = " **Flown in this run.**" if name in labels else ""
         paper = f" The paper's **{tables.PAPER_NAMES[name]}**." if name in tables.PAPER_NAMES else ""
@@ -513,7 +505,7 @@ def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path,
     flight length, the code, the report's own size, and the command that repeats it."""
     paper = [c for c in tables.TABLE1_CONTROLLERS if any(c == _label(x) for v in plan.controllers.values() for x in v)]
     others = list(dict.fromkeys(_label(x) for v in plan.controllers.values() for x in v if _label(x) not in paper))
-    versions = sorted({(c.get("commit") or c.get("version") or "?")[:12] + ("+changes" if c.get("dirty") else "")
+    versions = sorted({(c.get("commit") or c.get("source_sha256") or c.get("version") or "?")[:12] + ("+changes" if c.get("dirty") else "")
                        for c in (r.get("code") or {} for r in records)})
     flights = (f"flights cut to the first {QUICK_SCORED_S:g} s of each scored window (quick)" if plan.quick
                else "full flights")
@@ -527,79 +519,9 @@ def run_line(plan: Plan, records: Sequence[dict], sweep_s: float, out_dir: Path,
             f"({', '.join(paper) or 'none'})" + (f" and {len(others)} beyond the paper ({', '.join(others)})"
                                                   if others else "")
             + f"; {plan.n_trials} trial{'s' if plan.n_trials > 1 else ''} per pair, evaluation {seeds}; vehicle "
-            f"{', '.join(_vehicles(records))}; {flights}; {len(records)} trials, "
-            f"sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
+            f"{', '.join(_vehicles(records))}; {flights}; "
+            f"experiments' sweep {sweep_s:.0f} s (stored trials reused take none); code {', '.join(versions) or '?'}. {size} "
             f"Repeat: `{cmd}`.")
-
-
-def _and(parts: Sequence[str]) -> str:
-    return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else (parts[0] if parts else "")
-
-
-def _ratio_list(values: Sequence[float]) -> str:
-    return _and([f"{v:.2f}×" if math.isfinite(v) else "—" for v in values])
-
-
-def headline_markdown(t1_rows: Sequence[dict], records: Sequence[dict], sections: Sequence[Section], *,
-                      quick: bool) -> str:
-    """The first screen's result: two or three sentences with our and the paper's ratios to PX4,
-    the failures counted, and links to the details (Markdown)."""
-    by = {(r["scenario"], r["controller"]): r for r in t1_rows}
-    scenarios = list(dict.fromkeys(r["scenario"] for r in t1_rows))
-    lines = []
-    with_both = [s for s in scenarios if (s, "pregme") in by and (s, "px4") in by]
-    if with_both:
-        ours = [by[(s, "pregme")]["ratio_to_px4"] for s in with_both]
-        paper = [by[(s, "pregme")]["paper_ratio_to_px4"] for s in with_both]
-        text = (f"**Result.** PreGME with the paper's parameters (`pregme`) has {_ratio_list(ours)} the position "
-                f"error of PX4 (`px4`, the paper's Baseline I) on {_and(with_both)} here; the paper reports "
-                f"{_ratio_list(paper)}. ")
-        best = {}
-        for s in with_both:
-            # A controller that lost a trial is not named the best on the trials it kept.
-            cands = [r for r in t1_rows if r["scenario"] == s and math.isfinite(r["ratio_to_px4"]) and not r["failed"]]
-            if cands:
-                b = min(cands, key=lambda r: r["ratio_to_px4"])
-                best[s] = (b["controller"], b["ratio_to_px4"])
-        names = {b[0] for b in best.values()}
-        if len(names) == 1:
-            text += (f"The lowest error here (among controllers that lost no trial) is {names.pop()}'s on "
-                     f"{'all of them' if len(best) > 1 else with_both[0]} "
-                     f"({_ratio_list([b[1] for b in best.values()])} PX4's).")
-        elif best:
-            text += ("The lowest error here (among controllers that lost no trial): "
-                     + "; ".join(f"{s} {b[0]} ({b[1]:.2f}×)" for s, b in best.items()) + ".")
-        lines.append(text + " (Table I's statistic: the steady-state mean on setpoint, the mean over the scored "
-                            "window on the trajectories; ratios below 1 beat PX4.)")
-    else:
-        lines.append("**Result.** This run has no Table I scenario with both `pregme` and `px4`; the tables "
-                     "below give every number.")
-    failed = [r for r in records if r["status"] != "OK"]
-    if failed:
-        groups: dict[tuple[str, str], list[dict]] = {}
-        for r in failed:
-            groups.setdefault((tables.group([r]).popitem()[0]), []).append(r)
-        total = tables.group(records)
-        parts = [f"{lbl} on {s} {len(rs)} of {len(total[(s, lbl)])} "
-                 f"({', '.join(sorted({r['status'] for r in rs}))})" for (s, lbl), rs in groups.items()]
-        lines.append(f"**Failures: {len(failed)} of {len(records)} trials** did not fly to the end — "
-                     + "; ".join(parts) + ". They are counted in the tables and left out of the statistics "
-                     f"([details](#{anchor(DIFFERENCES_TITLE)})).")
-    else:
-        lines.append(f"**Failures: none** — all {len(records)} trials flew to the end.")
-    if quick:
-        lines.append(f"**Quick run**: few trials and {QUICK_SCORED_S:g} s scored per flight — indicative only; "
-                     "the paper's numbers are over ten full flights.")
-    titles = [sec.title for sec in sections]
-    links = [(TABLE1_TITLE, "Table I"), (tables.BEYOND_HEADING, "beyond the paper"),
-             (EXPERIMENTS_TITLE, "staff, mixology, cart"), (GLOSSARY_TITLE, "glossary of controllers"),
-             (next((t for t in titles if t.startswith("Scenario: ")), ""), "figures"),
-             (DIFFERENCES_TITLE, "**where we differ from the paper, and why**")]
-    present = set(titles) | ({tables.BEYOND_HEADING} if any(r["controller"] not in tables.TABLE1_CONTROLLERS
-                                                            for r in t1_rows) else set())
-    lines.append("**Details**: " + " · ".join(f"[{text}](#{anchor(title)})" for title, text in links
-                                               if title in present))
-    return "\n\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -629,9 +551,10 @@ def ablation_scenarios(scenarios: Sequence[str]) -> list[str]:
 
 
 def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, quick: bool, presets=None,
-                     trial_fn=None, backend: str = "process", workers=None, progress: bool = True) -> Section:
+                     trial_fn=None, backend: str = "process", workers=None,
+                     progress: bool = True) -> tuple[Section, list[dict], dict]:
     """Fly the one-switch ablations of :mod:`pregme.experiments.ablation` (under ``out_dir/ablation``)
-    and draw their table and figure."""
+    and draw their table and figure; returns the section, its trials' records and the ablation's result."""
     from pregme.experiments import ablation as ab
 
     flown = ablation_scenarios(scenarios)
@@ -646,7 +569,8 @@ def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
                        out_dir / "figures" / "ablation.png")
     own = [e for e in rows if e.part.endswith(ab.OWN_TUNED_PART)]
     text = "\n\n".join([
-        f"Each row is the full controller (`pregme` at {base.source}) with one part taken away and every other "
+        f"Each row is the full controller (`{base.label}`: `pregme` at {base.source}) with one part taken away and "
+        "every other "
         f"value kept; {len(flown)} scenarios ({', '.join(flown)}) × evaluation {_seeds(n_trials)}"
         + (", flights cut as the quick run's" if quick else ", full flights")
         + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "
@@ -660,18 +584,24 @@ def ablation_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
         "the flights are identical.",
         ab.overall_markdown(result),
         "\n".join(f"- {line}" for line in ab.summary_sentences(result, base)),
-        "### Every scenario",
-        ab.cells_markdown(result) + "\nFiles: `ablation/ablation.md`, `ablation/ablation.json`.",
+        "+++ Every scenario and row (the cells behind the pooled rows)",
+        ab.cells_markdown(result),
+        "+++",
+        "Files: `ablation/ablation.md`, `ablation/ablation.json`.",
     ])
     caption = ("Mean error of each variant over the full controller's, per scenario, and the pooled median (bottom); "
                "filled: Holm-adjusted p < 0.05, hollow: not significant; × n failed: flights the variant lost there.")
-    return Section(ABLATION_TITLE, text, [FigureRef(fig, caption, wide=True)])
+    specs = ab.ablation_specs(rows, flown, n_trials, lambda sc: _duration(sc, quick))
+    return (Section(ABLATION_TITLE, text, [FigureRef(fig, caption, wide=True)]),
+            _stored(out_dir / "ablation", specs), result)
 
 
 def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, quick: bool, presets=None,
-                     trial_fn=None, backend: str = "process", workers=None, progress: bool = True) -> Section:
+                     trial_fn=None, backend: str = "process", workers=None,
+                     progress: bool = True) -> tuple[Section, list[dict], list[dict]]:
     """Fly :mod:`pregme.experiments.mismatch` for every controller at its defaults and, where shipped, its
-    tuned preset (under ``out_dir/mismatch``), and draw its table and figure."""
+    tuned preset (under ``out_dir/mismatch``), and draw its table and figure; returns the section, its
+    trials' records and its rows."""
     from pregme.experiments import mismatch as mm
 
     n = MISMATCH_QUICK_TRIALS if quick else min(n_trials, MISMATCH_MAX_TRIALS)
@@ -686,8 +616,10 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
     n_flights = len(controllers) * len(flown) * n * (1 + sum(len(lv) - 1 for lv in levels.values()))
     figs = [FigureRef(figures.save(figures.mismatch_curves(rows, sc, "Error against the size of the model error"),
                                    out_dir / "figures" / f"mismatch-{sc}.png"),
-                      f"{sc}: mean error (band: 95 % BCa interval) of every controller against the size of each "
-                      "mismatch; the first point of each panel is the nominal plant; × n/m: flights lost.", wide=True)
+                      f"{sc}: mean error of every controller against the size of each mismatch"
+                      + (" (band: 95 % BCa interval)" if n >= 5 else f" (n = {n}: no interval)")
+                      + "; the first point of each panel is the nominal plant; × n/m: flights lost; at most six "
+                      "controllers per row; solid: defaults, dashed: tuned (same hue as its controller).", wide=True)
             for sc in flown]
     sizes = "; ".join(f"{s} {', '.join(f'{v:g}' for v in lv)} {mm.UNITS[s]}".replace(" x", " × nominal")
                       for s, lv in levels.items())
@@ -701,14 +633,16 @@ def mismatch_section(out_dir: Path, scenarios: Sequence[str], n_trials: int, *, 
         + f"; {n_flights} flights, {took:.0f} s (stored ones reused take none). "
         "Same command on its own: `pregme mismatch`.",
         "How to read this table: each cell is the mean error at the largest size of that mismatch, in brackets its "
-        "median paired change against the nominal plant on the same seeds (cm) and the Wilcoxon p (not adjusted; "
-        + (f"with {n} seed{'s' if n > 1 else ''} no difference can be significant" if n < 6 else
-           "six or more seeds are needed for p < 0.05") + "); failures are counted, never averaged.",
+        "median paired change against the nominal plant on the same seeds (cm)"
+        + (f"; {stats.too_few_text(n)}" if n < stats.MIN_N else " and the Wilcoxon p (not adjusted)")
+        + "; flights without a value (failed, did not settle) are counted, never averaged.",
         mm.report_markdown(rows) + "\nEvery level: `mismatch/mismatch.md` and `mismatch/mismatch.json`.",
     ])
-    return Section(MISMATCH_TITLE, text, figs)
+    specs = mm.mismatch_specs(controllers, flown, n, duration_s=_duration(flown[0], quick), levels=levels)
+    return Section(MISMATCH_TITLE, text, figs), _stored(out_dir / "mismatch", specs), rows
 
 
+@locks_output  # one run per folder; SIGTERM/SIGINT stop it cleanly (experiments.sweep)
 @shared_flights()  # a flight several sections need is flown once (sweep.shared_flights)
 def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
               scenarios: Sequence[str] = SCENARIOS, extra: Sequence[Controller] = (),
@@ -775,13 +709,18 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         tables.write_table(ex_rows, out_dir, "experiments", ex_md)
 
     rng = np.random.default_rng(0)  # jitter of the raincloud points only
+    fair, fair_records = fair_benchmark_section(out_dir, plan, extra, backend=backend, workers=workers,
+                                                address=address, trial_fn=trial_fn, progress=progress)
     sections = []
     if t1_rows:
-        sections.append(Section(TABLE1_TITLE, t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."))
+        text = t1_md + "\nFiles: `table1.md`, `table1.csv`, `table1.json`."
+        text = _fold(_fold(text, tables.BEYOND_HEADING, "The other controllers, the same statistics"),
+                     "More statistics", "More statistics of the same trials (whole window, envelope, observers)")
+        sections.append(Section(TABLE1_TITLE, text))
     if ex_rows:
         sections.append(Section(EXPERIMENTS_TITLE, ex_md + "\nFiles: `experiments.md`, `.csv`, `.json`."))
-    labels = list(dict.fromkeys(r["spec"]["label"] for r in records))
-    sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra)))
+    labels = list(dict.fromkeys(r["spec"]["label"] for r in records + fair_records))
+    sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra), folded=True))
     by_scenario = tables.group(records)
     for scenario in plan.scenarios:
         recs = [r for (s, _), rs in by_scenario.items() if s == scenario for r in rs]
@@ -790,18 +729,14 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                 window=window, quick=quick)
         n_ok = sum(r["status"] == "OK" for r in recs)
         text = (f"Controllers: {', '.join(_label(c) for c in plan.controllers[scenario])}; "
-                f"{n_ok} of {len(recs)} trials flew to the end; scored over the {tables.window_text(window)}.")
+                f"{n_ok} of {len(recs)} trials flew to the end; scored over the {tables.window_text(window)}."
+                + _elsewhere(scenario, recs, fair_records))
         vids = _scenario_video(records, scenario, out_dir / "videos") if videos else []
         sections.append(Section(f"Scenario: {scenario}", text if figs else text + " No figures: no trial flew "
-                                "to the end.", figs, vids))
+                                "to the end.", figs, vids, folded=True))
     configured = [c for c in extra if not isinstance(c, str)]
     if configured:
-        sections.append(Section("Controllers with options", "\n".join(
-            f"- **{label}**: `{name}` with `{json.dumps(opts, sort_keys=True)}`" for label, name, opts in configured)
-            + "\n\nThe rows `<controller> (tuned)` are results of `pregme tune` (CMA-ES on training seeds, see "
-              "`pregme.experiments.tune_controller`), not presets of the paper."))
-    fair = fair_benchmark_section(out_dir, plan, extra, backend=backend, workers=workers, address=address,
-                                  trial_fn=trial_fn, progress=progress)
+        sections.append(Section(OPTIONS_TITLE, options_markdown(configured), folded=True))
     if fair is not None:
         sections.append(fair)
     if flight_comparison:
@@ -812,19 +747,129 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
                                        workers=workers, progress=progress)
         sections.append(Section("Paper vs public code", fc.report_section_text(fc_records)))
     part_kw = dict(presets=presets, trial_fn=trial_fn, backend=backend, workers=workers, progress=progress)
+    parts = [("experiments", records), ("fair benchmark", fair_records)]
+    ab_result, mm_rows = None, None
     if ablation:
-        sections.append(ablation_section(out_dir, plan.scenarios, ABLATION_QUICK_TRIALS if quick else n_trials,
-                                         quick=quick, **part_kw))
+        section, ab_records, ab_result = ablation_section(out_dir, plan.scenarios, ABLATION_QUICK_TRIALS if quick
+                                                          else n_trials, quick=quick, **part_kw)
+        sections.append(section)
+        parts.append(("ablation", ab_records))
     if mismatch:
-        sections.append(mismatch_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw))
+        section, mm_records, mm_rows = mismatch_section(out_dir, plan.scenarios, n_trials, quick=quick, **part_kw)
+        sections.append(section)
+        parts.append(("model error", mm_records))
     sections.append(Section(DIFFERENCES_TITLE,
                             "\n".join(f"- {d}" for d in differences(t1_rows, records, quick=quick,
                                                                      n_trials=n_trials,
                                                                      experiment_rows=ex_rows))))
+    sections.append(Section(REPRODUCE_TITLE, reproduction_markdown(plan.n_trials, plan.quick, out_dir)))
+    result = build_result(plan, out_dir, parts, t1_rows, ab_result, mm_rows)
+    (out_dir / "result.json").write_text(json.dumps(result.to_json(), indent=1))
     intro = run_line(plan, records, sweep_s, out_dir, embed=single_file)
-    summary = headline_markdown(t1_rows, records, sections, quick=quick)
+    summary = summary_markdown(result, _links(sections))
     return write_report(out_dir / "report.html", "PreGME: the paper's experiments reproduced", sections, intro,
                         summary, embed=single_file)
+
+
+def _fold(text: str, heading: str, summary: str) -> str:
+    """``text`` with its sub-section ``### <heading>...`` (to the next ``### `` or the end) folded
+    under ``summary`` (report.html's ``+++``: a closed <details>); unchanged when it has none."""
+    lines = text.split("\n")
+    start = next((i for i, ln in enumerate(lines) if ln.startswith(f"### {heading}")), None)
+    if start is None:
+        return text
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith(("### ", "Files:"))), len(lines))
+    return "\n".join(lines[:start] + [f"+++ {summary}"] + lines[start:end] + ["+++"] + lines[end:])
+
+
+def _elsewhere(scenario: str, recs: Sequence[dict], fair_records: Sequence[dict]) -> str:
+    """The other controllers flown on ``scenario`` (in the fair benchmark), with their failures, so that
+    a failure counted in the summary is never missing from its scenario's section."""
+    from pregme.experiments.compare import causes_text
+
+    seen = {r["dir"] for r in recs}
+    others = tables.group(r for r in fair_records if r["dir"] not in seen)
+    parts = []
+    for (sc, label), rs in others.items():
+        if sc != scenario:
+            continue
+        lost = [r for r in rs if r["status"] != "OK"]
+        parts.append(f"{label}" + (f" ({len(lost)} of {len(rs)} failed: {causes_text(lost)})" if lost else ""))
+    return (f" Also flown here in the [fair benchmark](#{anchor(FAIR_TITLE)}): " + ", ".join(parts) + "."
+            if parts else "")
+
+
+def build_result(plan: Plan, out_dir: Path, parts: Sequence[tuple[str, Sequence[dict]]],
+                 t1_rows: Sequence[dict], ablation_result: dict | None, mismatch_rows) -> ReproduceResult:
+    """The one result object of a reproduce run (:class:`pregme.report.summary.ReproduceResult`):
+    every trial counted once (a trial two parts share is counted by the first), each failure with
+    its measured cause, the flights that did not settle, the headline ratios, the ablation's pooled
+    rows and the model-error sizes where flights were lost."""
+    from pregme.experiments import mismatch as mm
+    from pregme.experiments.compare import DID_NOT_SETTLE, failure_cause, outcome
+
+    cmd = f"pregme reproduce --trials {plan.n_trials}{' --quick' if plan.quick else ''} --out {out_dir}"
+    result = ReproduceResult(command=cmd, quick=plan.quick, n_trials=plan.n_trials)
+    seen: set[str] = set()
+    for part, recs in parts:
+        shared = sum(r["dir"] in seen for r in recs)
+        result.parts.append(PartCount(part, len(recs), shared))
+        for r in recs:
+            if r["dir"] in seen:
+                continue
+            seen.add(r["dir"])
+            spec = r["spec"]
+            where = (part, Path(spec["scenario"]).stem, spec["label"], int(spec["seed"]))
+            if r["status"] != "OK":
+                result.failures.append(Outcome(*where, failure_cause(r)))
+            elif outcome(r) == DID_NOT_SETTLE:
+                result.unsettled.append(Outcome(*where, DID_NOT_SETTLE))
+    by = {(r["scenario"], r["controller"]): r for r in t1_rows}
+    for sc in tables.TABLE1_SCENARIOS:
+        if (sc, "pregme") in by and (sc, "px4") in by:
+            result.ratios.append(Ratio(sc, by[(sc, "pregme")]["ratio_to_px4"], by[(sc, "pregme")]["paper_ratio_to_px4"]))
+    if ablation_result is not None:
+        from pregme.experiments.ablation import verdict
+
+        for r in ablation_result["overall"]:
+            result.ablation.append(AblationFinding(r["label"], r["part"], r["median_change_pct"], r["pairs"],
+                                                   verdict(r)))
+    for r in mismatch_rows or []:
+        if r["failed"]:
+            result.mismatch.append(MismatchLimit(r["controller"], r["setting"], mm.size_text(r["setting"], r["level"]),
+                                                 r["failed"], r["n"]))
+    result.findings = findings()
+    return result
+
+
+def findings() -> list[str]:
+    """Measured facts about the paper's preset that every reader should see first, each computed here
+    from the controller's own core (the observers' small-error bandwidth α/(ε(w + d/2)),
+    :meth:`pregme.control.core.VariableGainESO.small_error_bandwidth`)."""
+    from pregme.control import get_preset
+    from pregme.control.core import VariableGainESO
+
+    cfg = get_preset("paper")
+    bw = {name: float(np.min(VariableGainESO(loop.alpha, loop.eps, cfg.w, cfg.d, cfg.observer_gain)
+                             .small_error_bandwidth()))
+          for name, loop in (("position", cfg.position), ("attitude", cfg.attitude))}
+    return [f"Paper preset's observers: read literally in SI units, its ESO parameters give a small-error "
+            f"bandwidth α/(ε(w+d/2)) of {bw['position']:.2g} rad/s (position) and {bw['attitude']:.2g} rad/s "
+            "(attitude), far below the 0.5–2 Hz swing of the arm (`pregme check-params --preset paper`); "
+            "`pregme` flies them as printed."]
+
+
+def _links(sections: Sequence[Section]) -> str:
+    titles = [sec.title for sec in sections]
+    wanted = [(TABLE1_TITLE, "Table I"), (EXPERIMENTS_TITLE, "staff, mixology, cart"),
+              (FAIR_TITLE, "fair benchmark"), (ABLATION_TITLE, "ablation"), (MISMATCH_TITLE, "model error"),
+              (GLOSSARY_TITLE, "glossary"), (DIFFERENCES_TITLE, "**where we differ from the paper, and why**"),
+              (REPRODUCE_TITLE, "commands")]
+    return "**Details**: " + " · ".join(f"[{text}](#{anchor(title)})" for title, text in wanted if title in titles)
+
+
+OPTIONS_TITLE = "Controllers with options"
+REPRODUCE_TITLE = "How to reproduce this report"
 
 
 def _ranking_tests(records: Sequence[dict], scenario: str, order: Sequence[str]) -> str:
@@ -843,23 +888,28 @@ FAIR_TITLE = "Fair benchmark: every controller at its defaults and tuned"
 def fair_benchmark_section(out_dir: Path, plan: Plan, extra: Sequence[Controller], *, backend: str = "process",
                            workers: int | None = None, address: str | None = None,
                            trial_fn: Callable[[TrialSpec], Any] | None = None,
-                           progress: bool = True) -> Section | None:
+                           progress: bool = True) -> tuple[Section | None, list[dict]]:
     """Fly (or reuse) the fair benchmark's trials for the tuned rows among ``extra`` on the plan's
     scenarios, seeds and durations, write ``fair.{md,json}`` and return the report section (None
-    when no tuned row is flown)."""
+    when no tuned row is flown) and the trials' records."""
     from pregme.experiments import fair
 
     scenarios = [s for s in fair.SCENARIOS if s in plan.scenarios]
     specs = fair.fair_specs(extra, plan.n_trials, {s: _duration(s, plan.quick) for s in scenarios}, scenarios)
     if not specs:
-        return None
+        return None, []
     records = run_sweep(specs, out_dir, trial_fn=trial_fn, backend=backend, workers=workers, address=address,
                         progress=progress, desc="fair benchmark")
     results = fair.fair_results(records, extra, scenarios)
     text = fair.fair_markdown(results, n_trials=plan.n_trials, quick=plan.quick)
-    (out_dir / "fair.md").write_text(text)
+    (out_dir / "fair.md").write_text("\n".join(ln for ln in text.split("\n") if not ln.startswith("+++")))
     (out_dir / "fair.json").write_text(json.dumps(fair.results_json(results), indent=1))
-    return Section(FAIR_TITLE, text + "\nFiles: `fair.md`, `fair.json`.")
+    return Section(FAIR_TITLE, text + "\nFiles: `fair.md`, `fair.json`."), records
+
+
+def _stored(out_dir: Path, specs: Sequence[TrialSpec]) -> list[dict]:
+    """The stored records of ``specs`` (a sweep that has just run them all)."""
+    return [load_record(trial_dir(out_dir, s)) for s in specs]
 
 
 def table(out_dir: str | Path, *, n_trials: int = 10, extra: Sequence[Controller] = (),

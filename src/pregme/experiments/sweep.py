@@ -32,6 +32,14 @@ spec plus ``"shared_from"`` (the directory it came from). What identifies a flig
 key (:func:`flight_key`): the full description of what the trial function flies (scenario,
 controller, options, seed, duration, vehicle), never the label. Within one sweep, trials with the
 same content key are flown once, with or without the block.
+One sweep per folder, ended cleanly (:func:`output_lock`)
+--------------------------------------------------------
+A sweep holds ``<out>/.pregme-lock`` (its pid, host and start time) while it runs: a second sweep
+into the same folder stops at once with one line naming the folder and the holder's pid
+(:class:`~pregme.errors.ConfigError`, exit 2); a lock whose holder is gone is taken over with a
+note. While it holds the lock, SIGTERM and SIGINT raise :class:`Interrupted` in the main thread:
+the workers are stopped (their running trials are lost, every finished trial stays stored), the
+lock is released, and ``pregme`` exits with 128 + the signal number (143, 130). A rerun resumes.
 """
 
 from __future__ import annotations
@@ -41,12 +49,17 @@ import contextlib
 import contextvars
 import functools
 import hashlib
+import inspect
 import json
 import math
 import multiprocessing
 import os
 import shutil
+import signal
+import socket
 import subprocess
+import sys
+import threading
 import time
 import traceback
 from collections import Counter
@@ -102,7 +115,7 @@ class TrialSpec:
     label : str
         Name under which the trial is stored and reported; defaults to ``controller``. Two specs
         with the same controller but different ``controller_options`` need different labels
-        (e.g. ``"pregme-tuned"`` = ``"pregme"`` with the tuned preset's options).
+        (e.g. ``"pregme-checked"`` = ``"pregme"`` with the tuned preset's options).
     duration_s : float or None
         Flight length in s; None = the scenario's own.
     controller_options : dict
@@ -240,13 +253,17 @@ def _jsonable(obj: Any) -> Any:
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> dict:
-    """The code a trial ran with: package version and, in a git checkout, the commit and whether
-    the work tree had changes (so results from different code are never mistaken for one run)."""
+    """The code a trial ran with: package version, ``source_sha256`` (a hash of every file of the
+    installed package, compiled modules included: the same hash, the same code, with or without git),
+    and the git commit with whether the work tree had changes, found from the package's own checkout
+    or, for a ``pip install`` from a clone, from the directory pip recorded (``direct_url.json``)."""
     import pregme
 
-    out = {"version": pregme.__version__, "commit": None, "dirty": None}
-    root = Path(pregme.__file__).resolve().parents[2]
-    if (root / ".git").exists():
+    package = Path(pregme.__file__).resolve().parent
+    out = {"version": pregme.__version__, "commit": None, "dirty": None, "source_sha256": _source_hash(package)}
+    for root in (package.parents[1], _installed_from()):
+        if root is None or not (root / ".git").exists():
+            continue
         try:
             run = functools.partial(subprocess.run, cwd=root, capture_output=True, text=True, timeout=10)
             head = run(["git", "rev-parse", "--short=12", "HEAD"])
@@ -254,9 +271,32 @@ def code_version() -> dict:
                 out["commit"] = head.stdout.strip()
                 status = run(["git", "status", "--porcelain", "--untracked-files=no", "--", "src", "cpp"])
                 out["dirty"] = bool(status.stdout.strip()) if status.returncode == 0 else None
+                break
         except (OSError, subprocess.SubprocessError):
             pass
     return out
+
+
+def _source_hash(package: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    for path in sorted(p for p in package.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+        digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _installed_from() -> Path | None:
+    """The local directory ``pip install`` took the package from (PEP 610 ``direct_url.json``), if any."""
+    from importlib import metadata
+    from urllib.parse import unquote, urlparse
+
+    try:
+        text = metadata.distribution("pregme").read_text("direct_url.json")
+        url = urlparse(json.loads(text)["url"]) if text else None
+    except (metadata.PackageNotFoundError, KeyError, ValueError, OSError):
+        return None
+    return Path(unquote(url.path)) if url is not None and url.scheme == "file" else None
 
 
 def _store(out_dir: Path, outcome: _Outcome) -> dict:
@@ -326,6 +366,122 @@ def _progress(total: int, initial: int, enabled: bool, desc: str):
                 dynamic_ncols=True)
 
 
+LOCK_NAME = ".pregme-lock"
+_held_locks: dict[Path, int] = {}  # lock path -> depth: a process may re-enter its own lock
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGINT arrived while a sweep ran (``signum``: which); a KeyboardInterrupt, so every
+    path that stops workers on Ctrl-C stops them for both."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = int(signum)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def _read_lock(path: Path) -> tuple[int, str, str] | None:
+    """(pid, host, since) of a lock file, None if it is gone or unreadable."""
+    try:
+        pid, host, since = path.read_text().split()[:3]
+        return int(pid), host, since
+    except (OSError, ValueError):
+        return None
+
+
+def _acquire(path: Path) -> None:
+    mine = f"{os.getpid()} {socket.gethostname()} {time.strftime('%Y-%m-%dT%H:%M:%S')}\n"
+    for _ in range(3):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _read_lock(path)
+            if holder is not None:
+                pid, host, since = holder
+                if host != socket.gethostname() or _pid_alive(pid):
+                    raise ConfigError(f"out={str(path.parent)!r} is in use by another sweep (pid {pid} on {host}, "
+                                      f"since {since}); wait for it to end or use another --out") from None
+                print(f"note: out={str(path.parent)!r}: the sweep that held it (pid {pid}, since {since}) is gone; "
+                      "taking it over", file=sys.stderr)
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+            continue
+        with os.fdopen(fd, "w") as f:
+            f.write(mine)
+        return
+    raise ConfigError(f"out={str(path.parent)!r}: its lock {LOCK_NAME} could not be taken; remove it if no "
+                      "sweep runs there")
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGTERM and SIGINT raise :class:`Interrupted` in the main thread (where their handlers are the
+    defaults), the previous handlers restored afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    for sig, default in ((signal.SIGTERM, signal.SIG_DFL), (signal.SIGINT, signal.default_int_handler)):
+        if signal.getsignal(sig) is default:
+            previous[sig] = signal.signal(sig, _raise_interrupted)
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def output_lock(out_dir: str | os.PathLike):
+    """Hold ``out_dir``'s lock (module docstring) for the block; re-entrant within one process."""
+    path = Path(out_dir).resolve() / LOCK_NAME
+    if path in _held_locks:
+        _held_locks[path] += 1
+        try:
+            yield
+        finally:
+            _held_locks[path] -= 1
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _acquire(path)
+    _held_locks[path] = 1
+    try:
+        with _signals_interrupt():
+            yield
+    finally:
+        del _held_locks[path]
+        holder = _read_lock(path)
+        if holder is not None and holder[0] == os.getpid():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+
+
+def locks_output(fn):
+    """Decorator: ``fn(..., out_dir, ...)`` runs holding :func:`output_lock` on its ``out_dir`` argument."""
+    sig = inspect.signature(fn)
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with output_lock(sig.bind(*args, **kwargs).arguments["out_dir"]):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+@locks_output
 def run_sweep(specs: Sequence[TrialSpec], out_dir: str | os.PathLike, *,
               trial_fn: Callable[[TrialSpec], Any] | None = None, backend: str = "process",
               workers: int | None = None, address: str | None = None, progress: bool = True,

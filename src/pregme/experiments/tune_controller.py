@@ -200,7 +200,7 @@ CERTIFIED_FAMILY = ("pregme", "baseline-2", "baseline-3", "gme-linear")
 
 def tuned_label(controller: str, row: str = "tuned") -> str:
     """The row name of ``controller``'s tuned preset in every table, e.g. ``"px4 (tuned)"`` or, for
-    the margins-gated row, ``"px4 (robust)"`` (the registered ``pregme-tuned`` is a hand-picked
+    the margins-gated row, ``"px4 (robust)"`` (the registered ``pregme-checked`` is a hand-picked
     preset, not this tuner's result)."""
     _check_row(row)
     return f"{controller} ({row})"

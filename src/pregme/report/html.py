@@ -2,7 +2,8 @@ r"""One self-contained HTML page: a first screen, then sections of text, tables 
 
 Text is given in a small Markdown subset (paragraphs, ``- `` lists, ``### `` sub-headings, pipe
 tables with ``\|`` for a literal bar in a cell, ``**bold**``, ```code```, ``[text](#anchor)``
-links), converted here so the report needs no extra dependency. Table cells that hold numbers are
+links, and ``+++ Title`` ... ``+++`` lines around a part folded under a ``<details>`` that the
+reader opens), converted here so the report needs no extra dependency. Table cells that hold numbers are
 right-aligned; a paragraph that starts "How to read this table" is set as a note.
 
 Figures are embedded in the page as PNG data (the default), so ``report.html`` alone can be mailed
@@ -39,6 +40,7 @@ class Section:
     text: str = ""
     figures: list[FigureRef] = field(default_factory=list)
     videos: list[FigureRef] = field(default_factory=list)
+    folded: bool = False  # figures (and a long text) inside a closed <details>: the page stays short
 
 
 #: Replaced, wherever it appears in the text, by the size of the written report ("2.3 MB").
@@ -94,7 +96,11 @@ def markdown_to_html(text: str) -> str:
         if not line.strip():
             i += 1
             continue
-        if line.startswith("### "):
+        if line.startswith("+++"):  # a folded part: closed until the reader opens it
+            title = line[3:].strip()
+            blocks.append(f"<details><summary>{_inline(title)}</summary>" if title else "</details>")
+            i += 1
+        elif line.startswith("### "):
             blocks.append(f"<h3 id='{anchor(line[4:])}'>{_inline(line[4:])}</h3>")
             i += 1
         elif line.lstrip().startswith("|"):
@@ -117,7 +123,7 @@ def markdown_to_html(text: str) -> str:
             blocks.append("<ul>" + "".join(items) + "</ul>")
         else:
             para = []
-            while i < len(lines) and lines[i].strip() and not lines[i].lstrip().startswith(("|", "- ", "### ")):
+            while i < len(lines) and lines[i].strip() and not lines[i].lstrip().startswith(("|", "- ", "### ", "+++")):
                 para.append(lines[i].strip())
                 i += 1
             text = " ".join(para)
@@ -184,8 +190,13 @@ def write_report(path: str | os.PathLike, title: str, sections: list[Section], i
                                              for s in sections) + "</nav>")
     for s in sections:
         parts.append(f"<h2 id='{anchor(s.title)}'>{html.escape(s.title)}</h2>")
-        if s.text:
+        if s.folded and not s.figures and s.text:
+            parts.append(f"<details><summary>Show</summary>{markdown_to_html(s.text)}</details>")
+        elif s.text:
             parts.append(markdown_to_html(s.text))
+        if s.folded and s.figures:
+            parts.append(f"<details><summary>{len(s.figures)} figure{'s' if len(s.figures) > 1 else ''}"
+                         "</summary>")
         for fig in s.figures:
             src = _image_src(fig.path, root, s.title, embed)
             img = f"<img src='{src}' alt='{html.escape(fig.caption, quote=True)}'>"
@@ -194,6 +205,8 @@ def write_report(path: str | os.PathLike, title: str, sections: list[Section], i
             cls = " class='wide'" if fig.wide else ""
             parts.append(f"<figure{cls}>{img}"
                          f"<figcaption>{_inline(fig.caption)}</figcaption></figure>")
+        if s.folded and s.figures:
+            parts.append("</details>")
         for vid in s.videos:
             rel = _relative(vid.path, root, s.title)
             parts.append(f"<figure><video controls preload='metadata' src='{rel}'></video>"
