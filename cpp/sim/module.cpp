@@ -88,6 +88,37 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   P.tau_up = num(c, "tau_up");
   P.tau_down = num(c, "tau_down");
   P.lag_asymmetric = nb::cast<bool>(c["lag_asymmetric"]);
+  const auto tu = fixed<4>(c, "tau_up_i"), td = fixed<4>(c, "tau_down_i");
+  for (int i = 0; i < 4; ++i) {
+    P.tau_up_i[i] = tu[i];
+    P.tau_down_i[i] = td[i];
+  }
+  if (c.contains("fx_cmd")) {  // a plant profile's command path and servos (compiled.py _effects)
+    ps::PlantEffects& F = T.fx;
+    F.cmd = nb::cast<bool>(c["fx_cmd"]);
+    const auto g0 = fixed<4>(c, "fx_gain0"), g = fixed<4>(c, "fx_gain");
+    for (int i = 0; i < 4; ++i) {
+      F.gain0[i] = g0[i];
+      F.gain[i] = g[i];
+    }
+    F.battery0 = num(c, "fx_battery0");
+    F.sag_per_s = num(c, "fx_sag_per_s");
+    F.curve = num(c, "fx_curve");
+    F.thrust_hover = num(c, "fx_thrust_hover");
+    F.k_thrust = num(c, "fx_k_thrust");
+    ints<4>(c, "fx_gain_actuator", F.gain_actuator);
+    F.drag = nb::cast<bool>(c["fx_drag"]);
+    if (F.drag) ints<12>(c, "fx_drag_ctrl", F.drag_ctrl);
+    F.servo = nb::cast<bool>(c["fx_servo"]);
+    F.servo_a = num(c, "fx_servo_a");
+    F.servo_half = num(c, "fx_servo_half");
+    const auto sq = fixed<6>(c, "fx_servo_q"), sqd = fixed<6>(c, "fx_servo_qd"), so = fixed<6>(c, "fx_servo_out");
+    for (int j = 0; j < 6; ++j) {
+      F.servo_q[j] = sq[j];
+      F.servo_qd[j] = sqd[j];
+      F.servo_out[j] = so[j];
+    }
+  }
   P.mass_total = num(c, "mass_total");
   const auto I = fixed<9>(c, "inertia"), Ii = fixed<9>(c, "inertia_inv");
   const auto A = fixed<12>(c, "torque_map");
@@ -184,6 +215,12 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   U.accel = fixed<3>(c, "imu_accel");
   U.q = fixed<4>(c, "imu_q");
   U.stamp = num(c, "imu_stamp");
+  if (c.contains("imu_vib")) {
+    self.keep.push_back(c["imu_vib"]);
+    Array v = array(c, "imu_vib");
+    U.vib = v.data();
+    U.n_vib = v.size() / 6;
+  }
 
   ps::Encoders& E = T.enc;
   Array enc_rows = array(c, "enc_rows");

@@ -60,6 +60,10 @@ struct Mocap {
 struct Imu {
   const double* rows = nullptr;
   std::size_t n_rows = 0, next = 0;
+  // Rotor vibration after the onboard filter (sensors.imu_vibration): 6 per sample (gyro, accel)
+  // from this loop's first sample on; nullptr: none.
+  const double* vib = nullptr;
+  std::size_t n_vib = 0;
   double gyro_sd = 0.0, accel_sd = 0.0, att_phi = 0.0, att_drive = 0.0;
   Vec3d gyro_bias{}, att_err{};
   Vec3d gyro{}, accel{};
@@ -71,9 +75,17 @@ struct Imu {
     if (stamp > -std::numeric_limits<double>::infinity()) {
       for (int a = 0; a < 3; ++a) att_err[a] = att_phi * att_err[a] + att_drive * n[6 + a];
     }
-    for (int a = 0; a < 3; ++a) {
-      gyro[a] = omega_true[a] + gyro_bias[a] + gyro_sd * n[a];
-      accel[a] = sf_true[a] + accel_sd * n[3 + a];
+    if (vib) {
+      const double* v = vib + 6 * (next - 1);
+      for (int a = 0; a < 3; ++a) {
+        gyro[a] = omega_true[a] + gyro_bias[a] + gyro_sd * n[a] + v[a];
+        accel[a] = sf_true[a] + accel_sd * n[3 + a] + v[3 + a];
+      }
+    } else {
+      for (int a = 0; a < 3; ++a) {
+        gyro[a] = omega_true[a] + gyro_bias[a] + gyro_sd * n[a];
+        accel[a] = sf_true[a] + accel_sd * n[3 + a];
+      }
     }
     const double x0 = att_err[0], y0 = att_err[1], z0 = att_err[2];
     const double angle = std::sqrt(x0 * x0 + y0 * y0 + z0 * z0);

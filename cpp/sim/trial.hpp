@@ -68,6 +68,21 @@ struct PlantLayout {
   double inertia[9]{}, inertia_inv[9]{}, torque_map[12]{};  // row-major 3x3, 3x3, 3x4
   std::vector<unsigned char> floor_geom, vehicle_geom;       // per geom
   std::vector<int> object_root_body;                         // objects of the scene, recorded as obj_*
+  double tau_up_i[4]{}, tau_down_i[4]{};                     // per rotor (a profile's spread; else tau_up/down)
+};
+
+/// A plant profile's effects in the command path and the arm servos (Plant._effects_command,
+/// Plant._servo_reference): the same operations in the same order.
+struct PlantEffects {
+  bool cmd = false;    // thrust curve, battery, rotor spread or rotor drag: the command path has work
+  double gain0[4]{1.0, 1.0, 1.0, 1.0}, gain[4]{1.0, 1.0, 1.0, 1.0};
+  double battery0 = 0.0, sag_per_s = 0.0, curve = 0.0, thrust_hover = 1.0, k_thrust = 1.0;
+  int gain_actuator[4]{};
+  bool drag = false;
+  int drag_ctrl[12]{};
+  bool servo = false;
+  double servo_a = 1.0, servo_half = 0.0;
+  double servo_q[kArmJoints]{}, servo_qd[kArmJoints]{}, servo_out[kArmJoints]{};
 };
 
 struct Limits {
@@ -88,6 +103,7 @@ class Trial {
   const mjModel* m = nullptr;
   mjData* d = nullptr;
   PlantLayout plant;
+  PlantEffects fx;
   Limits limits;
   Schedule sched;
   Trajectory traj;
@@ -191,7 +207,7 @@ class Trial {
         Vec3d w, sf;
         double q[4];
         imuTruth(q, w, sf);
-        if (imu.next >= imu.n_rows) return stop(kStreamEnd, t);
+        if (imu.next >= imu.n_rows || (imu.vib && imu.next >= imu.n_vib)) return stop(kStreamEnd, t);
         imu.sample(t, q, w, sf);
         if (imu_burst) {
           const std::size_t row = static_cast<std::size_t>(k / s.imu_div - 1);
@@ -358,13 +374,33 @@ class Trial {
     have_cmd_ = true;
     for (int i = 0; i < 4; ++i) {
       const double e = fault_tick ? f[i] * efficiency_[i] : f[i];  // motor_loss scales the command
-      const double u = std::min(std::max(e, plant.thrust_lo), plant.thrust_hi);
+      double u = std::min(std::max(e, plant.thrust_lo), plant.thrust_hi);
+      if (fx.cmd && fx.curve != 0.0)  // the plant's thrust curve against the controller's
+        u = std::min(std::max(u * (1.0 + fx.curve * (u / fx.thrust_hover - 1.0)), plant.thrust_lo), plant.thrust_hi);
       d->ctrl[plant.rotor_ctrl[i]] = u;
       if (plant.lag_asymmetric) {
-        m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up : plant.tau_down;
+        m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up_i[i] : plant.tau_down_i[i];
       }
     }
+    if (fx.cmd) effectsCommand();
     return true;
+  }
+
+  /// Plant._effects_command after the thrust curve: the battery's factor now, each rotor's gain
+  /// (its thrust per command), and the rotor speeds the drag actuators read.
+  void effectsCommand() {
+    const double f = 1.0 - fx.battery0 - fx.sag_per_s * d->time;
+    mjModel* mm = const_cast<mjModel*>(m);
+    for (int i = 0; i < 4; ++i) {
+      fx.gain[i] = fx.gain0[i] * f;
+      mm->actuator_gainprm[fx.gain_actuator[i] * mjNGAIN] = fx.gain[i];
+    }
+    if (fx.drag) {
+      for (int i = 0; i < 4; ++i) {
+        const double w = std::sqrt(std::max(d->act[plant.rotor_act[i]] * fx.gain[i], 0.0) / (fx.gain0[i] * fx.k_thrust));
+        for (int a = 0; a < 3; ++a) d->ctrl[fx.drag_ctrl[3 * i + a]] = w;
+      }
+    }
   }
 
   double& m_dynprm(int actuator) const {
@@ -390,11 +426,22 @@ class Trial {
         return false;
       }
     }
+    joint_ref = q;
+    if (fx.servo) {  // Plant._servo_reference: the joint drives' lag and backlash
+      const double a = fx.servo_a, b = fx.servo_half;
+      for (int j = 0; j < kArmJoints; ++j) {
+        fx.servo_q[j] = fx.servo_q[j] + a * (q[j] - fx.servo_q[j]);
+        fx.servo_qd[j] = fx.servo_qd[j] + a * (qd[j] - fx.servo_qd[j]);
+        const double o = std::min(std::max(fx.servo_out[j], fx.servo_q[j] - b), fx.servo_q[j] + b);
+        fx.servo_out[j] = std::min(std::max(o, plant.jrange_lo[j]), plant.jrange_hi[j]);
+        q[j] = fx.servo_out[j];
+        qd[j] = fx.servo_qd[j];
+      }
+    }
     for (int j = 0; j < kArmJoints; ++j) {
       d->ctrl[plant.joint_ctrl[j]] = q[j];
       d->ctrl[plant.ff_ctrl[j]] = plant.kd[j] * qd[j];
     }
-    joint_ref = q;
     return true;
   }
 
@@ -427,7 +474,7 @@ class Trial {
     const double* qacc = d->qacc;
     auto acc = [&](int i) { return stepped ? qacc[i] : 0.0; };
     const double* R = d->xmat + 9 * b;  // FLU base to z-up world, row-major
-    for (int i = 0; i < 4; ++i) tr.f[i] = d->act[plant.rotor_act[i]];
+    for (int i = 0; i < 4; ++i) tr.f[i] = fx.cmd ? d->act[plant.rotor_act[i]] * fx.gain[i] : d->act[plant.rotor_act[i]];
     tr.T = 0.0;
     for (int i = 0; i < 4; ++i) tr.T += tr.f[i];
     for (int i = 0; i < 3; ++i) {

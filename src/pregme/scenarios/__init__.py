@@ -32,6 +32,8 @@ A scenario file (``src/pregme/scenarios/<name>.toml``) has these keys (NED, SI; 
                                      ground), ``max_tilt_deg``, ``max_rate_rad_s``, ``flyaway_err_m``
                                      (distance from the reference)
 ``[sensors]``                        overrides of :class:`pregme.scenarios.sensors.SensorConfig`
+``plant``                            the plant profile: ``"ideal"`` (default), ``"lab"`` or a .toml
+                                     path (:mod:`pregme.scenarios.plant_effects`; ``--plant`` overrides it)
 ``[[faults]]``                       faults in flight: ``kind``, ``t_s``, ``duration_s``, ``magnitude``,
                                      ``target`` (see :mod:`pregme.scenarios.faults`)
 
@@ -145,6 +147,7 @@ class Scenario:
     faults: tuple = ()   # of pregme.scenarios.faults.Fault
     source: str = ""
     reference_start_p_W: tuple[float, float, float] | None = None  # None: start_p_W
+    plant: str = "ideal"   # plant profile (pregme.scenarios.plant_effects.load_plant)
 
     def trajectory(self) -> Trajectory:
         """The reference of the base, starting at ``reference_start_p_W`` (default ``start_p_W``)."""
@@ -248,7 +251,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
     top = {"name", "description", "duration_s", "physics_dt_s", "payload", "payload_start_p_W",
            "scene", "start_p_W", "start_offset_m",
            "yaw_rad", "metrics_window_s", "steady_band_m", "segments", "arm", "events",
-           "perturbation", "limits", "sensors", "faults"}
+           "perturbation", "limits", "sensors", "faults", "plant"}
     _check_keys("scenario", data, top, {"name", "duration_s", "start_p_W", "segments"})
     name = data["name"]
     if not isinstance(name, str) or not name:
@@ -274,6 +277,14 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         kw["payload_start_p_W"] = _vec3("payload_start_p_W", data["payload_start_p_W"])
     if "scene" in data:
         kw["scene"] = _choice("scene", data["scene"], SCENES)
+    if "plant" in data:
+        from pregme.scenarios.plant_effects import load_plant
+
+        plant = data["plant"]
+        if not isinstance(plant, str):
+            raise ConfigError(f"plant={plant!r} must be a profile name or a .toml path")
+        load_plant(plant)  # validated now: an unknown profile or bad magnitude is the file's error
+        kw["plant"] = plant
     if "yaw_rad" in data:
         kw["yaw_rad"] = _number("yaw_rad", data["yaw_rad"], -math.pi, math.pi)
     if "steady_band_m" in data:

@@ -225,6 +225,26 @@ def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, 
             "fault_record": np.array(record, dtype=float), "imu_valid0": bool(faults.imu_valid(0.0))}
 
 
+def _effects(plant) -> dict:
+    """A plant profile's command path and servo state (cpp/sim/trial.hpp PlantEffects)."""
+    from pregme.scenarios.plant_effects import ROTOR_THRUST_COEFF
+
+    m = plant.model
+    rotor_ids = np.arange(m.nu)[plant._rotor_act]
+    drag = plant._drag_ctrl is not None
+    return {
+        "fx_cmd": bool(plant._cmd_effects), "fx_gain0": np.asarray(plant._gain0, float),
+        "fx_gain": np.asarray(plant._gain, float), "fx_battery0": float(plant._battery0),
+        "fx_sag_per_s": float(plant._sag_per_s), "fx_curve": float(plant._curve),
+        "fx_thrust_hover": float(plant._thrust_hover_nominal), "fx_k_thrust": float(ROTOR_THRUST_COEFF),
+        "fx_gain_actuator": rotor_ids.astype(float), "fx_drag": drag,
+        "fx_drag_ctrl": (np.arange(m.nu)[plant._drag_ctrl].astype(float) if drag else np.zeros(12)),
+        "fx_servo": bool(plant._servo), "fx_servo_a": float(plant._servo_a),
+        "fx_servo_half": float(plant._servo_half), "fx_servo_q": np.asarray(plant._servo_q, float),
+        "fx_servo_qd": np.asarray(plant._servo_qd, float), "fx_servo_out": np.asarray(plant._servo_out, float),
+    }
+
+
 def _finite_stream(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
@@ -307,6 +327,13 @@ def fly(*, plant, ctrl, sc, cfg, faults, traj, arm_schedule, mocap, imu, enc, es
         "controller_kind": kind, "esc_thrust_min": float(vinfo.thrust_min_N), "esc_thrust_max": float(vinfo.thrust_max_N),
         "esc_has_ratio": esc is not None, "esc_ratio": 0.0 if esc is None else float(esc),
     }
+    c["tau_up_i"] = np.asarray(plant._tau_up, dtype=float)
+    c["tau_down_i"] = np.asarray(plant._tau_down, dtype=float)
+    if not plant.effects.is_ideal:
+        c |= _effects(plant)
+    if imu.vibration is not None:
+        c["imu_vib"] = np.ascontiguousarray(imu.vibration[imu.n_samples:], dtype=float).reshape(-1)
+        _finite_stream("imu_vib", c["imu_vib"])
     if kind in ("px4", "flight"):
         c["wrench"] = np.ascontiguousarray(ctrl._wrench, dtype=float).reshape(-1)
         c["last_thrust"] = np.asarray(ctrl._last, dtype=float)

@@ -37,6 +37,9 @@ from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb
 from pregme.sim.model_error import split_model_error
+from pregme.scenarios.plant_effects import AIR_DENSITY, ROTOR_THRUST_COEFF, load_plant
+
+SERVO_UPDATE_S = 0.004  # the runner's arm reference period (runner.ARM_REF_PERIOD_S): one servo update each
 
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
 _FLIP_MJ = np.array([1.0, -1.0, -1.0])        # frames.vec_mj_to_ned as a factor
@@ -156,11 +159,15 @@ class Plant:
     """
 
     def __init__(self, *, vehicle: str = "paper", payload: str | None = None,
-                 scene: str = "default", physics_dt: float = 0.001):
+                 scene: str = "default", physics_dt: float = 0.001, effects=None):
         self.params = mb.load_parameters(vehicle)  # this plant's own copy (build_xml only reads it)
         nominal_vehicle, self.model_error = split_model_error(vehicle)
+        self.effects = load_plant(effects)
+        eff = self.effects
+        rotor_drag = ((eff.get("rotor_drag_kd"), eff.get("rotor_drag_kz"), eff.get("flapping_lever_m"))
+                      if eff.on("rotor_drag") else None)
         xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt,
-                                   params=self.params)
+                                   params=self.params, rotor_drag=rotor_drag)
         self.vehicle = vehicle
         self.payload = payload
         self.scene = scene
@@ -245,7 +252,71 @@ class Plant:
         # Rotor torque is linear in the thrusts: tau_B = A f, column i = r_i × (-n) + spin_i κ n.
         self._torque_map = np.stack([np.cross(r, -_N) + s * self._kappa * _N
                                      for r, s in zip(self._rotor_pos_B, self._spin)], axis=1)
+        self._setup_effects(m)
         self.reset(p_W=np.array([0.0, 0.0, -1.5]))
+
+    # ------------------------------------------------------------------------------------------
+    # Effects of a plant profile (pregme.scenarios.plant_effects; all off for "ideal")
+
+    def _setup_effects(self, m: mujoco.MjModel) -> None:
+        """The profile's plant-side effects that need no per-trial draw (the rest: :meth:`draw_trial`)."""
+        eff = self.effects
+        self._tau_up = np.full(4, self._tau_motor)      # per rotor (spread: draw_trial)
+        self._tau_down = np.full(4, self._tau_motor_down)
+        if eff.on("frame_drag"):  # MuJoCo's inertia-box fluid model: quadratic drag of every body
+            m.opt.density = AIR_DENSITY * eff.get("frame_drag_cd")
+        # Command path (set_rotor_commands and cpp/sim/trial.hpp command()): thrust curve, battery,
+        # rotor speed for the drag actuators. Off ("ideal"): the command path is as it always was.
+        self._cmd_effects = eff.on("rotor_drag") or eff.on("thrust_curve") or eff.on("battery") or eff.on("rotor_spread")
+        self._gain0 = np.ones(4)                    # thrust coefficient of each rotor / nominal
+        self._gain = np.ones(4)                     # ... times the battery's factor now
+        self._battery0 = 0.0                        # thrust fraction lost at take-off (drawn)
+        self._sag_per_s = eff.get("battery_sag_per_min") / 60.0
+        self._curve = eff.get("thrust_curve_error")
+        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / 4.0
+        self._drag_ctrl = None
+        if eff.on("rotor_drag"):
+            ids = [m.actuator(f"drag{i}{a}").id for i in range(1, 5) for a in "xyz"]
+            self._drag_ctrl = _as_slice(np.array(ids))
+        self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
+        # Arm servos: first-order lag (per arm reference, SERVO_UPDATE_S apart) and backlash.
+        self._servo = eff.on("servos")
+        lag = eff.get("servo_lag_s")
+        self._servo_a = 1.0 - math.exp(-SERVO_UPDATE_S / lag) if lag > 0.0 else 1.0
+        self._servo_half = 0.5 * eff.get("servo_backlash_rad")
+
+    def draw_trial(self, rng: np.random.Generator) -> None:
+        """This trial's rotors and battery (spread of the coefficients and time constants, state of
+        charge), drawn from the trial's own stream; call once, before the first :meth:`reset` flown
+        (the runner does). Nothing is drawn for the effects that are off."""
+        eff = self.effects
+        m = self.model
+        if eff.on("rotor_spread"):
+            n = rng.standard_normal((3, 4))
+            self._gain0 = np.maximum(1.0 + eff.get("rotor_thrust_spread") * n[0], 0.5)
+            kappa = self._kappa * np.maximum(1.0 + eff.get("rotor_torque_spread") * n[1], 0.5)
+            tau_f = np.maximum(1.0 + eff.get("motor_tau_spread") * n[2], 0.3)
+            self._tau_up = self._tau_motor * tau_f
+            self._tau_down = self._tau_motor_down * tau_f
+            self._rotor_tau[:] = self._tau_up
+            for i, act in enumerate(np.arange(m.nu)[self._rotor_act]):
+                m.actuator_gear[act, 5] = -self._spin[i] * kappa[i]  # as model_builder: -spin κ
+            # FRD torque of the applied thrusts with each rotor's own drag-torque coefficient
+            self._torque_map = np.stack([np.cross(r, -_N) + s * k * _N
+                                         for r, s, k in zip(self._rotor_pos_B, self._spin, kappa)], axis=1)
+        if eff.on("battery"):
+            self._battery0 = float(rng.uniform(0.0, eff.get("battery_start_deficit")))
+        self._apply_gain(0.0)
+
+    def _apply_gain(self, t: float) -> None:
+        """Each rotor's thrust per command at time t: its coefficient times the battery's factor."""
+        self._gain = self._gain0 * (1.0 - self._battery0 - self._sag_per_s * t)
+        self.model.actuator_gainprm[self._gain_adr, 0] = self._gain
+
+    def rotor_hz(self) -> np.ndarray:
+        """Each rotor's rotation frequency at hover with what it carries now, Hz (for the vibration)."""
+        hover = float(np.sum(self._thrust)) / 4.0
+        return np.sqrt(hover / (self._gain0 * ROTOR_THRUST_COEFF)) / (2.0 * math.pi)
 
     # ------------------------------------------------------------------------------------------
     # Nominal numbers
@@ -364,6 +435,7 @@ class Plant:
         self._thrust_cmd[:] = hover
         self._q_ref = q_arm.copy()
         self._qd_ref = np.zeros(6)
+        self._servo_q, self._servo_qd, self._servo_out = q_arm.copy(), np.zeros(6), q_arm.copy()
         d.ctrl[self._joint_act] = q_arm
         d.ctrl[self._ff_act] = 0.0
         # At rest means the arm already holds its pose: the PID's integral starts at the static
@@ -386,10 +458,37 @@ class Plant:
         if cmd.shape != (4,) or not np.isfinite(cmd).all():
             raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
         np.minimum(np.maximum(cmd, self._thrust_lo), self._thrust_hi, out=self._thrust_cmd)
+        if self._cmd_effects:
+            self._effects_command()
         if self._lag_asymmetric:
             # Spin-up and spin-down lag differ. While a command is held the thrust approaches it
             # without crossing it, so the side it starts on picks the time constant for the whole hold.
-            self._rotor_tau[:] = np.where(self._thrust_cmd >= self._thrust, self._tau_motor, self._tau_motor_down)
+            self._rotor_tau[:] = np.where(self._thrust_cmd >= self._thrust, self._tau_up, self._tau_down)
+
+    def _effects_command(self) -> None:
+        """The profile's command path, per rotor on Python floats (cpp/sim/trial.hpp command() does
+        the same operations in the same order): the plant's thrust curve against the controller's,
+        the battery's factor now, and the rotor speed the drag actuators read."""
+        d = self.data
+        t = d.time
+        if self._curve != 0.0:
+            c, th, lo, hi = self._curve, self._thrust_hover_nominal, self._thrust_lo, self._thrust_hi
+            u = self._thrust_cmd
+            for i in range(4):
+                ui = float(u[i])
+                u[i] = min(max(ui * (1.0 + c * (ui / th - 1.0)), lo), hi)
+        g0 = self._gain0
+        f = 1.0 - self._battery0 - self._sag_per_s * t
+        gain = self._gain
+        for i in range(4):
+            gain[i] = float(g0[i]) * f
+        self.model.actuator_gainprm[self._gain_adr, 0] = gain
+        if self._drag_ctrl is not None:
+            thrust = self._thrust
+            # omega = sqrt(T / (k_T of this rotor)), T the thrust applied now
+            w = [math.sqrt(max(float(thrust[i]) * float(gain[i]), 0.0) / (float(g0[i]) * ROTOR_THRUST_COEFF))
+                 for i in range(4)]
+            d.ctrl[self._drag_ctrl] = [w[0], w[0], w[0], w[1], w[1], w[1], w[2], w[2], w[2], w[3], w[3], w[3]]
 
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
@@ -406,8 +505,22 @@ class Plant:
         self._q_ref = q
         self._qd_ref = qd
         d = self.data
+        if self._servo:  # the joint drives' lag and backlash (cpp/sim/trial.hpp setArmReference)
+            q, qd = self._servo_reference(q, qd)
         d.ctrl[self._joint_act] = q
         d.ctrl[self._ff_act] = self._kd * qd  # the PID's kd (qd_ref - qd) = kd qd_ref + MuJoCo's kd (-qd)
+
+    def _servo_reference(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What each joint drive follows: the reference lagged (first order, one update per call)
+        and through the backlash (the output moves only when the lagged reference pushes it)."""
+        a, b = self._servo_a, self._servo_half
+        qf, qdf, qo = self._servo_q, self._servo_qd, self._servo_out
+        for j in range(6):
+            qf[j] = qf[j] + a * (q[j] - qf[j])
+            qdf[j] = qdf[j] + a * (qd[j] - qdf[j])
+            o = min(max(qo[j], qf[j] - b), qf[j] + b)
+            qo[j] = min(max(o, self._jrange_lo[j]), self._jrange_hi[j])
+        return qo.copy(), qdf.copy()
 
     def hold_base(self, hold: bool = True) -> None:
         """Weld the base to the world where it is now (arm-only experiments), or let it go."""
@@ -584,7 +697,7 @@ class Plant:
             joint_torque = np.zeros(6)
         R = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
         RT = R.T
-        f = self._thrust.copy()
+        f = self._thrust * self._gain if self._cmd_effects else self._thrust.copy()  # applied thrust
         T = float(f.sum())
         tau = self._torque_map @ f
         a_free = qacc[0:3] - self._grav_mj

@@ -51,7 +51,8 @@ from pregme.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import compiled
 from pregme.sim.estimator import VelocityEstimator
-from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame
+from pregme.sim.sensors import Imu, JointEncoders, Mocap, MocapFrame, imu_vibration
+from pregme.scenarios.plant_effects import load_plant
 from pregme.scenarios.sensors import SensorConfig
 
 ARM_REF_PERIOD_S = 0.004   # arm joint references at 250 Hz (with rate feed-forward; the PID runs every step)
@@ -254,7 +255,8 @@ def _tilt_cos(q: np.ndarray) -> float:
 def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: int,
               duration_s: float | None = None, vehicle: str = "paper",
               controller_options: dict | None = None, record_hz: float = 100.0,
-              sensors: SensorConfig | None = None, perturb: bool = True, runner: str = "auto") -> TrialResult:
+              sensors: SensorConfig | None = None, perturb: bool = True, runner: str = "auto",
+              plant_profile=None) -> TrialResult:
     """Fly one trial and return its result (never raises for a failed flight; see ExitStatus).
 
     Parameters
@@ -284,6 +286,10 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         the C++ controllers only; a trial it cannot fly raises ConfigError with the reason);
         ``"auto"`` (default) the compiled one where it can, else the Python one. Both fly the same
         trial; ``info["runner"]`` says which one did (and ``info["runner_note"]`` why not compiled).
+    plant_profile : str, Path or PlantEffects, optional
+        The plant's effects (:mod:`pregme.scenarios.plant_effects`): ``"ideal"``, ``"lab"`` or a
+        .toml file; default the scenario's ``plant`` (``"ideal"``). Its per-trial draws (rotor
+        spread, battery) and the vibration come from the 7th and 8th children of the seed.
     """
     from pregme.sim.plant import Plant
 
@@ -302,8 +308,13 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         faults = FaultInjector(sc.faults, np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(6)[5]))
         sc, cfg = faults.prepare(sc, cfg)
 
+    effects = load_plant(sc.plant if plant_profile is None else plant_profile)
     plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
-                  scene=sc.scene, physics_dt=sc.physics_dt_s)
+                  scene=sc.scene, physics_dt=sc.physics_dt_s, effects=effects)
+    rng_vib = None
+    if not effects.is_ideal:  # its own streams: the ideal trial's draws stay as they were
+        rng_eff, rng_vib = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(8)[6:8])
+        plant.draw_trial(rng_eff)
     dt = plant.physics_dt
     vinfo = plant.vehicle_info
     ctrl = controller if not isinstance(controller, str) else make_any_controller(
@@ -347,8 +358,12 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
     plant.set_arm_reference(*arm_reference(0.0))
 
-    mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase)
-    imu = Imu(cfg, rng_imu, imu_rate)
+    mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase, link=effects)
+    vibration = None
+    if effects.on("vibration"):
+        vibration = imu_vibration(effects, rng_vib, int(round(duration / dt)) // imu_div + 1, imu_div * dt,
+                                  plant.rotor_hz())
+    imu = Imu(cfg, rng_imu, imu_rate, vibration=vibration)
     enc = JointEncoders(cfg, rng_enc, len(vinfo.arm_joint_names) or 6)
     est = VelocityEstimator(cfg.estimator_accel_noise_sd_mps2, cfg.estimator_pos_noise_sd_m,
                             cfg.mocap_latency_s if cfg.estimator_delay_s is None else cfg.estimator_delay_s,
@@ -588,6 +603,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             "initial_p_W": p0.tolist(), "initial_yaw_rad": float(yaw0), "arm_time_shift_s": float(arm_dt0),
             "mocap_phase_s": float(mocap_phase), "scenario_source": sc.source,
             "faults": [] if faults is None else faults.describe(), "runner": flown_by}
+    if not effects.is_ideal:
+        info["plant"] = effects.name
     if why_not and runner == "auto":
         info["runner_note"] = why_not
     return TrialResult(sc.name, getattr(ctrl, "name", type(ctrl).__name__), int(seed), status, message,

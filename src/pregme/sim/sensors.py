@@ -27,7 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pregme.scenarios.plant_effects import ROTOR_BLADES, PlantEffects
 from pregme.scenarios.sensors import SensorConfig
+
+# Rotor vibration at the IMU (raw, before the onboard filter): its variance split between the rotor
+# frequency (imbalance), the blade-pass frequency (ROTOR_BLADES x, the blades' pressure pulses)
+# and broadband. Inference (PX4's vibration docs show the blade-pass peak dominating raw spectra).
+VIBRATION_SPLIT = {"rotor": 0.25, "blade_pass": 0.50, "broadband": 0.25}
+VIBRATION_RATE_HZ = 4000.0  # rate the raw vibration is made and filtered at (an IMU's internal rate)
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -88,8 +95,17 @@ class Mocap:
         Time of the first frame, s (a per-trial timing perturbation), in [0, 1/mocap_rate_hz).
     """
 
-    def __init__(self, config: SensorConfig, rng: np.random.Generator, phase_s: float = 0.0):
+    def __init__(self, config: SensorConfig, rng: np.random.Generator, phase_s: float = 0.0,
+                 link: PlantEffects | None = None):
         self.cfg = config
+        # The lab's Wi-Fi link (a plant profile's "link" effect; None or off: the Gaussian jitter above).
+        self._link = link if link is not None and link.on("link") else None
+        if self._link is not None:
+            self._link_median = link.get("link_latency_median_s")
+            self._link_log_sd = link.get("link_latency_log_sd")
+            self._burst_p = link.get("link_burst_prob")
+            self._burst_end_p = 1.0 / link.get("link_burst_frames") if self._burst_p > 0.0 else 0.0
+        self._in_burst = False
         self.period_s = 1.0 / config.mocap_rate_hz
         self.next_capture_s = float(phase_s)
         self._rng = rng
@@ -110,10 +126,20 @@ class Mocap:
         self.next_capture_s += self.period_s
         self.frames_taken += 1
         dropped = self._rng.random() < cfg.mocap_drop_prob
+        if self._link is not None and self._burst_p > 0.0:  # Gilbert-Elliott: bursts of lost frames
+            u = self._rng.random()
+            self._in_burst = u >= self._burst_end_p if self._in_burst else u < self._burst_p
+            dropped = dropped or self._in_burst
         if dropped or self.in_outage(t):
             self.frames_dropped += 1
             return
-        jitter = cfg.mocap_jitter_sd_s * max(-3.0, min(3.0, float(self._lat())))
+        if self._link is not None:
+            # Wi-Fi latency X ~ lognormal(median m, log-SD s); the frame is late by X - m on top of
+            # the pipeline's mocap_latency_s (median unchanged, a long tail); FIFO below bunches frames.
+            z = max(-4.0, min(4.0, float(self._lat())))
+            jitter = self._link_median * (math.exp(self._link_log_sd * z) - 1.0)
+        else:
+            jitter = cfg.mocap_jitter_sd_s * max(-3.0, min(3.0, float(self._lat())))
         arrival = max(t + max(cfg.mocap_latency_s + jitter, 0.0), self._last_arrival)
         self._last_arrival = arrival
         p = p_true_W + cfg.mocap_pos_noise_sd_m * self._noise()
@@ -135,8 +161,13 @@ class Mocap:
 class Imu:
     """Gyro, accelerometer and attitude estimate at ``imu_rate_hz`` (see the module docstring)."""
 
-    def __init__(self, config: SensorConfig, rng: np.random.Generator, rate_hz: float | None = None):
+    def __init__(self, config: SensorConfig, rng: np.random.Generator, rate_hz: float | None = None,
+                 vibration: np.ndarray | None = None):
         self.cfg = config
+        # Rotor vibration after the onboard IMU filter, one row (gyro 3, accel 3) per sample from
+        # t = 0 (imu_vibration); None: none.
+        self.vibration = vibration
+        self.n_samples = 0
         rate_hz = config.imu_rate_hz if rate_hz is None else rate_hz
         if rate_hz is None:
             raise ValueError("Imu needs a rate: SensorConfig.imu_rate_hz or rate_hz")
@@ -160,8 +191,14 @@ class Imu:
         n = self._noise()
         if self.stamp > -math.inf:  # the first sample keeps the stationary draw
             self.att_err = self._att_phi * self.att_err + self._att_drive * n[2]
-        self.gyro = omega_true_B + self.gyro_bias + cfg.gyro_noise_sd_rad_s * n[0]
-        self.accel = specific_force_true_B + cfg.accel_noise_sd_mps2 * n[1]
+        if self.vibration is None:
+            self.gyro = omega_true_B + self.gyro_bias + cfg.gyro_noise_sd_rad_s * n[0]
+            self.accel = specific_force_true_B + cfg.accel_noise_sd_mps2 * n[1]
+        else:  # (cpp/sim/sensors.hpp Imu::sample: the same sums in the same order)
+            vib = self.vibration[self.n_samples]
+            self.gyro = omega_true_B + self.gyro_bias + cfg.gyro_noise_sd_rad_s * n[0] + vib[0:3]
+            self.accel = specific_force_true_B + cfg.accel_noise_sd_mps2 * n[1] + vib[3:6]
+        self.n_samples += 1
         # q_true ⊗ exp(att_err), normalised: quat_exp and quat_mul written out on Python floats
         # (a sample happens at every controller tick; numpy's per-call cost dominates on 4-vectors).
         x, y, z = self.att_err.tolist()
@@ -192,3 +229,51 @@ class JointEncoders:
         n = self._noise()
         return (joint_pos + self.cfg.joint_pos_noise_sd_rad * n[0],
                 joint_vel + self.cfg.joint_vel_noise_sd_rad_s * n[1])
+
+
+def raw_vibration(effects: PlantEffects, rng: np.random.Generator, duration_s: float,
+                  rotor_hz: np.ndarray, rate_hz: float = VIBRATION_RATE_HZ) -> tuple[np.ndarray, np.ndarray]:
+    """Raw rotor vibration at the IMU, before any filter: ``(t (N,), rows (N, 6))``, gyro (rad/s)
+    then accelerometer (m/s²), FRD.
+
+    Per axis, the RMS of ``vibration_gyro_rad_s`` / ``vibration_accel_mps2`` split as
+    :data:`VIBRATION_SPLIT`: a sine per rotor at its frequency and one at ``ROTOR_BLADES`` times it
+    (amplitudes equal across rotors, phases uniform per rotor, axis and harmonic), plus white noise.
+    """
+    n = int(math.ceil(duration_s * rate_hz)) + 1
+    t = np.arange(n) / rate_hz
+    f = np.asarray(rotor_hz, dtype=float)
+    rms = np.array([effects.get("vibration_gyro_rad_s")] * 3 + [effects.get("vibration_accel_mps2")] * 3)
+    # a sine of amplitude a has RMS a/sqrt(2); n_rot rotors (independent phases) add their variances
+    n_rot = f.size
+    a_rot = rms * math.sqrt(2.0 * VIBRATION_SPLIT["rotor"] / n_rot)
+    a_bp = rms * math.sqrt(2.0 * VIBRATION_SPLIT["blade_pass"] / n_rot)
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=(2, n_rot, 6))
+    rows = np.zeros((n, 6))
+    for i in range(n_rot):
+        w = 2.0 * math.pi * f[i] * t
+        rows += a_rot * np.sin(w[:, None] + phase[0, i])
+        rows += a_bp * np.sin(ROTOR_BLADES * w[:, None] + phase[1, i])
+    rows += rms * math.sqrt(VIBRATION_SPLIT["broadband"]) * rng.standard_normal((n, 6))
+    return t, rows
+
+
+def imu_filter(cutoff_hz: float, rate_hz: float = VIBRATION_RATE_HZ):
+    """The onboard IMU low-pass: 2nd-order Butterworth at ``cutoff_hz`` (PX4's gyro and accel
+    filters), ``(b, a)`` of ``scipy.signal.lfilter`` at ``rate_hz``."""
+    from scipy import signal
+
+    return signal.butter(2, cutoff_hz, btype="low", fs=rate_hz)
+
+
+def imu_vibration(effects: PlantEffects, rng: np.random.Generator, n_samples: int, period_s: float,
+                  rotor_hz: np.ndarray) -> np.ndarray:
+    """What the controller's IMU samples see of the vibration: the raw signal through the onboard
+    filter (:func:`imu_filter`), read at ``t_j = j period_s``, ``j = 0 .. n_samples - 1``; (n, 6)."""
+    from scipy import signal
+
+    t, raw = raw_vibration(effects, rng, (n_samples - 1) * period_s, rotor_hz)
+    b, a = imu_filter(effects.get("imu_cutoff_hz"))
+    filtered = signal.lfilter(b, a, raw, axis=0)
+    idx = np.minimum(np.round(np.arange(n_samples) * period_s * VIBRATION_RATE_HZ).astype(int), len(t) - 1)
+    return np.ascontiguousarray(filtered[idx])
