@@ -109,6 +109,21 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
     ints<4>(c, "fx_gain_actuator", F.gain_actuator);
     F.drag = nb::cast<bool>(c["fx_drag"]);
     if (F.drag) ints<12>(c, "fx_drag_ctrl", F.drag_ctrl);
+    F.downwash = nb::cast<bool>(c["fx_downwash"]);
+    if (F.downwash) {
+      const std::vector<double> pts = vec(c, "fx_dw_points");  // 6 per point: body, geom, offset (3), area
+      for (std::size_t i = 0; i + 6 <= pts.size(); i += 6)
+        F.dw_points.push_back({static_cast<int>(pts[i]), static_cast<int>(pts[i + 1]), {pts[i + 2], pts[i + 3], pts[i + 4]}, pts[i + 5]});
+      for (double b : vec(c, "fx_dw_bodies")) F.dw_bodies.push_back(static_cast<int>(b));
+      F.dw_acc.assign(6 * F.dw_bodies.size(), 0.0);
+      const auto rot = fixed<12>(c, "fx_dw_rotor");
+      for (int i = 0; i < 12; ++i) F.dw_rotor[i] = rot[i];
+      F.dw_qcoef = num(c, "fx_dw_qcoef");
+      F.wake_r = num(c, "fx_wake_r");
+      F.wake_edge = num(c, "fx_wake_edge");
+      F.rotor_r2 = num(c, "fx_rotor_r2");
+      F.vh_factor = num(c, "fx_vh_factor");
+    }
     F.servo = nb::cast<bool>(c["fx_servo"]);
     F.servo_a = num(c, "fx_servo_a");
     F.servo_half = num(c, "fx_servo_half");

@@ -16,6 +16,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <memory>
@@ -80,6 +81,17 @@ struct PlantEffects {
   int gain_actuator[4]{};
   bool drag = false;
   int drag_ctrl[12]{};
+  // Downwash (Plant._apply_downwash): points (body, geom, offset in the geom frame, area),
+  // rotor positions in the base frame, the bodies pushed, 1/2 rho C_d and the wake's constants.
+  bool downwash = false;
+  struct Point {
+    int body, geom;
+    double off[3], area;
+  };
+  std::vector<Point> dw_points;
+  std::vector<int> dw_bodies;
+  double dw_rotor[12]{}, dw_qcoef = 0.0, wake_r = 0.0, wake_edge = 1.0, rotor_r2 = 1.0, vh_factor = 0.0;
+  std::vector<double> dw_acc;  // 6 per body of dw_bodies
   bool servo = false;
   double servo_a = 1.0, servo_half = 0.0;
   double servo_q[kArmJoints]{}, servo_qd[kArmJoints]{}, servo_out[kArmJoints]{};
@@ -395,12 +407,59 @@ class Trial {
       fx.gain[i] = fx.gain0[i] * f;
       mm->actuator_gainprm[fx.gain_actuator[i] * mjNGAIN] = fx.gain[i];
     }
+    if (fx.downwash) downwash();
     if (fx.drag) {
       for (int i = 0; i < 4; ++i) {
         const double w = std::sqrt(std::max(d->act[plant.rotor_act[i]] * fx.gain[i], 0.0) / (fx.gain0[i] * fx.k_thrust));
         for (int a = 0; a < 3; ++a) d->ctrl[fx.drag_ctrl[3 * i + a]] = w;
       }
     }
+  }
+
+  /// Plant._apply_downwash: the wake's force on each point, summed per body into xfrc_applied.
+  void downwash() {
+    const double* R = d->xmat + 9 * plant.base_body;
+    const double* x0 = d->xpos + 3 * plant.base_body;
+    double vh[4];
+    for (int i = 0; i < 4; ++i)
+      vh[i] = std::sqrt(std::max(d->act[plant.rotor_act[i]] * fx.gain[i], 0.0) * fx.vh_factor);
+    std::vector<double>& acc = fx.dw_acc;
+    std::fill(acc.begin(), acc.end(), 0.0);
+    for (const auto& pt : fx.dw_points) {
+      const double* gm = d->geom_xmat + 9 * pt.geom;
+      const double* gp = d->geom_xpos + 3 * pt.geom;
+      double p[3], dx[3], r[3];
+      for (int i = 0; i < 3; ++i) p[i] = gp[i] + gm[3 * i] * pt.off[0] + gm[3 * i + 1] * pt.off[1] + gm[3 * i + 2] * pt.off[2];
+      for (int i = 0; i < 3; ++i) dx[i] = p[i] - x0[i];
+      for (int i = 0; i < 3; ++i) r[i] = R[i] * dx[0] + R[3 + i] * dx[1] + R[6 + i] * dx[2];
+      double total = 0.0;
+      for (int i = 0; i < 4; ++i) {
+        const double rx = fx.dw_rotor[3 * i], ry = fx.dw_rotor[3 * i + 1], rz = fx.dw_rotor[3 * i + 2];
+        const double dz = rz - r[2];
+        if (dz <= 0.0) continue;
+        const double hx = r[0] - rx, hy = r[1] - ry;
+        double w = (fx.wake_r + fx.wake_edge - std::sqrt(hx * hx + hy * hy)) / (2.0 * fx.wake_edge);
+        if (w <= 0.0) continue;
+        w = std::min(w, 1.0);
+        const double v = vh[i] * (1.0 + dz / std::sqrt(dz * dz + fx.rotor_r2));
+        total += fx.dw_qcoef * pt.area * v * v * w;
+      }
+      if (total == 0.0) continue;
+      const double f[3] = {-total * R[2], -total * R[5], -total * R[8]};
+      const double* c = d->xipos + 3 * pt.body;
+      const double a[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+      std::size_t k = 0;
+      while (fx.dw_bodies[k] != pt.body) ++k;
+      double* out = acc.data() + 6 * k;
+      out[0] += f[0];
+      out[1] += f[1];
+      out[2] += f[2];
+      out[3] += a[1] * f[2] - a[2] * f[1];
+      out[4] += a[2] * f[0] - a[0] * f[2];
+      out[5] += a[0] * f[1] - a[1] * f[0];
+    }
+    for (std::size_t k = 0; k < fx.dw_bodies.size(); ++k)
+      for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * fx.dw_bodies[k] + a] = acc[6 * k + a];
   }
 
   double& m_dynprm(int actuator) const {

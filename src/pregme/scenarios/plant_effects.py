@@ -5,7 +5,8 @@ effect, each with its lab prior (the literature value, scaled to the paper's veh
 physically plausible range and its source (:data:`MAGNITUDES`). A magnitude of 0 switches its
 effect off; ``ideal`` has every magnitude at 0 and is the simulator as it was before these effects
 (bit for bit). The models that use the numbers are in :mod:`pregme.sim.plant` (rotor drag,
-blade flapping, frame drag, rotor spread, thrust curve, battery, servos),
+blade flapping, frame drag, downwash on the arm and payload, rotor spread, thrust curve, battery,
+servos),
 :mod:`pregme.sim.sensors` (vibration through the IMU filter, the Wi-Fi link) and the MJCF built by
 :mod:`pregme.sim.model_builder`; ``docs/real-flights.md`` states each equation.
 
@@ -71,6 +72,13 @@ MAGNITUDES: dict[str, Magnitude] = {
         "quadratic drag of the base, the arm links and the payload, MuJoCo's inertia-box fluid model "
         "(F = -1/2 rho C_d A |v| v per body, A from the body's equivalent box); C_d 1 a flat plate, "
         "RotorPy c_D range"),
+    "downwash_cd": Magnitude(
+        1.0, 0.5, 1.5, "-",
+        "drag coefficient of the arm links, gripper and payload in the rotors' wake: F = 1/2 rho C_d A v^2 "
+        "along the rotor axis, v the momentum-theory induced velocity below the disc "
+        "v_h (1 + z / sqrt(z^2 + R^2)), v_h = sqrt(T / (2 rho pi R^2)); C_d of a cylinder in cross "
+        "flow about 1 (Hoerner); the wake's magnitudes on an arm were never measured (Ollero et al. "
+        "T-RO 2021 name the interaction)"),
     "rotor_thrust_spread": Magnitude(
         0.03, 0.0, 0.08, "relative SD",
         "per-rotor thrust coefficient drawn per trial N(1, sd^2); inference: motors and propellers "
@@ -125,6 +133,7 @@ MAGNITUDES: dict[str, Magnitude] = {
 EFFECTS = {
     "rotor_drag": ("rotor_drag_kd", "rotor_drag_kz", "flapping_lever_m"),
     "frame_drag": ("frame_drag_cd",),
+    "downwash": ("downwash_cd",),
     "rotor_spread": ("rotor_thrust_spread", "rotor_torque_spread", "motor_tau_spread"),
     "thrust_curve": ("thrust_curve_error",),
     "battery": ("battery_start_deficit", "battery_sag_per_min"),
@@ -271,3 +280,14 @@ def _toml_value(v) -> str:
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     s = str(v).replace("\\", "\\\\").replace('"', '\\"')
     return f'"{s}"'
+
+
+def induced_velocity(thrust_N: float, z_below_m: float, rho: float = AIR_DENSITY,
+                     radius_m: float = ROTOR_RADIUS_M) -> float:
+    """Momentum theory: the axial induced velocity on a rotor's axis ``z_below_m`` below its disc,
+    m/s: ``v_h (1 + z / sqrt(z² + R²))`` with the hover value ``v_h = sqrt(T / (2 rho A))``,
+    ``A = pi R²`` (v_h at the disc, 2 v_h in the far wake). 0 above the disc."""
+    if z_below_m <= 0.0:
+        return 0.0
+    v_h = math.sqrt(max(thrust_N, 0.0) / (2.0 * rho * math.pi * radius_m * radius_m))
+    return v_h * (1.0 + z_below_m / math.sqrt(z_below_m * z_below_m + radius_m * radius_m))

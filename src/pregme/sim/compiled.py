@@ -228,6 +228,7 @@ def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, 
 def _effects(plant) -> dict:
     """A plant profile's command path and servo state (cpp/sim/trial.hpp PlantEffects)."""
     from pregme.scenarios.plant_effects import ROTOR_THRUST_COEFF
+    from pregme.sim import plant as plant_module
 
     m = plant.model
     rotor_ids = np.arange(m.nu)[plant._rotor_act]
@@ -239,10 +240,21 @@ def _effects(plant) -> dict:
         "fx_thrust_hover": float(plant._thrust_hover_nominal), "fx_k_thrust": float(ROTOR_THRUST_COEFF),
         "fx_gain_actuator": rotor_ids.astype(float), "fx_drag": drag,
         "fx_drag_ctrl": (np.arange(m.nu)[plant._drag_ctrl].astype(float) if drag else np.zeros(12)),
+        "fx_downwash": plant._downwash is not None, **_downwash_inputs(plant, plant_module),
         "fx_servo": bool(plant._servo), "fx_servo_a": float(plant._servo_a),
         "fx_servo_half": float(plant._servo_half), "fx_servo_q": np.asarray(plant._servo_q, float),
         "fx_servo_qd": np.asarray(plant._servo_qd, float), "fx_servo_out": np.asarray(plant._servo_out, float),
     }
+
+
+def _downwash_inputs(plant, plant_module) -> dict:
+    if plant._downwash is None:
+        return {}
+    pts, rotors, bodies, qcoef = plant._downwash
+    return {"fx_dw_points": np.array(pts, dtype=float).reshape(-1), "fx_dw_bodies": np.array(bodies, dtype=float),
+            "fx_dw_rotor": np.array(rotors, dtype=float).reshape(-1), "fx_dw_qcoef": float(qcoef),
+            "fx_wake_r": plant_module._WAKE_R, "fx_wake_edge": plant_module._WAKE_EDGE,
+            "fx_rotor_r2": plant_module._ROTOR_R2, "fx_vh_factor": plant_module._VH_FACTOR}
 
 
 def _finite_stream(name: str, arr: np.ndarray) -> None:

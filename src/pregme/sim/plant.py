@@ -37,8 +37,14 @@ from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb
 from pregme.sim.model_error import split_model_error
-from pregme.scenarios.plant_effects import AIR_DENSITY, ROTOR_THRUST_COEFF, load_plant
+from pregme.scenarios.plant_effects import AIR_DENSITY, ROTOR_RADIUS_M, ROTOR_THRUST_COEFF, load_plant
 
+# Downwash (Plant._apply_downwash): the fully contracted wake's radius R / sqrt(2) (momentum
+# theory), its edge a linear ramp over +-0.15 R, v_h^2 = T / (2 rho pi R^2).
+_WAKE_R = ROTOR_RADIUS_M / math.sqrt(2.0)
+_WAKE_EDGE = 0.15 * ROTOR_RADIUS_M
+_ROTOR_R2 = ROTOR_RADIUS_M * ROTOR_RADIUS_M
+_VH_FACTOR = 1.0 / (2.0 * AIR_DENSITY * math.pi * ROTOR_RADIUS_M * ROTOR_RADIUS_M)
 SERVO_UPDATE_S = 0.004  # the runner's arm reference period (runner.ARM_REF_PERIOD_S): one servo update each
 
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
@@ -113,6 +119,39 @@ class TruthState:
     ee_vel_rel_B: np.ndarray
     ee_acc_rel_B: np.ndarray
     ee_angvel_rel_B: np.ndarray
+
+
+def _downwash_points(m: mujoco.MjModel, cd: float):
+    """Where the rotors' wake can push: every geom of the arm (its links and gripper, not the base
+    frame, whose blockage is in the measured thrust) and of the payloads, as 3 points along the
+    geom's longest axis, each with a third of its side-on area (capsule: length x diameter; box:
+    its two longest edges; cylinder: height x diameter). Returns ``(points, rotor positions in the
+    base frame, bodies, 1/2 rho C_d)``; points are ``(body, geom, offset (3, geom frame), area)``."""
+    base = m.body("base").id
+    names = {"shaker", "staff"}
+    bodies, pts = [], []
+    for g in range(m.ngeom):
+        b = int(m.geom_bodyid[g])
+        root_ok = b != base and (int(m.body_rootid[b]) == int(m.body_rootid[base]) or m.body(b).name in names)
+        if not root_ok:
+            continue
+        size, kind = m.geom_size[g], int(m.geom_type[g])
+        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE or kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            half, area, axis = float(size[1]), 4.0 * float(size[0]) * float(size[1]), 2
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            axis = int(np.argmax(size))
+            half = float(size[axis])
+            area = 4.0 * float(np.sort(size)[-1] * np.sort(size)[-2])
+        else:
+            continue
+        for s in (-2.0 / 3.0, 0.0, 2.0 / 3.0):
+            off = [0.0, 0.0, 0.0]
+            off[axis] = s * half
+            pts.append((b, g, off[0], off[1], off[2], area / 3.0))
+        if b not in bodies:
+            bodies.append(b)
+    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)]
+    return pts, rotors, bodies, 0.5 * AIR_DENSITY * float(cd)
 
 
 def _as_slice(idx: np.ndarray):
@@ -279,6 +318,9 @@ class Plant:
             ids = [m.actuator(f"drag{i}{a}").id for i in range(1, 5) for a in "xyz"]
             self._drag_ctrl = _as_slice(np.array(ids))
         self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
+        self._downwash = _downwash_points(m, eff.get("downwash_cd")) if eff.on("downwash") else None
+        if self._downwash is not None:
+            self._cmd_effects = True
         # Arm servos: first-order lag (per arm reference, SERVO_UPDATE_S apart) and backlash.
         self._servo = eff.on("servos")
         lag = eff.get("servo_lag_s")
@@ -483,6 +525,8 @@ class Plant:
         for i in range(4):
             gain[i] = float(g0[i]) * f
         self.model.actuator_gainprm[self._gain_adr, 0] = gain
+        if self._downwash is not None:
+            self._apply_downwash()
         if self._drag_ctrl is not None:
             thrust = self._thrust
             # omega = sqrt(T / (k_T of this rotor)), T the thrust applied now
@@ -509,6 +553,51 @@ class Plant:
             q, qd = self._servo_reference(q, qd)
         d.ctrl[self._joint_act] = q
         d.ctrl[self._ff_act] = self._kd * qd  # the PID's kd (qd_ref - qd) = kd qd_ref + MuJoCo's kd (-qd)
+
+    def _apply_downwash(self) -> None:
+        """The rotors' wake on the arm, gripper and payload (:func:`_downwash_points`), as
+        ``xfrc_applied`` held until the next command; the positions are MuJoCo's of the last step's
+        start. Python floats, written out as cpp/sim/trial.hpp downwash() does it."""
+        d = self.data
+        pts, rotors, bodies, qcoef = self._downwash
+        R = d.xmat[self._base].tolist()
+        x0 = d.xpos[self._base].tolist()
+        thrust, gain = self._thrust, self._gain
+        vh = [math.sqrt(max(float(thrust[i]) * float(gain[i]), 0.0) * _VH_FACTOR) for i in range(4)]
+        acc = {b: [0.0] * 6 for b in bodies}
+        for b, g, o0, o1, o2, area in pts:
+            gm = d.geom_xmat[g].tolist()
+            gp = d.geom_xpos[g].tolist()
+            p = [gp[i] + gm[3 * i] * o0 + gm[3 * i + 1] * o1 + gm[3 * i + 2] * o2 for i in range(3)]
+            dx = [p[0] - x0[0], p[1] - x0[1], p[2] - x0[2]]
+            r = [R[i] * dx[0] + R[3 + i] * dx[1] + R[6 + i] * dx[2] for i in range(3)]  # base frame
+            total = 0.0
+            for i in range(4):
+                rx, ry, rz = rotors[i]
+                dz = rz - r[2]
+                if dz <= 0.0:
+                    continue
+                hx, hy = r[0] - rx, r[1] - ry
+                w = (_WAKE_R + _WAKE_EDGE - math.sqrt(hx * hx + hy * hy)) / (2.0 * _WAKE_EDGE)
+                if w <= 0.0:
+                    continue
+                w = min(w, 1.0)
+                v = vh[i] * (1.0 + dz / math.sqrt(dz * dz + _ROTOR_R2))
+                total += qcoef * area * v * v * w
+            if total == 0.0:
+                continue
+            f = [-total * R[2], -total * R[5], -total * R[8]]  # along the base's -z (the wake's direction)
+            c = d.xipos[b].tolist()
+            a = [p[0] - c[0], p[1] - c[1], p[2] - c[2]]
+            out = acc[b]
+            out[0] += f[0]
+            out[1] += f[1]
+            out[2] += f[2]
+            out[3] += a[1] * f[2] - a[2] * f[1]
+            out[4] += a[2] * f[0] - a[0] * f[2]
+            out[5] += a[0] * f[1] - a[1] * f[0]
+        for b, wrench in acc.items():
+            d.xfrc_applied[b] = wrench
 
     def _servo_reference(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What each joint drive follows: the reference lagged (first order, one update per call)

@@ -272,8 +272,11 @@ def imu_vibration(effects: PlantEffects, rng: np.random.Generator, n_samples: in
     filter (:func:`imu_filter`), read at ``t_j = j period_s``, ``j = 0 .. n_samples - 1``; (n, 6)."""
     from scipy import signal
 
-    t, raw = raw_vibration(effects, rng, (n_samples - 1) * period_s, rotor_hz)
+    # one second more before t = 0: the filter has settled when the trial starts (it was hovering)
+    warm = int(VIBRATION_RATE_HZ)
+    t, raw = raw_vibration(effects, rng, (n_samples - 1) * period_s + warm / VIBRATION_RATE_HZ, rotor_hz)
     b, a = imu_filter(effects.get("imu_cutoff_hz"))
     filtered = signal.lfilter(b, a, raw, axis=0)
-    idx = np.minimum(np.round(np.arange(n_samples) * period_s * VIBRATION_RATE_HZ).astype(int), len(t) - 1)
+    idx = warm + np.round(np.arange(n_samples) * period_s * VIBRATION_RATE_HZ).astype(int)
+    idx = np.minimum(idx, len(t) - 1)
     return np.ascontiguousarray(filtered[idx])
