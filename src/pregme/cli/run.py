@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pregme.cli.flags import add_plant_flag, check_plant
 from pregme.errors import ConfigError
 
 
@@ -30,6 +31,7 @@ def register(subparsers) -> None:
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="set one parameter of the controller's parameter space (repeatable; the rest keep "
                         "their defaults); see pregme.controllers.space")
+    add_plant_flag(p)
     p.set_defaults(handler=_run)
 
     if "list" not in subparsers.choices:
@@ -49,6 +51,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--ulog={args.ulog!r} must name a .ulg file")
     if args.video and Path(args.video).suffix.lower() not in (".mp4", ".gif"):
         raise ConfigError(f"--video={args.video!r} must name a .mp4 or .gif file")
+    check_plant(args.plant)
     scenario = args.scenario
     if args.fault:
         import dataclasses
@@ -62,7 +65,7 @@ def _run(args: argparse.Namespace) -> int:
         check_combination(faults, "--fault")
         scenario = dataclasses.replace(sc, faults=faults)
     result = run_trial(scenario, args.controller, seed=args.seed, duration_s=args.duration,
-                       vehicle=args.vehicle, controller_options=_param_options(args))
+                       vehicle=args.vehicle, controller_options=_param_options(args), plant_profile=args.plant)
     label = args.controller.replace(":", "_").replace("/", "_")
     out = Path(args.out) if args.out else Path("runs") / f"{result.scenario}-{label}-seed{args.seed}"
     result.save(out)
