@@ -23,6 +23,7 @@ _COMMAND_MODULES = (
     "pregme.cli.faults",          # faults
     "pregme.cli.replay",          # replay
     "pregme.cli.mismatch",        # mismatch
+    "pregme.cli.real_flights",    # calibrate, real-flights
 )
 
 
