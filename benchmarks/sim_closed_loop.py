@@ -95,6 +95,9 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="circle")
     ap.add_argument("--controllers", nargs="*", default=["pregme", "pregme-tuned", "px4", "indi", "pregme-flight"],
                     help="registered controllers to time as well (skipped if they do not build)")
+    ap.add_argument("--plants", nargs="*", default=["ideal"], metavar="ideal|lab|FILE.toml",
+                    help="plant profiles of the compiled-loop rows (each after the first also as a "
+                         "cost ratio to the first, same controller, same run)")
     args = ap.parse_args(argv)
 
     plant = Plant()
@@ -155,9 +158,9 @@ def main(argv=None) -> int:
         r = run_trial(sc, ctrl, seed=0, duration_s=seconds, runner="python")
         return time.process_time() - t0, ctrl.update_s, r
 
-    def compiled_time(name, seconds):
+    def compiled_time(name, seconds, plant="ideal"):
         t0 = time.process_time()
-        r = run_trial(sc, name, seed=0, duration_s=seconds, runner="compiled")
+        r = run_trial(sc, name, seed=0, duration_s=seconds, runner="compiled", plant_profile=plant)
         return time.process_time() - t0, r
 
     # Set-up (model compile, sensors, first update) measured on a 10 ms trial and taken out.
@@ -174,12 +177,22 @@ def main(argv=None) -> int:
         note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
         rows.append((f"closed loop, {name}", n / loop_s, note))
         rows.append((f"  runner without {name}'s updates", n / max(loop_s - ctrl_s, 1e-9), ""))
+    profile_ratios = []
     for name in [n for n in factories if n != "test-pd"]:
-        setup_c = min(compiled_time(name, 0.01)[0] for _ in range(args.repeat))
-        total, r = min((compiled_time(name, args.seconds) for _ in range(args.repeat)), key=lambda x: x[0])
-        n = r.info["steps"]
-        note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
-        rows.append((f"compiled loop, {name}", n / max(total - setup_c, 1e-9), note))
+        first = None
+        for plant_name in args.plants:
+            setup_c = min(compiled_time(name, 0.01, plant_name)[0] for _ in range(args.repeat))
+            total, r = min((compiled_time(name, args.seconds, plant_name) for _ in range(args.repeat)),
+                           key=lambda x: x[0])
+            n = r.info["steps"]
+            note = "" if r.status.name == "OK" else f"  (ended {r.status.name} after {n} steps)"
+            rate = n / max(total - setup_c, 1e-9)
+            suffix = "" if args.plants == ["ideal"] else f", {plant_name}"
+            rows.append((f"compiled loop, {name}{suffix}", rate, note))
+            if first is None:
+                first = rate
+            else:
+                profile_ratios.append(f"{name}: {plant_name} costs {first / rate:.2f}x {args.plants[0]}")
 
     bare_rate, c_rate = rows[0][1], rows[1][1]
     print(f"# {args.scenario}, {args.seconds:g} s simulated per run, physics dt {plant.physics_dt:g} s, "
@@ -187,6 +200,8 @@ def main(argv=None) -> int:
     print(f"{'loop':<40} {'steps/s':>10} {'ratio to bare':>14} {'to one call':>12}")
     for name, rate, note in rows:
         print(f"{name:<40} {rate:>10.0f} {bare_rate / rate:>14.2f} {c_rate / rate:>12.2f}{note}")
+    for line in profile_ratios:
+        print(f"# {line}")
     return 0
 
 
