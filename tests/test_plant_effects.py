@@ -218,3 +218,18 @@ def test_lab_flies_the_same_in_both_runners():
         np.testing.assert_array_equal(a.series[key], b.series[key], err_msg=key)
     ideal = run_trial("staff", "pregme", seed=3, duration_s=1.5)
     assert not np.array_equal(ideal.series["p"], a.series["p"])  # the effects act
+
+
+def test_table_and_reproduce_fly_the_plant_asked_for(tmp_path):
+    import argparse
+
+    from pregme.cli.experiments import _trial_fn
+
+    args = argparse.Namespace(synthetic=False, vehicle="paper", out=tmp_path / "a", plant="lab")
+    fn = _trial_fn(args)
+    assert fn.keywords == {"plant": "lab"} and (tmp_path / "a" / "plant.txt").read_text() == "lab\n"
+    with pytest.raises(ConfigError, match="holds trials flown on plant 'lab'"):
+        _trial_fn(argparse.Namespace(synthetic=False, vehicle="paper", out=tmp_path / "a", plant="ideal"))
+    with pytest.raises(ConfigError, match="plant='moon' is not known"):
+        _trial_fn(argparse.Namespace(synthetic=False, vehicle="paper", out=tmp_path / "b", plant="moon"))
+    assert _trial_fn(argparse.Namespace(synthetic=False, vehicle="paper", out=tmp_path / "c", plant=None)) is None

@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from pregme.cli.flags import add_plant_flag
 from pregme.errors import ConfigError
 
 
@@ -41,6 +42,7 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
                    help="vehicle of every trial: paper (default), q940, q940:no-arm-gravity")
     p.add_argument("--synthetic", action="store_true",
                    help="made-up trials instead of the simulator, to check the pipeline (numbers meaningless)")
+    add_plant_flag(p)
 
 
 #: Extra rows by default: the hand-picked preset and the peers beyond the paper, where they exist; the
@@ -87,10 +89,17 @@ def _trial_fn(args):
 
         load_parameters(vehicle)  # a bad name fails here, before any trial
     claim_vehicle(args.out, vehicle)  # one vehicle per output directory (trials resume by name)
-    if vehicle != "paper":
+    plant = getattr(args, "plant", None)
+    if plant is not None:
+        from pregme.experiments.flight_comparison import claim_plant
+        from pregme.scenarios.plant_effects import load_plant
+
+        load_plant(plant)  # a bad profile fails here, before any trial
+        claim_plant(args.out, plant)  # one plant profile per output directory, as the vehicle
+    if vehicle != "paper" or plant not in (None, "ideal"):
         import functools
 
-        return functools.partial(trial_on_vehicle, vehicle)
+        return functools.partial(trial_on_vehicle, vehicle, plant=plant)
     return None
 
 

@@ -118,6 +118,19 @@ def ablation_label(d: Difference) -> str:
     return f"{ABLATION_BASE}~{d.key}"
 
 
+def claim_plant(out_dir: str | Path, plant: str) -> None:
+    """As :func:`claim_vehicle`, for the plant profile (file ``plant.txt``; none: ``ideal``)."""
+    out = Path(out_dir)
+    marker = out / "plant.txt"
+    stored = marker.read_text().strip() if marker.is_file() else ("ideal" if (out / "trials").is_dir() else None)
+    if stored is not None and stored != plant:
+        raise ConfigError(f"output directory {str(out)!r} holds trials flown on plant {stored!r}, not "
+                          f"{plant!r}; use another output directory")
+    if stored is None or not marker.is_file():
+        out.mkdir(parents=True, exist_ok=True)
+        marker.write_text(plant + "\n")
+
+
 def claim_vehicle(out_dir: str | Path, vehicle: str) -> None:
     """Mark ``out_dir`` as holding trials of ``vehicle`` (file ``vehicle.txt``), or refuse.
 
@@ -140,12 +153,14 @@ def claim_vehicle(out_dir: str | Path, vehicle: str) -> None:
         marker.write_text(vehicle + "\n")
 
 
-def trial_on_vehicle(vehicle: str, spec):
-    """A sweep trial function flying ``spec`` on ``vehicle`` (module level: picklable for processes)."""
+def trial_on_vehicle(vehicle: str, spec, plant: str | None = None):
+    """A sweep trial function flying ``spec`` on ``vehicle`` (module level: picklable for processes),
+    on the plant profile ``plant`` (None: the scenario's; :mod:`pregme.scenarios.plant_effects`)."""
     from pregme.sim.runner import run_trial
 
     return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
-                     vehicle=vehicle, controller_options=dict(spec.controller_options) or None)
+                     vehicle=vehicle, controller_options=dict(spec.controller_options) or None,
+                     plant_profile=plant)
 
 
 def comparison_specs(n_trials: int, ablation_trials: int, *, scenarios: Sequence[str] | None = None,
