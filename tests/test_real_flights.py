@@ -101,8 +101,12 @@ def test_report_section_states_each_number_and_miss(tmp_path):
             s["pregme (tuned)"] = dict(s["pregme"])
     rec = {"seeds": list(range(10)), "labels": rf.LABELS, "real": real, "tables": tables,
            "criteria": {p: rf.criteria(t, real) for p, t in tables.items()}}
+    rec["reach"] = {"plant": "lab", "seeds": [0, 1],
+                    "table": {"base": {"staff": 2.0, "mixology": 1.8}, "servo_lag_s=0.08": {"staff": 2.4, "mixology": 3.0}}}
     calrec = cal.calibrate(tmp_path, budget=2, evaluate=_fake_flights, log=lambda *a: None)
     md = section(rec, calrec)
+    assert "staff: the largest, `servo_lag_s=0.08`, gives 2.40 cm, which does not reach" in md
+    assert "mixology: the largest, `servo_lag_s=0.08`, gives 3.00 cm, which reaches" in md
     assert "## Simulation against the real flights" in md
     assert "**miss**" in md and "| staff | PreGME (paper preset) | 6.00 | 2.00 | 6.50 |" in md
     assert "staff/px4 | 24 |" in md

@@ -37,7 +37,7 @@ LABELS = {"pregme": "PreGME (paper preset)", "pregme (tuned)": "PreGME (tuned)",
           "px4": "Baseline I"}
 EXPERIMENT_OF = {"staff": "staff_twirling", "mixology": "mixology", "cart": "cart_pulling"}
 OVERALL_TOLERANCE = 0.30
-SENSITIVITY_SEEDS = (0, 1, 2)
+SENSITIVITY_SEEDS = (0, 1)
 
 
 def real_numbers(csv_path=None) -> dict:
@@ -162,6 +162,25 @@ def effect_sensitivity(effects, *, seeds=SENSITIVITY_SEEDS, scenarios=("staff", 
     return {p: {s: {c: v["overall"] for c, v in cs.items()} for s, cs in ss.items()} for p, ss in table.items()}
 
 
+def reach(effects, *, seeds=(0, 1), scenarios=("staff", "mixology"), controller: str = "pregme",
+          workers: int = 2, log=print) -> dict:
+    """Why a miss: PreGME's overall mean error (cm) with each magnitude at the end of its plausible
+    range (``hi``; also ``lo`` where that is negative), the others as in ``effects``:
+    ``{"<magnitude>=<value>": {scenario: cm}}``, plus ``"base"``. Never used to fit anything."""
+    from pregme.scenarios.plant_effects import MAGNITUDES
+
+    group_of = {k: e for e, keys in EFFECTS.items() for k in keys}
+    plants = {"base": effects}
+    for k, m in MAGNITUDES.items():
+        for v in ([m.hi] + ([m.lo] if m.lo < 0.0 else [])):
+            effect = group_of[k]
+            # an effect that is off gets its other magnitudes at their priors
+            others = {} if effects.on(effect) else {q: MAGNITUDES[q].prior for q in EFFECTS[effect]}
+            plants[f"{k}={v:g}"] = effects.replace(**(others | {k: v}))
+    table = fly_table(plants, seeds=seeds, scenarios=scenarios, controllers=(controller,), workers=workers, log=log)
+    return {p: {s: cs[controller]["overall"] for s, cs in ss.items()} for p, ss in table.items()}
+
+
 def predict(*, plants=("ideal", "lab"), seeds=range(10), workers: int = 2, sensitivity: bool = True,
             log=print) -> dict:
     """The prediction record (module docstring): tables per plant, the criteria, the real numbers,
@@ -177,6 +196,7 @@ def predict(*, plants=("ideal", "lab"), seeds=range(10), workers: int = 2, sensi
     if sensitivity and not profiles[last].is_ideal:
         record["sensitivity"] = {"plant": last, "seeds": list(SENSITIVITY_SEEDS),
                                  "table": effect_sensitivity(profiles[last], workers=workers, log=log)}
+        record["reach"] = {"plant": last, "seeds": [0, 1], "table": reach(profiles[last], workers=workers, log=log)}
     record["wall_s"] = round(time.perf_counter() - t0, 1)
     return record
 

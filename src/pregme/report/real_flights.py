@@ -91,6 +91,25 @@ def prediction_section(rec: dict) -> str:
                 a, b = base[s][c], t[s][c]
                 cells.append("—" if a is None or b is None else f"{b - a:+.2f}")
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    rch = rec.get("reach")
+    if rch:
+        tab = rch["table"]
+        scen = list(tab["base"])
+        lines += ["", f"### Can any magnitude close PreGME's miss? (`{rch['plant']}`, seeds {rch['seeds']})", "",
+                  "PreGME's (paper preset) overall mean error with one magnitude at the end of its plausible "
+                  "range, the others as in the profile. Nothing here is fitted.", "",
+                  "| magnitude at | " + " | ".join(f"{s} (cm)" for s in scen) + " |", "|---" * (1 + len(scen)) + "|"]
+        rows = sorted(tab.items(), key=lambda kv: -sum((v or 0.0) for v in kv[1].values()))
+        for name, row in rows:
+            lines.append(f"| {name} | " + " | ".join(_f(row[s]) for s in scen) + " |")
+        for s in scen:
+            r = rec["real"][s]["pregme"]["overall"]
+            best_name, best = max(((n, row[s]) for n, row in tab.items() if row[s] is not None), key=lambda x: x[1])
+            need = (1.0 - 0.30) * r
+            verdict = ("reaches" if best >= need else "does not reach")
+            lines.append("")
+            lines.append(f"{s}: the largest, `{best_name}`, gives {best:.2f} cm, which {verdict} the criterion's lower "
+                         f"end {need:.2f} cm (real {r:g} cm).")
     return "\n".join(lines) + "\n"
 
 
