@@ -46,7 +46,8 @@ def _plant(**effects) -> Plant:
 def test_downwash_force_on_a_point_under_a_rotor():
     plant = _plant(downwash_cd=1.2)
     m, d = plant.model, plant.data
-    pts, rotors, bodies, qcoef = plant._downwash
+    ax = plant._aero
+    pts, rotors, qcoef = ax["dw_points"], ax["rotors"], ax["dw_qcoef"]
     assert qcoef == pytest.approx(0.5 * AIR_DENSITY * 1.2)
     mujoco.mj_forward(m, d)
     b, g = pts[0][0], pts[0][1]
@@ -55,50 +56,66 @@ def test_downwash_force_on_a_point_under_a_rotor():
     target = d.xpos[plant._base] + R @ (np.array(rotors[0]) - [0.0, 0.0, z])
     off = d.geom_xmat[g].reshape(3, 3).T @ (target - d.geom_xpos[g])
     area = 0.01
-    plant._downwash = ([(b, g, *off, area)], rotors, [b], qcoef)
-    plant._apply_downwash()
+    plant._aero = ax | {"dw_points": [(b, g, *off, area)], "bodies": [b]}
+    plant._apply_aero()
     thrust = float(plant._thrust[0])
     v = induced_velocity(thrust, z)
     f = d.xfrc_applied[b]
     assert f[2] == pytest.approx(-qcoef * area * v * v, rel=1e-9)  # down (MuJoCo z up, level base)
     assert abs(f[0]) < 1e-12 and abs(f[1]) < 1e-12
     # outside every wake: nothing
-    plant._downwash = ([(b, g, *(off + d.geom_xmat[g].reshape(3, 3).T @ (R @ [0.0, 0.0, 1.0])), area)],
-                       rotors, [b], qcoef)
-    plant._apply_downwash()
+    plant._aero = ax | {"dw_points": [(b, g, *(off + d.geom_xmat[g].reshape(3, 3).T @ (R @ [0.0, 0.0, 1.0])), area)],
+                        "bodies": [b]}
+    plant._apply_aero()
     assert not d.xfrc_applied[b].any()
+
+
+def _aero_wrench(plant, v_mj, w_body=(0.0, 0.0, 0.0)):
+    """xfrc_applied after a command with the base moving at v_mj (MuJoCo world) and w_body."""
+    d = plant.data
+    d.qvel[:] = 0.0
+    d.qvel[0:3] = v_mj
+    d.qvel[3:6] = w_body
+    mujoco.mj_forward(plant.model, d)
+    plant._aero_t = -math.inf  # recompute now (at most every AERO_PERIOD_S otherwise)
+    plant.set_rotor_commands(plant._thrust.copy())
+    return d.xfrc_applied.copy()
 
 
 def test_rotor_drag_opposes_airspeed_and_grows_with_it():
     k_d, k_z, lever = 1.4e-3, 2.7e-3, 0.065
     plant = _plant(rotor_drag_kd=k_d, rotor_drag_kz=k_z, flapping_lever_m=lever)
-    m, d = plant.model, plant.data
-    plant.set_rotor_commands(plant._thrust.copy())  # the drag actuators read the rotor speed
-    omega = np.sqrt(plant._thrust / ROTOR_THRUST_COEFF)
-    ids = [m.actuator(f"drag{i}x").id for i in range(1, 5)]
-    forces = []
-    for v in (0.5, 1.0):
-        d.qvel[:] = 0.0
-        d.qvel[0] = v  # forward airspeed, level base (MuJoCo x = FLU forward)
-        mujoco.mj_forward(m, d)
-        forces.append(d.actuator_force[ids].copy())
-        np.testing.assert_allclose(d.actuator_force[ids], -k_d * omega * v, rtol=1e-9)
-    np.testing.assert_allclose(forces[1], 2.0 * forces[0], rtol=1e-9)  # linear in the airspeed
-    # the flapping lever: pitching the nose up (FLU: torque about -y) when flying forward
-    assert d.qfrc_actuator[4] < 0.0
+    base = plant._base
+    omega = np.sqrt(plant._thrust / ROTOR_THRUST_COEFF)  # each rotor's speed at the thrust applied
+    f = [_aero_wrench(plant, [v, 0.0, 0.0])[base] for v in (0.5, 1.0)]
+    # level base, forward airspeed v (MuJoCo x = FLU forward): H = -k_d omega v per rotor
+    assert f[0][0] == pytest.approx(-k_d * omega.sum() * 0.5, rel=1e-12)
+    np.testing.assert_allclose(f[1], 2.0 * f[0], rtol=1e-12, atol=1e-15)  # linear in the airspeed
+    # the flapping lever: the nose pitches up (FLU: torque about -y) flying forward, by
+    # sum_i (z_i + lever) H_i about the centre of mass
+    rz = np.array([r[2] for r in plant._aero["rotors_com"]])
+    assert f[1][4] == pytest.approx(np.sum((rz + lever) * (-k_d * omega * 1.0)), rel=1e-12)
+    assert f[1][4] < 0.0
+    up = _aero_wrench(plant, [0.0, 0.0, 1.0])[base]  # climbing: the rotors lose thrust, -k_z omega v_z
+    assert up[2] == pytest.approx(-k_z * omega.sum(), rel=1e-12)
 
 
 def test_frame_drag_is_quadratic_in_airspeed():
     plant = _plant(frame_drag_cd=1.0)
-    m, d = plant.model, plant.data
-    f = []
-    for v in (0.5, 1.0):
-        d.qvel[:] = 0.0
-        d.qvel[0] = v
-        mujoco.mj_forward(m, d)
-        f.append(d.qfrc_fluid[0])
-    assert f[0] < 0.0
-    assert f[1] == pytest.approx(4.0 * f[0], rel=1e-6)
+    frame = dict(plant._aero["frame"])
+    assert set(frame) >= {plant._base} and len(frame) >= 8  # the base and every arm body
+    f = [_aero_wrench(plant, [v, 0.0, 0.0]) for v in (0.5, 1.0)]
+    total = [sum(fw[b][0] for b in frame) for fw in f]
+    assert total[0] == pytest.approx(-sum(frame.values()) * 0.25, rel=1e-9)  # every body moves at v
+    assert total[1] == pytest.approx(4.0 * total[0], rel=1e-9)
+    # MuJoCo's inertia-box drag of the base, the same box, as a cross-check of the area
+    ref = _plant()
+    ref.model.opt.density = AIR_DENSITY
+    d = ref.data
+    d.qvel[:] = 0.0
+    d.qvel[0] = 1.0
+    mujoco.mj_forward(ref.model, d)
+    assert abs(total[1]) == pytest.approx(abs(d.qfrc_fluid[0]), rel=0.5)
 
 
 def test_vibration_spectrum_peaks_at_blade_pass_of_the_rotor_speed_flown():
@@ -122,6 +139,18 @@ def test_vibration_spectrum_peaks_at_blade_pass_of_the_rotor_speed_flown():
     k = np.argmax(psd)
     gain = math.sqrt(psd_f[k] / psd[k])
     assert gain == pytest.approx(1.0 / math.sqrt(1.0 + (peak / 30.0) ** 4), rel=0.15)
+
+
+def test_imu_vibration_is_the_raw_signal_through_the_filter():
+    eff = make_effects({"vibration_accel_mps2": 2.0, "vibration_gyro_rad_s": 0.1, "imu_cutoff_hz": 30.0})
+    fr = np.array([60.0, 60.7, 61.3, 62.0])
+    n, period = 400, 0.004
+    fast = sensors_mod.imu_vibration(eff, np.random.default_rng(4), n, period, fr)
+    fs = sensors_mod.VIBRATION_RATE_HZ
+    _, raw = sensors_mod.raw_vibration(eff, np.random.default_rng(4), (n - 1) * period + 1.0, fr)
+    b, a = sensors_mod.imu_filter(30.0)
+    slow = signal.lfilter(b, a, raw, axis=0)[int(fs) + np.arange(n) * int(period * fs)]
+    np.testing.assert_allclose(fast, slow, atol=1e-9 * 2.0)
 
 
 def test_link_latency_histogram_matches_its_lognormal():

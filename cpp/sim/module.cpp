@@ -107,15 +107,24 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
     F.thrust_hover = num(c, "fx_thrust_hover");
     F.k_thrust = num(c, "fx_k_thrust");
     ints<4>(c, "fx_gain_actuator", F.gain_actuator);
-    F.drag = nb::cast<bool>(c["fx_drag"]);
-    if (F.drag) ints<12>(c, "fx_drag_ctrl", F.drag_ctrl);
-    F.downwash = nb::cast<bool>(c["fx_downwash"]);
-    if (F.downwash) {
+    F.aero = nb::cast<bool>(c["fx_aero"]);
+    if (F.aero) {
+      F.rotor_drag = nb::cast<bool>(c["fx_rotor_drag"]);
+      F.aero_t = num(c, "fx_aero_t");
+      F.aero_period = num(c, "fx_aero_period");
+      const auto rd = fixed<3>(c, "fx_rotor_drag_k");
+      F.kd = rd[0];
+      F.kz = rd[1];
+      F.lever = rd[2];
+      const auto rc = fixed<12>(c, "fx_rotors_com");
+      for (int i = 0; i < 12; ++i) F.rotors_com[i] = rc[i];
+      const std::vector<double> fr = vec(c, "fx_frame");  // 2 per body: body, 1/2 rho C_d A
+      for (std::size_t i = 0; i + 2 <= fr.size(); i += 2) F.frame.push_back({static_cast<int>(fr[i]), fr[i + 1]});
       const std::vector<double> pts = vec(c, "fx_dw_points");  // 6 per point: body, geom, offset (3), area
       for (std::size_t i = 0; i + 6 <= pts.size(); i += 6)
         F.dw_points.push_back({static_cast<int>(pts[i]), static_cast<int>(pts[i + 1]), {pts[i + 2], pts[i + 3], pts[i + 4]}, pts[i + 5]});
-      for (double b : vec(c, "fx_dw_bodies")) F.dw_bodies.push_back(static_cast<int>(b));
-      F.dw_acc.assign(6 * F.dw_bodies.size(), 0.0);
+      for (double b : vec(c, "fx_bodies")) F.bodies.push_back(static_cast<int>(b));
+      F.acc.assign(6 * F.bodies.size(), 0.0);
       const auto rot = fixed<12>(c, "fx_dw_rotor");
       for (int i = 0; i < 12; ++i) F.dw_rotor[i] = rot[i];
       F.dw_qcoef = num(c, "fx_dw_qcoef");

@@ -79,19 +79,26 @@ struct PlantEffects {
   double gain0[4]{1.0, 1.0, 1.0, 1.0}, gain[4]{1.0, 1.0, 1.0, 1.0};
   double battery0 = 0.0, sag_per_s = 0.0, curve = 0.0, thrust_hover = 1.0, k_thrust = 1.0;
   int gain_actuator[4]{};
-  bool drag = false;
-  int drag_ctrl[12]{};
-  // Downwash (Plant._apply_downwash): points (body, geom, offset in the geom frame, area),
-  // rotor positions in the base frame, the bodies pushed, 1/2 rho C_d and the wake's constants.
-  bool downwash = false;
+  // Aerodynamics (Plant._apply_aero): rotor drag (k_d, k_z, flapping lever; rotor positions from
+  // the centre of mass), frame drag per body (1/2 rho C_d A), downwash points (body, geom,
+  // offset in the geom frame, area) with the rotor positions in the base frame, the bodies pushed,
+  // 1/2 rho C_d and the wake's constants.
+  bool aero = false, rotor_drag = false;
+  double aero_t = -std::numeric_limits<double>::infinity(), aero_period = 0.004;
+  double kd = 0.0, kz = 0.0, lever = 0.0, rotors_com[12]{};
+  struct Drag {
+    int body;
+    double coef;
+  };
+  std::vector<Drag> frame;
   struct Point {
     int body, geom;
     double off[3], area;
   };
   std::vector<Point> dw_points;
-  std::vector<int> dw_bodies;
+  std::vector<int> bodies;
   double dw_rotor[12]{}, dw_qcoef = 0.0, wake_r = 0.0, wake_edge = 1.0, rotor_r2 = 1.0, vh_factor = 0.0;
-  std::vector<double> dw_acc;  // 6 per body of dw_bodies
+  std::vector<double> acc;  // 6 per body of bodies
   bool servo = false;
   double servo_a = 1.0, servo_half = 0.0;
   double servo_q[kArmJoints]{}, servo_qd[kArmJoints]{}, servo_out[kArmJoints]{};
@@ -407,24 +414,65 @@ class Trial {
       fx.gain[i] = fx.gain0[i] * f;
       mm->actuator_gainprm[fx.gain_actuator[i] * mjNGAIN] = fx.gain[i];
     }
-    if (fx.downwash) downwash();
-    if (fx.drag) {
-      for (int i = 0; i < 4; ++i) {
-        const double w = std::sqrt(std::max(d->act[plant.rotor_act[i]] * fx.gain[i], 0.0) / (fx.gain0[i] * fx.k_thrust));
-        for (int a = 0; a < 3; ++a) d->ctrl[fx.drag_ctrl[3 * i + a]] = w;
-      }
+    if (fx.aero && d->time - fx.aero_t >= fx.aero_period - 1e-9) {  // Plant._effects_command: at most at 250 Hz
+      fx.aero_t = d->time;
+      aero();
     }
   }
 
-  /// Plant._apply_downwash: the wake's force on each point, summed per body into xfrc_applied.
-  void downwash() {
+  double* accOf(int body) {
+    std::size_t k = 0;
+    while (fx.bodies[k] != body) ++k;
+    return fx.acc.data() + 6 * k;
+  }
+
+  /// Plant._apply_aero: rotor drag, frame drag and the wake's force, summed per body into xfrc_applied.
+  void aero() {
     const double* R = d->xmat + 9 * plant.base_body;
+    double T[4];
+    for (int i = 0; i < 4; ++i) T[i] = d->act[plant.rotor_act[i]] * fx.gain[i];
+    std::vector<double>& acc = fx.acc;
+    std::fill(acc.begin(), acc.end(), 0.0);
+    if (fx.rotor_drag) {
+      const double* v = d->qvel;
+      const double* w = d->qvel + 3;
+      double vb[3];
+      for (int i = 0; i < 3; ++i) vb[i] = R[i] * v[0] + R[3 + i] * v[1] + R[6 + i] * v[2];
+      double F[3] = {0.0, 0.0, 0.0}, tau[3] = {0.0, 0.0, 0.0};
+      for (int i = 0; i < 4; ++i) {
+        const double rx = fx.rotors_com[3 * i], ry = fx.rotors_com[3 * i + 1], rz = fx.rotors_com[3 * i + 2];
+        const double pz = rz + fx.lever;
+        const double om = std::sqrt(std::max(T[i], 0.0) / (fx.gain0[i] * fx.k_thrust));
+        const double ux = vb[0] + (w[1] * pz - w[2] * ry);
+        const double uy = vb[1] + (w[2] * rx - w[0] * pz);
+        const double uz = vb[2] + (w[0] * ry - w[1] * rx);
+        const double fxx = -fx.kd * om * ux, fyy = -fx.kd * om * uy, fzz = -fx.kz * om * uz;
+        F[0] += fxx;
+        F[1] += fyy;
+        F[2] += fzz;
+        tau[0] += ry * fzz - pz * fyy;
+        tau[1] += pz * fxx - rx * fzz;
+        tau[2] += rx * fyy - ry * fxx;
+      }
+      double* out = accOf(plant.base_body);
+      for (int i = 0; i < 3; ++i) {
+        out[i] += R[3 * i] * F[0] + R[3 * i + 1] * F[1] + R[3 * i + 2] * F[2];
+        out[3 + i] += R[3 * i] * tau[0] + R[3 * i + 1] * tau[1] + R[3 * i + 2] * tau[2];
+      }
+    }
+    for (const auto& fr : fx.frame) {
+      double res[6];
+      mj_objectVelocity(m, d, mjOBJ_BODY, fr.body, res, 0);
+      const double vx = res[3], vy = res[4], vz = res[5];
+      const double sp = std::sqrt(vx * vx + vy * vy + vz * vz);
+      double* out = accOf(fr.body);
+      out[0] += -fr.coef * sp * vx;
+      out[1] += -fr.coef * sp * vy;
+      out[2] += -fr.coef * sp * vz;
+    }
     const double* x0 = d->xpos + 3 * plant.base_body;
     double vh[4];
-    for (int i = 0; i < 4; ++i)
-      vh[i] = std::sqrt(std::max(d->act[plant.rotor_act[i]] * fx.gain[i], 0.0) * fx.vh_factor);
-    std::vector<double>& acc = fx.dw_acc;
-    std::fill(acc.begin(), acc.end(), 0.0);
+    for (int i = 0; i < 4; ++i) vh[i] = std::sqrt(std::max(T[i], 0.0) * fx.vh_factor);
     for (const auto& pt : fx.dw_points) {
       const double* gm = d->geom_xmat + 9 * pt.geom;
       const double* gp = d->geom_xpos + 3 * pt.geom;
@@ -448,9 +496,7 @@ class Trial {
       const double f[3] = {-total * R[2], -total * R[5], -total * R[8]};
       const double* c = d->xipos + 3 * pt.body;
       const double a[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
-      std::size_t k = 0;
-      while (fx.dw_bodies[k] != pt.body) ++k;
-      double* out = acc.data() + 6 * k;
+      double* out = accOf(pt.body);
       out[0] += f[0];
       out[1] += f[1];
       out[2] += f[2];
@@ -458,8 +504,8 @@ class Trial {
       out[4] += a[2] * f[0] - a[0] * f[2];
       out[5] += a[0] * f[1] - a[1] * f[0];
     }
-    for (std::size_t k = 0; k < fx.dw_bodies.size(); ++k)
-      for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * fx.dw_bodies[k] + a] = acc[6 * k + a];
+    for (std::size_t k = 0; k < fx.bodies.size(); ++k)
+      for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * fx.bodies[k] + a] = acc[6 * k + a];
   }
 
   double& m_dynprm(int actuator) const {

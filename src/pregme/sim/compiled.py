@@ -232,27 +232,31 @@ def _effects(plant) -> dict:
 
     m = plant.model
     rotor_ids = np.arange(m.nu)[plant._rotor_act]
-    drag = plant._drag_ctrl is not None
     return {
         "fx_cmd": bool(plant._cmd_effects), "fx_gain0": np.asarray(plant._gain0, float),
         "fx_gain": np.asarray(plant._gain, float), "fx_battery0": float(plant._battery0),
         "fx_sag_per_s": float(plant._sag_per_s), "fx_curve": float(plant._curve),
         "fx_thrust_hover": float(plant._thrust_hover_nominal), "fx_k_thrust": float(ROTOR_THRUST_COEFF),
-        "fx_gain_actuator": rotor_ids.astype(float), "fx_drag": drag,
-        "fx_drag_ctrl": (np.arange(m.nu)[plant._drag_ctrl].astype(float) if drag else np.zeros(12)),
-        "fx_downwash": plant._downwash is not None, **_downwash_inputs(plant, plant_module),
+        "fx_gain_actuator": rotor_ids.astype(float),
+        "fx_aero": plant._aero is not None, **_aero_inputs(plant, plant_module),
         "fx_servo": bool(plant._servo), "fx_servo_a": float(plant._servo_a),
         "fx_servo_half": float(plant._servo_half), "fx_servo_q": np.asarray(plant._servo_q, float),
         "fx_servo_qd": np.asarray(plant._servo_qd, float), "fx_servo_out": np.asarray(plant._servo_out, float),
     }
 
 
-def _downwash_inputs(plant, plant_module) -> dict:
-    if plant._downwash is None:
+def _aero_inputs(plant, plant_module) -> dict:
+    ax = plant._aero
+    if ax is None:
         return {}
-    pts, rotors, bodies, qcoef = plant._downwash
-    return {"fx_dw_points": np.array(pts, dtype=float).reshape(-1), "fx_dw_bodies": np.array(bodies, dtype=float),
-            "fx_dw_rotor": np.array(rotors, dtype=float).reshape(-1), "fx_dw_qcoef": float(qcoef),
+    rd = ax["rotor_drag"]
+    return {"fx_aero_t": float(plant._aero_t), "fx_aero_period": plant_module.AERO_PERIOD_S,
+            "fx_rotor_drag": rd is not None, "fx_rotor_drag_k": np.array(rd if rd else (0.0, 0.0, 0.0), dtype=float),
+            "fx_rotors_com": np.array(ax["rotors_com"], dtype=float).reshape(-1),
+            "fx_frame": np.array(ax["frame"], dtype=float).reshape(-1),
+            "fx_dw_points": np.array(ax["dw_points"], dtype=float).reshape(-1),
+            "fx_bodies": np.array(ax["bodies"], dtype=float),
+            "fx_dw_rotor": np.array(ax["rotors"], dtype=float).reshape(-1), "fx_dw_qcoef": float(ax["dw_qcoef"]),
             "fx_wake_r": plant_module._WAKE_R, "fx_wake_edge": plant_module._WAKE_EDGE,
             "fx_rotor_r2": plant_module._ROTOR_R2, "fx_vh_factor": plant_module._VH_FACTOR}
 

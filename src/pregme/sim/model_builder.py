@@ -215,11 +215,8 @@ def gripper_mass_properties(params: dict) -> MassProperties:
     return box_components_mass_properties(params["gripper"]["components"])
 
 
-def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper",
-                rotor_drag: tuple[float, float, float] | None = None) -> str:
-    """The vehicle's MJCF (base, rotors, arm, gripper, actuators) as text.
-
-    ``rotor_drag = (k_d, k_z, lever_m)`` adds the rotor-drag actuators (``_add_actuators``)."""
+def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper") -> str:
+    """The vehicle's MJCF (base, rotors, arm, gripper, actuators) as text."""
     base = params["base"]
     rot = params["rotors"]
     arm = params["arm"]
@@ -294,12 +291,12 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper",
         _sub(pb, "geom", type="sphere", size=_f(extra["radius"]), rgba="0.9 0.3 0.1 1", contype="0",
              conaffinity="0")
 
-    _add_actuators(root, params, rotor_drag)
+    _add_actuators(root, params)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def _add_actuators(root, params: dict, rotor_drag: tuple[float, float, float] | None = None) -> None:
+def _add_actuators(root, params: dict) -> None:
     """Rotors with their motor lag and the arm's joint PID, all inside MuJoCo (no Python per step).
 
     * ``thrust<i>`` (ctrl = commanded thrust, N; act = thrust, N): first-order lag with MuJoCo's
@@ -310,13 +307,7 @@ def _add_actuators(root, params: dict, rotor_drag: tuple[float, float, float] | 
       one activation, absent when ``ki = 0``) used in the same step;
     * ``ff_<joint>`` (ctrl = ``kd qd_ref``, N·m): the PID's rate-reference term as a plain torque;
     * the sum of the two on a joint is clipped to ``±torque_limit_Nm`` by the joint's
-      ``actuatorfrcrange``;
-    * with ``rotor_drag = (k_d, k_z, lever)`` (a plant profile, :mod:`pregme.scenarios.plant_effects`):
-      ``drag<i>x``, ``drag<i>y``, ``drag<i>z`` (ctrl = rotor i's speed omega, rad/s): a force at the
-      rotor's disc of ``-k omega v`` along the base's x, y (k_d) and z (k_z), ``v`` that point's
-      velocity along the axis (MuJoCo's actuator velocity of a site transmission). The in-plane
-      ones act ``lever`` above the disc (gear ``(1, 0, 0, 0, lever, 0)``, ``(0, 1, 0, -lever, 0, 0)``):
-      the blade-flapping moment, the disc tilting back with the drag.
+      ``actuatorfrcrange``.
     """
     rot = params["rotors"]
     arm = params["arm"]
@@ -347,14 +338,6 @@ def _add_actuators(root, params: dict, rotor_drag: tuple[float, float, float] | 
              joint=link["joint"], actdim="1" if pid["ki"][j] > 0.0 else "0")
     for link in links:
         _sub(act, "motor", name=f"ff_{link['joint']}", joint=link["joint"], gear="1")
-    if rotor_drag is not None:
-        k_d, k_z, lever = rotor_drag
-        for i in range(1, 5):
-            for axis, k, gear in (("x", k_d, [1, 0, 0, 0, lever, 0]), ("y", k_d, [0, 1, 0, -lever, 0, 0]),
-                                  ("z", k_z, [0, 0, 1, 0, 0, 0])):
-                # force = gain ctrl, gain = -k velocity (affine gain, no bias): -k omega v
-                _sub(act, "general", name=f"drag{i}{axis}", site=f"rotor{i}", gear=_f(gear),
-                     gaintype="affine", gainprm=_f([0.0, 0.0, -k]), ctrllimited="false")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -464,8 +447,7 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
 
 
 def build_xml(vehicle: str = "paper", *, scene: str = "default", payload: str | None = None,
-              physics_dt: float = 0.001, params: dict | None = None,
-              rotor_drag: tuple[float, float, float] | None = None) -> tuple[str, dict[str, bytes]]:
+              physics_dt: float = 0.001, params: dict | None = None) -> tuple[str, dict[str, bytes]]:
     """The scene's MJCF text and the assets it includes, ready for ``MjModel.from_xml_string``.
 
     ``params`` is ``vehicle``'s table if the caller has already loaded it (:func:`load_parameters`;
@@ -476,8 +458,7 @@ def build_xml(vehicle: str = "paper", *, scene: str = "default", payload: str | 
     if params is None:
         params = load_parameters(vehicle)
     xml = scene_xml(params, scene=scene, payload=payload, vehicle=vehicle)
-    assets = {vehicle_file_name(vehicle): vehicle_xml(params, physics_dt=physics_dt, name=vehicle,
-                                                      rotor_drag=rotor_drag).encode()}
+    assets = {vehicle_file_name(vehicle): vehicle_xml(params, physics_dt=physics_dt, name=vehicle).encode()}
     return xml, assets
 
 

@@ -45,6 +45,7 @@ _WAKE_R = ROTOR_RADIUS_M / math.sqrt(2.0)
 _WAKE_EDGE = 0.15 * ROTOR_RADIUS_M
 _ROTOR_R2 = ROTOR_RADIUS_M * ROTOR_RADIUS_M
 _VH_FACTOR = 1.0 / (2.0 * AIR_DENSITY * math.pi * ROTOR_RADIUS_M * ROTOR_RADIUS_M)
+AERO_PERIOD_S = 0.004   # the aerodynamic forces are recomputed at most this often (at commands)
 SERVO_UPDATE_S = 0.004  # the runner's arm reference period (runner.ARM_REF_PERIOD_S): one servo update each
 
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
@@ -121,12 +122,52 @@ class TruthState:
     ee_angvel_rel_B: np.ndarray
 
 
+def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
+    """What :meth:`Plant._apply_aero` needs, or None when rotor drag, frame drag and downwash are all off.
+
+    * rotor drag: ``(k_d, k_z, lever)`` and the rotors' positions relative to the base's centre of
+      mass (base frame, FLU);
+    * frame drag: per body (the base, the arm's bodies, the payloads) ``1/2 rho C_d A`` with ``A``
+      the mean face area of the body's equivalent inertia box (MuJoCo's box: half sizes
+      ``r_i = sqrt(3 (I_j + I_k - I_i) / (2 m))``); force ``-1/2 rho C_d A |v| v`` at its centre of mass;
+    * downwash: :func:`_downwash_points`.
+    """
+    on = {e: eff.on(e) for e in ("rotor_drag", "frame_drag", "downwash")}
+    if not any(on.values()):
+        return None
+    base = m.body("base").id
+    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)]
+    pts, dw_bodies, qcoef = _downwash_points(m, eff.get("downwash_cd")) if on["downwash"] else ([], [], 0.0)
+    frame = []
+    if on["frame_drag"]:
+        c0 = 0.5 * AIR_DENSITY * eff.get("frame_drag_cd")
+        for b in _vehicle_and_payload_bodies(m):
+            mass, I = float(m.body_mass[b]), m.body_inertia[b]
+            r = [math.sqrt(max(3.0 * (I[(i + 1) % 3] + I[(i + 2) % 3] - I[i]) / (2.0 * mass), 0.0)) for i in range(3)]
+            area = 4.0 * (r[1] * r[2] + r[0] * r[2] + r[0] * r[1]) / 3.0
+            frame.append((b, c0 * area))
+    bodies = ([base] if on["rotor_drag"] else []) + [b for b, _ in frame]
+    bodies += [b for b in dw_bodies if b not in bodies]
+    ipos = m.body_ipos[base]
+    return {"rotor_drag": ((eff.get("rotor_drag_kd"), eff.get("rotor_drag_kz"), eff.get("flapping_lever_m"))
+                           if on["rotor_drag"] else None),
+            "rotors": rotors, "rotors_com": [tuple(float(r[k] - ipos[k]) for k in range(3)) for r in rotors],
+            "frame": frame, "dw_points": pts, "dw_qcoef": qcoef, "bodies": list(dict.fromkeys(bodies))}
+
+
+def _vehicle_and_payload_bodies(m: mujoco.MjModel) -> list[int]:
+    """The base, every body under it (arm, gripper) and the payloads ("shaker", "staff")."""
+    base = m.body("base").id
+    return [b for b in range(1, m.nbody)
+            if int(m.body_rootid[b]) == int(m.body_rootid[base]) or m.body(b).name in ("shaker", "staff")]
+
+
 def _downwash_points(m: mujoco.MjModel, cd: float):
     """Where the rotors' wake can push: every geom of the arm (its links and gripper, not the base
     frame, whose blockage is in the measured thrust) and of the payloads, as 3 points along the
     geom's longest axis, each with a third of its side-on area (capsule: length x diameter; box:
-    its two longest edges; cylinder: height x diameter). Returns ``(points, rotor positions in the
-    base frame, bodies, 1/2 rho C_d)``; points are ``(body, geom, offset (3, geom frame), area)``."""
+    its two longest edges; cylinder: height x diameter). Returns ``(points, bodies, 1/2 rho C_d)``;
+    points are ``(body, geom, offset (3, geom frame), area)``."""
     base = m.body("base").id
     names = {"shaker", "staff"}
     bodies, pts = [], []
@@ -150,8 +191,7 @@ def _downwash_points(m: mujoco.MjModel, cd: float):
             pts.append((b, g, off[0], off[1], off[2], area / 3.0))
         if b not in bodies:
             bodies.append(b)
-    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)]
-    return pts, rotors, bodies, 0.5 * AIR_DENSITY * float(cd)
+    return pts, bodies, 0.5 * AIR_DENSITY * float(cd)
 
 
 def _as_slice(idx: np.ndarray):
@@ -202,11 +242,8 @@ class Plant:
         self.params = mb.load_parameters(vehicle)  # this plant's own copy (build_xml only reads it)
         nominal_vehicle, self.model_error = split_model_error(vehicle)
         self.effects = load_plant(effects)
-        eff = self.effects
-        rotor_drag = ((eff.get("rotor_drag_kd"), eff.get("rotor_drag_kz"), eff.get("flapping_lever_m"))
-                      if eff.on("rotor_drag") else None)
         xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt,
-                                   params=self.params, rotor_drag=rotor_drag)
+                                   params=self.params)
         self.vehicle = vehicle
         self.payload = payload
         self.scene = scene
@@ -302,25 +339,20 @@ class Plant:
         eff = self.effects
         self._tau_up = np.full(4, self._tau_motor)      # per rotor (spread: draw_trial)
         self._tau_down = np.full(4, self._tau_motor_down)
-        if eff.on("frame_drag"):  # MuJoCo's inertia-box fluid model: quadratic drag of every body
-            m.opt.density = AIR_DENSITY * eff.get("frame_drag_cd")
         # Command path (set_rotor_commands and cpp/sim/trial.hpp command()): thrust curve, battery,
-        # rotor speed for the drag actuators. Off ("ideal"): the command path is as it always was.
-        self._cmd_effects = eff.on("rotor_drag") or eff.on("thrust_curve") or eff.on("battery") or eff.on("rotor_spread")
+        # the aerodynamic forces. Off ("ideal"): the command path is as it always was.
+        self._cmd_effects = eff.on("thrust_curve") or eff.on("battery") or eff.on("rotor_spread")
         self._gain0 = np.ones(4)                    # thrust coefficient of each rotor / nominal
         self._gain = np.ones(4)                     # ... times the battery's factor now
         self._battery0 = 0.0                        # thrust fraction lost at take-off (drawn)
         self._sag_per_s = eff.get("battery_sag_per_min") / 60.0
         self._curve = eff.get("thrust_curve_error")
         self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / 4.0
-        self._drag_ctrl = None
-        if eff.on("rotor_drag"):
-            ids = [m.actuator(f"drag{i}{a}").id for i in range(1, 5) for a in "xyz"]
-            self._drag_ctrl = _as_slice(np.array(ids))
         self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
-        self._downwash = _downwash_points(m, eff.get("downwash_cd")) if eff.on("downwash") else None
-        if self._downwash is not None:
+        self._aero = _aero_setup(m, eff)
+        if self._aero is not None:
             self._cmd_effects = True
+            self._vel6 = np.zeros(6)
         # Arm servos: first-order lag (per arm reference, SERVO_UPDATE_S apart) and backlash.
         self._servo = eff.on("servos")
         lag = eff.get("servo_lag_s")
@@ -478,6 +510,7 @@ class Plant:
         self._q_ref = q_arm.copy()
         self._qd_ref = np.zeros(6)
         self._servo_q, self._servo_qd, self._servo_out = q_arm.copy(), np.zeros(6), q_arm.copy()
+        self._aero_t = -math.inf  # when the aerodynamic forces were last computed
         d.ctrl[self._joint_act] = q_arm
         d.ctrl[self._ff_act] = 0.0
         # At rest means the arm already holds its pose: the PID's integral starts at the static
@@ -525,14 +558,9 @@ class Plant:
         for i in range(4):
             gain[i] = float(g0[i]) * f
         self.model.actuator_gainprm[self._gain_adr, 0] = gain
-        if self._downwash is not None:
-            self._apply_downwash()
-        if self._drag_ctrl is not None:
-            thrust = self._thrust
-            # omega = sqrt(T / (k_T of this rotor)), T the thrust applied now
-            w = [math.sqrt(max(float(thrust[i]) * float(gain[i]), 0.0) / (float(g0[i]) * ROTOR_THRUST_COEFF))
-                 for i in range(4)]
-            d.ctrl[self._drag_ctrl] = [w[0], w[0], w[0], w[1], w[1], w[1], w[2], w[2], w[2], w[3], w[3], w[3]]
+        if self._aero is not None and t - self._aero_t >= AERO_PERIOD_S - 1e-9:  # at most at 250 Hz
+            self._aero_t = t
+            self._apply_aero()
 
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
@@ -554,18 +582,59 @@ class Plant:
         d.ctrl[self._joint_act] = q
         d.ctrl[self._ff_act] = self._kd * qd  # the PID's kd (qd_ref - qd) = kd qd_ref + MuJoCo's kd (-qd)
 
-    def _apply_downwash(self) -> None:
-        """The rotors' wake on the arm, gripper and payload (:func:`_downwash_points`), as
-        ``xfrc_applied`` held until the next command; the positions are MuJoCo's of the last step's
-        start. Python floats, written out as cpp/sim/trial.hpp downwash() does it."""
-        d = self.data
-        pts, rotors, bodies, qcoef = self._downwash
+    def _apply_aero(self) -> None:
+        """Rotor drag with its flapping lever, frame drag and the downwash (:func:`_aero_setup`), as
+        ``xfrc_applied`` (world frame, at each body's centre of mass), recomputed at the first command
+        at least AERO_PERIOD_S after the last (250 Hz; the forces change on the scale of the flight,
+        not of a 1 ms step) and held in between. Velocities are
+        the state's now, poses MuJoCo's of the last step's start. Python floats, written out as
+        cpp/sim/trial.hpp aero() does it."""
+        d, m = self.data, self.model
+        ax = self._aero
         R = d.xmat[self._base].tolist()
+        thrust, gain, g0 = self._thrust, self._gain, self._gain0
+        T = [float(thrust[i]) * float(gain[i]) for i in range(4)]  # applied now
+        acc = {b: [0.0] * 6 for b in ax["bodies"]}
+        if ax["rotor_drag"] is not None:
+            kd, kz, lever = ax["rotor_drag"]
+            v = d.qvel[0:3].tolist()
+            w = d.qvel[3:6].tolist()  # body frame
+            vb = [R[i] * v[0] + R[3 + i] * v[1] + R[6 + i] * v[2] for i in range(3)]
+            F = [0.0, 0.0, 0.0]
+            tau = [0.0, 0.0, 0.0]
+            for i in range(4):
+                rx, ry, rz = ax["rotors_com"][i]
+                pz = rz + lever  # the in-plane force acts this far up: the flapping moment
+                om = math.sqrt(max(T[i], 0.0) / (float(g0[i]) * ROTOR_THRUST_COEFF))
+                ux = vb[0] + (w[1] * pz - w[2] * ry)
+                uy = vb[1] + (w[2] * rx - w[0] * pz)
+                uz = vb[2] + (w[0] * ry - w[1] * rx)
+                fx, fy, fz = -kd * om * ux, -kd * om * uy, -kz * om * uz
+                F[0] += fx
+                F[1] += fy
+                F[2] += fz
+                tau[0] += ry * fz - pz * fy
+                tau[1] += pz * fx - rx * fz
+                tau[2] += rx * fy - ry * fx
+            out = acc[self._base]
+            for i in range(3):
+                out[i] += R[3 * i] * F[0] + R[3 * i + 1] * F[1] + R[3 * i + 2] * F[2]
+                out[3 + i] += R[3 * i] * tau[0] + R[3 * i + 1] * tau[1] + R[3 * i + 2] * tau[2]
+        if ax["frame"]:
+            res = self._vel6
+            for b, c in ax["frame"]:
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, res, 0)
+                vx, vy, vz = float(res[3]), float(res[4]), float(res[5])
+                sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+                out = acc[b]
+                out[0] += -c * sp * vx
+                out[1] += -c * sp * vy
+                out[2] += -c * sp * vz
         x0 = d.xpos[self._base].tolist()
-        thrust, gain = self._thrust, self._gain
-        vh = [math.sqrt(max(float(thrust[i]) * float(gain[i]), 0.0) * _VH_FACTOR) for i in range(4)]
-        acc = {b: [0.0] * 6 for b in bodies}
-        for b, g, o0, o1, o2, area in pts:
+        rotors = ax["rotors"]
+        qcoef = ax["dw_qcoef"]
+        vh = [math.sqrt(max(T[i], 0.0) * _VH_FACTOR) for i in range(4)]
+        for b, g, o0, o1, o2, area in ax["dw_points"]:
             gm = d.geom_xmat[g].tolist()
             gp = d.geom_xpos[g].tolist()
             p = [gp[i] + gm[3 * i] * o0 + gm[3 * i + 1] * o1 + gm[3 * i + 2] * o2 for i in range(3)]

@@ -34,7 +34,7 @@ from pregme.scenarios.sensors import SensorConfig
 # frequency (imbalance), the blade-pass frequency (ROTOR_BLADES x, the blades' pressure pulses)
 # and broadband. Inference (PX4's vibration docs show the blade-pass peak dominating raw spectra).
 VIBRATION_SPLIT = {"rotor": 0.25, "blade_pass": 0.50, "broadband": 0.25}
-VIBRATION_RATE_HZ = 4000.0  # rate the raw vibration is made and filtered at (an IMU's internal rate)
+VIBRATION_RATE_HZ = 2000.0  # rate of the raw vibration and its filter (an IMU's internal rate)
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -268,15 +268,32 @@ def imu_filter(cutoff_hz: float, rate_hz: float = VIBRATION_RATE_HZ):
 
 def imu_vibration(effects: PlantEffects, rng: np.random.Generator, n_samples: int, period_s: float,
                   rotor_hz: np.ndarray) -> np.ndarray:
-    """What the controller's IMU samples see of the vibration: the raw signal through the onboard
-    filter (:func:`imu_filter`), read at ``t_j = j period_s``, ``j = 0 .. n_samples - 1``; (n, 6)."""
+    """What the controller's IMU samples see of the vibration: :func:`raw_vibration` (one second
+    longer, begun before t = 0: the filter has settled when the trial starts, it was hovering)
+    through the onboard filter (:func:`imu_filter`), read at ``t_j = j period_s``,
+    ``j = 0 .. n_samples - 1``; (n, 6). The same numbers as ``lfilter`` on the raw signal
+    (``tests/test_plant_effects.py``), computed cheaply: each sine through the filter is the sine
+    times the filter's response at its frequency, evaluated at the samples only; the broadband part
+    is filtered at the raw rate."""
     from scipy import signal
 
-    # one second more before t = 0: the filter has settled when the trial starts (it was hovering)
-    warm = int(VIBRATION_RATE_HZ)
-    t, raw = raw_vibration(effects, rng, (n_samples - 1) * period_s + warm / VIBRATION_RATE_HZ, rotor_hz)
+    fs = VIBRATION_RATE_HZ
+    warm = int(fs)
+    n = int(math.ceil(((n_samples - 1) * period_s + warm / fs) * fs)) + 1  # raw_vibration's length
+    f = np.asarray(rotor_hz, dtype=float)
+    rms = np.array([effects.get("vibration_gyro_rad_s")] * 3 + [effects.get("vibration_accel_mps2")] * 3)
+    n_rot = f.size
+    amps = (rms * math.sqrt(2.0 * VIBRATION_SPLIT["rotor"] / n_rot),
+            rms * math.sqrt(2.0 * VIBRATION_SPLIT["blade_pass"] / n_rot))
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=(2, n_rot, 6))   # as raw_vibration draws them
+    noise = rng.standard_normal((n, 6))
     b, a = imu_filter(effects.get("imu_cutoff_hz"))
-    filtered = signal.lfilter(b, a, raw, axis=0)
-    idx = warm + np.round(np.arange(n_samples) * period_s * VIBRATION_RATE_HZ).astype(int)
-    idx = np.minimum(idx, len(t) - 1)
-    return np.ascontiguousarray(filtered[idx])
+    idx = np.minimum(warm + np.round(np.arange(n_samples) * period_s * fs).astype(int), n - 1)
+    tau = idx / fs  # the samples on the raw signal's clock
+    out = signal.lfilter(b, a, rms * math.sqrt(VIBRATION_SPLIT["broadband"]) * noise, axis=0)[idx]
+    for i in range(n_rot):
+        for h, amp in ((1.0, amps[0]), (float(ROTOR_BLADES), amps[1])):
+            _, resp = signal.freqz(b, a, worN=[h * f[i]], fs=fs)
+            gain, lag = abs(resp[0]), float(np.angle(resp[0]))
+            out += (amp * gain) * np.sin((2.0 * math.pi * h * f[i]) * tau[:, None] + phase[int(h > 1.0), i] + lag)
+    return np.ascontiguousarray(out)
