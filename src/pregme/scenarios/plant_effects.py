@@ -7,8 +7,8 @@ effect off; ``ideal`` has every magnitude at 0 and is the simulator as it was be
 (bit for bit). The models that use the numbers are in :mod:`pregme.sim.plant` (rotor drag,
 blade flapping, frame drag, downwash on the arm and payload, rotor spread, thrust curve, battery,
 servos),
-:mod:`pregme.sim.sensors` (vibration through the IMU filter, the Wi-Fi link) and the MJCF built by
-:mod:`pregme.sim.model_builder`; ``docs/real-flights.md`` states each equation.
+:mod:`pregme.sim.sensors` (vibration through the IMU filter, the Wi-Fi link), and the same
+command-path arithmetic in ``cpp/sim/trial.hpp``; ``docs/real-flights.md`` states each equation.
 
 Profile TOML::
 
@@ -69,9 +69,9 @@ MAGNITUDES: dict[str, Magnitude] = {
         "RotorPy Hummingbird k_flap/k_d 0.028 m x 0.2286/0.1"),
     "frame_drag_cd": Magnitude(
         1.0, 0.3, 2.0, "-",
-        "quadratic drag of the base, the arm links and the payload, MuJoCo's inertia-box fluid model "
-        "(F = -1/2 rho C_d A |v| v per body, A from the body's equivalent box); C_d 1 a flat plate, "
-        "RotorPy c_D range"),
+        "quadratic drag of the base, the arm links and the payload, F = -1/2 rho C_d A |v| v at each "
+        "body's centre of mass, A the mean face of its equivalent inertia box (as MuJoCo's fluid "
+        "model sizes it); C_d 1 a flat plate, RotorPy c_D range"),
     "downwash_cd": Magnitude(
         1.0, 0.5, 1.5, "-",
         "drag coefficient of the arm links, gripper and payload in the rotors' wake: F = 1/2 rho C_d A v^2 "

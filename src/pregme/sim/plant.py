@@ -543,7 +543,7 @@ class Plant:
     def _effects_command(self) -> None:
         """The profile's command path, per rotor on Python floats (cpp/sim/trial.hpp command() does
         the same operations in the same order): the plant's thrust curve against the controller's,
-        the battery's factor now, and the rotor speed the drag actuators read."""
+        the battery's factor now, and the aerodynamic forces (:meth:`_apply_aero`)."""
         d = self.data
         t = d.time
         if self._curve != 0.0:
