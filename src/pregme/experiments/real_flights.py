@@ -2,8 +2,9 @@
 
 :func:`predict` flies staff, mixology and cart on evaluation seeds 0-9 with PreGME (the paper's
 preset, ``pregme``, and our tuned one, ``pregme (tuned)``), Baseline I (``px4``) and Baseline II
-(``baseline-2``), on each plant profile asked for (``lab`` beside ``ideal``), and puts each number
-beside the real one (``paper_data/experiments.csv``):
+(``baseline-2``), and at equal tuning INDI and the linear-gain ESO (``indi (tuned)``,
+``gme-linear (tuned)``: do the rankings survive the lab?), on each plant profile asked for
+(``lab`` beside ``ideal``), and puts each number beside the real one (``paper_data/experiments.csv``):
 
 * overall mean error: the mean over trials of each trial's mean ``‖e‖`` in the scored window (cm);
 * per axis: the mean of ``|e_i|`` over every scored sample of every trial, and its SD (the
@@ -32,9 +33,9 @@ from pregme.experiments.calibrate import baseline_targets, paper_csv
 from pregme.scenarios.plant_effects import EFFECTS, load_plant
 
 SCENARIOS = ("staff", "mixology", "cart")
-CONTROLLERS = ("pregme", "pregme (tuned)", "baseline-2", "px4")
+CONTROLLERS = ("pregme", "pregme (tuned)", "baseline-2", "px4", "indi (tuned)", "gme-linear (tuned)")
 LABELS = {"pregme": "PreGME (paper preset)", "pregme (tuned)": "PreGME (tuned)", "baseline-2": "Baseline II",
-          "px4": "Baseline I"}
+          "px4": "Baseline I", "indi (tuned)": "INDI (tuned)", "gme-linear (tuned)": "linear-gain ESO (tuned)"}
 EXPERIMENT_OF = {"staff": "staff_twirling", "mixology": "mixology", "cart": "cart_pulling"}
 OVERALL_TOLERANCE = 0.30
 SENSITIVITY_SEEDS = (0, 1)
