@@ -110,3 +110,13 @@ def test_report_section_states_each_number_and_miss(tmp_path):
     assert "## Simulation against the real flights" in md
     assert "**miss**" in md and "| staff | PreGME (paper preset) | 6.00 | 2.00 | 6.50 |" in md
     assert "staff/px4 | 24 |" in md
+
+
+def test_the_shipped_records_render():
+    from pregme.report.real_flights import shipped_section
+    from pregme.scenarios.plant_effects import load_plant
+
+    md = shipped_section()
+    assert "Criteria on `lab`" in md and "### The calibration (Baselines I and II only)" in md
+    lab = load_plant("lab")
+    assert not lab.is_ideal and dict(lab.provenance)["record"] == "lab_calibration.json"

@@ -5,6 +5,7 @@
 returns Markdown: the calibration's targets and fit, the held-out prediction beside the real
 numbers with each criterion and miss stated, and each controller's sensitivity to each effect.
 Self-contained: it flies nothing and imports nothing from the simulator.
+:func:`shipped_section` renders the records shipped beside the ``lab`` profile.
 """
 
 from __future__ import annotations
@@ -124,3 +125,16 @@ def section(prediction: dict, calibration: dict | None = None) -> str:
         parts.append(calibration_section(calibration))
     parts.append(prediction_section(prediction))
     return "\n".join(parts)
+
+
+def shipped_section() -> str:
+    """The section from the records shipped with the ``lab`` profile (``scenarios/plants/``:
+    ``lab_prediction.json`` by ``pregme real-flights``, ``lab_calibration.json`` by ``pregme calibrate``)."""
+    import json
+    from importlib import resources
+
+    root = resources.files("pregme.scenarios").joinpath("plants")
+    pred = json.loads(root.joinpath("lab_prediction.json").read_text())
+    cal_file = root.joinpath("lab_calibration.json")
+    cal = json.loads(cal_file.read_text()) if cal_file.is_file() else None
+    return section(pred, cal)
