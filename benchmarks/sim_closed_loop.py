@@ -41,6 +41,13 @@ call) for pregme 0.89, pregme-tuned 0.91, px4 0.97, indi 0.98, pregme-flight 0.8
 estimator, truth at 100 Hz, stop checks and recording on; the Python runner in the same run 5.7,
 6.3, 15.0, 7.8, 6.7. The landed benchmark (before the compiled loop), same session: 6.2, 6.2,
 13.7, 8.2, 6.8 (the issue's quieter-machine numbers were 4.1 for pregme, 8.3 for px4).
+
+Measured (2026-12-23, shared 2-core machine under a load average of 7-10, ``--controllers pregme
+px4 indi --plants ideal lab --seconds 8 --repeat 3``, one run): the ``lab`` plant profile
+(docs/real-flights.md) costs 1.12x ``ideal`` in the compiled loop with pregme, 1.17x with px4
+(1 kHz commands), 1.15x with indi. The vibration's making and the aerodynamics at 250 Hz are
+in that figure. A first version with MuJoCo's fluid model and 12 rotor-drag actuators cost
+1.37-1.50x.
 """
 
 from __future__ import annotations
