@@ -262,3 +262,23 @@ def test_table_and_reproduce_fly_the_plant_asked_for(tmp_path):
     with pytest.raises(ConfigError, match="plant='moon' is not known"):
         _trial_fn(argparse.Namespace(synthetic=False, vehicle="paper", out=tmp_path / "b", plant="moon"))
     assert _trial_fn(argparse.Namespace(synthetic=False, vehicle="paper", out=tmp_path / "c", plant=None)) is None
+
+
+def test_a_scenario_names_its_plant_and_the_flag_overrides_it(tmp_path):
+    import tomllib
+
+    from pregme.scenarios import load_scenario
+
+    from importlib import resources
+
+    text = resources.files("pregme.scenarios").joinpath("setpoint.toml").read_text()
+    path = tmp_path / "setpoint_lab.toml"
+    path.write_text('plant = "lab"\n' + text)
+    assert tomllib.loads(path.read_text())["plant"] == "lab"
+    r = run_trial(str(path), "px4", seed=0, duration_s=0.05)
+    assert r.info.get("plant") == "lab"
+    r = run_trial(str(path), "px4", seed=0, duration_s=0.05, plant_profile="ideal")
+    assert "plant" not in r.info
+    path.write_text('plant = "moon"\n' + text)
+    with pytest.raises(ConfigError, match="plant='moon' is not known"):
+        load_scenario(str(path))
