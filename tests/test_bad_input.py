@@ -43,6 +43,15 @@ CASES = [
     ("run-missing-flag", ["run", "setpoint"], {}, ["--controller", "required"]),
     ("unknown-command", ["fly"], {}, ["'fly'", "check-params"]),
     ("unknown-flag", ["list", "--colour"], {}, ["--colour"]),
+    # ---- plant profiles (pregme.scenarios.plant_effects), calibrate, real-flights
+    ("run-plant", ["run", "setpoint", "--controller", "pregme", "--plant", "moon"], {}, ["plant", "'moon'", "ideal, lab"]),
+    ("run-plant-range", ["run", "setpoint", "--controller", "pregme", "--plant", "{tmp}/p.toml"],
+     {"p.toml": "[effects]\nservo_lag_s = 1.0\n"}, ["servo_lag_s=1.0", "[0, 0.08]"]),
+    ("table-plant", ["table", "--plant", "moon", "--out", "{tmp}/t"], {}, ["plant", "'moon'"]),
+    ("calibrate-budget", ["calibrate", "--budget", "0", "--out", "{tmp}/c"], {}, ["--budget=0", "[1, 500]"]),
+    ("calibrate-seeds", ["calibrate", "--seeds", "3", "--out", "{tmp}/c"], {}, ["--seeds=[3]", "evaluation seeds"]),
+    ("real-flights-plant", ["real-flights", "--plant", "moon", "--out", "{tmp}/r.json"], {}, ["plant", "'moon'"]),
+    ("real-flights-trials", ["real-flights", "--trials", "0"], {}, ["--trials=0", "[1, 100]"]),
     # ---- --fault specs
     ("fault-kind", ["run", "setpoint", "--controller", "pregme", "--fault", "bogus"], {}, ["kind", "'bogus'", "mocap_dropout"]),
     ("fault-start-type", ["run", "setpoint", "--controller", "pregme", "--fault", "motor_loss:abc"], {}, ["t_s", "'abc'", "number"]),
