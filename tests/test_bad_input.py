@@ -48,6 +48,7 @@ CASES = [
     ("run-plant-range", ["run", "setpoint", "--controller", "pregme", "--plant", "{tmp}/p.toml"],
      {"p.toml": "[effects]\nservo_lag_s = 1.0\n"}, ["servo_lag_s=1.0", "[0, 0.08]"]),
     ("table-plant", ["table", "--plant", "moon", "--out", "{tmp}/t"], {}, ["plant", "'moon'"]),
+    ("faults-plant", ["faults", "--plant", "moon", "--out", "{tmp}/f"], {}, ["plant", "'moon'"]),
     ("calibrate-budget", ["calibrate", "--budget", "0", "--out", "{tmp}/c"], {}, ["--budget=0", "[1, 500]"]),
     ("calibrate-seeds", ["calibrate", "--seeds", "3", "--out", "{tmp}/c"], {}, ["--seeds=[3]", "evaluation seeds"]),
     ("real-flights-plant", ["real-flights", "--plant", "moon", "--out", "{tmp}/r.json"], {}, ["plant", "'moon'"]),

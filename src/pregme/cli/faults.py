@@ -7,7 +7,7 @@ import math
 import time
 from pathlib import Path
 
-from pregme.cli.flags import check_duration, check_trials, check_workers
+from pregme.cli.flags import add_plant_flag, check_duration, check_trials, check_workers
 from pregme.errors import ConfigError
 from pregme.experiments.faults import DEFAULT_CONTROLLERS, aggregate, run_faults, save, table_markdown
 from pregme.scenarios.faults import FAULT_KINDS
@@ -30,6 +30,7 @@ def register(subparsers) -> None:
                    help=f"fault kinds (default all: {' '.join(FAULT_KINDS)})")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--out", type=Path, default=Path("results/faults"), help="output directory")
+    add_plant_flag(p)
     p.set_defaults(handler=_cmd_faults)
 
 
@@ -54,10 +55,10 @@ def _cmd_faults(args: argparse.Namespace) -> int:
     def progress(i, n, rec):
         print(f"[{i}/{n}] {rec['fault']} / {rec['controller']} / seed {rec['seed']}: {rec['status']}", flush=True)
 
-    records = run_faults(args.scenario, controllers=controllers, kinds=kinds, n_trials=args.trials,
+    records = run_faults(args.scenario, controllers=controllers, kinds=kinds, n_trials=args.trials, plant=args.plant,
                          t_s=args.at, duration_s=args.duration, workers=args.workers, progress=progress)
     rows = aggregate(records)
-    meta = {"scenario": args.scenario, "trials": args.trials, "at_s": args.at, "duration_s": args.duration,
+    meta = {"scenario": args.scenario, "plant": args.plant or "scenario's", "trials": args.trials, "at_s": args.at, "duration_s": args.duration,
             "controllers": list(controllers), "kinds": list(kinds),
             "wall_s": time.perf_counter() - start}
     path = save(args.out, records, rows, meta)

@@ -96,14 +96,19 @@ def _one(job) -> dict:
 
 def run_faults(scenario: str = "setpoint", *, controllers=DEFAULT_CONTROLLERS, kinds=tuple(FAULT_KINDS),
                n_trials: int = 3, t_s: float = 10.0, duration_s: float | None = 20.0, workers: int = 1,
-               include_none: bool = True, progress=None) -> list[dict]:
+               include_none: bool = True, progress=None, plant: str | None = None) -> list[dict]:
     """Fly every (kind, controller, seed) and return the per-trial records (:func:`score_trial`).
 
-    Seeds are 0..n_trials-1, the same for every controller and kind.
+    Seeds are 0..n_trials-1, the same for every controller and kind. ``plant``: the plant profile
+    (None: the scenario's; :mod:`pregme.scenarios.plant_effects`).
     """
     from pregme.scenarios import load_scenario
+    from pregme.scenarios.plant_effects import load_plant
 
     sc = load_scenario(scenario)
+    if plant is not None:
+        load_plant(plant)  # a bad profile fails here, before any trial
+        sc = dataclasses.replace(sc, plant=str(plant))
     duration = sc.duration_s if duration_s is None else duration_s
     if not 0.0 <= t_s < duration:
         raise ConfigError(f"--at={t_s!r} must be in [0, duration={duration:g}) s")
