@@ -72,7 +72,8 @@ def prediction_section(rec: dict) -> str:
             sim = c["sim"] if not isinstance(c["sim"], list) else " < ".join(_f(x) for x in c["sim"])
             rl = c["real"] if not isinstance(c["real"], list) else " < ".join(f"{x:g}" for x in c["real"])
             extra = f" (×{c['ratio']:.2f})" if "ratio" in c else (f" (miss {c['miss']:+.2f} cm)" if "miss" in c else "")
-            lines.append(f"| {c['criterion']} | {sim if isinstance(sim, str) else _f(sim)}{extra} | {rl} | "
+            name = c["criterion"].replace("|", "\\|")  # a table cell: |e_x| would split it
+            lines.append(f"| {name} | {sim if isinstance(sim, str) else _f(sim)}{extra} | {rl} | "
                          f"{'pass' if c['pass'] else '**miss**'} |")
     sens = rec.get("sensitivity")
     if sens:
