@@ -420,10 +420,11 @@ class Trial {
     }
   }
 
+  /// The wrench being summed for ``body`` (one of fx.bodies).
   double* accOf(int body) {
-    std::size_t k = 0;
-    while (fx.bodies[k] != body) ++k;
-    return fx.acc.data() + 6 * k;
+    std::size_t i = 0;
+    while (fx.bodies[i] != body) ++i;
+    return fx.acc.data() + 6 * i;
   }
 
   /// Plant._apply_aero: rotor drag, frame drag and the wake's force, summed per body into xfrc_applied.
@@ -504,8 +505,8 @@ class Trial {
       out[4] += a[2] * f[0] - a[0] * f[2];
       out[5] += a[0] * f[1] - a[1] * f[0];
     }
-    for (std::size_t k = 0; k < fx.bodies.size(); ++k)
-      for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * fx.bodies[k] + a] = acc[6 * k + a];
+    for (std::size_t i = 0; i < fx.bodies.size(); ++i)
+      for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * fx.bodies[i] + a] = acc[6 * i + a];
   }
 
   double& m_dynprm(int actuator) const {
