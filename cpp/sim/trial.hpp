@@ -16,6 +16,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <memory>
@@ -68,6 +69,39 @@ struct PlantLayout {
   double inertia[9]{}, inertia_inv[9]{}, torque_map[12]{};  // row-major 3x3, 3x3, 3x4
   std::vector<unsigned char> floor_geom, vehicle_geom;       // per geom
   std::vector<int> object_root_body;                         // objects of the scene, recorded as obj_*
+  double tau_up_i[4]{}, tau_down_i[4]{};                     // per rotor (a profile's spread; else tau_up/down)
+};
+
+/// A plant profile's effects in the command path and the arm servos (Plant._effects_command,
+/// Plant._servo_reference): the same operations in the same order.
+struct PlantEffects {
+  bool cmd = false;    // thrust curve, battery, rotor spread or rotor drag: the command path has work
+  double gain0[4]{1.0, 1.0, 1.0, 1.0}, gain[4]{1.0, 1.0, 1.0, 1.0};
+  double battery0 = 0.0, sag_per_s = 0.0, curve = 0.0, thrust_hover = 1.0, k_thrust = 1.0;
+  int gain_actuator[4]{};
+  // Aerodynamics (Plant._apply_aero): rotor drag (k_d, k_z, flapping lever; rotor positions from
+  // the centre of mass), frame drag per body (1/2 rho C_d A), downwash points (body, geom,
+  // offset in the geom frame, area) with the rotor positions in the base frame, the bodies pushed,
+  // 1/2 rho C_d and the wake's constants.
+  bool aero = false, rotor_drag = false;
+  double aero_t = -std::numeric_limits<double>::infinity(), aero_period = 0.004;
+  double kd = 0.0, kz = 0.0, lever = 0.0, rotors_com[12]{};
+  struct Drag {
+    int body;
+    double coef;
+  };
+  std::vector<Drag> frame;
+  struct Point {
+    int body, geom;
+    double off[3], area;
+  };
+  std::vector<Point> dw_points;
+  std::vector<int> bodies;
+  double dw_rotor[12]{}, dw_qcoef = 0.0, wake_r = 0.0, wake_edge = 1.0, rotor_r2 = 1.0, vh_factor = 0.0;
+  std::vector<double> acc;  // 6 per body of bodies
+  bool servo = false;
+  double servo_a = 1.0, servo_half = 0.0;
+  double servo_q[kArmJoints]{}, servo_qd[kArmJoints]{}, servo_out[kArmJoints]{};
 };
 
 struct Limits {
@@ -88,6 +122,7 @@ class Trial {
   const mjModel* m = nullptr;
   mjData* d = nullptr;
   PlantLayout plant;
+  PlantEffects fx;
   Limits limits;
   Schedule sched;
   Trajectory traj;
@@ -191,7 +226,7 @@ class Trial {
         Vec3d w, sf;
         double q[4];
         imuTruth(q, w, sf);
-        if (imu.next >= imu.n_rows) return stop(kStreamEnd, t);
+        if (imu.next >= imu.n_rows || (imu.vib && imu.next >= imu.n_vib)) return stop(kStreamEnd, t);
         imu.sample(t, q, w, sf);
         if (imu_burst) {
           const std::size_t row = static_cast<std::size_t>(k / s.imu_div - 1);
@@ -358,13 +393,120 @@ class Trial {
     have_cmd_ = true;
     for (int i = 0; i < 4; ++i) {
       const double e = fault_tick ? f[i] * efficiency_[i] : f[i];  // motor_loss scales the command
-      const double u = std::min(std::max(e, plant.thrust_lo), plant.thrust_hi);
+      double u = std::min(std::max(e, plant.thrust_lo), plant.thrust_hi);
+      if (fx.cmd && fx.curve != 0.0)  // the plant's thrust curve against the controller's
+        u = std::min(std::max(u * (1.0 + fx.curve * (u / fx.thrust_hover - 1.0)), plant.thrust_lo), plant.thrust_hi);
       d->ctrl[plant.rotor_ctrl[i]] = u;
       if (plant.lag_asymmetric) {
-        m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up : plant.tau_down;
+        m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up_i[i] : plant.tau_down_i[i];
       }
     }
+    if (fx.cmd) effectsCommand();
     return true;
+  }
+
+  /// Plant._effects_command after the thrust curve: the battery's factor now, each rotor's gain
+  /// (its thrust per command), and the rotor speeds the drag actuators read.
+  void effectsCommand() {
+    const double f = 1.0 - fx.battery0 - fx.sag_per_s * d->time;
+    mjModel* mm = const_cast<mjModel*>(m);
+    for (int i = 0; i < 4; ++i) {
+      fx.gain[i] = fx.gain0[i] * f;
+      mm->actuator_gainprm[fx.gain_actuator[i] * mjNGAIN] = fx.gain[i];
+    }
+    if (fx.aero && d->time - fx.aero_t >= fx.aero_period - 1e-9) {  // Plant._effects_command: at most at 250 Hz
+      fx.aero_t = d->time;
+      aero();
+    }
+  }
+
+  /// The wrench being summed for ``body`` (one of fx.bodies).
+  double* accOf(int body) {
+    std::size_t i = 0;
+    while (fx.bodies[i] != body) ++i;
+    return fx.acc.data() + 6 * i;
+  }
+
+  /// Plant._apply_aero: rotor drag, frame drag and the wake's force, summed per body into xfrc_applied.
+  void aero() {
+    const double* R = d->xmat + 9 * plant.base_body;
+    double T[4];
+    for (int i = 0; i < 4; ++i) T[i] = d->act[plant.rotor_act[i]] * fx.gain[i];
+    std::vector<double>& acc = fx.acc;
+    std::fill(acc.begin(), acc.end(), 0.0);
+    if (fx.rotor_drag) {
+      const double* v = d->qvel;
+      const double* w = d->qvel + 3;
+      double vb[3];
+      for (int i = 0; i < 3; ++i) vb[i] = R[i] * v[0] + R[3 + i] * v[1] + R[6 + i] * v[2];
+      double F[3] = {0.0, 0.0, 0.0}, tau[3] = {0.0, 0.0, 0.0};
+      for (int i = 0; i < 4; ++i) {
+        const double rx = fx.rotors_com[3 * i], ry = fx.rotors_com[3 * i + 1], rz = fx.rotors_com[3 * i + 2];
+        const double pz = rz + fx.lever;
+        const double om = std::sqrt(std::max(T[i], 0.0) / (fx.gain0[i] * fx.k_thrust));
+        const double ux = vb[0] + (w[1] * pz - w[2] * ry);
+        const double uy = vb[1] + (w[2] * rx - w[0] * pz);
+        const double uz = vb[2] + (w[0] * ry - w[1] * rx);
+        const double fxx = -fx.kd * om * ux, fyy = -fx.kd * om * uy, fzz = -fx.kz * om * uz;
+        F[0] += fxx;
+        F[1] += fyy;
+        F[2] += fzz;
+        tau[0] += ry * fzz - pz * fyy;
+        tau[1] += pz * fxx - rx * fzz;
+        tau[2] += rx * fyy - ry * fxx;
+      }
+      double* out = accOf(plant.base_body);
+      for (int i = 0; i < 3; ++i) {
+        out[i] += R[3 * i] * F[0] + R[3 * i + 1] * F[1] + R[3 * i + 2] * F[2];
+        out[3 + i] += R[3 * i] * tau[0] + R[3 * i + 1] * tau[1] + R[3 * i + 2] * tau[2];
+      }
+    }
+    for (const auto& fr : fx.frame) {
+      double res[6];
+      mj_objectVelocity(m, d, mjOBJ_BODY, fr.body, res, 0);
+      const double vx = res[3], vy = res[4], vz = res[5];
+      const double sp = std::sqrt(vx * vx + vy * vy + vz * vz);
+      double* out = accOf(fr.body);
+      out[0] += -fr.coef * sp * vx;
+      out[1] += -fr.coef * sp * vy;
+      out[2] += -fr.coef * sp * vz;
+    }
+    const double* x0 = d->xpos + 3 * plant.base_body;
+    double vh[4];
+    for (int i = 0; i < 4; ++i) vh[i] = std::sqrt(std::max(T[i], 0.0) * fx.vh_factor);
+    for (const auto& pt : fx.dw_points) {
+      const double* gm = d->geom_xmat + 9 * pt.geom;
+      const double* gp = d->geom_xpos + 3 * pt.geom;
+      double p[3], dx[3], r[3];
+      for (int i = 0; i < 3; ++i) p[i] = gp[i] + gm[3 * i] * pt.off[0] + gm[3 * i + 1] * pt.off[1] + gm[3 * i + 2] * pt.off[2];
+      for (int i = 0; i < 3; ++i) dx[i] = p[i] - x0[i];
+      for (int i = 0; i < 3; ++i) r[i] = R[i] * dx[0] + R[3 + i] * dx[1] + R[6 + i] * dx[2];
+      double total = 0.0;
+      for (int i = 0; i < 4; ++i) {
+        const double rx = fx.dw_rotor[3 * i], ry = fx.dw_rotor[3 * i + 1], rz = fx.dw_rotor[3 * i + 2];
+        const double dz = rz - r[2];
+        if (dz <= 0.0) continue;
+        const double hx = r[0] - rx, hy = r[1] - ry;
+        double w = (fx.wake_r + fx.wake_edge - std::sqrt(hx * hx + hy * hy)) / (2.0 * fx.wake_edge);
+        if (w <= 0.0) continue;
+        w = std::min(w, 1.0);
+        const double v = vh[i] * (1.0 + dz / std::sqrt(dz * dz + fx.rotor_r2));
+        total += fx.dw_qcoef * pt.area * v * v * w;
+      }
+      if (total == 0.0) continue;
+      const double f[3] = {-total * R[2], -total * R[5], -total * R[8]};
+      const double* c = d->xipos + 3 * pt.body;
+      const double a[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+      double* out = accOf(pt.body);
+      out[0] += f[0];
+      out[1] += f[1];
+      out[2] += f[2];
+      out[3] += a[1] * f[2] - a[2] * f[1];
+      out[4] += a[2] * f[0] - a[0] * f[2];
+      out[5] += a[0] * f[1] - a[1] * f[0];
+    }
+    for (std::size_t i = 0; i < fx.bodies.size(); ++i)
+      for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * fx.bodies[i] + a] = acc[6 * i + a];
   }
 
   double& m_dynprm(int actuator) const {
@@ -390,11 +532,22 @@ class Trial {
         return false;
       }
     }
+    joint_ref = q;
+    if (fx.servo) {  // Plant._servo_reference: the joint drives' lag and backlash
+      const double a = fx.servo_a, b = fx.servo_half;
+      for (int j = 0; j < kArmJoints; ++j) {
+        fx.servo_q[j] = fx.servo_q[j] + a * (q[j] - fx.servo_q[j]);
+        fx.servo_qd[j] = fx.servo_qd[j] + a * (qd[j] - fx.servo_qd[j]);
+        const double o = std::min(std::max(fx.servo_out[j], fx.servo_q[j] - b), fx.servo_q[j] + b);
+        fx.servo_out[j] = std::min(std::max(o, plant.jrange_lo[j]), plant.jrange_hi[j]);
+        q[j] = fx.servo_out[j];
+        qd[j] = fx.servo_qd[j];
+      }
+    }
     for (int j = 0; j < kArmJoints; ++j) {
       d->ctrl[plant.joint_ctrl[j]] = q[j];
       d->ctrl[plant.ff_ctrl[j]] = plant.kd[j] * qd[j];
     }
-    joint_ref = q;
     return true;
   }
 
@@ -427,7 +580,7 @@ class Trial {
     const double* qacc = d->qacc;
     auto acc = [&](int i) { return stepped ? qacc[i] : 0.0; };
     const double* R = d->xmat + 9 * b;  // FLU base to z-up world, row-major
-    for (int i = 0; i < 4; ++i) tr.f[i] = d->act[plant.rotor_act[i]];
+    for (int i = 0; i < 4; ++i) tr.f[i] = fx.cmd ? d->act[plant.rotor_act[i]] * fx.gain[i] : d->act[plant.rotor_act[i]];
     tr.T = 0.0;
     for (int i = 0; i < 4; ++i) tr.T += tr.f[i];
     for (int i = 0; i < 3; ++i) {

@@ -28,6 +28,7 @@ _COMMAND_MODULES = (
     "pregme.cli.mismatch",        # mismatch
     "pregme.cli.vehicle",         # vehicle
     "pregme.cli.px4",             # px4-sim
+    "pregme.cli.real_flights",    # calibrate, real-flights
 )
 
 

@@ -37,6 +37,16 @@ from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb
 from pregme.sim.model_error import split_model_error
+from pregme.scenarios.plant_effects import AIR_DENSITY, ROTOR_RADIUS_M, ROTOR_THRUST_COEFF, load_plant
+
+# Downwash (Plant._apply_downwash): the fully contracted wake's radius R / sqrt(2) (momentum
+# theory), its edge a linear ramp over +-0.15 R, v_h^2 = T / (2 rho pi R^2).
+_WAKE_R = ROTOR_RADIUS_M / math.sqrt(2.0)
+_WAKE_EDGE = 0.15 * ROTOR_RADIUS_M
+_ROTOR_R2 = ROTOR_RADIUS_M * ROTOR_RADIUS_M
+_VH_FACTOR = 1.0 / (2.0 * AIR_DENSITY * math.pi * ROTOR_RADIUS_M * ROTOR_RADIUS_M)
+AERO_PERIOD_S = 0.004   # the aerodynamic forces are recomputed at most this often (at commands)
+SERVO_UPDATE_S = 0.004  # the runner's arm reference period (runner.ARM_REF_PERIOD_S): one servo update each
 
 _N = np.array([0.0, 0.0, 1.0])  # the paper's n = e3 (NED down)
 _FLIP_MJ = np.array([1.0, -1.0, -1.0])        # frames.vec_mj_to_ned as a factor
@@ -112,6 +122,78 @@ class TruthState:
     ee_angvel_rel_B: np.ndarray
 
 
+def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
+    """What :meth:`Plant._apply_aero` needs, or None when rotor drag, frame drag and downwash are all off.
+
+    * rotor drag: ``(k_d, k_z, lever)`` and the rotors' positions relative to the base's centre of
+      mass (base frame, FLU);
+    * frame drag: per body (the base, the arm's bodies, the payloads) ``1/2 rho C_d A`` with ``A``
+      the mean face area of the body's equivalent inertia box (MuJoCo's box: half sizes
+      ``r_i = sqrt(3 (I_j + I_k - I_i) / (2 m))``); force ``-1/2 rho C_d A |v| v`` at its centre of mass;
+    * downwash: :func:`_downwash_points`.
+    """
+    on = {e: eff.on(e) for e in ("rotor_drag", "frame_drag", "downwash")}
+    if not any(on.values()):
+        return None
+    base = m.body("base").id
+    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)]
+    pts, dw_bodies, qcoef = _downwash_points(m, eff.get("downwash_cd")) if on["downwash"] else ([], [], 0.0)
+    frame = []
+    if on["frame_drag"]:
+        c0 = 0.5 * AIR_DENSITY * eff.get("frame_drag_cd")
+        for b in _vehicle_and_payload_bodies(m):
+            mass, I = float(m.body_mass[b]), m.body_inertia[b]
+            r = [math.sqrt(max(3.0 * (I[(i + 1) % 3] + I[(i + 2) % 3] - I[i]) / (2.0 * mass), 0.0)) for i in range(3)]
+            area = 4.0 * (r[1] * r[2] + r[0] * r[2] + r[0] * r[1]) / 3.0
+            frame.append((b, c0 * area))
+    bodies = ([base] if on["rotor_drag"] else []) + [b for b, _ in frame]
+    bodies += [b for b in dw_bodies if b not in bodies]
+    ipos = m.body_ipos[base]
+    return {"rotor_drag": ((eff.get("rotor_drag_kd"), eff.get("rotor_drag_kz"), eff.get("flapping_lever_m"))
+                           if on["rotor_drag"] else None),
+            "rotors": rotors, "rotors_com": [tuple(float(r[k] - ipos[k]) for k in range(3)) for r in rotors],
+            "frame": frame, "dw_points": pts, "dw_qcoef": qcoef, "bodies": list(dict.fromkeys(bodies))}
+
+
+def _vehicle_and_payload_bodies(m: mujoco.MjModel) -> list[int]:
+    """The base, every body under it (arm, gripper) and the payloads ("shaker", "staff")."""
+    base = m.body("base").id
+    return [b for b in range(1, m.nbody)
+            if int(m.body_rootid[b]) == int(m.body_rootid[base]) or m.body(b).name in ("shaker", "staff")]
+
+
+def _downwash_points(m: mujoco.MjModel, cd: float):
+    """Where the rotors' wake can push: every geom of the arm (its links and gripper, not the base
+    frame, whose blockage is in the measured thrust) and of the payloads, as 3 points along the
+    geom's longest axis, each with a third of its side-on area (capsule: length x diameter; box:
+    its two longest edges; cylinder: height x diameter). Returns ``(points, bodies, 1/2 rho C_d)``;
+    points are ``(body, geom, offset (3, geom frame), area)``."""
+    base = m.body("base").id
+    names = {"shaker", "staff"}
+    bodies, pts = [], []
+    for g in range(m.ngeom):
+        b = int(m.geom_bodyid[g])
+        root_ok = b != base and (int(m.body_rootid[b]) == int(m.body_rootid[base]) or m.body(b).name in names)
+        if not root_ok:
+            continue
+        size, kind = m.geom_size[g], int(m.geom_type[g])
+        if kind == mujoco.mjtGeom.mjGEOM_CAPSULE or kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            half, area, axis = float(size[1]), 4.0 * float(size[0]) * float(size[1]), 2
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            axis = int(np.argmax(size))
+            half = float(size[axis])
+            area = 4.0 * float(np.sort(size)[-1] * np.sort(size)[-2])
+        else:
+            continue
+        for s in (-2.0 / 3.0, 0.0, 2.0 / 3.0):
+            off = [0.0, 0.0, 0.0]
+            off[axis] = s * half
+            pts.append((b, g, off[0], off[1], off[2], area / 3.0))
+        if b not in bodies:
+            bodies.append(b)
+    return pts, bodies, 0.5 * AIR_DENSITY * float(cd)
+
+
 def _as_slice(idx: np.ndarray):
     """A slice equal to a run of consecutive indices, else the index array unchanged."""
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
@@ -156,9 +238,10 @@ class Plant:
     """
 
     def __init__(self, *, vehicle: str = "paper", payload: str | None = None,
-                 scene: str = "default", physics_dt: float = 0.001):
+                 scene: str = "default", physics_dt: float = 0.001, effects=None):
         self.params = mb.load_parameters(vehicle)  # this plant's own copy (build_xml only reads it)
         nominal_vehicle, self.model_error = split_model_error(vehicle)
+        self.effects = load_plant(effects)
         xml, assets = mb.build_xml(vehicle, scene=scene, payload=payload, physics_dt=physics_dt,
                                    params=self.params)
         self.vehicle = vehicle
@@ -245,7 +328,69 @@ class Plant:
         # Rotor torque is linear in the thrusts: tau_B = A f, column i = r_i × (-n) + spin_i κ n.
         self._torque_map = np.stack([np.cross(r, -_N) + s * self._kappa * _N
                                      for r, s in zip(self._rotor_pos_B, self._spin)], axis=1)
+        self._setup_effects(m)
         self.reset(p_W=np.array([0.0, 0.0, -1.5]))
+
+    # ------------------------------------------------------------------------------------------
+    # Effects of a plant profile (pregme.scenarios.plant_effects; all off for "ideal")
+
+    def _setup_effects(self, m: mujoco.MjModel) -> None:
+        """The profile's plant-side effects that need no per-trial draw (the rest: :meth:`draw_trial`)."""
+        eff = self.effects
+        self._tau_up = np.full(4, self._tau_motor)      # per rotor (spread: draw_trial)
+        self._tau_down = np.full(4, self._tau_motor_down)
+        # Command path (set_rotor_commands and cpp/sim/trial.hpp command()): thrust curve, battery,
+        # the aerodynamic forces. Off ("ideal"): the command path is as it always was.
+        self._cmd_effects = eff.on("thrust_curve") or eff.on("battery") or eff.on("rotor_spread")
+        self._gain0 = np.ones(4)                    # thrust coefficient of each rotor / nominal
+        self._gain = np.ones(4)                     # ... times the battery's factor now
+        self._battery0 = 0.0                        # thrust fraction lost at take-off (drawn)
+        self._sag_per_s = eff.get("battery_sag_per_min") / 60.0
+        self._curve = eff.get("thrust_curve_error")
+        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / 4.0
+        self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
+        self._aero = _aero_setup(m, eff)
+        if self._aero is not None:
+            self._cmd_effects = True
+            self._vel6 = np.zeros(6)
+        # Arm servos: first-order lag (per arm reference, SERVO_UPDATE_S apart) and backlash.
+        self._servo = eff.on("servos")
+        lag = eff.get("servo_lag_s")
+        self._servo_a = 1.0 - math.exp(-SERVO_UPDATE_S / lag) if lag > 0.0 else 1.0
+        self._servo_half = 0.5 * eff.get("servo_backlash_rad")
+
+    def draw_trial(self, rng: np.random.Generator) -> None:
+        """This trial's rotors and battery (spread of the coefficients and time constants, state of
+        charge), drawn from the trial's own stream; call once, before the first :meth:`reset` flown
+        (the runner does). Nothing is drawn for the effects that are off."""
+        eff = self.effects
+        m = self.model
+        if eff.on("rotor_spread"):
+            n = rng.standard_normal((3, 4))
+            self._gain0 = np.maximum(1.0 + eff.get("rotor_thrust_spread") * n[0], 0.5)
+            kappa = self._kappa * np.maximum(1.0 + eff.get("rotor_torque_spread") * n[1], 0.5)
+            tau_f = np.maximum(1.0 + eff.get("motor_tau_spread") * n[2], 0.3)
+            self._tau_up = self._tau_motor * tau_f
+            self._tau_down = self._tau_motor_down * tau_f
+            self._rotor_tau[:] = self._tau_up
+            for i, act in enumerate(np.arange(m.nu)[self._rotor_act]):
+                m.actuator_gear[act, 5] = -self._spin[i] * kappa[i]  # as model_builder: -spin κ
+            # FRD torque of the applied thrusts with each rotor's own drag-torque coefficient
+            self._torque_map = np.stack([np.cross(r, -_N) + s * k * _N
+                                         for r, s, k in zip(self._rotor_pos_B, self._spin, kappa)], axis=1)
+        if eff.on("battery"):
+            self._battery0 = float(rng.uniform(0.0, eff.get("battery_start_deficit")))
+        self._apply_gain(0.0)
+
+    def _apply_gain(self, t: float) -> None:
+        """Each rotor's thrust per command at time t: its coefficient times the battery's factor."""
+        self._gain = self._gain0 * (1.0 - self._battery0 - self._sag_per_s * t)
+        self.model.actuator_gainprm[self._gain_adr, 0] = self._gain
+
+    def rotor_hz(self) -> np.ndarray:
+        """Each rotor's rotation frequency at hover with what it carries now, Hz (for the vibration)."""
+        hover = float(np.sum(self._thrust)) / 4.0
+        return np.sqrt(hover / (self._gain0 * ROTOR_THRUST_COEFF)) / (2.0 * math.pi)
 
     # ------------------------------------------------------------------------------------------
     # Nominal numbers
@@ -364,6 +509,8 @@ class Plant:
         self._thrust_cmd[:] = hover
         self._q_ref = q_arm.copy()
         self._qd_ref = np.zeros(6)
+        self._servo_q, self._servo_qd, self._servo_out = q_arm.copy(), np.zeros(6), q_arm.copy()
+        self._aero_t = -math.inf  # when the aerodynamic forces were last computed
         d.ctrl[self._joint_act] = q_arm
         d.ctrl[self._ff_act] = 0.0
         # At rest means the arm already holds its pose: the PID's integral starts at the static
@@ -386,10 +533,34 @@ class Plant:
         if cmd.shape != (4,) or not np.isfinite(cmd).all():
             raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
         np.minimum(np.maximum(cmd, self._thrust_lo), self._thrust_hi, out=self._thrust_cmd)
+        if self._cmd_effects:
+            self._effects_command()
         if self._lag_asymmetric:
             # Spin-up and spin-down lag differ. While a command is held the thrust approaches it
             # without crossing it, so the side it starts on picks the time constant for the whole hold.
-            self._rotor_tau[:] = np.where(self._thrust_cmd >= self._thrust, self._tau_motor, self._tau_motor_down)
+            self._rotor_tau[:] = np.where(self._thrust_cmd >= self._thrust, self._tau_up, self._tau_down)
+
+    def _effects_command(self) -> None:
+        """The profile's command path, per rotor on Python floats (cpp/sim/trial.hpp command() does
+        the same operations in the same order): the plant's thrust curve against the controller's,
+        the battery's factor now, and the aerodynamic forces (:meth:`_apply_aero`)."""
+        d = self.data
+        t = d.time
+        if self._curve != 0.0:
+            c, th, lo, hi = self._curve, self._thrust_hover_nominal, self._thrust_lo, self._thrust_hi
+            u = self._thrust_cmd
+            for i in range(4):
+                ui = float(u[i])
+                u[i] = min(max(ui * (1.0 + c * (ui / th - 1.0)), lo), hi)
+        g0 = self._gain0
+        f = 1.0 - self._battery0 - self._sag_per_s * t
+        gain = self._gain
+        for i in range(4):
+            gain[i] = float(g0[i]) * f
+        self.model.actuator_gainprm[self._gain_adr, 0] = gain
+        if self._aero is not None and t - self._aero_t >= AERO_PERIOD_S - 1e-9:  # at most at 250 Hz
+            self._aero_t = t
+            self._apply_aero()
 
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
@@ -406,8 +577,108 @@ class Plant:
         self._q_ref = q
         self._qd_ref = qd
         d = self.data
+        if self._servo:  # the joint drives' lag and backlash (cpp/sim/trial.hpp setArmReference)
+            q, qd = self._servo_reference(q, qd)
         d.ctrl[self._joint_act] = q
         d.ctrl[self._ff_act] = self._kd * qd  # the PID's kd (qd_ref - qd) = kd qd_ref + MuJoCo's kd (-qd)
+
+    def _apply_aero(self) -> None:
+        """Rotor drag with its flapping lever, frame drag and the downwash (:func:`_aero_setup`), as
+        ``xfrc_applied`` (world frame, at each body's centre of mass), recomputed at the first command
+        at least AERO_PERIOD_S after the last (250 Hz; the forces change on the scale of the flight,
+        not of a 1 ms step) and held in between. Velocities are
+        the state's now, poses MuJoCo's of the last step's start. Python floats, written out as
+        cpp/sim/trial.hpp aero() does it."""
+        d, m = self.data, self.model
+        ax = self._aero
+        R = d.xmat[self._base].tolist()
+        thrust, gain, g0 = self._thrust, self._gain, self._gain0
+        T = [float(thrust[i]) * float(gain[i]) for i in range(4)]  # applied now
+        acc = {b: [0.0] * 6 for b in ax["bodies"]}
+        if ax["rotor_drag"] is not None:
+            kd, kz, lever = ax["rotor_drag"]
+            v = d.qvel[0:3].tolist()
+            w = d.qvel[3:6].tolist()  # body frame
+            vb = [R[i] * v[0] + R[3 + i] * v[1] + R[6 + i] * v[2] for i in range(3)]
+            F = [0.0, 0.0, 0.0]
+            tau = [0.0, 0.0, 0.0]
+            for i in range(4):
+                rx, ry, rz = ax["rotors_com"][i]
+                pz = rz + lever  # the in-plane force acts this far up: the flapping moment
+                om = math.sqrt(max(T[i], 0.0) / (float(g0[i]) * ROTOR_THRUST_COEFF))
+                ux = vb[0] + (w[1] * pz - w[2] * ry)
+                uy = vb[1] + (w[2] * rx - w[0] * pz)
+                uz = vb[2] + (w[0] * ry - w[1] * rx)
+                fx, fy, fz = -kd * om * ux, -kd * om * uy, -kz * om * uz
+                F[0] += fx
+                F[1] += fy
+                F[2] += fz
+                tau[0] += ry * fz - pz * fy
+                tau[1] += pz * fx - rx * fz
+                tau[2] += rx * fy - ry * fx
+            out = acc[self._base]
+            for i in range(3):
+                out[i] += R[3 * i] * F[0] + R[3 * i + 1] * F[1] + R[3 * i + 2] * F[2]
+                out[3 + i] += R[3 * i] * tau[0] + R[3 * i + 1] * tau[1] + R[3 * i + 2] * tau[2]
+        if ax["frame"]:
+            res = self._vel6
+            for b, c in ax["frame"]:
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, res, 0)
+                vx, vy, vz = float(res[3]), float(res[4]), float(res[5])
+                sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+                out = acc[b]
+                out[0] += -c * sp * vx
+                out[1] += -c * sp * vy
+                out[2] += -c * sp * vz
+        x0 = d.xpos[self._base].tolist()
+        rotors = ax["rotors"]
+        qcoef = ax["dw_qcoef"]
+        vh = [math.sqrt(max(T[i], 0.0) * _VH_FACTOR) for i in range(4)]
+        for b, g, o0, o1, o2, area in ax["dw_points"]:
+            gm = d.geom_xmat[g].tolist()
+            gp = d.geom_xpos[g].tolist()
+            p = [gp[i] + gm[3 * i] * o0 + gm[3 * i + 1] * o1 + gm[3 * i + 2] * o2 for i in range(3)]
+            dx = [p[0] - x0[0], p[1] - x0[1], p[2] - x0[2]]
+            r = [R[i] * dx[0] + R[3 + i] * dx[1] + R[6 + i] * dx[2] for i in range(3)]  # base frame
+            total = 0.0
+            for i in range(4):
+                rx, ry, rz = rotors[i]
+                dz = rz - r[2]
+                if dz <= 0.0:
+                    continue
+                hx, hy = r[0] - rx, r[1] - ry
+                w = (_WAKE_R + _WAKE_EDGE - math.sqrt(hx * hx + hy * hy)) / (2.0 * _WAKE_EDGE)
+                if w <= 0.0:
+                    continue
+                w = min(w, 1.0)
+                v = vh[i] * (1.0 + dz / math.sqrt(dz * dz + _ROTOR_R2))
+                total += qcoef * area * v * v * w
+            if total == 0.0:
+                continue
+            f = [-total * R[2], -total * R[5], -total * R[8]]  # along the base's -z (the wake's direction)
+            c = d.xipos[b].tolist()
+            a = [p[0] - c[0], p[1] - c[1], p[2] - c[2]]
+            out = acc[b]
+            out[0] += f[0]
+            out[1] += f[1]
+            out[2] += f[2]
+            out[3] += a[1] * f[2] - a[2] * f[1]
+            out[4] += a[2] * f[0] - a[0] * f[2]
+            out[5] += a[0] * f[1] - a[1] * f[0]
+        for b, wrench in acc.items():
+            d.xfrc_applied[b] = wrench
+
+    def _servo_reference(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What each joint drive follows: the reference lagged (first order, one update per call)
+        and through the backlash (the output moves only when the lagged reference pushes it)."""
+        a, b = self._servo_a, self._servo_half
+        qf, qdf, qo = self._servo_q, self._servo_qd, self._servo_out
+        for j in range(6):
+            qf[j] = qf[j] + a * (q[j] - qf[j])
+            qdf[j] = qdf[j] + a * (qd[j] - qdf[j])
+            o = min(max(qo[j], qf[j] - b), qf[j] + b)
+            qo[j] = min(max(o, self._jrange_lo[j]), self._jrange_hi[j])
+        return qo.copy(), qdf.copy()
 
     def hold_base(self, hold: bool = True) -> None:
         """Weld the base to the world where it is now (arm-only experiments), or let it go."""
@@ -584,7 +855,7 @@ class Plant:
             joint_torque = np.zeros(6)
         R = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
         RT = R.T
-        f = self._thrust.copy()
+        f = self._thrust * self._gain if self._cmd_effects else self._thrust.copy()  # applied thrust
         T = float(f.sum())
         tau = self._torque_map @ f
         a_free = qacc[0:3] - self._grav_mj
