@@ -719,6 +719,7 @@ def reproduce(out_dir: str | Path, *, n_trials: int = 10, quick: bool = False,
         sections.append(Section(TABLE1_TITLE, text))
     if ex_rows:
         sections.append(Section(EXPERIMENTS_TITLE, ex_md + "\nFiles: `experiments.md`, `.csv`, `.json`."))
+    sections.append(real_flights_section())
     labels = list(dict.fromkeys(r["spec"]["label"] for r in records + fair_records))
     sections.append(Section(GLOSSARY_TITLE, glossary_markdown(labels, extra), folded=True))
     by_scenario = tables.group(records)
@@ -883,6 +884,20 @@ def _ranking_tests(records: Sequence[dict], scenario: str, order: Sequence[str])
 # The fair benchmark: every tunable controller at its defaults and tuned (issue 12; experiments.fair)
 
 FAIR_TITLE = "Fair benchmark: every controller at its defaults and tuned"
+
+
+REAL_FLIGHTS_TITLE = "Simulation against the real flights"
+
+
+def real_flights_section() -> Section:
+    """The shipped calibration and held-out prediction of the ``lab`` plant (docs/real-flights.md):
+    flown by ``pregme calibrate`` and ``pregme real-flights``, not by this run, so the section says so."""
+    from pregme.report.real_flights import shipped_section
+
+    body = shipped_section().split("\n", 1)[1].lstrip("\n")  # the Section draws its own heading
+    note = ("From the records shipped with the `lab` profile (`pregme calibrate`, then `pregme real-flights "
+            "--plant ideal lab`, seeds 0-9), not from this run's trials.\n\n")
+    return Section(REAL_FLIGHTS_TITLE, note + body, folded=True)
 
 
 def fair_benchmark_section(out_dir: Path, plan: Plan, extra: Sequence[Controller], *, backend: str = "process",
