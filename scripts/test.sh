@@ -10,7 +10,9 @@ venv=${PREGME_VENV:-.venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 py="$(cd "$venv" && pwd)/bin/python"
 # ccache, where installed, turns a rebuild of unchanged C++ (a fresh clone, the second venv of .ci/run) into hits.
-if command -v ccache >/dev/null; then export CMAKE_CXX_COMPILER_LAUNCHER=ccache; fi
+if command -v ccache >/dev/null; then
+  export CMAKE_CXX_COMPILER_LAUNCHER=ccache CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}  # another clone hits too
+fi
 "$py" -m pip install -q --upgrade pip
 # The build tools (pyproject.toml's build-system.requires) into the venv, then pregme built without
 # build isolation: the build directory sees the same tools at the same paths every time, so a rerun

@@ -175,6 +175,7 @@ def test_a_part_that_pays_off_significantly_is_named_so():
     assert math.isfinite(row["median_change_pct"]) and row["median_change_pct"] > 50
 
 
+@pytest.mark.slow
 def test_reproduce_carries_the_ablation_and_the_model_error_sections(tmp_path):
     """The section builders on synthetic trials: their tables, figures (embedded), files and words."""
     import base64

@@ -25,6 +25,7 @@ first-order rotor lag, exact state), flown by the real core through the registry
 """
 
 import dataclasses
+import pytest
 
 from issue11_configs import tuned_as_in_issue
 
@@ -72,6 +73,7 @@ def fly_window(f, t_end):
                                                                    "rho_q", "beta_q", "rotor_cmd")})
 
 
+@pytest.mark.slow
 def test_every_preset_lag_and_layout_against_the_checker():
     """One test (the 40 flights are the expensive part): where certified, stable and inside both
     envelopes; everywhere, the margins' stability verdict is the simulation's."""

@@ -139,6 +139,7 @@ def test_a_configuration_that_cannot_fly_the_scenario_has_no_coupling():
         record_coupling(load_scenario("setpoint"), "paper", weak)
 
 
+@pytest.mark.slow
 def test_cli_measures_the_scenarios_coupling_unless_told_not_to(capsys):
     assert main(["check-params", "--preset", "tuned", "--vehicle", "q940", "--checks", "feasibility",
                  "--scenario", "circle", "--no-coupling"]) == 0
@@ -149,6 +150,7 @@ def test_cli_measures_the_scenarios_coupling_unless_told_not_to(capsys):
     assert "measuring the coupling of circle on q940" in out and "coupling: ground-truth Delta of the nominal" in out
 
 
+@pytest.mark.slow
 def test_cli_scenario_all_is_the_papers_six(capsys):
     assert main(["check-params", "--preset", "tuned", "--vehicle", "q940", "--checks", "feasibility",
                  "--scenario", "all", "--scenario", "circle", "--no-coupling"]) == 0

@@ -30,6 +30,7 @@ def _run(cmd: list[str]) -> str:
     return done.stdout
 
 
+@pytest.mark.slow
 def test_installed_core_builds_and_runs_the_example(tmp_path):
     cmake = _cmake()
     prefix = tmp_path / "prefix"

@@ -25,6 +25,7 @@ def _captions(page: Path) -> list[str]:
                                                                            page.read_text())]
 
 
+@pytest.mark.slow
 def test_reproduce_writes_a_report_that_embeds_every_figure(tmp_path):
     report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("setpoint", "staff"),
                        trial_fn=synthetic_trial, ablation=False, mismatch=False, backend="serial", progress=False)
@@ -48,6 +49,7 @@ def test_reproduce_writes_a_report_that_embeds_every_figure(tmp_path):
     assert (tmp_path / "experiments.md").read_text().count("| staff (") == 3
 
 
+@pytest.mark.slow
 def test_reproduce_into_a_relative_folder_links_its_figures(tmp_path, monkeypatch):
     # The README's main command writes to the default, relative results/reproduce-quick.
     monkeypatch.chdir(tmp_path)
@@ -60,6 +62,7 @@ def test_reproduce_into_a_relative_folder_links_its_figures(tmp_path, monkeypatc
         assert (tmp_path / "results" / "quick" / link).is_file(), link
 
 
+@pytest.mark.slow
 def test_cli_reproduce_and_table_on_synthetic_trials(tmp_path, capsys):
     assert main(["reproduce", "--synthetic", "--quick", "--scenarios", "circle", "--backend", "serial",
                  "--no-progress", "--extra", "--out", str(tmp_path / "r")]) == 0
@@ -93,6 +96,7 @@ def test_report_lists_the_options_of_configured_extra_controllers(tmp_path):
     assert "Fair benchmark" not in text  # no tuned row among the extras: no section
 
 
+@pytest.mark.slow
 def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_intervals_and_tests(tmp_path):
     from pregme.experiments.fair import SCENARIOS
     from pregme.experiments.reproduce import FAIR_TITLE
@@ -122,6 +126,7 @@ def test_the_tuned_rows_fly_at_defaults_and_tuned_in_every_scenario_with_interva
     assert "px4 (tuned)" in {r["controller"] for r in ex}  # the tuned rows are in the main tables too
 
 
+@pytest.mark.slow
 def test_reproduce_with_videos_links_one_video_per_scenario(tmp_path):
     pytest.importorskip("imageio_ffmpeg")
     from pregme.experiments.video import gl_backend
@@ -159,6 +164,7 @@ def _scored_like_the_runner(spec):
     return result
 
 
+@pytest.mark.slow
 def test_every_caption_names_the_window_this_run_scored(tmp_path):
     # The quick run scores 6 s: circle 5–11 s, setpoint 2–8 s (not the scenarios' full 5–21 s, 2–20 s).
     extra = ["pregme-tuned", "indi"]
@@ -178,6 +184,7 @@ def test_every_caption_names_the_window_this_run_scored(tmp_path):
     assert cut and all("Flight cut at 11 s of the scenario's 21 s" in c for c in cut if c.startswith("circle"))
 
 
+@pytest.mark.slow
 def test_first_screen_counts_failures_and_gives_the_ratios_to_px4(tmp_path):
     failing = ("indi", "indi", {"fail": "diverge"})  # synthetic: odd seeds diverge
     report = reproduce(tmp_path, n_trials=2, quick=True, scenarios=("circle",), extra=[failing],

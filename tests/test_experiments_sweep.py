@@ -87,6 +87,7 @@ def test_process_backend_runs_two_by_two(tmp_path):
 
 
 @pytest.mark.ray
+@pytest.mark.slow
 def test_ray_backend_runs_two_by_two(tmp_path):
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

@@ -338,6 +338,7 @@ def _flat_trial(spec: TrialSpec):
                            metrics={"mean_err_cm": 1.0 + k, "band_violation_frac": 0.0})
 
 
+@pytest.mark.slow
 def test_a_tiny_full_gate_tuning_of_pregme_flies_and_its_result_passes_certify(tmp_path):
     from pregme.control.certify import certify
     from pregme.controllers.registry import make_controller
@@ -417,6 +418,7 @@ def test_the_command_records_the_repair_and_confirmation_options():
     assert (args.confirm_seeds, args.confirm_top, args.sigma, args.seeds) == (2, 5, 0.05, 1)
 
 
+@pytest.mark.slow
 def test_the_gate_with_scenarios_judges_their_coupling_and_refuses_what_cannot_fly_them():
     """--gate-scenarios: the margins-only tuned of the issue passes the plain gate but not the cart
     and mixology on q940 with their coupling; the shipped tuned passes both; a configuration whose

@@ -24,6 +24,7 @@ controller's frames, the nominal mass split or MuJoCo's qacc, which is what the 
 
 import mujoco
 import numpy as np
+import pytest
 
 from pregme.sim import frames
 from pregme.scenarios.arm_profiles import get_profile
@@ -113,6 +114,7 @@ def _coupling_errors(physics_dt: float, seconds: float = 0.8):
     return err_v, err_w
 
 
+@pytest.mark.slow
 def test_true_coupling_matches_newton_euler_on_the_arm():
     # Measured at 1 kHz over 0.8 s of fast swing with uneven thrust: 1.1e-5 (Δ_v) and 4.1e-6 (Δ_ω)
     # relative RMS; every sample but one agrees to 1e-8, that one (k = 583) differs by 1.3e-4 m/s²

@@ -39,6 +39,7 @@ def _figure_kinds(runs):
     }
 
 
+@pytest.mark.slow
 def test_every_figure_kind_saves_a_png(tmp_path, runs):
     for kind, fig in _figure_kinds(runs).items():
         assert _is_png(figures.save(fig, tmp_path / "sub" / f"{kind}.png")), kind
@@ -64,6 +65,7 @@ def test_saving_keeps_every_controller_colour_exact(tmp_path):
     assert (255, 255, 255) in seen  # the page stays white
 
 
+@pytest.mark.slow
 def test_every_legend_sits_outside_every_axes_data_area(runs):
     with_legend = set()
     for kind, fig in _figure_kinds(runs).items():

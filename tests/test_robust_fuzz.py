@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FUZZ = ROOT / "fuzz"
 
 
+@pytest.mark.slow
 def test_every_controller_survives_atheris_fuzzing_through_the_bindings(tmp_path):
     pytest.importorskip("atheris", reason="the 'fuzz' extra (pip install .[fuzz]); scripts/test.sh installs it")
     proc = subprocess.run(
@@ -30,6 +31,7 @@ def test_every_controller_survives_atheris_fuzzing_through_the_bindings(tmp_path
 
 @pytest.mark.skipif(shutil.which("g++") is None and shutil.which("clang++") is None,
                     reason="needs a C++ compiler with the sanitizers")
+@pytest.mark.slow
 def test_the_core_survives_sanitizer_fuzzing():
     env = dict(os.environ, PREGME_PYTHON=sys.executable)
     proc = subprocess.run(["bash", str(FUZZ / "run_core_fuzz.sh"), "15", "1"], capture_output=True, text=True,

@@ -1,0 +1,53 @@
+"""How many flights ``pregme reproduce`` flies, with the sections sharing stored flights (issue 24).
+
+    python benchmarks/reproduce_flights.py --trials 10 --out /tmp/reproduce-count
+
+Runs ``pregme reproduce --trials N`` (default extras, every section) with the simulator replaced by
+made-up flights (:func:`pregme.experiments.synthetic.synthetic_trial` of the same scenario,
+controller, seed, duration and options), counts what each sweep would have flown before sharing
+(every trial not already stored under its own key in its own sweep directory) and what it flies now,
+and prints the totals and the per-section timing line. Exact and independent of the machine's load;
+the timing line's seconds are only those of the made-up run (figures and report included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import tempfile
+import time
+
+import pregme.sim.runner as runner
+from pregme.cli import main as cli_main
+from pregme.experiments.sweep import TrialSpec, shared_flights
+from pregme.experiments.synthetic import synthetic_trial
+
+
+def made_up_trial(scenario, controller, *, seed, duration_s=None, vehicle="paper", controller_options=None, **_):
+    return synthetic_trial(TrialSpec(str(scenario), str(controller), seed, duration_s=duration_s,
+                                     controller_options=dict(controller_options or {})))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--trials", type=int, default=10)
+    p.add_argument("--out", default=None, help="output directory (default: a temporary one)")
+    args = p.parse_args()
+    out = args.out or tempfile.mkdtemp(prefix="reproduce-count-")
+    runner.run_trial = made_up_trial  # run_real_trial and mismatch_trial import it when they fly
+    start = time.perf_counter()
+    with shared_flights() as share, contextlib.redirect_stdout(io.StringIO()):
+        cli_main(["reproduce", "--trials", str(args.trials), "--out", out, "--backend", "serial", "--no-progress"])
+    took = time.perf_counter() - start
+    before = sum(s["flown"] + s["shared"] for s in share.sweeps)
+    after = sum(s["flown"] for s in share.sweeps)
+    for s in share.sweeps:
+        print(f"{s['desc']:>16}: {s['trials']:5d} trials, flown before sharing {s['flown'] + s['shared']:5d}, "
+              f"now {s['flown']:5d}")
+    print(f"flights: {before} before sharing, {after} now ({before - after} shared)")
+    print(share.timing_line(took))
+
+
+if __name__ == "__main__":
+    main()
