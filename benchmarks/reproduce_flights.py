@@ -8,6 +8,13 @@ controller, seed, duration and options), counts what each sweep would have flown
 (every trial not already stored under its own key in its own sweep directory) and what it flies now,
 and prints the totals and the per-section timing line. Exact and independent of the machine's load;
 the timing line's seconds are only those of the made-up run (figures and report included).
+
+Measured (``--trials 10``, the default extras; 2 cores shared with other jobs, so the seconds are
+loose): reproduce 940 trials, all flown; fair benchmark 840 trials, 50 flown (the rest are the
+main sweep's, same keys, as before); ablation 720 trials, 480 flown (240 shared: its full-controller
+and own-tuned rows are the main sweep's rows); mismatch 1248 trials, 1170 flown (78 shared: the
+nominal plant). In all 2958 flights before sharing, 2640 now. With made-up flights the figures,
+tables and report took 510 s of 747 s.
 """
 
 from __future__ import annotations
