@@ -1,6 +1,7 @@
 """How many flights ``pregme reproduce`` flies, with the sections sharing stored flights (issue 24).
 
     python benchmarks/reproduce_flights.py --trials 10 --out /tmp/reproduce-count
+    python benchmarks/reproduce_flights.py --real --quick [--no-share] --out DIR   # timed, real flights
 
 Runs ``pregme reproduce --trials N`` (default extras, every section) with the simulator replaced by
 made-up flights (:func:`pregme.experiments.synthetic.synthetic_trial` of the same scenario,
@@ -8,6 +9,8 @@ controller, seed, duration and options), counts what each sweep would have flown
 (every trial not already stored under its own key in its own sweep directory) and what it flies now,
 and prints the totals and the per-section timing line. Exact and independent of the machine's load;
 the timing line's seconds are only those of the made-up run (figures and report included).
+``--real`` flies the simulator (``--quick``: the quick run); ``--no-share`` makes every sweep fly all it
+does not hold itself, as before the sweeps shared flights, for a before/after timing.
 
 Measured (``--trials 10``, the default extras; 2 cores shared with other jobs, so the seconds are
 loose): reproduce 940 trials, all flown; fair benchmark 840 trials, 50 flown (the rest are the
@@ -27,6 +30,7 @@ import time
 
 import pregme.sim.runner as runner
 from pregme.cli import main as cli_main
+from pregme.experiments import sweep
 from pregme.experiments.sweep import TrialSpec, shared_flights
 from pregme.experiments.synthetic import synthetic_trial
 
@@ -38,14 +42,22 @@ def made_up_trial(scenario, controller, *, seed, duration_s=None, vehicle="paper
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--trials", type=int, default=10)
+    p.add_argument("--trials", type=int, default=10, help="trials per scenario and controller (default 10)")
     p.add_argument("--out", default=None, help="output directory (default: a temporary one)")
+    p.add_argument("--real", action="store_true", help="fly the simulator (worker processes), not made-up flights")
+    p.add_argument("--quick", action="store_true", help="pregme reproduce --quick")
+    p.add_argument("--no-share", action="store_true", help="no sharing between sweeps (as before issue 24)")
     args = p.parse_args()
     out = args.out or tempfile.mkdtemp(prefix="reproduce-count-")
-    runner.run_trial = made_up_trial  # run_real_trial and mismatch_trial import it when they fly
+    argv = ["reproduce", "--out", out, "--no-progress"] + (["--quick"] if args.quick else ["--trials", str(args.trials)])
+    if not args.real:
+        runner.run_trial = made_up_trial  # run_real_trial and mismatch_trial import it when they fly
+        argv += ["--backend", "serial"]  # the made-up flights live in this process
+    if args.no_share:
+        sweep._share_flights = lambda todo, out_dir, trial_fn: (todo, [])
     start = time.perf_counter()
     with shared_flights() as share, contextlib.redirect_stdout(io.StringIO()):
-        cli_main(["reproduce", "--trials", str(args.trials), "--out", out, "--backend", "serial", "--no-progress"])
+        cli_main(argv)
     took = time.perf_counter() - start
     before = sum(s["flown"] + s["shared"] for s in share.sweeps)
     after = sum(s["flown"] for s in share.sweeps)
