@@ -33,7 +33,8 @@ else
   bin="$out/core_fuzz_driver"
   newest=$(ls -t fuzz/core_fuzz.cpp fuzz/driver.cpp cpp/include/pregme/*.hpp cpp/tests/paper_vehicle.hpp | head -1)
   if ! { [ -x "$bin" ] && [ "$bin" -nt "$newest" ]; }; then
-    launcher=(); command -v ccache >/dev/null && launcher=(ccache)  # one object per file: ccache can reuse each
+    # One object per file, so that ccache can reuse each; -g would tie its entries to this directory.
+    launcher=(); command -v ccache >/dev/null && launcher=(env CCACHE_NOHASHDIR=1 ccache)
     for src in core_fuzz driver; do "${launcher[@]}" g++ "${flags[@]}" -c "fuzz/$src.cpp" -o "$out/$src.o"; done
     g++ "${flags[@]}" "$out/core_fuzz.o" "$out/driver.o" -o "$bin"
   fi
