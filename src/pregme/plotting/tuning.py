@@ -37,6 +37,8 @@ def convergence_figure(records: Sequence[dict]) -> Figure:
         if start is not None:
             ax.axhline(start, color="0.5", linestyle="--", linewidth=1.0, label="start")
         ax.set_yscale("log")
+        if start is not None and 0 < start < 1000.0:  # a failing start (1000 cm a flight) would flatten the rest
+            ax.set_ylim(top=5.0 * start)
         ax.set_ylabel("best objective, cm")
         agreement = record.get("agreement")
         note = "" if not agreement else f"; spread {100 * agreement['spread']:.1f} %"
