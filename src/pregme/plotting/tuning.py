@@ -37,8 +37,9 @@ def convergence_figure(records: Sequence[dict]) -> Figure:
         if start is not None:
             ax.axhline(start, color="0.5", linestyle="--", linewidth=1.0, label="start")
         ax.set_yscale("log")
+        finals = [rows[-1, 2] for _, rows in _searches(record) if rows.size]
         if start is not None and 0 < start < 1000.0:  # a failing start (1000 cm a flight) would flatten the rest
-            ax.set_ylim(top=5.0 * start)
+            ax.set_ylim(top=max([5.0 * start] + [1.5 * f for f in finals if f < 1000.0]))
         ax.set_ylabel("best objective, cm")
         agreement = record.get("agreement")
         note = "" if not agreement else f"; spread {100 * agreement['spread']:.1f} %"
