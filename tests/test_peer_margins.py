@@ -128,3 +128,17 @@ def test_one_entry_point_for_every_controller():
         analyse_controller_margins("px4", VEH, MC_ROLLRATE_K=50.0)
     with pytest.raises(ConfigError, match="position_hz"):
         analyse_peer_margins("indi", VEH, Timing(position_hz=600.0, attitude_hz=1000.0))
+
+
+def test_an_ungated_tuning_result_the_model_calls_unstable_is_unstable_in_flight():
+    """INDI as ``pregme tune --controller indi --row tuned --iterations 4 --population 6 --seeds 3
+    --confirm-seeds 2 --search-seed 1`` found it (training objective 1.91 cm, every training flight
+    OK): the linearised horizontal loop grows by 1.0065 per 10 ms, and on the rigid body a roll-rate
+    kick grows from 0.01 to 0.6 rad in 5 s (a limit cycle). The robust row would not have flown it."""
+    found = {"k_att": (3020.33, 3020.33, 89.717), "k_rate": (172.78, 172.78, 33.60), "k_pos": (0.37088, 0.37088, 0.94771),
+             "k_vel": (11.736, 11.736, 9.5772), "filter_cutoff_hz": 2.19456}
+    assert not peer_is_stable("indi", VEH, **found)
+    f = _fly("indi", duration_s=4.0, initial_omega_B=(KICK, 0.0, 0.0), **found)
+    assert not kick_response_stable(f)
+    a = np.max(np.abs(f.attitude), axis=1)
+    assert np.max(a[f.t >= 3.0]) > 10 * np.max(a[f.t < 1.0])
