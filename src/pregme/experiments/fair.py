@@ -217,8 +217,10 @@ def fair_markdown(results: dict, *, n_trials: int, quick: bool) -> str:
         "Value per flight: the compared error, cm: on setpoint the mean ‖e‖ over the settled window (the same "
         "fixed window for every controller; a flight that never enters the 5 cm band *did not settle* and has "
         "none), otherwise the mean ‖e‖ over the scored window. Mean over the flights with a value, with its "
-        "95 % BCa bootstrap interval from 5 flights on; failed flights are counted, not averaged. The PreGME family's tuning had to pass the extended "
-        "checker (`pregme.control.certify`) first: a restriction the peers did not have.", "",
+        "95 % BCa bootstrap interval from 5 flights on; failed flights are counted, not averaged. The shipped presets predate the two rows "
+        "(`pregme tune --row tuned|robust`, the same gate for every controller): the PreGME family's were tuned "
+        "behind the extended checker (`pregme.control.certify`), a restriction the peers did not have "
+        "(docs/fair-benchmark.md).", "",
         "| scenario | controller | mean cm [95 % CI] | failed |", "|---|---|---|---|"]
     for r in rows:
         from pregme.experiments.compare import no_value_text

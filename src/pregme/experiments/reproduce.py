@@ -466,7 +466,7 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
     """One line per controller: every registered one and any other label flown (tuned rows among
     them); what it is, where it comes from, and the paper's name where it has one."""
     from pregme.controllers.registry import CONTROLLERS
-    from pregme.experiments.tune_controller import CERTIFIED_FAMILY, tuned_controller_of
+    from pregme.experiments.tune_controller import row_of_label
 
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
     names = list(CONTROLLERS) + [lbl for lbl in labels if lbl not in CONTROLLERS]
@@ -479,14 +479,18 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
         if name in CONTROLLERS:
             spec = CONTROLLERS[name]
             lines.append(f"- **{name}** — {spec.description}.{paper} Source: {spec.reference}.{flown}")
-        elif tuned_controller_of(name) in CONTROLLERS:
-            base = tuned_controller_of(name)
-            gate = (" Its candidates had to pass the extended checker first (a restriction the peers do not "
-                    "have)." if base in CERTIFIED_FAMILY else "")
+        elif row_of_label(name) is not None and row_of_label(name)[0] in CONTROLLERS:
+            base, row = row_of_label(name)
+            gate = (" Every candidate had to pass the discrete-time loop margins (6 dB, 30°, 10 ms) before it "
+                    "flew, the same gate for every controller." if row == "robust" else
+                    " Ungated by this version's tuner (only the flights count); the shipped family presets "
+                    "predate the two rows and were tuned behind the extended checker (their provenance says so).")
+            preset = f"{base}.json" if row == "tuned" else f"{base}-robust.json"
             lines.append(f"- **{name}** — `{base}` with the parameters our tuner found (`pregme tune --controller "
-                         f"{base}`: the same CMA-ES, objective and budget for every controller, training seeds "
-                         f"from 1,000,000 up, never the evaluation seeds); ours, not the paper's.{gate} Source: "
-                         f"`presets/tuned/{base}.json` (its provenance) or `--tuned`.{flown}")
+                         f"{base} --row {row}`: the same CMA-ES, objective and budget for every controller, training "
+                         f"seeds from 1,000,000 up, never the evaluation seeds, never worse than its start); ours, "
+                         f"not the paper's.{gate} Source: `presets/tuned/{preset}` (its provenance) or "
+                         f"`--tuned`.{flown}")
         elif name in configured:
             lines.append(f"- **{name}** — `{configured[name][1]}` with options (section *Controllers with "
                          f"options*).{flown}")
