@@ -66,7 +66,10 @@ def _vehicle(name: str):
     from pregme.sim.model_builder import load_parameters
     from pregme.sim.rigid_body import vehicle_info
 
-    load_parameters(name)  # an unknown name or a bad vehicle file fails here, in one line
+    try:
+        load_parameters(name)  # an unknown name or a bad vehicle file fails here, in one line
+    except ConfigError as err:
+        raise ConfigError(f"--vehicle: {err}") from None
     return vehicle_info(name)
 
 
