@@ -208,4 +208,4 @@ def test_reproduce_carries_the_ablation_and_the_model_error_sections(tmp_path):
     # the model error: every controller, the largest size of every setting, the seed count that cannot test
     mism = json.loads((tmp_path / "mismatch" / "mismatch.json").read_text())
     assert {r["controller"] for r in mism["rows"]} == set(DEFAULT_MISMATCH)
-    assert "payload 1 kg" in plain and "with 1 seed no difference can be significant" in plain
+    assert "payload 1 kg" in plain and "n = 1: no interval or test" in plain

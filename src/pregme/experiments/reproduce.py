@@ -466,7 +466,7 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
     """One line per controller: every registered one and any other label flown (tuned rows among
     them); what it is, where it comes from, and the paper's name where it has one."""
     from pregme.controllers.registry import CONTROLLERS
-    from pregme.experiments.tune_controller import row_of_label
+    from pregme.experiments.tune_controller import CERTIFIED_FAMILY, row_of_label
 
     configured = {c[0]: c for c in extra if not isinstance(c, str)}
     names = list(CONTROLLERS) + [lbl for lbl in labels if lbl not in CONTROLLERS]
@@ -483,8 +483,10 @@ def glossary_markdown(labels: Sequence[str], extra: Sequence[Controller] = ()) -
             base, row = row_of_label(name)
             gate = (" Every candidate had to pass the discrete-time loop margins (6 dB, 30°, 10 ms) before it "
                     "flew, the same gate for every controller." if row == "robust" else
-                    " Ungated by this version's tuner (only the flights count); the shipped family presets "
-                    "predate the two rows and were tuned behind the extended checker (their provenance says so).")
+                    " Ungated by this version's tuner (only the flights count)."
+                    + (" The shipped preset predates the two rows and was tuned behind the extended checker (its "
+                       "provenance says so), a restriction the peers did not have." if base in CERTIFIED_FAMILY
+                       else ""))
             preset = f"{base}.json" if row == "tuned" else f"{base}-robust.json"
             lines.append(f"- **{name}** — `{base}` with the parameters our tuner found (`pregme tune --controller "
                          f"{base} --row {row}`: the same CMA-ES, objective and budget for every controller, training "
