@@ -18,6 +18,12 @@ main sweep's, same keys, as before); ablation 720 trials, 480 flown (240 shared:
 and own-tuned rows are the main sweep's rows); mismatch 1248 trials, 1170 flown (78 shared: the
 nominal plant). In all 2958 flights before sharing, 2640 now. With made-up flights the figures,
 tables and report took 510 s of 747 s.
+
+Real flights (``--real``, worker processes; the load of the shared machine changed between the runs,
+so compare the flight counts, not the seconds): ``--quick`` 348 flights in 99 s with ``--no-share``,
+311 in 93 s without; ``--trials 2`` 758 flights in 270 s with ``--no-share``, 684 in 146 s without.
+Both times ``table1.csv``, ``experiments.csv``, ``fair.json``, ``ablation/ablation.json`` and
+``mismatch/mismatch.json`` came out byte-identical.
 """
 
 from __future__ import annotations
