@@ -21,7 +21,7 @@ tables and report took 510 s of 747 s.
 
 Real flights (``--real``, worker processes; the load of the shared machine changed between the runs,
 so compare the flight counts, not the seconds): ``--quick`` 348 flights in 99 s with ``--no-share``,
-311 in 93 s without; ``--trials 2`` 758 flights in 270 s with ``--no-share``, 684 in 146 s without.
+311 in 93 s sharing; ``--trials 2`` 758 flights in 270 s with ``--no-share``, 684 in 146 s sharing.
 Both times ``table1.csv``, ``experiments.csv``, ``fair.json``, ``ablation/ablation.json`` and
 ``mismatch/mismatch.json`` came out byte-identical.
 """
