@@ -63,7 +63,7 @@ from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import mavlink_frames as mf
 from pregme.sim.px4_offboard import PX4_MAIN_MODE_OFFBOARD, OffboardClient
 from pregme.sim.runner import (_OBJECT_SERIES, _SERIES, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
-                               _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check)
+                               _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check, trial_start)
 from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
 from pregme.sim.sensors import Mocap
 
@@ -414,19 +414,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
 
     rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in streams[:5])
     att_noise = _Blocks(np.random.default_rng(streams[6]), 3)
-    pert = sc.perturbation
-    p0 = np.array(sc.start_p_W, dtype=float)
-    yaw0, arm_dt0, mocap_phase = sc.yaw_rad, 0.0, 0.0
-    if perturb:
-        p0 = p0 + pert.p0_sd_m * rng_init.standard_normal(3)
-        yaw0 = yaw0 + pert.yaw0_sd_rad * rng_init.standard_normal()
-        arm_dt0 = pert.arm_time_sd_s * rng_time.standard_normal()
-        if pert.mocap_phase:
-            mocap_phase = rng_time.uniform(0.0, 1.0 / cfg.mocap_rate_hz)
-    traj = sc.trajectory()
-    if duration > traj.duration_s + 1e-9 and not traj.ends_at_rest():
-        raise ConfigError(f"duration_s={duration!r} is longer than the reference of {sc.name!r} "
-                          f"({traj.duration_s:g} s), which ends moving; valid: (0, {traj.duration_s:g}] s")
+    p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
     arm_reference = ArmSchedule(sc, arm_dt0).reference
     q_arm0, _ = arm_reference(0.0)
     if sc.payload_start_p_W is not None:

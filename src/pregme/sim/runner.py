@@ -299,6 +299,27 @@ def stop_check(plant, truth, p_ref_W, t: float, lim, floor: set, vehicle_geoms: 
     return ExitStatus.OK, ""
 
 
+def trial_start(sc: Scenario, cfg: SensorConfig, duration: float, rng_init: np.random.Generator,
+                rng_time: np.random.Generator, *, perturb: bool):
+    """The start of a trial, drawn from its first two streams: start position and heading, the arm
+    profile's time offset, the mocap phase (each only when ``perturb``), and the reference, checked
+    to cover ``duration``. Every loop that flies a scenario (``run_trial``, ``px4-sim``) starts here."""
+    pert = sc.perturbation
+    p0 = np.array(sc.start_p_W, dtype=float)
+    yaw0, arm_dt0, mocap_phase = sc.yaw_rad, 0.0, 0.0
+    if perturb:
+        p0 = p0 + pert.p0_sd_m * rng_init.standard_normal(3)
+        yaw0 = yaw0 + pert.yaw0_sd_rad * rng_init.standard_normal()
+        arm_dt0 = pert.arm_time_sd_s * rng_time.standard_normal()
+        if pert.mocap_phase:
+            mocap_phase = rng_time.uniform(0.0, 1.0 / cfg.mocap_rate_hz)
+    traj = sc.trajectory()
+    if duration > traj.duration_s + 1e-9 and not traj.ends_at_rest():
+        raise ConfigError(f"duration_s={duration!r} is longer than the reference of {sc.name!r} "
+                          f"({traj.duration_s:g} s), which ends moving; valid: (0, {traj.duration_s:g}] s")
+    return p0, yaw0, arm_dt0, mocap_phase, traj
+
+
 def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: int,
               duration_s: float | None = None, vehicle: str = "paper",
               controller_options: dict | None = None, record_hz: float = 100.0,
@@ -376,22 +397,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     # Independent random streams (see the module docstring).
     ss = np.random.SeedSequence(int(seed))
     rng_init, rng_time, rng_mocap, rng_imu, rng_enc = (np.random.default_rng(s) for s in ss.spawn(5))
-    pert = sc.perturbation
-    p0 = np.array(sc.start_p_W, dtype=float)
-    yaw0 = sc.yaw_rad
-    arm_dt0 = 0.0
-    mocap_phase = 0.0
-    if perturb:
-        p0 = p0 + pert.p0_sd_m * rng_init.standard_normal(3)
-        yaw0 = yaw0 + pert.yaw0_sd_rad * rng_init.standard_normal()
-        arm_dt0 = pert.arm_time_sd_s * rng_time.standard_normal()
-        if pert.mocap_phase:
-            mocap_phase = rng_time.uniform(0.0, 1.0 / cfg.mocap_rate_hz)
-
-    traj = sc.trajectory()
-    if duration > traj.duration_s + 1e-9 and not traj.ends_at_rest():
-        raise ConfigError(f"duration_s={duration!r} is longer than the reference of {sc.name!r} "
-                          f"({traj.duration_s:g} s), which ends moving; valid: (0, {traj.duration_s:g}] s")
+    p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
     manoeuvres = list(traj.manoeuvre_start_times())
 
     arm_schedule = ArmSchedule(sc, arm_dt0)
