@@ -63,7 +63,8 @@ from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import mavlink_frames as mf
 from pregme.sim.px4_offboard import PX4_MAIN_MODE_OFFBOARD, OffboardClient
 from pregme.sim.runner import (_OBJECT_SERIES, _SERIES, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
-                               _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check, trial_start)
+                               _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check, trial_start,
+                               apply_due_events)
 from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
 from pregme.sim.sensors import Mocap
 
@@ -571,14 +572,9 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             if kt is not None and k % arm_div == 0:   # (before the trial the arm holds its first pose)
                 plant.set_arm_reference(*arm_reference(kt * dt))
             if kt is not None and events and k >= k_event:
-                while events and events[0].t_s <= kt * dt + 1e-9:
-                    ev = events.pop(0)
-                    try:
-                        plant.attach(ev.object) if ev.action == "attach" else plant.release()
-                    except ConfigError as err:
-                        status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
-                        break
-                if status is not ExitStatus.OK:
+                failed = apply_due_events(plant, events, kt * dt)
+                if failed is not None:
+                    status, message = ExitStatus.DIVERGED, failed
                     break
                 k_event = k0 + _first_step_at(events[0].t_s, kt, dt) if events else None
             nxt = [(k // s_div + 1) * s_div, (k // arm_div + 1) * arm_div, k_mocap]

@@ -299,6 +299,18 @@ def stop_check(plant, truth, p_ref_W, t: float, lim, floor: set, vehicle_geoms: 
     return ExitStatus.OK, ""
 
 
+def apply_due_events(plant, events: list, t: float) -> str | None:
+    """Carry out, and pop, the scripted events (attach/release) due at ``t`` (s); the failure message
+    of the first that cannot be carried out, else None. Every loop that flies a scenario calls it."""
+    while events and events[0].t_s <= t + 1e-9:
+        ev = events.pop(0)
+        try:
+            plant.attach(ev.object) if ev.action == "attach" else plant.release()
+        except ConfigError as err:
+            return f"{ev.action} at t={ev.t_s:g} s failed: {err}"
+    return None
+
+
 def trial_start(sc: Scenario, cfg: SensorConfig, duration: float, rng_init: np.random.Generator,
                 rng_time: np.random.Generator, *, perturb: bool):
     """The start of a trial, drawn from its first two streams: start position and heading, the arm
@@ -555,14 +567,9 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
             if k % arm_div == 0:
                 plant.set_arm_reference(*arm_reference(t_prev))
             if k >= k_event:
-                while events and events[0].t_s <= t_prev + 1e-9:
-                    ev = events.pop(0)
-                    try:
-                        plant.attach(ev.object) if ev.action == "attach" else plant.release()
-                    except ConfigError as err:
-                        status, message = ExitStatus.DIVERGED, f"{ev.action} at t={ev.t_s:g} s failed: {err}"
-                        break
-                if status is not ExitStatus.OK:
+                failed = apply_due_events(plant, events, t_prev)
+                if failed is not None:
+                    status, message = ExitStatus.DIVERGED, failed
                     break
                 k_event = _first_step_at(events[0].t_s, k, dt) if events else n_steps + 1
             # Nothing happens between here and the next boundary where something is due: advance the
