@@ -24,6 +24,7 @@ import numpy as np
 
 from pregme.errors import ConfigError
 from pregme.sim import frames
+from pregme.sim.plant import Plant
 
 _AXES = ("roll", "pitch", "yaw")
 
@@ -113,7 +114,6 @@ def _capsules(m: mujoco.MjModel, d: mujoco.MjData, geoms: list[int]) -> list[tup
 def summarize(vehicle: str = "paper", *, samples: int = 4000, seed: int = 0) -> VehicleSummary:
     """The summary of ``vehicle`` (a shipped name or a vehicle file), with ``samples`` random arm
     configurations beside the 2^n corners of the joint box for the reach and the strike check."""
-    from pregme.sim.plant import Plant
     from pregme.vehicle import rotor_wrench_matrix
 
     if isinstance(samples, bool) or not isinstance(samples, int) or not 0 <= samples <= 1_000_000:
@@ -136,7 +136,7 @@ def summarize(vehicle: str = "paper", *, samples: int = 4000, seed: int = 0) -> 
     com_B = frames.vec_mj_to_ned(com_flu)  # FLU -> FRD is the same flip as z-up -> NED
     inertia_total_flu = np.zeros((3, 3))
     for b in range(base, m.nbody):
-        if not _in_subtree(m, b, base):
+        if not Plant._in_subtree(m, b, base):
             continue
         R = R_base.T @ d.ximat[b].reshape(3, 3)
         r = to_flu(d.xipos[b])[0] - com_flu
@@ -154,14 +154,10 @@ def summarize(vehicle: str = "paper", *, samples: int = 4000, seed: int = 0) -> 
     ang = {a: authority[a] / inertia_total_B[k, k] for k, a in enumerate(_AXES)}
 
     # Arm: reach and rotor clearance over the joint box.
-    clearance = arm_rotor_clearance(m, d, plant.joint_names, float(params["rotors"]["propeller_radius_m"]),
-                                    samples=samples, seed=seed)
-    best = (clearance.clearance_m, clearance.link, clearance.rotor, clearance.joint_pos)
-    reach = clearance.reach_m
-    mount = m.body("arm_base").id
+    prop_r = float(params["rotors"]["propeller_radius_m"])
+    clearance = arm_rotor_clearance(m, d, plant.joint_names, prop_r, samples=samples, seed=seed)
     arm_geoms = _arm_capsule_geoms(m)
     rotor_sites = [m.site(f"rotor{i}").id for i in range(1, n_rot + 1)]
-    prop_r = float(params["rotors"]["propeller_radius_m"])
     qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in plant.joint_names])
 
     # Geometry for the drawing, at rest (FLU, base frame): boxes, capsules, rotor discs.
@@ -169,24 +165,25 @@ def summarize(vehicle: str = "paper", *, samples: int = 4000, seed: int = 0) -> 
     mujoco.mj_kinematics(m, d)
     boxes = []
     for g in range(m.ngeom):
-        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and _in_subtree(m, m.geom_bodyid[g], base):
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and Plant._in_subtree(m, m.geom_bodyid[g], base):
             R = R_base.T @ d.geom_xmat[g].reshape(3, 3)
             corners = np.array(list(itertools.product(*[(-s, s) for s in m.geom_size[g]])))
             boxes.append(to_flu(d.geom_xpos[g])[0] + corners @ R.T)
     caps = [(to_flu(a)[0], to_flu(b)[0], r) for a, b, r in _capsules(m, d, arm_geoms)]
     discs = [to_flu(d.site_xpos[s])[0] for s in rotor_sites]
-    d.qpos[qadr] = best[3]
+    d.qpos[qadr] = clearance.joint_pos
     mujoco.mj_kinematics(m, d)
     caps_closest = [(to_flu(a)[0], to_flu(b)[0], r) for a, b, r in _capsules(m, d, arm_geoms)]
 
-    arm_mass = float(m.body_subtreemass[mount])
     return VehicleSummary(
-        name=vehicle, mass_total_kg=total, mass_base_kg=float(m.body_mass[base]), mass_arm_kg=arm_mass,
+        name=vehicle, mass_total_kg=total, mass_base_kg=float(m.body_mass[base]),
+        mass_arm_kg=float(m.body_subtreemass[m.body("arm_base").id]),
         com_total_B=com_B, inertia_base_B=np.asarray(info.inertia_base_B), inertia_total_B=inertia_total_B,
         rotors=n_rot, thrust_max_N=info.thrust_max_N,
         thrust_to_weight=n_rot * info.thrust_max_N / weight, hover_fraction=hover / info.thrust_max_N,
-        authority_Nm=authority, authority_radps2=ang, arm_reach_m=reach,
-        clearance_m=best[0], clearance_link=best[1], clearance_rotor=best[2], clearance_joint_pos=best[3],
+        authority_Nm=authority, authority_radps2=ang, arm_reach_m=clearance.reach_m,
+        clearance_m=clearance.clearance_m, clearance_link=clearance.link, clearance_rotor=clearance.rotor,
+        clearance_joint_pos=clearance.joint_pos,
         samples=clearance.samples,
         geometry={"boxes": boxes, "capsules": caps, "capsules_closest": caps_closest, "discs": discs,
                   "propeller_radius_m": prop_r, "spin": np.asarray(info.rotor_spin)},
@@ -209,7 +206,8 @@ def _arm_capsule_geoms(m: mujoco.MjModel) -> list[int]:
     """The arm's capsules (its links) and boxes (the gripper), mount first."""
     mount = m.body("arm_base").id
     kinds = (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_BOX))
-    return [g for g in range(m.ngeom) if int(m.geom_type[g]) in kinds and _in_subtree(m, m.geom_bodyid[g], mount)]
+    return [g for g in range(m.ngeom)
+            if int(m.geom_type[g]) in kinds and Plant._in_subtree(m, int(m.geom_bodyid[g]), mount)]
 
 
 def _as_capsules(m: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -279,11 +277,3 @@ def arm_rotor_clearance(m: mujoco.MjModel, d: mujoco.MjData, joints, propeller_r
             best, where, best_q = value, w, res.x.copy()
     return ArmClearance(clearance_m=best, link=m.body(m.geom_bodyid[geoms[where[0]]]).name, rotor=where[1],
                         joint_pos=np.asarray(best_q), reach_m=reach, samples=len(configs))
-
-
-def _in_subtree(m: mujoco.MjModel, b: int, root: int) -> bool:
-    while b > 0:
-        if b == root:
-            return True
-        b = m.body_parentid[b]
-    return b == root
