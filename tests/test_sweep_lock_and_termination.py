@@ -22,6 +22,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 from sweep_kill import start_sweep, stored_records, wait_until_stored  # noqa: E402
 
 # A sweep as `pregme` runs one (pregme.cli.main: its exit status on a signal), of slow synthetic trials.
+#: Trials of the plain sweep: 0.3 s each, long enough that a starved test process still signals it
+#: midway (with 8, one run under heavy load saw the sweep end before the signal).
+N_TRIALS = 24
+
 _SWEEP = """
 import sys
 from pregme.cli import interrupted
@@ -37,13 +41,13 @@ def fly():
                      mismatch=False)
     else:
         specs = [TrialSpec(s.scenario, s.controller, s.seed, duration_s=1.0, controller_options=slow)
-                 for s in make_specs(["circle"], ["px4"], 8)]
+                 for s in make_specs(["circle"], ["px4"], N_TRIALS)]
         run_sweep(specs, out, trial_fn=synthetic_trial, backend=backend, workers=2, progress=False)
 try:
     fly()
 except KeyboardInterrupt as err:
     sys.exit(interrupted(what, err))  # as pregme.cli.main does
-"""
+""".replace("N_TRIALS", str(N_TRIALS))
 
 
 def _group_gone(pgid: int, timeout_s: float) -> bool:
@@ -102,13 +106,13 @@ def test_a_signalled_sweep_leaves_no_process_and_the_rerun_flies_only_what_was_m
     ledger.mkdir()
     code, stored = _signal_midway(out, ledger, backend, "sweep", sig)
     assert code == 128 + sig
-    assert 1 <= len(stored) < 8
+    assert 1 <= len(stored) < N_TRIALS
     flown_before = len(list(ledger.iterdir()))  # one mark per execution, the interrupted ones included
     rerun = subprocess.run([sys.executable, "-c", _SWEEP, out, ledger, "serial", "sweep"], capture_output=True,
                            timeout=120)
     assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
-    assert len(stored_records(out)) == 8
-    assert len(list(ledger.iterdir())) - flown_before == 8 - len(stored)  # only the missing ones flew
+    assert len(stored_records(out)) == N_TRIALS
+    assert len(list(ledger.iterdir())) - flown_before == N_TRIALS - len(stored)  # only the missing ones flew
 
 
 def test_sigterm_to_a_running_reproduce_takes_its_workers_along(tmp_path):
