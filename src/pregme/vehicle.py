@@ -5,7 +5,8 @@ a user from their own airframe; the controller library (``pregme.control``) and 
 adapter (``pregme.controllers``) read it. It imports nothing of the package, so every layer may use it.
 
 Frames: body FRD, relative to the base's centre of mass; SI units. Rotor order and spin directions
-are PX4's quad-X (see :mod:`pregme.controllers.base`).
+are the vehicle file's (PX4's quad-X for the shipped vehicles, see :mod:`pregme.controllers.base`);
+N rotors (4, 6 or 8) and k arm joints (0 to 8; 0: no arm).
 """
 
 from __future__ import annotations
@@ -90,16 +91,17 @@ class VehicleInfo:
         Base (quadcopter) alone, kg.
     inertia_base_B : ndarray, shape (3, 3)
         Inertia of the base about its centre of mass, FRD, kg·m². The paper's ``I``.
-    rotor_pos_B : ndarray, shape (4, 3)
-        Rotor positions relative to the base's centre of mass, FRD, m, PX4 order.
-    rotor_spin : ndarray, shape (4,)
+    rotor_pos_B : ndarray, shape (N, 3)
+        Rotor positions relative to the base's centre of mass, FRD, m, in the vehicle's rotor order.
+    rotor_spin : ndarray, shape (N,)
         +1 for CCW (seen from above), -1 for CW.
     yaw_moment_coeff_m : float
-        Rotor drag torque per unit thrust, m.
+        Rotor drag torque per unit thrust, m (a vehicle whose rotors differ: their mean; the
+        spread is the plant's, as model error).
     thrust_min_N, thrust_max_N : float
-        Per-rotor thrust limits, N.
+        Per-rotor thrust limits, N (rotors that differ: the largest minimum, the smallest maximum).
     motor_time_constant_s : float
-        First-order motor lag, s.
+        First-order motor lag, s (rotors that differ: their mean).
     gravity_mps2 : float
         Gravitational acceleration, m/s².
     arm_joint_names : tuple of str
@@ -110,6 +112,9 @@ class VehicleInfo:
         Gravitational force on base, arm and gripper, N, where it differs from
         ``mass_total_kg * gravity_mps2`` (e.g. arm links without gravity); None: equal. What a
         converged hover-thrust estimator finds.
+    rotor_axis_B : ndarray, shape (N, 3), or None
+        Unit direction of each rotor's thrust force, FRD: None for every rotor along −z_B (upright
+        rotors); a tilted rotor's thrust also pushes sideways and its drag torque acts about its axis.
     esc_omega_min_ratio : float or None
         For controllers that output a normalised motor command ``o`` in [0, 1] (PX4's mixer
         output): ``None``, rotor thrust is linear in it, ``thrust_max_N · o``; a number ``r`` in
@@ -132,12 +137,23 @@ class VehicleInfo:
     arm: ArmInfo | None = None
     weight_N: float | None = None
     esc_omega_min_ratio: float | None = None
+    rotor_axis_B: np.ndarray | None = None
+
+    @property
+    def n_rotors(self) -> int:
+        """N, the number of rotors."""
+        return int(np.asarray(self.rotor_pos_B).shape[0])
 
 
 def rotor_wrench_matrix(vehicle: VehicleInfo) -> np.ndarray:
-    """``W`` (4, 4) with ``W @ f = (τ_x, τ_y, τ_z, T)`` for rotor thrusts ``f`` (N): the body torque
-    (FRD, N·m) of thrust ``f_i`` along −z_B at ``rotor_pos_B[i]`` plus its drag torque
-    ``spin_i κ f_i`` about z_B, and the collective thrust."""
+    """``W`` (4, N) with ``W @ f = (τ_x, τ_y, τ_z, T)`` for rotor thrusts ``f`` (N): the body torque
+    (FRD, N·m) of thrust ``f_i`` along its axis ``a_i`` (−z_B when upright) at ``rotor_pos_B[i]``,
+    ``r_i × a_i f_i``, plus its drag torque ``−spin_i κ f_i a_i`` (``spin_i κ f_i`` about z_B when
+    upright), and the collective thrust along −z_B, ``−a_i,z f_i``."""
     r = np.asarray(vehicle.rotor_pos_B, dtype=float)
-    return np.vstack([-r[:, 1], r[:, 0], np.asarray(vehicle.rotor_spin, dtype=float) * vehicle.yaw_moment_coeff_m,
-                      np.ones(4)])
+    spin = np.asarray(vehicle.rotor_spin, dtype=float)
+    if vehicle.rotor_axis_B is None:
+        return np.vstack([-r[:, 1], r[:, 0], spin * vehicle.yaw_moment_coeff_m, np.ones(len(r))])
+    a = np.asarray(vehicle.rotor_axis_B, dtype=float)
+    tau = np.cross(r, a) - (spin * vehicle.yaw_moment_coeff_m)[:, None] * a
+    return np.vstack([tau.T, -a[:, 2]])

@@ -24,7 +24,16 @@ template <typename S> using Mat4 = Eigen::Matrix<S, 4, 4>;
 template <typename S> using Mat34 = Eigen::Matrix<S, 3, 4>;
 template <typename S> using Mat43 = Eigen::Matrix<S, 4, 3>;
 
-/// Number of rotors of the quad-X vehicle.
+/// Number of rotors of the quad-X vehicle (the default rotor count N of every rotor-templated type).
 inline constexpr int kNumRotors = 4;
+
+/// Rotor counts the bindings, the compiled loop and the vehicle files accept (each controller is
+/// instantiated for these N); the compiled loop's fixed arrays hold at most kMaxRotors rotors.
+inline constexpr int kMaxRotors = 8;
+
+/// Arm joints the compiled loop and the controllers' arm models hold at most (0: no arm).
+inline constexpr int kMaxArmJoints = 8;
+
+template <typename S, int N> using VecN = Eigen::Matrix<S, N, 1>;
 
 }  // namespace pregme
