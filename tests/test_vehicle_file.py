@@ -104,8 +104,47 @@ BAD = [
      r"rotors\.motor_components\[0\] = 'motor1' sits at \[1\.5, -1\.5, 0\.03\] m, outside the frame"),
     ("rotor on no component", lambda p: p["rotors"].update(motor_components=["motor1", "motor2", "motor3", "nope"]),
      r"rotors\.motor_components\[3\] = 'nope' is not a base component"),
-    ("six rotors", lambda p: p["rotors"].update(motor_components=["motor1"] * 6, spin=[1, -1] * 3),
-     r"rotors\.motor_components = .* has 6 rotors; this version flies 4-rotor layouts"),
+    ("five rotors", lambda p: p["rotors"].update(motor_components=["motor1", "motor2", "motor3", "motor4", "hub"],
+                                                 spin=[1, 1, -1, -1, 1]),
+     r"rotors\.motor_components = .* has 5 rotors; valid: 4, 6, 8"),
+    ("three rotors on one component", lambda p: p["rotors"].update(
+        motor_components=["motor1", "motor1", "motor1", "motor2", "motor3", "motor4"], spin=[1, -1, 1, 1, -1, -1]),
+     r"names 'motor1' 3 times; a component carries one rotor, or two \(a coaxial pair\)"),
+    ("a coaxial pair spinning the same way", lambda p: p["rotors"].update(
+        motor_components=["motor1", "motor1", "motor2", "motor2", "motor3", "motor3", "motor4", "motor4"],
+        spin=[1, 1, 1, -1, -1, 1, -1, 1]),
+     r"rotors\.spin\[1\] = 1 must be opposite to rotors\.spin\[0\] \(rotors 1 and 2 are a coaxial pair"),
+    ("tilt per rotor", lambda p: p["rotors"].update(tilt_rad=[0.1, -0.1]),
+     r"rotors\.tilt_rad = \[0\.1, -0\.1\] must have 4 entries \(one per rotor\)"),
+    ("tilt out of range", lambda p: p["rotors"].update(tilt_rad=[0.0, 0.0, 2.0, 0.0]),
+     r"rotors\.tilt_rad\[2\] = 2\.0 is out of range; valid: \(-1\.5708, 1\.5708\) rad"),
+    ("a per-rotor list of the wrong length", lambda p: p["rotors"].update(thrust_max_N=[41.3, 41.3, 41.3]),
+     r"rotors\.thrust_max_N = .* must have 4 entries \(one per rotor, or one number for all\)"),
+    ("a per-rotor entry out of range", lambda p: p["rotors"].update(motor_time_constant_s=[0.05, 0.05, 0.0, 0.05]),
+     r"rotors\.motor_time_constant_s\[2\] = 0\.0 is out of range; valid: \(0, 1\] s"),
+    ("per-rotor thrust limits", lambda p: p["rotors"].update(thrust_min_N=[0.0, 0.0, 0.0, 45.0]),
+     r"rotors\.thrust_min_N\[3\] = 45\.0 must be below rotors\.thrust_max_N = 41\.3"),
+    ("no independent yaw", lambda p: p["rotors"].update(spin=[1, 1, 1, 1]),
+     r"cannot make roll, pitch, yaw and thrust independently: yaw torque - 0\.025 thrust is zero"),
+    ("too weak to lift", lambda p: p["rotors"].update(thrust_max_N=15.0),
+     r"rotors\.thrust_max_N = 15\.0 lifts 60\.0 N with every rotor at its maximum; the vehicle weighs 77\.8 N"),
+    ("centre of mass outside the rotors", lambda p: (p["rotors"].update(thrust_max_N=200.0),
+                                                    p["base"]["components"][1].update(mass=20.0, pos=[0.6, 0, 0.065])),
+     r"cannot hover: no rotor thrusts within their limits give zero torque and the weight"),
+    ("too many joints", lambda p: p["arm"]["links"].extend(
+        [dict(p["arm"]["links"][-1], name=f"x{i}", joint=f"jx{i}") for i in range(3)]),
+     r"arm\.links = .* has 9 joints; valid: 1 to 8 \(no \[arm\] at all for none\)"),
+    ("a servo gain without an arm", lambda p: (p.pop("arm"), p.pop("gripper"), p["base"].pop("arm_mount_pos"),
+                                               p["base"].pop("arm_mount_rpy")),
+     r"arm_pid = '\{\.\.\.\}' is given without an \[arm\]"),
+    ("an arm without servo gains", lambda p: p.pop("arm_pid"),
+     r"arm_pid is missing \(a vehicle with an arm needs it"),
+    ("an arm without a mount", lambda p: p["base"].pop("arm_mount_rpy"),
+     r"base\.arm_mount_rpy is missing \(a vehicle with an arm needs it"),
+    ("a grasp site twice", lambda p: p["arm"].update(grasp_site_pos=[0.0, 0.0, 0.1]),
+     r"arm\.grasp_site_pos = \[0\.0, 0\.0, 0\.1\] is given beside a \[gripper\] block"),
+    ("a grasp site name without an arm file", lambda p: p["arm"].update(grasp_site="tool"),
+     r"arm\.grasp_site = 'tool' names a site of an arm file"),
     ("spin not +-1", lambda p: p["rotors"].update(spin=[1, 1, -1, 0]), r"rotors\.spin\[3\] = 0 must be \+1 or -1"),
     ("one gain per joint", lambda p: p["arm_pid"].update(kp=[1.0, 2.0]),
      r"arm_pid\.kp = \[1\.0, 2\.0\] must have 6 entries \(one per arm joint\)"),
@@ -265,3 +304,72 @@ def test_an_arm_from_mjcf_equals_the_same_arm_from_urdf(tmp_path):
             if key in ta:
                 # to_xml prints about 7 significant digits: the two agree to that, not to the bit
                 np.testing.assert_allclose(tb[key], ta[key], rtol=1e-5, atol=1e-9, err_msg=key)
+
+
+# ---- Layouts and arms the contract allows (N = 4, 6, 8; coaxial; tilted; k = 0..8) -----------
+
+def _layout(n_arms: int, *, coax: bool = False, tilt: float | None = None, radius: float = 0.45) -> dict:
+    """The paper vehicle with its base rebuilt as a hub and ``n_arms`` booms with a motor each
+    (PX4-like alternating spins; ``coax``: two rotors per motor, opposite spins)."""
+    import math
+
+    p = _shipped("paper")
+    comps = [c for c in p["base"]["components"] if not c["name"].startswith(("motor", "boom"))]
+    motors, spin = [], []
+    for i in range(n_arms):
+        a = math.pi / n_arms + 2 * math.pi * i / n_arms
+        c, s = math.cos(a), math.sin(a)
+        comps.append({"name": f"m{i}", "mass": 0.28, "size": [0.07, 0.07, 0.06], "pos": [radius * c, radius * s, 0.03]})
+        comps.append({"name": f"b{i}", "mass": 0.09, "size": [radius, 0.03, 0.03],
+                      "pos": [radius / 2 * c, radius / 2 * s, 0.0], "yaw": a})
+        motors += [f"m{i}", f"m{i}"] if coax else [f"m{i}"]
+        spin += [1, -1] if coax else [1 if i % 2 == 0 else -1]
+    p["base"]["components"] = comps
+    p["rotors"].update(motor_components=motors, spin=spin)
+    if tilt is not None:
+        p["rotors"]["tilt_rad"] = [tilt * (1 if i % 2 == 0 else -1) for i in range(len(motors))]
+    return p
+
+
+def _no_arm(p: dict) -> dict:
+    for key in ("arm", "arm_pid", "gripper"):
+        p.pop(key)
+    p["base"].pop("arm_mount_pos"), p["base"].pop("arm_mount_rpy")
+    return p
+
+
+LAYOUTS = {
+    "quad-x without an arm": lambda: _no_arm(_shipped("paper")),
+    "hexa": lambda: _layout(6),
+    "tilted hexa": lambda: _layout(6, tilt=0.35),
+    "octo": lambda: _layout(8),
+    "coaxial octo (X8)": lambda: _layout(4, coax=True),
+    "per-rotor numbers": lambda: _shipped("paper") | {"rotors": dict(
+        _shipped("paper")["rotors"], thrust_max_N=[41.3, 40.0, 41.3, 42.0], motor_time_constant_s=[0.05, 0.05, 0.06, 0.05])},
+    "a 3-joint arm": lambda: _shipped("paper") | {
+        "arm": dict(_shipped("paper")["arm"], links=_shipped("paper")["arm"]["links"][:3],
+                    drive={k: v[:3] for k, v in _shipped("paper")["arm"]["drive"].items()}),
+        "arm_pid": {k: v[:3] for k, v in _shipped("paper")["arm_pid"].items()}},
+}
+
+
+@pytest.mark.parametrize("name", LAYOUTS)
+def test_the_layouts_and_arms_of_the_contract_pass_the_checks(name):
+    vehicle_file.validate(LAYOUTS[name](), where=name)
+
+
+def test_the_checks_wrench_matrix_is_the_controllers_on_a_tilted_hexa():
+    # vehicle_file's own wrench matrix (for the allocation checks) against pregme.vehicle's formula
+    # with the same rotor positions and axes, and the tilt's sideways thrust cancelling at hover.
+    from pregme.vehicle import VehicleInfo, rotor_wrench_matrix
+
+    p = _layout(6, tilt=0.35)
+    r, a = vehicle_file.rotor_geometry_B(p)
+    np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(a[:, 2], -np.cos(0.35), rtol=1e-12)          # FRD: thrust up is -z
+    np.testing.assert_allclose(np.einsum("ij,ij->i", a[:, :2], r[:, :2]), 0.0, atol=1e-12)  # tilt about the radial line
+    info = VehicleInfo(mass_total_kg=1.0, mass_base_kg=1.0, inertia_base_B=np.eye(3), rotor_pos_B=r,
+                       rotor_spin=np.array(p["rotors"]["spin"]), yaw_moment_coeff_m=0.025, thrust_min_N=0.0,
+                       thrust_max_N=41.3, motor_time_constant_s=0.05, rotor_axis_B=a)
+    np.testing.assert_allclose(vehicle_file.wrench_matrix_B(p), rotor_wrench_matrix(info), atol=1e-15)
+    assert abs((a.T @ np.ones(6))[0]) < 1e-12 and abs((a.T @ np.ones(6))[1]) < 1e-12

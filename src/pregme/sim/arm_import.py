@@ -8,13 +8,21 @@ compiled chain in the vehicle table's terms:
 * every other body is one link moved by one revolute (hinge) joint at its origin, parent first, a
   serial chain; its pose in the parent, axis, limits, mass, centre of mass and full inertia tensor
   (``cad_mass = mass``) come from the compiled model;
+* bodies without a joint after the last joint (a URDF tool or flange link on a fixed joint, an
+  MJCF tool body) are rigidly part of the last link: their mass and inertia are added to it;
+* the optional grasp site (``arm.grasp_site`` in the vehicle file) names an MJCF site or a body
+  (a URDF link) on the last link or its tool bodies: its position in the last link's frame becomes
+  ``arm.grasp_site_pos``;
 * each link's capsule (collision, drawing, the strike check) runs from its origin to the next
-  link's origin (the last link: to twice its centre of mass, or along its axis when the centre of
-  mass sits on the origin), with the radius of the body's largest primitive geom, or
+  link's origin (the last link: to the grasp site or the farthest tool body when there is one,
+  else to twice its centre of mass, or along its axis when the centre of mass sits on the origin),
+  with the radius of the body's largest primitive geom (its tool bodies' included), or
   ``arm.link_radius_m`` from the vehicle file when the body has none.
 
-A file that is not such a chain (a branch, a body without a joint below the root, a slide or ball
-joint, a joint off its body's origin, a joint without limits) is refused with the body named.
+The root body's own pose in the file is not used: the mount pose is the vehicle file's
+``base.arm_mount_pos``/``arm_mount_rpy``. A file that is not such a chain (a branch, a body without
+a joint between jointed ones, a slide or ball joint, a joint off its body's origin, a joint
+without limits) is refused with the body named.
 """
 
 from __future__ import annotations
@@ -74,15 +82,37 @@ def _inertial(m, b: int) -> dict:
                             float(I[1, 2])]}
 
 
-def import_arm(path: str | Path, *, link_radius_m: float | None = None, where: str = "") -> dict:
-    """``{"base_link": {...}, "links": [...]}`` of the arm in ``path`` (``.urdf`` or MJCF ``.xml``).
+def _tensor(v) -> np.ndarray:
+    ixx, iyy, izz, ixy, ixz, iyz = v
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
+def _merge_rigid(link: dict, parts: list[tuple[float, np.ndarray, np.ndarray]]) -> dict:
+    """``link``'s inertial with rigidly attached parts (mass, CoM and inertia about it, all in the
+    link's frame) added: the combined CoM and, by the parallel-axis theorem, the combined tensor."""
+    items = [(link["mass"], np.asarray(link["com"], dtype=float), _tensor(link["cad_inertia"]))] + parts
+    mass = sum(p[0] for p in items)
+    com = sum(p[0] * p[1] for p in items) / mass
+    I = np.zeros((3, 3))
+    for mi, ci, Ii in items:
+        r = ci - com
+        I += Ii + mi * (r @ r * np.eye(3) - np.outer(r, r))
+    return dict(link, mass=float(mass), cad_mass=float(mass), com=com.tolist(),
+                cad_inertia=[float(I[0, 0]), float(I[1, 1]), float(I[2, 2]), float(I[0, 1]), float(I[0, 2]),
+                             float(I[1, 2])])
+
+
+def import_arm(path: str | Path, *, link_radius_m: float | None = None, grasp_site: str | None = None,
+               where: str = "") -> dict:
+    """``{"base_link": {...}, "links": [...]}`` of the arm in ``path`` (``.urdf`` or MJCF ``.xml``),
+    with ``"grasp_site_pos"`` (last link's frame, m) when ``grasp_site`` names a site or body.
 
     Raises
     ------
     ConfigError
         If the file is missing or MuJoCo cannot compile it, or it is not a serial chain of limited
         revolute joints (the message names the body), or a body has no primitive geom and no
-        ``link_radius_m`` is given.
+        ``link_radius_m`` is given, or ``grasp_site`` is not on the last link or its tool bodies.
     """
     import mujoco
 
@@ -117,6 +147,9 @@ def import_arm(path: str | Path, *, link_radius_m: float | None = None, where: s
     root = chain[0]
     if m.body_jntnum[root] != 0:
         raise ConfigError(f"{where}: the arm's base link {m.body(root).name!r} has a joint; it is bolted to the mount")
+    jointed = [k for k, b in enumerate(chain) if m.body_jntnum[b] > 0]
+    last = jointed[-1] if jointed else 0
+    chain, tools = chain[:last + 1], chain[last + 1:]  # tool bodies: rigidly on the last link
     links = []
     for k, b in enumerate(chain[1:], start=1):
         name = m.body(b).name
@@ -137,18 +170,60 @@ def import_arm(path: str | Path, *, link_radius_m: float | None = None, where: s
                       "range": [float(v) for v in m.jnt_range[j]], **_inertial(m, b)})
     base = _inertial(m, root)
     tables = [base, *links]
+    # Tool bodies in the last link's frame: pose (p, R) of each, composed down the chain.
+    tool_pose, p_acc, R_acc = {}, np.zeros(3), np.eye(3)
+    for b in tools:
+        p_acc, R_acc = p_acc + R_acc @ m.body_pos[b], R_acc @ _quat_to_mat(m.body_quat[b])
+        tool_pose[b] = (p_acc.copy(), R_acc.copy())
+    if tools:
+        parts = []
+        for b, (pb, Rb) in tool_pose.items():
+            if m.body_mass[b] > 0.0:
+                Ri = Rb @ _quat_to_mat(m.body_iquat[b])
+                parts.append((float(m.body_mass[b]), pb + Rb @ m.body_ipos[b], Ri @ np.diag(m.body_inertia[b]) @ Ri.T))
+        tables[-1].update(_merge_rigid(tables[-1], parts))
+    grasp = None
+    if grasp_site is not None:
+        grasp = _grasp_site_pos(m, chain[-1], tool_pose, grasp_site, where=where)
     for i, (t, b) in enumerate(zip(tables, chain)):
-        r = _radius(m, b)
-        if r is None:
+        radii = [r for r in [_radius(m, b)] + ([_radius(m, tb) for tb in tools] if i == len(chain) - 1 else [])
+                 if r is not None]
+        if not radii:
             if link_radius_m is None:
                 raise ConfigError(f"{where}: arm body {m.body(b).name!r} has no primitive geom to size its "
                                   "capsule; set arm.link_radius_m")
-            r = link_radius_m
+            radii = [link_radius_m]
+        r = max(radii)
         t["capsule_radius"] = r
         if i + 1 < len(chain):
             t["capsule_to"] = [float(v) for v in m.body_pos[chain[i + 1]]]
+        elif grasp is not None or tools:
+            ends = ([np.asarray(grasp)] if grasp is not None else []) + [pb for pb, _ in tool_pose.values()]
+            t["capsule_to"] = [float(v) for v in max(ends, key=np.linalg.norm)]
         else:
             com = np.asarray(t["com"])
             axis = np.asarray(links[-1]["axis"]) if links else np.array([0.0, 0.0, 1.0])
             t["capsule_to"] = (2.0 * com if np.linalg.norm(com) > 1e-6 else 2.0 * r * axis).tolist()
-    return {"base_link": base, "links": links}
+    out = {"base_link": base, "links": links}
+    if grasp is not None:
+        out["grasp_site_pos"] = [float(v) for v in grasp]
+    return out
+
+
+def _grasp_site_pos(m, last: int, tool_pose: dict, name: str, *, where: str) -> np.ndarray:
+    """The named site's (or body's) position in the last link's frame, m."""
+    poses = {last: (np.zeros(3), np.eye(3)), **tool_pose}
+    for s in range(m.nsite):
+        if m.site(s).name == name:
+            b = int(m.site_bodyid[s])
+            if b not in poses:
+                break
+            pb, Rb = poses[b]
+            return pb + Rb @ m.site_pos[s]
+    for b, (pb, _) in poses.items():
+        if m.body(b).name == name:
+            return pb
+    valid = sorted({m.site(s).name for s in range(m.nsite) if int(m.site_bodyid[s]) in poses and m.site(s).name}
+                   | {m.body(b).name for b in poses})
+    raise ConfigError(f"{where}: arm.grasp_site = {name!r} is not a site or link on the arm's last link or its "
+                      f"tool; valid: {valid}")

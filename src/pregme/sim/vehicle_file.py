@@ -24,6 +24,7 @@ import numpy as np
 from pregme.errors import ConfigError
 
 _TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
 _INF = math.inf
 
 
@@ -32,7 +33,8 @@ class Key:
     """One key: its kind, unit, valid range (per element for lists) and whether it may be left out.
 
     kind: ``float``, ``bool``, ``str``, ``vec2``, ``vec3``, ``vec6`` (fixed-length float
-    lists), ``floats`` (one float per arm joint), ``strs``/``ints`` (one per rotor).
+    lists), ``floats`` (one float per arm joint), ``strs``/``ints``/``rotor_floats`` (one per
+    rotor), ``per_rotor`` (one float for every rotor, or a list of one per rotor).
     ``lo``/``hi`` bound the value; ``lo_open``/``hi_open`` exclude the bound itself.
     """
 
@@ -80,19 +82,27 @@ _INERTIAL = {  # an arm link's mass properties and its capsule (collision, drawi
 SCHEMA: dict = {
     "base": {
         "components": [_BOX],
-        "arm_mount_pos": Key("vec3", "m", -2.0, 2.0, "the arm's base plate, relative to the hub centre"),
-        "arm_mount_rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "its orientation, roll-pitch-yaw about fixed x, y, z"),
+        "arm_mount_pos": Key("vec3", "m", -2.0, 2.0, "the arm's base plate, relative to the hub centre (with an "
+                             "arm)", required=False),
+        "arm_mount_rpy": Key("vec3", "rad", -_TWO_PI, _TWO_PI, "its orientation, roll-pitch-yaw about fixed x, y, z "
+                             "(with an arm)", required=False),
     },
     "rotors": {
-        "motor_components": Key("strs", "", doc="the base component each rotor sits on, in the controllers' rotor order"),
+        "motor_components": Key("strs", "", doc="the base component each rotor sits on, in the controllers' rotor "
+                                "order (4, 6 or 8 rotors; a component named twice carries a coaxial pair)"),
         "spin": Key("ints", "", -1, 1, "+1 counter-clockwise seen from above, -1 clockwise"),
+        "tilt_rad": Key("rotor_floats", "rad", -_HALF_PI, _HALF_PI, "the thrust axis turned by this angle about "
+                        "the outward radial line from the base centre through the rotor (right-hand rule; 0 = "
+                        "upright)", required=False, lo_open=True, hi_open=True),
         "thrust_site_height": Key("float", "m", 0.0, 0.5, "the rotor plane above the motor box centre"),
         "propeller_radius_m": _pos("m", 1.0, "the rotor disc (drawing, the arm's strike check)"),
-        "thrust_max_N": _pos("N", 1000.0, "per rotor"),
-        "thrust_min_N": Key("float", "N", 0.0, 1000.0, "per rotor; below thrust_max_N"),
-        "yaw_moment_coeff_m": _pos("m", 0.2, "drag torque per unit thrust"),
-        "motor_time_constant_s": _pos("s", 1.0, "first-order lag of the thrust (spinning up)"),
-        "motor_time_constant_down_s": _pos("s", 1.0, "spinning down, when it differs", required=False),
+        "thrust_max_N": Key("per_rotor", "N", 0.0, 1000.0, "per rotor", lo_open=True),
+        "thrust_min_N": Key("per_rotor", "N", 0.0, 1000.0, "per rotor; below thrust_max_N"),
+        "yaw_moment_coeff_m": Key("per_rotor", "m", 0.0, 0.2, "drag torque per unit thrust", lo_open=True),
+        "motor_time_constant_s": Key("per_rotor", "s", 0.0, 1.0, "first-order lag of the thrust (spinning up)",
+                                     lo_open=True),
+        "motor_time_constant_down_s": Key("per_rotor", "s", 0.0, 1.0, "spinning down, when it differs",
+                                          required=False, lo_open=True),
         "esc_omega_min_ratio": Key("float", "", 0.0, 1.0, "the ESC's idle speed / its top speed "
                                    "(a normalised output o gives thrust_max (r + (1 - r) o)^2)",
                                    required=False, hi_open=True),
@@ -103,6 +113,10 @@ SCHEMA: dict = {
         "mjcf": Key("str", "", doc="the arm from an MJCF file, likewise", required=False),
         "link_radius_m": _pos("m", 0.5, "capsule radius of an imported link that has no primitive geom",
                               required=False),
+        "grasp_site": Key("str", "", doc="a site (MJCF) or a link fixed to the last link (URDF) of the arm file where "
+                          "a grasped object is held (instead of a [gripper] block)", required=False),
+        "grasp_site_pos": Key("vec3", "m", -1.0, 1.0, "where a grasped object is held, last link's frame (without a "
+                              "[gripper] block; set by arm.grasp_site for an imported arm)", required=False),
         "gravity": Key("bool", "", doc="false: the arm links feel no gravity (as the q940 Gazebo model)", required=False),
         "base_link": dict(_INERTIAL),
         "links": [dict(_INERTIAL, **{
@@ -168,12 +182,13 @@ SCHEMA: dict = {
     },
 }
 
-#: Rotor counts the simulator flies today. The allocation (cpp/include/pregme/allocation.hpp) takes
-#: any N >= 4; the model builder, the controllers and the compiled loop are still quad-only.
-FLOWN_ROTOR_COUNTS = (4,)
-#: Arm joint counts the simulator flies today (the plant, the scenarios' arm profiles and the
-#: compiled loop are written for six).
-FLOWN_ARM_JOINTS = (6,)
+#: Tables that may be left out: a vehicle without an arm has none of ``arm``, ``arm_pid``,
+#: ``gripper``; one without ``payloads`` or ``cart`` does not fly the scenarios that need them.
+OPTIONAL_TABLES = ("arm", "arm_pid", "gripper", "payloads", "payloads.shaker", "payloads.staff", "cart")
+#: Rotor counts (the controllers' allocation and the compiled loop: kMaxRotors = 8).
+ROTOR_COUNTS = (4, 6, 8)
+#: The most arm joints (kMaxArmJoints); 0 is a vehicle without an arm.
+MAX_ARM_JOINTS = 8
 _ROTOR_ON_FRAME_TOL_M = 0.01
 
 
@@ -194,6 +209,8 @@ def _check_number(where: str, name: str, x, key: Key):
 
 def _check_value(where: str, name: str, value, key: Key, *, n_joints: int, n_rotors: int):
     kind = key.kind
+    if kind == "per_rotor" and not isinstance(value, list):
+        kind = "float"
     if kind == "str":
         if not isinstance(value, str) or not value:
             _fail(where, name, value, "must be a non-empty string")
@@ -203,11 +220,13 @@ def _check_value(where: str, name: str, value, key: Key, *, n_joints: int, n_rot
     elif kind == "float":
         _check_number(where, name, value, key)
     else:
-        length = {"vec2": 2, "vec3": 3, "vec6": 6, "floats": n_joints, "strs": None, "ints": n_rotors}[kind]
+        length = {"vec2": 2, "vec3": 3, "vec6": 6, "floats": n_joints, "strs": None, "ints": n_rotors,
+                  "rotor_floats": n_rotors, "per_rotor": n_rotors}[kind]
         if not isinstance(value, list):
             _fail(where, name, value, "must be a list")
         if length is not None and len(value) != length:
-            what = {"floats": "one per arm joint", "ints": "one per rotor"}.get(kind, "elements")
+            what = {"floats": "one per arm joint", "ints": "one per rotor", "rotor_floats": "one per rotor",
+                    "per_rotor": "one per rotor, or one number for all"}.get(kind, "elements")
             _fail(where, name, value, f"must have {length} entries ({what})")
         for i, x in enumerate(value):
             if kind == "strs":
@@ -222,14 +241,14 @@ def _check_value(where: str, name: str, value, key: Key, *, n_joints: int, n_rot
 
 def _walk(where: str, path: str, table, schema: dict, *, n_joints: int, n_rotors: int):
     if not isinstance(table, dict):
-        _fail(where, path or "the file", table, "must be a table")
+        _fail(where, path.rstrip(".") or "the file", table, "must be a table")
     for k in table:
         if k not in schema:
             _fail(where, f"{path}{k}", table[k], f"is not a known key here; valid: {sorted(schema)}")
     for k, sub in schema.items():
         name = f"{path}{k}"
         if k not in table:
-            if isinstance(sub, Key) and not sub.required:
+            if (isinstance(sub, Key) and not sub.required) or name in OPTIONAL_TABLES:
                 continue
             raise ConfigError(f"{where}: {name} is missing (docs/vehicles.md lists every key)")
         value = table[k]
@@ -242,6 +261,13 @@ def _walk(where: str, path: str, table, schema: dict, *, n_joints: int, n_rotors
                 _walk(where, f"{name}[{i}].", item, sub[0], n_joints=n_joints, n_rotors=n_rotors)
         else:
             _walk(where, f"{name}.", value, sub, n_joints=n_joints, n_rotors=n_rotors)
+
+
+def per_rotor(rotors: dict, key: str, n: int | None = None) -> np.ndarray:
+    """``rotors[key]`` as one value per rotor, (N,): a scalar repeated, or the list as given."""
+    n = len(rotors["motor_components"]) if n is None else n
+    v = rotors[key]
+    return np.asarray(v, dtype=float) if isinstance(v, list) else np.full(n, float(v))
 
 
 def link_inertia_tensor(link: dict) -> np.ndarray:
@@ -283,35 +309,151 @@ def _boxes_touch_xy(a: dict, b: dict, tol: float) -> bool:
     return True
 
 
-def _check_cross_keys(where: str, params: dict):
-    comps = params["base"]["components"]
+def _unique_names(where: str, table: str, comps: list[dict]):
     names = [c["name"] for c in comps]
     for i, n in enumerate(names):
         if names.index(n) != i:
-            _fail(where, f"base.components[{i}].name", n, "is used twice")
+            _fail(where, f"{table}[{i}].name", n, "is used twice")
+
+
+def _check_rotors(where: str, params: dict):
+    comps = params["base"]["components"]
+    names = [c["name"] for c in comps]
     rot = params["rotors"]
     motors = rot["motor_components"]
-    if len(motors) not in FLOWN_ROTOR_COUNTS:
+    if len(motors) not in ROTOR_COUNTS:
         _fail(where, "rotors.motor_components", motors,
-              f"has {len(motors)} rotors; this version flies {', '.join(map(str, FLOWN_ROTOR_COUNTS))}-rotor "
-              "layouts (the N-rotor allocation exists; the model builder and controllers follow)")
-    if len(set(motors)) != len(motors):
-        _fail(where, "rotors.motor_components", motors, "names a component twice")
-    frame = [c for c in comps if c["name"] not in motors]
+              f"has {len(motors)} rotors; valid: {', '.join(map(str, ROTOR_COUNTS))}")
     for i, m in enumerate(motors):
         if m not in names:
             _fail(where, f"rotors.motor_components[{i}]", m, f"is not a base component; valid: {names}")
+        first = motors.index(m)
+        if first != i:  # a coaxial pair: two rotors on one motor component, spinning opposite ways
+            if motors.count(m) > 2:
+                _fail(where, "rotors.motor_components", motors, f"names {m!r} {motors.count(m)} times; a component "
+                      "carries one rotor, or two (a coaxial pair)")
+            if rot["spin"][first] == rot["spin"][i]:
+                _fail(where, f"rotors.spin[{i}]", rot["spin"][i], f"must be opposite to rotors.spin[{first}] (rotors "
+                      f"{first + 1} and {i + 1} are a coaxial pair on {m!r})")
+    frame = [c for c in comps if c["name"] not in motors]
+    for i, m in enumerate(motors):
         motor = comps[names.index(m)]
         if not any(_boxes_touch_xy(motor, f, _ROTOR_ON_FRAME_TOL_M) for f in frame):
             _fail(where, f"rotors.motor_components[{i}]", m,
                   f"sits at {motor['pos']} m, outside the frame: its box touches no other base component")
-    if not rot["thrust_min_N"] < rot["thrust_max_N"]:
-        _fail(where, "rotors.thrust_min_N", rot["thrust_min_N"],
-              f"must be below rotors.thrust_max_N = {rot['thrust_max_N']!r}")
+    lo, hi = per_rotor(rot, "thrust_min_N"), per_rotor(rot, "thrust_max_N")
+    for i in range(len(motors)):
+        if not lo[i] < hi[i]:
+            idx = f"[{i}]" if isinstance(rot["thrust_min_N"], list) else ""
+            _fail(where, f"rotors.thrust_min_N{idx}", float(lo[i]), f"must be below rotors.thrust_max_N = {float(hi[i])!r}")
+    _check_allocation(where, params)
+
+
+def rotor_geometry_B(params: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor positions (N, 3; FRD, m, from the base's centre of mass) and unit thrust directions
+    (N, 3; FRD, −z_B when upright) from the table, for the checks here (the simulator reads them
+    from the built model)."""
+    comps = params["base"]["components"]
+    rot = params["rotors"]
+    mass = np.array([c["mass"] for c in comps], dtype=float)
+    com = mass @ np.array([c["pos"] for c in comps], dtype=float) / mass.sum()
+    by_name = {c["name"]: c for c in comps}
+    pos = np.array([by_name[m]["pos"] for m in rot["motor_components"]], dtype=float)
+    tilt = np.asarray(rot.get("tilt_rad", [0.0] * len(pos)), dtype=float)
+    radial = pos[:, :2] / np.maximum(np.linalg.norm(pos[:, :2], axis=1, keepdims=True), 1e-12)
+    # +z turned by tilt about the outward radial line u: cos(t) z + sin(t) (u x z), FLU
+    axis_flu = np.column_stack([np.sin(tilt) * radial[:, 1], -np.sin(tilt) * radial[:, 0], np.cos(tilt)])
+    r_flu = pos - com + np.array([0.0, 0.0, rot["thrust_site_height"]])
+    flip = np.array([1.0, -1.0, -1.0])  # FLU -> FRD
+    return r_flu * flip, -axis_flu * np.array([-1.0, 1.0, 1.0])
+
+
+def wrench_matrix_B(params: dict) -> np.ndarray:
+    """(4, N): rows roll, pitch, yaw torque (FRD, N m) and collective thrust (N) per newton of each
+    rotor's thrust (the formula of :func:`pregme.vehicle.rotor_wrench_matrix`, per-rotor κ)."""
+    r, a = rotor_geometry_B(params)
+    rot = params["rotors"]
+    kappa = per_rotor(rot, "yaw_moment_coeff_m")
+    spin = np.asarray(rot["spin"], dtype=float)
+    tau = np.cross(r, a) - (spin * kappa)[:, None] * a
+    return np.vstack([tau.T, -a[:, 2]])
+
+
+def table_mass_kg(params: dict) -> float:
+    """Base, arm and gripper mass from the table, kg."""
+    total = sum(c["mass"] for c in params["base"]["components"])
+    arm = params.get("arm")
+    if arm is not None and "links" in arm:
+        total += arm["base_link"]["mass"] + sum(link["mass"] for link in arm["links"])
+    if "gripper" in params:
+        total += sum(c["mass"] for c in params["gripper"]["components"])
+    return float(total)
+
+
+_AXIS_WORDS = ("roll torque", "pitch torque", "yaw torque", "thrust")
+
+
+def _check_allocation(where: str, params: dict):
+    """The rotors make roll, pitch, yaw and thrust independently, and can hover the vehicle."""
+    W = wrench_matrix_B(params)
+    motors = params["rotors"]["motor_components"]
+    scale = np.array([1.0, 1.0, 1.0, 0.1])  # torques (N m per N) and thrust on comparable scales
+    U, sv, _ = np.linalg.svd(W * scale[:, None])
+    if sv[-1] < 1e-6 * sv[0]:
+        u = U[:, -1] * scale  # u @ (W f) = 0 for every f: this combination never changes
+        u = u / u[np.argmax(np.abs(u))]
+        terms = " ".join(f"{'+' if c > 0 else '-'} {'' if abs(abs(c) - 1) < 1e-9 else f'{abs(c):.3g} '}{w}"
+                         for c, w in zip(u, _AXIS_WORDS) if abs(c) > 1e-6).lstrip("+ ")
+        _fail(where, "rotors.motor_components", motors,
+              f"cannot make roll, pitch, yaw and thrust independently: {terms} is zero for every set of rotor "
+              f"thrusts (check rotors.spin and the rotor positions)")
+    rot = params["rotors"]
+    lo, hi = per_rotor(rot, "thrust_min_N"), per_rotor(rot, "thrust_max_N")
+    weight = table_mass_kg(params) * params["scene"]["gravity_mps2"]
+    lift = float(W[3] @ hi)
+    if lift <= weight:
+        _fail(where, "rotors.thrust_max_N", rot["thrust_max_N"],
+              f"lifts {lift:.1f} N with every rotor at its maximum; the vehicle weighs {weight:.1f} N")
+    target = np.array([0.0, 0.0, 0.0, weight])
+    f = np.linalg.pinv(W) @ target
+    if np.all(f >= lo - 1e-9) and np.all(f <= hi + 1e-9):
+        return
+    from scipy.optimize import linprog
+
+    res = linprog(np.zeros(len(lo)), A_eq=W, b_eq=target, bounds=list(zip(lo, hi)), method="highs")
+    if res.status != 0:
+        _fail(where, "rotors.motor_components", motors,
+              f"cannot hover: no rotor thrusts within their limits give zero torque and the weight {weight:.1f} N "
+              "(the rotors sit too far to one side of the centre of mass)")
+
+
+def _check_arm_presence(where: str, params: dict):
+    """Which arm tables come together, and how many joints (before the key-by-key walk, whose
+    per-joint lists take their length from it)."""
+    has_arm = isinstance(params.get("arm"), dict)
+    for table in ("arm_pid", "gripper"):
+        if table in params and not has_arm:
+            _fail(where, table, "{...}", "is given without an [arm]")
+    base = params.get("base") if isinstance(params.get("base"), dict) else {}
+    if not has_arm:
+        for key in ("arm_mount_pos", "arm_mount_rpy"):
+            if key in base:
+                _fail(where, f"base.{key}", base[key], "is given without an [arm]")
+        return
+    for key in ("base.arm_mount_pos", "base.arm_mount_rpy", "arm_pid"):
+        table, _, sub = key.partition(".")
+        if (sub and sub not in base) or (not sub and table not in params):
+            raise ConfigError(f"{where}: {key} is missing (a vehicle with an arm needs it; docs/vehicles.md)")
+    links = params["arm"].get("links")
+    if isinstance(links, list) and len(links) > MAX_ARM_JOINTS:
+        _fail(where, "arm.links", [link.get("name") if isinstance(link, dict) else link for link in links],
+              f"has {len(links)} joints; valid: 1 to {MAX_ARM_JOINTS} (no [arm] at all for none)")
+
+
+def _check_arm(where: str, params: dict):
+    if "arm" not in params:
+        return
     arm = params["arm"]
-    if len(arm["links"]) not in FLOWN_ARM_JOINTS:
-        _fail(where, "arm.links", [link["name"] for link in arm["links"]],
-              f"has {len(arm['links'])} joints; this version flies {', '.join(map(str, FLOWN_ARM_JOINTS))}-joint arms")
     _check_inertia(where, "arm.base_link", arm["base_link"])
     seen_names, seen_joints = set(), set()
     for i, link in enumerate(arm["links"]):
@@ -325,10 +467,17 @@ def _check_cross_keys(where: str, params: dict):
             if link[key] in seen:
                 _fail(where, f"arm.links[{i}].{key}", link[key], "is used twice")
             seen.add(link[key])
-    grip = [c["name"] for c in params["gripper"]["components"]]
-    for i, n in enumerate(grip):
-        if grip.index(n) != i:
-            _fail(where, f"gripper.components[{i}].name", n, "is used twice")
+    if "gripper" in params:
+        _unique_names(where, "gripper.components", params["gripper"]["components"])
+        if "grasp_site_pos" in arm:
+            _fail(where, "arm.grasp_site_pos", arm["grasp_site_pos"], "is given beside a [gripper] block, which has "
+                  "its own gripper.grasp_site_pos; give the grasp site once")
+
+
+def _check_cross_keys(where: str, params: dict):
+    _unique_names(where, "base.components", params["base"]["components"])
+    _check_arm(where, params)
+    _check_rotors(where, params)
 
 
 def validate(params: dict, *, where: str) -> None:
@@ -341,11 +490,14 @@ def validate(params: dict, *, where: str) -> None:
     ConfigError
         At the first problem, naming the key (dotted, with list indices) and its value.
     """
-    links = params.get("arm", {}).get("links") if isinstance(params.get("arm"), dict) else None
+    if not isinstance(params, dict):
+        _fail(where, "the file", params, "must be a table")
+    links = params["arm"].get("links") if isinstance(params.get("arm"), dict) else None
     n_joints = len(links) if isinstance(links, list) else 0
     rotors = params.get("rotors", {})
     motors = rotors.get("motor_components") if isinstance(rotors, dict) else None
     n_rotors = len(motors) if isinstance(motors, list) else 0
+    _check_arm_presence(where, params)
     _walk(where, "", params, SCHEMA, n_joints=n_joints, n_rotors=n_rotors)
     _check_cross_keys(where, params)
 
@@ -375,6 +527,9 @@ def read(path: str | Path) -> dict:
     arm = params.get("arm")
     if isinstance(arm, dict) and ("urdf" in arm or "mjcf" in arm):
         _import_arm(params, p, where=str(path))
+    elif isinstance(arm, dict) and "grasp_site" in arm:
+        _fail(str(path), "arm.grasp_site", arm["grasp_site"], "names a site of an arm file (arm.urdf or arm.mjcf); "
+              "an arm given as arm.links gives arm.grasp_site_pos")
     validate(params, where=str(path))
     return params
 
@@ -393,8 +548,15 @@ def _import_arm(params: dict, path: Path, *, where: str) -> None:
     if not isinstance(file, str) or not file:
         _fail(where, f"arm.{kinds[0]}", file, "must be a file name")
     radius = arm.get("link_radius_m")
-    arm.update(import_arm(path.parent / file, link_radius_m=radius if isinstance(radius, (int, float)) else None,
-                          where=where))
+    site = arm.get("grasp_site")
+    if site is not None and (not isinstance(site, str) or not site):
+        _fail(where, "arm.grasp_site", site, "must be the name of a site or link in the arm file")
+    if site is not None and "gripper" in params:
+        _fail(where, "arm.grasp_site", site, "is given beside a [gripper] block, which has its own "
+              "gripper.grasp_site_pos; give the grasp site once")
+    imported = import_arm(path.parent / file, link_radius_m=radius if isinstance(radius, (int, float)) else None,
+                          grasp_site=site, where=where)
+    arm.update(imported)
 
 
 def schema_rows() -> list[tuple[str, str, str, str, str]]:
