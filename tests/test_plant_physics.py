@@ -234,7 +234,7 @@ def test_arm_reference_out_of_range_names_the_joint():
     from pregme.errors import ConfigError
 
     plant = Plant()
-    with pytest.raises(ConfigError, match=r"q_ref\[1\] \(j2\).*valid: \[-1.90, 1.90\]"):
+    with pytest.raises(ConfigError, match=r"q_ref\[1\] \(j2\).*valid: \[-1.00, 1.00\]"):
         plant.set_arm_reference([0.0, 2.5, 0.0, 0.0, 0.0, 0.0])
 
 

@@ -41,25 +41,33 @@ def test_the_whole_vehicles_centre_of_mass_hangs_below_the_base(paper):
     assert np.all(np.linalg.eigvalsh(paper.inertia_total_B) > 0)
 
 
-def _with_ranges(tmp_path, ranges: dict[int, float]):
-    text = resources.files("pregme.models").joinpath("vehicle_paper.toml").read_text()
+def _with_ranges(tmp_path, ranges: dict[int, float], name: str = "paper"):
+    text = resources.files("pregme.models").joinpath(f"vehicle_{name}.toml").read_text()
     starts = [m.start() for m in re.finditer(r"^range = ", text, re.M)]
     for j in sorted(ranges, reverse=True):
         end = text.index("\n", starts[j])
         text = text[:starts[j]] + f"range = [{-ranges[j]}, {ranges[j]}]" + text[end:]
-    path = tmp_path / "paper_limited.toml"
+    path = tmp_path / f"{name}_ranges.toml"
     path.write_text(text)
     return str(path)
 
 
-def test_the_datasheet_joint_limits_let_the_gripper_into_a_rotor_disc_and_tighter_ones_do_not(paper, tmp_path):
-    # Measured: with the Ti5's ranges (j2 +-1.9, j3 +-2.86 rad) the gripper reaches about 3 cm into a
-    # disc; with j2 +-1.0 and j3 +-1.2 rad (every scenario's arm motion lies within +-0.65 and +-0.6)
-    # it stays clear. Narrowing the joint box can only raise the clearance.
-    assert paper.strikes
-    limited = summarize(_with_ranges(tmp_path, {1: 1.0, 2: 1.2}), samples=SAMPLES)
-    assert not limited.strikes and limited.clearance_m > paper.clearance_m
-    assert np.all(np.abs(limited.clearance_joint_pos[1:3]) <= [1.0 + 1e-9, 1.2 + 1e-9])
+@pytest.mark.parametrize("name, depth_cm", [("paper", 3.2), ("q940", 3.7)])
+def test_the_datasheet_joint_limits_are_refused_at_load_and_the_flight_limits_clear_the_rotors(name, depth_cm, tmp_path):
+    # The Ti5's datasheet ranges (j2 +-1.9, j3 +-2.86 rad) let the gripper into a rotor disc: the file
+    # is refused in one line naming the link, the rotor and the joints. The shipped flight limits
+    # (+-1.0, +-1.2 rad) clear every rotor (measured: paper 8.9 cm, q940 4.3 cm).
+    from pregme.errors import ConfigError
+    from pregme.sim import model_builder as mb
+
+    path = _with_ranges(tmp_path, {1: 1.9, 2: 2.86}, name)
+    with pytest.raises(ConfigError, match=rf"the arm can strike rotor [1-4]: gripper reaches {depth_cm} cm into its "
+                                          r"disc at joints \(([+-]\d\.\d\d, ){5}[+-]\d\.\d\d\) rad") as err:
+        mb.load_parameters(path)
+    assert "\n" not in str(err.value)
+    shipped = summarize(name, samples=SAMPLES).clearance
+    assert shipped.clearance_m > 0.04
+    assert np.all(np.abs(shipped.joint_pos[1:3]) <= [1.0 + 1e-9, 1.2 + 1e-9])
 
 
 def test_pregme_vehicle_prints_one_screen_and_writes_the_views(tmp_path, capsys):
@@ -67,7 +75,7 @@ def test_pregme_vehicle_prints_one_screen_and_writes_the_views(tmp_path, capsys)
     assert main(["vehicle", "q940", "--png", str(png), "--samples", str(SAMPLES)]) == 0
     out = capsys.readouterr().out
     assert len(out.splitlines()) <= 24
-    for words in ("thrust-to-weight 1.47", "authority at hover", "arm reach", "three views"):
+    for words in ("thrust-to-weight 1.47", "authority at hover", "arm reach", "rotor clearance   4.3 cm", "three views"):
         assert words in out
     assert png.stat().st_size > 10_000
 

@@ -38,11 +38,11 @@
           <geom type="capsule" fromto="0.0 0.0 0.0 0.0762 0.0 0.0397" size="0.035" rgba="0.8 0.82 0.93 1" contype="2" conaffinity="1" />
           <body name="link_b" pos="0.07618 0.0 0.03971" quat="0.49999999999999817 0.5 0.5000000000000018 0.5">
             <inertial pos="0.0 0.1103 0.0068" mass="0.41" fullinertia="0.0029766455194290245 0.00023296193497224422 0.003031919111816019 0.0 0.0 0.0002189809674861221" />
-            <joint name="j2" type="hinge" axis="0.0 0.0 1.0" range="-1.9 1.9" damping="0.05" frictionloss="0.01" armature="0.01" actuatorfrcrange="-20.0 20.0" />
+            <joint name="j2" type="hinge" axis="0.0 0.0 1.0" range="-1.0 1.0" damping="0.05" frictionloss="0.01" armature="0.01" actuatorfrcrange="-20.0 20.0" />
             <geom type="capsule" fromto="0.0 0.0 0.0 0.0 0.2104 0.0" size="0.03" rgba="0.9 0.92 0.93 1" contype="2" conaffinity="1" />
             <body name="link_c" pos="0.0 0.21038 -0.041" quat="1.6155445744325867e-15 -1.0 0.0 0.0">
               <inertial pos="0.0 -0.0269 0.0271" mass="0.28" fullinertia="0.00026057976653696497 0.00016900778210116732 0.00023799999999999998 0.0 0.0 7.302334630350194e-05" />
-              <joint name="j3" type="hinge" axis="0.0 0.0 1.0" range="-2.86 2.86" damping="0.03" frictionloss="0.01" armature="0.005" actuatorfrcrange="-10.0 10.0" />
+              <joint name="j3" type="hinge" axis="0.0 0.0 1.0" range="-1.2 1.2" damping="0.03" frictionloss="0.01" armature="0.005" actuatorfrcrange="-10.0 10.0" />
               <geom type="capsule" fromto="0.0 0.0 0.0 0.0 -0.0659 0.035" size="0.028" rgba="0.8 0.82 0.93 1" contype="2" conaffinity="1" />
               <body name="link_d" pos="0.0 -0.065909 0.035" quat="0.49999999999999817 0.5 0.5 -0.5000000000000018">
                 <inertial pos="0.0437 0.0 0.059" mass="0.4" fullinertia="0.000808116883116883 0.0010724025974025973 0.00045844155844155843 0.0 -0.0003607142857142857 0.0" />

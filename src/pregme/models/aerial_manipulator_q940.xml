@@ -31,11 +31,11 @@
           <geom type="capsule" fromto="0.0 0.0 0.0 0.0762 0.0 0.0397" size="0.035" rgba="0.8 0.82 0.93 1" contype="2" conaffinity="1" />
           <body name="link_b" pos="0.076181 0.0 0.039711" quat="0.49999999999999817 0.5 0.5000000000000018 0.5">
             <inertial pos="2e-06 0.11028 0.006764" mass="0.41" fullinertia="0.0018313 0.00014331 0.0018654 0.0 0.0 0.00013472" />
-            <joint name="j2" type="hinge" axis="0.0 0.0 1.0" range="-1.9 1.9" damping="0.5" frictionloss="0.01" armature="0.01" actuatorfrcrange="-200.0 200.0" />
+            <joint name="j2" type="hinge" axis="0.0 0.0 1.0" range="-1.0 1.0" damping="0.5" frictionloss="0.01" armature="0.01" actuatorfrcrange="-200.0 200.0" />
             <geom type="capsule" fromto="0.0 0.0 0.0 0.0 0.2104 0.0" size="0.03" rgba="0.9 0.92 0.93 1" contype="2" conaffinity="1" />
             <body name="link_c" pos="0.0 0.21038 -0.041" quat="1.6155445744325867e-15 -1.0 0.0 0.0">
               <inertial pos="-5e-06 -0.026863 0.027126" mass="0.28" fullinertia="9.5672e-05 6.2054e-05 8.7384e-05 0.0 0.0 2.6805e-05" />
-              <joint name="j3" type="hinge" axis="0.0 0.0 1.0" range="-2.86 2.86" damping="0.5" frictionloss="0.01" armature="0.005" actuatorfrcrange="-80.0 80.0" />
+              <joint name="j3" type="hinge" axis="0.0 0.0 1.0" range="-1.2 1.2" damping="0.5" frictionloss="0.01" armature="0.005" actuatorfrcrange="-80.0 80.0" />
               <geom type="capsule" fromto="0.0 0.0 0.0 0.0 -0.0659 0.035" size="0.028" rgba="0.8 0.82 0.93 1" contype="2" conaffinity="1" />
               <body name="link_d" pos="0.0 -0.065909 0.035" quat="0.49999999999999817 0.5 0.5 -0.5000000000000018">
                 <inertial pos="0.043748 -1e-06 0.059027" mass="0.4" fullinertia="0.00049775 0.00066058 0.00028236 0.0 -0.0002222 0.0" />

@@ -474,10 +474,23 @@ def _check_arm(where: str, params: dict):
                   "its own gripper.grasp_site_pos; give the grasp site once")
 
 
+def _check_strike(where: str, params: dict):
+    """The strike rule: an arm that can reach into a rotor disc within its joint ranges is refused."""
+    from pregme.sim.arm_clearance import load_clearance
+
+    c = load_clearance(params)
+    if c is not None and c.strikes:
+        joints = ", ".join(f"{x:+.2f}" for x in c.joint_pos)
+        raise ConfigError(f"{where}: the arm can strike rotor {c.rotor}: {c.link} reaches {-c.clearance_m * 100:.1f} cm "
+                          f"into its disc at joints ({joints}) rad; narrow arm.links[].range to exclude it "
+                          "(pregme vehicle FILE measures the clearance)")
+
+
 def _check_cross_keys(where: str, params: dict):
     _unique_names(where, "base.components", params["base"]["components"])
     _check_arm(where, params)
     _check_rotors(where, params)
+    _check_strike(where, params)
 
 
 def validate(params: dict, *, where: str) -> None:

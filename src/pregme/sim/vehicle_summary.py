@@ -5,12 +5,10 @@ Everything is computed from the built MuJoCo model (the file's numbers after MuJ
 them), at rest with the arm at its zero pose, in the base's FRD frame about the base's centre of
 mass (the controllers' frame) unless a line says otherwise.
 
-The strike check samples the arm's joint space (the corners of the joint box and uniform random
-configurations, a fixed seed) and measures, for each configuration, the distance from every arm
-link's capsule to every rotor disc (a disc of the propeller radius in the rotor plane; each
-capsule's axis is sampled every 5 mm or finer). A clearance below zero is a strike. Sampling
-can miss a strike narrower than its spacing: ``samples`` sets the effort, and the clearance
-printed is the smallest found.
+The arm's reach and its closest approach to a rotor disc come from
+:func:`pregme.sim.arm_clearance.arm_rotor_clearance` (the strike rule's own check, with
+``samples`` random configurations instead of the load's fewer). A vehicle whose arm can strike is
+refused when it is loaded, so the clearance printed here is positive.
 """
 
 from __future__ import annotations
@@ -23,7 +21,8 @@ import mujoco
 import numpy as np
 
 from pregme.errors import ConfigError
-from pregme.sim import frames
+from pregme.sim import frames, vehicle_file
+from pregme.sim.arm_clearance import ArmClearance, arm_rotor_clearance
 from pregme.sim.plant import Plant
 
 _AXES = ("roll", "pitch", "yaw")
@@ -36,27 +35,18 @@ class VehicleSummary:
     name: str
     mass_total_kg: float
     mass_base_kg: float
-    mass_arm_kg: float                 #: the arm's links and the gripper
+    mass_arm_kg: float                 #: the arm's links and the gripper (everything on the base)
     com_total_B: np.ndarray            #: the whole vehicle's centre of mass at rest, m
     inertia_base_B: np.ndarray         #: what the controllers are told, kg m^2
     inertia_total_B: np.ndarray        #: the whole vehicle at rest, about its own CoM, kg m^2
     rotors: int
-    thrust_max_N: float
+    thrust_max_N: float                #: the strongest rotor's maximum, N
     thrust_to_weight: float
-    hover_fraction: np.ndarray         #: each rotor's hover thrust / its maximum
+    hover_fraction: np.ndarray         #: each rotor's hover thrust (least-norm allocation) / its maximum
     authority_Nm: dict[str, float]     #: the largest torque per axis holding hover thrust
     authority_radps2: dict[str, float]  #: that torque over the whole vehicle's inertia
-    arm_reach_m: float                 #: farthest end-effector point from the arm mount, sampled
-    clearance_m: float                 #: closest approach of an arm link to a rotor disc (< 0: strike)
-    clearance_link: str
-    clearance_rotor: int               #: 1-based, the controllers' order
-    clearance_joint_pos: np.ndarray    #: the configuration of that closest approach, rad
-    samples: int
+    clearance: ArmClearance | None     #: the arm's reach and closest approach to a rotor disc; None: no arm
     geometry: dict = field(repr=False, default_factory=dict)  #: for the drawing (FLU, m)
-
-    @property
-    def strikes(self) -> bool:
-        return self.clearance_m < 0.0
 
     def table(self) -> str:
         v = lambda a, f=".3f": "(" + ", ".join(format(float(x), f) for x in a) + ")"  # noqa: E731
@@ -72,21 +62,21 @@ class VehicleSummary:
             f"  hover thrust      {v(self.hover_fraction * 100, '.0f')} % of each rotor's maximum",
             "  authority at hover " + ", ".join(
                 f"{a} {self.authority_Nm[a]:.2f} N m ({self.authority_radps2[a]:.1f} rad/s^2)" for a in _AXES),
-            f"  arm reach         {self.arm_reach_m:.3f} m from its mount (end-effector point)",
         ]
-        joint = ", ".join(f"{x:+.2f}" for x in self.clearance_joint_pos)
-        if self.strikes:
-            lines.append(f"  ARM STRIKES ROTOR {self.clearance_rotor}: {self.clearance_link} reaches "
-                         f"{-self.clearance_m * 100:.1f} cm into its disc at joints ({joint}) rad")
+        c = self.clearance
+        if c is None:
+            lines.append("  arm               none")
         else:
-            lines.append(f"  rotor clearance   {self.clearance_m * 100:.1f} cm ({self.clearance_link} to rotor "
-                         f"{self.clearance_rotor} at joints ({joint}) rad; {self.samples} configurations sampled)")
+            joint = ", ".join(f"{x:+.2f}" for x in c.joint_pos)
+            lines.append(f"  arm reach         {c.reach_m:.3f} m from its mount (end-effector point)")
+            lines.append(f"  rotor clearance   {c.clearance_m * 100:.1f} cm ({c.link} to rotor {c.rotor} at joints "
+                         f"({joint}) rad; {c.samples} configurations sampled)")
         return "\n".join(lines)
 
 
-def _max_torque(W: np.ndarray, hover_N: float, axis: int, f_min: float, f_max: float) -> float:
+def _max_torque(W: np.ndarray, hover_N: float, axis: int, f_min, f_max) -> float:
     """The largest |torque| about ``axis`` with collective thrust ``hover_N`` and the other torques
-    zero, rotor thrusts in [f_min, f_max] (a linear program; the smaller of the two signs)."""
+    zero, rotor thrusts in [f_min, f_max] (per rotor; a linear program; the smaller of the two signs)."""
     from scipy.optimize import linprog
 
     n = W.shape[1]
@@ -95,7 +85,8 @@ def _max_torque(W: np.ndarray, hover_N: float, axis: int, f_min: float, f_max: f
         others = [k for k in range(3) if k != axis]
         A_eq = np.vstack([W[others], W[3]])
         b_eq = np.array([0.0, 0.0, hover_N])
-        res = linprog(-sign * W[axis], A_eq=A_eq, b_eq=b_eq, bounds=[(f_min, f_max)] * n, method="highs")
+        bounds = list(zip(np.broadcast_to(f_min, n), np.broadcast_to(f_max, n)))
+        res = linprog(-sign * W[axis], A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
         best.append(sign * float(W[axis] @ res.x) if res.status == 0 else 0.0)
     return min(best)
 
@@ -145,61 +136,50 @@ def summarize(vehicle: str = "paper", *, samples: int = 4000, seed: int = 0) -> 
     flip = np.diag([1.0, -1.0, -1.0])
     inertia_total_B = flip @ inertia_total_flu @ flip
 
-    # Thrust and authority.
-    n_rot = len(info.rotor_pos_B)
+    # Thrust and authority (per-rotor limits from the table; the wrench matrix from vehicle_info).
+    n_rot = info.n_rotors
     weight = info.weight_N if info.weight_N is not None else info.mass_total_kg * info.gravity_mps2
     W = rotor_wrench_matrix(info)
+    f_min = vehicle_file.per_rotor(params["rotors"], "thrust_min_N", n_rot)
+    f_max = vehicle_file.per_rotor(params["rotors"], "thrust_max_N", n_rot)
     hover = np.linalg.pinv(W) @ np.array([0.0, 0.0, 0.0, weight])
-    authority = {a: _max_torque(W, weight, k, info.thrust_min_N, info.thrust_max_N) for k, a in enumerate(_AXES)}
+    authority = {a: _max_torque(W, weight, k, f_min, f_max) for k, a in enumerate(_AXES)}
     ang = {a: authority[a] / inertia_total_B[k, k] for k, a in enumerate(_AXES)}
 
-    # Arm: reach and rotor clearance over the joint box.
+    # Arm: reach and rotor clearance over the joint box (the strike rule's check, more samples).
     prop_r = float(params["rotors"]["propeller_radius_m"])
-    clearance = arm_rotor_clearance(m, d, plant.joint_names, prop_r, samples=samples, seed=seed)
-    arm_geoms = _arm_capsule_geoms(m)
+    clearance = arm_rotor_clearance(params, samples=samples, seed=seed)
     rotor_sites = [m.site(f"rotor{i}").id for i in range(1, n_rot + 1)]
-    qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in plant.joint_names])
 
     # Geometry for the drawing, at rest (FLU, base frame): boxes, capsules, rotor discs.
-    d.qpos[qadr] = 0.0
-    mujoco.mj_kinematics(m, d)
     boxes = []
     for g in range(m.ngeom):
         if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and Plant._in_subtree(m, m.geom_bodyid[g], base):
             R = R_base.T @ d.geom_xmat[g].reshape(3, 3)
             corners = np.array(list(itertools.product(*[(-s, s) for s in m.geom_size[g]])))
             boxes.append(to_flu(d.geom_xpos[g])[0] + corners @ R.T)
-    caps = [(to_flu(a)[0], to_flu(b)[0], r) for a, b, r in _capsules(m, d, arm_geoms)]
     discs = [to_flu(d.site_xpos[s])[0] for s in rotor_sites]
-    d.qpos[qadr] = clearance.joint_pos
-    mujoco.mj_kinematics(m, d)
-    caps_closest = [(to_flu(a)[0], to_flu(b)[0], r) for a, b, r in _capsules(m, d, arm_geoms)]
+    caps, caps_closest = [], []
+    if clearance is not None:
+        arm_geoms = _arm_capsule_geoms(m)
+        qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in plant.joint_names])
+        d.qpos[qadr] = 0.0
+        mujoco.mj_kinematics(m, d)
+        caps = [(to_flu(a)[0], to_flu(b)[0], r) for a, b, r in _capsules(m, d, arm_geoms)]
+        d.qpos[qadr] = clearance.joint_pos
+        mujoco.mj_kinematics(m, d)
+        caps_closest = [(to_flu(a)[0], to_flu(b)[0], r) for a, b, r in _capsules(m, d, arm_geoms)]
 
     return VehicleSummary(
         name=vehicle, mass_total_kg=total, mass_base_kg=float(m.body_mass[base]),
-        mass_arm_kg=float(m.body_subtreemass[m.body("arm_base").id]),
+        mass_arm_kg=total - float(m.body_mass[base]),
         com_total_B=com_B, inertia_base_B=np.asarray(info.inertia_base_B), inertia_total_B=inertia_total_B,
-        rotors=n_rot, thrust_max_N=info.thrust_max_N,
-        thrust_to_weight=n_rot * info.thrust_max_N / weight, hover_fraction=hover / info.thrust_max_N,
-        authority_Nm=authority, authority_radps2=ang, arm_reach_m=clearance.reach_m,
-        clearance_m=clearance.clearance_m, clearance_link=clearance.link, clearance_rotor=clearance.rotor,
-        clearance_joint_pos=clearance.joint_pos,
-        samples=clearance.samples,
+        rotors=n_rot, thrust_max_N=float(f_max.max()),
+        thrust_to_weight=float(W[3] @ f_max) / weight, hover_fraction=hover / f_max,
+        authority_Nm=authority, authority_radps2=ang, clearance=clearance,
         geometry={"boxes": boxes, "capsules": caps, "capsules_closest": caps_closest, "discs": discs,
                   "propeller_radius_m": prop_r, "spin": np.asarray(info.rotor_spin)},
     )
-
-
-@dataclass(frozen=True)
-class ArmClearance:
-    """The arm's closest approach to a rotor disc over its joint box (< 0: it can strike)."""
-
-    clearance_m: float
-    link: str
-    rotor: int               #: 1-based
-    joint_pos: np.ndarray    #: rad
-    reach_m: float           #: farthest end-effector point from the mount over the samples
-    samples: int
 
 
 def _arm_capsule_geoms(m: mujoco.MjModel) -> list[int]:
@@ -224,56 +204,3 @@ def _as_capsules(m: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.nd
             others = np.delete(size, k)
             axis.append(k), half.append(size[k]), radius.append(float(np.hypot(*others)))
     return np.array(axis, dtype=int), np.array(half, dtype=float), np.array(radius, dtype=float)
-
-
-def arm_rotor_clearance(m: mujoco.MjModel, d: mujoco.MjData, joints, propeller_radius_m: float, *,
-                        samples: int = 4000, seed: int = 0, refine: int = 4) -> ArmClearance:
-    """The smallest distance from any arm capsule to any rotor disc over the joint box.
-
-    The corners of the box and ``samples`` uniform configurations are measured; then the
-    ``refine`` closest are polished by a bounded local search (scipy's L-BFGS-B from each), so a
-    strike between samples is found where one of them lies in its basin. ``d`` is scratch: its
-    base pose is kept, its arm joints are overwritten."""
-    from scipy.optimize import minimize
-
-    qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in joints])
-    lo, hi = np.array([m.jnt_range[m.joint(j).id] for j in joints]).T
-    geoms = _arm_capsule_geoms(m)
-    sites = [s for s in range(m.nsite) if m.site(s).name.startswith("rotor")]
-    order = sorted(sites, key=lambda s: int(m.site(s).name[len("rotor"):]))
-    ee, mount = m.site("ee").id, m.body("arm_base").id
-    axis_idx, half, radius = _as_capsules(m, geoms)
-    t = np.linspace(0.0, 1.0, 41)  # capsule axis sampled every 2.5 % of its length (<= 5 mm here)
-
-    def measure(q):
-        d.qpos[qadr] = q
-        mujoco.mj_kinematics(m, d)
-        axis = d.geom_xmat[geoms].reshape(-1, 3, 3)[np.arange(len(geoms)), :, axis_idx]
-        a = d.geom_xpos[geoms] - half[:, None] * axis
-        pts = a[:, None, :] + (2.0 * half[:, None, None] * t[None, :, None]) * axis[:, None, :]  # (G, k, 3)
-        best, where = math.inf, (0, 0)
-        for i, s in enumerate(order):
-            c, n = d.site_xpos[s], d.site_xmat[s].reshape(3, 3)[:, 2]
-            rel = pts - c
-            h = rel @ n
-            radial = np.linalg.norm(rel - h[..., None] * n, axis=-1)
-            dist = np.hypot(h, np.maximum(radial - propeller_radius_m, 0.0)).min(axis=1) - radius
-            g = int(np.argmin(dist))
-            if dist[g] < best:
-                best, where = float(dist[g]), (g, i + 1)
-        return best, where, float(np.linalg.norm(d.site_xpos[ee] - d.xpos[mount]))
-
-    rng = np.random.default_rng(seed)
-    configs = np.vstack([np.array(list(itertools.product(*zip(lo, hi)))), lo + (hi - lo) * rng.random((samples, len(joints)))])
-    results = [measure(q) for q in configs]
-    reach = max(r[2] for r in results)
-    ranked = np.argsort([r[0] for r in results])[:refine]
-    best_q, (best, where, _) = configs[ranked[0]], results[ranked[0]]
-    for k in ranked:
-        res = minimize(lambda q: measure(q)[0], configs[k], method="L-BFGS-B", bounds=list(zip(lo, hi)),
-                       options={"maxiter": 60, "eps": 1e-4})
-        value, w, _ = measure(res.x)
-        if value < best:
-            best, where, best_q = value, w, res.x.copy()
-    return ArmClearance(clearance_m=best, link=m.body(m.geom_bodyid[geoms[where[0]]]).name, rotor=where[1],
-                        joint_pos=np.asarray(best_q), reach_m=reach, samples=len(configs))
