@@ -3,10 +3,12 @@
 The numbers live in ``pregme/models/vehicle_<name>.toml`` (their sources in
 ``pregme/models/README.md``); this module only turns them into MJCF, in two parts:
 
-* the **vehicle** (``aerial_manipulator_<name>.xml``): the quadcopter base (free body, frame at its
-  centre of mass), four thrust sites with one lagged thrust actuator each, the 6-DOF arm hanging
-  underneath with MuJoCo's PID actuator (and a rate feed-forward torque) per joint, and the
-  rigid gripper (actuators: ``_add_actuators``);
+* the **vehicle** (``aerial_manipulator_<name>.xml``): the multirotor base (free body, frame at its
+  centre of mass), N thrust sites (``rotor1`` .. ``rotorN``, in the table's rotor order, z along the
+  rotor's thrust axis) with one lagged thrust actuator each, the k-joint arm (0 <= k <= 8; none
+  without an ``[arm]`` table) hanging underneath with MuJoCo's PID actuator (and a rate
+  feed-forward torque) per joint, and the rigid gripper on its last link (actuators:
+  ``_add_actuators``);
 * the **scene** (``scene_<scene>[_<payload>].xml``): includes the vehicle and adds floor, light,
   payload objects, the cart, and the weld constraints used to grasp and release.
 
@@ -101,6 +103,8 @@ def load_parameters(vehicle: str = "paper") -> dict:
                               "or a vehicle file PATH.toml (docs/vehicles.md)")
         params = _copy_table(_parsed_table(table))
     if "no-arm-gravity" in variants:
+        if not has_arm(params):
+            raise ConfigError(f"vehicle={vehicle!r}: variant 'no-arm-gravity' needs an arm; this vehicle has none")
         params["arm"]["gravity"] = False
     if not error.is_nominal:
         error.apply(params)
@@ -186,6 +190,46 @@ def link_inertia(link: dict) -> np.ndarray:
     return np.asarray(link["cad_inertia"], dtype=float) * (link["mass"] / link["cad_mass"])
 
 
+def rotor_values(rot: dict, key: str, default: str | None = None) -> np.ndarray:
+    """``rotors.<key>`` as N floats, one per rotor: a scalar applies to every rotor, a list gives each
+    its own. ``default`` names the key whose values stand in when ``key`` is absent."""
+    n = len(rot["motor_components"])
+    value = rot[key] if key in rot or default is None else rot[default]
+    out = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else np.asarray(value, float)
+    if out.shape != (n,):
+        raise ConfigError(f"rotors.{key}={value!r} must be one number or {n} (one per rotor)")
+    return np.array(out)
+
+
+def has_arm(params: dict) -> bool:
+    """Whether the table has an arm (``[arm]`` with at least one link): k > 0."""
+    return bool(params.get("arm")) and bool(params["arm"].get("links"))
+
+
+def rotor_axes_flu(params: dict) -> np.ndarray | None:
+    """Unit thrust axis of each rotor, base frame FLU, (N, 3); None when the table has no ``tilt_rad``.
+
+    Rotor i's axis is +z turned by ``tilt_rad[i]`` (right-hand rule) about the outward radial line
+    from the hub centre through its motor (horizontal, in the table's coordinates):
+    ``a = (sin θ e_y, -sin θ e_x, cos θ)`` for the radial unit vector ``e = (e_x, e_y, 0)``.
+    """
+    rot = params["rotors"]
+    if "tilt_rad" not in rot:
+        return None
+    by_name = {c["name"]: c for c in params["base"]["components"]}
+    axes = []
+    for name, tilt in zip(rot["motor_components"], rotor_values(rot, "tilt_rad")):
+        x, y = (float(v) for v in by_name[name]["pos"][:2])
+        r = math.hypot(x, y)
+        if r == 0.0 and tilt != 0.0:
+            raise ConfigError(f"rotors.tilt_rad: rotor {name!r} sits on the hub centre, so it has no radial "
+                              "line to tilt about; valid: 0 there")
+        ex, ey = (x / r, y / r) if r > 0.0 else (1.0, 0.0)
+        s, c = math.sin(tilt), math.cos(tilt)
+        axes.append([s * ey, -s * ex, c])
+    return np.array(axes)
+
+
 # ----------------------------------------------------------------------------------------------
 # XML helpers
 
@@ -228,9 +272,6 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
     """The vehicle's MJCF (base, rotors, arm, gripper, actuators) as text."""
     base = params["base"]
     rot = params["rotors"]
-    arm = params["arm"]
-    drive = arm["drive"]
-    grip = params["gripper"]
     props = base_mass_properties(params)
     com = props.com
 
@@ -255,13 +296,33 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
          fullinertia=_full_inertia_attr(inertia))
     _add_boxes(body, base["components"], com, "0.25 0.25 0.3 1", _VEHICLE_BITS)
     by_name = {c["name"]: c for c in base["components"]}
+    axes = rotor_axes_flu(params)
     for i, comp_name in enumerate(rot["motor_components"], start=1):
         c = by_name[comp_name]
         site_pos = np.asarray(c["pos"]) - com + [0.0, 0.0, rot["thrust_site_height"]]
-        _sub(body, "site", name=f"rotor{i}", pos=_f(site_pos), type="cylinder", size=_f([rot["propeller_radius_m"], 0.004]),
-             rgba="0.8 0.2 0.2 0.3" if rot["spin"][i - 1] > 0 else "0.2 0.2 0.8 0.3")
+        site = _sub(body, "site", name=f"rotor{i}", pos=_f(site_pos), type="cylinder",
+                    size=_f([rot["propeller_radius_m"], 0.004]),
+                    rgba="0.8 0.2 0.2 0.3" if rot["spin"][i - 1] > 0 else "0.2 0.2 0.8 0.3")
+        if axes is not None:  # the site's z is the thrust axis: +z turned about the radial line
+            a = axes[i - 1]
+            half = 0.5 * math.atan2(math.hypot(a[0], a[1]), a[2])
+            n = math.hypot(a[0], a[1])
+            ex, ey = (-a[1] / n, a[0] / n) if n > 0.0 else (1.0, 0.0)
+            site.set("quat", _f([math.cos(half), ex * math.sin(half), ey * math.sin(half), 0.0]))
     _sub(body, "site", name="imu", pos="0 0 0", size="0.01")
+    if has_arm(params):
+        _add_arm(body, params, com)
+    _add_actuators(root, params)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
 
+
+def _add_arm(body, params: dict, com: np.ndarray) -> None:
+    """The arm's base plate at its mount, its k links in a chain, the gripper on the last one."""
+    base = params["base"]
+    arm = params["arm"]
+    drive = arm["drive"]
+    grip = params["gripper"]
     # The arm, hanging underneath.
     mount = _sub(body, "body", name="arm_base", pos=_f(np.asarray(base["arm_mount_pos"]) - com),
                  quat=_f(rpy_to_quat(base["arm_mount_rpy"])))
@@ -300,10 +361,6 @@ def vehicle_xml(params: dict, *, physics_dt: float = 0.001, name: str = "paper")
         _sub(pb, "geom", type="sphere", size=_f(extra["radius"]), rgba="0.9 0.3 0.1 1", contype="0",
              conaffinity="0")
 
-    _add_actuators(root, params)
-    ET.indent(root)
-    return ET.tostring(root, encoding="unicode") + "\n"
-
 
 def _add_actuators(root, params: dict) -> None:
     """Rotors with their motor lag and the arm's joint PID, all inside MuJoCo (no Python per step).
@@ -319,29 +376,31 @@ def _add_actuators(root, params: dict) -> None:
       ``actuatorfrcrange``.
     """
     rot = params["rotors"]
-    arm = params["arm"]
-    pid = params["arm_pid"]
-    links = arm["links"]
-    for key in ("kp", "ki", "kd", "integral_limit_Nm"):
+    links = params["arm"]["links"] if has_arm(params) else []
+    pid = params["arm_pid"] if links else {}
+    for key in ("kp", "ki", "kd", "integral_limit_Nm") if links else ():
         vals = pid[key]
         if len(vals) != len(links) or any(not (math.isfinite(v) and v >= 0.0) for v in vals):
             raise ConfigError(f"arm_pid.{key}={vals!r} must be {len(links)} finite numbers >= 0")
-    tau_m = rot["motor_time_constant_s"]
-    if not (math.isfinite(tau_m) and tau_m > 0.0):
-        raise ConfigError(f"rotors.motor_time_constant_s={tau_m!r} must be > 0 s")
-    ext = _sub(_sub(root, "extension"), "plugin", plugin="mujoco.pid")
+    tau_m = rotor_values(rot, "motor_time_constant_s")
+    if not all(math.isfinite(t) and t > 0.0 for t in tau_m):
+        raise ConfigError(f"rotors.motor_time_constant_s={rot['motor_time_constant_s']!r} must be > 0 s")
+    kappa, lo, hi = (rotor_values(rot, k) for k in ("yaw_moment_coeff_m", "thrust_min_N", "thrust_max_N"))
+    if links:
+        ext = _sub(_sub(root, "extension"), "plugin", plugin="mujoco.pid")
     for j, link in enumerate(links):
         inst = _sub(ext, "instance", name=f"pid_{link['joint']}")
         for key, val in (("kp", pid["kp"][j]), ("ki", pid["ki"][j]), ("kd", pid["kd"][j]),
                          ("imax", pid["integral_limit_Nm"][j])):
             _sub(inst, "config", key=key, value=repr(float(val)))
     act = _sub(root, "actuator")
-    for i, spin in enumerate(rot["spin"], start=1):
-        # FLU body: thrust along +z; the drag torque about +z (up) is -spin·κ·f (CCW drag turns the frame CW).
-        _sub(act, "general", name=f"thrust{i}", site=f"rotor{i}",
-             gear=_f([0, 0, 1, 0, 0, -spin * rot["yaw_moment_coeff_m"]]),
-             ctrlrange=_f([rot["thrust_min_N"], rot["thrust_max_N"]]),
-             dyntype="filterexact", dynprm=_f(tau_m), actearly="true")
+    for i, spin in enumerate(rot["spin"]):
+        # Site frame (z the thrust axis, +z of the FLU body when upright): thrust along +z; the drag
+        # torque about +z is -spin·κ·f (CCW drag turns the frame CW).
+        _sub(act, "general", name=f"thrust{i + 1}", site=f"rotor{i + 1}",
+             gear=_f([0, 0, 1, 0, 0, -spin * kappa[i]]),
+             ctrlrange=_f([lo[i], hi[i]]),
+             dyntype="filterexact", dynprm=_f(tau_m[i]), actearly="true")
     for j, link in enumerate(links):
         _sub(act, "plugin", name=f"tau_{link['joint']}", plugin="mujoco.pid", instance=f"pid_{link['joint']}",
              joint=link["joint"], actdim="1" if pid["ki"][j] > 0.0 else "0")
@@ -436,6 +495,9 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
               vehicle: str = "paper") -> str:
     """A scene's MJCF (floor, light, objects, grasp constraints) that includes the vehicle's file."""
     _validate(scene, payload)
+    if (payload is not None or scene == "cart") and not has_arm(params):
+        what = f"payload={payload!r}" if payload is not None else f"scene={scene!r}"
+        raise ConfigError(f"{what} needs a gripper to hold it; vehicle={vehicle!r} has no arm")
     root = ET.Element("mujoco", model=scene_file_name(scene, payload)[:-4] + f"_{vehicle}")
     _sub(root, "include", file=vehicle_file_name(vehicle))
     _sub(root, "visual").append(ET.Element("global", offwidth="1280", offheight="720"))

@@ -70,17 +70,23 @@ class ModelError:
 
     def apply(self, params: dict) -> None:
         """Change the vehicle table ``params`` (a copy the caller owns) in place."""
-        for link in params["arm"]["links"]:
+        arm = params.get("arm") or {}
+        if self.payload_kg > 0.0 and not arm.get("links"):
+            raise ConfigError(f"model error payload={self.payload_kg:g} kg needs a gripper to hold it; "
+                              "this vehicle has no arm")
+        for link in arm.get("links", []):
             link["mass"] = link["mass"] * self.arm_mass_scale  # model_builder.link_inertia scales with it
         rot = params["rotors"]
-        rot["motor_time_constant_s"] = rot["motor_time_constant_s"] * self.motor_tau_scale
-        if "motor_time_constant_down_s" in rot:
-            rot["motor_time_constant_down_s"] = rot["motor_time_constant_down_s"] * self.motor_tau_scale
+        for key in ("motor_time_constant_s", "motor_time_constant_down_s"):
+            if key in rot:  # one number for every rotor, or one per rotor
+                tau = rot[key]
+                rot[key] = [t * self.motor_tau_scale for t in tau] if isinstance(tau, list) else tau * self.motor_tau_scale
         base = params["base"]
         base["inertia_scale"] = self.base_inertia_scale
         x, y, z = self.com_offset_B
         base["com_offset_flu"] = [x, -y, -z]  # FRD -> the table's FLU
-        params["gripper"]["unmodelled_payload"] = {"mass": self.payload_kg, "radius": PAYLOAD_RADIUS_M}
+        if "gripper" in params:
+            params["gripper"]["unmodelled_payload"] = {"mass": self.payload_kg, "radius": PAYLOAD_RADIUS_M}
 
 
 def _scale(where: str, text: str) -> float:
