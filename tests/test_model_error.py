@@ -114,7 +114,7 @@ def test_motor_time_constant_changes_the_plants_lag_only(nominal):
         np.testing.assert_allclose(frac, 1.0 - np.exp(-0.05 / tau), atol=5e-3)
     q940 = Plant(vehicle="q940:motor-tau=2")
     act = [q940.model.actuator(f"thrust{i}").id for i in range(1, 5)]
-    assert q940._tau_motor == 0.025 and q940._tau_motor_down == 0.05
+    assert (q940._tau_motor == 0.025).all() and (q940._tau_motor_down == 0.05).all()
     assert q940.vehicle_info.motor_time_constant_s == 0.0125
 
 

@@ -77,12 +77,12 @@ class TruthState:
         Angular rate of the base (rad/s) and its rate of change in the last step (rad/s²), FRD.
     specific_force_B : ndarray (3,)
         What an ideal accelerometer at the base's centre of mass reads, ``R^T (a_W - g n)``, FRD, m/s².
-    joint_pos, joint_vel, joint_ref : ndarray (6,)
-        Arm joint angles (rad), rates (rad/s) and the PID's reference angles (rad).
-    joint_torque : ndarray (6,)
+    joint_pos, joint_vel, joint_ref : ndarray (k,)
+        Arm joint angles (rad), rates (rad/s) and the PID's reference angles (rad); k = 0 without an arm.
+    joint_torque : ndarray (k,)
         Joint torques the PID applied in the last step (after the torque limits), N·m.
-    rotor_thrust_N : ndarray (4,)
-        Thrust each rotor applied in the last step (after lag and limits), N, PX4 order.
+    rotor_thrust_N : ndarray (N,)
+        Thrust each rotor applied in the last step (after lag and limits), N, the vehicle's rotor order.
     thrust_N : float
         Collective thrust ``T`` applied, N.
     torque_B : ndarray (3,)
@@ -94,7 +94,7 @@ class TruthState:
     ee_pos_rel_B, ee_vel_rel_B, ee_acc_rel_B : ndarray (3,)
         End-effector position (m), velocity (m/s) and acceleration (m/s², the velocity's exact
         rate, from MuJoCo's ``qacc`` and ``mj_jacDot``) relative to the base's centre of mass, in
-        the base frame (derivatives taken in that frame), FRD.
+        the base frame (derivatives taken in that frame), FRD. NaN without an arm.
     ee_angvel_rel_B : ndarray (3,)
         Angular velocity of the end effector relative to the base, FRD, rad/s.
     """
@@ -136,7 +136,8 @@ def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
     if not any(on.values()):
         return None
     base = m.body("base").id
-    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)]
+    n_rot = sum(1 for i in range(m.nsite) if m.site(i).name.startswith("rotor"))
+    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, n_rot + 1)]
     pts, dw_bodies, qcoef = _downwash_points(m, eff.get("downwash_cd")) if on["downwash"] else ([], [], 0.0)
     frame = []
     if on["frame_drag"]:
@@ -232,7 +233,11 @@ class Plant:
     model_error : ModelError
         How this plant differs from what :attr:`vehicle_info` says (nominal: no difference).
     joint_names : tuple of str
-        The six arm joints, in the order of every joint array here.
+        The k arm joints (none without an arm), in the order of every joint array here.
+    n_rotors, n_joints : int
+        N rotors (in the vehicle's rotor order, every rotor array here) and k arm joints.
+    has_arm : bool
+        Whether the vehicle has an arm (k > 0; then also a gripper with its ``ee`` and ``grasp`` sites).
     params : dict
         The vehicle's parameter table (``pregme/models/vehicle_<vehicle>.toml``).
     """
@@ -253,16 +258,21 @@ class Plant:
         m = self.model
 
         rot = self.params["rotors"]
-        self._spin = np.asarray(rot["spin"], dtype=float)
-        self._kappa = float(rot["yaw_moment_coeff_m"])
-        self._thrust_lo = float(rot["thrust_min_N"])
-        self._thrust_hi = float(rot["thrust_max_N"])
-        self._tau_motor = float(rot["motor_time_constant_s"])
+        self.n_rotors = n_rot = len(rot["motor_components"])
+        self._rotor_act = np.array([m.actuator(f"thrust{i}").id for i in range(1, n_rot + 1)])
+        # Per rotor (N,), read back from the built model: spin and drag-torque coefficient from the
+        # actuator's gear (-spin κ), limits from its ctrlrange, the spin-up time constant from its lag.
+        gear_tz = m.actuator_gear[self._rotor_act, 5]
+        self._spin = -np.sign(gear_tz)
+        self._kappa = np.abs(gear_tz)
+        self._thrust_lo = m.actuator_ctrlrange[self._rotor_act, 0].copy()
+        self._thrust_hi = m.actuator_ctrlrange[self._rotor_act, 1].copy()
+        self._tau_motor = m.actuator_dynprm[self._rotor_act, 0].copy()
         # Optional slower spin-down (the q940 motors: 12.5 ms up, 25 ms down); same as up if absent.
-        self._tau_motor_down = float(rot.get("motor_time_constant_down_s", self._tau_motor))
-        if not (math.isfinite(self._tau_motor_down) and self._tau_motor_down > 0.0):
-            raise ConfigError(f"rotors.motor_time_constant_down_s={self._tau_motor_down!r} must be > 0 s")
-        self._lag_asymmetric = self._tau_motor_down != self._tau_motor
+        self._tau_motor_down = mb.rotor_values(rot, "motor_time_constant_down_s", default="motor_time_constant_s")
+        if not all(math.isfinite(t) and t > 0.0 for t in self._tau_motor_down):
+            raise ConfigError(f"rotors.motor_time_constant_down_s={rot['motor_time_constant_down_s']!r} must be > 0 s")
+        self._lag_asymmetric = bool(np.any(self._tau_motor_down != self._tau_motor))
         # Optional ESC curve for normalised-command controllers (VehicleInfo.esc_omega_min_ratio).
         esc = rot.get("esc_omega_min_ratio")
         if esc is not None and not (isinstance(esc, (int, float)) and not isinstance(esc, bool)
@@ -272,21 +282,23 @@ class Plant:
         self._g = float(self.params["scene"]["gravity_mps2"])
 
         self._base = m.body("base").id
-        self._gripper = m.body("gripper").id
-        self.joint_names = tuple(link["joint"] for link in self.params["arm"]["links"])
+        self.has_arm = mb.has_arm(self.params)
+        self._gripper = m.body("gripper").id if self.has_arm else None
+        self.joint_names = tuple(link["joint"] for link in self.params["arm"]["links"]) if self.has_arm else ()
+        self.n_joints = k = len(self.joint_names)
         self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in self.joint_names])
         self._dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self.joint_names])
-        self._jrange = np.array([m.jnt_range[m.joint(n).id] for n in self.joint_names])
+        self._jrange = np.array([m.jnt_range[m.joint(n).id] for n in self.joint_names]).reshape(k, 2)
         self._jrange_lo, self._jrange_hi = self._jrange[:, 0].copy(), self._jrange[:, 1].copy()
-        self._rotor_act = np.array([m.actuator(f"thrust{i}").id for i in range(1, 5)])
-        self._joint_act = np.array([m.actuator(f"tau_{n}").id for n in self.joint_names])
-        self._ff_act = np.array([m.actuator(f"ff_{n}").id for n in self.joint_names])
+        self._joint_act = np.array([m.actuator(f"tau_{n}").id for n in self.joint_names], dtype=int)
+        self._ff_act = np.array([m.actuator(f"ff_{n}").id for n in self.joint_names], dtype=int)
+        self._qadr, self._dadr = self._qadr.astype(int), self._dadr.astype(int)
         # The builder lays these out contiguously: index with slices (much cheaper).
         self._qadr, self._dadr, self._rotor_act, self._joint_act, self._ff_act = (
             _as_slice(a) for a in (self._qadr, self._dadr, self._rotor_act, self._joint_act, self._ff_act))
-        self._tau_lim = np.asarray(self.params["arm"]["drive"]["torque_limit_Nm"], dtype=float)
-        pid = self.params["arm_pid"]
-        self._kp, self._ki, self._kd = (np.asarray(pid[k], dtype=float) for k in ("kp", "ki", "kd"))
+        self._tau_lim = np.asarray(self.params["arm"]["drive"]["torque_limit_Nm"] if k else [], dtype=float)
+        pid = self.params["arm_pid"] if k else {key: [] for key in ("kp", "ki", "kd", "integral_limit_Nm")}
+        self._kp, self._ki, self._kd = (np.asarray(pid[key], dtype=float) for key in ("kp", "ki", "kd"))
         self._int_lim = np.asarray(pid["integral_limit_Nm"], dtype=float) / np.maximum(self._ki, 1e-12)
         # The motor lag and the joint PID run inside MuJoCo (model_builder._add_actuators). Views
         # into MuJoCo's arrays: rotor thrust (activation, N) and command (ctrl, N), the PID's
@@ -299,10 +311,10 @@ class Plant:
         self._int_joints = np.flatnonzero(act_adr[self._joint_act] >= 0)
         self._int_adr = act_adr[self._joint_act][self._int_joints]
         self._stepped = False  # a step has been taken since reset (else the accelerations are zero)
-        self._ee_site = m.site("ee").id
+        self._ee_site = m.site("ee").id if self.has_arm else None
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
-        self._ee_body = int(m.site_bodyid[self._ee_site])
+        self._ee_body = int(m.site_bodyid[self._ee_site]) if self.has_arm else None
         self._jacp_dot = np.zeros((3, m.nv))
         self._tmp3 = np.zeros(3)  # scratch for mju_cross
         self._grav_mj = m.opt.gravity
@@ -325,11 +337,39 @@ class Plant:
         self._I = self.vehicle_info.inertia_base_B
         self._I_inv = np.linalg.inv(self._I)
         self._rotor_pos_B = self.vehicle_info.rotor_pos_B
-        # Rotor torque is linear in the thrusts: tau_B = A f, column i = r_i × (-n) + spin_i κ n.
-        self._torque_map = np.stack([np.cross(r, -_N) + s * self._kappa * _N
-                                     for r, s in zip(self._rotor_pos_B, self._spin)], axis=1)
+        # Each rotor's thrust axis, FRD (N, 3): -n upright; tilted, the built model's site z axis.
+        self._rotor_axis_B = self._rotor_axes_frd(m)
+        # Rotor torque is linear in the thrusts: tau_B = A f, column i = r_i × (-n) + spin_i κ_i n.
+        self._torque_map = self._rotor_torque_map(self._kappa)
+        # Thrust along -z_B of all rotors per unit thrust each: N upright (the hover thrust is weight / this).
+        self._axis_z_sum = float(self.n_rotors) if self._rotor_axis_B is None else float(-self._rotor_axis_B[:, 2].sum())
         self._setup_effects(m)
         self.reset(p_W=np.array([0.0, 0.0, -1.5]))
+
+    @staticmethod
+    def _rotor_axes_frd(m: mujoco.MjModel) -> np.ndarray | None:
+        """Each rotor site's z axis (its thrust direction) in the base frame, FRD, (N, 3); None when
+        every one is the base's +z (FLU), i.e. -n: upright rotors."""
+        axes = []
+        i = 1
+        while mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rotor{i}") >= 0:
+            R = np.zeros(9)
+            mujoco.mju_quat2Mat(R, m.site_quat[m.site(f"rotor{i}").id])
+            axes.append(R.reshape(3, 3)[:, 2])
+            i += 1
+        axes = np.array(axes)
+        if np.array_equal(axes, np.tile([0.0, 0.0, 1.0], (len(axes), 1))):
+            return None
+        return axes * _FLIP_MJ
+
+    def _rotor_torque_map(self, kappa: np.ndarray) -> np.ndarray:
+        """``A`` (3, N) with ``tau_B = A f``, FRD, about the base's centre of mass: column i is
+        ``r_i × (-n) + spin_i κ_i n`` upright, ``r_i × a_i - spin_i κ_i a_i`` along a tilted axis ``a_i``."""
+        if self._rotor_axis_B is None:
+            return np.stack([np.cross(r, -_N) + s * k * _N
+                             for r, s, k in zip(self._rotor_pos_B, self._spin, kappa)], axis=1)
+        return np.stack([np.cross(r, a) - s * k * a
+                         for r, a, s, k in zip(self._rotor_pos_B, self._rotor_axis_B, self._spin, kappa)], axis=1)
 
     # ------------------------------------------------------------------------------------------
     # Effects of a plant profile (pregme.scenarios.plant_effects; all off for "ideal")
@@ -337,17 +377,18 @@ class Plant:
     def _setup_effects(self, m: mujoco.MjModel) -> None:
         """The profile's plant-side effects that need no per-trial draw (the rest: :meth:`draw_trial`)."""
         eff = self.effects
-        self._tau_up = np.full(4, self._tau_motor)      # per rotor (spread: draw_trial)
-        self._tau_down = np.full(4, self._tau_motor_down)
+        n = self.n_rotors
+        self._tau_up = self._tau_motor.copy()      # per rotor (spread: draw_trial)
+        self._tau_down = self._tau_motor_down.copy()
         # Command path (set_rotor_commands and cpp/sim/trial.hpp command()): thrust curve, battery,
         # the aerodynamic forces. Off ("ideal"): the command path is as it always was.
         self._cmd_effects = eff.on("thrust_curve") or eff.on("battery") or eff.on("rotor_spread")
-        self._gain0 = np.ones(4)                    # thrust coefficient of each rotor / nominal
-        self._gain = np.ones(4)                     # ... times the battery's factor now
+        self._gain0 = np.ones(n)                    # thrust coefficient of each rotor / nominal
+        self._gain = np.ones(n)                     # ... times the battery's factor now
         self._battery0 = 0.0                        # thrust fraction lost at take-off (drawn)
         self._sag_per_s = eff.get("battery_sag_per_min") / 60.0
         self._curve = eff.get("thrust_curve_error")
-        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / 4.0
+        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / n
         self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
         self._aero = _aero_setup(m, eff)
         if self._aero is not None:
@@ -366,7 +407,7 @@ class Plant:
         eff = self.effects
         m = self.model
         if eff.on("rotor_spread"):
-            n = rng.standard_normal((3, 4))
+            n = rng.standard_normal((3, self.n_rotors))
             self._gain0 = np.maximum(1.0 + eff.get("rotor_thrust_spread") * n[0], 0.5)
             kappa = self._kappa * np.maximum(1.0 + eff.get("rotor_torque_spread") * n[1], 0.5)
             tau_f = np.maximum(1.0 + eff.get("motor_tau_spread") * n[2], 0.3)
@@ -376,8 +417,7 @@ class Plant:
             for i, act in enumerate(np.arange(m.nu)[self._rotor_act]):
                 m.actuator_gear[act, 5] = -self._spin[i] * kappa[i]  # as model_builder: -spin κ
             # FRD torque of the applied thrusts with each rotor's own drag-torque coefficient
-            self._torque_map = np.stack([np.cross(r, -_N) + s * k * _N
-                                         for r, s, k in zip(self._rotor_pos_B, self._spin, kappa)], axis=1)
+            self._torque_map = self._rotor_torque_map(kappa)
         if eff.on("battery"):
             self._battery0 = float(rng.uniform(0.0, eff.get("battery_start_deficit")))
         self._apply_gain(0.0)
@@ -389,7 +429,7 @@ class Plant:
 
     def rotor_hz(self) -> np.ndarray:
         """Each rotor's rotation frequency at hover with what it carries now, Hz (for the vibration)."""
-        hover = float(np.sum(self._thrust)) / 4.0
+        hover = float(np.sum(self._thrust)) / self.n_rotors
         return np.sqrt(hover / (self._gain0 * ROTOR_THRUST_COEFF)) / (2.0 * math.pi)
 
     # ------------------------------------------------------------------------------------------
@@ -397,7 +437,13 @@ class Plant:
 
     def _make_vehicle_info(self, m: mujoco.MjModel, params: dict) -> VehicleInfo:
         """The nominal numbers of model ``m`` built from table ``params`` (the plant's own, or the
-        nominal vehicle's under a model error: same bodies, joints and sites by name)."""
+        nominal vehicle's under a model error: same bodies, joints and sites by name).
+
+        Everything comes from the compiled model: masses and inertias of its bodies, rotor positions
+        and thrust axes from the rotor sites, spin, drag-torque coefficient, limits and time constant
+        from the thrust actuators (rotors that differ: the largest minimum, the smallest maximum,
+        the mean κ and τ; the controllers model identical rotors), the arm from its bodies and joints.
+        ``params`` only gives what the model does not hold (the ESC curve)."""
         base = m.body("base").id
         d = mujoco.MjData(m)
         mujoco.mj_forward(m, d)
@@ -407,7 +453,14 @@ class Plant:
         Rp = Rp.reshape(3, 3)
         I_flu = Rp @ np.diag(m.body_inertia[base]) @ Rp.T
         I_frd = frames.rot_mj_to_ned(I_flu)  # C I C: same transformation as a rotation matrix
-        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, 5)])
+        n_rot = len(params["rotors"]["motor_components"])
+        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, n_rot + 1)])
+        act = np.array([m.actuator(f"thrust{i}").id for i in range(1, n_rot + 1)])
+        gear_tz = m.actuator_gear[act, 5]
+
+        def one(values: np.ndarray) -> float:  # identical rotors: their value exactly; else the mean
+            return float(values[0]) if np.all(values == values[0]) else float(np.mean(values))
+
         # Base, arm and gripper: everything under the base body (payloads and cart are separate bodies).
         mass_total = float(m.body_subtreemass[base])
         return VehicleInfo(
@@ -415,16 +468,17 @@ class Plant:
             mass_base_kg=float(m.body_mass[base]),
             inertia_base_B=I_frd,
             rotor_pos_B=rotor_pos,
-            rotor_spin=self._spin.copy(),
-            yaw_moment_coeff_m=self._kappa,
-            thrust_min_N=self._thrust_lo,
-            thrust_max_N=self._thrust_hi,
-            motor_time_constant_s=float(params["rotors"]["motor_time_constant_s"]),
-            gravity_mps2=self._g,
+            rotor_spin=-np.sign(gear_tz),
+            yaw_moment_coeff_m=one(np.abs(gear_tz)),
+            thrust_min_N=float(np.max(m.actuator_ctrlrange[act, 0])),
+            thrust_max_N=float(np.min(m.actuator_ctrlrange[act, 1])),
+            motor_time_constant_s=one(m.actuator_dynprm[act, 0]),
+            gravity_mps2=float(-m.opt.gravity[2]),
             arm_joint_names=self.joint_names,
-            arm=self._make_arm_info(m),
+            arm=self._make_arm_info(m) if self.has_arm else None,
             weight_N=self._weight_N(m),
             esc_omega_min_ratio=self._esc_ratio,
+            rotor_axis_B=self._rotor_axes_frd(m),
         )
 
     def _weight_N(self, m: mujoco.MjModel) -> float | None:
@@ -479,7 +533,7 @@ class Plant:
             Position of the base's centre of mass, NED, m.
         yaw : float
             Heading, rad (level attitude).
-        joint_pos : array_like (6,), optional
+        joint_pos : array_like (k,), optional
             Arm joint angles, rad (default: all zero, the arm hanging straight down).
             The PID reference is set to them and its integral to the static joint torques, so
             the arm starts at rest instead of sagging.
@@ -490,7 +544,8 @@ class Plant:
         p_W = self._vec(p_W, 3, "p_W")
         if not math.isfinite(yaw):
             raise ConfigError(f"yaw={yaw!r} rad must be finite")
-        q_arm = np.zeros(6) if joint_pos is None else self._joint_vec(joint_pos, "joint_pos")
+        k = self.n_joints
+        q_arm = np.zeros(k) if joint_pos is None else self._joint_vec(joint_pos, "joint_pos")
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[0:3] = frames.vec_ned_to_mj(p_W)
@@ -504,12 +559,12 @@ class Plant:
             self.attach(self.payload)
             carried += float(m.body_subtreemass[self._objects[self.payload][1]])
         self._attached: str | None = self._attached_name()
-        hover = carried * self._g / 4.0
+        hover = carried * self._g / self._axis_z_sum
         self._thrust[:] = hover
         self._thrust_cmd[:] = hover
         self._q_ref = q_arm.copy()
-        self._qd_ref = np.zeros(6)
-        self._servo_q, self._servo_qd, self._servo_out = q_arm.copy(), np.zeros(6), q_arm.copy()
+        self._qd_ref = np.zeros(k)
+        self._servo_q, self._servo_qd, self._servo_out = q_arm.copy(), np.zeros(k), q_arm.copy()
         self._aero_t = -math.inf  # when the aerodynamic forces were last computed
         d.ctrl[self._joint_act] = q_arm
         d.ctrl[self._ff_act] = 0.0
@@ -530,8 +585,9 @@ class Plant:
     def set_rotor_commands(self, thrust_cmd_N) -> None:
         """Commanded thrust per rotor, N, PX4 order; clipped to the limits; the motors lag behind in :meth:`step`."""
         cmd = np.asarray(thrust_cmd_N, dtype=float)
-        if cmd.shape != (4,) or not np.isfinite(cmd).all():
-            raise ValueError(f"thrust_cmd_N={cmd!r} must be 4 finite values in N")
+        if cmd.shape != (self.n_rotors,) or not np.isfinite(cmd).all():
+            raise ValueError(f"thrust_cmd_N={cmd!r} must be {self.n_rotors} finite values in N, shape "
+                             f"({self.n_rotors},), one per rotor")
         np.minimum(np.maximum(cmd, self._thrust_lo), self._thrust_hi, out=self._thrust_cmd)
         if self._cmd_effects:
             self._effects_command()
@@ -549,13 +605,13 @@ class Plant:
         if self._curve != 0.0:
             c, th, lo, hi = self._curve, self._thrust_hover_nominal, self._thrust_lo, self._thrust_hi
             u = self._thrust_cmd
-            for i in range(4):
+            for i in range(self.n_rotors):
                 ui = float(u[i])
-                u[i] = min(max(ui * (1.0 + c * (ui / th - 1.0)), lo), hi)
+                u[i] = min(max(ui * (1.0 + c * (ui / th - 1.0)), float(lo[i])), float(hi[i]))
         g0 = self._gain0
         f = 1.0 - self._battery0 - self._sag_per_s * t
         gain = self._gain
-        for i in range(4):
+        for i in range(self.n_rotors):
             gain[i] = float(g0[i]) * f
         self.model.actuator_gainprm[self._gain_adr, 0] = gain
         if self._aero is not None and t - self._aero_t >= AERO_PERIOD_S - 1e-9:  # at most at 250 Hz
@@ -565,15 +621,16 @@ class Plant:
     def set_arm_reference(self, q_ref, qd_ref=None) -> None:
         """Joint angle references (rad, inside the joint ranges) and optional rate references (rad/s)."""
         q = np.array(q_ref, dtype=float)
+        k = self.n_joints
         # In range (which NaN never is) and finite rates: the cheap test; else the full one raises.
-        if q.shape != (6,) or not ((q >= self._jrange_lo).all() and (q <= self._jrange_hi).all()):
+        if q.shape != (k,) or not ((q >= self._jrange_lo).all() and (q <= self._jrange_hi).all()):
             q = self._joint_vec(q_ref, "q_ref")
         if qd_ref is None:
-            qd = np.zeros(6)
+            qd = np.zeros(k)
         else:
             qd = np.array(qd_ref, dtype=float)
-            if qd.shape != (6,) or not np.isfinite(qd).all():
-                qd = self._vec(qd_ref, 6, "qd_ref")
+            if qd.shape != (k,) or not np.isfinite(qd).all():
+                qd = self._vec(qd_ref, k, "qd_ref")
         self._q_ref = q
         self._qd_ref = qd
         d = self.data
@@ -593,7 +650,8 @@ class Plant:
         ax = self._aero
         R = d.xmat[self._base].tolist()
         thrust, gain, g0 = self._thrust, self._gain, self._gain0
-        T = [float(thrust[i]) * float(gain[i]) for i in range(4)]  # applied now
+        n_rot = self.n_rotors
+        T = [float(thrust[i]) * float(gain[i]) for i in range(n_rot)]  # applied now
         acc = {b: [0.0] * 6 for b in ax["bodies"]}
         if ax["rotor_drag"] is not None:
             kd, kz, lever = ax["rotor_drag"]
@@ -602,7 +660,7 @@ class Plant:
             vb = [R[i] * v[0] + R[3 + i] * v[1] + R[6 + i] * v[2] for i in range(3)]
             F = [0.0, 0.0, 0.0]
             tau = [0.0, 0.0, 0.0]
-            for i in range(4):
+            for i in range(n_rot):
                 rx, ry, rz = ax["rotors_com"][i]
                 pz = rz + lever  # the in-plane force acts this far up: the flapping moment
                 om = math.sqrt(max(T[i], 0.0) / (float(g0[i]) * ROTOR_THRUST_COEFF))
@@ -633,7 +691,7 @@ class Plant:
         x0 = d.xpos[self._base].tolist()
         rotors = ax["rotors"]
         qcoef = ax["dw_qcoef"]
-        vh = [math.sqrt(max(T[i], 0.0) * _VH_FACTOR) for i in range(4)]
+        vh = [math.sqrt(max(T[i], 0.0) * _VH_FACTOR) for i in range(n_rot)]
         for b, g, o0, o1, o2, area in ax["dw_points"]:
             gm = d.geom_xmat[g].tolist()
             gp = d.geom_xpos[g].tolist()
@@ -641,7 +699,7 @@ class Plant:
             dx = [p[0] - x0[0], p[1] - x0[1], p[2] - x0[2]]
             r = [R[i] * dx[0] + R[3 + i] * dx[1] + R[6 + i] * dx[2] for i in range(3)]  # base frame
             total = 0.0
-            for i in range(4):
+            for i in range(n_rot):
                 rx, ry, rz = rotors[i]
                 dz = rz - r[2]
                 if dz <= 0.0:
@@ -673,7 +731,7 @@ class Plant:
         and through the backlash (the output moves only when the lagged reference pushes it)."""
         a, b = self._servo_a, self._servo_half
         qf, qdf, qo = self._servo_q, self._servo_qd, self._servo_out
-        for j in range(6):
+        for j in range(self.n_joints):
             qf[j] = qf[j] + a * (q[j] - qf[j])
             qdf[j] = qdf[j] + a * (qd[j] - qdf[j])
             o = min(max(qo[j], qf[j] - b), qf[j] + b)
@@ -761,6 +819,8 @@ class Plant:
 
     def gripper_grasp_point_W(self) -> np.ndarray:
         """Where the gripper holds objects, NED, m."""
+        if not self.has_arm:
+            raise ConfigError(f"vehicle={self.vehicle!r} has no arm, so no gripper")
         self._keep_truth()
         mujoco.mj_kinematics(self.model, self.data)
         return frames.vec_mj_to_ned(self.data.site_xpos[self.model.site("grasp").id].copy())
@@ -825,8 +885,8 @@ class Plant:
     # Internals
 
     def _integral_state(self) -> np.ndarray:
-        """The joint PID's integral of the angle error (rad·s) per joint, from MuJoCo's activations; (6,)."""
-        out = np.zeros(6)
+        """The joint PID's integral of the angle error (rad·s) per joint, from MuJoCo's activations; (k,)."""
+        out = np.zeros(self.n_joints)
         out[self._int_joints] = self.data.act[self._int_adr]
         return out
 
@@ -852,11 +912,12 @@ class Plant:
         else:
             qacc = np.zeros(m.nv)
             qvel_pre = d.qvel.copy()
-            joint_torque = np.zeros(6)
+            joint_torque = np.zeros(self.n_joints)
         R = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
         RT = R.T
         f = self._thrust * self._gain if self._cmd_effects else self._thrust.copy()  # applied thrust
-        T = float(f.sum())
+        # The collective thrust along -z_B (tilted rotors: their axes' share; the rest is in delta_v)
+        T = float(f.sum()) if self._rotor_axis_B is None else float(-self._rotor_axis_B[:, 2] @ f)
         tau = self._torque_map @ f
         a_free = qacc[0:3] - self._grav_mj
         delta_v = (a_free - (T / self.vehicle_info.mass_total_kg) * R[:, 2]) * flip
@@ -869,6 +930,15 @@ class Plant:
         # enter. v = R^T J_arm qd_arm; its rate along the motion (J_arm's total derivative from
         # mj_jacDot, and the base's rotation of the frame it is expressed in):
         # dv/dt = R^T (J_arm qdd_arm + dJ_arm/dt qd_arm) - omega_B x v.
+        if not self.has_arm:
+            nan3 = np.full(3, np.nan)
+            return TruthState(
+                t=float(d.time), p_W=d.qpos[0:3] * flip, v_W=d.qvel[0:3] * flip, a_W=qacc[0:3] * flip,
+                q_WB=d.qpos[3:7] * _QFLIP_MJ, omega_B=d.qvel[3:6] * flip, omega_dot_B=omega_dot,
+                specific_force_B=(RT @ a_free) * flip, joint_pos=np.zeros(0), joint_vel=np.zeros(0),
+                joint_ref=np.zeros(0), joint_torque=joint_torque, rotor_thrust_N=f, thrust_N=T, torque_B=tau,
+                delta_v_W=delta_v, delta_w_B=delta_w, ee_pos_rel_B=nan3, ee_vel_rel_B=nan3.copy(),
+                ee_acc_rel_B=nan3.copy(), ee_angvel_rel_B=nan3.copy())
         site = d.site_xpos[self._ee_site]
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self._ee_site)
         qd = qvel_pre[dadr]
@@ -973,7 +1043,7 @@ class Plant:
         return v.copy()
 
     def _joint_vec(self, x, name: str) -> np.ndarray:
-        q = self._vec(x, 6, name)
+        q = self._vec(x, self.n_joints, name)
         lo, hi = self._jrange_lo, self._jrange_hi
         if not ((q >= lo).all() and (q <= hi).all()):
             bad = np.flatnonzero((q < lo) | (q > hi))
