@@ -46,11 +46,20 @@ std::array<double, N> fixed(const nb::dict& c, const char* key) {
   return out;
 }
 
-template <std::size_t N>
-void ints(const nb::dict& c, const char* key, int* out) {
+/// ``n`` numbers (n known only at run time: N rotors, k joints) into a fixed array of capacity ``cap``.
+void some(const nb::dict& c, const char* key, int n, int cap, double* out) {
   Array a = array(c, key);
-  if (a.size() != N) throw nb::value_error((std::string(key) + ": expected " + std::to_string(N) + " indices").c_str());
-  for (std::size_t i = 0; i < N; ++i) out[i] = static_cast<int>(a.data()[i]);
+  if (n < 0 || n > cap || static_cast<int>(a.size()) != n)
+    throw nb::value_error((std::string(key) + ": expected " + std::to_string(n) + " numbers").c_str());
+  for (int i = 0; i < n; ++i) out[i] = a.data()[i];
+}
+
+/// Likewise for indices.
+void ints(const nb::dict& c, const char* key, int n, int cap, int* out) {
+  Array a = array(c, key);
+  if (n < 0 || n > cap || static_cast<int>(a.size()) != n)
+    throw nb::value_error((std::string(key) + ": expected " + std::to_string(n) + " indices").c_str());
+  for (int i = 0; i < n; ++i) out[i] = static_cast<int>(a.data()[i]);
 }
 
 /// The trial and the Python objects it points into (model, data, controller, arrays).
@@ -67,46 +76,43 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   T.d = reinterpret_cast<mjData*>(nb::cast<std::uintptr_t>(data.attr("_address")));
 
   ps::PlantLayout& P = T.plant;
+  const int nr = static_cast<int>(integer(c, "n_rotors")), nj = static_cast<int>(integer(c, "n_joints"));
+  if (nr < 1 || nr > pregme::kMaxRotors || nj < 0 || nj > pregme::kMaxArmJoints)
+    throw nb::value_error("n_rotors must be in [1, kMaxRotors] and n_joints in [0, kMaxArmJoints]");
+  P.n_rotors = nr;
+  P.n_joints = nj;
+  constexpr int R = pregme::kMaxRotors, J = pregme::kMaxArmJoints;
   P.base_body = static_cast<int>(integer(c, "base_body"));
   P.ee_site = static_cast<int>(integer(c, "ee_site"));
   P.ee_body = static_cast<int>(integer(c, "ee_body"));
-  ints<6>(c, "qadr", P.qadr);
-  ints<6>(c, "dadr", P.dadr);
-  ints<4>(c, "rotor_ctrl", P.rotor_ctrl);
-  ints<4>(c, "rotor_act", P.rotor_act);
-  ints<4>(c, "rotor_actuator", P.rotor_actuator);
-  ints<6>(c, "joint_ctrl", P.joint_ctrl);
-  ints<6>(c, "ff_ctrl", P.ff_ctrl);
-  const auto kd = fixed<6>(c, "kd"), lo = fixed<6>(c, "jrange_lo"), hi = fixed<6>(c, "jrange_hi");
-  for (int j = 0; j < 6; ++j) {
-    P.kd[j] = kd[j];
-    P.jrange_lo[j] = lo[j];
-    P.jrange_hi[j] = hi[j];
-  }
-  P.thrust_lo = num(c, "thrust_lo");
-  P.thrust_hi = num(c, "thrust_hi");
-  P.tau_up = num(c, "tau_up");
-  P.tau_down = num(c, "tau_down");
+  ints(c, "qadr", nj, J, P.qadr);
+  ints(c, "dadr", nj, J, P.dadr);
+  ints(c, "rotor_ctrl", nr, R, P.rotor_ctrl);
+  ints(c, "rotor_act", nr, R, P.rotor_act);
+  ints(c, "rotor_actuator", nr, R, P.rotor_actuator);
+  ints(c, "joint_ctrl", nj, J, P.joint_ctrl);
+  ints(c, "ff_ctrl", nj, J, P.ff_ctrl);
+  some(c, "kd", nj, J, P.kd);
+  some(c, "jrange_lo", nj, J, P.jrange_lo);
+  some(c, "jrange_hi", nj, J, P.jrange_hi);
+  some(c, "thrust_lo", nr, R, P.thrust_lo);
+  some(c, "thrust_hi", nr, R, P.thrust_hi);
   P.lag_asymmetric = nb::cast<bool>(c["lag_asymmetric"]);
-  const auto tu = fixed<4>(c, "tau_up_i"), td = fixed<4>(c, "tau_down_i");
-  for (int i = 0; i < 4; ++i) {
-    P.tau_up_i[i] = tu[i];
-    P.tau_down_i[i] = td[i];
-  }
+  some(c, "tau_up_i", nr, R, P.tau_up_i);
+  some(c, "tau_down_i", nr, R, P.tau_down_i);
+  P.tilted = nb::cast<bool>(c["tilted"]);
+  if (P.tilted) some(c, "axis_down", nr, R, P.axis_down);
   if (c.contains("fx_cmd")) {  // a plant profile's command path and servos (compiled.py _effects)
     ps::PlantEffects& F = T.fx;
     F.cmd = nb::cast<bool>(c["fx_cmd"]);
-    const auto g0 = fixed<4>(c, "fx_gain0"), g = fixed<4>(c, "fx_gain");
-    for (int i = 0; i < 4; ++i) {
-      F.gain0[i] = g0[i];
-      F.gain[i] = g[i];
-    }
+    some(c, "fx_gain0", nr, R, F.gain0.data());
+    some(c, "fx_gain", nr, R, F.gain.data());
     F.battery0 = num(c, "fx_battery0");
     F.sag_per_s = num(c, "fx_sag_per_s");
     F.curve = num(c, "fx_curve");
     F.thrust_hover = num(c, "fx_thrust_hover");
     F.k_thrust = num(c, "fx_k_thrust");
-    ints<4>(c, "fx_gain_actuator", F.gain_actuator);
+    ints(c, "fx_gain_actuator", nr, R, F.gain_actuator);
     F.aero = nb::cast<bool>(c["fx_aero"]);
     if (F.aero) {
       F.rotor_drag = nb::cast<bool>(c["fx_rotor_drag"]);
@@ -116,8 +122,7 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
       F.kd = rd[0];
       F.kz = rd[1];
       F.lever = rd[2];
-      const auto rc = fixed<12>(c, "fx_rotors_com");
-      for (int i = 0; i < 12; ++i) F.rotors_com[i] = rc[i];
+      some(c, "fx_rotors_com", 3 * nr, 3 * R, F.rotors_com);
       const std::vector<double> fr = vec(c, "fx_frame");  // 2 per body: body, 1/2 rho C_d A
       for (std::size_t i = 0; i + 2 <= fr.size(); i += 2) F.frame.push_back({static_cast<int>(fr[i]), fr[i + 1]});
       const std::vector<double> pts = vec(c, "fx_dw_points");  // 6 per point: body, geom, offset (3), area
@@ -125,8 +130,7 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
         F.dw_points.push_back({static_cast<int>(pts[i]), static_cast<int>(pts[i + 1]), {pts[i + 2], pts[i + 3], pts[i + 4]}, pts[i + 5]});
       for (double b : vec(c, "fx_bodies")) F.bodies.push_back(static_cast<int>(b));
       F.acc.assign(6 * F.bodies.size(), 0.0);
-      const auto rot = fixed<12>(c, "fx_dw_rotor");
-      for (int i = 0; i < 12; ++i) F.dw_rotor[i] = rot[i];
+      some(c, "fx_dw_rotor", 3 * nr, 3 * R, F.dw_rotor);
       F.dw_qcoef = num(c, "fx_dw_qcoef");
       F.wake_r = num(c, "fx_wake_r");
       F.wake_edge = num(c, "fx_wake_edge");
@@ -136,21 +140,17 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
     F.servo = nb::cast<bool>(c["fx_servo"]);
     F.servo_a = num(c, "fx_servo_a");
     F.servo_half = num(c, "fx_servo_half");
-    const auto sq = fixed<6>(c, "fx_servo_q"), sqd = fixed<6>(c, "fx_servo_qd"), so = fixed<6>(c, "fx_servo_out");
-    for (int j = 0; j < 6; ++j) {
-      F.servo_q[j] = sq[j];
-      F.servo_qd[j] = sqd[j];
-      F.servo_out[j] = so[j];
-    }
+    some(c, "fx_servo_q", nj, J, F.servo_q);
+    some(c, "fx_servo_qd", nj, J, F.servo_qd);
+    some(c, "fx_servo_out", nj, J, F.servo_out);
   }
   P.mass_total = num(c, "mass_total");
   const auto I = fixed<9>(c, "inertia"), Ii = fixed<9>(c, "inertia_inv");
-  const auto A = fixed<12>(c, "torque_map");
   for (int i = 0; i < 9; ++i) {
     P.inertia[i] = I[i];
     P.inertia_inv[i] = Ii[i];
   }
-  for (int i = 0; i < 12; ++i) P.torque_map[i] = A[i];
+  some(c, "torque_map", 3 * nr, 3 * R, P.torque_map);
   for (double g : vec(c, "floor_geom")) P.floor_geom.push_back(g != 0.0);
   for (double g : vec(c, "vehicle_geom")) P.vehicle_geom.push_back(g != 0.0);
   for (double b : vec(c, "object_root_body")) P.object_root_body.push_back(static_cast<int>(b));
@@ -193,18 +193,25 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   if (T.traj.segments.empty() || T.traj.starts.size() != T.traj.segments.size() + 1)
     throw nb::value_error("segment_starts: one more than the segments");
 
-  // Arm schedule: per phase its start, then profiles as (offset 6, ramp, n_terms, terms 4 each).
+  // Arm schedule: per phase its start, then profiles as (offset k, ramp, n_terms, terms 4 each).
   T.arm.starts = vec(c, "arm_starts");
   T.arm.shift = num(c, "arm_shift");
   const std::vector<double> prof = vec(c, "arm_profiles");
   std::size_t i = 0;
   while (i < prof.size()) {
     ps::ArmProfile p;
-    for (int j = 0; j < 6; ++j) p.q_offset[j] = prof[i + j];
-    p.ramp_s = prof[i + 6];
-    const int n = static_cast<int>(prof[i + 7]);
-    i += 8;
-    for (int t = 0; t < n; ++t, i += 4) p.terms.push_back({static_cast<int>(prof[i]), prof[i + 1], prof[i + 2], prof[i + 3]});
+    p.n_joints = nj;
+    if (i + nj + 2 > prof.size()) throw nb::value_error("arm_profiles: a profile is cut short");
+    for (int j = 0; j < nj; ++j) p.q_offset[j] = prof[i + j];
+    p.ramp_s = prof[i + nj];
+    const int n = static_cast<int>(prof[i + nj + 1]);
+    i += nj + 2;
+    if (i + 4 * static_cast<std::size_t>(n) > prof.size()) throw nb::value_error("arm_profiles: terms cut short");
+    for (int t = 0; t < n; ++t, i += 4) {
+      const int joint = static_cast<int>(prof[i]);
+      if (joint < 0 || joint >= nj) throw nb::value_error("arm_profiles: a term's joint is not one of the arm's");
+      p.terms.push_back({joint, prof[i + 1], prof[i + 2], prof[i + 3]});
+    }
     T.arm.profiles.push_back(p);
   }
   if (T.arm.profiles.size() != T.arm.starts.size() || T.arm.profiles.empty())
@@ -250,7 +257,8 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   Array enc_rows = array(c, "enc_rows");
   self.keep.push_back(c["enc_rows"]);
   E.rows = enc_rows.data();
-  E.n_rows = enc_rows.size() / 12;
+  E.n_joints = nj;
+  E.n_rows = nj > 0 ? enc_rows.size() / (2 * static_cast<std::size_t>(nj)) : 0;
   E.pos_sd = num(c, "joint_pos_sd");
   E.vel_sd = num(c, "joint_vel_sd");
 
@@ -275,7 +283,7 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
     for (const char* key : {"fault_tick", "imu_burst", "fault_record"}) self.keep.push_back(c[key]);
     Array ft = array(c, "fault_tick"), ib = array(c, "imu_burst"), fr = array(c, "fault_record");
     T.fault_tick = ft.data();
-    T.n_fault_tick = ft.size() / ps::Trial::kFaultTickWidth;
+    T.n_fault_tick = ft.size() / static_cast<std::size_t>(T.faultTickWidth());
     T.imu_burst = ib.size() ? ib.data() : nullptr;
     T.n_imu_burst = ib.size() / ps::Trial::kBurstWidth;
     T.fault_record = fr.data();
@@ -290,13 +298,15 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   s0.q_WB = U.q;
   s0.omega_B = U.gyro;
   s0.accel_B = U.accel;
-  s0.joint_pos = fixed<6>(c, "joint_pos0");
-  s0.joint_vel = fixed<6>(c, "joint_vel0");
+  ps::JointVec jp0{}, jv0{};
+  some(c, "joint_pos0", nj, J, jp0.data());
+  some(c, "joint_vel0", nj, J, jv0.data());
+  s0.setJoints(jp0.data(), jv0.data(), nj);
   s0.mocap_stamp = M.latest.stamp;
   s0.mocap_new = true;
   s0.mocap_valid = M.valid(0.0);
   s0.imu_valid = c.contains("imu_valid0") ? nb::cast<bool>(c["imu_valid0"]) : true;
-  T.joint_ref = fixed<6>(c, "joint_ref0");
+  some(c, "joint_ref0", nj, J, T.joint_ref.data());
 
   // Series to fill (row-major float64, rows preallocated).
   for (int k = 0; k < 34; ++k) {
@@ -305,9 +315,9 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
     nb::object o = series[name];
     Array a = nb::cast<Array>(o);
     self.keep.push_back(o);
-    T.series[k].data = a.data();
     T.series[k].width = a.ndim() == 1 ? 1 : static_cast<int>(a.shape(1));
-    if (T.series[k].width != ps::Trial::kSeriesWidths[k])
+    T.series[k].data = T.series[k].width > 0 ? a.data() : nullptr;  // k = 0 joints: nothing to write
+    if (T.series[k].width != T.seriesWidth(k))
       throw nb::value_error((std::string("series ") + name + ": wrong row width").c_str());
     const long rows = static_cast<long>(a.shape(0));
     if (k > 0 && rows != T.n_rec) throw nb::value_error((std::string("series ") + name + ": rows differ from t's").c_str());
@@ -365,6 +375,9 @@ NB_MODULE(_sim, m) {
   m.def("mujoco_loaded_version", []() { return mj_version(); },
         "The version of the MuJoCo library this module runs with (mj_version()).");
 
+  m.attr("max_rotors") = pregme::kMaxRotors;  // the loop's fixed arrays (types.hpp)
+  m.attr("max_arm_joints") = pregme::kMaxArmJoints;
+
   nb::class_<PyTrial>(m, "Trial")
       .def(nb::init<>())
       .def("setup", &setup, "model"_a, "data"_a, "config"_a, "series"_a, "object_series"_a, "controller"_a,
@@ -389,11 +402,15 @@ NB_MODULE(_sim, m) {
       .def_prop_ro("index", [](const PyTrial& s) { return s.trial.index; })
       .def_prop_ro("bad_thrust", [](const PyTrial& s) {
         const auto& f = s.trial.bad_thrust;
-        return nb::make_tuple(f[0], f[1], f[2], f[3]);
+        nb::list out;
+        for (int i = 0; i < s.trial.plant.n_rotors; ++i) out.append(f[i]);
+        return out;
       })
       .def_prop_ro("mocap_captures", [](const PyTrial& s) { return static_cast<long>(s.trial.mocap.next); })
       .def_prop_ro("joint_ref", [](const PyTrial& s) {
         const auto& q = s.trial.joint_ref;
-        return nb::make_tuple(q[0], q[1], q[2], q[3], q[4], q[5]);
+        nb::list out;
+        for (int j = 0; j < s.trial.plant.n_joints; ++j) out.append(q[j]);
+        return out;
       });
 }

@@ -11,11 +11,15 @@
 #include <cmath>
 #include <vector>
 
+#include "pregme/types.hpp"
+
 namespace pregme::sim {
 
 using Vec3d = std::array<double, 3>;
-inline constexpr int kArmJoints = 6;
+inline constexpr int kArmJoints = 6;  // the shipped vehicles' arm (and pregme-flight's model of it)
 using Vec6d = std::array<double, kArmJoints>;
+/// k arm joints at run time (0 <= k <= kMaxArmJoints): only the first k entries are used.
+using JointVec = std::array<double, kMaxArmJoints>;
 
 /// TimeWarp: path parameter s(τ) with smooth ramps (trajectories.TimeWarp).
 struct TimeWarp {
@@ -146,13 +150,14 @@ struct Sinusoid {
 
 /// A joint-trajectory profile (arm_profiles.ArmProfile.reference).
 struct ArmProfile {
-  Vec6d q_offset{};
+  JointVec q_offset{};
   std::vector<Sinusoid> terms;
   double ramp_s = 1.0;
+  int n_joints = 0;
 
-  void reference(double t, Vec6d& q, Vec6d& qd) const {
+  void reference(double t, JointVec& q, JointVec& qd) const {
     t = std::max(t, 0.0);
-    Vec6d y = q_offset, yd{};
+    JointVec y = q_offset, yd{};
     for (const auto& s : terms) {
       y[s.joint] += s.amplitude * std::sin(s.omega * t + s.phase);
       yd[s.joint] += s.amplitude * s.omega * std::cos(s.omega * t + s.phase);
@@ -160,7 +165,7 @@ struct ArmProfile {
     const double u = std::min(t / ramp_s, 1.0);
     const double ramp = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
     const double ramp_d = u < 1.0 ? 30.0 * u * u * std::pow(1.0 - u, 2.0) / ramp_s : 0.0;
-    for (int j = 0; j < kArmJoints; ++j) {
+    for (int j = 0; j < n_joints; ++j) {
       q[j] = ramp * y[j];
       qd[j] = ramp_d * y[j] + ramp * yd[j];
     }
@@ -174,17 +179,17 @@ struct ArmSchedule {
   std::vector<ArmProfile> profiles;
   double shift = 0.0;
 
-  void reference(double t, Vec6d& q, Vec6d& qd) const {
+  void reference(double t, JointVec& q, JointVec& qd) const {
     int i = static_cast<int>(std::upper_bound(starts.begin(), starts.end(), t) - starts.begin()) - 1;
     i = std::max(i, 0);
     profile(i, t, q, qd);
     const double u = (t - starts[i]) / kBlendS;
     if (i == 0 || u >= 1.0) return;
-    Vec6d q0, qd0;
+    JointVec q0{}, qd0{};
     profile(i - 1, t, q0, qd0);
     const double b = std::pow(u, 3.0) * (10.0 - 15.0 * u + 6.0 * u * u);
     const double db = 30.0 * u * u * std::pow(1.0 - u, 2.0) / kBlendS;
-    for (int j = 0; j < kArmJoints; ++j) {
+    for (int j = 0; j < profiles[i].n_joints; ++j) {
       const double qn = q[j], qdn = qd[j];
       q[j] = q0[j] + b * (qn - q0[j]);
       qd[j] = qd0[j] + b * (qdn - qd0[j]) + db * (qn - q0[j]);
@@ -192,7 +197,7 @@ struct ArmSchedule {
   }
 
  private:
-  void profile(int i, double t, Vec6d& q, Vec6d& qd) const {
+  void profile(int i, double t, JointVec& q, JointVec& qd) const {
     profiles[i].reference(std::max(t - starts[i] + shift, 0.0), q, qd);
   }
 };

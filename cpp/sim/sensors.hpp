@@ -109,17 +109,18 @@ struct Imu {
   }
 };
 
-/// Joint encoders (sensors.JointEncoders.read); rows of 12 standard normals: angles, rates.
+/// Joint encoders (sensors.JointEncoders.read) of k joints; rows of 2k standard normals: angles, rates.
 struct Encoders {
   const double* rows = nullptr;
   std::size_t n_rows = 0, next = 0;
   double pos_sd = 0.0, vel_sd = 0.0;
+  int n_joints = 0;
 
-  void read(const Vec6d& pos, const Vec6d& vel, Vec6d& pos_out, Vec6d& vel_out) {
-    const double* n = rows + 12 * next++;
-    for (int j = 0; j < kArmJoints; ++j) {
+  void read(const JointVec& pos, const JointVec& vel, JointVec& pos_out, JointVec& vel_out) {
+    const double* n = rows + 2 * n_joints * next++;
+    for (int j = 0; j < n_joints; ++j) {
       pos_out[j] = pos[j] + pos_sd * n[j];
-      vel_out[j] = vel[j] + vel_sd * n[6 + j];
+      vel_out[j] = vel[j] + vel_sd * n[n_joints + j];
     }
   }
 };

@@ -12,6 +12,10 @@
 //
 // Frames: MuJoCo's world is z-up (FLU body); everything recorded is NED/FRD, converted here with
 // C = diag(1, -1, -1) on vectors and (1, 1, -1, -1) on quaternions (pregme/sim/frames.py).
+//
+// N rotors (4 <= N <= kMaxRotors) and k arm joints (0 <= k <= kMaxArmJoints) at run time: every
+// per-rotor and per-joint array is fixed-size (no heap in the step) and only its first N or k
+// entries are read or written.
 #pragma once
 
 #include <mujoco/mujoco.h>
@@ -45,6 +49,7 @@ enum StopCode {
   kBadArmRef = 11,   // an arm reference outside the joint ranges or non-finite (index: the joint)
   kStreamEnd = 12,   // a pre-drawn random stream ran out (a bug on the Python side, never a flight)
   kFaultDue = 13,    // a payload fault acts in this controller tick: Python does it, then run() again
+  kBadShape = 14,    // the controller returned a number of rotor thrusts other than N (index: how many)
 };
 
 /// A recorded series: its row-major storage and its row width (runner._SERIES).
@@ -56,36 +61,47 @@ struct Series {
 };
 
 /// Everything about the plant the loop needs (indices into MuJoCo's arrays, vehicle numbers).
+template <int N>
+constexpr std::array<double, N> ones() {
+  std::array<double, N> a{};
+  for (auto& x : a) x = 1.0;
+  return a;
+}
+
 struct PlantLayout {
-  int base_body = 0, ee_site = 0, ee_body = 0;
-  int qadr[kArmJoints]{}, dadr[kArmJoints]{};
-  int rotor_ctrl[4]{}, rotor_act[4]{}, rotor_actuator[4]{};
-  int joint_ctrl[kArmJoints]{}, ff_ctrl[kArmJoints]{};
-  double kd[kArmJoints]{};
-  double jrange_lo[kArmJoints]{}, jrange_hi[kArmJoints]{};
-  double thrust_lo = 0.0, thrust_hi = 0.0, tau_up = 0.0, tau_down = 0.0;
+  int n_rotors = 4, n_joints = 0;
+  int base_body = 0, ee_site = -1, ee_body = -1;  // ee: -1 without an arm
+  int qadr[kMaxArmJoints]{}, dadr[kMaxArmJoints]{};
+  int rotor_ctrl[kMaxRotors]{}, rotor_act[kMaxRotors]{}, rotor_actuator[kMaxRotors]{};
+  int joint_ctrl[kMaxArmJoints]{}, ff_ctrl[kMaxArmJoints]{};
+  double kd[kMaxArmJoints]{};
+  double jrange_lo[kMaxArmJoints]{}, jrange_hi[kMaxArmJoints]{};
+  double thrust_lo[kMaxRotors]{}, thrust_hi[kMaxRotors]{};  // per rotor
   bool lag_asymmetric = false;
   double mass_total = 1.0;
-  double inertia[9]{}, inertia_inv[9]{}, torque_map[12]{};  // row-major 3x3, 3x3, 3x4
+  double inertia[9]{}, inertia_inv[9]{};         // row-major 3x3
+  double torque_map[3 * kMaxRotors]{};           // row-major 3xN
+  bool tilted = false;                           // some rotor's axis is not -z_B: T = sum of -a_z f
+  double axis_down[kMaxRotors]{};                // -a_z of each rotor's axis, FRD (tilted only)
   std::vector<unsigned char> floor_geom, vehicle_geom;       // per geom
   std::vector<int> object_root_body;                         // objects of the scene, recorded as obj_*
-  double tau_up_i[4]{}, tau_down_i[4]{};                     // per rotor (a profile's spread; else tau_up/down)
+  double tau_up_i[kMaxRotors]{}, tau_down_i[kMaxRotors]{};   // per rotor (a profile's spread)
 };
 
 /// A plant profile's effects in the command path and the arm servos (Plant._effects_command,
 /// Plant._servo_reference): the same operations in the same order.
 struct PlantEffects {
   bool cmd = false;    // thrust curve, battery, rotor spread or rotor drag: the command path has work
-  double gain0[4]{1.0, 1.0, 1.0, 1.0}, gain[4]{1.0, 1.0, 1.0, 1.0};
+  std::array<double, kMaxRotors> gain0 = ones<kMaxRotors>(), gain = ones<kMaxRotors>();
   double battery0 = 0.0, sag_per_s = 0.0, curve = 0.0, thrust_hover = 1.0, k_thrust = 1.0;
-  int gain_actuator[4]{};
+  int gain_actuator[kMaxRotors]{};
   // Aerodynamics (Plant._apply_aero): rotor drag (k_d, k_z, flapping lever; rotor positions from
   // the centre of mass), frame drag per body (1/2 rho C_d A), downwash points (body, geom,
   // offset in the geom frame, area) with the rotor positions in the base frame, the bodies pushed,
   // 1/2 rho C_d and the wake's constants.
   bool aero = false, rotor_drag = false;
   double aero_t = -std::numeric_limits<double>::infinity(), aero_period = 0.004;
-  double kd = 0.0, kz = 0.0, lever = 0.0, rotors_com[12]{};
+  double kd = 0.0, kz = 0.0, lever = 0.0, rotors_com[3 * kMaxRotors]{};
   struct Drag {
     int body;
     double coef;
@@ -97,11 +113,11 @@ struct PlantEffects {
   };
   std::vector<Point> dw_points;
   std::vector<int> bodies;
-  double dw_rotor[12]{}, dw_qcoef = 0.0, wake_r = 0.0, wake_edge = 1.0, rotor_r2 = 1.0, vh_factor = 0.0;
+  double dw_rotor[3 * kMaxRotors]{}, dw_qcoef = 0.0, wake_r = 0.0, wake_edge = 1.0, rotor_r2 = 1.0, vh_factor = 0.0;
   std::vector<double> acc;  // 6 per body of bodies
   bool servo = false;
   double servo_a = 1.0, servo_half = 0.0;
-  double servo_q[kArmJoints]{}, servo_qd[kArmJoints]{}, servo_out[kArmJoints]{};
+  double servo_q[kMaxArmJoints]{}, servo_qd[kMaxArmJoints]{}, servo_out[kMaxArmJoints]{};
 };
 
 struct Limits {
@@ -141,11 +157,12 @@ class Trial {
   long k_fault_event = std::numeric_limits<long>::max();  // controller tick of the next payload fault
 
   // Faults in flight (pregme/sim/faults.py), as far as they are known ahead of time; the Python
-  // side tabulates them (nullptr: none). Per controller tick (row k / ctrl_div - 1):
-  // imu_valid, rotor efficiency (4), joint stuck (6: 0 free, 1 held, 2 held from this tick's angle). Per IMU sample
+  // side tabulates them (nullptr: none). Per controller tick (row k / ctrl_div - 1, faultTickWidth()):
+  // imu_valid, rotor efficiency (N), joint stuck (k: 0 free, 1 held, 2 held from this tick's angle). Per IMU sample
   // (row k / imu_div - 1): the burst's gyro SD, then 6 standard normals (gyro, accel).
   // Per record row: how many faults act.
-  static constexpr int kFaultTickWidth = 11, kBurstWidth = 7;
+  static constexpr int kBurstWidth = 7;
+  int faultTickWidth() const { return 1 + plant.n_rotors + plant.n_joints; }
   const double* fault_tick = nullptr;
   const double* imu_burst = nullptr;
   const double* fault_record = nullptr;
@@ -157,16 +174,21 @@ class Trial {
   int code = kRunning;
   double value = 0.0, t_stop = 0.0;
   int index = -1;
-  std::array<double, 4> bad_thrust{};
-  Vec6d joint_ref{};
+  std::array<double, kMaxRotors> bad_thrust{};
+  JointVec joint_ref{};
 
   static constexpr const char* kSeriesNames[34] = {
       "t", "p", "v", "q", "omega", "p_d", "v_d", "a_d", "err", "rho_p", "beta_p", "rho_q", "beta_q",
       "q_err_v", "T", "tau", "rotor_thrust", "T_cmd", "tau_cmd", "rotor_cmd", "joint_pos", "joint_ref",
       "ee_vel_rel", "ee_acc_rel", "delta_v", "delta_w", "delta_hat_v", "delta_hat_w", "v_est", "p_meas",
       "mocap_stamp", "mocap_valid", "ctrl_status", "fault_active"};
-  static constexpr int kSeriesWidths[34] = {1, 3, 3, 4, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 1, 3, 4,
-                                            1, 3, 4, 6, 6, 3, 3, 3, 3, 3, 3, 3, 3, 1, 1, 1, 1};
+  static constexpr int kRotorWidth = -1, kJointWidth = -2;  // N, k
+  static constexpr int kSeriesWidths[34] = {1, 3, 3, 4, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 1, 3, kRotorWidth,
+                                            1, 3, kRotorWidth, kJointWidth, kJointWidth, 3, 3, 3, 3, 3, 3, 3, 3, 1, 1, 1, 1};
+  int seriesWidth(int series_index) const {
+    const int w = kSeriesWidths[series_index];
+    return w == kRotorWidth ? plant.n_rotors : w == kJointWidth ? plant.n_joints : w;
+  }
 
   ~Trial() {
     if (kin_) mj_deleteData(kin_);
@@ -281,16 +303,17 @@ class Trial {
  private:
   struct Truth {
     Vec3d p, v, omega, tau, delta_v, delta_w, ee_v, ee_a;
-    std::array<double, 4> q, f;
+    std::array<double, 4> q;
+    std::array<double, kMaxRotors> f;
     double T;
   };
 
   Command cmd_{};
   bool have_cmd_ = false;
   bool mocap_new = false;  // a frame arrived since the last controller tick (kept across run() calls)
-  std::array<double, 4> efficiency_{1.0, 1.0, 1.0, 1.0};  // motor_loss: command factor per rotor
-  bool stuck_[kArmJoints]{};                               // joint_stuck: held joints and their angles
-  double stuck_angle_[kArmJoints]{};
+  std::array<double, kMaxRotors> efficiency_ = ones<kMaxRotors>();  // motor_loss: command factor per rotor
+  bool stuck_[kMaxArmJoints]{};                            // joint_stuck: held joints and their angles
+  double stuck_angle_[kMaxArmJoints]{};
   mjData* kin_ = nullptr;
   std::vector<double> jacp_, jacr_, jacp_dot_;
 
@@ -305,8 +328,9 @@ class Trial {
   /// The controller tick after the stop checks and manoeuvres: faults' tick, encoders, command.
   int ctrlTickRest(double t, bool new_man) {
     const Schedule& s = sched;
-    Vec6d jp, jv, jp_true, jv_true;
-    for (int j = 0; j < kArmJoints; ++j) {
+    const int nj = plant.n_joints;
+    JointVec jp{}, jv{}, jp_true{}, jv_true{};
+    for (int j = 0; j < nj; ++j) {
       jp_true[j] = d->qpos[plant.qadr[j]];
       jv_true[j] = d->qvel[plant.dadr[j]];
     }
@@ -314,19 +338,21 @@ class Trial {
     if (fault_tick) {  // FaultInjector.tick(t): efficiency and stuck joints for this tick
       const std::size_t row = static_cast<std::size_t>(k / s.ctrl_div - 1);
       if (row >= n_fault_tick) return stop(kStreamEnd, t);
-      const double* f = fault_tick + kFaultTickWidth * row;
+      const double* f = fault_tick + faultTickWidth() * row;
+      const int nr = plant.n_rotors;
       imu_valid = f[0] != 0.0;
-      for (int i = 0; i < 4; ++i) efficiency_[i] = f[1 + i];
-      for (int j = 0; j < kArmJoints; ++j) {  // 0: free; 1: held (from now on if not yet); 2: held from now
-        if (f[5 + j] != 0.0) {
-          if (!stuck_[j] || f[5 + j] == 2.0) stuck_angle_[j] = jp_true[j];
+      for (int i = 0; i < nr; ++i) efficiency_[i] = f[1 + i];
+      const double* st = f + 1 + nr;
+      for (int j = 0; j < nj; ++j) {  // 0: free; 1: held (from now on if not yet); 2: held from now
+        if (st[j] != 0.0) {
+          if (!stuck_[j] || st[j] == 2.0) stuck_angle_[j] = jp_true[j];
           stuck_[j] = true;
         } else {
           stuck_[j] = false;
         }
       }
     }
-    if (enc.next >= enc.n_rows) return stop(kStreamEnd, t);
+    if (enc.n_joints > 0 && enc.next >= enc.n_rows) return stop(kStreamEnd, t);
     enc.read(jp_true, jv_true, jp, jv);
     Sensors now = sensors(t, mocap_new, jp, jv);
     now.imu_valid = imu_valid;
@@ -355,7 +381,7 @@ class Trial {
     return r;
   }
 
-  Sensors sensors(double t, bool new_frame, const Vec6d& jp, const Vec6d& jv) const {
+  Sensors sensors(double t, bool new_frame, const JointVec& jp, const JointVec& jv) const {
     Sensors s;
     s.t = t;
     s.p_W = mocap.latest.p;
@@ -363,8 +389,7 @@ class Trial {
     s.q_WB = imu.q;
     s.omega_B = imu.gyro;
     s.accel_B = imu.accel;
-    s.joint_pos = jp;
-    s.joint_vel = jv;
+    s.setJoints(jp.data(), jv.data(), plant.n_joints);
     s.mocap_stamp = mocap.latest.stamp;
     s.mocap_new = new_frame;
     s.mocap_valid = mocap.valid(t);
@@ -384,18 +409,27 @@ class Trial {
     Command c;
     ctrl->update(s, r, sched.ctrl_div * sched.dt, c);
     const auto& f = c.rotor_thrust;
-    if (!std::isfinite(f[0] + f[1] + f[2] + f[3])) {
+    const int nr = plant.n_rotors;
+    if (c.n_rotors != nr) {
+      index = c.n_rotors;
+      stop(kBadShape, t);
+      return false;
+    }
+    double sum = 0.0;  // in index order, as the Python runner's sum()
+    for (int i = 0; i < nr; ++i) sum += f[i];
+    if (!std::isfinite(sum)) {
       bad_thrust = f;
       stop(kBadCommand, t);
       return false;
     }
     cmd_ = c;
     have_cmd_ = true;
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < nr; ++i) {
       const double e = fault_tick ? f[i] * efficiency_[i] : f[i];  // motor_loss scales the command
-      double u = std::min(std::max(e, plant.thrust_lo), plant.thrust_hi);
+      const double lo = plant.thrust_lo[i], hi = plant.thrust_hi[i];
+      double u = std::min(std::max(e, lo), hi);
       if (fx.cmd && fx.curve != 0.0)  // the plant's thrust curve against the controller's
-        u = std::min(std::max(u * (1.0 + fx.curve * (u / fx.thrust_hover - 1.0)), plant.thrust_lo), plant.thrust_hi);
+        u = std::min(std::max(u * (1.0 + fx.curve * (u / fx.thrust_hover - 1.0)), lo), hi);
       d->ctrl[plant.rotor_ctrl[i]] = u;
       if (plant.lag_asymmetric) {
         m_dynprm(plant.rotor_actuator[i]) = u >= d->act[plant.rotor_act[i]] ? plant.tau_up_i[i] : plant.tau_down_i[i];
@@ -410,7 +444,7 @@ class Trial {
   void effectsCommand() {
     const double f = 1.0 - fx.battery0 - fx.sag_per_s * d->time;
     mjModel* mm = const_cast<mjModel*>(m);
-    for (int i = 0; i < 4; ++i) {
+    for (int i = 0; i < plant.n_rotors; ++i) {
       fx.gain[i] = fx.gain0[i] * f;
       mm->actuator_gainprm[fx.gain_actuator[i] * mjNGAIN] = fx.gain[i];
     }
@@ -430,8 +464,9 @@ class Trial {
   /// Plant._apply_aero: rotor drag, frame drag and the wake's force, summed per body into xfrc_applied.
   void aero() {
     const double* R = d->xmat + 9 * plant.base_body;
-    double T[4];
-    for (int i = 0; i < 4; ++i) T[i] = d->act[plant.rotor_act[i]] * fx.gain[i];
+    const int nr = plant.n_rotors;
+    double T[kMaxRotors];
+    for (int i = 0; i < nr; ++i) T[i] = d->act[plant.rotor_act[i]] * fx.gain[i];
     std::vector<double>& acc = fx.acc;
     std::fill(acc.begin(), acc.end(), 0.0);
     if (fx.rotor_drag) {
@@ -440,7 +475,7 @@ class Trial {
       double vb[3];
       for (int i = 0; i < 3; ++i) vb[i] = R[i] * v[0] + R[3 + i] * v[1] + R[6 + i] * v[2];
       double F[3] = {0.0, 0.0, 0.0}, tau[3] = {0.0, 0.0, 0.0};
-      for (int i = 0; i < 4; ++i) {
+      for (int i = 0; i < nr; ++i) {
         const double rx = fx.rotors_com[3 * i], ry = fx.rotors_com[3 * i + 1], rz = fx.rotors_com[3 * i + 2];
         const double pz = rz + fx.lever;
         const double om = std::sqrt(std::max(T[i], 0.0) / (fx.gain0[i] * fx.k_thrust));
@@ -472,8 +507,8 @@ class Trial {
       out[2] += -fr.coef * sp * vz;
     }
     const double* x0 = d->xpos + 3 * plant.base_body;
-    double vh[4];
-    for (int i = 0; i < 4; ++i) vh[i] = std::sqrt(std::max(T[i], 0.0) * fx.vh_factor);
+    double vh[kMaxRotors];
+    for (int i = 0; i < nr; ++i) vh[i] = std::sqrt(std::max(T[i], 0.0) * fx.vh_factor);
     for (const auto& pt : fx.dw_points) {
       const double* gm = d->geom_xmat + 9 * pt.geom;
       const double* gp = d->geom_xpos + 3 * pt.geom;
@@ -482,7 +517,7 @@ class Trial {
       for (int i = 0; i < 3; ++i) dx[i] = p[i] - x0[i];
       for (int i = 0; i < 3; ++i) r[i] = R[i] * dx[0] + R[3 + i] * dx[1] + R[6 + i] * dx[2];
       double total = 0.0;
-      for (int i = 0; i < 4; ++i) {
+      for (int i = 0; i < nr; ++i) {
         const double rx = fx.dw_rotor[3 * i], ry = fx.dw_rotor[3 * i + 1], rz = fx.dw_rotor[3 * i + 2];
         const double dz = rz - r[2];
         if (dz <= 0.0) continue;
@@ -516,15 +551,16 @@ class Trial {
 
   /// Plant.set_arm_reference at trial time t from the arm schedule.
   bool setArmReference(double t) {
-    Vec6d q, qd;
+    const int nj = plant.n_joints;
+    JointVec q{}, qd{};
     arm.reference(t, q, qd);
-    for (int j = 0; j < kArmJoints; ++j) {
+    for (int j = 0; j < nj; ++j) {
       if (stuck_[j]) {  // joint_stuck: its reference held at the angle it had when the fault began
         q[j] = stuck_angle_[j];
         qd[j] = 0.0;
       }
     }
-    for (int j = 0; j < kArmJoints; ++j) {
+    for (int j = 0; j < nj; ++j) {
       if (!(q[j] >= plant.jrange_lo[j] && q[j] <= plant.jrange_hi[j]) || !std::isfinite(qd[j])) {
         index = j;
         value = std::isfinite(qd[j]) ? q[j] : qd[j];
@@ -535,7 +571,7 @@ class Trial {
     joint_ref = q;
     if (fx.servo) {  // Plant._servo_reference: the joint drives' lag and backlash
       const double a = fx.servo_a, b = fx.servo_half;
-      for (int j = 0; j < kArmJoints; ++j) {
+      for (int j = 0; j < nj; ++j) {
         fx.servo_q[j] = fx.servo_q[j] + a * (q[j] - fx.servo_q[j]);
         fx.servo_qd[j] = fx.servo_qd[j] + a * (qd[j] - fx.servo_qd[j]);
         const double o = std::min(std::max(fx.servo_out[j], fx.servo_q[j] - b), fx.servo_q[j] + b);
@@ -544,7 +580,7 @@ class Trial {
         qd[j] = fx.servo_qd[j];
       }
     }
-    for (int j = 0; j < kArmJoints; ++j) {
+    for (int j = 0; j < nj; ++j) {
       d->ctrl[plant.joint_ctrl[j]] = q[j];
       d->ctrl[plant.ff_ctrl[j]] = plant.kd[j] * qd[j];
     }
@@ -580,12 +616,19 @@ class Trial {
     const double* qacc = d->qacc;
     auto acc = [&](int i) { return stepped ? qacc[i] : 0.0; };
     const double* R = d->xmat + 9 * b;  // FLU base to z-up world, row-major
-    for (int i = 0; i < 4; ++i) tr.f[i] = fx.cmd ? d->act[plant.rotor_act[i]] * fx.gain[i] : d->act[plant.rotor_act[i]];
+    const int nr = plant.n_rotors;
+    for (int i = 0; i < nr; ++i) tr.f[i] = fx.cmd ? d->act[plant.rotor_act[i]] * fx.gain[i] : d->act[plant.rotor_act[i]];
     tr.T = 0.0;
-    for (int i = 0; i < 4; ++i) tr.T += tr.f[i];
+    if (plant.tilted) {
+      for (int i = 0; i < nr; ++i) tr.T += plant.axis_down[i] * tr.f[i];
+    } else {
+      for (int i = 0; i < nr; ++i) tr.T += tr.f[i];
+    }
     for (int i = 0; i < 3; ++i) {
-      const double* A = plant.torque_map + 4 * i;
-      tr.tau[i] = A[0] * tr.f[0] + A[1] * tr.f[1] + A[2] * tr.f[2] + A[3] * tr.f[3];
+      const double* A = plant.torque_map + nr * i;
+      double x = 0.0;
+      for (int j = 0; j < nr; ++j) x += A[j] * tr.f[j];
+      tr.tau[i] = x;
     }
     const double* g = m->opt.gravity;
     const double a_free[3] = {acc(0) - g[0], acc(1) - g[1], acc(2) - g[2]};
@@ -607,12 +650,32 @@ class Trial {
       const double* J = plant.inertia_inv + 3 * i;
       tr.delta_w[i] = omega_dot[i] - (J[0] * x[0] + J[1] * x[1] + J[2] * x[2]);
     }
-    // End effector relative to the base, base frame (Plant._make_truth).
+    // End effector relative to the base, base frame (Plant._make_truth); NaN without an arm.
+    if (plant.ee_site < 0) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      tr.ee_v = {nan, nan, nan};
+      tr.ee_a = {nan, nan, nan};
+    } else {
+      eeTruth(tr, stepped);
+    }
+    tr.p = {d->qpos[0], -d->qpos[1], -d->qpos[2]};
+    tr.v = {d->qvel[0], -d->qvel[1], -d->qvel[2]};
+    tr.q = {d->qpos[3], d->qpos[4], -d->qpos[5], -d->qpos[6]};
+    tr.omega = {d->qvel[3], -d->qvel[4], -d->qvel[5]};
+    return tr;
+  }
+
+  /// The end effector's velocity and acceleration relative to the base (Truth.ee_v, ee_a).
+  void eeTruth(Truth& tr, bool stepped) {
+    const int nv = m->nv, nj = plant.n_joints;
+    const std::vector<double>& qvel_pre = qvel_pre_;
+    const double* qacc = d->qacc;
+    const double* R = d->xmat + 9 * plant.base_body;
     const double* site = d->site_xpos + 3 * plant.ee_site;
     mj_jacSite(m, d, jacp_.data(), jacr_.data(), plant.ee_site);
     double Jqd[3] = {0, 0, 0}, ee_v[3];
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < kArmJoints; ++j) Jqd[i] += jacp_[i * nv + plant.dadr[j]] * qvel_pre[plant.dadr[j]];
+      for (int j = 0; j < nj; ++j) Jqd[i] += jacp_[i * nv + plant.dadr[j]] * qvel_pre[plant.dadr[j]];
     for (int i = 0; i < 3; ++i) ee_v[i] = R[i] * Jqd[0] + R[3 + i] * Jqd[1] + R[6 + i] * Jqd[2];
     tr.ee_v = {ee_v[0], -ee_v[1], -ee_v[2]};
     if (stepped) {
@@ -622,7 +685,7 @@ class Trial {
       mju_cross(c, w_mj, ee_v);
       for (int i = 0; i < 3; ++i) {
         double s1 = 0.0, s2 = 0.0;
-        for (int j = 0; j < kArmJoints; ++j) {
+        for (int j = 0; j < nj; ++j) {
           s1 += jacp_[i * nv + plant.dadr[j]] * qacc[plant.dadr[j]];
           s2 += jacp_dot_[i * nv + plant.dadr[j]] * qvel_pre[plant.dadr[j]];
         }
@@ -635,11 +698,6 @@ class Trial {
     } else {
       tr.ee_a = Vec3d{};
     }
-    tr.p = {d->qpos[0], -d->qpos[1], -d->qpos[2]};
-    tr.v = {d->qvel[0], -d->qvel[1], -d->qvel[2]};
-    tr.q = {d->qpos[3], d->qpos[4], -d->qpos[5], -d->qpos[6]};
-    tr.omega = {d->qvel[3], -d->qvel[4], -d->qvel[5]};
-    return tr;
   }
   std::vector<double> qvel_pre_;
 
@@ -705,8 +763,8 @@ class Trial {
     put1(S[14], i, tr.T);
     put(S[15], i, tr.tau.data());
     put(S[16], i, tr.f.data());
-    Vec6d jp;
-    for (int j = 0; j < kArmJoints; ++j) jp[j] = d->qpos[plant.qadr[j]];
+    JointVec jp{};
+    for (int j = 0; j < plant.n_joints; ++j) jp[j] = d->qpos[plant.qadr[j]];
     put(S[20], i, jp.data());
     put(S[21], i, joint_ref.data());
     put(S[22], i, tr.ee_v.data());

@@ -24,14 +24,14 @@ kind                what happens                                       magnitude
                     undetected (``imu_valid`` stays True); [0.5 s]
 ``imu_dropout``     the IMU is reported invalid (``imu_valid`` False;   --                     --
                     the samples themselves go on); duration [0.1 s]
-``motor_loss``      rotor ``target`` gives (1 − ``magnitude``) of its  fraction lost, (0, 1]  rotor 1–4,
-                    commanded thrust (the command is scaled before     [0.3]                  PX4 order [1]
+``motor_loss``      rotor ``target`` gives (1 − ``magnitude``) of its  fraction lost, (0, 1]  rotor 1–N,
+                    commanded thrust (the command is scaled before     [0.3]                  rotor order [1]
                     MuJoCo's motor lag); duration [inf]
 ``payload_grab``    a shaker appears at rest at the gripper and is     payload mass, kg,      --
                     grasped (an impulsive grab); instantaneous         (0, 2] [the model's]
 ``payload_release`` the payload held from the start is let go;         --                     --
                     instantaneous
-``joint_stuck``     arm joint ``target`` stays at its angle at ``t_s``  --                     joint 0–5 [1]
+``joint_stuck``     arm joint ``target`` stays at its angle at ``t_s``  --                     joint 0–(k−1) [1]
                     (its reference is held there, the joint PID holds
                     it); duration [inf]
 ==================  =================================================  =====================  ============
@@ -42,6 +42,10 @@ or one without a payload (it then starts holding the shaker). Instantaneous kind
 
 For the recovery metric a fault *ends* at ``t_s + duration_s`` (at ``t_s`` for instantaneous and
 permanent ones).
+
+N and k are the vehicle's rotor and arm-joint counts: a fault is checked here against the most
+any vehicle has (8 rotors, 8 joints) and, once the plant is built, against its own
+(:meth:`pregme.sim.faults.FaultInjector.install`), one line naming the valid range either way.
 """
 
 from __future__ import annotations
@@ -60,10 +64,10 @@ FAULT_KINDS: dict[str, tuple] = {
     "latency_spike": (0.5, (0.0, 0.9, 0.15), None),
     "imu_noise": (0.5, (0.0, 10.0, 0.3), None),
     "imu_dropout": (0.1, None, None),
-    "motor_loss": (INF, (0.0, 1.0, 0.3), (1, 4, 1)),
+    "motor_loss": (INF, (0.0, 1.0, 0.3), (1, 8, 1)),      # 1..N on the vehicle flown
     "payload_grab": (None, (0.0, 2.0, None), None),
     "payload_release": (None, None, None),
-    "joint_stuck": (INF, None, (0, 5, 1)),
+    "joint_stuck": (INF, None, (0, 7, 1)),                 # 0..k-1 on the vehicle flown
 }
 FAULT_KEYS = ("kind", "t_s", "duration_s", "magnitude", "target")
 IMU_ACCEL_PER_GYRO_SD = 10.0      # accelerometer noise SD per gyro noise SD in a burst, (m/s²)/(rad/s)
@@ -163,7 +167,7 @@ def make_fault(where: str, kind, t_s, duration_s=None, magnitude=None, target=No
         if target is None:
             tgt = default
         elif isinstance(target, bool) or not isinstance(target, int) or not lo <= target <= hi:
-            what = "rotor number (PX4 order)" if kind == "motor_loss" else "arm joint index"
+            what = "rotor number (rotor order)" if kind == "motor_loss" else "arm joint index"
             raise ConfigError(f"{where}.target={target!r} is not valid; valid: an integer {what} in [{lo}, {hi}]")
         else:
             tgt = int(target)

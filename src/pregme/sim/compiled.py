@@ -48,6 +48,7 @@ from pregme.sim.plant import Plant  # bound at import: a test's substitute for p
 # Stop codes of cpp/sim/trial.hpp (StopCode).
 _RUNNING, _FINISHED, _EVENT_DUE, _BAD_COMMAND, _NON_FINITE, _MUJOCO_WARN = 0, 1, 2, 3, 4, 5
 _FLOOR_CONTACT, _TOO_LOW, _TILT, _RATE, _FLYAWAY, _BAD_ARM_REF, _STREAM_END, _FAULT_DUE = 6, 7, 8, 9, 10, 11, 12, 13
+_BAD_SHAPE = 14
 _PAYLOAD_FAULTS = ("payload_grab", "payload_release")
 
 
@@ -84,7 +85,7 @@ def _controller_core(ctrl):
 
 def unsupported(plant, ctrl, traj) -> str:
     """Why the compiled runner cannot fly this trial (one line), or "" when it can."""
-    _, why = _module()
+    sim, why = _module()
     if why:
         return why
     if type(plant) is not Plant:  # a subclass may change what a step does; the compiled loop would not see it
@@ -92,8 +93,9 @@ def unsupported(plant, ctrl, traj) -> str:
     kind, why = _controller_core(ctrl)
     if kind is None:
         return why
-    if len(plant.joint_names) != 6:
-        return f"the compiled runner needs a 6-joint arm; this vehicle has {len(plant.joint_names)}"
+    if plant.n_rotors > sim.max_rotors or plant.n_joints > sim.max_arm_joints:  # (kMaxRotors, kMaxArmJoints)
+        return (f"the compiled runner flies up to {sim.max_rotors} rotors and {sim.max_arm_joints} arm joints; "
+                f"this vehicle has {plant.n_rotors} and {plant.n_joints}")
     try:
         _trajectory_rows(traj)
     except TypeError as err:
@@ -192,14 +194,15 @@ def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, 
     assert IMU_ACCEL_PER_GYRO_SD == 10.0  # the compiled loop's kAccelPerGyroSd
     fs = faults.faults
     ticks = []
-    held, fresh = [False] * 6, [False] * 6  # joint held after the tick / its angle taken in this tick
+    n_rot, n_jnt = faults.n_rotors, faults.n_joints
+    held, fresh = [False] * n_jnt, [False] * n_jnt  # joint held after the tick / its angle taken in this tick
     for j in range(1, n_steps // ctrl_div + 1):
         t = j * ctrl_div * dt
-        eff = np.ones(4)
+        eff = np.ones(n_rot)
         for f in fs:
             if f.kind == "motor_loss" and f.active(t):
                 eff[f.target - 1] *= 1.0 - f.magnitude
-        stuck = np.zeros(6)  # FaultInjector.tick's joint_stuck bookkeeping, in its order
+        stuck = np.zeros(n_jnt)  # FaultInjector.tick's joint_stuck bookkeeping, in its order
         for f in fs:
             if f.kind == "joint_stuck":
                 if f.active(t):
@@ -208,7 +211,7 @@ def _fault_tables(faults, n_steps: int, dt: float, ctrl_div: int, imu_div: int, 
                         fresh[f.target] = True
                 else:
                     held[f.target] = fresh[f.target] = False
-        for j in range(6):
+        for j in range(n_jnt):
             stuck[j] = 0.0 if not held[j] else (2.0 if fresh[j] else 1.0)
             fresh[j] = False
         ticks.append(np.concatenate([[float(faults.imu_valid(t))], eff, stuck]))
@@ -262,6 +265,13 @@ def _aero_inputs(plant, plant_module) -> dict:
             "fx_rotor_r2": plant_module._ROTOR_R2, "fx_vh_factor": plant_module._VH_FACTOR}
 
 
+def wrong_shape_message(ctrl, shape: tuple, n_rotors: int, t: float) -> str:
+    """The one line for a controller whose rotor thrusts are not one per rotor (both runners)."""
+    name = getattr(ctrl, "name", type(ctrl).__name__)
+    return (f"controller {name!r} returned rotor_thrust_N of shape {shape} at t={t:.3f} s; expected "
+            f"({n_rotors},): one thrust per rotor of this vehicle, in its rotor order")
+
+
 def _finite_stream(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
@@ -301,14 +311,18 @@ def fly(*, plant, ctrl, sc, cfg, faults, traj, arm_schedule, mocap, imu, enc, es
     act_adr = m.actuator_actadr
     rotor_act = act_adr[idx(plant._rotor_act).astype(int)]
     esc = vinfo.esc_omega_min_ratio
+    axes = plant._rotor_axis_B
     c = {
-        "base_body": plant._base, "ee_site": plant._ee_site, "ee_body": plant._ee_body,
+        "n_rotors": plant.n_rotors, "n_joints": plant.n_joints,
+        "tilted": axes is not None, "axis_down": np.zeros(0) if axes is None else -np.ascontiguousarray(axes[:, 2]),
+        "base_body": plant._base, "ee_site": -1 if plant._ee_site is None else plant._ee_site,
+        "ee_body": -1 if plant._ee_body is None else plant._ee_body,
         "qadr": idx(plant._qadr), "dadr": idx(plant._dadr), "rotor_ctrl": idx(plant._rotor_act),
         "rotor_act": rotor_act.astype(float), "rotor_actuator": idx(plant._rotor_act),
         "joint_ctrl": idx(plant._joint_act), "ff_ctrl": idx(plant._ff_act),
         "kd": np.asarray(plant._kd, dtype=float), "jrange_lo": plant._jrange_lo.astype(float),
-        "jrange_hi": plant._jrange_hi.astype(float), "thrust_lo": plant._thrust_lo, "thrust_hi": plant._thrust_hi,
-        "tau_up": plant._tau_motor, "tau_down": plant._tau_motor_down, "lag_asymmetric": bool(plant._lag_asymmetric),
+        "jrange_hi": plant._jrange_hi.astype(float), "thrust_lo": np.asarray(plant._thrust_lo, float),
+        "thrust_hi": np.asarray(plant._thrust_hi, float), "lag_asymmetric": bool(plant._lag_asymmetric),
         "mass_total": float(vinfo.mass_total_kg), "inertia": np.ascontiguousarray(plant._I, dtype=float).reshape(-1),
         "inertia_inv": np.ascontiguousarray(plant._I_inv, dtype=float).reshape(-1),
         "torque_map": np.ascontiguousarray(plant._torque_map, dtype=float).reshape(-1),
@@ -408,6 +422,8 @@ def fly(*, plant, ctrl, sc, cfg, faults, traj, arm_schedule, mocap, imu, enc, es
             trial.set_event(first_step_at(events[0].t_s, trial.k, dt) if events else n_steps + 1, held_index())
         code = trial.run()
     t = trial.t_stop
+    if code == _BAD_SHAPE:
+        raise ConfigError(wrong_shape_message(ctrl, (int(trial.index),), plant.n_rotors, t))
     if code == _BAD_COMMAND:
         f = np.array(trial.bad_thrust)
         status, message = "NAN", f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"

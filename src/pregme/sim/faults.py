@@ -32,7 +32,8 @@ class FaultInjector:
         self.faults = tuple(faults)
         check_combination(self.faults)
         self._rng = rng
-        self._efficiency = np.ones(4)
+        self._efficiency = np.ones(0)           # per rotor, sized at install()
+        self.n_rotors, self.n_joints = 0, 0     # the plant's N and k (install())
         self._stuck: dict[int, float] = {}   # joint index -> held angle, rad
         self._done: set[int] = set()          # indices of instantaneous faults already applied
         self._plant = None
@@ -65,6 +66,16 @@ class FaultInjector:
     def install(self, plant, mocap, imu) -> None:
         """Wrap the plant's and the sensors' methods that the faults act on (only those)."""
         self._plant = plant
+        self.n_rotors, self.n_joints = plant.n_rotors, plant.n_joints
+        for i, f in enumerate(self.faults):  # the scenario checked the targets against any vehicle; now this one
+            if f.kind == "motor_loss" and not 1 <= f.target <= self.n_rotors:
+                raise ConfigError(f"faults[{i}] motor_loss target={f.target} is not a rotor of this vehicle; "
+                                  f"valid: a rotor number in [1, {self.n_rotors}]")
+            if f.kind == "joint_stuck" and not 0 <= f.target < self.n_joints:
+                raise ConfigError(f"faults[{i}] joint_stuck target={f.target} is not an arm joint of this vehicle; "
+                                  + (f"valid: a joint index in [0, {self.n_joints - 1}]" if self.n_joints
+                                     else "valid: none, it has no arm"))
+        self._efficiency = np.ones(self.n_rotors)
         kinds = {f.kind for f in self.faults}
         if "motor_loss" in kinds:
             set_rotor = plant.set_rotor_commands

@@ -65,7 +65,8 @@ _BADQPOS, _BADQVEL, _BADQACC = (int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPO
 
 RUNNERS = ("auto", "compiled", "python")  # run_trial(runner=...)
 
-# Series always present (NaN where a value is absent), with their row shapes.
+# Series always present (NaN where a value is absent), with their row shapes: those of the shipped
+# vehicles (4 rotors, 6 joints); "rotor_*" have N columns and "joint_*" k on another (_series_shapes).
 _SERIES = {
     "t": (), "p": (3,), "v": (3,), "q": (4,), "omega": (3,), "p_d": (3,), "v_d": (3,), "a_d": (3,),
     "err": (3,), "rho_p": (3,), "beta_p": (3,), "rho_q": (3,), "beta_q": (3,), "q_err_v": (3,),
@@ -78,6 +79,13 @@ _SERIES = {
 # Series of each object of the scene, only in scenes that have objects (``obj_<name>_<key>``).
 _OBJECT_SERIES = {"p": (3,), "q": (4,), "held": ()}
 _FLIP = np.array([1.0, -1.0, -1.0])  # frames.vec_mj_to_ned as a factor
+
+
+def _series_shapes(n_rotors: int, n_joints: int) -> dict[str, tuple]:
+    """:data:`_SERIES` for a vehicle of N rotors and k arm joints."""
+    sized = {"rotor_thrust": (n_rotors,), "rotor_cmd": (n_rotors,), "joint_pos": (n_joints,),
+             "joint_ref": (n_joints,)}
+    return {k: sized.get(k, shape) for k, shape in _SERIES.items()}
 # Command.log keys copied into the series of the same name.
 _LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
 
@@ -219,14 +227,15 @@ class ArmSchedule:
     ``qd = qd_prev + b (qd_new - qd_prev) + b' (q_new - q_prev)``.
     """
 
-    def __init__(self, scenario: Scenario, time_shift_s: float = 0.0):
+    def __init__(self, scenario: Scenario, time_shift_s: float = 0.0, n_joints: int = 6):
         from pregme.scenarios.arm_profiles import get_profile
 
         self.phases = scenario.arm
         self.starts = [ph.t_s for ph in self.phases]
         self.shift = float(time_shift_s)
         try:
-            self.profiles = [get_profile(ph.profile) for ph in self.phases]
+            self.profiles = [_for_joints(get_profile(ph.profile), n_joints, scenario.source)
+                             for ph in self.phases]
         except (KeyError, ValueError) as err:
             raise ConfigError(f"{scenario.source}: arm profile: {err}") from None
 
@@ -244,6 +253,30 @@ class ArmSchedule:
         b = u**3 * (10.0 - 15.0 * u + 6.0 * u * u)
         db = 30.0 * u * u * (1.0 - u) ** 2 / ARM_BLEND_S
         return q0 + b * (q - q0), qd0 + b * (qd - qd0) + db * (q - q0)
+
+
+class _Still:
+    """A profile that holds every one of k joints at zero (what ``hold`` means on any arm)."""
+
+    def __init__(self, name: str, n_joints: int):
+        self.name, self.q_offset, self.terms, self.ramp_s = name, (0.0,) * n_joints, (), 1.0
+        self._zero = np.zeros(n_joints)
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if not math.isfinite(t):
+            raise ConfigError(f"t={t!r} s must be finite")
+        return self._zero.copy(), self._zero.copy()
+
+
+def _for_joints(profile, n_joints: int, source: str):
+    """``profile`` for an arm of ``n_joints``: itself when it is written for that many; a profile
+    that moves nothing (``hold``) on any arm; else a one-line error."""
+    if len(profile.q_offset) == n_joints:
+        return profile
+    if not profile.terms and not any(profile.q_offset):
+        return _Still(profile.name, n_joints)
+    raise ConfigError(f"{source}: arm profile {profile.name!r} is written for {len(profile.q_offset)} joints; "
+                      f"this vehicle's arm has {n_joints}; valid: a profile for {n_joints} joints, or 'hold'")
 
 
 def _first_step_at(t_s: float, k: int, dt: float) -> int:
@@ -412,7 +445,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
     manoeuvres = list(traj.manoeuvre_start_times())
 
-    arm_schedule = ArmSchedule(sc, arm_dt0)
+    arm_schedule = ArmSchedule(sc, arm_dt0, plant.n_joints)
     arm_reference = arm_schedule.reference
 
     q_arm0, _ = arm_reference(0.0)
@@ -429,7 +462,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         vibration = imu_vibration(effects, rng_vib, int(round(duration / dt)) // imu_div + 1, imu_div * dt,
                                   plant.rotor_hz())
     imu = Imu(cfg, rng_imu, imu_rate, vibration=vibration)
-    enc = JointEncoders(cfg, rng_enc, len(vinfo.arm_joint_names) or 6)
+    enc = JointEncoders(cfg, rng_enc, plant.n_joints)
     est = VelocityEstimator(cfg.estimator_accel_noise_sd_mps2, cfg.estimator_pos_noise_sd_m,
                             cfg.mocap_latency_s if cfg.estimator_delay_s is None else cfg.estimator_delay_s,
                             vinfo.gravity_mps2)
@@ -464,7 +497,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
 
     n_steps = int(round(duration / dt))
     n_rec = n_steps // rec_div + 1
-    rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _SERIES.items()}
+    rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _series_shapes(plant.n_rotors, plant.n_joints).items()}
     objects_now = plant.object_poses_W  # {} without objects; else recorded with the rest
     object_names = tuple(objects_now())
     for name in object_names:
@@ -496,10 +529,14 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         mocap_new = False
         i_rec = 0
 
+        n_rotors = plant.n_rotors
+
         def command(t, sd, ref):
             c = ctrl.update(sd, ref, ctrl_dt)
             f = np.asarray(c.rotor_thrust_N, dtype=float)
-            if f.shape != (4,) or not math.isfinite(sum(f.tolist())):  # (Python's sum: cheaper on 4 numbers)
+            if f.shape != (n_rotors,):  # a controller built for another vehicle: no flight to speak of
+                raise ConfigError(compiled.wrong_shape_message(ctrl, f.shape, n_rotors, t))
+            if not math.isfinite(sum(f.tolist())):  # (Python's sum: cheaper on a few numbers)
                 return c, f"controller returned rotor_thrust_N={f!r} at t={t:.3f} s"
             plant.set_rotor_commands(f)
             return c, ""
