@@ -13,8 +13,10 @@ vision settings from ``EKF2_AID_MASK``/``EKF2_HGT_MODE`` (noted in the file).
 
 What is in it:
 
-* the airframe: outputs 1-4 = motors 1-4 (``PWM_MAIN_FUNCn``; PX4's simulator sends output i as
-  ``controls[i]``, non-reversible motors scaled to [0, 1]), ``CA_*`` rotor positions (FRD, m, from the base's centre of mass), moment
+* the airframe: outputs 1-N = motors 1-N (``PWM_MAIN_FUNCn``; PX4's simulator sends output i as
+  ``controls[i]``, non-reversible motors scaled to [0, 1]), ``CA_*`` rotor count and positions (FRD, m, from the base's centre of mass), thrust
+  axes of tilted rotors (``CA_ROTORn_AX/AY/AZ``, FRD unit vectors; left at PX4's default
+  (0, 0, -1) for upright ones), moment
   coefficients (``KM``, + for counter-clockwise rotors), thrust coefficient ``CT`` = the rotor's
   full thrust (N at output 1), and ``THR_MDL_FAC`` for the ESC curve: our curve
   ``T = T_max (r + (1 − r) u)²`` is, above its idle thrust, exactly PX4's ``(1 − f) u + f u²``
@@ -49,14 +51,21 @@ def px4_parameters(vehicle: str = "paper", sensors: SensorConfig | None = None) 
     out: list[tuple[str, float | int, str]] = []
     add = lambda n, x, c="": out.append((n, x, c))  # noqa: E731
     add("CA_AIRFRAME", 0, "multirotor")
-    add("CA_ROTOR_COUNT", 4, "PX4 quad-X order: front-right, rear-left, front-left, rear-right")
+    n = v.n_rotors
+    add("CA_ROTOR_COUNT", n, "PX4 quad-X order: front-right, rear-left, front-left, rear-right" if n == 4
+        else "the vehicle file's rotor order")
     for i, (p, spin) in enumerate(zip(v.rotor_pos_B, v.rotor_spin)):
         add(f"CA_ROTOR{i}_PX", round(float(p[0]), 6), "m, FRD from the base's centre of mass")
         add(f"CA_ROTOR{i}_PY", round(float(p[1]), 6))
         add(f"CA_ROTOR{i}_PZ", round(float(p[2]), 6))
+        if v.rotor_axis_B is not None:  # tilted: the thrust axis (PX4's default is (0, 0, -1), upright)
+            a = v.rotor_axis_B[i]
+            add(f"CA_ROTOR{i}_AX", round(float(a[0]), 6), "thrust axis, FRD unit vector")
+            add(f"CA_ROTOR{i}_AY", round(float(a[1]), 6))
+            add(f"CA_ROTOR{i}_AZ", round(float(a[2]), 6))
         add(f"CA_ROTOR{i}_KM", round(float(spin * v.yaw_moment_coeff_m), 6), "drag torque / thrust, + CCW")
         add(f"CA_ROTOR{i}_CT", round(float(v.thrust_max_N), 6), "N at output 1")
-    for i in range(4):   # simulator_mavlink sends output i as HIL_ACTUATOR_CONTROLS.controls[i]
+    for i in range(n):   # simulator_mavlink sends output i as HIL_ACTUATOR_CONTROLS.controls[i]
         add(f"PWM_MAIN_FUNC{i + 1}", 101 + i, f"Motor {i + 1} (SITL; HITL: HIL_ACT_FUNC{i + 1})" if i == 0 else "")
     r = v.esc_omega_min_ratio
     add("THR_MDL_FAC", 0.0 if r is None else round((1.0 - r) / (1.0 + r), 6),

@@ -16,8 +16,9 @@ connects to an external simulator and exchanges HIL messages with it (PX4 user g
   capture time; the frames are those of the scenario's motion capture
   (:class:`~pregme.sim.sensors.Mocap`: rate, latency, jitter, noise, drops, outages);
 * ``HIL_STATE_QUATERNION`` ground truth at the interval PX4 asks for (``SET_MESSAGE_INTERVAL``);
-* PX4 answers every sensor step with ``HIL_ACTUATOR_CONTROLS``; ``controls[0:4]`` (motors, in
-  [0, 1], PX4's quad-X order, the same as ours) go through the vehicle's ESC/thrust curve
+* PX4 answers every sensor step with ``HIL_ACTUATOR_CONTROLS``; ``controls[0:N]`` (motors, in
+  [0, 1], in the vehicle's rotor order: PX4's quad-X order on the shipped vehicles, ``CA_ROTORn``
+  of :mod:`pregme.sim.px4_params` on others) go through the vehicle's ESC/thrust curve
   (:func:`~pregme.controllers.base.motor_thrust_N`) to the plant's rotors, whose motor lag acts
   in the physics.
 
@@ -62,7 +63,7 @@ from pregme.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import mavlink_frames as mf
 from pregme.sim.px4_offboard import PX4_MAIN_MODE_OFFBOARD, OffboardClient
-from pregme.sim.runner import (_OBJECT_SERIES, _SERIES, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
+from pregme.sim.runner import (_OBJECT_SERIES, _series_shapes, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
                                _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check, trial_start,
                                apply_due_events)
 from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
@@ -416,7 +417,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in streams[:5])
     att_noise = _Blocks(np.random.default_rng(streams[6]), 3)
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
-    arm_reference = ArmSchedule(sc, arm_dt0).reference
+    arm_reference = ArmSchedule(sc, arm_dt0, plant.n_joints).reference
     q_arm0, _ = arm_reference(0.0)
     if sc.payload_start_p_W is not None:
         plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
@@ -426,7 +427,8 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     plant.set_arm_reference(*arm_reference(0.0))
     weight_N = float(np.sum(plant.truth().rotor_thrust_N))  # reset() sets the thrust that carries it
     plant.hold_base(True)                                     # the stand
-    plant.set_rotor_commands(np.zeros(4))
+    n_rot = plant.n_rotors
+    plant.set_rotor_commands(np.zeros(n_rot))
 
     # Mocap runs on PX4's clock from the start; the outages (the scenario's and the faults') are
     # in trial time and are moved onto PX4's clock when the trial starts.
@@ -443,7 +445,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
 
     n_steps = int(round(duration / dt))
     n_rec = n_steps // rec_div + 1
-    rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _SERIES.items()}
+    rec = {k: np.full((n_rec, *shape), np.nan) for k, shape in _series_shapes(n_rot, plant.n_joints).items()}
     object_names = tuple(plant.object_poses_W())
     for name in object_names:
         rec |= {f"obj_{name}_{k}": np.full((n_rec, *shape), np.nan) for k, shape in _OBJECT_SERIES.items()}
@@ -476,7 +478,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
         parser = mf.Parser(strict=link.strict)
         state_interval_us = HIL_STATE_INTERVAL_US
         next_state_us = 0
-        thrust_cmd = np.zeros(4)
+        thrust_cmd = np.zeros(n_rot)
         armed = False
         have_reply = False
         last_act_us = -1
@@ -488,7 +490,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
         k_mocap = _first_step_at(mocap.next_capture_s, 0, dt)
         events = list(sc.events)
         k_event = None
-        cmd_row = np.full(4, np.nan)
+        cmd_row = np.full(n_rot, np.nan)
         t_max, esc = float(vinfo.thrust_max_N), vinfo.esc_omega_min_ratio
 
         def handle(frames):
@@ -503,14 +505,14 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
                                                                 f"{t_us} after {last_act_us} (t={k * dt:.3f} s)")
                     last_act_us = t_us
                     armed = bool(mode & MAV_MODE_FLAG_SAFETY_ARMED)
-                    c = v[_ACT_CONTROLS:_ACT_CONTROLS + 4]
+                    c = v[_ACT_CONTROLS:_ACT_CONTROLS + n_rot]
                     if armed:
-                        if not math.isfinite(c[0] + c[1] + c[2] + c[3]):
-                            raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS controls[0:4]="
+                        if not math.isfinite(sum(c)):
+                            raise LinkFault(ExitStatus.BAD_MESSAGE, f"HIL_ACTUATOR_CONTROLS controls[0:{n_rot}]="
                                                                     f"{list(c)} while armed (t={k * dt:.3f} s)")
                         thrust_cmd = thrust_from_controls(c, t_max, esc)
                     else:   # disarmed: motors off (PX4 sends 0, or NaN for outputs it does not drive)
-                        thrust_cmd = np.zeros(4)
+                        thrust_cmd = np.zeros(n_rot)
                     cmd_row = thrust_cmd
                     stats["hil_actuator_controls"] += 1
                     got = True

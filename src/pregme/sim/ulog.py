@@ -20,13 +20,16 @@ PX4 topics, PX4's field names and units (NED, FRD, quaternions w, x, y, z as PX4
 * ``trajectory_setpoint`` (v1.14 layout) — ``position``, ``velocity``, ``acceleration`` of the
   reference; ``jerk``, ``yaw``, ``yawspeed`` NaN (not in the recorded series).
 * ``vehicle_attitude_setpoint`` — ``q_d`` (PreGME-family controllers only: rebuilt from the measured
-  attitude and the logged attitude error, ``q_d = q ⊗ q_err⁻¹``), ``thrust_body = (0, 0, −T/(4 T_max))``.
+  attitude and the logged attitude error, ``q_d = q ⊗ q_err⁻¹``), ``thrust_body = (0, 0, −T/(N T_max))``.
 * ``vehicle_thrust_setpoint``, ``vehicle_torque_setpoint`` — the commanded collective and torque,
-  normalised as PX4's are: thrust by ``4 T_max`` (the thrust of all rotors at full command), torque
-  per axis by the torque of a unit command through PX4's quad-X mixer scales at ``T_max``
-  (:func:`unit_torque_Nm`).
-* ``actuator_motors`` — ``control[0..3]`` = commanded rotor thrust / ``T_max`` (PX4's linear thrust
-  model, ``THR_MDL_FAC = 0``), ``control[4..11]`` NaN.
+  normalised as PX4's are: thrust by ``N T_max`` (the thrust of all N rotors at full command), torque
+  per axis by the torque of a unit command (:func:`unit_torque_Nm`: through PX4's quad-X mixer
+  scales at ``T_max`` on a quad-X; other layouts: the axis's torque with every rotor that pushes it
+  at ``T_max`` and the rest at zero).
+* ``actuator_motors`` — ``control[0..N-1]`` = commanded rotor thrust / ``T_max`` (PX4's linear thrust
+  model, ``THR_MDL_FAC = 0``), the rest of PX4's 12 slots NaN (as PX4 writes unused motors).
+* ``actuator_outputs`` — ``noutputs = N``, ``output[0..N-1]`` the same commands on PX4's default
+  PWM range, ``1000 + 1000 · control`` µs (``PWM_MAIN_MIN/MAX``), the rest of its 16 slots 0.
 * ``vehicle_status`` — armed, ``nav_state`` 14 (offboard: the scenario's reference), rotary wing.
 
 Our own topic ``pregme_trial`` (SI units) for what PX4 has no topic for: position error, the
@@ -38,7 +41,7 @@ active faults.
 Information: ``sys_name`` ("pregme"), ``ver_hw`` ("SITL", as PX4's simulation logs say),
 ``ver_sw`` (package version), ``ver_sw_release``, ``sys_os_name``, ``sys_toolchain``,
 ``time_ref_utc`` (0: simulated time), ``sys_uuid``, and the trial's scenario, controller, seed and
-vehicle. Parameters: ``MAV_TYPE`` = 2 (quadrotor) and the controller's, one ULog parameter per number
+vehicle. Parameters: ``MAV_TYPE`` = 2, 13 or 14 (quad-, hexa-, octorotor) and the controller's, one ULog parameter per number
 (:func:`controller_parameters`).
 """
 
@@ -186,7 +189,14 @@ _MIX = {"roll": np.array([-0.707107, 0.707107, 0.707107, -0.707107]),
 
 def unit_torque_Nm(vehicle) -> np.ndarray:
     """Body torque (FRD, N·m) of a unit normalised roll, pitch, yaw command: the mixer's scales times
-    ``T_max`` per rotor through the rotor geometry (``r × (0, 0, −f) + spin κ f e3``)."""
+    ``T_max`` per rotor through the rotor geometry (``r × (0, 0, −f) + spin κ f e3``). A vehicle that is
+    not an upright quad: per axis, the torque of every rotor that pushes the axis positive at ``T_max``
+    (the rest at zero), from :func:`pregme.vehicle.rotor_wrench_matrix`."""
+    if vehicle.n_rotors != 4 or vehicle.rotor_axis_B is not None:
+        from pregme.vehicle import rotor_wrench_matrix
+
+        W = rotor_wrench_matrix(vehicle)[:3]
+        return np.maximum(W, 0.0).sum(axis=1) * float(vehicle.thrust_max_N)
     r = np.asarray(vehicle.rotor_pos_B, dtype=float)
     spin = np.asarray(vehicle.rotor_spin, dtype=float)
     out = np.empty(3)
@@ -274,7 +284,8 @@ def _yaw(q: np.ndarray) -> np.ndarray:
 
 _V3 = ("float[3]",)
 PREGME_TOPIC = "pregme_trial"
-#: Our own topic: series key -> (ULog field name, length). SI units, NED/FRD.
+#: Our own topic: series key -> (ULog field name, length: of the shipped vehicles; the rotor and joint
+#: series have N and k on others, taken from the series). SI units, NED/FRD.
 PREGME_FIELDS = [("err", "err", 3), ("rho_p", "rho_p", 3), ("beta_p", "beta_p", 3), ("rho_q", "rho_q", 3),
                  ("beta_q", "beta_q", 3), ("q_err_v", "q_err_v", 3), ("delta_hat_v", "delta_hat_v", 3),
                  ("delta_hat_w", "delta_hat_w", 3), ("delta_v", "delta_v", 3), ("delta_w", "delta_w", 3),
@@ -299,6 +310,7 @@ def write_trial_ulog(result, path, *, vehicle, parameters: dict | None = None) -
     if np.any(ts < 0) or np.any(np.diff(ts) <= 0):
         raise ConfigError("series['t'] must be non-negative and increasing to be written as ULog timestamps")
     tmax = float(vehicle.thrust_max_N)
+    n_rot = vehicle.n_rotors
     unit_tau = unit_torque_Nm(vehicle)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -328,7 +340,8 @@ def write_trial_ulog(result, path, *, vehicle, parameters: dict | None = None) -
         w.info("time_ref_utc", 0)
         w.info("pregme_seed", int(result.seed))
         # MAV_TYPE 2 (quadrotor): how PX4's tools (pyulog.px4, Flight Review) tell the vehicle type.
-        for key, value in sorted({"MAV_TYPE": 2, **(parameters or {})}.items()):
+        mav_type = {4: 2, 6: 13, 8: 14}.get(n_rot, 2)  # MAVLink: quad-, hexa-, octorotor
+        for key, value in sorted({"MAV_TYPE": mav_type, **(parameters or {})}.items()):
             w.parameter(key, value)
         lpos = w.add_topic("vehicle_local_position", pos_fields)
         lpos_gt = w.add_topic("vehicle_local_position_groundtruth", pos_fields)
@@ -347,10 +360,14 @@ def write_trial_ulog(result, path, *, vehicle, parameters: dict | None = None) -
                                                          ("float[3]", "xyz")])
         motors = w.add_topic("actuator_motors", [("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"),
                                                  ("uint16_t", "reversible_flags"), ("float[12]", "control")])
+        outputs = w.add_topic("actuator_outputs", [("uint64_t", "timestamp"), ("uint32_t", "noutputs"),
+                                                   ("float[16]", "output")])
         status = w.add_topic("vehicle_status", [("uint64_t", "timestamp"), ("uint8_t", "arming_state"),
                                                 ("uint8_t", "nav_state"), ("uint8_t", "vehicle_type"),
                                                 ("bool", "is_vtol")])
-        ours = [(key, fname, m) for key, fname, m in PREGME_FIELDS if key in s]
+        ours = [(key, fname, int(np.prod(np.shape(s[key])[1:], dtype=int)) if np.ndim(s[key]) > 1 else 1)
+                for key, fname, _ in PREGME_FIELDS if key in s]
+        ours = [(key, fname, m) for key, fname, m in ours if m > 0]  # (no arm: no joint fields)
         own = w.add_topic(PREGME_TOPIC, [("uint64_t", "timestamp")]
                           + [("float" if m == 1 else f"float[{m}]", fname) for _, fname, m in ours]
                           + [("uint32_t", "status_flags"), ("bool", "mocap_valid"), ("uint8_t", "faults_active")])
@@ -375,12 +392,14 @@ def write_trial_ulog(result, path, *, vehicle, parameters: dict | None = None) -
             w.write(rate, timestamp=t, timestamp_sample=t, xyz=om[k])
             w.write(traj, timestamp=t, position=s["p_d"][k], velocity=s["v_d"][k], acceleration=s["a_d"][k],
                     jerk=(nan, nan, nan), yaw=nan, yawspeed=nan)
-            thrust_body = (0.0, 0.0, -T_cmd[k] / (4.0 * tmax))
+            thrust_body = (0.0, 0.0, -T_cmd[k] / (n_rot * tmax))
             w.write(att_sp, timestamp=t, q_d=qd[k] if qd is not None else (nan, nan, nan, nan), thrust_body=thrust_body)
             w.write(thr_sp, timestamp=t, timestamp_sample=t, xyz=thrust_body)
             w.write(tau_sp, timestamp=t, timestamp_sample=t, xyz=tau_cmd[k] / unit_tau)
-            w.write(motors, timestamp=t, timestamp_sample=t, reversible_flags=0,
-                    control=list(rotor_cmd[k] / tmax) + [nan] * 8)
+            control = list(rotor_cmd[k] / tmax)
+            w.write(motors, timestamp=t, timestamp_sample=t, reversible_flags=0, control=control + [nan] * (12 - n_rot))
+            w.write(outputs, timestamp=t, noutputs=n_rot,
+                    output=[1000.0 + 1000.0 * c for c in control] + [0.0] * (16 - n_rot))
             w.write(status, timestamp=t, arming_state=2, nav_state=14, vehicle_type=1, is_vtol=False)
             vals = {fname: (float(s[key][k]) if m == 1 else np.asarray(s[key][k], dtype=float)) for key, fname, m in ours}
             w.write(own, timestamp=t, **vals, status_flags=int(status_flags[k]) & 0xFFFFFFFF, mocap_valid=ok,
