@@ -21,10 +21,19 @@ struct Sensors {
   Vec3d p_W{}, v_W{};
   std::array<double, 4> q_WB{1.0, 0.0, 0.0, 0.0};
   Vec3d omega_B{}, accel_B{};
-  Vec6d joint_pos{}, joint_vel{};
+  std::array<double, kMaxArmJoints> joint_pos{}, joint_vel{};  // the first n_joints entries are read
+  int n_joints = kArmJoints;
   double mocap_stamp = 0.0;
   bool mocap_new = true, mocap_valid = true, imu_valid = true;
   double mocapAge() const { return t - mocap_stamp; }
+  /// The arm's n joint angles (rad) and rates (rad/s), 0 <= n <= kMaxArmJoints; the rest stay 0.
+  void setJoints(const double* q, const double* qd, int n) {
+    n_joints = n;
+    for (int j = 0; j < kMaxArmJoints; ++j) {
+      joint_pos[j] = j < n ? q[j] : 0.0;
+      joint_vel[j] = j < n ? qd[j] : 0.0;
+    }
+  }
 };
 
 /// The setpoint at one tick (controllers.base.Reference).
@@ -39,7 +48,8 @@ enum LogKey { kRhoP, kBetaP, kRhoQ, kBetaQ, kQErrV, kDeltaHatV, kDeltaHatW, kNum
 
 /// A controller's output at one tick (controllers.base.Command), with the logged internals.
 struct Command {
-  std::array<double, 4> rotor_thrust{};
+  std::array<double, kMaxRotors> rotor_thrust{};  // N, rotor order; the first n_rotors entries are set
+  int n_rotors = kNumRotors;
   double thrust = 0.0;
   Vec3d torque{};
   Vec3d log[kNumLogKeys]{};
@@ -104,7 +114,8 @@ class PreGMETrial final : public TrialController {
     h.position_age = s.mocapAge();
     h.attitude_valid = s.imu_valid;
     const auto& a = c_.update(x, sp, dt, s.mocap_new && s.mocap_valid, h);
-    out.rotor_thrust = {a.rotor_thrust[0], a.rotor_thrust[1], a.rotor_thrust[2], a.rotor_thrust[3]};
+    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = a.rotor_thrust[i];
+    out.n_rotors = 4;
     out.thrust = a.thrust;
     put(out.torque, a.torque);
     const auto& d = c_.diagnostics();
@@ -154,7 +165,8 @@ class Px4Trial final : public TrialController {
     for (int i = 0; i < 4; ++i) f[i] = esc_.thrust(motors[i]);
     if (!std::isfinite(f[0] + f[1] + f[2] + f[3])) f = last_;  // cannot happen; never pass a NaN on
     last_ = f;
-    out.rotor_thrust = f;
+    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = f[i];
+    out.n_rotors = 4;
     wrench(W_, f, out.thrust, out.torque);
     const auto& st = c_.status();
     const auto& m = st.saturation;
@@ -196,8 +208,10 @@ class IndiTrial final : public TrialController {
     in.position_age = s.mocapAge();
     in.imu_valid = s.imu_valid;
     const Eigen::Vector4d f = c_.update(in, dt).rotor_thrust;
-    out.rotor_thrust = {f[0], f[1], f[2], f[3]};
-    wrench(W_, out.rotor_thrust, out.thrust, out.torque);
+    const std::array<double, 4> f4{f[0], f[1], f[2], f[3]};
+    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = f4[i];
+    out.n_rotors = 4;
+    wrench(W_, f4, out.thrust, out.torque);
     const auto& st = c_.status();
     out.status = static_cast<double>((st.input_invalid ? 1u : 0u) | (st.saturated ? 2u : 0u) |
                                      (st.position_stale ? kPositionStaleBit : 0u) |
@@ -241,8 +255,9 @@ class FlightTrial final : public TrialController {
       st_.t_pos = 0.0;
     }
     bool joints_ok = true;
-    for (double q : s.joint_pos) joints_ok = joints_ok && std::isfinite(q);
-    if (joints_ok) st_.joints_last = s.joint_pos;
+    for (int j = 0; j < kArmJoints; ++j) joints_ok = joints_ok && std::isfinite(s.joint_pos[j]);
+    if (joints_ok)
+      for (int j = 0; j < kArmJoints; ++j) st_.joints_last[j] = s.joint_pos[j];
     flight::FlightState<double> x;
     x.p_W = v3(s.p_W);
     x.v_W = v3(s.v_W);
@@ -261,7 +276,8 @@ class FlightTrial final : public TrialController {
     for (int i = 0; i < 4; ++i) f[i] = esc_.thrust(o.motor[i]);
     if (!(std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2]) && std::isfinite(f[3]))) f = st_.last;
     st_.last = f;
-    out.rotor_thrust = f;
+    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = f[i];
+    out.n_rotors = 4;
     wrench(W_, f, out.thrust, out.torque);
     const auto& d = c_.diagnostics();
     put(out.log[kDeltaHatV], d.delta_hat_v);

@@ -290,8 +290,7 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   s0.q_WB = U.q;
   s0.omega_B = U.gyro;
   s0.accel_B = U.accel;
-  s0.joint_pos = fixed<6>(c, "joint_pos0");
-  s0.joint_vel = fixed<6>(c, "joint_vel0");
+  s0.setJoints(fixed<6>(c, "joint_pos0").data(), fixed<6>(c, "joint_vel0").data(), 6);
   s0.mocap_stamp = M.latest.stamp;
   s0.mocap_new = true;
   s0.mocap_valid = M.valid(0.0);

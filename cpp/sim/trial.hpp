@@ -363,8 +363,7 @@ class Trial {
     s.q_WB = imu.q;
     s.omega_B = imu.gyro;
     s.accel_B = imu.accel;
-    s.joint_pos = jp;
-    s.joint_vel = jv;
+    s.setJoints(jp.data(), jv.data(), kArmJoints);
     s.mocap_stamp = mocap.latest.stamp;
     s.mocap_new = new_frame;
     s.mocap_valid = mocap.valid(t);
@@ -385,7 +384,7 @@ class Trial {
     ctrl->update(s, r, sched.ctrl_div * sched.dt, c);
     const auto& f = c.rotor_thrust;
     if (!std::isfinite(f[0] + f[1] + f[2] + f[3])) {
-      bad_thrust = f;
+      for (int i = 0; i < 4; ++i) bad_thrust[i] = f[i];
       stop(kBadCommand, t);
       return false;
     }
