@@ -206,6 +206,17 @@ def has_arm(params: dict) -> bool:
     return bool(params.get("arm")) and bool(params["arm"].get("links"))
 
 
+def grasp_point(params: dict) -> list | None:
+    """Where a grasped object is held, in the gripper body's frame (the last link's flange): the
+    ``[gripper]`` block's ``grasp_site_pos``, else ``arm.grasp_site_pos``; None: the vehicle cannot
+    hold anything (no arm, or an arm without a grasp site)."""
+    if not has_arm(params):
+        return None
+    if "gripper" in params:
+        return params["gripper"]["grasp_site_pos"]
+    return params["arm"].get("grasp_site_pos")
+
+
 def rotor_axes_flu(params: dict) -> np.ndarray | None:
     """Unit thrust axis of each rotor, base frame FLU, (N, 3); None when the table has no ``tilt_rad``.
 
@@ -322,7 +333,7 @@ def _add_arm(body, params: dict, com: np.ndarray) -> None:
     base = params["base"]
     arm = params["arm"]
     drive = arm["drive"]
-    grip = params["gripper"]
+    grip = params.get("gripper")
     # The arm, hanging underneath.
     mount = _sub(body, "body", name="arm_base", pos=_f(np.asarray(base["arm_mount_pos"]) - com),
                  quat=_f(rpy_to_quat(base["arm_mount_rpy"])))
@@ -345,18 +356,29 @@ def _add_arm(body, params: dict, com: np.ndarray) -> None:
         _sub(b, "geom", type="capsule", fromto=_f([0, 0, 0, *link["capsule_to"]]), size=_f(link["capsule_radius"]),
              rgba="0.8 0.82 0.93 1" if j % 2 == 0 else "0.9 0.92 0.93 1", **_VEHICLE_BITS)
         parent = b
-    # Gripper on the flange of the last link; its z axis points out of the flange.
-    gp = gripper_mass_properties(params)
-    g = _sub(parent, "body", name="gripper", pos=_f(grip.get("mount_pos", [0.0, 0.0, 0.0])),
-             quat=_f(rpy_to_quat(grip.get("mount_rpy", [0.0, 0.0, 0.0]))))
-    _sub(g, "inertial", pos=_f(gp.com), mass=_f(gp.mass), fullinertia=_full_inertia_attr(gp.inertia))
-    _add_boxes(g, grip["components"], np.zeros(3), "0.15 0.15 0.15 1", _VEHICLE_BITS)
-    _sub(g, "site", name="ee", pos=_f(grip["ee_site_pos"]), size="0.01", rgba="1 0.5 0 1")
-    _sub(g, "site", name="grasp", pos=_f(grip["grasp_site_pos"]), size="0.008", rgba="0 1 0 1")
-    extra = grip.get("unmodelled_payload", {"mass": 0.0})
+    if grip is None:
+        # No [gripper] block: a massless "gripper" frame at the last link's origin carries the
+        # end-effector point (the grasp site if there is one, else the end of the link's capsule).
+        g = _sub(parent, "body", name="gripper", pos="0 0 0")
+        grasp = arm.get("grasp_site_pos")
+        _sub(g, "site", name="ee", pos=_f(grasp if grasp is not None else arm["links"][-1]["capsule_to"]),
+             size="0.01", rgba="1 0.5 0 1")
+        if grasp is not None:
+            _sub(g, "site", name="grasp", pos=_f(grasp), size="0.008", rgba="0 1 0 1")
+        extra = arm.get("unmodelled_payload", {"mass": 0.0})
+    else:
+        # Gripper on the flange of the last link; its z axis points out of the flange.
+        gp = gripper_mass_properties(params)
+        g = _sub(parent, "body", name="gripper", pos=_f(grip.get("mount_pos", [0.0, 0.0, 0.0])),
+                 quat=_f(rpy_to_quat(grip.get("mount_rpy", [0.0, 0.0, 0.0]))))
+        _sub(g, "inertial", pos=_f(gp.com), mass=_f(gp.mass), fullinertia=_full_inertia_attr(gp.inertia))
+        _add_boxes(g, grip["components"], np.zeros(3), "0.15 0.15 0.15 1", _VEHICLE_BITS)
+        _sub(g, "site", name="ee", pos=_f(grip["ee_site_pos"]), size="0.01", rgba="1 0.5 0 1")
+        _sub(g, "site", name="grasp", pos=_f(grip["grasp_site_pos"]), size="0.008", rgba="0 1 0 1")
+        extra = grip.get("unmodelled_payload", {"mass": 0.0})
     if extra["mass"] > 0.0:  # model error: a solid sphere held at the grasp point, no collision
         i = 0.4 * extra["mass"] * extra["radius"] ** 2
-        pb = _sub(g, "body", name="unmodelled_payload", pos=_f(grip["grasp_site_pos"]))
+        pb = _sub(g, "body", name="unmodelled_payload", pos=_f(grasp_point(params)))
         _sub(pb, "inertial", pos="0 0 0", mass=_f(extra["mass"]), diaginertia=_f([i, i, i]))
         _sub(pb, "geom", type="sphere", size=_f(extra["radius"]), rgba="0.9 0.3 0.1 1", contype="0",
              conaffinity="0")
@@ -417,6 +439,10 @@ def _validate(scene: str, payload: str | None) -> None:
         raise ConfigError(f"scene={scene!r} is not a known scene; valid: {list(SCENES)}")
     if payload not in PAYLOADS:
         raise ConfigError(f"payload={payload!r} is not a known payload; valid: {list(PAYLOADS)}")
+
+
+def what_scene(scene: str, payload: str | None) -> str:
+    return f"payload={payload!r}" if payload is not None else f"scene={scene!r}"
 
 
 def scene_file_name(scene: str, payload: str | None) -> str:
@@ -495,9 +521,15 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
               vehicle: str = "paper") -> str:
     """A scene's MJCF (floor, light, objects, grasp constraints) that includes the vehicle's file."""
     _validate(scene, payload)
-    if (payload is not None or scene == "cart") and not has_arm(params):
+    if (payload is not None or scene == "cart") and grasp_point(params) is None:
         what = f"payload={payload!r}" if payload is not None else f"scene={scene!r}"
-        raise ConfigError(f"{what} needs a gripper to hold it; vehicle={vehicle!r} has no arm")
+        why = "has no arm" if not has_arm(params) else "has no grasp site ([gripper] or arm.grasp_site)"
+        raise ConfigError(f"{what} needs a grasp point to hold it; vehicle={vehicle!r} {why}")
+    for table in ([f"payloads.{payload}"] if payload is not None else []) + (["cart"] if scene == "cart" else []):
+        group, _, name = table.partition(".")
+        if name and name not in params.get(group, {}) or not name and group not in params:
+            raise ConfigError(f"{what_scene(scene, payload)} needs the vehicle file's [{table}] table; "
+                              f"vehicle={vehicle!r} has none")
     root = ET.Element("mujoco", model=scene_file_name(scene, payload)[:-4] + f"_{vehicle}")
     _sub(root, "include", file=vehicle_file_name(vehicle))
     _sub(root, "visual").append(ET.Element("global", offwidth="1280", offheight="720"))
@@ -512,7 +544,7 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
     if payload is not None:
         _add_payload(wb, equality, payload, params["payloads"][payload])
     if scene == "cart":
-        _add_cart(wb, equality, params["cart"], params["gripper"]["grasp_site_pos"])
+        _add_cart(wb, equality, params["cart"], grasp_point(params))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 

@@ -71,9 +71,11 @@ class ModelError:
     def apply(self, params: dict) -> None:
         """Change the vehicle table ``params`` (a copy the caller owns) in place."""
         arm = params.get("arm") or {}
-        if self.payload_kg > 0.0 and not arm.get("links"):
-            raise ConfigError(f"model error payload={self.payload_kg:g} kg needs a gripper to hold it; "
-                              "this vehicle has no arm")
+        from pregme.sim.model_builder import grasp_point
+
+        if self.payload_kg > 0.0 and grasp_point(params) is None:
+            raise ConfigError(f"model error payload={self.payload_kg:g} kg needs a grasp point to hold it; "
+                              "this vehicle has no arm or no grasp site")
         for link in arm.get("links", []):
             link["mass"] = link["mass"] * self.arm_mass_scale  # model_builder.link_inertia scales with it
         rot = params["rotors"]
@@ -85,8 +87,9 @@ class ModelError:
         base["inertia_scale"] = self.base_inertia_scale
         x, y, z = self.com_offset_B
         base["com_offset_flu"] = [x, -y, -z]  # FRD -> the table's FLU
-        if "gripper" in params:
-            params["gripper"]["unmodelled_payload"] = {"mass": self.payload_kg, "radius": PAYLOAD_RADIUS_M}
+        if arm.get("links"):  # on the gripper, else (an arm without a [gripper] block) on the arm's grasp frame
+            holder = params["gripper"] if "gripper" in params else arm
+            holder["unmodelled_payload"] = {"mass": self.payload_kg, "radius": PAYLOAD_RADIUS_M}
 
 
 def _scale(where: str, text: str) -> float:

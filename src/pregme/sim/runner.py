@@ -234,10 +234,10 @@ class ArmSchedule:
         self.starts = [ph.t_s for ph in self.phases]
         self.shift = float(time_shift_s)
         try:
-            self.profiles = [_for_joints(get_profile(ph.profile), n_joints, scenario.source)
-                             for ph in self.phases]
+            profiles = [get_profile(ph.profile) for ph in self.phases]
         except (KeyError, ValueError) as err:
             raise ConfigError(f"{scenario.source}: arm profile: {err}") from None
+        self.profiles = [_for_joints(p, n_joints, scenario.source) for p in profiles]
 
     def _profile(self, i: int, t: float):
         return self.profiles[i].reference(max(t - self.starts[i] + self.shift, 0.0))
