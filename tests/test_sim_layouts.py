@@ -301,3 +301,27 @@ def test_both_runners_fly_k_joints_and_tilted_rotors_the_same(name):
     assert a.status.name == "OK", a.message
     assert a.series["joint_pos"].shape[1] == (3 if name.endswith("3") else 0)
     assert_same_trial(a, b)
+
+
+@pytest.mark.parametrize("name", ["hexa0", "octo-mixed3"])
+def test_a_ulog_of_n_rotors(name, tmp_path):
+    pyulog = pytest.importorskip("pyulog")
+    from pregme.sim.runner import run_trial
+    from pregme.sim.ulog import write_trial_ulog
+
+    v = Plant(vehicle=name).vehicle_info
+    r = run_trial(_holding(), _NRotorHover(v), seed=0, vehicle=name, duration_s=0.2, runner="python")
+    u = pyulog.ULog(str(write_trial_ulog(r, tmp_path / "t.ulg", vehicle=v)))
+    n = v.n_rotors
+    assert u.initial_parameters["MAV_TYPE"] == {6: 13, 8: 14}[n]
+    motors = u.get_dataset("actuator_motors").data
+    got = np.column_stack([motors[f"control[{i}]"] for i in range(12)])
+    cmd = r.series["rotor_cmd"] / v.thrust_max_N
+    np.testing.assert_allclose(got[:, :n], cmd.astype(np.float32), rtol=1e-6)
+    assert np.all(np.isnan(got[:, n:]))  # PX4's unused motor slots
+    out = u.get_dataset("actuator_outputs").data
+    assert np.all(out["noutputs"] == n)
+    np.testing.assert_allclose(out["output[0]"], 1000.0 + 1000.0 * cmd[:, 0], rtol=1e-6)
+    ours = u.get_dataset("pregme_trial").data
+    assert f"rotor_cmd_N[{n - 1}]" in ours and f"rotor_cmd_N[{n}]" not in ours
+    assert ("joint_pos[0]" in ours) == bool(v.arm_joint_names)

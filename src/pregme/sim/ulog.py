@@ -376,7 +376,8 @@ def write_trial_ulog(result, path, *, vehicle, parameters: dict | None = None) -
         v_est = f(s["v_est"]) if "v_est" in s else f(s["v"])
         p, v, om = f(s["p"]), f(s["v"]), f(s["omega"])
         T_cmd, tau_cmd, rotor_cmd = f(s["T_cmd"]), f(s["tau_cmd"]), f(s["rotor_cmd"])
-        status_flags = f(s["ctrl_status"]) if "ctrl_status" in s else np.zeros(n)
+        # (a controller that reports no status flags has NaN rows: no flag set)
+        status_flags = np.nan_to_num(f(s["ctrl_status"]), nan=0.0) if "ctrl_status" in s else np.zeros(n)
         faults = f(s["fault_active"]) if "fault_active" in s else np.zeros(n)
         for k in range(n):
             t = int(ts[k])
