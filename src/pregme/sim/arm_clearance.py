@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pregme.sim.model_builder import rotor_axes_flu
+
 #: Configurations sampled at load (besides the joint box's corners): measured cost in docs/vehicles.md.
 LOAD_SAMPLES = 500
 
@@ -106,10 +108,8 @@ class _ArmGeometry:
         by_name = {c["name"]: c for c in comps}
         self.disc_c = np.array([np.asarray(by_name[m]["pos"], dtype=float) - com
                                 + [0.0, 0.0, rot["thrust_site_height"]] for m in rot["motor_components"]])
-        tilt = np.asarray(rot.get("tilt_rad", [0.0] * len(self.disc_c)), dtype=float)
-        xy = np.array([by_name[m]["pos"][:2] for m in rot["motor_components"]], dtype=float)
-        u = xy / np.maximum(np.linalg.norm(xy, axis=1, keepdims=True), 1e-12)
-        self.disc_n = np.column_stack([np.sin(tilt) * u[:, 1], -np.sin(tilt) * u[:, 0], np.cos(tilt)])
+        axes = rotor_axes_flu(params)
+        self.disc_n = np.tile([0.0, 0.0, 1.0], (len(self.disc_c), 1)) if axes is None else axes
         self.disc_r = float(rot["propeller_radius_m"])
 
     def frames(self, Q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:

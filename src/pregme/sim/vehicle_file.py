@@ -263,13 +263,6 @@ def _walk(where: str, path: str, table, schema: dict, *, n_joints: int, n_rotors
             _walk(where, f"{name}.", value, sub, n_joints=n_joints, n_rotors=n_rotors)
 
 
-def per_rotor(rotors: dict, key: str, n: int | None = None) -> np.ndarray:
-    """``rotors[key]`` as one value per rotor, (N,): a scalar repeated, or the list as given."""
-    n = len(rotors["motor_components"]) if n is None else n
-    v = rotors[key]
-    return np.asarray(v, dtype=float) if isinstance(v, list) else np.full(n, float(v))
-
-
 def link_inertia_tensor(link: dict) -> np.ndarray:
     """The link's 3x3 inertia about its CoM (kg m^2): the CAD tensor scaled by mass / cad_mass."""
     ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in link["cad_inertia"])
@@ -341,7 +334,9 @@ def _check_rotors(where: str, params: dict):
         if not any(_boxes_touch_xy(motor, f, _ROTOR_ON_FRAME_TOL_M) for f in frame):
             _fail(where, f"rotors.motor_components[{i}]", m,
                   f"sits at {motor['pos']} m, outside the frame: its box touches no other base component")
-    lo, hi = per_rotor(rot, "thrust_min_N"), per_rotor(rot, "thrust_max_N")
+    from pregme.sim.model_builder import rotor_values
+
+    lo, hi = rotor_values(rot, "thrust_min_N"), rotor_values(rot, "thrust_max_N")
     for i in range(len(motors)):
         if not lo[i] < hi[i]:
             idx = f"[{i}]" if isinstance(rot["thrust_min_N"], list) else ""
@@ -353,16 +348,17 @@ def rotor_geometry_B(params: dict) -> tuple[np.ndarray, np.ndarray]:
     """Rotor positions (N, 3; FRD, m, from the base's centre of mass) and unit thrust directions
     (N, 3; FRD, −z_B when upright) from the table, for the checks here (the simulator reads them
     from the built model)."""
+    from pregme.sim.model_builder import rotor_axes_flu
+
     comps = params["base"]["components"]
     rot = params["rotors"]
     mass = np.array([c["mass"] for c in comps], dtype=float)
     com = mass @ np.array([c["pos"] for c in comps], dtype=float) / mass.sum()
     by_name = {c["name"]: c for c in comps}
     pos = np.array([by_name[m]["pos"] for m in rot["motor_components"]], dtype=float)
-    tilt = np.asarray(rot.get("tilt_rad", [0.0] * len(pos)), dtype=float)
-    radial = pos[:, :2] / np.maximum(np.linalg.norm(pos[:, :2], axis=1, keepdims=True), 1e-12)
-    # +z turned by tilt about the outward radial line u: cos(t) z + sin(t) (u x z), FLU
-    axis_flu = np.column_stack([np.sin(tilt) * radial[:, 1], -np.sin(tilt) * radial[:, 0], np.cos(tilt)])
+    axis_flu = rotor_axes_flu(params)
+    if axis_flu is None:
+        axis_flu = np.tile([0.0, 0.0, 1.0], (len(pos), 1))
     r_flu = pos - com + np.array([0.0, 0.0, rot["thrust_site_height"]])
     flip = np.array([1.0, -1.0, -1.0])  # FLU -> FRD
     return r_flu * flip, -axis_flu * np.array([-1.0, 1.0, 1.0])
@@ -373,7 +369,9 @@ def wrench_matrix_B(params: dict) -> np.ndarray:
     rotor's thrust (the formula of :func:`pregme.vehicle.rotor_wrench_matrix`, per-rotor κ)."""
     r, a = rotor_geometry_B(params)
     rot = params["rotors"]
-    kappa = per_rotor(rot, "yaw_moment_coeff_m")
+    from pregme.sim.model_builder import rotor_values
+
+    kappa = rotor_values(rot, "yaw_moment_coeff_m")
     spin = np.asarray(rot["spin"], dtype=float)
     tau = np.cross(r, a) - (spin * kappa)[:, None] * a
     return np.vstack([tau.T, -a[:, 2]])
@@ -395,6 +393,8 @@ _AXIS_WORDS = ("roll torque", "pitch torque", "yaw torque", "thrust")
 
 def _check_allocation(where: str, params: dict):
     """The rotors make roll, pitch, yaw and thrust independently, and can hover the vehicle."""
+    from pregme.sim.model_builder import rotor_values
+
     W = wrench_matrix_B(params)
     motors = params["rotors"]["motor_components"]
     scale = np.array([1.0, 1.0, 1.0, 0.1])  # torques (N m per N) and thrust on comparable scales
@@ -408,7 +408,7 @@ def _check_allocation(where: str, params: dict):
               f"cannot make roll, pitch, yaw and thrust independently: {terms} is zero for every set of rotor "
               f"thrusts (check rotors.spin and the rotor positions)")
     rot = params["rotors"]
-    lo, hi = per_rotor(rot, "thrust_min_N"), per_rotor(rot, "thrust_max_N")
+    lo, hi = rotor_values(rot, "thrust_min_N"), rotor_values(rot, "thrust_max_N")
     weight = table_mass_kg(params) * params["scene"]["gravity_mps2"]
     lift = float(W[3] @ hi)
     if lift <= weight:

@@ -21,8 +21,9 @@ import mujoco
 import numpy as np
 
 from pregme.errors import ConfigError
-from pregme.sim import frames, vehicle_file
+from pregme.sim import frames
 from pregme.sim.arm_clearance import ArmClearance, arm_rotor_clearance
+from pregme.sim.model_builder import rotor_values
 from pregme.sim.plant import Plant
 
 _AXES = ("roll", "pitch", "yaw")
@@ -140,8 +141,8 @@ def summarize(vehicle: str = "paper", *, samples: int = 4000, seed: int = 0) -> 
     n_rot = info.n_rotors
     weight = info.weight_N if info.weight_N is not None else info.mass_total_kg * info.gravity_mps2
     W = rotor_wrench_matrix(info)
-    f_min = vehicle_file.per_rotor(params["rotors"], "thrust_min_N", n_rot)
-    f_max = vehicle_file.per_rotor(params["rotors"], "thrust_max_N", n_rot)
+    f_min = rotor_values(params["rotors"], "thrust_min_N")
+    f_max = rotor_values(params["rotors"], "thrust_max_N")
     hover = np.linalg.pinv(W) @ np.array([0.0, 0.0, 0.0, weight])
     authority = {a: _max_torque(W, weight, k, f_min, f_max) for k, a in enumerate(_AXES)}
     ang = {a: authority[a] / inertia_total_B[k, k] for k, a in enumerate(_AXES)}
