@@ -417,7 +417,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in streams[:5])
     att_noise = _Blocks(np.random.default_rng(streams[6]), 3)
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
-    arm_reference = ArmSchedule(sc, arm_dt0, plant.n_joints).reference
+    arm_reference = ArmSchedule(sc, arm_dt0, plant.n_joints, plant.params).reference
     q_arm0, _ = arm_reference(0.0)
     if sc.payload_start_p_W is not None:
         plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)

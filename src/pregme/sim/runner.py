@@ -227,7 +227,7 @@ class ArmSchedule:
     ``qd = qd_prev + b (qd_new - qd_prev) + b' (q_new - q_prev)``.
     """
 
-    def __init__(self, scenario: Scenario, time_shift_s: float = 0.0, n_joints: int = 6):
+    def __init__(self, scenario: Scenario, time_shift_s: float = 0.0, n_joints: int = 6, params: dict | None = None):
         from pregme.scenarios.arm_profiles import get_profile
 
         self.phases = scenario.arm
@@ -237,7 +237,7 @@ class ArmSchedule:
             profiles = [get_profile(ph.profile) for ph in self.phases]
         except (KeyError, ValueError) as err:
             raise ConfigError(f"{scenario.source}: arm profile: {err}") from None
-        self.profiles = [_for_joints(p, n_joints, scenario.source) for p in profiles]
+        self.profiles = [_for_joints(p, n_joints, scenario.source, params) for p in profiles]
 
     def _profile(self, i: int, t: float):
         return self.profiles[i].reference(max(t - self.starts[i] + self.shift, 0.0))
@@ -268,9 +268,15 @@ class _Still:
         return self._zero.copy(), self._zero.copy()
 
 
-def _for_joints(profile, n_joints: int, source: str):
-    """``profile`` for an arm of ``n_joints``: itself when it is written for that many; a profile
-    that moves nothing (``hold``) on any arm; else a one-line error."""
+def _for_joints(profile, n_joints: int, source: str, params: dict | None = None):
+    """``profile`` for an arm of ``n_joints``: with the vehicle table ``params``, the paper's where
+    it fits the arm, else derived from its joint ranges (:func:`pregme.sim.arm_motion.profile_for_arm`);
+    without it, itself when it is written for that many; a profile that moves nothing (``hold``) on
+    any arm; else a one-line error."""
+    if params is not None and n_joints > 0:
+        from pregme.sim.arm_motion import profile_for_arm
+
+        return profile_for_arm(profile.name, params)
     if len(profile.q_offset) == n_joints:
         return profile
     if not profile.terms and not any(profile.q_offset):
@@ -445,7 +451,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
     manoeuvres = list(traj.manoeuvre_start_times())
 
-    arm_schedule = ArmSchedule(sc, arm_dt0, plant.n_joints)
+    arm_schedule = ArmSchedule(sc, arm_dt0, plant.n_joints, plant.params)
     arm_reference = arm_schedule.reference
 
     q_arm0, _ = arm_reference(0.0)
