@@ -92,7 +92,16 @@ def _run(args) -> int:
     scenarios = []
     if args.scenario and "feasibility" in args.checks:
         from pregme.scenarios import load_scenario, scenario_names
+        from pregme.sim.arm_motion import scenario_unfit
+
         scenarios = [load_scenario(n) for n in scenario_names(args.scenario, "--scenario")]
+        unfit = {s.name: scenario_unfit(s, args.vehicle) for s in scenarios}
+        for name in (n for n in args.scenario if n != "all"):
+            if unfit.get(name):  # named: the vehicle must fly it
+                raise ConfigError(f"--scenario {unfit[name]}")
+        for why in filter(None, unfit.values()):  # 'all': the ones this vehicle flies
+            print(f"not checked: {why}")
+        scenarios = [s for s in scenarios if not unfit[s.name]]
     couplings, unflown = None, []
     if scenarios and not args.no_coupling:
         from pregme.sim.coupling import scenario_couplings

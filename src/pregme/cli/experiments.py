@@ -189,8 +189,17 @@ def _cmd_tune(args) -> int:
             raise ConfigError(f"--search-seed={seed} is not valid; expected integers >= 0")
     if len(set(args.search_seed)) != len(args.search_seed):
         raise ConfigError(f"--search-seed={' '.join(map(str, args.search_seed))} is not valid; expected distinct seeds")
+    from pregme.sim.model_builder import load_parameters
+
+    try:
+        load_parameters(args.vehicle)  # a bad vehicle fails here, before any flight
+    except ConfigError as err:
+        raise ConfigError(f"--vehicle: {err}") from None
     default_out = args.controller if args.row == "tuned" else f"{args.controller}-{args.row}"
     out = args.out if args.out is not None else Path("results/tune") / default_out
+    from pregme.experiments.flight_comparison import claim_vehicle
+
+    claim_vehicle(out, args.vehicle)  # one vehicle per output directory (flights resume by name)
     start = time.perf_counter()
     record = tc.run_row(
         args.controller, out, search_seeds=tuple(args.search_seed), row=args.row, iterations=args.iterations,
@@ -198,7 +207,8 @@ def _cmd_tune(args) -> int:
         scored_s=args.scored, sigma0=args.sigma, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, gate_checks=None if args.gate_checks is None else tuple(args.gate_checks),
         repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin,
-        confirm_seeds=args.confirm_seeds, confirm_top=args.confirm_top, gate_scenarios=tuple(args.gate_scenarios))
+        confirm_seeds=args.confirm_seeds, confirm_top=args.confirm_top, gate_scenarios=tuple(args.gate_scenarios),
+        vehicle=args.vehicle)
     agreement = record["agreement"]
     agree = ("" if agreement is None else f"; {len(agreement['search_seeds'])} searches within "
              f"{100 * agreement['spread']:.1f} % ({'agree' if agreement['agree'] else 'DO NOT agree'} at "
@@ -256,6 +266,9 @@ def register(subparsers) -> None:
                                           "(pregme.experiments.tune_controller).")
     p.add_argument("--controller", default="pregme", metavar="NAME",
                    help="the controller to tune (default pregme); one with a parameter space")
+    p.add_argument("--vehicle", default="paper",
+                   help="the tuning vehicle: its flights and its gate (default paper; a shipped name or a vehicle "
+                        "file PATH.toml)")
     p.add_argument("--out", type=Path, default=None, help="output directory (default results/tune/NAME)")
     p.add_argument("--iterations", type=int, default=tc.ITERATIONS,
                    help=f"CMA-ES generations (default {tc.ITERATIONS})")

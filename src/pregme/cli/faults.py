@@ -30,6 +30,8 @@ def register(subparsers) -> None:
                    help=f"fault kinds (default all: {' '.join(FAULT_KINDS)})")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--out", type=Path, default=Path("results/faults"), help="output directory")
+    p.add_argument("--vehicle", default="paper", help="vehicle of every trial: a shipped name or a vehicle file "
+                   "PATH.toml (default paper)")
     add_plant_flag(p)
     p.set_defaults(handler=_cmd_faults)
 
@@ -50,13 +52,20 @@ def _cmd_faults(args: argparse.Namespace) -> int:
     for k in kinds:
         if k not in FAULT_KINDS:
             raise ConfigError(f"--kinds {k!r} is not valid; valid: {', '.join(FAULT_KINDS)}")
+    from pregme.sim.model_builder import load_parameters
+
+    try:
+        load_parameters(args.vehicle)  # a bad vehicle fails here, before any trial
+    except ConfigError as err:
+        raise ConfigError(f"--vehicle: {err}") from None
     start = time.perf_counter()
 
     def progress(i, n, rec):
         print(f"[{i}/{n}] {rec['fault']} / {rec['controller']} / seed {rec['seed']}: {rec['status']}", flush=True)
 
     records = run_faults(args.scenario, controllers=controllers, kinds=kinds, n_trials=args.trials, plant=args.plant,
-                         t_s=args.at, duration_s=args.duration, workers=args.workers, progress=progress)
+                         t_s=args.at, duration_s=args.duration, workers=args.workers, progress=progress,
+                         vehicle=args.vehicle)
     rows = aggregate(records)
     meta = {"scenario": args.scenario, "plant": args.plant or "scenario's", "trials": args.trials, "at_s": args.at, "duration_s": args.duration,
             "controllers": list(controllers), "kinds": list(kinds),

@@ -29,6 +29,8 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", type=Path, default=Path("results/mismatch"), help="output directory")
+    p.add_argument("--vehicle", default="paper", help="the nominal vehicle (model error is applied to it): a "
+                   "shipped name or a vehicle file PATH.toml (default paper)")
     p.set_defaults(handler=_cmd_mismatch)
 
 
@@ -41,6 +43,15 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
     check_workers(args.workers)
     for s in args.scenarios:
         load_scenario(s)
+    from pregme.sim.model_builder import load_parameters
+
+    try:
+        load_parameters(args.vehicle)  # a bad vehicle fails here, before any trial
+    except ConfigError as err:
+        raise ConfigError(f"--vehicle: {err}") from None
+    from pregme.experiments.flight_comparison import claim_vehicle
+
+    claim_vehicle(args.out, args.vehicle)  # one vehicle per output directory (trials resume by name)
     if args.controllers is None:
         controllers = default_controllers()
     else:
@@ -51,7 +62,7 @@ def _cmd_mismatch(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     rows = run_mismatch(args.out, controllers=controllers, scenarios=tuple(args.scenarios), n_trials=args.trials,
                         settings=tuple(args.settings), duration_s=args.duration, workers=args.workers,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, vehicle=args.vehicle)
     print(mismatch_markdown(rows))
     print(f"wrote {args.out / 'mismatch.md'} (.json) in {time.perf_counter() - start:.0f} s")
     return 0

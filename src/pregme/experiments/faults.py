@@ -88,19 +88,21 @@ def score_trial(result, fault: Fault | None, fault_start_s: float, band_m: float
 def _one(job) -> dict:
     from pregme.sim.runner import run_trial
 
-    scenario, fault, controller, seed, duration, t_s, band = job
+    scenario, fault, controller, seed, duration, t_s, band, vehicle = job
     sc = scenario if fault is None else dataclasses.replace(scenario, faults=tuple(scenario.faults) + (fault,))
-    r = run_trial(sc, controller, seed=seed, duration_s=duration)
+    r = run_trial(sc, controller, seed=seed, duration_s=duration, vehicle=vehicle)
     return score_trial(r, fault, t_s, band)
 
 
 def run_faults(scenario: str = "setpoint", *, controllers=DEFAULT_CONTROLLERS, kinds=tuple(FAULT_KINDS),
                n_trials: int = 3, t_s: float = 10.0, duration_s: float | None = 20.0, workers: int = 1,
-               include_none: bool = True, progress=None, plant: str | None = None) -> list[dict]:
+               include_none: bool = True, progress=None, plant: str | None = None,
+               vehicle: str = "paper") -> list[dict]:
     """Fly every (kind, controller, seed) and return the per-trial records (:func:`score_trial`).
 
     Seeds are 0..n_trials-1, the same for every controller and kind. ``plant``: the plant profile
-    (None: the scenario's; :mod:`pregme.scenarios.plant_effects`).
+    (None: the scenario's; :mod:`pregme.scenarios.plant_effects`); ``vehicle``: a shipped name or a
+    vehicle file.
     """
     from pregme.scenarios import load_scenario
     from pregme.scenarios.plant_effects import load_plant
@@ -114,7 +116,7 @@ def run_faults(scenario: str = "setpoint", *, controllers=DEFAULT_CONTROLLERS, k
         raise ConfigError(f"--at={t_s!r} must be in [0, duration={duration:g}) s")
     faults: list[Fault | None] = [None] if include_none else []
     faults += [make_fault(f"--kinds {k}", k, t_s, trial_duration_s=duration) for k in kinds]
-    jobs = [(sc, f, c, seed, duration, t_s, sc.steady_band_m) for f in faults for c in controllers
+    jobs = [(sc, f, c, seed, duration, t_s, sc.steady_band_m, vehicle) for f in faults for c in controllers
             for seed in range(n_trials)]
     out = []
     if workers <= 1:

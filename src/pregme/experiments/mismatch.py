@@ -19,6 +19,8 @@ resumes.
 
 from __future__ import annotations
 
+import functools
+
 import json
 import math
 from pathlib import Path
@@ -50,20 +52,21 @@ def vehicle_suffix(setting: str, level: float) -> str:
     return f":{setting}={value}"
 
 
-def trial_vehicle(spec) -> str:
-    """The simulated vehicle a mismatch trial's label names."""
+def trial_vehicle(spec, vehicle: str = "paper") -> str:
+    """The simulated vehicle a mismatch trial's label names (on ``vehicle``, default the paper's)."""
     suffix = spec.label.split(SEP, 1)[1]
-    return "paper" if suffix == "nominal" else f"paper:{suffix}"
+    return vehicle if suffix == "nominal" else f"{vehicle}:{suffix}"
 
 
 @describes_flights(lambda spec: flight_description(spec, vehicle=trial_vehicle(spec)))
-def mismatch_trial(spec):
+def mismatch_trial(spec, vehicle: str = "paper"):
     """One trial on the vehicle its label names (module level: picklable for worker processes). The
-    nominal plant's flights are the other sections' (pregme.experiments.sweep.shared_flights)."""
+    nominal plant's flights are the other sections' (pregme.experiments.sweep.shared_flights); on
+    another ``vehicle`` (a partial of this function) nothing is shared."""
     from pregme.sim.runner import run_trial
 
     return run_trial(spec.scenario, spec.controller, seed=spec.seed, duration_s=spec.duration_s,
-                     vehicle=trial_vehicle(spec), controller_options=dict(spec.controller_options) or None)
+                     vehicle=trial_vehicle(spec, vehicle), controller_options=dict(spec.controller_options) or None)
 
 
 def mismatch_specs(controllers, scenarios, n_trials: int, settings=tuple(LEVELS), duration_s=None,
@@ -213,10 +216,10 @@ def report_markdown(rows: list[dict]) -> str:
 
 def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_SCENARIOS, n_trials: int = 5,
                  settings=tuple(LEVELS), duration_s=None, workers=None, backend="process", progress=True,
-                 trial_fn=None, levels: dict | None = None) -> list:
+                 trial_fn=None, levels: dict | None = None, vehicle: str = "paper") -> list:
     """Fly the sweep (resuming stored trials), write ``mismatch.json`` and ``mismatch.md``, return the rows.
-    ``trial_fn``: flies one spec (default :func:`mismatch_trial`; tests pass a synthetic one); ``levels``:
-    the sizes per setting (default :data:`LEVELS`)."""
+    ``trial_fn``: flies one spec (default :func:`mismatch_trial` on ``vehicle``; tests pass a synthetic
+    one); ``levels``: the sizes per setting (default :data:`LEVELS`)."""
     from pregme.experiments.sweep import run_sweep
 
     bad = [s for s in settings if s not in LEVELS]
@@ -224,7 +227,9 @@ def run_mismatch(out_dir, *, controllers=DEFAULT_CONTROLLERS, scenarios=DEFAULT_
         raise ConfigError(f"setting={bad[0]!r} is not valid; valid: {', '.join(LEVELS)}")
     specs = mismatch_specs(controllers, scenarios, n_trials, settings, duration_s, levels)
     out_dir = Path(out_dir)
-    records = run_sweep(specs, out_dir, trial_fn=trial_fn or mismatch_trial, workers=workers, backend=backend,
+    if trial_fn is None:
+        trial_fn = mismatch_trial if vehicle == "paper" else functools.partial(mismatch_trial, vehicle=vehicle)
+    records = run_sweep(specs, out_dir, trial_fn=trial_fn, workers=workers, backend=backend,
                         progress=progress, desc="mismatch")
     rows = mismatch_rows(records, settings)
     (out_dir / "mismatch.json").write_text(json.dumps(

@@ -125,6 +125,8 @@ and the flights under ``trials/``. Shipped presets live in ``presets/tuned/<cont
 
 from __future__ import annotations
 
+import functools
+
 import json
 import math
 import shlex
@@ -244,12 +246,13 @@ def band_violation_frac(series: dict, window, band_m: float) -> float | None:
     return float(np.mean(np.any(np.abs(err[mask]) >= band_m, axis=1)))
 
 
-def tuning_trial(spec: TrialSpec):
-    """A training flight in the simulator, its metrics with ``band_violation_frac`` (module level:
-    picklable for worker processes)."""
+def tuning_trial(spec: TrialSpec, vehicle: str = "paper"):
+    """A training flight in the simulator (on ``vehicle``), its metrics with ``band_violation_frac``
+    (module level: picklable for worker processes)."""
+    from pregme.experiments.flight_comparison import trial_on_vehicle
     from pregme.scenarios import load_scenario
 
-    result = run_real_trial(spec)
+    result = run_real_trial(spec) if vehicle == "paper" else trial_on_vehicle(vehicle, spec)
     window = result.metrics.get("window_s")
     if window is not None and "t" in result.series:
         band = load_scenario(spec.scenario).steady_band_m
@@ -464,7 +467,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
         raise ConfigError(f"scored_s={scored_s!r} is not valid; expected seconds in (0, 3600]")
     scenarios = tuple(scenarios)
     durations = _durations(scenarios, scored_s) if trial_fn is None else {s: None for s in scenarios}
-    trial_fn = trial_fn or tuning_trial
+    trial_fn = trial_fn or (tuning_trial if vehicle == "paper" else functools.partial(tuning_trial, vehicle=vehicle))
     vinfo = None
     if space.vehicle_defaults is not None:
         from pregme.sim.plant import Plant

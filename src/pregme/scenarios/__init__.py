@@ -454,3 +454,34 @@ def scenario_summary(sc: Scenario) -> str:
 
 __all__ = ["Scenario", "SegmentSpec", "ArmPhase", "Event", "Perturbation", "Limits",
            "list_scenarios", "load_scenario", "parse_scenario", "scenario_summary"]
+
+
+#: Where the scenarios that grasp an object (an ``attach`` event: mixology, cart) expect the
+#: vehicle's grasp point: this far below its base's centre of mass with the arm in its zero pose,
+#: m (the paper vehicle's hanging arm: 0.7686 m; q940's 0.7752 m).
+GRASP_HANG_M = 0.769
+#: A vehicle whose grasp point hangs within this of GRASP_HANG_M flies those scenarios as written, m.
+GRASP_HANG_TOLERANCE_M = 0.01
+
+
+def for_grasp_hang(sc: Scenario, hang_m: float | None) -> Scenario:
+    """``sc`` for a vehicle whose grasp point hangs ``hang_m`` below its base's centre of mass.
+
+    A scenario with an ``attach`` event was written for :data:`GRASP_HANG_M`; on a vehicle whose
+    grasp point hangs more than :data:`GRASP_HANG_TOLERANCE_M` from it, every height the base is
+    sent to (its start, the reference's start, each segment's ``to``) moves by the difference, so
+    that its grasp point meets the objects where the paper vehicle's does (the objects stay where
+    the file puts them). Any other scenario, or ``hang_m`` None (no grasp point), is ``sc`` itself.
+    """
+    if hang_m is None or not any(e.action == "attach" for e in sc.events):
+        return sc
+    dz = GRASP_HANG_M - float(hang_m)  # NED: a shorter arm puts the base lower (z grows)
+    if abs(dz) <= GRASP_HANG_TOLERANCE_M:
+        return sc
+
+    def down(p):
+        return None if p is None else (p[0], p[1], p[2] + dz)
+
+    segments = tuple(replace(s, to=down(s.to)) for s in sc.segments)
+    return replace(sc, start_p_W=down(sc.start_p_W), reference_start_p_W=down(sc.reference_start_p_W),
+                               segments=segments)

@@ -69,3 +69,45 @@ def profile_for_arm(name: str, params: dict) -> ap.ArmProfile:
     geometry = {"base": params["base"], "rotors": params["rotors"], "gripper": params.get("gripper"),
                 "arm": {k: arm[k] for k in ("base_link", "links", "grasp_site_pos") if k in arm}}
     return _derived(name, json.dumps(geometry, sort_keys=True, default=float))
+
+
+def grasp_hang_m(params: dict) -> float | None:
+    """How far the grasp point hangs below the base's centre of mass, arm in its zero pose, m
+    (the vehicle table's frames; None: no grasp point)."""
+    arm = params.get("arm")
+    if arm is None:
+        return None
+    g = _ArmGeometry(params)
+    grip = params.get("gripper")
+    if grip is not None:
+        from pregme.sim.arm_clearance import _rpy_mat
+
+        point = (np.asarray(grip.get("mount_pos", [0.0, 0.0, 0.0]), dtype=float)
+                 + _rpy_mat(grip.get("mount_rpy", [0.0, 0.0, 0.0])) @ np.asarray(grip["grasp_site_pos"], dtype=float))
+    elif "grasp_site_pos" in arm:
+        point = np.asarray(arm["grasp_site_pos"], dtype=float)
+    else:
+        return None
+    p, R = g.frames(np.zeros((1, len(g.lo))))
+    return float(-(p[-1][0] + R[-1][0] @ point)[2])  # FLU z up: below is -z
+
+
+def scenario_for_vehicle(sc, params: dict):
+    """``sc`` with the base's heights moved for this vehicle's grasp point
+    (:func:`pregme.scenarios.for_grasp_hang`)."""
+    from pregme.scenarios import for_grasp_hang
+
+    return for_grasp_hang(sc, grasp_hang_m(params))
+
+
+def scenario_unfit(sc, vehicle: str) -> str | None:
+    """Why ``vehicle`` cannot fly ``sc`` (its scene or payload needs a table, a grasp point or a
+    payload margin the vehicle lacks), in one line; None when it can."""
+    from pregme.errors import ConfigError
+    from pregme.sim import model_builder as mb
+
+    try:
+        mb.build_xml(vehicle, scene=sc.scene, payload=None if sc.payload == "none" else sc.payload)
+    except ConfigError as err:
+        return f"{sc.name}: {err}"
+    return None

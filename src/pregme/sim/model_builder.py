@@ -530,6 +530,7 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
         if name and name not in params.get(group, {}) or not name and group not in params:
             raise ConfigError(f"{what_scene(scene, payload)} needs the vehicle file's [{table}] table; "
                               f"vehicle={vehicle!r} has none")
+    vehicle_file.check_payload_margin(params, scene=scene, payload=payload, where=f"vehicle={vehicle!r}")
     root = ET.Element("mujoco", model=scene_file_name(scene, payload)[:-4] + f"_{vehicle}")
     _sub(root, "include", file=vehicle_file_name(vehicle))
     _sub(root, "visual").append(ET.Element("global", offwidth="1280", offheight="720"))

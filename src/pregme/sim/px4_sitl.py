@@ -377,6 +377,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             log=None) -> TrialResult:
     """Serve PX4 as its simulator and fly ``scenario`` with it; returns the trial (never raises for a
     failed flight or a link fault: see the module docstring). ``log``: a callable for progress lines."""
+    from pregme.sim.arm_motion import scenario_for_vehicle
     from pregme.sim.plant import Plant
 
     wall0 = time.perf_counter()
@@ -407,6 +408,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     burst_noise = _Blocks(np.random.default_rng(streams[7]), 6)
     plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
                   scene=sc.scene, physics_dt=sc.physics_dt_s)
+    sc = scenario_for_vehicle(sc, plant.params)  # grasping scenarios: the base's heights for its grasp point
     dt = plant.physics_dt
     vinfo = plant.vehicle_info
     s_div = _divisor(opt.sensor_rate_hz, dt, "sensor_rate_hz")

@@ -410,6 +410,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
         .toml file; default the scenario's ``plant`` (``"ideal"``). Its per-trial draws (rotor
         spread, battery) and the vibration come from the 7th and 8th children of the seed.
     """
+    from pregme.sim.arm_motion import scenario_for_vehicle
     from pregme.sim.plant import Plant
 
     wall0 = time.perf_counter()
@@ -430,6 +431,7 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     effects = load_plant(sc.plant if plant_profile is None else plant_profile)
     plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
                   scene=sc.scene, physics_dt=sc.physics_dt_s, effects=effects)
+    sc = scenario_for_vehicle(sc, plant.params)  # grasping scenarios: the base's heights for its grasp point
     rng_vib = None
     if not effects.is_ideal:  # its own streams: the ideal trial's draws stay as they were
         rng_eff, rng_vib = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(8)[6:8])

@@ -474,6 +474,36 @@ def _check_arm(where: str, params: dict):
                   "its own gripper.grasp_site_pos; give the grasp site once")
 
 
+#: The thrust-to-weight a vehicle keeps with what a scenario makes it carry (the payload, or the
+#: cart's handle and rolling resistance), else that scenario is refused.
+PAYLOAD_THRUST_TO_WEIGHT_MIN = 1.2
+
+
+def carried_kg(params: dict, *, scene: str = "default", payload: str | None = None) -> float:
+    """What a scene makes the vehicle carry, kg: the payload's mass; for the cart, its handle's
+    mass and its rolling resistance ``C_rr m g`` as an equivalent weight."""
+    kg = float(params["payloads"][payload]["mass"]) if payload is not None else 0.0
+    if scene == "cart":
+        cart = params["cart"]
+        kg += cart["mass_handle"] + cart["rolling_resistance_coeff"] * (cart["mass_chassis"] + cart["mass_handle"])
+    return kg
+
+
+def check_payload_margin(params: dict, *, scene: str = "default", payload: str | None = None, where: str) -> None:
+    """Refuse a scene whose load leaves the vehicle less than PAYLOAD_THRUST_TO_WEIGHT_MIN (one line)."""
+    from pregme.sim.model_builder import rotor_values
+
+    kg = carried_kg(params, scene=scene, payload=payload)
+    if kg == 0.0:
+        return
+    lift = float(wrench_matrix_B(params)[3] @ rotor_values(params["rotors"], "thrust_max_N"))
+    ratio = lift / ((table_mass_kg(params) + kg) * params["scene"]["gravity_mps2"])
+    if ratio < PAYLOAD_THRUST_TO_WEIGHT_MIN:
+        what = f"payload={payload!r}" if payload is not None else f"scene={scene!r}"
+        raise ConfigError(f"{where}: {what} makes it carry {kg:.3f} kg: thrust-to-weight {ratio:.2f}; valid: >= "
+                          f"{PAYLOAD_THRUST_TO_WEIGHT_MIN:g} (rotors.thrust_max_N, or a lighter load)")
+
+
 def _check_strike(where: str, params: dict):
     """The strike rule: an arm that can reach into a rotor disc within its joint ranges is refused."""
     from pregme.sim.arm_clearance import load_clearance
