@@ -65,3 +65,45 @@ def test_bad_input_to_the_rule_names_it(kwargs, words):
     with pytest.raises(ConfigError) as err:
         ap.derived_profile(**kwargs)
     assert words in str(err.value)
+
+
+# ---- Grasping scenarios, payload margin, what a vehicle cannot fly -----------------------------
+
+@pytest.mark.parametrize("vehicle", ["paper", "q940"])
+def test_the_shipped_vehicles_fly_the_grasping_scenarios_as_written(vehicle):
+    from pregme.scenarios import load_scenario
+
+    params = mb.load_parameters(vehicle)
+    for name in ("mixology", "cart", "setpoint"):
+        sc = load_scenario(name)
+        assert am.scenario_for_vehicle(sc, params) is sc
+
+
+def test_a_shorter_arm_flies_the_grasp_lower_by_the_difference_of_the_hang():
+    from pregme.scenarios import GRASP_HANG_M, load_scenario
+
+    params = mb.load_parameters(HEXA)
+    hang = am.grasp_hang_m(params)
+    assert hang == pytest.approx(0.0500 + 0.045 + 0.035 + 0.13 + 0.14 + 0.0043, abs=2e-3)  # mount, links, grasp
+    sc = load_scenario("mixology")
+    moved = am.scenario_for_vehicle(sc, params)
+    dz = GRASP_HANG_M - hang
+    assert moved.start_p_W[2] == pytest.approx(sc.start_p_W[2] + dz)
+    for a, b in zip(sc.segments, moved.segments):
+        if a.to is not None:
+            assert b.to[:2] == a.to[:2] and b.to[2] == pytest.approx(a.to[2] + dz)
+    assert moved.payload_start_p_W == sc.payload_start_p_W  # the objects stay put
+    assert am.scenario_for_vehicle(load_scenario("circle"), params).segments == load_scenario("circle").segments
+
+
+def test_what_a_vehicle_cannot_fly_is_one_line_and_a_heavy_payload_is_refused(tmp_path):
+    from pregme.scenarios import load_scenario
+
+    assert am.scenario_unfit(load_scenario("setpoint"), QUAD) is None
+    why = am.scenario_unfit(load_scenario("staff"), QUAD)
+    assert why.startswith("staff: ") and "needs the vehicle file's [payloads.staff] table" in why and "\n" not in why
+    heavy = tmp_path / "heavy.toml"
+    heavy.write_text(Path(HEXA).read_text().replace("mass = 0.220\nradius", "mass = 2.5\nradius").replace(
+        'urdf = "hexa_arm3.urdf"', f'urdf = "{EXAMPLES / "hexa_arm3.urdf"}"'))
+    why = am.scenario_unfit(load_scenario("mixology"), str(heavy))
+    assert "payload='shaker' makes it carry 2.500 kg: thrust-to-weight 0.92; valid: >= 1.2" in why

@@ -176,12 +176,14 @@ def test_a_missing_file_and_bad_toml_are_one_line(tmp_path):
         mb.load_parameters(str(bad))
 
 
-@pytest.mark.parametrize("verb", [["check-params", "--checks", "theorems"], ["run", "setpoint", "--controller", "pregme", "--duration", "0.1"]])
+@pytest.mark.parametrize("verb", [["check-params", "--checks", "theorems"], ["run", "setpoint", "--controller", "pregme", "--duration", "0.1"],
+                                  ["tune"], ["mismatch"], ["faults"]])
 def test_the_command_line_gives_one_line_and_exit_2_for_a_bad_vehicle_file(verb, tmp_path, capsys):
     from pregme.cli import main
 
     path = _write(tmp_path, _broken(lambda p: p["arm"]["links"][2].pop("mass")))
-    assert main([*verb, "--vehicle", str(path)]) == 2
+    out = ["--out", str(tmp_path / "out")] if verb[0] in ("tune", "mismatch", "faults") else []
+    assert main([*verb, *out, "--vehicle", str(path)]) == 2
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "arm.links[2].mass is missing" in lines[0], lines
 
