@@ -89,3 +89,17 @@ def test_bad_input_is_one_line_and_exit_2(argv, words, capsys):
     assert main(argv) == 2
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(err) == 1 and words in err[0], err
+
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples" / "vehicles"
+
+
+@pytest.mark.parametrize("file, rotors, joints, mass", [("hexa_arm3.toml", 6, 3, 2.07), ("quad_plus_arm4.toml", 4, 4, 1.54)])
+def test_the_example_vehicles_load_clear_their_rotors_and_have_thrust_to_weight_about_2(file, rotors, joints, mass):
+    s = summarize(str(EXAMPLES / file), samples=SAMPLES)
+    assert s.rotors == rotors and len(s.clearance.joint_pos) == joints
+    assert s.mass_total_kg == pytest.approx(mass, abs=0.005)
+    assert 1.9 < s.thrust_to_weight < 2.2 and s.clearance.clearance_m > 0.01
+    # hover: equal shares on the symmetric layouts, every rotor below its maximum
+    np.testing.assert_allclose(s.hover_fraction, s.hover_fraction[0], rtol=1e-3)
+    assert np.all(s.hover_fraction < 0.55)
