@@ -256,8 +256,9 @@ def test_the_python_runner_flies_a_hexa_with_a_three_joint_arm():
     from pregme.sim.runner import run_trial
 
     plant = Plant(vehicle="hexa-tilt3")
-    with pytest.raises(ConfigError, match="'fast_swing' is written for 6 joints; this vehicle's arm has 3"):
-        run_trial("setpoint", _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=0.1)
+    # the paper's six-joint swing becomes one derived from the three joints' ranges (pregme.sim.arm_motion)
+    swing = run_trial("setpoint", _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=0.1)
+    assert swing.series["joint_ref"].shape[1] == 3
     r = run_trial(_holding(), _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=6.0,
                   runner="python")
     assert r.status.name == "OK", r.message
