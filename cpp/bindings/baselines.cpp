@@ -3,6 +3,10 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 
+#include <string>
+
+#include <nanobind/stl/string.h>
+
 #include "common.hpp"
 #include "pregme/indi.hpp"
 #include "pregme/px4/cascade.hpp"
@@ -32,6 +36,26 @@ px4::CascadeInput<S> px4Input(const V3& pos, const V3& vel, const V4& q, const V
   return in;
 }
 
+/// CascadeParams / IndiParams as Python sees them: the N-free parameters and the rotor layout
+/// (rotor_pos (N, 3) FRD m, rotor_spin (N,)), N = 4, 6 or 8.
+template <class Base, template <typename, int> class Typed>
+struct WithRotors : Base {
+  PosX rotor_pos = quadXPos();
+  VX rotor_spin = quadXSpin();
+  template <int N>
+  Typed<S, N> typed() const {
+    Typed<S, N> p;
+    static_cast<Base&>(p) = *this;
+    p.rotor_pos = rotor_pos;
+    p.rotor_spin = rotor_spin;
+    return p;
+  }
+};
+using PyCascadeParams = WithRotors<px4::CascadeParamsBase<S>, px4::CascadeParams>;
+using PyIndiParams = WithRotors<pregme::IndiParamsBase<S>, pregme::IndiParams>;
+using AnyCascade = pregme::AnyRotorCount<px4::Cascade, S>;
+using AnyIndi = pregme::AnyRotorCount<pregme::Indi, S>;
+
 pregme::IndiInput<S> indiInput(const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel,
                                const V3& pos_sp, const V3& vel_sp, const V3& acc_sp, S yaw_sp) {
   pregme::IndiInput<S> in;
@@ -59,39 +83,70 @@ void bind_baselines(nb::module_& m) {
       .def(nb::init<>())
       .def_rw("p", &RP::p).def_rw("i", &RP::i).def_rw("d", &RP::d).def_rw("ff", &RP::ff)
       .def_rw("int_lim", &RP::int_lim);
-  using CP = px4::CascadeParams<S>;
+  using CP = PyCascadeParams;
   nb::class_<CP>(m, "Px4CascadeParams", "All parameters of the PX4 v1.13 cascade")
       .def(nb::init<>())
       .def_rw("position", &CP::position).def_rw("attitude", &CP::attitude).def_rw("rate", &CP::rate)
       .def_rw("rate_loop_hz", &CP::rate_loop_hz).def_rw("att_rate_hz", &CP::att_rate_hz)
       .def_rw("pos_rate_hz", &CP::pos_rate_hz).def_rw("gyro_cutoff_hz", &CP::gyro_cutoff_hz)
       .def_rw("dgyro_cutoff_hz", &CP::dgyro_cutoff_hz).def_rw("vel_deriv_cutoff_hz", &CP::vel_deriv_cutoff_hz)
-      .def_rw("max_position_age", &CP::max_position_age);
+      .def_rw("max_position_age", &CP::max_position_age)
+      .def_rw("rotor_pos", &CP::rotor_pos, "(N, 3) FRD, m: the mixer's layout (default: quad X, PX4 order)")
+      .def_rw("rotor_spin", &CP::rotor_spin, "(N,) +1 CCW seen from above");
 
-  using C = px4::Cascade<S>;
-  nb::class_<C>(m, "Px4Cascade", "The PX4 v1.13 multicopter cascade; update() at the rate-loop rate")
-      .def(nb::init<const CP&>(), "params"_a)
+  m.def("px4_mixer_scales",
+        [](const PosX& pos, const VX& spin) {
+          return withRotorCount(rotorCount(pos, spin, "px4_mixer_scales"), [&](auto k) {
+            constexpr int N = decltype(k)::value;
+            px4::MixerScales<S, N> sc;
+            if (!px4::multirotorScales<S, N>(pos, spin, sc))
+              throw nb::value_error("the rotor layout cannot produce roll, pitch, yaw and thrust independently");
+            Eigen::Matrix<S, 4, Eigen::Dynamic> out(4, N);
+            out << sc.roll.transpose(), sc.pitch.transpose(), sc.yaw.transpose(), sc.thrust.transpose();
+            return out;
+          });
+        },
+        "rotor_pos"_a, "rotor_spin"_a,
+        "PX4's mixer scales (4, N), rows roll, pitch, yaw, thrust, for rotors at rotor_pos (N, 3) FRD m "
+        "spinning rotor_spin (N,) (px4/mixer.hpp: PX4's quad_x table for a quad X in PX4 order).");
+
+  using C = AnyCascade;
+  nb::class_<C>(m, "Px4Cascade",
+                "The PX4 v1.13 multicopter cascade for N = 4, 6 or 8 rotors; update() at the rate-loop rate")
+      .def("__init__",
+           [](C* c, const CP& p) {
+             new (c) C();
+             withRotorCount(rotorCount(p.rotor_pos, p.rotor_spin, "Px4CascadeParams"), [&](auto k) {
+               constexpr int N = decltype(k)::value;
+               c->template emplace<N>(p.template typed<N>());
+             });
+           },
+           "params"_a)
+      .def_prop_ro("rotors", &C::rotors)
+      .def_prop_ro("layout_ok", [](const C& c) { return c.visit([](const auto& x) { return x.ok(); }); },
+                   "False: the rotor layout cannot produce roll, pitch, yaw and thrust independently.")
       .def("reset",
            [](C& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro) {
-             c.reset(px4Input(pos, vel, q, gyro, true, pos, V3::Zero(), V3::Zero(), 0.0, 0.0));
+             c.visit([&](auto& x) { x.reset(px4Input(pos, vel, q, gyro, true, pos, V3::Zero(), V3::Zero(), 0.0, 0.0)); });
            },
            "pos"_a, "vel"_a, "q"_a, "gyro"_a)
       .def("update",
            [](C& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, bool position_new, const V3& pos_sp,
               const V3& vel_sp, const V3& acc_sp, S yaw_sp, S yawspeed_sp, S dt, bool position_valid, S position_age,
-              bool imu_valid) -> V4 {
+              bool imu_valid) -> VX {
              auto in = px4Input(pos, vel, q, gyro, position_new, pos_sp, vel_sp, acc_sp, yaw_sp, yawspeed_sp);
              in.position_valid = position_valid; in.position_age = position_age; in.imu_valid = imu_valid;
-             return c.update(in, dt).motors;
+             return c.visit([&](auto& x) { return VX(x.update(in, dt).motors); });
            },
            "pos"_a, "vel"_a, "q"_a, "gyro"_a, "position_new"_a, "pos_sp"_a, "vel_sp"_a, "acc_sp"_a, "yaw_sp"_a,
            "yawspeed_sp"_a, "dt"_a, "position_valid"_a = true, "position_age"_a = 0.0, "imu_valid"_a = true,
            "One rate-loop tick; returns the motor values o_i in [0, 1] (PX4 order)")
       .def("status",
            [](const C& c) {
-             const auto& s = c.status();
+             return c.visit([](const auto& x) {
+             const auto& s = x.status();
              nb::dict d;
-             d["motors"] = s.motors; d["torque_sp"] = s.torque_sp; d["thrust_sp"] = s.thrust_sp;
+             d["motors"] = VX(s.motors); d["torque_sp"] = s.torque_sp; d["thrust_sp"] = s.thrust_sp;
              d["thr_sp_W"] = s.thr_sp_W; d["q_sp"] = s.q_sp; d["rate_sp"] = s.rate_sp;
              d["gyro_filtered"] = s.gyro_filtered; d["ang_accel"] = s.ang_accel; d["vel_int"] = s.vel_int;
              d["rate_int"] = s.rate_int; d["saturation"] = saturationDict(s.saturation);
@@ -100,15 +155,18 @@ void bind_baselines(nb::module_& m) {
              d["position_stale"] = s.position_stale; d["imu_invalid"] = s.imu_invalid;
              d["position_stale_count"] = s.position_stale_count; d["imu_invalid_count"] = s.imu_invalid_count;
              return d;
+             });
            })
       // What the adapter reads every tick, without building status()'s dict and arrays.
       .def("status_flags",
            [](const C& c) {
-             const auto& s = c.status();
-             const auto& m = s.saturation;
-             const bool rate_saturated =
-                 m.roll_pos || m.roll_neg || m.pitch_pos || m.pitch_neg || m.yaw_pos || m.yaw_neg;
-             return nb::make_tuple(s.position_invalid, rate_saturated, s.position_stale, s.imu_invalid);
+             return c.visit([](const auto& x) {
+               const auto& s = x.status();
+               const auto& m = s.saturation;
+               const bool rate_saturated =
+                   m.roll_pos || m.roll_neg || m.pitch_pos || m.pitch_neg || m.yaw_pos || m.yaw_neg;
+               return nb::make_tuple(s.position_invalid, rate_saturated, s.position_stale, s.imu_invalid);
+             });
            },
            "(position_invalid, rate_saturated, position_stale, imu_invalid) of the last update.");
 
@@ -141,7 +199,7 @@ void bind_baselines(nb::module_& m) {
       .def("reset", [](LP& f, const V3& x0) { f.reset(x0); }, "x0"_a)
       .def("apply", [](LP& f, const V3& x) -> V3 { return f.apply(x); }, "x"_a);
 
-  using IP = pregme::IndiParams<S>;
+  using IP = PyIndiParams;
   nb::class_<IP>(m, "IndiParams", "INDI parameters (see indi.hpp)")
       .def(nb::init<>())
       .def_rw("mass", &IP::mass).def_rw("inertia", &IP::inertia).def_rw("rotor_pos", &IP::rotor_pos)
@@ -153,41 +211,64 @@ void bind_baselines(nb::module_& m) {
       .def_rw("vel_max_xy", &IP::vel_max_xy).def_rw("vel_max_z", &IP::vel_max_z)
       .def_rw("acc_incr_max_xy", &IP::acc_incr_max_xy).def_rw("acc_incr_max_z", &IP::acc_incr_max_z)
       .def_rw("tilt_max", &IP::tilt_max).def_rw("max_position_age", &IP::max_position_age);
-  using I = pregme::Indi<S>;
-  nb::class_<I>(m, "Indi", "INDI attitude + position controller; update() at the controller rate")
-      .def(nb::init<const IP&>(), "params"_a)
+  using I = AnyIndi;
+  nb::class_<I>(m, "Indi", "INDI attitude + position controller for N = 4, 6 or 8 rotors; update() at the controller rate")
+      .def("__init__",
+           [](I* c, const IP& p) {
+             new (c) I();
+             withRotorCount(rotorCount(p.rotor_pos, p.rotor_spin, "IndiParams"), [&](auto k) {
+               constexpr int N = decltype(k)::value;
+               c->template emplace<N>(p.template typed<N>());
+             });
+           },
+           "params"_a)
+      .def_prop_ro("rotors", &I::rotors)
+      .def_prop_ro("effectiveness_ok", [](const I& c) { return c.visit([](const auto& x) { return x.effectivenessOk(); }); },
+                   "False: the rotor layout cannot produce roll, pitch, yaw and thrust independently.")
       .def("reset",
-           [](I& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel, const V4& thrust0) {
-             c.reset(indiInput(pos, vel, q, gyro, accel, pos, V3::Zero(), V3::Zero(), 0.0), thrust0);
+           [](I& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel, const VX& thrust0) {
+             c.visit([&](auto& x) {
+               constexpr int N = std::decay_t<decltype(x)>::kRotors;
+               if (thrust0.size() != N)
+                 throw nb::value_error(("rotor_thrust0: " + std::to_string(thrust0.size()) + " values for " +
+                                        std::to_string(N) + " rotors").c_str());
+               x.reset(indiInput(pos, vel, q, gyro, accel, pos, V3::Zero(), V3::Zero(), 0.0), pregme::VecN<S, N>(thrust0));
+             });
            },
            "pos"_a, "vel"_a, "q"_a, "gyro"_a, "accel"_a, "rotor_thrust0"_a)
       .def("update",
            [](I& c, const V3& pos, const V3& vel, const V4& q, const V3& gyro, const V3& accel, const V3& pos_sp,
               const V3& vel_sp, const V3& acc_sp, S yaw_sp, S dt, bool position_valid, S position_age,
-              bool imu_valid) -> V4 {
+              bool imu_valid) -> VX {
              auto in = indiInput(pos, vel, q, gyro, accel, pos_sp, vel_sp, acc_sp, yaw_sp);
              in.position_valid = position_valid; in.position_age = position_age; in.imu_valid = imu_valid;
-             return c.update(in, dt).rotor_thrust;
+             return c.visit([&](auto& x) { return VX(x.update(in, dt).rotor_thrust); });
            },
            "pos"_a, "vel"_a, "q"_a, "gyro"_a, "accel"_a, "pos_sp"_a, "vel_sp"_a, "acc_sp"_a, "yaw_sp"_a, "dt"_a,
            "position_valid"_a = true, "position_age"_a = 0.0, "imu_valid"_a = true,
            "One tick; returns the rotor thrust commands in N (PX4 order)")
-      .def("effectiveness", [](const I& c) -> pregme::Mat4<S> { return c.effectiveness(); })
+      .def("effectiveness", [](const I& c) {
+        return c.visit([](const auto& x) { return Eigen::Matrix<S, 4, Eigen::Dynamic>(x.effectiveness()); });
+      }, "B (4, N): rows τx, τy, τz, T")
       .def("status", [](const I& c) {
-        const auto& s = c.status();
+        return c.visit([](const auto& x) {
+        const auto& s = x.status();
         nb::dict d;
-        d["rotor_thrust"] = s.rotor_thrust; d["u_filtered"] = s.u_filtered; d["u_actuator"] = s.u_actuator;
+        d["rotor_thrust"] = VX(s.rotor_thrust); d["u_filtered"] = VX(s.u_filtered); d["u_actuator"] = VX(s.u_actuator);
         d["torque"] = s.torque; d["thrust"] = s.thrust; d["omega_dot_f"] = s.omega_dot_f;
         d["accel_f"] = s.accel_f; d["nu"] = s.nu; d["q_sp"] = s.q_sp; d["thrust_sp"] = s.thrust_sp;
         d["yaw_scale"] = s.yaw_scale; d["saturated"] = s.saturated; d["input_invalid"] = s.input_invalid;
         d["position_stale"] = s.position_stale; d["imu_invalid"] = s.imu_invalid;
         return d;
+        });
       })
       // What the adapter reads every tick, without building status()'s dict and arrays.
       .def("status_flags",
            [](const I& c) {
-             const auto& s = c.status();
-             return nb::make_tuple(s.input_invalid, s.saturated, s.position_stale, s.imu_invalid);
+             return c.visit([](const auto& x) {
+               const auto& s = x.status();
+               return nb::make_tuple(s.input_invalid, s.saturated, s.position_stale, s.imu_invalid);
+             });
            },
            "(input_invalid, saturated, position_stale, imu_invalid) of the last update.");
 }

@@ -4,6 +4,8 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
 
+#include <nanobind/stl/string.h>
+
 #include "common.hpp"
 #include "pregme/allocation.hpp"
 #include "pregme/attitude.hpp"
@@ -27,7 +29,70 @@ pregme::Setpoint<S> makeSetpoint(const V3& p, const V3& v, const V3& a, S yaw) {
   return positionSetpoint<pregme::Setpoint<S>>(p, v, a, yaw);
 }
 
-nb::dict diagnosticsDict(const pregme::PreGMEController<S>& c) {
+/// RotorGeometry as Python sees it: N rows, N = 4, 6 or 8 chosen by the arrays given.
+struct PyRotorGeometry {
+  PosX pos_B = PosX::Zero(4, 3);
+  VX spin = quadXSpin();
+  S yaw_moment_coeff = S(0.016), thrust_min = S(0), thrust_max = S(20);
+
+  int rotors() const { return rotorCount(pos_B, spin, "RotorGeometry"); }
+  template <int N>
+  pregme::RotorGeometry<S, N> typed() const {
+    pregme::RotorGeometry<S, N> g;
+    g.pos_B = pos_B;
+    g.spin = spin;
+    g.yaw_moment_coeff = yaw_moment_coeff;
+    g.thrust_min = thrust_min;
+    g.thrust_max = thrust_max;
+    return g;
+  }
+};
+
+/// ControllerParams as Python sees it: the N-free parameters and a PyRotorGeometry.
+struct PyControllerParams : pregme::ControllerParamsBase<S> {
+  PyRotorGeometry rotors{};
+  template <int N>
+  pregme::ControllerParams<S, N> typed() const {
+    pregme::ControllerParams<S, N> p;
+    static_cast<pregme::ControllerParamsBase<S>&>(p) = *this;
+    p.rotors = rotors.template typed<N>();
+    return p;
+  }
+};
+
+using AnyAllocator = pregme::AnyRotorCount<pregme::Allocator, S>;
+using AnyPreGME = pregme::AnyRotorCount<pregme::PreGMEController, S>;
+
+/// Why an allocator refused its geometry, in words (empty: it did not).
+template <class A>
+const char* allocationProblem(const A& a) {
+  using St = typename A::Status;
+  switch (a.status()) {
+    case St::kOk: return "";
+    case St::kNotConfigured: return "not configured";
+    case St::kNonFinite: return "a rotor position, spin or limit is not finite";
+    case St::kBadLimits: return "the rotor thrust limits need 0 <= thrust_min < thrust_max";
+    case St::kRankDeficient:
+      return "the rotor layout cannot produce roll, pitch, yaw and thrust independently (rank B < 4)";
+  }
+  return "unknown";
+}
+
+/// Configure c (re-built for the parameters' N if that differs); false: invalid parameters.
+bool configurePreGME(AnyPreGME& c, const PyControllerParams& p) {
+  const int n = p.rotors.rotors();
+  return withRotorCount(n, [&](auto k) {
+    constexpr int N = decltype(k)::value;
+    if (c.rotors() != N) c.template emplace<N>();
+    return c.visit([&](auto& ctrl) {
+      if constexpr (std::decay_t<decltype(ctrl)>::kRotors == N) return ctrl.configure(p.template typed<N>());
+      else return false;  // not reached: emplaced above
+    });
+  });
+}
+
+template <int N>
+nb::dict diagnosticsDict(const pregme::PreGMEController<S, N>& c) {
   const auto& d = c.diagnostics();
   nb::dict out;
   out["t_manoeuvre_p"] = d.t_manoeuvre_p;
@@ -111,24 +176,37 @@ void bind_pregme(nb::module_& m) {
         return nb::make_tuple(s.beta, s.beta_dot, s.beta_ddot);
       }, "t"_a, "(beta, beta_dot, beta_ddot) at t seconds since restart.");
 
-  nb::class_<pregme::RotorGeometry<S>>(m, "RotorGeometry")
+  nb::class_<PyRotorGeometry>(m, "RotorGeometry",
+                              "Rotor layout and limits; N = 4, 6 or 8 rows (allocation.hpp)")
       .def(nb::init<>())
-      .def_rw("pos_B", &pregme::RotorGeometry<S>::pos_B)
-      .def_rw("spin", &pregme::RotorGeometry<S>::spin)
-      .def_rw("yaw_moment_coeff", &pregme::RotorGeometry<S>::yaw_moment_coeff)
-      .def_rw("thrust_min", &pregme::RotorGeometry<S>::thrust_min)
-      .def_rw("thrust_max", &pregme::RotorGeometry<S>::thrust_max);
+      .def_rw("pos_B", &PyRotorGeometry::pos_B, "(N, 3) FRD, m, from the centre of mass")
+      .def_rw("spin", &PyRotorGeometry::spin, "(N,) +1 CCW seen from above, -1 CW")
+      .def_rw("yaw_moment_coeff", &PyRotorGeometry::yaw_moment_coeff)
+      .def_rw("thrust_min", &PyRotorGeometry::thrust_min)
+      .def_rw("thrust_max", &PyRotorGeometry::thrust_max);
 
-  nb::class_<pregme::Allocator<S>>(m, "Allocator")
+  nb::class_<AnyAllocator>(m, "Allocator")
       .def(nb::init<>())
-      .def("configure", &pregme::Allocator<S>::configure, "geometry"_a)
-      .def_prop_ro("effectiveness", &pregme::Allocator<S>::effectiveness)
-      .def("allocate", [](const pregme::Allocator<S>& a, S T, const V3& tau) {
-        const auto r = a.allocate(T, tau);
-        return nb::make_tuple(r.rotor_thrust, r.thrust, r.torque, r.thrust_saturated,
-                              r.torque_saturated);
+      .def("configure", [](AnyAllocator& a, const PyRotorGeometry& g) {
+        return withRotorCount(g.rotors(), [&](auto k) {
+          constexpr int N = decltype(k)::value;
+          return a.template emplace<N>().configure(g.template typed<N>());
+        });
+      }, "geometry"_a)
+      .def_prop_ro("effectiveness", [](const AnyAllocator& a) {
+        return a.visit([](const auto& x) { return Eigen::Matrix<S, 4, Eigen::Dynamic>(x.effectiveness()); });
+      }, "B (4, N): rows T, τx, τy, τz")
+      .def_prop_ro("problem", [](const AnyAllocator& a) {
+        return std::string(a.visit([](const auto& x) { return allocationProblem(x); }));
+      }, "Why configure() refused the geometry, in words ('' if it did not).")
+      .def("allocate", [](const AnyAllocator& a, S T, const V3& tau) {
+        return a.visit([&](const auto& x) {
+          const auto r = x.allocate(T, tau);
+          return nb::make_tuple(VX(r.rotor_thrust), r.thrust, V3(r.torque), r.thrust_saturated,
+                                r.torque_saturated);
+        });
       }, "thrust"_a, "torque"_a,
-      "(rotor_thrust (4,), thrust, torque (3,), thrust_saturated, torque_saturated).");
+      "(rotor_thrust (N,), thrust, torque (3,), thrust_saturated, torque_saturated).");
 
   nb::class_<pregme::LoopParams<S>>(m, "LoopParams")
       .def(nb::init<>())
@@ -138,7 +216,7 @@ void bind_pregme(nb::module_& m) {
       .def_rw("K", &pregme::LoopParams<S>::K)
       .def_rw("Lambda", &pregme::LoopParams<S>::Lambda);
 
-  using CP = pregme::ControllerParams<S>;
+  using CP = PyControllerParams;
   nb::class_<CP>(m, "ControllerParams")
       .def(nb::init<>())
       .def_rw("mass", &CP::mass)
@@ -191,18 +269,23 @@ void bind_pregme(nb::module_& m) {
   m.attr("STATUS_THRUST_LIMITED") = static_cast<unsigned>(pregme::kThrustLimited);
   m.attr("STATUS_PRESET_INFEASIBLE") = static_cast<unsigned>(pregme::kPresetInfeasible);
 
-  using C = pregme::PreGMEController<S>;
-  nb::class_<C>(m, "PreGMEController")
-      .def(nb::init<const CP&>(), "params"_a)
-      .def("configure", &C::configure, "params"_a)
-      .def_prop_ro("params_ok", &C::paramsOk)
+  using C = AnyPreGME;
+  nb::class_<C>(m, "PreGMEController",
+                "The PreGME controller for the rotor count of params.rotors (N = 4, 6 or 8)")
+      .def("__init__", [](C* c, const CP& p) { new (c) C(); configurePreGME(*c, p); }, "params"_a)
+      .def("configure", &configurePreGME, "params"_a)
+      .def_prop_ro("rotors", &C::rotors, "N, the rotor count it was built for")
+      .def_prop_ro("params_ok", [](const C& c) { return c.visit([](const auto& x) { return x.paramsOk(); }); })
+      .def_prop_ro("allocation_problem", [](const C& c) {
+        return std::string(c.visit([](const auto& x) { return allocationProblem(x.allocator()); }));
+      }, "Why the allocation refused the rotors, in words ('' if it did not).")
       .def("reset", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V3& pd,
                        const V3& vd, const V3& ad, S yaw) {
-        return c.reset(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw));
+        return c.visit([&](auto& x) { return x.reset(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw)); });
       }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a)
       .def("restart_manoeuvre", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w,
                                    const V3& pd, const V3& vd, const V3& ad, S yaw) {
-        c.restartManoeuvre(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw));
+        c.visit([&](auto& x) { x.restartManoeuvre(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw)); });
       }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a)
       .def("update", [](C& c, const V3& p, const V3& v, const V4& q, const V3& w, const V3& pd,
                         const V3& vd, const V3& ad, S yaw, S dt, bool position_tick,
@@ -211,24 +294,30 @@ void bind_pregme(nb::module_& m) {
         h.position_valid = position_valid;
         h.position_age = position_age;
         h.attitude_valid = attitude_valid;
-        const auto& r = c.update(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw), dt,
-                                 position_tick, h);
-        return nb::make_tuple(r.rotor_thrust, r.thrust, r.torque, c.status().flags);
+        return c.visit([&](auto& x) {
+          const auto& r = x.update(makeState(p, v, q, w), makeSetpoint(pd, vd, ad, yaw), dt, position_tick, h);
+          return nb::make_tuple(VX(r.rotor_thrust), r.thrust, V3(r.torque), x.status().flags);
+        });
       }, "p_W"_a, "v_W"_a, "q_WB"_a, "omega_B"_a, "p_d"_a, "v_d"_a, "a_d"_a, "yaw"_a, "dt"_a,
          "position_tick"_a, "position_valid"_a = true, "position_age"_a = 0.0,
          "attitude_valid"_a = true,
-         "One attitude tick: (rotor_thrust (4,) N, thrust N, torque (3,) N·m, status flags). "
+         "One attitude tick: (rotor_thrust (N,) N, thrust N, torque (3,) N·m, status flags). "
          "position_valid/position_age (s)/attitude_valid: the measurements' health (controller.hpp).")
-      .def_prop_ro("status_flags", [](const C& c) { return c.status().flags; })
-      .def_prop_ro("q0_guard_count", [](const C& c) { return c.status().q0_guard_count; })
-      .def_prop_ro("invalid_count", [](const C& c) { return c.status().invalid_count; })
-      .def_prop_ro("position_stale_count", [](const C& c) { return c.status().position_stale_count; })
-      .def_prop_ro("attitude_stale_count", [](const C& c) { return c.status().attitude_stale_count; })
-      .def("diagnostics", &diagnosticsDict, "Internals of the last update, by name.")
+      .def_prop_ro("status_flags", [](const C& c) { return c.visit([](const auto& x) { return x.status().flags; }); })
+      .def_prop_ro("q0_guard_count", [](const C& c) { return c.visit([](const auto& x) { return x.status().q0_guard_count; }); })
+      .def_prop_ro("invalid_count", [](const C& c) { return c.visit([](const auto& x) { return x.status().invalid_count; }); })
+      .def_prop_ro("position_stale_count",
+                   [](const C& c) { return c.visit([](const auto& x) { return x.status().position_stale_count; }); })
+      .def_prop_ro("attitude_stale_count",
+                   [](const C& c) { return c.visit([](const auto& x) { return x.status().attitude_stale_count; }); })
+      .def("diagnostics", [](const C& c) { return c.visit([](const auto& x) { return diagnosticsDict(x); }); },
+           "Internals of the last update, by name.")
       .def("log_values", [](const C& c) {
-        const auto& d = c.diagnostics();
-        return nb::make_tuple(d.rho_p, d.beta_p, d.delta_hat_v, d.delta_hat_w, d.rho_q, d.beta_q,
-                              V3(d.q_err.template tail<3>()));
+        return c.visit([](const auto& x) {
+          const auto& d = x.diagnostics();
+          return nb::make_tuple(d.rho_p, d.beta_p, d.delta_hat_v, d.delta_hat_w, d.rho_q, d.beta_q,
+                                V3(d.q_err.template tail<3>()));
+        });
       }, "(rho_p, beta_p, delta_hat_v, delta_hat_w, rho_q, beta_q, q_err_v): the flight log's subset, fast.");
 
   m.def("peak_beta_ddot", &pregme::peakBetaDdot<S>, "beta0"_a, "b"_a, "l"_a, "c"_a,

@@ -2,15 +2,25 @@
 // Python adapters hold (pregme/controllers/*.py), called directly, with each adapter's few lines of
 // glue (validity flags, ESC curve, held command, log values) written out here once more. Every
 // line below has its Python twin in that adapter; keep them in step.
+//
+// N rotors (4, 6 or 8) and k arm joints (0..kMaxArmJoints): each wrapper is a template on N over
+// the core object of that N; make*Trial() picks the one the Python adapter's object holds
+// (pregme/rotor_count.hpp). Construction checks sizes (std::invalid_argument); update() never
+// allocates.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "pregme/controller.hpp"
 #include "pregme/flight/controller.hpp"
 #include "pregme/indi.hpp"
 #include "pregme/px4/cascade.hpp"
+#include "pregme/rotor_count.hpp"
 #include "references.hpp"
 
 namespace pregme::sim {
@@ -61,12 +71,31 @@ inline Eigen::Vector3d v3(const Vec3d& a) { return Eigen::Vector3d(a[0], a[1], a
 inline Eigen::Vector4d v4(const std::array<double, 4>& a) { return Eigen::Vector4d(a[0], a[1], a[2], a[3]); }
 inline void put(Vec3d& out, const Eigen::Vector3d& v) { out = {v[0], v[1], v[2]}; }
 
-/// Rotor thrusts to (torque FRD, collective) with a 4x4 matrix, rows in index order.
-inline void wrench(const double* W, const std::array<double, 4>& f, double& thrust, Vec3d& torque) {
+/// The Python adapters' core objects, one type per controller whatever N (rotor_count.hpp).
+using AnyPreGME = AnyRotorCount<PreGMEController, double>;
+using AnyCascade = AnyRotorCount<px4::Cascade, double>;
+using AnyIndi = AnyRotorCount<Indi, double>;
+using AnyFlight = AnyRotorCount<flight::FlightController, double>;
+
+/// Rotor thrusts to (torque FRD, collective) with the adapter's 4×N matrix W (rows τx, τy, τz, T,
+/// row-major), each row summed left to right (numpy's W @ f for N = 4).
+template <int N>
+void wrench(const double* W, const std::array<double, kMaxRotors>& f, double& thrust, Vec3d& torque) {
   double w[4];
-  for (int i = 0; i < 4; ++i) w[i] = W[4 * i] * f[0] + W[4 * i + 1] * f[1] + W[4 * i + 2] * f[2] + W[4 * i + 3] * f[3];
+  for (int i = 0; i < 4; ++i) {
+    double acc = W[N * i] * f[0];
+    for (int j = 1; j < N; ++j) acc += W[N * i + j] * f[j];
+    w[i] = acc;
+  }
   torque = {w[0], w[1], w[2]};
   thrust = w[3];
+}
+
+/// Exactly n numbers for `what` (a constructor's check, not the step's).
+inline void expectSize(const std::vector<double>& v, std::size_t n, const char* what) {
+  if (v.size() != n)
+    throw std::invalid_argument(std::string(what) + ": " + std::to_string(v.size()) + " numbers, expected " +
+                                std::to_string(n));
 }
 
 /// controllers.base.motor_thrust_N, then clipped to the rotor limits (px4 and pregme-flight adapters).
@@ -88,9 +117,10 @@ class TrialController {
 };
 
 /// pregme, pregme-checked, baseline-2, baseline-3, gme-linear (controllers/pregme.py PreGMEAdapter).
+template <int N>
 class PreGMETrial final : public TrialController {
  public:
-  explicit PreGMETrial(PreGMEController<double>& c) : c_(c) {}
+  explicit PreGMETrial(PreGMEController<double, N>& c) : c_(c) {}
 
   void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
     VehicleState<double> x;
@@ -114,8 +144,8 @@ class PreGMETrial final : public TrialController {
     h.position_age = s.mocapAge();
     h.attitude_valid = s.imu_valid;
     const auto& a = c_.update(x, sp, dt, s.mocap_new && s.mocap_valid, h);
-    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = a.rotor_thrust[i];
-    out.n_rotors = 4;
+    for (int i = 0; i < N; ++i) out.rotor_thrust[i] = a.rotor_thrust[i];
+    out.n_rotors = N;
     out.thrust = a.thrust;
     put(out.torque, a.torque);
     const auto& d = c_.diagnostics();
@@ -125,24 +155,32 @@ class PreGMETrial final : public TrialController {
     put(out.log[kDeltaHatW], d.delta_hat_w);
     put(out.log[kRhoQ], d.rho_q);
     put(out.log[kBetaQ], d.beta_q);
-    put(out.log[kQErrV], Eigen::Vector3d(d.q_err.tail<3>()));
+    put(out.log[kQErrV], Eigen::Vector3d(d.q_err.template tail<3>()));
     out.log_mask = (1u << kNumLogKeys) - 1u;
     out.status = static_cast<double>(c_.status().flags);
   }
 
  private:
-  PreGMEController<double>& c_;
+  PreGMEController<double, N>& c_;
 };
+
+inline std::unique_ptr<TrialController> makePreGMETrial(AnyPreGME& c) {
+  return c.visit([](auto& x) -> std::unique_ptr<TrialController> {
+    return std::make_unique<PreGMETrial<std::decay_t<decltype(x)>::kRotors>>(x);
+  });
+}
 
 // Status bits of the px4, indi and pregme-flight adapters (their modules' STATUS_*).
 inline constexpr std::uint32_t kPositionStaleBit = 1u << 10, kImuInvalidBit = 1u << 11;
 
-/// px4 (controllers/px4.py Px4Controller).
+/// px4 (controllers/px4.py Px4Controller). W: the adapter's _wrench (4×N, row-major); last: its
+/// _last (N).
+template <int N>
 class Px4Trial final : public TrialController {
  public:
-  Px4Trial(px4::Cascade<double>& c, const EscCurve& esc, const double* wrench16, const std::array<double, 4>& last)
-      : c_(c), esc_(esc), last_(last) {
-    for (int i = 0; i < 16; ++i) W_[i] = wrench16[i];
+  Px4Trial(px4::Cascade<double, N>& c, const EscCurve& esc, const double* W, const double* last) : c_(c), esc_(esc) {
+    for (int i = 0; i < 4 * N; ++i) W_[i] = W[i];
+    for (int i = 0; i < N; ++i) last_[i] = last[i];
   }
 
   void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
@@ -160,14 +198,18 @@ class Px4Trial final : public TrialController {
     in.position_valid = s.mocap_valid;
     in.position_age = s.mocapAge();
     in.imu_valid = s.imu_valid;
-    const Eigen::Vector4d motors = c_.update(in, dt).motors;
-    std::array<double, 4> f;
-    for (int i = 0; i < 4; ++i) f[i] = esc_.thrust(motors[i]);
-    if (!std::isfinite(f[0] + f[1] + f[2] + f[3])) f = last_;  // cannot happen; never pass a NaN on
+    const VecN<double, N> motors = c_.update(in, dt).motors;
+    std::array<double, kMaxRotors> f{};
+    double sum = 0.0;  // the adapter's math.isfinite(sum(f)): left to right
+    for (int i = 0; i < N; ++i) {
+      f[i] = esc_.thrust(motors[i]);
+      sum += f[i];
+    }
+    if (!std::isfinite(sum)) f = last_;  // cannot happen; never pass a NaN on
     last_ = f;
-    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = f[i];
-    out.n_rotors = 4;
-    wrench(W_, f, out.thrust, out.torque);
+    out.rotor_thrust = f;
+    out.n_rotors = N;
+    wrench<N>(W_, f, out.thrust, out.torque);
     const auto& st = c_.status();
     const auto& m = st.saturation;
     const bool rate_saturated = m.roll_pos || m.roll_neg || m.pitch_pos || m.pitch_neg || m.yaw_pos || m.yaw_neg;
@@ -178,19 +220,30 @@ class Px4Trial final : public TrialController {
   }
 
  private:
-  px4::Cascade<double>& c_;
+  px4::Cascade<double, N>& c_;
   EscCurve esc_;
-  double W_[16];
-  std::array<double, 4> last_;
+  double W_[4 * N];
+  std::array<double, kMaxRotors> last_{};
 };
 
+inline std::unique_ptr<TrialController> makePx4Trial(AnyCascade& c, const EscCurve& esc, const std::vector<double>& W,
+                                                     const std::vector<double>& last) {
+  return c.visit([&](auto& x) -> std::unique_ptr<TrialController> {
+    constexpr int N = std::decay_t<decltype(x)>::kRotors;
+    expectSize(W, 4 * N, "wrench");
+    expectSize(last, N, "last_thrust");
+    return std::make_unique<Px4Trial<N>>(x, esc, W.data(), last.data());
+  });
+}
+
 /// indi (controllers/indi.py IndiController).
+template <int N>
 class IndiTrial final : public TrialController {
  public:
-  explicit IndiTrial(Indi<double>& c) : c_(c) {
+  explicit IndiTrial(Indi<double, N>& c) : c_(c) {
     const auto E = c_.effectiveness();
     for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) W_[4 * i + j] = E(i, j);
+      for (int j = 0; j < N; ++j) W_[N * i + j] = E(i, j);
   }
 
   void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
@@ -207,11 +260,10 @@ class IndiTrial final : public TrialController {
     in.position_valid = s.mocap_valid;
     in.position_age = s.mocapAge();
     in.imu_valid = s.imu_valid;
-    const Eigen::Vector4d f = c_.update(in, dt).rotor_thrust;
-    const std::array<double, 4> f4{f[0], f[1], f[2], f[3]};
-    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = f4[i];
-    out.n_rotors = 4;
-    wrench(W_, f4, out.thrust, out.torque);
+    const VecN<double, N> f = c_.update(in, dt).rotor_thrust;
+    for (int i = 0; i < N; ++i) out.rotor_thrust[i] = f[i];
+    out.n_rotors = N;
+    wrench<N>(W_, out.rotor_thrust, out.thrust, out.torque);
     const auto& st = c_.status();
     out.status = static_cast<double>((st.input_invalid ? 1u : 0u) | (st.saturated ? 2u : 0u) |
                                      (st.position_stale ? kPositionStaleBit : 0u) |
@@ -220,22 +272,35 @@ class IndiTrial final : public TrialController {
   }
 
  private:
-  Indi<double>& c_;
-  double W_[16];
+  Indi<double, N>& c_;
+  double W_[4 * N];
 };
 
-/// pregme-flight, pregme-flight-latest (controllers/flight.py FlightAdapter).
+inline std::unique_ptr<TrialController> makeIndiTrial(AnyIndi& c) {
+  return c.visit([](auto& x) -> std::unique_ptr<TrialController> {
+    return std::make_unique<IndiTrial<std::decay_t<decltype(x)>::kRotors>>(x);
+  });
+}
+
+/// The pregme-flight adapter's own state (controllers/flight.py FlightAdapter: _yaw_prev,
+/// _yaw_rate, _t_pos, _joints_last (k), _last (N)).
+struct FlightAdapterState {
+  double yaw_prev = 0.0, yaw_rate = 0.0, t_pos = 0.0;
+  std::array<double, kMaxArmJoints> joints_last{};
+  int n_joints = kArmJoints;
+  std::array<double, kMaxRotors> last{};
+};
+
+/// pregme-flight, pregme-flight-latest (controllers/flight.py FlightAdapter). W: the adapter's
+/// _wrench (4×N, row-major).
+template <int N>
 class FlightTrial final : public TrialController {
  public:
-  struct AdapterState {
-    double yaw_prev = 0.0, yaw_rate = 0.0, t_pos = 0.0;
-    Vec6d joints_last{};
-    std::array<double, 4> last{};
-  };
+  using AdapterState = FlightAdapterState;
 
-  FlightTrial(flight::FlightController<double>& c, const EscCurve& esc, const double* wrench16, const AdapterState& st)
+  FlightTrial(flight::FlightController<double, N>& c, const EscCurve& esc, const double* W, const AdapterState& st)
       : c_(c), esc_(esc), st_(st) {
-    for (int i = 0; i < 16; ++i) W_[i] = wrench16[i];
+    for (int i = 0; i < 4 * N; ++i) W_[i] = W[i];
   }
 
   void update(const Sensors& s, const Ref& r, double dt, Command& out) override {
@@ -254,16 +319,18 @@ class FlightTrial final : public TrialController {
       }
       st_.t_pos = 0.0;
     }
-    bool joints_ok = true;
-    for (int j = 0; j < kArmJoints; ++j) joints_ok = joints_ok && std::isfinite(s.joint_pos[j]);
+    // The adapter keeps a sample of its own joint count k whose angles are all finite.
+    const int k = st_.n_joints;
+    bool joints_ok = s.n_joints == k;
+    for (int j = 0; j < k && joints_ok; ++j) joints_ok = std::isfinite(s.joint_pos[j]);
     if (joints_ok)
-      for (int j = 0; j < kArmJoints; ++j) st_.joints_last[j] = s.joint_pos[j];
+      for (int j = 0; j < k; ++j) st_.joints_last[j] = s.joint_pos[j];
     flight::FlightState<double> x;
     x.p_W = v3(s.p_W);
     x.v_W = v3(s.v_W);
     x.q_WB = v4(s.q_WB);
     x.omega_B = v3(s.omega_B);
-    for (int j = 0; j < kArmJoints; ++j) x.joint_pos[j] = st_.joints_last[j];
+    for (int j = 0; j < k; ++j) x.joint_pos[j] = st_.joints_last[j];
     flight::FlightSetpoint<double> sp;
     sp.p_W = v3(r.p_W);
     sp.v_W = v3(r.v_W);
@@ -272,28 +339,49 @@ class FlightTrial final : public TrialController {
     sp.yaw_rate = st_.yaw_rate;
     const flight::FlightHealth<double> health{s.mocap_valid, s.mocapAge(), s.imu_valid};
     const auto& o = c_.update(x, sp, dt, tick, health);
-    std::array<double, 4> f;
-    for (int i = 0; i < 4; ++i) f[i] = esc_.thrust(o.motor[i]);
-    if (!(std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2]) && std::isfinite(f[3]))) f = st_.last;
+    std::array<double, kMaxRotors> f{};
+    bool finite = true;
+    for (int i = 0; i < N; ++i) {
+      f[i] = esc_.thrust(o.motor[i]);
+      finite = finite && std::isfinite(f[i]);
+    }
+    if (!finite) f = st_.last;
     st_.last = f;
-    for (int i = 0; i < 4; ++i) out.rotor_thrust[i] = f[i];
-    out.n_rotors = 4;
-    wrench(W_, f, out.thrust, out.torque);
+    out.rotor_thrust = f;
+    out.n_rotors = N;
+    wrench<N>(W_, f, out.thrust, out.torque);
     const auto& d = c_.diagnostics();
     put(out.log[kDeltaHatV], d.delta_hat_v);
     put(out.log[kDeltaHatW], d.delta_hat_w);
     put(out.log[kBetaP], d.k_beta_p);
     put(out.log[kBetaQ], d.k_beta_q);
-    put(out.log[kQErrV], Eigen::Vector3d(d.q_err.tail<3>()));
+    put(out.log[kQErrV], Eigen::Vector3d(d.q_err.template tail<3>()));
     out.log_mask = (1u << kDeltaHatV) | (1u << kDeltaHatW) | (1u << kBetaP) | (1u << kBetaQ) | (1u << kQErrV);
     out.status = static_cast<double>(c_.flags());
   }
 
  private:
-  flight::FlightController<double>& c_;
+  flight::FlightController<double, N>& c_;
   EscCurve esc_;
-  double W_[16];
+  double W_[4 * N];
   AdapterState st_;
 };
+
+/// joints_last: the adapter's _joints_last (k <= kMaxArmJoints); last: its _last (N).
+inline std::unique_ptr<TrialController> makeFlightTrial(AnyFlight& c, const EscCurve& esc, const std::vector<double>& W,
+                                                        FlightAdapterState st, const std::vector<double>& joints_last,
+                                                        const std::vector<double>& last) {
+  if (joints_last.size() > static_cast<std::size_t>(kMaxArmJoints))
+    throw std::invalid_argument("flight_joints_last: more than kMaxArmJoints joints");
+  st.n_joints = static_cast<int>(joints_last.size());
+  for (std::size_t j = 0; j < joints_last.size(); ++j) st.joints_last[j] = joints_last[j];
+  return c.visit([&](auto& x) -> std::unique_ptr<TrialController> {
+    constexpr int N = std::decay_t<decltype(x)>::kRotors;
+    expectSize(W, 4 * N, "wrench");
+    expectSize(last, N, "last_thrust");
+    for (int i = 0; i < N; ++i) st.last[i] = last[i];
+    return std::make_unique<FlightTrial<N>>(x, esc, W.data(), st);
+  });
+}
 
 }  // namespace pregme::sim

@@ -332,23 +332,18 @@ void setup(PyTrial& self, nb::object model, nb::object data, const nb::dict& c, 
   esc.has_ratio = nb::cast<bool>(c["esc_has_ratio"]);
   esc.omega_min_ratio = num(c, "esc_ratio");
   if (kind == "pregme") {
-    T.ctrl = std::make_unique<ps::PreGMETrial>(nb::cast<pregme::PreGMEController<double>&>(controller));
+    T.ctrl = ps::makePreGMETrial(nb::cast<ps::AnyPreGME&>(controller));
   } else if (kind == "px4") {
-    const auto W = fixed<16>(c, "wrench");
-    T.ctrl = std::make_unique<ps::Px4Trial>(nb::cast<pregme::px4::Cascade<double>&>(controller), esc, W.data(),
-                                            fixed<4>(c, "last_thrust"));
+    T.ctrl = ps::makePx4Trial(nb::cast<ps::AnyCascade&>(controller), esc, vec(c, "wrench"), vec(c, "last_thrust"));
   } else if (kind == "indi") {
-    T.ctrl = std::make_unique<ps::IndiTrial>(nb::cast<pregme::Indi<double>&>(controller));
+    T.ctrl = ps::makeIndiTrial(nb::cast<ps::AnyIndi&>(controller));
   } else if (kind == "flight") {
-    const auto W = fixed<16>(c, "wrench");
-    ps::FlightTrial::AdapterState st;
+    ps::FlightAdapterState st;
     st.yaw_prev = num(c, "flight_yaw_prev");
     st.yaw_rate = num(c, "flight_yaw_rate");
     st.t_pos = num(c, "flight_t_pos");
-    st.joints_last = fixed<6>(c, "flight_joints_last");
-    st.last = fixed<4>(c, "last_thrust");
-    T.ctrl = std::make_unique<ps::FlightTrial>(nb::cast<pregme::flight::FlightController<double>&>(controller), esc,
-                                               W.data(), st);
+    T.ctrl = ps::makeFlightTrial(nb::cast<ps::AnyFlight&>(controller), esc, vec(c, "wrench"), st,
+                                 vec(c, "flight_joints_last"), vec(c, "last_thrust"));
   } else {
     throw nb::value_error(("controller_kind=" + kind + " is not known; valid: pregme, px4, indi, flight").c_str());
   }

@@ -274,7 +274,8 @@ TEST(ComFeedforward, TwoLinkArmMatchesAHandComputation) {
   arm.tool_mass = 0.2;
   arm.tool_com = V3(0, 0, 0.15);
   arm.total_mass = 5.0;
-  Eigen::Matrix<double, 6, 1> q = Eigen::Matrix<double, 6, 1>::Zero();
+  arm.n_joints = 6;
+  fl::JointVector<double> q = fl::JointVector<double>::Zero();
   q(0) = 0.3;
   q(1) = -0.7;
   // Rot_y(θ) e3 = (sin θ, 0, cos θ).
@@ -286,6 +287,15 @@ TEST(ComFeedforward, TwoLinkArmMatchesAHandComputation) {
   const V3 M = 1.0 * r1 + 0.5 * r2 + 0.2 * rt;
   EXPECT_TRUE(arm.firstMoment(q).isApprox(M, 1e-14));
   EXPECT_TRUE(arm.comOffset(q).isApprox(M / 5.0, 1e-14));
+  // The same arm as a 2-joint chain (the tool on link 2): the same moment; the angles of joints
+  // the chain does not have are never read.
+  arm.n_joints = 2;
+  q(5) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(arm.firstMoment(q).isApprox(M, 1e-14));
+  // No arm joints: the tool sits on the mount frame.
+  arm.n_joints = 0;
+  const V3 M0 = 0.2 * (V3(0, 0, 0.1) + V3(0, 0, 0.15));
+  EXPECT_TRUE(arm.firstMoment(q).isApprox(M0, 1e-14));
 }
 
 TEST(ComFeedforward, RateTermIsTheGravityTorqueOfTheOffsetAndVelocityTermTheCentripetal) {

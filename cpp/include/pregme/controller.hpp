@@ -123,13 +123,12 @@ struct LoopParams {
   Vec3<S> Lambda = Vec3<S>::Constant(S(3));  ///< diag(Λ) > 0, 1/s
 };
 
-/// Everything the controller needs. valid() checks every range stated here.
+/// Everything the controller needs but the rotors. valid() checks every range stated here.
 template <typename S>
-struct ControllerParams {
+struct ControllerParamsBase {
   S mass = S(7.926);                          ///< m_B + m_R > 0, kg
   Mat3<S> inertia = Mat3<S>::Identity();      ///< I, base inertia, FRD, kg·m², symmetric positive definite
   S gravity = S(9.81);                        ///< g > 0, m/s²
-  RotorGeometry<S> rotors{};
   LoopParams<S> position{};
   LoopParams<S> attitude{};
   S w = S(0.5);                               ///< gain-function shape w > 0
@@ -187,6 +186,12 @@ struct ControllerParams {
   }
 };
 
+/// Everything the controller needs, for N rotors (the allocation checks the rotors).
+template <typename S, int N = kNumRotors>
+struct ControllerParams : ControllerParamsBase<S> {
+  RotorGeometry<S, N> rotors{};
+};
+
 /// Measured (estimated) vehicle state.
 template <typename S>
 struct VehicleState {
@@ -234,15 +239,19 @@ struct Diagnostics {
   Vec3<S> torque_cmd = Vec3<S>::Zero();  ///< τ requested, N·m
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 class PreGMEController {
  public:
+  using Params = ControllerParams<S, N>;
+  using Command = AllocationResult<S, N>;
+  static constexpr int kRotors = N;
+
   PreGMEController() = default;
-  explicit PreGMEController(const ControllerParams<S>& p) { configure(p); }
+  explicit PreGMEController(const ControllerParams<S, N>& p) { configure(p); }
 
   /// Set the parameters. Returns false (and flags kInvalidParams) if they are invalid; the
   /// controller then only ever returns the hover command.
-  bool configure(const ControllerParams<S>& p) {
+  bool configure(const ControllerParams<S, N>& p) {
     p_ = p;
     params_ok_ = p.valid() && alloc_.configure(p.rotors);
     if (params_ok_) {
@@ -256,7 +265,7 @@ class PreGMEController {
       env_q_.setParams(p.attitude.envelope);
       pre_p_.setParams(p.position.envelope);
       pre_q_.setParams(p.attitude.envelope);
-      const S f_sum = S(kNumRotors) * p.rotors.thrust_max;
+      const S f_sum = S(N) * p.rotors.thrust_max;
       T_lim_min_ = p.thrust_min_share * f_sum;
       T_lim_max_ = p.thrust_max_share * f_sum;
       tau_eso_ = p.eso_motor_model ? p.motor_time_constant : S(0);
@@ -271,7 +280,7 @@ class PreGMEController {
     return params_ok_;
   }
 
-  const ControllerParams<S>& params() const { return p_; }
+  const ControllerParams<S, N>& params() const { return p_; }
   bool paramsOk() const { return params_ok_; }
 
   /// Start from the first measurement: ESOs at h = x, envelopes and preset trajectories
@@ -335,7 +344,7 @@ class PreGMEController {
   /// One attitude tick, dt seconds after the previous one. position_tick: run the position
   /// loop too (a new motion-capture sample). Returns the allocated command.
   /// health: which measurements are usable (see the header comment); default all fresh.
-  const AllocationResult<S>& update(const VehicleState<S>& x_in, const Setpoint<S>& sp, S dt,
+  const AllocationResult<S, N>& update(const VehicleState<S>& x_in, const Setpoint<S>& sp, S dt,
                                     bool position_tick,
                                     const MeasurementHealth<S>& health = MeasurementHealth<S>{}) {
     std::uint32_t flags = 0;
@@ -392,7 +401,7 @@ class PreGMEController {
     q_unit_ = x.q_WB / x.q_WB.norm();  // > 1e-6 (inputFinite)
     const Mat3<S> R = rotationFromUnitQuat(q_unit_);
     // 1. The input applied over the last interval, then the attitude ESO.
-    const Vec4<S> f_mean = appliedRotorThrust(dt);
+    const VecN<S, N> f_mean = appliedRotorThrust(dt);
     const Vec4<S> wrench = alloc_.effectiveness() * f_mean;
     const Vec3<S> u_v = p_.gravity * e3() - (wrench(0) / p_.mass) * b3_prev_;
     const Vec3<S> u_w = inertiaInvTimes(Vec3<S>(Vec3<S>(wrench.template tail<3>()) - gyro_prev_));
@@ -431,10 +440,10 @@ class PreGMEController {
 
   const Status& status() const { return status_; }
   const Diagnostics<S>& diagnostics() const { return diag_; }
-  const AllocationResult<S>& lastCommand() const { return last_; }
+  const AllocationResult<S, N>& lastCommand() const { return last_; }
   const VariableGainEso<S>& positionEso() const { return eso_v_; }
   const VariableGainEso<S>& attitudeEso() const { return eso_w_; }
-  const Allocator<S>& allocator() const { return alloc_; }
+  const Allocator<S, N>& allocator() const { return alloc_; }
 
  private:
   static Vec3<S> e3() { return Vec3<S>(S(0), S(0), S(1)); }
@@ -447,10 +456,10 @@ class PreGMEController {
     return z == S(0) && x.q_WB.squaredNorm() > S(1e-12);
   }
 
-  AllocationResult<S> hoverCommand() const {
+  AllocationResult<S, N> hoverCommand() const {
     if (!params_ok_) {
-      AllocationResult<S> h;
-      h.rotor_thrust.setConstant(p_.mass * p_.gravity / S(kNumRotors));
+      AllocationResult<S, N> h;
+      h.rotor_thrust.setConstant(p_.mass * p_.gravity / S(N));
       h.thrust = p_.mass * p_.gravity;
       if (!std::isfinite(h.thrust)) { h.rotor_thrust.setZero(); h.thrust = S(0); }
       return h;
@@ -470,7 +479,7 @@ class PreGMEController {
       in.w0 = p_.gravity * e3() + dh - sp.a_W;
       in.mass = p_.mass;
       in.T_min = p_.saturation_limits ? T_lim_min_ : S(0);
-      in.T_max = p_.saturation_limits ? T_lim_max_ : S(kNumRotors) * p_.rotors.thrust_max;
+      in.T_max = p_.saturation_limits ? T_lim_max_ : S(N) * p_.rotors.thrust_max;
       in.tilt_max = p_.saturation_limits ? p_.tilt_max : S(1.5707963267948966);
       in.motor_time_constant = p_.motor_time_constant;
       in.accel_share = p_.preset_accel_share;
@@ -650,8 +659,8 @@ class PreGMEController {
 
   // Mean rotor thrust over the last dt seconds under the first-order motor model, driven by the
   // command allocated at the previous tick; advances the modelled rotor state to now.
-  Vec4<S> appliedRotorThrust(S dt) {
-    const Vec4<S> cmd = last_.rotor_thrust;
+  VecN<S, N> appliedRotorThrust(S dt) {
+    const VecN<S, N> cmd = last_.rotor_thrust;
     if (!(tau_eso_ > S(0))) {
       rotor_applied_ = cmd;
       return cmd;
@@ -662,12 +671,12 @@ class PreGMEController {
       // ∫ over [0, dt] of cmd + gap·e^{−t/τ}, divided by dt.
       motor_mean_ = tau_eso_ / dt * (S(1) - motor_a_);
     }
-    const Vec4<S> gap = rotor_applied_ - cmd;
+    const VecN<S, N> gap = rotor_applied_ - cmd;
     rotor_applied_ = cmd + motor_a_ * gap;
     return cmd + motor_mean_ * gap;
   }
 
-  ControllerParams<S> p_{};
+  ControllerParams<S, N> p_{};
   bool params_ok_ = false;
   bool is_reset_ = false;
   Mat3<S> inertia_inv_ = Mat3<S>::Identity();
@@ -676,7 +685,7 @@ class PreGMEController {
   PerformanceEnvelope<S> env_p_{}, env_q_{};
   PresetTrajectory<S> pre_p_{}, pre_q_{};
   DecayClock<S> clock_p_{}, clock_q_{};                  // e^{−lt}, e^{−ct} at t_manoeuvre_p, _q
-  Allocator<S> alloc_{};
+  Allocator<S, N> alloc_{};
   S T_lim_min_ = S(0), T_lim_max_ = S(0);                // position law's collective thrust limits, N
   S tau_eso_ = S(0);                                     // motor lag of the ESOs' input model, s
   S motor_dt_ = S(-1), motor_a_ = S(0), motor_mean_ = S(0);  // e^{−dt/τ} and the mean's factor for motor_dt_
@@ -685,7 +694,7 @@ class PreGMEController {
   Vec3<S> gyro_prev_ = Vec3<S>::Zero();                  // ω×Iω at the previous tick
   Vec3<S> u_v_int_ = Vec3<S>::Zero();
   S t_int_ = S(0);
-  Vec4<S> rotor_applied_ = Vec4<S>::Zero();              // modelled rotor thrusts, N
+  VecN<S, N> rotor_applied_ = VecN<S, N>::Zero();              // modelled rotor thrusts, N
   Vec3<S> b3_prev_ = Vec3<S>::UnitZ();                   // R n at the previous tick
   Vec4<S> q_d_prev_ = Vec4<S>(S(1), S(0), S(0), S(0));  // quat(R_d) at the previous position tick
   bool have_R_d_prev_ = false;
@@ -696,7 +705,7 @@ class PreGMEController {
   Diagnostics<S> diag_{};
   VehicleState<S> last_valid_{};                         // newest usable measurements
   bool position_was_stale_ = false;                      // re-base the position ESO at the next tick
-  AllocationResult<S> last_{};
+  AllocationResult<S, N> last_{};
   Status status_{};
 };
 

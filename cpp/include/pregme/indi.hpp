@@ -1,4 +1,4 @@
-// pregme/indi.hpp — incremental nonlinear dynamic inversion (INDI) for a quad-X: attitude/rate
+// pregme/indi.hpp — incremental nonlinear dynamic inversion (INDI) for N rotors (default quad-X): attitude/rate
 // INDI inside, thrust-vector INDI for position outside, following the published forms
 // (specification: reference/indi-and-linear-eso.md, section A):
 //
@@ -17,7 +17,8 @@
 //      attitude setpoint from body z and ψ_sp (PX4's bodyzToAttitude).
 //   3. Inner: e = 2·Im(q⁻¹ ⊗ q_sp) (canonical), Ω_ref = (K_η/K_Ω)∘e (limited),
 //      ν = K_Ω∘(Ω_ref − Ω) on the raw gyro (no filter delay in the feedback path).
-//   4. Increment: Δu = B⁻¹[J(ν − Ω̇_f); T_c − Σu_f], B = [torque per rotor thrust; 1 1 1 1].
+//   4. Increment: Δu = B⁻¹[J(ν − Ω̇_f); T_c − Σu_f], B = [torque per rotor thrust; 1 … 1] (4×N;
+//      N > 4: B⁻¹ is the minimum-norm right inverse B⁺ = Bᵀ(BBᵀ)⁻¹, as in allocation.hpp).
 //      If u_f + Δu leaves the thrust limits, the yaw part of Δu is scaled down first (yaw is
 //      sacrificed before roll, pitch and thrust), then the command is clipped.
 //   5. The clipped command drives the first-order actuator model u_a ← u_a + α(u_c − u_a),
@@ -54,6 +55,7 @@
 
 #include <Eigen/LU>
 
+#include "pregme/allocation.hpp"  // defaultRotorSpin
 #include "pregme/math.hpp"
 #include "pregme/px4/attitude_control.hpp"
 #include "pregme/px4/filters.hpp"
@@ -62,13 +64,12 @@
 
 namespace pregme {
 
+/// Every parameter but the rotor layout.
 template <typename S>
-struct IndiParams {
+struct IndiParamsBase {
   // Vehicle (nominal).
   S mass{S(7.93)};                                   ///< total mass [kg]
   Mat3<S> inertia{Mat3<S>::Identity() * S(0.2)};     ///< [kg·m²], FRD
-  Eigen::Matrix<S, 4, 3> rotor_pos{Eigen::Matrix<S, 4, 3>::Zero()};  ///< FRD [m], PX4 order
-  Vec4<S> rotor_spin{S(1), S(1), S(-1), S(-1)};      ///< +1 CCW seen from above
   S yaw_moment_coeff{S(0.025)};                      ///< drag torque / thrust [m]
   S thrust_min{S(0)}, thrust_max{S(40)};             ///< per rotor [N]
   S motor_time_constant{S(0.05)};                    ///< τ_m [s]
@@ -86,6 +87,12 @@ struct IndiParams {
   S max_position_age{S(0.1)};                        ///< older position samples are stale [s], > 0
 };
 
+template <typename S, int N = kNumRotors>
+struct IndiParams : IndiParamsBase<S> {
+  Eigen::Matrix<S, N, 3> rotor_pos{Eigen::Matrix<S, N, 3>::Zero()};  ///< FRD [m], rotor order (rows)
+  VecN<S, N> rotor_spin{defaultRotorSpin<S, N>()};   ///< +1 CCW seen from above
+};
+
 template <typename S>
 struct IndiInput {
   Vec3<S> pos{Vec3<S>::Zero()}, vel{Vec3<S>::Zero()};  ///< NED [m, m/s]
@@ -99,11 +106,11 @@ struct IndiInput {
   bool imu_valid{true};                                ///< q, gyro, accel usable (false: not read)
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 struct IndiStatus {
-  Vec4<S> rotor_thrust{Vec4<S>::Zero()};  ///< clipped command u_c [N]
-  Vec4<S> u_filtered{Vec4<S>::Zero()};    ///< u_f [N]
-  Vec4<S> u_actuator{Vec4<S>::Zero()};    ///< actuator-model state u_a [N]
+  VecN<S, N> rotor_thrust{VecN<S, N>::Zero()};  ///< clipped command u_c [N]
+  VecN<S, N> u_filtered{VecN<S, N>::Zero()};    ///< u_f [N]
+  VecN<S, N> u_actuator{VecN<S, N>::Zero()};    ///< actuator-model state u_a [N]
   Vec3<S> torque{Vec3<S>::Zero()};        ///< torque of u_c [N·m]
   S thrust{S(0)};                         ///< collective of u_c [N]
   Vec3<S> omega_dot_f{Vec3<S>::Zero()};   ///< [rad/s²]
@@ -118,28 +125,50 @@ struct IndiStatus {
   bool imu_invalid{false};                ///< this call: command held, filters not fed
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 class Indi {
  public:
-  explicit Indi(const IndiParams<S>& p = {}) { setParams(p); }
+  using Params = IndiParams<S, N>;
+  using Effectiveness = Eigen::Matrix<S, 4, N>;
+  static constexpr int kRotors = N;
 
-  void setParams(const IndiParams<S>& p) {
+  explicit Indi(const IndiParams<S, N>& p = {}) { setParams(p); }
+
+  /// Returns false when the layout cannot produce roll, pitch, yaw and thrust independently
+  /// (rank B < 4) or a number is not finite: effectivenessOk() is then false and update() holds
+  /// the reset command (input_invalid), never a NaN.
+  bool setParams(const IndiParams<S, N>& p) {
     p_ = p;
     // B: rows 0–2 body torque per rotor thrust (r_i × (−F e3) + spin κ F e3), row 3 collective.
-    for (int i = 0; i < kNumRotors; ++i) {
+    for (int i = 0; i < N; ++i) {
       const Vec3<S> r = p.rotor_pos.row(i).transpose();
       const Vec3<S> m = r.cross(Vec3<S>(S(0), S(0), S(-1))) + Vec3<S>(S(0), S(0), p.rotor_spin(i) * p.yaw_moment_coeff);
       effectiveness_.template block<3, 1>(0, i) = m;
       effectiveness_(3, i) = S(1);
     }
-    b_inv_ = effectiveness_.inverse();
+    // B⁻¹ for N = 4 (as before N rotors, bit for bit); the minimum-norm right inverse
+    // B⁺ = Bᵀ(BBᵀ)⁻¹ otherwise (allocation.hpp). Rank test: allocation.hpp's thresholds.
+    S det = S(0);
+    if constexpr (N == 4) {
+      b_inv_ = effectiveness_.inverse();
+      det = effectiveness_.determinant();
+      effectiveness_ok_ = std::abs(det) > S(1e-9);
+    } else {
+      const Mat4<S> bbt = effectiveness_ * effectiveness_.transpose();
+      det = bbt.determinant();
+      effectiveness_ok_ = std::abs(det) > S(1e-18);
+      b_inv_ = effectiveness_.transpose() * bbt.inverse();
+    }
+    effectiveness_ok_ = effectiveness_ok_ && b_inv_.allFinite();
     designFilters(S(500));
+    return effectiveness_ok_;
   }
-  const IndiParams<S>& params() const { return p_; }
-  const Mat4<S>& effectiveness() const { return effectiveness_; }
+  const IndiParams<S, N>& params() const { return p_; }
+  const Effectiveness& effectiveness() const { return effectiveness_; }
+  bool effectivenessOk() const { return effectiveness_ok_; }
 
   /// Start from rest at the first measurement with every rotor at `rotor_thrust0` [N].
-  void reset(const IndiInput<S>& in, const Vec4<S>& rotor_thrust0) {
+  void reset(const IndiInput<S>& in, const VecN<S, N>& rotor_thrust0) {
     const Mat3<S> r = rotationFromQuat(in.q);
     const Vec3<S> w = in.gyro.allFinite() ? in.gyro : Vec3<S>::Zero();
     omega_lpf_.reset(w);
@@ -159,7 +188,7 @@ class Indi {
     initialised_ = true;
   }
 
-  const IndiStatus<S>& update(const IndiInput<S>& in, S dt) {
+  const IndiStatus<S, N>& update(const IndiInput<S>& in, S dt) {
     if (!(dt > S(0)) || !std::isfinite(dt)) dt = S(1) / omega_lpf_.sampleRate();
     if (std::abs(S(1) / dt - omega_lpf_.sampleRate()) > S(0.1) * omega_lpf_.sampleRate()) designFilters(S(1) / dt);
     const bool pos_stale = !in.position_valid || !(in.position_age >= S(0)) ||
@@ -170,7 +199,7 @@ class Indi {
     const bool pos_ok = pos_stale || (in.pos.allFinite() && in.vel.allFinite());
     const bool imu_ok = imu_bad || (in.q.allFinite() && in.q.norm() > S(0.5) && in.gyro.allFinite() &&
                                     in.accel.allFinite());
-    st_.input_invalid = !(pos_ok && imu_ok && in.pos_sp.allFinite() && in.vel_sp.allFinite() &&
+    st_.input_invalid = !(effectiveness_ok_ && pos_ok && imu_ok && in.pos_sp.allFinite() && in.vel_sp.allFinite() &&
                           in.acc_sp.allFinite() && std::isfinite(in.yaw_sp));
     if (st_.input_invalid) return st_;  // hold the previous command
     if (imu_bad) {
@@ -198,7 +227,7 @@ class Indi {
     omega_f_prev_ = omega_f;
     const Vec3<S> acc_f = acc_lpf_.apply(Vec3<S>(r * in.accel + Vec3<S>(S(0), S(0), p_.gravity)));
     const Vec3<S> tau_f = tau_lpf_.apply(thrustVector(u_a_.sum(), r));
-    const Vec4<S> u_f = u_lpf_.output();
+    const VecN<S, N> u_f = u_lpf_.output();
 
     // 2. Outer loop: thrust-vector increment (held while the position is stale).
     Vec4<S> q_sp = q_sp_held_;
@@ -216,7 +245,7 @@ class Indi {
       const Vec3<S> tau_c = tau_f + da;  // desired specific thrust, NED
       Vec3<S> body_z = tau_c.norm() > S(1e-6) ? Vec3<S>(-tau_c / tau_c.norm()) : Vec3<S>(S(0), S(0), S(1));
       px4::limitTilt<S>(body_z, Vec3<S>(S(0), S(0), S(1)), p_.tilt_max);
-      thrust_c = std::clamp(p_.mass * tau_c.norm(), S(4) * p_.thrust_min, S(4) * p_.thrust_max);
+      thrust_c = std::clamp(p_.mass * tau_c.norm(), S(N) * p_.thrust_min, S(N) * p_.thrust_max);
       q_sp = quatFromRotation<S>(px4::bodyzToAttitude<S>(body_z, in.yaw_sp));
     }
 
@@ -230,11 +259,11 @@ class Indi {
     // 4. Increment and allocation, yaw sacrificed first.
     const Vec3<S> dmu = p_.inertia * (nu - omega_dot_f);
     Vec4<S> v_rpt(dmu(0), dmu(1), S(0), thrust_c - u_f.sum());
-    const Vec4<S> du_rpt = b_inv_ * v_rpt;
-    const Vec4<S> du_yaw = b_inv_.col(2) * dmu(2);
-    const Vec4<S> base = u_f + du_rpt;
+    const VecN<S, N> du_rpt = b_inv_ * v_rpt;
+    const VecN<S, N> du_yaw = b_inv_.col(2) * dmu(2);
+    const VecN<S, N> base = u_f + du_rpt;
     S yaw_scale = S(1);
-    for (int i = 0; i < kNumRotors; ++i) {
+    for (int i = 0; i < N; ++i) {
       const S full = base(i) + du_yaw(i);
       if (full > p_.thrust_max && du_yaw(i) > S(0)) {
         yaw_scale = std::min(yaw_scale, std::max(S(0), (p_.thrust_max - base(i)) / du_yaw(i)));
@@ -242,9 +271,9 @@ class Indi {
         yaw_scale = std::min(yaw_scale, std::max(S(0), (p_.thrust_min - base(i)) / du_yaw(i)));
       }
     }
-    Vec4<S> u_c = base + yaw_scale * du_yaw;
+    VecN<S, N> u_c = base + yaw_scale * du_yaw;
     bool saturated = yaw_scale < S(1);
-    for (int i = 0; i < kNumRotors; ++i) {
+    for (int i = 0; i < N; ++i) {
       const S clipped = std::clamp(u_c(i), p_.thrust_min, p_.thrust_max);
       saturated = saturated || clipped != u_c(i);
       u_c(i) = clipped;
@@ -279,7 +308,7 @@ class Indi {
     return st_;
   }
 
-  const IndiStatus<S>& status() const { return st_; }
+  const IndiStatus<S, N>& status() const { return st_; }
 
  private:
   /// Specific thrust vector −(T/m) R e3 in NED for collective T [N].
@@ -292,14 +321,15 @@ class Indi {
     u_lpf_.design(fs, p_.filter_cutoff_hz);
   }
 
-  IndiParams<S> p_;
-  Mat4<S> effectiveness_{Mat4<S>::Identity()};
-  Mat4<S> b_inv_{Mat4<S>::Identity()};
+  IndiParams<S, N> p_;
+  Effectiveness effectiveness_{Effectiveness::Zero()};
+  Eigen::Matrix<S, N, 4> b_inv_{Eigen::Matrix<S, N, 4>::Zero()};
+  bool effectiveness_ok_{false};
   px4::LowPass2p<S, 3> omega_lpf_, acc_lpf_, tau_lpf_;
-  px4::LowPass2p<S, 4> u_lpf_;
+  px4::LowPass2p<S, N> u_lpf_;
   Vec3<S> omega_f_prev_{Vec3<S>::Zero()};
-  Vec4<S> u_a_{Vec4<S>::Zero()}, u_c_{Vec4<S>::Zero()};
-  IndiStatus<S> st_;
+  VecN<S, N> u_a_{VecN<S, N>::Zero()}, u_c_{VecN<S, N>::Zero()};
+  IndiStatus<S, N> st_;
   Vec4<S> q_sp_held_{S(1), S(0), S(0), S(0)};  // last outer-loop output, held while the position is stale
   S thrust_c_held_{S(0)};
   bool imu_resume_{false};                      // the filters missed samples: restart them

@@ -186,8 +186,10 @@ def core_params(config: PreGMEConfig, vehicle: VehicleInfo) -> "_core.Controller
     p.gravity = _scalar("vehicle.gravity_mps2", vehicle.gravity_mps2, low=0.0)
     rg = _core.RotorGeometry()
     pos = np.asarray(vehicle.rotor_pos_B, dtype=float)
-    if pos.shape != (4, 3) or not np.all(np.isfinite(pos)):
-        raise ConfigError(f"vehicle.rotor_pos_B: expected finite (4, 3), got shape {pos.shape}")
+    if pos.ndim != 2 or pos.shape[0] not in (4, 6, 8) or pos.shape[1] != 3 or not np.all(np.isfinite(pos)):
+        raise ConfigError(f"vehicle.rotor_pos_B: expected finite (N, 3) with N = 4, 6 or 8, got shape {pos.shape}")
+    if np.asarray(vehicle.rotor_spin).shape != (pos.shape[0],):
+        raise ConfigError(f"vehicle.rotor_spin: expected ({pos.shape[0]},), got shape {np.asarray(vehicle.rotor_spin).shape}")
     rg.pos_B = pos
     rg.spin = np.asarray(vehicle.rotor_spin, dtype=float)
     rg.yaw_moment_coeff = _scalar("vehicle.yaw_moment_coeff_m", vehicle.yaw_moment_coeff_m, low=0.0)
@@ -241,8 +243,8 @@ class ControlOutput:
 
     Attributes
     ----------
-    rotor_thrust : (4,) ndarray
-        Per-rotor thrust, N, PX4 order, inside the vehicle's limits.
+    rotor_thrust : (N,) ndarray
+        Per-rotor thrust, N, in the vehicle's rotor order, inside the vehicle's limits.
     thrust : float
         Achieved collective thrust, N.
     torque : (3,) ndarray
@@ -272,6 +274,8 @@ class PreGMEController:
         self.config = get_preset(config) if isinstance(config, str) else config.validated()
         self.vehicle = vehicle
         self._core = _core.PreGMEController(core_params(self.config, vehicle))
+        if self._core.allocation_problem:  # the allocation refused the rotors
+            raise ConfigError(f"vehicle rotors (N = {vehicle.n_rotors}): {self._core.allocation_problem}")
 
     @staticmethod
     def _args(p_W, v_W, q_WB, omega_B, p_d, v_d, a_d, yaw, check: bool):

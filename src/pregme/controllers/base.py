@@ -1,9 +1,10 @@
 """The contract between the simulator (or a real vehicle) and every controller.
 
 Frames: world NED (``_W``), body FRD (``_B``). Quaternions scalar-first ``(w, x, y, z)``,
-``q_WB`` maps body vectors to world. SI units. Rotor order and spin directions are PX4's
-quad-X: 1 front-right (CCW), 2 rear-left (CCW), 3 front-left (CW), 4 rear-right (CW),
-"CCW" as seen from above. The yaw torque (about +z_B, i.e. down) of rotor i is
+``q_WB`` maps body vectors to world. SI units. N rotors (4, 6 or 8) in the vehicle's rotor order
+(``VehicleInfo.rotor_pos_B``; the shipped quads: PX4's quad-X, 1 front-right (CCW), 2 rear-left
+(CCW), 3 front-left (CW), 4 rear-right (CW)), "CCW" as seen from above; k arm joints (0 to 8) in
+the order of ``VehicleInfo.arm_joint_names``. The yaw torque (about +z_B, i.e. down) of rotor i is
 ``spin_i * yaw_moment_coeff_m * f_i`` with ``spin = +1`` for CCW rotors: a CCW rotor's drag
 turns the frame clockwise seen from above, which is positive about the down axis.
 
@@ -21,7 +22,44 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from pregme.errors import ConfigError
 from pregme.vehicle import VehicleInfo
+
+#: The rotor counts the C++ controllers are built for (cpp/include/pregme/rotor_count.hpp).
+ROTOR_COUNTS = (4, 6, 8)
+
+
+def rotor_count(vehicle: VehicleInfo) -> int:
+    """N of ``vehicle``, checked: 4, 6 or 8 finite rotor positions (N, 3) with N spins of ±1, and a
+    layout that can produce roll, pitch, yaw and thrust independently (the allocation's
+    effectiveness of rank 4, as the C++ core judges it). Else a ConfigError saying why."""
+    from pregme import _core
+
+    pos = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    spin = np.asarray(vehicle.rotor_spin, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] != 3 or pos.shape[0] not in ROTOR_COUNTS:
+        raise ConfigError(f"vehicle.rotor_pos_B: shape {pos.shape}; the controllers fly N = 4, 6 or 8 rotors, (N, 3)")
+    if not np.all(np.isfinite(pos)):
+        raise ConfigError(f"vehicle.rotor_pos_B={pos.tolist()!r}: must be finite")
+    if spin.shape != (pos.shape[0],) or not np.all(np.abs(spin) == 1.0):
+        raise ConfigError(f"vehicle.rotor_spin={spin.tolist()!r}: must be {pos.shape[0]} values of +1 (CCW) or -1 (CW)")
+    g = _core.RotorGeometry()
+    g.pos_B, g.spin = pos, spin
+    g.yaw_moment_coeff = float(vehicle.yaw_moment_coeff_m)
+    g.thrust_min, g.thrust_max = float(vehicle.thrust_min_N), float(vehicle.thrust_max_N)
+    a = _core.Allocator()
+    if not a.configure(g):
+        raise ConfigError(f"vehicle rotors (N = {pos.shape[0]}, positions {np.round(pos, 4).tolist()}, "
+                          f"spins {spin.astype(int).tolist()}): {a.problem}")
+    return int(pos.shape[0])
+
+
+def arm_joint_count(vehicle: VehicleInfo) -> int:
+    """k, the arm's joint count (0 without an arm): the length of ``arm_joint_names``, at most 8."""
+    k = len(vehicle.arm_joint_names)
+    if k > 8:
+        raise ConfigError(f"vehicle.arm_joint_names: {k} joints; the controllers model at most 8")
+    return k
 
 
 def motor_thrust_N(command, vehicle: VehicleInfo) -> np.ndarray:
@@ -53,12 +91,12 @@ def motor_thrust_slope_N(command, vehicle: VehicleInfo) -> np.ndarray:
 
 
 def hover_command(vehicle: VehicleInfo, *, use_weight: bool = True) -> float:
-    """Normalised motor command at which the four rotors carry the vehicle (``weight_N`` if set and
+    """Normalised motor command at which the N rotors carry the vehicle (``weight_N`` if set and
     ``use_weight``, else ``mass_total_kg · gravity_mps2``): what PX4's hover-thrust estimator
     converges to."""
     weight = (vehicle.weight_N if use_weight and vehicle.weight_N is not None
               else vehicle.mass_total_kg * vehicle.gravity_mps2)
-    return float(motor_command(weight / 4.0, vehicle))
+    return float(motor_command(weight / vehicle.n_rotors, vehicle))
 
 
 @dataclass
@@ -79,8 +117,8 @@ class SensorData:
         Gyro angular rate, FRD, rad/s.
     accel_B : ndarray (3,)
         Accelerometer specific force (acceleration minus gravity), FRD, m/s²: ``[0, 0, -9.81]`` in level hover.
-    joint_pos, joint_vel : ndarray (6,)
-        Measured arm joint angles (rad) and rates (rad/s).
+    joint_pos, joint_vel : ndarray (k,)
+        Measured arm joint angles (rad) and rates (rad/s), k = ``len(VehicleInfo.arm_joint_names)``.
     mocap_stamp : float
         Time at which the newest motion-capture sample was taken, s (latency: ``t - mocap_stamp``).
     mocap_new : bool
@@ -139,8 +177,8 @@ class Command:
 
     Attributes
     ----------
-    rotor_thrust_N : ndarray (4,)
-        Commanded thrust per rotor, N, PX4 order, inside [thrust_min_N, thrust_max_N].
+    rotor_thrust_N : ndarray (N,)
+        Commanded thrust per rotor, N, in the vehicle's rotor order, inside [thrust_min_N, thrust_max_N].
     thrust_N : float
         Collective thrust actually allocated, N.
     torque_B : ndarray (3,)

@@ -71,8 +71,8 @@ from copy import deepcopy
 
 import numpy as np
 
-from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N,
-                                     motor_thrust_slope_N)
+from pregme.controllers.base import (Command, Reference, SensorData, arm_joint_count, hover_command,
+                                     motor_thrust_N, motor_thrust_slope_N, rotor_count)
 from pregme.vehicle import VehicleInfo, rotor_wrench_matrix
 from pregme.controllers.space import Parameter, ParameterSpace
 from pregme.errors import ConfigError
@@ -178,12 +178,16 @@ def _checked(name: str, value) -> object:
 
 
 def unit_torque_Nm(vehicle: VehicleInfo) -> float:
-    """Roll torque of a unit normalised roll command through PX4's quad-X mixer scales about hover,
+    """Roll torque of a unit normalised roll command through PX4's mixer scales about hover,
     N·m (the ESC curve linearised at the hover command): what ``tau_coe`` should be for this vehicle
-    (37.2 N·m on the paper's vehicle, 28.1 N·m on q940)."""
-    roll_scale = np.array([-0.707107, 0.707107, 0.707107, -0.707107])
-    f = float(motor_thrust_slope_N(hover_command(vehicle), vehicle)) * roll_scale
+    (37.2 N·m on the paper's vehicle, 28.1 N·m on q940). The scales: PX4's quad-X table on a quad X,
+    the control allocator's on other layouts (``_core.px4_mixer_scales``)."""
+    from pregme import _core
+
+    rotor_count(vehicle)
     r = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    roll_scale = np.asarray(_core.px4_mixer_scales(r, np.asarray(vehicle.rotor_spin, dtype=float)))[0]
+    f = float(motor_thrust_slope_N(hover_command(vehicle), vehicle)) * roll_scale
     return float(abs(np.sum(-r[:, 1] * f)))
 
 
@@ -194,9 +198,10 @@ def arm_model(vehicle: VehicleInfo):
     arm = vehicle.arm
     if arm is None:
         return None
-    if len(arm.links) != 6:
-        raise ConfigError(f"vehicle.arm has {len(arm.links)} links; pregme-flight's arm model needs 6")
+    if len(arm.links) > 8:
+        raise ConfigError(f"vehicle.arm has {len(arm.links)} links; pregme-flight's arm model holds at most 8")
     a = _core.ArmModel()
+    a.n_joints = len(arm.links)
     a.mount_pos_B = np.asarray(arm.mount_pos_B, float)
     a.mount_R_B = np.asarray(arm.mount_R_B, float)
     a.base_mass = float(arm.base_mass_kg)
@@ -242,7 +247,10 @@ def flight_params(vehicle: VehicleInfo, *, preset: str = "v1.13-port", hover_thr
     if inertia not in ("preset", "vehicle"):
         raise ConfigError(f"inertia={inertia!r} must be 'preset' or 'vehicle'")
 
+    rotor_count(vehicle)
     p = _core.FlightParams()
+    p.rotor_pos = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    p.rotor_spin = np.asarray(vehicle.rotor_spin, dtype=float)
     p.Lambda_p, p.K_p, p.L1, p.L2 = (np.array(v[k]) for k in ("Lambda_p", "K_p", "L1", "L2"))
     shape_p = _core.FlightEsoShape()
     shape_p.c1, shape_p.c2, shape_p.eps = v["c1"], v["c2"], v["eps_p"]
@@ -308,22 +316,28 @@ class FlightAdapter:
         self.params = params
         self._core = _core.FlightController()
         if not self._core.configure(params):
+            if not self._core.layout_ok():
+                raise ConfigError(f"vehicle rotors (N = {self._core.rotors}): the rotor layout cannot produce roll, "
+                                  "pitch, yaw and thrust independently (PX4's mixer, rank A < 4)")
             raise ConfigError("pregme-flight parameters are invalid")
         self._vehicle = vehicle
         self._tmin = float(vehicle.thrust_min_N)
         self._tmax = float(vehicle.thrust_max_N)
         self._wrench = rotor_wrench_matrix(vehicle)  # rotor thrusts -> (torque FRD, collective)
-        self._last = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
+        n = vehicle.n_rotors
+        self._last = np.full(n, vehicle.mass_total_kg * vehicle.gravity_mps2 / n)
         self._yaw_prev = 0.0
         self._yaw_rate = 0.0
         self._t_pos = 0.0
-        self._joints_last = np.zeros(6)
+        # k: the arm model's joints (what the core reads), else the vehicle's joint count
+        k = len(vehicle.arm.links) if vehicle.arm is not None else arm_joint_count(vehicle)
+        self._joints_last = np.zeros(k)
 
     def _joints(self, s: SensorData) -> np.ndarray:
         """Measured joint angles; a missing or non-finite sample keeps the last good one (p_C must
         not invalidate the whole command)."""
         q = np.asarray(s.joint_pos, dtype=float)
-        if q.shape == (6,) and np.all(np.isfinite(q)):
+        if q.shape == self._joints_last.shape and np.all(np.isfinite(q)):
             self._joints_last = q
         return self._joints_last
 
@@ -331,7 +345,7 @@ class FlightAdapter:
         self._yaw_prev = float(ref.yaw) if math.isfinite(float(ref.yaw)) else 0.0
         self._yaw_rate = 0.0
         self._t_pos = 0.0
-        self._joints_last = np.zeros(6)
+        self._joints_last = np.zeros(self._joints_last.shape)
         self._core.reset(np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float),
                          np.asarray(sensors.q_WB, float), np.asarray(sensors.omega_B, float),
                          self._joints(sensors), np.asarray(ref.p_W, float), np.asarray(ref.v_W, float),

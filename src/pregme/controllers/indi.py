@@ -54,7 +54,7 @@ import math
 
 import numpy as np
 
-from pregme.controllers.base import Command, Reference, SensorData
+from pregme.controllers.base import Command, Reference, SensorData, rotor_count
 from pregme.vehicle import VehicleInfo
 from pregme.controllers.space import Parameter, ParameterSpace
 from pregme.errors import ConfigError
@@ -129,6 +129,7 @@ def indi_params(vehicle: VehicleInfo, *, rate_hz: float = 500.0, filter_cutoff_h
         raise ConfigError(f"indi option {unknown[0]!r} is not known; valid: rate_hz, filter_cutoff_hz, "
                           "tilt_max_deg, rate_max, vel_max_xy, vel_max_z, max_position_age_s, k_att, k_rate, "
                           "k_pos, k_vel")
+    rotor_count(vehicle)
     tau = _number("vehicle.motor_time_constant_s", vehicle.motor_time_constant_s, 0.0, 1.0)
     rate_hz = _number("rate_hz", rate_hz, 20.0, 10000.0)
     g = default_gains(tau)
@@ -166,7 +167,11 @@ class IndiController:
         self.rate_hz = float(rate_hz)
         self.params = params
         self._core = _core.Indi(params)
-        self._hover = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
+        if not self._core.effectiveness_ok:
+            raise ConfigError(f"vehicle rotors (N = {self._core.rotors}): the rotor layout cannot produce roll, "
+                              "pitch, yaw and thrust independently (rank B < 4)")
+        n = vehicle.n_rotors
+        self._hover = np.full(n, vehicle.mass_total_kg * vehicle.gravity_mps2 / n)
         self._wrench = np.asarray(self._core.effectiveness())
 
     def reset(self, sensors: SensorData, ref: Reference) -> None:

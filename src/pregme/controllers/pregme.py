@@ -86,7 +86,8 @@ class PreGMEAdapter:
         self.rate_hz = _scalar("rate_hz", rate_hz, low=0.0)
         self.config = config
         self._ctrl = PreGMEController(vehicle, config)
-        self._hover = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
+        n = vehicle.n_rotors
+        self._hover = np.full(n, vehicle.mass_total_kg * vehicle.gravity_mps2 / n)
 
     @staticmethod
     def _state(s: SensorData, r: Reference):

@@ -75,7 +75,7 @@ import math
 
 import numpy as np
 
-from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N,
+from pregme.controllers.base import (Command, Reference, SensorData, hover_command, motor_thrust_N, rotor_count,
                                      motor_thrust_slope_N)
 from pregme.vehicle import VehicleInfo, rotor_wrench_matrix
 from pregme.controllers.space import Parameter, ParameterSpace
@@ -188,21 +188,24 @@ def _number(name: str, value, low: float, high: float, *, low_open: bool = False
 def control_effectiveness(vehicle: VehicleInfo) -> np.ndarray:
     """Angular acceleration per unit normalised roll, pitch, yaw command, rad/s², shape (3,).
 
-    The mixer's scales map a unit command to motor changes, which change the rotor thrust by the
-    ESC curve's slope at the hover command (``T_max`` on a linear curve); the torque of rotor i is
-    ``r_i × (0, 0, -f_i) + spin_i κ f_i e3`` (FRD).
+    The mixer's scales (``_core.px4_mixer_scales``: PX4's quad_x table on a quad X, the control
+    allocator's normalised pseudo-inverse on other layouts) map a unit command to motor changes,
+    which change the rotor thrust by the ESC curve's slope at the hover command (``T_max`` on a
+    linear curve); the torque of rotor i is ``r_i × (0, 0, -f_i) + spin_i κ f_i e3`` (FRD).
     """
-    scales = {"roll": np.array([-0.707107, 0.707107, 0.707107, -0.707107]),
-              "pitch": np.array([0.707107, -0.707107, 0.707107, -0.707107]),
-              "yaw": np.array([1.0, 1.0, -1.0, -1.0])}
+    from pregme import _core
+
     r = np.asarray(vehicle.rotor_pos_B, dtype=float)
     spin = np.asarray(vehicle.rotor_spin, dtype=float)
+    n = rotor_count(vehicle)
+    mix = np.asarray(_core.px4_mixer_scales(r, spin))
+    scales = {"roll": mix[0], "pitch": mix[1], "yaw": mix[2]}
     inertia = np.asarray(vehicle.inertia_base_B, dtype=float)
     slope = float(motor_thrust_slope_N(hover_command(vehicle, use_weight=False), vehicle))
     b = np.empty(3)
     for k, axis in enumerate(("roll", "pitch", "yaw")):
         f = slope * scales[axis]
-        torque = np.cross(r, np.column_stack([np.zeros(4), np.zeros(4), -f])).sum(axis=0)
+        torque = np.cross(r, np.column_stack([np.zeros(n), np.zeros(n), -f])).sum(axis=0)
         torque[2] += float(np.sum(spin * vehicle.yaw_moment_coeff_m * f))
         b[k] = float(np.linalg.solve(inertia, torque)[k])
     return b
@@ -218,6 +221,7 @@ def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 1000.0, att_rat
     if unknown:
         raise ConfigError(f"px4 option {unknown[0]!r} is not known; valid: rate_hz, att_rate_hz, "
                           f"hover_thrust, scale_rate_gains, max_position_age_s, {', '.join(sorted(PX4_PARAMS))}")
+    rotor_count(vehicle)
     v = {}
     for name, (default, (low, high), unit) in PX4_PARAMS.items():
         v[name] = _number(name, px4_params.get(name, default), low, high) * unit
@@ -226,11 +230,13 @@ def px4_cascade_params(vehicle: VehicleInfo, *, rate_hz: float = 1000.0, att_rat
     if hover_thrust is None:
         hover_thrust = hover_command(vehicle, use_weight=False)
         if not 0.1 <= hover_thrust <= 0.9:
-            raise ConfigError(f"hover command {hover_thrust:.3f} (m g / 4 per rotor) of this vehicle is outside "
+            raise ConfigError(f"hover command {hover_thrust:.3f} (m g / N per rotor) of this vehicle is outside "
                               "PX4's MPC_THR_HOVER range [0.1, 0.9]")
     hover_thrust = _number("hover_thrust", hover_thrust, 0.1, 0.9)
 
     p = _core.Px4CascadeParams()
+    p.rotor_pos = np.asarray(vehicle.rotor_pos_B, dtype=float)
+    p.rotor_spin = np.asarray(vehicle.rotor_spin, dtype=float)
     pos = p.position
     pos.pos_p = np.array([v["MPC_XY_P"], v["MPC_XY_P"], v["MPC_Z_P"]])
     pos.vel_p = np.array([v["MPC_XY_VEL_P_ACC"], v["MPC_XY_VEL_P_ACC"], v["MPC_Z_VEL_P_ACC"]])
@@ -294,11 +300,15 @@ class Px4Controller:
         self.rate_hz = float(params.rate_loop_hz)
         self.params = params
         self._core = _core.Px4Cascade(params)
+        if not self._core.layout_ok:
+            raise ConfigError(f"vehicle rotors (N = {self._core.rotors}): the rotor layout cannot produce roll, "
+                              "pitch, yaw and thrust independently (PX4's mixer, rank A < 4)")
         self._vehicle = vehicle
         self._tmax = float(vehicle.thrust_max_N)
         self._tmin = float(vehicle.thrust_min_N)
         self._wrench = rotor_wrench_matrix(vehicle)  # rotor thrusts -> (torque FRD, collective)
-        self._last = np.full(4, vehicle.mass_total_kg * vehicle.gravity_mps2 / 4.0)
+        n = vehicle.n_rotors
+        self._last = np.full(n, vehicle.mass_total_kg * vehicle.gravity_mps2 / n)
 
     def reset(self, sensors: SensorData, ref: Reference) -> None:
         self._core.reset(np.asarray(sensors.p_W, float), np.asarray(sensors.v_W, float),

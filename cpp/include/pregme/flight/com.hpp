@@ -2,8 +2,9 @@
 // flight code's centre-of-mass feedforwards (reference/pregme-public-flight-code.md §1 "CoM term",
 // §2 "Law"; neither is in the paper).
 //
-// Arm model: a serial chain hanging from the base. The arm's base frame A sits at mount_pos_B
-// (FRD, m, from the base's centre of mass) with orientation mount_R_B (A → FRD). Link j (0..5) is
+// Arm model: a serial chain of n_joints links (0..kMaxArmJoints; 0: no arm, the tool alone on the
+// mount) hanging from the base. The arm's base frame A sits at mount_pos_B
+// (FRD, m, from the base's centre of mass) with orientation mount_R_B (A → FRD). Link j (0..n−1) is
 // attached to its parent (A for j = 0) by a revolute joint whose frame, at zero angle, is
 // (origin_pos[j], origin_R[j]) in the parent frame; angle q_j turns it about axis[j] (joint frame):
 //   R_parent_j = origin_R[j] · Rot(axis[j], q_j),   p_parent_j = origin_pos[j].
@@ -23,25 +24,28 @@
 
 namespace pregme::flight {
 
-inline constexpr int kArmJoints = 6;
+/// The arm's joint angles, rad; only the first ArmModel::n_joints entries are read.
+template <typename S>
+using JointVector = Eigen::Matrix<S, kMaxArmJoints, 1>;
 
 template <typename S>
 struct ArmModel {
+  int n_joints = 0;                              ///< links in the chain, 0..kMaxArmJoints
   Vec3<S> mount_pos_B = Vec3<S>::Zero();
   Mat3<S> mount_R_B = Mat3<S>::Identity();
   S base_mass = S(0);                            ///< arm base plate (fixed to the mount), kg
   Vec3<S> base_com = Vec3<S>::Zero();            ///< in frame A, m
-  Vec3<S> origin_pos[kArmJoints];                ///< joint origins in the parent frame, m
-  Mat3<S> origin_R[kArmJoints];                  ///< joint frames at zero angle in the parent frame
-  Vec3<S> axis[kArmJoints];                      ///< unit joint axes, joint frame
-  S mass[kArmJoints] = {};                       ///< link masses, kg
-  Vec3<S> com[kArmJoints];                       ///< link centres of mass, link frame, m
+  Vec3<S> origin_pos[kMaxArmJoints];                ///< joint origins in the parent frame, m
+  Mat3<S> origin_R[kMaxArmJoints];                  ///< joint frames at zero angle in the parent frame
+  Vec3<S> axis[kMaxArmJoints];                      ///< unit joint axes, joint frame
+  S mass[kMaxArmJoints] = {};                       ///< link masses, kg
+  Vec3<S> com[kMaxArmJoints];                       ///< link centres of mass, link frame, m
   S tool_mass = S(0);                            ///< rigid on the last link (gripper), kg
   Vec3<S> tool_com = Vec3<S>::Zero();            ///< in the last link's frame, m
   S total_mass = S(0);                           ///< m_tot: base + arm + tool, kg
 
   ArmModel() {
-    for (int j = 0; j < kArmJoints; ++j) {
+    for (int j = 0; j < kMaxArmJoints; ++j) {
       origin_pos[j].setZero();
       origin_R[j].setIdentity();
       axis[j] = Vec3<S>::UnitZ();
@@ -50,11 +54,12 @@ struct ArmModel {
   }
 
   /// First moment of mass M = Σ m_b r_b about the base's centre of mass, FRD, kg·m.
-  Vec3<S> firstMoment(const Eigen::Matrix<S, kArmJoints, 1>& q) const {
+  Vec3<S> firstMoment(const JointVector<S>& q) const {
     Mat3<S> R = mount_R_B;
     Vec3<S> p = mount_pos_B;
     Vec3<S> m = base_mass * (p + R * base_com);
-    for (int j = 0; j < kArmJoints; ++j) {
+    const int n = n_joints < 0 ? 0 : (n_joints > kMaxArmJoints ? kMaxArmJoints : n_joints);
+    for (int j = 0; j < n; ++j) {
       p = p + R * origin_pos[j];
       R = R * origin_R[j] * rotationFromRotvec<S>(Vec3<S>(axis[j] * q(j)));
       m += mass[j] * (p + R * com[j]);
@@ -64,7 +69,7 @@ struct ArmModel {
   }
 
   /// p_C: the vehicle's centre of mass relative to the base's, FRD, m (0 if total_mass <= 0).
-  Vec3<S> comOffset(const Eigen::Matrix<S, kArmJoints, 1>& q) const {
+  Vec3<S> comOffset(const JointVector<S>& q) const {
     if (!(total_mass > S(0))) return Vec3<S>::Zero();
     return firstMoment(q) / total_mass;
   }

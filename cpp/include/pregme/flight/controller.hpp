@@ -25,7 +25,8 @@
 //   τ = 2 I Q⁻¹(−f − ½Q(δ̂ + Δω_c) + kβ'' − Λ_q ż − K_q s),  f = ½Q'ω_e − ½Q I⁻¹(ω×Iω)
 //     (= the paper's law with ω_d = 0 in f; I is the preset's static inertia);
 //   rate ESO update with u = I⁻¹(τ − ω×Iω) + Δω_c (this cycle's unsaturated τ; δ̂ used next cycle);
-//   τ_n = clamp(τ / tau_coe, ±1) → PX4 quad-X mixer with T_n → rotor thrust = thrust_max_N · o.
+//   τ_n = clamp(τ / tau_coe, ±1) → PX4's mixer for the N rotors (px4/mixer.hpp: the quad_x table
+//   for a quad X) with T_n → rotor thrust = thrust_max_N · o.
 // eso_height_gate (the v1.13 port): both observers run only while p_z < eso_gate_z (NED, i.e.
 // more than 1 m above the origin); below they are reset and their estimates are 0.
 // Invalid input (NaN/inf, dt <= 0, before reset): nothing changes, the previous command is returned.
@@ -86,8 +87,9 @@ struct FlightHealth {
   bool imu_valid = true;       ///< attitude and gyro rate usable
 };
 
+/// Every parameter but the rotor layout.
 template <typename S>
-struct FlightParams {
+struct FlightParamsBase {
   // Position loop.
   Vec3<S> Lambda_p = Vec3<S>(S(2), S(2), S(3));   ///< 1/s, > 0
   Vec3<S> K_p = Vec3<S>(S(3), S(3), S(6));        ///< 1/s, > 0
@@ -120,7 +122,7 @@ struct FlightParams {
   S thrust_z_slew = S(0);                          ///< max |Δthr_z| per s in flight, 1/s, >= 0 (0: none)
   S max_position_age = S(0.1);                     ///< older position samples are stale, s, > 0
 
-  FlightParams() {
+  FlightParamsBase() {
     preset_p.c_div = S(2);
     preset_q.c_div = S(0.1);
     preset_q.restart_all_axes = true;
@@ -151,13 +153,21 @@ struct FlightParams {
   }
 };
 
+/// N: rotor count; rotor_pos/rotor_spin give the mixer's scales (px4/mixer.hpp multirotorScales),
+/// the N = 4 default is a quad X in PX4 order, other N must set them.
+template <typename S, int N = kNumRotors>
+struct FlightParams : FlightParamsBase<S> {
+  Eigen::Matrix<S, N, 3> rotor_pos = px4::defaultRotorPos<S, N>();  ///< FRD, m, rows
+  VecN<S, N> rotor_spin = defaultRotorSpin<S, N>();                  ///< +1 CCW from above
+};
+
 template <typename S>
 struct FlightState {
   Vec3<S> p_W = Vec3<S>::Zero();
   Vec3<S> v_W = Vec3<S>::Zero();
   Vec4<S> q_WB = Vec4<S>(S(1), S(0), S(0), S(0));
   Vec3<S> omega_B = Vec3<S>::Zero();
-  Eigen::Matrix<S, kArmJoints, 1> joint_pos = Eigen::Matrix<S, kArmJoints, 1>::Zero();  ///< rad
+  JointVector<S> joint_pos = JointVector<S>::Zero();  ///< rad, the first arm.n_joints entries read
 };
 
 template <typename S>
@@ -169,10 +179,10 @@ struct FlightSetpoint {
   S yaw_rate = S(0);  ///< ψ̇_d, rad/s
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 struct FlightOutput {
-  Vec4<S> motor = Vec4<S>::Zero();          ///< mixer outputs o_i ∈ [0, 1], PX4 order
-  Vec4<S> rotor_thrust = Vec4<S>::Zero();   ///< thrust_max_N · o_i, N (a linear ESC; else map `motor`)
+  VecN<S, N> motor = VecN<S, N>::Zero();          ///< mixer outputs o_i ∈ [0, 1], rotor order
+  VecN<S, N> rotor_thrust = VecN<S, N>::Zero();   ///< thrust_max_N · o_i, N (a linear ESC; else map `motor`)
   Vec3<S> torque_norm = Vec3<S>::Zero();    ///< τ_n ∈ [−1, 1]
   S thrust_norm = S(0);                     ///< T_n ∈ [0, 1]
 };
@@ -189,15 +199,23 @@ struct FlightDiagnostics {
   Mat3<S> R_d = Mat3<S>::Identity();
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 class FlightController {
  public:
-  FlightController() = default;
-  explicit FlightController(const FlightParams<S>& p) { configure(p); }
+  using Params = FlightParams<S, N>;
+  static constexpr int kRotors = N;
 
-  bool configure(const FlightParams<S>& p) {
+  FlightController() = default;
+  explicit FlightController(const FlightParams<S, N>& p) { configure(p); }
+
+  /// False for invalid parameters, including a rotor layout without independent roll, pitch,
+  /// yaw and thrust (mixer.hpp; layoutOk() tells that case apart).
+  bool configure(const FlightParams<S, N>& p) {
     p_ = p;
-    ok_ = p.valid();
+    px4::MixerScales<S, N> sc;
+    layout_ok_ = px4::multirotorScales<S, N>(p.rotor_pos, p.rotor_spin, sc);
+    mixer_ = px4::MultirotorMixer<S, N>(layout_ok_ ? sc : px4::MixerScales<S, N>{});
+    ok_ = p.valid() && layout_ok_;
     if (ok_) {
       I_inv_ = p.inertia.inverse();
       eso_p_.configure(p.L1, p.L2, p.eso_p);
@@ -208,11 +226,12 @@ class FlightController {
     }
     is_reset_ = false;
     flags_ = kFlightNotReset;
-    out_ = FlightOutput<S>{};
+    out_ = FlightOutput<S, N>{};
     return ok_;
   }
   bool paramsOk() const { return ok_; }
-  const FlightParams<S>& params() const { return p_; }
+  bool layoutOk() const { return layout_ok_; }
+  const FlightParams<S, N>& params() const { return p_; }
 
   /// Start: observers and presets reset, one position and one attitude cycle at dt = 0.01 s / 0.004 s.
   bool reset(const FlightState<S>& x, const FlightSetpoint<S>& sp) {
@@ -239,7 +258,7 @@ class FlightController {
     return true;
   }
 
-  const FlightOutput<S>& update(const FlightState<S>& x_in, const FlightSetpoint<S>& sp, S dt,
+  const FlightOutput<S, N>& update(const FlightState<S>& x_in, const FlightSetpoint<S>& sp, S dt,
                                 bool position_tick, const FlightHealth<S>& health = {}) {
     std::uint32_t flags = 0;
     const bool pos_stale = !health.position_valid || !(health.position_age >= S(0)) ||
@@ -293,7 +312,7 @@ class FlightController {
 
   std::uint32_t flags() const { return flags_; }
   const FlightDiagnostics<S>& diagnostics() const { return diag_; }
-  const FlightOutput<S>& lastOutput() const { return out_; }
+  const FlightOutput<S, N>& lastOutput() const { return out_; }
   const CascadeEso<S>& positionEso() const { return eso_p_; }
   const RateEso<S>& rateEso() const { return eso_w_; }
   const WeightedPreset<S>& positionPreset() const { return pre_p_; }
@@ -433,15 +452,15 @@ class FlightController {
     out_.rotor_thrust = p_.thrust_max_N * out_.motor;
   }
 
-  FlightParams<S> p_{};
-  bool ok_ = false, is_reset_ = false;
+  FlightParams<S, N> p_{};
+  bool ok_ = false, is_reset_ = false, layout_ok_ = false;
   std::uint32_t flags_ = kFlightNotReset;
   Mat3<S> I_inv_ = Mat3<S>::Identity();
   CascadeEso<S> eso_p_{};
   RateEso<S> eso_w_{};
   WeightedPreset<S> pre_p_{}, pre_q_{};
   ProtectedInjection<S> inj_{};
-  px4::QuadXMixer<S> mixer_{};
+  px4::MultirotorMixer<S, N> mixer_{};
   S thrust_norm_ = S(0);
   S thr_z_last_ = std::numeric_limits<S>::quiet_NaN();  // thr_z of the previous position cycle
   S t_since_pos_ = S(0);
@@ -451,7 +470,7 @@ class FlightController {
   S dt_pos_last_ = S(0.01);                // step of the last normal position cycle, s
   bool position_resume_ = false, rate_resume_ = false;  // re-base the observers at the next cycle
   FlightDiagnostics<S> diag_{};
-  FlightOutput<S> out_{};
+  FlightOutput<S, N> out_{};
 };
 
 }  // namespace pregme::flight

@@ -4,7 +4,7 @@
 //   position P -> velocity PID -> thrust vector      (PositionControl, on each new position sample)
 //   -> bodyzToAttitude -> reduced-attitude P          (AttitudeControl, at att_rate_hz)
 //   -> body-rate PID                                  (RateControl, every call = rate loop)
-//   -> quad-X mixer, airmode 0                        (QuadXMixer, every call)
+//   -> multirotor mixer, airmode 0                    (MultirotorMixer, every call)
 //
 // The caller invokes update() at the rate-loop rate (v1.13 multicopter default 800 Hz). Each call
 // filters the gyro (2nd-order Butterworth, IMU_GYRO_CUTOFF 40 Hz) and differentiates the
@@ -56,8 +56,9 @@
 
 namespace pregme::px4 {
 
+/// Every parameter but the rotor layout.
 template <typename S>
-struct CascadeParams {
+struct CascadeParamsBase {
   PositionControlParams<S> position;
   AttitudeControlParams<S> attitude;
   RateControlParams<S> rate;
@@ -68,6 +69,14 @@ struct CascadeParams {
   S dgyro_cutoff_hz{S(30)};     ///< IMU_DGYRO_CUTOFF [Hz]
   S vel_deriv_cutoff_hz{S(5)};  ///< MPC_VELD_LP [Hz]
   S max_position_age{S(0.1)};   ///< older position samples are stale [s], > 0
+};
+
+/// N: rotor count. rotor_pos/rotor_spin give the mixer's scales (mixer.hpp multirotorScales);
+/// the N = 4 default is a quad X in PX4 order (PX4's quad_x table), other N must set them.
+template <typename S, int N = kNumRotors>
+struct CascadeParams : CascadeParamsBase<S> {
+  Eigen::Matrix<S, N, 3> rotor_pos{defaultRotorPos<S, N>()};  ///< FRD [m] from the centre of mass, rows
+  VecN<S, N> rotor_spin{defaultRotorSpin<S, N>()};             ///< +1 CCW seen from above
 };
 
 /// Everything the cascade reads at one call. Setpoint entries may be NaN (PX4 semantics).
@@ -88,9 +97,9 @@ struct CascadeInput {
   bool imu_valid{true};              ///< attitude and gyro usable (false: not read, command held)
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 struct CascadeStatus {
-  Vec4<S> motors{Vec4<S>::Zero()};         ///< mixer outputs o_i in [0, 1]
+  VecN<S, N> motors{VecN<S, N>::Zero()};   ///< mixer outputs o_i in [0, 1], rotor order
   Vec3<S> torque_sp{Vec3<S>::Zero()};      ///< rate-loop output (normalised, before the mixer)
   S thrust_sp{S(0)};                       ///< normalised collective |T|
   Vec3<S> thr_sp_W{Vec3<S>::Zero()};       ///< normalised thrust vector, NED
@@ -109,20 +118,30 @@ struct CascadeStatus {
   std::uint32_t imu_invalid_count{0};      ///< calls with an invalid IMU since reset
 };
 
-template <typename S>
+template <typename S, int N = kNumRotors>
 class Cascade {
  public:
-  explicit Cascade(const CascadeParams<S>& p = {}) { setParams(p); }
+  using Params = CascadeParams<S, N>;
+  static constexpr int kRotors = N;
 
-  void setParams(const CascadeParams<S>& p) {
+  explicit Cascade(const CascadeParams<S, N>& p = {}) { setParams(p); }
+
+  /// Returns false when the rotor layout cannot produce roll, pitch, yaw and thrust
+  /// independently (mixer.hpp); ok() is then false and the motors stay at 0.
+  bool setParams(const CascadeParams<S, N>& p) {
     p_ = p;
+    MixerScales<S, N> sc;
+    ok_ = multirotorScales<S, N>(p.rotor_pos, p.rotor_spin, sc);
+    mixer_ = MultirotorMixer<S, N>(ok_ ? sc : MixerScales<S, N>{});
     pos_.setParams(p.position);
     att_.setParams(p.attitude);
     rate_.setParams(p.rate);
     vel_deriv_.setCutoff(p.vel_deriv_cutoff_hz);
     designFilters(p.rate_loop_hz);
+    return ok_;
   }
-  const CascadeParams<S>& params() const { return p_; }
+  const CascadeParams<S, N>& params() const { return p_; }
+  bool ok() const { return ok_; }
 
   /// Start from the first measurement: filters at steady state, integrators cleared, hover
   /// setpoint (level at the current yaw, hover thrust) until the first position update.
@@ -145,7 +164,7 @@ class Cascade {
   }
 
   /// One rate-loop tick, dt [s] after the previous one. Returns the motor values in [0, 1].
-  const CascadeStatus<S>& update(const CascadeInput<S>& in, S dt) {
+  const CascadeStatus<S, N>& update(const CascadeInput<S>& in, S dt) {
     dt = std::clamp(dt, S(0.000125), S(0.02));  // the rate loop's dt clamp
     if (std::abs(S(1) / dt - gyro_lpf_.sampleRate()) > S(0.1) * gyro_lpf_.sampleRate()) {
       designFilters(S(1) / dt);
@@ -214,9 +233,9 @@ class Cascade {
     return st_;
   }
 
-  const CascadeStatus<S>& status() const { return st_; }
+  const CascadeStatus<S, N>& status() const { return st_; }
   const PositionControl<S>& position() const { return pos_; }
-  const QuadXMixer<S>& mixer() const { return mixer_; }
+  const MultirotorMixer<S, N>& mixer() const { return mixer_; }
 
  private:
   static S yawOf(const Vec4<S>& q) {
@@ -243,15 +262,16 @@ class Cascade {
     st_.position_ran = true;
   }
 
-  CascadeParams<S> p_;
+  CascadeParams<S, N> p_;
+  bool ok_{false};
   PositionControl<S> pos_;
   AttitudeControl<S> att_;
   RateControl<S> rate_;
-  QuadXMixer<S> mixer_;
+  MultirotorMixer<S, N> mixer_;
   LowPass2p<S, 3> gyro_lpf_, dgyro_lpf_;
   BlockDerivative<S, 3> vel_deriv_;
   Vec3<S> gyro_prev_{Vec3<S>::Zero()};
-  CascadeStatus<S> st_;
+  CascadeStatus<S, N> st_;
   S since_att_{S(0)}, since_pos_{S(0)};
   bool first_{true};
   bool position_resume_{false};  // the position loop was skipped: resume without a kick
