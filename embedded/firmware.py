@@ -12,7 +12,9 @@ does it all and prints, per controller and scalar, flash, RAM, stack and instruc
    here is the work per update on real flight data, not their closed loop.
 2. **Parameters.** Each core's parameters are the host's (``pregme.control.core_params``,
    ``px4_cascade_params``, ``indi_params`` on the paper vehicle), written as C++ assignments
-   with every double printed exactly (``trial_params.hpp``).
+   with every double printed exactly (``trial_params.hpp``). Each core is built twice: for the
+   paper's quad (N = 4) and for the firmware's own test hexa (N = 6, :func:`hexa_vehicle`: the
+   paper vehicle with a hexa-X of the same radius and total thrust), over the same recorded ticks.
 3. **Build.** ``arm-none-eabi-g++`` (Debian, newlib), ``-mcpu=cortex-m7 -mfpu=fpv5-d16
    -mfloat-abi=hard`` (the STM32F765's FPU, double precision included, which QEMU's cortex-m7
    also emulates), ``-O2 -fno-exceptions -fno-rtti``, ``-fstack-usage``. The link wraps every heap
@@ -45,6 +47,7 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 FIRMWARE = HERE / "firmware"
 CONTROLLERS = ("pregme", "px4", "indi")
+ROTOR_COUNTS = (4, 6)  # the paper's quad and the firmware's test hexa
 RATE_HZ = 250.0
 CPU_HZ = 216e6  # STM32F765 (Pixhawk 4)
 
@@ -65,17 +68,17 @@ TOLERANCE = {
                "normalised": (1e-10, 1e-9)},
 }
 
-# Output columns per controller (as main.cpp's emit() prints them) and their tolerance kind.
-OUTPUTS = {
-    "pregme": [("rotor_thrust_N", 4), ("thrust_N", 1), ("torque_Nm", 3)],
-    "px4": [("normalised", 4), ("normalised", 3), ("normalised", 1)],
-    "indi": [("rotor_thrust_N", 4), ("torque_Nm", 3), ("thrust_N", 1)],
-}
-OUTPUT_NAMES = {
-    "pregme": ["rotor_thrust[4] N", "thrust N", "torque[3] N·m"],
-    "px4": ["motors[4]", "torque_sp[3]", "thrust_sp"],
-    "indi": ["rotor_thrust[4] N", "torque[3] N·m", "thrust N"],
-}
+# Output columns per controller (as main.cpp's emit() prints them, N rotors) and their tolerance kind.
+def outputs(name: str, n: int = 4) -> list[tuple[str, int]]:
+    return {"pregme": [("rotor_thrust_N", n), ("thrust_N", 1), ("torque_Nm", 3)],
+            "px4": [("normalised", n), ("normalised", 3), ("normalised", 1)],
+            "indi": [("rotor_thrust_N", n), ("torque_Nm", 3), ("thrust_N", 1)]}[name]
+
+
+def output_names(name: str, n: int = 4) -> list[str]:
+    return {"pregme": [f"rotor_thrust[{n}] N", "thrust N", "torque[3] N·m"],
+            "px4": [f"motors[{n}]", "torque_sp[3]", "thrust_sp"],
+            "indi": [f"rotor_thrust[{n}] N", "torque[3] N·m", "thrust N"]}[name]
 
 POSITION_TICK, POSITION_VALID, IMU_VALID, NEW_MANOEUVRE = 1, 2, 4, 8
 
@@ -196,8 +199,24 @@ def record_trial(ticks: int, scenario: str = "setpoint", seed: int = 0, start_s:
 # ---------------------------------------------------------------------------------------------
 # 2. The parameters, and the host's double cores.
 
-def host_params():
-    """The three cores' double parameter structs for the paper vehicle, as the host builds them."""
+def hexa_vehicle(quad):
+    """The firmware's test hexa: ``quad`` (a VehicleInfo) with six upright rotors on a hexa-X of the
+    quad's mean rotor radius and height (rotor i at 30° + 60° i from the nose, CCW/CW alternating
+    around the ring) and the same total thrust range (each rotor 4/6 of the quad's)."""
+    from dataclasses import replace
+
+    r = np.asarray(quad.rotor_pos_B, dtype=float)
+    radius, z = float(np.mean(np.hypot(r[:, 0], r[:, 1]))), float(np.mean(r[:, 2]))
+    phi = np.radians(30.0 + 60.0 * np.arange(6))
+    pos = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), np.full(6, z)])
+    return replace(quad, rotor_pos_B=pos, rotor_spin=np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0]),
+                   thrust_max_N=quad.thrust_max_N * 4.0 / 6.0, thrust_min_N=quad.thrust_min_N * 4.0 / 6.0,
+                   rotor_axis_B=None)
+
+
+def host_params(rotors: int = 4):
+    """The three cores' double parameter structs for the paper vehicle (rotors = 4) or the test hexa
+    (rotors = 6, :func:`hexa_vehicle`), as the host builds them."""
     from pregme.control.config import get_preset
     from pregme.control.core import core_params
     from pregme.controllers.indi import indi_params
@@ -205,6 +224,10 @@ def host_params():
     from pregme.sim.plant import Plant
 
     vehicle = Plant().vehicle_info
+    if rotors == 6:
+        vehicle = hexa_vehicle(vehicle)
+    elif rotors != 4:
+        raise ValueError(f"rotors={rotors!r}: valid: {ROTOR_COUNTS}")
     pregme = core_params(get_preset("paper"), vehicle)
     px4 = px4_cascade_params(vehicle, rate_hz=RATE_HZ, att_rate_hz=RATE_HZ)
     indi, _ = indi_params(vehicle, rate_hz=RATE_HZ)
@@ -239,7 +262,7 @@ _FIELDS = {
            + ["attitude.gain", "attitude.yaw_weight", "attitude.rate_max"]
            + [f"rate.{f}" for f in ("p", "i", "d", "ff", "int_lim")]
            + ["rate_loop_hz", "att_rate_hz", "pos_rate_hz", "gyro_cutoff_hz", "dgyro_cutoff_hz",
-              "vel_deriv_cutoff_hz", "max_position_age"],
+              "vel_deriv_cutoff_hz", "max_position_age", "rotor_pos", "rotor_spin"],
     "indi": ["mass", "inertia", "rotor_pos", "rotor_spin", "yaw_moment_coeff", "thrust_min", "thrust_max",
              "motor_time_constant", "gravity", "filter_cutoff_hz", "k_att", "k_rate", "k_pos", "k_vel", "rate_max",
              "vel_max_xy", "vel_max_z", "acc_incr_max_xy", "acc_incr_max_z", "tilt_max", "max_position_age"],
@@ -252,10 +275,17 @@ def _get(obj, dotted: str):
     return obj
 
 
+def rotors_of(params) -> int:
+    """N of a core parameter struct (its rotor layout's rows)."""
+    a = params.rotors.pos_B if hasattr(params, "rotors") else params.rotor_pos
+    return int(np.asarray(a).shape[0])
+
+
 def params_header(params: dict) -> str:
     """trial_params.hpp: one template per core that fills its parameter struct with the host's values."""
+    n = rotors_of(params["pregme"])
     out = ["// Generated by embedded/firmware.py from the host's parameters (pregme._core). Do not edit.",
-           "#pragma once", "", "namespace trial {", ""]
+           "#pragma once", "", "namespace trial {", "", f"constexpr int kRotors = {n};", ""]
     for name in CONTROLLERS:
         out.append(f"template <typename P>\nvoid {name}Params(P& p) {{")
         for f in _FIELDS[name]:
@@ -330,8 +360,9 @@ def host_outputs(name: str, trial: Trial, params) -> np.ndarray:
             out.append(np.concatenate([m, s["torque_sp"], [s["thrust_sp"]]]))
     elif name == "indi":
         c = _core.Indi(params)
+        n = rotors_of(params)
         c.reset(t["p"][0], t["v"][0], t["q"][0], t["w"][0], t["accel"][0],
-                np.full(4, params.mass * params.gravity / 4.0))
+                np.full(n, params.mass * params.gravity / n))
         for k in range(1, len(trial)):
             fl = int(trial.flags[k])
             f = c.update(t["p"][k], t["v"][k], t["q"][k], t["w"][k], t["accel"][k], t["pd"][k], t["vd"][k],
@@ -363,12 +394,14 @@ def _run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, **kw)
 
 
-def build(controller: str, scalar: str, gen: Path, out: Path, tl: dict | None = None) -> Path:
-    """Compile and link one firmware image (controller in CONTROLLERS or "none"); returns the ELF."""
+def build(controller: str, scalar: str, gen: Path, out: Path, tl: dict | None = None, rotors: int = 4) -> Path:
+    """Compile and link one firmware image (controller in CONTROLLERS or "none") for N = rotors
+    (its parameters: gen/n<rotors>/trial_params.hpp); returns the ELF."""
     tl = tl or tools()
     out, gen = out.resolve(), gen.resolve()
     out.mkdir(parents=True, exist_ok=True)
-    inc = ["-I", str(FIRMWARE), "-I", str(gen), "-I", str(REPO / "cpp" / "include"), "-isystem", str(eigen_include())]
+    inc = ["-I", str(FIRMWARE), "-I", str(gen / f"n{rotors}"), "-I", str(gen), "-I", str(REPO / "cpp" / "include"),
+           "-isystem", str(eigen_include())]
     defs = [f"-DPREGME_FW_{controller.upper()}", f"-DPREGME_FW_SCALAR={scalar}"]
     objs = []
     for src in (FIRMWARE / "main.cpp", FIRMWARE / "startup.cpp", gen / "trial_inputs.cpp"):
@@ -518,10 +551,10 @@ def firmware_outputs(name: str, run: Run) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 # 5. Compare and report.
 
-def compare(name: str, scalar: str, fw: np.ndarray, host: np.ndarray) -> dict:
+def compare(name: str, scalar: str, fw: np.ndarray, host: np.ndarray, rotors: int = 4) -> dict:
     """Per output group: the worst |fw - host| and its ratio to the allowed bound (<= 1 passes)."""
     res, col = {}, 0
-    for (kind, n), label in zip(OUTPUTS[name], OUTPUT_NAMES[name]):
+    for (kind, n), label in zip(outputs(name, rotors), output_names(name, rotors)):
         atol, rtol = TOLERANCE[scalar][kind]
         d = np.abs(fw[:, col:col + n] - host[:, col:col + n])
         bound = atol + rtol * np.abs(host[:, col:col + n])
@@ -534,18 +567,20 @@ def compare(name: str, scalar: str, fw: np.ndarray, host: np.ndarray) -> dict:
     return res
 
 
-def measure(name: str, scalar: str, gen: Path, build_root: Path, trial: Trial, params, tl, baseline: dict):
-    out = build_root / f"{name}-{scalar}"
-    elf = build(name, scalar, gen, out, tl)
+def measure(name: str, scalar: str, gen: Path, build_root: Path, trial: Trial, params, tl, baseline: dict,
+            rotors: int = 4):
+    """Build, run and compare one image; ``params``: :func:`generate`'s, keyed by rotor count."""
+    out = build_root / (f"{name}-{scalar}" if rotors == 4 else f"{name}-{scalar}-n{rotors}")
+    elf = build(name, scalar, gen, out, tl, rotors)
     run = run_qemu(elf, tl)
     sz = sizes(elf, tl)
     instr = run.instructions()
     fw = firmware_outputs(name, run)
-    host = host_outputs(name, trial, params[name])
-    cmp = compare(name, scalar, fw, host)
+    host = host_outputs(name, trial, params[rotors][name])
+    cmp = compare(name, scalar, fw, host, rotors)
     ok = all(v.get("worst_ratio", 0.0) <= 1.0 for v in cmp.values()) and \
         cmp.get("status flags", {}).get("mismatched_ticks", 0) == 0
-    return {"controller": name, "scalar": scalar, "sizes": sz,
+    return {"controller": name, "scalar": scalar, "rotors": rotors, "sizes": sz,
             "controller_flash": sz["flash"] - baseline["flash"], "controller_ram": sz["ram"] - baseline["ram"],
             "stack_painted_bytes": run.stack_bytes, "stack_static": static_stack(out),
             "instructions_mean": float(instr.mean()), "instructions_max": float(instr.max()),
@@ -556,6 +591,7 @@ def measure(name: str, scalar: str, gen: Path, build_root: Path, trial: Trial, p
 
 
 def generate(gen: Path, ticks: int, trial_cache: Path | None = None) -> tuple[Trial, dict]:
+    """Record (or load) the trial and write the sources; returns it and {rotors: {core: params}}."""
     gen.mkdir(parents=True, exist_ok=True)
     if trial_cache is not None and trial_cache.exists():
         trial = Trial.load(trial_cache)
@@ -565,11 +601,13 @@ def generate(gen: Path, ticks: int, trial_cache: Path | None = None) -> tuple[Tr
         trial = record_trial(ticks)
     if trial_cache is not None:
         trial.save(trial_cache)
-    params = host_params()
+    params = {n: host_params(n) for n in ROTOR_COUNTS}
     hpp, cpp = inputs_sources(trial)
     (gen / "trial_inputs.hpp").write_text(hpp)
     (gen / "trial_inputs.cpp").write_text(cpp)
-    (gen / "trial_params.hpp").write_text(params_header(params))
+    for n, p in params.items():
+        (gen / f"n{n}").mkdir(exist_ok=True)
+        (gen / f"n{n}" / "trial_params.hpp").write_text(params_header(p))
     return trial, params
 
 
@@ -586,11 +624,11 @@ def format_report(rows: list[dict], baselines: dict) -> str:
     lines.append("RAM includes newlib's reentrancy struct (impure_data, linked for libm's errno): "
                  + ", ".join(f"{r['controller']}/{r['scalar']} {r['sizes']['newlib_impure_data']} B" for r in rows))
     lines.append("")
-    hdr = (f"{'controller':<8} {'scalar':<6} {'flash B':>8} {'core B':>7} {'RAM B':>6} {'core B':>7} "
+    hdr = (f"{'controller':<8} {'N':>2} {'scalar':<6} {'flash B':>8} {'core B':>7} {'RAM B':>6} {'core B':>7} "
            f"{'stack B':>8} {'su B':>6} {'instr/upd':>10} {'max':>8} {'us@216':>7} {'agrees':>6}")
     lines.append(hdr)
     for r in rows:
-        lines.append(f"{r['controller']:<8} {r['scalar']:<6} {r['sizes']['flash']:>8} {r['controller_flash']:>7} "
+        lines.append(f"{r['controller']:<8} {r.get('rotors', 4):>2} {r['scalar']:<6} {r['sizes']['flash']:>8} {r['controller_flash']:>7} "
                      f"{r['sizes']['ram']:>6} {r['controller_ram']:>7} {r['stack_painted_bytes']:>8} "
                      f"{r['stack_static']['step_chain_bytes']:>6} {r['instructions_mean']:>10.0f} {r['instructions_max']:>8.0f} "
                      f"{r['us_at_216MHz_mean']:>7.1f} {'yes' if r['agrees'] else 'NO':>6}")
@@ -600,7 +638,7 @@ def format_report(rows: list[dict], baselines: dict) -> str:
     for r in rows:
         worst = ", ".join(f"{k}: {v['max_abs_diff']:.2e} ({v['worst_ratio']:.2f} of bound)"
                           for k, v in r["agreement"].items() if "max_abs_diff" in v)
-        lines.append(f"{r['controller']}/{r['scalar']} vs host double over {r['updates']} updates: {worst}")
+        lines.append(f"{r['controller']}/N={r.get('rotors', 4)}/{r['scalar']} vs host double over {r['updates']} updates: {worst}")
     return "\n".join(lines)
 
 
@@ -610,6 +648,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scalars", default="float,double", help="comma-separated: float, double")
     ap.add_argument("--controllers", default=",".join(CONTROLLERS))
     ap.add_argument("--out", default=str(REPO / "build" / "embedded"), help="build folder")
+    ap.add_argument("--rotors", default=",".join(map(str, ROTOR_COUNTS)),
+                    help="comma-separated rotor counts: 4 (the paper's quad), 6 (the test hexa)")
     ap.add_argument("--json", default=None, help="also write the measurements to this JSON file")
     args = ap.parse_args(argv)
     if not 2 <= args.ticks <= 20000:
@@ -621,6 +661,11 @@ def main(argv=None) -> int:
     if bad:
         print(f"unknown scalar/controller {bad[0]!r}; valid: float, double; {', '.join(CONTROLLERS)}", file=sys.stderr)
         return 2
+    rotor_list = [r for r in args.rotors.split(",") if r]
+    if not rotor_list or any(r not in {str(n) for n in ROTOR_COUNTS} for r in rotor_list):
+        print(f"--rotors={args.rotors!r}: valid: comma-separated {', '.join(map(str, ROTOR_COUNTS))}", file=sys.stderr)
+        return 2
+    rotor_counts = [int(r) for r in rotor_list]
     try:
         tl = tools()
         eigen_include()
@@ -631,7 +676,8 @@ def main(argv=None) -> int:
     gen = root / "gen"
     trial, params = generate(gen, args.ticks, root / f"trial-{args.ticks}.npz")
     baselines = {sc: sizes(build("none", sc, gen, root / f"none-{sc}", tl), tl) for sc in scalars}
-    rows = [measure(n, sc, gen, root, trial, params, tl, baselines[sc]) for sc in scalars for n in names]
+    rows = [measure(n, sc, gen, root, trial, params, tl, baselines[sc], nr)
+            for nr in rotor_counts for sc in scalars for n in names]
     print(format_report(rows, baselines))
     if args.json:
         Path(args.json).write_text(json.dumps({"baselines": baselines, "rows": rows}, indent=1) + "\n")

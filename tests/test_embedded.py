@@ -78,12 +78,14 @@ def _baseline(root, scalar, toolchain):
     return _BASELINES[scalar]
 
 
-@pytest.mark.parametrize("name,scalar", [("pregme", "float"), ("px4", "float"), ("indi", "float"),
-                                         ("pregme", "double")])
-def test_firmware_matches_host_double_core(generated, toolchain, name, scalar):
+@pytest.mark.parametrize("name,scalar,rotors", [("pregme", "float", 4), ("px4", "float", 4), ("indi", "float", 4),
+                                                ("pregme", "double", 4), ("pregme", "float", 6)])
+def test_firmware_matches_host_double_core(generated, toolchain, name, scalar, rotors):
     root, trial, params = generated
     base = _baseline(root, scalar, toolchain)
-    row = fw.measure(name, scalar, root / "gen", root, trial, params, toolchain, base)
+    row = fw.measure(name, scalar, root / "gen", root, trial, params, toolchain, base, rotors)
+    assert row["rotors"] == rotors and sum(n for _, n in fw.outputs(name, rotors)) + (name == "pregme") == \
+        np.asarray(fw.host_outputs(name, trial, params[rotors][name])).shape[1]
     print(fw.format_report([row], {scalar: base}))
     assert row["updates"] == len(trial) - 1
     for label, res in row["agreement"].items():
@@ -101,7 +103,7 @@ def test_firmware_matches_host_double_core(generated, toolchain, name, scalar):
 def test_comparison_catches_a_swapped_axis(generated):
     """The tolerance is tight enough to see a defect: torque x and y exchanged on the host side."""
     _, trial, params = generated
-    host = fw.host_outputs("pregme", trial, params["pregme"])
+    host = fw.host_outputs("pregme", trial, params[4]["pregme"])
     wrong = host.copy()
     wrong[:, [5, 6]] = wrong[:, [6, 5]]
     res = fw.compare("pregme", "float", wrong, host)
@@ -114,3 +116,5 @@ def test_script_rejects_bad_arguments(capsys):
     assert fw.main(["--scalars", "half"]) == 2
     assert fw.main(["--controllers", "lqr"]) == 2
     assert "lqr" in capsys.readouterr().err
+    assert fw.main(["--rotors", "5"]) == 2
+    assert "--rotors='5'" in capsys.readouterr().err
