@@ -159,7 +159,10 @@ def tilt_limit_deg(config: PreGMEConfig) -> float:
 
 
 def _wrench_inverse(vehicle) -> np.ndarray:
-    return np.linalg.inv(rotor_wrench_matrix(vehicle))  # f = W⁻¹ (τx, τy, τz, T)
+    """f = W⁻¹ (τx, τy, τz, T): the inverse for 4 rotors, else the minimum-norm right inverse
+    Wᵀ(WWᵀ)⁻¹, as the allocator takes (cpp/include/pregme/allocation.hpp)."""
+    W = rotor_wrench_matrix(vehicle)
+    return np.linalg.inv(W) if W.shape[1] == 4 else W.T @ np.linalg.inv(W @ W.T)
 
 
 @dataclass(frozen=True)
