@@ -301,7 +301,8 @@ def _durations(scenarios, scored_s: float | None) -> dict:
 def tuning_command(controller: str, out_dir, *, iterations: int, population: int, n_seeds: int,
                    scenarios, scored_s, sigma0: float, search_seed, gate_checks=None, repair=None,
                    theorems_gated: bool = False, confirm_seeds: int = CONFIRM_SEEDS,
-                   confirm_top: int = CONFIRM_TOP, gate_scenarios=(), row: str = "tuned") -> str:
+                   confirm_top: int = CONFIRM_TOP, gate_scenarios=(), row: str = "tuned",
+                   vehicle: str = "paper") -> str:
     """The command line that reruns this search (``search_seed``: one seed or several)."""
     seeds = [search_seed] if isinstance(search_seed, int) else list(search_seed)
     argv = ["pregme", "tune", "--controller", controller, "--iterations", str(iterations), "--population",
@@ -309,6 +310,8 @@ def tuning_command(controller: str, out_dir, *, iterations: int, population: int
             *[str(x) for x in seeds]]
     if row != "tuned":
         argv += ["--row", row]
+    if vehicle != "paper":
+        argv += ["--vehicle", vehicle]
     if tuple(scenarios) != TRAINING_SCENARIOS:
         argv += ["--scenarios", *scenarios]
     if scored_s is not None:
@@ -627,7 +630,7 @@ def run_controller_tuning(controller: str, out_dir, *, iterations: int = ITERATI
                                   repair=repair_record,
                                   theorems_gated=gate is not None and "theorems" in gate["checks"],
                                   confirm_seeds=confirm_seeds, confirm_top=confirm_top,
-                                  gate_scenarios=gate["scenarios"] if gate else (), row=row),
+                                  gate_scenarios=gate["scenarios"] if gate else (), row=row, vehicle=vehicle),
         "wall_time_s": time.perf_counter() - wall0,
         "history": history,
     }
@@ -695,7 +698,7 @@ def run_row(controller: str, out_dir, *, search_seeds=(0,), row: str = "tuned", 
         theorems_gated="theorems" in ((first["optimiser"]["certify_gate"] or {}).get("checks") or []),
         confirm_seeds=len(first["confirmation"]["seeds"]) if first["confirmation"]["seeds"] else 0,
         confirm_top=first["confirmation"]["top"], gate_scenarios=(first["optimiser"]["certify_gate"] or {}).get(
-            "scenarios") or (), row=row)
+            "scenarios") or (), row=row, vehicle=first["optimiser"].get("vehicle", "paper"))
     (out_dir / preset_name(controller, row)).write_text(json.dumps(best, indent=1))
     from pregme.plotting.tuning import save_convergence
     save_convergence([best], out_dir / f"{controller}-{row}-convergence.png")
