@@ -375,3 +375,28 @@ def test_the_checks_wrench_matrix_is_the_controllers_on_a_tilted_hexa():
                        thrust_max_N=41.3, motor_time_constant_s=0.05, rotor_axis_B=a)
     np.testing.assert_allclose(vehicle_file.wrench_matrix_B(p), rotor_wrench_matrix(info), atol=1e-15)
     assert abs((a.T @ np.ones(6))[0]) < 1e-12 and abs((a.T @ np.ones(6))[1]) < 1e-12
+
+
+def test_check_params_reads_a_tune_result_and_refuses_a_file_that_is_not_one(tmp_path, capsys):
+    # pregme tune writes <controller>-<row>.json; check-params --config takes it as the tuned options.
+    import json
+
+    from pregme.cli import main
+    from pregme.control.certify import certify
+    from pregme.controllers.registry import make_controller
+    from pregme.sim.plant import Plant
+
+    shipped = resources.files("pregme.experiments").joinpath("presets/tuned/pregme.json").read_text()
+    result = tmp_path / "pregme-robust.json"
+    result.write_text(shipped)
+    code = main(["check-params", "--config", str(result), "--checks", "theorems"])
+    out = capsys.readouterr().out
+    info = Plant(vehicle="paper").vehicle_info
+    cfg = make_controller("pregme", info, **json.loads(shipped)["controller_options"]).config
+    assert code == (0 if certify(cfg, info, checks=("theorems",)).ok else 1)
+    assert "config 'pregme (pregme-robust)'" in out
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"controller": "pregme"}')
+    assert main(["check-params", "--config", str(bad)]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "is not a pregme tune result" in err[0]

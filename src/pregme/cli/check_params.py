@@ -4,6 +4,7 @@ preset or a TOML config on a vehicle (:func:`pregme.control.certify.certify`).""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from pregme.control.certify import CHECKS, certify
 from pregme.control.conditions import DEFAULT_DELTA_B, DEFAULT_DELTA_F, DEFAULT_INITIAL_ERROR
@@ -24,7 +25,8 @@ def register(subparsers) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--preset", choices=sorted(PRESETS), default="paper")
-    src.add_argument("--config", metavar="FILE.toml", help="a TOML configuration (overrides a preset)")
+    src.add_argument("--config", metavar="FILE", help="a TOML configuration (overrides a preset), or a "
+                     "`pregme tune` result (its .json: the tuned options)")
     p.add_argument("--vehicle", default="paper", help="vehicle (pregme list) or a vehicle file PATH.toml: its mass, inertia, rotors, "
                    "thrust limits and motor lag")
     p.add_argument("--checks", nargs="+", choices=CHECKS, default=list(CHECKS), help="which checks to run")
@@ -73,9 +75,30 @@ def _vehicle(name: str):
     return vehicle_info(name)
 
 
+def _tuned_config(path: str, vehicle):
+    """The configuration of a ``pregme tune`` result (its JSON's ``controller_options``)."""
+    import json
+
+    from pregme.controllers.registry import make_controller
+
+    try:
+        record = json.loads(Path(path).read_text())
+        controller, options = record["controller"], record["controller_options"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"--config={path!r} is not a pregme tune result (JSON with controller and "
+                          f"controller_options): {err}") from None
+    adapter = make_controller(controller, vehicle, **options)
+    if not hasattr(adapter, "config"):
+        raise ConfigError(f"--config={path!r} tunes {controller!r}, which has no PreGME configuration to check")
+    return adapter.config.replace(name=f"{controller} ({Path(path).stem})")
+
+
 def _run(args) -> int:
-    cfg = load_config(args.config) if args.config else get_preset(args.preset)
     vehicle = _vehicle(args.vehicle)
+    if args.config and args.config.endswith(".json"):
+        cfg = _tuned_config(args.config, vehicle)
+    else:
+        cfg = load_config(args.config) if args.config else get_preset(args.preset)
     lag = None if args.motor_lag_ms is None else _scalar("--motor-lag-ms", args.motor_lag_ms, low=0.0, high=1000.0,
                                                          low_inclusive=True) * 1e-3
     timing = Timing(attitude_hz=_scalar("--attitude-hz", args.attitude_hz, low=0.0, high=10000.0),
