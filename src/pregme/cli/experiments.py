@@ -200,10 +200,21 @@ def _cmd_tune(args) -> int:
     from pregme.experiments.flight_comparison import claim_vehicle
 
     claim_vehicle(out, args.vehicle)  # one vehicle per output directory (flights resume by name)
+    scenarios = tuple(args.scenarios or tc.TRAINING_SCENARIOS)
+    if args.vehicle != "paper":  # train on what this vehicle flies: named ones must, the defaults are filtered
+        from pregme.scenarios import load_scenario
+        from pregme.sim.arm_motion import scenario_unfit
+
+        unfit = {n: scenario_unfit(load_scenario(n), args.vehicle) for n in scenarios}
+        if args.scenarios and any(unfit.values()):
+            raise ConfigError(f"--scenarios {next(filter(None, unfit.values()))}")
+        for why in filter(None, unfit.values()):
+            print(f"not trained on: {why}")
+        scenarios = tuple(n for n in scenarios if not unfit[n])
     start = time.perf_counter()
     record = tc.run_row(
         args.controller, out, search_seeds=tuple(args.search_seed), row=args.row, iterations=args.iterations,
-        population=args.population, n_seeds=args.seeds, scenarios=tuple(args.scenarios or tc.TRAINING_SCENARIOS),
+        population=args.population, n_seeds=args.seeds, scenarios=scenarios,
         scored_s=args.scored, sigma0=args.sigma, workers=args.workers, backend=args.backend,
         progress=not args.no_progress, gate_checks=None if args.gate_checks is None else tuple(args.gate_checks),
         repair=None if args.no_repair else "theorems", repair_margin=args.repair_margin,
