@@ -48,6 +48,12 @@ px4 indi --plants ideal lab --seconds 8 --repeat 3``, one run): the ``lab`` plan
 (1 kHz commands), 1.15x with indi. The vibration's making and the aerodynamics at 250 Hz are
 in that figure. A first version with MuJoCo's fluid model and 12 rotor-drag actuators cost
 1.37-1.50x.
+
+Measured (2026-12-23, shared 2-core machine, load average ~2, ``--controllers pregme px4 --seconds 4
+--repeat 3``, three runs each, before and after interleaved): the compiled loop with N rotors and k
+joints at run time (issue 22: fixed arrays of 8, only the first N/k used) against main at 00c8162,
+paper vehicle: pregme 0.93, 0.91, 0.99 before -> 0.91, 0.91, 0.92 after; px4 0.98, 0.94, 0.97 ->
+0.99, 0.98, 0.99 (ratios to the bare ``mj_step``): unchanged within the noise.
 """
 
 from __future__ import annotations

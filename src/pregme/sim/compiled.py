@@ -30,8 +30,8 @@ scripted grasp and release, sensor outages from the sensor settings), the faults
 they act here in Python on the same plant, the tick goes on),
 every C++ controller
 (``pregme``, ``pregme-checked``, ``baseline-2``, ``baseline-3``, ``gme-linear``, ``px4``, ``indi``,
-``pregme-flight``, ``pregme-flight-latest``, with any options), both vehicles, any rates and
-recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
+``pregme-flight``, ``pregme-flight-latest``, with any options), any vehicle of N <= 8 rotors
+(tilted or not) and k <= 8 arm joints (none included), any rates and recording rate. Not covered (:func:`unsupported` says which, and the Python runner flies the trial):
 controllers written in Python (or any object other than
 the registered adapters, e.g. a wrapper), a plant other than :class:`~pregme.sim.plant.Plant` itself
 (an instrumented subclass), and a ``pregme._sim`` built against another MuJoCo than the one loaded.

@@ -131,6 +131,9 @@ def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
       the mean face area of the body's equivalent inertia box (MuJoCo's box: half sizes
       ``r_i = sqrt(3 (I_j + I_k - I_i) / (2 m))``); force ``-1/2 rho C_d A |v| v`` at its centre of mass;
     * downwash: :func:`_downwash_points`.
+
+    Tilted rotors: their drag and wake are modelled as an upright rotor's at the same place (the
+    tilt's share of them is neglected; the thrust itself follows the tilted axis).
     """
     on = {e: eff.on(e) for e in ("rotor_drag", "frame_drag", "downwash")}
     if not any(on.values()):
@@ -388,7 +391,7 @@ class Plant:
         self._battery0 = 0.0                        # thrust fraction lost at take-off (drawn)
         self._sag_per_s = eff.get("battery_sag_per_min") / 60.0
         self._curve = eff.get("thrust_curve_error")
-        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / n
+        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / self._axis_z_sum
         self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
         self._aero = _aero_setup(m, eff)
         if self._aero is not None:
