@@ -325,3 +325,27 @@ def test_a_ulog_of_n_rotors(name, tmp_path):
     ours = u.get_dataset("pregme_trial").data
     assert f"rotor_cmd_N[{n - 1}]" in ours and f"rotor_cmd_N[{n}]" not in ours
     assert ("joint_pos[0]" in ours) == bool(v.arm_joint_names)
+
+
+def test_the_rigid_body_plant_agrees_with_mujoco_on_a_tilted_hexa():
+    """The checker's other plant (pregme.sim.rigid_body) with tilted rotors: the same specific force
+    and angular acceleration as MuJoCo's model for the same rotor thrusts, hover at rest."""
+    from pregme.sim.rigid_body import RigidBodyPlant
+
+    plant = Plant(vehicle="hexa-tilt0")
+    v = plant.vehicle_info
+    rb = RigidBodyPlant(v, motor_tau_s=0.0)
+    f0 = rb.rotor_thrust.copy()
+    rb.step(f0, 0.01)
+    np.testing.assert_allclose(rb.state.v_W, 0.0, atol=1e-12)  # the hover thrust holds it
+    f = np.array([9.0, 11.0, 10.0, 12.0, 8.0, 10.5])
+    rb.reset()
+    h = 1e-4
+    rb.step(f, h)
+    plant.reset(p_W=[0.0, 0.0, -2.0])
+    plant._thrust[:] = f
+    plant.set_rotor_commands(f)
+    plant.step(1)
+    tr = plant.truth()  # MuJoCo's accelerations at the start of the step, the thrust f applied
+    np.testing.assert_allclose(rb.state.f_B, tr.specific_force_B, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(rb.state.omega_B / h, tr.omega_dot_B, rtol=1e-3, atol=1e-6)

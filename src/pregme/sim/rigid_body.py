@@ -1,4 +1,4 @@
-"""A plant that is not the MuJoCo simulator: one rigid body with four lagged rotors, exact state.
+"""A plant that is not the MuJoCo simulator: one rigid body with N lagged rotors, exact state.
 
 For checking a controller on a model other than ours (the parameter checker's cross-validation,
 model-error tolerance): the vehicle's total mass and base inertia, its rotor geometry, thrust
@@ -8,7 +8,9 @@ no aerodynamics, no noise. Conventions as everywhere (world NED, body FRD, Hamil
 
 Dynamics: ``p' = v``, ``m v' = m g n + R F_B + f_ext``, ``F_B = (0, 0, −Σf_i)``,
 ``I ω' = τ − ω×Iω + τ_ext``, ``τ = Σ (r_i − c) × (0, 0, −f_i) + spin_i κ f_i n``, ``q' = ½ q ⊗ (0, ω)``
-with ``c`` the centre-of-mass offset from the point the rotor positions are measured from.
+with ``c`` the centre-of-mass offset from the point the rotor positions are measured from; tilted
+rotors (``VehicleInfo.rotor_axis_B``, unit axes ``a_i``): ``F_B = Σ a_i f_i``,
+``τ = Σ (r_i − c) × a_i f_i − spin_i κ f_i a_i``.
 Integration: classical RK4 on (p, v, q, ω) per physics step with the rotor thrusts at their exact
 mean over the step (``f' = (f_cmd − f)/τ_m``, command held).
 
@@ -98,9 +100,14 @@ class RigidBodyPlant:
         self.physics_dt = _scalar("physics_dt", physics_dt, low=0.0, high=0.1)
         r = np.asarray(vehicle.rotor_pos_B, dtype=float) - com
         spin = np.asarray(vehicle.rotor_spin, dtype=float)
-        # torque per unit rotor thrust: r_i × (−n) + spin_i κ n, one column per rotor
-        self.torque_map = np.stack([np.cross(ri, -_N) + s * vehicle.yaw_moment_coeff_m * _N
-                                    for ri, s in zip(r, spin)], axis=1)
+        # torque per unit rotor thrust: r_i × (−n) + spin_i κ n (tilted: r_i × a_i − spin_i κ a_i), one column per rotor
+        kappa = vehicle.yaw_moment_coeff_m
+        self.axes = None if vehicle.rotor_axis_B is None else np.asarray(vehicle.rotor_axis_B, dtype=float)
+        if self.axes is None:
+            self.torque_map = np.stack([np.cross(ri, -_N) + s * kappa * _N for ri, s in zip(r, spin)], axis=1)
+        else:
+            self.torque_map = np.stack([np.cross(ri, a) - s * kappa * a for ri, a, s in zip(r, self.axes, spin)], axis=1)
+        self.n_rotors = len(r)
         self.f_lo, self.f_hi = float(vehicle.thrust_min_N), float(vehicle.thrust_max_N)
         self.reset()
 
@@ -109,11 +116,13 @@ class RigidBodyPlant:
         q = np.asarray(q_WB, dtype=float)
         self.state = RigidBodyState(np.asarray(p_W, dtype=float).copy(), np.zeros(3), q / np.linalg.norm(q),
                                     np.asarray(omega_B, dtype=float).copy(), np.array([0.0, 0.0, -self.g]))
-        self.rotor_thrust = np.full(4, self.mass * self.g / 4.0)
+        lift = float(self.n_rotors) if self.axes is None else float(-self.axes[:, 2].sum())
+        self.rotor_thrust = np.full(self.n_rotors, self.mass * self.g / lift)
         self.t = 0.0
 
-    def _deriv(self, y, fsum: float, tau: tuple, force_W: tuple) -> list:
-        """d/dt of (p, v, q, ω) as a list; plain floats (numpy is slow on 3-vectors)."""
+    def _deriv(self, y, fsum: float, tau: tuple, force_W: tuple, side: tuple | None = None) -> list:
+        """d/dt of (p, v, q, ω) as a list; plain floats (numpy is slow on 3-vectors). ``fsum``: the
+        rotors' thrust along −z_B; ``side``: tilted rotors' force along x_B, y_B (None: none)."""
         _, _, _, vx, vy, vz, w, x, yq, z, wx, wy, wz = y
         nq = math.sqrt(w * w + x * x + yq * yq + z * z)
         w, x, yq, z = w / nq, x / nq, yq / nq, z / nq
@@ -123,6 +132,11 @@ class RigidBodyPlant:
         ax = (-fsum * r13 + force_W[0]) / m
         ay = (-fsum * r23 + force_W[1]) / m
         az = self.g + (-fsum * r33 + force_W[2]) / m
+        if side is not None:  # R's first two columns times the side force
+            fx, fy = side
+            ax += (fx * (1 - 2 * (yq * yq + z * z)) + fy * 2 * (x * yq - w * z)) / m
+            ay += (fx * 2 * (x * yq + w * z) + fy * (1 - 2 * (x * x + z * z))) / m
+            az += (fx * 2 * (x * z - w * yq) + fy * 2 * (yq * z + w * x)) / m
         I = self._I
         Iw0 = I[0][0] * wx + I[0][1] * wy + I[0][2] * wz
         Iw1 = I[1][0] * wx + I[1][1] * wy + I[1][2] * wz
@@ -156,18 +170,24 @@ class RigidBodyPlant:
             else:
                 f_mean = self.rotor_thrust = cmd
             tau = tuple((self.torque_map @ f_mean + tB).tolist())
-            fsum = float(f_mean.sum())
-            k1 = self._deriv(y, fsum, tau, fw)
-            k2 = self._deriv([a + 0.5 * h * b for a, b in zip(y, k1)], fsum, tau, fw)
-            k3 = self._deriv([a + 0.5 * h * b for a, b in zip(y, k2)], fsum, tau, fw)
-            k4 = self._deriv([a + h * b for a, b in zip(y, k3)], fsum, tau, fw)
+            if self.axes is None:
+                fsum, side = float(f_mean.sum()), None
+            else:
+                F = self.axes.T @ f_mean
+                fsum, side = float(-F[2]), (float(F[0]), float(F[1]))
+            k1 = self._deriv(y, fsum, tau, fw, side)
+            k2 = self._deriv([a + 0.5 * h * b for a, b in zip(y, k1)], fsum, tau, fw, side)
+            k3 = self._deriv([a + 0.5 * h * b for a, b in zip(y, k2)], fsum, tau, fw, side)
+            k4 = self._deriv([a + h * b for a, b in zip(y, k3)], fsum, tau, fw, side)
             y = [a + (h / 6.0) * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
             nq = math.sqrt(sum(v * v for v in y[6:10]))
             y[6:10] = [v / nq for v in y[6:10]]
         y = np.array(y)
         self.t += duration_s
         # the accelerometer at the end of the step: rotor thrust along -z_B and the external force, per unit mass
-        f_B = (np.array([0.0, 0.0, -float(self.rotor_thrust.sum())]) + quat_to_rot(y[6:10]).T @ fW) / self.mass
+        F_B = (np.array([0.0, 0.0, -float(self.rotor_thrust.sum())]) if self.axes is None
+               else self.axes.T @ self.rotor_thrust)
+        f_B = (F_B + quat_to_rot(y[6:10]).T @ fW) / self.mass
         self.state = RigidBodyState(y[0:3].copy(), y[3:6].copy(), y[6:10].copy(), y[10:13].copy(), f_B)
 
 
@@ -183,7 +203,7 @@ class RigidBodyFlight:
     beta_p: np.ndarray         # (n, 3)
     rho_q: np.ndarray          # (n, 3)
     beta_q: np.ndarray         # (n, 3)
-    rotor_cmd: np.ndarray      # (n, 4)
+    rotor_cmd: np.ndarray      # (n, N)
     diverged: bool             # tilt beyond 80°, |p − p_d| beyond 10 m, or a non-finite state
     info: dict = field(default_factory=dict)
     attitude: np.ndarray | None = None   # (n, 3) true 2·q_v of q_WB (≈ roll, pitch, yaw for small angles), rad
@@ -235,7 +255,8 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
     step = np.asarray(step_W, dtype=float)
     history: list[RigidBodyState] = []
     rows = {k: np.full((n, 3), np.nan) for k in ("p_W", "p_err", "q_err_v", "rho_p", "beta_p", "rho_q", "beta_q")}
-    rotor = np.full((n, 4), np.nan)
+    rotor = np.full((n, plant.n_rotors), np.nan)
+    n_joints = len((controller_vehicle or vehicle).arm_joint_names)
     attitude = np.full((n, 3), np.nan)
     held = None
     t_arr = np.arange(n) * dt
@@ -259,7 +280,7 @@ def fly(controller: str, vehicle: VehicleInfo, *, duration_s: float = 4.0, attit
         stepped = stepped or t >= step_at_s
         pv = held if hold_position else s
         sensors = SensorData(t=t, p_W=pv.p_W, v_W=pv.v_W, q_WB=s.q_WB, omega_B=s.omega_B,
-                             accel_B=s.f_B.copy(), joint_pos=np.zeros(6), joint_vel=np.zeros(6),
+                             accel_B=s.f_B.copy(), joint_pos=np.zeros(n_joints), joint_vel=np.zeros(n_joints),
                              mocap_stamp=t, mocap_new=new)
         ref = Reference(p_W=p_d, new_manoeuvre=bool(new_manoeuvre))
         if k == 0:
