@@ -173,6 +173,19 @@ def test_hover_is_an_equilibrium_and_without_thrust_the_vehicle_falls_freely(nam
     np.testing.assert_allclose(tr.specific_force_B, 0.0, atol=1e-12)
 
 
+def test_the_lab_plant_on_a_hexa_draws_and_applies_per_rotor_effects():
+    from pregme.sim.runner import run_trial
+
+    v = Plant(vehicle="hexa3").vehicle_info
+    r = run_trial(_holding(), _NRotorHover(v), seed=0, vehicle="hexa3", duration_s=0.2, runner="python",
+                  plant_profile="lab")
+    assert r.status.name == "OK", r.message
+    plant = Plant(vehicle="hexa3", effects="lab")
+    plant.draw_trial(np.random.default_rng(0))
+    assert plant._gain0.shape == (6,) and len(set(plant._gain0.tolist())) == 6  # each rotor its own
+    assert plant.rotor_hz().shape == (6,)
+
+
 def test_a_three_joint_arm():
     plant = Plant(vehicle="hexa3")
     v = plant.vehicle_info
@@ -287,8 +300,9 @@ def test_faults_name_the_vehicles_rotors_and_joints():
         make_fault("f", "motor_loss", 0.5, target=9)
 
 
-@pytest.mark.parametrize("name", ["quad3", "quad0", "quad-tilt0"])
-def test_both_runners_fly_k_joints_and_tilted_rotors_the_same(name):
+@pytest.mark.parametrize("name,plant", [("quad3", "ideal"), ("quad0", "ideal"), ("quad-tilt0", "ideal"),
+                                        ("quad3", "lab"), ("quad-tilt0", "lab")])
+def test_both_runners_fly_k_joints_and_tilted_rotors_the_same(name, plant):
     """The compiled loop with k = 3 and k = 0 joints and tilted rotors (4 of them: the C++
     controllers for N = 6 and 8 come with the N-rotor core)."""
     from pregme.sim import compiled
@@ -297,7 +311,7 @@ def test_both_runners_fly_k_joints_and_tilted_rotors_the_same(name):
 
     if compiled._module()[0] is None:
         pytest.skip(compiled._module()[1])
-    a, b = _both(_holding("circle"), "pregme", seed=1, duration_s=0.3, vehicle=name)
+    a, b = _both(_holding("circle"), "pregme", seed=1, duration_s=0.3, vehicle=name, plant_profile=plant)
     assert a.status.name == "OK", a.message
     assert a.series["joint_pos"].shape[1] == (3 if name.endswith("3") else 0)
     assert_same_trial(a, b)
