@@ -300,18 +300,20 @@ def test_faults_name_the_vehicles_rotors_and_joints():
         make_fault("f", "motor_loss", 0.5, target=9)
 
 
-@pytest.mark.parametrize("name,plant", [("quad3", "ideal"), ("quad0", "ideal"), ("quad-tilt0", "ideal"),
-                                        ("quad3", "lab"), ("quad-tilt0", "lab")])
-def test_both_runners_fly_k_joints_and_tilted_rotors_the_same(name, plant):
-    """The compiled loop with k = 3 and k = 0 joints and tilted rotors (4 of them: the C++
-    controllers for N = 6 and 8 come with the N-rotor core)."""
+@pytest.mark.parametrize("name,controller,plant", [
+    ("hexa3", "pregme", "ideal"), ("hexa-tilt3", "px4", "ideal"), ("octo-mixed3", "indi", "ideal"),
+    ("hexa0", "pregme-flight", "ideal"), ("hexa-tilt3", "pregme", "lab"), ("octo0", "pregme", "lab"),
+    ("quad3", "pregme", "ideal"), ("quad0", "px4", "ideal"), ("quad-tilt0", "pregme", "lab")])
+def test_both_runners_fly_n_rotors_and_k_joints_the_same(name, controller, plant):
+    """The compiled loop with N = 4, 6, 8 rotors (tilted, differing), k = 3 and 0 joints, the lab
+    plant's per-rotor effects: the Python runner's flight, bit for bit (test_sim_compiled's rule)."""
     from pregme.sim import compiled
 
     from test_sim_compiled import _both, assert_same_trial
 
     if compiled._module()[0] is None:
         pytest.skip(compiled._module()[1])
-    a, b = _both(_holding("circle"), "pregme", seed=1, duration_s=0.3, vehicle=name, plant_profile=plant)
+    a, b = _both(_holding("circle"), controller, seed=1, duration_s=0.3, vehicle=name, plant_profile=plant)
     assert a.status.name == "OK", a.message
     assert a.series["joint_pos"].shape[1] == (3 if name.endswith("3") else 0)
     assert_same_trial(a, b)

@@ -346,6 +346,7 @@ class Plant:
         self._torque_map = self._rotor_torque_map(self._kappa)
         # Thrust along -z_B of all rotors per unit thrust each: N upright (the hover thrust is weight / this).
         self._axis_z_sum = float(self.n_rotors) if self._rotor_axis_B is None else float(-self._rotor_axis_B[:, 2].sum())
+        self._axis_down = None if self._rotor_axis_B is None else (-self._rotor_axis_B[:, 2]).tolist()
         self._setup_effects(m)
         self.reset(p_W=np.array([0.0, 0.0, -1.5]))
 
@@ -919,8 +920,16 @@ class Plant:
         R = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
         RT = R.T
         f = self._thrust * self._gain if self._cmd_effects else self._thrust.copy()  # applied thrust
-        # The collective thrust along -z_B (tilted rotors: their axes' share; the rest is in delta_v)
-        T = float(f.sum()) if self._rotor_axis_B is None else float(-self._rotor_axis_B[:, 2] @ f)
+        # The collective thrust along -z_B (tilted rotors: their axes' share; the rest is in delta_v),
+        # summed in rotor order as cpp/sim/trial.hpp does (numpy's pairwise sum differs from 8 terms
+        # on, Python's sum() compensates from 3.12 on)
+        T = 0.0
+        if self._axis_down is None:
+            for x in f.tolist():
+                T += x
+        else:
+            for a, x in zip(self._axis_down, f.tolist()):
+                T += a * x
         tau = self._torque_map @ f
         a_free = qacc[0:3] - self._grav_mj
         delta_v = (a_free - (T / self.vehicle_info.mass_total_kg) * R[:, 2]) * flip
