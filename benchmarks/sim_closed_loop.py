@@ -53,7 +53,9 @@ Measured (2026-12-23, shared 2-core machine, load average ~2, ``--controllers pr
 --repeat 3``, three runs each, before and after interleaved): the compiled loop with N rotors and k
 joints at run time (issue 22: fixed arrays of 8, only the first N/k used) against main at 00c8162,
 paper vehicle: pregme 0.93, 0.91, 0.99 before -> 0.91, 0.91, 0.92 after; px4 0.98, 0.94, 0.97 ->
-0.99, 0.98, 0.99 (ratios to the bare ``mj_step``): unchanged within the noise.
+0.99, 0.98, 0.99 (ratios to the bare ``mj_step``): unchanged within the noise. Again with the
+N-templated controllers merged (n22-core at 3097668), two runs each, load average ~3: pregme 0.88,
+0.93 before -> 0.92, 0.93 after; px4 0.93, 0.99 -> 0.98, 0.99.
 """
 
 from __future__ import annotations

@@ -365,3 +365,15 @@ def test_the_rigid_body_plant_agrees_with_mujoco_on_a_tilted_hexa():
     tr = plant.truth()  # MuJoCo's accelerations at the start of the step, the thrust f applied
     np.testing.assert_allclose(rb.state.f_B, tr.specific_force_B, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(rb.state.omega_B / h, tr.omega_dot_B, rtol=1e-3, atol=1e-6)
+
+
+def test_px4_parameters_of_a_tilted_hexa():
+    from pregme.sim.px4_params import px4_parameters
+
+    rows = {name: value for name, value, _ in px4_parameters("hexa-tilt3")}
+    v = Plant(vehicle="hexa-tilt3").vehicle_info
+    assert rows["CA_ROTOR_COUNT"] == 6 and "CA_ROTOR5_PX" in rows and "CA_ROTOR6_PX" not in rows
+    assert [rows[f"PWM_MAIN_FUNC{i}"] for i in range(1, 7)] == list(range(101, 107))
+    for i in range(6):
+        np.testing.assert_allclose([rows[f"CA_ROTOR{i}_A{c}"] for c in "XYZ"], v.rotor_axis_B[i], atol=1e-6)
+    assert "CA_ROTOR0_AX" not in {name for name, _, _ in px4_parameters("paper")}  # upright: PX4's default axis
