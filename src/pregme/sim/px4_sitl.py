@@ -377,6 +377,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
             log=None) -> TrialResult:
     """Serve PX4 as its simulator and fly ``scenario`` with it; returns the trial (never raises for a
     failed flight or a link fault: see the module docstring). ``log``: a callable for progress lines."""
+    from pregme.sim.arm_motion import scenario_for_vehicle
     from pregme.sim.plant import Plant
 
     wall0 = time.perf_counter()
@@ -407,6 +408,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     burst_noise = _Blocks(np.random.default_rng(streams[7]), 6)
     plant = Plant(vehicle=vehicle, payload=None if sc.payload == "none" else sc.payload,
                   scene=sc.scene, physics_dt=sc.physics_dt_s)
+    sc = scenario_for_vehicle(sc, plant.params)  # grasping scenarios: the base's heights for its grasp point
     dt = plant.physics_dt
     vinfo = plant.vehicle_info
     s_div = _divisor(opt.sensor_rate_hz, dt, "sensor_rate_hz")
@@ -417,7 +419,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in streams[:5])
     att_noise = _Blocks(np.random.default_rng(streams[6]), 3)
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
-    arm_reference = ArmSchedule(sc, arm_dt0, plant.n_joints).reference
+    arm_reference = ArmSchedule(sc, arm_dt0, plant.n_joints, plant.params).reference
     q_arm0, _ = arm_reference(0.0)
     if sc.payload_start_p_W is not None:
         plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
