@@ -257,7 +257,7 @@ class _NRotorHover:
 
 
 def _holding(name="setpoint"):
-    """A shipped scenario with the arm held (its arm profiles are written for the paper's six joints)."""
+    """A shipped scenario with the arm held still (where the arm's motion is not what is tested)."""
     import dataclasses
 
     from pregme.scenarios import ArmPhase, load_scenario
@@ -269,14 +269,13 @@ def test_the_python_runner_flies_a_hexa_with_a_three_joint_arm():
     from pregme.sim.runner import run_trial
 
     plant = Plant(vehicle="hexa-tilt3")
-    with pytest.raises(ConfigError, match="'fast_swing' is written for 6 joints; this vehicle's arm has 3"):
-        run_trial("setpoint", _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=0.1)
-    r = run_trial(_holding(), _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=6.0,
-                  runner="python")
+    r = run_trial("setpoint", _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=6.0,
+                  runner="python")  # the arm swings (the profile derived for its 3 joints)
     assert r.status.name == "OK", r.message
     s = r.series
     assert s["rotor_thrust"].shape[1] == s["rotor_cmd"].shape[1] == 6
     assert s["joint_pos"].shape[1] == s["joint_ref"].shape[1] == 3
+    assert np.ptp(s["joint_ref"], axis=0).max() > 0.1  # the arm does swing
     assert np.max(np.abs(s["err"][-50:])) < 0.3  # settled after the step at 2 s (no integral: the arm offsets it)
     with pytest.raises(ConfigError, match=r"shape \(4,\).*expected \(6,\)"):
         run_trial(_holding(), _NRotorHover(plant.vehicle_info, wrong_shape=True), seed=0, vehicle="hexa-tilt3",

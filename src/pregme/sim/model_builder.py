@@ -190,6 +190,17 @@ def link_inertia(link: dict) -> np.ndarray:
     return np.asarray(link["cad_inertia"], dtype=float) * (link["mass"] / link["cad_mass"])
 
 
+def rotor_values(rot: dict, key: str, default: str | None = None) -> np.ndarray:
+    """``rotors.<key>`` as N floats, one per rotor: a scalar applies to every rotor, a list gives each
+    its own. ``default`` names the key whose values stand in when ``key`` is absent."""
+    n = len(rot["motor_components"])
+    value = rot[key] if key in rot or default is None else rot[default]
+    out = np.broadcast_to(np.asarray(value, dtype=float), (n,)) if np.ndim(value) == 0 else np.asarray(value, float)
+    if out.shape != (n,):
+        raise ConfigError(f"rotors.{key}={value!r} must be one number or {n} (one per rotor)")
+    return np.array(out)
+
+
 def has_arm(params: dict) -> bool:
     """Whether the table has an arm (``[arm]`` with at least one link): k > 0."""
     return bool(params.get("arm")) and bool(params["arm"].get("links"))
@@ -218,7 +229,7 @@ def rotor_axes_flu(params: dict) -> np.ndarray | None:
         return None
     by_name = {c["name"]: c for c in params["base"]["components"]}
     axes = []
-    for name, tilt in zip(rot["motor_components"], vehicle_file.per_rotor(rot, "tilt_rad")):
+    for name, tilt in zip(rot["motor_components"], rotor_values(rot, "tilt_rad")):
         x, y = (float(v) for v in by_name[name]["pos"][:2])
         r = math.hypot(x, y)
         if r == 0.0 and tilt != 0.0:
@@ -393,10 +404,10 @@ def _add_actuators(root, params: dict) -> None:
         vals = pid[key]
         if len(vals) != len(links) or any(not (math.isfinite(v) and v >= 0.0) for v in vals):
             raise ConfigError(f"arm_pid.{key}={vals!r} must be {len(links)} finite numbers >= 0")
-    tau_m = vehicle_file.per_rotor(rot, "motor_time_constant_s")  # a number for all, or one per rotor
+    tau_m = rotor_values(rot, "motor_time_constant_s")  # a number for all, or one per rotor
     if not all(math.isfinite(t) and t > 0.0 for t in tau_m):
         raise ConfigError(f"rotors.motor_time_constant_s={rot['motor_time_constant_s']!r} must be > 0 s")
-    kappa, lo, hi = (vehicle_file.per_rotor(rot, k) for k in ("yaw_moment_coeff_m", "thrust_min_N", "thrust_max_N"))
+    kappa, lo, hi = (rotor_values(rot, k) for k in ("yaw_moment_coeff_m", "thrust_min_N", "thrust_max_N"))
     if links:
         ext = _sub(_sub(root, "extension"), "plugin", plugin="mujoco.pid")
     for j, link in enumerate(links):

@@ -36,7 +36,6 @@ from pregme.vehicle import ArmInfo, ArmLinkInfo, VehicleInfo
 from pregme.errors import ConfigError
 from pregme.sim import frames
 from pregme.sim import model_builder as mb
-from pregme.sim import vehicle_file
 from pregme.sim.model_error import split_model_error
 from pregme.scenarios.plant_effects import AIR_DENSITY, ROTOR_RADIUS_M, ROTOR_THRUST_COEFF, load_plant
 
@@ -273,8 +272,7 @@ class Plant:
         self._thrust_hi = m.actuator_ctrlrange[self._rotor_act, 1].copy()
         self._tau_motor = m.actuator_dynprm[self._rotor_act, 0].copy()
         # Optional slower spin-down (the q940 motors: 12.5 ms up, 25 ms down); same as up if absent.
-        self._tau_motor_down = vehicle_file.per_rotor(
-            rot, "motor_time_constant_down_s" if "motor_time_constant_down_s" in rot else "motor_time_constant_s")
+        self._tau_motor_down = mb.rotor_values(rot, "motor_time_constant_down_s", default="motor_time_constant_s")
         if not all(math.isfinite(t) and t > 0.0 for t in self._tau_motor_down):
             raise ConfigError(f"rotors.motor_time_constant_down_s={rot['motor_time_constant_down_s']!r} must be > 0 s")
         self._lag_asymmetric = bool(np.any(self._tau_motor_down != self._tau_motor))
