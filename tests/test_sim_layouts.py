@@ -173,13 +173,8 @@ def test_hover_is_an_equilibrium_and_without_thrust_the_vehicle_falls_freely(nam
     np.testing.assert_allclose(tr.specific_force_B, 0.0, atol=1e-12)
 
 
-def test_the_lab_plant_on_a_hexa_draws_and_applies_per_rotor_effects():
-    from pregme.sim.runner import run_trial
-
-    v = Plant(vehicle="hexa3").vehicle_info
-    r = run_trial(_holding(), _NRotorHover(v), seed=0, vehicle="hexa3", duration_s=0.2, runner="python",
-                  plant_profile="lab")
-    assert r.status.name == "OK", r.message
+def test_the_lab_plant_draws_per_rotor_effects_for_n_rotors():
+    # (flown with them in both runners: test_both_runners_fly_n_rotors_and_k_joints_the_same)
     plant = Plant(vehicle="hexa3", effects="lab")
     plant.draw_trial(np.random.default_rng(0))
     assert plant._gain0.shape == (6,) and len(set(plant._gain0.tolist())) == 6  # each rotor its own
