@@ -371,3 +371,20 @@ def test_px4_parameters_of_a_tilted_hexa():
     for i in range(6):
         np.testing.assert_allclose([rows[f"CA_ROTOR{i}_A{c}"] for c in "XYZ"], v.rotor_axis_B[i], atol=1e-6)
     assert "CA_ROTOR0_AX" not in {name for name, _, _ in px4_parameters("paper")}  # upright: PX4's default axis
+
+
+@pytest.mark.parametrize("path,controller", [("hexa_arm3.toml", "pregme"), ("quad_plus_arm4.toml", "px4")])
+def test_the_example_vehicles_fly_the_same_in_both_runners(path, controller):
+    """The issue's test vehicles from their files (examples/vehicles: a URDF arm, an MJCF arm)."""
+    from pathlib import Path
+
+    from pregme.sim import compiled
+
+    from test_sim_compiled import _both, assert_same_trial
+
+    if compiled._module()[0] is None:
+        pytest.skip(compiled._module()[1])
+    vehicle = str(Path(__file__).resolve().parents[1] / "examples" / "vehicles" / path)
+    a, b = _both("setpoint", controller, seed=0, duration_s=0.3, vehicle=vehicle)
+    assert a.status.name == "OK", a.message
+    assert_same_trial(a, b)
