@@ -211,6 +211,10 @@ def test_a_vehicle_without_an_arm():
         Plant(vehicle="hexa0", payload="shaker")
     with pytest.raises(ConfigError, match="has no arm"):
         plant.gripper_grasp_point_W()
+    from pregme.sim.runner import run_trial
+
+    r = run_trial("setpoint", _NRotorHover(v), seed=0, vehicle="hexa0", duration_s=0.5, runner="python")
+    assert r.status.name == "OK" and r.series["joint_pos"].shape == (51, 0)  # the scenario's arm swing: no arm
 
 
 class _NRotorHover:
@@ -307,7 +311,7 @@ def test_both_runners_fly_n_rotors_and_k_joints_the_same(name, controller, plant
 
     if compiled._module()[0] is None:
         pytest.skip(compiled._module()[1])
-    a, b = _both(_holding("circle"), controller, seed=1, duration_s=0.3, vehicle=name, plant_profile=plant)
+    a, b = _both("circle", controller, seed=1, duration_s=0.3, vehicle=name, plant_profile=plant)
     assert a.status.name == "OK", a.message
     assert a.series["joint_pos"].shape[1] == (3 if name.endswith("3") else 0)
     assert_same_trial(a, b)

@@ -441,7 +441,8 @@ def _validate(scene: str, payload: str | None) -> None:
         raise ConfigError(f"payload={payload!r} is not a known payload; valid: {list(PAYLOADS)}")
 
 
-def what_scene(scene: str, payload: str | None) -> str:
+def _what_needs(scene: str, payload: str | None) -> str:
+    """What of the scene needs the vehicle to hold something, for its error messages."""
     return f"payload={payload!r}" if payload is not None else f"scene={scene!r}"
 
 
@@ -522,13 +523,12 @@ def scene_xml(params: dict, *, scene: str = "default", payload: str | None = Non
     """A scene's MJCF (floor, light, objects, grasp constraints) that includes the vehicle's file."""
     _validate(scene, payload)
     if (payload is not None or scene == "cart") and grasp_point(params) is None:
-        what = f"payload={payload!r}" if payload is not None else f"scene={scene!r}"
         why = "has no arm" if not has_arm(params) else "has no grasp site ([gripper] or arm.grasp_site)"
-        raise ConfigError(f"{what} needs a grasp point to hold it; vehicle={vehicle!r} {why}")
+        raise ConfigError(f"{_what_needs(scene, payload)} needs a grasp point to hold it; vehicle={vehicle!r} {why}")
     for table in ([f"payloads.{payload}"] if payload is not None else []) + (["cart"] if scene == "cart" else []):
         group, _, name = table.partition(".")
-        if name and name not in params.get(group, {}) or not name and group not in params:
-            raise ConfigError(f"{what_scene(scene, payload)} needs the vehicle file's [{table}] table; "
+        if (name and name not in params.get(group, {})) or (not name and group not in params):
+            raise ConfigError(f"{_what_needs(scene, payload)} needs the vehicle file's [{table}] table; "
                               f"vehicle={vehicle!r} has none")
     vehicle_file.check_payload_margin(params, scene=scene, payload=payload, where=f"vehicle={vehicle!r}")
     root = ET.Element("mujoco", model=scene_file_name(scene, payload)[:-4] + f"_{vehicle}")

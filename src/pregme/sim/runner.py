@@ -86,6 +86,8 @@ def _series_shapes(n_rotors: int, n_joints: int) -> dict[str, tuple]:
     sized = {"rotor_thrust": (n_rotors,), "rotor_cmd": (n_rotors,), "joint_pos": (n_joints,),
              "joint_ref": (n_joints,)}
     return {k: sized.get(k, shape) for k, shape in _SERIES.items()}
+
+
 # Command.log keys copied into the series of the same name.
 _LOG_KEYS = ("rho_p", "beta_p", "rho_q", "beta_q", "q_err_v", "delta_hat_v", "delta_hat_w")
 
@@ -272,8 +274,10 @@ def _for_joints(profile, n_joints: int, source: str, params: dict | None = None)
     """``profile`` for an arm of ``n_joints``: with the vehicle table ``params``, the paper's where
     it fits the arm, else derived from its joint ranges (:func:`pregme.sim.arm_motion.profile_for_arm`);
     without it, itself when it is written for that many; a profile that moves nothing (``hold``) on
-    any arm; else a one-line error."""
-    if params is not None and n_joints > 0:
+    any arm; no arm: nothing to move; else a one-line error."""
+    if n_joints == 0:
+        return _Still(profile.name, 0)
+    if params is not None:
         from pregme.sim.arm_motion import profile_for_arm
 
         return profile_for_arm(profile.name, params)
