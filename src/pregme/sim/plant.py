@@ -122,6 +122,14 @@ class TruthState:
     ee_angvel_rel_B: np.ndarray
 
 
+def _rotor_sites(m: mujoco.MjModel) -> list[int]:
+    """The rotor sites ``rotor1`` .. ``rotorN`` of a built model, in rotor order."""
+    ids = []
+    while (i := mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rotor{len(ids) + 1}")) >= 0:
+        ids.append(i)
+    return ids
+
+
 def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
     """What :meth:`Plant._apply_aero` needs, or None when rotor drag, frame drag and downwash are all off.
 
@@ -139,8 +147,7 @@ def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
     if not any(on.values()):
         return None
     base = m.body("base").id
-    n_rot = sum(1 for i in range(m.nsite) if m.site(i).name.startswith("rotor"))
-    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, n_rot + 1)]
+    rotors = [tuple(float(x) for x in m.site_pos[i]) for i in _rotor_sites(m)]
     pts, dw_bodies, qcoef = _downwash_points(m, eff.get("downwash_cd")) if on["downwash"] else ([], [], 0.0)
     frame = []
     if on["frame_drag"]:
@@ -355,12 +362,10 @@ class Plant:
         """Each rotor site's z axis (its thrust direction) in the base frame, FRD, (N, 3); None when
         every one is the base's +z (FLU), i.e. -n: upright rotors."""
         axes = []
-        i = 1
-        while mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rotor{i}") >= 0:
+        for i in _rotor_sites(m):
             R = np.zeros(9)
-            mujoco.mju_quat2Mat(R, m.site_quat[m.site(f"rotor{i}").id])
+            mujoco.mju_quat2Mat(R, m.site_quat[i])
             axes.append(R.reshape(3, 3)[:, 2])
-            i += 1
         axes = np.array(axes)
         if np.array_equal(axes, np.tile([0.0, 0.0, 1.0], (len(axes), 1))):
             return None
@@ -457,9 +462,9 @@ class Plant:
         Rp = Rp.reshape(3, 3)
         I_flu = Rp @ np.diag(m.body_inertia[base]) @ Rp.T
         I_frd = frames.rot_mj_to_ned(I_flu)  # C I C: same transformation as a rotation matrix
-        n_rot = len(params["rotors"]["motor_components"])
-        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, n_rot + 1)])
-        act = np.array([m.actuator(f"thrust{i}").id for i in range(1, n_rot + 1)])
+        sites = _rotor_sites(m)
+        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[i]) for i in sites])
+        act = np.array([m.actuator(f"thrust{i}").id for i in range(1, len(sites) + 1)])
         gear_tz = m.actuator_gear[act, 5]
 
         def one(values: np.ndarray) -> float:  # identical rotors: their value exactly; else the mean
