@@ -81,7 +81,14 @@ def layouts(monkeypatch):
     load = mb.load_parameters
 
     def load_parameters(vehicle="paper"):
-        return TABLES[vehicle]() if vehicle in TABLES else load(vehicle)
+        from pregme.sim.model_error import split_model_error
+
+        name = vehicle.split(":")[0]
+        if name not in TABLES:
+            return load(vehicle)
+        params = TABLES[name]()
+        split_model_error(vehicle)[1].apply(params)  # model-error suffixes, as load_parameters does
+        return params
 
     monkeypatch.setattr(mb, "load_parameters", load_parameters)
 
@@ -145,6 +152,11 @@ def test_differing_rotors_reach_the_controllers_by_the_contracts_rule():
     plant = Plant(vehicle="octo-mixed3")  # the plant clips each rotor to its own limits
     plant.set_rotor_commands(np.full(8, 100.0))
     np.testing.assert_array_equal(plant._thrust_cmd, rot["thrust_max_N"])
+    slow = Plant(vehicle="octo-mixed3:motor-tau=2")  # model error on per-rotor lags: the plant's only
+    np.testing.assert_allclose(slow._tau_motor, 2.0 * np.asarray(rot["motor_time_constant_s"]), rtol=1e-15)
+    assert slow.vehicle_info.motor_time_constant_s == v.motor_time_constant_s
+    with pytest.raises(ConfigError, match="payload=0.3 kg needs a grasp point"):
+        Plant(vehicle="hexa0:payload=0.3")
 
 
 @pytest.mark.parametrize("name", ["hexa0", "hexa-tilt0", "octo0"])
