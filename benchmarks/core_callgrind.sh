@@ -12,7 +12,8 @@
 # (attitude error and ω_d from quaternions, decay clocks instead of exponentials per tick, the
 # observers' e^{−|e|} from its last value, factors kept until their inputs change; golden run:
 # tests/test_core_golden.py) 2127 / 2149, against 1425 for our PX4 cascade
-# (benchmarks/baselines_callgrind.sh): 1.49x in double.
+# (benchmarks/baselines_callgrind.sh): 1.49x in double. Every controller templated on the rotor
+# count N (issue 22; the N = 4 instance measured here): 2136 / 2166 at 00c8162 and after (+0.0 %).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${PYTHON:-$PWD/.venv/bin/python}

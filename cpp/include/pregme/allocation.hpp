@@ -11,14 +11,26 @@
 // whose B has rank < 4 cannot produce thrust, roll, pitch and yaw independently: configure()
 // refuses it (Allocator::Status says why).
 //
-// Desaturation (attitude authority first): f = B⁺[T; τ] is used when inside [f_min, f_max].
-// Otherwise (1) the torque's share f_τ = B⁺[0; τ] must fit in the span f_max − f_min: if it does
-// not, the yaw torque is scaled down first (largest feasible factor, exact), then roll/pitch
-// together; (2) the collective thrust is then moved to the feasible value closest to the request.
-// The achieved (T, τ) = B f is reported: it is what the ESOs must use as their input.
+// Desaturation (attitude authority first), the same steps for every N: f = B⁺[T; τ] is used when
+// inside [f_min, f_max]. Otherwise
+//   (1) the torque's share f_τ = B⁺[0; τ] = f_rp + f_y (roll/pitch columns, yaw column) must fit
+//       in the span f_max − f_min, i.e. max_i f_τ,i − min_i f_τ,i <= span. If it does not: when
+//       f_rp alone fits, f_y is scaled by the largest s in [0, 1] that fits (exact: the minimum of
+//       (span − (a_i − a_j)) / (b_i − b_j) over the N² rotor pairs with b_i > b_j); otherwise yaw
+//       is dropped and f_rp scaled by span / spread(f_rp), keeping the roll/pitch direction.
+//   (2) the collective is then moved to the feasible value closest to the request: each rotor's
+//       f_τ,i + T·u_i ∈ [f_min, f_max] (u = B⁺ e_T, the rotor shares of a unit collective: 1/N on
+//       a symmetric ring) bounds T from both sides; T is clamped into the intersection.
+// So the order is: thrust is given up first, then yaw, then roll and pitch together. The achieved
+// (T, τ) = B f is reported: it is what the ESOs must use as their input.
 // For N > 4 "inside the limits" is judged on the minimum-norm solution: a wrench that only another
 // point of B's null space reaches within the limits is desaturated, as in PX4 (no search of the
-// null space; an exact search would be a linear program per update).
+// null space; an exact search would be a linear program per update). The N = 4 instance takes
+// B⁻¹ and is bit-identical to the quad allocator before N rotors (cpp/tests/allocation_quad_frozen.hpp).
+// Every controller that allocates reports a layout this refuses: PreGMEController::configure()
+// (paramsOk() false, allocator().status() kRankDeficient), Indi::setParams(), px4::Cascade::setParams()
+// and flight::FlightController::configure() (their own mixers, px4/mixer.hpp, test the same rank);
+// the Python adapters turn it into one line (pregme.controllers.base.rotor_count).
 #pragma once
 
 #include <cmath>
