@@ -141,3 +141,28 @@ def test_px4_mixer_scales_keep_the_quad_x_table_and_normalise_a_hexa_as_px4_does
     assert np.max(s[2]) == pytest.approx(1.0) and np.mean(s[3]) == pytest.approx(1.0)
     rp = max(np.linalg.norm(s[0]), np.linalg.norm(s[1]))
     assert rp == pytest.approx(math.sqrt(6 / 2))
+
+
+def test_the_feasibility_check_judges_a_hexa_with_the_right_inverse_the_allocation_takes():
+    from pregme.control.config import get_preset
+    from pregme.control.feasibility import _wrench_inverse, check_manoeuvre
+
+    v = _ring(6)
+    Winv = _wrench_inverse(v)
+    np.testing.assert_allclose(rotor_wrench_matrix(v) @ Winv, np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(Winv[:, 3], np.full(6, 1.0 / 6.0), atol=1e-12)  # hover: equal shares
+    rep = check_manoeuvre(get_preset("paper"), v, step=np.array([0.8, -0.8, 0.8]))
+    demands = {d.name: d for d in rep.checks}
+    assert demands["collective thrust"].limit == pytest.approx(6 * _t_max(6))
+    assert 0.0 < demands["max rotor thrust"].demand < 2.0 * _t_max(6)
+
+
+def test_the_px4_margin_model_of_a_hexa_has_six_rotors_of_vertical_gain_and_stable_loops():
+    from pregme.controllers.peer_margins import analyse_controller_margins, px4_axis_models
+
+    v = _ring(6)
+    k_z = px4_axis_models(v)["vertical"].k_z
+    # N s T_hover / (m g) on a linear ESC curve: s = T_max, T_hover = 0.5 (hover at half of the maximum)
+    assert k_z == pytest.approx(6 * _t_max(6) * 0.5 / (MASS * 9.80665))
+    rep = analyse_controller_margins("px4", v)
+    assert len(rep.rows) > 0 and rep.ok

@@ -19,9 +19,10 @@ envelopes ρ_q and ρ_p.
 
 Checks (each a demand against a limit, failing when the demand exceeds it):
 
-* ``rotor thrust``: the largest rotor thrust ``T/4 + Σ_i |W⁻¹|_{r,i} |τ_i|`` (worst sign
-  combination of the torques, W the rotor-to-wrench matrix) against ``thrust_max_N``; and the
-  smallest against ``thrust_min_N``;
+* ``rotor thrust``: the largest rotor thrust ``T/N + Σ_i |W⁻¹|_{r,i} |τ_i|`` (worst sign
+  combination of the torques, W the 4×N rotor-to-wrench matrix, W⁻¹ its inverse for N = 4 and its
+  minimum-norm right inverse Wᵀ(WWᵀ)⁻¹ otherwise, as the allocation takes) against
+  ``thrust_max_N``; and the smallest against ``thrust_min_N``;
 * ``tilt``: the angle of T_vec to the vertical against the configuration's tilt limit
   (``tilt_max_rad``, default 45°, PX4's MPC_TILTMAX_AIR default);
 * ``attitude envelope``: max |q̃_v,i|/ρ_q,i(t) < 1 (ρ_q restarts with the manoeuvre if
@@ -159,7 +160,11 @@ def tilt_limit_deg(config: PreGMEConfig) -> float:
 
 
 def _wrench_inverse(vehicle) -> np.ndarray:
-    return np.linalg.inv(rotor_wrench_matrix(vehicle))  # f = W⁻¹ (τx, τy, τz, T)
+    """f = W⁻¹ (τx, τy, τz, T): W⁻¹ for 4 rotors, the minimum-norm right inverse for more."""
+    W = rotor_wrench_matrix(vehicle)
+    if W.shape[1] == 4:
+        return np.linalg.inv(W)
+    return W.T @ np.linalg.inv(W @ W.T)
 
 
 @dataclass(frozen=True)
@@ -346,12 +351,13 @@ def check_manoeuvre(config: PreGMEConfig, vehicle, *, step=None, reference=None,
     checks = (
         Demand("max rotor thrust", float(f_hi[k["hi"]]), float(vehicle.thrust_max_N), "N", float(t[k["hi"]])),
         Demand("min rotor thrust", float(f_lo[klo]), float(vehicle.thrust_min_N), "N", float(t[klo]), upper=False),
-        Demand("collective thrust", float(T[k["T"]]), 4.0 * float(vehicle.thrust_max_N), "N", float(t[k["T"]])),
+        Demand("collective thrust", float(T[k["T"]]), vehicle.n_rotors * float(vehicle.thrust_max_N), "N",
+               float(t[k["T"]])),
         Demand("tilt", float(tilt[k["tilt"]]), tilt_max, "deg", float(t[k["tilt"]])),
         Demand("attitude envelope |q_v|/rho_q", float(att_use[k["att"]]), 1.0, "", float(t[k["att"]])),
         Demand("position envelope |e|/rho_p", float(pos_use[k["pos"]]), 1.0, "", float(t[k["pos"]])),
     )
-    hover = m * g / 4.0
+    hover = m * g / vehicle.n_rotors
     head = min(float(vehicle.thrust_max_N) - hover, hover - float(vehicle.thrust_min_N))
     avail = (head / float(np.max(np.abs(Winv[:, 0]))), head / float(np.max(np.abs(Winv[:, 1]))))
     used = tuple((t0, rates[t0]) for t0 in starts if np.any(jumps[t0][0] != 0) or np.any(jumps[t0][1] != 0))

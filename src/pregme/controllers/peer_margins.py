@@ -23,7 +23,7 @@ horizontal x (position x + pitch), horizontal y (position y + roll), vertical z,
   over the interval, first-order low-pass at ``MPC_VELD_LP``), then ``i += I (v_sp − v) dt``;
   horizontal: the desired tilt ``φ_d = a / g`` (bodyzToAttitude, g = PX4's 9.80665); vertical: the
   collective's change, which reaches the vertical acceleration with the gain
-  ``k_z = 4 s T_hover / (m g)`` (s: the ESC curve's slope at the hover command; 1 on a linear curve);
+  ``k_z = N s T_hover / (m g)`` (N rotors; s: the ESC curve's slope at the hover command; 1 on a linear curve);
 * attitude P at ``att_rate_hz`` (every ⌈rate/att − ½⌉ calls, PX4's ``since ≥ 1/f − dt/2``):
   ``ω_sp = K (θ_d − θ)`` (2·Im(q⁻¹ q_sp) ≈ the angle error; yaw: ``MC_YAW_P``, the yaw weight cancels);
 * rate PID at every call on the 2nd-order Butterworth-filtered gyro (``IMU_GYRO_CUTOFF``), D on the
@@ -404,7 +404,7 @@ def px4_axis_models(vehicle, timing: Timing = Timing(), **options) -> dict[str, 
     b = control_effectiveness(vehicle)
     hover = float(p.position.hover_thrust)
     slope = float(motor_thrust_slope_N(hover, vehicle))
-    k_z = 4.0 * slope * hover / (float(vehicle.mass_total_kg) * PX4_G)
+    k_z = vehicle.n_rotors * slope * hover / (float(vehicle.mass_total_kg) * PX4_G)
     pos, att, rate = p.position, p.attitude, p.rate
     common = dict(rate_hz=float(p.rate_loop_hz), position_hz=t.position_hz, motor_tau_s=tau, delay_s=t.delay_s,
                   gravity=g, att_rate_hz=float(p.att_rate_hz), gyro_cutoff_hz=float(p.gyro_cutoff_hz),
