@@ -1,6 +1,9 @@
 """N rotors and k arm joints through the simulator: hexa (upright and tilted) and octo models built
 from tables written here, 3- and 0-joint arms; the model's rotor wrench against the controllers'
-wrench matrix, hover and free-fall equilibria, both runners flying the same trial."""
+wrench matrix and the vehicle file's geometry, hover and free-fall equilibria, the rule for rotors
+that differ, faults and a wrong thrust shape in one line, both runners flying the same trial (and
+the example vehicles' files), the ULog and PX4 parameters of N rotors, the rigid-body plant
+against MuJoCo's."""
 
 import copy
 import math
