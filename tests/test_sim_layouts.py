@@ -1,6 +1,9 @@
 """N rotors and k arm joints through the simulator: hexa (upright and tilted) and octo models built
 from tables written here, 3- and 0-joint arms; the model's rotor wrench against the controllers'
-wrench matrix, hover and free-fall equilibria, both runners flying the same trial."""
+wrench matrix and the vehicle file's geometry, hover and free-fall equilibria, the rule for rotors
+that differ, faults and a wrong thrust shape in one line, both runners flying the same trial (and
+the example vehicles' files), the ULog and PX4 parameters of N rotors, the rigid-body plant
+against MuJoCo's."""
 
 import copy
 import math
@@ -81,7 +84,14 @@ def layouts(monkeypatch):
     load = mb.load_parameters
 
     def load_parameters(vehicle="paper"):
-        return TABLES[vehicle]() if vehicle in TABLES else load(vehicle)
+        from pregme.sim.model_error import split_model_error
+
+        name = vehicle.split(":")[0]
+        if name not in TABLES:
+            return load(vehicle)
+        params = TABLES[name]()
+        split_model_error(vehicle)[1].apply(params)  # model-error suffixes, as load_parameters does
+        return params
 
     monkeypatch.setattr(mb, "load_parameters", load_parameters)
 
@@ -145,6 +155,11 @@ def test_differing_rotors_reach_the_controllers_by_the_contracts_rule():
     plant = Plant(vehicle="octo-mixed3")  # the plant clips each rotor to its own limits
     plant.set_rotor_commands(np.full(8, 100.0))
     np.testing.assert_array_equal(plant._thrust_cmd, rot["thrust_max_N"])
+    slow = Plant(vehicle="octo-mixed3:motor-tau=2")  # model error on per-rotor lags: the plant's only
+    np.testing.assert_allclose(slow._tau_motor, 2.0 * np.asarray(rot["motor_time_constant_s"]), rtol=1e-15)
+    assert slow.vehicle_info.motor_time_constant_s == v.motor_time_constant_s
+    with pytest.raises(ConfigError, match="payload=0.3 kg needs a grasp point"):
+        Plant(vehicle="hexa0:payload=0.3")
 
 
 @pytest.mark.parametrize("name", ["hexa0", "hexa-tilt0", "octo0"])
@@ -171,6 +186,14 @@ def test_hover_is_an_equilibrium_and_without_thrust_the_vehicle_falls_freely(nam
     tr = plant.truth()
     np.testing.assert_allclose(tr.a_W, [0.0, 0.0, 9.81], atol=1e-12)
     np.testing.assert_allclose(tr.specific_force_B, 0.0, atol=1e-12)
+
+
+def test_the_lab_plant_draws_per_rotor_effects_for_n_rotors():
+    # (flown with them in both runners: test_both_runners_fly_n_rotors_and_k_joints_the_same)
+    plant = Plant(vehicle="hexa3", effects="lab")
+    plant.draw_trial(np.random.default_rng(0))
+    assert plant._gain0.shape == (6,) and len(set(plant._gain0.tolist())) == 6  # each rotor its own
+    assert plant.rotor_hz().shape == (6,)
 
 
 def test_a_three_joint_arm():
@@ -203,6 +226,10 @@ def test_a_vehicle_without_an_arm():
         Plant(vehicle="hexa0", payload="shaker")
     with pytest.raises(ConfigError, match="has no arm"):
         plant.gripper_grasp_point_W()
+    from pregme.sim.runner import run_trial
+
+    r = run_trial("setpoint", _NRotorHover(v), seed=0, vehicle="hexa0", duration_s=0.5, runner="python")
+    assert r.status.name == "OK" and r.series["joint_pos"].shape == (51, 0)  # the scenario's arm swing: no arm
 
 
 class _NRotorHover:
@@ -244,7 +271,7 @@ class _NRotorHover:
 
 
 def _holding(name="setpoint"):
-    """A shipped scenario with the arm held (its arm profiles are written for the paper's six joints)."""
+    """A shipped scenario with the arm held still (where the arm's motion is not what is tested)."""
     import dataclasses
 
     from pregme.scenarios import ArmPhase, load_scenario
@@ -256,15 +283,13 @@ def test_the_python_runner_flies_a_hexa_with_a_three_joint_arm():
     from pregme.sim.runner import run_trial
 
     plant = Plant(vehicle="hexa-tilt3")
-    # the paper's six-joint swing becomes one derived from the three joints' ranges (pregme.sim.arm_motion)
-    swing = run_trial("setpoint", _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=0.1)
-    assert swing.series["joint_ref"].shape[1] == 3
-    r = run_trial(_holding(), _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=6.0,
-                  runner="python")
+    r = run_trial("setpoint", _NRotorHover(plant.vehicle_info), seed=0, vehicle="hexa-tilt3", duration_s=6.0,
+                  runner="python")  # the arm swings (the profile derived for its 3 joints)
     assert r.status.name == "OK", r.message
     s = r.series
     assert s["rotor_thrust"].shape[1] == s["rotor_cmd"].shape[1] == 6
     assert s["joint_pos"].shape[1] == s["joint_ref"].shape[1] == 3
+    assert np.ptp(s["joint_ref"], axis=0).max() > 0.1  # the arm does swing
     assert np.max(np.abs(s["err"][-50:])) < 0.3  # settled after the step at 2 s (no integral: the arm offsets it)
     with pytest.raises(ConfigError, match=r"shape \(4,\).*expected \(6,\)"):
         run_trial(_holding(), _NRotorHover(plant.vehicle_info, wrong_shape=True), seed=0, vehicle="hexa-tilt3",
@@ -288,17 +313,20 @@ def test_faults_name_the_vehicles_rotors_and_joints():
         make_fault("f", "motor_loss", 0.5, target=9)
 
 
-@pytest.mark.parametrize("name", ["quad3", "quad0", "quad-tilt0"])
-def test_both_runners_fly_k_joints_and_tilted_rotors_the_same(name):
-    """The compiled loop with k = 3 and k = 0 joints and tilted rotors (4 of them: the C++
-    controllers for N = 6 and 8 come with the N-rotor core)."""
+@pytest.mark.parametrize("name,controller,plant", [
+    ("hexa3", "pregme", "ideal"), ("hexa-tilt3", "px4", "ideal"), ("octo-mixed3", "indi", "ideal"),
+    ("hexa0", "pregme-flight", "ideal"), ("hexa-tilt3", "pregme", "lab"), ("octo0", "pregme", "lab"),
+    ("quad3", "pregme", "ideal"), ("quad0", "px4", "ideal"), ("quad-tilt0", "pregme", "lab")])
+def test_both_runners_fly_n_rotors_and_k_joints_the_same(name, controller, plant):
+    """The compiled loop with N = 4, 6, 8 rotors (tilted, differing), k = 3 and 0 joints, the lab
+    plant's per-rotor effects: the Python runner's flight, bit for bit (test_sim_compiled's rule)."""
     from pregme.sim import compiled
 
     from test_sim_compiled import _both, assert_same_trial
 
     if compiled._module()[0] is None:
         pytest.skip(compiled._module()[1])
-    a, b = _both(_holding("circle"), "pregme", seed=1, duration_s=0.3, vehicle=name)
+    a, b = _both("circle", controller, seed=1, duration_s=0.3, vehicle=name, plant_profile=plant)
     assert a.status.name == "OK", a.message
     assert a.series["joint_pos"].shape[1] == (3 if name.endswith("3") else 0)
     assert_same_trial(a, b)
@@ -326,3 +354,56 @@ def test_a_ulog_of_n_rotors(name, tmp_path):
     ours = u.get_dataset("pregme_trial").data
     assert f"rotor_cmd_N[{n - 1}]" in ours and f"rotor_cmd_N[{n}]" not in ours
     assert ("joint_pos[0]" in ours) == bool(v.arm_joint_names)
+
+
+def test_the_rigid_body_plant_agrees_with_mujoco_on_a_tilted_hexa():
+    """The checker's other plant (pregme.sim.rigid_body) with tilted rotors: the same specific force
+    and angular acceleration as MuJoCo's model for the same rotor thrusts, hover at rest."""
+    from pregme.sim.rigid_body import RigidBodyPlant
+
+    plant = Plant(vehicle="hexa-tilt0")
+    v = plant.vehicle_info
+    rb = RigidBodyPlant(v, motor_tau_s=0.0)
+    f0 = rb.rotor_thrust.copy()
+    rb.step(f0, 0.01)
+    np.testing.assert_allclose(rb.state.v_W, 0.0, atol=1e-12)  # the hover thrust holds it
+    f = np.array([9.0, 11.0, 10.0, 12.0, 8.0, 10.5])
+    rb.reset()
+    h = 1e-4
+    rb.step(f, h)
+    plant.reset(p_W=[0.0, 0.0, -2.0])
+    plant._thrust[:] = f
+    plant.set_rotor_commands(f)
+    plant.step(1)
+    tr = plant.truth()  # MuJoCo's accelerations at the start of the step, the thrust f applied
+    np.testing.assert_allclose(rb.state.f_B, tr.specific_force_B, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(rb.state.omega_B / h, tr.omega_dot_B, rtol=1e-3, atol=1e-6)
+
+
+def test_px4_parameters_of_a_tilted_hexa():
+    from pregme.sim.px4_params import px4_parameters
+
+    rows = {name: value for name, value, _ in px4_parameters("hexa-tilt3")}
+    v = Plant(vehicle="hexa-tilt3").vehicle_info
+    assert rows["CA_ROTOR_COUNT"] == 6 and "CA_ROTOR5_PX" in rows and "CA_ROTOR6_PX" not in rows
+    assert [rows[f"PWM_MAIN_FUNC{i}"] for i in range(1, 7)] == list(range(101, 107))
+    for i in range(6):
+        np.testing.assert_allclose([rows[f"CA_ROTOR{i}_A{c}"] for c in "XYZ"], v.rotor_axis_B[i], atol=1e-6)
+    assert "CA_ROTOR0_AX" not in {name for name, _, _ in px4_parameters("paper")}  # upright: PX4's default axis
+
+
+@pytest.mark.parametrize("path,controller", [("hexa_arm3.toml", "pregme"), ("quad_plus_arm4.toml", "px4")])
+def test_the_example_vehicles_fly_the_same_in_both_runners(path, controller):
+    """The issue's test vehicles from their files (examples/vehicles: a URDF arm, an MJCF arm)."""
+    from pathlib import Path
+
+    from pregme.sim import compiled
+
+    from test_sim_compiled import _both, assert_same_trial
+
+    if compiled._module()[0] is None:
+        pytest.skip(compiled._module()[1])
+    vehicle = str(Path(__file__).resolve().parents[1] / "examples" / "vehicles" / path)
+    a, b = _both("setpoint", controller, seed=0, duration_s=0.3, vehicle=vehicle)
+    assert a.status.name == "OK", a.message
+    assert_same_trial(a, b)

@@ -122,6 +122,14 @@ class TruthState:
     ee_angvel_rel_B: np.ndarray
 
 
+def _rotor_sites(m: mujoco.MjModel) -> list[int]:
+    """The rotor sites ``rotor1`` .. ``rotorN`` of a built model, in rotor order."""
+    ids = []
+    while (i := mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rotor{len(ids) + 1}")) >= 0:
+        ids.append(i)
+    return ids
+
+
 def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
     """What :meth:`Plant._apply_aero` needs, or None when rotor drag, frame drag and downwash are all off.
 
@@ -131,13 +139,15 @@ def _aero_setup(m: mujoco.MjModel, eff) -> dict | None:
       the mean face area of the body's equivalent inertia box (MuJoCo's box: half sizes
       ``r_i = sqrt(3 (I_j + I_k - I_i) / (2 m))``); force ``-1/2 rho C_d A |v| v`` at its centre of mass;
     * downwash: :func:`_downwash_points`.
+
+    Tilted rotors: their drag and wake are modelled as an upright rotor's at the same place (the
+    tilt's share of them is neglected; the thrust itself follows the tilted axis).
     """
     on = {e: eff.on(e) for e in ("rotor_drag", "frame_drag", "downwash")}
     if not any(on.values()):
         return None
     base = m.body("base").id
-    n_rot = sum(1 for i in range(m.nsite) if m.site(i).name.startswith("rotor"))
-    rotors = [tuple(float(x) for x in m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, n_rot + 1)]
+    rotors = [tuple(float(x) for x in m.site_pos[i]) for i in _rotor_sites(m)]
     pts, dw_bodies, qcoef = _downwash_points(m, eff.get("downwash_cd")) if on["downwash"] else ([], [], 0.0)
     frame = []
     if on["frame_drag"]:
@@ -343,6 +353,7 @@ class Plant:
         self._torque_map = self._rotor_torque_map(self._kappa)
         # Thrust along -z_B of all rotors per unit thrust each: N upright (the hover thrust is weight / this).
         self._axis_z_sum = float(self.n_rotors) if self._rotor_axis_B is None else float(-self._rotor_axis_B[:, 2].sum())
+        self._axis_down = None if self._rotor_axis_B is None else (-self._rotor_axis_B[:, 2]).tolist()
         self._setup_effects(m)
         self.reset(p_W=np.array([0.0, 0.0, -1.5]))
 
@@ -351,12 +362,10 @@ class Plant:
         """Each rotor site's z axis (its thrust direction) in the base frame, FRD, (N, 3); None when
         every one is the base's +z (FLU), i.e. -n: upright rotors."""
         axes = []
-        i = 1
-        while mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"rotor{i}") >= 0:
+        for i in _rotor_sites(m):
             R = np.zeros(9)
-            mujoco.mju_quat2Mat(R, m.site_quat[m.site(f"rotor{i}").id])
+            mujoco.mju_quat2Mat(R, m.site_quat[i])
             axes.append(R.reshape(3, 3)[:, 2])
-            i += 1
         axes = np.array(axes)
         if np.array_equal(axes, np.tile([0.0, 0.0, 1.0], (len(axes), 1))):
             return None
@@ -388,7 +397,7 @@ class Plant:
         self._battery0 = 0.0                        # thrust fraction lost at take-off (drawn)
         self._sag_per_s = eff.get("battery_sag_per_min") / 60.0
         self._curve = eff.get("thrust_curve_error")
-        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / n
+        self._thrust_hover_nominal = self.vehicle_info.mass_total_kg * self._g / self._axis_z_sum
         self._gain_adr = self._rotor_act  # actuator_gainprm rows of the rotors
         self._aero = _aero_setup(m, eff)
         if self._aero is not None:
@@ -453,9 +462,9 @@ class Plant:
         Rp = Rp.reshape(3, 3)
         I_flu = Rp @ np.diag(m.body_inertia[base]) @ Rp.T
         I_frd = frames.rot_mj_to_ned(I_flu)  # C I C: same transformation as a rotation matrix
-        n_rot = len(params["rotors"]["motor_components"])
-        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[m.site(f"rotor{i}").id]) for i in range(1, n_rot + 1)])
-        act = np.array([m.actuator(f"thrust{i}").id for i in range(1, n_rot + 1)])
+        sites = _rotor_sites(m)
+        rotor_pos = np.array([frames.vec_mj_to_ned(m.site_pos[i]) for i in sites])
+        act = np.array([m.actuator(f"thrust{i}").id for i in range(1, len(sites) + 1)])
         gear_tz = m.actuator_gear[act, 5]
 
         def one(values: np.ndarray) -> float:  # identical rotors: their value exactly; else the mean
@@ -916,8 +925,16 @@ class Plant:
         R = d.xmat[b].reshape(3, 3)  # FLU base to z-up world
         RT = R.T
         f = self._thrust * self._gain if self._cmd_effects else self._thrust.copy()  # applied thrust
-        # The collective thrust along -z_B (tilted rotors: their axes' share; the rest is in delta_v)
-        T = float(f.sum()) if self._rotor_axis_B is None else float(-self._rotor_axis_B[:, 2] @ f)
+        # The collective thrust along -z_B (tilted rotors: their axes' share; the rest is in delta_v),
+        # summed in rotor order as cpp/sim/trial.hpp does (numpy's pairwise sum differs from 8 terms
+        # on, Python's sum() compensates from 3.12 on)
+        T = 0.0
+        if self._axis_down is None:
+            for x in f.tolist():
+                T += x
+        else:
+            for a, x in zip(self._axis_down, f.tolist()):
+                T += a * x
         tau = self._torque_map @ f
         a_free = qacc[0:3] - self._grav_mj
         delta_v = (a_free - (T / self.vehicle_info.mass_total_kg) * R[:, 2]) * flip
