@@ -29,7 +29,7 @@ import numpy as np
 
 from pregme.errors import ConfigError
 
-N_JOINTS = 6
+N_JOINTS = 6  # the paper's arm (the profiles below); any other arm: derived_profile
 
 
 @dataclass(frozen=True)
