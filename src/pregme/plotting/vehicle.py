@@ -46,7 +46,8 @@ def three_views(geometry: dict, title: str, path: str | Path) -> Path:
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
         ax.set_xlabel("m")
-    axes[0].legend(loc="lower left", fontsize=8)
+    if geometry.get("capsules"):  # a vehicle without an arm has nothing to label
+        axes[0].legend(loc="lower left", fontsize=8)
     fig.suptitle(f"{title}: rotors 1.. in the controllers' order (orange CCW, green CW)", fontsize=11)
     return save(fig, path)
 
