@@ -400,3 +400,12 @@ def test_check_params_reads_a_tune_result_and_refuses_a_file_that_is_not_one(tmp
     assert main(["check-params", "--config", str(bad)]) == 2
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(err) == 1 and "is not a pregme tune result" in err[0]
+
+
+def test_pregme_vehicle_of_a_plain_multirotor_says_it_has_no_arm(tmp_path, capsys):
+    from pregme.cli import main
+
+    path = _write(tmp_path, _no_arm(_shipped("paper")), "plain.toml")
+    assert main(["vehicle", str(path), "--png", str(tmp_path / "plain.png"), "--samples", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "  arm               none" in out and "thrust-to-weight 3.12" in out and "rotor clearance" not in out
