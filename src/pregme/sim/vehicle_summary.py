@@ -14,7 +14,6 @@ refused when it is loaded, so the clearance printed here is positive.
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, field
 
 import mujoco
