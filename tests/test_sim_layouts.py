@@ -7,8 +7,10 @@ against MuJoCo's."""
 
 import copy
 import math
+import sys
 
 import mujoco
+
 import numpy as np
 import pytest
 
@@ -390,6 +392,20 @@ def test_px4_parameters_of_a_tilted_hexa():
     for i in range(6):
         np.testing.assert_allclose([rows[f"CA_ROTOR{i}_A{c}"] for c in "XYZ"], v.rotor_axis_B[i], atol=1e-6)
     assert "CA_ROTOR0_AX" not in {name for name, _, _ in px4_parameters("paper")}  # upright: PX4's default axis
+
+
+def test_px4_sim_writes_the_parameters_of_a_vehicle_file_without_pymavlink(tmp_path, monkeypatch, capsys):
+    """--write-params only writes a file: it needs no MAVLink (pymavlink made unimportable here)."""
+    from pathlib import Path
+
+    from pregme.cli import main
+
+    monkeypatch.setitem(sys.modules, "pymavlink", None)
+    hexa = Path(__file__).resolve().parents[1] / "examples" / "vehicles" / "hexa_arm3.toml"
+    out = tmp_path / "hexa.params"
+    assert main(["px4-sim", "setpoint", "--vehicle", str(hexa), "--write-params", str(out)]) == 0
+    rows = dict(line.split()[2:4] for line in out.read_text().splitlines() if line.startswith("param set "))
+    assert rows["CA_ROTOR_COUNT"] == "6" and "CA_ROTOR5_PX" in rows and "CA_ROTOR6_PX" not in rows
 
 
 @pytest.mark.parametrize("path,controller", [("hexa_arm3.toml", "pregme"), ("quad_plus_arm4.toml", "px4")])

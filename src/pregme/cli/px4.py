@@ -47,12 +47,6 @@ def register(subparsers) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    try:
-        import pymavlink  # noqa: F401
-    except ImportError:
-        raise ConfigError("px4-sim needs pymavlink: install the px4 extra (pip install 'pregme[px4]')") from None
-    from pregme.sim.px4_sitl import Px4SimOptions, fly_px4
-
     if args.write_params:
         from pregme.scenarios import load_scenario
         from pregme.sim.px4_params import write_px4_parameters
@@ -62,6 +56,12 @@ def _run(args: argparse.Namespace) -> int:
                                     f"pregme vehicle {args.vehicle!r}, scenario {sc.name!r}: PX4 parameters for pregme px4-sim")
         print(f"PX4 parameters -> {path}")
         return 0
+
+    try:
+        import pymavlink  # noqa: F401
+    except ImportError:
+        raise ConfigError("px4-sim needs pymavlink: install the px4 extra (pip install 'pregme[px4]')") from None
+    from pregme.sim.px4_sitl import Px4SimOptions, fly_px4
 
     if args.seed < 0:
         raise ConfigError(f"--seed={args.seed} must be an integer >= 0")
