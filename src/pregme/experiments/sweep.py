@@ -299,15 +299,33 @@ def _installed_from() -> Path | None:
     return Path(unquote(url.path)) if url is not None and url.scheme == "file" else None
 
 
-def _store(out_dir: Path, outcome: _Outcome) -> dict:
-    """Write one finished trial atomically; returns its record."""
-    spec, result = outcome.spec, outcome.result
+def _staging_dir(out_dir: Path, spec: TrialSpec) -> tuple[Path, Path]:
+    """(final, tmp): the trial's directory and an empty staging directory beside it (this process's)."""
     final = trial_dir(out_dir, spec)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".{final.name}.tmp-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
+    return final, tmp
+
+
+def _publish(tmp: Path, final: Path, record: dict) -> bool:
+    """Write ``record`` into ``tmp`` and rename it to ``final`` in one step (the trial is either complete
+    or absent); False, and ``tmp`` removed, where another run of the same sweep stored it meanwhile."""
+    (tmp / "record.json").write_text(json.dumps(record, indent=1, sort_keys=True))
+    try:
+        os.rename(tmp, final)
+    except OSError:  # stored meanwhile: keep the first
+        shutil.rmtree(tmp, ignore_errors=True)
+        return False
+    return True
+
+
+def _store(out_dir: Path, outcome: _Outcome) -> dict:
+    """Write one finished trial atomically; returns its record."""
+    spec, result = outcome.spec, outcome.result
+    final, tmp = _staging_dir(out_dir, spec)
     if result is None:
         status, message, metrics, summary, has_series = STATUS_ERROR, outcome.error, {}, {}, False
     else:
@@ -329,13 +347,7 @@ def _store(out_dir: Path, outcome: _Outcome) -> dict:
         "has_series": has_series,
         "code": code_version(),
     })
-    (tmp / "record.json").write_text(json.dumps(record, indent=1, sort_keys=True))
-    try:
-        os.rename(tmp, final)  # one step: the trial is either complete or absent
-    except OSError:  # stored meanwhile by another run of the same sweep: keep the first
-        shutil.rmtree(tmp, ignore_errors=True)
-        return load_record(final)
-    return record
+    return record if _publish(tmp, final, record) else load_record(final)
 
 
 def load_record(path: str | os.PathLike) -> dict:
@@ -642,12 +654,7 @@ def _link_copies(out_dir: Path, copies: list, trial_fn) -> None:
         if record["status"] == STATUS_ERROR:  # the source raised (maybe a lost worker): fly this one itself
             _store(out_dir, _execute(trial_fn, spec))
             continue
-        final = trial_dir(out_dir, spec)
-        final.parent.mkdir(parents=True, exist_ok=True)
-        tmp = final.parent / f".{final.name}.tmp-{os.getpid()}"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir()
+        final, tmp = _staging_dir(out_dir, spec)
         for f in src.iterdir():
             if f.name != "record.json" and f.is_file():
                 try:
@@ -656,11 +663,7 @@ def _link_copies(out_dir: Path, copies: list, trial_fn) -> None:
                     shutil.copy2(f, tmp / f.name)
         record.pop("dir")
         record.update(key=spec.key, spec=_jsonable(asdict(spec)), shared_from=str(src))
-        (tmp / "record.json").write_text(json.dumps(record, indent=1, sort_keys=True))
-        try:
-            os.rename(tmp, final)
-        except OSError:  # stored meanwhile by another run of the same sweep: keep the first
-            shutil.rmtree(tmp, ignore_errors=True)
+        _publish(tmp, final, record)
 
 
 def _remember_flights(specs: Sequence[TrialSpec], records: Sequence[dict], trial_fn, desc: str, flown: int,

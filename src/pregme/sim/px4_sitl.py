@@ -63,8 +63,8 @@ from pregme.metrics import compute_metrics
 from pregme.scenarios import Scenario, load_scenario
 from pregme.sim import mavlink_frames as mf
 from pregme.sim.px4_offboard import PX4_MAIN_MODE_OFFBOARD, OffboardClient
-from pregme.sim.runner import (_OBJECT_SERIES, _series_shapes, ARM_REF_PERIOD_S, ArmSchedule, ExitStatus, TrialResult,
-                               _divisor, _first_step_at, floor_and_vehicle_geoms, stop_check, trial_start,
+from pregme.sim.runner import (_OBJECT_SERIES, _series_shapes, ARM_REF_PERIOD_S, ExitStatus, TrialResult,
+                               _divisor, _first_step_at, floor_and_vehicle_geoms, place_at_start, stop_check, trial_start,
                                apply_due_events)
 from pregme.scenarios.faults import IMU_ACCEL_PER_GYRO_SD
 from pregme.sim.sensors import Mocap
@@ -419,14 +419,7 @@ def fly_px4(scenario: str | Scenario, *, vehicle: str = "paper", seed: int = 0, 
     rng_init, rng_time, rng_mocap, rng_imu, _ = (np.random.default_rng(s) for s in streams[:5])
     att_noise = _Blocks(np.random.default_rng(streams[6]), 3)
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
-    arm_reference = ArmSchedule(sc, arm_dt0, plant.n_joints, plant.params).reference
-    q_arm0, _ = arm_reference(0.0)
-    if sc.payload_start_p_W is not None:
-        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
-        plant.place_object(sc.payload, sc.payload_start_p_W)
-    else:
-        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
-    plant.set_arm_reference(*arm_reference(0.0))
+    arm_reference = place_at_start(plant, sc, p0, yaw0, arm_dt0).reference
     weight_N = float(np.sum(plant.truth().rotor_thrust_N))  # reset() sets the thrust that carries it
     plant.hold_base(True)                                     # the stand
     n_rot = plant.n_rotors

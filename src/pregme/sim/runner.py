@@ -375,6 +375,21 @@ def trial_start(sc: Scenario, cfg: SensorConfig, duration: float, rng_init: np.r
     return p0, yaw0, arm_dt0, mocap_phase, traj
 
 
+def place_at_start(plant, sc: Scenario, p0, yaw0: float, arm_dt0: float) -> ArmSchedule:
+    """Put ``plant`` at rest at the trial's start (``p0``, ``yaw0``), the arm at its profile's first
+    reference (offset by ``arm_dt0``, s) and the payload where the scenario places it; return the
+    arm schedule. Every loop that flies a scenario calls it after :func:`trial_start`."""
+    arm_schedule = ArmSchedule(sc, arm_dt0, plant.n_joints, plant.params)
+    q_arm0, _ = arm_schedule.reference(0.0)
+    if sc.payload_start_p_W is not None:
+        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
+        plant.place_object(sc.payload, sc.payload_start_p_W)
+    else:
+        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
+    plant.set_arm_reference(*arm_schedule.reference(0.0))
+    return arm_schedule
+
+
 def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: int,
               duration_s: float | None = None, vehicle: str = "paper",
               controller_options: dict | None = None, record_hz: float = 100.0,
@@ -457,16 +472,8 @@ def run_trial(scenario: str | Scenario, controller: str | Controller, *, seed: i
     p0, yaw0, arm_dt0, mocap_phase, traj = trial_start(sc, cfg, duration, rng_init, rng_time, perturb=perturb)
     manoeuvres = list(traj.manoeuvre_start_times())
 
-    arm_schedule = ArmSchedule(sc, arm_dt0, plant.n_joints, plant.params)
+    arm_schedule = place_at_start(plant, sc, p0, yaw0, arm_dt0)
     arm_reference = arm_schedule.reference
-
-    q_arm0, _ = arm_reference(0.0)
-    if sc.payload_start_p_W is not None:
-        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0, payload_attached=False)
-        plant.place_object(sc.payload, sc.payload_start_p_W)
-    else:
-        plant.reset(p_W=p0, yaw=yaw0, joint_pos=q_arm0)
-    plant.set_arm_reference(*arm_reference(0.0))
 
     mocap = Mocap(cfg, rng_mocap, phase_s=mocap_phase, link=effects)
     vibration = None
